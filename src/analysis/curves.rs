@@ -1,0 +1,176 @@
+//! Robustness curves over a frequency grid: l(w), |T0(jw)|, |T0| l (Eq. 21), rho_c and k_N
+//! (Eq. 22).
+//!
+//! The IMC-PD loop scales exactly with lambda: c(s) = (1 + tau0 s) / (lambda K0), so
+//! L(jw, q; lambda) = L(jw, q; 1) / lambda. The value sets are therefore built once, in the
+//! frame of lambda = 1, and only the critical point moves with lambda: scaling the plane by
+//! lambda maps -1 to -lambda, so rho_c(lambda) = rho_c,1(-lambda) / lambda and
+//! k_N = rho_c,1 / |lambda + L0,1|, |T0| = |L0,1| / |lambda + L0,1|. l(w) does not depend on
+//! lambda at all. A [`CurveCache`] holds that lambda-free part for one grid.
+
+use super::valueset::ValueSet;
+use super::{AnalysisError, critical_perturbation};
+use crate::model::{ImcPd, UncertainPlant};
+use num_complex::Complex64;
+use serde::Serialize;
+
+/// A validated frequency grid, rad/s, in the order given.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OmegaGrid {
+    pub omega_rad_s: Vec<f64>,
+}
+
+impl OmegaGrid {
+    /// A list of frequencies, each finite and > 0.
+    pub fn list(omega_rad_s: Vec<f64>) -> Result<Self, AnalysisError> {
+        if omega_rad_s.is_empty() {
+            return Err(AnalysisError::BadCount(0));
+        }
+        if let Some(&w) = omega_rad_s.iter().find(|w| !(w.is_finite() && **w > 0.0)) {
+            return Err(AnalysisError::BadOmega(w));
+        }
+        Ok(Self { omega_rad_s })
+    }
+
+    /// `points` frequencies log-spaced from `min` to `max` inclusive (one point: `min`).
+    pub fn log_space(min: f64, max: f64, points: usize) -> Result<Self, AnalysisError> {
+        if !(min.is_finite() && max.is_finite() && min > 0.0 && min < max) {
+            return Err(AnalysisError::BadRange { min, max });
+        }
+        if points < 1 {
+            return Err(AnalysisError::BadCount(points));
+        }
+        let (a, b) = (min.ln(), max.ln());
+        let omega_rad_s = (0..points)
+            .map(|i| {
+                if points == 1 {
+                    min
+                } else {
+                    (a + (b - a) * i as f64 / (points - 1) as f64).exp()
+                }
+            })
+            .collect();
+        Ok(Self { omega_rad_s })
+    }
+
+    pub fn len(&self) -> usize {
+        self.omega_rad_s.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.omega_rad_s.is_empty()
+    }
+}
+
+/// The robustness quantities at one frequency and one lambda.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CurvePoint {
+    #[serde(rename = "omega")]
+    pub omega_rad_s: f64,
+    #[serde(rename = "l")]
+    pub l_mult: f64,
+    /// |T0(jw)|.
+    #[serde(rename = "T0")]
+    pub t0_abs: f64,
+    /// |T0(jw)| l(w), the disk test's quantity (Eq. 21).
+    #[serde(rename = "T0_l")]
+    pub t0_l: f64,
+    pub rho_c: f64,
+    #[serde(rename = "kN")]
+    pub k_n: f64,
+}
+
+/// The curves at one lambda, one point per grid frequency.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Curves {
+    pub lambda_s: f64,
+    pub points: Vec<CurvePoint>,
+}
+
+/// The lambda-independent part of the curves on one grid: value sets at lambda = 1 and l(w).
+#[derive(Debug, Clone)]
+pub struct CurveCache {
+    pub grid: OmegaGrid,
+    frames: Vec<Frame>,
+}
+
+/// One frequency of the cache.
+#[derive(Debug, Clone)]
+struct Frame {
+    value_set: ValueSet,
+    l_mult: f64,
+}
+
+impl Frame {
+    fn new(plant: &UncertainPlant, unit: &ImcPd, omega_rad_s: f64) -> Self {
+        let value_set = ValueSet::new(plant, unit, omega_rad_s);
+        let l_mult = value_set.uncertainty_bound().l_mult;
+        Self { value_set, l_mult }
+    }
+
+    fn at(&self, lambda_s: f64) -> CurvePoint {
+        let l0 = self.value_set.l0;
+        let critical = Complex64::new(-lambda_s, 0.0);
+        let (line, cpr) = critical_perturbation(&self.value_set, critical);
+        let t0_abs = l0.norm() / line.distance_to_critical.max(1e-300);
+        CurvePoint {
+            omega_rad_s: self.value_set.omega_rad_s,
+            l_mult: self.l_mult,
+            t0_abs,
+            t0_l: t0_abs * self.l_mult,
+            rho_c: cpr.rho_c / lambda_s,
+            k_n: cpr.k_n,
+        }
+    }
+
+    fn disk_only(&self, lambda_s: f64) -> f64 {
+        let l0 = self.value_set.l0;
+        self.l_mult * l0.norm() / (l0 + lambda_s).norm().max(1e-300)
+    }
+}
+
+/// The unit-lambda controller of the cache's frame.
+fn unit_controller(plant: &UncertainPlant) -> Result<ImcPd, AnalysisError> {
+    Ok(ImcPd::design(&plant.nominal, 1.0)?)
+}
+
+impl CurveCache {
+    /// Builds the value sets and l(w) on the grid (independent of lambda).
+    pub fn new(plant: &UncertainPlant, grid: OmegaGrid) -> Result<Self, AnalysisError> {
+        plant.nominal.validate()?;
+        let unit = unit_controller(plant)?;
+        let frames = grid
+            .omega_rad_s
+            .iter()
+            .map(|&w| Frame::new(plant, &unit, w))
+            .collect();
+        Ok(Self { grid, frames })
+    }
+
+    /// All curves at `lambda_s` (> 0).
+    pub fn curves(&self, lambda_s: f64) -> Curves {
+        Curves {
+            lambda_s,
+            points: self.frames.iter().map(|f| f.at(lambda_s)).collect(),
+        }
+    }
+
+    /// |T0| l at every grid point (the cheap part, for the disk search).
+    pub fn disk_values(&self, lambda_s: f64) -> impl Iterator<Item = f64> + '_ {
+        self.frames.iter().map(move |f| f.disk_only(lambda_s))
+    }
+
+    /// k_N at every grid point.
+    pub fn k_n_values(&self, lambda_s: f64) -> impl Iterator<Item = f64> + '_ {
+        self.frames.iter().map(move |f| f.at(lambda_s).k_n)
+    }
+}
+
+/// The curve point at one frequency without a cache (used to refine peaks between grid points).
+pub fn curve_point(plant: &UncertainPlant, lambda_s: f64, omega_rad_s: f64) -> CurvePoint {
+    let unit = ImcPd {
+        lambda_s: 1.0,
+        kc: 1.0 / plant.nominal.k,
+        td_s: plant.nominal.tau,
+    };
+    Frame::new(plant, &unit, omega_rad_s).at(lambda_s)
+}

@@ -1,0 +1,199 @@
+//! The design search: the smallest robust lambda by each test (Section 3).
+//!
+//! * Disk test (Eq. 21): lambda_min,disk solves max_w |T0(jw; lambda)| l(w) = 1.
+//! * Critical direction theory (Eq. 22): lambda_min,CDT solves max_w k_N(w; lambda) = 1.
+//!
+//! The peak over w is found on a log grid wide enough to contain it (default 1e-2 .. 1e3
+//! rad/s, 1000 points) and refined by a golden-section search between the neighbours of the
+//! best grid points (the curves are continuous but, for k_N, not smooth: the edge that sets
+//! rho_c changes with w, so a derivative-free search is used). The lambda root is bracketed
+//! above the nominal stability limit 2 theta0 / pi by stepping lambda up by a factor until the
+//! peak drops below 1, then refined by bisection to 1e-7 s: the smallest lambda above which
+//! the grid never sees a peak above 1 again is found even where the peak is not monotone.
+
+use super::curves::{CurveCache, OmegaGrid, curve_point};
+use super::AnalysisError;
+use crate::model::{UncertainPlant, nominal_stability_limit};
+use serde::Serialize;
+
+/// A maximum over frequency.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Peak {
+    pub value: f64,
+    #[serde(rename = "omega")]
+    pub omega_rad_s: f64,
+}
+
+/// max_w |T0| l and max_w k_N at one lambda.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Peaks {
+    pub disk: Peak,
+    pub cdt: Peak,
+}
+
+/// A smallest robust lambda and the frequency of the peak that sets it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LambdaMin {
+    pub lambda_s: f64,
+    #[serde(rename = "omega")]
+    pub omega_rad_s: f64,
+}
+
+/// Which robustness test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Test {
+    Disk,
+    Cdt,
+}
+
+/// The search machinery for one plant: a cached grid of lambda-free value sets.
+#[derive(Debug, Clone)]
+pub struct DesignSearch {
+    plant: UncertainPlant,
+    cache: CurveCache,
+}
+
+/// Candidates refined per peak search.
+const REFINED_CANDIDATES: usize = 3;
+/// Golden-section iterations (the bracket shrinks by 0.618 each: 60 reach 1e-12 relative).
+const GOLDEN_ITERATIONS: usize = 60;
+/// lambda tolerance of the root, seconds.
+const LAMBDA_TOL_S: f64 = 1e-7;
+
+impl DesignSearch {
+    /// The default grid: 1e-2 .. 1e3 rad/s, 1000 log-spaced points.
+    pub fn new(plant: &UncertainPlant) -> Result<Self, AnalysisError> {
+        Self::with_grid(plant, OmegaGrid::log_space(1e-2, 1e3, 1000)?)
+    }
+
+    pub fn with_grid(plant: &UncertainPlant, grid: OmegaGrid) -> Result<Self, AnalysisError> {
+        Ok(Self {
+            plant: *plant,
+            cache: CurveCache::new(plant, grid)?,
+        })
+    }
+
+    pub fn cache(&self) -> &CurveCache {
+        &self.cache
+    }
+
+    fn value_at(&self, test: Test, lambda_s: f64, omega_rad_s: f64) -> f64 {
+        let p = curve_point(&self.plant, lambda_s, omega_rad_s);
+        match test {
+            Test::Disk => p.t0_l,
+            Test::Cdt => p.k_n,
+        }
+    }
+
+    /// max over w of the test's quantity at `lambda_s`, refined between grid points.
+    pub fn peak(&self, test: Test, lambda_s: f64) -> Peak {
+        let values: Vec<f64> = match test {
+            Test::Disk => self.cache.disk_values(lambda_s).collect(),
+            Test::Cdt => self.cache.k_n_values(lambda_s).collect(),
+        };
+        let w = &self.cache.grid.omega_rad_s;
+        // Local maxima of the grid, best first.
+        let mut candidates: Vec<usize> = (0..values.len())
+            .filter(|&i| {
+                (i == 0 || values[i] >= values[i - 1])
+                    && (i + 1 == values.len() || values[i] >= values[i + 1])
+            })
+            .collect();
+        candidates.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+        let mut best = Peak {
+            value: f64::NEG_INFINITY,
+            omega_rad_s: w[0],
+        };
+        for &i in candidates.iter().take(REFINED_CANDIDATES) {
+            if values[i] > best.value {
+                best = Peak {
+                    value: values[i],
+                    omega_rad_s: w[i],
+                };
+            }
+            let lo = if i > 0 { w[i - 1] } else { w[i] };
+            let hi = if i + 1 < w.len() { w[i + 1] } else { w[i] };
+            if lo < hi {
+                let refined = self.golden_max(test, lambda_s, lo, hi);
+                if refined.value > best.value {
+                    best = refined;
+                }
+            }
+        }
+        best
+    }
+
+    /// Golden-section search for the maximum over [lo, hi] in log w.
+    fn golden_max(&self, test: Test, lambda_s: f64, lo: f64, hi: f64) -> Peak {
+        let ratio = (5f64.sqrt() - 1.0) / 2.0;
+        let (mut a, mut b) = (lo.ln(), hi.ln());
+        let f = |x: f64| self.value_at(test, lambda_s, x.exp());
+        let mut c = b - ratio * (b - a);
+        let mut d = a + ratio * (b - a);
+        let (mut fc, mut fd) = (f(c), f(d));
+        for _ in 0..GOLDEN_ITERATIONS {
+            if fc >= fd {
+                b = d;
+                d = c;
+                fd = fc;
+                c = b - ratio * (b - a);
+                fc = f(c);
+            } else {
+                a = c;
+                c = d;
+                fc = fd;
+                d = a + ratio * (b - a);
+                fd = f(d);
+            }
+        }
+        let (x, v) = if fc >= fd { (c, fc) } else { (d, fd) };
+        Peak {
+            value: v,
+            omega_rad_s: x.exp(),
+        }
+    }
+
+    /// Both peaks at one lambda.
+    pub fn peaks(&self, lambda_s: f64) -> Peaks {
+        Peaks {
+            disk: self.peak(Test::Disk, lambda_s),
+            cdt: self.peak(Test::Cdt, lambda_s),
+        }
+    }
+
+    /// The smallest lambda for which the test's peak is <= 1 (and stays so above it).
+    pub fn lambda_min(&self, test: Test) -> LambdaMin {
+        let limit = nominal_stability_limit(&self.plant.nominal);
+        let excess = |lambda: f64| self.peak(test, lambda).value - 1.0;
+        // Bracket: step up from just above the nominal stability limit.
+        let mut lo = limit * 1.02;
+        if excess(lo) <= 0.0 {
+            // Robust as soon as the nominal loop is stable (e.g. a point box).
+            let peak = self.peak(test, lo);
+            return LambdaMin {
+                lambda_s: limit,
+                omega_rad_s: peak.omega_rad_s,
+            };
+        }
+        let mut hi = lo * 1.25;
+        let mut steps = 0;
+        while excess(hi) > 0.0 && steps < 200 {
+            lo = hi;
+            hi *= 1.25;
+            steps += 1;
+        }
+        while hi - lo > LAMBDA_TOL_S {
+            let mid = 0.5 * (lo + hi);
+            if excess(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let lambda_s = 0.5 * (lo + hi);
+        LambdaMin {
+            lambda_s,
+            omega_rad_s: self.peak(test, lambda_s).omega_rad_s,
+        }
+    }
+}

@@ -1,0 +1,552 @@
+//! Exact Nyquist value sets of the uncertainty box and their 12 edge images.
+//!
+//! At one frequency w the uncertain loop is L(jw, q) = K e^{-j w theta} G(jw) / (1 + j w tau)
+//! with G(jw) = c(jw) / (jw). Fu's result (Appendix, Eqs. 23-25) says the boundary of the
+//! value set V(jw) = { L(jw, q) : q in Q } lies on the images of the 12 edges of the box, and
+//! for this family every edge image is exact and simple:
+//!
+//! * a K-edge (tau, theta fixed) is a segment on a ray from the origin: L is linear in K (Eq. 24);
+//! * a theta-edge (K, tau fixed) is an arc of a circle centred at the origin: e^{-j w theta}
+//!   is a pure rotation, by w (theta+ - theta-) in all, which exceeds 2 pi at high w
+//!   (the value set then wraps around the origin);
+//! * a tau-edge (K, theta fixed) is an arc of a circle through the origin (Eq. 25):
+//!   1 / (1 + j x) = (1 + e^{-2 j atan x}) / 2, so with h = K e^{-j w theta} G,
+//!   L = h/2 + |h|/2 e^{j (arg h - 2 atan(w tau))}, an arc of angle 2 (atan w tau+ - atan w tau-) < pi.
+//!
+//! In polar form V(jw) is the union over tau of annular sectors: |L| in K |G/(1+jw tau)|,
+//! arg L in arg(G/(1+jw tau)) - w [theta-, theta+]. [`ValueSet::contains`] is that exact
+//! membership test. Nothing here samples an edge, except [`EdgeImage::polyline`] for drawing.
+
+use crate::model::{ImcPd, PlantParams, UncertainPlant};
+use num_complex::Complex64;
+use serde::Serialize;
+use std::f64::consts::TAU;
+
+/// One of the three uncertain parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Param {
+    #[serde(rename = "K")]
+    K,
+    #[serde(rename = "tau")]
+    Tau,
+    #[serde(rename = "theta")]
+    Theta,
+}
+
+impl Param {
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::K => "K",
+            Param::Tau => "tau",
+            Param::Theta => "theta",
+        }
+    }
+}
+
+/// Which end of an interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Bound {
+    Lo,
+    Hi,
+}
+
+impl Bound {
+    pub const BOTH: [Bound; 2] = [Bound::Lo, Bound::Hi];
+    fn pick(self, lo: f64, hi: f64) -> f64 {
+        match self {
+            Bound::Lo => lo,
+            Bound::Hi => hi,
+        }
+    }
+}
+
+/// An edge of the box: the parameter that varies and the bounds the two others sit at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub struct EdgeId {
+    pub varying: Param,
+    pub fixed: [(Param, Bound); 2],
+}
+
+impl EdgeId {
+    /// A short label such as `K-edge (tau hi, theta lo)`.
+    pub fn label(&self) -> String {
+        let b = |b: Bound| if b == Bound::Lo { "-" } else { "+" };
+        format!(
+            "{}-edge ({}{}, {}{})",
+            self.varying.name(),
+            self.fixed[0].0.name(),
+            b(self.fixed[0].1),
+            self.fixed[1].0.name(),
+            b(self.fixed[1].1)
+        )
+    }
+}
+
+/// The kind of exact primitive an edge maps to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PrimitiveKind {
+    /// K-edge: a segment on a ray from the origin.
+    SegmentOnRay,
+    /// theta-edge: an arc of a circle centred at the origin.
+    ArcAboutOrigin,
+    /// tau-edge: an arc of the circle with centre h/2 and radius |h|/2.
+    TauArc,
+}
+
+/// An exact planar primitive.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "shape", rename_all = "snake_case")]
+pub enum Shape {
+    /// The points a + s (b - a), s in [0, 1].
+    Segment { a: Complex64, b: Complex64 },
+    /// The points centre + radius e^{j (start_rad + s sweep_rad)}, s in [0, 1]; the sweep
+    /// may exceed 2 pi in magnitude (a wrapped theta-arc).
+    Arc {
+        center: Complex64,
+        radius: f64,
+        start_rad: f64,
+        sweep_rad: f64,
+    },
+}
+
+/// Relative tolerance of the geometric predicates (a few ulps of the values involved).
+const REL_EPS: f64 = 1e-12;
+
+impl Shape {
+    /// The point at fraction s in [0, 1] of the primitive.
+    pub fn point_at(&self, s: f64) -> Complex64 {
+        match *self {
+            Shape::Segment { a, b } => a + (b - a) * s,
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } => center + Complex64::from_polar(radius, start_rad + s * sweep_rad),
+        }
+    }
+
+    /// Scales the primitive about the origin by a positive factor.
+    pub fn scaled(&self, factor: f64) -> Shape {
+        match *self {
+            Shape::Segment { a, b } => Shape::Segment {
+                a: a * factor,
+                b: b * factor,
+            },
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } => Shape::Arc {
+                center: center * factor,
+                radius: radius * factor,
+                start_rad,
+                sweep_rad,
+            },
+        }
+    }
+
+    /// The fraction s in [0, 1] at which an arc passes through angle `phi` (about its centre),
+    /// if it does.
+    fn arc_fraction(start_rad: f64, sweep_rad: f64, phi: f64) -> Option<f64> {
+        if sweep_rad.abs() >= TAU {
+            // A wrapped arc passes through every angle; the first pass is reported.
+            let d = ((phi - start_rad) * sweep_rad.signum()).rem_euclid(TAU);
+            return Some(d / sweep_rad.abs());
+        }
+        let d = ((phi - start_rad) * sweep_rad.signum()).rem_euclid(TAU);
+        let tol = REL_EPS * TAU;
+        if sweep_rad == 0.0 {
+            return (d <= tol || d >= TAU - tol).then_some(0.0);
+        }
+        if d <= sweep_rad.abs() + tol {
+            Some((d / sweep_rad.abs()).min(1.0))
+        } else if d >= TAU - tol {
+            Some(0.0)
+        } else {
+            None
+        }
+    }
+
+    /// The point of the primitive farthest from `p`: (distance, fraction s).
+    pub fn farthest_from(&self, p: Complex64) -> (f64, f64) {
+        match *self {
+            Shape::Segment { a, b } => {
+                let (da, db) = ((a - p).norm(), (b - p).norm());
+                if da >= db { (da, 0.0) } else { (db, 1.0) }
+            }
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } => {
+                let mut best = {
+                    let d0 = (self.point_at(0.0) - p).norm();
+                    let d1 = (self.point_at(1.0) - p).norm();
+                    if d0 >= d1 { (d0, 0.0) } else { (d1, 1.0) }
+                };
+                let away = center - p;
+                // The farthest point of the whole circle lies opposite p, seen from the centre.
+                let phi = if away.norm() > 0.0 { away.arg() } else { start_rad };
+                if let Some(s) = Self::arc_fraction(start_rad, sweep_rad, phi) {
+                    let d = away.norm() + radius;
+                    if d > best.0 {
+                        best = (d, s);
+                    }
+                }
+                best
+            }
+        }
+    }
+
+    /// Every intersection of the half-line `origin + alpha dir` (alpha >= 0, |dir| = 1) with the
+    /// primitive, as (alpha, s). Where the half-line runs along a segment, the farthest common
+    /// point is reported (that is all rho_c needs).
+    pub fn intersect_ray(&self, origin: Complex64, dir: Complex64) -> Vec<(f64, f64)> {
+        let cross = |u: Complex64, v: Complex64| u.re * v.im - u.im * v.re;
+        let dot = |u: Complex64, v: Complex64| u.re * v.re + u.im * v.im;
+        let mut out = Vec::new();
+        match *self {
+            Shape::Segment { a, b } => {
+                let e = b - a;
+                let scale = a.norm().max(b.norm()).max(origin.norm()).max(1e-300);
+                let den = cross(dir, e);
+                if den.abs() > REL_EPS * e.norm() {
+                    // origin + alpha dir = a + s e (Eqs. 26-28, without slopes).
+                    let ao = a - origin;
+                    let alpha = cross(ao, e) / den;
+                    let s = cross(ao, dir) / den;
+                    let tol = 1e-10;
+                    if alpha >= -REL_EPS * scale && (-tol..=1.0 + tol).contains(&s) {
+                        out.push((alpha.max(0.0), s.clamp(0.0, 1.0)));
+                    }
+                } else if cross(a - origin, dir).abs() <= REL_EPS * scale
+                    && cross(b - origin, dir).abs() <= REL_EPS * scale
+                {
+                    // Collinear (or a degenerate point on the line): the farthest end ahead.
+                    let (alpha_a, alpha_b) = (dot(a - origin, dir), dot(b - origin, dir));
+                    let (alpha, s) = if alpha_a >= alpha_b {
+                        (alpha_a, 0.0)
+                    } else {
+                        (alpha_b, 1.0)
+                    };
+                    if alpha >= -REL_EPS * scale {
+                        out.push((alpha.max(0.0), s));
+                    }
+                }
+            }
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } => {
+                // |origin + alpha dir - centre|^2 = r^2 (Eqs. 29-32, in parametric form).
+                let oc = origin - center;
+                let half_b = dot(dir, oc);
+                let c = oc.norm_sqr() - radius * radius;
+                let disc = half_b * half_b - c;
+                let scale = (oc.norm() + radius).max(1e-300);
+                if disc < -REL_EPS * scale * scale {
+                    return out;
+                }
+                let root = disc.max(0.0).sqrt();
+                for alpha in [-half_b - root, -half_b + root] {
+                    if alpha < -REL_EPS * scale {
+                        continue;
+                    }
+                    let alpha = alpha.max(0.0);
+                    let phi = (origin + dir * alpha - center).arg();
+                    if radius == 0.0 {
+                        out.push((alpha, 0.0));
+                    } else if let Some(s) = Self::arc_fraction(start_rad, sweep_rad, phi) {
+                        out.push((alpha, s));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// A polyline of `points` >= 2 points along the primitive, for drawing only.
+    pub fn polyline(&self, points: usize) -> Vec<Complex64> {
+        let n = points.max(2);
+        (0..n)
+            .map(|i| self.point_at(i as f64 / (n - 1) as f64))
+            .collect()
+    }
+}
+
+/// The exact image of one edge of the box at one frequency.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EdgeImage {
+    pub id: EdgeId,
+    pub kind: PrimitiveKind,
+    pub shape: Shape,
+    /// The varying parameter's values at s = 0 and s = 1.
+    pub param_range: [f64; 2],
+}
+
+impl EdgeImage {
+    /// The varying parameter's value at fraction s of the primitive (exact: tau-arcs are
+    /// parameterised by the angle 2 atan(w tau), not by tau).
+    pub fn param_at(&self, s: f64, omega_rad_s: f64) -> f64 {
+        let [lo, hi] = self.param_range;
+        match self.kind {
+            PrimitiveKind::TauArc => {
+                let (a0, a1) = ((omega_rad_s * lo).atan(), (omega_rad_s * hi).atan());
+                (a0 + s * (a1 - a0)).tan() / omega_rad_s
+            }
+            _ => lo + s * (hi - lo),
+        }
+    }
+}
+
+/// The value set of the loop at one frequency: the nominal point and the 12 edge images.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValueSet {
+    pub omega_rad_s: f64,
+    /// The nominal loop L0(jw).
+    pub l0: Complex64,
+    pub edges: Vec<EdgeImage>,
+    /// G(jw) = c(jw)/(jw) and the box, kept for the exact membership test.
+    #[serde(skip)]
+    g: Complex64,
+    #[serde(skip)]
+    plant: UncertainPlant,
+}
+
+impl ValueSet {
+    /// The value set of L(jw, q) = p(jw, q) c(jw) over the box.
+    pub fn new(plant: &UncertainPlant, controller: &ImcPd, omega_rad_s: f64) -> Self {
+        let g = controller.freq_response(omega_rad_s) / Complex64::new(0.0, omega_rad_s);
+        Self::from_g(plant, g, omega_rad_s)
+    }
+
+    /// The value set of the plant itself (c = 1): l(w) is the same in both frames.
+    pub fn of_plant(plant: &UncertainPlant, omega_rad_s: f64) -> Self {
+        Self::from_g(plant, Complex64::new(0.0, -1.0 / omega_rad_s), omega_rad_s)
+    }
+
+    fn from_g(plant: &UncertainPlant, g: Complex64, w: f64) -> Self {
+        let q = &plant.param_box;
+        let n = &plant.nominal;
+        let jw = Complex64::new(0.0, w);
+        let l0 = n.k * Complex64::from_polar(1.0, -w * n.theta) * g / (1.0 + jw * n.tau);
+        let mut edges = Vec::with_capacity(12);
+        // K-edges: segments on rays.
+        for bt in Bound::BOTH {
+            for bth in Bound::BOTH {
+                let tau = bt.pick(q.tau.lo, q.tau.hi);
+                let theta = bth.pick(q.theta.lo, q.theta.hi);
+                let unit = Complex64::from_polar(1.0, -w * theta) * g / (1.0 + jw * tau);
+                edges.push(EdgeImage {
+                    id: EdgeId {
+                        varying: Param::K,
+                        fixed: [(Param::Tau, bt), (Param::Theta, bth)],
+                    },
+                    kind: PrimitiveKind::SegmentOnRay,
+                    shape: Shape::Segment {
+                        a: unit * q.k.lo,
+                        b: unit * q.k.hi,
+                    },
+                    param_range: q.k.bounds(),
+                });
+            }
+        }
+        // theta-edges: arcs about the origin, clockwise as theta grows.
+        for bk in Bound::BOTH {
+            for bt in Bound::BOTH {
+                let k = bk.pick(q.k.lo, q.k.hi);
+                let tau = bt.pick(q.tau.lo, q.tau.hi);
+                let base = k * g / (1.0 + jw * tau);
+                edges.push(EdgeImage {
+                    id: EdgeId {
+                        varying: Param::Theta,
+                        fixed: [(Param::K, bk), (Param::Tau, bt)],
+                    },
+                    kind: PrimitiveKind::ArcAboutOrigin,
+                    shape: Shape::Arc {
+                        center: Complex64::new(0.0, 0.0),
+                        radius: base.norm(),
+                        start_rad: base.arg() - w * q.theta.lo,
+                        sweep_rad: -w * q.theta.width(),
+                    },
+                    param_range: q.theta.bounds(),
+                });
+            }
+        }
+        // tau-edges: arcs of the circle through the origin with centre h/2.
+        for bk in Bound::BOTH {
+            for bth in Bound::BOTH {
+                let k = bk.pick(q.k.lo, q.k.hi);
+                let theta = bth.pick(q.theta.lo, q.theta.hi);
+                let h = k * Complex64::from_polar(1.0, -w * theta) * g;
+                let (a_lo, a_hi) = ((w * q.tau.lo).atan(), (w * q.tau.hi).atan());
+                edges.push(EdgeImage {
+                    id: EdgeId {
+                        varying: Param::Tau,
+                        fixed: [(Param::K, bk), (Param::Theta, bth)],
+                    },
+                    kind: PrimitiveKind::TauArc,
+                    shape: Shape::Arc {
+                        center: h * 0.5,
+                        radius: h.norm() * 0.5,
+                        start_rad: h.arg() - 2.0 * a_lo,
+                        sweep_rad: -2.0 * (a_hi - a_lo),
+                    },
+                    param_range: q.tau.bounds(),
+                });
+            }
+        }
+        Self {
+            omega_rad_s: w,
+            l0,
+            edges,
+            g,
+            plant: *plant,
+        }
+    }
+
+    /// The same value set scaled about the origin by `factor` > 0 (L(lambda) = L(1) / lambda).
+    pub fn scaled(&self, factor: f64) -> Self {
+        Self {
+            omega_rad_s: self.omega_rad_s,
+            l0: self.l0 * factor,
+            edges: self
+                .edges
+                .iter()
+                .map(|e| EdgeImage {
+                    shape: e.shape.scaled(factor),
+                    ..*e
+                })
+                .collect(),
+            g: self.g * factor,
+            plant: self.plant,
+        }
+    }
+
+    /// The loop value L(jw, q) of one parameter vector.
+    pub fn point(&self, q: &PlantParams) -> Complex64 {
+        let w = self.omega_rad_s;
+        q.k * Complex64::from_polar(1.0, -w * q.theta) * self.g / Complex64::new(1.0, w * q.tau)
+    }
+
+    /// The smallest multiplicative bound l(w) = max over V of |L - L0| / |L0| (Section
+    /// 2.2.2.1, step 3), exact: the farthest point of each edge image is found in closed form.
+    pub fn uncertainty_bound(&self) -> UncertaintyBound {
+        let mut best = UncertaintyBound {
+            l_mult: 0.0,
+            radius: 0.0,
+            point: self.l0,
+            edge: None,
+        };
+        for (i, e) in self.edges.iter().enumerate() {
+            let (d, s) = e.shape.farthest_from(self.l0);
+            if d > best.radius {
+                best = UncertaintyBound {
+                    l_mult: 0.0,
+                    radius: d,
+                    point: e.shape.point_at(s),
+                    edge: Some(i),
+                };
+            }
+        }
+        best.l_mult = if self.l0.norm() > 0.0 {
+            best.radius / self.l0.norm()
+        } else {
+            0.0
+        };
+        best
+    }
+
+    /// The largest alpha >= 0 with `from + alpha dir` in V, where the half-line starts in V:
+    /// V is compact and its boundary lies on the edge images, which all belong to V, so that
+    /// alpha is the largest intersection of the half-line with any edge image (Appendix).
+    pub fn farthest_along(&self, from: Complex64, dir: Complex64) -> RayHit {
+        let mut best = RayHit {
+            alpha: 0.0,
+            point: from,
+            edge: None,
+            param_value: None,
+        };
+        for (i, e) in self.edges.iter().enumerate() {
+            for (alpha, s) in e.shape.intersect_ray(from, dir) {
+                if alpha > best.alpha || best.edge.is_none() && alpha >= best.alpha {
+                    best = RayHit {
+                        alpha,
+                        point: e.shape.point_at(s),
+                        edge: Some(i),
+                        param_value: Some(e.param_at(s, self.omega_rad_s)),
+                    };
+                }
+            }
+        }
+        best
+    }
+
+    /// Exact membership: z is in V(jw) iff for some tau in the box, r = z / (G / (1 + j w tau))
+    /// has |r| in [K-, K+] and -arg r in w [theta-, theta+] (mod 2 pi). |r| and arg r are both
+    /// monotone in tau, so the tau interval allowed by K is found in closed form and the angle
+    /// it sweeps is compared with the theta interval on the circle.
+    pub fn contains(&self, z: Complex64) -> bool {
+        let q = &self.plant.param_box;
+        let w = self.omega_rad_s;
+        let zr = z / self.g; // = r / (1 + j w tau)
+        let m = zr.norm();
+        if m == 0.0 {
+            return false;
+        }
+        // |r| = m sqrt(1 + (w tau)^2) in [K-, K+]  <=>  w tau in [xa, xb].
+        let x_of = |k: f64| {
+            let ratio = k / m;
+            if ratio < 1.0 { -1.0 } else { (ratio * ratio - 1.0).sqrt() }
+        };
+        let xa = (w * q.tau.lo).max(x_of(q.k.lo).max(0.0));
+        let xb = (w * q.tau.hi).min(x_of(q.k.hi));
+        let tol = 1e-12 * (1.0 + xb.abs());
+        if xb < xa - tol {
+            return false;
+        }
+        // arg r = arg zr + atan(w tau), increasing in tau: -arg r sweeps [-A(xb), -A(xa)].
+        let lo_angle = -(zr.arg() + xb.atan());
+        let width = (xb.atan() - xa.atan()).max(0.0);
+        arcs_overlap(lo_angle, width, w * q.theta.lo, w * q.theta.width())
+    }
+}
+
+/// Whether the arcs [a, a + wa] and [b, b + wb] (radians, widths >= 0) meet on the circle.
+pub fn arcs_overlap(a: f64, wa: f64, b: f64, wb: f64) -> bool {
+    let tol = 1e-12;
+    wa + wb >= TAU - tol
+        || (b - a).rem_euclid(TAU) <= wa + tol
+        || (a - b).rem_euclid(TAU) <= wb + tol
+        || (b - a).rem_euclid(TAU) >= TAU - tol
+}
+
+/// The exact l(w) and where it is attained.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct UncertaintyBound {
+    /// l(w) = radius / |L0| (dimensionless).
+    pub l_mult: f64,
+    /// The disk radius |L0| l(w) in the frame of the value set.
+    pub radius: f64,
+    /// The farthest point of V from L0.
+    pub point: Complex64,
+    /// Index into [`ValueSet::edges`] of the edge attaining it (None for a point set).
+    pub edge: Option<usize>,
+}
+
+/// The farthest point of V along a half-line.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RayHit {
+    pub alpha: f64,
+    pub point: Complex64,
+    pub edge: Option<usize>,
+    /// The varying parameter's value at the hit.
+    pub param_value: Option<f64>,
+}

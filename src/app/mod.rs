@@ -1,0 +1,1 @@
+//! The interactive app (feature `gui`): panels read the analysis data structs only.

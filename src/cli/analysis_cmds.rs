@@ -1,0 +1,200 @@
+//! `analyze`, `curves` and `valueset`.
+
+use super::{CliError, FamilyArg, Format, check_lambda, write_out};
+use crate::analysis::design::{DesignSearch, Test};
+use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use crate::model::{Family, ImcPd, Interval, UncertainPlant, load_family};
+use serde_json::json;
+use std::io::Write;
+
+fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliError> {
+    let f = load_family(family.family.as_ref())?;
+    f.validate()?;
+    let up = f.uncertain_plant();
+    Ok((f, up))
+}
+
+fn interval(i: &Interval) -> serde_json::Value {
+    json!([i.lo, i.hi])
+}
+
+fn to_json(v: &serde_json::Value) -> String {
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+pub fn analyze(
+    family: &FamilyArg,
+    lambda: f64,
+    json_out: bool,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let lambda = check_lambda(lambda)?;
+    let (_, up) = load(family)?;
+    let c = ImcPd::design(&up.nominal, lambda)?;
+    let search = DesignSearch::new(&up)?;
+    let min_disk = search.lambda_min(Test::Disk);
+    let min_cdt = search.lambda_min(Test::Cdt);
+    let peaks = search.peaks(lambda);
+    let n = &up.nominal;
+    let b = &up.param_box;
+    if json_out {
+        let v = json!({
+            "nominal": {"K": n.k, "tau": n.tau, "theta": n.theta},
+            "box": {"K": interval(&b.k), "tau": interval(&b.tau), "theta": interval(&b.theta)},
+            "controller": {"lambda": c.lambda_s, "Kc": c.kc, "Td": c.td_s},
+            "lambda_min": {"disk": min_disk.lambda_s, "cdt": min_cdt.lambda_s},
+            "lambda_min_omega": {"disk": min_disk.omega_rad_s, "cdt": min_cdt.omega_rad_s},
+            "peaks": {
+                "disk": {"value": peaks.disk.value, "omega": peaks.disk.omega_rad_s},
+                "cdt": {"value": peaks.cdt.value, "omega": peaks.cdt.omega_rad_s},
+            },
+        });
+        return write_out(out, &to_json(&v));
+    }
+    let verdict = |v: f64| if v < 1.0 { "robust" } else { "NOT robust" };
+    let text = format!(
+        "Nominal plant (mean of {members} members, Eq. 6): K0 = {:.4}, tau0 = {:.4} s, theta0 = {:.4} s\n\
+         Uncertainty box (Eq. 11): K in [{:.4}, {:.4}], tau in [{:.4}, {:.4}] s, theta in [{:.4}, {:.4}] s\n\
+         IMC-PD at lambda = {:.4} s (Eqs. 18-20): Kc = {:.4}, Ti -> inf, Td = {:.4} s\n\
+         Nominal stability limit: lambda > 2 theta0/pi = {:.4} s\n\
+         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {:.4} s (peak at w = {:.3} rad/s)\n\
+         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {:.4} s (peak at w = {:.3} rad/s)\n",
+        n.k,
+        n.tau,
+        n.theta,
+        b.k.lo,
+        b.k.hi,
+        b.tau.lo,
+        b.tau.hi,
+        b.theta.lo,
+        b.theta.hi,
+        c.lambda_s,
+        c.kc,
+        c.td_s,
+        crate::model::nominal_stability_limit(n),
+        peaks.disk.value,
+        peaks.disk.omega_rad_s,
+        verdict(peaks.disk.value),
+        min_disk.lambda_s,
+        min_disk.omega_rad_s,
+        peaks.cdt.value,
+        peaks.cdt.omega_rad_s,
+        verdict(peaks.cdt.value),
+        min_cdt.lambda_s,
+        min_cdt.omega_rad_s,
+        members = load_family(family.family.as_ref())?.members.len(),
+    );
+    write_out(out, &text)
+}
+
+/// Parses `MIN,MAX,N`.
+fn parse_range(text: &str) -> Result<OmegaGrid, CliError> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let bad = |what: &str| CliError::new(format!("--omega-range `{text}`: {what} (expected MIN,MAX,N)"));
+    if parts.len() != 3 {
+        return Err(bad("needs three comma-separated values"));
+    }
+    let min: f64 = parts[0].parse().map_err(|_| bad("MIN is not a number"))?;
+    let max: f64 = parts[1].parse().map_err(|_| bad("MAX is not a number"))?;
+    let n: i64 = parts[2].parse().map_err(|_| bad("N is not an integer"))?;
+    if !(min.is_finite() && min > 0.0) {
+        return Err(bad("MIN must be a finite number > 0"));
+    }
+    if !(max.is_finite() && min < max) {
+        return Err(bad("MIN must be below MAX"));
+    }
+    if n < 1 {
+        return Err(bad("N must be >= 1"));
+    }
+    Ok(OmegaGrid::log_space(min, max, n as usize)?)
+}
+
+pub fn curves(
+    family: &FamilyArg,
+    lambda: f64,
+    omega: Option<Vec<f64>>,
+    omega_range: Option<String>,
+    format: Format,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let lambda = check_lambda(lambda)?;
+    let grid = match (omega, omega_range) {
+        (Some(list), _) => OmegaGrid::list(list).map_err(|e| CliError::new(format!("--omega: {e}")))?,
+        (None, Some(r)) => parse_range(&r)?,
+        (None, None) => return Err(CliError::new("give --omega W1,W2,... or --omega-range MIN,MAX,N")),
+    };
+    let (_, up) = load(family)?;
+    let curves = CurveCache::new(&up, grid)?.curves(lambda);
+    let text = match format {
+        Format::Json => {
+            let mut s = serde_json::to_string_pretty(&curves.points).unwrap_or_default();
+            s.push('\n');
+            s
+        }
+        Format::Csv => {
+            let mut s = String::from("omega,l,T0,T0_l,rho_c,kN\n");
+            for p in &curves.points {
+                s.push_str(&format!(
+                    "{},{},{},{},{},{}\n",
+                    p.omega_rad_s, p.l_mult, p.t0_abs, p.t0_l, p.rho_c, p.k_n
+                ));
+            }
+            s
+        }
+    };
+    write_out(out, &text)
+}
+
+pub fn valueset(
+    family: &FamilyArg,
+    lambda: f64,
+    omega: f64,
+    points: usize,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let lambda = check_lambda(lambda)?;
+    if !(omega.is_finite() && omega > 0.0) {
+        return Err(CliError::new(format!("--omega: {omega} must be a finite number > 0 (rad/s)")));
+    }
+    if points < 2 {
+        return Err(CliError::new(format!("--points: {points} must be >= 2")));
+    }
+    let (_, up) = load(family)?;
+    let c = ImcPd::design(&up.nominal, lambda)?;
+    let fa = FrequencyAnalysis::new(&up, &c, omega);
+    let xy = |z: num_complex::Complex64| json!([z.re, z.im]);
+    let edges: Vec<serde_json::Value> = fa
+        .value_set
+        .edges
+        .iter()
+        .map(|e| {
+            json!({
+                "label": e.id.label(),
+                "varying": e.id.varying.name(),
+                "fixed": e.id.fixed.iter().map(|(p, b)| json!({"param": p.name(), "bound": b})).collect::<Vec<_>>(),
+                "kind": e.kind,
+                "param_range": e.param_range,
+                "primitive": e.shape,
+                "polyline": e.shape.polyline(points).into_iter().map(xy).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let edge_label = |i: Option<usize>| i.map(|i| fa.value_set.edges[i].id.label());
+    let v = json!({
+        "omega": omega,
+        "lambda": lambda,
+        "L0": xy(fa.value_set.l0),
+        "T0": fa.t0_abs,
+        "l": fa.l_mult,
+        "disk": {"center": xy(fa.disk.center), "radius": fa.disk.radius, "farthest_point": xy(fa.l_point), "farthest_edge": edge_label(fa.l_edge)},
+        "critical_line": {"from": xy(fa.critical_line.from), "to": xy(fa.critical_line.to), "d_c": xy(fa.critical_line.d_c), "length": fa.critical_line.distance_to_critical},
+        "rho_c": fa.cpr.rho_c,
+        "cpr": {"point": xy(fa.cpr.point), "edge": edge_label(fa.cpr.edge), "param_value": fa.cpr.param_value},
+        "kN": fa.cpr.k_n,
+        "wrapped": fa.value_set.edges.iter().any(|e| matches!(e.shape, crate::analysis::Shape::Arc { sweep_rad, .. } if sweep_rad.abs() >= std::f64::consts::TAU)),
+        "edges": edges,
+    });
+    write_out(out, &to_json(&v))
+}

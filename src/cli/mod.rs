@@ -1,0 +1,152 @@
+//! The command-line interface: every number and curve of the program as JSON or CSV.
+//!
+//! The names of subcommands, flags, JSON keys and CSV columns are a contract that scripts
+//! depend on (see README.md). Errors are one line on stderr and exit code 2.
+
+mod analysis_cmds;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Exit code of every user error (bad file, bad flag value), as clap uses for usage errors.
+pub const USER_ERROR_EXIT: i32 = 2;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "robust-servo",
+    version,
+    about = "Robust Servo Lab: identification and robust control of a dc servo (ISA Trans. 2002)",
+    long_about = "Robust Servo Lab: the exact value sets, uncertainty disk, critical direction \
+                  theory, design search, servo simulation and identification of the paper \
+                  \"Identification and robust control of an experimental servo motor\". \
+                  Without a subcommand it opens the interactive app."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Options every subcommand shares.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FamilyArg {
+    /// Family CSV (columns label,K,tau,theta[,amplitude_rev]); default: Table 2 of the paper.
+    #[arg(long, value_name = "FILE.csv")]
+    pub family: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    Csv,
+    Json,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Nominal, box, IMC-PD, lambda_min by both tests and the peaks at one lambda.
+    Analyze {
+        #[command(flatten)]
+        family: FamilyArg,
+        /// IMC filter time constant lambda, seconds.
+        #[arg(long, default_value_t = 0.265)]
+        lambda: f64,
+        /// Print JSON instead of a readable report.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The curves l, |T0|, |T0| l, rho_c, k_N on a frequency grid.
+    Curves {
+        #[command(flatten)]
+        family: FamilyArg,
+        #[arg(long)]
+        lambda: f64,
+        /// Frequencies in rad/s, comma separated, in the order wanted.
+        #[arg(long, value_delimiter = ',', conflicts_with = "omega_range", required_unless_present = "omega_range")]
+        omega: Option<Vec<f64>>,
+        /// MIN,MAX,N: N log-spaced frequencies from MIN to MAX rad/s.
+        #[arg(long, value_name = "MIN,MAX,N")]
+        omega_range: Option<String>,
+        #[arg(long, value_enum, default_value_t = Format::Csv)]
+        format: Format,
+    },
+    /// The exact value set at one frequency: edge images, L0, disk, critical line, rho_c, k_N.
+    Valueset {
+        #[command(flatten)]
+        family: FamilyArg,
+        #[arg(long)]
+        lambda: f64,
+        /// Frequency w, rad/s.
+        #[arg(long)]
+        omega: f64,
+        /// Points of each edge's display polyline.
+        #[arg(long, default_value_t = 64)]
+        points: usize,
+        /// JSON output (the only format).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A user error: printed as one line, exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct CliError(pub String);
+
+impl CliError {
+    pub fn new(msg: impl Into<String>) -> Self {
+        Self(msg.into())
+    }
+}
+
+impl From<crate::model::ModelError> for CliError {
+    fn from(e: crate::model::ModelError) -> Self {
+        Self(e.to_string())
+    }
+}
+
+impl From<crate::analysis::AnalysisError> for CliError {
+    fn from(e: crate::analysis::AnalysisError) -> Self {
+        Self(e.to_string())
+    }
+}
+
+/// Runs one subcommand, writing its output to `out`.
+pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliError> {
+    match command {
+        Command::Analyze {
+            family,
+            lambda,
+            json,
+        } => analysis_cmds::analyze(&family, lambda, json, out),
+        Command::Curves {
+            family,
+            lambda,
+            omega,
+            omega_range,
+            format,
+        } => analysis_cmds::curves(&family, lambda, omega, omega_range, format, out),
+        Command::Valueset {
+            family,
+            lambda,
+            omega,
+            points,
+            json: _,
+        } => analysis_cmds::valueset(&family, lambda, omega, points, out),
+    }
+}
+
+/// Checks a lambda given on the command line.
+pub(crate) fn check_lambda(lambda: f64) -> Result<f64, CliError> {
+    if lambda.is_finite() && lambda > 0.0 {
+        Ok(lambda)
+    } else {
+        Err(CliError::new(format!(
+            "--lambda: {lambda} must be a finite number > 0 (seconds)"
+        )))
+    }
+}
+
+/// Writes to the output, mapping a closed pipe to an error instead of a panic.
+pub(crate) fn write_out(out: &mut dyn std::io::Write, text: &str) -> Result<(), CliError> {
+    out.write_all(text.as_bytes())
+        .map_err(|e| CliError::new(format!("cannot write the output: {e}")))
+}

@@ -1,0 +1,22 @@
+//! Robust Servo Lab: the numerics of "Identification and robust control of an
+//! experimental servo motor" (ISA Transactions, 2002), as a library without any GUI.
+//!
+//! * [`model`]: the plant family p(s, q) = K e^{-theta s} / (s (tau s + 1)) (Eq. 1, 7-11),
+//!   its nominal and uncertainty box, and the IMC-PD controller (Eqs. 18-20).
+//! * [`analysis`]: exact Nyquist value sets of the box, the multiplicative uncertainty
+//!   disk (Section 2.2.2.1, Eq. 21), the critical direction theory (Section 2.2.2.2,
+//!   Eq. 22 and the Appendix, Eqs. 23-33) and the design search for lambda_min.
+//! * [`sim`]: the nonlinear servo model and the sampled loops (Sections 2.1.1 and 4).
+//! * [`ident`]: closed-loop identification by Levenberg-Marquardt (Section 2.1.3,
+//!   Eqs. 2-5) and the paper's identification campaign (Tables 1 and 2).
+//!
+//! The GUI (feature `gui`) lives in `app` and only reads the plain data these modules return.
+
+pub mod analysis;
+pub mod cli;
+pub mod ident;
+pub mod model;
+pub mod sim;
+
+#[cfg(feature = "gui")]
+pub mod app;

@@ -1,0 +1,367 @@
+//! The plant family, its nominal and uncertainty box, and the IMC-PD controller.
+//!
+//! * Plant (Eqs. 1, 7): p(s, q) = K e^{-theta s} / (s (tau s + 1)), q = (K, tau, theta)
+//!   (Eq. 9). Its frequency response is evaluated exactly, delay included (no Pade).
+//! * Family (Section 2.1.3, Table 2): a list of identified members. The nominal p0 is the
+//!   arithmetic mean of the members (Eq. 6) and the uncertainty box Q is the interval
+//!   [min, max] of each parameter over the members (Eqs. 10, 11). A single member or a
+//!   zero-width interval is a valid (degenerate) box.
+//! * IMC-PD (Eqs. 18-20): Kc = 1 / (lambda K0), Ti -> infinity, Td = tau0, so that
+//!   c(s) = Kc (1 + Td s) and the nominal loop is L0(s) = p0(s) c(s) = e^{-theta0 s} / (lambda s).
+//!   T0 = L0 / (1 + L0) is the nominal complementary sensitivity; the uncertain loop is
+//!   L(jw, q) = p(jw, q) c(jw).
+
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The Table 2 family of the paper, shipped with the program.
+pub const TABLE2_CSV: &str = include_str!("../assets/table2_family.csv");
+
+/// Sampling period of the paper's experiments, T = 0.0084 s (Table 2).
+pub const SAMPLING_PERIOD_S: f64 = 0.0084;
+
+/// Errors of the model layer: reading a family and checking parameters.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum ModelError {
+    #[error("{file}: cannot read: {message}")]
+    Io { file: String, message: String },
+    #[error("{file}: line {line}: {message}")]
+    Csv {
+        file: String,
+        line: u64,
+        message: String,
+    },
+    #[error("{file}: line {line}: field `{field}`: {message}")]
+    Field {
+        file: String,
+        line: u64,
+        field: String,
+        message: String,
+    },
+    #[error("{file}: the header lacks the column `{column}` (expected label,K,tau,theta[,amplitude_rev])")]
+    MissingColumn { file: String, column: String },
+    #[error("{file}: the family has no members")]
+    Empty { file: String },
+    #[error("parameter `{name}` = {value} must be finite and > 0")]
+    BadParameter { name: &'static str, value: f64 },
+    #[error("lambda = {0} must be finite and > 0")]
+    BadLambda(f64),
+}
+
+/// The three uncertain parameters q = (K, tau, theta) of Eq. (9).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantParams {
+    /// Gain K in rev/(V s) as identified (output rev, input the controller's units).
+    #[serde(rename = "K")]
+    pub k: f64,
+    /// Time constant tau in seconds.
+    pub tau: f64,
+    /// Dead time theta in seconds.
+    pub theta: f64,
+}
+
+impl PlantParams {
+    pub fn new(k: f64, tau: f64, theta: f64) -> Self {
+        Self { k, tau, theta }
+    }
+
+    /// Every parameter finite and > 0.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        if !ok(self.k) {
+            return Err(ModelError::BadParameter { name: "K", value: self.k });
+        }
+        if !ok(self.tau) {
+            return Err(ModelError::BadParameter { name: "tau", value: self.tau });
+        }
+        if !ok(self.theta) {
+            return Err(ModelError::BadParameter { name: "theta", value: self.theta });
+        }
+        Ok(())
+    }
+
+    /// p(jw, q) = K e^{-j w theta} / (j w (1 + j w tau)), exact (Eq. 1).
+    pub fn freq_response(&self, omega_rad_s: f64) -> Complex64 {
+        let jw = Complex64::new(0.0, omega_rad_s);
+        let delay = Complex64::from_polar(1.0, -omega_rad_s * self.theta);
+        self.k * delay / (jw * (1.0 + jw * self.tau))
+    }
+}
+
+/// A closed interval [lo, hi] of one parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Interval {
+    pub fn new(lo: f64, hi: f64) -> Self {
+        Self { lo, hi }
+    }
+    pub fn width(&self) -> f64 {
+        self.hi - self.lo
+    }
+    pub fn contains(&self, v: f64) -> bool {
+        v >= self.lo && v <= self.hi
+    }
+    /// The two bounds, lower first.
+    pub fn bounds(&self) -> [f64; 2] {
+        [self.lo, self.hi]
+    }
+}
+
+/// The uncertainty box Q of Eq. (10).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ParamBox {
+    #[serde(rename = "K")]
+    pub k: Interval,
+    pub tau: Interval,
+    pub theta: Interval,
+}
+
+impl ParamBox {
+    pub fn contains(&self, q: &PlantParams) -> bool {
+        self.k.contains(q.k) && self.tau.contains(q.tau) && self.theta.contains(q.theta)
+    }
+}
+
+/// One identified member of the family (a row of Table 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Member {
+    pub label: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude_rev: Option<f64>,
+    #[serde(flatten)]
+    pub params: PlantParams,
+}
+
+/// A family of plants: the members, from which the nominal and the box derive.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Family {
+    pub members: Vec<Member>,
+}
+
+impl Family {
+    /// Table 2 of the paper.
+    pub fn table2() -> Self {
+        Self::from_csv_str(TABLE2_CSV, "assets/table2_family.csv")
+            .expect("the shipped Table 2 is valid")
+    }
+
+    /// Reads a family CSV with the columns label,K,tau,theta and optionally amplitude_rev,
+    /// in any order. `source` names the file in error messages.
+    pub fn from_csv_str(text: &str, source: &str) -> Result<Self, ModelError> {
+        let file = source.to_string();
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(false)
+            .from_reader(text.as_bytes());
+        let headers = reader
+            .headers()
+            .map_err(|e| csv_error(&file, &e))?
+            .clone();
+        let col = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
+        let need = |name: &str| {
+            col(name).ok_or_else(|| ModelError::MissingColumn {
+                file: file.clone(),
+                column: name.to_string(),
+            })
+        };
+        let (i_label, i_k, i_tau, i_theta) = (need("label")?, need("K")?, need("tau")?, need("theta")?);
+        let i_amp = col("amplitude_rev");
+        let mut members = Vec::new();
+        for record in reader.records() {
+            let record = record.map_err(|e| csv_error(&file, &e))?;
+            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            if record.iter().all(|f| f.is_empty()) {
+                continue;
+            }
+            let number = |idx: usize, field: &str| -> Result<f64, ModelError> {
+                let raw = record.get(idx).unwrap_or("");
+                let field_err = |message: String| ModelError::Field {
+                    file: file.clone(),
+                    line,
+                    field: field.to_string(),
+                    message,
+                };
+                let v: f64 = raw
+                    .parse()
+                    .map_err(|_| field_err(format!("`{raw}` is not a number")))?;
+                if !v.is_finite() {
+                    return Err(field_err(format!("{raw} is not finite")));
+                }
+                if v <= 0.0 {
+                    return Err(field_err(format!("{raw} must be > 0")));
+                }
+                Ok(v)
+            };
+            let params = PlantParams {
+                k: number(i_k, "K")?,
+                tau: number(i_tau, "tau")?,
+                theta: number(i_theta, "theta")?,
+            };
+            let amplitude_rev = match i_amp {
+                Some(i) if !record.get(i).unwrap_or("").is_empty() => {
+                    Some(number(i, "amplitude_rev")?)
+                }
+                _ => None,
+            };
+            members.push(Member {
+                label: record.get(i_label).unwrap_or("").to_string(),
+                amplitude_rev,
+                params,
+            });
+        }
+        if members.is_empty() {
+            return Err(ModelError::Empty { file });
+        }
+        Ok(Self { members })
+    }
+
+    /// Reads a family CSV file.
+    pub fn from_csv_path(path: &Path) -> Result<Self, ModelError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_csv_str(&text, &file)
+    }
+
+    /// Writes the family in the CSV format that [`Family::from_csv_str`] reads.
+    pub fn to_csv_string(&self) -> String {
+        let mut out = String::from("label,amplitude_rev,K,tau,theta\n");
+        for m in &self.members {
+            let amp = m.amplitude_rev.map(|a| a.to_string()).unwrap_or_default();
+            let label = if m.label.contains(',') || m.label.contains('"') {
+                format!("\"{}\"", m.label.replace('"', "\"\""))
+            } else {
+                m.label.clone()
+            };
+            out.push_str(&format!(
+                "{label},{amp},{},{},{}\n",
+                m.params.k, m.params.tau, m.params.theta
+            ));
+        }
+        out
+    }
+
+    /// Checks every member (used for families built in code or edited in the app).
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if self.members.is_empty() {
+            return Err(ModelError::Empty { file: "family".into() });
+        }
+        self.members.iter().try_for_each(|m| m.params.validate())
+    }
+
+    /// The nominal plant: the arithmetic mean of the members (Eq. 6).
+    pub fn nominal(&self) -> PlantParams {
+        let n = self.members.len().max(1) as f64;
+        let sum = self.members.iter().fold((0.0, 0.0, 0.0), |acc, m| {
+            (acc.0 + m.params.k, acc.1 + m.params.tau, acc.2 + m.params.theta)
+        });
+        PlantParams::new(sum.0 / n, sum.1 / n, sum.2 / n)
+    }
+
+    /// The uncertainty box: [min, max] of each parameter over the members (Eq. 11).
+    pub fn param_box(&self) -> ParamBox {
+        let range = |f: fn(&PlantParams) -> f64| {
+            let lo = self.members.iter().map(|m| f(&m.params)).fold(f64::INFINITY, f64::min);
+            let hi = self.members.iter().map(|m| f(&m.params)).fold(f64::NEG_INFINITY, f64::max);
+            Interval::new(lo, hi)
+        };
+        ParamBox {
+            k: range(|p| p.k),
+            tau: range(|p| p.tau),
+            theta: range(|p| p.theta),
+        }
+    }
+
+    /// The nominal and box together, as the analysis consumes them.
+    pub fn uncertain_plant(&self) -> UncertainPlant {
+        UncertainPlant {
+            nominal: self.nominal(),
+            param_box: self.param_box(),
+        }
+    }
+}
+
+fn csv_error(file: &str, e: &csv::Error) -> ModelError {
+    let line = e.position().map(|p| p.line()).unwrap_or(0);
+    let message = match e.kind() {
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("{len} fields where the header has {expected_len}")
+        }
+        csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),
+        _ => e.to_string(),
+    };
+    ModelError::Csv {
+        file: file.to_string(),
+        line,
+        message,
+    }
+}
+
+/// The nominal plant and the uncertainty box: what the robust analysis needs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct UncertainPlant {
+    pub nominal: PlantParams,
+    pub param_box: ParamBox,
+}
+
+/// The IMC-PD controller c(s) = Kc (1 + Td s) of Eqs. (18-20).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ImcPd {
+    /// IMC filter time constant lambda, seconds.
+    pub lambda_s: f64,
+    /// Proportional gain Kc = 1 / (lambda K0) (Eq. 18).
+    pub kc: f64,
+    /// Derivative time Td = tau0, seconds (Eq. 20). Ti -> infinity (Eq. 19).
+    pub td_s: f64,
+}
+
+impl ImcPd {
+    /// The IMC-PD tuned on the nominal plant with filter time constant lambda.
+    pub fn design(nominal: &PlantParams, lambda_s: f64) -> Result<Self, ModelError> {
+        if !(lambda_s.is_finite() && lambda_s > 0.0) {
+            return Err(ModelError::BadLambda(lambda_s));
+        }
+        nominal.validate()?;
+        Ok(Self {
+            lambda_s,
+            kc: 1.0 / (lambda_s * nominal.k),
+            td_s: nominal.tau,
+        })
+    }
+
+    /// c(jw) = Kc (1 + j w Td).
+    pub fn freq_response(&self, omega_rad_s: f64) -> Complex64 {
+        self.kc * Complex64::new(1.0, omega_rad_s * self.td_s)
+    }
+}
+
+/// L(jw, q) = p(jw, q) c(jw).
+pub fn loop_response(q: &PlantParams, c: &ImcPd, omega_rad_s: f64) -> Complex64 {
+    q.freq_response(omega_rad_s) * c.freq_response(omega_rad_s)
+}
+
+/// T0 = L0 / (1 + L0).
+pub fn complementary_sensitivity(l0: Complex64) -> Complex64 {
+    l0 / (1.0 + l0)
+}
+
+/// The nominal stability limit of the IMC-PD loop: L0 = e^{-theta0 s}/(lambda s) is stable
+/// under unity feedback iff lambda > 2 theta0 / pi.
+pub fn nominal_stability_limit(nominal: &PlantParams) -> f64 {
+    2.0 * nominal.theta / std::f64::consts::PI
+}
+
+/// Where a family comes from: a CSV path, or the built-in Table 2.
+pub fn load_family(path: Option<&PathBuf>) -> Result<Family, ModelError> {
+    match path {
+        Some(p) => Family::from_csv_path(p),
+        None => Ok(Family::table2()),
+    }
+}
