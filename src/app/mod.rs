@@ -1,1 +1,452 @@
-//! The interactive app (feature `gui`): panels read the analysis data structs only.
+//! The interactive app (feature `gui`): one lambda slider drives every view in real time.
+//!
+//! * [`state`]: the persistent [`state::Session`] (serde) and the [`state::Derived`] results,
+//!   recomputed through the library only where their inputs changed.
+//! * [`panels`]: one file per view; panels read Session and Derived and emit
+//!   [`panels::Action`]s, applied here between frames.
+//! * [`render`]: our wgpu renderers (the exact value-set fill), drawn through egui_wgpu paint
+//!   callbacks; [`render::offscreen`] renders frames headless (the `render` command, tests).
+//! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs.
+//!
+//! Native and wasm32: threads, rfd's blocking dialogs and `std::time::Instant` are only used
+//! off wasm32.
+
+pub mod io;
+pub mod panels;
+pub mod render;
+pub mod state;
+
+use eframe::egui;
+use panels::Action;
+use panels::family::FamilyEditor;
+use panels::nyquist::FillMode;
+use state::{Derived, Session, ThemeChoice, View};
+
+/// The storage key of the session (eframe persistence).
+pub const SESSION_KEY: &str = "robust_servo_session";
+/// The id of the Nyquist view's uniform buffer in the fill renderer.
+const NYQUIST_FILL_BUFFER: u64 = 1;
+/// Width of the design panel, points (layout for 1280 x 800).
+const DESIGN_PANEL_WIDTH: f32 = 300.0;
+
+/// The app: the session, what derives from it, and the UI-only state.
+pub struct RobustServoApp {
+    pub session: Session,
+    pub derived: Derived,
+    family_editor: FamilyEditor,
+    /// The wgpu fill renderer is installed.
+    gpu_fill: bool,
+    /// The last error (bad file, invalid family), shown until dismissed; state is kept.
+    pub error: Option<String>,
+    /// The last informational message (file saved, ...).
+    pub status: Option<String>,
+    /// Where the current view was drawn (for PNG export), points.
+    view_rect: Option<egui::Rect>,
+}
+
+impl RobustServoApp {
+    /// The eframe constructor: restores the persisted session and installs the renderers.
+    pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        let stored: Option<Session> = cc.storage.and_then(|s| eframe::get_value(s, SESSION_KEY));
+        Self::with_creation_context(cc, stored.unwrap_or_default())
+    }
+
+    /// The eframe constructor with a given session (tests, the render command).
+    pub fn with_creation_context(cc: &eframe::CreationContext<'_>, session: Session) -> Self {
+        let gpu_fill = if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            let mut renderer = rs.renderer.write();
+            render::install(
+                &rs.device,
+                rs.target_format,
+                &mut renderer.callback_resources,
+            );
+            true
+        } else {
+            false
+        };
+        let app = Self::with_session(session, gpu_fill);
+        app.apply_theme(&cc.egui_ctx);
+        app
+    }
+
+    /// An app for a session (falls back to the default session, with an error, when the
+    /// session cannot be computed). `gpu_fill`: the fill renderer is installed.
+    pub fn with_session(session: Session, gpu_fill: bool) -> Self {
+        let (session, derived, error) =
+            match session.validate().and_then(|_| Derived::new(&session)) {
+                Ok(d) => (session, d, None),
+                Err(e) => {
+                    let fallback = Session::default();
+                    let d = Derived::new(&fallback).unwrap_or_else(|e| {
+                        // Table 2 always computes; this is a programming error.
+                        panic!("the default session must compute: {e}")
+                    });
+                    (
+                        fallback,
+                        d,
+                        Some(format!("The saved session was not restored: {e}")),
+                    )
+                }
+            };
+        Self {
+            session,
+            derived,
+            family_editor: FamilyEditor::default(),
+            gpu_fill,
+            error,
+            status: None,
+            view_rect: None,
+        }
+    }
+
+    fn apply_theme(&self, ctx: &egui::Context) {
+        let theme = match self.session.theme {
+            ThemeChoice::Light => egui::Theme::Light,
+            ThemeChoice::Dark => egui::Theme::Dark,
+        };
+        if ctx.theme() != theme {
+            ctx.set_theme(theme);
+        }
+    }
+
+    /// Replaces the session after checking that it computes; on error the state is kept.
+    fn try_session(&mut self, next: Session) -> Result<(), String> {
+        next.validate()?;
+        let before = std::mem::replace(&mut self.session, next);
+        if let Err(e) = self.derived.update(&self.session) {
+            self.session = before;
+            // The old session computed before; bring the results back to it.
+            let _ = self.derived.update(&self.session);
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// Applies one user action.
+    pub fn apply(&mut self, action: Action) {
+        let mut next = self.session.clone();
+        let result = match action {
+            Action::SetLambda(l) => {
+                next.lambda_s = l.clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
+                self.try_session(next)
+            }
+            Action::SetOmega(w) => {
+                next.omega_rad_s = w.clamp(state::OMEGA_RANGE_RAD_S.0, state::OMEGA_RANGE_RAD_S.1);
+                self.try_session(next)
+            }
+            Action::SnapLambda(test) => {
+                let target = match test {
+                    crate::analysis::design::Test::Disk => self.derived.lambda_min_disk.lambda_s,
+                    crate::analysis::design::Test::Cdt => self.derived.lambda_min_cdt.lambda_s,
+                };
+                next.lambda_s = target.clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
+                self.try_session(next)
+            }
+            Action::SetFamily(family) => {
+                next.family = family;
+                self.try_session(next)
+            }
+            Action::SetView(v) => {
+                next.view = v;
+                self.try_session(next)
+            }
+            Action::SetTheme(t) => {
+                next.theme = t;
+                self.try_session(next)
+            }
+            Action::SetOptions(o) => {
+                next.options = o;
+                self.try_session(next)
+            }
+            Action::SetNyquistBox(b) => {
+                next.nyquist_box = b;
+                self.try_session(next)
+            }
+            Action::OpenFamilyCsv { text, source } => self.open_family_csv(&text, &source),
+            Action::OpenSessionJson { text, source } => self.open_session_json(&text, &source),
+            Action::ResetSession => self.try_session(Session::default()),
+            Action::DismissError => {
+                self.error = None;
+                Ok(())
+            }
+            Action::PickFamilyCsv => self.pick_and_open(io::FileKind::FamilyCsv),
+            Action::PickSessionJson => self.pick_and_open(io::FileKind::SessionJson),
+            Action::SaveSessionJson => {
+                let text = self.session.to_json();
+                self.save_with_dialog("session.json", "Session JSON", "json", text.into_bytes())
+            }
+            Action::ExportCurvesCsv => {
+                let text = self.derived.curves_csv();
+                self.save_with_dialog("curves.csv", "CSV", "csv", text.into_bytes())
+            }
+            Action::ExportViewPng => Err("internal: PNG export is handled with the frame".into()),
+        };
+        if let Err(e) = result {
+            self.error = Some(e);
+        }
+    }
+
+    /// Opens a family CSV's text (what the dialog read): applied only when valid.
+    pub fn open_family_csv(&mut self, text: &str, source: &str) -> Result<(), String> {
+        let family = io::parse_family_csv(text, source)?;
+        let mut next = self.session.clone();
+        next.family = family;
+        self.try_session(next)?;
+        self.status = Some(format!("Opened {source}"));
+        Ok(())
+    }
+
+    /// Opens a session JSON's text: applied only when valid.
+    pub fn open_session_json(&mut self, text: &str, source: &str) -> Result<(), String> {
+        let session = Session::from_json(text, source)?;
+        self.try_session(session)?;
+        self.status = Some(format!("Opened {source}"));
+        Ok(())
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn pick_and_open(&mut self, kind: io::FileKind) -> Result<(), String> {
+        let Some((text, source)) = io::pick_text_file(kind)? else {
+            return Ok(());
+        };
+        match kind {
+            io::FileKind::FamilyCsv => self.open_family_csv(&text, &source),
+            io::FileKind::SessionJson => self.open_session_json(&text, &source),
+        }
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn pick_and_open(&mut self, _kind: io::FileKind) -> Result<(), String> {
+        Err("Opening files is not available in the browser build yet.".into())
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn save_with_dialog(
+        &mut self,
+        name: &str,
+        filter: &str,
+        ext: &str,
+        bytes: Vec<u8>,
+    ) -> Result<(), String> {
+        if let Some(path) = io::save_bytes_with_dialog(name, filter, ext, &bytes)? {
+            self.status = Some(format!("Saved {path}"));
+        }
+        Ok(())
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn save_with_dialog(
+        &mut self,
+        _name: &str,
+        _filter: &str,
+        _ext: &str,
+        _bytes: Vec<u8>,
+    ) -> Result<(), String> {
+        Err("Saving files is not available in the browser build yet.".into())
+    }
+
+    fn fill_mode(&self) -> FillMode {
+        if self.gpu_fill {
+            FillMode::Gpu(NYQUIST_FILL_BUFFER)
+        } else {
+            FillMode::None
+        }
+    }
+
+    /// The whole app in `ui` (menu bar, design panel, the chosen view).
+    pub fn show(&mut self, ui: &mut egui::Ui) {
+        self.apply_theme(ui.ctx());
+        let mut actions = Vec::new();
+        egui::Panel::top("menu_bar").show(ui, |ui| {
+            self.menu_bar(ui, &mut actions);
+        });
+        egui::Panel::left("design_panel")
+            .exact_size(DESIGN_PANEL_WIDTH)
+            .resizable(false)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    panels::design::show(ui, &self.session, &self.derived, &mut actions);
+                });
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.view_rect = Some(ui.max_rect());
+            self.show_view_contents(ui, self.session.view, &mut actions);
+        });
+        for a in actions {
+            self.handle(ui.ctx(), a);
+        }
+    }
+
+    /// One view alone, filling `ui` (the `render` command's single views).
+    pub fn show_single_view(&mut self, ui: &mut egui::Ui, view: View) {
+        self.apply_theme(ui.ctx());
+        let mut actions = Vec::new();
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.show_view_contents(ui, view, &mut actions);
+        });
+        for a in actions {
+            self.handle(ui.ctx(), a);
+        }
+    }
+
+    fn show_view_contents(&mut self, ui: &mut egui::Ui, view: View, actions: &mut Vec<Action>) {
+        let fill = self.fill_mode();
+        let (session, derived) = (&self.session, &self.derived);
+        match view {
+            View::Overview => {
+                let r = ui.available_rect_before_wrap();
+                let gap = 8.0;
+                let left_w = (r.width() * 0.52).floor();
+                let left = egui::Rect::from_min_size(r.min, egui::vec2(left_w, r.height()));
+                let right_x = r.min.x + left_w + gap;
+                let right_w = r.max.x - right_x;
+                let top = egui::Rect::from_min_size(
+                    egui::pos2(right_x, r.min.y),
+                    egui::vec2(right_w, r.height() * 0.5 - gap / 2.0),
+                );
+                let bottom = egui::Rect::from_min_max(egui::pos2(right_x, top.max.y + gap), r.max);
+                let mut child =
+                    ui.new_child(egui::UiBuilder::new().max_rect(left).id_salt("ov_nyquist"));
+                panels::nyquist::show(&mut child, session, derived, fill, actions);
+                let mut child =
+                    ui.new_child(egui::UiBuilder::new().max_rect(top).id_salt("ov_curves"));
+                panels::curves::show(&mut child, session, derived, actions);
+                let mut child =
+                    ui.new_child(egui::UiBuilder::new().max_rect(bottom).id_salt("ov_steps"));
+                panels::steps::show(&mut child, session, derived, actions);
+                ui.advance_cursor_after_rect(r);
+            }
+            View::Nyquist => panels::nyquist::show(ui, session, derived, fill, actions),
+            View::Curves => panels::curves::show(ui, session, derived, actions),
+            View::Steps => panels::steps::show(ui, session, derived, actions),
+            View::Family => {
+                panels::family::show(ui, session, derived, &mut self.family_editor, actions)
+            }
+        }
+    }
+
+    fn menu_bar(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        ui.horizontal_wrapped(|ui| {
+            ui.menu_button("File", |ui| {
+                if ui.button("Open family CSV...").clicked() {
+                    actions.push(Action::PickFamilyCsv);
+                }
+                if ui.button("Open session JSON...").clicked() {
+                    actions.push(Action::PickSessionJson);
+                }
+                if ui.button("Save session JSON...").clicked() {
+                    actions.push(Action::SaveSessionJson);
+                }
+                ui.separator();
+                if ui.button("Export view as PNG...").clicked() {
+                    actions.push(Action::ExportViewPng);
+                }
+                if ui.button("Export curves as CSV...").clicked() {
+                    actions.push(Action::ExportCurvesCsv);
+                }
+                ui.separator();
+                if ui.button("Reset session").clicked() {
+                    actions.push(Action::ResetSession);
+                }
+            });
+            ui.separator();
+            for v in View::ALL {
+                if ui
+                    .selectable_label(self.session.view == v, v.label())
+                    .clicked()
+                    && self.session.view != v
+                {
+                    actions.push(Action::SetView(v));
+                }
+            }
+            ui.separator();
+            let dark = self.session.theme == ThemeChoice::Dark;
+            if ui
+                .selectable_label(dark, "Dark")
+                .on_hover_text("Light or dark theme.")
+                .clicked()
+            {
+                actions.push(Action::SetTheme(if dark {
+                    ThemeChoice::Light
+                } else {
+                    ThemeChoice::Dark
+                }));
+            }
+            if let Some(e) = &self.error {
+                ui.separator();
+                ui.colored_label(ui.visuals().error_fg_color, format!("Error: {e}"));
+                if ui.small_button("dismiss").clicked() {
+                    actions.push(Action::DismissError);
+                }
+            } else if let Some(s) = &self.status {
+                ui.separator();
+                ui.label(s);
+            }
+        });
+    }
+
+    /// Applies an action that may need the context (PNG export asks eframe for a screenshot).
+    fn handle(&mut self, ctx: &egui::Context, action: Action) {
+        if action == Action::ExportViewPng {
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                if let Err(e) = self.request_png_export(ctx) {
+                    self.error = Some(e);
+                }
+            }
+            #[cfg(target_arch = "wasm32")]
+            {
+                let _ = ctx;
+                self.error = Some("PNG export is not available in the browser build yet.".into());
+            }
+            return;
+        }
+        self.apply(action);
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn request_png_export(&mut self, ctx: &egui::Context) -> Result<(), String> {
+        let Some(path) = io::pick_save_path("view.png", "PNG", "png") else {
+            return Ok(());
+        };
+        let crop = self.view_rect.map(|r| r * ctx.pixels_per_point());
+        ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(
+            egui::ScreenshotCallback::new(move |image| {
+                if let Err(e) = io::save_color_image_png(&image, crop, &path) {
+                    eprintln!("PNG export: {e}");
+                }
+            }),
+        ));
+        self.status = Some("Exporting the view as PNG...".into());
+        Ok(())
+    }
+}
+
+impl eframe::App for RobustServoApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, SESSION_KEY, &self.session);
+    }
+}
+
+/// Opens the native window (eframe with the wgpu renderer).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_native() -> Result<(), String> {
+    let options = eframe::NativeOptions {
+        renderer: eframe::Renderer::Wgpu,
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1280.0, 800.0])
+            .with_min_inner_size([900.0, 600.0])
+            .with_title("Robust Servo Lab"),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "Robust Servo Lab",
+        options,
+        Box::new(|cc| Ok(Box::new(RobustServoApp::new(cc)))),
+    )
+    .map_err(|e| format!("cannot open the app window: {e}"))
+}

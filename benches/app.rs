@@ -1,0 +1,97 @@
+//! Headless benchmark of the app's frame while lambda is dragged: 100 frames, each one
+//! recompute (what lambda invalidates) + UI (every panel of the overview) + tessellation.
+//! Prints the mean and worst frame time and the resident memory (VmRSS).
+//!
+//! Run: `cargo bench --bench app`. Target: < 16 ms per frame, < 300 MB resident.
+
+use eframe::egui;
+use robust_servo::app::RobustServoApp;
+use robust_servo::app::panels::Action;
+use robust_servo::app::state::Session;
+use std::time::Instant;
+
+const FRAMES: usize = 100;
+
+fn vm_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn main() {
+    let build = Instant::now();
+    // gpu_fill = true: the panels emit the fill's paint callback exactly as in the window
+    // (its GPU work happens in the renderer, outside this measurement).
+    let mut app = RobustServoApp::with_session(Session::default(), true);
+    let build_ms = build.elapsed().as_secs_f64() * 1e3;
+    let ctx = egui::Context::default();
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1280.0, 800.0),
+        )),
+        ..Default::default()
+    };
+    // Warm up: fonts, layout caches.
+    for _ in 0..5 {
+        let mut out = ctx.run_ui(input(), |ui| app.show(ui));
+        out.textures_delta.clear();
+        let _ = ctx.tessellate(out.shapes, out.pixels_per_point);
+    }
+    let (mut recompute, mut ui_time, mut tess, mut frame) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for i in 0..FRAMES {
+        // A drag from lambda = 0.15 to 0.6 s and back, log-spaced.
+        let f = i as f64 / (FRAMES - 1) as f64;
+        let f = if f < 0.5 { 2.0 * f } else { 2.0 - 2.0 * f };
+        let lambda = 0.15 * (0.6f64 / 0.15).powf(f) * (1.0 + 1e-6 * i as f64);
+        let t0 = Instant::now();
+        app.apply(Action::SetLambda(lambda));
+        let t1 = Instant::now();
+        let mut out = ctx.run_ui(input(), |ui| app.show(ui));
+        out.textures_delta.clear();
+        let t2 = Instant::now();
+        let prims = ctx.tessellate(out.shapes, out.pixels_per_point);
+        let t3 = Instant::now();
+        std::hint::black_box(prims);
+        recompute.push((t1 - t0).as_secs_f64() * 1e3);
+        ui_time.push((t2 - t1).as_secs_f64() * 1e3);
+        tess.push((t3 - t2).as_secs_f64() * 1e3);
+        frame.push((t3 - t0).as_secs_f64() * 1e3);
+    }
+    let stats = |v: &[f64]| {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let worst = v.iter().cloned().fold(0.0, f64::max);
+        (mean, worst)
+    };
+    println!(
+        "app frame benchmark: {FRAMES} frames dragging lambda 0.15 .. 0.6 .. 0.15 s, 1280x800"
+    );
+    println!("  initial build (family: value-set cache, lambda_min x2): {build_ms:.1} ms");
+    for (name, v) in [
+        ("recompute", &recompute),
+        ("UI", &ui_time),
+        ("tessellation", &tess),
+        ("frame total", &frame),
+    ] {
+        let (mean, worst) = stats(v);
+        println!("  {name:<13} mean {mean:7.3} ms   worst {worst:7.3} ms");
+    }
+    let (mean, worst) = stats(&frame);
+    println!(
+        "  target < 16 ms: mean {}, worst {}",
+        if mean < 16.0 { "met" } else { "MISSED" },
+        if worst < 16.0 { "met" } else { "MISSED" }
+    );
+    match vm_rss_mb() {
+        Some(mb) => println!("  resident memory VmRSS {mb:.1} MB (target < 300 MB)"),
+        None => println!("  resident memory: /proc/self/status not readable"),
+    }
+    println!(
+        "  threads available: {}",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
+}

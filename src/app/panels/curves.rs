@@ -1,0 +1,132 @@
+//! Curves over w (Fig. 5): |T0| l (disk test, Eq. 21) and k_N (critical direction, Eq. 22)
+//! with the unity line; l(w) and |T0| on request; the current w as a cursor; a click sets w.
+//! egui_plot has no log axis: the x coordinate is log10(w) with a formatter that prints w.
+
+use super::{Action, palette};
+use crate::app::state::{Derived, OMEGA_RANGE_RAD_S, Session};
+use eframe::egui::{self, Stroke};
+use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, VLine};
+
+/// The curves view in `ui`'s available rect.
+pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Vec<Action>) {
+    ui.horizontal(|ui| {
+        ui.strong(format!(
+            "Robustness over w at lambda = {:.4} s",
+            derived.lambda_s
+        ))
+        .on_hover_text(
+            "Disk test: robust iff |T0(jw)| l(w) <= 1 for all w (Eq. 21). Critical \
+                 direction test: robust iff k_N(w) < 1 for all w (Eq. 22). Click to set w.",
+        );
+        let mut opts = session.options.clone();
+        let mut changed = ui
+            .checkbox(&mut opts.show_l_curve, "l(w)")
+            .on_hover_text("Multiplicative uncertainty bound l(w) (Eq. 15).")
+            .changed();
+        changed |= ui
+            .checkbox(&mut opts.show_t0_curve, "|T0|")
+            .on_hover_text("Nominal complementary sensitivity |T0(jw)|.")
+            .changed();
+        if changed {
+            actions.push(Action::SetOptions(opts));
+        }
+    });
+
+    let (w_lo, w_hi) = OMEGA_RANGE_RAD_S;
+    let pts = || {
+        derived
+            .curves
+            .points
+            .iter()
+            .filter(move |p| p.omega_rad_s >= w_lo && p.omega_rad_s <= w_hi)
+    };
+    let series = |f: fn(&crate::analysis::CurvePoint) -> f64| -> Vec<[f64; 2]> {
+        pts().map(|p| [p.omega_rad_s.log10(), f(p)]).collect()
+    };
+    let t0_l = series(|p| p.t0_l);
+    let k_n = series(|p| p.k_n);
+    let l_mult = session.options.show_l_curve.then(|| series(|p| p.l_mult));
+    let t0 = session.options.show_t0_curve.then(|| series(|p| p.t0_abs));
+    let cursor_x = derived.omega_rad_s.log10();
+
+    let plot = Plot::new("curves_over_omega")
+        .legend(Legend::default())
+        .x_axis_label("w (rad/s)")
+        .y_axis_label("|T0| l,  k_N")
+        .x_axis_formatter(|mark, _range| {
+            if (mark.value - mark.value.round()).abs() < 1e-9 {
+                format_omega(10f64.powf(mark.value.round()))
+            } else {
+                String::new()
+            }
+        })
+        .label_formatter(|hover| {
+            let (name, p) = match hover {
+                egui_plot::HoverPosition::NearDataPoint {
+                    plot_name,
+                    position,
+                    ..
+                } => (*plot_name, *position),
+                egui_plot::HoverPosition::Elsewhere { position } => ("", *position),
+            };
+            Some(format!(
+                "{name}\nw = {:.3} rad/s\n{:.4}",
+                10f64.powf(p.x),
+                p.y
+            ))
+        })
+        .include_y(0.0)
+        .include_y(1.2)
+        .include_x(w_lo.log10())
+        .include_x(w_hi.log10())
+        .allow_zoom(false)
+        .allow_drag(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_double_click_reset(false);
+    let response = plot.show(ui, move |plot_ui| {
+        plot_ui.hline(
+            HLine::new("unity", 1.0)
+                .stroke(Stroke::new(1.0, palette::T0))
+                .style(egui_plot::LineStyle::dashed_loose()),
+        );
+        plot_ui.vline(VLine::new("w", cursor_x).stroke(Stroke::new(1.0, palette::CPR)));
+        plot_ui.line(
+            Line::new("|T0| l (disk)", PlotPoints::from(t0_l))
+                .color(palette::T0_L)
+                .width(2.0),
+        );
+        plot_ui.line(
+            Line::new("k_N (CDT)", PlotPoints::from(k_n))
+                .color(palette::K_N)
+                .width(2.0),
+        );
+        if let Some(l) = l_mult {
+            plot_ui.line(Line::new("l(w)", PlotPoints::from(l)).color(palette::L_MULT));
+        }
+        if let Some(t) = t0 {
+            plot_ui.line(Line::new("|T0|", PlotPoints::from(t)).color(palette::T0));
+        }
+        if plot_ui.response().clicked() {
+            plot_ui.pointer_coordinate()
+        } else {
+            None
+        }
+    });
+    if let Some(p) = response.inner {
+        let w = 10f64.powf(p.x).clamp(w_lo, w_hi);
+        if w.is_finite() {
+            actions.push(Action::SetOmega(w));
+        }
+    }
+}
+
+/// A decade label: 0.1, 1, 10, 100.
+fn format_omega(w: f64) -> String {
+    if w >= 1.0 {
+        format!("{w:.0}")
+    } else {
+        let s = format!("{w:.4}");
+        s.trim_end_matches('0').to_string()
+    }
+}

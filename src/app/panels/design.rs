@@ -1,0 +1,231 @@
+//! Design controls: the lambda slider with its lambda_min markers and snap buttons, the
+//! readouts (Kc, Td, peaks and their frequencies, verdicts), the w slider, the recompute time.
+
+use super::{Action, label_tip, palette};
+use crate::analysis::design::Test;
+use crate::app::state::{Derived, LAMBDA_RANGE_S, OMEGA_RANGE_RAD_S, Session};
+use eframe::egui::{self, Color32, RichText};
+
+/// Width of the two log sliders, points.
+const SLIDER_WIDTH: f32 = 230.0;
+
+/// The design panel.
+pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Vec<Action>) {
+    ui.heading("IMC-PD design");
+    ui.spacing_mut().slider_width = SLIDER_WIDTH;
+
+    // lambda slider (log scale) with the two lambda_min markers under it.
+    ui.label("Filter time constant lambda (s)").on_hover_text(
+        "IMC filter time constant lambda: Kc = 1 / (lambda K0), Td = tau0 (Eqs. 18-20). \
+         Smaller lambda is faster and less robust.",
+    );
+    let mut lambda_s = session.lambda_s;
+    let slider = egui::Slider::new(&mut lambda_s, LAMBDA_RANGE_S.0..=LAMBDA_RANGE_S.1)
+        .logarithmic(true)
+        .show_value(false)
+        .text("lambda");
+    let response = ui.add(slider);
+    ui.label(RichText::new(format!("lambda = {:.4} s", session.lambda_s)).strong());
+    if response.changed() && lambda_s != session.lambda_s {
+        actions.push(Action::SetLambda(lambda_s));
+    }
+    lambda_markers(ui, response.rect, derived);
+
+    ui.horizontal(|ui| {
+        let disk = derived.lambda_min_disk.lambda_s;
+        if ui
+            .button(RichText::new(format!("Disk: {disk:.4}")).color(palette::T0_L))
+            .on_hover_text(
+                "Snap lambda to lambda_min of the disk test: max over w of |T0| l = 1 (Eq. 21).",
+            )
+            .clicked()
+        {
+            actions.push(Action::SnapLambda(Test::Disk));
+        }
+        let cdt = derived.lambda_min_cdt.lambda_s;
+        if ui
+            .button(RichText::new(format!("CDT: {cdt:.4}")).color(palette::K_N))
+            .on_hover_text(
+                "Snap lambda to lambda_min of the critical direction test: max over w of \
+                 k_N = 1 (Eq. 22).",
+            )
+            .clicked()
+        {
+            actions.push(Action::SnapLambda(Test::Cdt));
+        }
+    });
+    ui.label(
+        RichText::new(format!(
+            "lambda_min: disk {:.4} s (w = {:.2}), CDT {:.4} s (w = {:.2})",
+            derived.lambda_min_disk.lambda_s,
+            derived.lambda_min_disk.omega_rad_s,
+            derived.lambda_min_cdt.lambda_s,
+            derived.lambda_min_cdt.omega_rad_s
+        ))
+        .small(),
+    );
+    ui.separator();
+
+    egui::Grid::new("design_readouts")
+        .num_columns(2)
+        .striped(true)
+        .show(ui, |ui| {
+            let c = &derived.controller;
+            label_tip(ui, "Kc", "Proportional gain Kc = 1 / (lambda K0) (Eq. 18).");
+            ui.label(format!("{:.4}", c.kc));
+            ui.end_row();
+            label_tip(
+                ui,
+                "Td (s)",
+                "Derivative time Td = tau0 (Eq. 20); Ti -> infinity (Eq. 19).",
+            );
+            ui.label(format!("{:.4}", c.td_s));
+            ui.end_row();
+            label_tip(
+                ui,
+                "max |T0| l",
+                "Disk test (Eq. 21): robust if |T0(jw)| l(w) <= 1 for all w.",
+            );
+            ui.label(format!(
+                "{:.4}  at w = {:.2} rad/s",
+                derived.peaks.disk.value, derived.peaks.disk.omega_rad_s
+            ));
+            ui.end_row();
+            label_tip(
+                ui,
+                "max k_N",
+                "Critical direction test (Eq. 22): robust if k_N(w) = rho_c / |1 + L0| < 1 \
+                 for all w.",
+            );
+            ui.label(format!(
+                "{:.4}  at w = {:.2} rad/s",
+                derived.peaks.cdt.value, derived.peaks.cdt.omega_rad_s
+            ));
+            ui.end_row();
+            label_tip(
+                ui,
+                "Disk test",
+                "Verdict of the multiplicative uncertainty disk (Eq. 21).",
+            );
+            verdict(ui, derived.robust_disk());
+            ui.end_row();
+            label_tip(
+                ui,
+                "CDT",
+                "Verdict of the critical direction theory (Eq. 22).",
+            );
+            verdict(ui, derived.robust_cdt());
+            ui.end_row();
+        });
+    ui.separator();
+
+    ui.label("Frequency w (rad/s) of the Nyquist view")
+        .on_hover_text("The frequency at which the value set V(jw) is drawn (Fig. 4).");
+    let mut omega_rad_s = session.omega_rad_s;
+    let response = ui.add(
+        egui::Slider::new(&mut omega_rad_s, OMEGA_RANGE_RAD_S.0..=OMEGA_RANGE_RAD_S.1)
+            .logarithmic(true)
+            .show_value(false)
+            .text("w"),
+    );
+    ui.label(RichText::new(format!("w = {:.3} rad/s", session.omega_rad_s)).strong());
+    if response.changed() && omega_rad_s != session.omega_rad_s {
+        actions.push(Action::SetOmega(omega_rad_s));
+    }
+    ui.horizontal(|ui| {
+        for (label, w) in [
+            ("w = 5", 5.0),
+            ("disk peak", derived.peaks.disk.omega_rad_s),
+            ("k_N peak", derived.peaks.cdt.omega_rad_s),
+        ] {
+            if ui
+                .small_button(label)
+                .on_hover_text("Move w there.")
+                .clicked()
+            {
+                actions.push(Action::SetOmega(
+                    w.clamp(OMEGA_RANGE_RAD_S.0, OMEGA_RANGE_RAD_S.1),
+                ));
+            }
+        }
+    });
+    let a = &derived.at_omega;
+    egui::Grid::new("omega_readouts")
+        .num_columns(2)
+        .show(ui, |ui| {
+            label_tip(
+                ui,
+                "l(w)",
+                "Multiplicative uncertainty bound l(w) = max |L - L0| / |L0| (Eq. 15).",
+            );
+            ui.label(format!("{:.4}", a.l_mult));
+            ui.end_row();
+            label_tip(
+                ui,
+                "|T0(jw)|",
+                "Nominal complementary sensitivity T0 = L0 / (1 + L0).",
+            );
+            ui.label(format!("{:.4}", a.t0_abs));
+            ui.end_row();
+            label_tip(
+                ui,
+                "rho_c(w)",
+                "Critical perturbation radius (definition 5, Eqs. 26-33).",
+            );
+            ui.label(format!("{:.4}", a.cpr.rho_c));
+            ui.end_row();
+            label_tip(
+                ui,
+                "k_N(w)",
+                "Nyquist robust stability margin k_N = rho_c / |1 + L0| (Eq. 22).",
+            );
+            ui.label(format!("{:.4}", a.cpr.k_n));
+            ui.end_row();
+        });
+    ui.separator();
+    let t = &derived.timing;
+    let ms =
+        t.ms.map(|ms| format!("{ms:.2} ms"))
+            .unwrap_or_else(|| "n/a".into());
+    ui.label(RichText::new(format!("Last recompute: {ms}")).small())
+        .on_hover_text(format!("What was recomputed: {}", t.what));
+}
+
+fn verdict(ui: &mut egui::Ui, robust: bool) {
+    if robust {
+        ui.label(
+            RichText::new("robust")
+                .color(Color32::from_rgb(0x2c, 0xa0, 0x2c))
+                .strong(),
+        );
+    } else {
+        ui.label(
+            RichText::new("not robust")
+                .color(Color32::from_rgb(0xd6, 0x27, 0x28))
+                .strong(),
+        );
+    }
+}
+
+/// Ticks under the lambda slider's rail at lambda_min (disk) and lambda_min (CDT).
+fn lambda_markers(ui: &mut egui::Ui, slider_rect: egui::Rect, derived: &Derived) {
+    let (strip, _) =
+        ui.allocate_exact_size(egui::vec2(slider_rect.width(), 8.0), egui::Sense::hover());
+    // The rail is the slider width, inset by the handle radius (egui: height / 2.5).
+    let handle_radius = ui.spacing().interact_size.y / 2.5;
+    let x0 = slider_rect.left() + handle_radius;
+    let x1 = slider_rect.left() + SLIDER_WIDTH - handle_radius;
+    let (lo, hi) = (LAMBDA_RANGE_S.0.ln(), LAMBDA_RANGE_S.1.ln());
+    let painter = ui.painter();
+    for (lambda, color) in [
+        (derived.lambda_min_disk.lambda_s, palette::T0_L),
+        (derived.lambda_min_cdt.lambda_s, palette::K_N),
+    ] {
+        let f = ((lambda.ln() - lo) / (hi - lo)).clamp(0.0, 1.0) as f32;
+        let x = x0 + f * (x1 - x0);
+        painter.line_segment(
+            [egui::pos2(x, strip.top()), egui::pos2(x, strip.bottom())],
+            egui::Stroke::new(2.0, color),
+        );
+    }
+}

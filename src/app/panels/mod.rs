@@ -1,0 +1,86 @@
+//! The panels: each reads [`Session`] and [`Derived`] and emits [`Action`]s; none computes
+//! any mathematics (that is [`crate::app::state::Derived`]'s job, through the library).
+
+pub mod curves;
+pub mod design;
+pub mod family;
+pub mod nyquist;
+pub mod steps;
+
+use crate::analysis::design::Test;
+use crate::app::state::{NyquistBox, Session, ThemeChoice, View, ViewOptions};
+use crate::model::Family;
+use eframe::egui;
+
+/// What the user asked for; applied by the app between frames.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    SetLambda(f64),
+    SetOmega(f64),
+    /// Set lambda to lambda_min of a test.
+    SnapLambda(Test),
+    SetFamily(Family),
+    SetView(View),
+    SetTheme(ThemeChoice),
+    SetOptions(ViewOptions),
+    SetNyquistBox(Option<NyquistBox>),
+    /// A family CSV's text, as opened (the dialog reads the file; the app parses it).
+    OpenFamilyCsv {
+        text: String,
+        source: String,
+    },
+    /// A session JSON's text.
+    OpenSessionJson {
+        text: String,
+        source: String,
+    },
+    /// Ask for a file and open it (native: rfd dialog).
+    PickFamilyCsv,
+    PickSessionJson,
+    SaveSessionJson,
+    ExportCurvesCsv,
+    ExportViewPng,
+    ResetSession,
+    DismissError,
+}
+
+/// The colours of the quantities, shared by the views and the legends.
+pub mod palette {
+    use eframe::egui::Color32;
+    pub const K_EDGE: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
+    pub const TAU_EDGE: Color32 = Color32::from_rgb(0x2c, 0xa0, 0x2c);
+    pub const THETA_EDGE: Color32 = Color32::from_rgb(0x1f, 0x77, 0xb4);
+    pub const DISK: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
+    pub const CRITICAL: Color32 = Color32::from_rgb(0x94, 0x67, 0xbd);
+    pub const CPR: Color32 = Color32::from_rgb(0xe3, 0x77, 0xc2);
+    pub const MEMBER: Color32 = Color32::from_rgb(0x8c, 0x56, 0x4b);
+    pub const T0_L: Color32 = DISK;
+    pub const K_N: Color32 = CRITICAL;
+    pub const L_MULT: Color32 = Color32::from_rgb(0x17, 0xbe, 0xcf);
+    pub const T0: Color32 = Color32::from_rgb(0x7f, 0x7f, 0x7f);
+    /// The value-set fill (alpha applied by the renderer).
+    pub fn fill(dark: bool) -> Color32 {
+        if dark {
+            Color32::from_rgba_unmultiplied(0x6f, 0xa8, 0xdc, 150)
+        } else {
+            Color32::from_rgba_unmultiplied(0x4a, 0x80, 0xc8, 110)
+        }
+    }
+    pub fn ribbon(dark: bool) -> Color32 {
+        if dark {
+            Color32::from_rgba_unmultiplied(0xb0, 0xb0, 0xb0, 40)
+        } else {
+            Color32::from_rgba_unmultiplied(0x60, 0x60, 0x60, 32)
+        }
+    }
+}
+
+/// A label with a tooltip.
+pub fn label_tip(ui: &mut egui::Ui, text: impl Into<egui::WidgetText>, tip: &str) {
+    ui.label(text).on_hover_text(tip);
+}
+
+/// Whether the session is in the dark theme.
+pub fn is_dark(session: &Session) -> bool {
+    session.theme == ThemeChoice::Dark
+}

@@ -1,0 +1,358 @@
+//! The Nyquist plane at w (Fig. 4): the value set V(jw) filled by our wgpu renderer, its 12
+//! edge images coloured by the varying parameter, L0, the uncertainty disk, -1, the critical
+//! line, the CPR point with rho_c, the family members, the nominal Nyquist curve, the ribbon
+//! of value sets along it; pan (drag), zoom (scroll), reset (double click or button), and a
+//! hover readout (value, inside V or not, nearest edge).
+
+use super::{Action, is_dark, palette};
+use crate::analysis::Param;
+use crate::app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
+use crate::app::state::{Derived, NyquistBox, Session};
+use eframe::egui::{self, Color32, Pos2, Rect, Stroke, Vec2};
+use num_complex::Complex64;
+
+/// The map between the Nyquist plane and the screen rect of the view.
+#[derive(Debug, Clone, Copy)]
+pub struct ScreenFromNyquist {
+    pub rect: Rect,
+    pub view: NyquistBox,
+}
+
+impl ScreenFromNyquist {
+    pub fn to_screen(&self, z: Complex64) -> Pos2 {
+        let c = self.rect.center();
+        let s = self.view.units_per_point;
+        Pos2::new(
+            c.x + ((z.re - self.view.center_re) / s) as f32,
+            c.y - ((z.im - self.view.center_im) / s) as f32,
+        )
+    }
+    pub fn to_nyquist(&self, p: Pos2) -> Complex64 {
+        let c = self.rect.center();
+        let s = self.view.units_per_point;
+        Complex64::new(
+            self.view.center_re + f64::from(p.x - c.x) * s,
+            self.view.center_im - f64::from(p.y - c.y) * s,
+        )
+    }
+    pub fn window(&self) -> NyquistWindow {
+        let s = self.view.units_per_point;
+        NyquistWindow {
+            center: Complex64::new(self.view.center_re, self.view.center_im),
+            half_extent_re: f64::from(self.rect.width()) * 0.5 * s,
+            half_extent_im: f64::from(self.rect.height()) * 0.5 * s,
+        }
+    }
+}
+
+/// The automatic view: the value set, L0, the disk, -1 and the origin, with a margin.
+pub fn auto_box(derived: &Derived, rect: Rect) -> NyquistBox {
+    let a = &derived.at_omega;
+    let f = &derived.at_omega_fill;
+    let mut lo = Complex64::new(f.bbox_min.re.min(-1.0).min(0.0), f.bbox_min.im.min(0.0));
+    let mut hi = Complex64::new(f.bbox_max.re.max(0.0), f.bbox_max.im.max(0.0));
+    let r = a.disk.radius;
+    let dc = a.disk.center;
+    if r.is_finite() && r < 1e3 {
+        lo = Complex64::new(lo.re.min(dc.re - r), lo.im.min(dc.im - r));
+        hi = Complex64::new(hi.re.max(dc.re + r), hi.im.max(dc.im + r));
+    }
+    let span = hi - lo;
+    let upp = (span.re / f64::from(rect.width().max(1.0)))
+        .max(span.im / f64::from(rect.height().max(1.0)))
+        * 1.12;
+    let mid = (lo + hi) * 0.5;
+    NyquistBox {
+        center_re: mid.re,
+        center_im: mid.im,
+        units_per_point: upp.max(1e-9),
+    }
+}
+
+/// The colour of an edge image by its varying parameter.
+pub fn edge_color(varying: Param) -> Color32 {
+    match varying {
+        Param::K => palette::K_EDGE,
+        Param::Tau => palette::TAU_EDGE,
+        Param::Theta => palette::THETA_EDGE,
+    }
+}
+
+/// Where the fill comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FillMode {
+    /// The wgpu paint callback (buffer id of this view).
+    Gpu(u64),
+    /// No wgpu renderer (e.g. glow): edges only.
+    None,
+}
+
+/// The Nyquist view filling `ui`'s available rect.
+pub fn show(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    fill: FillMode,
+    actions: &mut Vec<Action>,
+) {
+    let dark = is_dark(session);
+    ui.horizontal(|ui| {
+        ui.strong(format!(
+            "Nyquist plane at w = {:.3} rad/s",
+            derived.omega_rad_s
+        ))
+        .on_hover_text(
+            "The value set V(jw) of the loop over the uncertainty box (Fu, Eqs. 23-25) \
+                 and both robustness tests at one frequency (Fig. 4).",
+        );
+        let mut opts = session.options.clone();
+        let mut changed = ui
+            .checkbox(&mut opts.show_ribbon, "ribbon")
+            .on_hover_text(
+                "Value sets at 28 frequencies (1 .. 40 rad/s) along the nominal curve, QFT-style.",
+            )
+            .changed();
+        changed |= ui
+            .checkbox(&mut opts.show_disk, "disk")
+            .on_hover_text("The uncertainty disk: centre L0, radius |L0| l(w) (Eq. 15).")
+            .changed();
+        changed |= ui
+            .checkbox(&mut opts.show_members, "members")
+            .on_hover_text("The family members' L(jw) (Table 2).")
+            .changed();
+        changed |= ui
+            .checkbox(&mut opts.show_nominal_curve, "L0(jw)")
+            .on_hover_text("The nominal Nyquist curve L0(jw) = e^(-j w theta0) / (j w lambda).")
+            .changed();
+        if changed {
+            actions.push(Action::SetOptions(opts));
+        }
+        if ui
+            .button("Reset view")
+            .on_hover_text("Fit the view to the value set (also: double click).")
+            .clicked()
+        {
+            actions.push(Action::SetNyquistBox(None));
+        }
+    });
+
+    let size = ui.available_size().max(Vec2::splat(64.0));
+    let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+    let view = session
+        .nyquist_box
+        .unwrap_or_else(|| auto_box(derived, rect));
+    let map = ScreenFromNyquist { rect, view };
+
+    // Pan and zoom.
+    if response.double_clicked() {
+        actions.push(Action::SetNyquistBox(None));
+    } else if response.dragged() {
+        let d = response.drag_delta();
+        if d != Vec2::ZERO {
+            let s = view.units_per_point;
+            actions.push(Action::SetNyquistBox(Some(NyquistBox {
+                center_re: view.center_re - f64::from(d.x) * s,
+                center_im: view.center_im + f64::from(d.y) * s,
+                units_per_point: s,
+            })));
+        }
+    } else if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        let zoom = ui.input(|i| i.zoom_delta());
+        let factor = f64::from(zoom) * (f64::from(scroll) / 200.0).exp();
+        if (factor - 1.0).abs() > 1e-6
+            && let Some(p) = response.hover_pos()
+        {
+            let anchor = map.to_nyquist(p);
+            let s = (view.units_per_point / factor).clamp(1e-9, 1e6);
+            let c = map.rect.center();
+            actions.push(Action::SetNyquistBox(Some(NyquistBox {
+                center_re: anchor.re - f64::from(p.x - c.x) * s,
+                center_im: anchor.im + f64::from(p.y - c.y) * s,
+                units_per_point: s,
+            })));
+        }
+    }
+
+    let painter = ui.painter_at(rect);
+    let visuals = ui.visuals();
+    painter.rect_filled(rect, 2.0, visuals.extreme_bg_color);
+    let axis = Stroke::new(1.0, visuals.weak_text_color().gamma_multiply(0.6));
+    let origin = map.to_screen(Complex64::new(0.0, 0.0));
+    painter.hline(rect.x_range(), origin.y, axis);
+    painter.vline(origin.x, rect.y_range(), axis);
+
+    // The fill (and ribbon) by the GPU, under every line.
+    match fill {
+        FillMode::Gpu(buffer_id) => {
+            let mut items = Vec::new();
+            if session.options.show_ribbon {
+                items.extend(derived.ribbon.iter().map(|p| FillItem {
+                    params: *p,
+                    color: palette::ribbon(dark),
+                }));
+            }
+            items.push(FillItem {
+                params: derived.at_omega_fill,
+                color: palette::fill(dark),
+            });
+            painter.add(FillCallback::paint_callback(
+                rect,
+                buffer_id,
+                &items,
+                &map.window(),
+            ));
+        }
+        FillMode::None => {
+            painter.text(
+                rect.left_bottom() + egui::vec2(6.0, -6.0),
+                egui::Align2::LEFT_BOTTOM,
+                "(fill needs the wgpu renderer)",
+                egui::FontId::proportional(11.0),
+                visuals.weak_text_color(),
+            );
+        }
+    }
+
+    let text_color = visuals.text_color();
+    let a = &derived.at_omega;
+    if session.options.show_nominal_curve {
+        let pts: Vec<Pos2> = derived
+            .nominal_curve
+            .iter()
+            .map(|&z| map.to_screen(z))
+            .filter(|p| p.x.abs() < 1e5 && p.y.abs() < 1e5)
+            .collect();
+        painter.add(egui::Shape::line(
+            pts,
+            Stroke::new(1.2, text_color.gamma_multiply(0.5)),
+        ));
+    }
+    if session.options.show_disk && a.disk.radius.is_finite() {
+        let r = (a.disk.radius / view.units_per_point) as f32;
+        if r < 1e5 {
+            painter.circle_stroke(
+                map.to_screen(a.disk.center),
+                r,
+                Stroke::new(1.5, palette::DISK),
+            );
+        }
+    }
+    for (edge, pl) in a.value_set.edges.iter().zip(&derived.edge_polylines) {
+        let pts: Vec<Pos2> = pl.iter().map(|&z| map.to_screen(z)).collect();
+        painter.add(egui::Shape::line(
+            pts,
+            Stroke::new(1.6, edge_color(edge.id.varying)),
+        ));
+    }
+    // Critical line from L0 to -1, the CPR point.
+    let l0 = map.to_screen(a.value_set.l0);
+    let crit = map.to_screen(Complex64::new(-1.0, 0.0));
+    painter.line_segment([l0, crit], Stroke::new(1.2, palette::CRITICAL));
+    let cpr = map.to_screen(a.cpr.point);
+    painter.circle_filled(cpr, 4.0, palette::CPR);
+    painter.text(
+        cpr + egui::vec2(6.0, -6.0),
+        egui::Align2::LEFT_BOTTOM,
+        format!("rho_c = {:.3}", a.cpr.rho_c),
+        egui::FontId::proportional(12.0),
+        palette::CPR,
+    );
+    if session.options.show_members {
+        for (_, z) in &derived.member_points {
+            painter.circle_stroke(map.to_screen(*z), 3.0, Stroke::new(1.3, palette::MEMBER));
+        }
+    }
+    painter.circle_filled(l0, 4.0, text_color);
+    painter.text(
+        l0 + egui::vec2(6.0, 4.0),
+        egui::Align2::LEFT_TOP,
+        "L0",
+        egui::FontId::proportional(12.0),
+        text_color,
+    );
+    painter.circle_filled(crit, 4.5, palette::CRITICAL);
+    painter.text(
+        crit + egui::vec2(-6.0, 4.0),
+        egui::Align2::RIGHT_TOP,
+        "-1",
+        egui::FontId::proportional(12.0),
+        palette::CRITICAL,
+    );
+
+    legend(
+        &painter,
+        rect,
+        a.cpr.k_n,
+        a.l_mult,
+        text_color,
+        visuals.extreme_bg_color,
+    );
+
+    // Hover readout.
+    if let Some(p) = response.hover_pos() {
+        let z = map.to_nyquist(p);
+        let info = derived.hover_info(z, 8.0 * view.units_per_point);
+        let mut text = format!(
+            "z = {:.4} {} {:.4}j  ({})",
+            z.re,
+            if z.im < 0.0 { "-" } else { "+" },
+            z.im.abs(),
+            if info.inside {
+                "in V(jw)"
+            } else {
+                "outside V(jw)"
+            }
+        );
+        if let Some(label) = info.near_edge {
+            text.push_str(&format!("\nnearest edge: {label}"));
+        }
+        painter.text(
+            rect.right_bottom() + egui::vec2(-6.0, -6.0),
+            egui::Align2::RIGHT_BOTTOM,
+            text,
+            egui::FontId::monospace(11.0),
+            text_color,
+        );
+    }
+}
+
+fn legend(painter: &egui::Painter, rect: Rect, k_n: f64, l_mult: f64, text: Color32, bg: Color32) {
+    let rows = [
+        (palette::K_EDGE, "K-edges (segments)"),
+        (palette::TAU_EDGE, "tau-edges (arcs)"),
+        (palette::THETA_EDGE, "theta-edges (arcs)"),
+        (palette::DISK, "uncertainty disk"),
+        (palette::CRITICAL, "critical line to -1"),
+        (palette::MEMBER, "family members"),
+    ];
+    let top_left = rect.left_top() + egui::vec2(8.0, 8.0);
+    let box_rect =
+        Rect::from_min_size(top_left, egui::vec2(150.0, 16.0 * rows.len() as f32 + 36.0));
+    painter.rect_filled(box_rect, 3.0, bg.gamma_multiply(0.85));
+    for (i, (color, label)) in rows.iter().enumerate() {
+        let y = top_left.y + 8.0 + 16.0 * i as f32;
+        painter.line_segment(
+            [
+                egui::pos2(top_left.x + 6.0, y),
+                egui::pos2(top_left.x + 22.0, y),
+            ],
+            Stroke::new(2.0, *color),
+        );
+        painter.text(
+            egui::pos2(top_left.x + 28.0, y),
+            egui::Align2::LEFT_CENTER,
+            *label,
+            egui::FontId::proportional(11.0),
+            text,
+        );
+    }
+    let y = top_left.y + 8.0 + 16.0 * rows.len() as f32;
+    painter.text(
+        egui::pos2(top_left.x + 6.0, y),
+        egui::Align2::LEFT_TOP,
+        format!("k_N = {k_n:.3}\nl(w) = {l_mult:.3}"),
+        egui::FontId::proportional(11.0),
+        text,
+    );
+}

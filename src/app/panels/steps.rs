@@ -1,0 +1,166 @@
+//! Step responses (Fig. 7): the nonlinear servo under the IMC-PD at the current lambda for
+//! the chosen amplitudes, raw or normalised, with the linear nominal response and the band of
+//! the family members' linear responses; overshoot and settling readouts.
+
+use super::{Action, palette};
+use crate::app::state::{Derived, Session, StepsState};
+use eframe::egui::{self, Color32, Stroke};
+use egui_plot::{FilledArea, Legend, Line, LineStyle, Plot, PlotPoints};
+
+/// Colours of the amplitudes, in order.
+const AMPLITUDE_COLORS: [Color32; 4] = [
+    Color32::from_rgb(0x1f, 0x77, 0xb4),
+    Color32::from_rgb(0x2c, 0xa0, 0x2c),
+    Color32::from_rgb(0xd6, 0x27, 0x28),
+    Color32::from_rgb(0x94, 0x67, 0xbd),
+];
+
+/// The step-response view.
+pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Vec<Action>) {
+    let data = match &derived.steps {
+        StepsState::NotAvailable(why) => {
+            ui.strong("Step responses");
+            ui.label(why);
+            return;
+        }
+        StepsState::Ready(data) => data,
+    };
+    let normalised = session.options.normalised_steps;
+    ui.horizontal(|ui| {
+        ui.strong(format!(
+            "Step responses at lambda = {:.4} s",
+            derived.lambda_s
+        ))
+        .on_hover_text(
+            "The simulated nonlinear servo (dead zone, friction, backlash; Section 2.1.1) \
+                 under the digital IMC-PD, and the linear loops (Section 4, Fig. 7).",
+        );
+        let mut opts = session.options.clone();
+        let mut changed = ui
+            .checkbox(&mut opts.normalised_steps, "normalised")
+            .on_hover_text("Output divided by its final value (Fig. 7).")
+            .changed();
+        changed |= ui
+            .checkbox(&mut opts.show_linear_band, "linear family band")
+            .on_hover_text("Min / max over the family members of the linear loop's response.")
+            .changed();
+        if changed {
+            actions.push(Action::SetOptions(opts));
+        }
+    });
+    // Readouts.
+    egui::Grid::new("step_metrics")
+        .num_columns(4)
+        .striped(true)
+        .show(ui, |ui| {
+            ui.strong("amplitude");
+            ui.strong("overshoot")
+                .on_hover_text("Overshoot over the final value, %.");
+            ui.strong("settling (2 %)")
+                .on_hover_text("2 % settling time, s.");
+            ui.strong("final value");
+            ui.end_row();
+            for s in &data.nonlinear {
+                ui.label(format!("{} rev", s.amplitude_rev));
+                match &s.response {
+                    Ok(r) => {
+                        let m = &r.metrics;
+                        ui.label(format!("{:.2} %", m.overshoot_pct));
+                        ui.label(
+                            m.settling_time_s
+                                .map(|t| format!("{t:.3} s"))
+                                .unwrap_or_else(|| "not settled".into()),
+                        );
+                        ui.label(format!("{:.4} rev", m.final_value_rev));
+                    }
+                    Err(e) => {
+                        ui.colored_label(ui.visuals().error_fg_color, e);
+                        ui.label("");
+                        ui.label("");
+                    }
+                }
+                ui.end_row();
+            }
+            if let Ok(r) = &data.linear_nominal {
+                ui.label("linear nominal");
+                ui.label(format!("{:.2} %", r.metrics.overshoot_pct));
+                ui.label(
+                    r.metrics
+                        .settling_time_s
+                        .map(|t| format!("{t:.3} s"))
+                        .unwrap_or_else(|| "not settled".into()),
+                );
+                ui.label("(unit step)");
+                ui.end_row();
+            }
+        });
+
+    let show_band = session.options.show_linear_band && !data.band_t_s.is_empty();
+    let plot = Plot::new("step_responses")
+        .legend(Legend::default())
+        .x_axis_label("t (s)")
+        .y_axis_label(if normalised { "y / y_final" } else { "y (rev)" })
+        .include_y(0.0)
+        .allow_scroll(false);
+    plot.show(ui, |plot_ui| {
+        if show_band && normalised {
+            plot_ui.add(
+                FilledArea::new(
+                    "family (linear)",
+                    &data.band_t_s,
+                    &data.band_lo,
+                    &data.band_hi,
+                )
+                .fill_color(palette::T0.gamma_multiply(0.35)),
+            );
+        }
+        for (i, s) in data.nonlinear.iter().enumerate() {
+            let Ok(r) = &s.response else { continue };
+            let color = AMPLITUDE_COLORS[i % AMPLITUDE_COLORS.len()];
+            let y = if normalised {
+                r.normalised()
+            } else {
+                r.y_rev.clone()
+            };
+            let pts: Vec<[f64; 2]> = r.t_s.iter().zip(&y).map(|(t, y)| [*t, *y]).collect();
+            plot_ui.line(
+                Line::new(
+                    format!("servo {} rev", s.amplitude_rev),
+                    PlotPoints::from(pts),
+                )
+                .color(color)
+                .width(1.8),
+            );
+            if !normalised && let Ok(lin) = &data.linear_nominal {
+                let pts: Vec<[f64; 2]> = lin
+                    .t_s
+                    .iter()
+                    .zip(&lin.y_rev)
+                    .map(|(t, y)| [*t, *y * s.amplitude_rev])
+                    .collect();
+                plot_ui.line(
+                    Line::new(
+                        format!("linear {} rev", s.amplitude_rev),
+                        PlotPoints::from(pts),
+                    )
+                    .color(color)
+                    .style(LineStyle::dashed_dense())
+                    .stroke(Stroke::new(1.0, color)),
+                );
+            }
+        }
+        if normalised && let Ok(lin) = &data.linear_nominal {
+            let pts: Vec<[f64; 2]> = lin
+                .t_s
+                .iter()
+                .zip(&lin.y_rev)
+                .map(|(t, y)| [*t, *y])
+                .collect();
+            plot_ui.line(
+                Line::new("linear nominal", PlotPoints::from(pts))
+                    .color(palette::T0)
+                    .style(LineStyle::dashed_dense()),
+            );
+        }
+    });
+}

@@ -1,0 +1,557 @@
+//! The app's state: the persistent [`Session`] (what the user chose) and the [`Derived`]
+//! results (what the library computes from it).
+//!
+//! Only [`Session`] is serialised (eframe persistence, session JSON files). [`Derived`] is
+//! recomputed by calling library functions, and only the part its changed inputs invalidate:
+//!
+//! | input changed | recomputed |
+//! | --- | --- |
+//! | family | plant, [`DesignSearch`] (its lambda-free [`crate::analysis::CurveCache`]), lambda_min by both tests, then everything below |
+//! | lambda | controller, curves (from the cached CurveCache), peaks, nominal Nyquist curve, ribbon, step responses, then below |
+//! | omega | the [`FrequencyAnalysis`] at w and its fill parameters |
+
+use crate::analysis::design::{LambdaMin, Test};
+use crate::analysis::{Curves, DesignSearch, FrequencyAnalysis, Peaks, ValueSet};
+use crate::model::{Family, ImcPd, UncertainPlant, loop_response};
+use crate::sim::{
+    ServoParams, StepResponse, simulate_step_linear, simulate_step_linear_plant,
+    simulate_step_nonlinear,
+};
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+
+/// lambda slider range, seconds (log scale).
+pub const LAMBDA_RANGE_S: (f64, f64) = (0.05, 2.0);
+/// w slider range, rad/s (log scale).
+pub const OMEGA_RANGE_RAD_S: (f64, f64) = (0.1, 300.0);
+/// The paper's design, lambda = 0.265 s.
+pub const PAPER_LAMBDA_S: f64 = 0.265;
+/// Frequencies of the ribbon of value sets along the nominal Nyquist curve.
+pub const RIBBON_OMEGA_RAD_S: (f64, f64, usize) = (1.0, 40.0, 28);
+/// Points per edge polyline drawn by egui's painter.
+const EDGE_POLYLINE_POINTS: usize = 96;
+
+/// Which view fills the central area.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum View {
+    /// Nyquist plane, curves and step responses together.
+    #[default]
+    Overview,
+    Nyquist,
+    Curves,
+    Steps,
+    Family,
+}
+
+impl View {
+    pub const ALL: [View; 5] = [
+        View::Overview,
+        View::Nyquist,
+        View::Curves,
+        View::Steps,
+        View::Family,
+    ];
+    pub fn label(self) -> &'static str {
+        match self {
+            View::Overview => "Overview",
+            View::Nyquist => "Nyquist plane",
+            View::Curves => "Curves over w",
+            View::Steps => "Step responses",
+            View::Family => "Family & identification",
+        }
+    }
+}
+
+/// Light or dark theme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum ThemeChoice {
+    #[default]
+    Light,
+    Dark,
+}
+
+/// A rectangle of the Nyquist plane chosen by pan / zoom (None in the session: fit automatically).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NyquistBox {
+    pub center_re: f64,
+    pub center_im: f64,
+    /// Nyquist units per screen point.
+    pub units_per_point: f64,
+}
+
+/// What the views show.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ViewOptions {
+    pub show_ribbon: bool,
+    pub show_members: bool,
+    pub show_disk: bool,
+    pub show_nominal_curve: bool,
+    pub show_l_curve: bool,
+    pub show_t0_curve: bool,
+    pub normalised_steps: bool,
+    pub show_linear_band: bool,
+    /// Step amplitudes, revolutions.
+    pub step_amplitudes_rev: Vec<f64>,
+}
+
+impl Default for ViewOptions {
+    fn default() -> Self {
+        Self {
+            show_ribbon: false,
+            show_members: true,
+            show_disk: true,
+            show_nominal_curve: true,
+            show_l_curve: false,
+            show_t0_curve: false,
+            normalised_steps: false,
+            show_linear_band: true,
+            step_amplitudes_rev: vec![0.25, 0.5, 1.0],
+        }
+    }
+}
+
+/// Everything the user chose: the only persistent state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Session {
+    pub family: Family,
+    pub lambda_s: f64,
+    pub omega_rad_s: f64,
+    pub view: View,
+    pub theme: ThemeChoice,
+    pub options: ViewOptions,
+    pub nyquist_box: Option<NyquistBox>,
+}
+
+impl Default for Session {
+    fn default() -> Self {
+        Self {
+            family: Family::table2(),
+            lambda_s: PAPER_LAMBDA_S,
+            omega_rad_s: 5.0,
+            view: View::Overview,
+            theme: ThemeChoice::Light,
+            options: ViewOptions::default(),
+            nyquist_box: None,
+        }
+    }
+}
+
+impl Session {
+    /// The session as pretty JSON (the file format of Save session).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// Reads a session JSON file; checks it fully before it replaces anything.
+    pub fn from_json(text: &str, source: &str) -> Result<Self, String> {
+        let session: Session =
+            serde_json::from_str(text).map_err(|e| format!("{source}: not a session file: {e}"))?;
+        session.validate().map_err(|e| format!("{source}: {e}"))?;
+        Ok(session)
+    }
+
+    /// lambda and w in range, a valid family.
+    pub fn validate(&self) -> Result<(), String> {
+        self.family.validate().map_err(|e| e.to_string())?;
+        let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
+        if !in_range(self.lambda_s, LAMBDA_RANGE_S) {
+            return Err(format!(
+                "lambda = {} s is outside {} .. {} s",
+                self.lambda_s, LAMBDA_RANGE_S.0, LAMBDA_RANGE_S.1
+            ));
+        }
+        if !in_range(self.omega_rad_s, OMEGA_RANGE_RAD_S) {
+            return Err(format!(
+                "w = {} rad/s is outside {} .. {} rad/s",
+                self.omega_rad_s, OMEGA_RANGE_RAD_S.0, OMEGA_RANGE_RAD_S.1
+            ));
+        }
+        if let Some(b) = self.nyquist_box
+            && !(b.center_re.is_finite() && b.center_im.is_finite() && b.units_per_point > 0.0)
+        {
+            return Err("the Nyquist view box is not finite".into());
+        }
+        Ok(())
+    }
+}
+
+/// What the GPU fill of one value set needs: the exact membership data, in f64.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FillParams {
+    pub omega_rad_s: f64,
+    /// G(jw) = c(jw) / (jw): L(jw, q) = K e^{-j w theta} G / (1 + j w tau).
+    pub g: Complex64,
+    pub k_lo: f64,
+    pub k_hi: f64,
+    pub tau_lo: f64,
+    pub tau_hi: f64,
+    pub theta_lo: f64,
+    pub theta_hi: f64,
+    /// A box that contains the value set (Nyquist plane).
+    pub bbox_min: Complex64,
+    pub bbox_max: Complex64,
+}
+
+impl FillParams {
+    /// The fill data of `value_set`, the value set of `plant` under `controller` at its w.
+    pub fn new(plant: &UncertainPlant, controller: &ImcPd, value_set: &ValueSet) -> Self {
+        let w = value_set.omega_rad_s;
+        let g = controller.freq_response(w) / Complex64::new(0.0, w);
+        let (mut lo, mut hi) = (value_set.l0, value_set.l0);
+        for e in &value_set.edges {
+            for p in e.shape.polyline(48) {
+                lo = Complex64::new(lo.re.min(p.re), lo.im.min(p.im));
+                hi = Complex64::new(hi.re.max(p.re), hi.im.max(p.im));
+            }
+        }
+        // The polylines' chords cut inside the arcs by at most r (1 - cos(pi / 47)): 0.3 %.
+        let pad = (hi - lo).norm() * 0.01 + 1e-12;
+        let q = &plant.param_box;
+        Self {
+            omega_rad_s: w,
+            g,
+            k_lo: q.k.lo,
+            k_hi: q.k.hi,
+            tau_lo: q.tau.lo,
+            tau_hi: q.tau.hi,
+            theta_lo: q.theta.lo,
+            theta_hi: q.theta.hi,
+            bbox_min: lo - Complex64::new(pad, pad),
+            bbox_max: hi + Complex64::new(pad, pad),
+        }
+    }
+}
+
+/// Simulated duration of the step responses, s.
+pub const STEP_DURATION_S: f64 = 2.5;
+/// Seed of the nonlinear servo's sensor noise (fixed: the views are reproducible).
+pub const STEP_SEED: u64 = 1;
+
+/// One nonlinear step response or why it failed.
+#[derive(Debug, Clone)]
+pub struct NonlinearStep {
+    pub amplitude_rev: f64,
+    pub response: Result<StepResponse, String>,
+}
+
+/// The step responses at the current design.
+#[derive(Debug, Clone)]
+pub struct StepsData {
+    pub nonlinear: Vec<NonlinearStep>,
+    /// The linear nominal loop's response to a unit step (rev), or its error.
+    pub linear_nominal: Result<StepResponse, String>,
+    /// The family members' linear responses to a unit step: t and the pointwise min / max.
+    pub band_t_s: Vec<f64>,
+    pub band_lo: Vec<f64>,
+    pub band_hi: Vec<f64>,
+}
+
+/// The step-response panel's data: what the simulator gave, or why there is none.
+#[derive(Debug, Clone)]
+pub enum StepsState {
+    /// Nothing to show (with the reason).
+    NotAvailable(String),
+    Ready(Box<StepsData>),
+}
+
+/// How long the last recompute took and what it covered.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RecomputeTiming {
+    pub what: &'static str,
+    /// Milliseconds (None where no clock is available, e.g. wasm32 without a timer crate).
+    pub ms: Option<f64>,
+}
+
+/// A wall clock on native, none on wasm32 (`std::time::Instant` panics there).
+struct Stopwatch {
+    #[cfg(not(target_arch = "wasm32"))]
+    start: std::time::Instant,
+}
+
+impl Stopwatch {
+    fn start() -> Self {
+        Self {
+            #[cfg(not(target_arch = "wasm32"))]
+            start: std::time::Instant::now(),
+        }
+    }
+    fn elapsed_ms(&self) -> Option<f64> {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            Some(self.start.elapsed().as_secs_f64() * 1e3)
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            None
+        }
+    }
+}
+
+/// Everything computed from the session.
+pub struct Derived {
+    // The inputs these results belong to.
+    family: Family,
+    pub lambda_s: f64,
+    pub omega_rad_s: f64,
+    step_amplitudes_rev: Vec<f64>,
+    // family
+    pub plant: UncertainPlant,
+    pub search: DesignSearch,
+    pub lambda_min_disk: LambdaMin,
+    pub lambda_min_cdt: LambdaMin,
+    // lambda
+    pub controller: ImcPd,
+    pub curves: Curves,
+    pub peaks: Peaks,
+    /// L0(jw) on the curve grid.
+    pub nominal_curve: Vec<Complex64>,
+    /// Each member's L(jw) at the current w (points in the Nyquist view).
+    pub member_points: Vec<(String, Complex64)>,
+    pub ribbon: Vec<FillParams>,
+    pub steps: StepsState,
+    // omega
+    pub at_omega: FrequencyAnalysis,
+    pub at_omega_fill: FillParams,
+    /// A display polyline per edge image of the value set at w.
+    pub edge_polylines: Vec<Vec<Complex64>>,
+    pub timing: RecomputeTiming,
+}
+
+impl Derived {
+    /// Computes everything for a session (its family must be valid).
+    pub fn new(session: &Session) -> Result<Self, String> {
+        let clock = Stopwatch::start();
+        let plant = session.family.uncertain_plant();
+        let search = DesignSearch::new(&plant).map_err(|e| e.to_string())?;
+        let lambda_min_disk = search.lambda_min(Test::Disk);
+        let lambda_min_cdt = search.lambda_min(Test::Cdt);
+        let controller =
+            ImcPd::design(&plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
+        let at_omega = FrequencyAnalysis::new(&plant, &controller, session.omega_rad_s);
+        let mut derived = Self {
+            family: session.family.clone(),
+            lambda_s: session.lambda_s,
+            omega_rad_s: session.omega_rad_s,
+            step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
+            curves: search.cache().curves(session.lambda_s),
+            peaks: search.peaks(session.lambda_s),
+            plant,
+            search,
+            lambda_min_disk,
+            lambda_min_cdt,
+            controller,
+            nominal_curve: Vec::new(),
+            member_points: Vec::new(),
+            ribbon: Vec::new(),
+            steps: StepsState::NotAvailable(String::new()),
+            at_omega_fill: FillParams::new(&plant, &controller, &at_omega.value_set),
+            edge_polylines: Vec::new(),
+            at_omega,
+            timing: RecomputeTiming::default(),
+        };
+        derived.recompute_lambda(session);
+        derived.timing = RecomputeTiming {
+            what: "family (value-set cache, lambda_min) + lambda + w",
+            ms: clock.elapsed_ms(),
+        };
+        Ok(derived)
+    }
+
+    /// Brings the results up to date with the session, recomputing only what changed.
+    /// Returns true when anything was recomputed.
+    pub fn update(&mut self, session: &Session) -> Result<bool, String> {
+        if session.family != self.family {
+            *self = Self::new(session)?;
+            return Ok(true);
+        }
+        let clock = Stopwatch::start();
+        let what = if session.lambda_s != self.lambda_s
+            || session.options.step_amplitudes_rev != self.step_amplitudes_rev
+        {
+            self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
+            self.controller =
+                ImcPd::design(&self.plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
+            self.lambda_s = session.lambda_s;
+            self.curves = self.search.cache().curves(session.lambda_s);
+            self.peaks = self.search.peaks(session.lambda_s);
+            self.recompute_lambda(session);
+            "lambda (curves, peaks, ribbon, steps) + w"
+        } else if session.omega_rad_s != self.omega_rad_s {
+            self.recompute_omega(session.omega_rad_s);
+            "w (value set, disk, CPR)"
+        } else {
+            return Ok(false);
+        };
+        self.timing = RecomputeTiming {
+            what,
+            ms: clock.elapsed_ms(),
+        };
+        Ok(true)
+    }
+
+    /// The lambda-dependent part below the curves and peaks, then the w part.
+    fn recompute_lambda(&mut self, session: &Session) {
+        let c = self.controller;
+        self.nominal_curve = self
+            .search
+            .cache()
+            .grid
+            .omega_rad_s
+            .iter()
+            .map(|&w| loop_response(&self.plant.nominal, &c, w))
+            .collect();
+        let (w0, w1, n) = RIBBON_OMEGA_RAD_S;
+        self.ribbon = (0..n)
+            .map(|i| {
+                let w = w0 * (w1 / w0).powf(i as f64 / (n - 1) as f64);
+                FillParams::new(&self.plant, &c, &ValueSet::new(&self.plant, &c, w))
+            })
+            .collect();
+        self.steps = steps_for(session, &self.plant, &c);
+        self.recompute_omega(session.omega_rad_s);
+    }
+
+    fn recompute_omega(&mut self, omega_rad_s: f64) {
+        let c = self.controller;
+        self.omega_rad_s = omega_rad_s;
+        self.at_omega = FrequencyAnalysis::new(&self.plant, &c, omega_rad_s);
+        self.at_omega_fill = FillParams::new(&self.plant, &c, &self.at_omega.value_set);
+        self.edge_polylines = self
+            .at_omega
+            .value_set
+            .edges
+            .iter()
+            .map(|e| e.shape.polyline(EDGE_POLYLINE_POINTS))
+            .collect();
+        self.member_points = self
+            .family
+            .members
+            .iter()
+            .map(|m| (m.label.clone(), loop_response(&m.params, &c, omega_rad_s)))
+            .collect();
+    }
+
+    /// The family these results belong to.
+    pub fn family(&self) -> &Family {
+        &self.family
+    }
+
+    /// The nearest edge image to z (index, distance in Nyquist units), from the polylines.
+    pub fn nearest_edge(&self, z: Complex64) -> Option<(usize, f64)> {
+        let seg_dist = |a: Complex64, b: Complex64| {
+            let ab = b - a;
+            let t = if ab.norm_sqr() > 0.0 {
+                (((z - a) * ab.conj()).re / ab.norm_sqr()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (a + ab * t - z).norm()
+        };
+        self.edge_polylines
+            .iter()
+            .enumerate()
+            .map(|(i, pl)| {
+                let d = pl
+                    .windows(2)
+                    .map(|w| seg_dist(w[0], w[1]))
+                    .fold(f64::INFINITY, f64::min);
+                (i, d)
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Robust by the disk test at the current lambda (max |T0| l <= 1, Eq. 21).
+    pub fn robust_disk(&self) -> bool {
+        self.peaks.disk.value <= 1.0
+    }
+
+    /// Robust by the critical direction test (max k_N < 1, Eq. 22).
+    pub fn robust_cdt(&self) -> bool {
+        self.peaks.cdt.value < 1.0
+    }
+
+    /// The curves as CSV (the columns of the `curves` command).
+    pub fn curves_csv(&self) -> String {
+        let mut out = String::from("omega,l,T0,T0_l,rho_c,kN\n");
+        for p in &self.curves.points {
+            out.push_str(&format!(
+                "{},{},{},{},{},{}\n",
+                p.omega_rad_s, p.l_mult, p.t0_abs, p.t0_l, p.rho_c, p.k_n
+            ));
+        }
+        out
+    }
+}
+
+/// The step responses at the current design: the nonlinear servo for each amplitude, the
+/// linear nominal loop and the band of the members' linear loops (src/sim).
+fn steps_for(session: &Session, plant: &UncertainPlant, controller: &ImcPd) -> StepsState {
+    let servo = ServoParams::default();
+    let nonlinear = session
+        .options
+        .step_amplitudes_rev
+        .iter()
+        .map(|&a| NonlinearStep {
+            amplitude_rev: a,
+            response: simulate_step_nonlinear(&servo, controller, a, STEP_DURATION_S, STEP_SEED)
+                .map_err(|e| e.to_string()),
+        })
+        .collect();
+    let linear_nominal = simulate_step_linear(&plant.nominal, controller, 1.0, STEP_DURATION_S)
+        .map_err(|e| e.to_string());
+    let mut band_t_s: Vec<f64> = Vec::new();
+    let mut band_lo: Vec<f64> = Vec::new();
+    let mut band_hi: Vec<f64> = Vec::new();
+    for m in &session.family.members {
+        let Ok(r) = simulate_step_linear_plant(&m.params, controller, 1.0, STEP_DURATION_S) else {
+            continue;
+        };
+        if band_t_s.is_empty() {
+            band_t_s = r.t_s.clone();
+            band_lo = r.y_rev.clone();
+            band_hi = r.y_rev.clone();
+        } else {
+            let n = band_t_s.len().min(r.y_rev.len());
+            band_t_s.truncate(n);
+            band_lo.truncate(n);
+            band_hi.truncate(n);
+            for (i, &y) in r.y_rev.iter().take(n).enumerate() {
+                band_lo[i] = band_lo[i].min(y);
+                band_hi[i] = band_hi[i].max(y);
+            }
+        }
+    }
+    StepsState::Ready(Box::new(StepsData {
+        nonlinear,
+        linear_nominal,
+        band_t_s,
+        band_lo,
+        band_hi,
+    }))
+}
+
+/// What the Nyquist view's hover readout says about a point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HoverInfo {
+    /// z in V(jw) by the exact membership test.
+    pub inside: bool,
+    /// The label of the nearest edge image when it is within the pick distance.
+    pub near_edge: Option<String>,
+}
+
+impl Derived {
+    /// The hover readout at z; edges within `pick_distance` (Nyquist units) are named.
+    pub fn hover_info(&self, z: Complex64, pick_distance: f64) -> HoverInfo {
+        let near_edge = self
+            .nearest_edge(z)
+            .filter(|&(_, d)| d <= pick_distance)
+            .and_then(|(i, _)| self.at_omega.value_set.edges.get(i))
+            .map(|e| e.id.label());
+        HoverInfo {
+            inside: self.at_omega.value_set.contains(z),
+            near_edge,
+        }
+    }
+}

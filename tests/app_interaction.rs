@@ -1,0 +1,216 @@
+//! Interaction tests of the app, headless (egui_kittest): the lambda slider drives the
+//! readouts and the k_N curve, the snap buttons land on lambda_min, a malformed file shows an
+//! error and keeps the state, an invalid family edit is not applied. File dialogs are not
+//! opened: the code behind them is called with the text a dialog would have read.
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use robust_servo::app::RobustServoApp;
+use robust_servo::app::panels::Action;
+use robust_servo::app::state::{Session, View};
+
+fn harness(session: Session) -> Harness<'static, RobustServoApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_eframe(move |cc| RobustServoApp::with_creation_context(cc, session));
+    h.run();
+    h
+}
+
+fn k_n_curve(app: &RobustServoApp) -> Vec<f64> {
+    app.derived.curves.points.iter().map(|p| p.k_n).collect()
+}
+
+#[test]
+fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
+    let mut h = harness(Session::default());
+    let lambda_before = h.state().session.lambda_s;
+    let peak_before = h.state().derived.peaks.cdt.value;
+    let curve_before = k_n_curve(h.state());
+    let readout_before = format!("{peak_before:.4}  at w");
+    assert!(h.query_by_label_contains(&readout_before).is_some());
+
+    let rect = h
+        .get_by_role_and_label(egui::accesskit::Role::Slider, "lambda")
+        .rect();
+    // Press on the rail and drag towards small lambda.
+    let start = egui::pos2(rect.left() + 0.55 * rect.width(), rect.center().y);
+    let end = egui::pos2(rect.left() + 0.40 * rect.width(), rect.center().y);
+    h.drag_at(start);
+    h.run();
+    for i in 1..=10 {
+        let t = i as f32 / 10.0;
+        h.hover_at(start + (end - start) * t);
+        h.run();
+    }
+    h.drop_at(end);
+    h.run();
+
+    let app = h.state();
+    assert!(
+        app.session.lambda_s < lambda_before,
+        "lambda {} should have dropped below {lambda_before}",
+        app.session.lambda_s
+    );
+    assert!(
+        (app.derived.lambda_s - app.session.lambda_s).abs() < 1e-15,
+        "derived follows"
+    );
+    let peak_after = app.derived.peaks.cdt.value;
+    assert!(peak_after > peak_before, "smaller lambda, larger max k_N");
+    let curve_after = k_n_curve(app);
+    assert_eq!(curve_after.len(), curve_before.len());
+    assert!(
+        curve_after
+            .iter()
+            .zip(&curve_before)
+            .any(|(a, b)| (a - b).abs() > 1e-6)
+    );
+    let readout_after = format!("{peak_after:.4}  at w");
+    assert!(
+        h.query_by_label_contains(&readout_after).is_some(),
+        "readout shows {readout_after}"
+    );
+    assert!(h.query_by_label_contains(&readout_before).is_none());
+}
+
+#[test]
+fn snap_buttons_land_on_lambda_min() {
+    let mut h = harness(Session::default());
+    h.get_by_label_contains("CDT: ").click();
+    h.run();
+    let app = h.state();
+    assert_eq!(app.session.lambda_s, app.derived.lambda_min_cdt.lambda_s);
+    assert!((app.session.lambda_s - 0.196).abs() < 0.002, "paper: 0.196");
+    assert!(
+        (app.derived.peaks.cdt.value - 1.0).abs() < 1e-3,
+        "max k_N = 1 at lambda_min"
+    );
+
+    h.get_by_label_contains("Disk: ").click();
+    h.run();
+    let app = h.state();
+    assert_eq!(app.session.lambda_s, app.derived.lambda_min_disk.lambda_s);
+    assert!(
+        (app.session.lambda_s - 0.2635).abs() < 0.002,
+        "reference: 0.2635"
+    );
+    assert!((app.derived.peaks.disk.value - 1.0).abs() < 1e-3);
+}
+
+#[test]
+fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
+    let mut h = harness(Session::default());
+    h.state_mut().apply(Action::SetLambda(0.3));
+    h.run();
+    let before = h.state().session.clone();
+    let plant_before = h.state().derived.plant;
+    // What the dialog would hand over: a header without theta, then a bad number.
+    for (text, needle) in [
+        ("label,K,tau\na,2.5,0.2\n", "theta"),
+        ("label,K,tau,theta\na,abc,0.2,0.1\n", "not a number"),
+        ("label,K,tau,theta\na,2.5,-0.2,0.1\n", "> 0"),
+        ("", "no members"),
+    ] {
+        h.state_mut().apply(Action::OpenFamilyCsv {
+            text: text.into(),
+            source: "bad.csv".into(),
+        });
+        h.run();
+        let app = h.state();
+        let err = app.error.clone().expect("an error is shown");
+        assert!(err.contains("bad.csv"), "{err}");
+        assert!(
+            err.contains(needle) || err.contains("column"),
+            "{err} lacks {needle}"
+        );
+        assert_eq!(app.session, before, "the session is kept");
+        assert_eq!(app.derived.plant, plant_before);
+        assert!(
+            h.query_by_label_contains("Error: bad.csv").is_some(),
+            "shown in the app"
+        );
+        h.state_mut().apply(Action::DismissError);
+    }
+    // A good file is applied.
+    let good = "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\n";
+    h.state_mut().apply(Action::OpenFamilyCsv {
+        text: good.into(),
+        source: "good.csv".into(),
+    });
+    h.run();
+    let app = h.state();
+    assert!(app.error.is_none());
+    assert_eq!(app.session.family.members.len(), 2);
+    assert_eq!(app.derived.plant.param_box.k.lo, 2.3);
+}
+
+#[test]
+fn malformed_session_json_keeps_the_state() {
+    let mut h = harness(Session::default());
+    let before = h.state().session.clone();
+    for text in ["{", "{\"lambda_s\": -1}", "{\"family\": {\"members\": []}}"] {
+        h.state_mut().apply(Action::OpenSessionJson {
+            text: text.into(),
+            source: "s.json".into(),
+        });
+        h.run();
+        assert!(h.state().error.is_some(), "{text}");
+        assert_eq!(h.state().session, before);
+    }
+    // Round trip.
+    let mut s = Session::default();
+    s.lambda_s = 0.4;
+    s.view = View::Curves;
+    s.options.show_ribbon = true;
+    let json = s.to_json();
+    assert_eq!(Session::from_json(&json, "x").unwrap(), s);
+    h.state_mut().apply(Action::OpenSessionJson {
+        text: json,
+        source: "s.json".into(),
+    });
+    h.run();
+    assert_eq!(h.state().session, s);
+}
+
+#[test]
+fn invalid_family_edit_is_shown_and_not_applied() {
+    let mut s = Session::default();
+    s.view = View::Family;
+    let mut h = harness(s);
+    let before = h.state().session.family.clone();
+    // The first K cell holds 2.2858 (Table 2, 1/8 rev).
+    h.get_all_by_role(egui::accesskit::Role::TextInput)
+        .find(|n| n.value().as_deref() == Some("2.2858"))
+        .expect("the K cell of row 1")
+        .focus();
+    h.run();
+    h.key_press(egui::Key::End);
+    h.run();
+    h.event(egui::Event::Text("x".into()));
+    h.run();
+    assert_eq!(h.state().session.family, before, "not applied");
+    assert!(h.query_by_label_contains("Not applied: row 1: K").is_some());
+}
+
+#[test]
+fn omega_from_the_curves_and_recompute_scope() {
+    let mut h = harness(Session::default());
+    h.state_mut().apply(Action::SetOmega(120.0));
+    h.run();
+    let app = h.state();
+    assert_eq!(app.derived.omega_rad_s, 120.0);
+    assert!(
+        app.derived.timing.what.starts_with("w "),
+        "{}",
+        app.derived.timing.what
+    );
+    // Out-of-range values are clamped, never applied raw.
+    h.state_mut().apply(Action::SetOmega(1e9));
+    h.state_mut().apply(Action::SetLambda(f64::NAN));
+    h.run();
+    let app = h.state();
+    assert_eq!(app.session.omega_rad_s, 300.0);
+    assert!(app.session.lambda_s.is_finite());
+}

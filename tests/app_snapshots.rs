@@ -1,0 +1,90 @@
+//! Snapshot tests of the whole app and of each view at fixed states, rendered by egui_kittest's
+//! wgpu renderer (lavapipe on a machine without a GPU). The PNGs live in tests/snapshots/;
+//! `UPDATE_SNAPSHOTS=1` rewrites them (review every one by eye before committing).
+
+use eframe::egui;
+use egui_kittest::Harness;
+use robust_servo::app::RobustServoApp;
+use robust_servo::app::state::{Session, ThemeChoice, View};
+
+fn harness(session: Session) -> Harness<'static, RobustServoApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| RobustServoApp::with_creation_context(cc, session));
+    h.run();
+    h
+}
+
+fn session(lambda_s: f64, omega_rad_s: f64, view: View) -> Session {
+    Session {
+        lambda_s,
+        omega_rad_s,
+        view,
+        ..Session::default()
+    }
+}
+
+#[test]
+fn app_paper_defaults() {
+    let mut h = harness(session(0.265, 5.0, View::Overview));
+    assert!(h.state().error.is_none());
+    h.snapshot("app_paper_defaults");
+}
+
+#[test]
+fn app_below_lambda_min_cdt() {
+    let mut h = harness(session(0.18, 13.0, View::Overview));
+    let d = &h.state().derived;
+    assert!(
+        d.peaks.cdt.value > 1.0,
+        "lambda 0.18 is below lambda_min (CDT)"
+    );
+    h.snapshot("app_below_lambda_min_cdt");
+}
+
+#[test]
+fn app_dark_theme() {
+    let mut s = session(0.265, 5.0, View::Overview);
+    s.theme = ThemeChoice::Dark;
+    let mut h = harness(s);
+    h.snapshot("app_dark_theme");
+}
+
+#[test]
+fn nyquist_paper_defaults() {
+    let mut h = harness(session(0.265, 5.0, View::Nyquist));
+    h.snapshot("nyquist_paper_defaults");
+}
+
+#[test]
+fn nyquist_wrapped_value_set() {
+    let mut h = harness(session(0.265, 120.0, View::Nyquist));
+    h.snapshot("nyquist_wrapped_w120");
+}
+
+#[test]
+fn nyquist_ribbon() {
+    let mut s = session(0.265, 5.0, View::Nyquist);
+    s.options.show_ribbon = true;
+    let mut h = harness(s);
+    h.snapshot("nyquist_ribbon");
+}
+
+#[test]
+fn curves_paper_defaults() {
+    let mut h = harness(session(0.265, 5.0, View::Curves));
+    h.snapshot("curves_paper_defaults");
+}
+
+#[test]
+fn steps_paper_defaults() {
+    let mut h = harness(session(0.265, 5.0, View::Steps));
+    h.snapshot("steps_paper_defaults");
+}
+
+#[test]
+fn family_table() {
+    let mut h = harness(session(0.265, 5.0, View::Family));
+    h.snapshot("family_table");
+}
