@@ -1,1 +1,43 @@
-fn main() {}
+//! Benchmarks of the analysis core (issue 2): one frequency's full analysis, a 1000-point
+//! curve set at a new lambda with l cached, and both lambda_min searches.
+
+use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use robust_servo::analysis::design::{DesignSearch, Test};
+use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use robust_servo::model::{Family, ImcPd};
+
+fn benches(c: &mut Criterion) {
+    let up = Family::table2().uncertain_plant();
+    let ctrl = ImcPd::design(&up.nominal, 0.265).unwrap();
+    c.bench_function("frequency_analysis_w5", |b| {
+        b.iter(|| FrequencyAnalysis::new(black_box(&up), &ctrl, black_box(5.0)))
+    });
+    let cache = CurveCache::new(&up, OmegaGrid::log_space(1e-2, 1e3, 1000).unwrap()).unwrap();
+    let mut lambda = 0.2;
+    c.bench_function("curves_1000_new_lambda_cached", |b| {
+        b.iter(|| {
+            lambda = if lambda > 1.0 { 0.2 } else { lambda * 1.001 };
+            cache.curves(black_box(lambda))
+        })
+    });
+    c.bench_function("curve_cache_build_1000", |b| {
+        b.iter(|| CurveCache::new(&up, OmegaGrid::log_space(1e-2, 1e3, 1000).unwrap()).unwrap())
+    });
+    c.bench_function("lambda_min_both_searches", |b| {
+        b.iter(|| {
+            let s = DesignSearch::new(black_box(&up)).unwrap();
+            (s.lambda_min(Test::Disk), s.lambda_min(Test::Cdt))
+        })
+    });
+    let search = DesignSearch::new(&up).unwrap();
+    c.bench_function("peaks_at_lambda", |b| {
+        b.iter(|| search.peaks(black_box(0.265)))
+    });
+}
+
+criterion_group! {
+    name = analysis;
+    config = Criterion::default().sample_size(20);
+    targets = benches
+}
+criterion_main!(analysis);

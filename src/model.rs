@@ -39,7 +39,9 @@ pub enum ModelError {
         field: String,
         message: String,
     },
-    #[error("{file}: the header lacks the column `{column}` (expected label,K,tau,theta[,amplitude_rev])")]
+    #[error(
+        "{file}: the header lacks the column `{column}` (expected label,K,tau,theta[,amplitude_rev])"
+    )]
     MissingColumn { file: String, column: String },
     #[error("{file}: the family has no members")]
     Empty { file: String },
@@ -70,13 +72,22 @@ impl PlantParams {
     pub fn validate(&self) -> Result<(), ModelError> {
         let ok = |v: f64| v.is_finite() && v > 0.0;
         if !ok(self.k) {
-            return Err(ModelError::BadParameter { name: "K", value: self.k });
+            return Err(ModelError::BadParameter {
+                name: "K",
+                value: self.k,
+            });
         }
         if !ok(self.tau) {
-            return Err(ModelError::BadParameter { name: "tau", value: self.tau });
+            return Err(ModelError::BadParameter {
+                name: "tau",
+                value: self.tau,
+            });
         }
         if !ok(self.theta) {
-            return Err(ModelError::BadParameter { name: "theta", value: self.theta });
+            return Err(ModelError::BadParameter {
+                name: "theta",
+                value: self.theta,
+            });
         }
         Ok(())
     }
@@ -154,14 +165,15 @@ impl Family {
     /// in any order. `source` names the file in error messages.
     pub fn from_csv_str(text: &str, source: &str) -> Result<Self, ModelError> {
         let file = source.to_string();
+        let text = text.trim_start_matches('\u{feff}');
+        if text.trim().is_empty() {
+            return Err(ModelError::Empty { file });
+        }
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .flexible(false)
             .from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| csv_error(&file, &e))?
-            .clone();
+        let headers = reader.headers().map_err(|e| csv_error(&file, &e))?.clone();
         let col = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
         let need = |name: &str| {
             col(name).ok_or_else(|| ModelError::MissingColumn {
@@ -169,7 +181,8 @@ impl Family {
                 column: name.to_string(),
             })
         };
-        let (i_label, i_k, i_tau, i_theta) = (need("label")?, need("K")?, need("tau")?, need("theta")?);
+        let (i_label, i_k, i_tau, i_theta) =
+            (need("label")?, need("K")?, need("tau")?, need("theta")?);
         let i_amp = col("amplitude_rev");
         let mut members = Vec::new();
         for record in reader.records() {
@@ -251,7 +264,9 @@ impl Family {
     /// Checks every member (used for families built in code or edited in the app).
     pub fn validate(&self) -> Result<(), ModelError> {
         if self.members.is_empty() {
-            return Err(ModelError::Empty { file: "family".into() });
+            return Err(ModelError::Empty {
+                file: "family".into(),
+            });
         }
         self.members.iter().try_for_each(|m| m.params.validate())
     }
@@ -260,7 +275,11 @@ impl Family {
     pub fn nominal(&self) -> PlantParams {
         let n = self.members.len().max(1) as f64;
         let sum = self.members.iter().fold((0.0, 0.0, 0.0), |acc, m| {
-            (acc.0 + m.params.k, acc.1 + m.params.tau, acc.2 + m.params.theta)
+            (
+                acc.0 + m.params.k,
+                acc.1 + m.params.tau,
+                acc.2 + m.params.theta,
+            )
         });
         PlantParams::new(sum.0 / n, sum.1 / n, sum.2 / n)
     }
@@ -268,8 +287,16 @@ impl Family {
     /// The uncertainty box: [min, max] of each parameter over the members (Eq. 11).
     pub fn param_box(&self) -> ParamBox {
         let range = |f: fn(&PlantParams) -> f64| {
-            let lo = self.members.iter().map(|m| f(&m.params)).fold(f64::INFINITY, f64::min);
-            let hi = self.members.iter().map(|m| f(&m.params)).fold(f64::NEG_INFINITY, f64::max);
+            let lo = self
+                .members
+                .iter()
+                .map(|m| f(&m.params))
+                .fold(f64::INFINITY, f64::min);
+            let hi = self
+                .members
+                .iter()
+                .map(|m| f(&m.params))
+                .fold(f64::NEG_INFINITY, f64::max);
             Interval::new(lo, hi)
         };
         ParamBox {
@@ -291,7 +318,9 @@ impl Family {
 fn csv_error(file: &str, e: &csv::Error) -> ModelError {
     let line = e.position().map(|p| p.line()).unwrap_or(0);
     let message = match e.kind() {
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => {
             format!("{len} fields where the header has {expected_len}")
         }
         csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),

@@ -11,8 +11,8 @@
 //! peak drops below 1, then refined by bisection to 1e-7 s: the smallest lambda above which
 //! the grid never sees a peak above 1 again is found even where the peak is not monotone.
 
-use super::curves::{CurveCache, OmegaGrid, curve_point};
 use super::AnalysisError;
+use super::curves::{CurveCache, OmegaGrid, curve_point};
 use crate::model::{UncertainPlant, nominal_stability_limit};
 use serde::Serialize;
 

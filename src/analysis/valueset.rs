@@ -191,7 +191,11 @@ impl Shape {
                 };
                 let away = center - p;
                 // The farthest point of the whole circle lies opposite p, seen from the centre.
-                let phi = if away.norm() > 0.0 { away.arg() } else { start_rad };
+                let phi = if away.norm() > 0.0 {
+                    away.arg()
+                } else {
+                    start_rad
+                };
                 if let Some(s) = Self::arc_fraction(start_rad, sweep_rad, phi) {
                     let d = away.norm() + radius;
                     if d > best.0 {
@@ -504,7 +508,11 @@ impl ValueSet {
         // |r| = m sqrt(1 + (w tau)^2) in [K-, K+]  <=>  w tau in [xa, xb].
         let x_of = |k: f64| {
             let ratio = k / m;
-            if ratio < 1.0 { -1.0 } else { (ratio * ratio - 1.0).sqrt() }
+            if ratio < 1.0 {
+                -1.0
+            } else {
+                (ratio * ratio - 1.0).sqrt()
+            }
         };
         let xa = (w * q.tau.lo).max(x_of(q.k.lo).max(0.0));
         let xb = (w * q.tau.hi).min(x_of(q.k.hi));

@@ -1,0 +1,287 @@
+//! Property tests of the exact analysis against oracles written differently (tests/common):
+//! the membership test of the reference notes, direct evaluation of L(jw, q), dense samples.
+
+mod common;
+
+use common::{box_grid, edge_samples, in_value_set, loop_value};
+use num_complex::Complex64;
+use proptest::prelude::*;
+use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use robust_servo::model::{
+    ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
+};
+
+/// An interval with lower end in [lo, hi) and a width that is zero one time in five.
+fn interval(lo: f64, hi: f64, max_width: f64) -> impl Strategy<Value = Interval> {
+    (lo..hi, 0.0..1.0f64, 0..5u8).prop_map(move |(a, t, z)| {
+        let w = if z == 0 { 0.0 } else { t * max_width };
+        Interval::new(a, a + w)
+    })
+}
+
+/// A random box and a nominal inside it (not at its centre in general).
+fn plant() -> impl Strategy<Value = UncertainPlant> {
+    (
+        interval(0.5, 5.0, 2.0),
+        interval(0.01, 1.0, 0.6),
+        interval(0.005, 0.3, 0.25),
+        (0.0..=1.0f64, 0.0..=1.0f64, 0.0..=1.0f64),
+    )
+        .prop_map(|(k, tau, theta, (a, b, c))| UncertainPlant {
+            nominal: PlantParams::new(
+                k.lo + a * k.width(),
+                tau.lo + b * tau.width(),
+                theta.lo + c * theta.width(),
+            ),
+            param_box: ParamBox { k, tau, theta },
+        })
+}
+
+fn case() -> impl Strategy<Value = (UncertainPlant, f64, f64)> {
+    (plant(), -2.0..3.0f64, 1.02..20.0f64).prop_map(|(p, log_w, lambda_factor)| {
+        let lambda = nominal_stability_limit(&p.nominal) * lambda_factor;
+        (p, 10f64.powf(log_w), lambda)
+    })
+}
+
+fn scale(fa: &FrequencyAnalysis) -> f64 {
+    fa.value_set.l0.norm() + fa.disk.radius
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    /// rho_c is the largest alpha with L0 + alpha d_c in V: just before it the line is in V
+    /// (or touches V there), and no point beyond it is in V.
+    #[test]
+    fn rho_c_is_where_the_critical_line_leaves_the_value_set((p, w, lambda) in case()) {
+        let c = ImcPd::design(&p.nominal, lambda).unwrap();
+        let fa = FrequencyAnalysis::new(&p, &c, w);
+        let (l0, d, rho) = (fa.value_set.l0, fa.critical_line.d_c, fa.cpr.rho_c);
+        let inside = |z: Complex64| in_value_set(z, &p.param_box, &p.nominal, lambda, w);
+        prop_assert!(rho.is_finite() && fa.cpr.k_n.is_finite() && fa.l_mult.is_finite());
+        prop_assert!(inside(l0), "the nominal is in V");
+        let before = l0 + d * (rho * (1.0 - 1e-6));
+        if !inside(before) {
+            // The line only touches V at rho_c: some point right around it is in V.
+            let hit = l0 + d * rho;
+            let r = 1e-6 * scale(&fa);
+            let touches = (0..64).any(|i| {
+                inside(hit + Complex64::from_polar(r, i as f64 * std::f64::consts::TAU / 64.0))
+            }) || inside(hit);
+            prop_assert!(touches, "neither before rho_c = {rho} nor around it is in V");
+        }
+        // The margin past rho_c is 1e-6 relative plus 1e-9 of the set's scale (|L0| reaches
+        // 1e5 at low w, where an absolute 1e-9 is below the rounding of the oracle itself).
+        let radius = fa.disk.radius;
+        let margin = 1e-9 * scale(&fa);
+        for i in 0..40 {
+            let alpha = rho * (1.0 + 1e-6) + margin + (i as f64 / 39.0).powi(2) * (2.0 * radius + margin);
+            prop_assert!(!inside(l0 + d * alpha), "alpha {alpha} > rho_c {rho} is in V");
+        }
+        // The reported point is on the line and in V.
+        prop_assert!((fa.cpr.point - (l0 + d * rho)).norm() <= 1e-7 * scale(&fa));
+    }
+
+    /// Every point of a dense sample of the box lies in the disk; l is attained on the edges.
+    #[test]
+    fn disk_contains_the_box_and_l_is_attained((p, w, lambda) in case()) {
+        let c = ImcPd::design(&p.nominal, lambda).unwrap();
+        let fa = FrequencyAnalysis::new(&p, &c, w);
+        let l0 = loop_value(&p.nominal, &p.nominal, lambda, w);
+        let radius = fa.disk.radius;
+        let tol = 1e-9 * (l0.norm() + radius);
+        for q in box_grid(&p.param_box, 9) {
+            let z = loop_value(&q, &p.nominal, lambda, w);
+            prop_assert!((z - l0).norm() <= radius + tol, "{q:?} outside the disk");
+        }
+        // Sampled edges never exceed l and come within the sampling error of it.
+        let samples = edge_samples(&p.param_box, &p.nominal, lambda, w, 4001);
+        let far = samples.iter().map(|z| (z - l0).norm()).fold(0.0, f64::max);
+        prop_assert!(far <= radius + tol);
+        prop_assert!(far >= radius * (1.0 - 2e-4) - tol, "sampled max {far} vs radius {radius}");
+        prop_assert!(((fa.l_point - l0).norm() - radius).abs() <= tol);
+        prop_assert!(in_value_set(fa.l_point, &p.param_box, &p.nominal, lambda, w) || radius <= tol);
+        // rho_c cannot exceed the disk radius, so k_N <= l |T0|.
+        let k_n_bound = fa.l_mult * fa.t0_abs;
+        prop_assert!(fa.cpr.rho_c <= radius + tol);
+        prop_assert!(fa.cpr.k_n <= k_n_bound * (1.0 + 1e-9) + 1e-12);
+    }
+
+    /// The library's closed-form membership agrees with the oracle away from the boundary.
+    #[test]
+    fn membership_agrees_with_the_oracle((p, w, lambda) in case(), pts in prop::collection::vec((-1.5..1.5f64, -1.5..1.5f64), 50)) {
+        let c = ImcPd::design(&p.nominal, lambda).unwrap();
+        let fa = FrequencyAnalysis::new(&p, &c, w);
+        let r = fa.disk.radius.max(1e-3 * fa.value_set.l0.norm());
+        for (x, y) in pts {
+            let z = fa.value_set.l0 + Complex64::new(x, y) * r;
+            let a = fa.value_set.contains(z);
+            let b = in_value_set(z, &p.param_box, &p.nominal, lambda, w);
+            if a != b {
+                // Only a point within rounding of the boundary may disagree: nudging it
+                // by 1e-9 of the scale in some direction must flip the oracle.
+                let eps = 1e-9 * scale(&fa);
+                let flips = (0..16).any(|i| in_value_set(z + Complex64::from_polar(eps, i as f64 * 0.39), &p.param_box, &p.nominal, lambda, w) != b);
+                prop_assert!(flips, "contains {a} vs oracle {b} at {z}");
+            }
+        }
+    }
+
+    /// The cached curves at random lambda respect k_N <= l |T0| and stay finite.
+    #[test]
+    fn curves_are_finite_and_ordered(p in plant(), lambda_factor in 1.02..20.0f64) {
+        let lambda = nominal_stability_limit(&p.nominal) * lambda_factor;
+        let cache = CurveCache::new(&p, OmegaGrid::log_space(1e-2, 1e3, 200).unwrap()).unwrap();
+        for pt in cache.curves(lambda).points {
+            prop_assert!(pt.l_mult.is_finite() && pt.t0_abs.is_finite() && pt.rho_c.is_finite() && pt.k_n.is_finite());
+            prop_assert!(pt.k_n <= pt.t0_l * (1.0 + 1e-9) + 1e-12, "{pt:?}");
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// The direct brute force: march along the critical line with the oracle.
+    #[test]
+    fn rho_c_agrees_with_a_march_along_the_line((p, w, lambda) in case()) {
+        let c = ImcPd::design(&p.nominal, lambda).unwrap();
+        let fa = FrequencyAnalysis::new(&p, &c, w);
+        let (l0, d) = (fa.value_set.l0, fa.critical_line.d_c);
+        let n = 2000;
+        let reach = 1.5 * fa.disk.radius + 1e-12;
+        let step = reach / n as f64;
+        let last = (0..=n)
+            .map(|i| i as f64 * step)
+            .filter(|&a| in_value_set(l0 + d * a, &p.param_box, &p.nominal, lambda, w))
+            .fold(0.0, f64::max);
+        prop_assert!(last <= fa.cpr.rho_c * (1.0 + 1e-6) + 1e-9, "march {last} > rho_c {}", fa.cpr.rho_c);
+        // Beyond the march's last inside point the line may only touch V (a tangent point).
+        if fa.cpr.rho_c - last > 2.0 * step {
+            let hit = fa.cpr.point;
+            prop_assert!(in_value_set(hit, &p.param_box, &p.nominal, lambda, w)
+                || (0..64).any(|i| in_value_set(hit + Complex64::from_polar(1e-6 * scale(&fa), i as f64 * 0.098), &p.param_box, &p.nominal, lambda, w)));
+        }
+    }
+}
+
+fn table2() -> UncertainPlant {
+    robust_servo::model::Family::table2().uncertain_plant()
+}
+
+#[test]
+fn degenerate_boxes_give_finite_results() {
+    let base = table2();
+    let point = |i: Interval| Interval::new(i.lo, i.lo);
+    let mut cases = Vec::new();
+    let b = base.param_box;
+    cases.push(ParamBox {
+        k: point(b.k),
+        tau: point(b.tau),
+        theta: point(b.theta),
+    });
+    cases.push(ParamBox { k: point(b.k), ..b });
+    cases.push(ParamBox {
+        tau: point(b.tau),
+        ..b
+    });
+    cases.push(ParamBox {
+        theta: point(b.theta),
+        ..b
+    });
+    cases.push(ParamBox {
+        k: point(b.k),
+        tau: point(b.tau),
+        ..b
+    });
+    for param_box in cases {
+        let nominal = PlantParams::new(param_box.k.lo, param_box.tau.lo, param_box.theta.lo);
+        let up = UncertainPlant { nominal, param_box };
+        for w in [0.01, 1.0, 15.5, 200.0, 1000.0] {
+            let c = ImcPd::design(&nominal, 0.2).unwrap();
+            let fa = FrequencyAnalysis::new(&up, &c, w);
+            assert!(fa.cpr.rho_c.is_finite() && fa.cpr.k_n.is_finite() && fa.l_mult.is_finite());
+            assert!(fa.cpr.k_n <= fa.l_mult * fa.t0_abs * (1.0 + 1e-9) + 1e-12);
+        }
+    }
+    // A single member: the value set is the nominal point.
+    let single =
+        robust_servo::model::Family::from_csv_str("label,K,tau,theta\nonly,2,0.2,0.1\n", "x.csv")
+            .unwrap();
+    let up = single.uncertain_plant();
+    let c = ImcPd::design(&up.nominal, 0.3).unwrap();
+    let fa = FrequencyAnalysis::new(&up, &c, 5.0);
+    // (Zero up to rounding: L0 and the edge ends are computed by different products.)
+    assert!(
+        fa.cpr.rho_c <= 1e-12 * fa.value_set.l0.norm(),
+        "{}",
+        fa.cpr.rho_c
+    );
+    assert!(fa.l_mult <= 1e-12, "{}", fa.l_mult);
+    assert!(fa.cpr.k_n <= 1e-12, "{}", fa.cpr.k_n);
+}
+
+#[test]
+fn nominal_on_the_real_axis_and_at_the_critical_point() {
+    let up = table2();
+    let theta0 = up.nominal.theta;
+    // arg L0 = -pi/2 - w theta0: on the negative real axis at w = pi/(2 theta0), positive at 3 pi/(2 theta0).
+    for w in [
+        std::f64::consts::PI / (2.0 * theta0),
+        3.0 * std::f64::consts::PI / (2.0 * theta0),
+    ] {
+        for lambda in [0.1, 0.3] {
+            let c = ImcPd::design(&up.nominal, lambda).unwrap();
+            let fa = FrequencyAnalysis::new(&up, &c, w);
+            assert!(fa.value_set.l0.im.abs() < 1e-12 * fa.value_set.l0.norm() + 1e-15);
+            assert!(fa.cpr.rho_c.is_finite() && fa.cpr.k_n.is_finite());
+            assert!(in_value_set(
+                fa.cpr.point * (1.0 - 1e-7) + fa.value_set.l0 * 1e-7,
+                &up.param_box,
+                &up.nominal,
+                lambda,
+                w
+            ));
+        }
+    }
+    // At the nominal stability limit L0 = -1 at w = pi/(2 theta0): |1 + L0| ~ 0.
+    let lambda = nominal_stability_limit(&up.nominal);
+    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let fa = FrequencyAnalysis::new(&up, &c, std::f64::consts::PI / (2.0 * theta0));
+    assert!(fa.critical_line.distance_to_critical < 1e-12);
+    assert!(
+        fa.cpr.k_n.is_finite() && fa.cpr.k_n > 1e6,
+        "k_N = {}",
+        fa.cpr.k_n
+    );
+    assert!(fa.critical_line.d_c.norm().is_finite());
+}
+
+#[test]
+fn wrapped_value_set_at_high_frequency() {
+    // w (theta+ - theta-) > 2 pi: the theta-arcs wrap and V surrounds the origin.
+    let up = table2();
+    // The frequency where L0 points along the positive real axis (arg L0 = -pi/2 - w theta0 = -8 pi).
+    let w = (8.0 * std::f64::consts::PI - std::f64::consts::FRAC_PI_2) / up.nominal.theta;
+    assert!(w * up.param_box.theta.width() > std::f64::consts::TAU);
+    let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+    let fa = FrequencyAnalysis::new(&up, &c, w);
+    let l0 = fa.value_set.l0;
+    assert!(l0.re > 0.0 && l0.im.abs() < 1e-9 * l0.norm());
+    // Points on every side of the origin at |L0| are in V; the origin is not.
+    for i in 0..12 {
+        let z = Complex64::from_polar(l0.norm(), i as f64 * 0.5236);
+        assert!(in_value_set(z, &up.param_box, &up.nominal, 0.265, w));
+        assert!(fa.value_set.contains(z));
+    }
+    assert!(!in_value_set(
+        Complex64::new(0.0, 0.0),
+        &up.param_box,
+        &up.nominal,
+        0.265,
+        w
+    ));
+    // The critical line crosses the hole and leaves through the far side of the ring.
+    assert!(fa.cpr.rho_c > l0.norm());
+}
