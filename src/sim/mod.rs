@@ -1,1 +1,197 @@
 //! The nonlinear servo model and the sampled control loops (Sections 2.1.1 and 4).
+//!
+//! * [`servo`]: the physical model (drive with saturation, dead zone and its compensation,
+//!   dc motor, backlash between motor and disk, friction with stiction, Stribeck and a
+//!   position dependence, quantised sensor) and its integration; [`ServoParams`] holds
+//!   every parameter in SI units (`Default` = the calibrated servo).
+//! * [`loops`]: the sampled loop (ZOH at T = 0.0084 s) with the unity proportional
+//!   controller of the identification or the filtered IMC-PD, and the linear references
+//!   (the exact nominal loop `lambda y' = r(t - theta0) - y(t - theta0)` and any member of
+//!   the family under the ideal IMC-PD).
+//! * [`metrics`]: overshoot, rise time, settling time, steady-state error and the
+//!   normalised response of Fig. 7.
+//!
+//! Unit convention: positions in rev; the controller output `u` in controller units, which
+//! the drive maps to volts by `ServoParams::drive_gain_v_per_unit`, so that under unity P
+//! control `u = r - y` and the identified K (about 2.6, Table 2) is in rev/(unit s).
+//!
+//! All step responses start at rest at y = 0 with the set point stepping to the amplitude
+//! at t = 0.
+
+pub mod loops;
+pub mod metrics;
+pub mod servo;
+
+pub use loops::{LoopTrace, SampledController, run_sampled_loop};
+pub use metrics::{StepMetrics, normalise, step_metrics};
+pub use servo::{Contact, ServoModel, ServoParams, ServoState};
+
+use crate::model::{ImcPd, PlantParams};
+use serde::{Deserialize, Serialize};
+
+/// Longest simulated duration accepted, s.
+pub const MAX_DURATION_S: f64 = 3600.0;
+
+/// Errors of the simulator.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum SimError {
+    #[error("servo parameter `{name}` = {value} is out of range")]
+    BadParameter { name: &'static str, value: f64 },
+    #[error("step amplitude {0} rev must be finite, nonzero and within the sensor range +-{1} rev")]
+    BadAmplitude(f64, f64),
+    #[error("duration {0} s must be finite, > 0 and at most {max} s", max = MAX_DURATION_S)]
+    BadDuration(f64),
+    #[error("controller: {0}")]
+    BadController(String),
+    #[error("plant: {0}")]
+    BadPlant(String),
+    #[error("the simulation diverged (non-finite values)")]
+    NonFinite,
+}
+
+/// A sampled step response: set point, controller output and measured output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepResponse {
+    /// Sampling instants, s.
+    pub t_s: Vec<f64>,
+    /// Set point, rev.
+    pub r_rev: Vec<f64>,
+    /// Controller output, controller units (volts / `drive_gain_v_per_unit`).
+    pub u: Vec<f64>,
+    /// Output (disk position), rev.
+    pub y_rev: Vec<f64>,
+    /// Metrics of the response.
+    pub metrics: StepMetrics,
+}
+
+impl StepResponse {
+    fn from_parts(
+        t_s: Vec<f64>,
+        r_rev: Vec<f64>,
+        u: Vec<f64>,
+        y_rev: Vec<f64>,
+        amplitude: f64,
+    ) -> Result<Self, SimError> {
+        if y_rev.iter().chain(u.iter()).any(|v| !v.is_finite()) {
+            return Err(SimError::NonFinite);
+        }
+        let metrics = step_metrics(&t_s, &y_rev, amplitude);
+        Ok(Self {
+            t_s,
+            r_rev,
+            u,
+            y_rev,
+            metrics,
+        })
+    }
+
+    /// The normalised response of Fig. 7: output / steady-state value.
+    pub fn normalised(&self) -> Vec<f64> {
+        normalise(&self.y_rev, self.metrics.final_value_rev)
+    }
+}
+
+fn check_duration(duration_s: f64) -> Result<(), SimError> {
+    if duration_s.is_finite() && duration_s > 0.0 && duration_s <= MAX_DURATION_S {
+        Ok(())
+    } else {
+        Err(SimError::BadDuration(duration_s))
+    }
+}
+
+fn check_amplitude(amplitude_rev: f64, range_rev: f64) -> Result<(), SimError> {
+    if amplitude_rev.is_finite() && amplitude_rev != 0.0 && amplitude_rev.abs() <= range_rev {
+        Ok(())
+    } else {
+        Err(SimError::BadAmplitude(amplitude_rev, range_rev))
+    }
+}
+
+fn check_controller(c: &ImcPd) -> Result<(), SimError> {
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if ok(c.kc) && ok(c.lambda_s) && c.td_s.is_finite() && c.td_s >= 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::BadController(format!(
+            "Kc = {}, Td = {}, lambda = {} must be finite and > 0",
+            c.kc, c.td_s, c.lambda_s
+        )))
+    }
+}
+
+/// The step response of the nonlinear servo under the digital filtered IMC-PD, from rest
+/// at 0, set point `amplitude_rev` from t = 0, sampled at T. Deterministic for `seed`.
+pub fn simulate_step_nonlinear(
+    servo: &ServoParams,
+    controller: &ImcPd,
+    amplitude_rev: f64,
+    duration_s: f64,
+    seed: u64,
+) -> Result<StepResponse, SimError> {
+    servo.validate()?;
+    check_duration(duration_s)?;
+    check_amplitude(amplitude_rev, servo.sensor_range_rev)?;
+    check_controller(controller)?;
+    let n = loops::sample_count(duration_s, servo.sample_period_s);
+    let setpoints = vec![amplitude_rev; n];
+    let ctrl = SampledController::imc_pd(controller, servo.derivative_filter_ratio);
+    let tr = run_sampled_loop(servo, ctrl, &setpoints, 0.0, seed)?;
+    StepResponse::from_parts(tr.t_s, tr.r_rev, tr.u, tr.y_rev, amplitude_rev)
+}
+
+/// The exact step response of the nominal loop L0 = e^{-theta0 s}/(lambda s) with unity
+/// feedback (ideal IMC-PD on the nominal), sampled at T = 0.0084 s. `u` is
+/// Kc (e + Td e') without the derivative's impulse at t = 0.
+pub fn simulate_step_linear(
+    nominal: &PlantParams,
+    controller: &ImcPd,
+    amplitude_rev: f64,
+    duration_s: f64,
+) -> Result<StepResponse, SimError> {
+    nominal
+        .validate()
+        .map_err(|e| SimError::BadPlant(e.to_string()))?;
+    check_duration(duration_s)?;
+    check_amplitude(amplitude_rev, f64::INFINITY)?;
+    check_controller(controller)?;
+    let t_sample = crate::model::SAMPLING_PERIOD_S;
+    let (t, y, dy) = loops::nominal_loop_step(
+        controller.lambda_s,
+        nominal.theta,
+        amplitude_rev,
+        duration_s,
+        t_sample,
+    );
+    let u = y
+        .iter()
+        .zip(&dy)
+        .map(|(yk, dyk)| controller.kc * ((amplitude_rev - yk) - controller.td_s * dyk))
+        .collect();
+    let r = vec![amplitude_rev; t.len()];
+    StepResponse::from_parts(t, r, u, y, amplitude_rev)
+}
+
+/// The step response of any plant K e^{-theta s}/(s (tau s + 1)) of the family under the
+/// ideal continuous IMC-PD c(s) = Kc (1 + Td s), exact delay, sampled at T.
+pub fn simulate_step_linear_plant(
+    plant: &PlantParams,
+    controller: &ImcPd,
+    amplitude_rev: f64,
+    duration_s: f64,
+) -> Result<StepResponse, SimError> {
+    plant
+        .validate()
+        .map_err(|e| SimError::BadPlant(e.to_string()))?;
+    check_duration(duration_s)?;
+    check_amplitude(amplitude_rev, f64::INFINITY)?;
+    check_controller(controller)?;
+    let (t, y, u) = loops::plant_loop_step(
+        plant,
+        controller,
+        amplitude_rev,
+        duration_s,
+        crate::model::SAMPLING_PERIOD_S,
+    );
+    let r = vec![amplitude_rev; t.len()];
+    StepResponse::from_parts(t, r, u, y, amplitude_rev)
+}

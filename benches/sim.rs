@@ -1,0 +1,34 @@
+//! Benchmarks of the simulator and the identification (issue 3): a 3 s nonlinear step
+//! response (target < 1 ms), the fit of one experiment (< 5 ms) and the whole campaign
+//! (< 2 s).
+
+use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use robust_servo::ident::{
+    campaign::simulate_member_record, fit_span, run_campaign, split_experiments,
+};
+use robust_servo::model::{Family, ImcPd};
+use robust_servo::sim::{ServoParams, simulate_step_nonlinear};
+
+fn benches(c: &mut Criterion) {
+    let servo = ServoParams::default();
+    let ctrl = ImcPd::design(&Family::table2().nominal(), 0.265).unwrap();
+    c.bench_function("nonlinear_step_3s", |b| {
+        b.iter(|| {
+            simulate_step_nonlinear(black_box(&servo), &ctrl, black_box(0.5), 3.0, 1).unwrap()
+        })
+    });
+    let record = simulate_member_record(&servo, 0.25, 1).unwrap();
+    let spans = split_experiments(&record);
+    c.bench_function("fit_one_experiment", |b| {
+        b.iter(|| fit_span(black_box(&record), &spans[0]).unwrap())
+    });
+    let mut g = c.benchmark_group("campaign");
+    g.sample_size(10);
+    g.bench_function("whole_campaign", |b| {
+        b.iter(|| run_campaign(black_box(&servo), 1).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(sim_benches, benches);
+criterion_main!(sim_benches);

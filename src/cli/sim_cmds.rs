@@ -1,0 +1,234 @@
+//! `simulate`, `identify` and `campaign`.
+
+use super::{CliError, FamilyArg, Format, check_lambda, write_out};
+use crate::ident::{self, CampaignResult, Identification, Record};
+use crate::model::{ImcPd, Interval, load_family};
+use crate::sim::{self, ServoParams, StepResponse};
+use serde_json::json;
+use std::io::Write;
+use std::path::Path;
+
+/// Which loop `simulate` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SimModel {
+    /// The nonlinear servo under the digital filtered IMC-PD.
+    Nonlinear,
+    /// The exact nominal loop L0 = e^{-theta0 s}/(lambda s) (T0).
+    Linear,
+}
+
+impl From<sim::SimError> for CliError {
+    fn from(e: sim::SimError) -> Self {
+        Self(e.to_string())
+    }
+}
+
+impl From<ident::IdentError> for CliError {
+    fn from(e: ident::IdentError) -> Self {
+        Self(e.to_string())
+    }
+}
+
+fn to_json(v: &serde_json::Value) -> String {
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+fn interval(i: &Interval) -> serde_json::Value {
+    json!([i.lo, i.hi])
+}
+
+pub fn simulate(
+    family: &FamilyArg,
+    lambda: f64,
+    step: f64,
+    model: SimModel,
+    duration: f64,
+    format: Format,
+    seed: u64,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let lambda = check_lambda(lambda)?;
+    if !(step.is_finite() && step != 0.0 && step.abs() <= 1.0) {
+        return Err(CliError::new(format!(
+            "--step: {step} must be a nonzero number of rev within the sensor range [-1, 1]"
+        )));
+    }
+    if !(duration.is_finite() && duration > 0.0 && duration <= sim::MAX_DURATION_S) {
+        return Err(CliError::new(format!(
+            "--duration: {duration} must be a number of seconds in (0, {}]",
+            sim::MAX_DURATION_S
+        )));
+    }
+    let f = load_family(family.family.as_ref())?;
+    f.validate()?;
+    let nominal = f.nominal();
+    let c = ImcPd::design(&nominal, lambda)?;
+    let resp: StepResponse = match model {
+        SimModel::Nonlinear => {
+            sim::simulate_step_nonlinear(&ServoParams::default(), &c, step, duration, seed)?
+        }
+        SimModel::Linear => sim::simulate_step_linear(&nominal, &c, step, duration)?,
+    };
+    let text = match format {
+        Format::Csv => {
+            let mut s = String::with_capacity(resp.t_s.len() * 48 + 8);
+            s.push_str("t,r,u,y\n");
+            for i in 0..resp.t_s.len() {
+                s.push_str(&format!(
+                    "{},{},{},{}\n",
+                    resp.t_s[i], resp.r_rev[i], resp.u[i], resp.y_rev[i]
+                ));
+            }
+            s
+        }
+        Format::Json => {
+            let m = &resp.metrics;
+            to_json(&json!({
+                "model": match model { SimModel::Nonlinear => "nonlinear", SimModel::Linear => "linear" },
+                "controller": {"lambda": c.lambda_s, "Kc": c.kc, "Td": c.td_s},
+                "step": step,
+                "t": resp.t_s,
+                "r": resp.r_rev,
+                "u": resp.u,
+                "y": resp.y_rev,
+                "normalised": resp.normalised(),
+                "metrics": {
+                    "overshoot_pct": m.overshoot_pct,
+                    "rise_time_s": m.rise_time_s,
+                    "settling_time_s": m.settling_time_s,
+                    "steady_state_error_rev": m.steady_state_error_rev,
+                    "final_value_rev": m.final_value_rev,
+                },
+            }))
+        }
+    };
+    write_out(out, &text)
+}
+
+fn identification_json(id: &Identification) -> serde_json::Value {
+    let experiments: Vec<_> = id
+        .experiments
+        .iter()
+        .map(|e| {
+            json!({
+                "from": e.from_rev,
+                "to": e.to_rev,
+                "from_s": e.from_s,
+                "to_s": e.to_s,
+                "K": e.params.k,
+                "tau": e.params.tau,
+                "theta": e.params.theta,
+                "rms": e.rms_rev,
+                "termination": e.termination,
+            })
+        })
+        .collect();
+    json!({
+        "experiments": experiments,
+        "mean": {"K": id.mean.k, "tau": id.mean.tau, "theta": id.mean.theta},
+        "sample_period_s": id.sample_period_s,
+    })
+}
+
+pub fn identify(file: &Path, json_out: bool, out: &mut dyn Write) -> Result<(), CliError> {
+    let record = Record::from_csv_path(file)?;
+    let id = ident::identify(&record)?;
+    if json_out {
+        return write_out(out, &to_json(&identification_json(&id)));
+    }
+    let mut s = format!(
+        "{} experiments in {} (T = {:.6} s)\n{:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>10}  termination\n",
+        id.experiments.len(),
+        record.source,
+        id.sample_period_s,
+        "from_rev",
+        "to_rev",
+        "from_s",
+        "K",
+        "tau_s",
+        "theta_s",
+        "rms_rev"
+    );
+    for e in &id.experiments {
+        s.push_str(&format!(
+            "{:>9.4} {:>9.4} {:>9.3} {:>9.4} {:>8.4} {:>8.4} {:>10.2e}  {}\n",
+            e.from_rev,
+            e.to_rev,
+            e.from_s,
+            e.params.k,
+            e.params.tau,
+            e.params.theta,
+            e.rms_rev,
+            e.termination
+        ));
+    }
+    s.push_str(&format!(
+        "{:>9} {:>9} {:>9} {:>9.4} {:>8.4} {:>8.4}\n",
+        "mean", "", "", id.mean.k, id.mean.tau, id.mean.theta
+    ));
+    write_out(out, &s)
+}
+
+fn campaign_json(res: &CampaignResult) -> serde_json::Value {
+    let members: Vec<_> = res
+        .members
+        .iter()
+        .map(|m| {
+            json!({
+                "label": m.label,
+                "amplitude_rev": m.amplitude_rev,
+                "K": m.params.k,
+                "tau": m.params.tau,
+                "theta": m.params.theta,
+                "experiments": m.identification.experiments.len(),
+            })
+        })
+        .collect();
+    let n = &res.nominal;
+    let b = &res.param_box;
+    json!({
+        "members": members,
+        "nominal": {"K": n.k, "tau": n.tau, "theta": n.theta},
+        "box": {"K": interval(&b.k), "tau": interval(&b.tau), "theta": interval(&b.theta)},
+    })
+}
+
+pub fn campaign(
+    json_out: bool,
+    csv_out: bool,
+    seed: u64,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let res = ident::run_campaign(&ServoParams::default(), seed)?;
+    if csv_out {
+        return write_out(out, &res.family.to_csv_string());
+    }
+    if json_out {
+        return write_out(out, &to_json(&campaign_json(&res)));
+    }
+    let mut s = String::from("Identification campaign on the simulated servo (Table 2 analogue)\n");
+    s.push_str(&format!(
+        "{:>10} {:>8} {:>8} {:>8} {:>12}\n",
+        "amplitude", "K", "tau_s", "theta_s", "experiments"
+    ));
+    for m in &res.members {
+        s.push_str(&format!(
+            "{:>10} {:>8.4} {:>8.4} {:>8.4} {:>12}\n",
+            m.label,
+            m.params.k,
+            m.params.tau,
+            m.params.theta,
+            m.identification.experiments.len()
+        ));
+    }
+    let n = &res.nominal;
+    let b = &res.param_box;
+    s.push_str(&format!(
+        "Nominal (mean, Eq. 6): K0 = {:.4}, tau0 = {:.4} s, theta0 = {:.4} s\n\
+         Box (Eq. 11): K in [{:.4}, {:.4}], tau in [{:.4}, {:.4}] s, theta in [{:.4}, {:.4}] s\n",
+        n.k, n.tau, n.theta, b.k.lo, b.k.hi, b.tau.lo, b.tau.hi, b.theta.lo, b.theta.hi
+    ));
+    write_out(out, &s)
+}

@@ -1,0 +1,238 @@
+//! A recorded closed-loop experiment: CSV with the header `t,r,u,y` (seconds, set point in
+//! rev, controller output, measured output in rev), uniformly sampled.
+//!
+//! Validation: the four columns present (any order, case-insensitive, extra columns
+//! ignored), every value a finite number, time strictly increasing, every step within
+//! [`UNIFORM_TOLERANCE`] of the mean step, at least [`MIN_SAMPLES`] samples. Errors name the
+//! file, the line (1-based, the header is line 1) and the field.
+
+use super::IdentError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Fewest samples of a record.
+pub const MIN_SAMPLES: usize = 10;
+/// Largest relative deviation of a time step from the mean step.
+pub const UNIFORM_TOLERANCE: f64 = 0.01;
+
+/// A uniformly sampled record of t, r, u, y.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Record {
+    /// Sampling instants, s.
+    pub t_s: Vec<f64>,
+    /// Set point, rev.
+    pub r_rev: Vec<f64>,
+    /// Controller output (plant input), controller units.
+    pub u: Vec<f64>,
+    /// Measured output, rev.
+    pub y_rev: Vec<f64>,
+    /// Where the record came from (for messages).
+    pub source: String,
+}
+
+impl Record {
+    /// Builds and validates a record from columns.
+    pub fn new(
+        t_s: Vec<f64>,
+        r_rev: Vec<f64>,
+        u: Vec<f64>,
+        y_rev: Vec<f64>,
+        source: &str,
+    ) -> Result<Self, IdentError> {
+        let n = t_s.len();
+        if r_rev.len() != n || u.len() != n || y_rev.len() != n {
+            return Err(IdentError::Invalid {
+                file: source.into(),
+                message: "columns t, r, u, y have different lengths".into(),
+            });
+        }
+        let rec = Self {
+            t_s,
+            r_rev,
+            u,
+            y_rev,
+            source: source.into(),
+        };
+        // Line numbers as in a CSV: data row i is on line i + 2.
+        for i in 0..n {
+            for (field, v) in [
+                ("t", rec.t_s[i]),
+                ("r", rec.r_rev[i]),
+                ("u", rec.u[i]),
+                ("y", rec.y_rev[i]),
+            ] {
+                if !v.is_finite() {
+                    return Err(IdentError::Field {
+                        file: source.into(),
+                        line: i as u64 + 2,
+                        field: field.into(),
+                        message: format!("{v} is not finite"),
+                    });
+                }
+            }
+        }
+        rec.validate_time()?;
+        Ok(rec)
+    }
+
+    /// Parses a CSV text; `source` names it in error messages.
+    pub fn from_csv_str(text: &str, source: &str) -> Result<Self, IdentError> {
+        let file = source.to_string();
+        if text.trim().is_empty() {
+            return Err(IdentError::Invalid {
+                file,
+                message: "the record is empty (expected a header t,r,u,y and samples)".into(),
+            });
+        }
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(false)
+            .from_reader(text.as_bytes());
+        let headers = reader.headers().map_err(|e| csv_error(&file, &e))?.clone();
+        let col = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
+        let mut idx = [0usize; 4];
+        for (slot, name) in idx.iter_mut().zip(["t", "r", "u", "y"]) {
+            *slot = col(name).ok_or_else(|| IdentError::MissingColumn {
+                file: file.clone(),
+                column: name.into(),
+                found: headers.iter().collect::<Vec<_>>().join(","),
+            })?;
+        }
+        let mut cols: [Vec<f64>; 4] = Default::default();
+        for record in reader.records() {
+            let record = record.map_err(|e| csv_error(&file, &e))?;
+            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            if record.iter().all(|f| f.is_empty()) {
+                continue;
+            }
+            for (c, (&i, name)) in idx.iter().zip(["t", "r", "u", "y"]).enumerate() {
+                let raw = record.get(i).unwrap_or("");
+                let v: f64 = raw.parse().map_err(|_| IdentError::Field {
+                    file: file.clone(),
+                    line,
+                    field: name.into(),
+                    message: format!("`{raw}` is not a number"),
+                })?;
+                if !v.is_finite() {
+                    return Err(IdentError::Field {
+                        file: file.clone(),
+                        line,
+                        field: name.into(),
+                        message: format!("`{raw}` is not finite"),
+                    });
+                }
+                cols[c].push(v);
+            }
+        }
+        let [t_s, r_rev, u, y_rev] = cols;
+        let rec = Self {
+            t_s,
+            r_rev,
+            u,
+            y_rev,
+            source: file,
+        };
+        rec.validate_time()?;
+        Ok(rec)
+    }
+
+    /// Reads a CSV file.
+    pub fn from_csv_path(path: &Path) -> Result<Self, IdentError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| IdentError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_csv_str(&text, &file)
+    }
+
+    /// Writes the record as CSV with the header t,r,u,y.
+    pub fn to_csv_string(&self) -> String {
+        let mut s = String::with_capacity(self.len() * 48 + 8);
+        s.push_str("t,r,u,y\n");
+        for i in 0..self.len() {
+            s.push_str(&format!(
+                "{},{},{},{}\n",
+                self.t_s[i], self.r_rev[i], self.u[i], self.y_rev[i]
+            ));
+        }
+        s
+    }
+
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The mean sampling period, s.
+    pub fn sample_period_s(&self) -> f64 {
+        let n = self.len();
+        if n < 2 {
+            f64::NAN
+        } else {
+            (self.t_s[n - 1] - self.t_s[0]) / (n - 1) as f64
+        }
+    }
+
+    fn validate_time(&self) -> Result<(), IdentError> {
+        let n = self.len();
+        if n < MIN_SAMPLES {
+            return Err(IdentError::TooShort {
+                file: self.source.clone(),
+                samples: n,
+                min: MIN_SAMPLES,
+            });
+        }
+        for i in 1..n {
+            if self.t_s[i] <= self.t_s[i - 1] {
+                return Err(IdentError::Field {
+                    file: self.source.clone(),
+                    line: i as u64 + 2,
+                    field: "t".into(),
+                    message: format!(
+                        "time {} does not increase (previous {})",
+                        self.t_s[i],
+                        self.t_s[i - 1]
+                    ),
+                });
+            }
+        }
+        let dt = self.sample_period_s();
+        for i in 1..n {
+            let step = self.t_s[i] - self.t_s[i - 1];
+            if (step - dt).abs() > UNIFORM_TOLERANCE * dt {
+                return Err(IdentError::Field {
+                    file: self.source.clone(),
+                    line: i as u64 + 2,
+                    field: "t".into(),
+                    message: format!(
+                        "non-uniform sampling: step {step} s differs from the mean {dt} s by more than {} %",
+                        UNIFORM_TOLERANCE * 100.0
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn csv_error(file: &str, e: &csv::Error) -> IdentError {
+    let line = e.position().map(|p| p.line()).unwrap_or(0);
+    let message = match e.kind() {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => {
+            format!("{len} fields where the header has {expected_len}")
+        }
+        csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),
+        _ => e.to_string(),
+    };
+    IdentError::Csv {
+        file: file.to_string(),
+        line,
+        message,
+    }
+}

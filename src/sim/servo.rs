@@ -1,0 +1,565 @@
+//! The nonlinear dc servo: drive, motor, friction, backlash and sensor (Section 2.1.1).
+//!
+//! # Signal chain and unit convention
+//! The digital controller outputs `u` in *controller units*. The identified gain K of
+//! Table 2 (about 2.6) relates this `u` to the disk position `y` in revolutions, with the
+//! unity proportional controller `u = r - y` (r, y in rev) of the identification
+//! experiments. One controller unit is mapped to volts by the interface gain
+//! [`ServoParams::drive_gain_v_per_unit`] (a D/A converter and scaling amplifier): a
+//! 1 rev error under unity P control commands `drive_gain_v_per_unit` volts. Hence the
+//! small-signal plant seen by identification is, ignoring friction and backlash,
+//!
+//! ```text
+//! K   = g Kt / (2 pi (Kt Ke + R b))       [rev / (unit s)]
+//! tau = J R / (Kt Ke + R b)               [s]
+//! ```
+//! with g the drive gain, Kt, Ke the torque and back-emf constants, R the armature
+//! resistance, J = J_motor + J_disk and b the total viscous coefficient.
+//!
+//! The chain from `u` to the motor terminals is
+//! 1. compensation circuit: `v1 = g u + sgn(u) V_comp` (adds the dead-zone threshold with
+//!    the polarity of the command, as the paper's added electronics; `V_comp = 0` switches
+//!    it off, any other value mis-sets it);
+//! 2. power amplifier with a first-order lag `drive_lag_s` (0 = none);
+//! 3. amplifier dead zone: `v2 = sgn(v) max(|v| - V_dz, 0)` with `V_dz = dead_zone_v`
+//!    (about 15 % of 12 V);
+//! 4. supply saturation at +-`supply_limit_v` (12 V);
+//! 5. the amplifier's current limit `current_limit_a`: the armature current
+//!    `i = (v - Ke w_m)/R` is clipped to +-I_max (a torque limit Kt I_max during large,
+//!    fast transients).
+//!
+//! # Mechanics
+//! Armature inductance is neglected (electrical time constant L/R of a few ms against
+//! mechanical time constants of tenths of a second), so the motor torque is the static
+//! `Tm = Kt (v - Ke w_m) / R`.
+//!
+//! The motor rotor (inertia `motor_inertia_kg_m2`) drives the disk (inertia
+//! `disk_inertia_kg_m2`) through a coupling with a dead band of `backlash_rad` (about 2
+//! degrees) on the disk's axis: with `delta = q_m - q_d` the two bodies are free while
+//! `|delta| < backlash/2`; at contact they engage with a perfectly plastic impact (momentum
+//! conserved, relative speed lost) and move as one body while the contact torque pushes;
+//! they separate when the contact torque would pull. This is a real dead band (lost
+//! motion on reversal), not a delay.
+//!
+//! Friction acts on the disk's bearings:
+//! `F(w) = m(q) [Fc + (Fs - Fc) exp(-(w/ws)^2)] sgn(w) + bv w`, static breakaway `Fs`,
+//! Coulomb `Fc`, Stribeck velocity `ws`, viscous `bv`, and a position-dependent factor
+//! `m(q) = 1 + a sin(2 pi q_rev / P + phi)` (the paper: friction non-uniform over the
+//! operating space). The motor has a viscous loss `motor_viscous_n_m_s_per_rad`.
+//!
+//! # Integration
+//! Inside each sampling period the input is held (ZOH) and the mechanics advance by
+//! `substeps_per_sample` fixed semi-implicit Euler steps: the velocity-proportional terms
+//! (back emf, viscous) are implicit, so the step is unconditionally stable for them, and
+//! the positions use the new velocities. Stick-slip uses Karnopp's method: a body whose
+//! speed is below `stick_velocity_rad_s` is stuck while the torque applied to it is within
+//! the breakaway level (its speed is then set to exactly zero), and friction is never
+//! allowed to reverse a velocity within one step (a sign change sets the speed to zero and
+//! the body re-enters the stick test). This is free of the chattering of a naive sgn(w).
+//!
+//! # Sensor
+//! The disk angle is measured as `y = clamp(Q(q_d/2pi + n), -range, range)` in rev, with
+//! an optional Gaussian noise `n` of standard deviation `noise_std_rev` and a quantiser Q of
+//! step `sensor_resolution_rev` (default: a 12-bit converter over [-1, 1] rev).
+//!
+//! # Calibration
+//! The defaults were calibrated so that the paper's identification procedure
+//! ([`crate::ident::run_campaign`]) applied to this model reproduces Table 2's size and
+//! trends; see `crate::ident::campaign` for the procedure and the result.
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Physical parameters of the servo and its digital control, SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ServoParams {
+    /// Sampling period of the digital control, s (paper: 0.0084 s).
+    pub sample_period_s: f64,
+    /// Fixed integration steps inside each sampling period.
+    pub substeps_per_sample: u32,
+    /// Whole sampling periods between measuring y and applying the computed u
+    /// (computation and output latency of the digital controller).
+    pub computation_delay_samples: u32,
+    /// Interface gain from the controller output unit to the amplifier input, V per unit.
+    pub drive_gain_v_per_unit: f64,
+    /// Supply limit of the drive, V (saturation at +-12 V).
+    pub supply_limit_v: f64,
+    /// Dead zone of the power amplifier, V. Together with the breakaway friction it makes
+    /// the threshold the motor needs to start from a stop: `dead_zone_v + R Fs / Kt`
+    /// = 1.3 + 0.5 = 1.8 V by default, the paper's 15 % of 12 V.
+    pub dead_zone_v: f64,
+    /// Threshold voltage added by the compensation circuit with the command's polarity, V.
+    /// Set, as the paper's circuit, to the measured starting threshold (1.8 V: dead zone plus
+    /// breakaway), 0 when switched off; any other value mis-sets it.
+    pub dead_zone_compensation_v: f64,
+    /// First-order time constant of the power amplifier, s (0 = instantaneous).
+    pub drive_lag_s: f64,
+    /// Current limit of the power amplifier, A (`f64::INFINITY` or a large value = none).
+    pub current_limit_a: f64,
+    /// Armature resistance, ohm.
+    pub armature_resistance_ohm: f64,
+    /// Motor torque constant, N m / A.
+    pub torque_constant_n_m_per_a: f64,
+    /// Motor back-emf constant, V s / rad.
+    pub back_emf_constant_v_s_per_rad: f64,
+    /// Inertia of the motor rotor (motor side of the backlash), kg m^2.
+    pub motor_inertia_kg_m2: f64,
+    /// Viscous loss of the motor, N m s / rad.
+    pub motor_viscous_n_m_s_per_rad: f64,
+    /// Inertia of the disk (disk side of the backlash), kg m^2.
+    pub disk_inertia_kg_m2: f64,
+    /// Static (breakaway) friction torque of the disk's bearings, N m.
+    pub static_friction_n_m: f64,
+    /// Coulomb (kinetic) friction torque, N m.
+    pub coulomb_friction_n_m: f64,
+    /// Stribeck velocity of the transition from static to Coulomb friction, rad/s.
+    pub stribeck_velocity_rad_s: f64,
+    /// Viscous friction of the disk's bearings, N m s / rad.
+    pub viscous_friction_n_m_s_per_rad: f64,
+    /// Relative amplitude a of the friction's variation with the angle (0 = uniform).
+    pub friction_variation_fraction: f64,
+    /// Period P of the friction's variation with the angle, rev.
+    pub friction_variation_period_rev: f64,
+    /// Phase phi of the friction's variation, rad.
+    pub friction_variation_phase_rad: f64,
+    /// Total lost motion of the coupling on the disk's axis, rad (2 degrees = 0.0349 rad).
+    pub backlash_rad: f64,
+    /// Karnopp zero-velocity band, rad/s.
+    pub stick_velocity_rad_s: f64,
+    /// Quantisation step of the position sensor, rev (0 = none).
+    pub sensor_resolution_rev: f64,
+    /// Measurement range of the sensor: y is clipped to [-range, range] rev.
+    pub sensor_range_rev: f64,
+    /// Standard deviation of the measurement noise, rev (0 = noise-free).
+    pub noise_std_rev: f64,
+    /// Derivative filter of the digital IMC-PD: Tf = ratio * Td (see `loops`).
+    pub derivative_filter_ratio: f64,
+}
+
+impl Default for ServoParams {
+    /// The calibrated servo (see `crate::ident::campaign` for the calibration).
+    fn default() -> Self {
+        Self {
+            sample_period_s: crate::model::SAMPLING_PERIOD_S,
+            substeps_per_sample: 6,
+            computation_delay_samples: 1,
+            drive_gain_v_per_unit: 10.0,
+            supply_limit_v: 12.0,
+            dead_zone_v: 1.3,
+            dead_zone_compensation_v: 1.8,
+            drive_lag_s: 0.03,
+            current_limit_a: 10.0,
+            armature_resistance_ohm: 2.0,
+            torque_constant_n_m_per_a: 0.5,
+            back_emf_constant_v_s_per_rad: 0.5,
+            motor_inertia_kg_m2: 0.002,
+            motor_viscous_n_m_s_per_rad: 0.001,
+            disk_inertia_kg_m2: 0.045,
+            static_friction_n_m: 0.125,
+            coulomb_friction_n_m: 0.08,
+            stribeck_velocity_rad_s: 0.5,
+            viscous_friction_n_m_s_per_rad: 0.005,
+            friction_variation_fraction: 0.3,
+            friction_variation_period_rev: 0.5,
+            friction_variation_phase_rad: 0.0,
+            backlash_rad: 2.0_f64.to_radians(),
+            stick_velocity_rad_s: 1e-3,
+            sensor_resolution_rev: 2.0 / 4096.0,
+            sensor_range_rev: 1.0,
+            noise_std_rev: 0.0,
+            derivative_filter_ratio: 0.1,
+        }
+    }
+}
+
+impl ServoParams {
+    /// The same servo with friction, backlash and the dead zone removed (and the
+    /// compensation off): the linear plant of the signal chain, used as a conservation check.
+    pub fn linearised(&self) -> Self {
+        Self {
+            dead_zone_v: 0.0,
+            dead_zone_compensation_v: 0.0,
+            static_friction_n_m: 0.0,
+            current_limit_a: f64::INFINITY,
+            coulomb_friction_n_m: 0.0,
+            viscous_friction_n_m_s_per_rad: 0.0,
+            friction_variation_fraction: 0.0,
+            backlash_rad: 0.0,
+            ..*self
+        }
+    }
+
+    /// The small-signal plant of this servo, friction and backlash ignored (see the module
+    /// docs): K in rev/(unit s), tau in s, and the delay of the computation delay, the
+    /// drive lag and half a sample of the ZOH.
+    pub fn small_signal_plant(&self) -> crate::model::PlantParams {
+        let r = self.armature_resistance_ohm;
+        let kt = self.torque_constant_n_m_per_a;
+        let ke = self.back_emf_constant_v_s_per_rad;
+        let b = self.motor_viscous_n_m_s_per_rad + self.viscous_friction_n_m_s_per_rad;
+        let damping = kt * ke + r * b;
+        let j = self.motor_inertia_kg_m2 + self.disk_inertia_kg_m2;
+        crate::model::PlantParams {
+            k: self.drive_gain_v_per_unit * kt / (2.0 * PI * damping),
+            tau: j * r / damping,
+            theta: self.computation_delay_samples as f64 * self.sample_period_s
+                + 0.5 * self.sample_period_s
+                + self.drive_lag_s,
+        }
+    }
+
+    /// Checks that every parameter is finite and in its range.
+    pub fn validate(&self) -> Result<(), super::SimError> {
+        let bad = |name: &'static str, value: f64| super::SimError::BadParameter { name, value };
+        let positive = [
+            ("sample_period_s", self.sample_period_s),
+            ("drive_gain_v_per_unit", self.drive_gain_v_per_unit),
+            ("supply_limit_v", self.supply_limit_v),
+            ("armature_resistance_ohm", self.armature_resistance_ohm),
+            ("torque_constant_n_m_per_a", self.torque_constant_n_m_per_a),
+            (
+                "back_emf_constant_v_s_per_rad",
+                self.back_emf_constant_v_s_per_rad,
+            ),
+            ("motor_inertia_kg_m2", self.motor_inertia_kg_m2),
+            ("disk_inertia_kg_m2", self.disk_inertia_kg_m2),
+            ("stribeck_velocity_rad_s", self.stribeck_velocity_rad_s),
+            (
+                "friction_variation_period_rev",
+                self.friction_variation_period_rev,
+            ),
+            ("stick_velocity_rad_s", self.stick_velocity_rad_s),
+            ("sensor_range_rev", self.sensor_range_rev),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(name, v));
+            }
+        }
+        let non_negative = [
+            ("dead_zone_v", self.dead_zone_v),
+            ("dead_zone_compensation_v", self.dead_zone_compensation_v),
+            ("drive_lag_s", self.drive_lag_s),
+            (
+                "motor_viscous_n_m_s_per_rad",
+                self.motor_viscous_n_m_s_per_rad,
+            ),
+            ("static_friction_n_m", self.static_friction_n_m),
+            ("coulomb_friction_n_m", self.coulomb_friction_n_m),
+            (
+                "viscous_friction_n_m_s_per_rad",
+                self.viscous_friction_n_m_s_per_rad,
+            ),
+            ("backlash_rad", self.backlash_rad),
+            ("sensor_resolution_rev", self.sensor_resolution_rev),
+            ("noise_std_rev", self.noise_std_rev),
+            ("derivative_filter_ratio", self.derivative_filter_ratio),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(name, v));
+            }
+        }
+        if !(self.friction_variation_fraction.is_finite()
+            && (0.0..1.0).contains(&self.friction_variation_fraction))
+        {
+            return Err(bad(
+                "friction_variation_fraction",
+                self.friction_variation_fraction,
+            ));
+        }
+        if !self.friction_variation_phase_rad.is_finite() {
+            return Err(bad(
+                "friction_variation_phase_rad",
+                self.friction_variation_phase_rad,
+            ));
+        }
+        if self.static_friction_n_m < self.coulomb_friction_n_m {
+            return Err(bad(
+                "static_friction_n_m (below coulomb_friction_n_m)",
+                self.static_friction_n_m,
+            ));
+        }
+        if !(self.current_limit_a > 0.0) || self.current_limit_a.is_nan() {
+            return Err(bad("current_limit_a", self.current_limit_a));
+        }
+        if self.substeps_per_sample == 0 || self.substeps_per_sample > 10_000 {
+            return Err(bad("substeps_per_sample", self.substeps_per_sample as f64));
+        }
+        if self.computation_delay_samples > 100 {
+            return Err(bad(
+                "computation_delay_samples",
+                self.computation_delay_samples as f64,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The contact state of the backlash coupling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Contact {
+    /// Inside the dead band: motor and disk move independently.
+    Free,
+    /// Engaged with the motor ahead of the disk (delta = +backlash/2).
+    Positive,
+    /// Engaged with the motor behind the disk (delta = -backlash/2).
+    Negative,
+}
+
+/// The state of the servo's mechanics and drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoState {
+    /// Motor angle, rad.
+    pub motor_angle_rad: f64,
+    /// Motor speed, rad/s.
+    pub motor_speed_rad_s: f64,
+    /// Disk angle, rad.
+    pub disk_angle_rad: f64,
+    /// Disk speed, rad/s.
+    pub disk_speed_rad_s: f64,
+    /// Output of the amplifier's lag before dead zone and saturation, V.
+    pub amplifier_v: f64,
+    /// Backlash contact state.
+    pub contact: Contact,
+}
+
+impl ServoState {
+    /// At rest with the disk at `position_rev`, the motor centred in the dead band.
+    pub fn at_rest(position_rev: f64) -> Self {
+        let q = position_rev * 2.0 * PI;
+        Self {
+            motor_angle_rad: q,
+            motor_speed_rad_s: 0.0,
+            disk_angle_rad: q,
+            disk_speed_rad_s: 0.0,
+            amplifier_v: 0.0,
+            contact: Contact::Free,
+        }
+    }
+
+    /// Disk angle in rev.
+    pub fn disk_rev(&self) -> f64 {
+        self.disk_angle_rad / (2.0 * PI)
+    }
+}
+
+/// Constants of one servo precomputed for the integration.
+#[derive(Debug, Clone, Copy)]
+pub struct ServoModel {
+    p: ServoParams,
+    h_s: f64,
+    /// Kt / R, N m / V.
+    torque_per_v: f64,
+    /// Kt Ke / R + b_motor: the motor's velocity damping, N m s / rad.
+    motor_damping: f64,
+    j_total: f64,
+    half_gap_rad: f64,
+    lag_alpha: f64,
+    /// 2 pi / (P * 2 pi) : angle (rad) to the phase of the friction variation.
+    variation_k: f64,
+}
+
+impl ServoModel {
+    /// Precomputes the integration constants (parameters must be valid).
+    pub fn new(p: &ServoParams) -> Self {
+        let h_s = p.sample_period_s / p.substeps_per_sample as f64;
+        let torque_per_v = p.torque_constant_n_m_per_a / p.armature_resistance_ohm;
+        let motor_damping =
+            torque_per_v * p.back_emf_constant_v_s_per_rad + p.motor_viscous_n_m_s_per_rad;
+        let lag_alpha = if p.drive_lag_s > 0.0 {
+            1.0 - (-h_s / p.drive_lag_s).exp()
+        } else {
+            1.0
+        };
+        Self {
+            p: *p,
+            h_s,
+            torque_per_v,
+            motor_damping,
+            j_total: p.motor_inertia_kg_m2 + p.disk_inertia_kg_m2,
+            half_gap_rad: 0.5 * p.backlash_rad,
+            lag_alpha,
+            variation_k: 1.0 / p.friction_variation_period_rev,
+        }
+    }
+
+    pub fn params(&self) -> &ServoParams {
+        &self.p
+    }
+
+    /// The amplifier's input for a controller output u: gain plus compensation.
+    #[inline]
+    pub fn commanded_v(&self, u: f64) -> f64 {
+        let comp = if u > 0.0 {
+            self.p.dead_zone_compensation_v
+        } else if u < 0.0 {
+            -self.p.dead_zone_compensation_v
+        } else {
+            0.0
+        };
+        self.p.drive_gain_v_per_unit * u + comp
+    }
+
+    /// Dead zone and saturation of the amplifier's output stage.
+    #[inline]
+    pub fn terminal_v(&self, amplifier_v: f64) -> f64 {
+        let mag = (amplifier_v.abs() - self.p.dead_zone_v).max(0.0);
+        (mag.min(self.p.supply_limit_v)).copysign(amplifier_v)
+    }
+
+    /// Position factor m(q) of the friction.
+    #[inline]
+    fn friction_factor(&self, disk_angle_rad: f64) -> f64 {
+        if self.p.friction_variation_fraction == 0.0 {
+            return 1.0;
+        }
+        let phase = disk_angle_rad * self.variation_k + self.p.friction_variation_phase_rad;
+        1.0 + self.p.friction_variation_fraction * phase.sin()
+    }
+
+    /// Breakaway and kinetic (Coulomb + Stribeck) friction magnitudes at this angle/speed.
+    #[inline]
+    fn friction_levels(&self, disk_angle_rad: f64, speed: f64) -> (f64, f64) {
+        let m = self.friction_factor(disk_angle_rad);
+        let fs = m * self.p.static_friction_n_m;
+        let fc = m * self.p.coulomb_friction_n_m;
+        let x = speed / self.p.stribeck_velocity_rad_s;
+        let kinetic = fc + (fs - fc) * (-x * x).exp();
+        (fs, kinetic)
+    }
+
+    /// One Karnopp step of a body of inertia `j` with speed `w`, driven by
+    /// `drive - damping w`, with the disk's friction at `angle`. Returns the new speed.
+    #[inline]
+    fn friction_body_step(&self, j: f64, w: f64, drive: f64, damping: f64, angle: f64) -> f64 {
+        let h = self.h_s;
+        let damping = damping + self.p.viscous_friction_n_m_s_per_rad;
+        let (fs, kinetic) = self.friction_levels(angle, w);
+        if w.abs() < self.p.stick_velocity_rad_s {
+            // Stick test with the torque applied at rest.
+            if drive.abs() <= fs {
+                return 0.0;
+            }
+            let f = fs.copysign(drive);
+            let w_new = (j * w + h * (drive - f)) / (j + h * damping);
+            // Breaking away in the drive's direction only.
+            if w_new * drive < 0.0 { 0.0 } else { w_new }
+        } else {
+            let f = kinetic.copysign(w);
+            let w_new = (j * w + h * (drive - f)) / (j + h * damping);
+            if w_new * w < 0.0 {
+                // Friction may not reverse the motion within one step: stop, then re-test.
+                0.0
+            } else {
+                w_new
+            }
+        }
+    }
+
+    /// Advances the mechanics by one substep with the amplifier input `v_cmd` held.
+    #[inline]
+    pub fn substep(&self, s: &mut ServoState, v_cmd: f64) {
+        let h = self.h_s;
+        s.amplifier_v += self.lag_alpha * (v_cmd - s.amplifier_v);
+        let v = self.terminal_v(s.amplifier_v);
+        // Armature current (inductance neglected), limited by the amplifier: while limited
+        // the torque is the constant Kt I_max and the back emf no longer damps the motion.
+        let kt = self.p.torque_constant_n_m_per_a;
+        let current = (v - self.p.back_emf_constant_v_s_per_rad * s.motor_speed_rad_s)
+            / self.p.armature_resistance_ohm;
+        let (drive, motor_damping) = if current.abs() > self.p.current_limit_a {
+            (
+                kt * self.p.current_limit_a.copysign(current),
+                self.p.motor_viscous_n_m_s_per_rad,
+            )
+        } else {
+            (self.torque_per_v * v, self.motor_damping)
+        };
+        match s.contact {
+            Contact::Free => {
+                let jm = self.p.motor_inertia_kg_m2;
+                s.motor_speed_rad_s =
+                    (jm * s.motor_speed_rad_s + h * drive) / (jm + h * motor_damping);
+                s.disk_speed_rad_s = self.friction_body_step(
+                    self.p.disk_inertia_kg_m2,
+                    s.disk_speed_rad_s,
+                    0.0,
+                    0.0,
+                    s.disk_angle_rad,
+                );
+                s.motor_angle_rad += h * s.motor_speed_rad_s;
+                s.disk_angle_rad += h * s.disk_speed_rad_s;
+                let delta = s.motor_angle_rad - s.disk_angle_rad;
+                if delta.abs() >= self.half_gap_rad {
+                    // Plastic impact: momentum conserved, the bodies engage.
+                    let w = (jm * s.motor_speed_rad_s
+                        + self.p.disk_inertia_kg_m2 * s.disk_speed_rad_s)
+                        / self.j_total;
+                    s.motor_speed_rad_s = w;
+                    s.disk_speed_rad_s = w;
+                    let side = if delta > 0.0 { 1.0 } else { -1.0 };
+                    s.contact = if delta > 0.0 {
+                        Contact::Positive
+                    } else {
+                        Contact::Negative
+                    };
+                    // Position correction onto the contact surface (momentum-weighted).
+                    let excess = delta - side * self.half_gap_rad;
+                    let share_m = self.p.disk_inertia_kg_m2 / self.j_total;
+                    s.motor_angle_rad -= share_m * excess;
+                    s.disk_angle_rad += (1.0 - share_m) * excess;
+                }
+            }
+            Contact::Positive | Contact::Negative => {
+                let side = if s.contact == Contact::Positive {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let w0 = s.disk_speed_rad_s;
+                let w = self.friction_body_step(
+                    self.j_total,
+                    w0,
+                    drive,
+                    motor_damping,
+                    s.disk_angle_rad,
+                );
+                // Contact torque on the disk: motor torque minus the motor's own inertia.
+                let accel = (w - w0) / h;
+                let contact_torque = drive - motor_damping * w - self.p.motor_inertia_kg_m2 * accel;
+                s.disk_speed_rad_s = w;
+                s.motor_speed_rad_s = w;
+                s.disk_angle_rad += h * w;
+                s.motor_angle_rad = s.disk_angle_rad + side * self.half_gap_rad;
+                if side * contact_torque < 0.0 && self.half_gap_rad > 0.0 {
+                    s.contact = Contact::Free;
+                    // Step just inside the band so the next step starts free.
+                    s.motor_angle_rad -= side * 1e-12;
+                }
+            }
+        }
+    }
+
+    /// Advances one sampling period with the controller output `u` held (ZOH).
+    #[inline]
+    pub fn period(&self, s: &mut ServoState, u: f64) {
+        let v_cmd = self.commanded_v(u);
+        for _ in 0..self.p.substeps_per_sample {
+            self.substep(s, v_cmd);
+        }
+    }
+
+    /// The sensor's reading of the disk angle, rev, with `noise_rev` added before the
+    /// quantiser.
+    #[inline]
+    pub fn measure(&self, s: &ServoState, noise_rev: f64) -> f64 {
+        let mut y = s.disk_rev() + noise_rev;
+        let q = self.p.sensor_resolution_rev;
+        if q > 0.0 {
+            y = (y / q).round() * q;
+        }
+        y.clamp(-self.p.sensor_range_rev, self.p.sensor_range_rev)
+    }
+}

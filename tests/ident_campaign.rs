@@ -1,0 +1,146 @@
+//! The campaign on the simulated servo reproduces the trends of Table 2, and the
+//! incremental runner gives the parallel campaign's result.
+
+use robust_servo::ident::{CampaignRunner, run_campaign, setpoint_levels};
+use robust_servo::model::Family;
+use robust_servo::sim::ServoParams;
+
+/// Spearman-free trend measure: the fraction of ordered pairs (i < j) with x_i < x_j.
+fn increasing_fraction(x: &[f64]) -> f64 {
+    let mut up = 0;
+    let mut all = 0;
+    for i in 0..x.len() {
+        for j in i + 1..x.len() {
+            all += 1;
+            if x[j] > x[i] {
+                up += 1;
+            }
+        }
+    }
+    up as f64 / all as f64
+}
+
+#[test]
+fn campaign_reproduces_table2_trends() {
+    let res = run_campaign(&ServoParams::default(), 0).unwrap();
+    assert_eq!(res.members.len(), 8);
+    let k: Vec<f64> = res.members.iter().map(|m| m.params.k).collect();
+    let tau: Vec<f64> = res.members.iter().map(|m| m.params.tau).collect();
+    let theta: Vec<f64> = res.members.iter().map(|m| m.params.theta).collect();
+    // K and tau grow, theta shrinks with the amplitude (Table 2). Over all eight members
+    // the trend of theta is clear; K and tau grow clearly from 1/4 rev on, while the 1/8 rev
+    // member of the simulated servo is an outlier (the compensated drive hunts around small
+    // set points), so over all members only a majority of increasing pairs is required.
+    assert!(increasing_fraction(&theta) < 0.3, "theta {theta:?}");
+    assert!(
+        theta[7] < theta[0] && theta[7] < theta[1],
+        "theta {theta:?}"
+    );
+    assert!(increasing_fraction(&k[1..]) > 0.7, "K {k:?}");
+    assert!(increasing_fraction(&tau[1..]) > 0.7, "tau {tau:?}");
+    assert!(increasing_fraction(&k) > 0.5, "K {k:?}");
+    assert!(increasing_fraction(&tau) > 0.5, "tau {tau:?}");
+    assert!(k[7] > k[1] && tau[7] > tau[1]);
+    // Values of Table 2's size (within a factor of 2 of its range).
+    let t2 = Family::table2().param_box();
+    let b = res.param_box;
+    assert!(b.k.lo > 0.5 * t2.k.lo && b.k.hi < 2.0 * t2.k.hi, "{b:?}");
+    assert!(
+        b.tau.lo > 0.5 * t2.tau.lo && b.tau.hi < 2.0 * t2.tau.hi,
+        "{b:?}"
+    );
+    assert!(
+        b.theta.lo > 0.5 * t2.theta.lo && b.theta.hi < 2.0 * t2.theta.hi,
+        "{b:?}"
+    );
+    // Every experiment was fitted and the nominal is the members' mean.
+    for m in &res.members {
+        assert!(m.identification.experiments.len() >= 4);
+        assert!(
+            m.identification
+                .experiments
+                .iter()
+                .all(|e| e.rms_rev.is_finite())
+        );
+    }
+    let mean_k = k.iter().sum::<f64>() / 8.0;
+    assert!((res.nominal.k - mean_k).abs() < 1e-12);
+    // The family round-trips through the CSV that --family reads.
+    let f = Family::from_csv_str(&res.family.to_csv_string(), "campaign").unwrap();
+    assert_eq!(f.members.len(), 8);
+}
+
+#[test]
+fn runner_matches_parallel_campaign() {
+    let servo = ServoParams::default();
+    let par = run_campaign(&servo, 5).unwrap();
+    let mut runner = CampaignRunner::new(servo, 5);
+    let mut last = 0.0;
+    let mut steps = 0;
+    while !runner.is_done() {
+        let p = runner.step();
+        assert!(p >= last && p <= 1.0);
+        last = p;
+        steps += 1;
+        assert!(steps < 10_000);
+    }
+    assert_eq!(last, 1.0);
+    assert!(steps > 8, "the work is sliced: {steps} steps");
+    let inc = runner.result().unwrap();
+    assert_eq!(inc.family, par.family);
+}
+
+#[test]
+fn setpoint_sequences_cover_the_operating_space_both_ways() {
+    assert_eq!(
+        setpoint_levels(0.25),
+        vec![-0.5, -0.25, 0.0, 0.25, 0.5, 0.25, 0.0, -0.25, -0.5]
+    );
+    for a in [0.125, 0.375, 0.625, 1.0] {
+        let l = setpoint_levels(a);
+        assert!(l.len() >= 5);
+        assert!(l.iter().all(|x| (-0.5 - 1e-9..=0.5 + 1e-9).contains(x)));
+        assert!(l.windows(2).all(|w| ((w[1] - w[0]).abs() - a).abs() < 1e-9));
+        assert!(l.windows(2).any(|w| w[1] > w[0]) && l.windows(2).any(|w| w[1] < w[0]));
+    }
+}
+
+#[test]
+fn table1_mean_is_table2_quarter_row() {
+    // Averaging as in the paper: the mean of Table 1's eight experiments is Table 2's row.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/table1_quarter_rev.csv"
+    ))
+    .unwrap();
+    let mut rows = 0;
+    let mut s = [0.0; 3];
+    for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+        let f: Vec<f64> = line
+            .split(',')
+            .skip(2)
+            .map(|x| x.trim().parse().unwrap())
+            .collect();
+        for i in 0..3 {
+            s[i] += f[i];
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, 8);
+    let q = &Family::table2().members[1].params;
+    assert!((s[0] / 8.0 - q.k).abs() < 6e-4, "{}", s[0] / 8.0);
+    assert!((s[1] / 8.0 - q.tau).abs() < 6e-4, "{}", s[1] / 8.0);
+    assert!((s[2] / 8.0 - q.theta).abs() < 6e-4, "{}", s[2] / 8.0);
+}
+
+#[test]
+fn invalid_servo_is_an_error() {
+    let bad = ServoParams {
+        sample_period_s: 0.0,
+        ..ServoParams::default()
+    };
+    assert!(run_campaign(&bad, 0).is_err());
+    let mut r = CampaignRunner::new(bad, 0);
+    r.step();
+    assert!(r.is_done() && r.result().is_none() && r.error().is_some());
+}

@@ -1,0 +1,121 @@
+//! Malformed records give clear errors naming the file, line and field.
+
+use robust_servo::ident::{IdentError, Record, identify};
+
+fn good(n: usize) -> String {
+    let mut s = String::from("t,r,u,y\n");
+    for i in 0..n {
+        let r = if i >= 5 { 0.25 } else { 0.0 };
+        s.push_str(&format!("{},{},{},{}\n", i as f64 * 0.0084, r, r, 0.0));
+    }
+    s
+}
+
+fn err(text: &str) -> String {
+    Record::from_csv_str(text, "rec.csv")
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn empty_record() {
+    let e = err("");
+    assert!(e.contains("rec.csv") && e.contains("empty"), "{e}");
+    let e = err("   \n\n");
+    assert!(e.contains("empty"), "{e}");
+}
+
+#[test]
+fn header_only() {
+    let e = err("t,r,u,y\n");
+    assert!(e.contains("rec.csv") && e.contains("0 samples"), "{e}");
+}
+
+#[test]
+fn wrong_columns() {
+    let e = err("time,setpoint,y\n0,0,0\n");
+    assert!(
+        e.contains("column `t`") && e.contains("time,setpoint,y"),
+        "{e}"
+    );
+    let mut text = good(30);
+    text = text.replace("t,r,u,y", "t,r,v,y");
+    let e = err(&text);
+    assert!(e.contains("column `u`"), "{e}");
+}
+
+#[test]
+fn ragged_row() {
+    let mut text = good(30);
+    text.push_str("1,2,3\n");
+    let e = err(&text);
+    assert!(e.contains("line 32") && e.contains("3 fields"), "{e}");
+}
+
+#[test]
+fn nan_and_text_values() {
+    let text = good(30).replacen("0.0168,0,0,0", "0.0168,0,NaN,0", 1);
+    let e = err(&text);
+    assert!(
+        e.contains("line 4") && e.contains("field `u`") && e.contains("NaN"),
+        "{e}"
+    );
+    let text = good(30).replacen("0.0168,0,0,0", "0.0168,0,0,abc", 1);
+    let e = err(&text);
+    assert!(
+        e.contains("line 4") && e.contains("field `y`") && e.contains("abc"),
+        "{e}"
+    );
+    let text = good(30).replacen("0.0168,0,0,0", "0.0168,inf,0,0", 1);
+    let e = err(&text);
+    assert!(e.contains("field `r`") && e.contains("not finite"), "{e}");
+}
+
+#[test]
+fn non_uniform_and_non_monotone_time() {
+    let text = good(30).replacen("0.0252,", "0.03,", 1);
+    let e = err(&text);
+    assert!(e.contains("line 5") && e.contains("non-uniform"), "{e}");
+    let text = good(30).replacen("0.0252,", "0.0,", 1);
+    let e = err(&text);
+    assert!(
+        e.contains("line 5") && e.contains("does not increase"),
+        "{e}"
+    );
+}
+
+#[test]
+fn too_few_samples_and_no_experiment() {
+    let e = err(&good(5));
+    assert!(e.contains("5 samples"), "{e}");
+    // A valid record without any set-point change: nothing to identify.
+    let mut s = String::from("t,r,u,y\n");
+    for i in 0..50 {
+        s.push_str(&format!("{},0,0,0\n", i as f64 * 0.01));
+    }
+    let rec = Record::from_csv_str(&s, "flat.csv").unwrap();
+    let e = identify(&rec).unwrap_err();
+    assert!(matches!(e, IdentError::NoExperiments { .. }), "{e}");
+    assert!(e.to_string().contains("flat.csv"));
+}
+
+#[test]
+fn columns_in_any_order_and_round_trip() {
+    let rec = Record::from_csv_str(&good(30), "a.csv").unwrap();
+    let text = rec.to_csv_string();
+    let again = Record::from_csv_str(&text, "b.csv").unwrap();
+    assert_eq!(rec.y_rev, again.y_rev);
+    let swapped = "y,u,r,t\n".to_string()
+        + &(0..20)
+            .map(|i| format!("{},{},{},{}\n", 0.5, 0.1, 1.0, i as f64 * 0.01))
+            .collect::<String>();
+    let rec = Record::from_csv_str(&swapped, "c.csv").unwrap();
+    assert_eq!(rec.r_rev[0], 1.0);
+    assert!((rec.sample_period_s() - 0.01).abs() < 1e-12);
+}
+
+#[test]
+fn missing_file() {
+    let e = Record::from_csv_path(std::path::Path::new("/nonexistent/x.csv")).unwrap_err();
+    assert!(e.to_string().contains("/nonexistent/x.csv"), "{e}");
+}

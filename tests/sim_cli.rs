@@ -1,0 +1,103 @@
+//! The `simulate` subcommand, run as a binary.
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_robust-servo"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn simulate_nonlinear_csv() {
+    let (code, out, err) = run(&["simulate", "--lambda", "0.265", "--step", "0.5"]);
+    assert_eq!(code, 0, "{err}");
+    let mut lines = out.lines();
+    assert_eq!(lines.next(), Some("t,r,u,y"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    // 3 s at T = 0.0084 s.
+    assert_eq!(rows.len(), (3.0_f64 / 0.0084).floor() as usize + 1);
+    assert!(rows.iter().all(|r| r.len() == 4 && r[1] == 0.5));
+    let y_end = rows.last().unwrap()[3];
+    assert!((y_end - 0.5).abs() < 0.05, "final y {y_end}");
+}
+
+#[test]
+fn simulate_linear_json_is_the_nominal_loop() {
+    let (code, out, err) = run(&[
+        "simulate",
+        "--lambda",
+        "0.3",
+        "--step",
+        "-0.25",
+        "--model",
+        "linear",
+        "--duration",
+        "2",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let t = v["t"].as_array().unwrap();
+    let y = v["y"].as_array().unwrap();
+    assert_eq!(t.len(), y.len());
+    // y = A (t - theta0)/lambda on (theta0, 2 theta0], theta0 = 0.1011 (Table 2's nominal).
+    for (t, y) in t.iter().zip(y) {
+        let (t, y) = (t.as_f64().unwrap(), y.as_f64().unwrap());
+        if t > 0.1011 && t <= 0.2022 {
+            assert!(
+                (y - (-0.25) * (t - 0.10110) / 0.3).abs() < 1e-6,
+                "t {t}: {y}"
+            );
+        }
+    }
+    assert!(v["metrics"]["overshoot_pct"].as_f64().is_some());
+    assert!(v["normalised"].as_array().unwrap().len() == t.len());
+}
+
+#[test]
+fn simulate_errors_exit_2_without_panic() {
+    for args in [
+        vec!["simulate", "--lambda", "-1", "--step", "0.5"],
+        vec!["simulate", "--lambda", "0.265", "--step", "3"],
+        vec!["simulate", "--lambda", "0.265", "--step", "0"],
+        vec![
+            "simulate",
+            "--lambda",
+            "0.265",
+            "--step",
+            "0.5",
+            "--duration",
+            "-2",
+        ],
+        vec![
+            "simulate",
+            "--lambda",
+            "0.265",
+            "--step",
+            "0.5",
+            "--family",
+            "/nonexistent.csv",
+        ],
+        vec![
+            "simulate", "--lambda", "0.265", "--step", "0.5", "--model", "quantum",
+        ],
+    ] {
+        let (code, out, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!err.trim().is_empty());
+    }
+    let (_, _, err) = run(&["simulate", "--lambda", "0.265", "--step", "3"]);
+    assert!(err.contains("--step") && err.lines().count() == 1, "{err}");
+}
