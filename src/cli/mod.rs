@@ -4,6 +4,7 @@
 //! depend on (see README.md). Errors are one line on stderr and exit code 2.
 
 mod analysis_cmds;
+mod sim_cmds;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -84,6 +85,49 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Step response of the servo under the IMC-PD designed on the family's nominal.
+    Simulate {
+        #[command(flatten)]
+        family: FamilyArg,
+        /// IMC filter time constant lambda, seconds.
+        #[arg(long, allow_negative_numbers = true)]
+        lambda: f64,
+        /// Set-point step amplitude, rev (within [-1, 1]).
+        #[arg(long, allow_negative_numbers = true)]
+        step: f64,
+        /// nonlinear: the servo model under the digital filtered IMC-PD; linear: the exact
+        /// nominal loop L0 = e^{-theta0 s}/(lambda s).
+        #[arg(long, value_enum, default_value_t = sim_cmds::SimModel::Nonlinear)]
+        model: sim_cmds::SimModel,
+        /// Simulated time, seconds.
+        #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+        duration: f64,
+        #[arg(long, value_enum, default_value_t = Format::Csv)]
+        format: Format,
+        /// Seed of the measurement noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Fits K, tau, theta to every experiment of a record (CSV t,r,u,y) and their mean.
+    Identify {
+        /// The record, CSV with the header t,r,u,y.
+        file: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The paper's identification campaign on the simulated servo (Table 2 analogue).
+    Campaign {
+        /// Print JSON.
+        #[arg(long, conflicts_with = "csv")]
+        json: bool,
+        /// Print the members in the family CSV format that --family reads.
+        #[arg(long)]
+        csv: bool,
+        /// Seed of the measurement noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
 }
 
 /// A user error: printed as one line, exit code 2.
@@ -131,6 +175,17 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
             points,
             json: _,
         } => analysis_cmds::valueset(&family, lambda, omega, points, out),
+        Command::Simulate {
+            family,
+            lambda,
+            step,
+            model,
+            duration,
+            format,
+            seed,
+        } => sim_cmds::simulate(&family, lambda, step, model, duration, format, seed, out),
+        Command::Identify { file, json } => sim_cmds::identify(&file, json, out),
+        Command::Campaign { json, csv, seed } => sim_cmds::campaign(json, csv, seed, out),
     }
 }
 
