@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# Builds the browser app into web/dist, ready to serve statically (scripts/serve-web.sh):
+#
+#   scripts/build-web.sh
+#
+# 1. the wasm32 target (rustup) and wasm-bindgen-cli at exactly the version of the wasm-bindgen
+#    crate in Cargo.lock, installed by `cargo install` only when the one on PATH differs
+#    (cached in ~/.cargo/bin; about 6 minutes the first time; nothing else is downloaded);
+# 2. `cargo build --profile web-release --target wasm32-unknown-unknown` of the app, in its own
+#    target directory (target/web, or $WEB_TARGET_DIR) so that it does not wait on the native
+#    builds' lock on target/;
+# 3. `wasm-bindgen --target web --no-typescript --remove-name-section` into web/dist;
+# 4. binaryen's `wasm-opt -Oz` (npm package `binaryen`, pinned in web/tools/package-lock.json,
+#    a JavaScript/wasm build: no native binary; about 2 minutes on 2 cores): 7.1 MB -> 5.9 MB.
+#    Debian's binaryen (108) is too old: its output fails in the browser (externref table).
+#    WASM_OPT=0 skips it (a quicker build for trying things out, over the size budget);
+# 5. web/index.html next to them.
+#
+# Prints the size of the .wasm and fails when it exceeds WASM_MAX_BYTES (6 MB by default).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PROFILE=web-release
+TARGET=wasm32-unknown-unknown
+TARGET_DIR="${WEB_TARGET_DIR:-target/web}"
+OUT=web/dist
+WASM_MAX_BYTES="${WASM_MAX_BYTES:-6000000}"
+export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
+
+stamp() { date -u +%H:%M:%S; }
+
+rustup target list --installed | grep -qx "$TARGET" || rustup target add "$TARGET"
+
+want=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
+if [ -z "$want" ]; then
+    echo "build-web: no wasm-bindgen in Cargo.lock" >&2
+    exit 1
+fi
+have=$(wasm-bindgen --version 2>/dev/null | awk '{ print $2 }' || true)
+if [ "$have" != "$want" ]; then
+    echo "build-web: installing wasm-bindgen-cli $want (found: ${have:-none}) ($(stamp))"
+    # Without --locked: the CLI's own lock file names versions this registry mirror may lack.
+    cargo install wasm-bindgen-cli --version "$want"
+fi
+
+echo "build-web: cargo build --profile $PROFILE --target $TARGET ($(stamp))"
+start=$(date +%s)
+CARGO_TARGET_DIR="$TARGET_DIR" cargo build --profile "$PROFILE" --target "$TARGET" --bin robust-servo
+echo "build-web: cargo build took $(($(date +%s) - start)) s"
+
+wasm="$TARGET_DIR/$TARGET/$PROFILE/robust-servo.wasm"
+rm -rf "$OUT"
+mkdir -p "$OUT"
+wasm-bindgen --target web --no-typescript --remove-name-section --out-dir "$OUT" \
+    --out-name robust_servo "$wasm"
+
+if [ "${WASM_OPT:-1}" = "1" ]; then
+    if [ ! -x web/tools/node_modules/.bin/wasm-opt ]; then
+        (cd web/tools && npm ci --no-audit --no-fund --loglevel=error)
+    fi
+    echo "build-web: wasm-opt -Oz ($(stamp))"
+    start=$(date +%s)
+    # The features rustc enables for wasm32-unknown-unknown (the module's target_features).
+    web/tools/node_modules/.bin/wasm-opt -Oz \
+        --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
+        --enable-mutable-globals --enable-reference-types --enable-multivalue \
+        -o "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
+    mv "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
+    echo "build-web: wasm-opt took $(($(date +%s) - start)) s"
+fi
+
+cp web/index.html "$OUT/"
+
+bytes=$(stat -c %s "$OUT/robust_servo_bg.wasm")
+gz=$(gzip -9 -c "$OUT/robust_servo_bg.wasm" | wc -c)
+echo "build-web: $OUT/robust_servo_bg.wasm: $bytes bytes ($gz gzipped); site in $OUT ($(stamp))"
+if [ "$bytes" -gt "$WASM_MAX_BYTES" ]; then
+    echo "build-web: the .wasm is over the budget of $WASM_MAX_BYTES bytes" >&2
+    exit 1
+fi

@@ -1,0 +1,444 @@
+//! Share links: the part of a [`Session`] a teacher sends (family, lambda, w, view) as the
+//! fragment of a URL, e.g.
+//!
+//! `https://host/robust-servo/#lambda=0.265&w=5&view=nyquist`
+//!
+//! * `lambda` (s) and `w` (rad/s) are written with Rust's shortest round-trip formatting of an
+//!   f64, so decoding gives back exactly the same numbers;
+//! * `view` is the view's name in lower case (`overview`, `nyquist`, `curves`, ...);
+//! * `family` is present only when the family is not the paper's Table 2: the members as JSON
+//!   (the session file's format), in unpadded base64url.
+//!
+//! A key left out takes the default session's value (so `#lambda=0.3` is a valid hand-written
+//! link). Anything else (an unknown or repeated key, a number that does not parse, is not finite
+//! or is out of range, an unknown view, a family that does not decode or validate) is an
+//! [`Err`] with a message for the notice the app shows; the caller then falls back to the
+//! defaults. Nothing here panics on any input.
+
+use crate::app::state::{Session, View};
+use crate::model::{Family, Member};
+
+/// The longest fragment accepted, bytes (a family of a few hundred members fits).
+pub const MAX_FRAGMENT_LEN: usize = 64 * 1024;
+
+/// What a share link carries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShareState {
+    pub family: Family,
+    pub lambda_s: f64,
+    pub omega_rad_s: f64,
+    pub view: View,
+}
+
+impl Default for ShareState {
+    fn default() -> Self {
+        Self::from_session(&Session::default())
+    }
+}
+
+impl ShareState {
+    /// The shared part of a session.
+    pub fn from_session(session: &Session) -> Self {
+        Self {
+            family: session.family.clone(),
+            lambda_s: session.lambda_s,
+            omega_rad_s: session.omega_rad_s,
+            view: session.view,
+        }
+    }
+
+    /// Writes the shared fields into a session, leaving the others (theme, options) alone.
+    pub fn apply_to(&self, session: &mut Session) {
+        session.family = self.family.clone();
+        session.lambda_s = self.lambda_s;
+        session.omega_rad_s = self.omega_rad_s;
+        session.view = self.view;
+    }
+
+    /// Whether a session already shows this state.
+    pub fn matches(&self, session: &Session) -> bool {
+        session.family == self.family
+            && session.lambda_s == self.lambda_s
+            && session.omega_rad_s == self.omega_rad_s
+            && session.view == self.view
+    }
+}
+
+/// The fragment (without `#`) of a share link.
+pub fn encode(state: &ShareState) -> String {
+    let mut out = format!(
+        "lambda={}&w={}&view={}",
+        state.lambda_s,
+        state.omega_rad_s,
+        view_name(state.view)
+    );
+    if state.family != Family::table2() {
+        // Serialising plain numbers and strings cannot fail; an empty string would be refused
+        // by `decode`, never silently read as another family.
+        let json = serde_json::to_string(&state.family.members).unwrap_or_default();
+        out.push_str("&family=");
+        out.push_str(&base64url_encode(json.as_bytes()));
+    }
+    out
+}
+
+/// Reads a fragment (with or without the leading `#`). `Ok(None)`: the fragment is empty, the
+/// URL carries no state.
+pub fn decode_fragment(fragment: &str) -> Result<Option<ShareState>, String> {
+    let fragment = fragment.strip_prefix('#').unwrap_or(fragment);
+    if fragment.trim().is_empty() {
+        return Ok(None);
+    }
+    decode(fragment).map(Some)
+}
+
+/// Reads the fragment of a share link (without `#`).
+pub fn decode(fragment: &str) -> Result<ShareState, String> {
+    if fragment.len() > MAX_FRAGMENT_LEN {
+        return Err(format!(
+            "the link is too long ({} bytes, at most {MAX_FRAGMENT_LEN})",
+            fragment.len()
+        ));
+    }
+    let defaults = Session::default();
+    let mut lambda_s = None;
+    let mut omega_rad_s = None;
+    let mut view = None;
+    let mut family = None;
+    for pair in fragment.split('&') {
+        if pair.is_empty() {
+            continue;
+        }
+        let (key, value) = pair
+            .split_once('=')
+            .ok_or_else(|| format!("'{}' is not key=value", clip(pair)))?;
+        let repeated = |set: bool| {
+            if set {
+                Err(format!("'{}' appears twice", clip(key)))
+            } else {
+                Ok(())
+            }
+        };
+        match key {
+            "lambda" => {
+                repeated(lambda_s.is_some())?;
+                lambda_s = Some(number(key, value)?);
+            }
+            "w" => {
+                repeated(omega_rad_s.is_some())?;
+                omega_rad_s = Some(number(key, value)?);
+            }
+            "view" => {
+                repeated(view.is_some())?;
+                view = Some(parse_view(value)?);
+            }
+            "family" => {
+                repeated(family.is_some())?;
+                family = Some(parse_family(value)?);
+            }
+            _ => return Err(format!("unknown key '{}'", clip(key))),
+        }
+    }
+    let state = ShareState {
+        family: family.unwrap_or(defaults.family),
+        lambda_s: lambda_s.unwrap_or(defaults.lambda_s),
+        omega_rad_s: omega_rad_s.unwrap_or(defaults.omega_rad_s),
+        view: view.unwrap_or(defaults.view),
+    };
+    // The same checks as a session file: lambda and w in the sliders' ranges, a valid family.
+    let mut session = Session::default();
+    state.apply_to(&mut session);
+    session.validate()?;
+    Ok(state)
+}
+
+/// The name of a view in links: its serde name in lower case.
+pub fn view_name(view: View) -> String {
+    serde_json::to_value(view)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_ascii_lowercase))
+        .unwrap_or_default()
+}
+
+fn parse_view(value: &str) -> Result<View, String> {
+    View::ALL
+        .into_iter()
+        .find(|&v| view_name(v).eq_ignore_ascii_case(value))
+        .ok_or_else(|| {
+            let names: Vec<String> = View::ALL.into_iter().map(view_name).collect();
+            format!(
+                "unknown view '{}' (one of {})",
+                clip(value),
+                names.join(", ")
+            )
+        })
+}
+
+fn number(key: &str, value: &str) -> Result<f64, String> {
+    let v: f64 = value
+        .parse()
+        .map_err(|_| format!("{key} = '{}' is not a number", clip(value)))?;
+    if !v.is_finite() {
+        return Err(format!("{key} = '{}' is not finite", clip(value)));
+    }
+    Ok(v)
+}
+
+fn parse_family(value: &str) -> Result<Family, String> {
+    let bytes = base64url_decode(value).ok_or("the family is not valid base64url")?;
+    let members: Vec<Member> =
+        serde_json::from_slice(&bytes).map_err(|e| format!("the family does not decode: {e}"))?;
+    let family = Family { members };
+    family
+        .validate()
+        .map_err(|e| format!("the family is not valid: {e}"))?;
+    Ok(family)
+}
+
+/// At most 40 characters of user input in a message.
+fn clip(s: &str) -> String {
+    let mut out: String = s.chars().take(40).collect();
+    if s.chars().count() > 40 {
+        out.push_str("...");
+    }
+    out
+}
+
+const BASE64URL: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+
+/// Base64url (RFC 4648 section 5) without padding.
+pub fn base64url_encode(bytes: &[u8]) -> String {
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            chunk.get(1).copied().unwrap_or(0),
+            chunk.get(2).copied().unwrap_or(0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        let chars = chunk.len() + 1;
+        for i in 0..chars {
+            out.push(char::from(BASE64URL[((n >> (18 - 6 * i)) & 63) as usize]));
+        }
+    }
+    out
+}
+
+/// Decodes unpadded (or padded) base64url; None on any other character or a bad length.
+pub fn base64url_decode(text: &str) -> Option<Vec<u8>> {
+    let text = text.trim_end_matches('=');
+    if text.len() % 4 == 1 {
+        return None;
+    }
+    let sextet = |c: u8| BASE64URL.iter().position(|&b| b == c).map(|p| p as u32);
+    let mut out = Vec::with_capacity(text.len() / 4 * 3 + 2);
+    for chunk in text.as_bytes().chunks(4) {
+        let mut n = 0u32;
+        for (i, &c) in chunk.iter().enumerate() {
+            n |= sextet(c)? << (18 - 6 * i);
+        }
+        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        let keep = chunk.len() - 1;
+        // Non-canonical trailing bits (e.g. "QR" for one byte) are refused, so that every
+        // accepted text is the encoding of exactly one byte string.
+        if keep < 3 && bytes[keep..].iter().any(|&b| b != 0) {
+            return None;
+        }
+        out.extend_from_slice(&bytes[..keep]);
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::PlantParams;
+
+    fn custom_family() -> Family {
+        Family {
+            members: vec![
+                Member {
+                    label: "a & b = c #1 é".into(),
+                    amplitude_rev: Some(0.25),
+                    params: PlantParams::new(2.1, 0.1234567890123, 0.1),
+                },
+                Member {
+                    label: "second".into(),
+                    amplitude_rev: None,
+                    params: PlantParams::new(3.0, 0.3, 0.07),
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn base64url_round_trips_every_length() {
+        let data: Vec<u8> = (0..=255u8).collect();
+        for n in 0..data.len() {
+            let text = base64url_encode(&data[..n]);
+            assert!(text.bytes().all(|c| BASE64URL.contains(&c)), "{text}");
+            assert_eq!(
+                base64url_decode(&text).as_deref(),
+                Some(&data[..n]),
+                "n = {n}"
+            );
+        }
+    }
+
+    #[test]
+    fn base64url_matches_rfc_4648_vectors() {
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg"),
+            ("fo", "Zm8"),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg"),
+            ("fooba", "Zm9vYmE"),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64url_encode(plain.as_bytes()), coded);
+            assert_eq!(base64url_decode(coded).unwrap(), plain.as_bytes());
+        }
+        assert_eq!(base64url_encode(&[0xfb, 0xff]), "-_8");
+        assert_eq!(base64url_decode("Zm8=").unwrap(), b"fo");
+    }
+
+    #[test]
+    fn base64url_refuses_bad_text() {
+        for bad in [
+            "Z", "Zm9vY", "Zm+v", "Zm/v", "Zm v", "Zh", "Zm9", "é", "Zg\u{0}",
+        ] {
+            // "Zh" and "Zm9" have non-zero trailing bits.
+            assert_eq!(base64url_decode(bad), None, "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn default_state_is_a_short_readable_link() {
+        let state = ShareState::default();
+        let link = encode(&state);
+        assert_eq!(link, "lambda=0.265&w=5&view=overview");
+        assert_eq!(decode(&link).unwrap(), state);
+    }
+
+    #[test]
+    fn every_view_and_custom_family_round_trip_exactly() {
+        for view in View::ALL {
+            let state = ShareState {
+                family: custom_family(),
+                lambda_s: 0.1 + 0.2, // 0.30000000000000004: not a short decimal
+                omega_rad_s: std::f64::consts::PI,
+                view,
+            };
+            let link = encode(&state);
+            assert!(link.contains("&family="), "{link}");
+            assert!(
+                link.bytes()
+                    .all(|c| c.is_ascii_alphanumeric() || b"=&._-".contains(&c)),
+                "not URL-safe: {link}"
+            );
+            let back = decode(&link).unwrap();
+            assert_eq!(back, state);
+            assert_eq!(back.lambda_s.to_bits(), state.lambda_s.to_bits());
+        }
+    }
+
+    #[test]
+    fn apply_to_restores_the_shared_fields_only() {
+        let mut session = Session::default();
+        session.theme = crate::app::state::ThemeChoice::Dark;
+        let state = ShareState {
+            family: custom_family(),
+            lambda_s: 0.5,
+            omega_rad_s: 12.0,
+            view: View::Curves,
+        };
+        assert!(!state.matches(&session));
+        state.apply_to(&mut session);
+        assert!(state.matches(&session));
+        assert_eq!(ShareState::from_session(&session), state);
+        assert_eq!(session.theme, crate::app::state::ThemeChoice::Dark);
+    }
+
+    #[test]
+    fn fragments_with_hash_empty_and_partial() {
+        assert_eq!(decode_fragment(""), Ok(None));
+        assert_eq!(decode_fragment("#"), Ok(None));
+        let s = decode_fragment("#lambda=0.3").unwrap().unwrap();
+        assert_eq!(s.lambda_s, 0.3);
+        assert_eq!(s.omega_rad_s, Session::default().omega_rad_s);
+        assert_eq!(s.family, Family::table2());
+        let s = decode_fragment("#view=NYQUIST&w=2.5&").unwrap().unwrap();
+        assert_eq!((s.view, s.omega_rad_s), (View::Nyquist, 2.5));
+    }
+
+    #[test]
+    fn malformed_links_are_errors_not_panics() {
+        let good_family = base64url_encode(
+            serde_json::to_string(&custom_family().members)
+                .unwrap()
+                .as_bytes(),
+        );
+        let long = "x".repeat(MAX_FRAGMENT_LEN + 1);
+        let cases: Vec<String> = vec![
+            "lambda".into(),
+            "lambda=".into(),
+            "lambda=abc".into(),
+            "lambda=NaN".into(),
+            "lambda=inf".into(),
+            "lambda=-0.3".into(),
+            "lambda=0".into(),
+            "lambda=1e308".into(),
+            "lambda=0.01".into(), // below the slider's range
+            "w=1000".into(),
+            "w=0.3&w=0.3".into(),
+            "view=sideways".into(),
+            "view=".into(),
+            "colour=red".into(),
+            "lambda=0.3;w=2".into(),
+            "family=".into(),
+            "family=!!!".into(),
+            "family=e30".into(), // "{}": not a member list
+            format!("family={}", base64url_encode(b"[]")),
+            format!(
+                "family={}",
+                base64url_encode(br#"[{"label":"x","K":-1,"tau":0.1,"theta":0.1}]"#)
+            ),
+            format!(
+                "family={}",
+                base64url_encode(br#"[{"label":"x","K":2,"tau":0.1,"theta":1e999}]"#)
+            ),
+            format!("family={good_family}&family={good_family}"),
+            format!("family={}", &good_family[..good_family.len() - 3]),
+            "%6Cambda=0.3".into(),
+            "lambda=0.3&\u{7f}=\u{0}".into(),
+            "é=ü".into(),
+            long,
+        ];
+        for case in &cases {
+            let result = decode(case);
+            assert!(result.is_err(), "{case:?} decoded to {result:?}");
+            let message = result.unwrap_err();
+            assert!(!message.is_empty());
+            assert!(message.len() < 400, "message too long: {message}");
+        }
+        assert!(decode(&format!("family={good_family}")).is_ok());
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic() {
+        // A cheap deterministic fuzz: every byte string of a pseudo-random stream.
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        let alphabet = b"lambdawviefyo=&0123456789.-_eE+ABCxyz#%";
+        for _ in 0..3_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let len = (x % 24) as usize;
+            let s: String = (0..len)
+                .map(|i| char::from(alphabet[((x >> (i % 8 * 8)) as usize + i) % alphabet.len()]))
+                .collect();
+            let _ = decode_fragment(&s);
+        }
+    }
+}

@@ -1,0 +1,341 @@
+//! The browser build (wasm32 only): the entry point that runs the app on the page's canvas
+//! (web/index.html), and the hooks between the app and the page.
+//!
+//! * [`main`] starts eframe's `WebRunner` on `<canvas id="the_canvas_id">`. The wgpu backend is
+//!   WebGPU where the browser has it and WebGL2 otherwise (egui-wgpu's detection); the query
+//!   `?renderer=webgl` or `?renderer=webgpu` forces one.
+//! * A start failure or a panic is shown in the page's `#error` box (and logged to the console).
+//! * Around each frame of the app, [`take_link`] applies a share link (the URL fragment,
+//!   [`crate::app::share`]) at start and on `hashchange` (a malformed one: the defaults and a
+//!   notice), and [`end_frame`] writes the current state back into the fragment
+//!   (`history.replaceState`, at most every 300 ms) and publishes `window.__robustServo` for
+//!   the page and the browser tests: `{ ready, frame, backend, kc, lambda, omega, view, share, notice, rects }`, where
+//!   `rects` holds the CSS-pixel rectangles (relative to the canvas) of the widgets the app
+//!   registered with [`note_rect`]. After the second frame (the first one is painted by then)
+//!   the page's `<body>` gets `data-app-ready="1"`.
+
+use crate::app::RobustServoApp;
+use crate::app::panels::Action;
+// Until src/app/mod.rs declares `pub mod share;` (then: `use crate::app::share::...`).
+#[path = "app/share.rs"]
+mod share;
+use crate::app::state::Session;
+use eframe::egui;
+use eframe::egui_wgpu::wgpu;
+use share::ShareState;
+use std::cell::RefCell;
+use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
+
+/// The canvas of web/index.html.
+const CANVAS_ID: &str = "the_canvas_id";
+/// Least time between two writes of the URL fragment, ms (browsers throttle history updates).
+const HASH_WRITE_INTERVAL_MS: f64 = 300.0;
+
+#[derive(Default)]
+struct Hooks {
+    frame: u64,
+    backend: String,
+    ctx: Option<egui::Context>,
+    /// A share link to apply on the next frame: the URL's at start, then each `hashchange`.
+    pending_link: Option<Result<Option<ShareState>, String>>,
+    notice: Option<String>,
+    /// The fragment last written or read (without `#`).
+    fragment: String,
+    last_write_ms: f64,
+    rects: Vec<(&'static str, egui::Rect)>,
+}
+
+thread_local! {
+    static HOOKS: RefCell<Hooks> = RefCell::new(Hooks::default());
+}
+
+/// The wasm entry point (called by `main` in src/main.rs).
+pub fn main() {
+    // Warnings and errors to the console; eframe and wgpu log a lot at lower levels.
+    let _ = eframe::WebLogger::init(log::LevelFilter::Warn);
+    // Installs eframe's panic hook (console.error); ours, chained after it, shows the panic.
+    let runner = eframe::WebRunner::new();
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        previous(info);
+        show_error(&format!("The app stopped with an error (panic): {info}"));
+    }));
+    wasm_bindgen_futures::spawn_local(async move {
+        if let Err(e) = start(&runner).await {
+            let message = e
+                .as_string()
+                .or_else(|| js_sys::JSON::stringify(&e).ok().and_then(|s| s.as_string()))
+                .unwrap_or_else(|| format!("{e:?}"));
+            log::error!("the app failed to start: {message}");
+            show_error(&format!("The app failed to start: {message}"));
+        }
+    });
+}
+
+async fn start(runner: &eframe::WebRunner) -> Result<(), JsValue> {
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let canvas = document
+        .get_element_by_id(CANVAS_ID)
+        .ok_or_else(|| format!("no element with id {CANVAS_ID}"))?
+        .dyn_into::<web_sys::HtmlCanvasElement>()
+        .map_err(|_| format!("#{CANVAS_ID} is not a canvas"))?;
+
+    let mut options = eframe::WebOptions::default();
+    let query = window.location().search().unwrap_or_default();
+    let forced = if query.contains("renderer=webgl") {
+        Some(wgpu::Backends::GL)
+    } else if query.contains("renderer=webgpu") {
+        Some(wgpu::Backends::BROWSER_WEBGPU)
+    } else {
+        None
+    };
+    if let Some(backends) = forced
+        && let eframe::egui_wgpu::WgpuSetup::CreateNew(create_new) =
+            &mut options.wgpu_options.wgpu_setup
+    {
+        create_new.instance_descriptor.backends = backends;
+    }
+
+    // The share link of the URL, applied before the first frame (take_link).
+    let fragment = window.location().hash().unwrap_or_default();
+    HOOKS.with_borrow_mut(|h| h.pending_link = Some(share::decode_fragment(&fragment)));
+    listen_for_hash_changes(&window)?;
+
+    runner
+        .start(
+            canvas,
+            options,
+            Box::new(|cc| {
+                let backend = match cc.wgpu_render_state.as_ref() {
+                    Some(rs) => match rs.adapter.get_info().backend {
+                        wgpu::Backend::BrowserWebGpu => "WebGPU".to_string(),
+                        wgpu::Backend::Gl => "WebGL2".to_string(),
+                        other => format!("{other:?}"),
+                    },
+                    None => "none".to_string(),
+                };
+                HOOKS.with_borrow_mut(|h| {
+                    h.backend = backend;
+                    h.ctx = Some(cc.egui_ctx.clone());
+                });
+                create_app(cc)
+            }),
+        )
+        .await?;
+    hide_element("loading");
+    Ok(())
+}
+
+/// The app the page runs: the native app, each frame wrapped in
+/// [`take_link`] and [`end_frame`].
+fn create_app(
+    cc: &eframe::CreationContext<'_>,
+) -> Result<Box<dyn eframe::App>, Box<dyn std::error::Error + Send + Sync>> {
+    Ok(Box::new(WebApp(RobustServoApp::new(cc))))
+}
+
+struct WebApp(RobustServoApp);
+
+impl eframe::App for WebApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let app = &mut self.0;
+        if let Some(state) = take_link() {
+            // Through the app's own actions, so that its results follow and a state that
+            // does not compute is refused like any other input.
+            app.apply(Action::SetFamily(state.family));
+            app.apply(Action::SetLambda(state.lambda_s));
+            app.apply(Action::SetOmega(state.omega_rad_s));
+            app.apply(Action::SetView(state.view));
+        }
+        app.ui(ui, frame);
+        end_frame(ui.ctx(), &app.session, app.derived.controller.kc);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.0.save(storage);
+    }
+}
+
+/// Records where a widget is this frame (egui points), e.g. the lambda slider, so that the
+/// browser tests can aim synthesised input at it. Published by [`end_frame`].
+pub fn note_rect(name: &'static str, rect: egui::Rect) {
+    HOOKS.with_borrow_mut(|h| {
+        if let Some(slot) = h.rects.iter_mut().find(|(n, _)| *n == name) {
+            slot.1 = rect;
+        } else {
+            h.rects.push((name, rect));
+        }
+    });
+}
+
+/// Called once per frame before the app's UI: a share link's state for the app to apply (the
+/// URL's at start, a pasted one later, the defaults after a malformed one, with a notice).
+pub fn take_link() -> Option<ShareState> {
+    let (apply, notice_changed) = HOOKS.with_borrow_mut(|h| match h.pending_link.take() {
+        Some(Ok(Some(state))) => (Some(state), h.notice.take().is_some()),
+        Some(Ok(None)) | None => (None, false),
+        Some(Err(message)) => {
+            h.notice = Some(format!(
+                "This link could not be read ({message}); showing the default state instead."
+            ));
+            (Some(ShareState::default()), true)
+        }
+    });
+    if notice_changed {
+        let notice = HOOKS.with_borrow(|h| h.notice.clone());
+        show_notice(notice.as_deref());
+    }
+    apply
+}
+
+/// Called once per frame after the app's UI: keeps the URL fragment in step with `session`
+/// and publishes `window.__robustServo` (`kc`: the current Kc).
+pub fn end_frame(ctx: &egui::Context, session: &Session, kc: f64) {
+    let now = js_sys::Date::now();
+    let (frame, write) = HOOKS.with_borrow_mut(|h| {
+        h.frame += 1;
+        let fragment = share::encode(&ShareState::from_session(session));
+        let mut write = None;
+        if fragment != h.fragment {
+            if now - h.last_write_ms >= HASH_WRITE_INTERVAL_MS {
+                h.last_write_ms = now;
+                h.fragment = fragment.clone();
+                write = Some(fragment);
+            } else {
+                // Write it once the interval has passed, even if nothing else repaints.
+                ctx.request_repaint_after(std::time::Duration::from_millis(
+                    HASH_WRITE_INTERVAL_MS as u64,
+                ));
+            }
+        }
+        (h.frame, write)
+    });
+    if frame == 1 {
+        // Make sure a second frame comes, after which the page is marked ready.
+        ctx.request_repaint();
+    }
+    let Some(window) = web_sys::window() else {
+        return;
+    };
+    if let Some(fragment) = write
+        && let Ok(history) = window.history()
+    {
+        let _ = history.replace_state_with_url(&JsValue::NULL, "", Some(&format!("#{fragment}")));
+    }
+    publish(&window, ctx, session, kc, frame);
+    if frame == 2
+        && let Some(body) = window.document().and_then(|d| d.body())
+    {
+        let _ = body.dataset().set("appReady", "1");
+    }
+}
+
+fn publish(window: &web_sys::Window, ctx: &egui::Context, session: &Session, kc: f64, frame: u64) {
+    let hooks = js_sys::Object::new();
+    let set = |obj: &js_sys::Object, key: &str, value: JsValue| {
+        let _ = js_sys::Reflect::set(obj, &JsValue::from_str(key), &value);
+    };
+    let zoom = ctx.zoom_factor();
+    HOOKS.with_borrow(|h| {
+        set(&hooks, "ready", JsValue::from_bool(frame >= 2));
+        set(&hooks, "frame", JsValue::from_f64(frame as f64));
+        set(&hooks, "backend", JsValue::from_str(&h.backend));
+        set(&hooks, "share", JsValue::from_str(&h.fragment));
+        set(
+            &hooks,
+            "notice",
+            h.notice.as_deref().map_or(JsValue::NULL, JsValue::from_str),
+        );
+        let rects = js_sys::Object::new();
+        for (name, r) in &h.rects {
+            let o = js_sys::Object::new();
+            set(&o, "x", JsValue::from_f64(f64::from(r.min.x * zoom)));
+            set(&o, "y", JsValue::from_f64(f64::from(r.min.y * zoom)));
+            set(&o, "width", JsValue::from_f64(f64::from(r.width() * zoom)));
+            set(
+                &o,
+                "height",
+                JsValue::from_f64(f64::from(r.height() * zoom)),
+            );
+            set(&rects, name, o.into());
+        }
+        set(&hooks, "rects", rects.into());
+    });
+    set(&hooks, "kc", JsValue::from_f64(kc));
+    set(&hooks, "lambda", JsValue::from_f64(session.lambda_s));
+    set(&hooks, "omega", JsValue::from_f64(session.omega_rad_s));
+    set(
+        &hooks,
+        "view",
+        JsValue::from_str(&share::view_name(session.view)),
+    );
+    set(window, "__robustServo", hooks.into());
+}
+
+/// Re-reads the fragment when the user edits it (a pasted link in the same tab).
+fn listen_for_hash_changes(window: &web_sys::Window) -> Result<(), JsValue> {
+    let on_change = Closure::<dyn FnMut()>::new(|| {
+        let fragment = web_sys::window()
+            .and_then(|w| w.location().hash().ok())
+            .unwrap_or_default();
+        let ctx = HOOKS.with_borrow_mut(|h| {
+            let bare = fragment.strip_prefix('#').unwrap_or(&fragment);
+            if bare == h.fragment {
+                return None; // our own write
+            }
+            h.fragment = bare.to_string();
+            h.pending_link = Some(share::decode_fragment(&fragment));
+            h.ctx.clone()
+        });
+        if let Some(ctx) = ctx {
+            ctx.request_repaint();
+        }
+    });
+    window.add_event_listener_with_callback("hashchange", on_change.as_ref().unchecked_ref())?;
+    // The listener lives as long as the page.
+    on_change.forget();
+    Ok(())
+}
+
+fn element(id: &str) -> Option<web_sys::HtmlElement> {
+    web_sys::window()?
+        .document()?
+        .get_element_by_id(id)?
+        .dyn_into::<web_sys::HtmlElement>()
+        .ok()
+}
+
+fn hide_element(id: &str) {
+    if let Some(e) = element(id) {
+        e.set_hidden(true);
+    }
+}
+
+/// Shows the page's error box (and hides the loading indicator); `<body>` gets
+/// `data-app-error="1"`.
+fn show_error(message: &str) {
+    hide_element("loading");
+    if let Some(e) = element("error") {
+        let text = element("error_text").unwrap_or_else(|| e.clone());
+        text.set_text_content(Some(message));
+        e.set_hidden(false);
+    }
+    if let Some(body) = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.body())
+    {
+        let _ = body.dataset().set("appError", "1");
+    }
+}
+
+/// Shows (Some) or hides (None) the page's notice banner.
+fn show_notice(message: Option<&str>) {
+    if let Some(e) = element("notice") {
+        if let Some(text) = element("notice_text") {
+            text.set_text_content(message);
+        }
+        e.set_hidden(message.is_none());
+    }
+}

@@ -1,0 +1,380 @@
+// Browser tests of the wasm build: the site in web/dist (scripts/build-web.sh), served on
+// 127.0.0.1 by python3's http.server, in Debian's chromium, headless, driven by playwright-core
+// over the DevTools protocol. WebGL2 through SwiftShader (no GPU needed); the WebGPU start is
+// checked separately (its headless screenshots are blank, so no pixels there).
+//
+//   scripts/test-web.sh                          (builds, installs, runs this)
+//   node --test --test-reporter=spec tests/web/browser.test.mjs   (site already built)
+//
+// Environment: WEB_DIST (default web/dist), CHROMIUM (default /usr/bin/chromium).
+// Screenshots of each step go to tests/web/artifacts/ (ignored by git).
+
+import { after, before, test } from "node:test";
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { existsSync, mkdirSync, writeFileSync } from "node:fs";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+import { PNG } from "pngjs";
+
+const HERE = path.dirname(fileURLToPath(import.meta.url));
+const ROOT = path.resolve(HERE, "../..");
+const DIST = path.resolve(process.env.WEB_DIST ?? path.join(ROOT, "web/dist"));
+const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
+const ARTIFACTS = path.join(HERE, "artifacts");
+/// The first frame computes the design search in wasm and SwiftShader compiles the shaders.
+const READY_TIMEOUT_MS = 120_000;
+const VIEWPORT = { width: 1280, height: 800 };
+
+// Flags that work offline, as root and without a GPU (see web/README.md).
+const BASE_ARGS = [
+  "--no-sandbox",
+  "--disable-quic",
+  "--no-first-run",
+  "--disable-background-networking",
+  "--disable-component-update",
+  "--disable-sync",
+  "--disable-default-apps",
+  "--disable-extensions",
+];
+const WEBGL_ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--ignore-gpu-blocklist"];
+const WEBGPU_ARGS = ["--enable-unsafe-webgpu", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"];
+
+/// Table 2 of the paper (assets/table2_family.csv): K of each member.
+const TABLE2_K = [2.2858, 2.2669, 2.3935, 2.5229, 2.7573, 2.8144, 2.8499, 2.9354];
+const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
+/// Kc = 1 / (lambda K0), K0 the members' mean (Eqs. 6, 18).
+const kcOf = (lambda, ks = TABLE2_K) => 1 / (lambda * mean(ks));
+const DEFAULTS = { lambda: 0.265, omega: 5, view: "overview" };
+
+let server;
+let baseUrl;
+let browser;
+const timings = {};
+
+/// Starts `python3 -m http.server` on a free port; resolves with its base URL.
+function startServer() {
+  return new Promise((resolve, reject) => {
+    const proc = spawn("python3", ["-u", "-m", "http.server", "--bind", "127.0.0.1", "0", "--directory", DIST], {
+      stdio: ["ignore", "pipe", "pipe"],
+    });
+    let out = "";
+    const onData = (chunk) => {
+      out += chunk;
+      const m = out.match(/port (\d+)/);
+      if (m) resolve({ proc, url: `http://127.0.0.1:${m[1]}/` });
+    };
+    proc.stdout.on("data", onData);
+    proc.stderr.on("data", () => {}); // request log
+    proc.on("exit", (code) => reject(new Error(`http.server exited (${code}): ${out}`)));
+    setTimeout(() => reject(new Error(`http.server did not start: ${out}`)), 15_000);
+  });
+}
+
+/// A fresh context (empty local storage) and page; collects console errors and page errors.
+async function openPage(b, url, { init } = {}) {
+  const context = await b.newContext({ viewport: VIEWPORT, deviceScaleFactor: 1 });
+  if (init) await context.addInitScript(init);
+  const page = await context.newPage();
+  const errors = [];
+  const messages = [];
+  page.on("console", (m) => {
+    messages.push(`${m.type()}: ${m.text()}`);
+    if (m.type() === "error") errors.push(m.text());
+  });
+  page.on("pageerror", (e) => errors.push(`pageerror: ${e.message}`));
+  const t0 = Date.now();
+  await page.goto(url, { waitUntil: "load" });
+  return { context, page, errors, messages, t0 };
+}
+
+/// Waits for data-app-ready (or the error box); returns the navigation-to-ready time, ms.
+async function waitReady(p) {
+  await p.page.waitForFunction(
+    () => document.body.dataset.appReady === "1" || document.body.dataset.appError === "1",
+    null,
+    { timeout: READY_TIMEOUT_MS, polling: 100 },
+  );
+  const state = await p.page.evaluate(() => ({
+    error: document.body.dataset.appError === "1" ? document.getElementById("error_text").textContent : null,
+    readyMs: window.__robustServoReadyMs ?? null,
+  }));
+  assert.equal(state.error, null, `the app showed its error box: ${state.error}\n${p.messages.join("\n")}`);
+  return state.readyMs ?? Date.now() - p.t0;
+}
+
+const hooks = (page) => page.evaluate(() => JSON.parse(JSON.stringify(window.__robustServo)));
+
+function assertNoErrors(p) {
+  const panics = p.messages.filter((m) => /panick/i.test(m));
+  assert.deepEqual(panics, [], "a panic was logged");
+  assert.deepEqual(p.errors, [], `console errors:\n${p.errors.join("\n")}`);
+}
+
+/// The canvas as an RGBA image, once two screenshots in a row agree (the frame has settled).
+async function canvasImage(page, name) {
+  const canvas = page.locator("#the_canvas_id");
+  let last = null;
+  for (let i = 0; i < 10; i++) {
+    const buf = await canvas.screenshot();
+    if (last && buf.equals(last)) break;
+    last = buf;
+    await page.waitForTimeout(250);
+  }
+  if (name) {
+    mkdirSync(ARTIFACTS, { recursive: true });
+    writeFileSync(path.join(ARTIFACTS, `${name}.png`), last);
+  }
+  return PNG.sync.read(last);
+}
+
+/// Distinct colours and the share of the most common one.
+function colourStats(img) {
+  const counts = new Map();
+  for (let i = 0; i < img.data.length; i += 4) {
+    const key = img.data.readUInt32BE(i);
+    counts.set(key, (counts.get(key) ?? 0) + 1);
+  }
+  const n = img.width * img.height;
+  return { distinct: counts.size, topShare: Math.max(...counts.values()) / n };
+}
+
+/// How many pixels differ (any channel by more than 8) inside [x0, x1) x [y0, y1).
+function changedPixels(a, b, [x0, y0, x1, y1] = [0, 0, a.width, a.height]) {
+  assert.equal(a.width, b.width);
+  assert.equal(a.height, b.height);
+  let changed = 0;
+  for (let y = Math.max(0, y0); y < Math.min(a.height, y1); y++) {
+    for (let x = Math.max(0, x0); x < Math.min(a.width, x1); x++) {
+      const i = (y * a.width + x) * 4;
+      for (let c = 0; c < 3; c++) {
+        if (Math.abs(a.data[i + c] - b.data[i + c]) > 8) {
+          changed++;
+          break;
+        }
+      }
+    }
+  }
+  return changed;
+}
+
+const close = (a, b, rel = 1e-9) => Math.abs(a - b) <= rel * Math.max(Math.abs(a), Math.abs(b));
+
+/// Unpadded base64url, as src/app/share.rs writes it.
+const base64url = (text) => Buffer.from(text, "utf8").toString("base64url");
+
+before(async () => {
+  assert.ok(existsSync(path.join(DIST, "index.html")), `${DIST} is not built: run scripts/build-web.sh`);
+  assert.ok(existsSync(CHROMIUM), `no chromium at ${CHROMIUM}`);
+  ({ proc: server, url: baseUrl } = await startServer());
+  browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args: [...BASE_ARGS, ...WEBGL_ARGS] });
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill();
+  console.log(`timings: ${JSON.stringify(timings)}`);
+});
+
+// Shared by the steps below: the first page, its state and its pictures.
+let first;
+let firstImage;
+
+test("the page loads, the app starts on WebGL2 and signals ready, without console errors", async () => {
+  first = await openPage(browser, `${baseUrl}?renderer=webgl`);
+  timings.loadToReadyMs = Math.round(await waitReady(first));
+  const h = await hooks(first.page);
+  assert.equal(h.ready, true);
+  assert.equal(h.backend, "WebGL2");
+  assert.equal(h.lambda, DEFAULTS.lambda);
+  assert.equal(h.omega, DEFAULTS.omega);
+  assert.equal(h.view, DEFAULTS.view);
+  assert.ok(close(h.kc, kcOf(h.lambda)), `Kc = ${h.kc}, expected ${kcOf(h.lambda)}`);
+  assert.equal(await first.page.locator("#loading").isHidden(), true, "the loading indicator is still shown");
+  assert.equal(await first.page.locator("#notice").isHidden(), true, "a notice is shown without a link");
+  // The URL carries the state (written at most every 300 ms).
+  await first.page.waitForFunction(() => location.hash.length > 1, null, { timeout: 5_000 });
+  assert.equal(await first.page.evaluate(() => location.hash), "#lambda=0.265&w=5&view=overview");
+  assertNoErrors(first);
+});
+
+test("a screenshot of the canvas is neither blank nor uniform", async () => {
+  firstImage = await canvasImage(first.page, "01-default");
+  assert.equal(firstImage.width, VIEWPORT.width);
+  const stats = colourStats(firstImage);
+  assert.ok(stats.distinct > 200, `only ${stats.distinct} colours`);
+  assert.ok(stats.topShare < 0.9, `${(stats.topShare * 100).toFixed(1)} % of the pixels have one colour`);
+  // Not only the panels: the views (right of the design panel) are drawn too.
+  let nonBackground = 0;
+  const bg = firstImage.data.readUInt32BE(((firstImage.height - 2) * firstImage.width + firstImage.width - 2) * 4);
+  for (let y = 60; y < firstImage.height - 20; y += 2) {
+    for (let x = 400; x < firstImage.width - 20; x += 2) {
+      if (firstImage.data.readUInt32BE((y * firstImage.width + x) * 4) !== bg) nonBackground++;
+    }
+  }
+  assert.ok(nonBackground > 2_000, `the views are nearly empty (${nonBackground} sampled pixels drawn)`);
+  assertNoErrors(first);
+});
+
+test("dragging the lambda slider changes the Kc readout and the rendered pixels", async () => {
+  const page = first.page;
+  const before = await hooks(page);
+  const r = before.rects?.lambda_slider;
+  assert.ok(r && r.width > 50 && r.height > 5, `no lambda_slider rect in the test hook: ${JSON.stringify(before.rects)}`);
+  const box = await page.locator("#the_canvas_id").boundingBox();
+  // The rect is the slider's whole response (rail, value box, label); the rail is its left part.
+  const y = box.y + r.y + r.height / 2;
+  const x0 = box.x + r.x + 0.1 * r.width;
+  const x1 = box.x + r.x + 0.45 * r.width;
+  await page.mouse.move(x0, y);
+  await page.mouse.down();
+  await page.mouse.move(x1, y, { steps: 12 });
+  await page.mouse.up();
+  // Move away so that no hover highlight stays on the slider.
+  await page.mouse.move(box.x + box.width - 5, box.y + box.height - 5);
+  await page.waitForFunction((l) => window.__robustServo.lambda !== l, before.lambda, { timeout: 10_000 });
+  const afterImage = await canvasImage(page, "02-after-drag");
+  const after = await hooks(page);
+  assert.ok(after.lambda > before.lambda, `lambda ${before.lambda} -> ${after.lambda}: dragged right, it should grow`);
+  assert.ok(after.kc < before.kc, `Kc ${before.kc} -> ${after.kc}: a larger lambda gives a smaller Kc`);
+  assert.ok(close(after.kc, kcOf(after.lambda)), `Kc = ${after.kc}, expected 1 / (lambda K0) = ${kcOf(after.lambda)}`);
+  // The design panel (readouts) and the views (curves, Nyquist plane) are redrawn.
+  const panelRight = Math.round(r.x + r.width) + 40;
+  const inPanel = changedPixels(firstImage, afterImage, [0, 0, panelRight, afterImage.height]);
+  const inViews = changedPixels(firstImage, afterImage, [panelRight, 0, afterImage.width, afterImage.height]);
+  assert.ok(inPanel > 200, `only ${inPanel} pixels changed in the design panel`);
+  assert.ok(inViews > 1_000, `only ${inViews} pixels changed in the views`);
+  // The URL follows.
+  await page.waitForFunction(
+    (l) => location.hash.includes(`lambda=${l}&`),
+    after.lambda.toString(),
+    { timeout: 5_000 },
+  );
+  first.shared = { ...after, hash: await page.evaluate(() => location.hash), image: afterImage, panelRight };
+  assertNoErrors(first);
+});
+
+test("a share link restores exactly its state in a fresh browser context", async () => {
+  const { hash, lambda, omega, view, kc, image } = first.shared;
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl${hash}`);
+  await waitReady(p);
+  const h = await hooks(p.page);
+  assert.equal(h.lambda, lambda);
+  assert.equal(h.omega, omega);
+  assert.equal(h.view, view);
+  assert.equal(h.kc, kc);
+  assert.equal(await p.page.locator("#notice").isHidden(), true);
+  const img = await canvasImage(p.page, "03-share-link");
+  // Same state, same picture: the design panel (slider, readouts) matches the page the link
+  // came from; the views may differ a little (egui_plot keeps its auto bounds from earlier
+  // frames there), far less than from the default state.
+  const panel = [0, 0, first.shared.panelRight, img.height];
+  const panelArea = first.shared.panelRight * img.height;
+  const panelDiff = changedPixels(image, img, panel);
+  assert.ok(panelDiff < 0.005 * panelArea, `${panelDiff} pixels of the design panel differ from the page the link came from`);
+  const vsShared = changedPixels(image, img);
+  const vsDefault = changedPixels(firstImage, img);
+  assert.ok(vsShared < vsDefault / 2, `${vsShared} pixels differ from the link's source page, ${vsDefault} from the default state`);
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+test("a hand-written link sets family, lambda, w and view", async () => {
+  const members = [
+    { label: "light", K: 2.0, tau: 0.1, theta: 0.08 },
+    { label: "heavy", amplitude_rev: 0.5, K: 3.0, tau: 0.3, theta: 0.12 },
+  ];
+  const family = base64url(JSON.stringify(members));
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl#lambda=0.5&w=12&view=curves&family=${family}`);
+  await waitReady(p);
+  const h = await hooks(p.page);
+  assert.equal(h.lambda, 0.5);
+  assert.equal(h.omega, 12);
+  assert.equal(h.view, "curves");
+  assert.ok(close(h.kc, kcOf(0.5, [2.0, 3.0])), `Kc = ${h.kc}, expected ${kcOf(0.5, [2.0, 3.0])}`);
+  const img = await canvasImage(p.page, "04-hand-written-link");
+  assert.ok(changedPixels(firstImage, img) > 5_000, "the curves view looks like the default view");
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+test("a malformed link falls back to the defaults with a visible notice", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl#lambda=banana&view=nyquist`);
+  await waitReady(p);
+  const h = await hooks(p.page);
+  assert.equal(h.lambda, DEFAULTS.lambda);
+  assert.equal(h.omega, DEFAULTS.omega);
+  assert.equal(h.view, DEFAULTS.view);
+  assert.ok(close(h.kc, kcOf(DEFAULTS.lambda)));
+  const notice = p.page.locator("#notice");
+  assert.equal(await notice.isVisible(), true, "no notice");
+  assert.match(await notice.textContent(), /could not be read.*lambda.*banana.*default/s);
+  assert.match(h.notice ?? "", /could not be read/);
+  await canvasImage(p.page, "05-malformed-link");
+  // The URL now carries the state shown.
+  await p.page.waitForFunction(() => location.hash === "#lambda=0.265&w=5&view=overview", null, { timeout: 5_000 });
+  // A good link pasted into the same tab (hashchange) is applied and clears the notice.
+  await p.page.evaluate(() => {
+    location.hash = "#lambda=1&w=2&view=steps";
+  });
+  await p.page.waitForFunction(() => window.__robustServo.lambda === 1, null, { timeout: 10_000 });
+  const h2 = await hooks(p.page);
+  assert.equal(h2.omega, 2);
+  assert.equal(h2.view, "steps");
+  assert.equal(await notice.isHidden(), true, "the notice stayed after a good link");
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+test("a browser without WebGPU and WebGL2 gets an explanation, not a blank page", async () => {
+  const p = await openPage(browser, baseUrl, {
+    init: () => {
+      delete Navigator.prototype.gpu;
+      const original = HTMLCanvasElement.prototype.getContext;
+      HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
+        return /webgl|webgpu/.test(kind) ? null : original.call(this, kind, ...rest);
+      };
+    },
+  });
+  await p.page.waitForFunction(() => document.body.dataset.appError === "1", null, { timeout: 20_000 });
+  const error = p.page.locator("#error");
+  assert.equal(await error.isVisible(), true);
+  assert.match(await error.textContent(), /neither WebGPU nor WebGL2/);
+  assert.equal(await p.page.locator("#loading").isHidden(), true);
+  await p.context.close();
+});
+
+test("a failed download of the app shows the error box", async () => {
+  const context = await browser.newContext({ viewport: VIEWPORT });
+  const page = await context.newPage();
+  await page.route("**/*.wasm", (route) => route.fulfill({ status: 404, body: "gone" }));
+  await page.goto(`${baseUrl}?renderer=webgl`);
+  await page.waitForFunction(() => document.body.dataset.appError === "1", null, { timeout: 30_000 });
+  assert.equal(await page.locator("#error").isVisible(), true);
+  assert.match(await page.locator("#error_text").textContent(), /failed to load/i);
+  await context.close();
+});
+
+test("WebGPU: the app starts on it where the browser has it", async (t) => {
+  const gpuBrowser = await chromium.launch({
+    executablePath: CHROMIUM,
+    headless: true,
+    args: [...BASE_ARGS, ...WEBGPU_ARGS],
+  });
+  try {
+    const p = await openPage(gpuBrowser, `${baseUrl}?renderer=webgpu`);
+    const adapter = await p.page.evaluate(async () => !!(navigator.gpu && (await navigator.gpu.requestAdapter())));
+    if (!adapter) {
+      t.skip("this chromium offers no WebGPU adapter");
+      return;
+    }
+    timings.webgpuLoadToReadyMs = Math.round(await waitReady(p));
+    const h = await hooks(p.page);
+    assert.equal(h.backend, "WebGPU");
+    assert.ok(close(h.kc, kcOf(DEFAULTS.lambda)));
+    assertNoErrors(p);
+  } finally {
+    await gpuBrowser.close();
+  }
+});
