@@ -20,3 +20,5 @@ pub mod sim;
 
 #[cfg(feature = "gui")]
 pub mod app;
+#[cfg(all(feature = "gui", target_arch = "wasm32"))]
+pub mod web;
