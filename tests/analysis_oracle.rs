@@ -285,3 +285,29 @@ fn wrapped_value_set_at_high_frequency() {
     // The critical line crosses the hole and leaves through the far side of the ring.
     assert!(fa.cpr.rho_c > l0.norm());
 }
+
+#[test]
+fn table2_rho_c_agrees_with_a_march_over_the_frequency_range() {
+    // Fig. 5's irregular k_N curve: at every frequency of a grid over 0.1 .. 300 rad/s the
+    // exact rho_c is where a fine march along the critical line (with the oracle) leaves V.
+    let up = table2();
+    let lambda = 0.265;
+    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    for i in 0..150 {
+        let w = 10f64.powf(-1.0 + 3.5 * i as f64 / 149.0);
+        let fa = FrequencyAnalysis::new(&up, &c, w);
+        let (l0, d) = (fa.value_set.l0, fa.critical_line.d_c);
+        let n = 3000;
+        let step = 1.2 * fa.disk.radius / n as f64;
+        let inside = |a: f64| in_value_set(l0 + d * a, &up.param_box, &up.nominal, lambda, w);
+        let last = (0..=n)
+            .map(|k| k as f64 * step)
+            .filter(|&a| inside(a))
+            .fold(0.0, f64::max);
+        assert!(
+            (last - fa.cpr.rho_c).abs() <= 1.5 * step,
+            "w = {w}: march {last} vs rho_c {}",
+            fa.cpr.rho_c
+        );
+    }
+}
