@@ -27,20 +27,18 @@ fn campaign_reproduces_table2_trends() {
     let k: Vec<f64> = res.members.iter().map(|m| m.params.k).collect();
     let tau: Vec<f64> = res.members.iter().map(|m| m.params.tau).collect();
     let theta: Vec<f64> = res.members.iter().map(|m| m.params.theta).collect();
-    // K and tau grow, theta shrinks with the amplitude (Table 2). Over all eight members
-    // the trend of theta is clear; K and tau grow clearly from 1/4 rev on, while the 1/8 rev
-    // member of the simulated servo is an outlier (the compensated drive hunts around small
-    // set points), so over all members only a majority of increasing pairs is required.
-    assert!(increasing_fraction(&theta) < 0.3, "theta {theta:?}");
+    // K and tau grow, theta shrinks with the amplitude (Table 2): most ordered pairs of
+    // members follow the trend, and the largest amplitude differs from the smallest two in
+    // the paper's direction.
+    assert!(increasing_fraction(&k) > 0.75, "K {k:?}");
+    assert!(increasing_fraction(&tau) > 0.7, "tau {tau:?}");
+    assert!(increasing_fraction(&theta) < 0.25, "theta {theta:?}");
+    assert!(k[7] > k[0] && k[7] > k[1], "K {k:?}");
+    assert!(tau[7] > tau[0] && tau[7] > tau[1], "tau {tau:?}");
     assert!(
         theta[7] < theta[0] && theta[7] < theta[1],
         "theta {theta:?}"
     );
-    assert!(increasing_fraction(&k[1..]) > 0.7, "K {k:?}");
-    assert!(increasing_fraction(&tau[1..]) > 0.7, "tau {tau:?}");
-    assert!(increasing_fraction(&k) > 0.5, "K {k:?}");
-    assert!(increasing_fraction(&tau) > 0.5, "tau {tau:?}");
-    assert!(k[7] > k[1] && tau[7] > tau[1]);
     // Values of Table 2's size (within a factor of 2 of its range).
     let t2 = Family::table2().param_box();
     let b = res.param_box;

@@ -39,16 +39,28 @@ fn interval(i: &Interval) -> serde_json::Value {
     json!([i.lo, i.hi])
 }
 
-pub fn simulate(
-    family: &FamilyArg,
-    lambda: f64,
-    step: f64,
-    model: SimModel,
-    duration: f64,
-    format: Format,
-    seed: u64,
-    out: &mut dyn Write,
-) -> Result<(), CliError> {
+/// The options of `simulate`.
+#[derive(Debug, Clone, Copy)]
+pub struct SimulateArgs<'a> {
+    pub family: &'a FamilyArg,
+    pub lambda: f64,
+    pub step: f64,
+    pub model: SimModel,
+    pub duration: f64,
+    pub format: Format,
+    pub seed: u64,
+}
+
+pub fn simulate(args: &SimulateArgs<'_>, out: &mut dyn Write) -> Result<(), CliError> {
+    let SimulateArgs {
+        family,
+        lambda,
+        step,
+        model,
+        duration,
+        format,
+        seed,
+    } = *args;
     let lambda = check_lambda(lambda)?;
     if !(step.is_finite() && step != 0.0 && step.abs() <= 1.0) {
         return Err(CliError::new(format!(

@@ -23,26 +23,31 @@
 //! `ServoParams::small_signal_plant`); the computation delay, the ZOH and the amplifier lag
 //! give the large-amplitude delay (0.043 s); the paper's starting threshold of 15 % of 12 V
 //! is the amplifier's dead zone (1.3 V) plus the breakaway friction (0.5 V equivalent), and
-//! the compensation adds the whole 1.8 V; Coulomb friction below the compensation level and
-//! backlash lower K and tau and raise theta at small amplitudes.
+//! the compensation adds the whole 1.8 V; Coulomb friction (0.12 N m, close to the
+//! 0.125 N m the compensation supplies beyond the dead zone, with a narrow Stribeck
+//! transition of 0.2 rad/s), its position dependence and the backlash lower K and tau and
+//! raise theta at small amplitudes. Final choice from a grid over Coulomb and static
+//! friction, dead zone and Stribeck velocity (about 30 campaign runs).
 //!
-//! Measured (seed irrelevant, no noise by default), campaign vs Table 2:
+//! Measured (no noise by default, so the seed does not matter), campaign vs Table 2:
 //!
 //! | amplitude | K      | tau    | theta  | Table 2: K | tau    | theta  |
 //! |-----------|--------|--------|--------|------------|--------|--------|
-//! | 1/8       | 3.1374 | 0.3937 | 0.0943 | 2.2858     | 0.0883 | 0.1499 |
-//! | 1/4       | 2.7639 | 0.2036 | 0.1018 | 2.2669     | 0.1453 | 0.1411 |
-//! | 3/8       | 2.7646 | 0.2106 | 0.0971 | 2.3935     | 0.2019 | 0.1192 |
-//! | 1/2       | 2.8216 | 0.2470 | 0.0802 | 2.5229     | 0.2516 | 0.1045 |
-//! | 5/8       | 2.7607 | 0.2378 | 0.0882 | 2.7573     | 0.3062 | 0.0825 |
-//! | 3/4       | 2.8430 | 0.2628 | 0.0741 | 2.8144     | 0.3523 | 0.0693 |
-//! | 7/8       | 2.9314 | 0.2888 | 0.0592 | 2.8499     | 0.3461 | 0.0736 |
-//! | 1         | 2.9157 | 0.2978 | 0.0574 | 2.9354     | 0.3658 | 0.0687 |
+//! | 1/8       | 2.4966 | 0.2528 | 0.0965 | 2.2858     | 0.0883 | 0.1499 |
+//! | 1/4       | 2.5424 | 0.2092 | 0.0889 | 2.2669     | 0.1453 | 0.1411 |
+//! | 3/8       | 2.5741 | 0.2065 | 0.0919 | 2.3935     | 0.2019 | 0.1192 |
+//! | 1/2       | 2.6928 | 0.2549 | 0.0694 | 2.5229     | 0.2516 | 0.1045 |
+//! | 5/8       | 2.6683 | 0.2515 | 0.0750 | 2.7573     | 0.3062 | 0.0825 |
+//! | 3/4       | 2.7275 | 0.2586 | 0.0709 | 2.8144     | 0.3523 | 0.0693 |
+//! | 7/8       | 2.7967 | 0.2839 | 0.0600 | 2.8499     | 0.3461 | 0.0736 |
+//! | 1         | 2.8445 | 0.3041 | 0.0504 | 2.9354     | 0.3658 | 0.0687 |
+//! | nominal   | 2.6679 | 0.2527 | 0.0754 | 2.6033     | 0.2572 | 0.1011 |
 //!
-//! theta shrinks and, from 1/4 rev on, K and tau grow as in Table 2, with values of the
-//! same size; the spread of K and theta is smaller than the paper's. The 1/8 rev member is
-//! an outlier: around small set points the compensated drive hunts (a relay with delay),
-//! and the fits of those experiments have large residuals.
+//! K grows and theta shrinks with the amplitude as in Table 2, with values of the same
+//! size; tau grows from 3/8 rev on. The spread is smaller than the paper's (tau at 1/8 rev
+//! is 0.25 s against 0.09 s, theta stays below 0.1 s against 0.15 s): around small set
+//! points the compensated drive hunts a little (a relay with delay) and those fits have the
+//! largest residuals (up to 0.012 rev at 1/8 rev).
 
 use super::{
     IdentError, Identification, Record, fit_span, identify, mean_params, split_experiments,

@@ -157,8 +157,8 @@ impl Default for ServoParams {
             motor_viscous_n_m_s_per_rad: 0.001,
             disk_inertia_kg_m2: 0.045,
             static_friction_n_m: 0.125,
-            coulomb_friction_n_m: 0.08,
-            stribeck_velocity_rad_s: 0.5,
+            coulomb_friction_n_m: 0.12,
+            stribeck_velocity_rad_s: 0.2,
             viscous_friction_n_m_s_per_rad: 0.005,
             friction_variation_fraction: 0.3,
             friction_variation_period_rev: 0.5,
@@ -419,24 +419,29 @@ impl ServoModel {
         1.0 + self.p.friction_variation_fraction * phase.sin()
     }
 
-    /// Breakaway and kinetic (Coulomb + Stribeck) friction magnitudes at this angle/speed.
+    /// Kinetic (Coulomb + Stribeck) friction magnitude at `speed` for the position factor m.
     #[inline]
-    fn friction_levels(&self, disk_angle_rad: f64, speed: f64) -> (f64, f64) {
-        let m = self.friction_factor(disk_angle_rad);
+    fn kinetic_friction(&self, m: f64, speed: f64) -> f64 {
         let fs = m * self.p.static_friction_n_m;
         let fc = m * self.p.coulomb_friction_n_m;
         let x = speed / self.p.stribeck_velocity_rad_s;
-        let kinetic = fc + (fs - fc) * (-x * x).exp();
-        (fs, kinetic)
+        let x2 = x * x;
+        // exp(-40) is below the rounding of fc: skip the exponential at speed.
+        if x2 > 40.0 {
+            fc
+        } else {
+            fc + (fs - fc) * (-x2).exp()
+        }
     }
 
     /// One Karnopp step of a body of inertia `j` with speed `w`, driven by
-    /// `drive - damping w`, with the disk's friction at `angle`. Returns the new speed.
+    /// `drive - damping w`, with the disk's friction scaled by the position factor `m`.
+    /// Returns the new speed.
     #[inline]
-    fn friction_body_step(&self, j: f64, w: f64, drive: f64, damping: f64, angle: f64) -> f64 {
+    fn friction_body_step(&self, j: f64, w: f64, drive: f64, damping: f64, m: f64) -> f64 {
         let h = self.h_s;
         let damping = damping + self.p.viscous_friction_n_m_s_per_rad;
-        let (fs, kinetic) = self.friction_levels(angle, w);
+        let fs = m * self.p.static_friction_n_m;
         if w.abs() < self.p.stick_velocity_rad_s {
             // Stick test with the torque applied at rest.
             if drive.abs() <= fs {
@@ -447,7 +452,7 @@ impl ServoModel {
             // Breaking away in the drive's direction only.
             if w_new * drive < 0.0 { 0.0 } else { w_new }
         } else {
-            let f = kinetic.copysign(w);
+            let f = self.kinetic_friction(m, w).copysign(w);
             let w_new = (j * w + h * (drive - f)) / (j + h * damping);
             if w_new * w < 0.0 {
                 // Friction may not reverse the motion within one step: stop, then re-test.
@@ -458,9 +463,11 @@ impl ServoModel {
         }
     }
 
-    /// Advances the mechanics by one substep with the amplifier input `v_cmd` held.
+    /// Advances the mechanics by one substep with the amplifier input `v_cmd` held; `m` is
+    /// the friction's position factor m(q), evaluated once per sampling period (the disk
+    /// turns at most a few mrad in a period, m changes by well under 1 %).
     #[inline]
-    pub fn substep(&self, s: &mut ServoState, v_cmd: f64) {
+    pub fn substep(&self, s: &mut ServoState, v_cmd: f64, m: f64) {
         let h = self.h_s;
         s.amplifier_v += self.lag_alpha * (v_cmd - s.amplifier_v);
         let v = self.terminal_v(s.amplifier_v);
@@ -487,7 +494,7 @@ impl ServoModel {
                     s.disk_speed_rad_s,
                     0.0,
                     0.0,
-                    s.disk_angle_rad,
+                    m,
                 );
                 s.motor_angle_rad += h * s.motor_speed_rad_s;
                 s.disk_angle_rad += h * s.disk_speed_rad_s;
@@ -519,13 +526,7 @@ impl ServoModel {
                     -1.0
                 };
                 let w0 = s.disk_speed_rad_s;
-                let w = self.friction_body_step(
-                    self.j_total,
-                    w0,
-                    drive,
-                    motor_damping,
-                    s.disk_angle_rad,
-                );
+                let w = self.friction_body_step(self.j_total, w0, drive, motor_damping, m);
                 // Contact torque on the disk: motor torque minus the motor's own inertia.
                 let accel = (w - w0) / h;
                 let contact_torque = drive - motor_damping * w - self.p.motor_inertia_kg_m2 * accel;
@@ -546,8 +547,9 @@ impl ServoModel {
     #[inline]
     pub fn period(&self, s: &mut ServoState, u: f64) {
         let v_cmd = self.commanded_v(u);
+        let m = self.friction_factor(s.disk_angle_rad);
         for _ in 0..self.p.substeps_per_sample {
-            self.substep(s, v_cmd);
+            self.substep(s, v_cmd, m);
         }
     }
 
