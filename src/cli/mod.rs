@@ -183,7 +183,18 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
             duration,
             format,
             seed,
-        } => sim_cmds::simulate(&family, lambda, step, model, duration, format, seed, out),
+        } => sim_cmds::simulate(
+            &sim_cmds::SimulateArgs {
+                family: &family,
+                lambda,
+                step,
+                model,
+                duration,
+                format,
+                seed,
+            },
+            out,
+        ),
         Command::Identify { file, json } => sim_cmds::identify(&file, json, out),
         Command::Campaign { json, csv, seed } => sim_cmds::campaign(json, csv, seed, out),
     }
