@@ -160,9 +160,11 @@ fn malformed_session_json_keeps_the_state() {
         assert_eq!(h.state().session, before);
     }
     // Round trip.
-    let mut s = Session::default();
-    s.lambda_s = 0.4;
-    s.view = View::Curves;
+    let mut s = Session {
+        lambda_s: 0.4,
+        view: View::Curves,
+        ..Session::default()
+    };
     s.options.show_ribbon = true;
     let json = s.to_json();
     assert_eq!(Session::from_json(&json, "x").unwrap(), s);
@@ -176,8 +178,10 @@ fn malformed_session_json_keeps_the_state() {
 
 #[test]
 fn invalid_family_edit_is_shown_and_not_applied() {
-    let mut s = Session::default();
-    s.view = View::Family;
+    let s = Session {
+        view: View::Family,
+        ..Session::default()
+    };
     let mut h = harness(s);
     let before = h.state().session.family.clone();
     // The first K cell holds 2.2858 (Table 2, 1/8 rev).
@@ -213,4 +217,63 @@ fn omega_from_the_curves_and_recompute_scope() {
     let app = h.state();
     assert_eq!(app.session.omega_rad_s, 300.0);
     assert!(app.session.lambda_s.is_finite());
+}
+
+#[test]
+fn malformed_record_csv_shows_an_error_and_keeps_the_state() {
+    let s = Session {
+        view: View::Family,
+        ..Session::default()
+    };
+    let mut h = harness(s);
+    let before = h.state().session.clone();
+    h.state_mut().apply(Action::OpenRecordCsv {
+        text: "t,r,u\n0,0,0\n".into(),
+        source: "bad_record.csv".into(),
+    });
+    h.run();
+    let app = h.state();
+    let err = app.error.clone().expect("an error is shown");
+    assert!(err.contains("bad_record.csv"), "{err}");
+    assert!(app.ident.record.is_none());
+    assert_eq!(app.session, before);
+    assert!(h.query_by_label_contains("Error: bad_record.csv").is_some());
+}
+
+#[test]
+fn campaign_runs_off_the_ui_thread_with_progress() {
+    let s = Session {
+        view: View::Family,
+        ..Session::default()
+    };
+    let mut h = harness(s);
+    h.get_by_label("Run simulated campaign").click();
+    h.run_steps(2);
+    assert!(h.state().ident.busy(), "the campaign runs");
+    // Frames keep coming while it runs; the progress grows.
+    let start = std::time::Instant::now();
+    let mut last = 0.0;
+    while start.elapsed().as_secs_f64() < 3.0 && h.state().ident.busy() {
+        h.step();
+        let p = h
+            .state()
+            .ident
+            .job
+            .as_ref()
+            .and_then(|j| j.progress)
+            .unwrap_or(1.0);
+        assert!(p >= last, "progress never goes back");
+        last = p;
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(last > 0.0, "some progress within 3 s");
+    if h.state().ident.busy() {
+        assert!(
+            h.query_by_label_contains("Simulated campaign").is_some(),
+            "progress bar shown"
+        );
+        h.get_by_label("cancel").click();
+        h.run_steps(2);
+        assert!(!h.state().ident.busy());
+    }
 }

@@ -13,7 +13,15 @@ fn harness(session: Session) -> Harness<'static, RobustServoApp> {
         .wgpu()
         .build_eframe(move |cc| RobustServoApp::with_creation_context(cc, session));
     h.run();
+    mask_timing(&mut h);
     h
+}
+
+/// The recompute time is wall-clock time: masked out of every snapshot.
+fn mask_timing(h: &mut Harness<'static, RobustServoApp>) {
+    use egui_kittest::kittest::Queryable as _;
+    let rect = h.get_by_label_contains("Last recompute").rect();
+    h.mask(rect.expand(2.0));
 }
 
 fn session(lambda_s: f64, omega_rad_s: f64, view: View) -> Session {
@@ -64,6 +72,19 @@ fn nyquist_wrapped_value_set() {
 }
 
 #[test]
+fn nyquist_wrapped_value_set_zoomed() {
+    // Zoomed on the origin: the set wraps around it, leaving a hole.
+    let mut s = session(0.265, 120.0, View::Nyquist);
+    s.nyquist_box = Some(robust_servo::app::state::NyquistBox {
+        center_re: 0.0,
+        center_im: 0.0,
+        units_per_point: 0.13 / 360.0,
+    });
+    let mut h = harness(s);
+    h.snapshot("nyquist_wrapped_w120_zoomed");
+}
+
+#[test]
 fn nyquist_ribbon() {
     let mut s = session(0.265, 5.0, View::Nyquist);
     s.options.show_ribbon = true;
@@ -87,4 +108,29 @@ fn steps_paper_defaults() {
 fn family_table() {
     let mut h = harness(session(0.265, 5.0, View::Family));
     h.snapshot("family_table");
+}
+
+#[test]
+fn family_after_campaign() {
+    // The simulated campaign (worker thread) to its end, then the fit against the record.
+    let mut h = harness(session(0.265, 5.0, View::Family));
+    h.state_mut()
+        .apply(robust_servo::app::panels::Action::RunCampaign);
+    let start = std::time::Instant::now();
+    while h.state().ident.busy() {
+        assert!(
+            start.elapsed().as_secs() < 300,
+            "the campaign should end within 5 minutes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.step();
+    }
+    h.run();
+    mask_timing(&mut h);
+    let app = h.state();
+    assert!(app.ident.error.is_none(), "{:?}", app.ident.error);
+    let c = app.ident.campaign.as_ref().expect("a campaign result");
+    assert_eq!(c.members.len(), 8);
+    eprintln!("campaign took {:.1} s", start.elapsed().as_secs_f64());
+    h.snapshot("family_after_campaign");
 }

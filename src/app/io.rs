@@ -9,6 +9,7 @@ use eframe::egui;
 pub enum FileKind {
     FamilyCsv,
     SessionJson,
+    RecordCsv,
 }
 
 /// Parses a family CSV (label,K,tau,theta[,amplitude_rev]); `source` names it in errors.
@@ -63,6 +64,7 @@ pub fn pick_text_file(kind: FileKind) -> Result<Option<(String, String)>, String
     let dialog = match kind {
         FileKind::FamilyCsv => rfd::FileDialog::new().add_filter("Family CSV", &["csv"]),
         FileKind::SessionJson => rfd::FileDialog::new().add_filter("Session JSON", &["json"]),
+        FileKind::RecordCsv => rfd::FileDialog::new().add_filter("Record CSV (t,r,u,y)", &["csv"]),
     };
     let Some(path) = dialog.pick_file() else {
         return Ok(None);

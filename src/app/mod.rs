@@ -12,6 +12,7 @@
 //! off wasm32.
 
 pub mod io;
+pub mod jobs;
 pub mod panels;
 pub mod render;
 pub mod state;
@@ -42,6 +43,8 @@ pub struct RobustServoApp {
     pub status: Option<String>,
     /// Where the current view was drawn (for PNG export), points.
     view_rect: Option<egui::Rect>,
+    /// Identification: the record, results and the running job (not persisted).
+    pub ident: jobs::IdentState,
 }
 
 impl RobustServoApp {
@@ -96,6 +99,7 @@ impl RobustServoApp {
             error,
             status: None,
             view_rect: None,
+            ident: jobs::IdentState::default(),
         }
     }
 
@@ -169,6 +173,38 @@ impl RobustServoApp {
                 self.error = None;
                 Ok(())
             }
+            Action::OpenRecordCsv { text, source } => self.open_record_csv(&text, &source),
+            Action::PickRecordCsv => self.pick_and_open(io::FileKind::RecordCsv),
+            Action::RunIdentification => self.ident.start_identification(),
+            Action::RunCampaign => self.ident.start_campaign(),
+            Action::CancelJob => {
+                self.ident.cancel();
+                Ok(())
+            }
+            Action::UseCampaignFamily => match &self.ident.campaign {
+                Some(c) => {
+                    next.family = c.family.clone();
+                    self.try_session(next)
+                }
+                None => Err("no campaign result yet".into()),
+            },
+            Action::AddIdentifiedMember => match &self.ident.identification {
+                Some(id) => {
+                    let label = self
+                        .ident
+                        .record
+                        .as_ref()
+                        .map(|r| r.source.clone())
+                        .unwrap_or_else(|| "identified".into());
+                    next.family.members.push(crate::model::Member {
+                        label,
+                        amplitude_rev: None,
+                        params: id.mean,
+                    });
+                    self.try_session(next)
+                }
+                None => Err("no identification result yet".into()),
+            },
             Action::PickFamilyCsv => self.pick_and_open(io::FileKind::FamilyCsv),
             Action::PickSessionJson => self.pick_and_open(io::FileKind::SessionJson),
             Action::SaveSessionJson => {
@@ -196,6 +232,18 @@ impl RobustServoApp {
         Ok(())
     }
 
+    /// Opens a record CSV's text (t,r,u,y); on error the state is kept.
+    pub fn open_record_csv(&mut self, text: &str, source: &str) -> Result<(), String> {
+        if self.ident.busy() {
+            return Err("a job is running: cancel it first".into());
+        }
+        let record = jobs::parse_record_csv(text, source)?;
+        self.ident.record = Some(record);
+        self.ident.identification = None;
+        self.status = Some(format!("Opened {source}"));
+        Ok(())
+    }
+
     /// Opens a session JSON's text: applied only when valid.
     pub fn open_session_json(&mut self, text: &str, source: &str) -> Result<(), String> {
         let session = Session::from_json(text, source)?;
@@ -212,6 +260,7 @@ impl RobustServoApp {
         match kind {
             io::FileKind::FamilyCsv => self.open_family_csv(&text, &source),
             io::FileKind::SessionJson => self.open_session_json(&text, &source),
+            io::FileKind::RecordCsv => self.open_record_csv(&text, &source),
         }
     }
 
@@ -256,6 +305,9 @@ impl RobustServoApp {
     /// The whole app in `ui` (menu bar, design panel, the chosen view).
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.apply_theme(ui.ctx());
+        if self.ident.poll() {
+            ui.ctx().request_repaint();
+        }
         let mut actions = Vec::new();
         egui::Panel::top("menu_bar").show(ui, |ui| {
             self.menu_bar(ui, &mut actions);
@@ -320,7 +372,32 @@ impl RobustServoApp {
             View::Curves => panels::curves::show(ui, session, derived, actions),
             View::Steps => panels::steps::show(ui, session, derived, actions),
             View::Family => {
-                panels::family::show(ui, session, derived, &mut self.family_editor, actions)
+                let r = ui.available_rect_before_wrap();
+                let gap = 12.0;
+                let left = egui::Rect::from_min_size(
+                    r.min,
+                    egui::vec2((r.width() * 0.5).floor(), r.height()),
+                );
+                let right = egui::Rect::from_min_max(egui::pos2(left.max.x + gap, r.min.y), r.max);
+                let mut child = ui.new_child(
+                    egui::UiBuilder::new()
+                        .max_rect(left)
+                        .id_salt("family_table_side"),
+                );
+                panels::family::show(
+                    &mut child,
+                    session,
+                    derived,
+                    &mut self.family_editor,
+                    actions,
+                );
+                let mut child = ui.new_child(
+                    egui::UiBuilder::new()
+                        .max_rect(right)
+                        .id_salt("family_ident_side"),
+                );
+                panels::ident::show(&mut child, &self.ident, actions);
+                ui.advance_cursor_after_rect(r);
             }
         }
     }

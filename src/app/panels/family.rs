@@ -124,6 +124,7 @@ pub fn show(
         .show(ui, |ui| {
             egui::Grid::new("family_table")
                 .num_columns(6)
+                .min_col_width(56.0)
                 .striped(true)
                 .show(ui, |ui| {
                     let headers = [
@@ -143,7 +144,7 @@ pub fn show(
                     ui.end_row();
                     for (i, row) in editor.rows.iter_mut().enumerate() {
                         for ((text, width), header) in [
-                            (&mut row.label, 70.0),
+                            (&mut row.label, 64.0),
                             (&mut row.amplitude_rev, 60.0),
                             (&mut row.k, 60.0),
                             (&mut row.tau, 60.0),

@@ -4,6 +4,7 @@
 pub mod curves;
 pub mod design;
 pub mod family;
+pub mod ident;
 pub mod nyquist;
 pub mod steps;
 
@@ -42,6 +43,21 @@ pub enum Action {
     ExportViewPng,
     ResetSession,
     DismissError,
+    /// A record CSV's text (t,r,u,y), as opened.
+    OpenRecordCsv {
+        text: String,
+        source: String,
+    },
+    PickRecordCsv,
+    /// Identify the loaded record (worker thread / incremental on the web).
+    RunIdentification,
+    /// Run the simulated identification campaign.
+    RunCampaign,
+    CancelJob,
+    /// Replace the family by the campaign's members.
+    UseCampaignFamily,
+    /// Append the identified record's mean plant to the family.
+    AddIdentifiedMember,
 }
 
 /// The colours of the quantities, shared by the views and the legends.
@@ -53,7 +69,14 @@ pub mod palette {
     pub const DISK: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
     pub const CRITICAL: Color32 = Color32::from_rgb(0x94, 0x67, 0xbd);
     pub const CPR: Color32 = Color32::from_rgb(0xe3, 0x77, 0xc2);
-    pub const MEMBER: Color32 = Color32::from_rgb(0x8c, 0x56, 0x4b);
+    /// Family members' points: dark brown on light, pale yellow on dark.
+    pub fn member(dark: bool) -> Color32 {
+        if dark {
+            Color32::from_rgb(0xff, 0xe0, 0x80)
+        } else {
+            Color32::from_rgb(0x6b, 0x3a, 0x2c)
+        }
+    }
     pub const T0_L: Color32 = DISK;
     pub const K_N: Color32 = CRITICAL;
     pub const L_MULT: Color32 = Color32::from_rgb(0x17, 0xbe, 0xcf);
@@ -61,7 +84,7 @@ pub mod palette {
     /// The value-set fill (alpha applied by the renderer).
     pub fn fill(dark: bool) -> Color32 {
         if dark {
-            Color32::from_rgba_unmultiplied(0x6f, 0xa8, 0xdc, 150)
+            Color32::from_rgba_unmultiplied(0x6f, 0xa8, 0xdc, 110)
         } else {
             Color32::from_rgba_unmultiplied(0x4a, 0x80, 0xc8, 110)
         }

@@ -96,15 +96,12 @@ pub fn show(
     actions: &mut Vec<Action>,
 ) {
     let dark = is_dark(session);
-    ui.horizontal(|ui| {
-        ui.strong(format!(
-            "Nyquist plane at w = {:.3} rad/s",
-            derived.omega_rad_s
-        ))
-        .on_hover_text(
-            "The value set V(jw) of the loop over the uncertainty box (Fu, Eqs. 23-25) \
+    ui.horizontal_wrapped(|ui| {
+        ui.strong(format!("Nyquist, w = {:.3} rad/s", derived.omega_rad_s))
+            .on_hover_text(
+                "The value set V(jw) of the loop over the uncertainty box (Fu, Eqs. 23-25) \
                  and both robustness tests at one frequency (Fig. 4).",
-        );
+            );
         let mut opts = session.options.clone();
         let mut changed = ui
             .checkbox(&mut opts.show_ribbon, "ribbon")
@@ -128,7 +125,7 @@ pub fn show(
             actions.push(Action::SetOptions(opts));
         }
         if ui
-            .button("Reset view")
+            .small_button("Reset view")
             .on_hover_text("Fit the view to the value set (also: double click).")
             .clicked()
         {
@@ -251,16 +248,26 @@ pub fn show(
     painter.line_segment([l0, crit], Stroke::new(1.2, palette::CRITICAL));
     let cpr = map.to_screen(a.cpr.point);
     painter.circle_filled(cpr, 4.0, palette::CPR);
-    painter.text(
-        cpr + egui::vec2(6.0, -6.0),
-        egui::Align2::LEFT_BOTTOM,
+    let label = painter.layout_no_wrap(
         format!("rho_c = {:.3}", a.cpr.rho_c),
         egui::FontId::proportional(12.0),
         palette::CPR,
     );
+    let label_rect =
+        Rect::from_min_size(cpr + egui::vec2(6.0, -6.0 - label.size().y), label.size());
+    painter.rect_filled(
+        label_rect.expand(2.0),
+        2.0,
+        visuals.extreme_bg_color.gamma_multiply(0.8),
+    );
+    painter.galley(label_rect.min, label, palette::CPR);
     if session.options.show_members {
         for (_, z) in &derived.member_points {
-            painter.circle_stroke(map.to_screen(*z), 3.0, Stroke::new(1.3, palette::MEMBER));
+            painter.circle_stroke(
+                map.to_screen(*z),
+                3.0,
+                Stroke::new(1.5, palette::member(dark)),
+            );
         }
     }
     painter.circle_filled(l0, 4.0, text_color);
@@ -283,6 +290,7 @@ pub fn show(
     legend(
         &painter,
         rect,
+        dark,
         a.cpr.k_n,
         a.l_mult,
         text_color,
@@ -317,14 +325,22 @@ pub fn show(
     }
 }
 
-fn legend(painter: &egui::Painter, rect: Rect, k_n: f64, l_mult: f64, text: Color32, bg: Color32) {
+fn legend(
+    painter: &egui::Painter,
+    rect: Rect,
+    dark: bool,
+    k_n: f64,
+    l_mult: f64,
+    text: Color32,
+    bg: Color32,
+) {
     let rows = [
         (palette::K_EDGE, "K-edges (segments)"),
         (palette::TAU_EDGE, "tau-edges (arcs)"),
         (palette::THETA_EDGE, "theta-edges (arcs)"),
         (palette::DISK, "uncertainty disk"),
         (palette::CRITICAL, "critical line to -1"),
-        (palette::MEMBER, "family members"),
+        (palette::member(dark), "family members"),
     ];
     let top_left = rect.left_top() + egui::vec2(8.0, 8.0);
     let box_rect =

@@ -1,0 +1,231 @@
+//! Heavy work off the UI frame: identification of a record and the simulated campaign.
+//!
+//! On native targets a worker thread runs the job and reports progress over a channel; on
+//! wasm32 (no threads) the campaign advances by [`CampaignRunner::step`] slices inside the
+//! frame loop, a bounded amount of work per frame, so the page never freezes. Either way the
+//! app polls [`IdentState::poll`] once per frame and repaints while a job runs.
+
+use crate::ident::{CampaignResult, CampaignRunner, Identification, Record, identify};
+use crate::sim::ServoParams;
+
+/// Seed of the simulated campaign (reproducible).
+pub const CAMPAIGN_SEED: u64 = 2002;
+
+/// A finished job's result.
+#[derive(Debug, Clone)]
+pub enum JobOutput {
+    Identified(Result<Identification, String>),
+    Campaign(Result<CampaignResult, String>),
+}
+
+enum JobMsg {
+    Progress(f64),
+    Done(JobOutput),
+}
+
+/// A running job.
+pub struct Job {
+    pub label: &'static str,
+    /// In [0, 1]; None when the job cannot tell (a single record's fits).
+    pub progress: Option<f64>,
+    #[cfg(not(target_arch = "wasm32"))]
+    rx: std::sync::mpsc::Receiver<JobMsg>,
+    #[cfg(not(target_arch = "wasm32"))]
+    cancel: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    #[cfg(target_arch = "wasm32")]
+    work: WasmWork,
+}
+
+#[cfg(target_arch = "wasm32")]
+enum WasmWork {
+    Campaign(Box<CampaignRunner>),
+    Identify(Option<Record>),
+}
+
+/// The identification side of the app: the last record, results, the running job.
+#[derive(Default)]
+pub struct IdentState {
+    pub record: Option<Record>,
+    pub identification: Option<Identification>,
+    pub campaign: Option<CampaignResult>,
+    pub job: Option<Job>,
+    /// The last job's error.
+    pub error: Option<String>,
+}
+
+impl IdentState {
+    /// Whether a job runs.
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// Starts identifying the loaded record.
+    pub fn start_identification(&mut self) -> Result<(), String> {
+        if self.busy() {
+            return Err("a job is already running".into());
+        }
+        let record = self.record.clone().ok_or("open a record CSV first")?;
+        self.error = None;
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            std::thread::Builder::new()
+                .name("identify".into())
+                .spawn(move || {
+                    let out = identify(&record).map_err(|e| e.to_string());
+                    let _ = tx.send(JobMsg::Done(JobOutput::Identified(out)));
+                })
+                .map_err(|e| format!("cannot start the worker: {e}"))?;
+            self.job = Some(Job {
+                label: "Identifying the record",
+                progress: None,
+                rx,
+                cancel,
+            });
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            self.job = Some(Job {
+                label: "Identifying the record",
+                progress: None,
+                work: WasmWork::Identify(Some(record)),
+            });
+        }
+        Ok(())
+    }
+
+    /// Starts the simulated identification campaign (Tables 1 and 2 analogue).
+    pub fn start_campaign(&mut self) -> Result<(), String> {
+        if self.busy() {
+            return Err("a job is already running".into());
+        }
+        self.error = None;
+        let runner = CampaignRunner::new(ServoParams::default(), CAMPAIGN_SEED);
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            use std::sync::atomic::Ordering;
+            let (tx, rx) = std::sync::mpsc::channel();
+            let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let stop = cancel.clone();
+            let mut runner = runner;
+            std::thread::Builder::new()
+                .name("campaign".into())
+                .spawn(move || {
+                    while !runner.is_done() {
+                        if stop.load(Ordering::Relaxed) {
+                            return;
+                        }
+                        let p = runner.step();
+                        if tx.send(JobMsg::Progress(p)).is_err() {
+                            return;
+                        }
+                    }
+                    let out = match (runner.result(), runner.error()) {
+                        (Some(r), _) => Ok(r.clone()),
+                        (None, Some(e)) => Err(e.to_string()),
+                        (None, None) => Err("the campaign ended without a result".into()),
+                    };
+                    let _ = tx.send(JobMsg::Done(JobOutput::Campaign(out)));
+                })
+                .map_err(|e| format!("cannot start the worker: {e}"))?;
+            self.job = Some(Job {
+                label: "Simulated campaign",
+                progress: Some(0.0),
+                rx,
+                cancel,
+            });
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            self.job = Some(Job {
+                label: "Simulated campaign",
+                progress: Some(0.0),
+                work: WasmWork::Campaign(Box::new(runner)),
+            });
+        }
+        Ok(())
+    }
+
+    /// Stops the running job (its partial work is dropped).
+    pub fn cancel(&mut self) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(job) = &self.job {
+            job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        self.job = None;
+    }
+
+    /// Collects progress and results; returns true while a job runs (repaint then).
+    pub fn poll(&mut self) -> bool {
+        let Some(job) = self.job.as_mut() else {
+            return false;
+        };
+        let mut finished = None;
+        #[cfg(not(target_arch = "wasm32"))]
+        loop {
+            match job.rx.try_recv() {
+                Ok(JobMsg::Progress(p)) => job.progress = Some(p),
+                Ok(JobMsg::Done(out)) => {
+                    finished = Some(out);
+                    break;
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    finished = Some(JobOutput::Campaign(Err("the worker stopped".into())));
+                    break;
+                }
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            finished = step_wasm(job);
+        }
+        if let Some(out) = finished {
+            self.job = None;
+            match out {
+                JobOutput::Identified(Ok(id)) => self.identification = Some(id),
+                JobOutput::Campaign(Ok(c)) => self.campaign = Some(c),
+                JobOutput::Identified(Err(e)) | JobOutput::Campaign(Err(e)) => self.error = Some(e),
+            }
+            return false;
+        }
+        true
+    }
+}
+
+/// One frame's slice of work on the web: a few campaign steps (each one simulation or one
+/// experiment's fit), or the record's identification.
+#[cfg(target_arch = "wasm32")]
+fn step_wasm(job: &mut Job) -> Option<JobOutput> {
+    match &mut job.work {
+        WasmWork::Campaign(runner) => {
+            for _ in 0..2 {
+                if runner.is_done() {
+                    break;
+                }
+                job.progress = Some(runner.step());
+            }
+            if runner.is_done() {
+                let out = match (runner.result(), runner.error()) {
+                    (Some(r), _) => Ok(r.clone()),
+                    (None, Some(e)) => Err(e.to_string()),
+                    (None, None) => Err("the campaign ended without a result".into()),
+                };
+                return Some(JobOutput::Campaign(out));
+            }
+            None
+        }
+        WasmWork::Identify(record) => {
+            let record = record.take()?;
+            Some(JobOutput::Identified(
+                identify(&record).map_err(|e| e.to_string()),
+            ))
+        }
+    }
+}
+
+/// Parses a record CSV (columns t,r,u,y); `source` names it in errors.
+pub fn parse_record_csv(text: &str, source: &str) -> Result<Record, String> {
+    Record::from_csv_str(text, source).map_err(|e| e.to_string())
+}

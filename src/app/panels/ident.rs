@@ -1,0 +1,165 @@
+//! Identification (Section 2.1.3, Eqs. 2-5; Fig. 2): open a record CSV (t,r,u,y) and fit it
+//! by Levenberg-Marquardt, or run the simulated campaign (Tables 1 and 2 analogue) with a
+//! progress bar; the fit against the record; use the result as the family.
+
+use super::Action;
+use crate::app::jobs::IdentState;
+use eframe::egui;
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+/// The identification section.
+pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Vec<Action>) {
+    ui.strong("Identification").on_hover_text(
+        "Closed loop under unity P control; each set-point change is one experiment; the model \
+         output (Eq. 3) is fitted to the record by Levenberg-Marquardt (Eqs. 4-5).",
+    );
+    ui.horizontal_wrapped(|ui| {
+        if ui
+            .button("Open record CSV...")
+            .on_hover_text("Columns t,r,u,y (s, rev, controller units, rev).")
+            .clicked()
+        {
+            actions.push(Action::PickRecordCsv);
+        }
+        let idle = !ident.busy();
+        if ui
+            .add_enabled(
+                idle && ident.record.is_some(),
+                egui::Button::new("Identify record"),
+            )
+            .on_hover_text("Fit K, tau, theta to each experiment of the record (Eq. 5).")
+            .clicked()
+        {
+            actions.push(Action::RunIdentification);
+        }
+        if ui
+            .add_enabled(idle, egui::Button::new("Run simulated campaign"))
+            .on_hover_text(
+                "Simulate the servo's identification experiments at 8 amplitudes and fit each \
+                 (the paper's Tables 1 and 2).",
+            )
+            .clicked()
+        {
+            actions.push(Action::RunCampaign);
+        }
+    });
+    if let Some(r) = &ident.record {
+        ui.label(format!(
+            "Record: {} ({} samples, T = {:.4} s)",
+            r.source,
+            r.t_s.len(),
+            r.sample_period_s()
+        ));
+    }
+    if let Some(job) = &ident.job {
+        ui.horizontal(|ui| {
+            let bar = match job.progress {
+                Some(p) => egui::ProgressBar::new(p as f32).show_percentage(),
+                None => egui::ProgressBar::new(0.0).animate(true),
+            };
+            ui.add(bar.desired_width(220.0).text(job.label));
+            if ui.small_button("cancel").clicked() {
+                actions.push(Action::CancelJob);
+            }
+        });
+    }
+    if let Some(e) = &ident.error {
+        ui.colored_label(ui.visuals().error_fg_color, e);
+    }
+    if let Some(id) = &ident.identification {
+        let m = &id.mean;
+        ui.horizontal_wrapped(|ui| {
+            ui.label(format!(
+                "Record fit: {} experiments, mean K = {:.4}, tau = {:.4} s, theta = {:.4} s",
+                id.experiments.len(),
+                m.k,
+                m.tau,
+                m.theta
+            ));
+            if ui
+                .add_enabled(!ident.busy(), egui::Button::new("Add to family"))
+                .clicked()
+            {
+                actions.push(Action::AddIdentifiedMember);
+            }
+        });
+    }
+    if let Some(c) = &ident.campaign {
+        ui.horizontal_wrapped(|ui| {
+            ui.label(format!(
+                "Campaign: {} members, nominal K = {:.4}, tau = {:.4} s, theta = {:.4} s",
+                c.members.len(),
+                c.nominal.k,
+                c.nominal.tau,
+                c.nominal.theta
+            ));
+            if ui
+                .add_enabled(!ident.busy(), egui::Button::new("Use as family"))
+                .on_hover_text("Replace the family by the campaign's members.")
+                .clicked()
+            {
+                actions.push(Action::UseCampaignFamily);
+            }
+        });
+    }
+    // Fit against the record (Fig. 2): the loaded record, else the campaign's first member.
+    let shown = match (&ident.record, &ident.identification, &ident.campaign) {
+        (Some(r), Some(id), _) => Some((r, &id.experiments)),
+        (_, _, Some(c)) => c
+            .members
+            .first()
+            .map(|m| (&m.record, &m.identification.experiments)),
+        (Some(r), None, None) => Some((r, &EMPTY)),
+        _ => None,
+    };
+    if let Some((record, fits)) = shown {
+        let measured: Vec<[f64; 2]> = record
+            .t_s
+            .iter()
+            .zip(&record.y_rev)
+            .map(|(t, y)| [*t, *y])
+            .collect();
+        let setpoint: Vec<[f64; 2]> = record
+            .t_s
+            .iter()
+            .zip(&record.r_rev)
+            .map(|(t, y)| [*t, *y])
+            .collect();
+        let models: Vec<Vec<[f64; 2]>> = fits
+            .iter()
+            .map(|f| {
+                f.t_s
+                    .iter()
+                    .zip(&f.y_model)
+                    .map(|(t, y)| [*t, *y])
+                    .collect()
+            })
+            .collect();
+        Plot::new("fit_vs_record")
+            .legend(Legend::default())
+            .x_axis_label("t (s)")
+            .y_axis_label("y (rev)")
+            .allow_scroll(false)
+            .show(ui, |plot_ui| {
+                plot_ui.line(
+                    Line::new("set point", PlotPoints::from(setpoint)).color(egui::Color32::GRAY),
+                );
+                plot_ui.line(
+                    Line::new(
+                        format!("record {}", record.source),
+                        PlotPoints::from(measured),
+                    )
+                    .color(egui::Color32::from_rgb(0x1f, 0x77, 0xb4))
+                    .width(1.5),
+                );
+                for m in models {
+                    plot_ui.line(
+                        Line::new("model (Eq. 3)", PlotPoints::from(m))
+                            .color(egui::Color32::from_rgb(0xd6, 0x27, 0x28)),
+                    );
+                }
+            });
+    }
+}
+
+static EMPTY: Vec<crate::ident::ExperimentFit> = Vec::new();
