@@ -1,6 +1,6 @@
 //! The `robust-servo` binary: the command-line interface, and the app when run without one.
 
-use clap::{CommandFactory, Parser};
+use clap::Parser;
 use robust_servo::cli::{self, Cli, USER_ERROR_EXIT};
 
 fn main() -> anyhow::Result<()> {
@@ -15,11 +15,24 @@ fn main() -> anyhow::Result<()> {
             }
             Ok(())
         }
-        None => {
-            // The interactive app arrives with the `gui` feature (issue 4); until then the help.
-            Cli::command().print_help()?;
-            println!();
-            Ok(())
-        }
+        None => open_app(),
     }
+}
+
+/// Without a subcommand: the interactive app (feature `gui`), else the help.
+#[cfg(feature = "gui")]
+fn open_app() -> anyhow::Result<()> {
+    if let Err(e) = robust_servo::app::run_native() {
+        eprintln!("error: {e}");
+        std::process::exit(USER_ERROR_EXIT);
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "gui"))]
+fn open_app() -> anyhow::Result<()> {
+    use clap::CommandFactory as _;
+    Cli::command().print_help()?;
+    println!();
+    Ok(())
 }

@@ -4,6 +4,8 @@
 //! depend on (see README.md). Errors are one line on stderr and exit code 2.
 
 mod analysis_cmds;
+#[cfg(feature = "gui")]
+pub mod render_cmd;
 mod sim_cmds;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -84,6 +86,31 @@ pub enum Command {
         /// JSON output (the only format).
         #[arg(long)]
         json: bool,
+    },
+    /// The app's frames (whole app or one view) written headless as a PNG file.
+    #[cfg(feature = "gui")]
+    Render {
+        #[command(flatten)]
+        family: FamilyArg,
+        /// Output PNG file.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+        /// IMC filter time constant lambda, seconds.
+        #[arg(long, default_value_t = 0.265)]
+        lambda: f64,
+        /// Frequency w of the Nyquist view, rad/s (0.1 .. 300).
+        #[arg(long, default_value_t = 5.0)]
+        omega: f64,
+        #[arg(long, value_enum, default_value_t = render_cmd::RenderView::App)]
+        view: render_cmd::RenderView,
+        /// Frame width, pixels.
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        /// Frame height, pixels.
+        #[arg(long, default_value_t = 800)]
+        height: u32,
+        #[arg(long, value_enum, default_value_t = render_cmd::RenderTheme::Light)]
+        theme: render_cmd::RenderTheme,
     },
     /// Step response of the servo under the IMC-PD designed on the family's nominal.
     Simulate {
@@ -197,6 +224,29 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
         ),
         Command::Identify { file, json } => sim_cmds::identify(&file, json, out),
         Command::Campaign { json, csv, seed } => sim_cmds::campaign(json, csv, seed, out),
+        #[cfg(feature = "gui")]
+        Command::Render {
+            family,
+            out: path,
+            lambda,
+            omega,
+            view,
+            width,
+            height,
+            theme,
+        } => render_cmd::render(
+            &render_cmd::RenderRequest {
+                family: &family,
+                out: &path,
+                lambda_s: lambda,
+                omega_rad_s: omega,
+                view,
+                width_px: width,
+                height_px: height,
+                theme,
+            },
+            out,
+        ),
     }
 }
 
