@@ -18,6 +18,7 @@ pub enum JobOutput {
     Campaign(Result<CampaignResult, String>),
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 enum JobMsg {
     Progress(f64),
     Done(JobOutput),
@@ -161,26 +162,19 @@ impl IdentState {
         let Some(job) = self.job.as_mut() else {
             return false;
         };
-        let mut finished = None;
         #[cfg(not(target_arch = "wasm32"))]
-        loop {
+        let finished = loop {
             match job.rx.try_recv() {
                 Ok(JobMsg::Progress(p)) => job.progress = Some(p),
-                Ok(JobMsg::Done(out)) => {
-                    finished = Some(out);
-                    break;
-                }
-                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                Ok(JobMsg::Done(out)) => break Some(out),
+                Err(std::sync::mpsc::TryRecvError::Empty) => break None,
                 Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                    finished = Some(JobOutput::Campaign(Err("the worker stopped".into())));
-                    break;
+                    break Some(JobOutput::Campaign(Err("the worker stopped".into())));
                 }
             }
-        }
+        };
         #[cfg(target_arch = "wasm32")]
-        {
-            finished = step_wasm(job);
-        }
+        let finished = step_wasm(job);
         if let Some(out) = finished {
             self.job = None;
             match out {

@@ -168,6 +168,15 @@ impl Session {
                 self.omega_rad_s, OMEGA_RANGE_RAD_S.0, OMEGA_RANGE_RAD_S.1
             ));
         }
+        let amps = &self.options.step_amplitudes_rev;
+        if amps.is_empty()
+            || amps.len() > 4
+            || amps
+                .iter()
+                .any(|a| !(a.is_finite() && *a > 0.0 && *a <= 1.0))
+        {
+            return Err("step amplitudes: 1 to 4 values in (0, 1] rev".into());
+        }
         if let Some(b) = self.nyquist_box
             && !(b.center_re.is_finite() && b.center_im.is_finite() && b.units_per_point > 0.0)
         {

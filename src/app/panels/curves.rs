@@ -9,7 +9,7 @@ use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, VLine};
 
 /// The curves view in `ui`'s available rect.
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Vec<Action>) {
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         ui.strong(format!(
             "Robustness over w at lambda = {:.4} s",
             derived.lambda_s

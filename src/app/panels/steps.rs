@@ -26,7 +26,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         StepsState::Ready(data) => data,
     };
     let normalised = session.options.normalised_steps;
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         ui.strong(format!(
             "Step responses at lambda = {:.4} s",
             derived.lambda_s
@@ -44,6 +44,34 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             .checkbox(&mut opts.show_linear_band, "linear family band")
             .on_hover_text("Min / max over the family members of the linear loop's response.")
             .changed();
+        // The amplitudes as text; applied when valid, on Enter or when the field loses focus.
+        let id = ui.scope_id().with("step_amplitudes_text");
+        let current = format_amplitudes(&opts.step_amplitudes_rev);
+        let mut text = ui
+            .data_mut(|d| d.get_temp::<String>(id))
+            .unwrap_or_else(|| current.clone());
+        let label = ui.label("amplitudes (rev)");
+        let response = ui
+            .add(egui::TextEdit::singleline(&mut text).desired_width(110.0))
+            .labelled_by(label.id)
+            .on_hover_text("Step amplitudes in rev, comma separated (1 to 4 values, 0 < a <= 1).");
+        if response.lost_focus() {
+            match parse_amplitudes(&text) {
+                Ok(a) => {
+                    opts.step_amplitudes_rev = a;
+                    changed = true;
+                    ui.data_mut(|d| d.remove::<String>(id));
+                }
+                Err(_) => {
+                    ui.data_mut(|d| d.insert_temp(id, text.clone()));
+                }
+            }
+        } else if response.changed() {
+            ui.data_mut(|d| d.insert_temp(id, text.clone()));
+        }
+        if let Err(e) = parse_amplitudes(&text) {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+        }
         if changed {
             actions.push(Action::SetOptions(opts));
         }
@@ -163,4 +191,31 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             );
         }
     });
+}
+
+/// "0.25, 0.5, 1".
+fn format_amplitudes(a: &[f64]) -> String {
+    a.iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Parses 1 to 4 comma-separated amplitudes in (0, 1] rev.
+pub fn parse_amplitudes(text: &str) -> Result<Vec<f64>, String> {
+    let values: Result<Vec<f64>, String> = text
+        .split(',')
+        .map(|p| {
+            let p = p.trim();
+            match p.parse::<f64>() {
+                Ok(v) if v.is_finite() && v > 0.0 && v <= 1.0 => Ok(v),
+                _ => Err(format!("`{p}` is not an amplitude in (0, 1] rev")),
+            }
+        })
+        .collect();
+    let values = values?;
+    if values.is_empty() || values.len() > 4 {
+        return Err("give 1 to 4 amplitudes".into());
+    }
+    Ok(values)
 }
