@@ -4,7 +4,7 @@
 //! depend on (see README.md). Errors are one line on stderr and exit code 2.
 
 mod analysis_cmds;
-#[cfg(feature = "gui")]
+#[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
 pub mod render_cmd;
 mod sim_cmds;
 
@@ -88,7 +88,7 @@ pub enum Command {
         json: bool,
     },
     /// The app's frames (whole app or one view) written headless as a PNG file.
-    #[cfg(feature = "gui")]
+    #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
     Render {
         #[command(flatten)]
         family: FamilyArg,
@@ -224,7 +224,7 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
         ),
         Command::Identify { file, json } => sim_cmds::identify(&file, json, out),
         Command::Campaign { json, csv, seed } => sim_cmds::campaign(json, csv, seed, out),
-        #[cfg(feature = "gui")]
+        #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
         Command::Render {
             family,
             out: path,
