@@ -92,7 +92,11 @@ pub fn analyze(
 /// Parses `MIN,MAX,N`.
 fn parse_range(text: &str) -> Result<OmegaGrid, CliError> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let bad = |what: &str| CliError::new(format!("--omega-range `{text}`: {what} (expected MIN,MAX,N)"));
+    let bad = |what: &str| {
+        CliError::new(format!(
+            "--omega-range `{text}`: {what} (expected MIN,MAX,N)"
+        ))
+    };
     if parts.len() != 3 {
         return Err(bad("needs three comma-separated values"));
     }
@@ -121,9 +125,15 @@ pub fn curves(
 ) -> Result<(), CliError> {
     let lambda = check_lambda(lambda)?;
     let grid = match (omega, omega_range) {
-        (Some(list), _) => OmegaGrid::list(list).map_err(|e| CliError::new(format!("--omega: {e}")))?,
+        (Some(list), _) => {
+            OmegaGrid::list(list).map_err(|e| CliError::new(format!("--omega: {e}")))?
+        }
         (None, Some(r)) => parse_range(&r)?,
-        (None, None) => return Err(CliError::new("give --omega W1,W2,... or --omega-range MIN,MAX,N")),
+        (None, None) => {
+            return Err(CliError::new(
+                "give --omega W1,W2,... or --omega-range MIN,MAX,N",
+            ));
+        }
     };
     let (_, up) = load(family)?;
     let curves = CurveCache::new(&up, grid)?.curves(lambda);
@@ -156,7 +166,9 @@ pub fn valueset(
 ) -> Result<(), CliError> {
     let lambda = check_lambda(lambda)?;
     if !(omega.is_finite() && omega > 0.0) {
-        return Err(CliError::new(format!("--omega: {omega} must be a finite number > 0 (rad/s)")));
+        return Err(CliError::new(format!(
+            "--omega: {omega} must be a finite number > 0 (rad/s)"
+        )));
     }
     if points < 2 {
         return Err(CliError::new(format!("--points: {points} must be >= 2")));

@@ -50,7 +50,7 @@ pub enum Command {
         #[command(flatten)]
         family: FamilyArg,
         /// IMC filter time constant lambda, seconds.
-        #[arg(long, default_value_t = 0.265)]
+        #[arg(long, default_value_t = 0.265, allow_negative_numbers = true)]
         lambda: f64,
         /// Print JSON instead of a readable report.
         #[arg(long)]
@@ -60,10 +60,16 @@ pub enum Command {
     Curves {
         #[command(flatten)]
         family: FamilyArg,
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         lambda: f64,
         /// Frequencies in rad/s, comma separated, in the order wanted.
-        #[arg(long, value_delimiter = ',', conflicts_with = "omega_range", required_unless_present = "omega_range")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            conflicts_with = "omega_range",
+            required_unless_present = "omega_range"
+        )]
         omega: Option<Vec<f64>>,
         /// MIN,MAX,N: N log-spaced frequencies from MIN to MAX rad/s.
         #[arg(long, value_name = "MIN,MAX,N")]
@@ -75,10 +81,10 @@ pub enum Command {
     Valueset {
         #[command(flatten)]
         family: FamilyArg,
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         lambda: f64,
         /// Frequency w, rad/s.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         omega: f64,
         /// Points of each edge's display polyline.
         #[arg(long, default_value_t = 64)]
