@@ -9,20 +9,19 @@
 //!   [`crate::app::share`]) at start and on `hashchange` (a malformed one: the defaults and a
 //!   notice), and [`end_frame`] writes the current state back into the fragment
 //!   (`history.replaceState`, at most every 300 ms) and publishes `window.__robustServo` for
-//!   the page and the browser tests: `{ ready, frame, backend, kc, lambda, omega, view, share, notice, rects }`, where
-//!   `rects` holds the CSS-pixel rectangles (relative to the canvas) of the widgets the app
-//!   registered with [`note_rect`]. After the second frame (the first one is painted by then)
-//!   the page's `<body>` gets `data-app-ready="1"`.
+//!   the page and the browser tests: `{ ready, frame, backend, kc, lambda, omega, view, share,
+//!   notice, rects, uiMs, uiMsMax, framesOver16ms }`, where `rects` holds the CSS-pixel
+//!   rectangles (relative to the canvas) of the widgets the app registered with [`note_rect`],
+//!   and `uiMs*` the CPU time of the app's frames (its `ui` call; the first two, which build
+//!   the fonts and the analysis, not counted in the maximum). After the second frame (the
+//!   first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
 
 use crate::app::RobustServoApp;
 use crate::app::panels::Action;
-// Until src/app/mod.rs declares `pub mod share;` (then: `use crate::app::share::...`).
-#[path = "app/share.rs"]
-mod share;
+use crate::app::share::{self, ShareState};
 use crate::app::state::Session;
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
-use share::ShareState;
 use std::cell::RefCell;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -44,6 +43,11 @@ struct Hooks {
     fragment: String,
     last_write_ms: f64,
     rects: Vec<(&'static str, egui::Rect)>,
+    /// CPU time of the app's last frame (its `ui`, with the hooks), ms.
+    ui_ms_last: f64,
+    /// The longest such frame after the first two, and how many took over 16 ms.
+    ui_ms_max: f64,
+    frames_over_16ms: u64,
 }
 
 thread_local! {
@@ -140,6 +144,7 @@ struct WebApp(RobustServoApp);
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let start_ms = now_ms();
         let app = &mut self.0;
         if let Some(state) = take_link() {
             // Through the app's own actions, so that its results follow and a state that
@@ -150,7 +155,8 @@ impl eframe::App for WebApp {
             app.apply(Action::SetView(state.view));
         }
         app.ui(ui, frame);
-        end_frame(ui.ctx(), &app.session, app.derived.controller.kc);
+        let ui_ms = now_ms() - start_ms;
+        end_frame(ui.ctx(), &app.session, app.derived.controller.kc, ui_ms);
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
@@ -191,11 +197,17 @@ pub fn take_link() -> Option<ShareState> {
 }
 
 /// Called once per frame after the app's UI: keeps the URL fragment in step with `session`
-/// and publishes `window.__robustServo` (`kc`: the current Kc).
-pub fn end_frame(ctx: &egui::Context, session: &Session, kc: f64) {
-    let now = js_sys::Date::now();
+/// and publishes `window.__robustServo` (`kc`: the current Kc; `ui_ms`: the frame's CPU time).
+pub fn end_frame(ctx: &egui::Context, session: &Session, kc: f64, ui_ms: f64) {
+    let now = now_ms();
     let (frame, write) = HOOKS.with_borrow_mut(|h| {
         h.frame += 1;
+        h.ui_ms_last = ui_ms;
+        // The first frames build the fonts and the whole analysis: not counted.
+        if h.frame > 2 {
+            h.ui_ms_max = h.ui_ms_max.max(ui_ms);
+            h.frames_over_16ms += u64::from(ui_ms > 16.0);
+        }
         let fragment = share::encode(&ShareState::from_session(session));
         let mut write = None;
         if fragment != h.fragment {
@@ -243,6 +255,13 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, session: &Session, kc:
         set(&hooks, "frame", JsValue::from_f64(frame as f64));
         set(&hooks, "backend", JsValue::from_str(&h.backend));
         set(&hooks, "share", JsValue::from_str(&h.fragment));
+        set(&hooks, "uiMs", JsValue::from_f64(h.ui_ms_last));
+        set(&hooks, "uiMsMax", JsValue::from_f64(h.ui_ms_max));
+        set(
+            &hooks,
+            "framesOver16ms",
+            JsValue::from_f64(h.frames_over_16ms as f64),
+        );
         set(
             &hooks,
             "notice",
@@ -297,6 +316,13 @@ fn listen_for_hash_changes(window: &web_sys::Window) -> Result<(), JsValue> {
     // The listener lives as long as the page.
     on_change.forget();
     Ok(())
+}
+
+/// `performance.now()`, ms (0 where there is none).
+fn now_ms() -> f64 {
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.now())
 }
 
 fn element(id: &str) -> Option<web_sys::HtmlElement> {

@@ -15,6 +15,7 @@ pub mod io;
 pub mod jobs;
 pub mod panels;
 pub mod render;
+pub mod share;
 pub mod state;
 
 use eframe::egui;

@@ -345,8 +345,10 @@ mod tests {
 
     #[test]
     fn apply_to_restores_the_shared_fields_only() {
-        let mut session = Session::default();
-        session.theme = crate::app::state::ThemeChoice::Dark;
+        let mut session = Session {
+            theme: crate::app::state::ThemeChoice::Dark,
+            ..Session::default()
+        };
         let state = ShareState {
             family: custom_family(),
             lambda_s: 0.5,

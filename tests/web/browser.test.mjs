@@ -236,6 +236,11 @@ test("dragging the lambda slider changes the Kc readout and the rendered pixels"
   await page.waitForFunction((l) => window.__robustServo.lambda !== l, before.lambda, { timeout: 10_000 });
   const afterImage = await canvasImage(page, "02-after-drag");
   const after = await hooks(page);
+  // Reported, not asserted: the CPU time of the app's frames during the drag (the 16 ms
+  // budget is for real machines; SwiftShader and a loaded 2-core runner are slower).
+  timings.dragFrameCpuMsMax = Math.round(after.uiMsMax * 10) / 10;
+  timings.dragFramesOver16ms = after.framesOver16ms;
+  timings.frames = after.frame;
   assert.ok(after.lambda > before.lambda, `lambda ${before.lambda} -> ${after.lambda}: dragged right, it should grow`);
   assert.ok(after.kc < before.kc, `Kc ${before.kc} -> ${after.kc}: a larger lambda gives a smaller Kc`);
   assert.ok(close(after.kc, kcOf(after.lambda)), `Kc = ${after.kc}, expected 1 / (lambda K0) = ${kcOf(after.lambda)}`);

@@ -25,6 +25,8 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .show_value(false)
         .text("lambda");
     let response = ui.add(slider);
+    #[cfg(target_arch = "wasm32")]
+    crate::web::note_rect("lambda_slider", response.rect);
     ui.label(RichText::new(format!("lambda = {:.4} s", session.lambda_s)).strong());
     if response.changed() && lambda_s != session.lambda_s {
         actions.push(Action::SetLambda(lambda_s));
