@@ -31,5 +31,8 @@ step "tests"
 cargo test --all-targets
 cargo test --doc
 
+step "web: wasm32 build of the whole app (web/dist) and the browser tests"
+scripts/test-web.sh
+
 echo
 echo "all checks passed"

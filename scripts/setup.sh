@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs what the tests need on a fresh Debian machine (run as root, or with sudo available):
-# lavapipe (software Vulkan) for the wgpu snapshot tests and the wasm32 target.
+# lavapipe (software Vulkan) for the wgpu snapshot tests, chromium for the browser tests of the
+# web app (scripts/test-web.sh), and the wasm32 target.
 set -euo pipefail
 need=()
-for pkg in mesa-vulkan-drivers libvulkan1; do
+for pkg in mesa-vulkan-drivers libvulkan1 chromium; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then
