@@ -285,6 +285,28 @@ test("a share link restores exactly its state in a fresh browser context", async
   await p.context.close();
 });
 
+test("the session persists in local storage: the same browser reopens it without a link", async () => {
+  const { lambda, kc } = first.shared;
+  // eframe saves when the canvas loses focus (and every 30 s).
+  await first.page.evaluate(() => document.getElementById("the_canvas_id").blur());
+  await first.page.waitForFunction(
+    (l) => (localStorage.getItem("robust_servo_session") ?? "").includes(`lambda_s:${l}`),
+    lambda,
+    { timeout: 10_000 },
+  );
+  const page = await first.context.newPage();
+  const errors = [];
+  page.on("console", (m) => m.type() === "error" && errors.push(m.text()));
+  page.on("pageerror", (e) => errors.push(e.message));
+  await page.goto(`${baseUrl}?renderer=webgl`);
+  await page.waitForFunction(() => document.body.dataset.appReady === "1", null, { timeout: READY_TIMEOUT_MS });
+  const h = await hooks(page);
+  assert.equal(h.lambda, lambda, "lambda was not restored from local storage");
+  assert.equal(h.kc, kc);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
 test("a hand-written link sets family, lambda, w and view", async () => {
   const members = [
     { label: "light", K: 2.0, tau: 0.1, theta: 0.08 },
