@@ -2,12 +2,13 @@
 //! response (target < 1 ms), the fit of one experiment (< 5 ms) and the whole campaign
 //! (< 2 s).
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::ident::{
     campaign::simulate_member_record, fit_span, run_campaign, split_experiments,
 };
 use robust_servo::model::{Family, ImcPd};
 use robust_servo::sim::{ServoParams, simulate_step_nonlinear};
+use std::hint::black_box;
 
 fn benches(c: &mut Criterion) {
     let servo = ServoParams::default();

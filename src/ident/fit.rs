@@ -182,7 +182,7 @@ pub struct RawFit {
 /// output `y` (same length, y[0] the initial output), period `t_s`. Returns None when
 /// there are fewer than 4 samples.
 pub fn fit_samples(u: &[f64], y: &[f64], t_s: f64) -> Option<RawFit> {
-    if u.len() != y.len() || u.len() < 4 || !(t_s > 0.0) {
+    if u.len() != y.len() || u.len() < 4 || !t_s.is_finite() || t_s <= 0.0 {
         return None;
     }
     let solver = LevenbergMarquardt::new().with_patience(200);

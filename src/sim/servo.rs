@@ -281,7 +281,7 @@ impl ServoParams {
                 self.static_friction_n_m,
             ));
         }
-        if !(self.current_limit_a > 0.0) || self.current_limit_a.is_nan() {
+        if self.current_limit_a.is_nan() || self.current_limit_a <= 0.0 {
             return Err(bad("current_limit_a", self.current_limit_a));
         }
         if self.substeps_per_sample == 0 || self.substeps_per_sample > 10_000 {
