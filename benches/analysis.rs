@@ -1,10 +1,11 @@
 //! Benchmarks of the analysis core (issue 2): one frequency's full analysis, a 1000-point
 //! curve set at a new lambda with l cached, and both lambda_min searches.
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::analysis::design::{DesignSearch, Test};
 use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use robust_servo::model::{Family, ImcPd};
+use std::hint::black_box;
 
 fn benches(c: &mut Criterion) {
     let up = Family::table2().uncertain_plant();

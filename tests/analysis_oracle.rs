@@ -271,7 +271,7 @@ fn wrapped_value_set_at_high_frequency() {
     assert!(l0.re > 0.0 && l0.im.abs() < 1e-9 * l0.norm());
     // Points on every side of the origin at |L0| are in V; the origin is not.
     for i in 0..12 {
-        let z = Complex64::from_polar(l0.norm(), i as f64 * 0.5236);
+        let z = Complex64::from_polar(l0.norm(), i as f64 * std::f64::consts::FRAC_PI_6);
         assert!(in_value_set(z, &up.param_box, &up.nominal, 0.265, w));
         assert!(fa.value_set.contains(z));
     }
