@@ -354,6 +354,16 @@ test("a malformed link falls back to the defaults with a visible notice", async 
   await p.context.close();
 });
 
+test("without ?renderer the app chooses by itself (WebGPU if an adapter is offered, else WebGL2)", async () => {
+  const p = await openPage(browser, baseUrl);
+  await waitReady(p);
+  const h = await hooks(p.page);
+  const adapter = await p.page.evaluate(async () => !!(navigator.gpu && (await navigator.gpu.requestAdapter())));
+  assert.equal(h.backend, adapter ? "WebGPU" : "WebGL2");
+  assertNoErrors(p);
+  await p.context.close();
+});
+
 test("a browser without WebGPU and WebGL2 gets an explanation, not a blank page", async () => {
   const p = await openPage(browser, baseUrl, {
     init: () => {
