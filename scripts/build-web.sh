@@ -5,15 +5,16 @@
 #
 # 1. the wasm32 target (rustup) and wasm-bindgen-cli at exactly the version of the wasm-bindgen
 #    crate in Cargo.lock, installed by `cargo install` only when the one on PATH differs
-#    (cached in ~/.cargo/bin; about 6 minutes the first time; nothing else is downloaded);
+#    (cached in ~/.cargo/bin; 6 to 11 minutes the first time);
 # 2. `cargo build --profile web-release --target wasm32-unknown-unknown` of the app, in its own
 #    target directory (target/web, or $WEB_TARGET_DIR) so that it does not wait on the native
 #    builds' lock on target/;
 # 3. `wasm-bindgen --target web --no-typescript --remove-name-section` into web/dist;
 # 4. binaryen's `wasm-opt -Oz` (npm package `binaryen`, pinned in web/tools/package-lock.json,
-#    a JavaScript/wasm build: no native binary; about 2 minutes on 2 cores): 7.1 MB -> 5.9 MB.
+#    a JavaScript/wasm build: no native binary; about 2 minutes on 2 cores): 6.3 MB -> 5.9 MB.
 #    Debian's binaryen (108) is too old: its output fails in the browser (externref table).
-#    WASM_OPT=0 skips it (a quicker build for trying things out, over the size budget);
+#    WASM_OPT=0 skips it (a quicker build for trying things out: over the size budget, which
+#    is then only a warning);
 # 5. web/index.html next to them.
 #
 # Prints the size of the .wasm and fails when it exceeds WASM_MAX_BYTES (6 MB by default).
@@ -75,6 +76,9 @@ bytes=$(stat -c %s "$OUT/robust_servo_bg.wasm")
 gz=$(gzip -9 -c "$OUT/robust_servo_bg.wasm" | wc -c)
 echo "build-web: $OUT/robust_servo_bg.wasm: $bytes bytes ($gz gzipped); site in $OUT ($(stamp))"
 if [ "$bytes" -gt "$WASM_MAX_BYTES" ]; then
-    echo "build-web: the .wasm is over the budget of $WASM_MAX_BYTES bytes" >&2
-    exit 1
+    if [ "${WASM_OPT:-1}" = "1" ]; then
+        echo "build-web: the .wasm is over the budget of $WASM_MAX_BYTES bytes" >&2
+        exit 1
+    fi
+    echo "build-web: warning: over the budget of $WASM_MAX_BYTES bytes (WASM_OPT=0)" >&2
 fi
