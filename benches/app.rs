@@ -88,6 +88,38 @@ fn main() {
         Some(mb) => println!("  resident memory VmRSS {mb:.1} MB (target < 300 MB)"),
         None => println!("  resident memory: /proc/self/status not readable"),
     }
+    // Where the recompute goes (one lambda change, averaged over 20).
+    let plant = robust_servo::model::Family::table2().uncertain_plant();
+    let search = robust_servo::analysis::DesignSearch::new(&plant).expect("Table 2");
+    let c = robust_servo::model::ImcPd::design(&plant.nominal, 0.265).expect("lambda");
+    let servo = robust_servo::sim::ServoParams::default();
+    let time = |f: &mut dyn FnMut()| {
+        let t = Instant::now();
+        for _ in 0..20 {
+            f();
+        }
+        t.elapsed().as_secs_f64() * 1e3 / 20.0
+    };
+    let curves_ms = time(&mut || drop(std::hint::black_box(search.cache().curves(0.265))));
+    let peaks_ms = time(&mut || drop(std::hint::black_box(search.peaks(0.265))));
+    let nonlinear_ms = time(&mut || {
+        for a in [0.25, 0.5, 1.0] {
+            let r = robust_servo::sim::simulate_step_nonlinear(&servo, &c, a, 2.5, 1);
+            drop(std::hint::black_box(r));
+        }
+    });
+    let linear_ms = time(&mut || {
+        let r = robust_servo::sim::simulate_step_linear(&plant.nominal, &c, 1.0, 2.5);
+        drop(std::hint::black_box(r));
+        for m in &robust_servo::model::Family::table2().members {
+            let r = robust_servo::sim::simulate_step_linear_plant(&m.params, &c, 1.0, 2.5);
+            drop(std::hint::black_box(r));
+        }
+    });
+    println!(
+        "  recompute breakdown: curves {curves_ms:.2} ms, peaks {peaks_ms:.2} ms, \
+         3 nonlinear steps {nonlinear_ms:.2} ms, 9 linear steps {linear_ms:.2} ms"
+    );
     println!(
         "  threads available: {}",
         std::thread::available_parallelism()

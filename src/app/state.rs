@@ -305,6 +305,8 @@ pub struct Derived {
     pub lambda_s: f64,
     pub omega_rad_s: f64,
     step_amplitudes_rev: Vec<f64>,
+    /// The family band of linear responses is computed only while it is shown.
+    band_shown: bool,
     // family
     pub plant: UncertainPlant,
     pub search: DesignSearch,
@@ -344,6 +346,7 @@ impl Derived {
             lambda_s: session.lambda_s,
             omega_rad_s: session.omega_rad_s,
             step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
+            band_shown: band_shown(session),
             curves: search.cache().curves(session.lambda_s),
             peaks: search.peaks(session.lambda_s),
             plant,
@@ -378,8 +381,10 @@ impl Derived {
         let clock = Stopwatch::start();
         let what = if session.lambda_s != self.lambda_s
             || session.options.step_amplitudes_rev != self.step_amplitudes_rev
+            || band_shown(session) != self.band_shown
         {
             self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
+            self.band_shown = band_shown(session);
             self.controller =
                 ImcPd::design(&self.plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
             self.lambda_s = session.lambda_s;
@@ -494,6 +499,11 @@ impl Derived {
     }
 }
 
+/// The band of the members' linear responses is drawn (normalised view, band on).
+fn band_shown(session: &Session) -> bool {
+    session.options.show_linear_band && session.options.normalised_steps
+}
+
 /// The step responses at the current design: the nonlinear servo for each amplitude, the
 /// linear nominal loop and the band of the members' linear loops (src/sim).
 fn steps_for(session: &Session, plant: &UncertainPlant, controller: &ImcPd) -> StepsState {
@@ -513,7 +523,13 @@ fn steps_for(session: &Session, plant: &UncertainPlant, controller: &ImcPd) -> S
     let mut band_t_s: Vec<f64> = Vec::new();
     let mut band_lo: Vec<f64> = Vec::new();
     let mut band_hi: Vec<f64> = Vec::new();
-    for m in &session.family.members {
+    // The members' linear responses cost most of a lambda change: only while the band shows.
+    let members = if band_shown(session) {
+        session.family.members.as_slice()
+    } else {
+        &[]
+    };
+    for m in members {
         let Ok(r) = simulate_step_linear_plant(&m.params, controller, 1.0, STEP_DURATION_S) else {
             continue;
         };
