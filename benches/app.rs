@@ -101,7 +101,9 @@ fn main() {
         t.elapsed().as_secs_f64() * 1e3 / 20.0
     };
     let curves_ms = time(&mut || drop(std::hint::black_box(search.cache().curves(0.265))));
-    let peaks_ms = time(&mut || drop(std::hint::black_box(search.peaks(0.265))));
+    let peaks_ms = time(&mut || {
+        std::hint::black_box(search.peaks(0.265));
+    });
     let nonlinear_ms = time(&mut || {
         for a in [0.25, 0.5, 1.0] {
             let r = robust_servo::sim::simulate_step_nonlinear(&servo, &c, a, 2.5, 1);
