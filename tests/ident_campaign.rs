@@ -30,13 +30,30 @@ fn campaign_reproduces_table2_trends() {
     // K and tau grow, theta shrinks with the amplitude (Table 2): most ordered pairs of
     // members follow the trend, and the largest amplitude differs from the smallest two in
     // the paper's direction.
-    assert!(increasing_fraction(&k) > 0.75, "K {k:?}");
-    assert!(increasing_fraction(&tau) > 0.7, "tau {tau:?}");
-    assert!(increasing_fraction(&theta) < 0.25, "theta {theta:?}");
+    assert!(increasing_fraction(&k) > 0.8, "K {k:?}");
+    assert!(increasing_fraction(&tau) > 0.9, "tau {tau:?}");
+    assert!(increasing_fraction(&theta) < 0.15, "theta {theta:?}");
     assert!(k[7] > k[0] && k[7] > k[1], "K {k:?}");
     assert!(tau[7] > tau[0] && tau[7] > tau[1], "tau {tau:?}");
     assert!(
         theta[7] < theta[0] && theta[7] < theta[1],
+        "theta {theta:?}"
+    );
+    // By a clear margin, as in Table 2 (there: tau x4.1, theta x0.46 from 1/8 to 1 rev,
+    // K of the upper four amplitudes 0.27 above the lower four).
+    let half_mean = |x: &[f64], upper: bool| {
+        let h = if upper { &x[4..] } else { &x[..4] };
+        h.iter().sum::<f64>() / 4.0
+    };
+    assert!(tau[7] > 2.5 * tau[0], "tau {tau:?}");
+    assert!(theta[0] > 1.8 * theta[7], "theta {theta:?}");
+    assert!(half_mean(&k, true) > half_mean(&k, false) + 0.08, "K {k:?}");
+    assert!(
+        half_mean(&tau, true) > 1.3 * half_mean(&tau, false),
+        "tau {tau:?}"
+    );
+    assert!(
+        half_mean(&theta, true) < 0.8 * half_mean(&theta, false),
         "theta {theta:?}"
     );
     // Values of Table 2's size (within a factor of 2 of its range).
@@ -49,6 +66,12 @@ fn campaign_reproduces_table2_trends() {
     );
     assert!(
         b.theta.lo > 0.5 * t2.theta.lo && b.theta.hi < 2.0 * t2.theta.hi,
+        "{b:?}"
+    );
+    // and a spread of Table 2's size (at least half of its range).
+    assert!(b.tau.hi - b.tau.lo > 0.5 * (t2.tau.hi - t2.tau.lo), "{b:?}");
+    assert!(
+        b.theta.hi - b.theta.lo > 0.5 * (t2.theta.hi - t2.theta.lo),
         "{b:?}"
     );
     // Every experiment was fitted and the nominal is the members' mean.

@@ -15,39 +15,61 @@
 //! parallel [`run_campaign`] and the incremental [`CampaignRunner`] give identical results.
 //!
 //! # Calibration of the default servo
-//! The defaults of [`crate::sim::ServoParams`] were tuned by hand against this campaign
-//! (no automatic fit of the physical parameters: a handful of campaign runs with varied
-//! inertia, friction levels, dead zone and compensation, current limit and drive lag).
-//! The reasoning: the motor constants, inertia and drive gain set the large-amplitude K and
-//! tau (small-signal plant K = 3.04 rev/(unit s), tau = 0.36 s,
-//! `ServoParams::small_signal_plant`); the computation delay, the ZOH and the amplifier lag
-//! give the large-amplitude delay (0.043 s); the paper's starting threshold of 15 % of 12 V
-//! is the amplifier's dead zone (1.3 V) plus the breakaway friction (0.5 V equivalent), and
-//! the compensation adds the whole 1.8 V; Coulomb friction (0.12 N m, close to the
-//! 0.125 N m the compensation supplies beyond the dead zone, with a narrow Stribeck
-//! transition of 0.2 rad/s), its position dependence and the backlash lower K and tau and
-//! raise theta at small amplitudes. Final choice from a grid over Coulomb and static
-//! friction, dead zone and Stribeck velocity (about 30 campaign runs).
+//! The defaults of [`crate::sim::ServoParams`] were fitted to Table 2 by running this
+//! campaign inside a least-squares loop (a scratch program outside the crate, linking it):
+//! the objective is the sum of the squared relative errors of the 24 identified numbers
+//! (K, tau, theta of the eight members) against Table 2, with the K errors weighted 4 and
+//! then 10 times (K varies by only 25 % over the family, tau by 300 %: unweighted, the fit
+//! sacrifices K's trend for tau's), minimised by Nelder-Mead on the logarithms of the
+//! parameters (the campaign is deterministic but not smooth in the friction parameters, so
+//! a derivative-free simplex rather than LM; one campaign takes 30-80 ms in release,
+//! about 1000 campaign runs in all). Fitted parameters: drive gain, compensation voltage,
+//! drive lag, disk inertia, static and Coulomb friction, Stribeck velocity, viscous
+//! friction and the amplitude of the friction's position variation. Held fixed at their
+//! physical values: the motor constants (R = 2 ohm, Kt = Ke = 0.5), the +-12 V supply, the
+//! dead zone (1.3 V), the 2 degree backlash, T = 0.0084 s with one sample of computation
+//! delay, the 12-bit sensor, the 10 A current limit (not reached in the campaign) and the
+//! variation period (1/2 rev). The fitted values were then rounded to 2-3 digits and the
+//! campaign re-run (the table below is the rounded servo).
+//!
+//! The result: small-signal plant K = 2.93 rev/(unit s), tau = 0.44 s
+//! (`ServoParams::small_signal_plant`); starting threshold dead zone + breakaway
+//! `1.3 + R Fs / Kt = 1.89 V` (15.7 % of 12 V; 1.72-2.05 V over the friction's position
+//! variation of +-28 %). The fit sets the compensation at 2.16 V, somewhat above the
+//! threshold everywhere: the circuit over-compensates (as a hand-set threshold circuit
+//! easily does), and once the disk moves the surplus over dead zone + Coulomb friction
+//! (`2.16 - 1.3 - R Fc / Kt = 0.29 V`) acts as a relay of the error's sign. For small
+//! steps that relay is a large part of the drive, so the identified lag is short (tau of
+//! 0.11 s at 1/8 rev) while friction, the position-dependent breakaway and the backlash
+//! lengthen the delay (0.16 s); for large steps the proportional drive dominates and the
+//! identification approaches the small-signal plant (tau 0.32 s, theta 0.068 s at 1 rev:
+//! the computation delay, the ZOH and the 0.0275 s amplifier lag). The hand-tuned
+//! calibration before this fit (compensation equal to the threshold, 1.8 V) gave tau of
+//! 0.21-0.30 s at every amplitude and theta of only 0.05-0.10 s.
 //!
 //! Measured (no noise by default, so the seed does not matter), campaign vs Table 2:
 //!
 //! | amplitude | K      | tau    | theta  | Table 2: K | tau    | theta  |
 //! |-----------|--------|--------|--------|------------|--------|--------|
-//! | 1/8       | 2.4966 | 0.2528 | 0.0965 | 2.2858     | 0.0883 | 0.1499 |
-//! | 1/4       | 2.5424 | 0.2092 | 0.0889 | 2.2669     | 0.1453 | 0.1411 |
-//! | 3/8       | 2.5741 | 0.2065 | 0.0919 | 2.3935     | 0.2019 | 0.1192 |
-//! | 1/2       | 2.6928 | 0.2549 | 0.0694 | 2.5229     | 0.2516 | 0.1045 |
-//! | 5/8       | 2.6683 | 0.2515 | 0.0750 | 2.7573     | 0.3062 | 0.0825 |
-//! | 3/4       | 2.7275 | 0.2586 | 0.0709 | 2.8144     | 0.3523 | 0.0693 |
-//! | 7/8       | 2.7967 | 0.2839 | 0.0600 | 2.8499     | 0.3461 | 0.0736 |
-//! | 1         | 2.8445 | 0.3041 | 0.0504 | 2.9354     | 0.3658 | 0.0687 |
-//! | nominal   | 2.6679 | 0.2527 | 0.0754 | 2.6033     | 0.2572 | 0.1011 |
+//! | 1/8       | 2.5678 | 0.1081 | 0.1626 | 2.2858     | 0.0883 | 0.1499 |
+//! | 1/4       | 2.5783 | 0.1796 | 0.1234 | 2.2669     | 0.1453 | 0.1411 |
+//! | 3/8       | 2.5227 | 0.1957 | 0.1238 | 2.3935     | 0.2019 | 0.1192 |
+//! | 1/2       | 2.6316 | 0.2515 | 0.0930 | 2.5229     | 0.2516 | 0.1045 |
+//! | 5/8       | 2.6236 | 0.2648 | 0.0895 | 2.7573     | 0.3062 | 0.0825 |
+//! | 3/4       | 2.6861 | 0.2822 | 0.0812 | 2.8144     | 0.3523 | 0.0693 |
+//! | 7/8       | 2.7635 | 0.3134 | 0.0663 | 2.8499     | 0.3461 | 0.0736 |
+//! | 1         | 2.7113 | 0.3217 | 0.0681 | 2.9354     | 0.3658 | 0.0687 |
+//! | nominal   | 2.6356 | 0.2396 | 0.1010 | 2.6033     | 0.2572 | 0.1011 |
 //!
-//! K grows and theta shrinks with the amplitude as in Table 2, with values of the same
-//! size; tau grows from 3/8 rev on. The spread is smaller than the paper's (tau at 1/8 rev
-//! is 0.25 s against 0.09 s, theta stays below 0.1 s against 0.15 s): around small set
-//! points the compensated drive hunts a little (a relay with delay) and those fits have the
-//! largest residuals (up to 0.012 rev at 1/8 rev).
+//! tau grows monotonically and theta shrinks (but for two small reversals, 1/4 to 3/8 and
+//! 7/8 to 1 rev, of 0.0004 and 0.0018 s; Table 2 has one, 3/4 to 7/8) with the paper's
+//! spread (tau x3.0 against x4.1 from 1/8 to 1 rev, theta x0.42 against x0.46); RMS
+//! relative error over the 24 numbers 12 %. K grows with the amplitude (86 % of
+//! the ordered pairs of members) but over a narrower range than the paper's: 2.52-2.76
+//! against 2.27-2.94 (the over-compensation that shortens tau at small steps also raises
+//! their K; no variant of the friction parameters tried gave both). With lambda = 0.265
+//! the IMC-PD step responses of 1/8 to 1 rev overshoot by at most 0.2 % (Fig. 7: none);
+//! after 4 s the steady-state errors are within one sensor step (0.0005 rev).
 
 use super::{
     IdentError, Identification, Record, fit_span, identify, mean_params, split_experiments,

@@ -87,11 +87,15 @@ pub struct ServoParams {
     pub supply_limit_v: f64,
     /// Dead zone of the power amplifier, V. Together with the breakaway friction it makes
     /// the threshold the motor needs to start from a stop: `dead_zone_v + R Fs / Kt`
-    /// = 1.3 + 0.5 = 1.8 V by default, the paper's 15 % of 12 V.
+    /// = 1.3 + 0.59 = 1.89 V by default (1.72-2.05 V over the friction's position
+    /// variation), the paper's 15 % of 12 V.
     pub dead_zone_v: f64,
-    /// Threshold voltage added by the compensation circuit with the command's polarity, V.
-    /// Set, as the paper's circuit, to the measured starting threshold (1.8 V: dead zone plus
-    /// breakaway), 0 when switched off; any other value mis-sets it.
+    /// Threshold voltage added by the compensation circuit with the command's polarity, V
+    /// (0 when switched off). The paper's circuit adds the measured starting threshold; the
+    /// calibrated default, 2.16 V, is fitted to Table 2 and lies somewhat above the
+    /// threshold (1.89 V): a slightly over-set circuit, whose surplus over dead zone and
+    /// Coulomb friction acts as a small relay that makes small steps fast (see
+    /// `crate::ident::campaign`). Set it to 1.89 V for the exact threshold.
     pub dead_zone_compensation_v: f64,
     /// First-order time constant of the power amplifier, s (0 = instantaneous).
     pub drive_lag_s: f64,
@@ -144,23 +148,23 @@ impl Default for ServoParams {
             sample_period_s: crate::model::SAMPLING_PERIOD_S,
             substeps_per_sample: 6,
             computation_delay_samples: 1,
-            drive_gain_v_per_unit: 10.0,
+            drive_gain_v_per_unit: 9.7,
             supply_limit_v: 12.0,
             dead_zone_v: 1.3,
-            dead_zone_compensation_v: 1.8,
-            drive_lag_s: 0.03,
+            dead_zone_compensation_v: 2.16,
+            drive_lag_s: 0.0275,
             current_limit_a: 10.0,
             armature_resistance_ohm: 2.0,
             torque_constant_n_m_per_a: 0.5,
             back_emf_constant_v_s_per_rad: 0.5,
             motor_inertia_kg_m2: 0.002,
             motor_viscous_n_m_s_per_rad: 0.001,
-            disk_inertia_kg_m2: 0.045,
-            static_friction_n_m: 0.125,
-            coulomb_friction_n_m: 0.12,
-            stribeck_velocity_rad_s: 0.2,
-            viscous_friction_n_m_s_per_rad: 0.005,
-            friction_variation_fraction: 0.3,
+            disk_inertia_kg_m2: 0.0557,
+            static_friction_n_m: 0.147,
+            coulomb_friction_n_m: 0.142,
+            stribeck_velocity_rad_s: 0.225,
+            viscous_friction_n_m_s_per_rad: 0.0058,
+            friction_variation_fraction: 0.284,
             friction_variation_period_rev: 0.5,
             friction_variation_phase_rad: 0.0,
             backlash_rad: 2.0_f64.to_radians(),
