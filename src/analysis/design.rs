@@ -8,11 +8,14 @@
 //! best grid points (the curves are continuous but, for k_N, not smooth: the edge that sets
 //! rho_c changes with w, so a derivative-free search is used). The lambda root is bracketed
 //! above the nominal stability limit 2 theta0 / pi by stepping lambda up by a factor until the
-//! peak drops below 1, then refined by bisection to 1e-7 s: the smallest lambda above which
+//! peak drops below 1, then refined by the Illinois method (regula falsi with bisection steps) to 1e-7 s: the smallest lambda above which
 //! the grid never sees a peak above 1 again is found even where the peak is not monotone.
 
 use super::AnalysisError;
+use super::critical_perturbation;
 use super::curves::{CurveCache, OmegaGrid, curve_point};
+use super::valueset::ValueSet;
+use crate::model::ImcPd;
 use crate::model::{UncertainPlant, nominal_stability_limit};
 use serde::Serialize;
 
@@ -55,8 +58,11 @@ pub struct DesignSearch {
 
 /// Candidates refined per peak search.
 const REFINED_CANDIDATES: usize = 3;
-/// Golden-section iterations (the bracket shrinks by 0.618 each: 60 reach 1e-12 relative).
-const GOLDEN_ITERATIONS: usize = 60;
+/// Golden-section iterations: the bracket (two grid steps, 2.3 % of w) shrinks by 0.618 each,
+/// so 40 reach 1e-10 of w, far below what moves the peak value by 1e-12.
+const GOLDEN_ITERATIONS: usize = 40;
+/// Factor between the lambda values tried while bracketing the root.
+const BRACKET_FACTOR: f64 = 1.5;
 /// lambda tolerance of the root, seconds.
 const LAMBDA_TOL_S: f64 = 1e-7;
 
@@ -78,10 +84,10 @@ impl DesignSearch {
     }
 
     fn value_at(&self, test: Test, lambda_s: f64, omega_rad_s: f64) -> f64 {
-        let p = curve_point(&self.plant, lambda_s, omega_rad_s);
         match test {
-            Test::Disk => p.t0_l,
-            Test::Cdt => p.k_n,
+            Test::Disk => curve_point(&self.plant, lambda_s, omega_rad_s).t0_l,
+            // k_N alone: no need for l(w) here.
+            Test::Cdt => k_n_at(&self.plant, lambda_s, omega_rad_s),
         }
     }
 
@@ -167,28 +173,59 @@ impl DesignSearch {
         let excess = |lambda: f64| self.peak(test, lambda).value - 1.0;
         // Bracket: step up from just above the nominal stability limit.
         let mut lo = limit * 1.02;
-        if excess(lo) <= 0.0 {
+        let mut f_lo = excess(lo);
+        if f_lo <= 0.0 {
             // Robust as soon as the nominal loop is stable (e.g. a point box).
-            let peak = self.peak(test, lo);
             return LambdaMin {
                 lambda_s: limit,
-                omega_rad_s: peak.omega_rad_s,
+                omega_rad_s: self.peak(test, lo).omega_rad_s,
             };
         }
-        let mut hi = lo * 1.25;
+        let mut hi = lo * BRACKET_FACTOR;
+        let mut f_hi = excess(hi);
         let mut steps = 0;
-        while excess(hi) > 0.0 && steps < 200 {
-            lo = hi;
-            hi *= 1.25;
+        while f_hi > 0.0 && steps < 200 {
+            (lo, f_lo) = (hi, f_hi);
+            hi *= BRACKET_FACTOR;
+            f_hi = excess(hi);
             steps += 1;
         }
-        while hi - lo > LAMBDA_TOL_S {
-            let mid = 0.5 * (lo + hi);
-            if excess(mid) > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
+        // Illinois (modified regula falsi): superlinear where the peak is smooth in lambda, and
+        // it never leaves the bracket; after a step that fails to halve the bracket the next
+        // one bisects, so it converges even where the peak has kinks in lambda.
+        let mut retained = 0i8;
+        let mut bisect_next = false;
+        for _ in 0..200 {
+            let width = hi - lo;
+            if width <= LAMBDA_TOL_S {
+                break;
             }
+            let secant = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+            let mid = if bisect_next || !(secant > lo && secant < hi) {
+                0.5 * (lo + hi)
+            } else {
+                secant
+            };
+            let f_mid = excess(mid);
+            if f_mid.abs() < 1e-13 {
+                // The peak is 1 to rounding: lambda is known far better than the tolerance.
+                (lo, hi) = (mid, mid);
+                break;
+            }
+            if f_mid > 0.0 {
+                (lo, f_lo) = (mid, f_mid);
+                if retained == 1 {
+                    f_hi *= 0.5;
+                }
+                retained = 1;
+            } else {
+                (hi, f_hi) = (mid, f_mid);
+                if retained == -1 {
+                    f_lo *= 0.5;
+                }
+                retained = -1;
+            }
+            bisect_next = hi - lo > 0.5 * width;
         }
         let lambda_s = 0.5 * (lo + hi);
         LambdaMin {
@@ -196,4 +233,17 @@ impl DesignSearch {
             omega_rad_s: self.peak(test, lambda_s).omega_rad_s,
         }
     }
+}
+
+/// k_N at one frequency, in the frame of lambda = 1 with the critical point at -lambda.
+fn k_n_at(plant: &UncertainPlant, lambda_s: f64, omega_rad_s: f64) -> f64 {
+    let unit = ImcPd {
+        lambda_s: 1.0,
+        kc: 1.0 / plant.nominal.k,
+        td_s: plant.nominal.tau,
+    };
+    let vs = ValueSet::new(plant, &unit, omega_rad_s);
+    critical_perturbation(&vs, num_complex::Complex64::new(-lambda_s, 0.0))
+        .1
+        .k_n
 }
