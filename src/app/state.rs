@@ -273,28 +273,20 @@ pub struct RecomputeTiming {
     pub ms: Option<f64>,
 }
 
-/// A wall clock on native, none on wasm32 (`std::time::Instant` panics there).
+/// A wall clock for the recompute time, native and web (`std::time::Instant` panics on wasm32).
 struct Stopwatch {
-    #[cfg(not(target_arch = "wasm32"))]
-    start: std::time::Instant,
+    // web_time::Instant is std's on native and performance.now() in the browser.
+    start: web_time::Instant,
 }
 
 impl Stopwatch {
     fn start() -> Self {
         Self {
-            #[cfg(not(target_arch = "wasm32"))]
-            start: std::time::Instant::now(),
+            start: web_time::Instant::now(),
         }
     }
     fn elapsed_ms(&self) -> Option<f64> {
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            Some(self.start.elapsed().as_secs_f64() * 1e3)
-        }
-        #[cfg(target_arch = "wasm32")]
-        {
-            None
-        }
+        Some(self.start.elapsed().as_secs_f64() * 1e3)
     }
 }
 
