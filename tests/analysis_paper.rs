@@ -180,3 +180,21 @@ fn independent_loop_values_agree_with_the_model() {
     );
     assert!((l0 - expect).norm() < 1e-12);
 }
+
+#[test]
+fn peaks_from_cached_curves_equal_the_peaks() {
+    // The app takes the peaks from the curves it already has; both paths must agree exactly.
+    let up = Family::table2().uncertain_plant();
+    let search = DesignSearch::new(&up).unwrap();
+    for lambda in [0.12, 0.196, 0.265, 0.8] {
+        let curves = search.cache().curves(lambda);
+        assert_eq!(
+            search.peaks_of(&curves),
+            search.peaks(lambda),
+            "lambda {lambda}"
+        );
+    }
+    // Curves on another grid are not mistaken for the search's own.
+    let other = CurveCache::new(&up, OmegaGrid::log_space(1.0, 10.0, 50).unwrap()).unwrap();
+    assert_eq!(search.peaks_of(&other.curves(0.265)), search.peaks(0.265));
+}

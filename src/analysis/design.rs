@@ -13,7 +13,7 @@
 
 use super::AnalysisError;
 use super::critical_perturbation;
-use super::curves::{CurveCache, OmegaGrid, curve_point};
+use super::curves::{CurveCache, Curves, OmegaGrid, curve_point};
 use super::valueset::ValueSet;
 use crate::model::ImcPd;
 use crate::model::{UncertainPlant, nominal_stability_limit};
@@ -97,6 +97,32 @@ impl DesignSearch {
             Test::Disk => self.cache.disk_values(lambda_s).collect(),
             Test::Cdt => self.cache.k_n_values(lambda_s).collect(),
         };
+        self.peak_of_grid_values(test, lambda_s, &values)
+    }
+
+    /// Both peaks from curves already computed on this search's grid (e.g. by
+    /// `self.cache().curves(lambda)`), so that the grid is not evaluated a second time; only
+    /// the refinement between grid points is added. Curves on another grid are recomputed.
+    pub fn peaks_of(&self, curves: &Curves) -> Peaks {
+        let same_grid = curves.points.len() == self.cache.grid.len()
+            && curves
+                .points
+                .iter()
+                .zip(&self.cache.grid.omega_rad_s)
+                .all(|(p, &w)| p.omega_rad_s == w);
+        if !same_grid {
+            return self.peaks(curves.lambda_s);
+        }
+        let disk: Vec<f64> = curves.points.iter().map(|p| p.t0_l).collect();
+        let cdt: Vec<f64> = curves.points.iter().map(|p| p.k_n).collect();
+        Peaks {
+            disk: self.peak_of_grid_values(Test::Disk, curves.lambda_s, &disk),
+            cdt: self.peak_of_grid_values(Test::Cdt, curves.lambda_s, &cdt),
+        }
+    }
+
+    /// The peak from the test's values on the grid, refined between grid points.
+    fn peak_of_grid_values(&self, test: Test, lambda_s: f64, values: &[f64]) -> Peak {
         let w = &self.cache.grid.omega_rad_s;
         // Local maxima of the grid, best first.
         let mut candidates: Vec<usize> = (0..values.len())

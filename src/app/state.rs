@@ -333,14 +333,16 @@ impl Derived {
         let controller =
             ImcPd::design(&plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
         let at_omega = FrequencyAnalysis::new(&plant, &controller, session.omega_rad_s);
+        let curves = search.cache().curves(session.lambda_s);
+        let peaks = search.peaks_of(&curves);
         let mut derived = Self {
             family: session.family.clone(),
             lambda_s: session.lambda_s,
             omega_rad_s: session.omega_rad_s,
             step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
             band_shown: band_shown(session),
-            curves: search.cache().curves(session.lambda_s),
-            peaks: search.peaks(session.lambda_s),
+            curves,
+            peaks,
             plant,
             search,
             lambda_min_disk,
@@ -381,7 +383,7 @@ impl Derived {
                 ImcPd::design(&self.plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
             self.lambda_s = session.lambda_s;
             self.curves = self.search.cache().curves(session.lambda_s);
-            self.peaks = self.search.peaks(session.lambda_s);
+            self.peaks = self.search.peaks_of(&self.curves);
             self.recompute_lambda(session);
             "lambda (curves, peaks, ribbon, steps) + w"
         } else if session.omega_rad_s != self.omega_rad_s {
