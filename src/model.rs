@@ -316,6 +316,17 @@ impl Family {
 }
 
 fn csv_error(file: &str, e: &csv::Error) -> ModelError {
+    let (line, message) = describe_csv_error(e);
+    ModelError::Csv {
+        file: file.to_string(),
+        line,
+        message,
+    }
+}
+
+/// The line and a readable message of a csv reader error; shared by every CSV input
+/// (families here, records in `ident`).
+pub(crate) fn describe_csv_error(e: &csv::Error) -> (u64, String) {
     let line = e.position().map(|p| p.line()).unwrap_or(0);
     let message = match e.kind() {
         csv::ErrorKind::UnequalLengths {
@@ -326,11 +337,7 @@ fn csv_error(file: &str, e: &csv::Error) -> ModelError {
         csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),
         _ => e.to_string(),
     };
-    ModelError::Csv {
-        file: file.to_string(),
-        line,
-        message,
-    }
+    (line, message)
 }
 
 /// The nominal plant and the uncertainty box: what the robust analysis needs.

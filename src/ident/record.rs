@@ -220,16 +220,7 @@ impl Record {
 }
 
 fn csv_error(file: &str, e: &csv::Error) -> IdentError {
-    let line = e.position().map(|p| p.line()).unwrap_or(0);
-    let message = match e.kind() {
-        csv::ErrorKind::UnequalLengths {
-            expected_len, len, ..
-        } => {
-            format!("{len} fields where the header has {expected_len}")
-        }
-        csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),
-        _ => e.to_string(),
-    };
+    let (line, message) = crate::model::describe_csv_error(e);
     IdentError::Csv {
         file: file.to_string(),
         line,
