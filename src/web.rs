@@ -5,21 +5,29 @@
 //!   WebGPU where the browser has it and WebGL2 otherwise (egui-wgpu's detection); the query
 //!   `?renderer=webgl` or `?renderer=webgpu` forces one.
 //! * A start failure or a panic is shown in the page's `#error` box (and logged to the console).
+//! * The session lives in the browser's local storage under [`SESSION_KEY`], as the JSON of
+//!   Save session (eframe's own persistence, ron, is left out of the browser build to keep the
+//!   .wasm small): read before the first frame (unreadable: the defaults and a notice), written
+//!   whenever it changes (at most every 300 ms).
 //! * Around each frame of the app, [`take_link`] applies a share link (the URL fragment,
 //!   [`crate::app::share`]) at start and on `hashchange` (a malformed one: the defaults and a
 //!   notice), and [`end_frame`] writes the current state back into the fragment
-//!   (`history.replaceState`, at most every 300 ms) and publishes `window.__robustServo` for
-//!   the page and the browser tests: `{ ready, frame, backend, kc, lambda, omega, view, share,
-//!   notice, rects, uiMs, uiMsMax, framesOver16ms }`, where `rects` holds the CSS-pixel
-//!   rectangles (relative to the canvas) of the widgets the app registered with [`note_rect`],
-//!   and `uiMs*` the CPU time of the app's frames (its `ui` call; the first two, which build
-//!   the fonts and the analysis, not counted in the maximum). After the second frame (the
-//!   first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
+//!   (`history.replaceState`, at most every 300 ms) and local storage, and publishes
+//!   `window.__robustServo` for the page and the browser tests: `{ ready, frame, backend, kc,
+//!   lambda, omega, view, members, share, notice, error, status, rects, uiMs, uiMsMax,
+//!   frameMs, frameMsMax, framesOver16ms, recomputeMs, recomputeMsMax }`, where `error` and
+//!   `status` are the app's message line, `rects` holds the CSS-pixel rectangles (relative to
+//!   the canvas) of the widgets the app registered with [`note_rect`] (the lambda slider, the
+//!   File menu and its items), `uiMs*` the CPU time of the app's `ui` call, `frameMs*`
+//!   eframe's measure of the whole frame (logic, tessellation, painting; `framesOver16ms`
+//!   counts these) and `recomputeMs*` the recompute of the results (the first frames, which
+//!   build the fonts and the analysis, are not counted in the maxima). After the second frame
+//!   (the first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
 
-use crate::app::RobustServoApp;
 use crate::app::panels::Action;
 use crate::app::share::{self, ShareState};
 use crate::app::state::Session;
+use crate::app::{RobustServoApp, SESSION_KEY};
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
 use std::cell::RefCell;
@@ -28,7 +36,8 @@ use wasm_bindgen::prelude::*;
 
 /// The canvas of web/index.html.
 const CANVAS_ID: &str = "the_canvas_id";
-/// Least time between two writes of the URL fragment, ms (browsers throttle history updates).
+/// Least time between two writes of the URL fragment and of local storage, ms (browsers
+/// throttle history updates).
 const HASH_WRITE_INTERVAL_MS: f64 = 300.0;
 
 #[derive(Default)]
@@ -41,6 +50,8 @@ struct Hooks {
     notice: Option<String>,
     /// The fragment last written or read (without `#`).
     fragment: String,
+    /// The session JSON last written to (or read from) local storage.
+    saved_json: String,
     last_write_ms: f64,
     rects: Vec<(&'static str, egui::Rect)>,
     /// CPU time of the app's last frame (its `ui`, with the hooks), ms.
@@ -48,6 +59,13 @@ struct Hooks {
     /// The longest such frame after the first two, and how many took over 16 ms.
     ui_ms_max: f64,
     frames_over_16ms: u64,
+    /// eframe's CPU time of the whole previous frame (the app's logic, tessellation and
+    /// painting), ms, and the longest after the first two.
+    frame_ms_last: f64,
+    frame_ms_max: f64,
+    /// The app's last recompute (Derived::update) and the longest after the first two, ms.
+    recompute_ms_last: f64,
+    recompute_ms_max: f64,
 }
 
 thread_local! {
@@ -137,7 +155,32 @@ async fn start(runner: &eframe::WebRunner) -> Result<(), JsValue> {
 fn create_app(
     cc: &eframe::CreationContext<'_>,
 ) -> Result<Box<dyn eframe::App>, Box<dyn std::error::Error + Send + Sync>> {
-    Ok(Box::new(WebApp(RobustServoApp::new(cc))))
+    let (session, saved_json) = match load_session() {
+        Some(Ok((session, json))) => (session, json),
+        Some(Err(message)) => {
+            // Kept in local storage until the user changes something (then overwritten).
+            HOOKS.with_borrow_mut(|h| {
+                h.notice = Some(format!(
+                    "The session saved in this browser could not be read ({message}); showing the default state instead."
+                ))
+            });
+            let notice = HOOKS.with_borrow(|h| h.notice.clone());
+            show_notice(notice.as_deref());
+            (Session::default(), String::new())
+        }
+        None => (Session::default(), String::new()),
+    };
+    HOOKS.with_borrow_mut(|h| h.saved_json = saved_json);
+    Ok(Box::new(WebApp(RobustServoApp::with_creation_context(
+        cc, session,
+    ))))
+}
+
+/// The session kept in local storage (its JSON, the format of Save session), if any.
+fn load_session() -> Option<Result<(Session, String), String>> {
+    let storage = web_sys::window()?.local_storage().ok()??;
+    let json = storage.get_item(SESSION_KEY).ok()??;
+    Some(Session::from_json(&json, "local storage").map(|s| (s, json)))
 }
 
 struct WebApp(RobustServoApp);
@@ -154,18 +197,24 @@ impl eframe::App for WebApp {
             app.apply(Action::SetOmega(state.omega_rad_s));
             app.apply(Action::SetView(state.view));
         }
+        let recomputed_before = app.recompute_count();
         app.ui(ui, frame);
         let ui_ms = now_ms() - start_ms;
-        end_frame(ui.ctx(), &app.session, app.derived.controller.kc, ui_ms);
-    }
-
-    fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        self.0.save(storage);
+        let recompute_ms = (app.recompute_count() != recomputed_before)
+            .then_some(app.derived.timing.ms)
+            .flatten();
+        let times = FrameTimes {
+            ui_ms,
+            previous_frame_ms: frame.info().cpu_usage.map(|s| f64::from(s) * 1e3),
+            recompute_ms,
+        };
+        end_frame(ui.ctx(), app, times);
     }
 }
 
 /// Records where a widget is this frame (egui points), e.g. the lambda slider, so that the
-/// browser tests can aim synthesised input at it. Published by [`end_frame`].
+/// browser tests can aim synthesised input at it. Published by [`end_frame`], which then
+/// forgets them: `rects` holds the widgets of the last frame only.
 pub fn note_rect(name: &'static str, rect: egui::Rect) {
     HOOKS.with_borrow_mut(|h| {
         if let Some(slot) = h.rects.iter_mut().find(|(n, _)| *n == name) {
@@ -196,25 +245,54 @@ pub fn take_link() -> Option<ShareState> {
     apply
 }
 
+/// CPU times of a frame, ms.
+pub struct FrameTimes {
+    /// The app's `ui` call this frame.
+    pub ui_ms: f64,
+    /// eframe's measure of the whole previous frame (logic, tessellation, painting).
+    pub previous_frame_ms: Option<f64>,
+    /// The recompute of the results this frame, if there was one.
+    pub recompute_ms: Option<f64>,
+}
+
 /// Called once per frame after the app's UI: keeps the URL fragment in step with `session`
-/// and publishes `window.__robustServo` (`kc`: the current Kc; `ui_ms`: the frame's CPU time).
-pub fn end_frame(ctx: &egui::Context, session: &Session, kc: f64, ui_ms: f64) {
+/// and publishes `window.__robustServo` (`times`: what the frame cost).
+pub fn end_frame(ctx: &egui::Context, app: &RobustServoApp, times: FrameTimes) {
+    let session = &app.session;
     let now = now_ms();
     let (frame, write) = HOOKS.with_borrow_mut(|h| {
         h.frame += 1;
-        h.ui_ms_last = ui_ms;
+        h.ui_ms_last = times.ui_ms;
         // The first frames build the fonts and the whole analysis: not counted.
-        if h.frame > 2 {
-            h.ui_ms_max = h.ui_ms_max.max(ui_ms);
-            h.frames_over_16ms += u64::from(ui_ms > 16.0);
+        let counted = h.frame > 2;
+        if counted {
+            h.ui_ms_max = h.ui_ms_max.max(times.ui_ms);
+        }
+        if let Some(ms) = times.previous_frame_ms {
+            h.frame_ms_last = ms;
+            // The previous frame is counted from the fourth on.
+            if h.frame > 3 {
+                h.frame_ms_max = h.frame_ms_max.max(ms);
+                h.frames_over_16ms += u64::from(ms > 16.0);
+            }
+        }
+        if let Some(ms) = times.recompute_ms {
+            h.recompute_ms_last = ms;
+            if counted {
+                h.recompute_ms_max = h.recompute_ms_max.max(ms);
+            }
         }
         let fragment = share::encode(&ShareState::from_session(session));
+        let json = serde_json::to_string(session).unwrap_or_default();
         let mut write = None;
-        if fragment != h.fragment {
+        if fragment != h.fragment || json != h.saved_json {
             if now - h.last_write_ms >= HASH_WRITE_INTERVAL_MS {
                 h.last_write_ms = now;
-                h.fragment = fragment.clone();
-                write = Some(fragment);
+                let new_fragment = (fragment != h.fragment).then(|| fragment.clone());
+                let new_json = (json != h.saved_json).then(|| json.clone());
+                h.fragment = fragment;
+                h.saved_json = json;
+                write = Some((new_fragment, new_json));
             } else {
                 // Write it once the interval has passed, even if nothing else repaints.
                 ctx.request_repaint_after(std::time::Duration::from_millis(
@@ -231,12 +309,21 @@ pub fn end_frame(ctx: &egui::Context, session: &Session, kc: f64, ui_ms: f64) {
     let Some(window) = web_sys::window() else {
         return;
     };
-    if let Some(fragment) = write
-        && let Ok(history) = window.history()
-    {
-        let _ = history.replace_state_with_url(&JsValue::NULL, "", Some(&format!("#{fragment}")));
+    if let Some((fragment, json)) = write {
+        if let Some(fragment) = fragment
+            && let Ok(history) = window.history()
+        {
+            let _ =
+                history.replace_state_with_url(&JsValue::NULL, "", Some(&format!("#{fragment}")));
+        }
+        if let Some(json) = json
+            && let Ok(Some(storage)) = window.local_storage()
+            && storage.set_item(SESSION_KEY, &json).is_err()
+        {
+            log::warn!("the session could not be saved in local storage (full or disabled)");
+        }
     }
-    publish(&window, ctx, session, kc, frame);
+    publish(&window, ctx, app, frame);
     if frame == 2
         && let Some(body) = window.document().and_then(|d| d.body())
     {
@@ -244,19 +331,33 @@ pub fn end_frame(ctx: &egui::Context, session: &Session, kc: f64, ui_ms: f64) {
     }
 }
 
-fn publish(window: &web_sys::Window, ctx: &egui::Context, session: &Session, kc: f64, frame: u64) {
+fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, frame: u64) {
+    let session = &app.session;
+    let kc = app.derived.controller.kc;
     let hooks = js_sys::Object::new();
     let set = |obj: &js_sys::Object, key: &str, value: JsValue| {
         let _ = js_sys::Reflect::set(obj, &JsValue::from_str(key), &value);
     };
     let zoom = ctx.zoom_factor();
-    HOOKS.with_borrow(|h| {
+    HOOKS.with_borrow_mut(|h| {
         set(&hooks, "ready", JsValue::from_bool(frame >= 2));
         set(&hooks, "frame", JsValue::from_f64(frame as f64));
         set(&hooks, "backend", JsValue::from_str(&h.backend));
         set(&hooks, "share", JsValue::from_str(&h.fragment));
         set(&hooks, "uiMs", JsValue::from_f64(h.ui_ms_last));
         set(&hooks, "uiMsMax", JsValue::from_f64(h.ui_ms_max));
+        set(&hooks, "frameMs", JsValue::from_f64(h.frame_ms_last));
+        set(&hooks, "frameMsMax", JsValue::from_f64(h.frame_ms_max));
+        set(
+            &hooks,
+            "recomputeMs",
+            JsValue::from_f64(h.recompute_ms_last),
+        );
+        set(
+            &hooks,
+            "recomputeMsMax",
+            JsValue::from_f64(h.recompute_ms_max),
+        );
         set(
             &hooks,
             "framesOver16ms",
@@ -281,8 +382,18 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, session: &Session, kc:
             set(&rects, name, o.into());
         }
         set(&hooks, "rects", rects.into());
+        // The next frame registers what it draws (a closed menu's items are gone).
+        h.rects.clear();
     });
     set(&hooks, "kc", JsValue::from_f64(kc));
+    let text = |t: &Option<String>| t.as_deref().map_or(JsValue::NULL, JsValue::from_str);
+    set(&hooks, "error", text(&app.error));
+    set(&hooks, "status", text(&app.status));
+    set(
+        &hooks,
+        "members",
+        JsValue::from_f64(session.family.members.len() as f64),
+    );
     set(&hooks, "lambda", JsValue::from_f64(session.lambda_s));
     set(&hooks, "omega", JsValue::from_f64(session.omega_rad_s));
     set(

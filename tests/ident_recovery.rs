@@ -8,7 +8,7 @@
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
-use robust_servo::ident::{Record, identify};
+use robust_servo::ident::{IdentifyRunner, Record, identify};
 use robust_servo::model::PlantParams;
 
 const T: f64 = 0.0084;
@@ -166,4 +166,34 @@ fn numerical_jacobian_matches_crate_differentiation() {
     let at = PlantParams::new(2.2, 0.3, 0.0873);
     let err = robust_servo::ident::fit::jacobian_check(&rec.u, &rec.y_rev, T, &at);
     assert!(err < 1e-5, "relative Jacobian difference {err}");
+}
+
+#[test]
+fn the_stepped_runner_gives_what_identify_gives() {
+    // The browser build identifies through IdentifyRunner, one experiment per step.
+    let q = PlantParams::new(2.6, 0.25, 0.1);
+    let rec = synthetic_record(&q, &quarter_levels(), 3.0, 0.002, 5);
+    let whole = identify(&rec).unwrap();
+    assert!(whole.experiments.len() >= 3);
+    let mut runner = IdentifyRunner::new(rec.clone());
+    let mut progress = vec![runner.progress()];
+    while !runner.is_done() {
+        progress.push(runner.step());
+    }
+    // One fit per step, the progress rising to 1.
+    assert_eq!(progress.len(), whole.experiments.len() + 1);
+    assert!(progress.windows(2).all(|w| w[1] > w[0]), "{progress:?}");
+    assert_eq!(*progress.last().unwrap(), 1.0);
+    assert_eq!(runner.take_result(), Some(Ok(whole)));
+    assert_eq!(runner.take_result(), None);
+    assert!(runner.is_done());
+
+    // A record without experiments: the same error, at once.
+    let flat = synthetic_record(&q, &[0.0, 0.0], 3.0, 0.0, 1);
+    let mut runner = IdentifyRunner::new(flat.clone());
+    assert!(runner.is_done());
+    assert_eq!(
+        runner.take_result(),
+        Some(Err(identify(&flat).unwrap_err()))
+    );
 }

@@ -1,15 +1,24 @@
 //! Heavy work off the UI frame: identification of a record and the simulated campaign.
 //!
 //! On native targets a worker thread runs the job and reports progress over a channel; on
-//! wasm32 (no threads) the campaign advances by [`CampaignRunner::step`] slices inside the
-//! frame loop, a bounded amount of work per frame, so the page never freezes. Either way the
+//! wasm32 (no threads) the job advances inside the frame loop by slices of work
+//! ([`CampaignRunner::step`]: one simulation or one fit; [`IdentifyRunner::step`]: one
+//! experiment's fit), as many per frame as fit in [`WEB_JOB_BUDGET_MS`] (at least one), so the
+//! page never freezes and the progress bar moves. Either way the
 //! app polls [`IdentState::poll`] once per frame and repaints while a job runs.
 
-use crate::ident::{CampaignResult, CampaignRunner, Identification, Record, identify};
+#[cfg(target_arch = "wasm32")]
+use crate::ident::IdentifyRunner;
+#[cfg(not(target_arch = "wasm32"))]
+use crate::ident::identify;
+use crate::ident::{CampaignResult, CampaignRunner, Identification, Record};
 use crate::sim::ServoParams;
 
 /// Seed of the simulated campaign (reproducible).
 pub const CAMPAIGN_SEED: u64 = 2002;
+/// The web build's time for job slices per frame, ms: with the app's own frame (about 2 to 5 ms
+/// in the browser) well inside 16 ms. One slice is a fraction of a millisecond natively.
+pub const WEB_JOB_BUDGET_MS: f64 = 6.0;
 
 /// A finished job's result.
 #[derive(Debug, Clone)]
@@ -40,7 +49,7 @@ pub struct Job {
 #[cfg(target_arch = "wasm32")]
 enum WasmWork {
     Campaign(Box<CampaignRunner>),
-    Identify(Option<Record>),
+    Identify(Box<IdentifyRunner>),
 }
 
 /// The identification side of the app: the last record, results, the running job.
@@ -89,8 +98,8 @@ impl IdentState {
         {
             self.job = Some(Job {
                 label: "Identifying the record",
-                progress: None,
-                work: WasmWork::Identify(Some(record)),
+                progress: Some(0.0),
+                work: WasmWork::Identify(Box::new(IdentifyRunner::new(record))),
             });
         }
         Ok(())
@@ -188,17 +197,19 @@ impl IdentState {
     }
 }
 
-/// One frame's slice of work on the web: a few campaign steps (each one simulation or one
-/// experiment's fit), or the record's identification.
+/// One frame's share of work on the web: job slices until [`WEB_JOB_BUDGET_MS`] is spent (at
+/// least one slice, so that a slow machine still makes progress).
 #[cfg(target_arch = "wasm32")]
 fn step_wasm(job: &mut Job) -> Option<JobOutput> {
+    let start = web_time::Instant::now();
+    let in_budget = || start.elapsed().as_secs_f64() * 1e3 < WEB_JOB_BUDGET_MS;
     match &mut job.work {
         WasmWork::Campaign(runner) => {
-            for _ in 0..2 {
-                if runner.is_done() {
+            loop {
+                job.progress = Some(runner.step());
+                if runner.is_done() || !in_budget() {
                     break;
                 }
-                job.progress = Some(runner.step());
             }
             if runner.is_done() {
                 let out = match (runner.result(), runner.error()) {
@@ -210,11 +221,15 @@ fn step_wasm(job: &mut Job) -> Option<JobOutput> {
             }
             None
         }
-        WasmWork::Identify(record) => {
-            let record = record.take()?;
-            Some(JobOutput::Identified(
-                identify(&record).map_err(|e| e.to_string()),
-            ))
+        WasmWork::Identify(runner) => {
+            loop {
+                job.progress = Some(runner.step());
+                if runner.is_done() || !in_budget() {
+                    break;
+                }
+            }
+            let out = runner.take_result()?;
+            Some(JobOutput::Identified(out.map_err(|e| e.to_string())))
         }
     }
 }

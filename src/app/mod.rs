@@ -9,7 +9,8 @@
 //! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs.
 //!
 //! Native and wasm32: threads, rfd's blocking dialogs and `std::time::Instant` are only used
-//! off wasm32.
+//! off wasm32. In the browser, files are opened with rfd's asynchronous picker and saved as
+//! downloads ([`io::web`]); what they read arrives on a later frame ([`io::Arrival`]).
 
 pub mod io;
 pub mod jobs;
@@ -24,7 +25,7 @@ use panels::family::FamilyEditor;
 use panels::nyquist::FillMode;
 use state::{Derived, Session, ThemeChoice, View};
 
-/// The storage key of the session (eframe persistence).
+/// The storage key of the session (eframe persistence; the browser's local storage).
 pub const SESSION_KEY: &str = "robust_servo_session";
 /// The id of the Nyquist view's uniform buffer in the fill renderer.
 const NYQUIST_FILL_BUFFER: u64 = 1;
@@ -46,10 +47,20 @@ pub struct RobustServoApp {
     view_rect: Option<egui::Rect>,
     /// Identification: the record, results and the running job (not persisted).
     pub ident: jobs::IdentState,
+    /// How many times the results were recomputed (the web page reports each one's time).
+    recomputes: u64,
+    /// What asynchronous dialogs and exports report (browser file picker, PNG export),
+    /// applied at the start of a frame; `arrivals_tx` is handed to them.
+    arrivals_tx: std::sync::mpsc::Sender<io::Arrival>,
+    arrivals_rx: std::sync::mpsc::Receiver<io::Arrival>,
+    /// The context, for those reports to ask for a repaint (set by the first frame).
+    ctx: Option<egui::Context>,
 }
 
 impl RobustServoApp {
     /// The eframe constructor: restores the persisted session and installs the renderers.
+    /// (Native: eframe's storage; the browser build reads local storage itself, src/web.rs.)
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
         let stored: Option<Session> = cc.storage.and_then(|s| eframe::get_value(s, SESSION_KEY));
         Self::with_creation_context(cc, stored.unwrap_or_default())
@@ -92,6 +103,7 @@ impl RobustServoApp {
                     )
                 }
             };
+        let (arrivals_tx, arrivals_rx) = std::sync::mpsc::channel();
         Self {
             session,
             derived,
@@ -101,6 +113,10 @@ impl RobustServoApp {
             status: None,
             view_rect: None,
             ident: jobs::IdentState::default(),
+            recomputes: 0,
+            arrivals_tx,
+            arrivals_rx,
+            ctx: None,
         }
     }
 
@@ -118,13 +134,23 @@ impl RobustServoApp {
     fn try_session(&mut self, next: Session) -> Result<(), String> {
         next.validate()?;
         let before = std::mem::replace(&mut self.session, next);
-        if let Err(e) = self.derived.update(&self.session) {
-            self.session = before;
-            // The old session computed before; bring the results back to it.
-            let _ = self.derived.update(&self.session);
-            return Err(e);
+        match self.derived.update(&self.session) {
+            Ok(recomputed) => {
+                self.recomputes += u64::from(recomputed);
+                Ok(())
+            }
+            Err(e) => {
+                self.session = before;
+                // The old session computed before; bring the results back to it.
+                let _ = self.derived.update(&self.session);
+                Err(e)
+            }
         }
-        Ok(())
+    }
+
+    /// How many times the results were recomputed since the app started.
+    pub fn recompute_count(&self) -> u64 {
+        self.recomputes
     }
 
     /// Applies one user action.
@@ -265,9 +291,39 @@ impl RobustServoApp {
         }
     }
 
+    /// The browser's picker answers on a later frame, through [`Self::receive_arrivals`].
     #[cfg(target_arch = "wasm32")]
-    fn pick_and_open(&mut self, _kind: io::FileKind) -> Result<(), String> {
-        Err("Opening files is not available in the browser build yet.".into())
+    fn pick_and_open(&mut self, kind: io::FileKind) -> Result<(), String> {
+        let tx = self.arrivals_tx.clone();
+        let ctx = self.ctx.clone();
+        io::web::pick_text_file(kind, move |arrival| {
+            let _ = tx.send(arrival);
+            if let Some(ctx) = ctx {
+                ctx.request_repaint();
+            }
+        });
+        Ok(())
+    }
+
+    /// A file or export result that arrived since the last frame (see [`io::Arrival`]).
+    pub fn receive(&mut self, arrival: io::Arrival) {
+        let result = match arrival {
+            io::Arrival::Opened { kind, source, text } => text.and_then(|text| match kind {
+                io::FileKind::FamilyCsv => self.open_family_csv(&text, &source),
+                io::FileKind::SessionJson => self.open_session_json(&text, &source),
+                io::FileKind::RecordCsv => self.open_record_csv(&text, &source),
+            }),
+            io::Arrival::Exported(result) => result.map(|message| self.status = Some(message)),
+        };
+        if let Err(e) = result {
+            self.error = Some(e);
+        }
+    }
+
+    fn receive_arrivals(&mut self) {
+        while let Ok(arrival) = self.arrivals_rx.try_recv() {
+            self.receive(arrival);
+        }
     }
 
     #[cfg(not(target_arch = "wasm32"))]
@@ -284,15 +340,23 @@ impl RobustServoApp {
         Ok(())
     }
 
+    /// In the browser: a download.
     #[cfg(target_arch = "wasm32")]
     fn save_with_dialog(
         &mut self,
-        _name: &str,
+        name: &str,
         _filter: &str,
-        _ext: &str,
-        _bytes: Vec<u8>,
+        ext: &str,
+        bytes: Vec<u8>,
     ) -> Result<(), String> {
-        Err("Saving files is not available in the browser build yet.".into())
+        let mime = match ext {
+            "json" => "application/json",
+            "csv" => "text/csv",
+            _ => "application/octet-stream",
+        };
+        io::web::download(name, mime, &bytes)?;
+        self.status = Some(format!("Downloaded {name}"));
+        Ok(())
     }
 
     fn fill_mode(&self) -> FillMode {
@@ -306,6 +370,10 @@ impl RobustServoApp {
     /// The whole app in `ui` (menu bar, design panel, the chosen view).
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.apply_theme(ui.ctx());
+        if self.ctx.is_none() {
+            self.ctx = Some(ui.ctx().clone());
+        }
+        self.receive_arrivals();
         if self.ident.poll() {
             ui.ctx().request_repaint();
         }
@@ -405,28 +473,34 @@ impl RobustServoApp {
 
     fn menu_bar(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.horizontal_wrapped(|ui| {
-            ui.menu_button("File", |ui| {
-                if ui.button("Open family CSV...").clicked() {
+            let file = ui.menu_button("File", |ui| {
+                let item = |ui: &mut egui::Ui, label: &str, name: &'static str| {
+                    let r = ui.button(label);
+                    note_rect(name, &r);
+                    r.clicked()
+                };
+                if item(ui, "Open family CSV...", "menu_open_family") {
                     actions.push(Action::PickFamilyCsv);
                 }
-                if ui.button("Open session JSON...").clicked() {
+                if item(ui, "Open session JSON...", "menu_open_session") {
                     actions.push(Action::PickSessionJson);
                 }
-                if ui.button("Save session JSON...").clicked() {
+                if item(ui, "Save session JSON...", "menu_save_session") {
                     actions.push(Action::SaveSessionJson);
                 }
                 ui.separator();
-                if ui.button("Export view as PNG...").clicked() {
+                if item(ui, "Export view as PNG...", "menu_export_png") {
                     actions.push(Action::ExportViewPng);
                 }
-                if ui.button("Export curves as CSV...").clicked() {
+                if item(ui, "Export curves as CSV...", "menu_export_curves") {
                     actions.push(Action::ExportCurvesCsv);
                 }
                 ui.separator();
-                if ui.button("Reset session").clicked() {
+                if item(ui, "Reset session", "menu_reset") {
                     actions.push(Action::ResetSession);
                 }
             });
+            note_rect("menu_file", &file.response);
             ui.separator();
             for v in View::ALL {
                 if ui
@@ -466,33 +540,38 @@ impl RobustServoApp {
     /// Applies an action that may need the context (PNG export asks eframe for a screenshot).
     fn handle(&mut self, ctx: &egui::Context, action: Action) {
         if action == Action::ExportViewPng {
-            #[cfg(not(target_arch = "wasm32"))]
-            {
-                if let Err(e) = self.request_png_export(ctx) {
-                    self.error = Some(e);
-                }
-            }
-            #[cfg(target_arch = "wasm32")]
-            {
-                let _ = ctx;
-                self.error = Some("PNG export is not available in the browser build yet.".into());
+            if let Err(e) = self.request_png_export(ctx) {
+                self.error = Some(e);
             }
             return;
         }
         self.apply(action);
     }
 
-    #[cfg(not(target_arch = "wasm32"))]
+    /// Asks eframe for a screenshot of the next frame; its callback crops it to the view,
+    /// writes the PNG (native: to the chosen path; browser: as the download view.png) and
+    /// reports through [`Self::receive_arrivals`].
     fn request_png_export(&mut self, ctx: &egui::Context) -> Result<(), String> {
+        #[cfg(not(target_arch = "wasm32"))]
         let Some(path) = io::pick_save_path("view.png", "PNG", "png") else {
             return Ok(());
         };
         let crop = self.view_rect.map(|r| r * ctx.pixels_per_point());
+        let tx = self.arrivals_tx.clone();
+        let repaint = ctx.clone();
         ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(
             egui::ScreenshotCallback::new(move |image| {
-                if let Err(e) = io::save_color_image_png(&image, crop, &path) {
-                    eprintln!("PNG export: {e}");
-                }
+                #[cfg(not(target_arch = "wasm32"))]
+                let result = io::save_color_image_png(&image, crop, &path)
+                    .map(|()| format!("Saved {}", path.display()));
+                #[cfg(target_arch = "wasm32")]
+                let result = io::color_image_png(&image, crop)
+                    .and_then(|png| io::web::download("view.png", "image/png", &png))
+                    .map(|()| "Downloaded view.png".to_string());
+                let _ = tx.send(io::Arrival::Exported(
+                    result.map_err(|e| format!("PNG export: {e}")),
+                ));
+                repaint.request_repaint();
             }),
         ));
         self.status = Some("Exporting the view as PNG...".into());
@@ -500,11 +579,20 @@ impl RobustServoApp {
     }
 }
 
+/// Publishes where a widget is for the browser tests (src/web.rs); nothing off the web.
+fn note_rect(name: &'static str, response: &egui::Response) {
+    #[cfg(target_arch = "wasm32")]
+    crate::web::note_rect(name, response.rect);
+    #[cfg(not(target_arch = "wasm32"))]
+    let _ = (name, response);
+}
+
 impl eframe::App for RobustServoApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.show(ui);
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, SESSION_KEY, &self.session);
     }

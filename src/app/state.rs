@@ -7,7 +7,7 @@
 //! | input changed | recomputed |
 //! | --- | --- |
 //! | family | plant, [`DesignSearch`] (its lambda-free [`crate::analysis::CurveCache`]), lambda_min by both tests, then everything below |
-//! | lambda | controller, curves (from the cached CurveCache), peaks, nominal Nyquist curve, ribbon, step responses, then below |
+//! | lambda | controller, curves (from the cached CurveCache), peaks, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown), then below |
 //! | omega | the [`FrequencyAnalysis`] at w and its fill parameters |
 
 use crate::analysis::design::{LambdaMin, Test};
@@ -299,6 +299,8 @@ pub struct Derived {
     step_amplitudes_rev: Vec<f64>,
     /// The family band of linear responses is computed only while it is shown.
     band_shown: bool,
+    /// The ribbon of value sets likewise (28 value sets per lambda change).
+    ribbon_shown: bool,
     // family
     pub plant: UncertainPlant,
     pub search: DesignSearch,
@@ -341,6 +343,7 @@ impl Derived {
             omega_rad_s: session.omega_rad_s,
             step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
             band_shown: band_shown(session),
+            ribbon_shown: session.options.show_ribbon,
             curves,
             peaks,
             plant,
@@ -376,9 +379,11 @@ impl Derived {
         let what = if session.lambda_s != self.lambda_s
             || session.options.step_amplitudes_rev != self.step_amplitudes_rev
             || band_shown(session) != self.band_shown
+            || session.options.show_ribbon != self.ribbon_shown
         {
             self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
             self.band_shown = band_shown(session);
+            self.ribbon_shown = session.options.show_ribbon;
             self.controller =
                 ImcPd::design(&self.plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
             self.lambda_s = session.lambda_s;
@@ -411,7 +416,9 @@ impl Derived {
             .map(|&w| loop_response(&self.plant.nominal, &c, w))
             .collect();
         let (w0, w1, n) = RIBBON_OMEGA_RAD_S;
-        self.ribbon = (0..n)
+        // Only while it is shown (an empty ribbon otherwise).
+        let shown = if session.options.show_ribbon { n } else { 0 };
+        self.ribbon = (0..shown)
             .map(|i| {
                 let w = w0 * (w1 / w0).powf(i as f64 / (n - 1) as f64);
                 FillParams::new(&self.plant, &c, &ValueSet::new(&self.plant, &c, w))

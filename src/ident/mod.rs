@@ -150,12 +150,7 @@ pub fn mean_params(fits: &[ExperimentFit]) -> PlantParams {
 /// Identifies a record: splits it into experiments, fits each (in parallel on native) and
 /// averages them.
 pub fn identify(record: &Record) -> Result<Identification, IdentError> {
-    let spans = split_experiments(record);
-    if spans.is_empty() {
-        return Err(IdentError::NoExperiments {
-            file: record.source.clone(),
-        });
-    }
+    let spans = experiment_spans(record)?;
     #[cfg(not(target_arch = "wasm32"))]
     let fits: Result<Vec<_>, _> = {
         use rayon::prelude::*;
@@ -163,10 +158,88 @@ pub fn identify(record: &Record) -> Result<Identification, IdentError> {
     };
     #[cfg(target_arch = "wasm32")]
     let fits: Result<Vec<_>, _> = spans.iter().map(|s| fit_span(record, s)).collect();
-    let experiments = fits?;
-    Ok(Identification {
+    Ok(identification_of(record, fits?))
+}
+
+/// The experiments of a record, or the error that it has none.
+fn experiment_spans(record: &Record) -> Result<Vec<ExperimentSpan>, IdentError> {
+    let spans = split_experiments(record);
+    if spans.is_empty() {
+        return Err(IdentError::NoExperiments {
+            file: record.source.clone(),
+        });
+    }
+    Ok(spans)
+}
+
+fn identification_of(record: &Record, experiments: Vec<ExperimentFit>) -> Identification {
+    Identification {
         mean: mean_params(&experiments),
         experiments,
         sample_period_s: record.sample_period_s(),
-    })
+    }
+}
+
+/// [`identify`] in slices of work, one experiment's fit per [`IdentifyRunner::step`]: the
+/// browser build (no threads) spreads a record's fits over frames with it. Gives the same
+/// result as [`identify`].
+pub struct IdentifyRunner {
+    record: Record,
+    spans: Vec<ExperimentSpan>,
+    fits: Vec<ExperimentFit>,
+    outcome: Option<Result<Identification, IdentError>>,
+    finished: bool,
+}
+
+impl IdentifyRunner {
+    pub fn new(record: Record) -> Self {
+        let (spans, outcome) = match experiment_spans(&record) {
+            Ok(spans) => (spans, None),
+            Err(e) => (Vec::new(), Some(Err(e))),
+        };
+        Self {
+            record,
+            spans,
+            fits: Vec::new(),
+            finished: outcome.is_some(),
+            outcome,
+        }
+    }
+
+    /// Fits the next experiment; returns the progress in [0, 1].
+    pub fn step(&mut self) -> f64 {
+        if !self.finished {
+            let span = self.spans[self.fits.len()];
+            match fit_span(&self.record, &span) {
+                Ok(fit) => {
+                    self.fits.push(fit);
+                    if self.fits.len() == self.spans.len() {
+                        let fits = std::mem::take(&mut self.fits);
+                        self.outcome = Some(Ok(identification_of(&self.record, fits)));
+                    }
+                }
+                Err(e) => self.outcome = Some(Err(e)),
+            }
+            self.finished = self.outcome.is_some();
+        }
+        self.progress()
+    }
+
+    /// The share of the experiments fitted (1 once done, also after an error).
+    pub fn progress(&self) -> f64 {
+        if self.finished {
+            1.0
+        } else {
+            self.fits.len() as f64 / self.spans.len() as f64
+        }
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.finished
+    }
+
+    /// The result, once done (taken: None afterwards).
+    pub fn take_result(&mut self) -> Option<Result<Identification, IdentError>> {
+        self.outcome.take()
+    }
 }

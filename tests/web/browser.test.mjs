@@ -12,7 +12,7 @@
 import { after, before, test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
-import { existsSync, mkdirSync, writeFileSync } from "node:fs";
+import { existsSync, mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
@@ -238,7 +238,10 @@ test("dragging the lambda slider changes the Kc readout and the rendered pixels"
   const after = await hooks(page);
   // Reported, not asserted: the CPU time of the app's frames during the drag (the 16 ms
   // budget is for real machines; SwiftShader and a loaded 2-core runner are slower).
-  timings.dragFrameCpuMsMax = Math.round(after.uiMsMax * 10) / 10;
+  const ms = (v) => Math.round(v * 10) / 10;
+  timings.dragUiMsMax = ms(after.uiMsMax);
+  timings.dragFrameCpuMsMax = ms(after.frameMsMax);
+  timings.dragRecomputeMsMax = ms(after.recomputeMsMax);
   timings.dragFramesOver16ms = after.framesOver16ms;
   timings.frames = after.frame;
   assert.ok(after.lambda > before.lambda, `lambda ${before.lambda} -> ${after.lambda}: dragged right, it should grow`);
@@ -287,10 +290,15 @@ test("a share link restores exactly its state in a fresh browser context", async
 
 test("the session persists in local storage: the same browser reopens it without a link", async () => {
   const { lambda, kc } = first.shared;
-  // eframe saves when the canvas loses focus (and every 30 s).
-  await first.page.evaluate(() => document.getElementById("the_canvas_id").blur());
+  // Written as the JSON of Save session whenever the session changes (at most every 300 ms).
   await first.page.waitForFunction(
-    (l) => (localStorage.getItem("robust_servo_session") ?? "").includes(`lambda_s:${l}`),
+    (l) => {
+      try {
+        return JSON.parse(localStorage.getItem("robust_servo_session") ?? "null")?.lambda_s === l;
+      } catch {
+        return false;
+      }
+    },
     lambda,
     { timeout: 10_000 },
   );
@@ -305,6 +313,122 @@ test("the session persists in local storage: the same browser reopens it without
   assert.equal(h.kc, kc);
   assert.deepEqual(errors, []);
   await page.close();
+});
+
+test("an unreadable session in local storage gives the defaults and a notice, not a blank page", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl`, {
+    init: () => localStorage.setItem("robust_servo_session", '{"lambda_s": "fast"}'),
+  });
+  await waitReady(p);
+  const h = await hooks(p.page);
+  assert.equal(h.lambda, DEFAULTS.lambda);
+  assert.match(h.notice ?? "", /saved in this browser could not be read.*local storage/s);
+  assert.equal(await p.page.locator("#notice").isVisible(), true);
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+/// Clicks the middle of a rectangle of the test hook (CSS pixels relative to the canvas).
+async function clickRect(page, r) {
+  const box = await page.locator("#the_canvas_id").boundingBox();
+  await page.mouse.click(box.x + r.x + r.width / 2, box.y + r.y + r.height / 2);
+}
+
+/// Opens the File menu and clicks its item `name` (a rect the app publishes while it shows).
+async function clickMenuItem(page, name) {
+  await clickRect(page, (await hooks(page)).rects.menu_file);
+  await page.waitForFunction((n) => window.__robustServo.rects?.[n]?.width > 0, name, { timeout: 10_000 });
+  await clickRect(page, (await hooks(page)).rects[name]);
+}
+
+/// Clicks a File menu item that opens the file picker and hands it a file.
+async function openWithPicker(page, item, file) {
+  const [chooser] = await Promise.all([page.waitForEvent("filechooser", { timeout: 10_000 }), clickMenuItem(page, item)]);
+  await chooser.setFiles({ name: file.name, mimeType: file.mimeType ?? "text/plain", buffer: Buffer.from(file.text) });
+}
+
+/// Clicks a File menu item that downloads a file; returns its name and bytes.
+async function downloadFrom(page, item) {
+  const [download] = await Promise.all([page.waitForEvent("download", { timeout: 20_000 }), clickMenuItem(page, item)]);
+  return { name: download.suggestedFilename(), bytes: readFileSync(await download.path()) };
+}
+
+test("files: the picker opens family and session files, a bad one shows where it is wrong and keeps the state", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl`);
+  await waitReady(p);
+  const page = p.page;
+  const start = await hooks(page);
+  assert.equal(start.members, TABLE2_K.length);
+
+  // A family of two members through the browser's file picker.
+  const family = "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\n";
+  await openWithPicker(page, "menu_open_family", { name: "two.csv", mimeType: "text/csv", text: family });
+  await page.waitForFunction(() => window.__robustServo.members === 2, null, { timeout: 10_000 });
+  let h = await hooks(page);
+  assert.equal(h.status, "Opened two.csv");
+  assert.ok(close(h.kc, kcOf(h.lambda, [2.3, 2.9])), `Kc = ${h.kc}, expected ${kcOf(h.lambda, [2.3, 2.9])}`);
+
+  // A malformed one: the error names the file and the line; nothing else changes.
+  const bad = "label,K,tau,theta\na,2.5,0.2,0.1\nb,abc,0.2,0.1\n";
+  await openWithPicker(page, "menu_open_family", { name: "bad.csv", mimeType: "text/csv", text: bad });
+  await page.waitForFunction(() => window.__robustServo.error !== null, null, { timeout: 10_000 });
+  const after = await hooks(page);
+  assert.match(after.error, /bad\.csv.*line 3/s);
+  assert.equal(after.members, 2, "the family was replaced by a malformed file");
+  assert.equal(after.kc, h.kc);
+  await canvasImage(page, "06-file-error");
+
+  // A session file: lambda, w and view as written.
+  const session = { lambda_s: 0.7, omega_rad_s: 3, view: "Curves" };
+  await openWithPicker(page, "menu_open_session", { name: "s.json", mimeType: "application/json", text: JSON.stringify(session) });
+  await page.waitForFunction(() => window.__robustServo.lambda === 0.7, null, { timeout: 10_000 });
+  h = await hooks(page);
+  assert.equal(h.omega, 3);
+  assert.equal(h.view, "curves");
+  assert.equal(h.members, TABLE2_K.length, "a session without a family has the default family");
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+test("files: save session, export curves CSV and the view as PNG are downloads", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl#lambda=0.4&w=7&view=overview`);
+  await waitReady(p);
+  const page = p.page;
+  const h = await hooks(page);
+  assert.equal(h.lambda, 0.4);
+
+  const session = await downloadFrom(page, "menu_save_session");
+  assert.equal(session.name, "session.json");
+  const saved = JSON.parse(session.bytes.toString("utf8"));
+  assert.equal(saved.lambda_s, 0.4);
+  assert.equal(saved.omega_rad_s, 7);
+  assert.equal(saved.family.members.length, TABLE2_K.length);
+  assert.deepEqual(saved.family.members.map((m) => m.K), TABLE2_K);
+  assert.match((await hooks(page)).status ?? "", /Downloaded session\.json/);
+
+  const curves = await downloadFrom(page, "menu_export_curves");
+  assert.equal(curves.name, "curves.csv");
+  const lines = curves.bytes.toString("utf8").trim().split("\n");
+  assert.equal(lines[0], "omega,l,T0,T0_l,rho_c,kN");
+  assert.ok(lines.length > 500, `${lines.length} lines`);
+  for (const line of lines.slice(1)) {
+    const v = line.split(",").map(Number);
+    assert.equal(v.length, 6);
+    // T0_l is the product of its two columns (Eq. 21).
+    assert.ok(close(v[3], v[1] * v[2], 1e-9), line);
+  }
+
+  const png = await downloadFrom(page, "menu_export_png");
+  assert.equal(png.name, "view.png");
+  const img = PNG.sync.read(png.bytes);
+  // The central view only: the canvas less the design panel and the menu bar.
+  assert.ok(img.width > 800 && img.width < VIEWPORT.width, `width ${img.width}`);
+  assert.ok(img.height > 600 && img.height < VIEWPORT.height, `height ${img.height}`);
+  const stats = colourStats(img);
+  assert.ok(stats.distinct > 100 && stats.topShare < 0.95, JSON.stringify(stats));
+  await page.waitForFunction(() => /Downloaded view\.png/.test(window.__robustServo.status ?? ""), null, { timeout: 10_000 });
+  assertNoErrors(p);
+  await p.context.close();
 });
 
 test("a hand-written link sets family, lambda, w and view", async () => {
