@@ -10,11 +10,14 @@
 #    target directory (target/web, or $WEB_TARGET_DIR) so that it does not wait on the native
 #    builds' lock on target/;
 # 3. `wasm-bindgen --target web --no-typescript --remove-name-section` into web/dist;
-# 4. binaryen's `wasm-opt -Oz` (npm package `binaryen`, pinned in web/tools/package-lock.json,
-#    a JavaScript/wasm build: no native binary; about 2 minutes on 2 cores): 6.3 MB -> 5.9 MB.
-#    Debian's binaryen (108) is too old: its output fails in the browser (externref table).
-#    WASM_OPT=0 skips it (a quicker build for trying things out: over the size budget, which
-#    is then only a warning);
+# 4. binaryen's `wasm-opt -Oz`, if available (the issue's "wasm-opt if available"): the .wasm
+#    is under the budget without it. WASM_OPT (default `auto`):
+#      auto     use `wasm-opt` from PATH when it is binaryen 116 or newer, else skip it;
+#      install  `cargo install wasm-opt --version 0.116.1` first when it is missing (crates.io,
+#               binaryen built from source: about 12 minutes on 2 cores, cached in ~/.cargo/bin);
+#      0        skip it.
+#    Debian's binaryen (108) is too old: its output fails in the browser (externref table), so
+#    it is not used;
 # 5. web/index.html next to them.
 #
 # Prints the size of the .wasm and fails when it exceeds WASM_MAX_BYTES (6 MB by default).
@@ -55,19 +58,36 @@ mkdir -p "$OUT"
 wasm-bindgen --target web --no-typescript --remove-name-section --out-dir "$OUT" \
     --out-name robust_servo "$wasm"
 
-if [ "${WASM_OPT:-1}" = "1" ]; then
-    if [ ! -x web/tools/node_modules/.bin/wasm-opt ]; then
-        (cd web/tools && npm ci --no-audit --no-fund --loglevel=error)
+WASM_OPT="${WASM_OPT:-auto}"
+WASM_OPT_CRATE_VERSION=0.116.1
+WASM_OPT_MIN_VERSION=116
+wasm_opt_version() { wasm-opt --version 2>/dev/null | awk '{ print $3 }' || true; }
+if [ "$WASM_OPT" = "install" ]; then
+    v=$(wasm_opt_version)
+    if [ -z "$v" ] || [ "$v" -lt "$WASM_OPT_MIN_VERSION" ]; then
+        echo "build-web: installing wasm-opt $WASM_OPT_CRATE_VERSION with cargo (found: ${v:-none}) ($(stamp))"
+        cargo install wasm-opt --version "$WASM_OPT_CRATE_VERSION"
     fi
-    echo "build-web: wasm-opt -Oz ($(stamp))"
-    start=$(date +%s)
-    # The features rustc enables for wasm32-unknown-unknown (the module's target_features).
-    web/tools/node_modules/.bin/wasm-opt -Oz \
-        --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-        --enable-mutable-globals --enable-reference-types --enable-multivalue \
-        -o "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
-    mv "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
-    echo "build-web: wasm-opt took $(($(date +%s) - start)) s"
+    WASM_OPT=auto
+fi
+if [ "$WASM_OPT" = "auto" ]; then
+    v=$(wasm_opt_version)
+    if [ -n "$v" ] && [ "$v" -ge "$WASM_OPT_MIN_VERSION" ]; then
+        echo "build-web: wasm-opt -Oz (binaryen $v) ($(stamp))"
+        start=$(date +%s)
+        # The features rustc enables for wasm32-unknown-unknown (the module's target_features).
+        wasm-opt -Oz \
+            --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
+            --enable-mutable-globals --enable-reference-types --enable-multivalue \
+            -o "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
+        mv "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
+        echo "build-web: wasm-opt took $(($(date +%s) - start)) s"
+    else
+        echo "build-web: no wasm-opt >= $WASM_OPT_MIN_VERSION on PATH (found: ${v:-none}): not used (WASM_OPT=install gets one)"
+    fi
+elif [ "$WASM_OPT" != "0" ]; then
+    echo "build-web: WASM_OPT must be auto, install or 0 (got: $WASM_OPT)" >&2
+    exit 1
 fi
 
 cp web/index.html "$OUT/"
@@ -76,9 +96,6 @@ bytes=$(stat -c %s "$OUT/robust_servo_bg.wasm")
 gz=$(gzip -9 -c "$OUT/robust_servo_bg.wasm" | wc -c)
 echo "build-web: $OUT/robust_servo_bg.wasm: $bytes bytes ($gz gzipped); site in $OUT ($(stamp))"
 if [ "$bytes" -gt "$WASM_MAX_BYTES" ]; then
-    if [ "${WASM_OPT:-1}" = "1" ]; then
-        echo "build-web: the .wasm is over the budget of $WASM_MAX_BYTES bytes" >&2
-        exit 1
-    fi
-    echo "build-web: warning: over the budget of $WASM_MAX_BYTES bytes (WASM_OPT=0)" >&2
+    echo "build-web: the .wasm is over the budget of $WASM_MAX_BYTES bytes" >&2
+    exit 1
 fi

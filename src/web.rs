@@ -14,14 +14,17 @@
 //!   notice), and [`end_frame`] writes the current state back into the fragment
 //!   (`history.replaceState`, at most every 300 ms) and local storage, and publishes
 //!   `window.__robustServo` for the page and the browser tests: `{ ready, frame, backend, kc,
-//!   lambda, omega, view, members, share, notice, error, status, rects, uiMs, uiMsMax,
+//!   lambda, omega, view, members, share, notice, error, status, jobProgress, jobError,
+//!   recordSamples, identified { experiments, K, tau, theta }, campaignMembers, rects, uiMs, uiMsMax,
 //!   frameMs, frameMsMax, framesOver16ms, recomputeMs, recomputeMsMax }`, where `error` and
 //!   `status` are the app's message line, `rects` holds the CSS-pixel rectangles (relative to
 //!   the canvas) of the widgets the app registered with [`note_rect`] (the lambda slider, the
-//!   File menu and its items), `uiMs*` the CPU time of the app's `ui` call, `frameMs*`
+//!   File menu and its items, the identification buttons), `uiMs*` the CPU time of the app's `ui` call, `frameMs*`
 //!   eframe's measure of the whole frame (logic, tessellation, painting; `framesOver16ms`
 //!   counts these) and `recomputeMs*` the recompute of the results (the first frames, which
-//!   build the fonts and the analysis, are not counted in the maxima). After the second frame
+//!   build the fonts and the analysis, are not counted in the maxima); a log of the
+//!   last 1000 frames as `[frame, frameMs, uiMs, recomputeMs]`, returned by
+//!   `window.__robustServoFrameLog()`. After the second frame
 //!   (the first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
 
 use crate::app::panels::Action;
@@ -33,6 +36,16 @@ use eframe::egui_wgpu::wgpu;
 use std::cell::RefCell;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
+
+/// How many frames `window.__robustServo.frameLog` keeps.
+const FRAME_LOG_LEN: usize = 1000;
+/// This frame's `ui` and recompute times, completed with eframe's total next frame.
+#[derive(Default, Clone, Copy)]
+struct PendingFrame {
+    frame: u64,
+    ui_ms: f64,
+    recompute_ms: f64,
+}
 
 /// The canvas of web/index.html.
 const CANVAS_ID: &str = "the_canvas_id";
@@ -63,6 +76,11 @@ struct Hooks {
     /// painting), ms, and the longest after the first two.
     frame_ms_last: f64,
     frame_ms_max: f64,
+    /// The last frames: (frame number, eframe's time of the whole frame, the app's `ui`
+    /// time, the recompute time), ms, at most [`FRAME_LOG_LEN`].
+    frame_log: std::collections::VecDeque<[f64; 4]>,
+    /// The previous frame's numbers, waiting for eframe's total (known one frame later).
+    pending: Option<PendingFrame>,
     /// The app's last recompute (Derived::update) and the longest after the first two, ms.
     recompute_ms_last: f64,
     recompute_ms_max: f64,
@@ -124,6 +142,7 @@ async fn start(runner: &eframe::WebRunner) -> Result<(), JsValue> {
     let fragment = window.location().hash().unwrap_or_default();
     HOOKS.with_borrow_mut(|h| h.pending_link = Some(share::decode_fragment(&fragment)));
     listen_for_hash_changes(&window)?;
+    install_frame_log(&window);
 
     runner
         .start(
@@ -268,6 +287,18 @@ pub fn end_frame(ctx: &egui::Context, app: &RobustServoApp, times: FrameTimes) {
         if counted {
             h.ui_ms_max = h.ui_ms_max.max(times.ui_ms);
         }
+        if let (Some(ms), Some(p)) = (times.previous_frame_ms, h.pending.take()) {
+            h.frame_log
+                .push_back([p.frame as f64, ms, p.ui_ms, p.recompute_ms]);
+            if h.frame_log.len() > FRAME_LOG_LEN {
+                h.frame_log.pop_front();
+            }
+        }
+        h.pending = Some(PendingFrame {
+            frame: h.frame,
+            ui_ms: times.ui_ms,
+            recompute_ms: times.recompute_ms.unwrap_or(0.0),
+        });
         if let Some(ms) = times.previous_frame_ms {
             h.frame_ms_last = ms;
             // The previous frame is counted from the fourth on.
@@ -394,6 +425,45 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         "members",
         JsValue::from_f64(session.family.members.len() as f64),
     );
+    // The identification side: the running job's progress, the results so far.
+    let ident = &app.ident;
+    let count = |n: Option<usize>| n.map_or(JsValue::NULL, |n| JsValue::from_f64(n as f64));
+    set(
+        &hooks,
+        "jobProgress",
+        ident
+            .job
+            .as_ref()
+            .and_then(|j| j.progress)
+            .map_or(JsValue::NULL, JsValue::from_f64),
+    );
+    set(&hooks, "jobError", text(&ident.error));
+    set(
+        &hooks,
+        "recordSamples",
+        count(ident.record.as_ref().map(|r| r.t_s.len())),
+    );
+    set(
+        &hooks,
+        "identified",
+        ident.identification.as_ref().map_or(JsValue::NULL, |id| {
+            let o = js_sys::Object::new();
+            set(
+                &o,
+                "experiments",
+                JsValue::from_f64(id.experiments.len() as f64),
+            );
+            set(&o, "K", JsValue::from_f64(id.mean.k));
+            set(&o, "tau", JsValue::from_f64(id.mean.tau));
+            set(&o, "theta", JsValue::from_f64(id.mean.theta));
+            o.into()
+        }),
+    );
+    set(
+        &hooks,
+        "campaignMembers",
+        count(ident.campaign.as_ref().map(|c| c.members.len())),
+    );
     set(&hooks, "lambda", JsValue::from_f64(session.lambda_s));
     set(&hooks, "omega", JsValue::from_f64(session.omega_rad_s));
     set(
@@ -402,6 +472,30 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         JsValue::from_str(&share::view_name(session.view)),
     );
     set(window, "__robustServo", hooks.into());
+}
+
+/// `window.__robustServoFrameLog()`: the last frames' times, built only when asked for.
+fn install_frame_log(window: &web_sys::Window) {
+    let get = Closure::<dyn Fn() -> JsValue>::new(|| {
+        HOOKS.with_borrow(|h| {
+            let log = js_sys::Array::new();
+            for row in &h.frame_log {
+                let r = js_sys::Array::new();
+                for v in row {
+                    r.push(&JsValue::from_f64(*v));
+                }
+                log.push(&r);
+            }
+            log.into()
+        })
+    });
+    let _ = js_sys::Reflect::set(
+        window,
+        &JsValue::from_str("__robustServoFrameLog"),
+        get.as_ref(),
+    );
+    // Lives as long as the page.
+    get.forget();
 }
 
 /// Re-reads the fragment when the user edits it (a pasted link in the same tab).

@@ -20,15 +20,17 @@ pub mod share;
 pub mod state;
 
 use eframe::egui;
-use panels::Action;
 use panels::family::FamilyEditor;
 use panels::nyquist::FillMode;
+use panels::{Action, note_rect};
 use state::{Derived, Session, ThemeChoice, View};
 
 /// The storage key of the session (eframe persistence; the browser's local storage).
 pub const SESSION_KEY: &str = "robust_servo_session";
 /// The id of the Nyquist view's uniform buffer in the fill renderer.
 const NYQUIST_FILL_BUFFER: u64 = 1;
+/// How many frames a PNG export waits for its screenshot before it reports a failure.
+const PNG_EXPORT_MAX_FRAMES: u32 = 120;
 /// Width of the design panel, points (layout for 1280 x 800).
 const DESIGN_PANEL_WIDTH: f32 = 300.0;
 
@@ -55,6 +57,10 @@ pub struct RobustServoApp {
     arrivals_rx: std::sync::mpsc::Receiver<io::Arrival>,
     /// The context, for those reports to ask for a repaint (set by the first frame).
     ctx: Option<egui::Context>,
+    /// A PNG export waits for its screenshot (for this many frames so far): frames keep coming
+    /// until it arrives (the GPU read-back completes on a later frame's submit, in the
+    /// browser), at most [`PNG_EXPORT_MAX_FRAMES`].
+    png_export_pending: Option<u32>,
 }
 
 impl RobustServoApp {
@@ -117,6 +123,7 @@ impl RobustServoApp {
             arrivals_tx,
             arrivals_rx,
             ctx: None,
+            png_export_pending: None,
         }
     }
 
@@ -313,7 +320,10 @@ impl RobustServoApp {
                 io::FileKind::SessionJson => self.open_session_json(&text, &source),
                 io::FileKind::RecordCsv => self.open_record_csv(&text, &source),
             }),
-            io::Arrival::Exported(result) => result.map(|message| self.status = Some(message)),
+            io::Arrival::Exported(result) => {
+                self.png_export_pending = None;
+                result.map(|message| self.status = Some(message))
+            }
         };
         if let Err(e) = result {
             self.error = Some(e);
@@ -374,6 +384,16 @@ impl RobustServoApp {
             self.ctx = Some(ui.ctx().clone());
         }
         self.receive_arrivals();
+        if let Some(frames) = self.png_export_pending.as_mut() {
+            *frames += 1;
+            if *frames > PNG_EXPORT_MAX_FRAMES {
+                self.png_export_pending = None;
+                self.status = None;
+                self.error = Some("PNG export: the renderer gave no screenshot".into());
+            } else {
+                ui.ctx().request_repaint();
+            }
+        }
         if self.ident.poll() {
             ui.ctx().request_repaint();
         }
@@ -575,16 +595,9 @@ impl RobustServoApp {
             }),
         ));
         self.status = Some("Exporting the view as PNG...".into());
+        self.png_export_pending = Some(0);
         Ok(())
     }
-}
-
-/// Publishes where a widget is for the browser tests (src/web.rs); nothing off the web.
-fn note_rect(name: &'static str, response: &egui::Response) {
-    #[cfg(target_arch = "wasm32")]
-    crate::web::note_rect(name, response.rect);
-    #[cfg(not(target_arch = "wasm32"))]
-    let _ = (name, response);
 }
 
 impl eframe::App for RobustServoApp {

@@ -106,6 +106,24 @@ async function waitReady(p) {
 
 const hooks = (page) => page.evaluate(() => JSON.parse(JSON.stringify(window.__robustServo)));
 
+/// Statistics of the frames after frame `from` (the app's frame log, see src/web.rs): eframe's
+/// time of the whole frame (logic, tessellation, painting) and the app's share of it.
+async function frameStats(page, from) {
+  const log = (await page.evaluate(() => window.__robustServoFrameLog())).filter((r) => r[0] > from);
+  const stat = (xs) => {
+    const s = [...xs].sort((a, b) => a - b);
+    const q = (f) => s[Math.min(s.length - 1, Math.floor(f * s.length))];
+    return { median: Math.round(q(0.5) * 10) / 10, p90: Math.round(q(0.9) * 10) / 10, max: Math.round(s[s.length - 1] * 10) / 10 };
+  };
+  return {
+    frames: log.length,
+    frameMs: stat(log.map((r) => r[1])),
+    appMs: stat(log.map((r) => r[2])),
+    recomputeMs: stat(log.map((r) => r[3]).filter((x) => x > 0)),
+    over16ms: log.filter((r) => r[1] > 16).length,
+  };
+}
+
 function assertNoErrors(p) {
   const panics = p.messages.filter((m) => /panick/i.test(m));
   assert.deepEqual(panics, [], "a panic was logged");
@@ -174,7 +192,7 @@ before(async () => {
 after(async () => {
   await browser?.close();
   server?.kill();
-  console.log(`timings: ${JSON.stringify(timings)}`);
+  console.log(`timings (ms; not asserted: SwiftShader paints on the CPU): ${JSON.stringify(timings)}`);
 });
 
 // Shared by the steps below: the first page, its state and its pictures.
@@ -228,6 +246,7 @@ test("dragging the lambda slider changes the Kc readout and the rendered pixels"
   const x0 = box.x + r.x + 0.1 * r.width;
   const x1 = box.x + r.x + 0.45 * r.width;
   await page.mouse.move(x0, y);
+  const dragFrom = before.frame;
   await page.mouse.down();
   await page.mouse.move(x1, y, { steps: 12 });
   await page.mouse.up();
@@ -238,12 +257,7 @@ test("dragging the lambda slider changes the Kc readout and the rendered pixels"
   const after = await hooks(page);
   // Reported, not asserted: the CPU time of the app's frames during the drag (the 16 ms
   // budget is for real machines; SwiftShader and a loaded 2-core runner are slower).
-  const ms = (v) => Math.round(v * 10) / 10;
-  timings.dragUiMsMax = ms(after.uiMsMax);
-  timings.dragFrameCpuMsMax = ms(after.frameMsMax);
-  timings.dragRecomputeMsMax = ms(after.recomputeMsMax);
-  timings.dragFramesOver16ms = after.framesOver16ms;
-  timings.frames = after.frame;
+  timings.drag = await frameStats(page, dragFrom);
   assert.ok(after.lambda > before.lambda, `lambda ${before.lambda} -> ${after.lambda}: dragged right, it should grow`);
   assert.ok(after.kc < before.kc, `Kc ${before.kc} -> ${after.kc}: a larger lambda gives a smaller Kc`);
   assert.ok(close(after.kc, kcOf(after.lambda)), `Kc = ${after.kc}, expected 1 / (lambda K0) = ${kcOf(after.lambda)}`);
@@ -338,6 +352,15 @@ async function clickRect(page, r) {
 async function clickMenuItem(page, name) {
   await clickRect(page, (await hooks(page)).rects.menu_file);
   await page.waitForFunction((n) => window.__robustServo.rects?.[n]?.width > 0, name, { timeout: 10_000 });
+  // egui lays a new popup out once invisibly (its sizing pass) before it takes clicks: wait
+  // for two more frames (the pointer moves to keep frames coming).
+  const shown = (await hooks(page)).frame;
+  const box = await page.locator("#the_canvas_id").boundingBox();
+  for (let i = 0; (await hooks(page)).frame < shown + 2; i++) {
+    assert.ok(i < 100, "no frames after the menu opened");
+    await page.mouse.move(box.x + box.width - 5 - (i % 2), box.y + box.height - 5);
+    await page.waitForTimeout(20);
+  }
   await clickRect(page, (await hooks(page)).rects[name]);
 }
 
@@ -349,7 +372,10 @@ async function openWithPicker(page, item, file) {
 
 /// Clicks a File menu item that downloads a file; returns its name and bytes.
 async function downloadFrom(page, item) {
-  const [download] = await Promise.all([page.waitForEvent("download", { timeout: 20_000 }), clickMenuItem(page, item)]);
+  const wait = page.waitForEvent("download", { timeout: 20_000 }).catch(async (e) => {
+    throw new Error(`${item}: no download (${e.message}); the app says: ${JSON.stringify(await hooks(page).catch(() => null))}`);
+  });
+  const [download] = await Promise.all([wait, clickMenuItem(page, item)]);
   return { name: download.suggestedFilename(), bytes: readFileSync(await download.path()) };
 }
 
@@ -474,6 +500,93 @@ test("a malformed link falls back to the defaults with a visible notice", async 
   assert.equal(h2.omega, 2);
   assert.equal(h2.view, "steps");
   assert.equal(await notice.isHidden(), true, "the notice stayed after a good link");
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+/// A closed-loop record of K e^{-theta s}/(s (tau s + 1)) under unity P control, sampled and
+/// held at T = 8.4 ms (columns t,r,u,y), written here independently of the app: explicit
+/// integration in 40 sub-steps per sample, the delayed held input looked up by time.
+function syntheticRecord({ K, tau, theta }, levels, holdS) {
+  const T = 0.0084;
+  const sub = 40;
+  const h = T / sub;
+  const perLevel = Math.round(holdS / T);
+  const u = [];
+  let y = 0;
+  let v = 0;
+  const rows = ["t,r,u,y"];
+  for (let k = 0; k < levels.length * perLevel; k++) {
+    const r = levels[Math.floor(k / perLevel)];
+    u.push(r - y);
+    rows.push(`${(k * T).toFixed(6)},${r},${u[k]},${y}`);
+    for (let j = 0; j < sub; j++) {
+      const t = k * T + j * h;
+      const idx = Math.floor((t - theta) / T + 1e-9);
+      const ud = idx >= 0 ? u[idx] : 0;
+      // Midpoint (RK2) step of y' = v, tau v' = K ud - v.
+      const vm = v + (h / 2) * ((K * ud - v) / tau);
+      y += h * vm;
+      v += h * ((K * ud - vm) / tau);
+    }
+  }
+  return rows.join("\n") + "\n";
+}
+
+/// Polls the hook until `done(h)`; returns the distinct job progress values seen and the
+/// last hook.
+async function watchJob(page, done, timeoutMs = 120_000) {
+  const seen = new Set();
+  const t0 = Date.now();
+  for (;;) {
+    const h = await hooks(page);
+    if (h.jobProgress !== null) seen.add(h.jobProgress);
+    if (done(h)) return { progress: [...seen].sort((a, b) => a - b), h };
+    assert.ok(Date.now() - t0 < timeoutMs, `the job did not finish: ${JSON.stringify(h)}`);
+    await page.waitForTimeout(30);
+  }
+}
+
+test("jobs: a record opened in the browser is identified in slices, the campaign runs with a progress bar", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl#lambda=0.265&w=5&view=family`);
+  await waitReady(p);
+  const page = p.page;
+  const truth = { K: 2.6, tau: 0.25, theta: 0.1 };
+  // Each level held 6 s: the loop is at rest again when the next experiment starts, as the
+  // identification assumes (Section 2.1.2).
+  const record = syntheticRecord(truth, [0, 0.25, 0.5, 0.25, 0, -0.25], 6);
+  const [chooser] = await Promise.all([
+    page.waitForEvent("filechooser", { timeout: 10_000 }),
+    clickRect(page, (await hooks(page)).rects.open_record),
+  ]);
+  await chooser.setFiles({ name: "rec.csv", mimeType: "text/csv", buffer: Buffer.from(record) });
+  await page.waitForFunction(() => window.__robustServo.recordSamples > 0, null, { timeout: 10_000 });
+  assert.equal((await hooks(page)).status, "Opened rec.csv");
+
+  await clickRect(page, (await hooks(page)).rects.identify_record);
+  const fit = await watchJob(page, (h) => h.identified !== null || h.jobError !== null);
+  assert.equal(fit.h.jobError, null);
+  assert.equal(fit.h.identified.experiments, 5);
+  for (const key of ["K", "tau", "theta"]) {
+    const rel = Math.abs(fit.h.identified[key] / truth[key] - 1);
+    assert.ok(rel < 0.005, `${key} = ${fit.h.identified[key]}, true ${truth[key]}`);
+  }
+
+  // The campaign: 8 amplitudes, simulated and fitted over many frames, the bar moving.
+  const framesBefore = (await hooks(page)).frame;
+  await clickRect(page, (await hooks(page)).rects.run_campaign);
+  const run = await watchJob(page, (h) => h.campaignMembers !== null || h.jobError !== null);
+  assert.equal(run.h.jobError, null);
+  assert.equal(run.h.campaignMembers, 8);
+  const between = run.progress.filter((x) => x > 0 && x < 1);
+  assert.ok(between.length >= 3, `progress seen: ${JSON.stringify(run.progress)}`);
+  assert.ok(run.h.frame - framesBefore >= 4, `the campaign took ${run.h.frame - framesBefore} frames`);
+  timings.campaign = await frameStats(page, framesBefore);
+  await canvasImage(page, "07-campaign");
+
+  // Its members become the family.
+  await clickRect(page, (await hooks(page)).rects.use_campaign);
+  await page.waitForFunction(() => window.__robustServo.members === 8, null, { timeout: 10_000 });
   assertNoErrors(p);
   await p.context.close();
 });

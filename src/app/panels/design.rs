@@ -25,8 +25,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .show_value(false)
         .text("lambda");
     let response = ui.add(slider);
-    #[cfg(target_arch = "wasm32")]
-    crate::web::note_rect("lambda_slider", response.rect);
+    super::note_rect("lambda_slider", &response);
     ui.label(RichText::new(format!("lambda = {:.4} s", session.lambda_s)).strong());
     if response.changed() && lambda_s != session.lambda_s {
         actions.push(Action::SetLambda(lambda_s));

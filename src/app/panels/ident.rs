@@ -2,7 +2,7 @@
 //! by Levenberg-Marquardt, or run the simulated campaign (Tables 1 and 2 analogue) with a
 //! progress bar; the fit against the record; use the result as the family.
 
-use super::Action;
+use super::{Action, note_rect};
 use crate::app::jobs::IdentState;
 use eframe::egui;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
@@ -14,32 +14,32 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Vec<Action>) {
          output (Eq. 3) is fitted to the record by Levenberg-Marquardt (Eqs. 4-5).",
     );
     ui.horizontal_wrapped(|ui| {
-        if ui
+        let open = ui
             .button("Open record CSV...")
-            .on_hover_text("Columns t,r,u,y (s, rev, controller units, rev).")
-            .clicked()
-        {
+            .on_hover_text("Columns t,r,u,y (s, rev, controller units, rev).");
+        note_rect("open_record", &open);
+        if open.clicked() {
             actions.push(Action::PickRecordCsv);
         }
         let idle = !ident.busy();
-        if ui
+        let identify = ui
             .add_enabled(
                 idle && ident.record.is_some(),
                 egui::Button::new("Identify record"),
             )
-            .on_hover_text("Fit K, tau, theta to each experiment of the record (Eq. 5).")
-            .clicked()
-        {
+            .on_hover_text("Fit K, tau, theta to each experiment of the record (Eq. 5).");
+        note_rect("identify_record", &identify);
+        if identify.clicked() {
             actions.push(Action::RunIdentification);
         }
-        if ui
+        let campaign = ui
             .add_enabled(idle, egui::Button::new("Run simulated campaign"))
             .on_hover_text(
                 "Simulate the servo's identification experiments at 8 amplitudes and fit each \
                  (the paper's Tables 1 and 2).",
-            )
-            .clicked()
-        {
+            );
+        note_rect("run_campaign", &campaign);
+        if campaign.clicked() {
             actions.push(Action::RunCampaign);
         }
     });
@@ -93,11 +93,11 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Vec<Action>) {
                 c.nominal.tau,
                 c.nominal.theta
             ));
-            if ui
+            let use_family = ui
                 .add_enabled(!ident.busy(), egui::Button::new("Use as family"))
-                .on_hover_text("Replace the family by the campaign's members.")
-                .clicked()
-            {
+                .on_hover_text("Replace the family by the campaign's members.");
+            note_rect("use_campaign", &use_family);
+            if use_family.clicked() {
                 actions.push(Action::UseCampaignFamily);
             }
         });

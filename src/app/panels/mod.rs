@@ -13,6 +13,15 @@ use crate::app::state::{NyquistBox, Session, ThemeChoice, View, ViewOptions};
 use crate::model::Family;
 use eframe::egui;
 
+/// Publishes where a widget is, for the browser tests to aim synthesised input at it
+/// (src/web.rs); nothing off the web.
+pub fn note_rect(name: &'static str, response: &egui::Response) {
+    #[cfg(target_arch = "wasm32")]
+    crate::web::note_rect(name, response.rect);
+    #[cfg(not(target_arch = "wasm32"))]
+    let _ = (name, response);
+}
+
 /// What the user asked for; applied by the app between frames.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
