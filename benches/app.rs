@@ -4,9 +4,7 @@
 //!
 //! Run: `cargo bench --bench app`. Target: < 16 ms per frame, < 300 MB resident.
 
-use eframe::egui;
 use robust_servo::app::RobustServoApp;
-use robust_servo::app::panels::Action;
 use robust_servo::app::state::Session;
 use std::time::Instant;
 
@@ -25,41 +23,9 @@ fn main() {
     // (its GPU work happens in the renderer, outside this measurement).
     let mut app = RobustServoApp::with_session(Session::default(), true);
     let build_ms = build.elapsed().as_secs_f64() * 1e3;
-    let ctx = egui::Context::default();
-    let input = || egui::RawInput {
-        screen_rect: Some(egui::Rect::from_min_size(
-            egui::Pos2::ZERO,
-            egui::vec2(1280.0, 800.0),
-        )),
-        ..Default::default()
-    };
-    // Warm up: fonts, layout caches.
-    for _ in 0..5 {
-        let mut out = ctx.run_ui(input(), |ui| app.show(ui));
-        out.textures_delta.clear();
-        let _ = ctx.tessellate(out.shapes, out.pixels_per_point);
-    }
-    let (mut recompute, mut ui_time, mut tess, mut frame) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for i in 0..FRAMES {
-        // A drag from lambda = 0.15 to 0.6 s and back, log-spaced.
-        let f = i as f64 / (FRAMES - 1) as f64;
-        let f = if f < 0.5 { 2.0 * f } else { 2.0 - 2.0 * f };
-        let lambda = 0.15 * (0.6f64 / 0.15).powf(f) * (1.0 + 1e-6 * i as f64);
-        let t0 = Instant::now();
-        app.apply(Action::SetLambda(lambda));
-        let t1 = Instant::now();
-        let mut out = ctx.run_ui(input(), |ui| app.show(ui));
-        out.textures_delta.clear();
-        let t2 = Instant::now();
-        let prims = ctx.tessellate(out.shapes, out.pixels_per_point);
-        let t3 = Instant::now();
-        std::hint::black_box(prims);
-        recompute.push((t1 - t0).as_secs_f64() * 1e3);
-        ui_time.push((t2 - t1).as_secs_f64() * 1e3);
-        tess.push((t3 - t2).as_secs_f64() * 1e3);
-        frame.push((t3 - t0).as_secs_f64() * 1e3);
-    }
+    let t = robust_servo::app::bench::drag_frames(&mut app, FRAMES);
+    let (recompute, ui_time, tess, frame) =
+        (t.recompute_ms, t.ui_ms, t.tessellation_ms, t.frame_ms);
     let stats = |v: &[f64]| {
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         let worst = v.iter().cloned().fold(0.0, f64::max);

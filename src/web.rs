@@ -24,7 +24,8 @@
 //!   counts these) and `recomputeMs*` the recompute of the results (the first frames, which
 //!   build the fonts and the analysis, are not counted in the maxima); a log of the
 //!   last 1000 frames as `[frame, frameMs, uiMs, recomputeMs]`, returned by
-//!   `window.__robustServoFrameLog()`. After the second frame
+//!   `window.__robustServoFrameLog()`. `window.__robustServoBench(frames)` measures the app's
+//!   frame headless in the page, as the native benchmark does (`scripts/bench-web.sh`). After the second frame
 //!   (the first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
 
 use crate::app::panels::Action;
@@ -143,6 +144,7 @@ async fn start(runner: &eframe::WebRunner) -> Result<(), JsValue> {
     HOOKS.with_borrow_mut(|h| h.pending_link = Some(share::decode_fragment(&fragment)));
     listen_for_hash_changes(&window)?;
     install_frame_log(&window);
+    install_bench(&window);
 
     runner
         .start(
@@ -496,6 +498,44 @@ fn install_frame_log(window: &web_sys::Window) {
     );
     // Lives as long as the page.
     get.forget();
+}
+
+/// `window.__robustServoBench(frames)`: the app's frame while lambda is dragged, measured in
+/// this browser exactly as `cargo bench --bench app` measures it natively
+/// ([`crate::app::bench`]: a headless app of its own, nothing painted), for
+/// `scripts/bench-web.sh`. Returns `{ frames, recompute, ui, tessellation, frame }`, each
+/// `{ mean, median, worst }` in ms.
+fn install_bench(window: &web_sys::Window) {
+    use crate::app::bench::{Summary, drag_frames};
+    let bench = Closure::<dyn Fn(u32) -> JsValue>::new(|frames: u32| {
+        let mut app = RobustServoApp::with_session(Session::default(), true);
+        let t = drag_frames(&mut app, frames.clamp(1, 10_000) as usize);
+        let out = js_sys::Object::new();
+        let set = |obj: &js_sys::Object, key: &str, value: JsValue| {
+            let _ = js_sys::Reflect::set(obj, &JsValue::from_str(key), &value);
+        };
+        set(&out, "frames", JsValue::from_f64(t.frame_ms.len() as f64));
+        for (name, v) in [
+            ("recompute", &t.recompute_ms),
+            ("ui", &t.ui_ms),
+            ("tessellation", &t.tessellation_ms),
+            ("frame", &t.frame_ms),
+        ] {
+            let s = Summary::of(v);
+            let o = js_sys::Object::new();
+            set(&o, "mean", JsValue::from_f64(s.mean));
+            set(&o, "median", JsValue::from_f64(s.median));
+            set(&o, "worst", JsValue::from_f64(s.worst));
+            set(&out, name, o.into());
+        }
+        out.into()
+    });
+    let _ = js_sys::Reflect::set(
+        window,
+        &JsValue::from_str("__robustServoBench"),
+        bench.as_ref(),
+    );
+    bench.forget();
 }
 
 /// Re-reads the fragment when the user edits it (a pasted link in the same tab).

@@ -16,9 +16,10 @@ use crate::sim::ServoParams;
 
 /// Seed of the simulated campaign (reproducible).
 pub const CAMPAIGN_SEED: u64 = 2002;
-/// The web build's time for job slices per frame, ms: with the app's own frame (about 2 to 5 ms
-/// in the browser) well inside 16 ms. One slice is a fraction of a millisecond natively.
-pub const WEB_JOB_BUDGET_MS: f64 = 6.0;
+/// The web build's time for job slices per frame, ms: with the app's own frame (its UI, about
+/// 3 to 6 ms in the browser here) and the browser's painting inside 16 ms. One slice is a
+/// fraction of a millisecond natively, about 1 to 3 ms in the browser.
+pub const WEB_JOB_BUDGET_MS: f64 = 4.0;
 
 /// A finished job's result.
 #[derive(Debug, Clone)]

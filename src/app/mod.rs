@@ -12,6 +12,7 @@
 //! off wasm32. In the browser, files are opened with rfd's asynchronous picker and saved as
 //! downloads ([`io::web`]); what they read arrives on a later frame ([`io::Arrival`]).
 
+pub mod bench;
 pub mod io;
 pub mod jobs;
 pub mod panels;

@@ -258,6 +258,15 @@ test("dragging the lambda slider changes the Kc readout and the rendered pixels"
   // Reported, not asserted: the CPU time of the app's frames during the drag (the 16 ms
   // budget is for real machines; SwiftShader and a loaded 2-core runner are slower).
   timings.drag = await frameStats(page, dragFrom);
+  // For comparison, frames with nothing to recompute (the pointer moving over an empty spot):
+  // what the browser's painting costs by itself.
+  const idleFrom = (await hooks(page)).frame;
+  for (let i = 0; i < 20; i++) {
+    await page.mouse.move(box.x + box.width - 5 - (i % 2) * 3, box.y + box.height - 5);
+    await page.waitForTimeout(40);
+  }
+  await page.mouse.move(box.x + box.width - 5, box.y + box.height - 5);
+  timings.idle = await frameStats(page, idleFrom);
   assert.ok(after.lambda > before.lambda, `lambda ${before.lambda} -> ${after.lambda}: dragged right, it should grow`);
   assert.ok(after.kc < before.kc, `Kc ${before.kc} -> ${after.kc}: a larger lambda gives a smaller Kc`);
   assert.ok(close(after.kc, kcOf(after.lambda)), `Kc = ${after.kc}, expected 1 / (lambda K0) = ${kcOf(after.lambda)}`);
@@ -453,6 +462,21 @@ test("files: save session, export curves CSV and the view as PNG are downloads",
   const stats = colourStats(img);
   assert.ok(stats.distinct > 100 && stats.topShare < 0.95, JSON.stringify(stats));
   await page.waitForFunction(() => /Downloaded view\.png/.test(window.__robustServo.status ?? ""), null, { timeout: 10_000 });
+  assertNoErrors(p);
+  await p.context.close();
+});
+
+test("the in-page benchmark (scripts/bench-web.sh) runs the app headless beside the page's own", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl#lambda=0.5&w=5&view=overview`);
+  await waitReady(p);
+  const r = await p.page.evaluate(() => window.__robustServoBench(4));
+  assert.equal(r.frames, 4);
+  for (const k of ["recompute", "ui", "tessellation", "frame"]) {
+    for (const s of ["mean", "median", "worst"]) assert.ok(Number.isFinite(r[k][s]) && r[k][s] >= 0, `${k}.${s} = ${r[k][s]}`);
+  }
+  assert.ok(r.frame.worst >= r.ui.worst, JSON.stringify(r));
+  // Its own copy of the app: the page's state is untouched.
+  assert.equal((await hooks(p.page)).lambda, 0.5);
   assertNoErrors(p);
   await p.context.close();
 });
