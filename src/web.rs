@@ -14,7 +14,8 @@
 //!   notice), and [`end_frame`] writes the current state back into the fragment
 //!   (`history.replaceState`, at most every 300 ms) and local storage, and publishes
 //!   `window.__robustServo` for the page and the browser tests: `{ ready, frame, backend, kc,
-//!   lambda, omega, view, members, share, notice, error, status, jobProgress, jobError,
+//!   lambda, omega, view, members, lambdaMinDisk, lambdaMinCdt (null while their searches run
+//!   after a family change), share, notice, error, status, jobProgress, jobError,
 //!   recordSamples, identified { experiments, K, tau, theta }, campaignMembers, rects, uiMs, uiMsMax,
 //!   frameMs, frameMsMax, framesOver16ms, recomputeMs, recomputeMsMax }`, where `error` and
 //!   `status` are the app's message line, `rects` holds the CSS-pixel rectangles (relative to
@@ -192,9 +193,10 @@ fn create_app(
         None => (Session::default(), String::new()),
     };
     HOOKS.with_borrow_mut(|h| h.saved_json = saved_json);
-    Ok(Box::new(WebApp(RobustServoApp::with_creation_context(
-        cc, session,
-    ))))
+    let mut app = RobustServoApp::with_creation_context(cc, session);
+    // No threads: a family change's lambda_min searches run over the next frames.
+    app.set_deferred_lambda_min(true);
+    Ok(Box::new(WebApp(app)))
 }
 
 /// The session kept in local storage (its JSON, the format of Save session), if any.
@@ -427,6 +429,19 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         "members",
         JsValue::from_f64(session.family.members.len() as f64),
     );
+    let lambda_min = |m: Option<crate::analysis::design::LambdaMin>| {
+        m.map_or(JsValue::NULL, |m| JsValue::from_f64(m.lambda_s))
+    };
+    set(
+        &hooks,
+        "lambdaMinDisk",
+        lambda_min(app.derived.lambda_min_disk),
+    );
+    set(
+        &hooks,
+        "lambdaMinCdt",
+        lambda_min(app.derived.lambda_min_cdt),
+    );
     // The identification side: the running job's progress, the results so far.
     let ident = &app.ident;
     let count = |n: Option<usize>| n.map_or(JsValue::NULL, |n| JsValue::from_f64(n as f64));
@@ -504,7 +519,8 @@ fn install_frame_log(window: &web_sys::Window) {
 /// this browser exactly as `cargo bench --bench app` measures it natively
 /// ([`crate::app::bench`]: a headless app of its own, nothing painted), for
 /// `scripts/bench-web.sh`. Returns `{ frames, recompute, ui, tessellation, frame }`, each
-/// `{ mean, median, worst }` in ms.
+/// `{ mean, median, worst }` in ms, and `familyChange` (the fastest of 5, ms, of the parts of a
+/// family change: `searchBuild`, `lambdaMinDisk`, `lambdaMinCdt`, and the whole `derived`).
 fn install_bench(window: &web_sys::Window) {
     use crate::app::bench::{Summary, drag_frames};
     let bench = Closure::<dyn Fn(u32) -> JsValue>::new(|frames: u32| {
@@ -528,6 +544,21 @@ fn install_bench(window: &web_sys::Window) {
             set(&o, "worst", JsValue::from_f64(s.worst));
             set(&out, name, o.into());
         }
+        let f = crate::app::bench::family_change(5);
+        let family = js_sys::Object::new();
+        set(&family, "searchBuild", JsValue::from_f64(f.search_build_ms));
+        set(
+            &family,
+            "lambdaMinDisk",
+            JsValue::from_f64(f.lambda_min_disk_ms),
+        );
+        set(
+            &family,
+            "lambdaMinCdt",
+            JsValue::from_f64(f.lambda_min_cdt_ms),
+        );
+        set(&family, "derived", JsValue::from_f64(f.derived_ms));
+        set(&out, "familyChange", family.into());
         out.into()
     });
     let _ = js_sys::Reflect::set(

@@ -3,7 +3,7 @@
 
 mod common;
 
-use robust_servo::analysis::design::{DesignSearch, Test};
+use robust_servo::analysis::design::{DesignSearch, LambdaMinSearch, Test};
 use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use robust_servo::model::{Family, ImcPd, nominal_stability_limit};
 
@@ -197,4 +197,36 @@ fn peaks_from_cached_curves_equal_the_peaks() {
     // Curves on another grid are not mistaken for the search's own.
     let other = CurveCache::new(&up, OmegaGrid::log_space(1.0, 10.0, 50).unwrap()).unwrap();
     assert_eq!(search.peaks_of(&other.curves(0.265)), search.peaks(0.265));
+}
+
+#[test]
+fn the_resumable_search_takes_one_peak_per_step_and_ends_on_table_2s_lambda_min() {
+    // The browser build runs lambda_min a few steps per frame (LambdaMinSearch).
+    let up = Family::table2().uncertain_plant();
+    let search = DesignSearch::new(&up).unwrap();
+    for (test, paper) in [(Test::Disk, 0.2635), (Test::Cdt, 0.1960)] {
+        let mut s = LambdaMinSearch::new(test);
+        let mut steps = 0;
+        let found = loop {
+            let before = s.evaluations();
+            let r = s.step(&search);
+            steps += 1;
+            assert_eq!(s.evaluations(), before + 1, "one peak per step");
+            if let Some(r) = r {
+                break r;
+            }
+            assert!(steps < 1000);
+        };
+        // Bracketing and Illinois: more than a handful of evaluations, far fewer than bisection
+        // from 2 theta0 / pi to 1e-7 would need with its own bracketing.
+        assert!((5..60).contains(&steps), "{steps} steps");
+        assert!(
+            (found.lambda_s - paper).abs() < 1e-4,
+            "{found:?} vs {paper}"
+        );
+        assert_eq!(found, search.lambda_min(test));
+        // Done: further steps evaluate nothing and give the same.
+        assert_eq!(s.step(&search), Some(found));
+        assert_eq!(s.evaluations(), steps);
+    }
 }

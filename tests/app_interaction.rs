@@ -6,9 +6,10 @@
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+use robust_servo::analysis::design::Test;
 use robust_servo::app::RobustServoApp;
 use robust_servo::app::panels::Action;
-use robust_servo::app::state::{Session, View};
+use robust_servo::app::state::{Derived, Session, View};
 
 fn harness(session: Session) -> Harness<'static, RobustServoApp> {
     let mut h = Harness::builder()
@@ -81,7 +82,10 @@ fn snap_buttons_land_on_lambda_min() {
     h.get_by_label_contains("CDT: ").click();
     h.run();
     let app = h.state();
-    assert_eq!(app.session.lambda_s, app.derived.lambda_min_cdt.lambda_s);
+    assert_eq!(
+        app.session.lambda_s,
+        app.derived.lambda_min_cdt.unwrap().lambda_s
+    );
     assert!((app.session.lambda_s - 0.196).abs() < 0.002, "paper: 0.196");
     assert!(
         (app.derived.peaks.cdt.value - 1.0).abs() < 1e-3,
@@ -91,7 +95,10 @@ fn snap_buttons_land_on_lambda_min() {
     h.get_by_label_contains("Disk: ").click();
     h.run();
     let app = h.state();
-    assert_eq!(app.session.lambda_s, app.derived.lambda_min_disk.lambda_s);
+    assert_eq!(
+        app.session.lambda_s,
+        app.derived.lambda_min_disk.unwrap().lambda_s
+    );
     assert!(
         (app.session.lambda_s - 0.2635).abs() < 0.002,
         "reference: 0.2635"
@@ -276,4 +283,51 @@ fn campaign_runs_off_the_ui_thread_with_progress() {
         h.run_steps(2);
         assert!(!h.state().ident.busy());
     }
+}
+
+#[test]
+fn deferred_lambda_min_runs_over_frames_and_equals_the_direct_search() {
+    // The browser build's mode: a family change leaves the two lambda_min searches to the
+    // next frames.
+    let mut h = harness(Session::default());
+    h.state_mut().set_deferred_lambda_min(true);
+    let family = robust_servo::model::Family::from_csv_str(
+        "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\nc,2.6,0.2,0.1\n",
+        "three.csv",
+    )
+    .unwrap();
+    h.state_mut().apply(Action::SetFamily(family.clone()));
+    {
+        let app = h.state();
+        assert!(app.derived.lambda_min_pending());
+        assert!(app.derived.lambda_min_disk.is_none() && app.derived.lambda_min_cdt.is_none());
+        // Everything else already follows the new family.
+        assert_eq!(app.derived.plant, family.uncertain_plant());
+    }
+    h.state_mut().apply(Action::SnapLambda(Test::Cdt));
+    let err = h
+        .state_mut()
+        .error
+        .take()
+        .expect("snapping before the search ends");
+    assert!(err.contains("still being computed"), "{err}");
+    h.step();
+    assert!(h.query_by_label_contains("(computing)").is_some());
+    let mut frames = 1;
+    while h.state().derived.lambda_min_pending() {
+        h.step();
+        frames += 1;
+        assert!(frames < 2000, "the searches do not end");
+    }
+    assert!(frames >= 2, "the searches took {frames} frame(s)");
+    // Exactly the direct search's results (the same resumable search, run to its end).
+    let direct = Derived::new(&Session {
+        family,
+        ..Session::default()
+    })
+    .unwrap();
+    let app = h.state();
+    assert_eq!(app.derived.lambda_min_disk, direct.lambda_min_disk);
+    assert_eq!(app.derived.lambda_min_cdt, direct.lambda_min_cdt);
+    assert!(direct.lambda_min_disk.is_some());
 }

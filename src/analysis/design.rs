@@ -195,69 +195,198 @@ impl DesignSearch {
 
     /// The smallest lambda for which the test's peak is <= 1 (and stays so above it).
     pub fn lambda_min(&self, test: Test) -> LambdaMin {
-        let limit = nominal_stability_limit(&self.plant.nominal);
-        let excess = |lambda: f64| self.peak(test, lambda).value - 1.0;
-        // Bracket: step up from just above the nominal stability limit.
-        let mut lo = limit * 1.02;
-        let mut f_lo = excess(lo);
-        if f_lo <= 0.0 {
-            // Robust as soon as the nominal loop is stable (e.g. a point box).
-            return LambdaMin {
-                lambda_s: limit,
-                omega_rad_s: self.peak(test, lo).omega_rad_s,
-            };
-        }
-        let mut hi = lo * BRACKET_FACTOR;
-        let mut f_hi = excess(hi);
-        let mut steps = 0;
-        while f_hi > 0.0 && steps < 200 {
-            (lo, f_lo) = (hi, f_hi);
-            hi *= BRACKET_FACTOR;
-            f_hi = excess(hi);
-            steps += 1;
-        }
-        // Illinois (modified regula falsi): superlinear where the peak is smooth in lambda, and
-        // it never leaves the bracket; after a step that fails to halve the bracket the next
-        // one bisects, so it converges even where the peak has kinks in lambda.
-        let mut retained = 0i8;
-        let mut bisect_next = false;
-        for _ in 0..200 {
-            let width = hi - lo;
-            if width <= LAMBDA_TOL_S {
-                break;
+        let mut search = LambdaMinSearch::new(test);
+        loop {
+            if let Some(found) = search.step(self) {
+                return found;
             }
-            let secant = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
-            let mid = if bisect_next || !(secant > lo && secant < hi) {
-                0.5 * (lo + hi)
-            } else {
-                secant
-            };
-            let f_mid = excess(mid);
-            if f_mid.abs() < 1e-13 {
-                // The peak is 1 to rounding: lambda is known far better than the tolerance.
-                (lo, hi) = (mid, mid);
-                break;
-            }
-            if f_mid > 0.0 {
-                (lo, f_lo) = (mid, f_mid);
-                if retained == 1 {
-                    f_hi *= 0.5;
+        }
+    }
+}
+
+/// [`DesignSearch::lambda_min`] as a computation that can be resumed: each
+/// [`LambdaMinSearch::step`] evaluates the test's peak at one lambda (about 0.5 ms natively),
+/// so the browser build spreads a family change's searches over frames. Running it to the end
+/// is exactly [`DesignSearch::lambda_min`] (which is this loop).
+///
+/// The search: the root of max_w(test) - 1 in lambda is bracketed by stepping lambda up by
+/// [`BRACKET_FACTOR`] from just above the nominal stability limit, then refined by the Illinois
+/// method (modified regula falsi: superlinear where the peak is smooth in lambda, and it never
+/// leaves the bracket; after a step that fails to halve the bracket the next one bisects, so it
+/// converges even where the peak has kinks in lambda) to [`LAMBDA_TOL_S`].
+#[derive(Debug, Clone)]
+pub struct LambdaMinSearch {
+    test: Test,
+    state: SearchState,
+    evaluations: usize,
+}
+
+#[derive(Debug, Clone)]
+enum SearchState {
+    /// Evaluate just above the nominal stability limit.
+    Start,
+    /// f(lo) > 0 is known; evaluate f(hi).
+    Bracketing {
+        lo: f64,
+        f_lo: f64,
+        hi: f64,
+        steps: usize,
+    },
+    /// f(lo) > 0 >= f(hi): refine.
+    Refining {
+        lo: f64,
+        f_lo: f64,
+        hi: f64,
+        f_hi: f64,
+        retained: i8,
+        bisect_next: bool,
+        iterations: usize,
+    },
+    /// The root is known; evaluate the peak there for its frequency.
+    Final {
+        lambda_s: f64,
+    },
+    Done(LambdaMin),
+}
+
+impl LambdaMinSearch {
+    pub fn new(test: Test) -> Self {
+        Self {
+            test,
+            state: SearchState::Start,
+            evaluations: 0,
+        }
+    }
+
+    pub fn test(&self) -> Test {
+        self.test
+    }
+
+    /// The peak evaluations so far.
+    pub fn evaluations(&self) -> usize {
+        self.evaluations
+    }
+
+    /// The result, once found.
+    pub fn result(&self) -> Option<LambdaMin> {
+        match self.state {
+            SearchState::Done(found) => Some(found),
+            _ => None,
+        }
+    }
+
+    /// Advances by one evaluation of the peak (none once done); returns the result when found.
+    /// `search` must be the same for every step.
+    pub fn step(&mut self, search: &DesignSearch) -> Option<LambdaMin> {
+        let test = self.test;
+        let mut peak_at = |lambda: f64| {
+            self.evaluations += 1;
+            search.peak(test, lambda)
+        };
+        let limit = nominal_stability_limit(&search.plant.nominal);
+        let next = match self.state {
+            SearchState::Done(found) => return Some(found),
+            SearchState::Start => {
+                let lo = limit * 1.02;
+                let p = peak_at(lo);
+                if p.value - 1.0 <= 0.0 {
+                    // Robust as soon as the nominal loop is stable (e.g. a point box).
+                    SearchState::Done(LambdaMin {
+                        lambda_s: limit,
+                        omega_rad_s: p.omega_rad_s,
+                    })
+                } else {
+                    SearchState::Bracketing {
+                        lo,
+                        f_lo: p.value - 1.0,
+                        hi: lo * BRACKET_FACTOR,
+                        steps: 0,
+                    }
                 }
-                retained = 1;
-            } else {
-                (hi, f_hi) = (mid, f_mid);
-                if retained == -1 {
-                    f_lo *= 0.5;
-                }
-                retained = -1;
             }
-            bisect_next = hi - lo > 0.5 * width;
-        }
-        let lambda_s = 0.5 * (lo + hi);
-        LambdaMin {
-            lambda_s,
-            omega_rad_s: self.peak(test, lambda_s).omega_rad_s,
-        }
+            SearchState::Bracketing {
+                lo,
+                f_lo,
+                hi,
+                steps,
+            } => {
+                let f_hi = peak_at(hi).value - 1.0;
+                if f_hi > 0.0 && steps < 200 {
+                    SearchState::Bracketing {
+                        lo: hi,
+                        f_lo: f_hi,
+                        hi: hi * BRACKET_FACTOR,
+                        steps: steps + 1,
+                    }
+                } else {
+                    SearchState::Refining {
+                        lo,
+                        f_lo,
+                        hi,
+                        f_hi,
+                        retained: 0,
+                        bisect_next: false,
+                        iterations: 0,
+                    }
+                }
+            }
+            SearchState::Refining {
+                mut lo,
+                mut f_lo,
+                mut hi,
+                mut f_hi,
+                mut retained,
+                bisect_next,
+                iterations,
+            } => {
+                let width = hi - lo;
+                if iterations >= 200 || width <= LAMBDA_TOL_S {
+                    let lambda_s = 0.5 * (lo + hi);
+                    self.state = SearchState::Final { lambda_s };
+                    return self.step(search);
+                }
+                let secant = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+                let mid = if bisect_next || !(secant > lo && secant < hi) {
+                    0.5 * (lo + hi)
+                } else {
+                    secant
+                };
+                let f_mid = peak_at(mid).value - 1.0;
+                if f_mid.abs() < 1e-13 {
+                    // The peak is 1 to rounding: lambda is known far better than the tolerance.
+                    SearchState::Final { lambda_s: mid }
+                } else {
+                    if f_mid > 0.0 {
+                        (lo, f_lo) = (mid, f_mid);
+                        if retained == 1 {
+                            f_hi *= 0.5;
+                        }
+                        retained = 1;
+                    } else {
+                        (hi, f_hi) = (mid, f_mid);
+                        if retained == -1 {
+                            f_lo *= 0.5;
+                        }
+                        retained = -1;
+                    }
+                    SearchState::Refining {
+                        lo,
+                        f_lo,
+                        hi,
+                        f_hi,
+                        retained,
+                        bisect_next: hi - lo > 0.5 * width,
+                        iterations: iterations + 1,
+                    }
+                }
+            }
+            SearchState::Final { lambda_s } => SearchState::Done(LambdaMin {
+                lambda_s,
+                omega_rad_s: peak_at(lambda_s).omega_rad_s,
+            }),
+        };
+        self.state = next;
+        self.result()
     }
 }
 

@@ -89,3 +89,46 @@ pub fn drag_frames(app: &mut RobustServoApp, frames: usize) -> DragTimings {
     }
     t
 }
+
+/// What a family change costs (ms), in its parts: the lambda-free value-set cache and
+/// grid of the design search, each lambda_min search, and the whole recompute of the results.
+#[derive(Debug, Clone, Copy)]
+pub struct FamilyTimings {
+    pub search_build_ms: f64,
+    pub lambda_min_disk_ms: f64,
+    pub lambda_min_cdt_ms: f64,
+    pub derived_ms: f64,
+}
+
+/// Times a family change of the default session (Table 2), `repeats` times; the fastest of each.
+pub fn family_change(repeats: usize) -> FamilyTimings {
+    use crate::analysis::DesignSearch;
+    use crate::analysis::design::Test;
+    let session = super::state::Session::default();
+    let plant = session.family.uncertain_plant();
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+    let mut best = FamilyTimings {
+        search_build_ms: f64::INFINITY,
+        lambda_min_disk_ms: f64::INFINITY,
+        lambda_min_cdt_ms: f64::INFINITY,
+        derived_ms: f64::INFINITY,
+    };
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        let Ok(search) = DesignSearch::new(&plant) else {
+            break;
+        };
+        best.search_build_ms = best.search_build_ms.min(ms(t));
+        let t = Instant::now();
+        std::hint::black_box(search.lambda_min(Test::Disk));
+        best.lambda_min_disk_ms = best.lambda_min_disk_ms.min(ms(t));
+        let t = Instant::now();
+        std::hint::black_box(search.lambda_min(Test::Cdt));
+        best.lambda_min_cdt_ms = best.lambda_min_cdt_ms.min(ms(t));
+        let t = Instant::now();
+        let derived = super::state::Derived::new(&session);
+        best.derived_ms = best.derived_ms.min(ms(t));
+        drop(std::hint::black_box(derived));
+    }
+    best
+}

@@ -16,7 +16,8 @@ use crate::sim::ServoParams;
 
 /// Seed of the simulated campaign (reproducible).
 pub const CAMPAIGN_SEED: u64 = 2002;
-/// The web build's time for job slices per frame, ms: with the app's own frame (its UI, about
+/// The web build's time for job slices per frame, ms (also for the lambda_min searches after a
+/// family change, [`crate::app::state::Derived::advance_lambda_min`]): with the app's own frame (its UI, about
 /// 3 to 6 ms in the browser here) and the browser's painting inside 16 ms. One slice is a
 /// fraction of a millisecond natively, about 1 to 3 ms in the browser.
 pub const WEB_JOB_BUDGET_MS: f64 = 4.0;

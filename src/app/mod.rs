@@ -156,6 +156,13 @@ impl RobustServoApp {
         }
     }
 
+    /// Family changes leave both lambda_min searches to the next frames, a few milliseconds
+    /// each ([`jobs::WEB_JOB_BUDGET_MS`]), instead of computing them at once: the browser build
+    /// (no threads) turns it on so that a family change never blocks a frame for long.
+    pub fn set_deferred_lambda_min(&mut self, on: bool) {
+        self.derived.set_defer_lambda_min(on);
+    }
+
     /// How many times the results were recomputed since the app started.
     pub fn recompute_count(&self) -> u64 {
         self.recomputes
@@ -174,12 +181,19 @@ impl RobustServoApp {
                 self.try_session(next)
             }
             Action::SnapLambda(test) => {
-                let target = match test {
-                    crate::analysis::design::Test::Disk => self.derived.lambda_min_disk.lambda_s,
-                    crate::analysis::design::Test::Cdt => self.derived.lambda_min_cdt.lambda_s,
+                let found = match test {
+                    crate::analysis::design::Test::Disk => self.derived.lambda_min_disk,
+                    crate::analysis::design::Test::Cdt => self.derived.lambda_min_cdt,
                 };
-                next.lambda_s = target.clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
-                self.try_session(next)
+                match found {
+                    Some(found) => {
+                        next.lambda_s = found
+                            .lambda_s
+                            .clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
+                        self.try_session(next)
+                    }
+                    None => Err("lambda_min is still being computed".into()),
+                }
             }
             Action::SetFamily(family) => {
                 next.family = family;
@@ -385,6 +399,10 @@ impl RobustServoApp {
             self.ctx = Some(ui.ctx().clone());
         }
         self.receive_arrivals();
+        if self.derived.lambda_min_pending() {
+            self.derived.advance_lambda_min(jobs::WEB_JOB_BUDGET_MS);
+            ui.ctx().request_repaint();
+        }
         if let Some(frames) = self.png_export_pending.as_mut() {
             *frames += 1;
             if *frames > PNG_EXPORT_MAX_FRAMES {

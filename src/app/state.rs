@@ -10,7 +10,7 @@
 //! | lambda | controller, curves (from the cached CurveCache), peaks, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown), then below |
 //! | omega | the [`FrequencyAnalysis`] at w and its fill parameters |
 
-use crate::analysis::design::{LambdaMin, Test};
+use crate::analysis::design::{LambdaMin, LambdaMinSearch, Test};
 use crate::analysis::{Curves, DesignSearch, FrequencyAnalysis, Peaks, ValueSet};
 use crate::model::{Family, ImcPd, UncertainPlant, loop_response};
 use crate::sim::{
@@ -304,8 +304,15 @@ pub struct Derived {
     // family
     pub plant: UncertainPlant,
     pub search: DesignSearch,
-    pub lambda_min_disk: LambdaMin,
-    pub lambda_min_cdt: LambdaMin,
+    /// lambda_min by each test; None while its search is still running (deferred mode).
+    pub lambda_min_disk: Option<LambdaMin>,
+    pub lambda_min_cdt: Option<LambdaMin>,
+    /// The searches still running (deferred mode, [`Derived::advance_lambda_min`]).
+    pending_searches: Vec<LambdaMinSearch>,
+    /// Deferred mode: a family change leaves both lambda_min searches to
+    /// [`Derived::advance_lambda_min`] (the browser build, which has no threads, runs them a
+    /// few milliseconds per frame); otherwise they are computed at once.
+    defer_lambda_min: bool,
     // lambda
     pub controller: ImcPd,
     pub curves: Curves,
@@ -327,11 +334,35 @@ pub struct Derived {
 impl Derived {
     /// Computes everything for a session (its family must be valid).
     pub fn new(session: &Session) -> Result<Self, String> {
+        Self::build(session, false)
+    }
+
+    /// Computes everything for a session but both lambda_min, which are left to
+    /// [`Derived::advance_lambda_min`]; later family changes are deferred likewise.
+    pub fn new_deferred(session: &Session) -> Result<Self, String> {
+        Self::build(session, true)
+    }
+
+    fn build(session: &Session, defer_lambda_min: bool) -> Result<Self, String> {
         let clock = Stopwatch::start();
         let plant = session.family.uncertain_plant();
         let search = DesignSearch::new(&plant).map_err(|e| e.to_string())?;
-        let lambda_min_disk = search.lambda_min(Test::Disk);
-        let lambda_min_cdt = search.lambda_min(Test::Cdt);
+        let (lambda_min_disk, lambda_min_cdt, pending_searches) = if defer_lambda_min {
+            (
+                None,
+                None,
+                vec![
+                    LambdaMinSearch::new(Test::Disk),
+                    LambdaMinSearch::new(Test::Cdt),
+                ],
+            )
+        } else {
+            (
+                Some(search.lambda_min(Test::Disk)),
+                Some(search.lambda_min(Test::Cdt)),
+                Vec::new(),
+            )
+        };
         let controller =
             ImcPd::design(&plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
         let at_omega = FrequencyAnalysis::new(&plant, &controller, session.omega_rad_s);
@@ -350,6 +381,8 @@ impl Derived {
             search,
             lambda_min_disk,
             lambda_min_cdt,
+            pending_searches,
+            defer_lambda_min,
             controller,
             nominal_curve: Vec::new(),
             member_points: Vec::new(),
@@ -362,17 +395,50 @@ impl Derived {
         };
         derived.recompute_lambda(session);
         derived.timing = RecomputeTiming {
-            what: "family (value-set cache, lambda_min) + lambda + w",
+            what: if defer_lambda_min {
+                "family (value-set cache; lambda_min follows) + lambda + w"
+            } else {
+                "family (value-set cache, lambda_min) + lambda + w"
+            },
             ms: clock.elapsed_ms(),
         };
         Ok(derived)
+    }
+
+    /// Deferred mode on or off for the next family changes (see [`Derived::new_deferred`]).
+    pub fn set_defer_lambda_min(&mut self, on: bool) {
+        self.defer_lambda_min = on;
+    }
+
+    /// Whether lambda_min searches are still running (deferred mode).
+    pub fn lambda_min_pending(&self) -> bool {
+        !self.pending_searches.is_empty()
+    }
+
+    /// Advances the running lambda_min searches by whole peak evaluations until `budget_ms`
+    /// is spent (at least one evaluation); returns true while some are still running.
+    pub fn advance_lambda_min(&mut self, budget_ms: f64) -> bool {
+        let clock = Stopwatch::start();
+        while let Some(search) = self.pending_searches.first_mut() {
+            if let Some(found) = search.step(&self.search) {
+                match search.test() {
+                    Test::Disk => self.lambda_min_disk = Some(found),
+                    Test::Cdt => self.lambda_min_cdt = Some(found),
+                }
+                self.pending_searches.remove(0);
+            }
+            if clock.elapsed_ms().is_none_or(|ms| ms >= budget_ms) {
+                break;
+            }
+        }
+        self.lambda_min_pending()
     }
 
     /// Brings the results up to date with the session, recomputing only what changed.
     /// Returns true when anything was recomputed.
     pub fn update(&mut self, session: &Session) -> Result<bool, String> {
         if session.family != self.family {
-            *self = Self::new(session)?;
+            *self = Self::build(session, self.defer_lambda_min)?;
             return Ok(true);
         }
         let clock = Stopwatch::start();

@@ -44,6 +44,11 @@ try {
   const f = (s) => `mean ${s.mean.toFixed(2)} ms, median ${s.median.toFixed(2)} ms, worst ${s.worst.toFixed(2)} ms`;
   console.log(`browser app frame benchmark (${r.frames} frames dragging lambda 0.15 .. 0.6 .. 0.15 s, 1280x800, nothing painted):`);
   for (const k of ["recompute", "ui", "tessellation", "frame"]) console.log(`  ${k.padEnd(13)} ${f(r[k])}`);
+  const fc = r.familyChange;
+  console.log(
+    `  family change (fastest of 5): search cache ${fc.searchBuild.toFixed(1)} ms, lambda_min disk ${fc.lambdaMinDisk.toFixed(1)} ms, ` +
+      `CDT ${fc.lambdaMinCdt.toFixed(1)} ms, whole recompute ${fc.derived.toFixed(1)} ms`,
+  );
   console.log(JSON.stringify(r));
 } finally {
   await browser.close();

@@ -397,11 +397,20 @@ test("files: the picker opens family and session files, a bad one shows where it
 
   // A family of two members through the browser's file picker.
   const family = "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\n";
+  const beforeOpen = (await hooks(page)).frame;
   await openWithPicker(page, "menu_open_family", { name: "two.csv", mimeType: "text/csv", text: family });
   await page.waitForFunction(() => window.__robustServo.members === 2, null, { timeout: 10_000 });
   let h = await hooks(page);
   assert.equal(h.status, "Opened two.csv");
   assert.ok(close(h.kc, kcOf(h.lambda, [2.3, 2.9])), `Kc = ${h.kc}, expected ${kcOf(h.lambda, [2.3, 2.9])}`);
+  // Both lambda_min searches of the new family follow over the next frames.
+  await page.waitForFunction(() => window.__robustServo.lambdaMinDisk !== null && window.__robustServo.lambdaMinCdt !== null, null, {
+    timeout: 20_000,
+  });
+  h = await hooks(page);
+  assert.ok(h.lambdaMinDisk > h.lambdaMinCdt && h.lambdaMinCdt > 0.05, `lambda_min ${h.lambdaMinDisk}, ${h.lambdaMinCdt}`);
+  assert.notEqual(h.lambdaMinDisk, start.lambdaMinDisk, "lambda_min did not follow the family");
+  timings.familyChange = await frameStats(page, beforeOpen);
 
   // A malformed one: the error names the file and the line; nothing else changes.
   const bad = "label,K,tau,theta\na,2.5,0.2,0.1\nb,abc,0.2,0.1\n";
@@ -455,6 +464,8 @@ test("files: save session, export curves CSV and the view as PNG are downloads",
 
   const png = await downloadFrom(page, "menu_export_png");
   assert.equal(png.name, "view.png");
+  mkdirSync(ARTIFACTS, { recursive: true });
+  writeFileSync(path.join(ARTIFACTS, "08-exported-view.png"), png.bytes);
   const img = PNG.sync.read(png.bytes);
   // The central view only: the canvas less the design panel and the menu bar.
   assert.ok(img.width > 800 && img.width < VIEWPORT.width, `width ${img.width}`);

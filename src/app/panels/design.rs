@@ -32,36 +32,51 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     }
     lambda_markers(ui, response.rect, derived);
 
+    // lambda_min of each test, None while its search runs (browser build, after a family change).
+    let value = |m: Option<crate::analysis::design::LambdaMin>| {
+        m.map_or("...".to_string(), |m| format!("{:.4}", m.lambda_s))
+    };
     ui.horizontal(|ui| {
-        let disk = derived.lambda_min_disk.lambda_s;
-        if ui
-            .button(RichText::new(format!("Disk: {disk:.4}")).color(palette::T0_L))
+        let disk = ui
+            .add_enabled(
+                derived.lambda_min_disk.is_some(),
+                egui::Button::new(
+                    RichText::new(format!("Disk: {}", value(derived.lambda_min_disk)))
+                        .color(palette::T0_L),
+                ),
+            )
             .on_hover_text(
                 "Snap lambda to lambda_min of the disk test: max over w of |T0| l = 1 (Eq. 21).",
-            )
-            .clicked()
-        {
+            );
+        if disk.clicked() {
             actions.push(Action::SnapLambda(Test::Disk));
         }
-        let cdt = derived.lambda_min_cdt.lambda_s;
-        if ui
-            .button(RichText::new(format!("CDT: {cdt:.4}")).color(palette::K_N))
+        let cdt = ui
+            .add_enabled(
+                derived.lambda_min_cdt.is_some(),
+                egui::Button::new(
+                    RichText::new(format!("CDT: {}", value(derived.lambda_min_cdt)))
+                        .color(palette::K_N),
+                ),
+            )
             .on_hover_text(
                 "Snap lambda to lambda_min of the critical direction test: max over w of \
                  k_N = 1 (Eq. 22).",
-            )
-            .clicked()
-        {
+            );
+        if cdt.clicked() {
             actions.push(Action::SnapLambda(Test::Cdt));
         }
     });
+    let detail = |m: Option<crate::analysis::design::LambdaMin>| {
+        m.map_or("(computing)".to_string(), |m| {
+            format!("{:.4} s (w = {:.2})", m.lambda_s, m.omega_rad_s)
+        })
+    };
     ui.label(
         RichText::new(format!(
-            "lambda_min: disk {:.4} s (w = {:.2}), CDT {:.4} s (w = {:.2})",
-            derived.lambda_min_disk.lambda_s,
-            derived.lambda_min_disk.omega_rad_s,
-            derived.lambda_min_cdt.lambda_s,
-            derived.lambda_min_cdt.omega_rad_s
+            "lambda_min: disk {}, CDT {}",
+            detail(derived.lambda_min_disk),
+            detail(derived.lambda_min_cdt)
         ))
         .small(),
     );
@@ -218,10 +233,14 @@ fn lambda_markers(ui: &mut egui::Ui, slider_rect: egui::Rect, derived: &Derived)
     let x1 = slider_rect.left() + SLIDER_WIDTH - handle_radius;
     let (lo, hi) = (LAMBDA_RANGE_S.0.ln(), LAMBDA_RANGE_S.1.ln());
     let painter = ui.painter();
-    for (lambda, color) in [
-        (derived.lambda_min_disk.lambda_s, palette::T0_L),
-        (derived.lambda_min_cdt.lambda_s, palette::K_N),
+    for (found, color) in [
+        (derived.lambda_min_disk, palette::T0_L),
+        (derived.lambda_min_cdt, palette::K_N),
     ] {
+        let Some(found) = found else {
+            continue;
+        };
+        let lambda = found.lambda_s;
         let f = ((lambda.ln() - lo) / (hi - lo)).clamp(0.0, 1.0) as f32;
         let x = x0 + f * (x1 - x0);
         painter.line_segment(
