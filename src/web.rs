@@ -370,34 +370,19 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
     let session = &app.session;
     let kc = app.derived.controller.kc;
     let hooks = js_sys::Object::new();
-    let set = |obj: &js_sys::Object, key: &str, value: JsValue| {
-        let _ = js_sys::Reflect::set(obj, &JsValue::from_str(key), &value);
-    };
     let zoom = ctx.zoom_factor();
     HOOKS.with_borrow_mut(|h| {
-        set(&hooks, "ready", JsValue::from_bool(frame >= 2));
-        set(&hooks, "frame", JsValue::from_f64(frame as f64));
-        set(&hooks, "backend", JsValue::from_str(&h.backend));
-        set(&hooks, "share", JsValue::from_str(&h.fragment));
-        set(&hooks, "uiMs", JsValue::from_f64(h.ui_ms_last));
-        set(&hooks, "uiMsMax", JsValue::from_f64(h.ui_ms_max));
-        set(&hooks, "frameMs", JsValue::from_f64(h.frame_ms_last));
-        set(&hooks, "frameMsMax", JsValue::from_f64(h.frame_ms_max));
-        set(
-            &hooks,
-            "recomputeMs",
-            JsValue::from_f64(h.recompute_ms_last),
-        );
-        set(
-            &hooks,
-            "recomputeMsMax",
-            JsValue::from_f64(h.recompute_ms_max),
-        );
-        set(
-            &hooks,
-            "framesOver16ms",
-            JsValue::from_f64(h.frames_over_16ms as f64),
-        );
+        set(&hooks, "ready", frame >= 2);
+        set(&hooks, "frame", frame as f64);
+        set(&hooks, "backend", &h.backend);
+        set(&hooks, "share", &h.fragment);
+        set(&hooks, "uiMs", h.ui_ms_last);
+        set(&hooks, "uiMsMax", h.ui_ms_max);
+        set(&hooks, "frameMs", h.frame_ms_last);
+        set(&hooks, "frameMsMax", h.frame_ms_max);
+        set(&hooks, "recomputeMs", h.recompute_ms_last);
+        set(&hooks, "recomputeMsMax", h.recompute_ms_max);
+        set(&hooks, "framesOver16ms", h.frames_over_16ms as f64);
         set(
             &hooks,
             "notice",
@@ -406,29 +391,21 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         let rects = js_sys::Object::new();
         for (name, r) in &h.rects {
             let o = js_sys::Object::new();
-            set(&o, "x", JsValue::from_f64(f64::from(r.min.x * zoom)));
-            set(&o, "y", JsValue::from_f64(f64::from(r.min.y * zoom)));
-            set(&o, "width", JsValue::from_f64(f64::from(r.width() * zoom)));
-            set(
-                &o,
-                "height",
-                JsValue::from_f64(f64::from(r.height() * zoom)),
-            );
-            set(&rects, name, o.into());
+            set(&o, "x", f64::from(r.min.x * zoom));
+            set(&o, "y", f64::from(r.min.y * zoom));
+            set(&o, "width", f64::from(r.width() * zoom));
+            set(&o, "height", f64::from(r.height() * zoom));
+            set(&rects, name, o);
         }
-        set(&hooks, "rects", rects.into());
+        set(&hooks, "rects", rects);
         // The next frame registers what it draws (a closed menu's items are gone).
         h.rects.clear();
     });
-    set(&hooks, "kc", JsValue::from_f64(kc));
+    set(&hooks, "kc", kc);
     let text = |t: &Option<String>| t.as_deref().map_or(JsValue::NULL, JsValue::from_str);
     set(&hooks, "error", text(&app.error));
     set(&hooks, "status", text(&app.status));
-    set(
-        &hooks,
-        "members",
-        JsValue::from_f64(session.family.members.len() as f64),
-    );
+    set(&hooks, "members", session.family.members.len() as f64);
     let lambda_min = |m: Option<crate::analysis::design::LambdaMin>| {
         m.map_or(JsValue::NULL, |m| JsValue::from_f64(m.lambda_s))
     };
@@ -465,14 +442,10 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         "identified",
         ident.identification.as_ref().map_or(JsValue::NULL, |id| {
             let o = js_sys::Object::new();
-            set(
-                &o,
-                "experiments",
-                JsValue::from_f64(id.experiments.len() as f64),
-            );
-            set(&o, "K", JsValue::from_f64(id.mean.k));
-            set(&o, "tau", JsValue::from_f64(id.mean.tau));
-            set(&o, "theta", JsValue::from_f64(id.mean.theta));
+            set(&o, "experiments", id.experiments.len() as f64);
+            set(&o, "K", id.mean.k);
+            set(&o, "tau", id.mean.tau);
+            set(&o, "theta", id.mean.theta);
             o.into()
         }),
     );
@@ -481,14 +454,19 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         "campaignMembers",
         count(ident.campaign.as_ref().map(|c| c.members.len())),
     );
-    set(&hooks, "lambda", JsValue::from_f64(session.lambda_s));
-    set(&hooks, "omega", JsValue::from_f64(session.omega_rad_s));
+    set(&hooks, "lambda", session.lambda_s);
+    set(&hooks, "omega", session.omega_rad_s);
     set(
         &hooks,
         "view",
         JsValue::from_str(&share::view_name(session.view)),
     );
-    set(window, "__robustServo", hooks.into());
+    set(window, "__robustServo", hooks);
+}
+
+/// `obj[key] = value` on a plain JS object (which takes any key: the result is not checked).
+fn set(obj: &js_sys::Object, key: &str, value: impl Into<JsValue>) {
+    let _ = js_sys::Reflect::set(obj, &JsValue::from_str(key), &value.into());
 }
 
 /// `window.__robustServoFrameLog()`: the last frames' times, built only when asked for.
@@ -527,10 +505,7 @@ fn install_bench(window: &web_sys::Window) {
         let mut app = RobustServoApp::with_session(Session::default(), true);
         let t = drag_frames(&mut app, frames.clamp(1, 10_000) as usize);
         let out = js_sys::Object::new();
-        let set = |obj: &js_sys::Object, key: &str, value: JsValue| {
-            let _ = js_sys::Reflect::set(obj, &JsValue::from_str(key), &value);
-        };
-        set(&out, "frames", JsValue::from_f64(t.frame_ms.len() as f64));
+        set(&out, "frames", t.frame_ms.len() as f64);
         for (name, v) in [
             ("recompute", &t.recompute_ms),
             ("ui", &t.ui_ms),
@@ -539,26 +514,18 @@ fn install_bench(window: &web_sys::Window) {
         ] {
             let s = Summary::of(v);
             let o = js_sys::Object::new();
-            set(&o, "mean", JsValue::from_f64(s.mean));
-            set(&o, "median", JsValue::from_f64(s.median));
-            set(&o, "worst", JsValue::from_f64(s.worst));
-            set(&out, name, o.into());
+            set(&o, "mean", s.mean);
+            set(&o, "median", s.median);
+            set(&o, "worst", s.worst);
+            set(&out, name, o);
         }
         let f = crate::app::bench::family_change(5);
         let family = js_sys::Object::new();
-        set(&family, "searchBuild", JsValue::from_f64(f.search_build_ms));
-        set(
-            &family,
-            "lambdaMinDisk",
-            JsValue::from_f64(f.lambda_min_disk_ms),
-        );
-        set(
-            &family,
-            "lambdaMinCdt",
-            JsValue::from_f64(f.lambda_min_cdt_ms),
-        );
-        set(&family, "derived", JsValue::from_f64(f.derived_ms));
-        set(&out, "familyChange", family.into());
+        set(&family, "searchBuild", f.search_build_ms);
+        set(&family, "lambdaMinDisk", f.lambda_min_disk_ms);
+        set(&family, "lambdaMinCdt", f.lambda_min_cdt_ms);
+        set(&family, "derived", f.derived_ms);
+        set(&out, "familyChange", family);
         out.into()
     });
     let _ = js_sys::Reflect::set(

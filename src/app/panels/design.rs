@@ -33,38 +33,34 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     lambda_markers(ui, response.rect, derived);
 
     // lambda_min of each test, None while its search runs (browser build, after a family change).
-    let value = |m: Option<crate::analysis::design::LambdaMin>| {
-        m.map_or("...".to_string(), |m| format!("{:.4}", m.lambda_s))
-    };
     ui.horizontal(|ui| {
-        let disk = ui
-            .add_enabled(
-                derived.lambda_min_disk.is_some(),
-                egui::Button::new(
-                    RichText::new(format!("Disk: {}", value(derived.lambda_min_disk)))
-                        .color(palette::T0_L),
-                ),
-            )
-            .on_hover_text(
+        let tests = [
+            (
+                Test::Disk,
+                "Disk",
+                derived.lambda_min_disk,
+                palette::T0_L,
                 "Snap lambda to lambda_min of the disk test: max over w of |T0| l = 1 (Eq. 21).",
-            );
-        if disk.clicked() {
-            actions.push(Action::SnapLambda(Test::Disk));
-        }
-        let cdt = ui
-            .add_enabled(
-                derived.lambda_min_cdt.is_some(),
-                egui::Button::new(
-                    RichText::new(format!("CDT: {}", value(derived.lambda_min_cdt)))
-                        .color(palette::K_N),
-                ),
-            )
-            .on_hover_text(
+            ),
+            (
+                Test::Cdt,
+                "CDT",
+                derived.lambda_min_cdt,
+                palette::K_N,
                 "Snap lambda to lambda_min of the critical direction test: max over w of \
                  k_N = 1 (Eq. 22).",
-            );
-        if cdt.clicked() {
-            actions.push(Action::SnapLambda(Test::Cdt));
+            ),
+        ];
+        for (test, name, found, color, hover) in tests {
+            let value = found.map_or("...".to_string(), |m| format!("{:.4}", m.lambda_s));
+            let text = RichText::new(format!("{name}: {value}")).color(color);
+            if ui
+                .add_enabled(found.is_some(), egui::Button::new(text))
+                .on_hover_text(hover)
+                .clicked()
+            {
+                actions.push(Action::SnapLambda(test));
+            }
         }
     });
     let detail = |m: Option<crate::analysis::design::LambdaMin>| {
