@@ -21,9 +21,10 @@ pub const TABLE2_CSV: &str = include_str!("../assets/table2_family.csv");
 /// Sampling period of the paper's experiments, T = 0.0084 s (Table 2).
 pub const SAMPLING_PERIOD_S: f64 = 0.0084;
 
-/// Errors of the model layer: reading a family and checking parameters.
+/// What goes wrong reading any CSV input of the program (families here, records in
+/// `ident`): the message names the file and, past the reading, the line and the field.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
-pub enum ModelError {
+pub enum CsvInputError {
     #[error("{file}: cannot read: {message}")]
     Io { file: String, message: String },
     #[error("{file}: line {line}: {message}")]
@@ -39,6 +40,48 @@ pub enum ModelError {
         field: String,
         message: String,
     },
+}
+
+impl CsvInputError {
+    /// A bad value in a field.
+    pub fn field(file: &str, line: u64, field: &str, message: String) -> Self {
+        Self::Field {
+            file: file.to_string(),
+            line,
+            field: field.to_string(),
+            message,
+        }
+    }
+
+    /// A csv reader error, with its line and a readable message.
+    pub fn from_csv(file: &str, e: &csv::Error) -> Self {
+        let (line, message) = describe_csv_error(e);
+        Self::Csv {
+            file: file.to_string(),
+            line,
+            message,
+        }
+    }
+}
+
+/// Reads a text file; returns its text and its name for messages.
+pub fn read_input_file(path: &Path) -> Result<(String, String), CsvInputError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((text, file)),
+        Err(e) => Err(CsvInputError::Io {
+            file,
+            message: e.to_string(),
+        }),
+    }
+}
+
+/// Errors of the model layer: reading a family and checking parameters.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum ModelError {
+    /// Reading the file, the CSV syntax, a bad field: shared with the records of `ident`.
+    #[error(transparent)]
+    Input(#[from] CsvInputError),
     #[error(
         "{file}: the header lacks the column `{column}` (expected label,K,tau,theta[,amplitude_rev])"
     )]
@@ -193,11 +236,8 @@ impl Family {
             }
             let number = |idx: usize, field: &str| -> Result<f64, ModelError> {
                 let raw = record.get(idx).unwrap_or("");
-                let field_err = |message: String| ModelError::Field {
-                    file: file.clone(),
-                    line,
-                    field: field.to_string(),
-                    message,
+                let field_err = |message: String| {
+                    ModelError::from(CsvInputError::field(&file, line, field, message))
                 };
                 let v: f64 = raw
                     .parse()
@@ -235,11 +275,7 @@ impl Family {
 
     /// Reads a family CSV file.
     pub fn from_csv_path(path: &Path) -> Result<Self, ModelError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, file) = read_input_file(path)?;
         Self::from_csv_str(&text, &file)
     }
 
@@ -316,17 +352,11 @@ impl Family {
 }
 
 fn csv_error(file: &str, e: &csv::Error) -> ModelError {
-    let (line, message) = describe_csv_error(e);
-    ModelError::Csv {
-        file: file.to_string(),
-        line,
-        message,
-    }
+    CsvInputError::from_csv(file, e).into()
 }
 
-/// The line and a readable message of a csv reader error; shared by every CSV input
-/// (families here, records in `ident`).
-pub(crate) fn describe_csv_error(e: &csv::Error) -> (u64, String) {
+/// The line and a readable message of a csv reader error.
+fn describe_csv_error(e: &csv::Error) -> (u64, String) {
     let line = e.position().map(|p| p.line()).unwrap_or(0);
     let message = match e.kind() {
         csv::ErrorKind::UnequalLengths {

@@ -30,21 +30,9 @@ pub const MIN_EXPERIMENT_SAMPLES: usize = 20;
 /// Errors of the identification.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum IdentError {
-    #[error("{file}: cannot read: {message}")]
-    Io { file: String, message: String },
-    #[error("{file}: line {line}: {message}")]
-    Csv {
-        file: String,
-        line: u64,
-        message: String,
-    },
-    #[error("{file}: line {line}: field `{field}`: {message}")]
-    Field {
-        file: String,
-        line: u64,
-        field: String,
-        message: String,
-    },
+    /// Reading the file, the CSV syntax, a bad field (as for families).
+    #[error(transparent)]
+    Input(#[from] crate::model::CsvInputError),
     #[error("{file}: the header lacks the column `{column}` (found `{found}`, expected t,r,u,y)")]
     MissingColumn {
         file: String,

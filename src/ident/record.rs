@@ -7,6 +7,7 @@
 //! file, the line (1-based, the header is line 1) and the field.
 
 use super::IdentError;
+use crate::model::{CsvInputError, read_input_file};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -62,12 +63,13 @@ impl Record {
                 ("y", rec.y_rev[i]),
             ] {
                 if !v.is_finite() {
-                    return Err(IdentError::Field {
-                        file: source.into(),
-                        line: i as u64 + 2,
-                        field: field.into(),
-                        message: format!("{v} is not finite"),
-                    });
+                    return Err(CsvInputError::field(
+                        source,
+                        i as u64 + 2,
+                        field,
+                        format!("{v} is not finite"),
+                    )
+                    .into());
                 }
             }
         }
@@ -107,19 +109,12 @@ impl Record {
             }
             for (c, (&i, name)) in idx.iter().zip(["t", "r", "u", "y"]).enumerate() {
                 let raw = record.get(i).unwrap_or("");
-                let v: f64 = raw.parse().map_err(|_| IdentError::Field {
-                    file: file.clone(),
-                    line,
-                    field: name.into(),
-                    message: format!("`{raw}` is not a number"),
-                })?;
+                let bad = |message: String| CsvInputError::field(&file, line, name, message);
+                let v: f64 = raw
+                    .parse()
+                    .map_err(|_| bad(format!("`{raw}` is not a number")))?;
                 if !v.is_finite() {
-                    return Err(IdentError::Field {
-                        file: file.clone(),
-                        line,
-                        field: name.into(),
-                        message: format!("`{raw}` is not finite"),
-                    });
+                    return Err(bad(format!("`{raw}` is not finite")).into());
                 }
                 cols[c].push(v);
             }
@@ -138,11 +133,7 @@ impl Record {
 
     /// Reads a CSV file.
     pub fn from_csv_path(path: &Path) -> Result<Self, IdentError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| IdentError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, file) = read_input_file(path)?;
         Self::from_csv_str(&text, &file)
     }
 
@@ -188,31 +179,33 @@ impl Record {
         }
         for i in 1..n {
             if self.t_s[i] <= self.t_s[i - 1] {
-                return Err(IdentError::Field {
-                    file: self.source.clone(),
-                    line: i as u64 + 2,
-                    field: "t".into(),
-                    message: format!(
+                return Err(CsvInputError::field(
+                    &self.source,
+                    i as u64 + 2,
+                    "t",
+                    format!(
                         "time {} does not increase (previous {})",
                         self.t_s[i],
                         self.t_s[i - 1]
                     ),
-                });
+                )
+                .into());
             }
         }
         let dt = self.sample_period_s();
         for i in 1..n {
             let step = self.t_s[i] - self.t_s[i - 1];
             if (step - dt).abs() > UNIFORM_TOLERANCE * dt {
-                return Err(IdentError::Field {
-                    file: self.source.clone(),
-                    line: i as u64 + 2,
-                    field: "t".into(),
-                    message: format!(
+                return Err(CsvInputError::field(
+                    &self.source,
+                    i as u64 + 2,
+                    "t",
+                    format!(
                         "non-uniform sampling: step {step} s differs from the mean {dt} s by more than {} %",
                         UNIFORM_TOLERANCE * 100.0
                     ),
-                });
+                )
+                .into());
             }
         }
         Ok(())
@@ -220,10 +213,5 @@ impl Record {
 }
 
 fn csv_error(file: &str, e: &csv::Error) -> IdentError {
-    let (line, message) = crate::model::describe_csv_error(e);
-    IdentError::Csv {
-        file: file.to_string(),
-        line,
-        message,
-    }
+    CsvInputError::from_csv(file, e).into()
 }
