@@ -248,6 +248,18 @@ pub fn note_rect(name: &'static str, rect: egui::Rect) {
     });
 }
 
+/// The link that restores `session` in this page: its address with the state's fragment.
+pub fn share_link(session: &Session) -> Option<String> {
+    let location = web_sys::window()?.location();
+    let (origin, path, query) = (
+        location.origin().ok()?,
+        location.pathname().ok()?,
+        location.search().ok()?,
+    );
+    let fragment = share::encode(&ShareState::from_session(session));
+    Some(format!("{origin}{path}{query}#{fragment}"))
+}
+
 /// Called once per frame before the app's UI: a share link's state for the app to apply (the
 /// URL's at start, a pasted one later, the defaults after a malformed one, with a notice).
 pub fn take_link() -> Option<ShareState> {

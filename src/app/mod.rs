@@ -264,7 +264,9 @@ impl RobustServoApp {
                 let text = self.derived.curves_csv();
                 self.save_with_dialog("curves.csv", "CSV", "csv", text.into_bytes())
             }
-            Action::ExportViewPng => Err("internal: PNG export is handled with the frame".into()),
+            Action::ExportViewPng | Action::CopyShareLink => {
+                Err("internal: handled with the frame's context".into())
+            }
         };
         if let Err(e) = result {
             self.error = Some(e);
@@ -534,6 +536,11 @@ impl RobustServoApp {
                 if item(ui, "Export curves as CSV...", "menu_export_curves") {
                     actions.push(Action::ExportCurvesCsv);
                 }
+                // A share link needs the page's address: the browser build only.
+                #[cfg(target_arch = "wasm32")]
+                if item(ui, "Copy share link", "menu_copy_link") {
+                    actions.push(Action::CopyShareLink);
+                }
                 ui.separator();
                 if item(ui, "Reset session", "menu_reset") {
                     actions.push(Action::ResetSession);
@@ -576,15 +583,37 @@ impl RobustServoApp {
         });
     }
 
-    /// Applies an action that may need the context (PNG export asks eframe for a screenshot).
+    /// Applies an action that may need the context (PNG export asks eframe for a screenshot,
+    /// the share link goes to the clipboard).
     fn handle(&mut self, ctx: &egui::Context, action: Action) {
-        if action == Action::ExportViewPng {
-            if let Err(e) = self.request_png_export(ctx) {
-                self.error = Some(e);
+        let result = match action {
+            Action::ExportViewPng => self.request_png_export(ctx),
+            Action::CopyShareLink => self.copy_share_link(ctx),
+            other => {
+                self.apply(other);
+                return;
             }
-            return;
+        };
+        if let Err(e) = result {
+            self.error = Some(e);
         }
-        self.apply(action);
+    }
+
+    /// Puts the link of the current state (family, lambda, w, view) on the clipboard.
+    fn copy_share_link(&mut self, ctx: &egui::Context) -> Result<(), String> {
+        #[cfg(target_arch = "wasm32")]
+        {
+            let link = crate::web::share_link(&self.session)
+                .ok_or("the page's address is not available")?;
+            ctx.copy_text(link);
+            self.status = Some("Share link copied to the clipboard".into());
+            Ok(())
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let _ = ctx;
+            Err("share links belong to the browser build (the page's address)".into())
+        }
     }
 
     /// Asks eframe for a screenshot of the next frame; its callback crops it to the view,

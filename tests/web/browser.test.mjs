@@ -434,7 +434,7 @@ test("files: the picker opens family and session files, a bad one shows where it
   await p.context.close();
 });
 
-test("files: save session, export curves CSV and the view as PNG are downloads", async () => {
+test("files: save session, export curves CSV and the view as PNG are downloads; copy share link", async () => {
   const p = await openPage(browser, `${baseUrl}?renderer=webgl#lambda=0.4&w=7&view=overview`);
   await waitReady(p);
   const page = p.page;
@@ -473,8 +473,22 @@ test("files: save session, export curves CSV and the view as PNG are downloads",
   const stats = colourStats(img);
   assert.ok(stats.distinct > 100 && stats.topShare < 0.95, JSON.stringify(stats));
   await page.waitForFunction(() => /Downloaded view\.png/.test(window.__robustServo.status ?? ""), null, { timeout: 10_000 });
+
+  // File > Copy share link: the page's address with the state's fragment, on the clipboard.
+  await p.context.grantPermissions(["clipboard-read", "clipboard-write"], { origin: new URL(baseUrl).origin });
+  await clickMenuItem(page, "menu_copy_link");
+  await page.waitForFunction(() => /Share link copied/.test(window.__robustServo.status ?? ""), null, { timeout: 10_000 });
+  const link = await page.evaluate(() => navigator.clipboard.readText());
+  assert.equal(link, `${baseUrl}?renderer=webgl#lambda=0.4&w=7&view=overview`);
   assertNoErrors(p);
   await p.context.close();
+  // It opens the same state elsewhere.
+  const q = await openPage(browser, link);
+  await waitReady(q);
+  const shared = await hooks(q.page);
+  assert.deepEqual([shared.lambda, shared.omega, shared.view], [0.4, 7, "overview"]);
+  assertNoErrors(q);
+  await q.context.close();
 });
 
 test("the in-page benchmark (scripts/bench-web.sh) runs the app headless beside the page's own", async () => {

@@ -50,6 +50,8 @@ pub enum Action {
     SaveSessionJson,
     ExportCurvesCsv,
     ExportViewPng,
+    /// Copy the link that restores the current state (the browser build: the page's URL).
+    CopyShareLink,
     ResetSession,
     DismissError,
     /// A record CSV's text (t,r,u,y), as opened.
