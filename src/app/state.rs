@@ -1,12 +1,13 @@
 //! The app's state: the persistent [`Session`] (what the user chose) and the [`Derived`]
 //! results (what the library computes from it).
 //!
-//! Only [`Session`] is serialised (eframe persistence, session JSON files). [`Derived`] is
+//! Only [`Session`] is serialised (eframe persistence, the browser's local storage, session
+//! JSON files). [`Derived`] is
 //! recomputed by calling library functions, and only the part its changed inputs invalidate:
 //!
 //! | input changed | recomputed |
 //! | --- | --- |
-//! | family | plant, [`DesignSearch`] (its lambda-free [`crate::analysis::CurveCache`]), lambda_min by both tests, then everything below |
+//! | family | plant, [`DesignSearch`] (its lambda-free [`crate::analysis::CurveCache`]), lambda_min by both tests (in deferred mode over the next frames, [`Derived::advance_lambda_min`]), then everything below |
 //! | lambda | controller, curves (from the cached CurveCache), peaks, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown), then below |
 //! | omega | the [`FrequencyAnalysis`] at w and its fill parameters |
 
