@@ -75,10 +75,11 @@ if [ "$WASM_OPT" = "auto" ]; then
     if [ -n "$v" ] && [ "$v" -ge "$WASM_OPT_MIN_VERSION" ]; then
         echo "build-web: wasm-opt -Oz (binaryen $v) ($(stamp))"
         start=$(date +%s)
-        # The features rustc enables for wasm32-unknown-unknown (the module's target_features).
+        # The features rustc enables for wasm32-unknown-unknown (the module's target_features),
+        # and SIMD (.cargo/config.toml).
         wasm-opt -Oz \
             --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-            --enable-mutable-globals --enable-reference-types --enable-multivalue \
+            --enable-mutable-globals --enable-reference-types --enable-multivalue --enable-simd \
             -o "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
         mv "$OUT/robust_servo_bg.opt.wasm" "$OUT/robust_servo_bg.wasm"
         echo "build-web: wasm-opt took $(($(date +%s) - start)) s"

@@ -24,7 +24,7 @@
 //!   eframe's measure of the whole frame (logic, tessellation, painting; `framesOver16ms`
 //!   counts these) and `recomputeMs*` the recompute of the results (the first frames, which
 //!   build the fonts and the analysis, are not counted in the maxima); a log of the
-//!   last 1000 frames as `[frame, frameMs, uiMs, recomputeMs]`, returned by
+//!   last 1000 frames as `[frame, frameMs, uiMs, recomputeMs, jobProgress or -1]`, returned by
 //!   `window.__robustServoFrameLog()`. `window.__robustServoBench(frames)` measures the app's
 //!   frame headless in the page, as the native benchmark does (`scripts/bench-web.sh`). After the second frame
 //!   (the first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
@@ -39,14 +39,17 @@ use std::cell::RefCell;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
-/// How many frames `window.__robustServo.frameLog` keeps.
+/// How many frames `window.__robustServoFrameLog()` keeps.
 const FRAME_LOG_LEN: usize = 1000;
-/// This frame's `ui` and recompute times, completed with eframe's total next frame.
+/// This frame's `ui` and recompute times and the job's progress, completed with eframe's
+/// total next frame.
 #[derive(Default, Clone, Copy)]
 struct PendingFrame {
     frame: u64,
     ui_ms: f64,
     recompute_ms: f64,
+    /// The running job's progress after this frame, -1 without one.
+    job_progress: f64,
 }
 
 /// The canvas of web/index.html.
@@ -79,8 +82,8 @@ struct Hooks {
     frame_ms_last: f64,
     frame_ms_max: f64,
     /// The last frames: (frame number, eframe's time of the whole frame, the app's `ui`
-    /// time, the recompute time), ms, at most [`FRAME_LOG_LEN`].
-    frame_log: std::collections::VecDeque<[f64; 4]>,
+    /// time, the recompute time in ms; the job's progress or -1), at most [`FRAME_LOG_LEN`].
+    frame_log: std::collections::VecDeque<[f64; 5]>,
     /// The previous frame's numbers, waiting for eframe's total (known one frame later).
     pending: Option<PendingFrame>,
     /// The app's last recompute (Derived::update) and the longest after the first two, ms.
@@ -305,7 +308,7 @@ pub fn end_frame(ctx: &egui::Context, app: &RobustServoApp, times: FrameTimes) {
         }
         if let (Some(ms), Some(p)) = (times.previous_frame_ms, h.pending.take()) {
             h.frame_log
-                .push_back([p.frame as f64, ms, p.ui_ms, p.recompute_ms]);
+                .push_back([p.frame as f64, ms, p.ui_ms, p.recompute_ms, p.job_progress]);
             if h.frame_log.len() > FRAME_LOG_LEN {
                 h.frame_log.pop_front();
             }
@@ -314,6 +317,12 @@ pub fn end_frame(ctx: &egui::Context, app: &RobustServoApp, times: FrameTimes) {
             frame: h.frame,
             ui_ms: times.ui_ms,
             recompute_ms: times.recompute_ms.unwrap_or(0.0),
+            job_progress: app
+                .ident
+                .job
+                .as_ref()
+                .and_then(|j| j.progress)
+                .unwrap_or(-1.0),
         });
         if let Some(ms) = times.previous_frame_ms {
             h.frame_ms_last = ms;

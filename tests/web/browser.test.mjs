@@ -582,15 +582,12 @@ function syntheticRecord({ K, tau, theta }, levels, holdS) {
   return rows.join("\n") + "\n";
 }
 
-/// Polls the hook until `done(h)`; returns the distinct job progress values seen and the
-/// last hook.
+/// Polls the hook until `done(h)`; returns the last hook.
 async function watchJob(page, done, timeoutMs = 120_000) {
-  const seen = new Set();
   const t0 = Date.now();
   for (;;) {
     const h = await hooks(page);
-    if (h.jobProgress !== null) seen.add(h.jobProgress);
-    if (done(h)) return { progress: [...seen].sort((a, b) => a - b), h };
+    if (done(h)) return h;
     assert.ok(Date.now() - t0 < timeoutMs, `the job did not finish: ${JSON.stringify(h)}`);
     await page.waitForTimeout(30);
   }
@@ -614,22 +611,23 @@ test("jobs: a record opened in the browser is identified in slices, the campaign
 
   await clickRect(page, (await hooks(page)).rects.identify_record);
   const fit = await watchJob(page, (h) => h.identified !== null || h.jobError !== null);
-  assert.equal(fit.h.jobError, null);
-  assert.equal(fit.h.identified.experiments, 5);
+  assert.equal(fit.jobError, null);
+  assert.equal(fit.identified.experiments, 5);
   for (const key of ["K", "tau", "theta"]) {
-    const rel = Math.abs(fit.h.identified[key] / truth[key] - 1);
-    assert.ok(rel < 0.005, `${key} = ${fit.h.identified[key]}, true ${truth[key]}`);
+    const rel = Math.abs(fit.identified[key] / truth[key] - 1);
+    assert.ok(rel < 0.005, `${key} = ${fit.identified[key]}, true ${truth[key]}`);
   }
 
   // The campaign: 8 amplitudes, simulated and fitted over many frames, the bar moving.
   const framesBefore = (await hooks(page)).frame;
   await clickRect(page, (await hooks(page)).rects.run_campaign);
   const run = await watchJob(page, (h) => h.campaignMembers !== null || h.jobError !== null);
-  assert.equal(run.h.jobError, null);
-  assert.equal(run.h.campaignMembers, 8);
-  const between = run.progress.filter((x) => x > 0 && x < 1);
-  assert.ok(between.length >= 3, `progress seen: ${JSON.stringify(run.progress)}`);
-  assert.ok(run.h.frame - framesBefore >= 4, `the campaign took ${run.h.frame - framesBefore} frames`);
+  assert.equal(run.jobError, null);
+  assert.equal(run.campaignMembers, 8);
+  // Frame by frame (the app's frame log): the progress bar moved through several values.
+  const log = (await page.evaluate(() => window.__robustServoFrameLog())).filter((r) => r[0] > framesBefore);
+  const between = [...new Set(log.map((r) => r[4]).filter((x) => x > 0 && x < 1))];
+  assert.ok(between.length >= 3, `progress by frame: ${JSON.stringify(log.map((r) => r[4]))}`);
   timings.campaign = await frameStats(page, framesBefore);
   await canvasImage(page, "07-campaign");
 
@@ -664,6 +662,21 @@ test("a browser without WebGPU and WebGL2 gets an explanation, not a blank page"
   const error = p.page.locator("#error");
   assert.equal(await error.isVisible(), true);
   assert.match(await error.textContent(), /neither WebGPU nor WebGL2/);
+  assert.equal(await p.page.locator("#loading").isHidden(), true);
+  await p.context.close();
+});
+
+test("a browser without WebAssembly SIMD gets an explanation, not a blank page", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl`, {
+    // A browser whose WebAssembly validates nothing with SIMD in it (Safari before 16.4).
+    init: () => {
+      const validate = WebAssembly.validate.bind(WebAssembly);
+      WebAssembly.validate = (bytes) => (new Uint8Array(bytes).includes(253) ? false : validate(bytes));
+    },
+  });
+  await p.page.waitForFunction(() => document.body.dataset.appError === "1", null, { timeout: 20_000 });
+  assert.equal(await p.page.locator("#error").isVisible(), true);
+  assert.match(await p.page.locator("#error_text").textContent(), /WebAssembly SIMD.*Safari 16\.4/s);
   assert.equal(await p.page.locator("#loading").isHidden(), true);
   await p.context.close();
 });
