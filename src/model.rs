@@ -40,6 +40,8 @@ pub enum CsvInputError {
         field: String,
         message: String,
     },
+    #[error("{file}: not a UTF-8 text file (invalid byte at offset {offset})")]
+    NotText { file: String, offset: usize },
 }
 
 impl CsvInputError {
@@ -64,16 +66,42 @@ impl CsvInputError {
     }
 }
 
-/// Reads a text file; returns its text and its name for messages.
+/// Reads a text file (see [`decode_input_text`]); returns its text and its name for messages.
 pub fn read_input_file(path: &Path) -> Result<(String, String), CsvInputError> {
     let file = path.display().to_string();
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok((text, file)),
+    match std::fs::read(path) {
+        Ok(bytes) => Ok((decode_input_text(bytes, &file)?, file)),
         Err(e) => Err(CsvInputError::Io {
             file,
             message: e.to_string(),
         }),
     }
+}
+
+/// A file's bytes as text: UTF-8, a leading byte-order mark dropped; the error names the file
+/// and the first byte that is not UTF-8. Every file the program reads goes through it (the
+/// CLI's, the app's dialogs, the browser's picker).
+pub fn decode_input_text(bytes: Vec<u8>, file: &str) -> Result<String, CsvInputError> {
+    let mut text = String::from_utf8(bytes).map_err(|e| CsvInputError::NotText {
+        file: file.to_string(),
+        offset: e.utf8_error().valid_up_to(),
+    })?;
+    let bom = text.len() - strip_bom(&text).len();
+    text.drain(..bom);
+    Ok(text)
+}
+
+/// `text` without a leading UTF-8 byte-order mark (spreadsheets write one).
+pub(crate) fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
+/// The csv reader of every CSV input: fields trimmed, every row as long as the header.
+pub(crate) fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(false)
+        .from_reader(text.as_bytes())
 }
 
 /// Errors of the model layer: reading a family and checking parameters.
@@ -208,14 +236,11 @@ impl Family {
     /// in any order. `source` names the file in error messages.
     pub fn from_csv_str(text: &str, source: &str) -> Result<Self, ModelError> {
         let file = source.to_string();
-        let text = text.trim_start_matches('\u{feff}');
+        let text = strip_bom(text);
         if text.trim().is_empty() {
             return Err(ModelError::Empty { file });
         }
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .flexible(false)
-            .from_reader(text.as_bytes());
+        let mut reader = csv_reader(text);
         let headers = reader.headers().map_err(|e| csv_error(&file, &e))?.clone();
         let col = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
         let need = |name: &str| {

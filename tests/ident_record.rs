@@ -119,3 +119,25 @@ fn missing_file() {
     let e = Record::from_csv_path(std::path::Path::new("/nonexistent/x.csv")).unwrap_err();
     assert!(e.to_string().contains("/nonexistent/x.csv"), "{e}");
 }
+
+#[test]
+fn a_byte_order_mark_is_dropped_and_non_utf8_files_are_named() {
+    // As for families: spreadsheets write a BOM before the header.
+    let with_bom = format!("\u{feff}{}", good(30));
+    assert_eq!(
+        Record::from_csv_str(&with_bom, "bom.csv").unwrap(),
+        Record::from_csv_str(&good(30), "bom.csv").unwrap()
+    );
+    // A Latin-1 file: the error names the file and the first byte that is not UTF-8 (8 + 8 +
+    // 11 bytes precede the e acute).
+    let dir = std::env::temp_dir().join(format!("rsl-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("latin1.csv");
+    std::fs::write(&path, b"t,r,u,y\n0,0,0,0\n0.0084,1,1,\xe9\n").unwrap();
+    let e = Record::from_csv_path(&path).unwrap_err().to_string();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(
+        e.contains("latin1.csv") && e.contains("not a UTF-8 text file") && e.contains("offset 27"),
+        "{e}"
+    );
+}

@@ -42,19 +42,10 @@ pub enum Arrival {
     Exported(Result<String, String>),
 }
 
-/// A file's bytes as text: UTF-8, a leading byte-order mark dropped (spreadsheets write one).
-/// The error names the file and the first offending byte.
+/// A file's bytes as text, as the CLI reads its files ([`crate::model::decode_input_text`]:
+/// UTF-8, a leading byte-order mark dropped; the error names the file and the offending byte).
 pub fn text_from_bytes(bytes: Vec<u8>, source: &str) -> Result<String, String> {
-    let mut text = String::from_utf8(bytes).map_err(|e| {
-        format!(
-            "{source}: not a UTF-8 text file (invalid byte at offset {})",
-            e.utf8_error().valid_up_to()
-        )
-    })?;
-    if text.starts_with('\u{feff}') {
-        text.drain(..'\u{feff}'.len_utf8());
-    }
-    Ok(text)
+    crate::model::decode_input_text(bytes, source).map_err(|e| e.to_string())
 }
 
 /// Parses a family CSV (label,K,tau,theta[,amplitude_rev]); `source` names it in errors.
@@ -122,9 +113,9 @@ pub fn pick_text_file(kind: FileKind) -> Result<Option<(String, String)>, String
     else {
         return Ok(None);
     };
-    let source = path.display().to_string();
-    let bytes = std::fs::read(&path).map_err(|e| format!("{source}: cannot read: {e}"))?;
-    Ok(Some((text_from_bytes(bytes, &source)?, source)))
+    crate::model::read_input_file(&path)
+        .map(Some)
+        .map_err(|e| e.to_string())
 }
 
 /// Asks where to save.

@@ -7,7 +7,7 @@
 //! file, the line (1-based, the header is line 1) and the field.
 
 use super::IdentError;
-use crate::model::{CsvInputError, read_input_file};
+use crate::model::{CsvInputError, csv_reader, read_input_file, strip_bom};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -80,16 +80,14 @@ impl Record {
     /// Parses a CSV text; `source` names it in error messages.
     pub fn from_csv_str(text: &str, source: &str) -> Result<Self, IdentError> {
         let file = source.to_string();
+        let text = strip_bom(text);
         if text.trim().is_empty() {
             return Err(IdentError::Invalid {
                 file,
                 message: "the record is empty (expected a header t,r,u,y and samples)".into(),
             });
         }
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .flexible(false)
-            .from_reader(text.as_bytes());
+        let mut reader = csv_reader(text);
         let headers = reader.headers().map_err(|e| csv_error(&file, &e))?.clone();
         let col = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
         let mut idx = [0usize; 4];
