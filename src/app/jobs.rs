@@ -133,12 +133,7 @@ impl IdentState {
                             return;
                         }
                     }
-                    let out = match (runner.result(), runner.error()) {
-                        (Some(r), _) => Ok(r.clone()),
-                        (None, Some(e)) => Err(e.to_string()),
-                        (None, None) => Err("the campaign ended without a result".into()),
-                    };
-                    let _ = tx.send(JobMsg::Done(JobOutput::Campaign(out)));
+                    let _ = tx.send(JobMsg::Done(campaign_output(&runner)));
                 })
                 .map_err(|e| format!("cannot start the worker: {e}"))?;
             self.job = Some(Job {
@@ -199,37 +194,40 @@ impl IdentState {
     }
 }
 
-/// One frame's share of work on the web: job slices until [`WEB_JOB_BUDGET_MS`] is spent (at
-/// least one slice, so that a slow machine still makes progress).
+/// What a finished campaign gives.
+fn campaign_output(runner: &CampaignRunner) -> JobOutput {
+    JobOutput::Campaign(match (runner.result(), runner.error()) {
+        (Some(r), _) => Ok(r.clone()),
+        (None, Some(e)) => Err(e.to_string()),
+        (None, None) => Err("the campaign ended without a result".into()),
+    })
+}
+
+/// Runs `step`, which returns true once the work is done, until it is done or `budget_ms` is
+/// spent, and at least once (so that a slow machine still makes progress): the browser
+/// build's share of a job or of the lambda_min searches per frame.
+pub fn run_for(budget_ms: f64, mut step: impl FnMut() -> bool) {
+    let start = web_time::Instant::now();
+    while !step() && start.elapsed().as_secs_f64() * 1e3 < budget_ms {}
+}
+
+/// One frame's share of work on the web: job slices for [`WEB_JOB_BUDGET_MS`].
 #[cfg(target_arch = "wasm32")]
 fn step_wasm(job: &mut Job) -> Option<JobOutput> {
-    let start = web_time::Instant::now();
-    let in_budget = || start.elapsed().as_secs_f64() * 1e3 < WEB_JOB_BUDGET_MS;
+    let progress = &mut job.progress;
     match &mut job.work {
         WasmWork::Campaign(runner) => {
-            loop {
-                job.progress = Some(runner.step());
-                if runner.is_done() || !in_budget() {
-                    break;
-                }
-            }
-            if runner.is_done() {
-                let out = match (runner.result(), runner.error()) {
-                    (Some(r), _) => Ok(r.clone()),
-                    (None, Some(e)) => Err(e.to_string()),
-                    (None, None) => Err("the campaign ended without a result".into()),
-                };
-                return Some(JobOutput::Campaign(out));
-            }
-            None
+            run_for(WEB_JOB_BUDGET_MS, || {
+                *progress = Some(runner.step());
+                runner.is_done()
+            });
+            runner.is_done().then(|| campaign_output(runner))
         }
         WasmWork::Identify(runner) => {
-            loop {
-                job.progress = Some(runner.step());
-                if runner.is_done() || !in_budget() {
-                    break;
-                }
-            }
+            run_for(WEB_JOB_BUDGET_MS, || {
+                *progress = Some(runner.step());
+                runner.is_done()
+            });
             let out = runner.take_result()?;
             Some(JobOutput::Identified(out.map_err(|e| e.to_string())))
         }

@@ -419,8 +419,10 @@ impl Derived {
     /// Advances the running lambda_min searches by whole peak evaluations until `budget_ms`
     /// is spent (at least one evaluation); returns true while some are still running.
     pub fn advance_lambda_min(&mut self, budget_ms: f64) -> bool {
-        let clock = Stopwatch::start();
-        while let Some(search) = self.pending_searches.first_mut() {
+        super::jobs::run_for(budget_ms, || {
+            let Some(search) = self.pending_searches.first_mut() else {
+                return true;
+            };
             if let Some(found) = search.step(&self.search) {
                 match search.test() {
                     Test::Disk => self.lambda_min_disk = Some(found),
@@ -428,10 +430,8 @@ impl Derived {
                 }
                 self.pending_searches.remove(0);
             }
-            if clock.elapsed_ms().is_none_or(|ms| ms >= budget_ms) {
-                break;
-            }
-        }
+            self.pending_searches.is_empty()
+        });
         self.lambda_min_pending()
     }
 
