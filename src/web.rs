@@ -16,16 +16,15 @@
 //!   `window.__robustServo` for the page and the browser tests: `{ ready, frame, backend, kc,
 //!   lambda, omega, view, members, lambdaMinDisk, lambdaMinCdt (null while their searches run
 //!   after a family change), share, notice, error, status, jobProgress, jobError,
-//!   recordSamples, identified { experiments, K, tau, theta }, campaignMembers, rects, uiMs, uiMsMax,
-//!   frameMs, frameMsMax, framesOver16ms, recomputeMs, recomputeMsMax }`, where `error` and
-//!   `status` are the app's message line, `rects` holds the CSS-pixel rectangles (relative to
-//!   the canvas) of the widgets the app registered with [`note_rect`] (the lambda slider, the
-//!   File menu and its items, the identification buttons), `uiMs*` the CPU time of the app's `ui` call, `frameMs*`
-//!   eframe's measure of the whole frame (logic, tessellation, painting; `framesOver16ms`
-//!   counts these) and `recomputeMs*` the recompute of the results (the first frames, which
-//!   build the fonts and the analysis, are not counted in the maxima); a log of the
-//!   last 1000 frames as `[frame, frameMs, uiMs, recomputeMs, jobProgress or -1]`, returned by
-//!   `window.__robustServoFrameLog()`. `window.__robustServoBench(frames)` measures the app's
+//!   recordSamples, identified { experiments, K, tau, theta }, campaignMembers, rects, uiMs,
+//!   frameMs, recomputeMs }`, where `error` and `status` are the app's message line, `rects`
+//!   holds the CSS-pixel rectangles (relative to the canvas) of the widgets the app registered
+//!   with [`note_rect`] (the lambda slider, the File menu and its items, the identification
+//!   buttons), `uiMs` the CPU time of the app's last `ui` call, `frameMs` eframe's measure of
+//!   the whole previous frame (logic, tessellation, painting) and `recomputeMs` the last
+//!   recompute of the results. The same per frame, for the last 1000 frames, as
+//!   `[frame, frameMs, uiMs, recomputeMs, jobProgress or -1]`, is returned by
+//!   `window.__robustServoFrameLog()` (the browser tests' statistics come from it). `window.__robustServoBench(frames)` measures the app's
 //!   frame headless in the page, as the native benchmark does (`scripts/bench-web.sh`). After the second frame
 //!   (the first one is painted by then) the page's `<body>` gets `data-app-ready="1"`.
 
@@ -74,21 +73,16 @@ struct Hooks {
     rects: Vec<(&'static str, egui::Rect)>,
     /// CPU time of the app's last frame (its `ui`, with the hooks), ms.
     ui_ms_last: f64,
-    /// The longest such frame after the first two, and how many took over 16 ms.
-    ui_ms_max: f64,
-    frames_over_16ms: u64,
     /// eframe's CPU time of the whole previous frame (the app's logic, tessellation and
-    /// painting), ms, and the longest after the first two.
+    /// painting), ms.
     frame_ms_last: f64,
-    frame_ms_max: f64,
     /// The last frames: (frame number, eframe's time of the whole frame, the app's `ui`
     /// time, the recompute time in ms; the job's progress or -1), at most [`FRAME_LOG_LEN`].
     frame_log: std::collections::VecDeque<[f64; 5]>,
     /// The previous frame's numbers, waiting for eframe's total (known one frame later).
     pending: Option<PendingFrame>,
-    /// The app's last recompute (Derived::update) and the longest after the first two, ms.
+    /// The app's last recompute (Derived::update), ms.
     recompute_ms_last: f64,
-    recompute_ms_max: f64,
 }
 
 thread_local! {
@@ -301,11 +295,6 @@ pub fn end_frame(ctx: &egui::Context, app: &RobustServoApp, times: FrameTimes) {
     let (frame, write) = HOOKS.with_borrow_mut(|h| {
         h.frame += 1;
         h.ui_ms_last = times.ui_ms;
-        // The first frames build the fonts and the whole analysis: not counted.
-        let counted = h.frame > 2;
-        if counted {
-            h.ui_ms_max = h.ui_ms_max.max(times.ui_ms);
-        }
         if let (Some(ms), Some(p)) = (times.previous_frame_ms, h.pending.take()) {
             h.frame_log
                 .push_back([p.frame as f64, ms, p.ui_ms, p.recompute_ms, p.job_progress]);
@@ -317,26 +306,13 @@ pub fn end_frame(ctx: &egui::Context, app: &RobustServoApp, times: FrameTimes) {
             frame: h.frame,
             ui_ms: times.ui_ms,
             recompute_ms: times.recompute_ms.unwrap_or(0.0),
-            job_progress: app
-                .ident
-                .job
-                .as_ref()
-                .and_then(|j| j.progress)
-                .unwrap_or(-1.0),
+            job_progress: app.ident.progress().unwrap_or(-1.0),
         });
         if let Some(ms) = times.previous_frame_ms {
             h.frame_ms_last = ms;
-            // The previous frame is counted from the fourth on.
-            if h.frame > 3 {
-                h.frame_ms_max = h.frame_ms_max.max(ms);
-                h.frames_over_16ms += u64::from(ms > 16.0);
-            }
         }
         if let Some(ms) = times.recompute_ms {
             h.recompute_ms_last = ms;
-            if counted {
-                h.recompute_ms_max = h.recompute_ms_max.max(ms);
-            }
         }
         let fragment = share::encode(&ShareState::from_session(session));
         let json = serde_json::to_string(session).unwrap_or_default();
@@ -398,12 +374,8 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
         set(&hooks, "backend", &h.backend);
         set(&hooks, "share", &h.fragment);
         set(&hooks, "uiMs", h.ui_ms_last);
-        set(&hooks, "uiMsMax", h.ui_ms_max);
         set(&hooks, "frameMs", h.frame_ms_last);
-        set(&hooks, "frameMsMax", h.frame_ms_max);
         set(&hooks, "recomputeMs", h.recompute_ms_last);
-        set(&hooks, "recomputeMsMax", h.recompute_ms_max);
-        set(&hooks, "framesOver16ms", h.frames_over_16ms as f64);
         set(
             &hooks,
             "notice",
@@ -446,11 +418,7 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
     set(
         &hooks,
         "jobProgress",
-        ident
-            .job
-            .as_ref()
-            .and_then(|j| j.progress)
-            .map_or(JsValue::NULL, JsValue::from_f64),
+        ident.progress().map_or(JsValue::NULL, JsValue::from_f64),
     );
     set(&hooks, "jobError", text(&ident.error));
     set(

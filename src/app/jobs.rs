@@ -66,6 +66,11 @@ pub struct IdentState {
 }
 
 impl IdentState {
+    /// The running job's progress in [0, 1], if it runs and can tell.
+    pub fn progress(&self) -> Option<f64> {
+        self.job.as_ref().and_then(|j| j.progress)
+    }
+
     /// Whether a job runs.
     pub fn busy(&self) -> bool {
         self.job.is_some()
