@@ -308,10 +308,15 @@ impl RobustServoApp {
         let Some((text, source)) = io::pick_text_file(kind)? else {
             return Ok(());
         };
+        self.open_text(kind, &text, &source)
+    }
+
+    /// Opens what a dialog read, by its kind (native dialog or the browser's picker).
+    fn open_text(&mut self, kind: io::FileKind, text: &str, source: &str) -> Result<(), String> {
         match kind {
-            io::FileKind::FamilyCsv => self.open_family_csv(&text, &source),
-            io::FileKind::SessionJson => self.open_session_json(&text, &source),
-            io::FileKind::RecordCsv => self.open_record_csv(&text, &source),
+            io::FileKind::FamilyCsv => self.open_family_csv(text, source),
+            io::FileKind::SessionJson => self.open_session_json(text, source),
+            io::FileKind::RecordCsv => self.open_record_csv(text, source),
         }
     }
 
@@ -332,11 +337,9 @@ impl RobustServoApp {
     /// A file or export result that arrived since the last frame (see [`io::Arrival`]).
     pub fn receive(&mut self, arrival: io::Arrival) {
         let result = match arrival {
-            io::Arrival::Opened { kind, source, text } => text.and_then(|text| match kind {
-                io::FileKind::FamilyCsv => self.open_family_csv(&text, &source),
-                io::FileKind::SessionJson => self.open_session_json(&text, &source),
-                io::FileKind::RecordCsv => self.open_record_csv(&text, &source),
-            }),
+            io::Arrival::Opened { kind, source, text } => {
+                text.and_then(|text| self.open_text(kind, &text, &source))
+            }
             io::Arrival::Exported(result) => {
                 self.png_export_pending = None;
                 result.map(|message| self.status = Some(message))
