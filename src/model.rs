@@ -116,8 +116,14 @@ pub enum ModelError {
     MissingColumn { file: String, column: String },
     #[error("{file}: the family has no members")]
     Empty { file: String },
-    #[error("parameter `{name}` = {value} must be finite and > 0")]
-    BadParameter { name: &'static str, value: f64 },
+    #[error("parameter `{name}` = {value} must be finite and {bound}")]
+    BadParameter {
+        name: &'static str,
+        value: f64,
+        bound: &'static str,
+    },
+    #[error("{file}: the mean of `{name}` over the members is not finite (values too large)")]
+    MeanOverflow { file: String, name: &'static str },
     #[error("lambda = {0} must be finite and > 0")]
     BadLambda(f64),
 }
@@ -130,7 +136,7 @@ pub struct PlantParams {
     pub k: f64,
     /// Time constant tau in seconds.
     pub tau: f64,
-    /// Dead time theta in seconds.
+    /// Dead time theta in seconds (>= 0: a delay-free plant is valid).
     pub theta: f64,
 }
 
@@ -139,26 +145,13 @@ impl PlantParams {
         Self { k, tau, theta }
     }
 
-    /// Every parameter finite and > 0.
+    /// K and tau finite and > 0, theta finite and >= 0 (a delay-free plant is valid).
     pub fn validate(&self) -> Result<(), ModelError> {
-        let ok = |v: f64| v.is_finite() && v > 0.0;
-        if !ok(self.k) {
-            return Err(ModelError::BadParameter {
-                name: "K",
-                value: self.k,
-            });
-        }
-        if !ok(self.tau) {
-            return Err(ModelError::BadParameter {
-                name: "tau",
-                value: self.tau,
-            });
-        }
-        if !ok(self.theta) {
-            return Err(ModelError::BadParameter {
-                name: "theta",
-                value: self.theta,
-            });
+        for (name, value) in [("K", self.k), ("tau", self.tau), ("theta", self.theta)] {
+            let bound = param_bound(name);
+            if !param_ok(name, value) {
+                return Err(ModelError::BadParameter { name, value, bound });
+            }
         }
         Ok(())
     }
@@ -169,6 +162,17 @@ impl PlantParams {
         let delay = Complex64::from_polar(1.0, -omega_rad_s * self.theta);
         self.k * delay / (jw * (1.0 + jw * self.tau))
     }
+}
+
+/// Whether `value` is valid for the parameter `name`: K and tau finite and > 0, theta finite
+/// and >= 0.
+fn param_ok(name: &str, value: f64) -> bool {
+    value.is_finite() && (value > 0.0 || name == "theta" && value == 0.0)
+}
+
+/// The bound of [`param_ok`] in words.
+fn param_bound(name: &str) -> &'static str {
+    if name == "theta" { ">= 0" } else { "> 0" }
 }
 
 /// A closed interval [lo, hi] of one parameter.
@@ -270,8 +274,8 @@ impl Family {
                 if !v.is_finite() {
                     return Err(field_err(format!("{raw} is not finite")));
                 }
-                if v <= 0.0 {
-                    return Err(field_err(format!("{raw} must be > 0")));
+                if !param_ok(field, v) {
+                    return Err(field_err(format!("{raw} must be {}", param_bound(field))));
                 }
                 Ok(v)
             };
@@ -293,9 +297,25 @@ impl Family {
             });
         }
         if members.is_empty() {
-            return Err(ModelError::Empty { file });
+            return Err(ModelError::Empty { file: file.clone() });
         }
-        Ok(Self { members })
+        let family = Self { members };
+        family.check_mean(&file)?;
+        Ok(family)
+    }
+
+    /// The nominal must be finite: members near f64::MAX can overflow a sum.
+    fn check_mean(&self, file: &str) -> Result<(), ModelError> {
+        let n = self.nominal();
+        for (name, v) in [("K", n.k), ("tau", n.tau), ("theta", n.theta)] {
+            if !v.is_finite() {
+                return Err(ModelError::MeanOverflow {
+                    file: file.to_string(),
+                    name,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Reads a family CSV file.
@@ -329,20 +349,17 @@ impl Family {
                 file: "family".into(),
             });
         }
-        self.members.iter().try_for_each(|m| m.params.validate())
+        self.members.iter().try_for_each(|m| m.params.validate())?;
+        self.check_mean("family")
     }
 
-    /// The nominal plant: the arithmetic mean of the members (Eq. 6).
+    /// The nominal plant: the arithmetic mean of the members (Eq. 6), summed as x_i / n so
+    /// that members near f64::MAX do not overflow the sum.
     pub fn nominal(&self) -> PlantParams {
         let n = self.members.len().max(1) as f64;
-        let sum = self.members.iter().fold((0.0, 0.0, 0.0), |acc, m| {
-            (
-                acc.0 + m.params.k,
-                acc.1 + m.params.tau,
-                acc.2 + m.params.theta,
-            )
-        });
-        PlantParams::new(sum.0 / n, sum.1 / n, sum.2 / n)
+        let mean =
+            |f: fn(&PlantParams) -> f64| self.members.iter().map(|m| f(&m.params) / n).sum::<f64>();
+        PlantParams::new(mean(|p| p.k), mean(|p| p.tau), mean(|p| p.theta))
     }
 
     /// The uncertainty box: [min, max] of each parameter over the members (Eq. 11).
@@ -444,7 +461,8 @@ pub fn complementary_sensitivity(l0: Complex64) -> Complex64 {
 }
 
 /// The nominal stability limit of the IMC-PD loop: L0 = e^{-theta0 s}/(lambda s) is stable
-/// under unity feedback iff lambda > 2 theta0 / pi.
+/// under unity feedback iff lambda > 2 theta0 / pi (0 for a delay-free nominal: then every
+/// lambda > 0 is stable).
 pub fn nominal_stability_limit(nominal: &PlantParams) -> f64 {
     2.0 * nominal.theta / std::f64::consts::PI
 }

@@ -400,7 +400,8 @@ fn publish(window: &web_sys::Window, ctx: &egui::Context, app: &RobustServoApp, 
     set(&hooks, "status", text(&app.status));
     set(&hooks, "members", session.family.members.len() as f64);
     let lambda_min = |m: Option<crate::analysis::design::LambdaMin>| {
-        m.map_or(JsValue::NULL, |m| JsValue::from_f64(m.lambda_s))
+        m.and_then(|m| m.lambda_s())
+            .map_or(JsValue::NULL, JsValue::from_f64)
     };
     set(
         &hooks,

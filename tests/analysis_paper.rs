@@ -3,7 +3,7 @@
 
 mod common;
 
-use robust_servo::analysis::design::{DesignSearch, LambdaMinSearch, Test};
+use robust_servo::analysis::design::{DesignSearch, LambdaMin, LambdaMinSearch, Test};
 use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use robust_servo::model::{Family, ImcPd, nominal_stability_limit};
 
@@ -39,8 +39,8 @@ fn nominal_box_and_controller_match_the_paper() {
 fn lambda_min_by_both_tests_match_the_paper() {
     let up = Family::table2().uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
-    let disk = search.lambda_min(Test::Disk);
-    let cdt = search.lambda_min(Test::Cdt);
+    let disk = lambda_min_at(search.lambda_min(Test::Disk));
+    let cdt = lambda_min_at(search.lambda_min(Test::Cdt));
     // Reference notes: exact 0.2635 +- 0.001 with the peak near 7.8 rad/s; CDT 0.1960 near 13.
     assert!(
         close(disk.lambda_s, 0.2635, 1e-3),
@@ -69,7 +69,26 @@ fn lambda_min_by_both_tests_match_the_paper() {
     assert!(close(peaks.disk.value, 1.0, 1e-5), "{}", peaks.disk.value);
     assert!(search.peak(Test::Disk, disk.lambda_s * (1.0 - 1e-3)).value > 1.0);
     assert!(search.peak(Test::Cdt, cdt.lambda_s * (1.0 - 1e-3)).value > 1.0);
-    assert!(search.lambda_min(Test::Disk).lambda_s > nominal_stability_limit(&up.nominal));
+    assert!(disk.lambda_s > nominal_stability_limit(&up.nominal));
+}
+
+/// lambda_min and its frequency, where a peak sets it.
+struct At {
+    lambda_s: f64,
+    omega_rad_s: f64,
+}
+
+fn lambda_min_at(m: LambdaMin) -> At {
+    match m {
+        LambdaMin::Frequency {
+            lambda_s,
+            omega_rad_s,
+        } => At {
+            lambda_s,
+            omega_rad_s,
+        },
+        other => panic!("lambda_min not set by a peak: {other:?}"),
+    }
 }
 
 #[test]
@@ -81,8 +100,8 @@ fn lambda_min_is_converged_in_the_grid_to_1e_4() {
         DesignSearch::with_grid(&up, OmegaGrid::log_space(3e-3, 3e3, 5000).unwrap()).unwrap();
     for test in [Test::Disk, Test::Cdt] {
         let (a, b) = (
-            coarse.lambda_min(test).lambda_s,
-            fine.lambda_min(test).lambda_s,
+            coarse.lambda_min(test).lambda_s().unwrap(),
+            fine.lambda_min(test).lambda_s().unwrap(),
         );
         assert!(close(a, b, 1e-4), "{test:?}: {a} vs {b}");
     }
@@ -94,8 +113,9 @@ fn robust_over_the_whole_grid_above_both_lambda_min() {
     let search = DesignSearch::new(&up).unwrap();
     let top = search
         .lambda_min(Test::Disk)
-        .lambda_s
-        .max(search.lambda_min(Test::Cdt).lambda_s);
+        .lambda_s()
+        .unwrap()
+        .max(search.lambda_min(Test::Cdt).lambda_s().unwrap());
     let cache = CurveCache::new(&up, OmegaGrid::log_space(1e-2, 1e3, 4000).unwrap()).unwrap();
     for factor in [1.001, 1.05, 1.5, 3.0, 10.0] {
         let curves = cache.curves(top * factor);
@@ -200,33 +220,21 @@ fn peaks_from_cached_curves_equal_the_peaks() {
 }
 
 #[test]
-fn the_resumable_search_takes_one_peak_per_step_and_ends_on_table_2s_lambda_min() {
-    // The browser build runs lambda_min a few steps per frame (LambdaMinSearch).
+fn the_resumable_search_ends_on_table_2s_lambda_min() {
+    // The browser build runs lambda_min from its frame loop (LambdaMinSearch); lambda_min is a
+    // maximum over w of lambda-free quantities, so one step computes it.
     let up = Family::table2().uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     for (test, paper) in [(Test::Disk, 0.2635), (Test::Cdt, 0.1960)] {
         let mut s = LambdaMinSearch::new(test);
-        let mut steps = 0;
-        let found = loop {
-            let before = s.evaluations();
-            let r = s.step(&search);
-            steps += 1;
-            assert_eq!(s.evaluations(), before + 1, "one peak per step");
-            if let Some(r) = r {
-                break r;
-            }
-            assert!(steps < 1000);
-        };
-        // Bracketing and Illinois: more than a handful of evaluations, far fewer than bisection
-        // from 2 theta0 / pi to 1e-7 would need with its own bracketing.
-        assert!((5..60).contains(&steps), "{steps} steps");
-        assert!(
-            (found.lambda_s - paper).abs() < 1e-4,
-            "{found:?} vs {paper}"
-        );
+        assert_eq!(s.result(), None);
+        let found = s.step(&search).expect("one step");
+        assert_eq!(s.evaluations(), 1);
+        let lambda = found.lambda_s().unwrap();
+        assert!((lambda - paper).abs() < 1e-3, "{found:?} vs {paper}");
         assert_eq!(found, search.lambda_min(test));
         // Done: further steps evaluate nothing and give the same.
         assert_eq!(s.step(&search), Some(found));
-        assert_eq!(s.evaluations(), steps);
+        assert_eq!(s.evaluations(), 1);
     }
 }

@@ -222,3 +222,98 @@ fn errors_are_one_line_with_exit_code_2() {
         "--lambda",
     );
 }
+
+/// Writes a family CSV under the target's temp dir and returns its path.
+fn family_file(name: &str, csv: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("robust-servo-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, csv).unwrap();
+    path
+}
+
+fn analyze_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["analyze", "--json"];
+    all.extend_from_slice(args);
+    let out = run(&all);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(&stdout(&out)).unwrap()
+}
+
+#[test]
+fn analyze_reports_an_unstable_nominal_loop_instead_of_robust() {
+    // The first case: one member, lambda 0.05 < 2 theta0/pi = 0.0637.
+    let one = family_file("one.csv", "label,K,tau,theta\none,2.6,0.25,0.1\n");
+    let one = one.to_str().unwrap();
+    let v = analyze_json(&["--family", one, "--lambda", "0.05"]);
+    assert_eq!(v["nominal_stable"], false);
+    assert_eq!(v["robust"]["disk"], false);
+    assert_eq!(v["robust"]["cdt"], false);
+    assert_eq!(v["verdict"]["cdt"], "nominal_unstable");
+    let text = stdout(&run(&["analyze", "--family", one, "--lambda", "0.05"]));
+    assert!(text.contains("nominal loop unstable"), "{text}");
+    assert!(!text.contains("-> robust"), "{text}");
+    let v = analyze_json(&["--family", one, "--lambda", "0.07"]);
+    assert_eq!(v["nominal_stable"], true);
+    assert_eq!(v["robust"]["disk"], true);
+    assert_eq!(v["robust"]["cdt"], true);
+}
+
+#[test]
+fn analyze_reports_its_frequency_range_and_the_delay_free_case() {
+    let v = analyze_json(&[]);
+    let range = v["omega_range_rad_s"].as_array().unwrap();
+    let (lo, hi) = (range[0].as_f64().unwrap(), range[1].as_f64().unwrap());
+    let w = v["peaks"]["cdt"]["omega"].as_f64().unwrap();
+    assert!(lo < w && w < hi && lo > 0.0, "{lo} {w} {hi}");
+    // theta = 0 is accepted; the CDT holds for every lambda > 0.
+    let free = family_file(
+        "free.csv",
+        "label,K,tau,theta\na,2.3,0.09,0\nb,2.6,0.25,0\nc,2.9,0.37,0\n",
+    );
+    let free = free.to_str().unwrap();
+    let v = analyze_json(&["--family", free, "--lambda", "0.01"]);
+    assert_eq!(v["lambda_min"]["cdt"], 0.0);
+    assert!(
+        v["lambda_min_reason"]["cdt"]
+            .as_str()
+            .unwrap()
+            .contains("every lambda > 0")
+    );
+    assert_eq!(v["robust"]["cdt"], true);
+    let text = stdout(&run(&["analyze", "--family", free, "--lambda", "0.01"]));
+    assert!(text.contains("robust for every lambda > 0"), "{text}");
+}
+
+#[test]
+fn analyze_says_when_no_lambda_passes() {
+    let csv = "label,K,tau,theta\n".to_string()
+        + &(0..7)
+            .map(|i| format!("m{i},1,0.25,0.1\n"))
+            .collect::<String>()
+        + "big,10,0.25,0.1\n";
+    let path = family_file("spread.csv", &csv);
+    let v = analyze_json(&["--family", path.to_str().unwrap()]);
+    assert!(v["lambda_min"]["disk"].is_null(), "{v}");
+    assert!(
+        v["lambda_min_reason"]["disk"]
+            .as_str()
+            .unwrap()
+            .contains("no lambda passes")
+    );
+    assert!(v["lambda_min"]["cdt"].as_f64().unwrap() > 0.0);
+    let text = stdout(&run(&["analyze", "--family", path.to_str().unwrap()]));
+    assert!(text.contains("lambda_min = none"), "{text}");
+}
+
+#[test]
+fn analyze_refuses_a_lambda_outside_the_family_range() {
+    let out = run(&["analyze", "--lambda", "5e-324"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("outside the range"), "{err}");
+}

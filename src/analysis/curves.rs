@@ -93,21 +93,21 @@ pub struct CurveCache {
     frames: Vec<Frame>,
 }
 
-/// One frequency of the cache.
+/// One frequency of the cache: the value set in the frame of lambda = 1 and l(w).
 #[derive(Debug, Clone)]
-struct Frame {
-    value_set: ValueSet,
-    l_mult: f64,
+pub(crate) struct Frame {
+    pub(crate) value_set: ValueSet,
+    pub(crate) l_mult: f64,
 }
 
 impl Frame {
-    fn new(plant: &UncertainPlant, unit: &ImcPd, omega_rad_s: f64) -> Self {
+    pub(crate) fn new(plant: &UncertainPlant, unit: &ImcPd, omega_rad_s: f64) -> Self {
         let value_set = ValueSet::new(plant, unit, omega_rad_s);
         let l_mult = value_set.uncertainty_bound().l_mult;
         Self { value_set, l_mult }
     }
 
-    fn at(&self, lambda_s: f64) -> CurvePoint {
+    pub(crate) fn at(&self, lambda_s: f64) -> CurvePoint {
         let l0 = self.value_set.l0;
         let critical = Complex64::new(-lambda_s, 0.0);
         let (line, cpr) = critical_perturbation(&self.value_set, critical);
@@ -122,14 +122,14 @@ impl Frame {
         }
     }
 
-    fn disk_only(&self, lambda_s: f64) -> f64 {
+    pub(crate) fn disk_only(&self, lambda_s: f64) -> f64 {
         let l0 = self.value_set.l0;
         self.l_mult * l0.norm() / (l0 + lambda_s).norm().max(1e-300)
     }
 }
 
 /// The unit-lambda controller of the cache's frame.
-fn unit_controller(plant: &UncertainPlant) -> Result<ImcPd, AnalysisError> {
+pub(crate) fn unit_controller(plant: &UncertainPlant) -> Result<ImcPd, AnalysisError> {
     Ok(ImcPd::design(&plant.nominal, 1.0)?)
 }
 
@@ -162,6 +162,11 @@ impl CurveCache {
     /// k_N at every grid point.
     pub fn k_n_values(&self, lambda_s: f64) -> impl Iterator<Item = f64> + '_ {
         self.frames.iter().map(move |f| f.at(lambda_s).k_n)
+    }
+
+    /// The cached frames, one per grid point.
+    pub(crate) fn frames(&self) -> &[Frame] {
+        &self.frames
     }
 }
 

@@ -1,30 +1,68 @@
-//! The design search: the smallest robust lambda by each test (Section 3).
+//! The design search: the peaks of both tests at one lambda, and the smallest robust lambda by
+//! each test (Section 3).
 //!
-//! * Disk test (Eq. 21): lambda_min,disk solves max_w |T0(jw; lambda)| l(w) = 1.
-//! * Critical direction theory (Eq. 22): lambda_min,CDT solves max_w k_N(w; lambda) = 1.
+//! * Disk test (Eq. 21): robust iff max_w |T0(jw; lambda)| l(w) < 1.
+//! * Critical direction theory (Eq. 22): robust iff max_w k_N(w; lambda) < 1.
 //!
-//! The peak over w is found on a log grid wide enough to contain it (default 1e-2 .. 1e3
-//! rad/s, 1000 points) and refined by a golden-section search between the neighbours of the
-//! best grid points (the curves are continuous but, for k_N, not smooth: the edge that sets
-//! rho_c changes with w, so a derivative-free search is used). The lambda root is bracketed
-//! above the nominal stability limit 2 theta0 / pi by stepping lambda up by a factor until the
-//! peak drops below 1, then refined by the Illinois method (regula falsi with bisection steps) to 1e-7 s: the smallest lambda above which
-//! the grid never sees a peak above 1 again is found even where the peak is not monotone.
+//! Both assume a stable nominal loop, lambda > 2 theta0 / pi; the verdicts are decided in
+//! [`crate::analysis::verdict`].
+//!
+//! # Peaks at one lambda
+//! On the family's grid ([`crate::analysis::frequency`]: its range follows 1/theta0, 1/lambda
+//! and the loop-gain bound), extended above to w_hi(lambda) where lambda is smaller than the
+//! grid was built for, and extended below a decade at a time while the maximum sits on the
+//! first point (up to [`MAX_LOW_DECADES`]; if the curve still rises there, the peak is its
+//! w -> 0 limit, l(0) for the disk test and 1 - K-/K0 for the CDT, reported at w = 0). The
+//! best local maxima are refined by a golden-section search between their grid neighbours
+//! (the curves are continuous but, for k_N, not smooth). The CDT is also evaluated exactly at
+//! the phase crossovers of the box's vertices, where a thin value set gives k_N a spike that no
+//! grid catches.
+//!
+//! # lambda_min without a search over lambda
+//! The loop scales exactly as L(jw, q; lambda) = L(jw, q; 1) / lambda, so each test's set of
+//! failing lambda at one w is known in closed form from lambda-free quantities, and lambda_min
+//! is a maximum over w alone:
+//!
+//! * **Disk.** With s = sin(w theta0), |T0|^{-2} = 1 - 2 lambda w s + lambda^2 w^2, so
+//!   |T0| l >= 1 iff w^2 lambda^2 - 2 w s lambda + 1 - l(w)^2 <= 0: the test fails at w exactly
+//!   for lambda in [lambda_1(w), lambda_2(w)], lambda_{1,2} = (s -+ sqrt(s^2 + l^2 - 1)) / w
+//!   (where s^2 + l^2 >= 1). lambda_min,disk = max(2 theta0/pi, sup_w lambda_2(w)). As w -> 0,
+//!   lambda_2 -> infinity iff l(0) = max |K/K0 - 1| >= 1: then no lambda passes. Since
+//!   lambda_2 <= (1 + l) / w <= (2 + M) / w, frequencies above (2 + M) / lambda_min cannot
+//!   matter.
+//! * **CDT.** The CDT is exact (zero exclusion: the box is connected), so it fails at lambda iff
+//!   -lambda lies in some V(jw; 1). lambda_min,CDT = max(2 theta0/pi, sup_w x(w)), where -x(w)
+//!   is the point of V(jw; 1) farthest out on the negative real axis: the farthest
+//!   intersection of that half-line with the 12 edge images (the boundary of V lies on them).
+//!   x(w) <= M / w, and x = 0 for every w when theta+ = 0 (no member has a phase crossover):
+//!   a delay-free family is robust for every lambda > 0.
+//!
+//! Both maxima over w are taken on the grid (extended where the bounds above say it must be),
+//! refined by golden sections, and for the CDT also at the exact vertex crossovers. Where the
+//! maximum is at most the nominal limit, lambda_min is the nominal limit: the test holds as soon
+//! as the nominal loop is stable.
 
 use super::AnalysisError;
 use super::critical_perturbation;
-use super::curves::{CurveCache, Curves, OmegaGrid, curve_point};
-use super::valueset::ValueSet;
-use crate::model::ImcPd;
-use crate::model::{UncertainPlant, nominal_stability_limit};
+use super::curves::{CurveCache, Curves, Frame, OmegaGrid, unit_controller};
+use super::frequency::{
+    POINTS_PER_DECADE, box_crossovers, lambda_range_s, loop_gain_bound, omega_range_rad_s,
+    points_for,
+};
+use crate::model::{ImcPd, UncertainPlant, nominal_stability_limit};
+use num_complex::Complex64;
 use serde::Serialize;
 
 /// A maximum over frequency.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Peak {
     pub value: f64,
+    /// Where it is attained; 0 where the peak is the w -> 0 limit of a rising curve.
     #[serde(rename = "omega")]
     pub omega_rad_s: f64,
+    /// The frequency range the search covered, rad/s.
+    #[serde(skip)]
+    pub range_rad_s: [f64; 2],
 }
 
 /// max_w |T0| l and max_w k_N at one lambda.
@@ -34,12 +72,112 @@ pub struct Peaks {
     pub cdt: Peak,
 }
 
-/// A smallest robust lambda and the frequency of the peak that sets it.
+impl Peaks {
+    /// The frequency range both searches covered together, rad/s.
+    pub fn omega_range_rad_s(&self) -> [f64; 2] {
+        [
+            self.disk.range_rad_s[0].min(self.cdt.range_rad_s[0]),
+            self.disk.range_rad_s[1].max(self.cdt.range_rad_s[1]),
+        ]
+    }
+}
+
+/// Why no lambda passes a test.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct LambdaMin {
-    pub lambda_s: f64,
-    #[serde(rename = "omega")]
-    pub omega_rad_s: f64,
+#[serde(tag = "cause", rename_all = "snake_case")]
+pub enum NoLambdaReason {
+    /// As w -> 0, |T0| l tends to l(0) = max |K/K0 - 1| >= 1 for every lambda.
+    GainSpread { l_zero: f64 },
+    /// The test still fails at the lowest frequency examined.
+    FailsAtLowFrequency { omega_rad_s: f64 },
+}
+
+/// The smallest robust lambda of one test: the test holds for every lambda above it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum LambdaMin {
+    /// The test's peak reaches 1 at `omega_rad_s` for lambda = `lambda_s`, and stays below 1
+    /// for every larger lambda.
+    Frequency { lambda_s: f64, omega_rad_s: f64 },
+    /// The test holds as soon as the nominal loop is stable: lambda_s = 2 theta0 / pi, 0 for a
+    /// delay-free nominal (robust for every lambda > 0).
+    NominalLimit { lambda_s: f64 },
+    /// No lambda passes.
+    NoLambda { reason: NoLambdaReason },
+}
+
+impl LambdaMin {
+    /// lambda_min in seconds; None where no lambda passes.
+    pub fn lambda_s(&self) -> Option<f64> {
+        match *self {
+            LambdaMin::Frequency { lambda_s, .. } | LambdaMin::NominalLimit { lambda_s } => {
+                Some(lambda_s)
+            }
+            LambdaMin::NoLambda { .. } => None,
+        }
+    }
+
+    /// The frequency of the peak that sets it, where one does.
+    pub fn omega_rad_s(&self) -> Option<f64> {
+        match *self {
+            LambdaMin::Frequency { omega_rad_s, .. } => Some(omega_rad_s),
+            _ => None,
+        }
+    }
+
+    /// Why it is not set by a peak, in words (None where it is).
+    pub fn reason(&self) -> Option<String> {
+        match *self {
+            LambdaMin::Frequency { .. } => None,
+            LambdaMin::NominalLimit { lambda_s: 0.0 } => {
+                Some("robust for every lambda > 0 (the nominal loop is delay-free)".into())
+            }
+            LambdaMin::NominalLimit { .. } => {
+                Some("robust as soon as the nominal loop is stable (lambda > 2 theta0/pi)".into())
+            }
+            LambdaMin::NoLambda {
+                reason: NoLambdaReason::GainSpread { l_zero },
+            } => Some(format!(
+                "no lambda passes: as w -> 0, |T0| l tends to l(0) = max |K/K0 - 1| = {l_zero:.4} \
+                 >= 1 for every lambda (the box's gain spread alone exceeds the disk)"
+            )),
+            LambdaMin::NoLambda {
+                reason: NoLambdaReason::FailsAtLowFrequency { omega_rad_s },
+            } => Some(format!(
+                "no lambda passes: the test still fails at w = {omega_rad_s:.3e} rad/s, the \
+                 lowest frequency examined"
+            )),
+        }
+    }
+
+    /// One line for reports: `0.2635 s (peak at w = 7.778 rad/s)`, or the reason.
+    pub fn describe(&self) -> String {
+        match *self {
+            LambdaMin::Frequency {
+                lambda_s,
+                omega_rad_s,
+            } => format!(
+                "{} s (peak at w = {omega_rad_s:.3} rad/s)",
+                format_4(lambda_s)
+            ),
+            LambdaMin::NominalLimit { lambda_s: 0.0 } => "0: robust for every lambda > 0".into(),
+            LambdaMin::NominalLimit { lambda_s } => format!(
+                "{} s (the nominal stability limit 2 theta0/pi)",
+                format_4(lambda_s)
+            ),
+            LambdaMin::NoLambda { .. } => format!("none: {}", self.reason().unwrap_or_default()),
+        }
+    }
+}
+
+/// `x` with 4 decimals, or with 4 significant decimals in scientific form below 0.01 (a
+/// family with small delays has lambda_min of a few ms).
+pub fn format_4(x: f64) -> String {
+    if x != 0.0 && x.abs() < 0.01 {
+        format!("{x:.4e}")
+    } else {
+        format!("{x:.4}")
+    }
 }
 
 /// Which robustness test.
@@ -49,33 +187,75 @@ pub enum Test {
     Cdt,
 }
 
-/// The search machinery for one plant: a cached grid of lambda-free value sets.
+/// The search machinery for one plant: a cached grid of lambda-free value sets, and the
+/// value sets at the box's phase crossovers.
 #[derive(Debug, Clone)]
 pub struct DesignSearch {
     plant: UncertainPlant,
+    unit: ImcPd,
     cache: CurveCache,
+    /// The cache's grid indices in ascending frequency.
+    order: Vec<usize>,
+    /// The loop-gain bound M of [`crate::analysis::frequency`].
+    gain_bound: f64,
+    /// Frames at the phase crossovers of the box's vertices.
+    crossovers: Vec<Frame>,
 }
 
 /// Candidates refined per peak search.
 const REFINED_CANDIDATES: usize = 3;
-/// Golden-section iterations: the bracket (two grid steps, 2.3 % of w) shrinks by 0.618 each,
-/// so 40 reach 1e-10 of w, far below what moves the peak value by 1e-12.
+/// Golden-section iterations: the bracket (two grid steps) shrinks by 0.618 each, so 40 reach
+/// 1e-10 of w, far below what moves the peak value by 1e-12.
 const GOLDEN_ITERATIONS: usize = 40;
-/// Factor between the lambda values tried while bracketing the root.
-const BRACKET_FACTOR: f64 = 1.5;
-/// lambda tolerance of the root, seconds.
-const LAMBDA_TOL_S: f64 = 1e-7;
+/// Decades a peak search extends below the grid at most.
+pub const MAX_LOW_DECADES: usize = 12;
+/// The grid of a delay-free family is built for lambda down to this fraction of min(tau-, tau0).
+const DELAY_FREE_LAMBDA_FLOOR: f64 = 1e-2;
+/// The most decades of frequency a family may need (time scales and gains too far apart
+/// beyond it: a clear error instead of a huge grid).
+pub const MAX_DECADES: f64 = 40.0;
 
 impl DesignSearch {
-    /// The default grid: 1e-2 .. 1e3 rad/s, 1000 log-spaced points.
+    /// The family's grid ([`crate::analysis::frequency`]): from w_lo to w_hi at the smallest
+    /// lambda the design needs (the nominal stability limit, or for a delay-free family
+    /// 1e-2 min(tau-, tau0)).
     pub fn new(plant: &UncertainPlant) -> Result<Self, AnalysisError> {
-        Self::with_grid(plant, OmegaGrid::log_space(1e-2, 1e3, 1000)?)
+        Self::with_grid(plant, Self::family_grid(plant)?)
+    }
+
+    /// The grid [`DesignSearch::new`] uses.
+    pub fn family_grid(plant: &UncertainPlant) -> Result<OmegaGrid, AnalysisError> {
+        plant.nominal.validate()?;
+        let n = &plant.nominal;
+        let floor = if n.theta > 0.0 {
+            nominal_stability_limit(n)
+        } else {
+            DELAY_FREE_LAMBDA_FLOOR * plant.param_box.tau.lo.min(n.tau)
+        };
+        let [lo, hi] = omega_range_rad_s(plant, floor);
+        let decades = (hi / lo).log10();
+        if !(lo > 0.0 && hi.is_finite() && decades <= MAX_DECADES) {
+            return Err(AnalysisError::BadScales { decades });
+        }
+        OmegaGrid::log_space(lo, hi, points_for(lo, hi))
     }
 
     pub fn with_grid(plant: &UncertainPlant, grid: OmegaGrid) -> Result<Self, AnalysisError> {
+        let unit = unit_controller(plant)?;
+        let cache = CurveCache::new(plant, grid)?;
+        let mut order: Vec<usize> = (0..cache.grid.len()).collect();
+        order.sort_by(|&a, &b| cache.grid.omega_rad_s[a].total_cmp(&cache.grid.omega_rad_s[b]));
+        let crossovers = box_crossovers(plant)
+            .into_iter()
+            .map(|w| Frame::new(plant, &unit, w))
+            .collect();
         Ok(Self {
             plant: *plant,
-            cache: CurveCache::new(plant, grid)?,
+            unit,
+            cache,
+            order,
+            gain_bound: loop_gain_bound(plant),
+            crossovers,
         })
     }
 
@@ -83,15 +263,50 @@ impl DesignSearch {
         &self.cache
     }
 
+    pub fn plant(&self) -> &UncertainPlant {
+        &self.plant
+    }
+
+    /// `lambda_s` if it is finite and within [`crate::analysis::frequency::lambda_range_s`].
+    pub fn check_lambda(&self, lambda_s: f64) -> Result<f64, AnalysisError> {
+        let [lo, hi] = lambda_range_s(&self.plant);
+        if lambda_s.is_finite() && lambda_s >= lo && lambda_s <= hi {
+            Ok(lambda_s)
+        } else {
+            Err(AnalysisError::LambdaOutOfRange { lambda_s, lo, hi })
+        }
+    }
+
+    /// The frequencies of the box's phase crossovers, where the CDT is also evaluated.
+    pub fn crossover_frequencies(&self) -> Vec<f64> {
+        self.crossovers
+            .iter()
+            .map(|f| f.value_set.omega_rad_s)
+            .collect()
+    }
+
+    fn frame(&self, omega_rad_s: f64) -> Frame {
+        Frame::new(&self.plant, &self.unit, omega_rad_s)
+    }
+
     fn value_at(&self, test: Test, lambda_s: f64, omega_rad_s: f64) -> f64 {
         match test {
-            Test::Disk => curve_point(&self.plant, lambda_s, omega_rad_s).t0_l,
+            Test::Disk => self.frame(omega_rad_s).disk_only(lambda_s),
             // k_N alone: no need for l(w) here.
             Test::Cdt => k_n_at(&self.plant, lambda_s, omega_rad_s),
         }
     }
 
-    /// max over w of the test's quantity at `lambda_s`, refined between grid points.
+    /// The lowest and highest grid frequencies.
+    fn grid_ends(&self) -> (f64, f64) {
+        let w = &self.cache.grid.omega_rad_s;
+        (
+            w[*self.order.first().unwrap_or(&0)],
+            w[*self.order.last().unwrap_or(&0)],
+        )
+    }
+
+    /// max over w of the test's quantity at `lambda_s` (see the module docs).
     pub fn peak(&self, test: Test, lambda_s: f64) -> Peak {
         let values: Vec<f64> = match test {
             Test::Disk => self.cache.disk_values(lambda_s).collect(),
@@ -102,7 +317,7 @@ impl DesignSearch {
 
     /// Both peaks from curves already computed on this search's grid (e.g. by
     /// `self.cache().curves(lambda)`), so that the grid is not evaluated a second time; only
-    /// the refinement between grid points is added. Curves on another grid are recomputed.
+    /// the extensions and refinements are added. Curves on another grid are recomputed.
     pub fn peaks_of(&self, curves: &Curves) -> Peaks {
         let same_grid = curves.points.len() == self.cache.grid.len()
             && curves
@@ -121,67 +336,71 @@ impl DesignSearch {
         }
     }
 
-    /// The peak from the test's values on the grid, refined between grid points.
+    /// The peak from the test's values on the grid: extended, refined, and for the CDT the
+    /// crossovers added.
     fn peak_of_grid_values(&self, test: Test, lambda_s: f64, values: &[f64]) -> Peak {
-        let w = &self.cache.grid.omega_rad_s;
-        // Local maxima of the grid, best first.
-        let mut candidates: Vec<usize> = (0..values.len())
-            .filter(|&i| {
-                (i == 0 || values[i] >= values[i - 1])
-                    && (i + 1 == values.len() || values[i] >= values[i + 1])
-            })
+        let mut samples: Vec<(f64, f64)> = self
+            .order
+            .iter()
+            .map(|&i| (self.cache.grid.omega_rad_s[i], values[i]))
             .collect();
-        candidates.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
-        let mut best = Peak {
-            value: f64::NEG_INFINITY,
-            omega_rad_s: w[0],
-        };
-        for &i in candidates.iter().take(REFINED_CANDIDATES) {
-            if values[i] > best.value {
-                best = Peak {
-                    value: values[i],
-                    omega_rad_s: w[i],
-                };
+        let (lo, hi) = self.grid_ends();
+        let value = |w: f64| self.value_at(test, lambda_s, w);
+        // Above the grid, up to w_hi(lambda).
+        let [_, w_hi] = omega_range_rad_s(&self.plant, lambda_s);
+        if w_hi > hi * (1.0 + 1e-12) {
+            samples.extend(log_points_above(hi, w_hi).map(|w| (w, value(w))));
+        }
+        // Below the grid while the maximum sits on the first point.
+        let mut low_limit = false;
+        let mut decades = 0;
+        while argmax(&samples) == 0 {
+            if decades == MAX_LOW_DECADES {
+                low_limit = true;
+                break;
             }
-            let lo = if i > 0 { w[i - 1] } else { w[i] };
-            let hi = if i + 1 < w.len() { w[i + 1] } else { w[i] };
-            if lo < hi {
-                let refined = self.golden_max(test, lambda_s, lo, hi);
-                if refined.value > best.value {
-                    best = refined;
+            let (first, first_value) = samples[0];
+            let below: Vec<(f64, f64)> = log_points_below(first, first * 0.1)
+                .map(|w| (w, value(w)))
+                .collect();
+            samples.splice(0..0, below);
+            decades += 1;
+            // Flat to rounding: the curve has reached its w -> 0 limit.
+            if samples[argmax(&samples)].1 <= first_value * (1.0 + 1e-12) {
+                low_limit = argmax(&samples) == 0;
+                break;
+            }
+        }
+        let range_rad_s = [samples[0].0.min(lo), samples[samples.len() - 1].0.max(hi)];
+        let mut best = refine_maxima(&samples, value);
+        if low_limit {
+            let limit = self.low_frequency_limit(test);
+            if limit >= best.1 {
+                best = (0.0, limit);
+            }
+        }
+        if test == Test::Cdt {
+            for f in &self.crossovers {
+                let v = f.at(lambda_s).k_n;
+                if v > best.1 {
+                    best = (f.value_set.omega_rad_s, v);
                 }
             }
         }
-        best
+        Peak {
+            value: best.1,
+            omega_rad_s: best.0,
+            range_rad_s,
+        }
     }
 
-    /// Golden-section search for the maximum over [lo, hi] in log w.
-    fn golden_max(&self, test: Test, lambda_s: f64, lo: f64, hi: f64) -> Peak {
-        let ratio = (5f64.sqrt() - 1.0) / 2.0;
-        let (mut a, mut b) = (lo.ln(), hi.ln());
-        let f = |x: f64| self.value_at(test, lambda_s, x.exp());
-        let mut c = b - ratio * (b - a);
-        let mut d = a + ratio * (b - a);
-        let (mut fc, mut fd) = (f(c), f(d));
-        for _ in 0..GOLDEN_ITERATIONS {
-            if fc >= fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - ratio * (b - a);
-                fc = f(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + ratio * (b - a);
-                fd = f(d);
-            }
-        }
-        let (x, v) = if fc >= fd { (c, fc) } else { (d, fd) };
-        Peak {
-            value: v,
-            omega_rad_s: x.exp(),
+    /// The w -> 0 limit of the test's quantity: l(0) for the disk test (|T0| -> 1), 1 - K-/K0
+    /// for the CDT (see [`crate::analysis::frequency`]).
+    pub fn low_frequency_limit(&self, test: Test) -> f64 {
+        let (n, b) = (&self.plant.nominal, &self.plant.param_box);
+        match test {
+            Test::Disk => (b.k.hi / n.k - 1.0).abs().max((1.0 - b.k.lo / n.k).abs()),
+            Test::Cdt => 1.0 - b.k.lo / n.k,
         }
     }
 
@@ -193,67 +412,231 @@ impl DesignSearch {
         }
     }
 
-    /// The smallest lambda for which the test's peak is <= 1 (and stays so above it).
+    /// The smallest lambda above which the test holds (see the module docs).
     pub fn lambda_min(&self, test: Test) -> LambdaMin {
-        let mut search = LambdaMinSearch::new(test);
-        loop {
-            if let Some(found) = search.step(self) {
-                return found;
+        match test {
+            Test::Disk => self.lambda_min_disk(),
+            Test::Cdt => self.lambda_min_cdt(),
+        }
+    }
+
+    /// lambda_2(w) of the disk test from l(w): the largest lambda failing at w (0 if none).
+    fn disk_fail_max(&self, omega_rad_s: f64, l_mult: f64) -> f64 {
+        let s = (omega_rad_s * self.plant.nominal.theta).sin();
+        let disc = s * s + l_mult * l_mult - 1.0;
+        if disc < 0.0 {
+            return 0.0;
+        }
+        ((s + disc.sqrt()) / omega_rad_s).max(0.0)
+    }
+
+    fn lambda_min_disk(&self) -> LambdaMin {
+        let l_zero = self.low_frequency_limit(Test::Disk);
+        if l_zero >= 1.0 {
+            return LambdaMin::NoLambda {
+                reason: NoLambdaReason::GainSpread { l_zero },
+            };
+        }
+        let f = |w: f64| {
+            let l = self.frame(w).l_mult;
+            self.disk_fail_max(w, l)
+        };
+        let frames = self.cache.frames();
+        let mut samples: Vec<(f64, f64)> = self
+            .order
+            .iter()
+            .map(|&i| {
+                let fr = &frames[i];
+                let w = fr.value_set.omega_rad_s;
+                (w, self.disk_fail_max(w, fr.l_mult))
+            })
+            .collect();
+        let limit = nominal_stability_limit(&self.plant.nominal);
+        // Above: lambda_2 <= (2 + M) / w.
+        self.extend_above(&mut samples, 2.0 + self.gain_bound, limit, &f);
+        // Below: while the first point still fails.
+        let mut decades = 0;
+        while samples[0].1 > 0.0 && argmax(&samples) == 0 {
+            if decades == MAX_LOW_DECADES {
+                return LambdaMin::NoLambda {
+                    reason: NoLambdaReason::FailsAtLowFrequency {
+                        omega_rad_s: samples[0].0,
+                    },
+                };
             }
+            let first = samples[0].0;
+            let below: Vec<(f64, f64)> = log_points_below(first, first * 0.1)
+                .map(|w| (w, f(w)))
+                .collect();
+            samples.splice(0..0, below);
+            decades += 1;
+        }
+        let (w, lambda) = refine_maxima(&samples, f);
+        lambda_min_of(lambda, w, limit)
+    }
+
+    fn lambda_min_cdt(&self) -> LambdaMin {
+        let limit = nominal_stability_limit(&self.plant.nominal);
+        if self.plant.param_box.theta.hi <= 0.0 {
+            // No member has a phase crossover: every member is stable for every lambda.
+            return LambdaMin::NominalLimit { lambda_s: limit };
+        }
+        let reach = |fr: &Frame| negative_axis_reach(fr);
+        let f = |w: f64| reach(&self.frame(w));
+        let frames = self.cache.frames();
+        let mut samples: Vec<(f64, f64)> = self
+            .order
+            .iter()
+            .map(|&i| (frames[i].value_set.omega_rad_s, reach(&frames[i])))
+            .collect();
+        self.extend_above(&mut samples, self.gain_bound, limit, &f);
+        let mut best = refine_maxima(&samples, f);
+        for fr in &self.crossovers {
+            let x = reach(fr);
+            if x > best.1 {
+                best = (fr.value_set.omega_rad_s, x);
+            }
+        }
+        lambda_min_of(best.1, best.0, limit)
+    }
+
+    /// Extends `samples` above the grid until no frequency above can give a value of at least
+    /// the current maximum (or `floor`): the values are bounded by `bound / w`.
+    fn extend_above(
+        &self,
+        samples: &mut Vec<(f64, f64)>,
+        bound: f64,
+        floor: f64,
+        f: &impl Fn(f64) -> f64,
+    ) {
+        for _ in 0..(MAX_DECADES as usize) {
+            let target = samples[argmax(samples)].1.max(floor);
+            let top = samples[samples.len() - 1].0;
+            if target.is_nan() || target <= 0.0 || bound / target <= top {
+                return;
+            }
+            let end = (bound / target).min(top * 10.0);
+            samples.extend(log_points_above(top, end).map(|w| (w, f(w))));
         }
     }
 }
 
-/// [`DesignSearch::lambda_min`] as a computation that can be resumed: each
-/// [`LambdaMinSearch::step`] evaluates the test's peak at one lambda (about 0.5 ms natively),
-/// so the browser build spreads a family change's searches over frames. Running it to the end
-/// is exactly [`DesignSearch::lambda_min`] (which is this loop).
-///
-/// The search: the root of max_w(test) - 1 in lambda is bracketed by stepping lambda up by
-/// [`BRACKET_FACTOR`] from just above the nominal stability limit, then refined by the Illinois
-/// method (modified regula falsi: superlinear where the peak is smooth in lambda, and it never
-/// leaves the bracket; after a step that fails to halve the bracket the next one bisects, so it
-/// converges even where the peak has kinks in lambda) to [`LAMBDA_TOL_S`].
+/// lambda_min from the largest failing lambda over w and the nominal limit (a failing lambda
+/// equal to the limit to rounding, as the nominal's own crossover gives, is the limit).
+fn lambda_min_of(fail_max: f64, omega_rad_s: f64, limit: f64) -> LambdaMin {
+    if fail_max > limit * (1.0 + 1e-12) {
+        LambdaMin::Frequency {
+            lambda_s: fail_max,
+            omega_rad_s,
+        }
+    } else {
+        LambdaMin::NominalLimit { lambda_s: limit }
+    }
+}
+
+/// x(w): how far V(jw; 1) reaches out on the negative real axis (0 if it does not meet it).
+fn negative_axis_reach(frame: &Frame) -> f64 {
+    frame
+        .value_set
+        .farthest_along(Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0))
+        .alpha
+}
+
+/// The index of the largest value (the first of equals).
+fn argmax(samples: &[(f64, f64)]) -> usize {
+    let mut best = 0;
+    for (i, s) in samples.iter().enumerate() {
+        if s.1 > samples[best].1 {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Log-spaced points above `from` (excluded) up to `to` (included), at the grid density.
+fn log_points_above(from: f64, to: f64) -> impl Iterator<Item = f64> {
+    let n = ((to / from).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize;
+    (1..=n).map(move |i| from * (to / from).powf(i as f64 / n as f64))
+}
+
+/// Log-spaced points from `to` (included) up to `from` (excluded), ascending.
+fn log_points_below(from: f64, to: f64) -> impl Iterator<Item = f64> {
+    let n = ((from / to).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize;
+    (0..n).map(move |i| to * (from / to).powf(i as f64 / n as f64))
+}
+
+/// The maximum of `f` from its samples (ascending in w): the best local maxima refined by a
+/// golden-section search between their neighbours. Returns (w, value).
+fn refine_maxima(samples: &[(f64, f64)], f: impl Fn(f64) -> f64) -> (f64, f64) {
+    let n = samples.len();
+    let v = |i: usize| samples[i].1;
+    let mut candidates: Vec<usize> = (0..n)
+        .filter(|&i| (i == 0 || v(i) >= v(i - 1)) && (i + 1 == n || v(i) >= v(i + 1)))
+        .collect();
+    candidates.sort_by(|&a, &b| v(b).total_cmp(&v(a)));
+    let mut best = (samples[0].0, f64::NEG_INFINITY);
+    for &i in candidates.iter().take(REFINED_CANDIDATES) {
+        if v(i) > best.1 {
+            best = samples[i];
+        }
+        let lo = samples[i.saturating_sub(1)].0;
+        let hi = samples[(i + 1).min(n - 1)].0;
+        if lo < hi {
+            let refined = golden_max(&f, lo, hi);
+            if refined.1 > best.1 {
+                best = refined;
+            }
+        }
+    }
+    best
+}
+
+/// Golden-section search for the maximum of `f` over [lo, hi] in log w: (w, value).
+fn golden_max(f: &impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
+    let ratio = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (lo.ln(), hi.ln());
+    let g = |x: f64| f(x.exp());
+    let mut c = b - ratio * (b - a);
+    let mut d = a + ratio * (b - a);
+    let (mut fc, mut fd) = (g(c), g(d));
+    for _ in 0..GOLDEN_ITERATIONS {
+        if fc >= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - ratio * (b - a);
+            fc = g(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + ratio * (b - a);
+            fd = g(d);
+        }
+    }
+    if fc >= fd {
+        (c.exp(), fc)
+    } else {
+        (d.exp(), fd)
+    }
+}
+
+/// [`DesignSearch::lambda_min`] as a computation that can be resumed: the browser build
+/// spreads a family change's work over frames with it. Since lambda_min is a maximum over w of
+/// lambda-free quantities (module docs), one step computes it (about 1 ms natively); the type
+/// keeps the app's frame loop independent of that.
 #[derive(Debug, Clone)]
 pub struct LambdaMinSearch {
     test: Test,
-    state: SearchState,
+    result: Option<LambdaMin>,
     evaluations: usize,
-}
-
-#[derive(Debug, Clone)]
-enum SearchState {
-    /// Evaluate just above the nominal stability limit.
-    Start,
-    /// f(lo) > 0 is known; evaluate f(hi).
-    Bracketing {
-        lo: f64,
-        f_lo: f64,
-        hi: f64,
-        steps: usize,
-    },
-    /// f(lo) > 0 >= f(hi): refine.
-    Refining {
-        lo: f64,
-        f_lo: f64,
-        hi: f64,
-        f_hi: f64,
-        retained: i8,
-        bisect_next: bool,
-        iterations: usize,
-    },
-    /// The root is known; evaluate the peak there for its frequency.
-    Final {
-        lambda_s: f64,
-    },
-    Done(LambdaMin),
 }
 
 impl LambdaMinSearch {
     pub fn new(test: Test) -> Self {
         Self {
             test,
-            state: SearchState::Start,
+            result: None,
             evaluations: 0,
         }
     }
@@ -262,131 +645,24 @@ impl LambdaMinSearch {
         self.test
     }
 
-    /// The peak evaluations so far.
+    /// The steps that computed something so far.
     pub fn evaluations(&self) -> usize {
         self.evaluations
     }
 
     /// The result, once found.
     pub fn result(&self) -> Option<LambdaMin> {
-        match self.state {
-            SearchState::Done(found) => Some(found),
-            _ => None,
-        }
+        self.result
     }
 
-    /// Advances by one evaluation of the peak (none once done); returns the result when found.
-    /// `search` must be the same for every step.
+    /// Advances by one step (none once done); returns the result when found. `search` must be
+    /// the same for every step.
     pub fn step(&mut self, search: &DesignSearch) -> Option<LambdaMin> {
-        let test = self.test;
-        let mut peak_at = |lambda: f64| {
+        if self.result.is_none() {
             self.evaluations += 1;
-            search.peak(test, lambda)
-        };
-        let limit = nominal_stability_limit(&search.plant.nominal);
-        let next = match self.state {
-            SearchState::Done(found) => return Some(found),
-            SearchState::Start => {
-                let lo = limit * 1.02;
-                let p = peak_at(lo);
-                if p.value - 1.0 <= 0.0 {
-                    // Robust as soon as the nominal loop is stable (e.g. a point box).
-                    SearchState::Done(LambdaMin {
-                        lambda_s: limit,
-                        omega_rad_s: p.omega_rad_s,
-                    })
-                } else {
-                    SearchState::Bracketing {
-                        lo,
-                        f_lo: p.value - 1.0,
-                        hi: lo * BRACKET_FACTOR,
-                        steps: 0,
-                    }
-                }
-            }
-            SearchState::Bracketing {
-                lo,
-                f_lo,
-                hi,
-                steps,
-            } => {
-                let f_hi = peak_at(hi).value - 1.0;
-                if f_hi > 0.0 && steps < 200 {
-                    SearchState::Bracketing {
-                        lo: hi,
-                        f_lo: f_hi,
-                        hi: hi * BRACKET_FACTOR,
-                        steps: steps + 1,
-                    }
-                } else {
-                    SearchState::Refining {
-                        lo,
-                        f_lo,
-                        hi,
-                        f_hi,
-                        retained: 0,
-                        bisect_next: false,
-                        iterations: 0,
-                    }
-                }
-            }
-            SearchState::Refining {
-                mut lo,
-                mut f_lo,
-                mut hi,
-                mut f_hi,
-                mut retained,
-                bisect_next,
-                iterations,
-            } => {
-                let width = hi - lo;
-                if iterations >= 200 || width <= LAMBDA_TOL_S {
-                    let lambda_s = 0.5 * (lo + hi);
-                    self.state = SearchState::Final { lambda_s };
-                    return self.step(search);
-                }
-                let secant = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
-                let mid = if bisect_next || !(secant > lo && secant < hi) {
-                    0.5 * (lo + hi)
-                } else {
-                    secant
-                };
-                let f_mid = peak_at(mid).value - 1.0;
-                if f_mid.abs() < 1e-13 {
-                    // The peak is 1 to rounding: lambda is known far better than the tolerance.
-                    SearchState::Final { lambda_s: mid }
-                } else {
-                    if f_mid > 0.0 {
-                        (lo, f_lo) = (mid, f_mid);
-                        if retained == 1 {
-                            f_hi *= 0.5;
-                        }
-                        retained = 1;
-                    } else {
-                        (hi, f_hi) = (mid, f_mid);
-                        if retained == -1 {
-                            f_lo *= 0.5;
-                        }
-                        retained = -1;
-                    }
-                    SearchState::Refining {
-                        lo,
-                        f_lo,
-                        hi,
-                        f_hi,
-                        retained,
-                        bisect_next: hi - lo > 0.5 * width,
-                        iterations: iterations + 1,
-                    }
-                }
-            }
-            SearchState::Final { lambda_s } => SearchState::Done(LambdaMin {
-                lambda_s,
-                omega_rad_s: peak_at(lambda_s).omega_rad_s,
-            }),
-        };
-        self.state = next;
-        self.result()
+            self.result = Some(search.lambda_min(self.test));
+        }
+        self.result
     }
 }
 
@@ -397,8 +673,8 @@ fn k_n_at(plant: &UncertainPlant, lambda_s: f64, omega_rad_s: f64) -> f64 {
         kc: 1.0 / plant.nominal.k,
         td_s: plant.nominal.tau,
     };
-    let vs = ValueSet::new(plant, &unit, omega_rad_s);
-    critical_perturbation(&vs, num_complex::Complex64::new(-lambda_s, 0.0))
+    let vs = super::valueset::ValueSet::new(plant, &unit, omega_rad_s);
+    critical_perturbation(&vs, Complex64::new(-lambda_s, 0.0))
         .1
         .k_n
 }

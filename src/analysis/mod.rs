@@ -14,17 +14,21 @@
 //! half-line with the 12 edge images, which is how it is computed here (also past -1, where
 //! k_N > 1, and across the hole of a wrapped value set).
 //!
-//! Assumptions: the nominal loop is stable (lambda > 2 theta0 / pi) and the value set is
-//! connected (the box is). Where 1 + L0 = 0 exactly, d_c points from L0 to the origin and
+//! Assumptions: the nominal loop is stable (lambda > 2 theta0 / pi; [`verdict`] says "nominal
+//! loop unstable" otherwise) and the value set is connected (the box is). Which frequencies are
+//! examined follows the family ([`frequency`]), never a range fixed in rad/s. Where 1 + L0 = 0 exactly, d_c points from L0 to the origin and
 //! k_N is reported as a huge finite number, never NaN.
 
 pub mod curves;
 pub mod design;
+pub mod frequency;
 pub mod valueset;
+pub mod verdict;
 
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
-pub use design::{DesignSearch, Peak, Peaks};
+pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use valueset::{EdgeId, EdgeImage, Param, PrimitiveKind, Shape, ValueSet};
+pub use verdict::{Verdict, Verdicts, nominal_stable};
 
 use crate::model::{ImcPd, UncertainPlant, complementary_sensitivity};
 use num_complex::Complex64;
@@ -160,6 +164,17 @@ pub enum AnalysisError {
     BadRange { min: f64, max: f64 },
     #[error("frequency grid needs at least 1 point, got {0}")]
     BadCount(usize),
+    #[error(
+        "the family's time constants and gains are too far apart: its frequency range would span \
+         {decades:.0} decades (at most {max:.0})",
+        max = design::MAX_DECADES
+    )]
+    BadScales { decades: f64 },
+    #[error(
+        "lambda = {lambda_s} s is outside the range this family supports, [{lo:.3e}, {hi:.3e}] s \
+         (1e-6 to 1e6 times its slowest time constant max(tau+, theta+, tau0))"
+    )]
+    LambdaOutOfRange { lambda_s: f64, lo: f64, hi: f64 },
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
 }

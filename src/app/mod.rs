@@ -185,13 +185,13 @@ impl RobustServoApp {
                     crate::analysis::design::Test::Disk => self.derived.lambda_min_disk,
                     crate::analysis::design::Test::Cdt => self.derived.lambda_min_cdt,
                 };
-                match found {
-                    Some(found) => {
-                        next.lambda_s = found
-                            .lambda_s
-                            .clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
+                match found.map(|f| f.lambda_s()) {
+                    Some(Some(lambda_s)) => {
+                        next.lambda_s =
+                            lambda_s.clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
                         self.try_session(next)
                     }
+                    Some(None) => Err("no lambda passes this test".into()),
                     None => Err("lambda_min is still being computed".into()),
                 }
             }

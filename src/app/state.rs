@@ -12,7 +12,7 @@
 //! | omega | the [`FrequencyAnalysis`] at w and its fill parameters |
 
 use crate::analysis::design::{LambdaMin, LambdaMinSearch, Test};
-use crate::analysis::{Curves, DesignSearch, FrequencyAnalysis, Peaks, ValueSet};
+use crate::analysis::{Curves, DesignSearch, FrequencyAnalysis, Peaks, ValueSet, Verdicts};
 use crate::model::{Family, ImcPd, UncertainPlant, loop_response};
 use crate::sim::{
     ServoParams, StepResponse, simulate_step_linear, simulate_step_linear_plant,
@@ -544,14 +544,10 @@ impl Derived {
             .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
-    /// Robust by the disk test at the current lambda (max |T0| l <= 1, Eq. 21).
-    pub fn robust_disk(&self) -> bool {
-        self.peaks.disk.value <= 1.0
-    }
-
-    /// Robust by the critical direction test (max k_N < 1, Eq. 22).
-    pub fn robust_cdt(&self) -> bool {
-        self.peaks.cdt.value < 1.0
+    /// Both verdicts at the current lambda, decided by the library
+    /// ([`crate::analysis::verdict`]: robust iff the nominal loop is stable and the peak < 1).
+    pub fn verdicts(&self) -> Verdicts {
+        Verdicts::of(&self.plant.nominal, self.lambda_s, &self.peaks)
     }
 
     /// The curves as CSV (the columns of the `curves` command).

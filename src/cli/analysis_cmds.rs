@@ -2,7 +2,7 @@
 
 use super::{CliError, FamilyArg, Format, check_lambda, write_out};
 use crate::analysis::design::{DesignSearch, Test};
-use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid, Verdicts};
 use crate::model::{Family, ImcPd, Interval, UncertainPlant, load_family};
 use serde_json::json;
 use std::io::Write;
@@ -31,60 +31,76 @@ pub fn analyze(
     out: &mut dyn Write,
 ) -> Result<(), CliError> {
     let lambda = check_lambda(lambda)?;
-    let (_, up) = load(family)?;
-    let c = ImcPd::design(&up.nominal, lambda)?;
+    let (f, up) = load(family)?;
     let search = DesignSearch::new(&up)?;
+    let lambda = search.check_lambda(lambda)?;
+    let c = ImcPd::design(&up.nominal, lambda)?;
     let min_disk = search.lambda_min(Test::Disk);
     let min_cdt = search.lambda_min(Test::Cdt);
     let peaks = search.peaks(lambda);
+    let verdicts = Verdicts::of(&up.nominal, lambda, &peaks);
     let n = &up.nominal;
     let b = &up.param_box;
+    let limit = crate::model::nominal_stability_limit(n);
+    let range = peaks.omega_range_rad_s();
     if json_out {
         let v = json!({
             "nominal": {"K": n.k, "tau": n.tau, "theta": n.theta},
             "box": {"K": interval(&b.k), "tau": interval(&b.tau), "theta": interval(&b.theta)},
             "controller": {"lambda": c.lambda_s, "Kc": c.kc, "Td": c.td_s},
-            "lambda_min": {"disk": min_disk.lambda_s, "cdt": min_cdt.lambda_s},
-            "lambda_min_omega": {"disk": min_disk.omega_rad_s, "cdt": min_cdt.omega_rad_s},
+            "nominal_stability_limit": limit,
+            "nominal_stable": verdicts.nominal_stable,
+            "robust": {"disk": verdicts.disk.is_robust(), "cdt": verdicts.cdt.is_robust()},
+            "verdict": {"disk": verdicts.disk, "cdt": verdicts.cdt},
+            "lambda_min": {"disk": min_disk.lambda_s(), "cdt": min_cdt.lambda_s()},
+            "lambda_min_omega": {"disk": min_disk.omega_rad_s(), "cdt": min_cdt.omega_rad_s()},
+            "lambda_min_reason": {"disk": min_disk.reason(), "cdt": min_cdt.reason()},
             "peaks": {
                 "disk": {"value": peaks.disk.value, "omega": peaks.disk.omega_rad_s},
                 "cdt": {"value": peaks.cdt.value, "omega": peaks.cdt.omega_rad_s},
             },
+            "omega_range_rad_s": range,
         });
         return write_out(out, &to_json(&v));
     }
-    let verdict = |v: f64| if v < 1.0 { "robust" } else { "NOT robust" };
+    let g = crate::analysis::design::format_4;
     let text = format!(
-        "Nominal plant (mean of {members} members, Eq. 6): K0 = {:.4}, tau0 = {:.4} s, theta0 = {:.4} s\n\
-         Uncertainty box (Eq. 11): K in [{:.4}, {:.4}], tau in [{:.4}, {:.4}] s, theta in [{:.4}, {:.4}] s\n\
-         IMC-PD at lambda = {:.4} s (Eqs. 18-20): Kc = {:.4}, Ti -> inf, Td = {:.4} s\n\
-         Nominal stability limit: lambda > 2 theta0/pi = {:.4} s\n\
-         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {:.4} s (peak at w = {:.3} rad/s)\n\
-         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {:.4} s (peak at w = {:.3} rad/s)\n",
-        n.k,
-        n.tau,
-        n.theta,
-        b.k.lo,
-        b.k.hi,
-        b.tau.lo,
-        b.tau.hi,
-        b.theta.lo,
-        b.theta.hi,
-        c.lambda_s,
-        c.kc,
-        c.td_s,
-        crate::model::nominal_stability_limit(n),
+        "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
+         Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\
+         IMC-PD at lambda = {} s (Eqs. 18-20): Kc = {}, Ti -> inf, Td = {} s\n\
+         Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {}\n\
+         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {}\n\
+         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {}\n\
+         Frequencies examined: {:.3e} .. {:.3e} rad/s\n",
+        g(n.k),
+        g(n.tau),
+        g(n.theta),
+        g(b.k.lo),
+        g(b.k.hi),
+        g(b.tau.lo),
+        g(b.tau.hi),
+        g(b.theta.lo),
+        g(b.theta.hi),
+        g(c.lambda_s),
+        g(c.kc),
+        g(c.td_s),
+        g(limit),
+        if verdicts.nominal_stable {
+            "stable"
+        } else {
+            "UNSTABLE"
+        },
         peaks.disk.value,
         peaks.disk.omega_rad_s,
-        verdict(peaks.disk.value),
-        min_disk.lambda_s,
-        min_disk.omega_rad_s,
+        verdicts.disk.text(),
+        min_disk.describe(),
         peaks.cdt.value,
         peaks.cdt.omega_rad_s,
-        verdict(peaks.cdt.value),
-        min_cdt.lambda_s,
-        min_cdt.omega_rad_s,
-        members = load_family(family.family.as_ref())?.members.len(),
+        verdicts.cdt.text(),
+        min_cdt.describe(),
+        range[0],
+        range[1],
+        members = f.members.len(),
     );
     write_out(out, &text)
 }

@@ -2,6 +2,7 @@
 //! readouts (Kc, Td, peaks and their frequencies, verdicts), the w slider, the recompute time.
 
 use super::{Action, label_tip, palette};
+use crate::analysis::Verdict;
 use crate::analysis::design::Test;
 use crate::app::state::{Derived, LAMBDA_RANGE_S, OMEGA_RANGE_RAD_S, Session};
 use eframe::egui::{self, Color32, RichText};
@@ -52,10 +53,14 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             ),
         ];
         for (test, name, found, color, hover) in tests {
-            let value = found.map_or("...".to_string(), |m| format!("{:.4}", m.lambda_s));
+            let value = found.map_or("...".to_string(), |m| {
+                m.lambda_s()
+                    .map_or("none".to_string(), |l| format!("{l:.4}"))
+            });
             let text = RichText::new(format!("{name}: {value}")).color(color);
+            let snappable = found.is_some_and(|m| m.lambda_s().is_some());
             if ui
-                .add_enabled(found.is_some(), egui::Button::new(text))
+                .add_enabled(snappable, egui::Button::new(text))
                 .on_hover_text(hover)
                 .clicked()
             {
@@ -63,12 +68,17 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             }
         }
     });
-    let detail = |m: Option<crate::analysis::design::LambdaMin>| {
+    let detail = |m: Option<crate::analysis::LambdaMin>| {
         m.map_or("(computing)".to_string(), |m| {
-            format!("{:.4} s (w = {:.2})", m.lambda_s, m.omega_rad_s)
+            match (m.lambda_s(), m.omega_rad_s()) {
+                (Some(l), Some(w)) => format!("{l:.4} s (w = {w:.2})"),
+                (Some(0.0), None) => "0 (every lambda > 0)".to_string(),
+                (Some(l), None) => format!("{l:.4} s (nominal limit)"),
+                (None, _) => "none".to_string(),
+            }
         })
     };
-    ui.label(
+    let response = ui.label(
         RichText::new(format!(
             "lambda_min: disk {}, CDT {}",
             detail(derived.lambda_min_disk),
@@ -76,8 +86,19 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         ))
         .small(),
     );
+    let reasons: Vec<String> = [
+        ("Disk", derived.lambda_min_disk),
+        ("CDT", derived.lambda_min_cdt),
+    ]
+    .into_iter()
+    .filter_map(|(name, m)| m.and_then(|m| m.reason()).map(|r| format!("{name}: {r}")))
+    .collect();
+    if !reasons.is_empty() {
+        response.on_hover_text(reasons.join("\n"));
+    }
     ui.separator();
 
+    let verdicts = derived.verdicts();
     egui::Grid::new("design_readouts")
         .num_columns(2)
         .striped(true)
@@ -119,14 +140,14 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
                 "Disk test",
                 "Verdict of the multiplicative uncertainty disk (Eq. 21).",
             );
-            verdict(ui, derived.robust_disk());
+            verdict(ui, verdicts.disk);
             ui.end_row();
             label_tip(
                 ui,
                 "CDT",
                 "Verdict of the critical direction theory (Eq. 22).",
             );
-            verdict(ui, derived.robust_cdt());
+            verdict(ui, verdicts.cdt);
             ui.end_row();
         });
     ui.separator();
@@ -203,18 +224,18 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .on_hover_text(format!("What was recomputed: {}", t.what));
 }
 
-fn verdict(ui: &mut egui::Ui, robust: bool) {
-    if robust {
-        ui.label(
-            RichText::new("robust")
-                .color(Color32::from_rgb(0x2c, 0xa0, 0x2c))
-                .strong(),
-        );
-    } else {
-        ui.label(
-            RichText::new("not robust")
-                .color(Color32::from_rgb(0xd6, 0x27, 0x28))
-                .strong(),
+/// A verdict row: the library's verdict, with the reason where the nominal loop is unstable.
+fn verdict(ui: &mut egui::Ui, verdict: Verdict) {
+    let (text, color) = match verdict {
+        Verdict::Robust => ("robust", Color32::from_rgb(0x2c, 0xa0, 0x2c)),
+        Verdict::NotRobust => ("not robust", Color32::from_rgb(0xd6, 0x27, 0x28)),
+        Verdict::NominalUnstable => ("nominal loop unstable", Color32::from_rgb(0xd6, 0x27, 0x28)),
+    };
+    let response = ui.label(RichText::new(text).color(color).strong());
+    if verdict == Verdict::NominalUnstable {
+        response.on_hover_text(
+            "lambda <= 2 theta0/pi: the nominal loop L0 = e^(-theta0 s)/(lambda s) is unstable, \
+             and both robustness tests assume a stable nominal loop.",
         );
     }
 }
@@ -233,10 +254,9 @@ fn lambda_markers(ui: &mut egui::Ui, slider_rect: egui::Rect, derived: &Derived)
         (derived.lambda_min_disk, palette::T0_L),
         (derived.lambda_min_cdt, palette::K_N),
     ] {
-        let Some(found) = found else {
+        let Some(lambda) = found.and_then(|f| f.lambda_s()).filter(|l| *l > 0.0) else {
             continue;
         };
-        let lambda = found.lambda_s;
         let f = ((lambda.ln() - lo) / (hi - lo)).clamp(0.0, 1.0) as f32;
         let x = x0 + f * (x1 - x0);
         painter.line_segment(
