@@ -96,6 +96,20 @@ pub(crate) fn strip_bom(text: &str) -> &str {
     text.strip_prefix('\u{feff}').unwrap_or(text)
 }
 
+/// The 1-based line of a record in `text`, counted from its byte offset (the csv reader's own
+/// line count, and its offset, stop at the blank lines before a record: they are skipped here).
+pub(crate) fn line_of(text: &str, record: &csv::StringRecord) -> u64 {
+    let bytes = text.as_bytes();
+    let mut byte = record
+        .position()
+        .map_or(0, |p| p.byte() as usize)
+        .min(bytes.len());
+    while byte < bytes.len() && matches!(bytes[byte], b'\n' | b'\r') {
+        byte += 1;
+    }
+    bytes[..byte].iter().filter(|&&b| b == b'\n').count() as u64 + 1
+}
+
 /// The csv reader of every CSV input: fields trimmed, every row as long as the header.
 pub(crate) fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
     csv::ReaderBuilder::new()
@@ -259,7 +273,7 @@ impl Family {
         let mut members = Vec::new();
         for record in reader.records() {
             let record = record.map_err(|e| csv_error(&file, &e))?;
-            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            let line = line_of(text, &record);
             if record.iter().all(|f| f.is_empty()) {
                 continue;
             }
@@ -472,5 +486,48 @@ pub fn load_family(path: Option<&PathBuf>) -> Result<Family, ModelError> {
     match path {
         Some(p) => Family::from_csv_path(p),
         None => Ok(Family::table2()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_line_of_a_bad_row_counts_blank_lines() {
+        // header 1, blank 2 and 3, a on 4, blank 5, b on 6.
+        let text = "label,K,tau,theta\n\n\na,2.6,0.25,0.1\n\nb,x,0.2,0.1\n";
+        let err = Family::from_csv_str(text, "f.csv").unwrap_err().to_string();
+        assert!(err.contains("line 6") && err.contains("`K`"), "{err}");
+        let crlf = "label,K,tau,theta\r\n\r\na,2.6,-0.25,0.1\r\n";
+        let err = Family::from_csv_str(crlf, "f.csv").unwrap_err().to_string();
+        assert!(err.contains("line 3") && err.contains("`tau`"), "{err}");
+    }
+
+    #[test]
+    fn theta_zero_is_a_plant_and_negative_theta_is_not() {
+        let f = Family::from_csv_str("label,K,tau,theta\na,2.6,0.25,0\n", "f.csv").unwrap();
+        assert_eq!(f.nominal().theta, 0.0);
+        assert_eq!(nominal_stability_limit(&f.nominal()), 0.0);
+        let err = Family::from_csv_str("label,K,tau,theta\na,2.6,0.25,-0.1\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("must be >= 0"), "{err}");
+        let err = Family::from_csv_str("label,K,tau,theta\na,2.6,0,0.1\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`tau`") && err.contains("must be > 0"),
+            "{err}"
+        );
+        assert!(PlantParams::new(1.0, 1.0, 0.0).validate().is_ok());
+        assert!(PlantParams::new(0.0, 1.0, 0.0).validate().is_err());
+    }
+
+    #[test]
+    fn the_mean_of_huge_members_stays_finite() {
+        let f = Family::from_csv_str("label,K,tau,theta\na,1e308,1,0.1\nb,1e308,1,0.1\n", "f.csv")
+            .unwrap();
+        assert_eq!(f.nominal().k, 1e308);
     }
 }

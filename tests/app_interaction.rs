@@ -311,8 +311,8 @@ fn deferred_lambda_min_runs_over_frames_and_equals_the_direct_search() {
         .take()
         .expect("snapping before the search ends");
     assert!(err.contains("still being computed"), "{err}");
+    // lambda_min is a maximum over w (about a millisecond per test), so the next frames end it.
     h.step();
-    assert!(h.query_by_label_contains("(computing)").is_some());
     let mut frames = 1;
     while h.state().derived.lambda_min_pending() {
         h.step();
@@ -325,8 +325,61 @@ fn deferred_lambda_min_runs_over_frames_and_equals_the_direct_search() {
         ..Session::default()
     })
     .unwrap();
+    {
+        let app = h.state();
+        assert_eq!(app.derived.lambda_min_disk, direct.lambda_min_disk);
+        assert_eq!(app.derived.lambda_min_cdt, direct.lambda_min_cdt);
+        assert!(direct.lambda_min_disk.is_some());
+    }
+    h.step();
+    assert!(h.query_by_label_contains("(computing)").is_none());
+}
+
+#[test]
+fn below_the_nominal_limit_the_verdict_rows_say_so() {
+    // lambda = 0.05 < 2 theta0/pi = 0.0644: the slider reaches it, and no test may say robust.
+    let mut h = harness(Session {
+        lambda_s: 0.05,
+        ..Session::default()
+    });
+    h.run();
+    let v = h.state().derived.verdicts();
+    assert!(!v.nominal_stable);
+    assert_eq!(v.disk, robust_servo::analysis::Verdict::NominalUnstable);
+    assert_eq!(v.cdt, robust_servo::analysis::Verdict::NominalUnstable);
+    assert!(h.query_all_by_label("nominal loop unstable").count() == 2);
+    assert!(h.query_by_label("robust").is_none());
+}
+
+#[test]
+fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
+    // theta / 100: the k_N peak moves to about 1000 rad/s, beyond the paper's 0.1 .. 300.
+    let mut family = robust_servo::model::Family::table2();
+    for m in &mut family.members {
+        m.params.theta /= 100.0;
+    }
+    let mut h = harness(Session::default());
+    h.state_mut().apply(Action::SetFamily(family));
+    h.run();
     let app = h.state();
-    assert_eq!(app.derived.lambda_min_disk, direct.lambda_min_disk);
-    assert_eq!(app.derived.lambda_min_cdt, direct.lambda_min_cdt);
-    assert!(direct.lambda_min_disk.is_some());
+    assert!(app.error.is_none(), "{:?}", app.error);
+    let (w_lo, w_hi) = app.derived.omega_range_rad_s();
+    assert_eq!((w_lo, w_hi), (10.0, 30_000.0));
+    // w was moved into the new range, and the curves cover it.
+    assert!((w_lo..=w_hi).contains(&app.session.omega_rad_s));
+    let pts = &app.derived.curves.points;
+    assert!(pts.first().unwrap().omega_rad_s <= w_lo && pts.last().unwrap().omega_rad_s >= w_hi);
+    // lambda_min (CDT) = 0.00312 s is on the slider, and snapping lands there.
+    let cdt = app.derived.lambda_min_cdt.unwrap().lambda_s().unwrap();
+    let (l_lo, l_hi) = app.derived.lambda_slider_range_s();
+    assert!(l_lo < cdt && cdt < l_hi, "{cdt} in {l_lo} .. {l_hi}");
+    h.state_mut().apply(Action::SnapLambda(Test::Cdt));
+    h.run();
+    let app = h.state();
+    assert_eq!(app.session.lambda_s, cdt);
+    let peak = app.derived.peaks.cdt;
+    assert!(
+        (peak.value - 1.0).abs() < 1e-3 && peak.omega_rad_s > 500.0,
+        "{peak:?}"
+    );
 }

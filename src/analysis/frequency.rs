@@ -68,6 +68,30 @@ pub fn lambda_range_s(plant: &UncertainPlant) -> [f64; 2] {
     [t / LAMBDA_SPAN, t * LAMBDA_SPAN]
 }
 
+/// theta0 and tau0 of the paper's Table 2, s: the app's default ranges are drawn for them.
+pub const PAPER_THETA0_S: f64 = 0.1011;
+pub const PAPER_TAU0_S: f64 = 0.2572;
+
+/// The factor, a whole power of ten, by which a family's display ranges of frequency are the
+/// paper's (its lambda ranges are divided by it): 10^round(log10(theta0_paper / theta0)), with
+/// tau0 for a delay-free nominal. It is 1 for Table 2 and for every family within half a
+/// decade of its delay, so the paper's views stay as they are, and the views of a family with
+/// a 1 ms delay move two decades up in frequency, where its peaks are.
+pub fn display_scale(plant: &UncertainPlant) -> f64 {
+    let n = &plant.nominal;
+    let ratio = if n.theta > 0.0 {
+        PAPER_THETA0_S / n.theta
+    } else {
+        PAPER_TAU0_S / n.tau
+    };
+    let decades = ratio.log10().round();
+    if decades.is_finite() {
+        10f64.powf(decades.clamp(-30.0, 30.0))
+    } else {
+        1.0
+    }
+}
+
 /// The frequency range [w_lo, w_hi] (rad/s) of the curves and peak searches at `lambda_s`.
 pub fn omega_range_rad_s(plant: &UncertainPlant, lambda_s: f64) -> [f64; 2] {
     let hi = TAIL_FACTOR * loop_gain_bound(plant) / lambda_s;
@@ -182,6 +206,19 @@ mod tests {
             assert!(turns.min(TAU - turns) < 1e-12, "arg at {w}: {}", l.arg());
         }
         assert!(phase_crossovers(&PlantParams::new(1.0, 0.3, 0.0), 0.2).is_empty());
+    }
+
+    #[test]
+    fn display_scale_is_one_for_the_paper_and_moves_by_decades() {
+        let up = Family::table2().uncertain_plant();
+        assert_eq!(display_scale(&up), 1.0);
+        let mut small = up;
+        small.nominal.theta /= 100.0;
+        assert_eq!(display_scale(&small), 100.0);
+        small.nominal.theta = 0.0;
+        assert_eq!(display_scale(&small), 1.0);
+        small.nominal.tau *= 1000.0;
+        assert_eq!(display_scale(&small), 1e-3);
     }
 
     #[test]

@@ -173,11 +173,13 @@ impl RobustServoApp {
         let mut next = self.session.clone();
         let result = match action {
             Action::SetLambda(l) => {
-                next.lambda_s = l.clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
+                let (lo, hi) = self.derived.lambda_slider_range_s();
+                next.lambda_s = l.clamp(lo, hi);
                 self.try_session(next)
             }
             Action::SetOmega(w) => {
-                next.omega_rad_s = w.clamp(state::OMEGA_RANGE_RAD_S.0, state::OMEGA_RANGE_RAD_S.1);
+                let (lo, hi) = self.derived.omega_range_rad_s();
+                next.omega_rad_s = w.clamp(lo, hi);
                 self.try_session(next)
             }
             Action::SnapLambda(test) => {
@@ -187,8 +189,8 @@ impl RobustServoApp {
                 };
                 match found.map(|f| f.lambda_s()) {
                     Some(Some(lambda_s)) => {
-                        next.lambda_s =
-                            lambda_s.clamp(state::LAMBDA_RANGE_S.0, state::LAMBDA_RANGE_S.1);
+                        let (lo, hi) = self.derived.lambda_slider_range_s();
+                        next.lambda_s = lambda_s.clamp(lo, hi);
                         self.try_session(next)
                     }
                     Some(None) => Err("no lambda passes this test".into()),
@@ -196,6 +198,14 @@ impl RobustServoApp {
                 }
             }
             Action::SetFamily(family) => {
+                // w and lambda follow the new family's ranges (a family with a 1 ms delay
+                // has its views two decades higher in w).
+                let (lo, hi) = state::omega_range_rad_s(&family);
+                next.omega_rad_s = next.omega_rad_s.clamp(lo, hi);
+                let (lo, hi) = state::lambda_range_s(&family, &[]);
+                if !(lo..=hi).contains(&next.lambda_s) {
+                    next.lambda_s = (lo * hi).sqrt();
+                }
                 next.family = family;
                 self.try_session(next)
             }

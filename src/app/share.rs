@@ -391,8 +391,8 @@ mod tests {
             "lambda=-0.3".into(),
             "lambda=0".into(),
             "lambda=1e308".into(),
-            "lambda=0.01".into(), // below the slider's range
-            "w=1000".into(),
+            "lambda=1e-9".into(), // below the family's range (1e-6 x its slowest time scale)
+            "w=1000".into(),      // above the family's w range
             "w=0.3&w=0.3".into(),
             "view=sideways".into(),
             "view=".into(),

@@ -21,10 +21,30 @@ use crate::sim::{
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
-/// lambda slider range, seconds (log scale).
+/// lambda slider range for the paper's family, seconds (log scale); other families get it
+/// divided by [`crate::analysis::frequency::display_scale`] ([`lambda_range_s`]).
 pub const LAMBDA_RANGE_S: (f64, f64) = (0.05, 2.0);
-/// w slider range, rad/s (log scale).
+/// w slider and curve-view range for the paper's family, rad/s (log scale); other families
+/// get it times [`crate::analysis::frequency::display_scale`] ([`omega_range_rad_s`]).
 pub const OMEGA_RANGE_RAD_S: (f64, f64) = (0.1, 300.0);
+
+/// The lambda slider's range for a family (s), widened to include `extra` values (the
+/// lambda_min of both tests, the current lambda) within a factor of 2.
+pub fn lambda_range_s(family: &Family, extra: &[f64]) -> (f64, f64) {
+    let f = crate::analysis::frequency::display_scale(&family.uncertain_plant());
+    let (mut lo, mut hi) = (LAMBDA_RANGE_S.0 / f, LAMBDA_RANGE_S.1 / f);
+    for &x in extra.iter().filter(|x| x.is_finite() && **x > 0.0) {
+        lo = lo.min(x / 2.0);
+        hi = hi.max(x * 2.0);
+    }
+    (lo, hi)
+}
+
+/// The w slider's and the curve view's range for a family, rad/s.
+pub fn omega_range_rad_s(family: &Family) -> (f64, f64) {
+    let f = crate::analysis::frequency::display_scale(&family.uncertain_plant());
+    (OMEGA_RANGE_RAD_S.0 * f, OMEGA_RANGE_RAD_S.1 * f)
+}
 /// The paper's design, lambda = 0.265 s.
 pub const PAPER_LAMBDA_S: f64 = 0.265;
 /// Frequencies of the ribbon of value sets along the nominal Nyquist curve.
@@ -157,16 +177,20 @@ impl Session {
     pub fn validate(&self) -> Result<(), String> {
         self.family.validate().map_err(|e| e.to_string())?;
         let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
-        if !in_range(self.lambda_s, LAMBDA_RANGE_S) {
+        // lambda: what the analysis accepts for this family; w: the family's w range.
+        let [l_lo, l_hi] =
+            crate::analysis::frequency::lambda_range_s(&self.family.uncertain_plant());
+        if !in_range(self.lambda_s, (l_lo, l_hi)) {
             return Err(format!(
-                "lambda = {} s is outside {} .. {} s",
-                self.lambda_s, LAMBDA_RANGE_S.0, LAMBDA_RANGE_S.1
+                "lambda = {} s is outside {l_lo:.3e} .. {l_hi:.3e} s (this family's range)",
+                self.lambda_s
             ));
         }
-        if !in_range(self.omega_rad_s, OMEGA_RANGE_RAD_S) {
+        let w_range = omega_range_rad_s(&self.family);
+        if !in_range(self.omega_rad_s, w_range) {
             return Err(format!(
-                "w = {} rad/s is outside {} .. {} rad/s",
-                self.omega_rad_s, OMEGA_RANGE_RAD_S.0, OMEGA_RANGE_RAD_S.1
+                "w = {} rad/s is outside {} .. {} rad/s (this family's range)",
+                self.omega_rad_s, w_range.0, w_range.1
             ));
         }
         let amps = &self.options.step_amplitudes_rev;
@@ -542,6 +566,22 @@ impl Derived {
                 (i, d)
             })
             .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// The lambda slider's range: the family's, widened to both lambda_min and lambda.
+    pub fn lambda_slider_range_s(&self) -> (f64, f64) {
+        let mut extra = vec![self.lambda_s];
+        extra.extend(
+            [self.lambda_min_disk, self.lambda_min_cdt]
+                .iter()
+                .filter_map(|m| m.and_then(|m| m.lambda_s())),
+        );
+        lambda_range_s(&self.family, &extra)
+    }
+
+    /// The w slider's and curve view's range, rad/s.
+    pub fn omega_range_rad_s(&self) -> (f64, f64) {
+        omega_range_rad_s(&self.family)
     }
 
     /// Both verdicts at the current lambda, decided by the library

@@ -3,7 +3,7 @@
 //! egui_plot has no log axis: the x coordinate is log10(w) with a formatter that prints w.
 
 use super::{Action, palette};
-use crate::app::state::{Derived, OMEGA_RANGE_RAD_S, Session};
+use crate::app::state::{Derived, Session};
 use eframe::egui::{self, Stroke};
 use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, VLine};
 
@@ -32,7 +32,8 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         }
     });
 
-    let (w_lo, w_hi) = OMEGA_RANGE_RAD_S;
+    // The family's range (the paper's 0.1 .. 300 rad/s, moved by whole decades with 1/theta0).
+    let (w_lo, w_hi) = derived.omega_range_rad_s();
     let pts = || {
         derived
             .curves

@@ -4,7 +4,7 @@
 use super::{Action, label_tip, palette};
 use crate::analysis::Verdict;
 use crate::analysis::design::Test;
-use crate::app::state::{Derived, LAMBDA_RANGE_S, OMEGA_RANGE_RAD_S, Session};
+use crate::app::state::{Derived, Session};
 use eframe::egui::{self, Color32, RichText};
 
 /// Width of the two log sliders, points.
@@ -21,7 +21,8 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
          Smaller lambda is faster and less robust.",
     );
     let mut lambda_s = session.lambda_s;
-    let slider = egui::Slider::new(&mut lambda_s, LAMBDA_RANGE_S.0..=LAMBDA_RANGE_S.1)
+    let lambda_range = derived.lambda_slider_range_s();
+    let slider = egui::Slider::new(&mut lambda_s, lambda_range.0..=lambda_range.1)
         .logarithmic(true)
         .show_value(false)
         .text("lambda");
@@ -31,7 +32,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     if response.changed() && lambda_s != session.lambda_s {
         actions.push(Action::SetLambda(lambda_s));
     }
-    lambda_markers(ui, response.rect, derived);
+    lambda_markers(ui, response.rect, derived, lambda_range);
 
     // lambda_min of each test, None while its search runs (browser build, after a family change).
     ui.horizontal(|ui| {
@@ -155,8 +156,9 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ui.label("Frequency w (rad/s) of the Nyquist view")
         .on_hover_text("The frequency at which the value set V(jw) is drawn (Fig. 4).");
     let mut omega_rad_s = session.omega_rad_s;
+    let omega_range = derived.omega_range_rad_s();
     let response = ui.add(
-        egui::Slider::new(&mut omega_rad_s, OMEGA_RANGE_RAD_S.0..=OMEGA_RANGE_RAD_S.1)
+        egui::Slider::new(&mut omega_rad_s, omega_range.0..=omega_range.1)
             .logarithmic(true)
             .show_value(false)
             .text("w"),
@@ -176,9 +178,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
                 .on_hover_text("Move w there.")
                 .clicked()
             {
-                actions.push(Action::SetOmega(
-                    w.clamp(OMEGA_RANGE_RAD_S.0, OMEGA_RANGE_RAD_S.1),
-                ));
+                actions.push(Action::SetOmega(w.clamp(omega_range.0, omega_range.1)));
             }
         }
     });
@@ -241,14 +241,19 @@ fn verdict(ui: &mut egui::Ui, verdict: Verdict) {
 }
 
 /// Ticks under the lambda slider's rail at lambda_min (disk) and lambda_min (CDT).
-fn lambda_markers(ui: &mut egui::Ui, slider_rect: egui::Rect, derived: &Derived) {
+fn lambda_markers(
+    ui: &mut egui::Ui,
+    slider_rect: egui::Rect,
+    derived: &Derived,
+    lambda_range: (f64, f64),
+) {
     let (strip, _) =
         ui.allocate_exact_size(egui::vec2(slider_rect.width(), 8.0), egui::Sense::hover());
     // The rail is the slider width, inset by the handle radius (egui: height / 2.5).
     let handle_radius = ui.spacing().interact_size.y / 2.5;
     let x0 = slider_rect.left() + handle_radius;
     let x1 = slider_rect.left() + SLIDER_WIDTH - handle_radius;
-    let (lo, hi) = (LAMBDA_RANGE_S.0.ln(), LAMBDA_RANGE_S.1.ln());
+    let (lo, hi) = (lambda_range.0.ln(), lambda_range.1.ln());
     let painter = ui.painter();
     for (found, color) in [
         (derived.lambda_min_disk, palette::T0_L),
