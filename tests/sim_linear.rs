@@ -12,10 +12,10 @@ fn delay_ode_reference(lambda: f64, theta: f64, a: f64, t_end: f64, m: usize) ->
     let mut y = vec![0.0; n + 1];
     let past = |y: &Vec<f64>, i: isize| if i < 0 { 0.0 } else { y[i as usize] };
     for i in 0..n {
-        let t = i as f64 * h;
-        // r(t - theta) is A once t > theta.
-        let r0 = if t >= theta { a } else { 0.0 };
-        let r1 = if t + h >= theta { a } else { 0.0 };
+        // r(t - theta) is A on the whole step [t_i, t_i+1] once t_i >= theta = m h (by index:
+        // the jump of y' falls on a grid point, not inside a trapezoid).
+        let r0 = if i >= m { a } else { 0.0 };
+        let r1 = r0;
         let f0 = (r0 - past(&y, i as isize - m as isize)) / lambda;
         let f1 = (r1 - past(&y, i as isize + 1 - m as isize)) / lambda;
         y[i + 1] = y[i] + 0.5 * h * (f0 + f1);
@@ -164,4 +164,179 @@ fn metrics_of_an_overshooting_response() {
     .unwrap();
     let norm = r.normalised();
     assert!((norm.last().unwrap() - 1.0).abs() < 1e-6);
+}
+
+/// The IMC-PD of Eqs. 18-20 written out (ImcPd::design may refuse theta = 0 on its own).
+fn imc(nominal: &PlantParams, lambda: f64) -> ImcPd {
+    ImcPd {
+        lambda_s: lambda,
+        kc: 1.0 / (lambda * nominal.k),
+        td_s: nominal.tau,
+    }
+}
+
+/// y = A (1 - e^{-t/lambda}): the delay-free nominal loop lambda y' = A - y.
+fn delay_free_nominal(lambda: f64, a: f64, t: f64) -> f64 {
+    a * (1.0 - (-t / lambda).exp())
+}
+
+#[test]
+fn nominal_loop_of_zero_and_tiny_delays_is_the_delay_free_exponential() {
+    // theta = 0 exactly; 1e-300 and 1e-9 differ from it by O(theta/lambda) only.
+    for (theta, tol) in [(0.0, 1e-13), (1e-300, 1e-13), (1e-9, 1e-7)] {
+        let nominal = PlantParams::new(2.6, 0.25, theta);
+        for &(lambda, amp) in &[(0.265, 1.0), (0.05, -0.25)] {
+            let resp = simulate_step_linear(&nominal, &imc(&nominal, lambda), amp, 3.0).unwrap();
+            assert_eq!(resp.t_s.len(), (3.0_f64 / 0.0084).floor() as usize + 1);
+            for (t, y) in resp.t_s.iter().zip(&resp.y_rev) {
+                let exact = delay_free_nominal(lambda, amp, *t);
+                assert!(
+                    (y - exact).abs() <= tol * amp.abs(),
+                    "theta {theta}, lambda {lambda}, t {t}: {y} vs {exact}"
+                );
+            }
+            // Settled, not a ramp, and monotone like the exponential.
+            let last = *resp.y_rev.last().unwrap();
+            assert!(
+                (last - amp).abs() < 1e-4 * amp.abs(),
+                "theta {theta}: {last}"
+            );
+            assert!(resp.y_rev.windows(2).all(|w| (w[1] - w[0]) * amp >= 0.0));
+        }
+    }
+}
+
+#[test]
+fn nominal_loop_past_the_piece_limit_matches_the_delay_ode() {
+    use robust_servo::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
+    // duration / theta above the piece limit: the dominant-mode expansion takes over at
+    // 2000 theta. theta/lambda = 0.0038 (real root), 0.38 (just past 1/e, complex pair) and
+    // 1.565 (near the stability limit pi/2: an oscillation still of 0.5 % at 2000 theta).
+    for &(theta, lambda, t_end, m) in &[
+        (1e-3, 0.265, 5.0, 20),
+        (2e-3, 2e-3 / 0.38, 6.0, 40),
+        (1e-2, 1e-2 / 1.565, 30.0, 100),
+    ] {
+        assert_eq!(nominal_loop_pieces(theta, t_end), MAX_STEP_PIECES);
+        let nominal = PlantParams::new(2.6, 0.25, theta);
+        let resp = simulate_step_linear(&nominal, &imc(&nominal, lambda), 0.5, t_end).unwrap();
+        // Heun at h and h/2, Richardson-extrapolated (its error is O(h^2)).
+        let (h, coarse) = delay_ode_reference(lambda, theta, 0.5, t_end, m);
+        let (h2, fine) = delay_ode_reference(lambda, theta, 0.5, t_end, 2 * m);
+        let reference = |t: f64| (4.0 * interp(h2, &fine, t) - interp(h, &coarse, t)) / 3.0;
+        let mut worst: f64 = 0.0;
+        let mut worst_after: f64 = 0.0;
+        let mut swing: f64 = 0.0;
+        for (t, y) in resp.t_s.iter().zip(&resp.y_rev) {
+            let e = (y - reference(*t)).abs();
+            worst = worst.max(e);
+            if *t > 2000.0 * theta + theta {
+                worst_after = worst_after.max(e);
+                swing = swing.max((y - 0.5).abs());
+            }
+        }
+        eprintln!(
+            "theta {theta}, lambda {lambda}: max error {worst:.2e}, past the pieces {worst_after:.2e} (|y - A| up to {swing:.2e})"
+        );
+        assert!(worst < 2e-5, "theta {theta}: max error {worst}");
+    }
+}
+
+#[test]
+fn nominal_loop_of_the_paper_over_a_long_run() {
+    use robust_servo::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
+    let nominal = Family::table2().nominal();
+    let c = ImcPd::design(&nominal, 0.265).unwrap();
+    assert_eq!(nominal_loop_pieces(nominal.theta, 3.0), 32);
+    assert_eq!(nominal_loop_pieces(nominal.theta, 3600.0), MAX_STEP_PIECES);
+    let long = simulate_step_linear(&nominal, &c, 1.0, 600.0).unwrap();
+    let short = simulate_step_linear(&nominal, &c, 1.0, 5.0).unwrap();
+    // The first 5 s are the same pieces; the end is settled at A.
+    for (a, b) in long.y_rev.iter().zip(&short.y_rev) {
+        assert!((a - b).abs() < 1e-15, "{a} vs {b}");
+    }
+    assert!((long.y_rev.last().unwrap() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn pieces_and_steps_stay_bounded_for_any_delay() {
+    use robust_servo::sim::loops::{
+        MAX_HISTORY_SEGMENTS, MAX_RK_STEPS, MAX_STEP_PIECES, nominal_loop_pieces, plant_loop_plan,
+    };
+    for theta in [0.0, 1e-300, 5e-324, 1e-9, 1e-3, 0.1011, 10.0, 1e6] {
+        assert!(nominal_loop_pieces(theta, 3600.0) <= MAX_STEP_PIECES);
+        let p = plant_loop_plan(&PlantParams::new(2.6, 0.25, theta), 3600.0, 0.0084).unwrap();
+        assert!(p.history_segments <= MAX_HISTORY_SEGMENTS, "{theta}: {p:?}");
+        assert!(p.steps <= MAX_RK_STEPS, "{theta}: {p:?}");
+        assert!(p.step_s <= 0.0084 / 64.0 || theta > 3.0, "{theta}: {p:?}");
+    }
+    assert_eq!(nominal_loop_pieces(0.0, 3.0), 0);
+    assert_eq!(nominal_loop_pieces(1e-9, 3.0), MAX_STEP_PIECES);
+    // A stiff plant over a long run needs too many steps: a clear error, no allocation.
+    let stiff = PlantParams::new(2.6, 1e-9, 0.1);
+    assert!(plant_loop_plan(&stiff, 3600.0, 0.0084).is_err());
+    let c = imc(&stiff, 0.265);
+    let e = simulate_step_linear_plant(&stiff, &c, 1.0, 3600.0).unwrap_err();
+    assert!(e.to_string().contains("--duration"), "{e}");
+}
+
+/// The delay-free member loop: T(s) = g (1 + Td s)/(tau s^2 + (1 + g Td) s + g), g = K Kc;
+/// the step response from its partial fractions (distinct roots p1, p2).
+fn delay_free_member(q: &PlantParams, c: &ImcPd, a: f64, t: f64) -> f64 {
+    use num_complex::Complex64 as C;
+    let g = q.k * c.kc;
+    let (aa, bb, cc) = (q.tau, 1.0 + g * c.td_s, g);
+    let disc = C::new(bb * bb - 4.0 * aa * cc, 0.0).sqrt();
+    let p1 = (-bb + disc) / (2.0 * aa);
+    let p2 = (-bb - disc) / (2.0 * aa);
+    let res = |p: C, other: C| a * g * (1.0 + c.td_s * p) / (p * aa * (p - other));
+    let y = a + res(p1, p2) * (p1 * t).exp() + res(p2, p1) * (p2 * t).exp();
+    y.re
+}
+
+#[test]
+fn member_loop_of_zero_and_tiny_delays_is_the_delay_free_second_order_loop() {
+    let fam = Family::table2();
+    let nominal = fam.nominal();
+    let c = ImcPd::design(&nominal, 0.265).unwrap();
+    for member in [&fam.members[0], &fam.members[7]] {
+        for (theta, tol) in [(0.0, 1e-9), (1e-300, 1e-9), (1e-9, 1e-7)] {
+            let q = PlantParams::new(member.params.k, member.params.tau, theta);
+            let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
+            let worst = resp
+                .t_s
+                .iter()
+                .zip(&resp.y_rev)
+                .map(|(t, y)| (y - delay_free_member(&q, &c, 0.25, *t)).abs())
+                .fold(0.0, f64::max);
+            eprintln!("{} theta {theta:e}: max error {worst:.2e}", member.label);
+            assert!(
+                worst < tol * 0.25,
+                "{} theta {theta}: {worst}",
+                member.label
+            );
+            assert!((resp.y_rev.last().unwrap() - 0.25).abs() < 1e-4);
+        }
+    }
+}
+
+#[test]
+fn member_loop_of_a_small_delay_matches_the_independent_solution() {
+    let fam = Family::table2();
+    let c = ImcPd::design(&fam.nominal(), 0.265).unwrap();
+    let m = &fam.members[3];
+    for theta in [1e-3, 5e-5] {
+        let q = PlantParams::new(m.params.k, m.params.tau, theta);
+        let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
+        let steps = if theta > 1e-4 { 400 } else { 20 };
+        let (h, yref) = plant_loop_reference(&q, &c, 0.25, 4.0, steps);
+        let worst = resp
+            .t_s
+            .iter()
+            .zip(&resp.y_rev)
+            .map(|(t, y)| (y - interp(h, &yref, *t)).abs())
+            .fold(0.0, f64::max);
+        eprintln!("theta {theta}: max error {worst:.2e} (reference step {h:.1e})");
+        assert!(worst < 2e-4 * 0.25, "theta {theta}: max error {worst}");
+    }
 }

@@ -83,6 +83,7 @@ pub fn simulate(args: &SimulateArgs<'_>, out: &mut dyn Write) -> Result<(), CliE
         }
         SimModel::Linear => sim::simulate_step_linear(&nominal, &c, step, duration)?,
     };
+    check_response_finite(&resp, lambda, &nominal)?;
     let text = match format {
         Format::Csv => {
             let mut s = String::with_capacity(resp.t_s.len() * 48 + 8);
@@ -117,6 +118,43 @@ pub fn simulate(args: &SimulateArgs<'_>, out: &mut dyn Write) -> Result<(), CliE
         }
     };
     write_out(out, &text)
+}
+
+/// Every number `simulate` prints finite (y, u, the normalised response, the metrics), or
+/// an error naming --lambda: never a NaN, inf or null at exit 0.
+fn check_response_finite(
+    resp: &StepResponse,
+    lambda: f64,
+    nominal: &crate::model::PlantParams,
+) -> Result<(), CliError> {
+    let m = &resp.metrics;
+    let scalars = [
+        m.overshoot_pct,
+        m.steady_state_error_rev,
+        m.final_value_rev,
+        m.rise_time_s.unwrap_or(0.0),
+        m.settling_time_s.unwrap_or(0.0),
+    ];
+    let finite = resp
+        .y_rev
+        .iter()
+        .chain(&resp.u)
+        .chain(&resp.t_s)
+        .chain(&resp.normalised())
+        .chain(&scalars)
+        .all(|v| v.is_finite());
+    if finite {
+        return Ok(());
+    }
+    let limit = crate::model::nominal_stability_limit(nominal);
+    let why = if lambda <= limit {
+        format!(" (below the nominal stability limit 2 theta0/pi = {limit:.4} s the loop diverges)")
+    } else {
+        String::new()
+    };
+    Err(CliError::new(format!(
+        "--lambda {lambda} s: the step response is not finite{why}"
+    )))
 }
 
 fn identification_json(id: &Identification) -> serde_json::Value {

@@ -20,13 +20,30 @@
 //!   [n theta0, (n+1) theta0]. Each piece is kept in the local variable sigma in [0, 1]:
 //!   `x_n(sigma) = x_{n-1}(1) - (theta0/lambda) int_0^sigma x_{n-1}`, whose coefficients
 //!   decay like (theta0/lambda)^j / j! (no cancellation, unlike the global power series).
+//!   At most [`MAX_STEP_PIECES`] pieces are built ([`nominal_loop_pieces`]), whatever
+//!   duration/theta0 is. Past them (s >= 2000 theta0), and for theta0 = 0, the response is
+//!   the residue expansion of Y(s) = A e^{-theta0 s}/(s (lambda s + e^{-theta0 s})):
+//!   `y(t) = A [1 - sum_k e^{p_k t}/(1 + theta0 p_k)]` over the roots of
+//!   lambda p + e^{-theta0 p} = 0, p_k = W_k(-theta0/lambda)/theta0 (Lambert W). Only the
+//!   dominant root W0 (and its conjugate W_{-1} when theta0/lambda > 1/e) is kept: every
+//!   other root has Re(theta0 p) <= -1, so its term is below e^{-2000} there. For
+//!   theta0/lambda < 1e-3, W0 comes from its series (exact to rounding, and right for
+//!   theta0 = 0 or subnormal, where y = A (1 - e^{-t/lambda})); otherwise from Halley's
+//!   iteration on w e^w = -theta0/lambda.
 //! * [`plant_loop_step`]: any member K e^{-theta s}/(s (tau s + 1)) under the ideal
-//!   continuous c(s) = Kc (1 + Td s), exact delay: with v = y',
-//!   `tau v' + v = K Kc [ (r - y) + Td (r' - v) ](t - theta)`. The Dirac impulse of r' at the
-//!   step enters as the velocity jump `K Kc Td A / tau` at t = theta. The rest is
-//!   integrated by RK4 on a grid h = theta/M (so delayed values fall on grid points, the
-//!   half-step ones interpolated) with M such that h <= T/64, sampled by cubic Hermite
-//!   interpolation at the sampling instants.
+//!   continuous c(s) = Kc (1 + Td s), exact delay, theta >= 0: with v = y' and
+//!   w = r - y - Td v, `tau v' + v = K Kc [w + Td r'](t - theta)`. The Dirac impulse of r' at
+//!   the step enters as the velocity jump `K Kc Td A / tau` at t = theta. The rest is
+//!   integrated by RK4 with a fixed step h = min(T/64, tau/2) ([`plant_loop_plan`]), cut at
+//!   theta, 2 theta and 3 theta (the kinks of the solution). The delayed w(t - theta) is
+//!   the cubic Hermite interpolant (values and slopes w' = -v - Td v') of the stored steps,
+//!   kept only as far back as theta (a ring of at most [`MAX_HISTORY_SEGMENTS`] steps). Where
+//!   theta is shorter than the step, t - theta falls in the step being taken: its interpolant
+//!   is predicted by extrapolation and corrected three times from the step's end state
+//!   (an implicit continuous Runge-Kutta). theta = 0 is the delay-free 2nd-order loop, w
+//!   taken from each stage's own state. The samples are the cubic Hermite interpolants of y
+//!   and v. Memory and work are bounded (at most [`MAX_RK_STEPS`] steps, else an error),
+//!   never proportional to duration/theta.
 //!
 //! In both linear references the reported u is the controller output without the Dirac
 //! impulse of the ideal derivative at t = 0.
@@ -155,8 +172,115 @@ pub fn sample_count(duration_s: f64, t_s: f64) -> usize {
     (duration_s / t_s + 1e-9).floor() as usize + 1
 }
 
+/// Most pieces of the method of steps that [`nominal_loop_step`] builds (each a polynomial of
+/// degree <= 60, at most about 1 MB in all); past them the response is the dominant-mode
+/// expansion (see the module docs).
+pub const MAX_STEP_PIECES: usize = 2000;
+
+/// Highest polynomial degree of a piece of the method of steps.
+const MAX_DEGREE: usize = 60;
+
+/// How many pieces of the method of steps [`nominal_loop_step`] builds for these inputs:
+/// ceil(duration / theta0) + 2, at most [`MAX_STEP_PIECES`], and none for theta0 = 0.
+pub fn nominal_loop_pieces(theta0_s: f64, duration_s: f64) -> usize {
+    if theta0_s <= 0.0 {
+        return 0;
+    }
+    let n = (duration_s / theta0_s).ceil();
+    if n.is_finite() && n + 2.0 <= MAX_STEP_PIECES as f64 {
+        n as usize + 2
+    } else {
+        MAX_STEP_PIECES
+    }
+}
+
+/// The dominant closed-loop pole(s) of the nominal loop, p = W0(-theta0/lambda)/theta0, and
+/// 1 + theta0 p = 1 + W0 (the residue's denominator). `pair` when p is complex (its
+/// conjugate is the other dominant pole, W_{-1}).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DominantMode {
+    pub pole: num_complex::Complex64,
+    pub one_plus_w: num_complex::Complex64,
+    pub pair: bool,
+}
+
+/// W0(-x), x > 0, by Halley's iteration on w e^w + x = 0 (principal branch, Im w >= 0).
+fn lambert_w0_of_minus(x: f64) -> num_complex::Complex64 {
+    use num_complex::Complex64 as C;
+    let z = C::new(-x, 0.0);
+    let mut w = if x <= 0.25 {
+        C::new(-x - x * x - 1.5 * x * x * x, 0.0)
+    } else if x <= 3.0 {
+        // Series at the branch point -1/e: p = sqrt(2 (1 + e z)).
+        let p = (2.0 * (1.0 + std::f64::consts::E * z)).sqrt();
+        let p = if p.im < 0.0 { -p } else { p };
+        -1.0 + p - p * p / 3.0 + 11.0 / 72.0 * p * p * p
+    } else {
+        let l1 = C::new(x.ln(), std::f64::consts::PI);
+        l1 - l1.ln()
+    };
+    for _ in 0..100 {
+        let ew = w.exp();
+        let f = w * ew - z;
+        let wp1 = w + 1.0;
+        if wp1.norm() < 1e-300 {
+            break;
+        }
+        let step = f / (ew * wp1 - (w + 2.0) * f / (2.0 * wp1));
+        w -= step;
+        if step.norm() <= 1e-16 * w.norm().max(1e-300) {
+            break;
+        }
+    }
+    w
+}
+
+/// The dominant mode of the nominal loop lambda y' = A - y(t - theta0) (see the module docs).
+pub fn nominal_dominant_mode(lambda_s: f64, theta0_s: f64) -> DominantMode {
+    use num_complex::Complex64 as C;
+    let x = theta0_s / lambda_s;
+    if x < 1e-3 {
+        // W0(-x) = -sum n^{n-1} x^n / n!, so p = W0/theta0 = -(1/lambda) sum n^{n-1} x^{n-1}/n!:
+        // exact to rounding for x < 1e-3 with 8 terms, and right for theta0 = 0 or subnormal.
+        let mut sum = 0.0;
+        let mut xp = 1.0;
+        let mut fact = 1.0;
+        for n in 1..=8_i32 {
+            fact *= f64::from(n);
+            sum += f64::from(n).powi(n - 1) / fact * xp;
+            xp *= x;
+        }
+        return DominantMode {
+            pole: C::new(-sum / lambda_s, 0.0),
+            one_plus_w: C::new(1.0 - x * sum, 0.0),
+            pair: false,
+        };
+    }
+    let w = lambert_w0_of_minus(x);
+    let pair = w.im.abs() > 1e-12 * w.norm();
+    let w = if pair { w } else { C::new(w.re, 0.0) };
+    DominantMode {
+        pole: w / theta0_s,
+        one_plus_w: 1.0 + w,
+        pair,
+    }
+}
+
+impl DominantMode {
+    /// sum over the dominant pole(s) of e^{p t} / (1 + theta0 p) (real), t >= 0.
+    fn term(&self, t: f64) -> f64 {
+        let pt = self.pole * t;
+        if pt.re.is_nan() || pt.re <= -745.0 {
+            return 0.0;
+        }
+        let v = pt.exp() / self.one_plus_w;
+        if self.pair { 2.0 * v.re } else { v.re }
+    }
+}
+
 /// The exact step response of the nominal loop (see the module docs), sampled at
 /// `sample_t_s` for `duration_s`. Returns (t, y, y') with y' the exact derivative.
+/// theta0 = 0 is the delay-free loop y = A (1 - e^{-t/lambda}).
 pub fn nominal_loop_step(
     lambda_s: f64,
     theta0_s: f64,
@@ -164,14 +288,13 @@ pub fn nominal_loop_step(
     duration_s: f64,
     sample_t_s: f64,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    const MAX_DEGREE: usize = 60;
     let a = amplitude_rev;
     let ratio = theta0_s / lambda_s;
-    // Pieces of x on s in [n theta0, (n+1) theta0], coefficients in sigma.
-    let pieces_needed = (duration_s / theta0_s).ceil() as usize + 2;
-    let mut pieces: Vec<Vec<f64>> = Vec::with_capacity(pieces_needed);
+    let count = nominal_loop_pieces(theta0_s, duration_s);
+    // Pieces of x = y(t) - A, s = t - theta0, on s in [n theta0, (n+1) theta0], in sigma.
+    let mut pieces: Vec<Vec<f64>> = Vec::with_capacity(count + 1);
     let mut prev = vec![-a]; // x on s <= 0
-    for _ in 0..pieces_needed {
+    for _ in 0..count {
         let end: f64 = prev.iter().sum(); // x_{n-1}(1)
         let mut next = Vec::with_capacity((prev.len() + 1).min(MAX_DEGREE + 1));
         next.push(end);
@@ -185,18 +308,25 @@ pub fn nominal_loop_step(
         prev = next;
     }
     pieces.push(prev);
-    // pieces[0] is the history (s <= 0); pieces[n + 1] covers interval n.
-    let eval_x = |s: f64| -> f64 {
-        if s <= 0.0 {
-            return -a;
+    // pieces[0] is the history (s <= 0); pieces[n + 1] covers interval n, n < count.
+    let mode = nominal_dominant_mode(lambda_s, theta0_s);
+    let covered_s = count as f64 * theta0_s;
+    // y(t): 0 up to theta0, then the pieces, then A (1 - dominant modes).
+    let eval_y = |t: f64| -> f64 {
+        if t <= theta0_s {
+            return 0.0;
         }
-        let n = (s / theta0_s).floor() as usize;
-        let n = n.min(pieces.len() - 2);
-        let sigma = s / theta0_s - n as f64;
-        pieces[n + 1]
-            .iter()
-            .rev()
-            .fold(0.0, |acc, c| acc * sigma + c)
+        let s = t - theta0_s;
+        if count > 0 && s < covered_s {
+            let n = ((s / theta0_s).floor() as usize).min(count - 1);
+            let sigma = s / theta0_s - n as f64;
+            a + pieces[n + 1]
+                .iter()
+                .rev()
+                .fold(0.0, |acc, c| acc * sigma + c)
+        } else {
+            a * (1.0 - mode.term(t))
+        }
     };
     let n = sample_count(duration_s, sample_t_s);
     let mut t = Vec::with_capacity(n);
@@ -204,29 +334,106 @@ pub fn nominal_loop_step(
     let mut dy = Vec::with_capacity(n);
     for k in 0..n {
         let tk = k as f64 * sample_t_s;
-        let yk = if tk <= theta0_s {
-            0.0
-        } else {
-            a + eval_x(tk - theta0_s)
-        };
         // y'(t) = (r(t - theta0) - y(t - theta0)) / lambda, zero before the delay.
-        let dyk = if tk <= theta0_s {
+        let dyk = if theta0_s > 0.0 && tk <= theta0_s {
             0.0
         } else {
-            let past = tk - theta0_s;
-            let y_past = if past <= theta0_s {
-                0.0
-            } else {
-                a + eval_x(past - theta0_s)
-            };
-            (a - y_past) / lambda_s
+            (a - eval_y(tk - theta0_s)) / lambda_s
         };
         t.push(tk);
-        y.push(yk);
+        y.push(eval_y(tk));
         dy.push(dyk);
     }
     (t, y, dy)
 }
+
+/// Most segments of the delay history of [`plant_loop_step`] (48 bytes each).
+pub const MAX_HISTORY_SEGMENTS: usize = 1 << 18;
+/// Most integration steps of [`plant_loop_step`].
+pub const MAX_RK_STEPS: usize = 1 << 25;
+
+/// The integration grid [`plant_loop_step`] uses: step, history bound and step count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantLoopPlan {
+    /// Integration step h, s.
+    pub step_s: f64,
+    /// Bound on the segments of the delay history kept at once.
+    pub history_segments: usize,
+    /// Number of integration steps over the duration (breakpoints included).
+    pub steps: usize,
+}
+
+/// The grid of [`plant_loop_step`]: h = min(T/64, tau/2) (sampling accuracy, RK4 stability
+/// of the velocity mode), lengthened where the delay history over min(theta, duration) would
+/// exceed [`MAX_HISTORY_SEGMENTS`]; an error where that breaks the stability bound or needs
+/// more than [`MAX_RK_STEPS`] steps.
+pub fn plant_loop_plan(
+    plant: &PlantParams,
+    duration_s: f64,
+    sample_t_s: f64,
+) -> Result<PlantLoopPlan, SimError> {
+    let h_stable = 0.5 * plant.tau;
+    let mut h = (sample_t_s / 64.0).min(h_stable);
+    let span = plant.theta.min(duration_s);
+    if span / h > (MAX_HISTORY_SEGMENTS - 8) as f64 {
+        h = span / (MAX_HISTORY_SEGMENTS - 8) as f64;
+        if h > h_stable {
+            return Err(SimError::TooManySteps {
+                what: "delay-history segments",
+                needed: span / h_stable,
+                max: MAX_HISTORY_SEGMENTS,
+            });
+        }
+    }
+    let steps = (duration_s / h).ceil() + 4.0;
+    if steps.is_nan() || steps > MAX_RK_STEPS as f64 {
+        return Err(SimError::TooManySteps {
+            what: "integration steps",
+            needed: steps,
+            max: MAX_RK_STEPS,
+        });
+    }
+    Ok(PlantLoopPlan {
+        step_s: h,
+        history_segments: ((span / h).ceil() as usize + 4).min(MAX_HISTORY_SEGMENTS),
+        steps: steps as usize,
+    })
+}
+
+/// One step of the history of w = r - y - Td v: cubic Hermite data on [t0, t1], right limits
+/// at t0, left limits at t1.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    t0: f64,
+    t1: f64,
+    w0: f64,
+    dw0: f64,
+    w1: f64,
+    dw1: f64,
+}
+
+impl Segment {
+    fn eval(&self, q: f64) -> f64 {
+        let h = self.t1 - self.t0;
+        if h <= 0.0 {
+            return self.w0;
+        }
+        let s = ((q - self.t0) / h).clamp(0.0, 1.0);
+        hermite(s, h, self.w0, self.dw0, self.w1, self.dw1)
+    }
+}
+
+fn hermite(s: f64, h: f64, y0: f64, d0: f64, y1: f64, d1: f64) -> f64 {
+    let s2 = s * s;
+    let s3 = s2 * s;
+    (2.0 * s3 - 3.0 * s2 + 1.0) * y0
+        + (s3 - 2.0 * s2 + s) * h * d0
+        + (-2.0 * s3 + 3.0 * s2) * y1
+        + (s3 - s2) * h * d1
+}
+
+/// Sampled (t, y, u) of a linear reference.
+pub type SampledSignals = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// The step response of `plant` under the ideal c(s) = Kc (1 + Td s), exact delay (see the
 /// module docs), sampled at `sample_t_s`. Returns (t, y, u) with u without the impulse.
@@ -236,75 +443,141 @@ pub fn plant_loop_step(
     amplitude_rev: f64,
     duration_s: f64,
     sample_t_s: f64,
-) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+) -> Result<SampledSignals, SimError> {
+    use std::collections::VecDeque;
+    let plan = plant_loop_plan(plant, duration_s, sample_t_s)?;
     let (k, tau, theta) = (plant.k, plant.tau, plant.theta);
     let (kc, td) = (c.kc, c.td_s);
     let a = amplitude_rev;
-    let m = ((theta / (sample_t_s / 64.0)).ceil() as usize).max(1);
-    let h = theta / m as f64;
-    let steps = (duration_s / h).ceil() as usize + 2;
-    // w_n = (r - y - Td v)(t_n), right limits; w = 0 for t < 0.
-    let mut w = Vec::with_capacity(steps + 1);
-    let mut ys = Vec::with_capacity(steps + 1);
-    let mut vs = Vec::with_capacity(steps + 1);
-    let (mut y, mut v) = (0.0_f64, 0.0_f64);
-    let mut v_before_impulse = 0.0;
-    let gain = k * kc;
-    let delayed = |w: &Vec<f64>, idx: isize| -> f64 { if idx < 0 { 0.0 } else { w[idx as usize] } };
-    for n in 0..=steps {
-        if n == m {
-            // Delayed Dirac impulse of Kc Td r'.
-            v_before_impulse = v;
-            v += gain * td * a / tau;
+    let g = k * kc;
+    let h = plan.step_s;
+    let jump = g * td * a / tau;
+    let mut history: VecDeque<Segment> = VecDeque::with_capacity(plan.history_segments + 2);
+    // The delayed w at time q = s - theta: 0 before the step, else the history or the
+    // provisional segment of the current step (delay shorter than the step).
+    let delayed = |history: &VecDeque<Segment>, prov: &Segment, q: f64| -> f64 {
+        if q < 0.0 {
+            0.0
+        } else if q >= prov.t0 {
+            prov.eval(q)
+        } else {
+            // Unreachable without a segment: the first one (t0 = 0) is kept while a query
+            // q >= 0 can come (theta <= end + h).
+            let i = history.partition_point(|sg| sg.t0 <= q);
+            history
+                .get(i.saturating_sub(1))
+                .map_or(prov.w0, |sg| sg.eval(q))
         }
-        ys.push(y);
-        vs.push(v);
-        w.push(a - y - td * v);
-        if n == steps {
-            break;
-        }
-        let i0 = n as isize - m as isize;
-        let w0 = delayed(&w, i0);
-        let w1 = delayed(&w, i0 + 1);
-        // Half-step value of the history by cubic-free linear interpolation.
-        let wh = 0.5 * (w0 + w1);
-        let f = |vv: f64, ww: f64| (gain * ww - vv) / tau;
-        let k1v = f(v, w0);
-        let k1y = v;
-        let k2v = f(v + 0.5 * h * k1v, wh);
-        let k2y = v + 0.5 * h * k1v;
-        let k3v = f(v + 0.5 * h * k2v, wh);
-        let k3y = v + 0.5 * h * k2v;
-        let k4v = f(v + h * k3v, w1);
-        let k4y = v + h * k3v;
-        y += h / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y);
-        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-    }
+    };
+    let w_of = |y: f64, v: f64| a - y - td * v;
     let n_out = sample_count(duration_s, sample_t_s);
     let mut t_out = Vec::with_capacity(n_out);
     let mut y_out = Vec::with_capacity(n_out);
     let mut u_out = Vec::with_capacity(n_out);
-    for kk in 0..n_out {
-        let t = kk as f64 * sample_t_s;
-        let pos = t / h;
-        let i = (pos.floor() as usize).min(steps - 1);
-        let s = pos - i as f64;
-        // Cubic Hermite on (y, v); v just after the impulse at i == m uses the right limit.
-        let v1 = if i + 1 == m {
-            v_before_impulse
-        } else {
-            vs[i + 1]
-        };
-        let (y0, y1, v0) = (ys[i], ys[i + 1], vs[i]);
-        let h00 = 2.0 * s * s * s - 3.0 * s * s + 1.0;
-        let h10 = s * s * s - 2.0 * s * s + s;
-        let h01 = -2.0 * s * s * s + 3.0 * s * s;
-        let h11 = s * s * s - s * s;
-        let yk = h00 * y0 + h10 * h * v0 + h01 * y1 + h11 * h * v1;
-        let vk = v0 + s * (v1 - v0);
-        t_out.push(t);
-        y_out.push(yk);
-        u_out.push(kc * (a - yk - td * vk));
+    let (mut t, mut y, mut v) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let breakpoints = [theta, 2.0 * theta, 3.0 * theta];
+    if theta == 0.0 {
+        v += jump;
     }
-    (t_out, y_out, u_out)
+    let mut wd_now = if theta == 0.0 { w_of(y, v) } else { 0.0 };
+    let mut next_sample = 0usize;
+    let t_end = (n_out - 1) as f64 * sample_t_s;
+    let mut guard = 0usize;
+    loop {
+        // Step end: h, cut at the breakpoints (kinks of the solution) and the end.
+        let mut t1 = t + h;
+        for &b in &breakpoints {
+            if b > t && b < t1 + 1e-9 * h {
+                t1 = b;
+                break;
+            }
+        }
+        let hs = t1 - t;
+        let dv0 = (g * wd_now - v) / tau;
+        let w0 = w_of(y, v);
+        let dw0 = -v - td * dv0;
+        // RK4 on (y, v); the delayed w from the history, or with theta = 0 from the stage.
+        let mut prov = Segment {
+            t0: t,
+            t1,
+            w0,
+            dw0,
+            w1: w0 + hs * dw0,
+            dw1: dw0,
+        };
+        let overlap = theta > 0.0 && t1 - theta > t;
+        let passes = if overlap { 4 } else { 1 };
+        let (mut y1, mut v1, mut wd1) = (y, v, wd_now);
+        for _ in 0..passes {
+            let wd = |s: f64, ys: f64, vs: f64| {
+                if theta == 0.0 {
+                    w_of(ys, vs)
+                } else {
+                    delayed(&history, &prov, s - theta)
+                }
+            };
+            let f = |s: f64, ys: f64, vs: f64| (vs, (g * wd(s, ys, vs) - vs) / tau);
+            let (k1y, k1v) = (v, dv0);
+            let (k2y, k2v) = f(t + 0.5 * hs, y + 0.5 * hs * k1y, v + 0.5 * hs * k1v);
+            let (k3y, k3v) = f(t + 0.5 * hs, y + 0.5 * hs * k2y, v + 0.5 * hs * k2v);
+            let (k4y, k4v) = f(t1, y + hs * k3y, v + hs * k3v);
+            y1 = y + hs / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y);
+            v1 = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            wd1 = wd(t1, y1, v1);
+            let dv1 = (g * wd1 - v1) / tau;
+            prov.w1 = w_of(y1, v1);
+            prov.dw1 = -v1 - td * dv1;
+        }
+        // Samples in [t, t1) (and the last one at the end), by cubic Hermite on y and v.
+        let dv1 = (g * wd1 - v1) / tau;
+        while next_sample < n_out {
+            let ts = next_sample as f64 * sample_t_s;
+            let last = t1 >= t_end;
+            if !(ts < t1 || (last && ts <= t1 + 1e-9 * h)) {
+                break;
+            }
+            let s = if hs > 0.0 {
+                ((ts - t) / hs).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let ys = hermite(s, hs, y, v, y1, v1);
+            let vs = hermite(s, hs, v, dv0, v1, dv1);
+            t_out.push(ts);
+            y_out.push(ys);
+            u_out.push(kc * w_of(ys, vs));
+            next_sample += 1;
+        }
+        if !(y1.is_finite() && v1.is_finite()) {
+            return Err(SimError::NonFinite);
+        }
+        if next_sample >= n_out {
+            break;
+        }
+        // Keep the segments a later query can reach: t1 >= (next t) - theta - h.
+        if t + theta <= t_end + h {
+            history.push_back(prov);
+        }
+        while history.len() > 1 && history[1].t1 < t1 - theta - 2.0 * h {
+            history.pop_front();
+        }
+        t = t1;
+        y = y1;
+        v = v1;
+        wd_now = wd1;
+        if theta > 0.0 && t == theta {
+            // The delayed Dirac impulse of Kc Td r'.
+            v += jump;
+            wd_now = delayed(&history, &prov, 0.0);
+        }
+        guard += 1;
+        if guard > plan.steps + 8 {
+            return Err(SimError::TooManySteps {
+                what: "integration steps",
+                needed: guard as f64,
+                max: plan.steps,
+            });
+        }
+    }
+    Ok((t_out, y_out, u_out))
 }

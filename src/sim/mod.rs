@@ -47,6 +47,14 @@ pub enum SimError {
     BadPlant(String),
     #[error("the simulation diverged (non-finite values)")]
     NonFinite,
+    #[error(
+        "the simulation would need {needed:.3e} {what} (at most {max}); shorten --duration or use a plant with a larger tau"
+    )]
+    TooManySteps {
+        what: &'static str,
+        needed: f64,
+        max: usize,
+    },
 }
 
 /// A sampled step response: set point, controller output and measured output.
@@ -107,6 +115,19 @@ fn check_amplitude(amplitude_rev: f64, range_rev: f64) -> Result<(), SimError> {
     }
 }
 
+/// K > 0 and tau > 0 finite, theta >= 0 finite (theta = 0 is the delay-free plant).
+fn check_plant(p: &PlantParams) -> Result<(), SimError> {
+    let pos = |v: f64| v.is_finite() && v > 0.0;
+    if pos(p.k) && pos(p.tau) && p.theta.is_finite() && p.theta >= 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::BadPlant(format!(
+            "K = {}, tau = {}, theta = {}: K and tau must be finite and > 0, theta finite and >= 0",
+            p.k, p.tau, p.theta
+        )))
+    }
+}
+
 fn check_controller(c: &ImcPd) -> Result<(), SimError> {
     let ok = |v: f64| v.is_finite() && v > 0.0;
     if ok(c.kc) && ok(c.lambda_s) && c.td_s.is_finite() && c.td_s >= 0.0 {
@@ -148,9 +169,7 @@ pub fn simulate_step_linear(
     amplitude_rev: f64,
     duration_s: f64,
 ) -> Result<StepResponse, SimError> {
-    nominal
-        .validate()
-        .map_err(|e| SimError::BadPlant(e.to_string()))?;
+    check_plant(nominal)?;
     check_duration(duration_s)?;
     check_amplitude(amplitude_rev, f64::INFINITY)?;
     check_controller(controller)?;
@@ -179,9 +198,7 @@ pub fn simulate_step_linear_plant(
     amplitude_rev: f64,
     duration_s: f64,
 ) -> Result<StepResponse, SimError> {
-    plant
-        .validate()
-        .map_err(|e| SimError::BadPlant(e.to_string()))?;
+    check_plant(plant)?;
     check_duration(duration_s)?;
     check_amplitude(amplitude_rev, f64::INFINITY)?;
     check_controller(controller)?;
@@ -191,7 +208,7 @@ pub fn simulate_step_linear_plant(
         amplitude_rev,
         duration_s,
         crate::model::SAMPLING_PERIOD_S,
-    );
+    )?;
     let r = vec![amplitude_rev; t.len()];
     StepResponse::from_parts(t, r, u, y, amplitude_rev)
 }
