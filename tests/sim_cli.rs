@@ -91,3 +91,105 @@ fn simulate_errors_exit_2_without_panic() {
     let (_, _, err) = run(&["simulate", "--lambda", "0.265", "--step", "3"]);
     assert!(err.contains("--step") && err.lines().count() == 1, "{err}");
 }
+
+/// `simulate --model linear` for families with tiny delays: bounded work (no allocation in
+/// proportion to duration/theta), and the settled step of the delay-free loop
+/// y = A (1 - e^{-t/lambda}), not a ramp.
+#[test]
+fn simulate_linear_with_tiny_delays_settles() {
+    let dir = std::env::temp_dir().join(format!("robust_servo_tiny_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for theta in ["1e-9", "1e-300"] {
+        let file = dir.join(format!("fam_{theta}.csv"));
+        std::fs::write(&file, format!("label,K,tau,theta\na,2.6,0.25,{theta}\n")).unwrap();
+        let (code, out, err) = run(&[
+            "simulate",
+            "--family",
+            file.to_str().unwrap(),
+            "--lambda",
+            "0.265",
+            "--step",
+            "0.5",
+            "--model",
+            "linear",
+            "--duration",
+            "3600",
+            "--format",
+            "json",
+        ]);
+        assert_eq!(code, 0, "{theta}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let t = v["t"].as_array().unwrap();
+        let y = v["y"].as_array().unwrap();
+        assert_eq!(t.len(), (3600.0_f64 / 0.0084 + 1e-9).floor() as usize + 1);
+        for (t, y) in t.iter().zip(y).step_by(97) {
+            let (t, y) = (t.as_f64().unwrap(), y.as_f64().unwrap());
+            let exact = 0.5 * (1.0 - (-t / 0.265).exp());
+            assert!((y - exact).abs() < 1e-7, "{theta}, t {t}: {y} vs {exact}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sizes_past_their_bounds_are_errors_naming_the_flag() {
+    for (args, flag) in [
+        (
+            vec![
+                "valueset",
+                "--lambda",
+                "0.3",
+                "--omega",
+                "1",
+                "--points",
+                "18446744073709551615",
+                "--json",
+            ],
+            "--points",
+        ),
+        (
+            vec![
+                "valueset", "--lambda", "0.3", "--omega", "1", "--points", "10001", "--json",
+            ],
+            "--points",
+        ),
+        (
+            vec![
+                "curves",
+                "--lambda",
+                "0.3",
+                "--omega-range",
+                "1,10,10000000",
+            ],
+            "--omega-range",
+        ),
+        (
+            vec!["curves", "--lambda", "2", "--omega", "5e-324"],
+            "--omega",
+        ),
+        (
+            vec![
+                "simulate",
+                "--lambda",
+                "0.3",
+                "--step",
+                "0.5",
+                "--duration",
+                "3601",
+            ],
+            "--duration",
+        ),
+    ] {
+        let (code, out, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?}: {out}");
+        assert!(
+            err.contains(flag) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+    // Within the bounds the same commands work.
+    let (code, out, err) = run(&["curves", "--lambda", "0.3", "--omega-range", "1,10,3"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.lines().count(), 4);
+}

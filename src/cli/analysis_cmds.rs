@@ -89,6 +89,12 @@ pub fn analyze(
     write_out(out, &text)
 }
 
+/// Most frequencies `curves` computes (`--omega` list or `--omega-range`'s N).
+pub const MAX_CURVE_POINTS: usize = 100_000;
+
+/// Most points of each edge's polyline in `valueset --points`.
+pub const MAX_POLYLINE_POINTS: usize = 10_000;
+
 /// Parses `MIN,MAX,N`.
 fn parse_range(text: &str) -> Result<OmegaGrid, CliError> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -112,6 +118,9 @@ fn parse_range(text: &str) -> Result<OmegaGrid, CliError> {
     if n < 1 {
         return Err(bad("N must be >= 1"));
     }
+    if n > MAX_CURVE_POINTS as i64 {
+        return Err(bad(&format!("N = {n} must be at most {MAX_CURVE_POINTS}")));
+    }
     Ok(OmegaGrid::log_space(min, max, n as usize)?)
 }
 
@@ -126,6 +135,12 @@ pub fn curves(
     let lambda = check_lambda(lambda)?;
     let grid = match (omega, omega_range) {
         (Some(list), _) => {
+            if list.len() > MAX_CURVE_POINTS {
+                return Err(CliError::new(format!(
+                    "--omega: {} frequencies, at most {MAX_CURVE_POINTS}",
+                    list.len()
+                )));
+            }
             OmegaGrid::list(list).map_err(|e| CliError::new(format!("--omega: {e}")))?
         }
         (None, Some(r)) => parse_range(&r)?,
@@ -137,6 +152,24 @@ pub fn curves(
     };
     let (_, up) = load(family)?;
     let curves = CurveCache::new(&up, grid)?.curves(lambda);
+    // Every number finite, or an error naming the frequency (e.g. 1/(lambda w) overflows
+    // for a subnormal w): never a NaN or inf at exit 0.
+    for p in &curves.points {
+        let fields = [
+            ("l", p.l_mult),
+            ("T0", p.t0_abs),
+            ("T0_l", p.t0_l),
+            ("rho_c", p.rho_c),
+            ("kN", p.k_n),
+        ];
+        if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(CliError::new(format!(
+                "--omega {} rad/s with --lambda {lambda} s: `{name}` = {v} is not finite at this \
+                 frequency; choose frequencies where the loop's numbers are representable",
+                p.omega_rad_s
+            )));
+        }
+    }
     let text = match format {
         Format::Json => {
             let mut s = serde_json::to_string_pretty(&curves.points).unwrap_or_default();
@@ -173,6 +206,11 @@ pub fn valueset(
     if points < 2 {
         return Err(CliError::new(format!("--points: {points} must be >= 2")));
     }
+    if points > MAX_POLYLINE_POINTS {
+        return Err(CliError::new(format!(
+            "--points: {points} must be at most {MAX_POLYLINE_POINTS}"
+        )));
+    }
     let (_, up) = load(family)?;
     let c = ImcPd::design(&up.nominal, lambda)?;
     let fa = FrequencyAnalysis::new(&up, &c, omega);
@@ -208,5 +246,44 @@ pub fn valueset(
         "wrapped": fa.value_set.edges.iter().any(|e| matches!(e.shape, crate::analysis::Shape::Arc { sweep_rad, .. } if sweep_rad.abs() >= std::f64::consts::TAU)),
         "edges": edges,
     });
+    if let Some(p) = fa.cpr.param_value.filter(|p| !p.is_finite()) {
+        return Err(not_finite_valueset(omega, lambda, "cpr.param_value", p));
+    }
+    // serde_json writes a NaN or inf as null: a null anywhere else than at the optional
+    // edge labels and parameter value (None: no such edge) is a number that is not finite.
+    if let Some(path) = first_null(&v, "", &["farthest_edge", "edge", "param_value"]) {
+        return Err(not_finite_valueset(omega, lambda, &path, f64::NAN));
+    }
     write_out(out, &to_json(&v))
+}
+
+fn not_finite_valueset(omega: f64, lambda: f64, field: &str, v: f64) -> CliError {
+    CliError::new(format!(
+        "--omega {omega} rad/s with --lambda {lambda} s: `{field}` = {v} is not finite at this \
+         frequency; choose a frequency where the loop's numbers are representable"
+    ))
+}
+
+/// The path of the first null in `v` outside the keys `allowed`.
+fn first_null(v: &serde_json::Value, path: &str, allowed: &[&str]) -> Option<String> {
+    match v {
+        serde_json::Value::Null => Some(path.to_string()),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| first_null(x, &format!("{path}[{i}]"), allowed)),
+        serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
+            let sub = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            if x.is_null() && allowed.contains(&k.as_str()) {
+                None
+            } else {
+                first_null(x, &sub, allowed)
+            }
+        }),
+        _ => None,
+    }
 }

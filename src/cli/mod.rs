@@ -62,7 +62,7 @@ pub enum Command {
         family: FamilyArg,
         #[arg(long, allow_negative_numbers = true)]
         lambda: f64,
-        /// Frequencies in rad/s, comma separated, in the order wanted.
+        /// Frequencies in rad/s, comma separated, in the order wanted (at most 100000).
         #[arg(
             long,
             value_delimiter = ',',
@@ -71,7 +71,8 @@ pub enum Command {
             required_unless_present = "omega_range"
         )]
         omega: Option<Vec<f64>>,
-        /// MIN,MAX,N: N log-spaced frequencies from MIN to MAX rad/s.
+        /// MIN,MAX,N: N log-spaced frequencies from MIN to MAX rad/s (N in 1 ..= 100000). A
+        /// frequency where a number of the curves is not finite is an error.
         #[arg(long, value_name = "MIN,MAX,N")]
         omega_range: Option<String>,
         #[arg(long, value_enum, default_value_t = Format::Csv)]
@@ -86,7 +87,7 @@ pub enum Command {
         /// Frequency w, rad/s.
         #[arg(long, allow_negative_numbers = true)]
         omega: f64,
-        /// Points of each edge's display polyline.
+        /// Points of each edge's display polyline (2 ..= 10000).
         #[arg(long, default_value_t = 64)]
         points: usize,
         /// JSON output (the only format).
@@ -132,7 +133,8 @@ pub enum Command {
         /// nominal loop L0 = e^{-theta0 s}/(lambda s).
         #[arg(long, value_enum, default_value_t = sim_cmds::SimModel::Nonlinear)]
         model: sim_cmds::SimModel,
-        /// Simulated time, seconds.
+        /// Simulated time, seconds, in (0, 3600]: at most 428572 samples at T = 0.0084 s. The
+        /// linear loop's work is bounded whatever theta0 is (theta0 = 0 included).
         #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
         duration: f64,
         #[arg(long, value_enum, default_value_t = Format::Csv)]
