@@ -55,3 +55,53 @@ fn calibration_report() {
         }
     }
 }
+
+/// The table "Measured ... campaign vs Table 2" of src/ident/campaign.rs's module docs, its
+/// campaign columns (K, tau, theta per amplitude, then the nominal), as written there.
+const DOCUMENTED_CAMPAIGN: [(f64, f64, f64, f64); 8] = [
+    (0.125, 2.5678, 0.1081, 0.1626),
+    (0.25, 2.5783, 0.1796, 0.1234),
+    (0.375, 2.5227, 0.1957, 0.1238),
+    (0.5, 2.6316, 0.2515, 0.0930),
+    (0.625, 2.6236, 0.2648, 0.0895),
+    (0.75, 2.6861, 0.2822, 0.0812),
+    (0.875, 2.7635, 0.3134, 0.0663),
+    (1.0, 2.7113, 0.3217, 0.0681),
+];
+const DOCUMENTED_NOMINAL: (f64, f64, f64) = (2.6356, 0.2396, 0.1010);
+
+/// The calibration table is what the campaign gives: every number within 1e-4 (the table's
+/// 4 decimals round by at most 5e-5; the rest is room for another platform's libm). The
+/// default servo has no noise, so the documented "seed does not matter" is checked too.
+#[test]
+fn calibration_table_in_the_campaign_docs_is_what_the_campaign_gives() {
+    let servo = ServoParams::default();
+    assert_eq!(
+        servo.noise_std_rev, 0.0,
+        "the table is for the noiseless default servo"
+    );
+    let a = run_campaign(&servo, 1).expect("campaign");
+    let b = run_campaign(&servo, 7).expect("campaign");
+    assert_eq!(a.family, b.family, "the seed must not matter without noise");
+    assert_eq!(a.members.len(), DOCUMENTED_CAMPAIGN.len());
+    let tol = 1e-4;
+    for (m, &(amp, k, tau, theta)) in a.members.iter().zip(&DOCUMENTED_CAMPAIGN) {
+        assert!((m.amplitude_rev - amp).abs() < 1e-12, "{}", m.label);
+        for (name, got, want) in [
+            ("K", m.params.k, k),
+            ("tau", m.params.tau, tau),
+            ("theta", m.params.theta, theta),
+        ] {
+            assert!(
+                (got - want).abs() <= tol,
+                "{} rev: {name} = {got:.5}, the table says {want}",
+                m.label
+            );
+        }
+    }
+    let n = a.nominal;
+    let (k, tau, theta) = DOCUMENTED_NOMINAL;
+    assert!((n.k - k).abs() <= tol, "nominal K {}", n.k);
+    assert!((n.tau - tau).abs() <= tol, "nominal tau {}", n.tau);
+    assert!((n.theta - theta).abs() <= tol, "nominal theta {}", n.theta);
+}

@@ -235,3 +235,34 @@ fn bad_parameters_are_errors_not_panics() {
         ServoParams::default().disk_inertia_kg_m2
     );
 }
+
+/// Fig. 7: with lambda = 0.265 (the paper's design on Table 2's nominal) the servo's step
+/// responses of 1/4, 1/2 and 1 rev show no overshoot: at most 0.5 % over the final value,
+/// computed here from the samples (not from the library's metrics), and they settle.
+#[test]
+fn fig7_no_overshoot_at_lambda_0_265() {
+    let c = ImcPd::design(&Family::table2().nominal(), 0.265).unwrap();
+    for amp in [0.25, 0.5, 1.0] {
+        let r = simulate_step_nonlinear(&ServoParams::default(), &c, amp, 4.0, 0).unwrap();
+        let tail = &r.y_rev[r.y_rev.len() * 95 / 100..];
+        let final_value = tail.iter().sum::<f64>() / tail.len() as f64;
+        let peak = r.y_rev.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let overshoot_pct = 100.0 * (peak - final_value).max(0.0) / final_value;
+        eprintln!("{amp} rev: overshoot {overshoot_pct:.3} %, final {final_value:.5}");
+        assert!(
+            overshoot_pct <= 0.5,
+            "{amp} rev: overshoot {overshoot_pct} %"
+        );
+        assert!(
+            (final_value - amp).abs() < 0.02 * amp,
+            "{amp} rev: final {final_value}"
+        );
+        // The library's metric agrees with the one computed here (its final value is the mean
+        // of a slightly different last 5 %).
+        assert!(
+            (r.metrics.overshoot_pct - overshoot_pct).abs() < 0.02,
+            "{amp} rev: the metric says {} %",
+            r.metrics.overshoot_pct
+        );
+    }
+}
