@@ -1,5 +1,6 @@
 //! Benchmarks of the analysis core (issue 2): one frequency's full analysis, a 1000-point
-//! curve set at a new lambda with l cached, and both lambda_min searches.
+//! curve set at a new lambda with l cached, and both lambda_min searches (the family's grid
+//! built included) for Table 2, a family with a 1 ms delay and a delay-free one.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::analysis::design::{DesignSearch, Test};
@@ -30,6 +31,20 @@ fn benches(c: &mut Criterion) {
             (s.lambda_min(Test::Disk), s.lambda_min(Test::Cdt))
         })
     });
+    // Beyond the paper: a 1 ms delay (the grid reaches 5e5 rad/s) and a delay-free family.
+    for (name, theta_factor) in [("theta_over_100", 0.01), ("theta_zero", 0.0)] {
+        let mut f = Family::table2();
+        for m in &mut f.members {
+            m.params.theta *= theta_factor;
+        }
+        let other = f.uncertain_plant();
+        c.bench_function(&format!("lambda_min_both_searches_{name}"), |b| {
+            b.iter(|| {
+                let s = DesignSearch::new(black_box(&other)).unwrap();
+                (s.lambda_min(Test::Disk), s.lambda_min(Test::Cdt))
+            })
+        });
+    }
     let search = DesignSearch::new(&up).unwrap();
     c.bench_function("peaks_at_lambda", |b| {
         b.iter(|| search.peaks(black_box(0.265)))
