@@ -83,3 +83,153 @@ fn bad_arguments_and_no_adapter_exit_with_2() {
         assert!(err.contains("no GPU adapter found"), "{err}");
     }
 }
+
+/// The plot rect of the Nyquist view in a frame: the bounding box of the pixels of exactly
+/// the plot's background colour (egui's extreme_bg_color, used nowhere else in the view).
+fn plot_rect(img: &image::RgbaImage, bg: [u8; 3]) -> eframe::egui::Rect {
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    for (x, y, p) in img.enumerate_pixels() {
+        if p.0[..3] == bg {
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        }
+    }
+    assert!(x0 < x1 && y0 < y1, "no plot background in the frame");
+    eframe::egui::Rect::from_min_max(
+        eframe::egui::pos2(x0 as f32, y0 as f32),
+        eframe::egui::pos2((x1 + 1) as f32, (y1 + 1) as f32),
+    )
+}
+
+/// The frame's pixels against the value set: where `ValueSet::contains` says the set is
+/// (with a margin of 3 px all round, so that the mapping's rounding cannot matter), the
+/// fill's colour blended over the plot background; where it says the set is not, the
+/// background. Lines, markers, the legend and labels are drawn over both, so each class
+/// must hold for most (not all) of its pixels: an empty or a full frame fails both ways.
+#[test]
+fn nyquist_frame_shows_the_value_set_where_the_oracle_says() {
+    use eframe::egui::pos2;
+    use robust_servo::analysis::ValueSet;
+    use robust_servo::app::panels::nyquist::{ScreenFromNyquist, auto_box};
+    use robust_servo::app::state::{Derived, Session, ThemeChoice};
+    let dir = std::env::temp_dir().join(format!("robust_servo_content_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // (w, theme, background, fill colour unmultiplied + alpha: the app's palette::fill).
+    for (omega, dark, bg, fill) in [
+        (5.0, false, [255u8, 255, 255], [0x4a_u8, 0x80, 0xc8, 110]),
+        (13.0, false, [255, 255, 255], [0x4a, 0x80, 0xc8, 110]),
+        (5.0, true, [10, 10, 10], [0x6f, 0xa8, 0xdc, 110]),
+        (40.0, true, [10, 10, 10], [0x6f, 0xa8, 0xdc, 110]),
+    ] {
+        let out = dir.join(format!("nyquist_{omega}_{dark}.png"));
+        let w = omega.to_string();
+        let mut args = vec!["--omega", w.as_str(), "--width", "640", "--height", "480"];
+        if dark {
+            args.extend(["--theme", "dark"]);
+        }
+        let r = robust_servo()
+            .args([
+                "render",
+                "--out",
+                out.to_str().unwrap(),
+                "--view",
+                "nyquist",
+            ])
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let img = image::open(&out).unwrap().to_rgba8();
+        assert_eq!(img.dimensions(), (640, 480));
+        let rect = plot_rect(&img, bg);
+        assert!(
+            rect.width() > 560.0 && rect.height() > 360.0,
+            "w {omega}: the plot rect {rect:?} is too small"
+        );
+        let session = Session {
+            lambda_s: 0.265,
+            omega_rad_s: omega,
+            theme: if dark {
+                ThemeChoice::Dark
+            } else {
+                ThemeChoice::Light
+            },
+            ..Session::default()
+        };
+        let derived = Derived::new(&session).unwrap();
+        let map = ScreenFromNyquist {
+            rect,
+            view: auto_box(&derived, rect),
+        };
+        let vs = ValueSet::new(&derived.plant, &derived.controller, omega);
+        let alpha = f64::from(fill[3]) / 255.0;
+        let blended: Vec<f64> = (0..3)
+            .map(|i| f64::from(fill[i]) * alpha + f64::from(bg[i]) * (1.0 - alpha))
+            .collect();
+        let is_fill =
+            |p: &image::Rgba<u8>| (0..3).all(|i| (f64::from(p.0[i]) - blended[i]).abs() <= 24.0);
+        let is_bg = |p: &image::Rgba<u8>| (0..3).all(|i| p.0[i].abs_diff(bg[i]) <= 4);
+        let inside_at = |x: f32, y: f32| vs.contains(map.to_nyquist(pos2(x, y)));
+        let (mut inside, mut inside_fill, mut outside, mut outside_bg) = (0, 0, 0, 0);
+        let m = 3.0;
+        for y in (rect.min.y as u32 + 4..rect.max.y as u32 - 4).step_by(2) {
+            for x in (rect.min.x as u32 + 4..rect.max.x as u32 - 4).step_by(2) {
+                let (cx, cy) = (x as f32 + 0.5, y as f32 + 0.5);
+                let c = inside_at(cx, cy);
+                let around = [
+                    (-m, 0.0),
+                    (m, 0.0),
+                    (0.0, -m),
+                    (0.0, m),
+                    (-m, -m),
+                    (m, m),
+                    (-m, m),
+                    (m, -m),
+                ];
+                if around
+                    .iter()
+                    .any(|(dx, dy)| inside_at(cx + dx, cy + dy) != c)
+                {
+                    continue;
+                }
+                let p = img.get_pixel(x, y);
+                if c {
+                    inside += 1;
+                    inside_fill += usize::from(is_fill(p));
+                } else {
+                    outside += 1;
+                    outside_bg += usize::from(is_bg(p));
+                }
+            }
+        }
+        let f_in = inside_fill as f64 / inside.max(1) as f64;
+        let f_out = outside_bg as f64 / outside.max(1) as f64;
+        eprintln!(
+            "w {omega}: {inside} px inside the set, {:.1} % fill; {outside} px outside, {:.1} % background",
+            100.0 * f_in,
+            100.0 * f_out
+        );
+        assert!(
+            inside > 500,
+            "w {omega}: the set covers {inside} sampled px only"
+        );
+        assert!(
+            outside > 500,
+            "w {omega}: {outside} sampled px outside only"
+        );
+        // Measured 86-89 %: the rest are the edge images, markers and labels drawn over it.
+        assert!(
+            f_in >= 0.8,
+            "w {omega}: only {:.1} % of the set is filled",
+            100.0 * f_in
+        );
+        assert!(
+            f_out >= 0.9,
+            "w {omega}: only {:.1} % of the rest is background",
+            100.0 * f_out
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

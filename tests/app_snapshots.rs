@@ -27,6 +27,75 @@ fn mask_timing(h: &mut Harness<'static, RobustServoApp>) {
     h.mask(fixed.expand(2.0));
 }
 
+/// The readouts the design panel shows, read back from the accessibility tree of the frame,
+/// against the library's analysis of the same family, lambda and w (4 decimals shown: within
+/// 5e-5 plus rounding room).
+fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64) {
+    use egui_kittest::kittest::{NodeT as _, Queryable as _};
+    use robust_servo::analysis::FrequencyAnalysis;
+    use robust_servo::analysis::design::{DesignSearch, Test};
+    use robust_servo::model::{Family, ImcPd};
+    let up = Family::table2().uncertain_plant();
+    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let search = DesignSearch::new(&up).unwrap();
+    let peaks = search.peaks(lambda);
+    let fa = FrequencyAnalysis::new(&up, &c, omega);
+    // egui gives a label's text to accesskit as the node's value, a button's as its label;
+    // a label's text comes twice in a row (the label and its text run): kept once.
+    let mut labels: Vec<String> = h
+        .get_all_by(|n| n.label().is_some() || n.value().is_some())
+        .filter_map(|n| {
+            let n = n.accesskit_node();
+            n.value().or_else(|| n.label())
+        })
+        .collect();
+    labels.dedup();
+    let close = |shown: f64, want: f64, what: &str| {
+        assert!(
+            (shown - want).abs() <= 5.1e-5,
+            "{what}: the app shows {shown}, the analysis gives {want}"
+        );
+    };
+    // "0.7453  at w = 7.80 rad/s": the disk test's peak, then the CDT's.
+    let peaks_shown: Vec<f64> = labels
+        .iter()
+        .filter(|l| l.contains("  at w = "))
+        .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(peaks_shown.len(), 2, "{labels:?}");
+    close(peaks_shown[0], peaks.disk.value, "max |T0| l");
+    close(peaks_shown[1], peaks.cdt.value, "max k_N");
+    // "lambda_min: disk 0.2635 s (w = 7.80), CDT 0.1960 s (w = 13.29)".
+    let lm = labels
+        .iter()
+        .find(|l| l.starts_with("lambda_min: disk "))
+        .unwrap_or_else(|| panic!("no lambda_min readout in {labels:?}"));
+    let nums: Vec<f64> = lm
+        .split(|ch: char| !(ch.is_ascii_digit() || ch == '.'))
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    close(
+        nums[0],
+        search.lambda_min(Test::Disk).lambda_s,
+        "lambda_min disk",
+    );
+    close(
+        nums[2],
+        search.lambda_min(Test::Cdt).lambda_s,
+        "lambda_min CDT",
+    );
+    // The plain numbers of the readout grids, in order: Kc, Td, l(w), |T0|, rho_c, k_N.
+    let plain: Vec<f64> = labels
+        .iter()
+        .filter_map(|l| l.trim().parse().ok())
+        .collect();
+    let want = [c.kc, c.td_s, fa.l_mult, fa.t0_abs, fa.cpr.rho_c, fa.cpr.k_n];
+    let found = plain
+        .windows(want.len())
+        .any(|w| w.iter().zip(&want).all(|(a, b)| (a - b).abs() <= 5.1e-5));
+    assert!(found, "readouts {plain:?}, the analysis gives {want:?}");
+}
+
 fn session(lambda_s: f64, omega_rad_s: f64, view: View) -> Session {
     Session {
         lambda_s,
@@ -40,6 +109,7 @@ fn session(lambda_s: f64, omega_rad_s: f64, view: View) -> Session {
 fn app_paper_defaults() {
     let mut h = harness(session(0.265, 5.0, View::Overview));
     assert!(h.state().error.is_none());
+    assert_readouts(&h, 0.265, 5.0);
     h.snapshot("app_paper_defaults");
 }
 
@@ -51,6 +121,7 @@ fn app_below_lambda_min_cdt() {
         d.peaks.cdt.value > 1.0,
         "lambda 0.18 is below lambda_min (CDT)"
     );
+    assert_readouts(&h, 0.18, 13.0);
     h.snapshot("app_below_lambda_min_cdt");
 }
 
@@ -59,6 +130,7 @@ fn app_dark_theme() {
     let mut s = session(0.265, 5.0, View::Overview);
     s.theme = ThemeChoice::Dark;
     let mut h = harness(s);
+    assert_readouts(&h, 0.265, 5.0);
     h.snapshot("app_dark_theme");
 }
 
