@@ -140,6 +140,10 @@ pub enum ModelError {
     MeanOverflow { file: String, name: &'static str },
     #[error("lambda = {0} must be finite and > 0")]
     BadLambda(f64),
+    #[error(
+        "the IMC-PD gain Kc = 1/(lambda K0) is not a finite positive number for lambda = {lambda_s} s and K0 = {k0}"
+    )]
+    BadGain { lambda_s: f64, k0: f64 },
 }
 
 /// The three uncertain parameters q = (K, tau, theta) of Eq. (9).
@@ -451,9 +455,16 @@ impl ImcPd {
             return Err(ModelError::BadLambda(lambda_s));
         }
         nominal.validate()?;
+        let kc = 1.0 / (lambda_s * nominal.k);
+        if !(kc.is_finite() && kc > 0.0) {
+            return Err(ModelError::BadGain {
+                lambda_s,
+                k0: nominal.k,
+            });
+        }
         Ok(Self {
             lambda_s,
-            kc: 1.0 / (lambda_s * nominal.k),
+            kc,
             td_s: nominal.tau,
         })
     }

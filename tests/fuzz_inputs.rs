@@ -288,6 +288,11 @@ const NULL_KEYS: &[&str] = &[
     "settling_time_s",
 ];
 
+/// Objects of `analyze --json` whose values may be null by contract: `lambda_min` where no
+/// lambda passes (then `lambda_min_reason` says why, checked in [`check_output`]), its
+/// frequency where no peak sets it, and the reason where a peak does.
+const NULL_OBJECTS: &[&str] = &[".lambda_min", ".lambda_min_omega", ".lambda_min_reason"];
+
 /// The path of a null outside [`NULL_KEYS`] (serde_json writes a NaN or inf as null).
 fn stray_null(v: &serde_json::Value, path: &str) -> Option<String> {
     match v {
@@ -297,7 +302,7 @@ fn stray_null(v: &serde_json::Value, path: &str) -> Option<String> {
             .enumerate()
             .find_map(|(i, x)| stray_null(x, &format!("{path}[{i}]"))),
         serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
-            if x.is_null() && NULL_KEYS.contains(&k.as_str()) {
+            if x.is_null() && (NULL_KEYS.contains(&k.as_str()) || NULL_OBJECTS.contains(&path)) {
                 None
             } else {
                 stray_null(x, &format!("{path}.{k}"))
@@ -333,6 +338,18 @@ fn check_output(args: &[String], out: &[u8]) -> Result<(), TestCaseError> {
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
         let v: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| TestCaseError::fail(format!("{args:?}: bad JSON: {e}")))?;
+        for test in ["disk", "cdt"] {
+            if v.pointer(&format!("/lambda_min/{test}"))
+                .is_some_and(|x| x.is_null())
+                && !v
+                    .pointer(&format!("/lambda_min_reason/{test}"))
+                    .is_some_and(|x| x.is_string())
+            {
+                return Err(TestCaseError::fail(format!(
+                    "{args:?}: lambda_min.{test} null without a reason"
+                )));
+            }
+        }
         if let Some(p) = stray_null(&v, "") {
             return Err(TestCaseError::fail(format!(
                 "{args:?}: null at `{p}` in the output at exit 0"
@@ -380,7 +397,7 @@ fn family_csv_parser_and_analysis() {
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("family.csv");
     let res = r.run(
-        &(family_csv(), 0u8..8, param_text(), param_text()),
+        &(family_csv(), 0u8..10, param_text(), param_text()),
         |(text, pick, lambda, omega)| {
             let parsed = watched(|| text.clone(), || Family::from_csv_str(&text, "fuzz.csv"));
             let Ok(f) = parsed else { return Ok(()) };
@@ -417,14 +434,11 @@ fn family_csv_parser_and_analysis() {
                     "--format",
                     "json",
                 ]),
-                // TODO(issue 9, analysis): `analyze` on generated families is left to the
-                // analysis rewrite, which owns these failures (found by this generator):
-                // * a member with tau = 1e160 (K 1.77, theta 0.19, with two ordinary members),
-                //   lambda 1.18: `max |T0| l = -inf` in the text, `peaks.disk.value` null in
-                //   the JSON; likewise one member K 0.5, tau 1e308, theta 0.256 at lambda 0.01;
-                // * one member with K = 5e-324: `inf` in the text (Kc = 1/(lambda K0)).
-                // Enable after the merge: replace this arm by
-                // `analyze --family FILE --lambda L --json` (and the text form).
+                // `analyze` on generated families: the analysis's own failures this generator
+                // found (a member with tau = 1e160 gave `max |T0| l = -inf`, one with K = 5e-324
+                // `inf`) are errors now (the family's frequency range, Kc finite).
+                7 => s(&["analyze", "--family", &fam, "--lambda", &lambda, "--json"]),
+                8 => s(&["analyze", "--family", &fam, "--lambda", &lambda]),
                 _ => s(&[
                     "curves", "--family", &fam, "--lambda", &lambda, "--omega", "1,10",
                 ]),
@@ -520,13 +534,9 @@ fn cli_numeric_flags() {
                 }
                 a
             }),
-        // TODO(issue 9, analysis): `analyze --lambda 5e-324 --json` gives `controller.Kc`
-        // null (Kc = 1/(lambda K0) = inf) at exit 0; the analysis rewrite owns it. Until the
-        // merge the generator keeps lambdas >= 1e-290 (`param_text()` filtered); then
-        // `number_text()` replaces it here.
-        1 => (param_text().prop_filter("no subnormal lambda before the analysis fix", |l| {
-                l.trim().parse::<f64>().map_or(true, |v| !(v > 0.0 && v < 1e-290))
-            }), any::<bool>())
+        // `analyze --lambda 5e-324` gave `controller.Kc` null at exit 0: now refused (lambda
+        // outside the family's range).
+        1 => (number_text(), any::<bool>())
             .prop_map(|(l, json)| {
                 let mut a = vec!["analyze".to_string(), "--lambda".into(), l];
                 if json {
@@ -609,32 +619,11 @@ fn session_json_and_share_fragments() {
             prop_assert!(st.lambda_s.is_finite() && st.lambda_s > 0.0, "{frag}");
             prop_assert!(st.omega_rad_s.is_finite() && st.omega_rad_s > 0.0, "{frag}");
             prop_assert!(st.family.validate().is_ok(), "{frag}");
-            // What decodes encodes back to the same state: lambda, w, the view and the labels
-            // exactly.
-            // TODO(share links): the family's numbers only to 4 ulps. They go through
-            // serde_json, whose default float parser is not correctly rounded (found here:
-            // K = 2.1697581109148405e-225 in a link decodes to 2.16975811091484e-225, and that
-            // one re-encoded decodes to 2.1697581109148402e-225), against share.rs's promise
-            // of exact numbers. serde_json's `float_roundtrip` feature fixes it; then compare
-            // with `prop_assert_eq!(again, st)`.
+            // What decodes encodes back to exactly the same state (serde_json's
+            // `float_roundtrip`: its default parser was an ulp off, found here with
+            // K = 2.1697581109148405e-225).
             let again = share::decode(&share::encode(&st)).map_err(TestCaseError::fail)?;
-            prop_assert_eq!(again.lambda_s, st.lambda_s);
-            prop_assert_eq!(again.omega_rad_s, st.omega_rad_s);
-            prop_assert_eq!(again.view, st.view);
-            prop_assert_eq!(again.family.members.len(), st.family.members.len());
-            let near = |a: f64, b: f64| (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
-            for (a, b) in again.family.members.iter().zip(&st.family.members) {
-                prop_assert_eq!(&a.label, &b.label);
-                prop_assert!(
-                    near(a.params.k, b.params.k),
-                    "K {} vs {}",
-                    a.params.k,
-                    b.params.k
-                );
-                prop_assert!(near(a.params.tau, b.params.tau));
-                prop_assert!(near(a.params.theta, b.params.theta));
-                prop_assert_eq!(a.amplitude_rev.is_some(), b.amplitude_rev.is_some());
-            }
+            prop_assert_eq!(again, st);
         }
         Ok(())
     });

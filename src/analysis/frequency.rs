@@ -101,7 +101,8 @@ pub fn omega_range_rad_s(plant: &UncertainPlant, lambda_s: f64) -> [f64; 2] {
 
 /// The number of grid points [`POINTS_PER_DECADE`] gives from `lo` to `hi`.
 pub fn points_for(lo: f64, hi: f64) -> usize {
-    ((hi / lo).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize + 1
+    // (At most 1e9: a bound, never reached by a range the analysis accepts.)
+    ((hi / lo).log10() * POINTS_PER_DECADE).ceil().clamp(1.0, 1e9) as usize + 1
 }
 
 /// The phase of L(jw, q) under the IMC-PD plus pi/2, negated and shifted by k turns:
@@ -122,6 +123,10 @@ pub fn phase_crossovers(q: &PlantParams, tau0: f64) -> Vec<f64> {
         // pi + 2 pi (k + 1) (the atan terms differ by less than pi/2).
         let lo = FRAC_PI_2 / (q.theta + q.tau) * 0.5;
         let hi = (PI + TAU * (k as f64 + 1.0)) / q.theta * 2.0;
+        if !hi.is_finite() {
+            // A delay so small (5e-324 s) that its crossovers lie beyond any float frequency.
+            break;
+        }
         let n = points_for(lo, hi).min(4000) / 3 + 8;
         let f = |w: f64| crossover_residual(q, tau0, k, w);
         let mut prev_w = lo;
