@@ -76,12 +76,12 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
         .collect();
     close(
         nums[0],
-        search.lambda_min(Test::Disk).lambda_s,
+        search.lambda_min(Test::Disk).lambda_s().unwrap(),
         "lambda_min disk",
     );
     close(
         nums[2],
-        search.lambda_min(Test::Cdt).lambda_s,
+        search.lambda_min(Test::Cdt).lambda_s().unwrap(),
         "lambda_min CDT",
     );
     // The plain numbers of the readout grids, in order: Kc, Td, l(w), |T0|, rho_c, k_N.

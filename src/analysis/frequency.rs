@@ -102,7 +102,10 @@ pub fn omega_range_rad_s(plant: &UncertainPlant, lambda_s: f64) -> [f64; 2] {
 /// The number of grid points [`POINTS_PER_DECADE`] gives from `lo` to `hi`.
 pub fn points_for(lo: f64, hi: f64) -> usize {
     // (At most 1e9: a bound, never reached by a range the analysis accepts.)
-    ((hi / lo).log10() * POINTS_PER_DECADE).ceil().clamp(1.0, 1e9) as usize + 1
+    ((hi / lo).log10() * POINTS_PER_DECADE)
+        .ceil()
+        .clamp(1.0, 1e9) as usize
+        + 1
 }
 
 /// The phase of L(jw, q) under the IMC-PD plus pi/2, negated and shifted by k turns:
