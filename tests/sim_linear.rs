@@ -107,12 +107,7 @@ fn family_member_loop_matches_independent_solution() {
     for m in [&fam.members[0], &fam.members[7], &fam.members[3]] {
         let resp = simulate_step_linear_plant(&m.params, &c, 0.25, 4.0).unwrap();
         let (h, yref) = plant_loop_reference(&m.params, &c, 0.25, 4.0, 20000);
-        let worst = resp
-            .t_s
-            .iter()
-            .zip(&resp.y_rev)
-            .map(|(t, y)| (y - interp(h, &yref, *t)).abs())
-            .fold(0.0, f64::max);
+        let worst = worst_error(&resp.t_s, &resp.y_rev, h, &yref);
         assert!(worst < 1e-3 * 0.25, "{}: max error {worst}", m.label);
     }
 }
@@ -330,13 +325,16 @@ fn member_loop_of_a_small_delay_matches_the_independent_solution() {
         let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
         let steps = if theta > 1e-4 { 400 } else { 20 };
         let (h, yref) = plant_loop_reference(&q, &c, 0.25, 4.0, steps);
-        let worst = resp
-            .t_s
-            .iter()
-            .zip(&resp.y_rev)
-            .map(|(t, y)| (y - interp(h, &yref, *t)).abs())
-            .fold(0.0, f64::max);
+        let worst = worst_error(&resp.t_s, &resp.y_rev, h, &yref);
         eprintln!("theta {theta}: max error {worst:.2e} (reference step {h:.1e})");
         assert!(worst < 2e-4 * 0.25, "theta {theta}: max error {worst}");
     }
+}
+
+/// The largest difference between a response (t, y) and a reference sampled every `h` seconds.
+fn worst_error(t_s: &[f64], y_rev: &[f64], h: f64, yref: &[f64]) -> f64 {
+    t_s.iter()
+        .zip(y_rev)
+        .map(|(t, y)| (y - interp(h, yref, *t)).abs())
+        .fold(0.0, f64::max)
 }
