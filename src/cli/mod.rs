@@ -146,8 +146,12 @@ pub enum Command {
         /// The record, CSV with the header t,r,u,y.
         file: PathBuf,
         /// Print JSON instead of a table.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "family_csv")]
         json: bool,
+        /// Print the used experiments as a family CSV (label,amplitude_rev,K,tau,theta), the
+        /// format that --family reads: one member per experiment.
+        #[arg(long)]
+        family_csv: bool,
     },
     /// The paper's identification campaign on the simulated servo (Table 2 analogue).
     Campaign {
@@ -228,7 +232,11 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
             },
             out,
         ),
-        Command::Identify { file, json } => sim_cmds::identify(&file, json, out),
+        Command::Identify {
+            file,
+            json,
+            family_csv,
+        } => sim_cmds::identify(&file, json, family_csv, out),
         Command::Campaign { json, csv, seed } => sim_cmds::campaign(json, csv, seed, out),
         #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
         Command::Render {

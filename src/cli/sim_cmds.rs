@@ -119,12 +119,16 @@ pub fn simulate(args: &SimulateArgs<'_>, out: &mut dyn Write) -> Result<(), CliE
     write_out(out, &text)
 }
 
+fn std_error_json(se: &ident::ParamStdError) -> serde_json::Value {
+    json!({"K": se.k, "tau": se.tau_s, "theta": se.theta_s})
+}
+
 fn identification_json(id: &Identification) -> serde_json::Value {
     let experiments: Vec<_> = id
         .experiments
         .iter()
         .map(|e| {
-            json!({
+            let mut o = json!({
                 "from": e.from_rev,
                 "to": e.to_rev,
                 "from_s": e.from_s,
@@ -132,53 +136,112 @@ fn identification_json(id: &Identification) -> serde_json::Value {
                 "K": e.params.k,
                 "tau": e.params.tau,
                 "theta": e.params.theta,
+                "offset_rev": e.offset_rev,
                 "rms": e.rms_rev,
+                "rms_to_noise": e.rms_to_noise,
                 "termination": e.termination,
-            })
+                "converged": e.converged,
+                "settled": e.settled,
+                "started_at_rest": e.started_at_rest,
+                "at_bound": e.at_bound.iter().map(|b| json!({
+                    "param": b.param, "bound": b.bound, "upper": b.upper,
+                })).collect::<Vec<_>>(),
+                "used": e.used,
+            });
+            if let Some(se) = &e.std_error {
+                o["std_error"] = std_error_json(se);
+            }
+            if !e.used {
+                o["reason"] = json!(e.reason_text());
+            }
+            o
         })
         .collect();
     json!({
         "experiments": experiments,
-        "mean": {"K": id.mean.k, "tau": id.mean.tau, "theta": id.mean.theta},
+        "mean": {
+            "K": id.mean.k,
+            "tau": id.mean.tau,
+            "theta": id.mean.theta,
+            "std_error": std_error_json(&id.mean_std_error),
+            "std_dev": std_error_json(&id.spread),
+            "experiments_used": id.used,
+        },
+        "noise_rev": id.noise.sigma_rev,
+        "threshold_rev": id.noise.threshold_rev,
         "sample_period_s": id.sample_period_s,
     })
 }
 
-pub fn identify(file: &Path, json_out: bool, out: &mut dyn Write) -> Result<(), CliError> {
+/// `identify`: the table, `--json`, or `--family-csv` (the used experiments as a family).
+pub fn identify(
+    file: &Path,
+    json_out: bool,
+    family_csv: bool,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
     let record = Record::from_csv_path(file)?;
     let id = ident::identify(&record)?;
+    if family_csv {
+        return write_out(out, &id.family().to_csv_string());
+    }
     if json_out {
         return write_out(out, &to_json(&identification_json(&id)));
     }
     let mut s = format!(
-        "{} experiments in {} (T = {:.6} s)\n{:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>10}  termination\n",
+        "{} experiments in {} (T = {:.6} s), {} used; noise {:.2e} rev, set-point threshold {:.2e} rev\n\
+         {:>3} {:>8} {:>8} {:>8} {:>18} {:>18} {:>18} {:>9} {:>6}  verdict\n",
         id.experiments.len(),
         record.source,
         id.sample_period_s,
+        id.used,
+        id.noise.sigma_rev,
+        id.noise.threshold_rev,
+        "#",
         "from_rev",
         "to_rev",
         "from_s",
-        "K",
-        "tau_s",
-        "theta_s",
-        "rms_rev"
+        "K +- se",
+        "tau_s +- se",
+        "theta_s +- se",
+        "rms_rev",
+        "/noise",
     );
-    for e in &id.experiments {
+    let pm = |v: f64, se: Option<f64>| match se {
+        Some(se) => format!("{v:.4} +- {se:.4}"),
+        None => format!("{v:.4} +- ?"),
+    };
+    for (i, e) in id.experiments.iter().enumerate() {
+        let se = e.std_error;
         s.push_str(&format!(
-            "{:>9.4} {:>9.4} {:>9.3} {:>9.4} {:>8.4} {:>8.4} {:>10.2e}  {}\n",
+            "{:>3} {:>8.4} {:>8.4} {:>8.3} {:>18} {:>18} {:>18} {:>9.2e} {:>6.1}  {}\n",
+            i + 1,
             e.from_rev,
             e.to_rev,
             e.from_s,
-            e.params.k,
-            e.params.tau,
-            e.params.theta,
+            pm(e.params.k, se.map(|x| x.k)),
+            pm(e.params.tau, se.map(|x| x.tau_s)),
+            pm(e.params.theta, se.map(|x| x.theta_s)),
             e.rms_rev,
-            e.termination
+            e.rms_to_noise,
+            if e.used {
+                format!("used ({})", e.termination)
+            } else {
+                format!("not used: {}", e.reason_text())
+            }
         ));
     }
+    let se = id.mean_std_error;
     s.push_str(&format!(
-        "{:>9} {:>9} {:>9} {:>9.4} {:>8.4} {:>8.4}\n",
-        "mean", "", "", id.mean.k, id.mean.tau, id.mean.theta
+        "{:>3} {:>8} {:>8} {:>8} {:>18} {:>18} {:>18}  mean of {} used\n",
+        "",
+        "mean",
+        "",
+        "",
+        pm(id.mean.k, Some(se.k)),
+        pm(id.mean.tau, Some(se.tau_s)),
+        pm(id.mean.theta, Some(se.theta_s)),
+        id.used
     ));
     write_out(out, &s)
 }

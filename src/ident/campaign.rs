@@ -47,7 +47,11 @@
 //! calibration before this fit (compensation equal to the threshold, 1.8 V) gave tau of
 //! 0.21-0.30 s at every amplitude and theta of only 0.05-0.10 s.
 //!
-//! Measured (no noise by default, so the seed does not matter), campaign vs Table 2:
+//! Measured (no noise by default, so the seed does not matter), campaign vs Table 2, with
+//! the fit as it was at the calibration (initial output pinned to the first sample; the
+//! fit now has a free initial output, see `fit`, and gives K 2.46-2.72, tau 0.096-0.316 s,
+//! theta 0.075-0.178 s, nominal 2.585, 0.228 s, 0.115 s: theta 9-20 % longer; the
+//! calibration has not been redone):
 //!
 //! | amplitude | K      | tau    | theta  | Table 2: K | tau    | theta  |
 //! |-----------|--------|--------|--------|------------|--------|--------|
@@ -72,7 +76,8 @@
 //! after 4 s the steady-state errors are within one sensor step (0.0005 rev).
 
 use super::{
-    IdentError, Identification, Record, fit_span, identify, mean_params, split_experiments,
+    IdentError, Identification, Record, estimate_noise, fit_span, identification_of, identify,
+    split_experiments_with,
 };
 use crate::model::{Family, Member, ParamBox, PlantParams};
 use crate::sim::{SampledController, ServoParams, run_sampled_loop};
@@ -312,7 +317,7 @@ impl CampaignRunner {
                     member_seed(self.seed, index),
                 ) {
                     Ok(record) => {
-                        let spans = split_experiments(&record);
+                        let spans = split_experiments_with(&record, &estimate_noise(&record));
                         self.done_units += 1;
                         Stage::Fit {
                             index,
@@ -355,13 +360,17 @@ impl CampaignRunner {
                 } else if fits.is_empty() {
                     self.error = Some(IdentError::NoExperiments {
                         file: record.source.clone(),
+                        threshold_rev: estimate_noise(&record).threshold_rev,
                     });
                     Stage::Done
                 } else {
-                    let identification = Identification {
-                        mean: mean_params(&fits),
-                        sample_period_s: record.sample_period_s(),
-                        experiments: fits,
+                    let noise = spans[0].noise;
+                    let identification = match identification_of(&record, &noise, fits) {
+                        Ok(id) => id,
+                        Err(e) => {
+                            self.error = Some(e);
+                            return 1.0;
+                        }
                     };
                     self.members.push(CampaignMember {
                         amplitude_rev: amps[index],

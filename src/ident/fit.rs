@@ -16,32 +16,79 @@
 //! ```
 //!
 //! The output is therefore a smooth (C1) function of theta, also across whole samples, so
-//! the fit reaches sub-sample delays. As in Eq. (3), the experiment starts from the recorded
-//! output y_0 at rest (v = 0) and inputs before the experiment's start are zero.
+//! the fit reaches sub-sample delays.
+//!
+//! # Initial state
+//! An experiment starts from an initial output `y_0` that is a **free parameter** of the fit, not the first
+//! recorded sample: pinning `y_0` to a noisy sample shifts the whole model output by that
+//! sample's noise and biases the fit (theta by +5 % at a noise of 0.002 rev on a 1/4 rev
+//! step). The velocity at the start is not assumed zero: the model runs, from rest, over
+//! the recorded inputs before the experiment (`u_before`, as many samples as the
+//! experiment has, or back to the record's start), so that the velocity at the step is the
+//! one those inputs give (a linear plant's velocity depends only on its input history,
+//! forgotten with `e^{-t/tau}`), and the delay feeds the pre-step inputs during the first
+//! `theta` seconds. Without it, the residual oscillation of a step held 4 s under a lightly
+//! damped loop biases K by 0.5 % (three standard errors at 0.002 rev of noise).
+//!
+//! On the simulated (nonlinear) servo of the campaign, which has no noise, the free
+//! initial output changes the identified members: the fit uses the offset to absorb the
+//! mismatch of the breakaway (dead zone, friction, backlash), theta grows by 9-20 % and K
+//! drops by 1-3 % against the pinned initial output (see `campaign`).
 //!
 //! # Criterion and solver
 //! The residuals are `yhat(kT) - y(kT)` over the experiment's samples (Eq. 5), minimised by
 //! Levenberg-Marquardt (the MINPACK port of the `levenberg-marquardt` crate, as Matlab's
-//! `leastsq`) over `p = (ln K, ln tau, ln theta)`, which keeps the parameters positive and
-//! well scaled. The Jacobian column of ln K is analytic (yhat - y_0 is linear in K); those of
-//! ln tau and ln theta are central differences with a step of 1e-6, checked against the
-//! crate's own numerical differentiation in the unit tests. Several starting points are
-//! tried when the first fit fails or leaves a residual above 2 % of the output's span, and
-//! the lowest residual is kept.
+//! `leastsq`) over `p = (ln K, ln tau, ln theta, y_0 - y[0])`, which keeps the parameters
+//! positive and well scaled. The parameters are clamped to a box ([`FitBounds`]: tau within
+//! [T/100, 10 D] and theta below D/2 for an experiment of duration D, K within
+//! [e^-25, e^8]); a fit that ends on a face of the box (but theta's lower face, theta -> 0,
+//! which is a plausible delay-free plant) is reported in [`RawFit::at_bound`]. The Jacobian
+//! columns of ln K (`yhat - y_0`: the output is linear in K from rest) and of `y_0` (one)
+//! are analytic; those of ln tau and ln theta are central differences with a step of 1e-6,
+//! checked against the crate's own numerical differentiation in the unit tests. Several
+//! starting points are tried when the first fit fails or leaves a residual above 2 % of the
+//! output's span, and the lowest residual is kept.
+//!
+//! # Standard errors
+//! At the solution, with the residual variance `s^2 = SSR / (m - 4)` (m samples, 4
+//! parameters) and the Jacobian J of the residuals in p, the covariance of p is
+//! `s^2 (J^T J)^-1` (the Gauss-Newton linearisation; the residuals of a closed-loop record
+//! with the recorded input are white measurement noise when the model is right). The
+//! standard errors of K, tau, theta follow by the delta method (`se(K) = K se(ln K)`). A
+//! singular `J^T J` (an input that does not excite the plant) gives no standard error.
 
 use crate::model::PlantParams;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
-use nalgebra::{DMatrix, DVector, Dyn, Owned, U3, Vector3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix4, Owned, U4, Vector4};
 use serde::{Deserialize, Serialize};
 
-/// The model output yhat for inputs `u` (one per sample) from `y0` at rest, period `t_s`.
-/// Writes `out[n]` for n = 0..u.len().
+/// The model output yhat for inputs `u` (one per sample) from `y0` at rest, period `t_s`,
+/// with zero input before the start. Writes `out[n]` for n = 0..u.len().
 pub fn model_output(params: &PlantParams, u: &[f64], y0: f64, t_s: f64, out: &mut Vec<f64>) {
+    model_output_with_history(params, &[], u, y0, t_s, out);
+}
+
+/// [`model_output`] with the inputs before the start: `u_before` (its last element the
+/// sample just before `u[0]`). The plant is at rest (v = 0) at the start of `u_before` and
+/// driven by it, so that its velocity at `u[0]` is what that input history gives; the
+/// output at `u[0]` is `y0`. Inputs before `u_before` are zero.
+pub fn model_output_with_history(
+    params: &PlantParams,
+    u_before: &[f64],
+    u: &[f64],
+    y0: f64,
+    t_s: f64,
+    out: &mut Vec<f64>,
+) {
     out.clear();
     let (k, tau, theta) = (params.k, params.tau, params.theta.max(0.0));
+    let nb = u_before.len();
+    let total = nb + u.len();
     let d = (theta / t_s).floor();
     let phi = theta - d * t_s;
-    let d = d as isize;
+    // Delays beyond the record's span only ever see zero input; the clamp keeps the index
+    // arithmetic finite for any theta.
+    let d = d.min((total + 2) as f64) as isize;
     let h1 = phi;
     let h2 = t_s - phi;
     let a1 = (-h1 / tau).exp();
@@ -49,10 +96,23 @@ pub fn model_output(params: &PlantParams, u: &[f64], y0: f64, t_s: f64, out: &mu
     let (b1, b2) = (tau * (1.0 - a1), tau * (1.0 - a2));
     let (c1, c2) = (h1 - b1, h2 - b2);
     let (e1, e2) = (k * (1.0 - a1), k * (1.0 - a2));
-    let input = |i: isize| -> f64 { if i < 0 { 0.0 } else { u[i as usize] } };
-    let (mut y, mut v) = (y0, 0.0_f64);
-    for n in 0..u.len() {
-        out.push(y);
+    let input = |i: isize| -> f64 {
+        if i < 0 {
+            0.0
+        } else if (i as usize) < nb {
+            u_before[i as usize]
+        } else {
+            u[i as usize - nb]
+        }
+    };
+    let (mut y, mut v) = (0.0, 0.0_f64);
+    for n in 0..total {
+        if n == nb {
+            y = y0;
+        }
+        if n >= nb {
+            out.push(y);
+        }
         let n = n as isize;
         let w1 = input(n - d - 1);
         let w2 = input(n - d);
@@ -65,10 +125,104 @@ pub fn model_output(params: &PlantParams, u: &[f64], y0: f64, t_s: f64, out: &mu
     }
 }
 
+/// Standard errors of K (rev/(unit s)), tau (s) and theta (s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ParamStdError {
+    #[serde(rename = "K")]
+    pub k: f64,
+    pub tau_s: f64,
+    pub theta_s: f64,
+}
+
+impl ParamStdError {
+    pub fn is_finite(&self) -> bool {
+        self.k.is_finite() && self.tau_s.is_finite() && self.theta_s.is_finite()
+    }
+}
+
+/// Which parameter ended on which face of the fit's box.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AtBound {
+    /// "K", "tau" or "theta".
+    pub param: String,
+    /// The bound it sits on (K in rev/(unit s), tau and theta in s).
+    pub bound: f64,
+    /// True for the upper face.
+    pub upper: bool,
+}
+
+/// The box the parameters are clamped to (natural logarithms of K, tau, theta).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitBounds {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+}
+
+const LOG_K_MIN: f64 = -25.0;
+const LOG_K_MAX: f64 = 8.0;
+const LOG_THETA_MIN: f64 = -25.0;
+const FD_STEP: f64 = 1e-6;
+/// A parameter within this (in its logarithm) of a face of the box is "at the bound".
+const AT_BOUND_LOG: f64 = 1e-4;
+
+impl FitBounds {
+    /// The box for an experiment of `samples` samples at period `t_s`: tau in
+    /// [T/100, 10 D], theta in [e^-25 s, D/2], K in [e^-25, e^8], D = samples T.
+    pub fn for_experiment(samples: usize, t_s: f64) -> Self {
+        let d = samples as f64 * t_s;
+        let tau_lo = (t_s / 100.0).ln();
+        let tau_hi = (10.0 * d).ln().max(tau_lo + 1.0);
+        let theta_hi = (0.5 * d).ln().max(LOG_THETA_MIN + 1.0);
+        Self {
+            lo: [LOG_K_MIN, tau_lo, LOG_THETA_MIN],
+            hi: [LOG_K_MAX, tau_hi, theta_hi],
+        }
+    }
+
+    fn clamp(&self, p: &Vector4<f64>) -> Vector4<f64> {
+        let mut q = *p;
+        for i in 0..3 {
+            q[i] = if q[i].is_nan() {
+                self.lo[i]
+            } else {
+                q[i].clamp(self.lo[i], self.hi[i])
+            };
+        }
+        if !q[3].is_finite() {
+            q[3] = 0.0;
+        }
+        q
+    }
+
+    /// The faces of the box that `p` sits on; theta's lower face (theta -> 0, no
+    /// measurable delay) is not reported.
+    fn faces(&self, p: &Vector4<f64>) -> Vec<AtBound> {
+        let names = ["K", "tau", "theta"];
+        let mut out = Vec::new();
+        for i in 0..3 {
+            if i != 2 && p[i] - self.lo[i] < AT_BOUND_LOG {
+                out.push(AtBound {
+                    param: names[i].into(),
+                    bound: self.lo[i].exp(),
+                    upper: false,
+                });
+            }
+            if self.hi[i] - p[i] < AT_BOUND_LOG {
+                out.push(AtBound {
+                    param: names[i].into(),
+                    bound: self.hi[i].exp(),
+                    upper: true,
+                });
+            }
+        }
+        out
+    }
+}
+
 /// The result of fitting one experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentFit {
-    /// Set point before the step, rev.
+    /// Set point before the step, rev (the first segment of a record: its first output).
     pub from_rev: f64,
     /// Set point of the experiment, rev.
     pub to_rev: f64,
@@ -77,12 +231,28 @@ pub struct ExperimentFit {
     pub to_s: f64,
     /// The fitted plant.
     pub params: PlantParams,
+    /// The fitted initial output y_0, rev.
+    pub offset_rev: f64,
+    /// Standard errors of the parameters (None where `J^T J` is singular).
+    pub std_error: Option<ParamStdError>,
     /// RMS of the residuals, rev.
     pub rms_rev: f64,
+    /// `rms_rev` over the record's noise estimate.
+    pub rms_to_noise: f64,
     /// The solver's termination (Debug form of the crate's `TerminationReason`).
     pub termination: String,
     /// Whether the solver reported a successful termination.
     pub converged: bool,
+    /// Parameters that ended on a face of the fit's box.
+    pub at_bound: Vec<AtBound>,
+    /// Whether the output had settled before the next set-point change.
+    pub settled: bool,
+    /// Whether the experiment started at rest (the previous segment settled).
+    pub started_at_rest: bool,
+    /// Whether the experiment enters the mean (no `reasons`).
+    pub used: bool,
+    /// Why the experiment is not used (empty when used).
+    pub reasons: Vec<super::Unusable>,
     /// Residual evaluations spent.
     pub evaluations: usize,
     /// Times and model output of the fitted model over the experiment ("fit vs record").
@@ -90,47 +260,63 @@ pub struct ExperimentFit {
     pub y_model: Vec<f64>,
 }
 
+impl ExperimentFit {
+    /// The reasons as one line ("" when used).
+    pub fn reason_text(&self) -> String {
+        self.reasons
+            .iter()
+            .map(|r| r.to_string())
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+}
+
 /// The least-squares problem of one experiment.
 #[derive(Debug, Clone)]
 struct Problem<'a> {
+    u_before: &'a [f64],
     u: &'a [f64],
     y: &'a [f64],
     t_s: f64,
-    p: Vector3<f64>,
+    bounds: FitBounds,
+    p: Vector4<f64>,
     buf: std::cell::RefCell<Vec<f64>>,
 }
 
-const LOG_MIN: f64 = -25.0;
-const LOG_MAX: f64 = 8.0;
-const FD_STEP: f64 = 1e-6;
-
-fn params_of(p: &Vector3<f64>) -> PlantParams {
+fn params_of(p: &Vector4<f64>) -> PlantParams {
     PlantParams::new(p[0].exp(), p[1].exp(), p[2].exp())
 }
 
 impl Problem<'_> {
-    fn output(&self, p: &Vector3<f64>, out: &mut Vec<f64>) {
-        model_output(&params_of(p), self.u, self.y[0], self.t_s, out);
+    fn output(&self, p: &Vector4<f64>, out: &mut Vec<f64>) {
+        model_output_with_history(
+            &params_of(p),
+            self.u_before,
+            self.u,
+            self.y[0] + p[3],
+            self.t_s,
+            out,
+        );
     }
 
     /// Residual vector r = yhat - y for the parameters p.
-    fn residuals_at(&self, p: &Vector3<f64>) -> DVector<f64> {
+    fn residuals_at(&self, p: &Vector4<f64>) -> DVector<f64> {
         let mut buf = self.buf.borrow_mut();
         self.output(p, &mut buf);
         DVector::from_iterator(self.y.len(), buf.iter().zip(self.y).map(|(m, y)| m - y))
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, U3> for Problem<'_> {
+impl LeastSquaresProblem<f64, Dyn, U4> for Problem<'_> {
     type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, U3>;
-    type ParameterStorage = Owned<f64, U3>;
+    type JacobianStorage = Owned<f64, Dyn, U4>;
+    type ParameterStorage = Owned<f64, U4>;
 
-    fn set_params(&mut self, x: &Vector3<f64>) {
-        self.p = x.map(|v| v.clamp(LOG_MIN, LOG_MAX));
+    fn set_params(&mut self, x: &Vector4<f64>) {
+        self.p = self.bounds.clamp(x);
     }
 
-    fn params(&self) -> Vector3<f64> {
+    fn params(&self) -> Vector4<f64> {
         self.p
     }
 
@@ -139,15 +325,16 @@ impl LeastSquaresProblem<f64, Dyn, U3> for Problem<'_> {
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
 
-    fn jacobian(&self) -> Option<nalgebra::Matrix<f64, Dyn, U3, Owned<f64, Dyn, U3>>> {
+    fn jacobian(&self) -> Option<nalgebra::Matrix<f64, Dyn, U4, Owned<f64, Dyn, U4>>> {
         let m = self.y.len();
-        let mut jac = nalgebra::Matrix::<f64, Dyn, U3, _>::zeros(m);
+        let mut jac = nalgebra::Matrix::<f64, Dyn, U4, _>::zeros(m);
         let mut buf = self.buf.borrow_mut();
-        // d yhat / d ln K = yhat - y0 (linear in K from rest).
+        // d yhat / d ln K = yhat - y0 (linear in K from rest); d yhat / d y0 = 1.
         self.output(&self.p, &mut buf);
-        let y0 = self.y[0];
+        let y0 = self.y[0] + self.p[3];
         for i in 0..m {
             jac[(i, 0)] = buf[i] - y0;
+            jac[(i, 3)] = 1.0;
         }
         let mut plus = Vec::with_capacity(m);
         for col in 1..3 {
@@ -165,57 +352,85 @@ impl LeastSquaresProblem<f64, Dyn, U3> for Problem<'_> {
     }
 }
 
-/// Starting points (K, tau, theta) tried by [`fit_experiment`].
+/// Starting points (K, tau, theta) tried by [`fit_samples`].
 pub const STARTS: [(f64, f64, f64); 3] = [(2.5, 0.2, 0.1), (2.5, 0.08, 0.16), (3.0, 0.4, 0.05)];
 
 /// Fitted parameters, RMS, termination and evaluations of one experiment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawFit {
     pub params: PlantParams,
+    /// The fitted initial output, rev.
+    pub offset_rev: f64,
+    pub std_error: Option<ParamStdError>,
     pub rms_rev: f64,
     pub termination: String,
     pub converged: bool,
+    pub at_bound: Vec<AtBound>,
     pub evaluations: usize,
+    /// The model output at the solution.
+    pub y_model: Vec<f64>,
 }
 
-/// Fits K, tau, theta to samples of one experiment: the plant input `u` and the measured
-/// output `y` (same length, y[0] the initial output), period `t_s`. Returns None when
-/// there are fewer than 4 samples.
+/// Fits K, tau, theta and the initial output to samples of one experiment: the plant input
+/// `u` and the measured output `y` (same length), period `t_s`, with zero input before.
+/// Returns None when there are fewer than 5 samples or no fit gives finite residuals.
 pub fn fit_samples(u: &[f64], y: &[f64], t_s: f64) -> Option<RawFit> {
-    if u.len() != y.len() || u.len() < 4 || !t_s.is_finite() || t_s <= 0.0 {
+    fit_samples_with_history(&[], u, y, t_s)
+}
+
+/// [`fit_samples`] with the recorded inputs before the experiment (`u_before`, its last
+/// element the sample just before `u[0]`).
+pub fn fit_samples_with_history(
+    u_before: &[f64],
+    u: &[f64],
+    y: &[f64],
+    t_s: f64,
+) -> Option<RawFit> {
+    if u.len() != y.len() || u.len() < 5 || !t_s.is_finite() || t_s <= 0.0 {
         return None;
     }
+    let bounds = FitBounds::for_experiment(u.len(), t_s);
     let solver = LevenbergMarquardt::new().with_patience(200);
     let mut best: Option<RawFit> = None;
     for (i, &(k0, tau0, theta0)) in STARTS.iter().enumerate() {
+        let start = bounds.clamp(&Vector4::new(k0.ln(), tau0.ln(), theta0.ln(), 0.0));
         let problem = Problem {
+            u_before,
             u,
             y,
             t_s,
-            p: Vector3::new(k0.ln(), tau0.ln(), theta0.ln()),
+            bounds,
+            p: start,
             buf: std::cell::RefCell::new(Vec::with_capacity(u.len())),
         };
         let (problem, report) = solver.minimize(problem);
         let r = problem.residuals_at(&problem.p);
-        let rms = (r.norm_squared() / r.len() as f64).sqrt();
+        let ssr = r.norm_squared();
+        let rms = (ssr / r.len() as f64).sqrt();
+        if !rms.is_finite() {
+            continue;
+        }
         let converged = report.termination.was_successful();
-        let fit = RawFit {
-            params: params_of(&problem.p),
-            rms_rev: rms,
-            termination: termination_text(&report.termination),
-            converged,
-            evaluations: report.number_of_evaluations,
-        };
         let better = match &best {
             None => true,
             Some(b) => {
-                rms.is_finite()
-                    && (rms < b.rms_rev * (1.0 - 1e-9)
-                        || (!b.converged && converged && rms <= b.rms_rev))
+                rms < b.rms_rev * (1.0 - 1e-9) || (!b.converged && converged && rms <= b.rms_rev)
             }
         };
         if better {
-            best = Some(fit);
+            let mut y_model = Vec::with_capacity(u.len());
+            problem.output(&problem.p, &mut y_model);
+            best = Some(RawFit {
+                params: params_of(&problem.p),
+                offset_rev: y[0] + problem.p[3],
+                std_error: std_errors(&problem, ssr),
+                rms_rev: rms,
+                termination: termination_text(&report.termination),
+                converged,
+                at_bound: bounds.faces(&problem.p),
+                evaluations: report.number_of_evaluations,
+                y_model,
+            });
         }
         // A converged fit whose residual is below 2 % of the output's span: the other
         // starts are only tried for poor or failed fits.
@@ -228,6 +443,37 @@ pub fn fit_samples(u: &[f64], y: &[f64], t_s: f64) -> Option<RawFit> {
         }
     }
     best
+}
+
+/// `s^2 (J^T J)^-1` at the solution, mapped to K, tau, theta by the delta method.
+fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdError> {
+    let m = problem.y.len();
+    if m <= 4 {
+        return None;
+    }
+    let jac = problem.jacobian()?;
+    let jtj: Matrix4<f64> = jac.transpose() * &jac;
+    // Scale to unit diagonal before inverting, so that the condition test is scale-free.
+    let diag: Vector4<f64> = jtj.diagonal().map(|d| d.sqrt());
+    if diag.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
+        return None;
+    }
+    let scaled = Matrix4::from_fn(|i, j| jtj[(i, j)] / (diag[i] * diag[j]));
+    let chol = scaled.cholesky()?;
+    let inv = chol.inverse();
+    // A scaled inverse this large means columns that are numerically dependent.
+    if inv.diagonal().iter().any(|v| !(v.is_finite() && *v < 1e12)) {
+        return None;
+    }
+    let s2 = ssr / (m - 4) as f64;
+    let se = |i: usize| (s2 * inv[(i, i)]).sqrt() / diag[i];
+    let q = params_of(&problem.p);
+    let out = ParamStdError {
+        k: q.k * se(0),
+        tau_s: q.tau * se(1),
+        theta_s: q.theta * se(2),
+    };
+    out.is_finite().then_some(out)
 }
 
 fn y_span(y: &[f64]) -> f64 {
@@ -260,20 +506,22 @@ pub fn termination_text(t: &TerminationReason) -> String {
 }
 
 /// A check of the numerical Jacobian against the crate's differentiation (for tests):
-/// returns the largest relative difference at the parameters `q`.
+/// returns the largest relative difference at the parameters `q` (initial output y[0]).
 pub fn jacobian_check(u: &[f64], y: &[f64], t_s: f64, q: &PlantParams) -> f64 {
     let mut problem = Problem {
+        u_before: &[],
         u,
         y,
         t_s,
-        p: Vector3::new(q.k.ln(), q.tau.ln(), q.theta.ln()),
+        bounds: FitBounds::for_experiment(u.len(), t_s),
+        p: Vector4::new(q.k.ln(), q.tau.ln(), q.theta.ln(), 0.0),
         buf: std::cell::RefCell::new(Vec::new()),
     };
     let ours = problem
         .jacobian()
-        .map(|j| DMatrix::from_iterator(j.nrows(), 3, j.iter().copied()));
+        .map(|j| DMatrix::from_iterator(j.nrows(), 4, j.iter().copied()));
     let theirs = levenberg_marquardt::differentiate_numerically(&mut problem)
-        .map(|j| DMatrix::from_iterator(j.nrows(), 3, j.iter().copied()));
+        .map(|j| DMatrix::from_iterator(j.nrows(), 4, j.iter().copied()));
     match (ours, theirs) {
         (Some(a), Some(b)) => {
             let scale = b.abs().max().max(1e-12);

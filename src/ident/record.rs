@@ -2,7 +2,8 @@
 //! rev, controller output, measured output in rev), uniformly sampled.
 //!
 //! Validation: the four columns present (any order, case-insensitive, extra columns
-//! ignored), every value a finite number, time strictly increasing, every step within
+//! ignored), every value a finite number of magnitude at most [`MAX_ABS_VALUE`] (larger
+//! ones overflow the fit's sums of squares and differences), time strictly increasing, every step within
 //! [`UNIFORM_TOLERANCE`] of the mean step, at least [`MIN_SAMPLES`] samples. Errors name the
 //! file, the line (1-based, the header is line 1) and the field.
 
@@ -13,6 +14,8 @@ use std::path::Path;
 
 /// Fewest samples of a record.
 pub const MIN_SAMPLES: usize = 10;
+/// Largest magnitude of any value (s, rev, controller units).
+pub const MAX_ABS_VALUE: f64 = 1e9;
 /// Largest relative deviation of a time step from the mean step.
 pub const UNIFORM_TOLERANCE: f64 = 0.01;
 
@@ -71,6 +74,15 @@ impl Record {
                     )
                     .into());
                 }
+                if v.abs() > MAX_ABS_VALUE {
+                    return Err(CsvInputError::field(
+                        source,
+                        i as u64 + 2,
+                        field,
+                        format!("{v} is out of range (|value| <= {MAX_ABS_VALUE:e})"),
+                    )
+                    .into());
+                }
             }
         }
         rec.validate_time()?;
@@ -113,6 +125,12 @@ impl Record {
                     .map_err(|_| bad(format!("`{raw}` is not a number")))?;
                 if !v.is_finite() {
                     return Err(bad(format!("`{raw}` is not finite")).into());
+                }
+                if v.abs() > MAX_ABS_VALUE {
+                    return Err(bad(format!(
+                        "`{raw}` is out of range (|value| <= {MAX_ABS_VALUE:e})"
+                    ))
+                    .into());
                 }
                 cols[c].push(v);
             }

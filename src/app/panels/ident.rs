@@ -68,13 +68,24 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Vec<Action>) {
     }
     if let Some(id) = &ident.identification {
         let m = &id.mean;
+        let se = &id.mean_std_error;
         ui.horizontal_wrapped(|ui| {
             ui.label(format!(
-                "Record fit: {} experiments, mean K = {:.4}, tau = {:.4} s, theta = {:.4} s",
+                "Record fit: {} experiments, {} used; mean K = {:.4} \u{b1} {:.4}, \
+                 tau = {:.4} \u{b1} {:.4} s, theta = {:.4} \u{b1} {:.4} s",
                 id.experiments.len(),
+                id.used,
                 m.k,
+                se.k,
                 m.tau,
-                m.theta
+                se.tau_s,
+                m.theta,
+                se.theta_s
+            ))
+            .on_hover_text(format!(
+                "Noise estimate {:.2e} rev (MAD of second differences); a set-point change \
+                 above {:.2e} rev is an experiment. \u{b1}: standard error of the mean.",
+                id.noise.sigma_rev, id.noise.threshold_rev
             ));
             if ui
                 .add_enabled(!ident.busy(), egui::Button::new("Add to family"))
@@ -83,6 +94,7 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Vec<Action>) {
                 actions.push(Action::AddIdentifiedMember);
             }
         });
+        experiments_table(ui, id);
     }
     if let Some(c) = &ident.campaign {
         ui.horizontal_wrapped(|ui| {
@@ -163,3 +175,59 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Vec<Action>) {
 }
 
 static EMPTY: Vec<crate::ident::ExperimentFit> = Vec::new();
+
+/// The experiments of a record fit: parameters with their standard errors, the residual
+/// against the noise, and whether each enters the mean (or why not).
+fn experiments_table(ui: &mut egui::Ui, id: &crate::ident::Identification) {
+    egui::CollapsingHeader::new(format!(
+        "Experiments ({} of {} used)",
+        id.used,
+        id.experiments.len()
+    ))
+    .id_salt("ident_experiments")
+    .show(ui, |ui| {
+        egui::Grid::new("ident_experiments_grid")
+            .striped(true)
+            .show(ui, |ui| {
+                for h in [
+                    "#",
+                    "from",
+                    "to",
+                    "t (s)",
+                    "K",
+                    "tau (s)",
+                    "theta (s)",
+                    "rms/noise",
+                    "used",
+                ] {
+                    ui.strong(h);
+                }
+                ui.end_row();
+                let pm = |v: f64, se: Option<f64>| match se {
+                    Some(se) => format!("{v:.4} \u{b1} {se:.4}"),
+                    None => format!("{v:.4} \u{b1} ?"),
+                };
+                for (i, e) in id.experiments.iter().enumerate() {
+                    let se = e.std_error;
+                    ui.label(format!("{}", i + 1));
+                    ui.label(format!("{:.4}", e.from_rev));
+                    ui.label(format!("{:.4}", e.to_rev));
+                    ui.label(format!("{:.2}", e.from_s));
+                    ui.label(pm(e.params.k, se.map(|s| s.k)));
+                    ui.label(pm(e.params.tau, se.map(|s| s.tau_s)));
+                    ui.label(pm(e.params.theta, se.map(|s| s.theta_s)));
+                    ui.label(format!("{:.1}", e.rms_to_noise));
+                    if e.used {
+                        ui.label("yes").on_hover_text(&e.termination);
+                    } else {
+                        ui.colored_label(ui.visuals().warn_fg_color, "no")
+                            .on_hover_text(e.reason_text());
+                    }
+                    ui.end_row();
+                }
+            });
+        for (i, e) in id.experiments.iter().enumerate().filter(|(_, e)| !e.used) {
+            ui.small(format!("#{} not used: {}", i + 1, e.reason_text()));
+        }
+    });
+}
