@@ -137,6 +137,8 @@ fn identification_json(id: &Identification) -> serde_json::Value {
                 "tau": e.params.tau,
                 "theta": e.params.theta,
                 "offset_rev": e.offset_rev,
+                "initial_output": e.initial_output.as_str(),
+                "rest_samples": e.rest_samples,
                 "rms": e.rms_rev,
                 "rms_to_noise": e.rms_to_noise,
                 "termination": e.termination,

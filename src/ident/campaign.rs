@@ -47,11 +47,9 @@
 //! calibration before this fit (compensation equal to the threshold, 1.8 V) gave tau of
 //! 0.21-0.30 s at every amplitude and theta of only 0.05-0.10 s.
 //!
-//! Measured (no noise by default, so the seed does not matter), campaign vs Table 2, with
-//! the fit as it was at the calibration (initial output pinned to the first sample; the
-//! fit now has a free initial output, see `fit`, and gives K 2.46-2.72, tau 0.096-0.316 s,
-//! theta 0.075-0.178 s, nominal 2.585, 0.228 s, 0.115 s: theta 9-20 % longer; the
-//! calibration has not been redone):
+//! Measured (no noise by default, so the seed does not matter), campaign vs Table 2 (the
+//! record's noise is below one sensor step, so each experiment's initial output is its
+//! first sample, from rest: the fit of the calibration, see `fit`'s "Initial state"):
 //!
 //! | amplitude | K      | tau    | theta  | Table 2: K | tau    | theta  |
 //! |-----------|--------|--------|--------|------------|--------|--------|

@@ -19,39 +19,55 @@
 //! the fit reaches sub-sample delays.
 //!
 //! # Initial state
-//! An experiment starts from an initial output `y_0` that is a **free parameter** of the fit, not the first
-//! recorded sample: pinning `y_0` to a noisy sample shifts the whole model output by that
-//! sample's noise and biases the fit (theta by +5 % at a noise of 0.002 rev on a 1/4 rev
-//! step). The velocity at the start is not assumed zero: the model runs, from rest, over
-//! the recorded inputs before the experiment (`u_before`, as many samples as the
-//! experiment has, or back to the record's start), so that the velocity at the step is the
-//! one those inputs give (a linear plant's velocity depends only on its input history,
-//! forgotten with `e^{-t/tau}`), and the delay feeds the pre-step inputs during the first
-//! `theta` seconds. Without it, the residual oscillation of a step held 4 s under a lightly
-//! damped loop biases K by 0.5 % (three standard errors at 0.002 rev of noise).
-//!
-//! On the simulated (nonlinear) servo of the campaign, which has no noise, the free
-//! initial output changes the identified members: the fit uses the offset to absorb the
-//! mismatch of the breakaway (dead zone, friction, backlash), theta grows by 9-20 % and K
-//! drops by 1-3 % against the pinned initial output (see `campaign`).
+//! The experiment's initial output is not fitted where the record gives it
+//! ([`InitialOutput`], chosen by `ident::fit_span`):
+//! * **rest mean**: the step follows a settled rest (the end of the previous hold, see
+//!   `ident`'s "Initial output"). The model runs, from rest, over the recorded inputs before
+//!   the experiment (`u_before`, as many samples as the experiment has and at least the
+//!   rest, or back to the record's start), so that the velocity at the step is the one those
+//!   inputs give (a linear plant's velocity depends only on its input history, forgotten
+//!   with `e^{-t/tau}`) and the delay feeds the pre-step inputs during the first `theta`
+//!   seconds; its offset is fixed ([`Anchor`]) so that its mean over the rest's samples is
+//!   the rest's measured mean. Pinning `y_0` to one noisy sample instead shifts the model
+//!   by that sample's noise and biases the fit (theta by +5 % at a noise of 0.002 rev on a
+//!   1/4 rev step); anchoring at the rest's mean of many samples does not, and the model's
+//!   own movement over the rest (the loop's noise-driven wander, a residual oscillation) is
+//!   not taken for an offset (pinning the output at the step to the rest's mean biased K by
+//!   -0.08 %, 8 standard errors, at 0.002 rev). Without the history, the residual
+//!   oscillation of a step held 4 s under a lightly damped loop biases theta by +1.6 % to
+//!   +5 %.
+//! * **first sample**: a record whose noise is below one quantisation step (a simulation
+//!   without noise): the samples are exact to one count, the first one is the output at the
+//!   step (the plant has not yet reacted), and the model starts from rest with zero input
+//!   before. This is the fit of the servo's calibration (`campaign`): on the nonlinear
+//!   servo the input before the step (a steady error inside the dead zone, a transient that
+//!   friction shaped) does not drive the plant as the linear model says, and running the
+//!   model over it moves the campaign's members (K +0.2 %, theta -0.8 % at 1/8 rev); a
+//!   rest's mean lags the output of a servo still creeping at the end of a hold.
+//! * **fitted**: no settled rest before the step in a noisy record (the record starts with
+//!   the step, or the previous hold is too short or not settled): `y_0` is a free fourth
+//!   parameter, the model run over the history as for the rest mean. On the simulated
+//!   servo a free offset absorbs the mismatch of the breakaway (dead zone, friction,
+//!   backlash): theta 9-20 % longer, K 1-3 % lower than pinned.
 //!
 //! # Criterion and solver
 //! The residuals are `yhat(kT) - y(kT)` over the experiment's samples (Eq. 5), minimised by
 //! Levenberg-Marquardt (the MINPACK port of the `levenberg-marquardt` crate, as Matlab's
-//! `leastsq`) over `p = (ln K, ln tau, ln theta, y_0 - y[0])`, which keeps the parameters
-//! positive and well scaled. The parameters are clamped to a box ([`FitBounds`]: tau within
+//! `leastsq`) over `p = (ln K, ln tau, ln theta)`, and `y_0 - y[0]` where the initial
+//! output is fitted, which keeps the parameters positive and well scaled. The parameters are clamped to a box ([`FitBounds`]: tau within
 //! [T/100, 10 D] and theta below D/2 for an experiment of duration D, K within
 //! [e^-25, e^8]); a fit that ends on a face of the box (but theta's lower face, theta -> 0,
 //! which is a plausible delay-free plant) is reported in [`RawFit::at_bound`]. The Jacobian
-//! columns of ln K (`yhat - y_0`: the output is linear in K from rest) and of `y_0` (one)
+//! columns of ln K (`yhat - y_0`, or minus the anchor: the output is linear in K from
+//! rest) and of `y_0` (one)
 //! are analytic; those of ln tau and ln theta are central differences with a step of 1e-6,
 //! checked against the crate's own numerical differentiation in the unit tests. Several
 //! starting points are tried when the first fit fails or leaves a residual above 2 % of the
 //! output's span, and the lowest residual is kept.
 //!
 //! # Standard errors
-//! At the solution, with the residual variance `s^2 = SSR / (m - 4)` (m samples, 4
-//! parameters) and the Jacobian J of the residuals in p, the covariance of p is
+//! At the solution, with the residual variance `s^2 = SSR / (m - n)` (m samples, n = 3
+//! parameters, or 4 with a fitted initial output) and the Jacobian J of the residuals in p, the covariance of p is
 //! `s^2 (J^T J)^-1` (the Gauss-Newton linearisation; the residuals of a closed-loop record
 //! with the recorded input are white measurement noise when the model is right). The
 //! standard errors of K, tau, theta follow by the delta method (`se(K) = K se(ln K)`). A
@@ -59,7 +75,7 @@
 
 use crate::model::PlantParams;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix4, Owned, U4, Vector4};
+use nalgebra::{DMatrix, DVector, Dyn, Owned, U3, U4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
 /// The model output yhat for inputs `u` (one per sample) from `y0` at rest, period `t_s`,
@@ -77,6 +93,24 @@ pub fn model_output_with_history(
     u_before: &[f64],
     u: &[f64],
     y0: f64,
+    t_s: f64,
+    out: &mut Vec<f64>,
+) {
+    let nb = u_before.len();
+    model_trajectory(params, u_before, u, t_s, out);
+    let c = y0 - out[nb];
+    out.drain(..nb);
+    for v in out.iter_mut() {
+        *v += c;
+    }
+}
+
+/// The model output over `u_before` and `u` from rest at y = 0 at the start of `u_before`:
+/// `out[n]` for n = 0..u_before.len() + u.len().
+fn model_trajectory(
+    params: &PlantParams,
+    u_before: &[f64],
+    u: &[f64],
     t_s: f64,
     out: &mut Vec<f64>,
 ) {
@@ -107,12 +141,7 @@ pub fn model_output_with_history(
     };
     let (mut y, mut v) = (0.0, 0.0_f64);
     for n in 0..total {
-        if n == nb {
-            y = y0;
-        }
-        if n >= nb {
-            out.push(y);
-        }
+        out.push(y);
         let n = n as isize;
         let w1 = input(n - d - 1);
         let w2 = input(n - d);
@@ -219,6 +248,31 @@ impl FitBounds {
     }
 }
 
+/// Where the model's initial output y_0 of an experiment comes from (see `ident`'s
+/// "Initial output").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialOutput {
+    /// The mean of the settled rest before the step, held fixed.
+    RestMean,
+    /// The experiment's first sample, held fixed (no rest before the step in a record
+    /// without measurable noise).
+    FirstSample,
+    /// A free parameter of the fit (no rest before the step in a noisy record).
+    Fitted,
+}
+
+impl InitialOutput {
+    /// The JSON spelling.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::RestMean => "rest_mean",
+            Self::FirstSample => "first_sample",
+            Self::Fitted => "fitted",
+        }
+    }
+}
+
 /// The result of fitting one experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentFit {
@@ -231,8 +285,12 @@ pub struct ExperimentFit {
     pub to_s: f64,
     /// The fitted plant.
     pub params: PlantParams,
-    /// The fitted initial output y_0, rev.
+    /// The model's initial output y_0, rev.
     pub offset_rev: f64,
+    /// Where `offset_rev` comes from.
+    pub initial_output: InitialOutput,
+    /// The samples of the rest averaged into `offset_rev` (0 unless `RestMean`).
+    pub rest_samples: usize,
     /// Standard errors of the parameters (None where `J^T J` is singular).
     pub std_error: Option<ParamStdError>,
     /// RMS of the residuals, rev.
@@ -279,6 +337,8 @@ struct Problem<'a> {
     y: &'a [f64],
     t_s: f64,
     bounds: FitBounds,
+    /// The initial output when it is not a parameter (then `p[3]` stays 0).
+    fixed_y0: Option<Anchor>,
     p: Vector4<f64>,
     buf: std::cell::RefCell<Vec<f64>>,
 }
@@ -288,15 +348,22 @@ fn params_of(p: &Vector4<f64>) -> PlantParams {
 }
 
 impl Problem<'_> {
+    /// The model output over the experiment; the initial output where the model is
+    /// anchored (see [`Anchor`]) or `y[0] + p[3]`.
     fn output(&self, p: &Vector4<f64>, out: &mut Vec<f64>) {
-        model_output_with_history(
-            &params_of(p),
-            self.u_before,
-            self.u,
-            self.y[0] + p[3],
-            self.t_s,
-            out,
-        );
+        let nb = self.u_before.len();
+        model_trajectory(&params_of(p), self.u_before, self.u, self.t_s, out);
+        let c = match self.fixed_y0 {
+            Some(Anchor { value, samples }) if samples > 0 && samples <= nb => {
+                value - out[nb - samples..nb].iter().sum::<f64>() / samples as f64
+            }
+            Some(Anchor { value, .. }) => value - out[nb],
+            None => self.y[0] + p[3] - out[nb],
+        };
+        out.drain(..nb);
+        for v in out.iter_mut() {
+            *v += c;
+        }
     }
 
     /// Residual vector r = yhat - y for the parameters p.
@@ -314,6 +381,9 @@ impl LeastSquaresProblem<f64, Dyn, U4> for Problem<'_> {
 
     fn set_params(&mut self, x: &Vector4<f64>) {
         self.p = self.bounds.clamp(x);
+        if self.fixed_y0.is_some() {
+            self.p[3] = 0.0;
+        }
     }
 
     fn params(&self) -> Vector4<f64> {
@@ -329,9 +399,13 @@ impl LeastSquaresProblem<f64, Dyn, U4> for Problem<'_> {
         let m = self.y.len();
         let mut jac = nalgebra::Matrix::<f64, Dyn, U4, _>::zeros(m);
         let mut buf = self.buf.borrow_mut();
-        // d yhat / d ln K = yhat - y0 (linear in K from rest); d yhat / d y0 = 1.
+        // d yhat / d ln K = yhat - (its anchor): the output is linear in K from rest, the
+        // anchor (y0, or the rest's mean) fixed; d yhat / d y0 = 1.
         self.output(&self.p, &mut buf);
-        let y0 = self.y[0] + self.p[3];
+        let y0 = match self.fixed_y0 {
+            Some(a) => a.value,
+            None => self.y[0] + self.p[3],
+        };
         for i in 0..m {
             jac[(i, 0)] = buf[i] - y0;
             jac[(i, 3)] = 1.0;
@@ -352,6 +426,46 @@ impl LeastSquaresProblem<f64, Dyn, U4> for Problem<'_> {
     }
 }
 
+/// How a fixed initial output enters the model: with `samples == 0` the output at the
+/// experiment's start is `value`; otherwise the model's mean over the last `samples` of
+/// the inputs before the experiment (a rest) is `value` (the rest's measured mean), so
+/// that the model's own movement over the rest, driven by the recorded input, is not
+/// mistaken for an offset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Anchor {
+    pub value: f64,
+    pub samples: usize,
+}
+
+/// The problem with a fixed initial output: the parameters K, tau, theta alone.
+struct Fixed<'a>(Problem<'a>);
+
+impl LeastSquaresProblem<f64, Dyn, U3> for Fixed<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, U3>;
+    type ParameterStorage = Owned<f64, U3>;
+
+    fn set_params(&mut self, x: &Vector3<f64>) {
+        LeastSquaresProblem::<f64, Dyn, U4>::set_params(
+            &mut self.0,
+            &Vector4::new(x[0], x[1], x[2], 0.0),
+        );
+    }
+
+    fn params(&self) -> Vector3<f64> {
+        self.0.p.fixed_rows::<3>(0).into_owned()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        LeastSquaresProblem::<f64, Dyn, U4>::residuals(&self.0)
+    }
+
+    fn jacobian(&self) -> Option<nalgebra::Matrix<f64, Dyn, U3, Owned<f64, Dyn, U3>>> {
+        LeastSquaresProblem::<f64, Dyn, U4>::jacobian(&self.0)
+            .map(|j| j.fixed_columns::<3>(0).into_owned())
+    }
+}
+
 /// Starting points (K, tau, theta) tried by [`fit_samples`].
 pub const STARTS: [(f64, f64, f64); 3] = [(2.5, 0.2, 0.1), (2.5, 0.08, 0.16), (3.0, 0.4, 0.05)];
 
@@ -359,7 +473,7 @@ pub const STARTS: [(f64, f64, f64); 3] = [(2.5, 0.2, 0.1), (2.5, 0.08, 0.16), (3
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawFit {
     pub params: PlantParams,
-    /// The fitted initial output, rev.
+    /// The initial output of the model (fitted, or the fixed one given), rev.
     pub offset_rev: f64,
     pub std_error: Option<ParamStdError>,
     pub rms_rev: f64,
@@ -375,17 +489,22 @@ pub struct RawFit {
 /// `u` and the measured output `y` (same length), period `t_s`, with zero input before.
 /// Returns None when there are fewer than 5 samples or no fit gives finite residuals.
 pub fn fit_samples(u: &[f64], y: &[f64], t_s: f64) -> Option<RawFit> {
-    fit_samples_with_history(&[], u, y, t_s)
+    fit_samples_with_history(&[], u, y, t_s, None)
 }
 
 /// [`fit_samples`] with the recorded inputs before the experiment (`u_before`, its last
-/// element the sample just before `u[0]`).
+/// element the sample just before `u[0]`) and, with `fixed_y0`, the initial output held
+/// at that value (K, tau, theta fitted alone) instead of fitted.
 pub fn fit_samples_with_history(
     u_before: &[f64],
     u: &[f64],
     y: &[f64],
     t_s: f64,
+    fixed_y0: Option<Anchor>,
 ) -> Option<RawFit> {
+    if fixed_y0.is_some_and(|a| !a.value.is_finite()) {
+        return None;
+    }
     if u.len() != y.len() || u.len() < 5 || !t_s.is_finite() || t_s <= 0.0 {
         return None;
     }
@@ -400,10 +519,16 @@ pub fn fit_samples_with_history(
             y,
             t_s,
             bounds,
+            fixed_y0,
             p: start,
             buf: std::cell::RefCell::new(Vec::with_capacity(u.len())),
         };
-        let (problem, report) = solver.minimize(problem);
+        let (problem, report) = if fixed_y0.is_some() {
+            let (fixed, report) = solver.minimize(Fixed(problem));
+            (fixed.0, report)
+        } else {
+            solver.minimize(problem)
+        };
         let r = problem.residuals_at(&problem.p);
         let ssr = r.norm_squared();
         let rms = (ssr / r.len() as f64).sqrt();
@@ -422,7 +547,7 @@ pub fn fit_samples_with_history(
             problem.output(&problem.p, &mut y_model);
             best = Some(RawFit {
                 params: params_of(&problem.p),
-                offset_rev: y[0] + problem.p[3],
+                offset_rev: y_model[0],
                 std_error: std_errors(&problem, ssr),
                 rms_rev: rms,
                 termination: termination_text(&report.termination),
@@ -446,27 +571,42 @@ pub fn fit_samples_with_history(
 }
 
 /// `s^2 (J^T J)^-1` at the solution, mapped to K, tau, theta by the delta method.
+/// With a fixed initial output the parameters are K, tau, theta alone (3 columns).
 fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdError> {
     let m = problem.y.len();
-    if m <= 4 {
+    let n = if problem.fixed_y0.is_some() { 3 } else { 4 };
+    if m <= n {
         return None;
     }
-    let jac = problem.jacobian()?;
-    let jtj: Matrix4<f64> = jac.transpose() * &jac;
+    let full = LeastSquaresProblem::<f64, Dyn, U4>::jacobian(problem)?;
+    let jac = DMatrix::from_fn(m, n, |i, j| full[(i, j)]);
+    let jtj = jac.transpose() * &jac;
     // Scale to unit diagonal before inverting, so that the condition test is scale-free.
-    let diag: Vector4<f64> = jtj.diagonal().map(|d| d.sqrt());
+    let diag = DVector::from_fn(n, |i, _| jtj[(i, i)].sqrt());
     if diag.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
         return None;
     }
-    let scaled = Matrix4::from_fn(|i, j| jtj[(i, j)] / (diag[i] * diag[j]));
+    let scaled = DMatrix::from_fn(n, n, |i, j| jtj[(i, j)] / (diag[i] * diag[j]));
     let chol = scaled.cholesky()?;
     let inv = chol.inverse();
     // A scaled inverse this large means columns that are numerically dependent.
     if inv.diagonal().iter().any(|v| !(v.is_finite() && *v < 1e12)) {
         return None;
     }
-    let s2 = ssr / (m - 4) as f64;
-    let se = |i: usize| (s2 * inv[(i, i)]).sqrt() / diag[i];
+    let s2 = ssr / (m - n) as f64;
+    // A rest's mean as the anchor carries the noise of its samples (variance s^2 / n_rest):
+    // its effect on p, `-(J^T J)^-1 J^T 1` per unit of offset, adds to the covariance.
+    let mut extra = vec![0.0; n];
+    if let Some(Anchor { samples, .. }) = problem.fixed_y0
+        && samples > 0
+    {
+        let jt1 = DVector::from_fn(n, |i, _| jac.column(i).sum() / diag[i]);
+        let g = &inv * jt1;
+        for (i, x) in extra.iter_mut().enumerate() {
+            *x = (g[i] / diag[i]).powi(2) * s2 / samples as f64;
+        }
+    }
+    let se = |i: usize| (s2 * inv[(i, i)] / (diag[i] * diag[i]) + extra[i]).sqrt();
     let q = params_of(&problem.p);
     let out = ParamStdError {
         k: q.k * se(0),
@@ -514,6 +654,7 @@ pub fn jacobian_check(u: &[f64], y: &[f64], t_s: f64, q: &PlantParams) -> f64 {
         y,
         t_s,
         bounds: FitBounds::for_experiment(u.len(), t_s),
+        fixed_y0: None,
         p: Vector4::new(q.k.ln(), q.tau.ln(), q.theta.ln(), 0.0),
         buf: std::cell::RefCell::new(Vec::new()),
     };

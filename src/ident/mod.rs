@@ -31,6 +31,17 @@
 //! point equal to the output, up to noise, at any absolute offset) is therefore no
 //! experiment.
 //!
+//! # Initial output
+//! Each experiment's initial output ([`InitialOutput`], reported as `initial_output`):
+//! * `first_sample` where the record's noise is below one quantisation step
+//!   ([`NoiseEstimate::below_quantum`]: a simulation without noise, as the campaign's);
+//! * else `rest_mean` where the previous hold settled and ends in a rest: the samples, back
+//!   from its end, within `REST_BAND_SIGMAS sigma` (3) of its final value (the median of its
+//!   last [`MIN_REST_SAMPLES`]), in at most its last half, at least [`MIN_REST_SAMPLES`] (8);
+//!   their mean anchors the model (`rest_samples` of them);
+//! * else `fitted` (the record starts with the step, the previous hold is short or not
+//!   settled): a free parameter of the fit. See `fit`'s "Initial state".
+//!
 //! # Quality of each fit
 //! Every experiment is fitted ([`fit`]) and used in the mean unless one of the
 //! [`Unusable`] reasons applies:
@@ -60,7 +71,7 @@ pub use campaign::{
     CampaignMember, CampaignResult, CampaignRunner, campaign_amplitudes_rev, run_campaign,
     setpoint_levels,
 };
-pub use fit::{ExperimentFit, ParamStdError, fit_samples, model_output};
+pub use fit::{ExperimentFit, InitialOutput, ParamStdError, fit_samples, model_output};
 pub use record::Record;
 
 use crate::model::{Family, Member, PlantParams};
@@ -80,6 +91,13 @@ pub const RMS_STEP_FRACTION: f64 = 0.05;
 pub const SETTLED_STEP_FRACTION: f64 = 0.05;
 /// Largest relative standard error of K and tau in a used experiment.
 pub const MAX_REL_STD_ERROR: f64 = 0.5;
+/// Fewest samples of a rest whose mean is an experiment's initial output.
+pub const MIN_REST_SAMPLES: usize = 8;
+/// The rest: the samples, back from the end of the previous hold, within this many noise
+/// standard deviations of its final value ...
+pub const REST_BAND_SIGMAS: f64 = 3.0;
+/// ... in at most this share of the hold (its last part).
+pub const REST_MAX_FRACTION: f64 = 0.5;
 
 /// Errors of the identification.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -167,6 +185,14 @@ pub struct NoiseEstimate {
     pub threshold_rev: f64,
 }
 
+impl NoiseEstimate {
+    /// Whether the noise is below one quantisation step (`sigma <= q`): the samples of a
+    /// rest are then exact to one count, and a rest's first sample is its output.
+    pub fn below_quantum(&self) -> bool {
+        self.sigma_rev <= self.quantum_rev
+    }
+}
+
 /// Estimates the noise of a record's output (see the module docs).
 pub fn estimate_noise(record: &Record) -> NoiseEstimate {
     let y = &record.y_rev;
@@ -224,6 +250,9 @@ pub struct ExperimentSpan {
     pub settled: bool,
     /// The output had settled before the step (the first segment of a record: assumed).
     pub started_at_rest: bool,
+    /// The mean of the rest before the step, rev, and its number of samples (None: no
+    /// previous hold, not settled, or fewer than [`MIN_REST_SAMPLES`] samples in the band).
+    pub rest: Option<(f64, usize)>,
     /// The record's noise estimate.
     pub noise: NoiseEstimate,
 }
@@ -247,6 +276,31 @@ fn settled(y: &[f64], sigma_rev: f64, scale_rev: f64) -> bool {
     }
     let movement = (sxy / sxx * (nf - 1.0)).abs();
     movement <= SETTLED_STEP_FRACTION * scale_rev.abs() + 4.0 * sigma_rev * (12.0 / nf).sqrt()
+}
+
+/// The mean of the rest at the end of a hold `y` (see the module docs): the samples back
+/// from its end within `REST_BAND_SIGMAS sigma` of its final value (the median of its last
+/// [`MIN_REST_SAMPLES`]), in at most its last [`REST_MAX_FRACTION`]; None when fewer than
+/// [`MIN_REST_SAMPLES`].
+fn rest_mean(y: &[f64], sigma_rev: f64) -> Option<(f64, usize)> {
+    if y.len() < MIN_REST_SAMPLES {
+        return None;
+    }
+    let len = ((y.len() as f64 * REST_MAX_FRACTION) as usize).clamp(MIN_REST_SAMPLES, y.len());
+    let window = &y[y.len() - len..];
+    let mut last = window[len - MIN_REST_SAMPLES..].to_vec();
+    let reference = median(&mut last)?;
+    let band = REST_BAND_SIGMAS * sigma_rev;
+    let n = window
+        .iter()
+        .rev()
+        .take_while(|v| (*v - reference).abs() <= band)
+        .count();
+    if n < MIN_REST_SAMPLES {
+        return None;
+    }
+    let mean = window[len - n..].iter().sum::<f64>() / n as f64;
+    mean.is_finite().then_some((mean, n))
 }
 
 /// Splits a record into experiments with its own noise estimate (see the module docs).
@@ -278,6 +332,12 @@ pub fn split_experiments_with(record: &Record, noise: &NoiseEstimate) -> Vec<Exp
                 None => true,
                 Some((ps, pe)) => settled(&record.y_rev[ps..pe], noise.sigma_rev, step),
             };
+            let rest = match prev {
+                Some((ps, pe)) if started_at_rest => {
+                    rest_mean(&record.y_rev[ps..pe], noise.sigma_rev)
+                }
+                _ => None,
+            };
             spans.push(ExperimentSpan {
                 start: s,
                 end: e,
@@ -285,6 +345,7 @@ pub fn split_experiments_with(record: &Record, noise: &NoiseEstimate) -> Vec<Exp
                 to_rev: to,
                 settled: settled(&record.y_rev[s..e], noise.sigma_rev, step),
                 started_at_rest,
+                rest,
                 noise: *noise,
             });
         }
@@ -307,12 +368,35 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
     }
     let u = &record.u[s..e];
     let y = &record.y_rev[s..e];
-    // The input history as long as the experiment (see `fit`'s "Initial state").
-    let u_before = &record.u[s.saturating_sub(e - s)..s];
     let sigma = span.noise.sigma_rev;
     let step = span.to_rev - span.from_rev;
+    // The initial output (see `fit`'s "Initial state"): a record whose noise is below one
+    // quantisation step pins it to the first sample, from rest (no input history); else
+    // the rest's mean anchors the model run over the recorded input before the step (as
+    // long as the experiment, at least the rest), or, without a rest, it is fitted.
+    let (initial_output, anchor, rest_samples) = match span.rest {
+        _ if span.noise.below_quantum() => (
+            InitialOutput::FirstSample,
+            Some(fit::Anchor {
+                value: y[0],
+                samples: 0,
+            }),
+            0,
+        ),
+        Some((value, n)) if n <= s => (
+            InitialOutput::RestMean,
+            Some(fit::Anchor { value, samples: n }),
+            n,
+        ),
+        _ => (InitialOutput::Fitted, None, 0),
+    };
+    let u_before = if initial_output == InitialOutput::FirstSample {
+        &record.u[s..s]
+    } else {
+        &record.u[s.saturating_sub((e - s).max(rest_samples))..s]
+    };
     let mut reasons = Vec::new();
-    let raw = fit::fit_samples_with_history(u_before, u, y, t_s);
+    let raw = fit::fit_samples_with_history(u_before, u, y, t_s, anchor);
     let (params, offset_rev, std_error, rms_rev, termination, converged, at_bound, evals, y_model) =
         match raw {
             Some(r) => (
@@ -334,7 +418,7 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
                     (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
                 (
                     PlantParams::new(k, tau, theta),
-                    y[0],
+                    anchor.map_or(y[0], |a| a.value),
                     None,
                     if rms.is_finite() { rms } else { 0.0 },
                     "failed".to_string(),
@@ -414,6 +498,8 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
         to_s: record.t_s[e - 1],
         params,
         offset_rev,
+        initial_output,
+        rest_samples,
         std_error,
         rms_rev,
         rms_to_noise: rms_rev / sigma,
