@@ -141,3 +141,17 @@ fn a_byte_order_mark_is_dropped_and_non_utf8_files_are_named() {
         "{e}"
     );
 }
+
+#[test]
+fn line_numbers_count_blank_lines() {
+    // header 1, blank 2, samples on 3 and 4, blank 5: the sample whose time does not increase
+    // is on line 6 of the file (its 4th row).
+    let mut text = String::from("t,r,u,y\n\n0,0,0,0\n0.01,0,0,0\n\n0.01,0,0,0\n");
+    for i in 2..12 {
+        text.push_str(&format!("{},0,0,0\n", i as f64 * 0.01));
+    }
+    let e = err(&text);
+    assert!(e.contains("line 6") && e.contains("`t`"), "{e}");
+    let e = err("t,r,u,y\n\n\n0,0,0,0\n0.01,0,0,x\n");
+    assert!(e.contains("line 5") && e.contains("`y`"), "{e}");
+}

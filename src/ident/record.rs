@@ -2,17 +2,20 @@
 //! rev, controller output, measured output in rev), uniformly sampled.
 //!
 //! Validation: the four columns present (any order, case-insensitive, extra columns
-//! ignored), every value a finite number, time strictly increasing, every step within
+//! ignored), every value a finite number of magnitude at most [`MAX_ABS_VALUE`] (larger
+//! ones overflow the fit's sums of squares and differences), time strictly increasing, every step within
 //! [`UNIFORM_TOLERANCE`] of the mean step, at least [`MIN_SAMPLES`] samples. Errors name the
 //! file, the line (1-based, the header is line 1) and the field.
 
 use super::IdentError;
-use crate::model::{CsvInputError, csv_reader, read_input_file, strip_bom};
+use crate::model::{CsvInputError, csv_reader, line_of, read_input_file, strip_bom};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Fewest samples of a record.
 pub const MIN_SAMPLES: usize = 10;
+/// Largest magnitude of any value (s, rev, controller units).
+pub const MAX_ABS_VALUE: f64 = 1e9;
 /// Largest relative deviation of a time step from the mean step.
 pub const UNIFORM_TOLERANCE: f64 = 0.01;
 
@@ -71,9 +74,18 @@ impl Record {
                     )
                     .into());
                 }
+                if v.abs() > MAX_ABS_VALUE {
+                    return Err(CsvInputError::field(
+                        source,
+                        i as u64 + 2,
+                        field,
+                        format!("{v} is out of range (|value| <= {MAX_ABS_VALUE:e})"),
+                    )
+                    .into());
+                }
             }
         }
-        rec.validate_time()?;
+        rec.validate_time(&|i| i as u64 + 2)?;
         Ok(rec)
     }
 
@@ -99,12 +111,15 @@ impl Record {
             })?;
         }
         let mut cols: [Vec<f64>; 4] = Default::default();
+        // The file line of each sample (blank lines skipped), for the time checks' messages.
+        let mut sample_lines = Vec::new();
         for record in reader.records() {
             let record = record.map_err(|e| csv_error(&file, &e))?;
-            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            let line = line_of(text, &record);
             if record.iter().all(|f| f.is_empty()) {
                 continue;
             }
+            sample_lines.push(line);
             for (c, (&i, name)) in idx.iter().zip(["t", "r", "u", "y"]).enumerate() {
                 let raw = record.get(i).unwrap_or("");
                 let bad = |message: String| CsvInputError::field(&file, line, name, message);
@@ -113,6 +128,12 @@ impl Record {
                     .map_err(|_| bad(format!("`{raw}` is not a number")))?;
                 if !v.is_finite() {
                     return Err(bad(format!("`{raw}` is not finite")).into());
+                }
+                if v.abs() > MAX_ABS_VALUE {
+                    return Err(bad(format!(
+                        "`{raw}` is out of range (|value| <= {MAX_ABS_VALUE:e})"
+                    ))
+                    .into());
                 }
                 cols[c].push(v);
             }
@@ -125,7 +146,7 @@ impl Record {
             y_rev,
             source: file,
         };
-        rec.validate_time()?;
+        rec.validate_time(&|i| sample_lines[i])?;
         Ok(rec)
     }
 
@@ -166,7 +187,7 @@ impl Record {
         }
     }
 
-    fn validate_time(&self) -> Result<(), IdentError> {
+    fn validate_time(&self, line: &dyn Fn(usize) -> u64) -> Result<(), IdentError> {
         let n = self.len();
         if n < MIN_SAMPLES {
             return Err(IdentError::TooShort {
@@ -179,7 +200,7 @@ impl Record {
             if self.t_s[i] <= self.t_s[i - 1] {
                 return Err(CsvInputError::field(
                     &self.source,
-                    i as u64 + 2,
+                    line(i),
                     "t",
                     format!(
                         "time {} does not increase (previous {})",
@@ -196,7 +217,7 @@ impl Record {
             if (step - dt).abs() > UNIFORM_TOLERANCE * dt {
                 return Err(CsvInputError::field(
                     &self.source,
-                    i as u64 + 2,
+                    line(i),
                     "t",
                     format!(
                         "non-uniform sampling: step {step} s differs from the mean {dt} s by more than {} %",
