@@ -180,8 +180,8 @@ pub fn curves(
         ];
         if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
             return Err(CliError::new(format!(
-                "--omega {} rad/s with --lambda {lambda} s: `{name}` = {v} is not finite at this \
-                 frequency; choose frequencies where the loop's numbers are representable",
+                "--omega {:?} rad/s with --lambda {lambda:?} s: `{name}` = {v} is not finite at \
+                 this frequency; choose frequencies where the loop's numbers are representable",
                 p.omega_rad_s
             )));
         }
@@ -275,8 +275,8 @@ pub fn valueset(
 
 fn not_finite_valueset(omega: f64, lambda: f64, field: &str, v: f64) -> CliError {
     CliError::new(format!(
-        "--omega {omega} rad/s with --lambda {lambda} s: `{field}` = {v} is not finite at this \
-         frequency; choose a frequency where the loop's numbers are representable"
+        "--omega {omega:?} rad/s with --lambda {lambda:?} s: `{field}` = {v} is not finite at \
+         this frequency; choose a frequency where the loop's numbers are representable"
     ))
 }
 
