@@ -383,3 +383,48 @@ fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
         "{peak:?}"
     );
 }
+
+#[test]
+fn an_identified_record_lists_its_experiments_with_their_quality() {
+    // A simulated rig record (the servo under unity P control, 1/4 rev steps): the panel's
+    // table shows each experiment, where its initial output came from and whether it is used.
+    let servo = robust_servo::sim::ServoParams::default();
+    let record = robust_servo::ident::campaign::simulate_member_record(&servo, 0.25, 1).unwrap();
+    let direct = robust_servo::ident::identify(&record).unwrap();
+    let s = Session {
+        view: View::Family,
+        ..Session::default()
+    };
+    let mut h = harness(s);
+    h.state_mut().apply(Action::OpenRecordCsv {
+        text: record.to_csv_string(),
+        source: "rig.csv".into(),
+    });
+    h.run();
+    h.get_by_label("Identify record").click();
+    h.run_steps(2);
+    let start = std::time::Instant::now();
+    while h.state().ident.busy() {
+        h.run_steps(1);
+        assert!(
+            start.elapsed().as_secs() < 120,
+            "the identification does not end"
+        );
+    }
+    h.run();
+    let id = h.state().ident.identification.clone().expect("identified");
+    assert_eq!(id.experiments.len(), direct.experiments.len());
+    assert_eq!(id.mean, direct.mean);
+    let header = format!("Experiments ({} of {} used)", id.used, id.experiments.len());
+    h.get_by_label(&header).click();
+    h.run();
+    assert!(h.query_by_label("y0 from").is_some());
+    let sources = id
+        .experiments
+        .iter()
+        .map(|e| e.initial_output.as_str())
+        .collect::<std::collections::BTreeSet<_>>();
+    for s in sources {
+        assert!(h.query_all_by_label(s).count() >= 1, "{s} shown");
+    }
+}

@@ -198,6 +198,7 @@ fn experiments_table(ui: &mut egui::Ui, id: &crate::ident::Identification) {
                     "tau (s)",
                     "theta (s)",
                     "rms/noise",
+                    "y0 from",
                     "used",
                 ] {
                     ui.strong(h);
@@ -217,6 +218,11 @@ fn experiments_table(ui: &mut egui::Ui, id: &crate::ident::Identification) {
                     ui.label(pm(e.params.tau, se.map(|s| s.tau_s)));
                     ui.label(pm(e.params.theta, se.map(|s| s.theta_s)));
                     ui.label(format!("{:.1}", e.rms_to_noise));
+                    ui.label(e.initial_output.as_str()).on_hover_text(
+                        "Where the model's initial output comes from: rest_mean (the mean of \
+                         the settled rest before the step), first_sample (a record without \
+                         measurable noise), fitted (a free parameter: no rest before the step).",
+                    );
                     if e.used {
                         ui.label("yes").on_hover_text(&e.termination);
                     } else {
