@@ -13,8 +13,8 @@ use eframe::egui;
 use num_complex::Complex64;
 use robust_servo::analysis::ValueSet;
 use robust_servo::app::render::offscreen::Offscreen;
+use robust_servo::app::render::valueset_fill::FillParams;
 use robust_servo::app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
-use robust_servo::app::state::FillParams;
 use robust_servo::model::{Family, ImcPd, UncertainPlant};
 use std::f64::consts::PI;
 
@@ -51,7 +51,7 @@ fn render(offscreen: &Offscreen, w: f64) -> (Vec<bool>, Vec<bool>, (i64, i64)) {
     let plant = Family::table2().uncertain_plant();
     let c = ImcPd::design(&plant.nominal, 0.265).unwrap();
     let vs = ValueSet::new(&plant, &c, w);
-    let params = FillParams::new(&plant, &c, &vs);
+    let params = FillParams::new(&vs);
     let span = params.bbox_max - params.bbox_min;
     let half = 0.55 * span.re.max(span.im);
     let center = (params.bbox_min + params.bbox_max) * 0.5;

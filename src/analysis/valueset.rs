@@ -434,6 +434,32 @@ impl ValueSet {
         }
     }
 
+    /// G(jw) = c(jw) / (jw), the factor of L(jw, q) = K e^{-j w theta} G / (1 + j w tau) that
+    /// does not depend on q (the exact membership test and the GPU fill work in z / G).
+    pub fn loop_factor(&self) -> Complex64 {
+        self.g
+    }
+
+    /// The uncertainty box this value set is the image of.
+    pub fn param_box(&self) -> &crate::model::ParamBox {
+        &self.plant.param_box
+    }
+
+    /// A box of the Nyquist plane that contains the value set: the extent of L0 and of every
+    /// edge image sampled at `points` points, padded by `pad_rel` of its diagonal (a chord of
+    /// 48 points cuts inside an arc by at most r (1 - cos(pi / 47)), 0.3 %). Returns (min, max).
+    pub fn bounding_box(&self, points: usize, pad_rel: f64) -> (Complex64, Complex64) {
+        let (mut lo, mut hi) = (self.l0, self.l0);
+        for e in &self.edges {
+            for p in e.shape.polyline(points) {
+                lo = Complex64::new(lo.re.min(p.re), lo.im.min(p.im));
+                hi = Complex64::new(hi.re.max(p.re), hi.im.max(p.im));
+            }
+        }
+        let pad = (hi - lo).norm() * pad_rel + 1e-12;
+        (lo - Complex64::new(pad, pad), hi + Complex64::new(pad, pad))
+    }
+
     /// The loop value L(jw, q) of one parameter vector.
     pub fn point(&self, q: &PlantParams) -> Complex64 {
         let w = self.omega_rad_s;
@@ -557,4 +583,38 @@ pub struct RayHit {
     pub edge: Option<usize>,
     /// The varying parameter's value at the hit.
     pub param_value: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Family;
+
+    #[test]
+    fn the_bounding_box_holds_every_member_and_the_loop_factor_rebuilds_them() {
+        let up = Family::table2().uncertain_plant();
+        let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+        for w in [0.5, 5.0, 13.0, 120.0] {
+            let vs = ValueSet::new(&up, &c, w);
+            let (lo, hi) = vs.bounding_box(48, 0.01);
+            let b = &up.param_box;
+            let g = vs.loop_factor();
+            for i in 0..=6 {
+                for j in 0..=6 {
+                    for k in 0..=6 {
+                        let s = |iv: &crate::model::Interval, n: usize| {
+                            iv.lo + iv.width() * n as f64 / 6.0
+                        };
+                        let q = PlantParams::new(s(&b.k, i), s(&b.tau, j), s(&b.theta, k));
+                        let z = crate::model::loop_response(&q, &c, w);
+                        assert!(z.re >= lo.re && z.re <= hi.re && z.im >= lo.im && z.im <= hi.im);
+                        // L = K e^{-j w theta} G / (1 + j w tau).
+                        let again = q.k * Complex64::from_polar(1.0, -w * q.theta) * g
+                            / Complex64::new(1.0, w * q.tau);
+                        assert!((again - z).norm() <= 1e-12 * z.norm());
+                    }
+                }
+            }
+        }
+    }
 }

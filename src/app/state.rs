@@ -13,6 +13,8 @@
 
 use crate::analysis::design::{LambdaMin, LambdaMinSearch, Test};
 use crate::analysis::{Curves, DesignSearch, FrequencyAnalysis, Peaks, ValueSet, Verdicts};
+/// The renderer's input type (re-exported for the panels and tests that built it from here).
+pub use crate::app::render::valueset_fill::FillParams;
 use crate::model::{Family, ImcPd, UncertainPlant, loop_response};
 use crate::sim::{
     ServoParams, StepResponse, simulate_step_linear, simulate_step_linear_plant,
@@ -211,53 +213,6 @@ impl Session {
     }
 }
 
-/// What the GPU fill of one value set needs: the exact membership data, in f64.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FillParams {
-    pub omega_rad_s: f64,
-    /// G(jw) = c(jw) / (jw): L(jw, q) = K e^{-j w theta} G / (1 + j w tau).
-    pub g: Complex64,
-    pub k_lo: f64,
-    pub k_hi: f64,
-    pub tau_lo: f64,
-    pub tau_hi: f64,
-    pub theta_lo: f64,
-    pub theta_hi: f64,
-    /// A box that contains the value set (Nyquist plane).
-    pub bbox_min: Complex64,
-    pub bbox_max: Complex64,
-}
-
-impl FillParams {
-    /// The fill data of `value_set`, the value set of `plant` under `controller` at its w.
-    pub fn new(plant: &UncertainPlant, controller: &ImcPd, value_set: &ValueSet) -> Self {
-        let w = value_set.omega_rad_s;
-        let g = controller.freq_response(w) / Complex64::new(0.0, w);
-        let (mut lo, mut hi) = (value_set.l0, value_set.l0);
-        for e in &value_set.edges {
-            for p in e.shape.polyline(48) {
-                lo = Complex64::new(lo.re.min(p.re), lo.im.min(p.im));
-                hi = Complex64::new(hi.re.max(p.re), hi.im.max(p.im));
-            }
-        }
-        // The polylines' chords cut inside the arcs by at most r (1 - cos(pi / 47)): 0.3 %.
-        let pad = (hi - lo).norm() * 0.01 + 1e-12;
-        let q = &plant.param_box;
-        Self {
-            omega_rad_s: w,
-            g,
-            k_lo: q.k.lo,
-            k_hi: q.k.hi,
-            tau_lo: q.tau.lo,
-            tau_hi: q.tau.hi,
-            theta_lo: q.theta.lo,
-            theta_hi: q.theta.hi,
-            bbox_min: lo - Complex64::new(pad, pad),
-            bbox_max: hi + Complex64::new(pad, pad),
-        }
-    }
-}
-
 /// Simulated duration of the step responses, s.
 pub const STEP_DURATION_S: f64 = 2.5;
 /// Seed of the nonlinear servo's sensor noise (fixed: the views are reproducible).
@@ -413,7 +368,7 @@ impl Derived {
             member_points: Vec::new(),
             ribbon: Vec::new(),
             steps: StepsState::NotAvailable(String::new()),
-            at_omega_fill: FillParams::new(&plant, &controller, &at_omega.value_set),
+            at_omega_fill: FillParams::new(&at_omega.value_set),
             edge_polylines: Vec::new(),
             at_omega,
             timing: RecomputeTiming::default(),
@@ -512,7 +467,7 @@ impl Derived {
         self.ribbon = (0..shown)
             .map(|i| {
                 let w = w0 * (w1 / w0).powf(i as f64 / (n - 1) as f64);
-                FillParams::new(&self.plant, &c, &ValueSet::new(&self.plant, &c, w))
+                FillParams::new(&ValueSet::new(&self.plant, &c, w))
             })
             .collect();
         self.steps = steps_for(session, &self.plant, &c);
@@ -523,7 +478,7 @@ impl Derived {
         let c = self.controller;
         self.omega_rad_s = omega_rad_s;
         self.at_omega = FrequencyAnalysis::new(&self.plant, &c, omega_rad_s);
-        self.at_omega_fill = FillParams::new(&self.plant, &c, &self.at_omega.value_set);
+        self.at_omega_fill = FillParams::new(&self.at_omega.value_set);
         self.edge_polylines = self
             .at_omega
             .value_set

@@ -10,12 +10,52 @@
 //! function of NDC, theta arc start reduced mod 2 pi, so the GPU's f32 arithmetic only sees
 //! quantities of order one.
 
-use crate::app::state::FillParams;
+use crate::analysis::ValueSet;
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};
 use num_complex::Complex64;
 use std::collections::HashMap;
 use std::f64::consts::TAU;
+
+/// What the GPU fill of one value set needs: the exact membership data, in f64. The renderer's
+/// input type; [`GpuInstance`] is its f32 mirror in the viewport's frame. Keep in sync with
+/// `Instance` and `Uniforms` in shaders/valueset_fill.wgsl (the layout test below checks the
+/// sizes and [`MAX_INSTANCES`] against the WGSL).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FillParams {
+    pub omega_rad_s: f64,
+    /// G(jw) = c(jw) / (jw): L(jw, q) = K e^{-j w theta} G / (1 + j w tau).
+    pub g: Complex64,
+    pub k_lo: f64,
+    pub k_hi: f64,
+    pub tau_lo: f64,
+    pub tau_hi: f64,
+    pub theta_lo: f64,
+    pub theta_hi: f64,
+    /// A box that contains the value set (Nyquist plane).
+    pub bbox_min: Complex64,
+    pub bbox_max: Complex64,
+}
+
+impl FillParams {
+    /// The fill data of a value set (all the maths is the library's).
+    pub fn new(value_set: &ValueSet) -> Self {
+        let (bbox_min, bbox_max) = value_set.bounding_box(48, 0.01);
+        let q = value_set.param_box();
+        Self {
+            omega_rad_s: value_set.omega_rad_s,
+            g: value_set.loop_factor(),
+            k_lo: q.k.lo,
+            k_hi: q.k.hi,
+            tau_lo: q.tau.lo,
+            tau_hi: q.tau.hi,
+            theta_lo: q.theta.lo,
+            theta_hi: q.theta.hi,
+            bbox_min,
+            bbox_max,
+        }
+    }
+}
 
 /// Most value sets per draw (the WGSL array length; 80 bytes each, far below WebGL2's 16 KiB).
 pub const MAX_INSTANCES: usize = 96;
@@ -319,5 +359,58 @@ impl egui_wgpu::CallbackTrait for FillCallback {
         render_pass.set_pipeline(&res.pipeline);
         render_pass.set_bind_group(0, bind_group, &[]);
         render_pass.draw(0..6, 0..count);
+    }
+}
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+
+    /// The WGSL's `Instance` and `Uniforms` against [`GpuInstance`], [`GpuUniforms`] and
+    /// [`MAX_INSTANCES`]: parsed by naga (wgpu's shader front end), so a change on one side only
+    /// fails here instead of drawing garbage.
+    #[test]
+    fn uniform_layout_matches_the_wgsl() {
+        let src = include_str!("../../../shaders/valueset_fill.wgsl");
+        let module = naga::front::wgsl::parse_str(src).expect("the shader parses");
+        let find = |name: &str| {
+            module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .map(|(_, t)| t.inner.clone())
+                .unwrap_or_else(|| panic!("no struct {name} in the WGSL"))
+        };
+        let naga::TypeInner::Struct { members, span } = find("Instance") else {
+            panic!("Instance is not a struct");
+        };
+        assert_eq!(span as usize, std::mem::size_of::<GpuInstance>());
+        let names: Vec<_> = members.iter().filter_map(|m| m.name.clone()).collect();
+        assert_eq!(
+            names,
+            [
+                "zr_affine_a",
+                "zr_affine_b_theta",
+                "tau_k",
+                "bbox_ndc",
+                "color"
+            ]
+        );
+        let naga::TypeInner::Struct { members, span } = find("Uniforms") else {
+            panic!("Uniforms is not a struct");
+        };
+        assert_eq!(span as usize, std::mem::size_of::<GpuUniforms>());
+        let instances = members
+            .iter()
+            .find(|m| m.name.as_deref() == Some("instances"))
+            .expect("Uniforms.instances");
+        let naga::TypeInner::Array { size, stride, .. } = &module.types[instances.ty].inner else {
+            panic!("Uniforms.instances is not an array");
+        };
+        assert_eq!(*stride as usize, std::mem::size_of::<GpuInstance>());
+        match size {
+            naga::ArraySize::Constant(n) => assert_eq!(n.get() as usize, MAX_INSTANCES),
+            other => panic!("instances: {other:?}, not a fixed-size array"),
+        }
     }
 }
