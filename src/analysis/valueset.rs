@@ -276,6 +276,40 @@ impl Shape {
         out
     }
 
+    /// The exact distance from `z` to the primitive (a segment: the clamped projection; an arc:
+    /// the radial distance where z's angle about the centre lies on the arc, else the nearer
+    /// end).
+    pub fn distance_to(&self, z: Complex64) -> f64 {
+        match *self {
+            Shape::Segment { a, b } => {
+                let ab = b - a;
+                let t = if ab.norm_sqr() > 0.0 {
+                    (((z - a) * ab.conj()).re / ab.norm_sqr()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (a + ab * t - z).norm()
+            }
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } => {
+                let v = z - center;
+                let on_arc =
+                    v.norm() > 0.0 && Self::arc_fraction(start_rad, sweep_rad, v.arg()).is_some();
+                if on_arc || radius == 0.0 {
+                    (v.norm() - radius).abs()
+                } else {
+                    (self.point_at(0.0) - z)
+                        .norm()
+                        .min((self.point_at(1.0) - z).norm())
+                }
+            }
+        }
+    }
+
     /// A polyline of `points` >= 2 points along the primitive, for drawing only.
     pub fn polyline(&self, points: usize) -> Vec<Complex64> {
         let n = points.max(2);
@@ -460,6 +494,16 @@ impl ValueSet {
         (lo - Complex64::new(pad, pad), hi + Complex64::new(pad, pad))
     }
 
+    /// The edge image nearest to `z` and its exact distance (for picking an edge under the
+    /// pointer); None for a value set without edges.
+    pub fn nearest_edge(&self, z: Complex64) -> Option<(usize, f64)> {
+        self.edges
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (i, e.shape.distance_to(z)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
     /// The loop value L(jw, q) of one parameter vector.
     pub fn point(&self, q: &PlantParams) -> Complex64 {
         let w = self.omega_rad_s;
@@ -613,6 +657,39 @@ mod tests {
                             / Complex64::new(1.0, w * q.tau);
                         assert!((again - z).norm() <= 1e-12 * z.norm());
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_exact_distance_to_an_edge_matches_a_dense_polyline() {
+        let up = Family::table2().uncertain_plant();
+        let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+        for w in [5.0, 120.0] {
+            let vs = ValueSet::new(&up, &c, w);
+            let (lo, hi) = vs.bounding_box(48, 0.5);
+            for i in 0..=10 {
+                for j in 0..=10 {
+                    let z = Complex64::new(
+                        lo.re + (hi.re - lo.re) * i as f64 / 10.0,
+                        lo.im + (hi.im - lo.im) * j as f64 / 10.0,
+                    );
+                    for e in &vs.edges {
+                        // The oracle: the nearest of 20001 points along the primitive.
+                        let dense = e
+                            .shape
+                            .polyline(20001)
+                            .into_iter()
+                            .map(|p| (p - z).norm())
+                            .fold(f64::INFINITY, f64::min);
+                        let exact = e.shape.distance_to(z);
+                        let scale = (hi - lo).norm();
+                        assert!(exact <= dense + 1e-12 * scale, "{exact} > {dense}");
+                        assert!(dense - exact <= 1e-6 * scale, "{exact} vs {dense} at {z}");
+                    }
+                    let (k, d) = vs.nearest_edge(z).unwrap();
+                    assert_eq!(d, vs.edges[k].shape.distance_to(z));
                 }
             }
         }

@@ -461,15 +461,19 @@ impl Derived {
             .iter()
             .map(|&w| loop_response(&self.plant.nominal, &c, w))
             .collect();
+        // Only while it is shown (an empty ribbon otherwise); its frequencies move with the
+        // family's display range like the w slider's.
         let (w0, w1, n) = RIBBON_OMEGA_RAD_S;
-        // Only while it is shown (an empty ribbon otherwise).
-        let shown = if session.options.show_ribbon { n } else { 0 };
-        self.ribbon = (0..shown)
-            .map(|i| {
-                let w = w0 * (w1 / w0).powf(i as f64 / (n - 1) as f64);
-                FillParams::new(&ValueSet::new(&self.plant, &c, w))
-            })
-            .collect();
+        let scale = crate::analysis::frequency::display_scale(&self.plant);
+        self.ribbon = match session.options.show_ribbon {
+            true => crate::analysis::OmegaGrid::log_space(w0 * scale, w1 * scale, n)
+                .map(|g| g.omega_rad_s)
+                .unwrap_or_default()
+                .into_iter()
+                .map(|w| FillParams::new(&ValueSet::new(&self.plant, &c, w)))
+                .collect(),
+            false => Vec::new(),
+        };
         self.steps = steps_for(session, &self.plant, &c);
         self.recompute_omega(session.omega_rad_s);
     }
@@ -499,28 +503,9 @@ impl Derived {
         &self.family
     }
 
-    /// The nearest edge image to z (index, distance in Nyquist units), from the polylines.
+    /// The nearest edge image to z (index, exact distance in Nyquist units: the library's).
     pub fn nearest_edge(&self, z: Complex64) -> Option<(usize, f64)> {
-        let seg_dist = |a: Complex64, b: Complex64| {
-            let ab = b - a;
-            let t = if ab.norm_sqr() > 0.0 {
-                (((z - a) * ab.conj()).re / ab.norm_sqr()).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            (a + ab * t - z).norm()
-        };
-        self.edge_polylines
-            .iter()
-            .enumerate()
-            .map(|(i, pl)| {
-                let d = pl
-                    .windows(2)
-                    .map(|w| seg_dist(w[0], w[1]))
-                    .fold(f64::INFINITY, f64::min);
-                (i, d)
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+        self.at_omega.value_set.nearest_edge(z)
     }
 
     /// The lambda slider's range: the family's, widened to both lambda_min and lambda.
@@ -579,40 +564,25 @@ fn steps_for(session: &Session, plant: &UncertainPlant, controller: &ImcPd) -> S
         .collect();
     let linear_nominal = simulate_step_linear(&plant.nominal, controller, 1.0, STEP_DURATION_S)
         .map_err(|e| e.to_string());
-    let mut band_t_s: Vec<f64> = Vec::new();
-    let mut band_lo: Vec<f64> = Vec::new();
-    let mut band_hi: Vec<f64> = Vec::new();
     // The members' linear responses cost most of a lambda change: only while the band shows.
     let members = if band_shown(session) {
         session.family.members.as_slice()
     } else {
         &[]
     };
-    for m in members {
-        let Ok(r) = simulate_step_linear_plant(&m.params, controller, 1.0, STEP_DURATION_S) else {
-            continue;
-        };
-        if band_t_s.is_empty() {
-            band_t_s = r.t_s.clone();
-            band_lo = r.y_rev.clone();
-            band_hi = r.y_rev.clone();
-        } else {
-            let n = band_t_s.len().min(r.y_rev.len());
-            band_t_s.truncate(n);
-            band_lo.truncate(n);
-            band_hi.truncate(n);
-            for (i, &y) in r.y_rev.iter().take(n).enumerate() {
-                band_lo[i] = band_lo[i].min(y);
-                band_hi[i] = band_hi[i].max(y);
-            }
-        }
-    }
+    let responses: Vec<_> = members
+        .iter()
+        .filter_map(|m| {
+            simulate_step_linear_plant(&m.params, controller, 1.0, STEP_DURATION_S).ok()
+        })
+        .collect();
+    let band = crate::sim::ResponseBand::of(&responses);
     StepsState::Ready(Box::new(StepsData {
         nonlinear,
         linear_nominal,
-        band_t_s,
-        band_lo,
-        band_hi,
+        band_t_s: band.t_s,
+        band_lo: band.lo_rev,
+        band_hi: band.hi_rev,
     }))
 }
 

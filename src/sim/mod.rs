@@ -212,3 +212,69 @@ pub fn simulate_step_linear_plant(
     let r = vec![amplitude_rev; t.len()];
     StepResponse::from_parts(t, r, u, y, amplitude_rev)
 }
+
+/// The band of several step responses (the family's members under one controller): at each
+/// sample the lowest and the highest output, over the samples all responses have.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ResponseBand {
+    pub t_s: Vec<f64>,
+    pub lo_rev: Vec<f64>,
+    pub hi_rev: Vec<f64>,
+}
+
+impl ResponseBand {
+    /// The envelope of `responses` (empty for none); truncated to the shortest response.
+    pub fn of<'a>(responses: impl IntoIterator<Item = &'a StepResponse>) -> Self {
+        let mut band = Self::default();
+        for (k, r) in responses.into_iter().enumerate() {
+            if k == 0 {
+                band.t_s = r.t_s.clone();
+                band.lo_rev = r.y_rev.clone();
+                band.hi_rev = r.y_rev.clone();
+                continue;
+            }
+            let n = band.t_s.len().min(r.y_rev.len());
+            band.t_s.truncate(n);
+            band.lo_rev.truncate(n);
+            band.hi_rev.truncate(n);
+            for (i, &y) in r.y_rev.iter().take(n).enumerate() {
+                band.lo_rev[i] = band.lo_rev[i].min(y);
+                band.hi_rev[i] = band.hi_rev[i].max(y);
+            }
+        }
+        band
+    }
+}
+
+#[cfg(test)]
+mod band_tests {
+    use super::*;
+    use crate::model::Family;
+
+    #[test]
+    fn the_band_holds_every_member_and_touches_each_bound() {
+        let f = Family::table2();
+        let c = ImcPd::design(&f.nominal(), 0.265).unwrap();
+        let responses: Vec<StepResponse> = f
+            .members
+            .iter()
+            .map(|m| simulate_step_linear_plant(&m.params, &c, 1.0, 2.0).unwrap())
+            .collect();
+        let band = ResponseBand::of(&responses);
+        assert_eq!(band.t_s.len(), responses[0].t_s.len());
+        for i in 0..band.t_s.len() {
+            let ys: Vec<f64> = responses.iter().map(|r| r.y_rev[i]).collect();
+            let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!((band.lo_rev[i], band.hi_rev[i]), (lo, hi));
+        }
+        // The members differ: the band has a width somewhere.
+        assert!(
+            band.hi_rev
+                .iter()
+                .zip(&band.lo_rev)
+                .any(|(h, l)| h - l > 1e-3)
+        );
+        assert_eq!(ResponseBand::of(&[]), ResponseBand::default());
+    }
+}
