@@ -225,12 +225,6 @@ pub struct ParamBox {
     pub theta: Interval,
 }
 
-impl ParamBox {
-    pub fn contains(&self, q: &PlantParams) -> bool {
-        self.k.contains(q.k) && self.tau.contains(q.tau) && self.theta.contains(q.theta)
-    }
-}
-
 /// One identified member of the family (a row of Table 2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Member {

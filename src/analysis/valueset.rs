@@ -128,27 +128,6 @@ impl Shape {
         }
     }
 
-    /// Scales the primitive about the origin by a positive factor.
-    pub fn scaled(&self, factor: f64) -> Shape {
-        match *self {
-            Shape::Segment { a, b } => Shape::Segment {
-                a: a * factor,
-                b: b * factor,
-            },
-            Shape::Arc {
-                center,
-                radius,
-                start_rad,
-                sweep_rad,
-            } => Shape::Arc {
-                center: center * factor,
-                radius: radius * factor,
-                start_rad,
-                sweep_rad,
-            },
-        }
-    }
-
     /// The fraction s in [0, 1] at which an arc passes through angle `phi` (about its centre),
     /// if it does.
     fn arc_fraction(start_rad: f64, sweep_rad: f64, phi: f64) -> Option<f64> {
@@ -365,11 +344,6 @@ impl ValueSet {
         Self::from_g(plant, g, omega_rad_s)
     }
 
-    /// The value set of the plant itself (c = 1): l(w) is the same in both frames.
-    pub fn of_plant(plant: &UncertainPlant, omega_rad_s: f64) -> Self {
-        Self::from_g(plant, Complex64::new(0.0, -1.0 / omega_rad_s), omega_rad_s)
-    }
-
     fn from_g(plant: &UncertainPlant, g: Complex64, w: f64) -> Self {
         let q = &plant.param_box;
         let n = &plant.nominal;
@@ -447,24 +421,6 @@ impl ValueSet {
             edges,
             g,
             plant: *plant,
-        }
-    }
-
-    /// The same value set scaled about the origin by `factor` > 0 (L(lambda) = L(1) / lambda).
-    pub fn scaled(&self, factor: f64) -> Self {
-        Self {
-            omega_rad_s: self.omega_rad_s,
-            l0: self.l0 * factor,
-            edges: self
-                .edges
-                .iter()
-                .map(|e| EdgeImage {
-                    shape: e.shape.scaled(factor),
-                    ..*e
-                })
-                .collect(),
-            g: self.g * factor,
-            plant: self.plant,
         }
     }
 

@@ -317,12 +317,6 @@ impl Derived {
         Self::build(session, false)
     }
 
-    /// Computes everything for a session but both lambda_min, which are left to
-    /// [`Derived::advance_lambda_min`]; later family changes are deferred likewise.
-    pub fn new_deferred(session: &Session) -> Result<Self, String> {
-        Self::build(session, true)
-    }
-
     fn build(session: &Session, defer_lambda_min: bool) -> Result<Self, String> {
         let clock = Stopwatch::start();
         let plant = session.family.uncertain_plant();
@@ -385,7 +379,7 @@ impl Derived {
         Ok(derived)
     }
 
-    /// Deferred mode on or off for the next family changes (see [`Derived::new_deferred`]).
+    /// Deferred mode on or off for the next family changes (the browser build: both lambda_min on the frames after a family change).
     pub fn set_defer_lambda_min(&mut self, on: bool) {
         self.defer_lambda_min = on;
     }
