@@ -3,7 +3,7 @@
 //! built included) for Table 2, a family with a 1 ms delay and a delay-free one.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use robust_servo::analysis::design::{DesignSearch, Test};
+use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use robust_servo::model::{Family, ImcPd};
 use std::hint::black_box;
@@ -28,7 +28,10 @@ fn benches(c: &mut Criterion) {
     c.bench_function("lambda_min_both_searches", |b| {
         b.iter(|| {
             let s = DesignSearch::new(black_box(&up)).unwrap();
-            (s.lambda_min(Test::Disk), s.lambda_min(Test::Cdt))
+            (
+                s.lambda_min(RobustnessTest::Disk),
+                s.lambda_min(RobustnessTest::Cdt),
+            )
         })
     });
     // Beyond the paper: a 1 ms delay (the grid reaches 5e5 rad/s) and a delay-free family.
@@ -41,7 +44,10 @@ fn benches(c: &mut Criterion) {
         c.bench_function(&format!("lambda_min_both_searches_{name}"), |b| {
             b.iter(|| {
                 let s = DesignSearch::new(black_box(&other)).unwrap();
-                (s.lambda_min(Test::Disk), s.lambda_min(Test::Cdt))
+                (
+                    s.lambda_min(RobustnessTest::Disk),
+                    s.lambda_min(RobustnessTest::Cdt),
+                )
             })
         });
     }

@@ -13,7 +13,7 @@
 //!   arithmetic and bisection in lambda, maximised over a dense log grid of w.
 
 use num_complex::Complex64;
-use robust_servo::analysis::design::{DesignSearch, LambdaMin, Test};
+use robust_servo::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
 use robust_servo::analysis::{Verdict, Verdicts};
 use robust_servo::model::{Family, Member, PlantParams, UncertainPlant, nominal_stability_limit};
 use std::f64::consts::PI;
@@ -253,8 +253,8 @@ fn check_family(f: &Family, name: &str) -> (LambdaMin, LambdaMin) {
     let up = f.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     let limit = nominal_stability_limit(&up.nominal);
-    let disk = search.lambda_min(Test::Disk);
-    let cdt = search.lambda_min(Test::Cdt);
+    let disk = search.lambda_min(RobustnessTest::Disk);
+    let cdt = search.lambda_min(RobustnessTest::Cdt);
     let cdt_ref = cdt_reference(&up).max(limit);
     let disk_ref = disk_reference(&up).max(limit);
     let (got_disk, got_cdt) = (lambda_of(disk), lambda_of(cdt));
@@ -268,7 +268,10 @@ fn check_family(f: &Family, name: &str) -> (LambdaMin, LambdaMin) {
     );
     // The verdicts from the peaks agree with lambda_min on both sides (where it is set by a
     // peak: at the nominal limit the loop below is nominally unstable).
-    for (test, lm) in [(Test::Disk, got_disk), (Test::Cdt, got_cdt)] {
+    for (test, lm) in [
+        (RobustnessTest::Disk, got_disk),
+        (RobustnessTest::Cdt, got_cdt),
+    ] {
         if lm > limit * (1.0 + 1e-3) {
             let above = search.peak(test, lm * (1.0 + 1e-3)).value;
             let below = search.peak(test, lm * (1.0 - 1e-3)).value;
@@ -318,7 +321,7 @@ fn delay_free_family_is_cdt_robust_for_every_lambda() {
     let search = DesignSearch::new(&up).unwrap();
     // k_N stays well below 1 as lambda -> 0.
     for lambda in [1e-4, 1e-2, 1.0] {
-        let p = search.peak(Test::Cdt, lambda);
+        let p = search.peak(RobustnessTest::Cdt, lambda);
         assert!(p.value < 0.5, "lambda {lambda}: {p:?}");
     }
     let v = Verdicts::of(&up.nominal, 1e-4, &search.peaks(1e-4));
@@ -364,7 +367,7 @@ fn one_member_is_robust_as_soon_as_the_nominal_is_stable() {
     let up = f.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     let limit = 2.0 * 0.1 / PI;
-    for test in [Test::Disk, Test::Cdt] {
+    for test in [RobustnessTest::Disk, RobustnessTest::Cdt] {
         assert_eq!(
             search.lambda_min(test),
             LambdaMin::NominalLimit { lambda_s: limit }
@@ -389,16 +392,16 @@ fn a_gain_spread_no_lambda_survives_gives_no_disk_lambda_min() {
     let f = family(&rows);
     let up = f.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
-    let disk = search.lambda_min(Test::Disk);
+    let disk = search.lambda_min(RobustnessTest::Disk);
     assert_eq!(disk.lambda_s(), None, "{disk:?}");
     assert!(disk.reason().unwrap().contains("l(0)"), "{disk:?}");
     // No lambda in a wide range passes, and the peak is the w -> 0 limit, not a grid end.
     for lambda in [0.1, 10.0, 1000.0] {
-        let p = search.peak(Test::Disk, lambda);
+        let p = search.peak(RobustnessTest::Disk, lambda);
         assert!(p.value >= 3.7 - 1e-6, "lambda {lambda}: {p:?}");
     }
     // The CDT still has one, against the member reference.
-    let cdt = search.lambda_min(Test::Cdt);
+    let cdt = search.lambda_min(RobustnessTest::Cdt);
     assert!(rel(lambda_of(cdt), cdt_reference(&up)) < 1e-4, "{cdt:?}");
 }
 
@@ -411,7 +414,7 @@ fn the_range_follows_the_family_and_a_peak_never_sits_on_its_end() {
     ] {
         let up = f.uncertain_plant();
         let search = DesignSearch::new(&up).unwrap();
-        let lambda = 1.5 * lambda_of(search.lambda_min(Test::Cdt));
+        let lambda = 1.5 * lambda_of(search.lambda_min(RobustnessTest::Cdt));
         let peaks = search.peaks(lambda);
         let [lo, hi] = peaks.omega_range_rad_s();
         for p in [peaks.disk, peaks.cdt] {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use robust_servo::analysis::design::{DesignSearch, LambdaMin, LambdaMinSearch, Test};
+use robust_servo::analysis::design::{DesignSearch, LambdaMin, LambdaMinSearch, RobustnessTest};
 use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use robust_servo::model::{Family, ImcPd, nominal_stability_limit};
 
@@ -39,8 +39,8 @@ fn nominal_box_and_controller_match_the_paper() {
 fn lambda_min_by_both_tests_match_the_paper() {
     let up = Family::table2().uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
-    let disk = lambda_min_at(search.lambda_min(Test::Disk));
-    let cdt = lambda_min_at(search.lambda_min(Test::Cdt));
+    let disk = lambda_min_at(search.lambda_min(RobustnessTest::Disk));
+    let cdt = lambda_min_at(search.lambda_min(RobustnessTest::Cdt));
     // Reference notes: exact 0.2635 +- 0.001 with the peak near 7.8 rad/s; CDT 0.1960 near 13.
     assert!(
         close(disk.lambda_s, 0.2635, 1e-3),
@@ -67,8 +67,18 @@ fn lambda_min_by_both_tests_match_the_paper() {
     // At lambda_min the peak is 1 (to the search's tolerance), just below it exceeds 1.
     let peaks = search.peaks(disk.lambda_s);
     assert!(close(peaks.disk.value, 1.0, 1e-5), "{}", peaks.disk.value);
-    assert!(search.peak(Test::Disk, disk.lambda_s * (1.0 - 1e-3)).value > 1.0);
-    assert!(search.peak(Test::Cdt, cdt.lambda_s * (1.0 - 1e-3)).value > 1.0);
+    assert!(
+        search
+            .peak(RobustnessTest::Disk, disk.lambda_s * (1.0 - 1e-3))
+            .value
+            > 1.0
+    );
+    assert!(
+        search
+            .peak(RobustnessTest::Cdt, cdt.lambda_s * (1.0 - 1e-3))
+            .value
+            > 1.0
+    );
     assert!(disk.lambda_s > nominal_stability_limit(&up.nominal));
 }
 
@@ -98,7 +108,7 @@ fn lambda_min_is_converged_in_the_grid_to_1e_4() {
     let coarse = DesignSearch::new(&up).unwrap();
     let fine =
         DesignSearch::with_grid(&up, OmegaGrid::log_space(3e-3, 3e3, 5000).unwrap()).unwrap();
-    for test in [Test::Disk, Test::Cdt] {
+    for test in [RobustnessTest::Disk, RobustnessTest::Cdt] {
         let (a, b) = (
             coarse.lambda_min(test).lambda_s().unwrap(),
             fine.lambda_min(test).lambda_s().unwrap(),
@@ -112,10 +122,10 @@ fn robust_over_the_whole_grid_above_both_lambda_min() {
     let up = Family::table2().uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     let top = search
-        .lambda_min(Test::Disk)
+        .lambda_min(RobustnessTest::Disk)
         .lambda_s()
         .unwrap()
-        .max(search.lambda_min(Test::Cdt).lambda_s().unwrap());
+        .max(search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap());
     let cache = CurveCache::new(&up, OmegaGrid::log_space(1e-2, 1e3, 4000).unwrap()).unwrap();
     for factor in [1.001, 1.05, 1.5, 3.0, 10.0] {
         let curves = cache.curves(top * factor);
@@ -225,7 +235,10 @@ fn the_resumable_search_ends_on_table_2s_lambda_min() {
     // maximum over w of lambda-free quantities, so one step computes it.
     let up = Family::table2().uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
-    for (test, paper) in [(Test::Disk, 0.2635), (Test::Cdt, 0.1960)] {
+    for (test, paper) in [
+        (RobustnessTest::Disk, 0.2635),
+        (RobustnessTest::Cdt, 0.1960),
+    ] {
         let mut s = LambdaMinSearch::new(test);
         assert_eq!(s.result(), None);
         let found = s.step(&search).expect("one step");

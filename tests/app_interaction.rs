@@ -6,7 +6,7 @@
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::analysis::design::Test;
+use robust_servo::analysis::design::RobustnessTest;
 use robust_servo::app::RobustServoApp;
 use robust_servo::app::panels::Action;
 use robust_servo::app::state::{Derived, Session, View};
@@ -304,7 +304,7 @@ fn deferred_lambda_min_runs_over_frames_and_equals_the_direct_search() {
         // Everything else already follows the new family.
         assert_eq!(app.derived.plant, family.uncertain_plant());
     }
-    h.state_mut().apply(Action::SnapLambda(Test::Cdt));
+    h.state_mut().apply(Action::SnapLambda(RobustnessTest::Cdt));
     let err = h
         .state_mut()
         .error
@@ -373,7 +373,7 @@ fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     let cdt = app.derived.lambda_min_cdt.unwrap().lambda_s().unwrap();
     let (l_lo, l_hi) = app.derived.lambda_slider_range_s();
     assert!(l_lo < cdt && cdt < l_hi, "{cdt} in {l_lo} .. {l_hi}");
-    h.state_mut().apply(Action::SnapLambda(Test::Cdt));
+    h.state_mut().apply(Action::SnapLambda(RobustnessTest::Cdt));
     h.run();
     let app = h.state();
     assert_eq!(app.session.lambda_s, cdt);

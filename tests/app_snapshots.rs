@@ -33,7 +33,7 @@ fn mask_timing(h: &mut Harness<'static, RobustServoApp>) {
 fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64) {
     use egui_kittest::kittest::{NodeT as _, Queryable as _};
     use robust_servo::analysis::FrequencyAnalysis;
-    use robust_servo::analysis::design::{DesignSearch, Test};
+    use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
     use robust_servo::model::{Family, ImcPd};
     let up = Family::table2().uncertain_plant();
     let c = ImcPd::design(&up.nominal, lambda).unwrap();
@@ -76,12 +76,12 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
         .collect();
     close(
         nums[0],
-        search.lambda_min(Test::Disk).lambda_s().unwrap(),
+        search.lambda_min(RobustnessTest::Disk).lambda_s().unwrap(),
         "lambda_min disk",
     );
     close(
         nums[2],
-        search.lambda_min(Test::Cdt).lambda_s().unwrap(),
+        search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap(),
         "lambda_min CDT",
     );
     // The plain numbers of the readout grids, in order: Kc, Td, l(w), |T0|, rho_c, k_N.

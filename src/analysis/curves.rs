@@ -90,17 +90,17 @@ pub struct Curves {
 #[derive(Debug, Clone)]
 pub struct CurveCache {
     pub grid: OmegaGrid,
-    frames: Vec<Frame>,
+    frames: Vec<UnitFrame>,
 }
 
 /// One frequency of the cache: the value set in the frame of lambda = 1 and l(w).
 #[derive(Debug, Clone)]
-pub(crate) struct Frame {
+pub(crate) struct UnitFrame {
     pub(crate) value_set: ValueSet,
     pub(crate) l_mult: f64,
 }
 
-impl Frame {
+impl UnitFrame {
     pub(crate) fn new(plant: &UncertainPlant, unit: &ImcPd, omega_rad_s: f64) -> Self {
         let value_set = ValueSet::new(plant, unit, omega_rad_s);
         let l_mult = value_set.uncertainty_bound().l_mult;
@@ -141,7 +141,7 @@ impl CurveCache {
         let frames = grid
             .omega_rad_s
             .iter()
-            .map(|&w| Frame::new(plant, &unit, w))
+            .map(|&w| UnitFrame::new(plant, &unit, w))
             .collect();
         Ok(Self { grid, frames })
     }
@@ -165,7 +165,7 @@ impl CurveCache {
     }
 
     /// The cached frames, one per grid point.
-    pub(crate) fn frames(&self) -> &[Frame] {
+    pub(crate) fn frames(&self) -> &[UnitFrame] {
         &self.frames
     }
 }
@@ -177,5 +177,5 @@ pub fn curve_point(plant: &UncertainPlant, lambda_s: f64, omega_rad_s: f64) -> C
         kc: 1.0 / plant.nominal.k,
         td_s: plant.nominal.tau,
     };
-    Frame::new(plant, &unit, omega_rad_s).at(lambda_s)
+    UnitFrame::new(plant, &unit, omega_rad_s).at(lambda_s)
 }

@@ -44,7 +44,7 @@
 
 use super::AnalysisError;
 use super::critical_perturbation;
-use super::curves::{CurveCache, Curves, Frame, OmegaGrid, unit_controller};
+use super::curves::{CurveCache, Curves, OmegaGrid, UnitFrame, unit_controller};
 use super::frequency::{
     POINTS_PER_DECADE, box_crossovers, lambda_range_s, loop_gain_bound, omega_range_rad_s,
     points_for,
@@ -182,7 +182,7 @@ pub fn format_4(x: f64) -> String {
 
 /// Which robustness test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Test {
+pub enum RobustnessTest {
     Disk,
     Cdt,
 }
@@ -199,7 +199,7 @@ pub struct DesignSearch {
     /// The loop-gain bound M of [`crate::analysis::frequency`].
     gain_bound: f64,
     /// Frames at the phase crossovers of the box's vertices.
-    crossovers: Vec<Frame>,
+    crossovers: Vec<UnitFrame>,
 }
 
 /// Candidates refined per peak search.
@@ -247,7 +247,7 @@ impl DesignSearch {
         order.sort_by(|&a, &b| cache.grid.omega_rad_s[a].total_cmp(&cache.grid.omega_rad_s[b]));
         let crossovers = box_crossovers(plant)
             .into_iter()
-            .map(|w| Frame::new(plant, &unit, w))
+            .map(|w| UnitFrame::new(plant, &unit, w))
             .collect();
         Ok(Self {
             plant: *plant,
@@ -285,15 +285,15 @@ impl DesignSearch {
             .collect()
     }
 
-    fn frame(&self, omega_rad_s: f64) -> Frame {
-        Frame::new(&self.plant, &self.unit, omega_rad_s)
+    fn frame(&self, omega_rad_s: f64) -> UnitFrame {
+        UnitFrame::new(&self.plant, &self.unit, omega_rad_s)
     }
 
-    fn value_at(&self, test: Test, lambda_s: f64, omega_rad_s: f64) -> f64 {
+    fn value_at(&self, test: RobustnessTest, lambda_s: f64, omega_rad_s: f64) -> f64 {
         match test {
-            Test::Disk => self.frame(omega_rad_s).disk_only(lambda_s),
+            RobustnessTest::Disk => self.frame(omega_rad_s).disk_only(lambda_s),
             // k_N alone: no need for l(w) here.
-            Test::Cdt => k_n_at(&self.plant, lambda_s, omega_rad_s),
+            RobustnessTest::Cdt => k_n_at(&self.plant, lambda_s, omega_rad_s),
         }
     }
 
@@ -307,10 +307,10 @@ impl DesignSearch {
     }
 
     /// max over w of the test's quantity at `lambda_s` (see the module docs).
-    pub fn peak(&self, test: Test, lambda_s: f64) -> Peak {
+    pub fn peak(&self, test: RobustnessTest, lambda_s: f64) -> Peak {
         let values: Vec<f64> = match test {
-            Test::Disk => self.cache.disk_values(lambda_s).collect(),
-            Test::Cdt => self.cache.k_n_values(lambda_s).collect(),
+            RobustnessTest::Disk => self.cache.disk_values(lambda_s).collect(),
+            RobustnessTest::Cdt => self.cache.k_n_values(lambda_s).collect(),
         };
         self.peak_of_grid_values(test, lambda_s, &values)
     }
@@ -331,14 +331,14 @@ impl DesignSearch {
         let disk: Vec<f64> = curves.points.iter().map(|p| p.t0_l).collect();
         let cdt: Vec<f64> = curves.points.iter().map(|p| p.k_n).collect();
         Peaks {
-            disk: self.peak_of_grid_values(Test::Disk, curves.lambda_s, &disk),
-            cdt: self.peak_of_grid_values(Test::Cdt, curves.lambda_s, &cdt),
+            disk: self.peak_of_grid_values(RobustnessTest::Disk, curves.lambda_s, &disk),
+            cdt: self.peak_of_grid_values(RobustnessTest::Cdt, curves.lambda_s, &cdt),
         }
     }
 
     /// The peak from the test's values on the grid: extended, refined, and for the CDT the
     /// crossovers added.
-    fn peak_of_grid_values(&self, test: Test, lambda_s: f64, values: &[f64]) -> Peak {
+    fn peak_of_grid_values(&self, test: RobustnessTest, lambda_s: f64, values: &[f64]) -> Peak {
         let mut samples: Vec<(f64, f64)> = self
             .order
             .iter()
@@ -379,7 +379,7 @@ impl DesignSearch {
                 best = (0.0, limit);
             }
         }
-        if test == Test::Cdt {
+        if test == RobustnessTest::Cdt {
             for f in &self.crossovers {
                 let v = f.at(lambda_s).k_n;
                 if v > best.1 {
@@ -396,27 +396,27 @@ impl DesignSearch {
 
     /// The w -> 0 limit of the test's quantity: l(0) for the disk test (|T0| -> 1), 1 - K-/K0
     /// for the CDT (see [`crate::analysis::frequency`]).
-    pub fn low_frequency_limit(&self, test: Test) -> f64 {
+    pub fn low_frequency_limit(&self, test: RobustnessTest) -> f64 {
         let (n, b) = (&self.plant.nominal, &self.plant.param_box);
         match test {
-            Test::Disk => (b.k.hi / n.k - 1.0).abs().max((1.0 - b.k.lo / n.k).abs()),
-            Test::Cdt => 1.0 - b.k.lo / n.k,
+            RobustnessTest::Disk => (b.k.hi / n.k - 1.0).abs().max((1.0 - b.k.lo / n.k).abs()),
+            RobustnessTest::Cdt => 1.0 - b.k.lo / n.k,
         }
     }
 
     /// Both peaks at one lambda.
     pub fn peaks(&self, lambda_s: f64) -> Peaks {
         Peaks {
-            disk: self.peak(Test::Disk, lambda_s),
-            cdt: self.peak(Test::Cdt, lambda_s),
+            disk: self.peak(RobustnessTest::Disk, lambda_s),
+            cdt: self.peak(RobustnessTest::Cdt, lambda_s),
         }
     }
 
     /// The smallest lambda above which the test holds (see the module docs).
-    pub fn lambda_min(&self, test: Test) -> LambdaMin {
+    pub fn lambda_min(&self, test: RobustnessTest) -> LambdaMin {
         match test {
-            Test::Disk => self.lambda_min_disk(),
-            Test::Cdt => self.lambda_min_cdt(),
+            RobustnessTest::Disk => self.lambda_min_disk(),
+            RobustnessTest::Cdt => self.lambda_min_cdt(),
         }
     }
 
@@ -431,7 +431,7 @@ impl DesignSearch {
     }
 
     fn lambda_min_disk(&self) -> LambdaMin {
-        let l_zero = self.low_frequency_limit(Test::Disk);
+        let l_zero = self.low_frequency_limit(RobustnessTest::Disk);
         if l_zero >= 1.0 {
             return LambdaMin::NoLambda {
                 reason: NoLambdaReason::GainSpread { l_zero },
@@ -481,7 +481,7 @@ impl DesignSearch {
             // No member has a phase crossover: every member is stable for every lambda.
             return LambdaMin::NominalLimit { lambda_s: limit };
         }
-        let reach = |fr: &Frame| negative_axis_reach(fr);
+        let reach = |fr: &UnitFrame| negative_axis_reach(fr);
         let f = |w: f64| reach(&self.frame(w));
         let frames = self.cache.frames();
         let mut samples: Vec<(f64, f64)> = self
@@ -535,7 +535,7 @@ fn lambda_min_of(fail_max: f64, omega_rad_s: f64, limit: f64) -> LambdaMin {
 }
 
 /// x(w): how far V(jw; 1) reaches out on the negative real axis (0 if it does not meet it).
-fn negative_axis_reach(frame: &Frame) -> f64 {
+fn negative_axis_reach(frame: &UnitFrame) -> f64 {
     frame
         .value_set
         .farthest_along(Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0))
@@ -627,13 +627,13 @@ fn golden_max(f: &impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
 /// keeps the app's frame loop independent of that.
 #[derive(Debug, Clone)]
 pub struct LambdaMinSearch {
-    test: Test,
+    test: RobustnessTest,
     result: Option<LambdaMin>,
     evaluations: usize,
 }
 
 impl LambdaMinSearch {
-    pub fn new(test: Test) -> Self {
+    pub fn new(test: RobustnessTest) -> Self {
         Self {
             test,
             result: None,
@@ -641,7 +641,7 @@ impl LambdaMinSearch {
         }
     }
 
-    pub fn test(&self) -> Test {
+    pub fn test(&self) -> RobustnessTest {
         self.test
     }
 

@@ -103,7 +103,7 @@ pub struct FamilyTimings {
 /// Times a family change of the default session (Table 2), `repeats` times; the fastest of each.
 pub fn family_change(repeats: usize) -> FamilyTimings {
     use crate::analysis::DesignSearch;
-    use crate::analysis::design::Test;
+    use crate::analysis::design::RobustnessTest;
     let session = super::state::Session::default();
     let plant = session.family.uncertain_plant();
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
@@ -120,10 +120,10 @@ pub fn family_change(repeats: usize) -> FamilyTimings {
         };
         best.search_build_ms = best.search_build_ms.min(ms(t));
         let t = Instant::now();
-        std::hint::black_box(search.lambda_min(Test::Disk));
+        std::hint::black_box(search.lambda_min(RobustnessTest::Disk));
         best.lambda_min_disk_ms = best.lambda_min_disk_ms.min(ms(t));
         let t = Instant::now();
-        std::hint::black_box(search.lambda_min(Test::Cdt));
+        std::hint::black_box(search.lambda_min(RobustnessTest::Cdt));
         best.lambda_min_cdt_ms = best.lambda_min_cdt_ms.min(ms(t));
         let t = Instant::now();
         let derived = super::state::Derived::new(&session);

@@ -184,8 +184,8 @@ impl RobustServoApp {
             }
             Action::SnapLambda(test) => {
                 let found = match test {
-                    crate::analysis::design::Test::Disk => self.derived.lambda_min_disk,
-                    crate::analysis::design::Test::Cdt => self.derived.lambda_min_cdt,
+                    crate::analysis::design::RobustnessTest::Disk => self.derived.lambda_min_disk,
+                    crate::analysis::design::RobustnessTest::Cdt => self.derived.lambda_min_cdt,
                 };
                 match found.map(|f| f.lambda_s()) {
                     Some(Some(lambda_s)) => {

@@ -11,7 +11,7 @@
 //! | lambda | controller, curves (from the cached CurveCache), peaks, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown), then below |
 //! | omega | the [`FrequencyAnalysis`] at w and its fill parameters |
 
-use crate::analysis::design::{LambdaMin, LambdaMinSearch, Test};
+use crate::analysis::design::{LambdaMin, LambdaMinSearch, RobustnessTest};
 use crate::analysis::{Curves, DesignSearch, FrequencyAnalysis, Peaks, ValueSet, Verdicts};
 /// The renderer's input type (re-exported for the panels and tests that built it from here).
 pub use crate::app::render::valueset_fill::FillParams;
@@ -326,14 +326,14 @@ impl Derived {
                 None,
                 None,
                 vec![
-                    LambdaMinSearch::new(Test::Disk),
-                    LambdaMinSearch::new(Test::Cdt),
+                    LambdaMinSearch::new(RobustnessTest::Disk),
+                    LambdaMinSearch::new(RobustnessTest::Cdt),
                 ],
             )
         } else {
             (
-                Some(search.lambda_min(Test::Disk)),
-                Some(search.lambda_min(Test::Cdt)),
+                Some(search.lambda_min(RobustnessTest::Disk)),
+                Some(search.lambda_min(RobustnessTest::Cdt)),
                 Vec::new(),
             )
         };
@@ -398,8 +398,8 @@ impl Derived {
             };
             if let Some(found) = search.step(&self.search) {
                 match search.test() {
-                    Test::Disk => self.lambda_min_disk = Some(found),
-                    Test::Cdt => self.lambda_min_cdt = Some(found),
+                    RobustnessTest::Disk => self.lambda_min_disk = Some(found),
+                    RobustnessTest::Cdt => self.lambda_min_cdt = Some(found),
                 }
                 self.pending_searches.remove(0);
             }

@@ -1,7 +1,7 @@
 //! `analyze`, `curves` and `valueset`.
 
 use super::{CliError, FamilyArg, Format, check_lambda, write_out};
-use crate::analysis::design::{DesignSearch, Test};
+use crate::analysis::design::{DesignSearch, RobustnessTest};
 use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid, Verdicts};
 use crate::model::{Family, ImcPd, Interval, UncertainPlant, load_family};
 use serde_json::json;
@@ -35,8 +35,8 @@ pub fn analyze(
     let search = DesignSearch::new(&up)?;
     let lambda = search.check_lambda(lambda)?;
     let c = ImcPd::design(&up.nominal, lambda)?;
-    let min_disk = search.lambda_min(Test::Disk);
-    let min_cdt = search.lambda_min(Test::Cdt);
+    let min_disk = search.lambda_min(RobustnessTest::Disk);
+    let min_cdt = search.lambda_min(RobustnessTest::Cdt);
     let peaks = search.peaks(lambda);
     let verdicts = Verdicts::of(&up.nominal, lambda, &peaks);
     let n = &up.nominal;

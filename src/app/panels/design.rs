@@ -3,7 +3,7 @@
 
 use super::{Action, label_tip, palette};
 use crate::analysis::Verdict;
-use crate::analysis::design::Test;
+use crate::analysis::design::RobustnessTest;
 use crate::app::state::{Derived, Session};
 use eframe::egui::{self, Color32, RichText};
 
@@ -38,14 +38,14 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ui.horizontal(|ui| {
         let tests = [
             (
-                Test::Disk,
+                RobustnessTest::Disk,
                 "Disk",
                 derived.lambda_min_disk,
                 palette::T0_L,
                 "Snap lambda to lambda_min of the disk test: max over w of |T0| l = 1 (Eq. 21).",
             ),
             (
-                Test::Cdt,
+                RobustnessTest::Cdt,
                 "CDT",
                 derived.lambda_min_cdt,
                 palette::K_N,

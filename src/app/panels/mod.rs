@@ -8,7 +8,7 @@ pub mod ident;
 pub mod nyquist;
 pub mod steps;
 
-use crate::analysis::design::Test;
+use crate::analysis::design::RobustnessTest;
 use crate::app::state::{NyquistBox, Session, ThemeChoice, View, ViewOptions};
 use crate::model::Family;
 use eframe::egui;
@@ -28,7 +28,7 @@ pub enum Action {
     SetLambda(f64),
     SetOmega(f64),
     /// Set lambda to lambda_min of a test.
-    SnapLambda(Test),
+    SnapLambda(RobustnessTest),
     SetFamily(Family),
     SetView(View),
     SetTheme(ThemeChoice),
