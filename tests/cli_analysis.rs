@@ -317,3 +317,22 @@ fn analyze_refuses_a_lambda_outside_the_family_range() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("outside the range"), "{err}");
 }
+
+#[test]
+fn valueset_without_json_is_a_readable_summary_of_the_same_numbers() {
+    let v: serde_json::Value = serde_json::from_str(&stdout(&run(&[
+        "valueset", "--lambda", "0.265", "--omega", "5", "--json",
+    ])))
+    .unwrap();
+    let text = stdout(&run(&["valueset", "--lambda", "0.265", "--omega", "5"]));
+    for (key, label) in [("kN", "k_N = "), ("rho_c", "rho_c = "), ("l", "l(w) = ")] {
+        let want = format!("{label}{:.4}", v[key].as_f64().unwrap());
+        assert!(text.contains(&want), "{want} in {text}");
+    }
+    assert!(
+        text.contains("12 edge images") && !text.contains("polyline"),
+        "{text}"
+    );
+    let wrapped = stdout(&run(&["valueset", "--lambda", "0.265", "--omega", "150"]));
+    assert!(wrapped.contains("wrapped around the origin"), "{wrapped}");
+}

@@ -211,6 +211,7 @@ pub fn valueset(
     lambda: f64,
     omega: f64,
     points: usize,
+    json_out: bool,
     out: &mut dyn Write,
 ) -> Result<(), CliError> {
     let lambda = check_lambda(lambda)?;
@@ -270,7 +271,43 @@ pub fn valueset(
     if let Some(path) = first_null(&v, "", &["farthest_edge", "edge", "param_value"]) {
         return Err(not_finite_valueset(omega, lambda, &path, f64::NAN));
     }
-    write_out(out, &to_json(&v))
+    if json_out {
+        return write_out(out, &to_json(&v));
+    }
+    // The readable summary (the numbers of the JSON, whose edges and polylines it leaves out).
+    let l0 = fa.value_set.l0;
+    let cpr_at = match (edge_label(fa.cpr.edge), fa.cpr.param_value) {
+        (Some(e), Some(p)) => format!(
+            " on the {e} at {} = {p:.4}",
+            fa.value_set.edges[fa.cpr.edge.unwrap_or(0)]
+                .id
+                .varying
+                .name()
+        ),
+        _ => String::new(),
+    };
+    let text = format!(
+        "Value set V(jw) at w = {omega} rad/s, lambda = {lambda} s: 12 edge images{}\n\
+         L0 = {:.4} {:+.4}j, |T0| = {:.4}, l(w) = {:.4} (disk radius {:.4}{})\n\
+         Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
+        if v["wrapped"] == true {
+            ", wrapped around the origin"
+        } else {
+            ""
+        },
+        l0.re,
+        l0.im,
+        fa.t0_abs,
+        fa.l_mult,
+        fa.disk.radius,
+        edge_label(fa.l_edge)
+            .map(|e| format!(", farthest point on the {e}"))
+            .unwrap_or_default(),
+        fa.critical_line.distance_to_critical,
+        fa.cpr.rho_c,
+        fa.cpr.k_n,
+    );
+    write_out(out, &text)
 }
 
 fn not_finite_valueset(omega: f64, lambda: f64, field: &str, v: f64) -> CliError {

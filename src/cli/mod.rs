@@ -90,7 +90,7 @@ pub enum Command {
         /// Points of each edge's display polyline (2 ..= 10000).
         #[arg(long, default_value_t = 64)]
         points: usize,
-        /// JSON output (the only format).
+        /// JSON (edge images with their exact primitives and polylines); without it a readable summary.
         #[arg(long)]
         json: bool,
     },
@@ -212,8 +212,8 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
             lambda,
             omega,
             points,
-            json: _,
-        } => analysis_cmds::valueset(&family, lambda, omega, points, out),
+            json,
+        } => analysis_cmds::valueset(&family, lambda, omega, points, json, out),
         Command::Simulate {
             family,
             lambda,
