@@ -1,6 +1,7 @@
 //! The analysis CLI as scripts use it: run the binary, parse its output, check the errors.
 
-use std::io::Write;
+mod common;
+
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
@@ -32,14 +33,7 @@ fn user_error(args: &[&str], needle: &str) {
 }
 
 fn temp_csv(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("robust-servo-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::File::create(&path)
-        .unwrap()
-        .write_all(text.as_bytes())
-        .unwrap();
-    path
+    common::temp_file("cli", name, text)
 }
 
 #[test]
@@ -223,15 +217,6 @@ fn errors_are_one_line_with_exit_code_2() {
     );
 }
 
-/// Writes a family CSV under the target's temp dir and returns its path.
-fn family_file(name: &str, csv: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("robust-servo-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::write(&path, csv).unwrap();
-    path
-}
-
 fn analyze_json(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["analyze", "--json"];
     all.extend_from_slice(args);
@@ -247,7 +232,7 @@ fn analyze_json(args: &[&str]) -> serde_json::Value {
 #[test]
 fn analyze_reports_an_unstable_nominal_loop_instead_of_robust() {
     // The first case: one member, lambda 0.05 < 2 theta0/pi = 0.0637.
-    let one = family_file("one.csv", "label,K,tau,theta\none,2.6,0.25,0.1\n");
+    let one = temp_csv("one.csv", "label,K,tau,theta\none,2.6,0.25,0.1\n");
     let one = one.to_str().unwrap();
     let v = analyze_json(&["--family", one, "--lambda", "0.05"]);
     assert_eq!(v["nominal_stable"], false);
@@ -271,7 +256,7 @@ fn analyze_reports_its_frequency_range_and_the_delay_free_case() {
     let w = v["peaks"]["cdt"]["omega"].as_f64().unwrap();
     assert!(lo < w && w < hi && lo > 0.0, "{lo} {w} {hi}");
     // theta = 0 is accepted; the CDT holds for every lambda > 0.
-    let free = family_file(
+    let free = temp_csv(
         "free.csv",
         "label,K,tau,theta\na,2.3,0.09,0\nb,2.6,0.25,0\nc,2.9,0.37,0\n",
     );
@@ -296,7 +281,7 @@ fn analyze_says_when_no_lambda_passes() {
             .map(|i| format!("m{i},1,0.25,0.1\n"))
             .collect::<String>()
         + "big,10,0.25,0.1\n";
-    let path = family_file("spread.csv", &csv);
+    let path = temp_csv("spread.csv", &csv);
     let v = analyze_json(&["--family", path.to_str().unwrap()]);
     assert!(v["lambda_min"]["disk"].is_null(), "{v}");
     assert!(

@@ -5,11 +5,7 @@ mod common;
 use common::run_cli as run;
 
 fn tmp(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("robust-servo-ident-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::temp_file("ident-cli", name, text)
 }
 
 /// A closed-loop record of K/(s (tau s + 1)) e^{-theta s} under unity P, theta = 12 T

@@ -359,11 +359,7 @@ fn one_good_experiment_among_bad_ones_is_the_mean() {
 }
 
 fn tmp(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("robust-servo-ident-rig-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::temp_file("ident-rig", name, text)
 }
 
 #[test]
