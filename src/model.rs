@@ -149,7 +149,8 @@ pub enum ModelError {
 /// The three uncertain parameters q = (K, tau, theta) of Eq. (9).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlantParams {
-    /// Gain K in rev/(V s) as identified (output rev, input the controller's units).
+    /// Gain K in rev/(unit s): output in rev, input in the controller's output units (as
+    /// identified under unity P control; `sim` maps a unit to volts by the drive gain).
     #[serde(rename = "K")]
     pub k: f64,
     /// Time constant tau in seconds.
