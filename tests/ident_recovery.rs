@@ -159,16 +159,6 @@ fn reports_residual_and_termination() {
 }
 
 #[test]
-fn numerical_jacobian_matches_crate_differentiation() {
-    let q = PlantParams::new(2.6, 0.25, 0.1);
-    let rec = synthetic_record(&q, &[0.0, 0.25], 2.0, 0.0, 1);
-    // Away from the optimum, where the Jacobian matters.
-    let at = PlantParams::new(2.2, 0.3, 0.0873);
-    let err = robust_servo::ident::fit::jacobian_check(&rec.u, &rec.y_rev, T, &at);
-    assert!(err < 1e-5, "relative Jacobian difference {err}");
-}
-
-#[test]
 fn the_stepped_runner_gives_what_identify_gives() {
     // The browser build identifies through IdentifyRunner, one experiment per step.
     let q = PlantParams::new(2.6, 0.25, 0.1);

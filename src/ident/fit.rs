@@ -645,29 +645,47 @@ pub fn termination_text(t: &TerminationReason) -> String {
     }
 }
 
-/// A check of the numerical Jacobian against the crate's differentiation (for tests):
-/// returns the largest relative difference at the parameters `q` (initial output y[0]).
-pub fn jacobian_check(u: &[f64], y: &[f64], t_s: f64, q: &PlantParams) -> f64 {
-    let mut problem = Problem {
-        u_before: &[],
-        u,
-        y,
-        t_s,
-        bounds: FitBounds::for_experiment(u.len(), t_s),
-        fixed_y0: None,
-        p: Vector4::new(q.k.ln(), q.tau.ln(), q.theta.ln(), 0.0),
-        buf: std::cell::RefCell::new(Vec::new()),
-    };
-    let ours = problem
-        .jacobian()
-        .map(|j| DMatrix::from_iterator(j.nrows(), 4, j.iter().copied()));
-    let theirs = levenberg_marquardt::differentiate_numerically(&mut problem)
-        .map(|j| DMatrix::from_iterator(j.nrows(), 4, j.iter().copied()));
-    match (ours, theirs) {
-        (Some(a), Some(b)) => {
-            let scale = b.abs().max().max(1e-12);
-            (a - b).abs().max() / scale
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A check of the numerical Jacobian against the crate's differentiation (for tests):
+    /// returns the largest relative difference at the parameters `q` (initial output y[0]).
+    fn jacobian_check(u: &[f64], y: &[f64], t_s: f64, q: &PlantParams) -> f64 {
+        let mut problem = Problem {
+            u_before: &[],
+            u,
+            y,
+            t_s,
+            bounds: FitBounds::for_experiment(u.len(), t_s),
+            fixed_y0: None,
+            p: Vector4::new(q.k.ln(), q.tau.ln(), q.theta.ln(), 0.0),
+            buf: std::cell::RefCell::new(Vec::new()),
+        };
+        let ours = problem
+            .jacobian()
+            .map(|j| DMatrix::from_iterator(j.nrows(), 4, j.iter().copied()));
+        let theirs = levenberg_marquardt::differentiate_numerically(&mut problem)
+            .map(|j| DMatrix::from_iterator(j.nrows(), 4, j.iter().copied()));
+        match (ours, theirs) {
+            (Some(a), Some(b)) => {
+                let scale = b.abs().max().max(1e-12);
+                (a - b).abs().max() / scale
+            }
+            _ => f64::INFINITY,
         }
-        _ => f64::INFINITY,
+    }
+
+    #[test]
+    fn the_jacobian_matches_the_crates_numerical_differentiation() {
+        // A record of the exact model (a held input step, then rest), and a point away from
+        // the optimum, where the Jacobian matters.
+        let t_s = 0.0084;
+        let truth = PlantParams::new(2.6, 0.25, 0.1);
+        let u: Vec<f64> = (0..360).map(|i| if i < 240 { 0.25 } else { 0.0 }).collect();
+        let mut y = Vec::new();
+        model_output(&truth, &u, 0.0, t_s, &mut y);
+        let err = jacobian_check(&u, &y, t_s, &PlantParams::new(2.2, 0.3, 0.0873));
+        assert!(err < 1e-5, "relative Jacobian difference {err}");
     }
 }
