@@ -428,3 +428,37 @@ fn an_identified_record_lists_its_experiments_with_their_quality() {
         assert!(h.query_all_by_label(s).count() >= 1, "{s} shown");
     }
 }
+
+#[test]
+fn each_input_recomputes_only_its_own_results() {
+    // Step amplitudes and the ribbon used to fire the whole lambda branch (and report it).
+    let mut h = harness(Session::default());
+    let curves_before = h.state().derived.curves.clone();
+    let mut opts = h.state().session.options.clone();
+    opts.step_amplitudes_rev = vec![0.3, 0.6];
+    h.state_mut().apply(Action::SetOptions(opts.clone()));
+    h.run();
+    let app = h.state();
+    assert_eq!(app.derived.timing.what, "steps");
+    assert_eq!(
+        app.derived.curves, curves_before,
+        "the curves are not recomputed"
+    );
+    let robust_servo::app::state::StepsState::Ready(steps) = &app.derived.steps else {
+        panic!("no step responses");
+    };
+    let amps: Vec<f64> = steps.nonlinear.iter().map(|s| s.amplitude_rev).collect();
+    assert_eq!(amps, [0.3, 0.6]);
+    opts.show_ribbon = !opts.show_ribbon;
+    h.state_mut().apply(Action::SetOptions(opts));
+    h.run();
+    let app = h.state();
+    assert_eq!(app.derived.timing.what, "ribbon");
+    assert_eq!(
+        app.derived.ribbon.is_empty(),
+        !app.session.options.show_ribbon
+    );
+    h.state_mut().apply(Action::SetLambda(0.3));
+    h.run();
+    assert!(h.state().derived.timing.what.starts_with("lambda"));
+}

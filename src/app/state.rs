@@ -246,9 +246,10 @@ pub enum StepsState {
 }
 
 /// How long the last recompute took and what it covered.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct RecomputeTiming {
-    pub what: &'static str,
+    /// What the last change recomputed (each input names its own part).
+    pub what: String,
     /// Milliseconds (None where no clock is available, e.g. wasm32 without a timer crate).
     pub ms: Option<f64>,
 }
@@ -370,9 +371,9 @@ impl Derived {
         derived.recompute_lambda(session);
         derived.timing = RecomputeTiming {
             what: if defer_lambda_min {
-                "family (value-set cache; lambda_min follows) + lambda + w"
+                "family (value-set cache; lambda_min follows) + lambda + w".to_string()
             } else {
-                "family (value-set cache, lambda_min) + lambda + w"
+                "family (value-set cache, lambda_min) + lambda + w".to_string()
             },
             ms: clock.elapsed_ms(),
         };
@@ -416,26 +417,37 @@ impl Derived {
             return Ok(true);
         }
         let clock = Stopwatch::start();
-        let what = if session.lambda_s != self.lambda_s
-            || session.options.step_amplitudes_rev != self.step_amplitudes_rev
-            || band_shown(session) != self.band_shown
-            || session.options.show_ribbon != self.ribbon_shown
-        {
-            self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
-            self.band_shown = band_shown(session);
-            self.ribbon_shown = session.options.show_ribbon;
+        // Each input invalidates its own results: lambda everything below the family's cache,
+        // the step amplitudes and the band option the step responses, the ribbon option the
+        // ribbon, w the value set at w.
+        let what = if session.lambda_s != self.lambda_s {
             self.controller =
                 ImcPd::design(&self.plant.nominal, session.lambda_s).map_err(|e| e.to_string())?;
             self.lambda_s = session.lambda_s;
             self.curves = self.search.cache().curves(session.lambda_s);
             self.peaks = self.search.peaks_of(&self.curves);
             self.recompute_lambda(session);
-            "lambda (curves, peaks, ribbon, steps) + w"
-        } else if session.omega_rad_s != self.omega_rad_s {
-            self.recompute_omega(session.omega_rad_s);
-            "w (value set, disk, CPR)"
+            "lambda (curves, peaks, L0 curve, ribbon, steps) + w".to_string()
         } else {
-            return Ok(false);
+            let mut parts = Vec::new();
+            if session.options.step_amplitudes_rev != self.step_amplitudes_rev
+                || band_shown(session) != self.band_shown
+            {
+                self.recompute_steps(session);
+                parts.push("steps");
+            }
+            if session.options.show_ribbon != self.ribbon_shown {
+                self.recompute_ribbon(session);
+                parts.push("ribbon");
+            }
+            if session.omega_rad_s != self.omega_rad_s {
+                self.recompute_omega(session.omega_rad_s);
+                parts.push("w (value set, disk, CPR)");
+            }
+            if parts.is_empty() {
+                return Ok(false);
+            }
+            parts.join(" + ")
         };
         self.timing = RecomputeTiming {
             what,
@@ -455,8 +467,16 @@ impl Derived {
             .iter()
             .map(|&w| loop_response(&self.plant.nominal, &c, w))
             .collect();
-        // Only while it is shown (an empty ribbon otherwise); its frequencies move with the
-        // family's display range like the w slider's.
+        self.recompute_ribbon(session);
+        self.recompute_steps(session);
+        self.recompute_omega(session.omega_rad_s);
+    }
+
+    /// The ribbon of value sets, only while it is shown (empty otherwise); its frequencies move
+    /// with the family's display range like the w slider's.
+    fn recompute_ribbon(&mut self, session: &Session) {
+        let c = self.controller;
+        self.ribbon_shown = session.options.show_ribbon;
         let (w0, w1, n) = RIBBON_OMEGA_RAD_S;
         let scale = crate::analysis::frequency::display_scale(&self.plant);
         self.ribbon = match session.options.show_ribbon {
@@ -468,8 +488,13 @@ impl Derived {
                 .collect(),
             false => Vec::new(),
         };
-        self.steps = steps_for(session, &self.plant, &c);
-        self.recompute_omega(session.omega_rad_s);
+    }
+
+    /// The step responses at the current controller and amplitudes (the band while shown).
+    fn recompute_steps(&mut self, session: &Session) {
+        self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
+        self.band_shown = band_shown(session);
+        self.steps = steps_for(session, &self.plant, &self.controller);
     }
 
     fn recompute_omega(&mut self, omega_rad_s: f64) {
