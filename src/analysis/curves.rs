@@ -169,13 +169,3 @@ impl CurveCache {
         &self.frames
     }
 }
-
-/// The curve point at one frequency without a cache (used to refine peaks between grid points).
-pub fn curve_point(plant: &UncertainPlant, lambda_s: f64, omega_rad_s: f64) -> CurvePoint {
-    let unit = ImcPd {
-        lambda_s: 1.0,
-        kc: 1.0 / plant.nominal.k,
-        td_s: plant.nominal.tau,
-    };
-    UnitFrame::new(plant, &unit, omega_rad_s).at(lambda_s)
-}

@@ -46,9 +46,9 @@ use super::AnalysisError;
 use super::critical_perturbation;
 use super::curves::{CurveCache, Curves, OmegaGrid, UnitFrame, unit_controller};
 use super::frequency::{
-    POINTS_PER_DECADE, box_crossovers, lambda_range_s, loop_gain_bound, omega_range_rad_s,
-    points_for,
+    box_crossovers, lambda_range_s, loop_gain_bound, omega_range_rad_s, points_for,
 };
+use super::valueset::ValueSet;
 use crate::model::{ImcPd, UncertainPlant, nominal_stability_limit};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -263,10 +263,6 @@ impl DesignSearch {
         &self.cache
     }
 
-    pub fn plant(&self) -> &UncertainPlant {
-        &self.plant
-    }
-
     /// `lambda_s` if it is finite and within [`crate::analysis::frequency::lambda_range_s`].
     pub fn check_lambda(&self, lambda_s: f64) -> Result<f64, AnalysisError> {
         let [lo, hi] = lambda_range_s(&self.plant);
@@ -277,14 +273,6 @@ impl DesignSearch {
         }
     }
 
-    /// The frequencies of the box's phase crossovers, where the CDT is also evaluated.
-    pub fn crossover_frequencies(&self) -> Vec<f64> {
-        self.crossovers
-            .iter()
-            .map(|f| f.value_set.omega_rad_s)
-            .collect()
-    }
-
     fn frame(&self, omega_rad_s: f64) -> UnitFrame {
         UnitFrame::new(&self.plant, &self.unit, omega_rad_s)
     }
@@ -293,7 +281,13 @@ impl DesignSearch {
         match test {
             RobustnessTest::Disk => self.frame(omega_rad_s).disk_only(lambda_s),
             // k_N alone: no need for l(w) here.
-            RobustnessTest::Cdt => k_n_at(&self.plant, lambda_s, omega_rad_s),
+            // k_N alone: no need for l(w) here.
+            RobustnessTest::Cdt => {
+                let vs = ValueSet::new(&self.plant, &self.unit, omega_rad_s);
+                critical_perturbation(&vs, Complex64::new(-lambda_s, 0.0))
+                    .1
+                    .k_n
+            }
         }
     }
 
@@ -359,11 +353,7 @@ impl DesignSearch {
                 low_limit = true;
                 break;
             }
-            let (first, first_value) = samples[0];
-            let below: Vec<(f64, f64)> = log_points_below(first, first * 0.1)
-                .map(|w| (w, value(w)))
-                .collect();
-            samples.splice(0..0, below);
+            let first_value = prepend_decade(&mut samples, &value);
             decades += 1;
             // Flat to rounding: the curve has reached its w -> 0 limit.
             if samples[argmax(&samples)].1 <= first_value * (1.0 + 1e-12) {
@@ -464,11 +454,7 @@ impl DesignSearch {
                     },
                 };
             }
-            let first = samples[0].0;
-            let below: Vec<(f64, f64)> = log_points_below(first, first * 0.1)
-                .map(|w| (w, f(w)))
-                .collect();
-            samples.splice(0..0, below);
+            prepend_decade(&mut samples, &f);
             decades += 1;
         }
         let (w, lambda) = refine_maxima(&samples, f);
@@ -481,7 +467,7 @@ impl DesignSearch {
             // No member has a phase crossover: every member is stable for every lambda.
             return LambdaMin::NominalLimit { lambda_s: limit };
         }
-        let reach = |fr: &UnitFrame| negative_axis_reach(fr);
+        let reach = negative_axis_reach;
         let f = |w: f64| reach(&self.frame(w));
         let frames = self.cache.frames();
         let mut samples: Vec<(f64, f64)> = self
@@ -553,15 +539,26 @@ fn argmax(samples: &[(f64, f64)]) -> usize {
     best
 }
 
+/// Prepends a decade of samples of `f` below the lowest one (at the grid density); returns
+/// the value of the former lowest sample.
+fn prepend_decade(samples: &mut Vec<(f64, f64)>, f: &impl Fn(f64) -> f64) -> f64 {
+    let (first, first_value) = samples[0];
+    let below: Vec<(f64, f64)> = log_points_below(first, first * 0.1)
+        .map(|w| (w, f(w)))
+        .collect();
+    samples.splice(0..0, below);
+    first_value
+}
+
 /// Log-spaced points above `from` (excluded) up to `to` (included), at the grid density.
 fn log_points_above(from: f64, to: f64) -> impl Iterator<Item = f64> {
-    let n = ((to / from).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize;
+    let n = points_for(from, to) - 1;
     (1..=n).map(move |i| from * (to / from).powf(i as f64 / n as f64))
 }
 
 /// Log-spaced points from `to` (included) up to `from` (excluded), ascending.
 fn log_points_below(from: f64, to: f64) -> impl Iterator<Item = f64> {
-    let n = ((from / to).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize;
+    let n = points_for(to, from) - 1;
     (0..n).map(move |i| to * (from / to).powf(i as f64 / n as f64))
 }
 
@@ -664,17 +661,4 @@ impl LambdaMinSearch {
         }
         self.result
     }
-}
-
-/// k_N at one frequency, in the frame of lambda = 1 with the critical point at -lambda.
-fn k_n_at(plant: &UncertainPlant, lambda_s: f64, omega_rad_s: f64) -> f64 {
-    let unit = ImcPd {
-        lambda_s: 1.0,
-        kc: 1.0 / plant.nominal.k,
-        td_s: plant.nominal.tau,
-    };
-    let vs = super::valueset::ValueSet::new(plant, &unit, omega_rad_s);
-    critical_perturbation(&vs, Complex64::new(-lambda_s, 0.0))
-        .1
-        .k_n
 }

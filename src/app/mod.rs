@@ -200,9 +200,10 @@ impl RobustServoApp {
             Action::SetFamily(family) => {
                 // w and lambda follow the new family's ranges (a family with a 1 ms delay
                 // has its views two decades higher in w).
-                let (lo, hi) = state::omega_range_rad_s(&family);
+                let plant = family.uncertain_plant();
+                let (lo, hi) = state::omega_range_rad_s(&plant);
                 next.omega_rad_s = next.omega_rad_s.clamp(lo, hi);
-                let (lo, hi) = state::lambda_range_s(&family, &[]);
+                let (lo, hi) = state::lambda_range_s(&plant, &[]);
                 if !(lo..=hi).contains(&next.lambda_s) {
                     next.lambda_s = (lo * hi).sqrt();
                 }

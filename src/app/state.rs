@@ -32,8 +32,8 @@ pub const OMEGA_RANGE_RAD_S: (f64, f64) = (0.1, 300.0);
 
 /// The lambda slider's range for a family (s), widened to include `extra` values (the
 /// lambda_min of both tests, the current lambda) within a factor of 2.
-pub fn lambda_range_s(family: &Family, extra: &[f64]) -> (f64, f64) {
-    let f = crate::analysis::frequency::display_scale(&family.uncertain_plant());
+pub fn lambda_range_s(plant: &UncertainPlant, extra: &[f64]) -> (f64, f64) {
+    let f = crate::analysis::frequency::display_scale(plant);
     let (mut lo, mut hi) = (LAMBDA_RANGE_S.0 / f, LAMBDA_RANGE_S.1 / f);
     for &x in extra.iter().filter(|x| x.is_finite() && **x > 0.0) {
         lo = lo.min(x / 2.0);
@@ -43,8 +43,8 @@ pub fn lambda_range_s(family: &Family, extra: &[f64]) -> (f64, f64) {
 }
 
 /// The w slider's and the curve view's range for a family, rad/s.
-pub fn omega_range_rad_s(family: &Family) -> (f64, f64) {
-    let f = crate::analysis::frequency::display_scale(&family.uncertain_plant());
+pub fn omega_range_rad_s(plant: &UncertainPlant) -> (f64, f64) {
+    let f = crate::analysis::frequency::display_scale(plant);
     (OMEGA_RANGE_RAD_S.0 * f, OMEGA_RANGE_RAD_S.1 * f)
 }
 /// The paper's design, lambda = 0.265 s.
@@ -180,15 +180,15 @@ impl Session {
         self.family.validate().map_err(|e| e.to_string())?;
         let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
         // lambda: what the analysis accepts for this family; w: the family's w range.
-        let [l_lo, l_hi] =
-            crate::analysis::frequency::lambda_range_s(&self.family.uncertain_plant());
+        let plant = self.family.uncertain_plant();
+        let [l_lo, l_hi] = crate::analysis::frequency::lambda_range_s(&plant);
         if !in_range(self.lambda_s, (l_lo, l_hi)) {
             return Err(format!(
                 "lambda = {} s is outside {l_lo:.3e} .. {l_hi:.3e} s (this family's range)",
                 self.lambda_s
             ));
         }
-        let w_range = omega_range_rad_s(&self.family);
+        let w_range = omega_range_rad_s(&plant);
         if !in_range(self.omega_rad_s, w_range) {
             return Err(format!(
                 "w = {} rad/s is outside {} .. {} rad/s (this family's range)",
@@ -535,12 +535,12 @@ impl Derived {
                 .iter()
                 .filter_map(|m| m.and_then(|m| m.lambda_s())),
         );
-        lambda_range_s(&self.family, &extra)
+        lambda_range_s(&self.plant, &extra)
     }
 
     /// The w slider's and curve view's range, rad/s.
     pub fn omega_range_rad_s(&self) -> (f64, f64) {
-        omega_range_rad_s(&self.family)
+        omega_range_rad_s(&self.plant)
     }
 
     /// Both verdicts at the current lambda, decided by the library
