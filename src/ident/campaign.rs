@@ -74,8 +74,7 @@
 //! after 4 s the steady-state errors are within one sensor step (0.0005 rev).
 
 use super::{
-    IdentError, Identification, Record, estimate_noise, fit_span, identification_of, identify,
-    split_experiments_with,
+    IdentError, Identification, Record, experiment_spans, fit_span, identification_of, identify,
 };
 use crate::model::{Family, Member, ParamBox, PlantParams};
 use crate::sim::{SampledController, ServoParams, run_sampled_loop};
@@ -257,6 +256,7 @@ enum Stage {
     Fit {
         index: usize,
         record: Record,
+        noise: super::NoiseEstimate,
         spans: Vec<super::ExperimentSpan>,
         fits: Vec<super::ExperimentFit>,
     },
@@ -314,16 +314,22 @@ impl CampaignRunner {
                     amps[index],
                     member_seed(self.seed, index),
                 ) {
-                    Ok(record) => {
-                        let spans = split_experiments_with(&record, &estimate_noise(&record));
-                        self.done_units += 1;
-                        Stage::Fit {
-                            index,
-                            record,
-                            spans,
-                            fits: Vec::new(),
+                    Ok(record) => match experiment_spans(&record) {
+                        Ok((noise, spans)) => {
+                            self.done_units += 1;
+                            Stage::Fit {
+                                index,
+                                record,
+                                noise,
+                                spans,
+                                fits: Vec::new(),
+                            }
                         }
-                    }
+                        Err(e) => {
+                            self.error = Some(e);
+                            Stage::Done
+                        }
+                    },
                     Err(e) => {
                         self.error = Some(e);
                         Stage::Done
@@ -333,6 +339,7 @@ impl CampaignRunner {
             Stage::Fit {
                 index,
                 record,
+                noise,
                 spans,
                 mut fits,
             } => {
@@ -352,17 +359,12 @@ impl CampaignRunner {
                     Stage::Fit {
                         index,
                         record,
+                        noise,
                         spans,
                         fits,
                     }
-                } else if fits.is_empty() {
-                    self.error = Some(IdentError::NoExperiments {
-                        file: record.source.clone(),
-                        threshold_rev: estimate_noise(&record).threshold_rev,
-                    });
-                    Stage::Done
                 } else {
-                    let noise = spans[0].noise;
+                    // experiment_spans gave at least one span, so fits is not empty here.
                     let identification = match identification_of(&record, &noise, fits) {
                         Ok(id) => id,
                         Err(e) => {

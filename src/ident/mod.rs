@@ -591,7 +591,9 @@ pub fn identify(record: &Record) -> Result<Identification, IdentError> {
 }
 
 /// The noise estimate and the experiments of a record, or the error that it has none.
-fn experiment_spans(record: &Record) -> Result<(NoiseEstimate, Vec<ExperimentSpan>), IdentError> {
+pub(crate) fn experiment_spans(
+    record: &Record,
+) -> Result<(NoiseEstimate, Vec<ExperimentSpan>), IdentError> {
     let noise = estimate_noise(record);
     let spans = split_experiments_with(record, &noise);
     if spans.is_empty() {
