@@ -580,7 +580,7 @@ impl TaskFacts {
         let plant = search.plant();
         let controller = ImcPd::design(&plant.nominal, lambda_s)?;
         let peaks = search.peaks(lambda_s);
-        let verdicts = Verdicts::of(&plant.nominal, lambda_s, &peaks);
+        let verdicts = search.verdicts(lambda_s);
         let at_task = match task.kind {
             TaskKind::CprEdge { omega_rad_s } => {
                 Some(FrequencyAnalysis::new(plant, &controller, omega_rad_s))

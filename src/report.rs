@@ -103,7 +103,12 @@ impl AnalyzeReport {
         lambda_min: &PerTest<LambdaMin>,
         peaks: &Peaks,
     ) -> Self {
-        let verdicts = Verdicts::of(&plant.nominal, controller.lambda_s, peaks);
+        let verdicts = Verdicts::of(
+            &plant.nominal,
+            controller.lambda_s,
+            &lambda_min.disk,
+            &lambda_min.cdt,
+        );
         Self {
             nominal: plant.nominal,
             param_box: BoxReport::from(&plant.param_box),
@@ -621,11 +626,14 @@ impl From<&crate::analysis::WorstMember> for WorstReport {
 }
 
 /// `margins --json`: the worst margins over the box at one lambda; each `{value, omega_rad_s,
-/// plant}`, `value` `null` where the margin is infinite (GM without any phase crossover; Ms and
-/// Mt where -1 lies in a value set: then `plant` is `null` too).
+/// plant, reason}`, `value` `null` where the margin is infinite or undefined, and `reason`
+/// saying why (or what a value that is not an ordinary margin means).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MarginsReport {
     pub lambda_s: f64,
+    pub nominal_stable: bool,
+    /// Every member of the box is stable (gain margin > 1).
+    pub robust: bool,
     pub gain_margin: crate::analysis::FamilyMargin,
     pub phase_margin_deg: crate::analysis::FamilyMargin,
     pub delay_margin_s: crate::analysis::FamilyMargin,
@@ -637,6 +645,8 @@ impl From<&crate::analysis::FamilyMargins> for MarginsReport {
     fn from(m: &crate::analysis::FamilyMargins) -> Self {
         Self {
             lambda_s: m.lambda_s,
+            nominal_stable: m.nominal_stable,
+            robust: m.robust,
             gain_margin: m.gain_margin,
             phase_margin_deg: m.phase_margin_deg,
             delay_margin_s: m.delay_margin_s,

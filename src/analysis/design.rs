@@ -16,31 +16,37 @@
 //! best local maxima are refined by a golden-section search between their grid neighbours
 //! (the curves are continuous but, for k_N, not smooth). The CDT is also evaluated exactly at
 //! the phase crossovers of the box's vertices, where a thin value set gives k_N a spike that no
-//! grid catches.
+//! grid catches, and both tests are evaluated at the **event** of lambda where there is one
+//! ([`crate::analysis::stability_limit`]): a member whose loop passes through -1 at a known
+//! frequency. -1 then lies in V and in the disk there, so both quantities are >= 1 at it, and
+//! a peak is >= 1 exactly where the verdict ([`crate::analysis::verdict`]) fails.
 //!
 //! # lambda_min without a search over lambda
 //! The loop scales exactly as L(jw, q; lambda) = L(jw, q; 1) / lambda, so each test's set of
 //! failing lambda at one w is known in closed form from lambda-free quantities, and lambda_min
-//! is a maximum over w alone:
+//! is a maximum over w alone (the disk test) or over the box alone (the CDT):
 //!
+//! * **CDT.** The CDT is exact (zero exclusion: the box is connected), so it fails at lambda iff
+//!   some member is unstable. Every phase crossover of this loop is a downward crossing, so a
+//!   member is stable iff lambda exceeds its first-crossover reach x_0(q), and
+//!   lambda_min,CDT = max(2 theta0/pi, max over the box of x_0), attained at K+, theta+ and one
+//!   tau ([`crate::analysis::stability_limit`], with the proof): a maximum over one parameter,
+//!   exact for thin boxes and at any scale. x_0 = 0 for every member when theta+ = 0 (no
+//!   member has a phase crossover): a delay-free family is robust for every lambda > 0.
 //! * **Disk.** With s = sin(w theta0), |T0|^{-2} = 1 - 2 lambda w s + lambda^2 w^2, so
 //!   |T0| l >= 1 iff w^2 lambda^2 - 2 w s lambda + 1 - l(w)^2 <= 0: the test fails at w exactly
 //!   for lambda in [lambda_1(w), lambda_2(w)], lambda_{1,2} = (s -+ sqrt(s^2 + l^2 - 1)) / w
 //!   (where s^2 + l^2 >= 1). lambda_min,disk = max(2 theta0/pi, sup_w lambda_2(w)). As w -> 0,
 //!   lambda_2 -> infinity iff l(0) = max |K/K0 - 1| >= 1: then no lambda passes. Since
 //!   lambda_2 <= (1 + l) / w <= (2 + M) / w, frequencies above (2 + M) / lambda_min cannot
-//!   matter.
-//! * **CDT.** The CDT is exact (zero exclusion: the box is connected), so it fails at lambda iff
-//!   -lambda lies in some V(jw; 1). lambda_min,CDT = max(2 theta0/pi, sup_w x(w)), where -x(w)
-//!   is the point of V(jw; 1) farthest out on the negative real axis: the farthest
-//!   intersection of that half-line with the 12 edge images (the boundary of V lies on them).
-//!   x(w) <= M / w, and x = 0 for every w when theta+ = 0 (no member has a phase crossover):
-//!   a delay-free family is robust for every lambda > 0.
+//!   matter. Where l is small the band is open only in windows of half width asin(l) / theta0
+//!   about the nominal's crossovers (pi/2 + 2 pi k) / theta0, narrower than any grid for a
+//!   thin box: those windows are sampled too, and so is the CDT's critical frequency, where the
+//!   disk (which holds V) fails as well, so that lambda_min,disk >= lambda_min,CDT always.
 //!
-//! Both maxima over w are taken on the grid (extended where the bounds above say it must be),
-//! refined by golden sections, and for the CDT also at the exact vertex crossovers. Where the
-//! maximum is at most the nominal limit, lambda_min is the nominal limit: the test holds as soon
-//! as the nominal loop is stable.
+//! The disk's maximum over w is taken on the grid (extended where the bounds above say it must
+//! be) and the windows, refined by golden sections. Where the maximum is at most the nominal
+//! limit, lambda_min is the nominal limit: the test holds as soon as the nominal loop is stable.
 
 use super::AnalysisError;
 use super::critical_perturbation;
@@ -48,10 +54,12 @@ use super::curves::{CurveCache, Curves, OmegaGrid, UnitFrame, unit_controller};
 use super::frequency::{
     box_crossovers, lambda_range_s, loop_gain_bound, omega_range_rad_s, points_for,
 };
+use super::stability_limit::{self, Crossover};
 use super::valueset::ValueSet;
 use crate::model::{ImcPd, UncertainPlant, nominal_stability_limit};
 use num_complex::Complex64;
 use serde::Serialize;
+use std::f64::consts::{FRAC_PI_2, TAU};
 use std::sync::OnceLock;
 
 /// A maximum over frequency.
@@ -203,8 +211,18 @@ pub struct DesignSearch {
     crossovers: Vec<UnitFrame>,
     /// lambda_min of each test, computed on first use: the app, the margins, the worst member
     /// and the conservatism ladder all ask for it.
-    lambda_min_disk: OnceLock<LambdaMin>,
+    lambda_min_disk: OnceLock<DiskLimit>,
     lambda_min_cdt: OnceLock<LambdaMin>,
+    /// The box's critical member ([`stability_limit::critical_member`]), on first use.
+    critical: OnceLock<Option<Crossover>>,
+}
+
+/// The disk test's lambda_min and the failing band [lambda_1(w), lambda_2(w)] at each
+/// frequency its search evaluated (those where the band is not empty), ascending in w.
+#[derive(Debug, Clone)]
+struct DiskLimit {
+    lambda_min: LambdaMin,
+    bands: Vec<(f64, f64, f64)>,
 }
 
 /// Candidates refined per peak search.
@@ -212,6 +230,12 @@ const REFINED_CANDIDATES: usize = 3;
 /// Golden-section iterations: the bracket (two grid steps) shrinks by 0.618 each, so 40 reach
 /// 1e-10 of w, far below what moves the peak value by 1e-12.
 const GOLDEN_ITERATIONS: usize = 40;
+/// Golden-section iterations of the lambda_min searches: l(w) is a maximum over the edges, so
+/// lambda_2(w) can peak at a kink, where the value converges only as fast as the bracket
+/// (0.618^60 of two grid steps: 1e-14 of w). Computed once per family.
+const LIMIT_GOLDEN_ITERATIONS: usize = 60;
+/// Samples across each window of the disk test about a nominal phase crossover.
+const WINDOW_SAMPLES: usize = 48;
 /// Decades a peak search extends below the grid at most.
 pub const MAX_LOW_DECADES: usize = 12;
 /// The grid of a delay-free family is built for lambda down to this fraction of min(tau-, tau0).
@@ -263,16 +287,12 @@ impl DesignSearch {
             crossovers,
             lambda_min_disk: OnceLock::new(),
             lambda_min_cdt: OnceLock::new(),
+            critical: OnceLock::new(),
         })
     }
 
     pub fn cache(&self) -> &CurveCache {
         &self.cache
-    }
-
-    /// The value sets (frame of lambda = 1) at the phase crossovers of the box's vertices.
-    pub(crate) fn crossover_frames(&self) -> &[UnitFrame] {
-        &self.crossovers
     }
 
     /// The plant (nominal and box) the search was built for.
@@ -288,6 +308,12 @@ impl DesignSearch {
         } else {
             Err(AnalysisError::LambdaOutOfRange { lambda_s, lo, hi })
         }
+    }
+
+    /// `omega_rad_s` if it lies within [`crate::analysis::frequency::omega_limits_rad_s`] at
+    /// `lambda_s`.
+    pub fn check_omega(&self, lambda_s: f64, omega_rad_s: f64) -> Result<f64, AnalysisError> {
+        super::frequency::check_omega(&self.plant, lambda_s, omega_rad_s)
     }
 
     fn frame(&self, omega_rad_s: f64) -> UnitFrame {
@@ -394,6 +420,24 @@ impl DesignSearch {
                 }
             }
         }
+        // The event at lambda: a member with L(jw) = -1, so -1 lies in V(jw) and in the disk,
+        // and both quantities are >= 1 there (the point on the critical line at the critical
+        // point's distance belongs to V). For the disk test alone, a frequency of its failing
+        // band. These are the frequencies lambda_min comes from, so a peak below lambda_min
+        // is always >= 1, however thin the box.
+        let failing = self
+            .event_at(lambda_s)
+            .map(|e| e.omega_rad_s)
+            .or_else(|| match test {
+                RobustnessTest::Disk => self.disk_failing_frequency(lambda_s),
+                RobustnessTest::Cdt => None,
+            });
+        if let Some(w) = failing {
+            let v = value(w).max(1.0);
+            if v > best.1 {
+                best = (w, v);
+            }
+        }
         Peak {
             value: best.1,
             omega_rad_s: best.0,
@@ -411,6 +455,16 @@ impl DesignSearch {
         }
     }
 
+    /// Both verdicts at `lambda_s` ([`crate::analysis::verdict`]: from lambda_min of each test).
+    pub fn verdicts(&self, lambda_s: f64) -> super::Verdicts {
+        super::Verdicts::of(
+            &self.plant.nominal,
+            lambda_s,
+            &self.lambda_min(RobustnessTest::Disk),
+            &self.lambda_min(RobustnessTest::Cdt),
+        )
+    }
+
     /// Both peaks at one lambda.
     pub fn peaks(&self, lambda_s: f64) -> Peaks {
         Peaks {
@@ -422,32 +476,87 @@ impl DesignSearch {
     /// The smallest lambda above which the test holds (see the module docs).
     pub fn lambda_min(&self, test: RobustnessTest) -> LambdaMin {
         match test {
-            RobustnessTest::Disk => *self.lambda_min_disk.get_or_init(|| self.search_disk()),
+            RobustnessTest::Disk => self.disk_limit().lambda_min,
             RobustnessTest::Cdt => *self.lambda_min_cdt.get_or_init(|| self.search_cdt()),
         }
     }
 
-    /// lambda_2(w) of the disk test from l(w): the largest lambda failing at w (0 if none).
-    pub(crate) fn disk_fail_max(&self, omega_rad_s: f64, l_mult: f64) -> f64 {
-        let s = (omega_rad_s * self.plant.nominal.theta).sin();
-        let disc = s * s + l_mult * l_mult - 1.0;
-        if disc < 0.0 {
-            return 0.0;
-        }
-        ((s + disc.sqrt()) / omega_rad_s).max(0.0)
+    fn disk_limit(&self) -> &DiskLimit {
+        self.lambda_min_disk.get_or_init(|| self.search_disk())
     }
 
-    fn search_disk(&self) -> LambdaMin {
+    /// The member of the box with the largest first-crossover reach, whose reach is
+    /// lambda_min (CDT) where that is above the nominal limit ([`stability_limit`]); None for
+    /// a delay-free box.
+    pub fn critical_member(&self) -> Option<Crossover> {
+        *self
+            .critical
+            .get_or_init(|| stability_limit::critical_member(&self.plant))
+    }
+
+    /// The event at `lambda_s` ([`stability_limit::event_at`]): a member with a closed-loop
+    /// pole on the imaginary axis, where one exists (lambda between the nominal limit and
+    /// lambda_min (CDT)).
+    pub fn event_at(&self, lambda_s: f64) -> Option<Crossover> {
+        stability_limit::event_at(&self.plant, &self.critical_member()?, lambda_s)
+    }
+
+    /// A frequency where the disk test fails at `lambda_s`, from the failing bands its
+    /// lambda_min search evaluated (the one where lambda_s lies deepest inside the band).
+    fn disk_failing_frequency(&self, lambda_s: f64) -> Option<f64> {
+        self.disk_limit()
+            .bands
+            .iter()
+            .filter(|b| b.1 <= lambda_s && lambda_s <= b.2)
+            .max_by(|a, b| {
+                let depth = |x: &(f64, f64, f64)| (lambda_s - x.1).min(x.2 - lambda_s) / x.2;
+                depth(a).total_cmp(&depth(b))
+            })
+            .map(|b| b.0)
+    }
+
+    /// lambda_2(w) of the disk test from l(w): the largest lambda failing at w (0 if none).
+    pub(crate) fn disk_fail_max(&self, omega_rad_s: f64, l_mult: f64) -> f64 {
+        self.disk_band(omega_rad_s, l_mult).map_or(0.0, |b| b.1)
+    }
+
+    /// The disk test's failing band [lambda_1(w), lambda_2(w)] at w from l(w), None where no
+    /// lambda fails there.
+    fn disk_band(&self, omega_rad_s: f64, l_mult: f64) -> Option<(f64, f64)> {
+        let (s, c) = (omega_rad_s * self.plant.nominal.theta).sin_cos();
+        // s^2 + l^2 - 1 = l^2 - c^2, factored: near the nominal's crossovers c is tiny and
+        // 1 - s^2 would be lost to rounding, where a thin box's l is 1e-9.
+        let c = c.abs();
+        let disc = (l_mult - c) * (l_mult + c);
+        if disc.is_nan() || disc < 0.0 {
+            return None;
+        }
+        let root = disc.sqrt();
+        let hi = (s + root) / omega_rad_s;
+        // lambda_1 lambda_2 = (1 - l^2) / w^2: no cancellation in the smaller root.
+        let lo = ((1.0 - l_mult * l_mult) / (omega_rad_s * omega_rad_s) / hi).max(0.0);
+        (hi > 0.0).then_some((lo.min(hi), hi))
+    }
+
+    fn search_disk(&self) -> DiskLimit {
         let l_zero = self.low_frequency_limit(RobustnessTest::Disk);
         if l_zero >= 1.0 {
-            return LambdaMin::NoLambda {
-                reason: NoLambdaReason::GainSpread { l_zero },
+            return DiskLimit {
+                lambda_min: LambdaMin::NoLambda {
+                    reason: NoLambdaReason::GainSpread { l_zero },
+                },
+                bands: Vec::new(),
             };
         }
-        let f = |w: f64| {
-            let l = self.frame(w).l_mult;
-            self.disk_fail_max(w, l)
+        let bands = std::cell::RefCell::new(Vec::new());
+        let band_at = |w: f64, l: f64| {
+            let band = self.disk_band(w, l);
+            if let Some((lo, hi)) = band {
+                bands.borrow_mut().push((w, lo, hi));
+            }
+            band.map_or(0.0, |b| b.1)
         };
+        let f = |w: f64| band_at(w, self.frame(w).l_mult);
         let frames = self.cache.frames();
         let mut samples: Vec<(f64, f64)> = self
             .order
@@ -455,9 +564,31 @@ impl DesignSearch {
             .map(|&i| {
                 let fr = &frames[i];
                 let w = fr.value_set.omega_rad_s;
-                (w, self.disk_fail_max(w, fr.l_mult))
+                (w, band_at(w, fr.l_mult))
             })
             .collect();
+        // Where l(w) is small the band is open only in narrow windows about the nominal's
+        // phase crossovers w_k = (pi/2 + 2 pi k) / theta0 (sin(w theta0)^2 >= 1 - l^2, half
+        // width asin(l) / theta0), narrower than the grid for a thin box; and it is open at
+        // the critical member's crossover, where -lambda_min (CDT) lies in V and so in the
+        // disk. Both are sampled.
+        let theta0 = self.plant.nominal.theta;
+        if theta0 > 0.0 {
+            for k in 0..3 {
+                let wk = (FRAC_PI_2 + TAU * k as f64) / theta0;
+                let l = self.frame(wk).l_mult.min(1.0);
+                let half = (l.asin() * 1.05 / theta0).min(0.5 * wk);
+                for i in 0..=WINDOW_SAMPLES {
+                    let w = wk - half + 2.0 * half * i as f64 / WINDOW_SAMPLES as f64;
+                    samples.push((w, f(w)));
+                }
+            }
+        }
+        let critical = self.critical_member();
+        if let Some(c) = critical {
+            samples.push((c.omega_rad_s, f(c.omega_rad_s)));
+        }
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
         let limit = nominal_stability_limit(&self.plant.nominal);
         // Above: lambda_2 <= (2 + M) / w.
         self.extend_above(&mut samples, 2.0 + self.gain_bound, limit, &f);
@@ -465,42 +596,44 @@ impl DesignSearch {
         let mut decades = 0;
         while samples[0].1 > 0.0 && argmax(&samples) == 0 {
             if decades == MAX_LOW_DECADES {
-                return LambdaMin::NoLambda {
-                    reason: NoLambdaReason::FailsAtLowFrequency {
-                        omega_rad_s: samples[0].0,
+                return DiskLimit {
+                    lambda_min: LambdaMin::NoLambda {
+                        reason: NoLambdaReason::FailsAtLowFrequency {
+                            omega_rad_s: samples[0].0,
+                        },
                     },
+                    bands: bands.into_inner(),
                 };
             }
             prepend_decade(&mut samples, &f);
             decades += 1;
         }
-        let (w, lambda) = refine_maxima(&samples, f);
-        lambda_min_of(lambda, w, limit)
+        let (mut w, mut lambda) =
+            refine_maxima_with(&samples, f, REFINED_CANDIDATES, LIMIT_GOLDEN_ITERATIONS);
+        // The disk holds V, so the disk test fails wherever the exact test does:
+        // lambda_min (disk) >= lambda_min (CDT), attained at the critical member's crossover
+        // at the latest (lambda_2 there is >= its reach, to rounding).
+        if let Some(c) = critical
+            && c.reach_s > lambda
+        {
+            (w, lambda) = (c.omega_rad_s, c.reach_s);
+        }
+        let mut bands = bands.into_inner();
+        bands.sort_by(|a, b| a.0.total_cmp(&b.0));
+        DiskLimit {
+            lambda_min: lambda_min_of(lambda, w, limit),
+            bands,
+        }
     }
 
+    /// lambda_min (CDT): the critical member's reach ([`stability_limit`]), exact for any box.
     fn search_cdt(&self) -> LambdaMin {
         let limit = nominal_stability_limit(&self.plant.nominal);
-        if self.plant.param_box.theta.hi <= 0.0 {
+        match self.critical_member() {
+            Some(c) => lambda_min_of(c.reach_s, c.omega_rad_s, limit),
             // No member has a phase crossover: every member is stable for every lambda.
-            return LambdaMin::NominalLimit { lambda_s: limit };
+            None => LambdaMin::NominalLimit { lambda_s: limit },
         }
-        let reach = negative_axis_reach;
-        let f = |w: f64| reach(&self.frame(w));
-        let frames = self.cache.frames();
-        let mut samples: Vec<(f64, f64)> = self
-            .order
-            .iter()
-            .map(|&i| (frames[i].value_set.omega_rad_s, reach(&frames[i])))
-            .collect();
-        self.extend_above(&mut samples, self.gain_bound, limit, &f);
-        let mut best = refine_maxima(&samples, f);
-        for fr in &self.crossovers {
-            let x = reach(fr);
-            if x > best.1 {
-                best = (fr.value_set.omega_rad_s, x);
-            }
-        }
-        lambda_min_of(best.1, best.0, limit)
     }
 
     /// Extends `samples` above the grid until no frequency above can give a value of at least
@@ -535,14 +668,6 @@ fn lambda_min_of(fail_max: f64, omega_rad_s: f64, limit: f64) -> LambdaMin {
     } else {
         LambdaMin::NominalLimit { lambda_s: limit }
     }
-}
-
-/// x(w): how far V(jw; 1) reaches out on the negative real axis (0 if it does not meet it).
-fn negative_axis_reach(frame: &UnitFrame) -> f64 {
-    frame
-        .value_set
-        .farthest_along(Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0))
-        .alpha
 }
 
 /// The index of the largest value (the first of equals).

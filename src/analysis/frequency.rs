@@ -99,6 +99,44 @@ pub fn omega_range_rad_s(plant: &UncertainPlant, lambda_s: f64) -> [f64; 2] {
     [lo.min(hi * 1e-3), hi]
 }
 
+/// A frequency asked for explicitly (a value set, a curve point, the worst member at w) may lie
+/// this factor beyond the range of [`omega_range_rad_s`], either way: far enough to see the
+/// loop's asymptotes.
+pub const OMEGA_SPAN: f64 = 1e6;
+
+/// Above this w T (T the slowest time constant max(tau+, theta+, tau0)) the phases w theta
+/// and the tau-arcs' geometry keep fewer than about 7 digits: an explicit frequency is refused
+/// there, unless the family's own range reaches it.
+pub const MAX_OMEGA_TIME: f64 = 1e9;
+
+/// The frequencies (rad/s) the analysis answers for at `lambda_s`: [w_lo / OMEGA_SPAN,
+/// min(w_hi OMEGA_SPAN, MAX_OMEGA_TIME / T)] of [`omega_range_rad_s`], never less than w_hi.
+pub fn omega_limits_rad_s(plant: &UncertainPlant, lambda_s: f64) -> [f64; 2] {
+    let [lo, hi] = omega_range_rad_s(plant, lambda_s);
+    let precise = MAX_OMEGA_TIME / slowest_time_scale_s(plant, 0.0);
+    [lo / OMEGA_SPAN, (hi * OMEGA_SPAN).min(precise).max(hi)]
+}
+
+/// `omega_rad_s` if it lies within [`omega_limits_rad_s`] at `lambda_s`, else the error that
+/// names the range.
+pub fn check_omega(
+    plant: &UncertainPlant,
+    lambda_s: f64,
+    omega_rad_s: f64,
+) -> Result<f64, super::AnalysisError> {
+    let [lo, hi] = omega_limits_rad_s(plant, lambda_s);
+    if omega_rad_s.is_finite() && omega_rad_s >= lo && omega_rad_s <= hi {
+        Ok(omega_rad_s)
+    } else {
+        Err(super::AnalysisError::OmegaOutOfRange {
+            omega_rad_s,
+            lambda_s,
+            lo,
+            hi,
+        })
+    }
+}
+
 /// The number of grid points [`POINTS_PER_DECADE`] gives from `lo` to `hi`.
 pub fn points_for(lo: f64, hi: f64) -> usize {
     // (At most 1e9: a bound, never reached by a range the analysis accepts.)

@@ -5,36 +5,45 @@
 //! All from V(jw; lambda) = V(jw; 1) / lambda, the design search's cached value sets in the
 //! frame of lambda = 1 (so a new lambda costs one pass over them):
 //!
+//! * Gain margin: GM = lambda / x_0, where x_0 is the largest first-crossover reach over the
+//!   box ([`crate::analysis::stability_limit`]): the factor by which the loop gain may grow
+//!   before the critical member's Nyquist curve passes through -1. GM > 1 exactly when every
+//!   member is stable (lambda > lambda_min CDT = x_0). Infinite (null) for a delay-free box.
 //! * Ms = max_w 1/dist(-1, V(jw)) = max_w lambda / dist(-lambda, V(jw; 1)): the distance from
 //!   a point outside a compact set is attained on its boundary, which lies on the 12 edge
-//!   images; infinite where -1 is in V (a member has L(jw) = -1).
-//! * Mt = max over V(jw) of |z / (1 + z)|: z -> z/(1 + z) is a Moebius map, so each edge image
-//!   (a segment or an arc) maps to an arc or a segment, whose farthest point from the origin is
-//!   found in closed form; the maximum over V is on its boundary (maximum modulus).
-//! * Gain margin: GM = 1 / max over members and phase crossovers of |L|. Every point of V(jw)
-//!   on the negative real axis belongs to a member with a phase crossover at w, so
-//!   GM = lambda / max_w x(w), where x(w) is how far V(jw; 1) reaches out on the negative real
-//!   axis (the quantity of lambda_min CDT: GM = lambda / lambda_min where lambda_min comes from
-//!   a frequency). Infinite (None) for a family without delay.
+//!   images.
+//! * Mt = max over V(jw) of |z / (1 + z)| = |u| / |u + lambda| in the frame of lambda = 1, on
+//!   the boundary (maximum modulus), each edge image's maximum in closed form
+//!   ([`crate::analysis::valueset::Shape::max_distance_ratio`]).
 //! * Phase margin: each point z of V(jw) with |z| = 1 belongs to a member with a gain
-//!   crossover at w, whose phase margin is pi - |arg z|. The closest such point to -1 is an
-//!   intersection of the unit circle with an edge image (or -1 itself, PM = 0): PM(w) in closed
-//!   form, the worst PM = min over w.
+//!   crossover at w, whose phase margin is pi plus its unwrapped phase there (negative for a
+//!   member that is unstable, never wrapped). The worst member's lies on an edge: on the
+//!   surface |L| = 1 the phase falls with tau and theta, so its minimum is at theta+ and at
+//!   the largest tau the surface allows, on an edge of the box; the edge images' intersections
+//!   with the unit circle give PM(w) in closed form, the worst PM = min over w.
 //! * Delay margin: a member's is min over its gain crossovers of PM / w_gc, so the family's is
 //!   min over w of PM(w) / w.
 //!
-//! Each extremum over w is taken on the search's grid and refined by golden sections, as the
-//! peaks are; the plant attaining it comes from the edge and the point's position on it.
+//! The bounds they obey, whatever the family: Ms >= 1 (|S| -> 1 as w -> infinity), Mt >= 1
+//! (|T(0)| = 1 for this integrating loop), and |Ms - Mt| <= 1 (S + T = 1). Where the nominal
+//! loop is unstable nothing is reported (null, with the reason); where a member of the box is
+//! unstable, Ms and Mt are unbounded and the delay margin undefined (null, with the reason),
+//! and the phase margin is <= 0.
+//!
+//! Each extremum over w is taken on the search's grid, extended below and above while it sits
+//! at an end (the grid is built for the smallest lambda; a large lambda moves the peaks of
+//! |S| and |T| down in frequency), and refined by golden sections, as the peaks are; the plant
+//! attaining it comes from the edge and the point's position on it, inside the box.
 //! Assumptions: those of the module [`crate::analysis`]; the margins are those of the
 //! loop broken at the plant input (L = p c), the usual ones.
 
-use super::design::{DesignSearch, LambdaMin, RobustnessTest, refine_maxima_with};
+use super::design::{DesignSearch, refine_maxima_with};
 use super::poles::gain_crossover_rad_s;
 use super::{AnalysisError, Shape, ValueSet};
 use crate::model::{ImcPd, PlantParams};
 use num_complex::Complex64;
 use serde::Serialize;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Local extrema refined per margin, and golden-section steps each (the bracket of two grid
 /// steps shrinks to 1e-6 of w, which moves a smooth extremum's value by about 1e-12).
@@ -48,12 +57,32 @@ pub struct FamilyMargin {
     pub value: Option<f64>,
     pub omega_rad_s: Option<f64>,
     pub plant: Option<PlantParams>,
+    /// Why the value is null, or what it means where it is not an ordinary margin (a member
+    /// of the box already unstable, a limit at w -> 0 or infinity); None for an ordinary
+    /// margin (and then absent from the JSON).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<&'static str>,
+}
+
+impl FamilyMargin {
+    fn null(reason: &'static str) -> Self {
+        Self {
+            value: None,
+            omega_rad_s: None,
+            plant: None,
+            reason: Some(reason),
+        }
+    }
 }
 
 /// The worst margins over the box at one lambda.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FamilyMargins {
     pub lambda_s: f64,
+    /// The nominal loop is stable (lambda > 2 theta0 / pi); without it no margin is given.
+    pub nominal_stable: bool,
+    /// Every member of the box is stable: the gain margin is > 1 (lambda > lambda_min CDT).
+    pub robust: bool,
     pub gain_margin: FamilyMargin,
     pub phase_margin_deg: FamilyMargin,
     pub delay_margin_s: FamilyMargin,
@@ -72,48 +101,15 @@ pub struct NegativeReach {
 }
 
 impl NegativeReach {
-    /// From the design search's lambda_min (CDT); None without any phase crossover.
+    /// The box's critical member ([`crate::analysis::stability_limit`]): the member whose first
+    /// phase crossover reaches farthest out on the negative real axis; None without any phase
+    /// crossover (a delay-free box).
     pub fn of(search: &DesignSearch) -> Option<Self> {
-        let LambdaMin::Frequency { omega_rad_s, .. } = search.lambda_min(RobustnessTest::Cdt)
-        else {
-            return Self::without_frequency(search);
-        };
-        let vs = ValueSet::new(search.plant(), &unit(search).ok()?, omega_rad_s);
-        let hit = vs.farthest_along(Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0));
+        let c = search.critical_member()?;
         Some(Self {
-            omega_rad_s,
-            reach: hit.alpha,
-            plant: hit
-                .edge
-                .zip(hit.param_value)
-                .map(|(i, v)| vs.edge_member(i, v)),
-        })
-    }
-
-    /// lambda_min is the nominal limit: the reach is then below it, found on the grid and at
-    /// the vertices' crossovers (where a thin box, one member, meets the axis at all).
-    fn without_frequency(search: &DesignSearch) -> Option<Self> {
-        if search.plant().param_box.theta.hi <= 0.0 {
-            return None;
-        }
-        let frames = search.cache().frames();
-        let (best, hit) = frames
-            .iter()
-            .chain(search.crossover_frames())
-            .map(|f| {
-                let hit = f
-                    .value_set
-                    .farthest_along(Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0));
-                (f, hit)
-            })
-            .max_by(|a, b| a.1.alpha.total_cmp(&b.1.alpha))?;
-        (hit.alpha > 0.0).then(|| Self {
-            omega_rad_s: best.value_set.omega_rad_s,
-            reach: hit.alpha,
-            plant: hit
-                .edge
-                .zip(hit.param_value)
-                .map(|(i, v)| best.value_set.edge_member(i, v)),
+            omega_rad_s: c.omega_rad_s,
+            reach: c.reach_s,
+            plant: Some(c.plant),
         })
     }
 }
@@ -163,43 +159,51 @@ fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
     (ms, at)
 }
 
-/// max |T| over V(jw): the edges' Moebius images' farthest points from the origin.
+/// max |T| over V(jw): max over the edge images of |u| / |u + lambda| (frame of lambda = 1),
+/// in closed form ([`Shape::max_distance_ratio`]).
 fn mt_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
-    if maybe_inside && vs.contains(Complex64::new(-lambda_s, 0.0)) {
+    let critical = Complex64::new(-lambda_s, 0.0);
+    if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
     }
     let mut best = (0.0, None);
     for (i, e) in vs.edges.iter().enumerate() {
-        let shape = &e.shape;
-        let Some(image) = moebius_image(shape, lambda_s) else {
-            return (f64::INFINITY, None);
-        };
-        let (m, s_image) = image.farthest_from(Complex64::new(0.0, 0.0));
+        let (m, s) = e
+            .shape
+            .max_distance_ratio(Complex64::new(0.0, 0.0), critical);
         if m > best.0 {
-            // Back to the edge: u = lambda z / (1 - z).
-            let z = image.point_at(s_image);
-            let u = lambda_s * z / (1.0 - z);
-            best = (m, Some((i, shape.nearest_fraction(u))));
+            best = (m, Some((i, s)));
         }
     }
     best
 }
 
-/// The smallest phase margin, rad, of a member with a gain crossover at w (+inf: none here).
+/// The smallest phase margin, rad, of a member with a gain crossover at w (+inf: none here):
+/// pi plus the member's unwrapped phase -pi/2 - atan(w tau) + atan(w tau0) - w theta, so an
+/// unstable member's crossover below -pi gives a negative margin instead of a wrapped one.
 fn pm_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
     if maybe_inside && vs.contains(Complex64::new(-lambda_s, 0.0)) {
         return (0.0, None);
     }
+    let w = vs.omega_rad_s;
+    let tau0 = vs.nominal().tau;
     let mut best = (f64::INFINITY, None);
     for (i, e) in vs.edges.iter().enumerate() {
         for s in unit_circle_fractions(&e.shape, lambda_s) {
-            let pm = PI - e.shape.point_at(s).arg().abs();
+            let q = vs.edge_params(i, s);
+            let pm = PI + unwrapped_phase(&q, tau0, w);
             if pm < best.0 {
                 best = (pm, Some((i, s)));
             }
         }
     }
     best
+}
+
+/// The continuous phase of L(jw, q) under the IMC-PD with Td = `tau0`, rad.
+pub(crate) fn unwrapped_phase(q: &PlantParams, tau0: f64, omega_rad_s: f64) -> f64 {
+    let w = omega_rad_s;
+    -FRAC_PI_2 - (w * q.tau).atan() + (w * tau0).atan() - w * q.theta
 }
 
 /// What the frame's disk (centre L0, radius |L0| l, which holds V) says cheaply: whether -lambda
@@ -247,65 +251,36 @@ fn unit_circle_fractions(shape: &Shape, lambda_s: f64) -> Vec<f64> {
     shape.intersect_circle(Complex64::new(0.0, 0.0), lambda_s)
 }
 
-/// The image of a primitive under u -> u / (u + lambda): a circle through the images of three
-/// of its points (an arc through the middle one's image), or a segment where they are
-/// collinear (the primitive's line or circle passes through -lambda). None if the primitive
-/// passes through -lambda itself.
-fn moebius_image(shape: &Shape, lambda_s: f64) -> Option<Shape> {
-    let t = |u: Complex64| u / (u + lambda_s);
-    let wrapped = matches!(*shape, Shape::Arc { sweep_rad, .. } if sweep_rad.abs() >= TAU);
-    let (s0, sm, s1) = if wrapped {
-        // The whole circle: three points a third of a turn apart.
-        let Shape::Arc { sweep_rad, .. } = *shape else {
-            unreachable!()
-        };
-        let turn = TAU / sweep_rad.abs();
-        (0.0, turn / 3.0, 2.0 * turn / 3.0)
-    } else {
-        (0.0, 0.5, 1.0)
-    };
-    let (a, b, c) = (
-        t(shape.point_at(s0)),
-        t(shape.point_at(sm)),
-        t(shape.point_at(s1)),
-    );
-    if !(a.is_finite() && b.is_finite() && c.is_finite()) {
-        return None;
-    }
-    let d = 2.0 * (a.re * (b.im - c.im) + b.re * (c.im - a.im) + c.re * (a.im - b.im));
-    let scale = (a - b).norm().max((b - c).norm()).max((a - c).norm());
-    if d.abs() <= 1e-12 * scale * scale {
-        let (lo, hi) = if wrapped { (a, b) } else { (a, c) };
-        return Some(Shape::Segment { a: lo, b: hi });
-    }
-    let (na, nb, nc) = (a.norm_sqr(), b.norm_sqr(), c.norm_sqr());
-    let center = Complex64::new(
-        (na * (b.im - c.im) + nb * (c.im - a.im) + nc * (a.im - b.im)) / d,
-        (na * (c.re - b.re) + nb * (a.re - c.re) + nc * (b.re - a.re)) / d,
-    );
-    let radius = (a - center).norm();
-    let start = (a - center).arg();
-    let sweep = if wrapped {
-        TAU
-    } else {
-        let to_end = ((c - center).arg() - start).rem_euclid(TAU);
-        let to_mid = ((b - center).arg() - start).rem_euclid(TAU);
-        if to_mid <= to_end {
-            to_end
-        } else {
-            to_end - TAU
-        }
-    };
-    Some(Shape::Arc {
-        center,
-        radius,
-        start_rad: start,
-        sweep_rad: sweep,
-    })
-}
+/// The reason given where the nominal loop itself is unstable.
+const NOMINAL_UNSTABLE: &str =
+    "the nominal loop is unstable (lambda <= 2 theta0/pi): no margin of the family is defined";
+/// The reason of an infinite gain margin.
+const NO_CROSSOVER: &str = "infinite: no member of the box has a phase crossover (no delay)";
+/// The reason of unbounded Ms and Mt.
+const MEMBER_UNSTABLE: &str = "unbounded: a member of the box has a closed-loop pole on or right \
+     of the imaginary axis (gain margin <= 1); the frequency and plant are where its loop passes \
+     through -1";
+/// The reason of a phase margin <= 0.
+const NEGATIVE_PM: &str =
+    "<= 0: a member of the box is unstable or on the stability boundary at this lambda";
+/// The reason of a missing delay margin.
+const NO_DELAY_MARGIN: &str =
+    "none: a member of the box is already unstable or on the stability boundary at this lambda";
+/// The reason of Mt = 1 as the w -> 0 limit.
+const MT_AT_ZERO: &str = "the w -> 0 limit: |T(0)| = 1 for every member (integrating loop)";
+/// The reason of Ms = 1 as the w -> infinity limit.
+const MS_AT_INFINITY: &str = "the w -> infinity limit: |S| -> 1 for every member";
 
 /// The worst margins of the family at `lambda_s`; `reach`: [`NegativeReach::of`] the same
 /// search (lambda-free: computed once per family).
+///
+/// Where the nominal loop is unstable every margin is null with the reason. Where a member of
+/// the box is unstable (lambda <= lambda_min CDT, gain margin <= 1), Ms and Mt are unbounded
+/// and the delay margin is null, each with the reason, and the phase margin is the worst
+/// member's, <= 0. Otherwise Ms >= 1 (its w -> infinity limit) and Mt >= 1 (its w -> 0 limit),
+/// searched over the grid extended below and above while the maximum sits at an end, and each
+/// evaluated at the other's frequency as well, so |Ms - Mt| <= 1 holds as it must
+/// (S + T = 1 at every point of V).
 pub fn family_margins(
     search: &DesignSearch,
     reach: Option<&NegativeReach>,
@@ -313,6 +288,30 @@ pub fn family_margins(
 ) -> Result<FamilyMargins, AnalysisError> {
     let lambda_s = search.check_lambda(lambda_s)?;
     let plant = search.plant();
+    let nominal_stable = super::nominal_stable(&plant.nominal, lambda_s);
+    if !nominal_stable {
+        let null = FamilyMargin::null(NOMINAL_UNSTABLE);
+        return Ok(FamilyMargins {
+            lambda_s,
+            nominal_stable,
+            robust: false,
+            gain_margin: null,
+            phase_margin_deg: null,
+            delay_margin_s: null,
+            ms: null,
+            mt: null,
+        });
+    }
+    let robust = search.verdicts(lambda_s).cdt.is_robust();
+    let gain_margin = match reach {
+        Some(r) if r.reach > 0.0 => FamilyMargin {
+            value: Some(lambda_s / r.reach),
+            omega_rad_s: Some(r.omega_rad_s),
+            plant: r.plant,
+            reason: None,
+        },
+        _ => FamilyMargin::null(NO_CROSSOVER),
+    };
     let unit = unit(search)?;
     let frames = search.cache().frames();
     let grid = &search.cache().grid.omega_rad_s;
@@ -323,41 +322,90 @@ pub fn family_margins(
         .map(|&i| disk_bounds(frames[i].value_set.l0, frames[i].l_mult, lambda_s))
         .collect();
     let vs_of = |k: usize| &frames[order[k]].value_set;
+    let at_w = |w: f64| ValueSet::new(plant, &unit, w);
     let finite = |v: f64| v.is_finite().then_some(v);
-    // A maximum over w: exact values only where the disk's bound can beat the best so far
-    // (the others cannot be the maximum and count as -inf), then refined by golden sections.
-    let maximum = |bound: fn(&DiskBounds) -> f64, exact: fn(&ValueSet, f64, bool) -> Attained| {
-        let mut by_bound: Vec<usize> = (0..order.len()).collect();
-        by_bound.sort_by(|&a, &b| bound(&bounds[b]).total_cmp(&bound(&bounds[a])));
-        let mut values = vec![f64::NEG_INFINITY; order.len()];
-        let mut best = f64::NEG_INFINITY;
-        for k in by_bound {
-            if bound(&bounds[k]) < best {
-                break;
+    let (ms, mt) = if robust {
+        // A maximum over w: exact values only where the disk's bound can beat the best so far
+        // (the others cannot be the maximum and count as -inf), extended below and above the
+        // grid while the maximum sits at an end, then refined by golden sections.
+        let maximum = |bound: fn(&DiskBounds) -> f64,
+                       exact: fn(&ValueSet, f64, bool) -> Attained|
+         -> (f64, f64) {
+            let mut by_bound: Vec<usize> = (0..order.len()).collect();
+            by_bound.sort_by(|&a, &b| bound(&bounds[b]).total_cmp(&bound(&bounds[a])));
+            let mut values = vec![f64::NEG_INFINITY; order.len()];
+            let mut best = f64::NEG_INFINITY;
+            for k in by_bound {
+                if bound(&bounds[k]) < best {
+                    break;
+                }
+                let v = exact(vs_of(k), lambda_s, bounds[k].maybe_inside).0;
+                values[k] = v;
+                best = best.max(v);
             }
-            let v = exact(vs_of(k), lambda_s, bounds[k].maybe_inside).0;
-            values[k] = v;
-            best = best.max(v);
-        }
-        let samples: Vec<(f64, f64)> = order
-            .iter()
-            .zip(&values)
-            .map(|(&i, &v)| (grid[i], v))
-            .collect();
-        let at = |w: f64| exact(&ValueSet::new(plant, &unit, w), lambda_s, true);
-        let (w, v) = refine_maxima_with(&samples, |w| at(w).0, REFINED, GOLDEN_STEPS);
-        let vs = ValueSet::new(plant, &unit, w);
-        let q = exact(&vs, lambda_s, true)
-            .1
-            .map(|(i, s)| vs.edge_params(i, s));
-        FamilyMargin {
-            value: finite(v),
-            omega_rad_s: Some(w),
-            plant: q,
-        }
+            let mut samples: Vec<(f64, f64)> = order
+                .iter()
+                .zip(&values)
+                .map(|(&i, &v)| (grid[i], v))
+                .collect();
+            let value = |w: f64| exact(&at_w(w), lambda_s, true).0;
+            extend_while_at_ends(&mut samples, &value);
+            refine_maxima_with(&samples, value, REFINED, GOLDEN_STEPS)
+        };
+        let (w_ms, ms_value) = maximum(|b| b.ms, ms_at);
+        let (w_mt, mt_value) = maximum(|b| b.mt, mt_at);
+        // Each at the other's frequency too (|S| >= |T| - 1 at the same point of V).
+        let ms_there = ms_at(&at_w(w_mt), lambda_s, true).0;
+        let mt_there = mt_at(&at_w(w_ms), lambda_s, true).0;
+        let (w_ms, ms_value) = if ms_there > ms_value {
+            (w_mt, ms_there)
+        } else {
+            (w_ms, ms_value)
+        };
+        let (w_mt, mt_value) = if mt_there > mt_value {
+            (w_ms, mt_there)
+        } else {
+            (w_mt, mt_value)
+        };
+        let attained = |w: f64, v: f64, exact: fn(&ValueSet, f64, bool) -> Attained| {
+            let vs = at_w(w);
+            FamilyMargin {
+                value: finite(v),
+                omega_rad_s: Some(w),
+                plant: exact(&vs, lambda_s, true)
+                    .1
+                    .map(|(i, s)| vs.edge_params(i, s)),
+                reason: None,
+            }
+        };
+        let limit = |reason| FamilyMargin {
+            value: Some(1.0),
+            omega_rad_s: None,
+            plant: None,
+            reason: Some(reason),
+        };
+        (
+            if ms_value >= 1.0 {
+                attained(w_ms, ms_value, ms_at)
+            } else {
+                limit(MS_AT_INFINITY)
+            },
+            if mt_value >= 1.0 {
+                attained(w_mt, mt_value, mt_at)
+            } else {
+                limit(MT_AT_ZERO)
+            },
+        )
+    } else {
+        let at = search.event_at(lambda_s).or(search.critical_member());
+        let unbounded = FamilyMargin {
+            value: None,
+            omega_rad_s: at.map(|c| c.omega_rad_s),
+            plant: at.map(|c| c.plant),
+            reason: Some(MEMBER_UNSTABLE),
+        };
+        (unbounded, unbounded)
     };
-    let ms = maximum(|b| b.ms, ms_at);
-    let mt = maximum(|b| b.mt, mt_at);
     // Minima of PM and PM / w, over the frequencies where V may meet the unit circle (+inf
     // elsewhere): the negated values' maxima.
     let pm_values: Vec<Attained> = (0..order.len())
@@ -375,9 +423,9 @@ pub fn family_margins(
             .zip(&pm_values)
             .map(|(&i, v)| (grid[i], -per_w(v.0, grid[i])))
             .collect();
-        let at = |w: f64| pm_at(&ValueSet::new(plant, &unit, w), lambda_s, true);
+        let at = |w: f64| pm_at(&at_w(w), lambda_s, true);
         let (w, v) = refine_maxima_with(&samples, |w| -per_w(at(w).0, w), REFINED, GOLDEN_STEPS);
-        let vs = ValueSet::new(plant, &unit, w);
+        let vs = at_w(w);
         let q = pm_at(&vs, lambda_s, true)
             .1
             .map(|(i, s)| vs.edge_params(i, s));
@@ -390,15 +438,10 @@ pub fn family_margins(
         .into_iter()
         .filter_map(|q| {
             let w = gain_crossover_rad_s(&q, &controller)?;
-            let l = q.freq_response(w) * controller.freq_response(w);
-            Some((w, PI - l.arg().abs(), q))
+            Some((w, PI + unwrapped_phase(&q, plant.nominal.tau, w), q))
         })
         .collect();
-    let none = FamilyMargin {
-        value: None,
-        omega_rad_s: None,
-        plant: None,
-    };
+    let none = FamilyMargin::null("infinite: no member of the box has a gain crossover here");
     let (mut pm, mut dm) = if any_crossover {
         let (w_pm, pm, q_pm) = minimum(|pm, _| pm);
         let (w_dm, dm, q_dm) = minimum(|pm, w| pm / w);
@@ -407,11 +450,13 @@ pub fn family_margins(
                 value: finite(pm.to_degrees()),
                 omega_rad_s: Some(w_pm),
                 plant: q_pm,
+                reason: None,
             },
             FamilyMargin {
                 value: finite(dm),
                 omega_rad_s: Some(w_dm),
                 plant: q_dm,
+                reason: None,
             },
         )
     } else {
@@ -424,6 +469,7 @@ pub fn family_margins(
                 value: Some(deg),
                 omega_rad_s: Some(w),
                 plant: Some(q),
+                reason: None,
             };
         }
         if dm.value.is_none_or(|v| pm_rad / w < v) {
@@ -431,23 +477,29 @@ pub fn family_margins(
                 value: Some(pm_rad / w),
                 omega_rad_s: Some(w),
                 plant: Some(q),
+                reason: None,
             };
         }
     }
-    let gain_margin = match reach {
-        Some(r) if r.reach > 0.0 => FamilyMargin {
-            value: Some(lambda_s / r.reach),
-            omega_rad_s: Some(r.omega_rad_s),
-            plant: r.plant,
-        },
-        _ => FamilyMargin {
-            value: None,
-            omega_rad_s: None,
-            plant: None,
-        },
-    };
+    if !robust {
+        // A member with L(jw) = -1 has a phase margin of 0 at that w: the worst is <= 0.
+        if let Some(e) = search.event_at(lambda_s)
+            && pm.value.is_none_or(|v| v > 0.0)
+        {
+            pm = FamilyMargin {
+                value: Some(0.0),
+                omega_rad_s: Some(e.omega_rad_s),
+                plant: Some(e.plant),
+                reason: None,
+            };
+        }
+        pm.reason = Some(NEGATIVE_PM);
+        dm = FamilyMargin::null(NO_DELAY_MARGIN);
+    }
     Ok(FamilyMargins {
         lambda_s,
+        nominal_stable,
+        robust,
         gain_margin,
         phase_margin_deg: pm,
         delay_margin_s: dm,
@@ -455,3 +507,54 @@ pub fn family_margins(
         mt,
     })
 }
+
+/// Extends `samples` (ascending in w) by decades below while the maximum sits on the first
+/// point and above while it sits on the last, up to [`MAX_END_DECADES`] each way or until the
+/// values are flat to rounding (the curve has reached its limit).
+fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
+    let best = |s: &[(f64, f64)]| {
+        let mut i = 0;
+        for (k, p) in s.iter().enumerate() {
+            if p.1 > s[i].1 {
+                i = k;
+            }
+        }
+        i
+    };
+    for _ in 0..MAX_END_DECADES {
+        if best(samples) != 0 {
+            break;
+        }
+        let (w0, v0) = samples[0];
+        let below: Vec<(f64, f64)> = (1..=DECADE_POINTS)
+            .rev()
+            .map(|i| {
+                let w = w0 * 10f64.powf(-(i as f64) / DECADE_POINTS as f64);
+                (w, value(w))
+            })
+            .collect();
+        samples.splice(0..0, below);
+        if samples[best(samples)].1 <= v0 * (1.0 + 1e-12) {
+            break;
+        }
+    }
+    for _ in 0..MAX_END_DECADES {
+        let last = samples.len() - 1;
+        if best(samples) != last {
+            break;
+        }
+        let (w1, v1) = samples[last];
+        samples.extend((1..=DECADE_POINTS).map(|i| {
+            let w = w1 * 10f64.powf(i as f64 / DECADE_POINTS as f64);
+            (w, value(w))
+        }));
+        if samples[best(samples)].1 <= v1 * (1.0 + 1e-12) {
+            break;
+        }
+    }
+}
+
+/// Decades an extremum search extends beyond the grid at most, each way.
+const MAX_END_DECADES: usize = 12;
+/// Points per decade of such an extension.
+const DECADE_POINTS: usize = 50;

@@ -25,6 +25,7 @@ pub mod design;
 pub mod frequency;
 pub mod margins;
 pub mod poles;
+pub mod stability_limit;
 pub mod valueset;
 pub mod verdict;
 pub mod worst;
@@ -33,6 +34,7 @@ pub use conservatism::{Conservatism, RationalWeight, conservatism};
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
+pub use stability_limit::Crossover;
 pub use valueset::{EdgeId, EdgeImage, Param, PrimitiveKind, Shape, ValueSet};
 pub use verdict::{Verdict, Verdicts, nominal_stable};
 pub use worst::{WorstKind, WorstMember, worst_at_peak, worst_member};
@@ -167,6 +169,17 @@ impl FrequencyAnalysis {
 pub enum AnalysisError {
     #[error("omega = {0} rad/s must be finite and > 0")]
     BadOmega(f64),
+    #[error(
+        "omega = {omega_rad_s:.4e} rad/s is outside the frequencies this family is analysed at for \
+         lambda = {lambda_s} s, [{lo:.3e}, {hi:.3e}] rad/s (from 1e-6 times the range its \
+         curves cover up to where w times its slowest time constant reaches 1e9)"
+    )]
+    OmegaOutOfRange {
+        omega_rad_s: f64,
+        lambda_s: f64,
+        lo: f64,
+        hi: f64,
+    },
     #[error("frequency range: min {min} must be > 0 and below max {max}")]
     BadRange { min: f64, max: f64 },
     #[error("frequency grid needs at least 1 point, got {0}")]

@@ -159,9 +159,9 @@ impl Shape {
             }
             Shape::Arc {
                 center,
-                radius,
                 start_rad,
                 sweep_rad,
+                ..
             } => {
                 let mut best = {
                     let d0 = (self.point_at(0.0) - p).norm();
@@ -176,7 +176,10 @@ impl Shape {
                     start_rad
                 };
                 if let Some(s) = Self::arc_fraction(start_rad, sweep_rad, phi) {
-                    let d = away.norm() + radius;
+                    // The distance of the arc's own point at s: where the opposite point was
+                    // accepted within the angle tolerance of an end of a very short arc, the
+                    // whole circle's farthest point would overstate it.
+                    let d = (self.point_at(s) - p).norm();
                     if d > best.0 {
                         best = (d, s);
                     }
@@ -392,6 +395,93 @@ impl Shape {
         out
     }
 
+    /// The largest ratio |z - p| / |z - q| over the primitive and the fraction s attaining it
+    /// (+inf where the primitive passes through q). Closed form, evaluated at the candidate
+    /// points only, so nothing cancels however close the points or however large the values:
+    /// * a segment a + t e: |u|^2 / |u + d|^2 with u = z - p, d = p - q is a ratio of two
+    ///   quadratics in t; its stationary points solve
+    ///   |e|^2 Re(d e*) t^2 + |e|^2 (|a'+d|^2 - |a'|^2) t + (n1 |a'+d|^2 - |a'|^2 d1) = 0
+    ///   (a' = a - p, n1 = Re(a' e*), d1 = Re((a' + d) e*));
+    /// * an arc c + r e^{j phi}: (A + B cos(phi - alpha)) / (C + D cos(phi - beta)), whose
+    ///   stationary points solve A D sin(phi - beta) - B C sin(phi - alpha) + B D sin(alpha -
+    ///   beta) = 0, one sinusoid in phi.
+    ///
+    /// The ends are candidates too.
+    pub fn max_distance_ratio(&self, p: Complex64, q: Complex64) -> (f64, f64) {
+        let ratio = |s: f64| {
+            let z = self.point_at(s);
+            let den = (z - q).norm();
+            if den > 0.0 {
+                (z - p).norm() / den
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut candidates: Vec<f64> = vec![0.0, 1.0];
+        match *self {
+            Shape::Segment { a, b } => {
+                let e = b - a;
+                let big_e = e.norm_sqr();
+                if big_e > 0.0 {
+                    let a1 = a - p;
+                    let d = p - q;
+                    let n0 = a1.norm_sqr();
+                    let n1 = (a1 * e.conj()).re;
+                    let d0 = (a1 + d).norm_sqr();
+                    let d1 = ((a1 + d) * e.conj()).re;
+                    let qa = big_e * (d1 - n1);
+                    let qb = big_e * (d0 - n0);
+                    let qc = n1 * d0 - n0 * d1;
+                    candidates.extend(quadratic_roots(qa, qb, qc));
+                }
+            }
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } => {
+                let c1 = center - p;
+                let c2 = center - q;
+                let (big_a, big_b, alpha) = (
+                    c1.norm_sqr() + radius * radius,
+                    2.0 * radius * c1.norm(),
+                    c1.arg(),
+                );
+                let (big_c, big_d, beta) = (
+                    c2.norm_sqr() + radius * radius,
+                    2.0 * radius * c2.norm(),
+                    c2.arg(),
+                );
+                // P sin phi + Q cos phi + R = 0.
+                let cp = -big_b * big_c * alpha.cos() + big_a * big_d * beta.cos();
+                let cq = big_b * big_c * alpha.sin() - big_a * big_d * beta.sin();
+                let cr = big_b * big_d * (alpha - beta).sin();
+                let rho = cp.hypot(cq);
+                if rho > 0.0 && (cr / rho).abs() <= 1.0 {
+                    let psi = cq.atan2(cp);
+                    let base = (-cr / rho).asin();
+                    // (A wrapped arc passes every angle on each turn; each pass is the same
+                    // point of the plane, so the first is enough.)
+                    for phi in [base - psi, std::f64::consts::PI - base - psi] {
+                        if let Some(s) = Self::arc_fraction(start_rad, sweep_rad, phi) {
+                            candidates.push(s);
+                        }
+                    }
+                }
+            }
+        }
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        for s in candidates {
+            let s = s.clamp(0.0, 1.0);
+            let r = ratio(s);
+            if r > best.0 || r.is_nan() {
+                best = (r, s);
+            }
+        }
+        best
+    }
+
     /// A polyline of `points` >= 2 points along the primitive, for drawing only.
     pub fn polyline(&self, points: usize) -> Vec<Complex64> {
         let n = points.max(2);
@@ -399,6 +489,27 @@ impl Shape {
             .map(|i| self.point_at(i as f64 / (n - 1) as f64))
             .collect()
     }
+}
+
+/// The real roots of a t^2 + b t + c = 0 (a linear or constant equation where a = 0), in the
+/// stable form that avoids cancellation.
+fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
+    if a == 0.0 {
+        return if b != 0.0 { vec![-c / b] } else { Vec::new() };
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc.is_nan() || disc < 0.0 {
+        return Vec::new();
+    }
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    let mut out = Vec::with_capacity(2);
+    if q != 0.0 {
+        out.push(q / a);
+        out.push(c / q);
+    } else {
+        out.push(0.0);
+    }
+    out
 }
 
 /// The exact image of one edge of the box at one frequency.
@@ -533,6 +644,11 @@ impl ValueSet {
         self.g
     }
 
+    /// The nominal plant of the family this value set belongs to.
+    pub fn nominal(&self) -> &PlantParams {
+        &self.plant.nominal
+    }
+
     /// The uncertainty box this value set is the image of.
     pub fn param_box(&self) -> &crate::model::ParamBox {
         &self.plant.param_box
@@ -574,15 +690,19 @@ impl ValueSet {
             Param::Tau => p.tau = v,
             Param::Theta => p.theta = v,
         };
+        let interval = |param: Param| match param {
+            Param::K => q.k,
+            Param::Tau => q.tau,
+            Param::Theta => q.theta,
+        };
         for (param, bound) in id.fixed {
-            let iv = match param {
-                Param::K => q.k,
-                Param::Tau => q.tau,
-                Param::Theta => q.theta,
-            };
+            let iv = interval(param);
             set(param, bound.pick(iv.lo, iv.hi));
         }
-        set(id.varying, value);
+        // The varying value comes from a point of the image (a root, an angle): kept inside
+        // the box, where rounding could put it an ulp or two outside.
+        let iv = interval(id.varying);
+        set(id.varying, value.clamp(iv.lo, iv.hi));
         p
     }
 
@@ -607,12 +727,29 @@ impl ValueSet {
             edge: None,
         };
         for (i, e) in self.edges.iter().enumerate() {
-            let (d, s) = e.shape.farthest_from(self.l0);
+            let (mut d, s) = e.shape.farthest_from(self.l0);
+            let mut point = e.shape.point_at(s);
+            if e.kind == PrimitiveKind::TauArc {
+                // The ends of a tau-arc, evaluated as the members' L(jw, q) themselves: through
+                // the arc's centre and radius (w tau times larger than the points at high w)
+                // they carry a rounding of about 1e-16 w tau. An interior farthest point (the
+                // antipode of L0) only occurs on an arc of a wide angle, well conditioned.
+                if s == 0.0 || s == 1.0 {
+                    d = 0.0;
+                }
+                for value in e.param_range {
+                    let end = self.point(&self.edge_member(i, value));
+                    if (end - self.l0).norm() > d {
+                        d = (end - self.l0).norm();
+                        point = end;
+                    }
+                }
+            }
             if d > best.radius {
                 best = UncertaintyBound {
                     l_mult: 0.0,
                     radius: d,
-                    point: e.shape.point_at(s),
+                    point,
                     edge: Some(i),
                 };
             }
@@ -622,7 +759,23 @@ impl ValueSet {
         } else {
             0.0
         };
+        // |L - L0| <= |L| + |L0| and |L / L0| = (K / K0) |1 + jw tau0| / |1 + jw tau| under the
+        // IMC-PD, so l <= (K+ / K0) |1 + jw tau0| / |1 + jw tau-| + 1. At w tau near 1e9 the
+        // tau-arcs' points (centre + radius e^{j phi}, with a radius w tau times their distance
+        // from the origin) carry a rounding of about 1e-16 w tau, which can put the farthest
+        // distance a few digits above that identity: it is held to it.
+        let cap = self.l_cap();
+        if best.l_mult > cap {
+            best.l_mult = cap;
+            best.radius = cap * self.l0.norm();
+        }
         best
+    }
+
+    /// The identity bound of l(w): (K+ / K0) |1 + jw tau0| / |1 + jw tau-| + 1.
+    fn l_cap(&self) -> f64 {
+        let (n, b, w) = (&self.plant.nominal, &self.plant.param_box, self.omega_rad_s);
+        b.k.hi / n.k * (w * n.tau).hypot(1.0) / (w * b.tau.lo).hypot(1.0) + 1.0
     }
 
     /// The largest alpha >= 0 with `from + alpha dir` in V, where the half-line starts in V:

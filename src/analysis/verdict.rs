@@ -7,12 +7,17 @@
 //! ([`crate::model::nominal_stability_limit`]); below it, neither test says anything and the
 //! verdict is [`Verdict::NominalUnstable`].
 //!
-//! One convention at exactly 1 for both tests: **robust iff the peak over w is < 1**. At a
-//! peak of exactly 1 a member of the box sits on the stability boundary (a closed-loop pole on
-//! the imaginary axis for the CDT, which is exact), so the loop is not robustly stable; the
-//! lambda_min of each test is that boundary, and every lambda above it is robust.
+//! **A test holds at lambda iff the nominal loop is stable and lambda > lambda_min of that
+//! test.** lambda_min comes from exact events, not from a frequency grid
+//! ([`crate::analysis::design`], [`crate::analysis::stability_limit`]): for the CDT it is the
+//! largest first-crossover reach over the box, and a member is unstable exactly for lambda
+//! below its own reach, so the set of failing lambda is (0, lambda_min]; for the disk test it
+//! is the largest lambda of the failing bands [lambda_1(w), lambda_2(w)]. The peaks the design
+//! search reports include the frequencies of those events, so a peak is >= 1 exactly where the
+//! verdict fails. At lambda = lambda_min a member sits on the stability boundary (a pole on the
+//! imaginary axis), so the loop is not robustly stable there: lambda_min itself fails.
 
-use super::design::Peaks;
+use super::design::LambdaMin;
 use crate::model::{PlantParams, nominal_stability_limit};
 use serde::Serialize;
 
@@ -29,11 +34,11 @@ pub enum Verdict {
 }
 
 impl Verdict {
-    /// The verdict of a test whose peak over w is `peak` at `lambda_s`.
-    pub fn of(nominal: &PlantParams, lambda_s: f64, peak: f64) -> Self {
+    /// The verdict of a test whose smallest robust lambda is `lambda_min` at `lambda_s`.
+    pub fn of(nominal: &PlantParams, lambda_s: f64, lambda_min: &LambdaMin) -> Self {
         if !nominal_stable(nominal, lambda_s) {
             Verdict::NominalUnstable
-        } else if peak < 1.0 {
+        } else if lambda_min.lambda_s().is_some_and(|m| lambda_s > m) {
             Verdict::Robust
         } else {
             Verdict::NotRobust
@@ -68,12 +73,12 @@ pub struct Verdicts {
 }
 
 impl Verdicts {
-    /// The verdicts from the peaks at `lambda_s`.
-    pub fn of(nominal: &PlantParams, lambda_s: f64, peaks: &Peaks) -> Self {
+    /// The verdicts at `lambda_s` from both tests' lambda_min.
+    pub fn of(nominal: &PlantParams, lambda_s: f64, disk: &LambdaMin, cdt: &LambdaMin) -> Self {
         Self {
             nominal_stable: nominal_stable(nominal, lambda_s),
-            disk: Verdict::of(nominal, lambda_s, peaks.disk.value),
-            cdt: Verdict::of(nominal, lambda_s, peaks.cdt.value),
+            disk: Verdict::of(nominal, lambda_s, disk),
+            cdt: Verdict::of(nominal, lambda_s, cdt),
         }
     }
 }
@@ -86,11 +91,20 @@ mod tests {
     fn below_the_nominal_limit_no_test_passes() {
         let n = PlantParams::new(2.6, 0.25, 0.1);
         // 2 theta0 / pi = 0.0637
-        assert_eq!(Verdict::of(&n, 0.05, 0.1), Verdict::NominalUnstable);
-        assert_eq!(Verdict::of(&n, 0.07, 0.1), Verdict::Robust);
-        assert_eq!(Verdict::of(&n, 0.07, 1.0), Verdict::NotRobust);
-        assert_eq!(Verdict::of(&n, 0.07, 0.999_999), Verdict::Robust);
+        let at = |m: f64| LambdaMin::Frequency {
+            lambda_s: m,
+            omega_rad_s: 10.0,
+        };
+        assert_eq!(Verdict::of(&n, 0.05, &at(0.01)), Verdict::NominalUnstable);
+        assert_eq!(Verdict::of(&n, 0.07, &at(0.065)), Verdict::Robust);
+        assert_eq!(Verdict::of(&n, 0.07, &at(0.07)), Verdict::NotRobust);
+        assert_eq!(Verdict::of(&n, 0.07, &at(0.08)), Verdict::NotRobust);
+        let none = LambdaMin::NoLambda {
+            reason: super::super::design::NoLambdaReason::GainSpread { l_zero: 1.2 },
+        };
+        assert_eq!(Verdict::of(&n, 100.0, &none), Verdict::NotRobust);
         let free = PlantParams::new(2.6, 0.25, 0.0);
-        assert_eq!(Verdict::of(&free, 1e-9, 0.5), Verdict::Robust);
+        let limit = LambdaMin::NominalLimit { lambda_s: 0.0 };
+        assert_eq!(Verdict::of(&free, 1e-9, &limit), Verdict::Robust);
     }
 }

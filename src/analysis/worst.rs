@@ -5,19 +5,19 @@
 //!   image (Appendix, Eq. 33), known with its edge and the value of the edge's varying
 //!   parameter; the box point q with L(jw, q) at that point is the worst member at w. Without
 //!   a frequency, w is where k_N peaks (Eq. 22).
-//! * Below lambda_min (CDT), -1 lies in V(jw) for some w, and the CPR member need not be
-//!   unstable itself (its point lies beyond -1 on the critical line, not on the real axis). A
-//!   member that is: where V(jw; 1) reaches farthest out on the negative real axis (at the
-//!   w of lambda_min (CDT), the design search's x(w)), the box point of that reach has a phase
-//!   crossover with |L(jw, q; lambda)| = x/lambda > 1, so for lambda < x its closed loop is
-//!   unstable (|L| decreases with w for this loop, so that crossover is the first and the
-//!   Nyquist curve encircles -1). At lambda = lambda_min it has a pole on the imaginary axis.
+//! * At or below lambda_min (CDT) the box's critical member ([`crate::analysis::stability_limit`]:
+//!   K+, theta+ and the tau whose first phase crossover reaches farthest out on the negative
+//!   real axis, x_0) is returned instead: its Nyquist curve crosses the negative real axis at
+//!   -x_0 / lambda, and every crossover of this loop is a clockwise crossing, so its closed loop
+//!   is unstable for lambda < x_0 = lambda_min (CDT) and has a pole on the imaginary axis at
+//!   lambda = lambda_min. The CPR member need not be unstable itself (its point lies beyond -1
+//!   on the critical line, not on the real axis).
 //! * The member's rightmost closed-loop pole comes from [`crate::analysis::poles`], checked by
 //!   the argument principle; `destabilising` says whether it lies in the right half-plane.
 
-use super::design::{DesignSearch, LambdaMin, Peak, RobustnessTest};
+use super::design::{DesignSearch, Peak, RobustnessTest};
 use super::poles::{RightmostPole, rightmost_pole};
-use super::{AnalysisError, EdgeId, FrequencyAnalysis, ValueSet};
+use super::{AnalysisError, EdgeId, FrequencyAnalysis};
 use crate::model::{ImcPd, PlantParams};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -61,7 +61,7 @@ pub fn worst_member(
     let plant = search.plant();
     let controller = ImcPd::design(&plant.nominal, lambda_s)?;
     let w = match omega_rad_s {
-        Some(w) if w.is_finite() && w > 0.0 => w,
+        Some(w) if w.is_finite() && w > 0.0 => search.check_omega(lambda_s, w)?,
         Some(w) => return Err(AnalysisError::BadOmega(w)),
         None => {
             return worst_at_peak(
@@ -119,11 +119,10 @@ fn worst_at(
         pole,
     );
     if at_peak
-        && at.cpr.k_n >= 1.0
-        && !worst.destabilising
-        && let Some(reach) = negative_axis_member(search, controller)
+        && search.verdicts(lambda_s).cdt == super::Verdict::NotRobust
+        && let Some(critical) = critical_member(search, controller)
     {
-        worst = reach;
+        worst = critical;
     }
     Ok(worst)
 }
@@ -150,26 +149,43 @@ fn member(
     }
 }
 
-/// The member reaching farthest out on the negative real axis (the w of lambda_min CDT), if
-/// the family has one (a delay-free family has none).
-fn negative_axis_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMember> {
-    let LambdaMin::Frequency { omega_rad_s: w, .. } = search.lambda_min(RobustnessTest::Cdt) else {
-        return None;
-    };
+/// The box's critical member at its first crossover (None for a delay-free family).
+fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMember> {
+    let c = search.critical_member()?;
     let plant = search.plant();
-    let vs = ValueSet::new(plant, controller, w);
-    let hit = vs.farthest_along(Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0));
-    let (i, v) = (hit.edge?, hit.param_value?);
-    let q = vs.edge_member(i, v);
-    let k_n = FrequencyAnalysis::new(plant, controller, w).cpr.k_n;
-    let pole = rightmost_pole(&q, controller, Some(w));
+    let at = FrequencyAnalysis::new(plant, controller, c.omega_rad_s);
+    let pole = rightmost_pole(&c.plant, controller, Some(c.omega_rad_s));
     Some(member(
         controller.lambda_s,
-        w,
-        q,
-        Some(vs.edges[i].id),
+        c.omega_rad_s,
+        c.plant,
+        critical_edge(plant, &c.plant),
         WorstKind::NegativeAxisReach,
-        k_n,
+        at.cpr.k_n,
         pole,
     ))
+}
+
+/// The edge of the box a member at K+ and theta+ lies on: a tau-edge, or a K- or theta-edge
+/// where tau sits at one of its bounds.
+fn critical_edge(plant: &crate::model::UncertainPlant, q: &PlantParams) -> Option<EdgeId> {
+    use super::valueset::{Bound, Param};
+    let b = &plant.param_box;
+    let tau_bound = if q.tau <= b.tau.lo {
+        Some(Bound::Lo)
+    } else if q.tau >= b.tau.hi {
+        Some(Bound::Hi)
+    } else {
+        None
+    };
+    Some(match tau_bound {
+        Some(bt) => EdgeId {
+            varying: Param::K,
+            fixed: [(Param::Tau, bt), (Param::Theta, Bound::Hi)],
+        },
+        None => EdgeId {
+            varying: Param::Tau,
+            fixed: [(Param::K, Bound::Hi), (Param::Theta, Bound::Hi)],
+        },
+    })
 }

@@ -474,9 +474,15 @@ impl Derived {
     }
 
     /// Both verdicts at the current lambda, decided by the library
-    /// ([`crate::analysis::verdict`]: robust iff the nominal loop is stable and the peak < 1).
+    /// ([`crate::analysis::verdict`]: robust iff the nominal loop is stable and lambda is above
+    /// the test's lambda_min).
     pub fn verdicts(&self) -> Verdicts {
-        Verdicts::of(&self.plant.nominal, self.controller.lambda_s, &self.peaks)
+        Verdicts::of(
+            &self.plant.nominal,
+            self.controller.lambda_s,
+            &self.lambda_min_disk,
+            &self.lambda_min_cdt,
+        )
     }
 
     /// The curves as CSV (the columns of the `curves` command).

@@ -5,7 +5,7 @@ use super::{
     parse_points, write_out,
 };
 use crate::analysis::design::{DesignSearch, RobustnessTest};
-use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid, Verdicts};
+use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use crate::model::{Family, ImcPd, UncertainPlant, load_family};
 use crate::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
 use std::io::Write;
@@ -28,7 +28,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
     let min_disk = search.lambda_min(RobustnessTest::Disk);
     let min_cdt = search.lambda_min(RobustnessTest::Cdt);
     let peaks = search.peaks(lambda);
-    let verdicts = Verdicts::of(&up.nominal, lambda, &peaks);
+    let verdicts = search.verdicts(lambda);
     let n = &up.nominal;
     let b = &up.param_box;
     let limit = crate::model::nominal_stability_limit(n);
@@ -135,6 +135,10 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     };
     let (_, up) = load(&args.family)?;
+    for &w in &grid.omega_rad_s {
+        crate::analysis::frequency::check_omega(&up, lambda, w)
+            .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+    }
     let curves = CurveCache::new(&up, grid)?.curves(lambda);
     // Every number finite, or an error naming the frequency (e.g. 1/(lambda w) overflows
     // for a subnormal w): never a NaN or inf at exit 0.
@@ -185,6 +189,8 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
     let (lambda, omega) = (args.lambda, args.omega);
     let (_, up) = load(&args.family)?;
     let c = ImcPd::design(&up.nominal, lambda)?;
+    crate::analysis::frequency::check_omega(&up, lambda, omega)
+        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
     let fa = FrequencyAnalysis::new(&up, &c, omega);
     let report = ValueSetReport::new(&fa, args.points);
     if let Some(p) = fa.cpr.param_value.filter(|p| !p.is_finite()) {

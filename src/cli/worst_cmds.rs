@@ -1,4 +1,4 @@
-//! `worst`, `margins` and `conservatism`: the worst case of the box (issue 11).
+//! `worst`, `margins` and `conservatism`: the worst case of the box.
 
 use super::{CliError, FamilyArg, parse_lambda, parse_omega, write_out};
 use crate::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
@@ -33,6 +33,11 @@ pub struct WorstArgs {
 
 pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let (_, search) = load(&args.family)?;
+    if let Some(w) = args.omega {
+        search
+            .check_omega(search.check_lambda(args.lambda)?, w)
+            .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+    }
     let w = worst_member(&search, args.lambda, args.omega)?;
     if args.json {
         return write_out(out, &to_json_text(&WorstReport::from(&w)));
@@ -77,17 +82,30 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
     if args.json {
         return write_out(out, &to_json_text(&MarginsReport::from(&m)));
     }
-    let row = |name: &str, m: &FamilyMargin| match (m.value, m.omega_rad_s, m.plant) {
-        (Some(v), Some(w), Some(q)) => format!(
-            "{name:<18} {v:.4} at w = {w:.4} rad/s, plant K = {}, tau = {} s, theta = {} s\n",
-            q.k, q.tau, q.theta
-        ),
-        (Some(v), Some(w), None) => format!("{name:<18} {v:.4} at w = {w:.4} rad/s\n"),
-        (Some(v), _, _) => format!("{name:<18} {v:.4}\n"),
-        (None, _, _) => format!("{name:<18} infinite\n"),
+    let row = |name: &str, m: &FamilyMargin| {
+        let value = match (m.value, m.omega_rad_s, m.plant) {
+            (Some(v), Some(w), Some(q)) => format!(
+                "{v:.4} at w = {w:.4} rad/s, plant K = {}, tau = {} s, theta = {} s",
+                q.k, q.tau, q.theta
+            ),
+            (Some(v), Some(w), None) => format!("{v:.4} at w = {w:.4} rad/s"),
+            (Some(v), _, _) => format!("{v:.4}"),
+            (None, _, _) => "none".to_string(),
+        };
+        match m.reason {
+            Some(reason) => format!("{name:<18} {value} ({reason})\n"),
+            None => format!("{name:<18} {value}\n"),
+        }
+    };
+    let state = if !m.nominal_stable {
+        "the nominal loop is unstable"
+    } else if m.robust {
+        "every member of the box is stable"
+    } else {
+        "a member of the box is unstable or on the stability boundary"
     };
     let text = format!(
-        "Worst margins over the box at lambda = {} s:\n{}{}{}{}{}",
+        "Worst margins over the box at lambda = {} s ({state}):\n{}{}{}{}{}",
         m.lambda_s,
         row("gain margin", &m.gain_margin),
         row("phase margin (deg)", &m.phase_margin_deg),

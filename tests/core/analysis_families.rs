@@ -13,8 +13,8 @@
 //!   arithmetic and bisection in lambda, maximised over a dense log grid of w.
 
 use num_complex::Complex64;
+use robust_servo::analysis::Verdict;
 use robust_servo::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
-use robust_servo::analysis::{Verdict, Verdicts};
 use robust_servo::model::{Family, Member, PlantParams, UncertainPlant, nominal_stability_limit};
 use std::f64::consts::PI;
 
@@ -324,7 +324,7 @@ fn delay_free_family_is_cdt_robust_for_every_lambda() {
         let p = search.peak(RobustnessTest::Cdt, lambda);
         assert!(p.value < 0.5, "lambda {lambda}: {p:?}");
     }
-    let v = Verdicts::of(&up.nominal, 1e-4, &search.peaks(1e-4));
+    let v = search.verdicts(1e-4);
     assert!(v.nominal_stable);
     assert_eq!(v.cdt, Verdict::Robust);
     assert_eq!(v.disk, Verdict::NotRobust);
@@ -349,7 +349,7 @@ fn thin_boxes_one_parameter_uncertain() {
     // Just below it the CDT must say "not robust" although no grid point sees the spike.
     let up = f.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
-    let v = Verdicts::of(&up.nominal, exact * 0.999, &search.peaks(exact * 0.999));
+    let v = search.verdicts(exact * 0.999);
     assert_eq!(v.cdt, Verdict::NotRobust);
     check_family(
         &family(&[(2.6, 0.1, 0.1), (2.6, 0.25, 0.1), (2.6, 0.4, 0.1)]),
@@ -374,13 +374,13 @@ fn one_member_is_robust_as_soon_as_the_nominal_is_stable() {
         );
     }
     // The first case: lambda = 0.05 < 0.0637 was called robust by both tests.
-    let v = Verdicts::of(&up.nominal, 0.05, &search.peaks(0.05));
+    let v = search.verdicts(0.05);
     assert!(!v.nominal_stable);
     assert_eq!(
         (v.disk, v.cdt),
         (Verdict::NominalUnstable, Verdict::NominalUnstable)
     );
-    let v = Verdicts::of(&up.nominal, 0.07, &search.peaks(0.07));
+    let v = search.verdicts(0.07);
     assert_eq!((v.disk, v.cdt), (Verdict::Robust, Verdict::Robust));
 }
 

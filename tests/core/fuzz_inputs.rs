@@ -302,7 +302,12 @@ fn stray_null(v: &serde_json::Value, path: &str) -> Option<String> {
             .enumerate()
             .find_map(|(i, x)| stray_null(x, &format!("{path}[{i}]"))),
         serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
-            if x.is_null() && (NULL_KEYS.contains(&k.as_str()) || NULL_OBJECTS.contains(&path)) {
+            // An object that gives its reason (a margin that is infinite or undefined) may
+            // hold nulls beside it.
+            let explained = m.get("reason").is_some_and(|r| r.is_string());
+            if x.is_null()
+                && (explained || NULL_KEYS.contains(&k.as_str()) || NULL_OBJECTS.contains(&path))
+            {
                 None
             } else {
                 stray_null(x, &format!("{path}.{k}"))

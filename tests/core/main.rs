@@ -14,6 +14,7 @@
 mod common;
 
 mod analysis_conservatism;
+mod analysis_edges;
 mod analysis_families;
 mod analysis_oracle;
 mod analysis_paper;

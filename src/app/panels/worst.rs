@@ -111,20 +111,26 @@ fn margin_row(
     good: impl Fn(f64) -> bool,
     tip: &str,
 ) {
-    // None is an infinite margin: good for GM (no phase crossover), bad for Ms and Mt (-1 in
-    // a value set).
+    // None is an infinite or undefined margin (its reason says which): good for GM (no phase
+    // crossover), bad for the others (a member unstable, the nominal loop unstable).
     let infinite_good = good(f64::INFINITY);
     label_tip(ui, name, tip);
     let text = match m.value {
         Some(v) => RichText::new(format!("{v:.digits$}")).color(if good(v) { GOOD } else { POOR }),
-        None => RichText::new("infinite").color(if infinite_good { GOOD } else { POOR }),
+        None if infinite_good => RichText::new("infinite").color(GOOD),
+        None => RichText::new("none").color(POOR),
     };
     let response = ui.label(text);
-    if let (Some(w), Some(q)) = (m.omega_rad_s, m.plant) {
-        response.on_hover_text(format!(
+    let at = match (m.omega_rad_s, m.plant) {
+        (Some(w), Some(q)) => Some(format!(
             "at w = {w:.3} rad/s, plant K {:.4}, tau {:.4}, theta {:.4}",
             q.k, q.tau, q.theta
-        ));
+        )),
+        _ => None,
+    };
+    let hover: Vec<String> = m.reason.map(str::to_string).into_iter().chain(at).collect();
+    if !hover.is_empty() {
+        response.on_hover_text(hover.join("\n"));
     }
     ui.end_row();
 }
