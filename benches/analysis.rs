@@ -1,16 +1,37 @@
 //! Benchmarks of the analysis core (issue 2): one frequency's full analysis, a 1000-point
 //! curve set at a new lambda with l cached, and both lambda_min searches (the family's grid
 //! built included) for Table 2, a family with a 1 ms delay and a delay-free one; the worst
-//! member, the family's margins and the conservatism ladder (issue 11).
+//! member, the family's margins and the conservatism ladder (issue 11); and `analyze` of a
+//! 100k-member family, its CSV file read, parsed and reported by the CLI in-process.
 
+use clap::Parser as _;
 use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo::analysis::{
     CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, conservatism, family_margins,
     worst_at_peak,
 };
+use robust_servo::cli::{Cli, run};
 use robust_servo::model::{Family, ImcPd};
 use std::hint::black_box;
+
+/// A family CSV of `n` members spread over Table 2's box (K 2.27 .. 2.94, tau 0.088 .. 0.37 s,
+/// theta 0.10 .. 0.15 s).
+fn big_family_csv(n: usize) -> String {
+    let mut s = String::from("label,amplitude_rev,K,tau,theta\n");
+    for i in 0..n {
+        let x = (i % 1000) as f64 / 999.0;
+        let y = ((i * 7) % 1000) as f64 / 999.0;
+        let z = ((i * 13) % 1000) as f64 / 999.0;
+        s.push_str(&format!(
+            "m{i},0.5,{:.4},{:.4},{:.4}\n",
+            2.2669 + 0.6685 * x,
+            0.0883 + 0.2775 * y,
+            0.1000 + 0.0499 * z
+        ));
+    }
+    s
+}
 
 fn benches(c: &mut Criterion) {
     let up = Family::table2().uncertain_plant();
@@ -88,9 +109,33 @@ fn benches(c: &mut Criterion) {
     });
 }
 
+/// `robust-servo analyze --family F.csv` on a 100k-member family (about 3 MB): reading the
+/// file, parsing and checking every member, the nominal and box, both lambda_min, the peaks
+/// and the report (target < 1 s).
+fn analyze_big_family(c: &mut Criterion) {
+    let path = std::env::temp_dir().join(format!("robust-servo-bench-{}.csv", std::process::id()));
+    std::fs::write(&path, big_family_csv(100_000)).unwrap();
+    let file = path.to_str().unwrap().to_string();
+    c.bench_function("analyze_cli_100k_members", |b| {
+        b.iter(|| {
+            let cli = Cli::try_parse_from(["robust-servo", "analyze", "--family", &file]).unwrap();
+            let mut out = Vec::new();
+            run(cli.command.unwrap(), &mut out).unwrap();
+            out
+        })
+    });
+    let _ = std::fs::remove_file(&path);
+}
+
+criterion_group! {
+    name = big_family;
+    config = Criterion::default().sample_size(10);
+    targets = analyze_big_family
+}
+
 criterion_group! {
     name = analysis;
     config = Criterion::default().sample_size(20);
     targets = benches
 }
-criterion_main!(analysis);
+criterion_main!(analysis, big_family);

@@ -38,16 +38,49 @@ const BUILTIN_SOURCES: &[(&str, &str)] = &[(
     include_str!("../assets/lessons/paper.json"),
 )];
 
+// The stated limits of a lesson file (README.md, "Lessons in the app"): every string of a
+// lesson is drawn in the lesson panel and listed by the CLI, and each character costs the
+// text layout memory, so a file past them is refused with the limit and its actual size
+// rather than opened. They leave ample room for a class's lesson: the built-in one uses a
+// tenth of each or less.
+
+/// Largest lesson file accepted, bytes (1 MiB).
+pub const MAX_FILE_BYTES: usize = 1 << 20;
+/// Longest lesson title and step title, characters.
+pub const MAX_TITLE_CHARS: usize = 120;
+/// Longest step section (e.g. "2.2.2.1, Fig. 5"), characters.
+pub const MAX_SECTION_CHARS: usize = 40;
 /// Longest step text accepted, characters ("a few sentences").
 pub const MAX_TEXT_CHARS: usize = 1200;
+/// Longest step equation, characters (one line).
+pub const MAX_EQUATION_CHARS: usize = 200;
+/// Longest task prompt, characters.
+pub const MAX_PROMPT_CHARS: usize = 400;
 /// Most steps in a lesson.
 pub const MAX_STEPS: usize = 100;
 /// Most step amplitudes a step sets (the step view's legend).
 pub const MAX_STEP_AMPLITUDES: usize = 4;
+/// Most members of a step's family.
+pub const MAX_FAMILY_MEMBERS: usize = 1000;
+/// Longest label of a member of a step's family, characters.
+pub const MAX_LABEL_CHARS: usize = 60;
+
+/// The ids of the built-in lessons, which a teacher's lesson may not take (a link's
+/// `lesson=paper` must always mean the built-in one).
+pub const RESERVED_LESSON_IDS: &[&str] = &[PAPER_LESSON_ID];
 
 /// Why a lesson file is refused (the current lesson is kept).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LessonError {
+    /// The file cannot be read or is not UTF-8 text.
+    #[error(transparent)]
+    Read(#[from] crate::model::CsvInputError),
+    /// The file is larger than [`MAX_FILE_BYTES`].
+    #[error(
+        "{source_name}: the file is {bytes} bytes; a lesson file is at most {max} bytes (1 MiB)",
+        max = MAX_FILE_BYTES
+    )]
+    TooLarge { source_name: String, bytes: u64 },
     /// The JSON does not parse or does not follow the schema.
     #[error("{source_name}: line {line}, column {column}: {message}")]
     Syntax {
@@ -309,7 +342,7 @@ pub fn builtin_lessons() -> &'static [Lesson] {
             .map(|(name, text)| {
                 // A shipped lesson that does not load is a programming error, caught by the
                 // tests (tests/core/lessons.rs loads every one).
-                Lesson::from_json(text, name).unwrap_or_else(|e| panic!("{e}"))
+                Lesson::parse(text, name, Origin::Builtin).unwrap_or_else(|e| panic!("{e}"))
             })
             .collect()
     })
@@ -320,9 +353,49 @@ pub fn builtin(id: &str) -> Option<&'static Lesson> {
     builtin_lessons().iter().find(|l| l.id == id)
 }
 
+/// Reads a teacher's lesson file as text (UTF-8, a byte-order mark dropped), refusing one
+/// larger than [`MAX_FILE_BYTES`] before reading it; returns the text and the file's name.
+pub fn read_lesson_file(path: &std::path::Path) -> Result<(String, String), LessonError> {
+    let source_name = path.display().to_string();
+    if let Ok(meta) = std::fs::metadata(path)
+        && meta.len() > MAX_FILE_BYTES as u64
+    {
+        return Err(LessonError::TooLarge {
+            source_name,
+            bytes: meta.len(),
+        });
+    }
+    Ok(crate::model::read_input_file(path)?)
+}
+
+/// Whether a lesson is one of the shipped ones (which may take a reserved id).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Origin {
+    Builtin,
+    Teacher,
+}
+
 impl Lesson {
-    /// Reads and checks a lesson file's text; `source_name` names it in errors.
+    /// Reads and checks a teacher's lesson file's text; `source_name` names it in errors.
+    /// Past a stated limit (`MAX_*`), or with a built-in id ([`RESERVED_LESSON_IDS`]), it is
+    /// refused.
     pub fn from_json(text: &str, source_name: &str) -> Result<Self, LessonError> {
+        Self::parse(text, source_name, Origin::Teacher)
+    }
+
+    /// Reads and checks a teacher's lesson file ([`read_lesson_file`], [`Lesson::from_json`]).
+    pub fn from_path(path: &std::path::Path) -> Result<Self, LessonError> {
+        let (text, name) = read_lesson_file(path)?;
+        Self::from_json(&text, &name)
+    }
+
+    fn parse(text: &str, source_name: &str, origin: Origin) -> Result<Self, LessonError> {
+        if text.len() > MAX_FILE_BYTES {
+            return Err(LessonError::TooLarge {
+                source_name: source_name.to_string(),
+                bytes: text.len() as u64,
+            });
+        }
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let lesson: Lesson = serde_json::from_str(text).map_err(|e| LessonError::Syntax {
             source_name: source_name.to_string(),
@@ -330,14 +403,14 @@ impl Lesson {
             column: e.column(),
             message: strip_position(&e.to_string()),
         })?;
-        lesson.validate(text, source_name)?;
+        lesson.validate(text, source_name, origin)?;
         Ok(lesson)
     }
 
-    /// Checks a lesson that did not come from a file's text (a restored session's); errors
-    /// name line 1.
+    /// Checks a teacher's lesson that did not come from a file's text (a restored session's);
+    /// errors name line 1.
     pub fn check(&self, source_name: &str) -> Result<(), LessonError> {
-        self.validate("", source_name)
+        self.validate("", source_name, Origin::Teacher)
     }
 
     /// The step with an id, or the 1-based step number (as written in links and the CLI).
@@ -350,25 +423,47 @@ impl Lesson {
     }
 
     /// Checks the values serde cannot (`text`: the file, to give each error its line).
-    fn validate(&self, text: &str, source_name: &str) -> Result<(), LessonError> {
+    fn validate(&self, text: &str, source_name: &str, origin: Origin) -> Result<(), LessonError> {
         let err = |line: usize, where_: String, message: String| LessonError::Invalid {
             source_name: source_name.to_string(),
             line,
             where_,
             message,
         };
+        let id_line = line_of(text, "\"id\"", 0);
         if !valid_id(&self.id) {
             return Err(err(
-                line_of(text, "\"id\"", 0),
+                id_line,
                 "lesson id".into(),
                 format!("'{}' must be 1 to 40 of a-z, 0-9, '_' or '-'", self.id),
+            ));
+        }
+        if origin == Origin::Teacher && RESERVED_LESSON_IDS.contains(&self.id.as_str()) {
+            return Err(err(
+                id_line,
+                "lesson id".into(),
+                format!(
+                    "'{}' is the id of a built-in lesson (reserved: {}); choose another",
+                    self.id,
+                    RESERVED_LESSON_IDS.join(", ")
+                ),
+            ));
+        }
+        if let Some(message) = text_limit(&self.title, MAX_TITLE_CHARS) {
+            return Err(err(
+                line_of(text, "\"title\"", 0),
+                "lesson title".into(),
+                message,
             ));
         }
         if self.steps.is_empty() || self.steps.len() > MAX_STEPS {
             return Err(err(
                 line_of(text, "\"steps\"", 0),
                 "lesson steps".into(),
-                format!("1 to {MAX_STEPS} steps, not {}", self.steps.len()),
+                format!(
+                    "{} steps; a lesson has 1 to {MAX_STEPS} steps",
+                    self.steps.len()
+                ),
             ));
         }
         let mut search_from = line_of(text, "\"steps\"", 0).saturating_sub(1);
@@ -387,18 +482,21 @@ impl Lesson {
             if self.steps[..i].iter().any(|s| s.id == step.id) {
                 return Err(err(line, at("id"), "appears twice".into()));
             }
-            for (field, value) in [("title", &step.title), ("section", &step.section)] {
-                if value.trim().is_empty() {
-                    return Err(err(line, at(field), "is empty".into()));
+            let fields = [
+                ("title", Some(&step.title), MAX_TITLE_CHARS),
+                ("section", Some(&step.section), MAX_SECTION_CHARS),
+                ("text", Some(&step.text), MAX_TEXT_CHARS),
+                ("equation", step.equation.as_ref(), MAX_EQUATION_CHARS),
+                (
+                    "task.prompt",
+                    step.task.as_ref().map(|t| &t.prompt),
+                    MAX_PROMPT_CHARS,
+                ),
+            ];
+            for (field, value, max) in fields {
+                if let Some(message) = value.and_then(|v| text_limit(v, max)) {
+                    return Err(err(line, at(field), message));
                 }
-            }
-            let chars = step.text.chars().count();
-            if step.text.trim().is_empty() || chars > MAX_TEXT_CHARS {
-                return Err(err(
-                    line,
-                    at("text"),
-                    format!("1 to {MAX_TEXT_CHARS} characters, not {chars}"),
-                ));
             }
             if step.equation.as_ref().is_some_and(|e| e.contains('\n')) {
                 return Err(err(line, at("equation"), "one line, one equation".into()));
@@ -415,9 +513,45 @@ impl Lesson {
     }
 }
 
+/// Why a required string of a lesson is refused: empty (blank), or longer than `max`
+/// characters (the message gives the limit and the actual length); None when it is fine.
+fn text_limit(value: &str, max: usize) -> Option<String> {
+    if value.trim().is_empty() {
+        return Some("is empty".into());
+    }
+    let chars = value.chars().count();
+    (chars > max).then(|| format!("is {chars} characters long; at most {max} are allowed"))
+}
+
 impl StepState {
     /// The values a session would refuse: (field, message).
     fn check(&self) -> Result<(), (&'static str, String)> {
+        if let Some(members) = &self.family {
+            if members.len() > MAX_FAMILY_MEMBERS {
+                return Err((
+                    "family",
+                    format!(
+                        "{} members; a step's family has at most {MAX_FAMILY_MEMBERS}",
+                        members.len()
+                    ),
+                ));
+            }
+            if let Some((i, chars)) = members
+                .iter()
+                .map(|m| m.label.chars().count())
+                .enumerate()
+                .find(|&(_, chars)| chars > MAX_LABEL_CHARS)
+            {
+                return Err((
+                    "family",
+                    format!(
+                        "member {}: the label is {chars} characters long; at most \
+                         {MAX_LABEL_CHARS} are allowed",
+                        i + 1
+                    ),
+                ));
+            }
+        }
         let family = self.family();
         family.validate().map_err(|e| ("family", e.to_string()))?;
         let plant = family.uncertain_plant();

@@ -39,7 +39,7 @@ fn open_app(lessons: Option<std::path::PathBuf>) -> anyhow::Result<()> {
     // A lesson file is read here (an unreadable one is refused before the window opens) and
     // checked by the app, which shows its error and keeps the session.
     let lesson = match lessons {
-        Some(path) => match robust_servo::model::read_input_file(&path) {
+        Some(path) => match robust_servo::lesson::read_lesson_file(&path) {
             Ok(read) => Some(read),
             Err(e) => {
                 eprintln!("error: {e}");

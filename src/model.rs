@@ -10,6 +10,11 @@
 //!   c(s) = Kc (1 + Td s) and the nominal loop is L0(s) = p0(s) c(s) = e^{-theta0 s} / (lambda s).
 //!   T0 = L0 / (1 + L0) is the nominal complementary sensitivity; the uncertain loop is
 //!   L(jw, q) = p(jw, q) c(jw).
+//! * Gains: K is accepted within [`MIN_GAIN`] ..= [`MAX_GAIN`] (1e-100 to 1e100). The analysis
+//!   depends on the gains only through K/K0, but it evaluates p(jw) and c(jw) = Kc (1 + jw Td),
+//!   Kc = 1/(lambda K0), as separate numbers: a gain near 1e308 or 1e-308 makes one of them
+//!   overflow or lose its digits (subnormal), and the results stop being true. Within the range
+//!   both keep 200 decades of room for the frequency factors, far beyond any gain in any units.
 
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -17,6 +22,11 @@ use std::path::{Path, PathBuf};
 
 /// The Table 2 family of the paper, shipped with the program.
 pub const TABLE2_CSV: &str = include_str!("../assets/table2_family.csv");
+
+/// Smallest gain K accepted (see the module docs).
+pub const MIN_GAIN: f64 = 1e-100;
+/// Largest gain K accepted (see the module docs).
+pub const MAX_GAIN: f64 = 1e100;
 
 /// Sampling period of the paper's experiments, T = 0.0084 s (Table 2).
 pub const SAMPLING_PERIOD_S: f64 = 0.0084;
@@ -96,18 +106,48 @@ pub(crate) fn strip_bom(text: &str) -> &str {
     text.strip_prefix('\u{feff}').unwrap_or(text)
 }
 
-/// The 1-based line of a record in `text`, counted from its byte offset (the csv reader's own
-/// line count, and its offset, stop at the blank lines before a record: they are skipped here).
-pub(crate) fn line_of(text: &str, record: &csv::StringRecord) -> u64 {
-    let bytes = text.as_bytes();
-    let mut byte = record
-        .position()
-        .map_or(0, |p| p.byte() as usize)
-        .min(bytes.len());
-    while byte < bytes.len() && matches!(bytes[byte], b'\n' | b'\r') {
-        byte += 1;
+/// The 1-based lines of the records of one `text`, read in order: each record's line is
+/// counted from the previous record's, so a file costs one pass over its bytes whatever its
+/// number of records (the csv reader's own line count, and its offset, stop at the blank lines
+/// before a record: they are skipped here).
+pub(crate) struct LineCounter<'a> {
+    bytes: &'a [u8],
+    /// The byte up to which newlines are counted, and the line it is on.
+    byte: usize,
+    line: u64,
+}
+
+impl<'a> LineCounter<'a> {
+    pub(crate) fn new(text: &'a str) -> Self {
+        Self {
+            bytes: text.as_bytes(),
+            byte: 0,
+            line: 1,
+        }
     }
-    bytes[..byte].iter().filter(|&&b| b == b'\n').count() as u64 + 1
+
+    /// The line of `record`, which starts at or after the previous record asked for.
+    pub(crate) fn line_of(&mut self, record: &csv::StringRecord) -> u64 {
+        let bytes = self.bytes;
+        let mut byte = record
+            .position()
+            .map_or(0, |p| p.byte() as usize)
+            .min(bytes.len());
+        while byte < bytes.len() && matches!(bytes[byte], b'\n' | b'\r') {
+            byte += 1;
+        }
+        if byte < self.byte {
+            // Not in order: count from the start (never the case for a reader's records).
+            self.byte = 0;
+            self.line = 1;
+        }
+        self.line += bytes[self.byte..byte]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count() as u64;
+        self.byte = byte;
+        self.line
+    }
 }
 
 /// The csv reader of every CSV input: fields trimmed, every row as long as the header.
@@ -164,7 +204,8 @@ impl PlantParams {
         Self { k, tau, theta }
     }
 
-    /// K and tau finite and > 0, theta finite and >= 0 (a delay-free plant is valid).
+    /// K within [`MIN_GAIN`] ..= [`MAX_GAIN`], tau finite and > 0, theta finite and >= 0 (a
+    /// delay-free plant is valid).
     pub fn validate(&self) -> Result<(), ModelError> {
         for (name, value) in [("K", self.k), ("tau", self.tau), ("theta", self.theta)] {
             let bound = param_bound(name);
@@ -183,15 +224,23 @@ impl PlantParams {
     }
 }
 
-/// Whether `value` is valid for the parameter `name`: K and tau finite and > 0, theta finite
-/// and >= 0.
+/// Whether `value` is valid for the parameter `name`: K within [`MIN_GAIN`] ..= [`MAX_GAIN`],
+/// tau finite and > 0, theta finite and >= 0.
 fn param_ok(name: &str, value: f64) -> bool {
-    value.is_finite() && (value > 0.0 || name == "theta" && value == 0.0)
+    match name {
+        "K" => (MIN_GAIN..=MAX_GAIN).contains(&value),
+        "theta" => value.is_finite() && value >= 0.0,
+        _ => value.is_finite() && value > 0.0,
+    }
 }
 
 /// The bound of [`param_ok`] in words.
 fn param_bound(name: &str) -> &'static str {
-    if name == "theta" { ">= 0" } else { "> 0" }
+    match name {
+        "K" => "within 1e-100 ..= 1e100 (gains beyond are not representable in the loop)",
+        "theta" => ">= 0",
+        _ => "> 0",
+    }
 }
 
 /// A closed interval [lo, hi] of one parameter.
@@ -270,9 +319,10 @@ impl Family {
             (need("label")?, need("K")?, need("tau")?, need("theta")?);
         let i_amp = col("amplitude_rev");
         let mut members = Vec::new();
+        let mut lines = LineCounter::new(text);
         for record in reader.records() {
             let record = record.map_err(|e| csv_error(&file, &e))?;
-            let line = line_of(text, &record);
+            let line = lines.line_of(&record);
             if record.iter().all(|f| f.is_empty()) {
                 continue;
             }
@@ -539,8 +589,26 @@ mod tests {
 
     #[test]
     fn the_mean_of_huge_members_stays_finite() {
-        let f = Family::from_csv_str("label,K,tau,theta\na,1e308,1,0.1\nb,1e308,1,0.1\n", "f.csv")
+        let f = Family::from_csv_str("label,K,tau,theta\na,1,1e308,0.1\nb,1,1e308,0.1\n", "f.csv")
             .unwrap();
-        assert_eq!(f.nominal().k, 1e308);
+        assert_eq!(f.nominal().tau, 1e308);
+    }
+
+    #[test]
+    fn a_gain_outside_its_range_is_refused_with_its_line() {
+        for k in ["1e307", "1.7e308", "1.0000001e100", "1e-307", "9.9e-101"] {
+            let text = format!("label,K,tau,theta\na,2.6,0.25,0.1\nb,{k},0.25,0.1\n");
+            let err = Family::from_csv_str(&text, "f.csv")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.starts_with("f.csv: line 3: field `K`") && err.contains("1e-100 ..= 1e100"),
+                "{k}: {err}"
+            );
+        }
+        for k in ["1e100", "1e-100"] {
+            let text = format!("label,K,tau,theta\na,{k},0.25,0.1\n");
+            assert!(Family::from_csv_str(&text, "f.csv").is_ok(), "{k}");
+        }
     }
 }

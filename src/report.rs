@@ -655,10 +655,21 @@ pub struct LadderReport {
     pub sampled: Option<f64>,
 }
 
-/// `conservatism --json` (issue 11).
+/// Why each lambda_min of the ladder is not set by a peak (no lambda passes, or the nominal
+/// limit); `null` where a peak sets it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LadderReasons {
+    pub cdt: Option<String>,
+    pub disk: Option<String>,
+    pub weight: Option<String>,
+    pub sampled: Option<String>,
+}
+
+/// `conservatism --json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConservatismReport {
     pub lambda_min: LadderReport,
+    pub lambda_min_reason: LadderReasons,
     /// The rational weight over l(w): `num`, `den` (highest power of s first), `verified`.
     pub weight: crate::analysis::RationalWeight,
     /// Members of the sampled family: `samples` random ones plus the family's.
@@ -675,6 +686,12 @@ impl From<&crate::analysis::Conservatism> for ConservatismReport {
                 disk: c.lambda_min_disk.lambda_s(),
                 weight: c.lambda_min_weight.lambda_s(),
                 sampled: c.lambda_min_sampled.lambda_s(),
+            },
+            lambda_min_reason: LadderReasons {
+                cdt: c.lambda_min_cdt.reason(),
+                disk: c.lambda_min_disk.reason(),
+                weight: c.lambda_min_weight.reason(),
+                sampled: c.lambda_min_sampled.reason(),
             },
             weight: c.weight.clone(),
             sampled_members: c.sampled_members,
@@ -740,8 +757,12 @@ impl From<&crate::sim::limit::ServoLimitRow> for ServoLimitRowReport {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ServoLimitReport {
     pub nominal: PlantParams,
-    /// lambda_min of the family by the disk test and by the CDT, s.
+    /// lambda_min of the family by the disk test and by the CDT, s; `null` where no lambda
+    /// passes (then `lambda_min_reason` says why).
     pub lambda_min_s: PerTest<Option<f64>>,
+    /// Why a lambda_min is not set by a peak (no lambda passes, or the nominal limit);
+    /// `null` where a peak sets it.
+    pub lambda_min_reason: PerTest<Option<String>>,
     /// The nominal loop's stability limit 2 theta0 / pi, s.
     pub nominal_limit_s: f64,
     /// The servo's small-signal plant (friction and backlash ignored).

@@ -102,16 +102,19 @@ pub fn conservatism(
         })
         .collect();
     members.extend(family.members.iter().map(|m| m.params));
-    let unit = ImcPd::design(&plant.nominal, 1.0)?;
     let limit = nominal_stability_limit(&plant.nominal);
     let mut best = (0.0, 0.0);
     for q in &members {
-        for w in phase_crossovers(q, unit.td_s) {
-            let x = (q.freq_response(w) * unit.freq_response(w)).norm();
-            if x > best.1 {
-                best = (w, x);
-            }
+        if let Some((w, x)) = member_limit_at(q, &plant.nominal)
+            && x > best.1
+        {
+            best = (w, x);
         }
+    }
+    if !best.1.is_finite() {
+        return Err(AnalysisError::GainRatioOverflow {
+            ratio: plant.param_box.k.hi / plant.nominal.k,
+        });
     }
     let lambda_min_sampled = if best.1 > limit * (1.0 + 1e-12) {
         LambdaMin::Frequency {
@@ -131,6 +134,27 @@ pub fn conservatism(
         samples,
         seed,
     })
+}
+
+/// The stability limit of one member `q` under the IMC-PD designed on `nominal`: the loop
+/// L(s; lambda) = L(s; 1) / lambda is stable for lambda above max |L(jw; 1)| over the phase
+/// crossovers w of L (0 for a delay-free q: stable for every lambda > 0); this is that maximum.
+/// |L(jw; 1)| = (K / K0) |1 + jw tau0| / (w |1 + jw tau|) is computed in that form: the gains
+/// enter only by their ratio, so it is exact whatever their size (K and Kc = 1/K0 apart would
+/// overflow or lose digits for a gain near 1e308 or 1e-308); infinite only where the true limit
+/// exceeds f64::MAX.
+pub fn member_lambda_limit(q: &PlantParams, nominal: &PlantParams) -> f64 {
+    member_limit_at(q, nominal).map_or(0.0, |(_, x)| x)
+}
+
+/// [`member_lambda_limit`] and the crossover attaining it (None: no crossover).
+fn member_limit_at(q: &PlantParams, nominal: &PlantParams) -> Option<(f64, f64)> {
+    let ratio = q.k / nominal.k;
+    let hypot = |w: f64, t: f64| (w * t).hypot(1.0);
+    phase_crossovers(q, nominal.tau)
+        .into_iter()
+        .map(|w| (w, ratio * (hypot(w, nominal.tau) / hypot(w, q.tau)) / w))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// The first-order weight over l(w) (module docs).

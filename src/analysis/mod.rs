@@ -29,7 +29,7 @@ pub mod valueset;
 pub mod verdict;
 pub mod worst;
 
-pub use conservatism::{Conservatism, RationalWeight, conservatism};
+pub use conservatism::{Conservatism, RationalWeight, conservatism, member_lambda_limit};
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
@@ -182,6 +182,11 @@ pub enum AnalysisError {
          (1e-6 to 1e6 times its slowest time constant max(tau+, theta+, tau0))"
     )]
     LambdaOutOfRange { lambda_s: f64, lo: f64, hi: f64 },
+    #[error(
+        "a member's stability limit under the IMC-PD exceeds the largest number (f64::MAX s): \
+         the family's gains and time constants are too far apart (K+/K0 = {ratio:e})"
+    )]
+    GainRatioOverflow { ratio: f64 },
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
 }

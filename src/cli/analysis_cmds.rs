@@ -4,9 +4,9 @@ use super::{
     CliError, FamilyArg, Format, csv_write_error, parse_lambda, parse_omega, parse_omega_range,
     parse_points, write_out,
 };
-use crate::analysis::design::{DesignSearch, RobustnessTest};
+use crate::analysis::design::RobustnessTest;
 use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid, Verdicts};
-use crate::model::{Family, ImcPd, UncertainPlant, load_family};
+use crate::model::{Family, UncertainPlant, load_family};
 use crate::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
 use std::io::Write;
 
@@ -21,10 +21,10 @@ pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliEr
 pub type AnalyzeArgs = super::LambdaArgs;
 
 pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let (f, up) = load(&args.family)?;
-    let search = DesignSearch::new(&up)?;
-    let lambda = search.check_lambda(args.lambda)?;
-    let c = ImcPd::design(&up.nominal, lambda)?;
+    let (f, search) = super::load_search(&args.family)?;
+    let up = *search.plant();
+    let c = super::design_at(&search, args.lambda)?;
+    let lambda = c.lambda_s;
     let min_disk = search.lambda_min(RobustnessTest::Disk);
     let min_cdt = search.lambda_min(RobustnessTest::Cdt);
     let peaks = search.peaks(lambda);
@@ -134,8 +134,9 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
             ));
         }
     };
-    let (_, up) = load(&args.family)?;
-    let curves = CurveCache::new(&up, grid)?.curves(lambda);
+    let (_, search) = super::load_search(&args.family)?;
+    super::design_at(&search, lambda)?;
+    let curves = CurveCache::new(search.plant(), grid)?.curves(lambda);
     // Every number finite, or an error naming the frequency (e.g. 1/(lambda w) overflows
     // for a subnormal w): never a NaN or inf at exit 0.
     for p in &curves.points {
@@ -183,9 +184,9 @@ pub struct ValuesetArgs {
 
 pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let (lambda, omega) = (args.lambda, args.omega);
-    let (_, up) = load(&args.family)?;
-    let c = ImcPd::design(&up.nominal, lambda)?;
-    let fa = FrequencyAnalysis::new(&up, &c, omega);
+    let (_, search) = super::load_search(&args.family)?;
+    let c = super::design_at(&search, lambda)?;
+    let fa = FrequencyAnalysis::new(search.plant(), &c, omega);
     let report = ValueSetReport::new(&fa, args.points);
     if let Some(p) = fa.cpr.param_value.filter(|p| !p.is_finite()) {
         return Err(not_finite_valueset(omega, lambda, "cpr.param_value", p));

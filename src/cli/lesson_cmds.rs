@@ -3,7 +3,6 @@
 
 use super::{CliError, write_out};
 use crate::lesson::{Lesson, Step, builtin};
-use crate::model::read_input_file;
 use crate::report::to_json_text;
 use serde::Serialize;
 use std::io::Write;
@@ -29,10 +28,7 @@ pub fn load_lesson(path: Option<&Path>) -> Result<Lesson, CliError> {
         None => builtin(BUILTIN_LESSON_ID)
             .cloned()
             .ok_or_else(|| CliError::new("the built-in lesson is missing")),
-        Some(p) => {
-            let (text, name) = read_input_file(p).map_err(|e| CliError::new(e.to_string()))?;
-            Lesson::from_json(&text, &name).map_err(|e| CliError::new(e.to_string()))
-        }
+        Some(p) => Lesson::from_path(p).map_err(|e| CliError::new(e.to_string())),
     }
 }
 

@@ -98,6 +98,32 @@ pub enum Command {
     ServoLimit(ServoLimitArgs),
 }
 
+/// The family of `--family` and its design search, as every subcommand that analyses a family
+/// takes it (`analyze`, `curves`, `valueset`, `worst`, `margins`, `conservatism`,
+/// `servo-limit`): one check, so that each refuses what `analyze` refuses (a member or the
+/// nominal out of range, gains and time constants too far apart for one frequency grid),
+/// with the same message.
+pub(crate) fn load_search(
+    family: &FamilyArg,
+) -> Result<(crate::model::Family, crate::analysis::DesignSearch), CliError> {
+    let (f, up) = analysis_cmds::load(family)?;
+    let search = crate::analysis::DesignSearch::new(&up)?;
+    Ok((f, search))
+}
+
+/// The IMC-PD at `lambda_s` on the search's nominal, as `analyze` designs it: lambda within
+/// the family's range ([`crate::analysis::DesignSearch::check_lambda`]) and a finite gain.
+pub(crate) fn design_at(
+    search: &crate::analysis::DesignSearch,
+    lambda_s: f64,
+) -> Result<crate::model::ImcPd, CliError> {
+    let lambda_s = search.check_lambda(lambda_s)?;
+    Ok(crate::model::ImcPd::design(
+        &search.plant().nominal,
+        lambda_s,
+    )?)
+}
+
 /// A user error: printed as one line, exit code 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]

@@ -86,7 +86,7 @@ fn open_step(
         None => super::BUILTIN_LESSON_ID.to_string(),
         Some(path) => {
             let (text, name) =
-                crate::model::read_input_file(path).map_err(|e| CliError::new(e.to_string()))?;
+                crate::lesson::read_lesson_file(path).map_err(|e| CliError::new(e.to_string()))?;
             app.open_lesson_json(&text, &name)
                 .map_err(|e| CliError::new(e.to_string()))?;
             app.session

@@ -4,6 +4,8 @@ use super::{
     CliError, FamilyArg, Format, csv_write_error, parse_duration, parse_lambda, parse_step,
     write_out,
 };
+use crate::analysis::LambdaMin;
+use crate::analysis::design::RobustnessTest;
 use crate::ident::{self, Record};
 use crate::model::{ImcPd, load_family};
 use crate::report::{
@@ -304,9 +306,8 @@ impl From<sim::LambdaLimitError> for CliError {
 /// `servo-limit`: the smallest lambda at which the servo's step still settles, per amplitude
 /// (`sim::limit`), beside the family's lambda_min.
 pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let f = load_family(args.family.family.as_ref())?;
-    f.validate()?;
-    let nominal = f.nominal();
+    let (_, search) = super::load_search(&args.family)?;
+    let nominal = search.plant().nominal;
     let servo = ServoParams::default();
     let options = sim::LambdaLimitOptions::default();
     let steps: Vec<f64> = if args.steps.is_empty() {
@@ -315,14 +316,15 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
         args.steps.clone()
     };
     let rows = sim::limit::servo_limit_table(&servo, &nominal, &steps, &options)?;
-    let mins = ident::LambdaMins::of(&f);
+    let lambda_min = PerTest {
+        disk: search.lambda_min(RobustnessTest::Disk),
+        cdt: search.lambda_min(RobustnessTest::Cdt),
+    };
     let small_signal = servo.small_signal_plant();
     let report = ServoLimitReport {
         nominal,
-        lambda_min_s: PerTest {
-            disk: mins.disk_s,
-            cdt: mins.cdt_s,
-        },
+        lambda_min_s: lambda_min.map(LambdaMin::lambda_s),
+        lambda_min_reason: lambda_min.map(LambdaMin::reason),
         nominal_limit_s: crate::model::nominal_stability_limit(&nominal),
         small_signal,
         small_signal_limit_s: sim::limit::linear_lambda_limit(&small_signal, &nominal)?,
@@ -357,15 +359,15 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
         ));
     }
     s.push_str(&format!(
-        "Family: lambda_min disk {} s, CDT {} s; nominal loop stable above {:.4} s\n\
-         Small-signal servo K = {:.4}, tau = {:.4} s, theta = {:.4} s: linear limit {:.4} s\n",
-        opt(report.lambda_min_s.disk),
-        opt(report.lambda_min_s.cdt),
+        "Family: lambda_min disk {}; CDT {}; nominal loop stable above {:.4} s\n\
+         Small-signal servo K = {:.4}, tau = {:.4} s, theta = {:.4} s: linear limit {} s\n",
+        lambda_min.disk.describe(),
+        lambda_min.cdt.describe(),
         report.nominal_limit_s,
         small_signal.k,
         small_signal.tau,
         small_signal.theta,
-        report.small_signal_limit_s
+        crate::analysis::design::format_4(report.small_signal_limit_s)
     ));
     write_out(out, &s)
 }

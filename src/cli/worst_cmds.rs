@@ -10,9 +10,7 @@ use std::io::Write;
 
 /// The family (as `analyze` loads it) and its design search.
 fn load(family: &FamilyArg) -> Result<(Family, DesignSearch), CliError> {
-    let (f, up) = super::analysis_cmds::load(family)?;
-    let search = DesignSearch::new(&up)?;
-    Ok((f, search))
+    super::load_search(family)
 }
 
 /// The options of `worst`.
@@ -132,9 +130,12 @@ pub fn conservatism_cmd(args: &ConservatismArgs, out: &mut dyn Write) -> Result<
     if args.json {
         return write_out(out, &to_json_text(&ConservatismReport::from(&c)));
     }
+    // A number in seconds, or why there is none.
     let l = |m: crate::analysis::LambdaMin| {
-        m.lambda_s()
-            .map_or("none".to_string(), |l| format!("{l:.4} s"))
+        m.lambda_s().map_or_else(
+            || m.describe(),
+            |l| format!("{} s", crate::analysis::design::format_4(l)),
+        )
     };
     let text = format!(
         "lambda_min by each description of the uncertainty:\n\

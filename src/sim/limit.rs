@@ -270,13 +270,23 @@ pub fn servo_limit_table(
 /// [`ServoParams::small_signal_plant`], it is the limit the servo would have if it were its
 /// own small-signal linearisation.
 pub fn linear_lambda_limit(q: &PlantParams, nominal: &PlantParams) -> Result<f64, SimError> {
-    let unit = ImcPd::design(nominal, 1.0).map_err(|e| SimError::BadPlant(e.to_string()))?;
+    nominal
+        .validate()
+        .map_err(|e| SimError::BadPlant(e.to_string()))?;
     q.validate()
         .map_err(|e| SimError::BadPlant(e.to_string()))?;
-    Ok(crate::analysis::frequency::phase_crossovers(q, unit.td_s)
-        .into_iter()
-        .map(|w| (q.freq_response(w) * unit.freq_response(w)).norm())
-        .fold(0.0, f64::max))
+    let limit = crate::analysis::member_lambda_limit(q, nominal);
+    if limit.is_finite() {
+        Ok(limit)
+    } else {
+        Err(SimError::BadPlant(format!(
+            "the stability limit of K = {} under the IMC-PD designed on K0 = {} is beyond the \
+             largest number (K/K0 = {:e})",
+            q.k,
+            nominal.k,
+            q.k / nominal.k
+        )))
+    }
 }
 
 /// The steps of Fig. 7: the servo under the IMC-PD with `lambda_s` designed on `nominal`, one

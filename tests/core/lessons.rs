@@ -390,7 +390,13 @@ fn cli_lessons_lists_the_steps() {
 fn no_lesson_text_panics_the_parser() {
     // Every 7th byte of the built-in lesson deleted, or replaced by a character that matters
     // to JSON (or a multi-byte one): Ok or an error with a line, never a panic.
-    let text = include_str!("../../assets/lessons/paper.json");
+    // As a teacher's file: the built-in id is reserved, so the copy takes another.
+    let text = include_str!("../../assets/lessons/paper.json").replacen(
+        "\"id\": \"paper\"",
+        "\"id\": \"mine\"",
+        1,
+    );
+    assert!(Lesson::from_json(&text, "m.json").is_ok());
     let bytes = text.as_bytes();
     let mut errors = 0;
     for i in (0..bytes.len()).step_by(7) {

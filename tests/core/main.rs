@@ -8,7 +8,8 @@
 //!   the campaign), [`sim_limit`] (the servo's own lambda limit);
 //! * identification: [`ident_record`], [`ident_recovery`], [`ident_rig`], [`ident_campaign`];
 //! * the CLI: [`cli_analysis`], [`sim_cli`], [`ident_cli`]; and [`fuzz_inputs`] (every input
-//!   a user brings, malformed on purpose).
+//!   a user brings, malformed on purpose), [`limits`] (lesson files' limits, the refusals every
+//!   family subcommand shares, the time of a big family).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -27,6 +28,7 @@ mod ident_record;
 mod ident_recovery;
 mod ident_rig;
 mod lessons;
+mod limits;
 mod sim_calibration;
 mod sim_cli;
 mod sim_limit;
