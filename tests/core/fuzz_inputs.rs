@@ -6,7 +6,7 @@
 //! The inputs: family CSVs (random text, near-valid files with extreme numbers, blank lines,
 //! a byte-order mark, missing or extra fields), records (t,r,u,y CSV), session JSON (the
 //! app's save file, with the gui feature), share-link fragments, and numeric CLI flags of
-//! `curves`, `valueset`, `simulate` and `analyze` (NaN, inf, 0, 1e308, 5e-324, tiny
+//! `curves`, `valueset`, `simulate`, `analyze` and `conservatism` (NaN, inf, 0, 1e308, 5e-324, tiny
 //! intervals, sizes past their bounds).
 //!
 //! Sizes: `FUZZ_CASES` (default 10000, spread over the targets below) and `FUZZ_SEED` (a u64,
@@ -288,10 +288,16 @@ const NULL_KEYS: &[&str] = &[
     "settling_time_s",
 ];
 
-/// Objects of `analyze --json` whose values may be null by contract: `lambda_min` where no
+/// Objects of `analyze --json` (and `conservatism --json`, `servo-limit --json`'s
+/// `lambda_min_s`) whose values may be null by contract: `lambda_min` where no
 /// lambda passes (then `lambda_min_reason` says why, checked in [`check_output`]), its
 /// frequency where no peak sets it, and the reason where a peak does.
-const NULL_OBJECTS: &[&str] = &[".lambda_min", ".lambda_min_omega", ".lambda_min_reason"];
+const NULL_OBJECTS: &[&str] = &[
+    ".lambda_min",
+    ".lambda_min_s",
+    ".lambda_min_omega",
+    ".lambda_min_reason",
+];
 
 /// The path of a null outside [`NULL_KEYS`] (serde_json writes a NaN or inf as null).
 fn stray_null(v: &serde_json::Value, path: &str) -> Option<String> {
@@ -338,15 +344,18 @@ fn check_output(args: &[String], out: &[u8]) -> Result<(), TestCaseError> {
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
         let v: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| TestCaseError::fail(format!("{args:?}: bad JSON: {e}")))?;
-        for test in ["disk", "cdt"] {
-            if v.pointer(&format!("/lambda_min/{test}"))
+        for (key, test) in ["lambda_min", "lambda_min_s"]
+            .iter()
+            .flat_map(|k| ["disk", "cdt", "weight", "sampled"].map(|t| (k, t)))
+        {
+            if v.pointer(&format!("/{key}/{test}"))
                 .is_some_and(|x| x.is_null())
                 && !v
                     .pointer(&format!("/lambda_min_reason/{test}"))
                     .is_some_and(|x| x.is_string())
             {
                 return Err(TestCaseError::fail(format!(
-                    "{args:?}: lambda_min.{test} null without a reason"
+                    "{args:?}: {key}.{test} null without a reason"
                 )));
             }
         }
@@ -397,7 +406,7 @@ fn family_csv_parser_and_analysis() {
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("family.csv");
     let res = r.run(
-        &(family_csv(), 0u8..10, param_text(), param_text()),
+        &(family_csv(), 0u8..11, param_text(), param_text()),
         |(text, pick, lambda, omega)| {
             let parsed = watched(|| text.clone(), || Family::from_csv_str(&text, "fuzz.csv"));
             let Ok(f) = parsed else { return Ok(()) };
@@ -439,6 +448,14 @@ fn family_csv_parser_and_analysis() {
                 // `inf`) are errors now (the family's frequency range, Kc finite).
                 7 => s(&["analyze", "--family", &fam, "--lambda", &lambda, "--json"]),
                 8 => s(&["analyze", "--family", &fam, "--lambda", &lambda]),
+                9 => s(&[
+                    "conservatism",
+                    "--family",
+                    &fam,
+                    "--samples",
+                    "10",
+                    "--json",
+                ]),
                 _ => s(&[
                     "curves", "--family", &fam, "--lambda", &lambda, "--omega", "1,10",
                 ]),

@@ -173,3 +173,177 @@ fn reading_a_family_is_linear_in_its_members() {
         .to_string();
     assert!(e.contains("line 100004") && e.contains("`K`"), "{e}");
 }
+
+/// Table 2 with every gain multiplied by `scale` (the analysis depends on K/K0 only, so every
+/// lambda_min is Table 2's).
+fn table2_gain_scaled(scale: f64) -> String {
+    let mut f = Family::table2();
+    for m in &mut f.members {
+        m.params.k *= scale;
+    }
+    f.to_csv_string()
+}
+
+/// What `analyze` refuses, `servo-limit`, `conservatism`, `curves` and `valueset` refuse with
+/// the same message: a family whose scales are too far apart (a tau of 1e-25 s beside one of
+/// 1e25 s), a gain out of range (1e307) and, for the commands with a lambda, a lambda outside
+/// the family's range.
+#[test]
+fn servo_limit_conservatism_curves_refuse_what_analyze_refuses() {
+    let far = temp_file(
+        "limits",
+        "far.csv",
+        "label,K,tau,theta\na,1,1e-25,0\nb,1,1e25,0\n",
+    );
+    let huge = temp_file(
+        "limits",
+        "huge.csv",
+        "label,K,tau,theta\na,1e307,0.25,0.1\nb,1.2e307,0.3,0.12\n",
+    );
+    for (path, needle) in [(&far, "too far apart"), (&huge, "line 2: field `K`")] {
+        let f = path.to_str().unwrap();
+        let (code, _, refusal) = run_cli(&["analyze", "--family", f]);
+        assert_eq!(code, 2, "{refusal}");
+        assert!(refusal.contains(needle), "{refusal}");
+        for args in [
+            vec!["servo-limit", "--family", f],
+            vec!["conservatism", "--family", f],
+            vec!["curves", "--lambda", "0.3", "--omega", "1", "--family", f],
+            vec!["valueset", "--lambda", "0.3", "--omega", "1", "--family", f],
+        ] {
+            let (code, out, err) = run_cli(&args);
+            assert_eq!((code, out.as_str()), (2, ""), "{args:?}");
+            assert_eq!(err, refusal, "{args:?}");
+        }
+    }
+    // lambda = 1e9 s is beyond 1e6 times Table 2's slowest time constant (0.3658 s).
+    let (code, _, refusal) = run_cli(&["analyze", "--lambda", "1e9"]);
+    assert_eq!(code, 2);
+    assert!(refusal.contains("outside the range"), "{refusal}");
+    for args in [
+        vec!["curves", "--lambda", "1e9", "--omega", "1"],
+        vec!["valueset", "--lambda", "1e9", "--omega", "1"],
+    ] {
+        let (code, _, err) = run_cli(&args);
+        assert_eq!((code, &err), (2, &refusal), "{args:?}");
+    }
+}
+
+/// Every `null` of a JSON output sits beside its reason: `lambda_min.X` null only with
+/// `lambda_min_reason.X` set, and a row's nulls only where its `outcome` says there is no
+/// such value. Returns the paths of the nulls found without one.
+fn unexplained_nulls(v: &serde_json::Value) -> Vec<String> {
+    let mut bad = Vec::new();
+    for (ladder, reasons) in [
+        ("lambda_min", "lambda_min_reason"),
+        ("lambda_min_s", "lambda_min_reason"),
+    ] {
+        if let Some(m) = v.get(ladder).and_then(|m| m.as_object()) {
+            for (k, x) in m {
+                if x.is_null() && !v[reasons][k].is_string() {
+                    bad.push(format!("{ladder}.{k}"));
+                }
+            }
+        }
+    }
+    if let Some(rows) = v.get("rows").and_then(|r| r.as_array()) {
+        for (i, r) in rows.iter().enumerate() {
+            let allowed: &[&str] = match r["outcome"].as_str() {
+                Some("limit") => &[],
+                Some("fails_at_top") => &["lambda_limit_s"],
+                Some("below_scan") => &["lambda_limit_s", "fails_at_s", "failure"],
+                _ => &[],
+            };
+            for (k, x) in r.as_object().unwrap() {
+                if x.is_null() && !allowed.contains(&k.as_str()) {
+                    bad.push(format!("rows[{i}].{k}"));
+                }
+            }
+        }
+    }
+    // Any other null is a number that was not finite.
+    let keys = [
+        "lambda_min",
+        "lambda_min_s",
+        "lambda_min_reason",
+        "rows",
+        "lambda_min_omega",
+    ];
+    let mut rest = v.clone();
+    if let Some(o) = rest.as_object_mut() {
+        o.retain(|k, _| !keys.contains(&k.as_str()));
+    }
+    if let Some(p) = robust_servo::report::first_null(&rest, "", &[]) {
+        bad.push(p);
+    }
+    bad
+}
+
+/// Gains at both ends of the accepted range (1e-100 and 1e100 times Table 2's): the outputs
+/// of `analyze`, `conservatism`, `servo-limit` and `curves` hold no inf, NaN or unexplained
+/// null, and are Table 2's own numbers (the loop depends on K/K0 only).
+#[test]
+fn extreme_gains_print_no_inf_nan_or_null_without_a_reason() {
+    let json = |args: &[&str]| -> serde_json::Value {
+        let (code, out, err) = run_cli(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        let lower = out.to_lowercase();
+        assert!(
+            !lower.contains("inf") && !lower.contains("nan"),
+            "{args:?}: {out}"
+        );
+        serde_json::from_str(&out).unwrap()
+    };
+    let reference = json(&["conservatism", "--json"]);
+    let close = |a: &serde_json::Value, b: &serde_json::Value| {
+        let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+        (a - b).abs() <= 1e-9 * b.abs()
+    };
+    for scale in [1e100 / 2.9354, 1e-100 / 2.2669] {
+        let path = temp_file(
+            "limits",
+            &format!("scaled-{scale:e}.csv"),
+            &table2_gain_scaled(scale),
+        );
+        let f = path.to_str().unwrap();
+        let analyze = json(&["analyze", "--json", "--family", f]);
+        let ladder = json(&["conservatism", "--json", "--family", f]);
+        let servo = json(&["servo-limit", "--json", "--step", "0.25", "--family", f]);
+        let curves = json(&[
+            "curves",
+            "--lambda",
+            "0.3",
+            "--omega-range",
+            "0.01,1000,50",
+            "--format",
+            "json",
+            "--family",
+            f,
+        ]);
+        for v in [&analyze, &ladder, &servo, &curves] {
+            assert_eq!(unexplained_nulls(v), Vec::<String>::new(), "{scale:e}: {v}");
+        }
+        for k in ["cdt", "disk", "weight", "sampled"] {
+            assert!(
+                close(&ladder["lambda_min"][k], &reference["lambda_min"][k]),
+                "{scale:e} {k}: {} against Table 2's {}",
+                ladder["lambda_min"][k],
+                reference["lambda_min"][k]
+            );
+        }
+        for k in ["disk", "cdt"] {
+            assert!(
+                close(&analyze["lambda_min"][k], &reference["lambda_min"][k]),
+                "{scale:e} {k}"
+            );
+            assert!(
+                close(&servo["lambda_min_s"][k], &reference["lambda_min"][k]),
+                "{scale:e} {k}"
+            );
+        }
+        // The servo's small-signal plant under a controller designed for gains 1e100 off: its
+        // limit is K_servo/K0 times Table 2's shape, a finite number, never 0 or inf.
+        let limit = servo["small_signal_limit_s"].as_f64().unwrap();
+        assert!(limit > 0.0 && limit.is_finite(), "{limit}");
+    }
+}
