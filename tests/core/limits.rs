@@ -299,7 +299,8 @@ fn extreme_gains_print_no_inf_nan_or_null_without_a_reason() {
         let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
         (a - b).abs() <= 1e-9 * b.abs()
     };
-    for scale in [1e100 / 2.9354, 1e-100 / 2.2669] {
+    // Just inside the range: the largest member at 0.9999e100, the smallest at 1.0001e-100.
+    for scale in [0.9999e100 / 2.9354, 1.0001e-100 / 2.2669] {
         let path = temp_file(
             "limits",
             &format!("scaled-{scale:e}.csv"),
