@@ -526,7 +526,25 @@ fn the_worst_case_readouts_follow_lambda() {
     assert!((gm - 0.15 / cdt).abs() < 1e-12 && gm < 1.0);
     assert!(h.query_by_label_contains("(unstable)").is_some());
     assert!(h.query_by_label("diverges").is_some());
-    assert_eq!(h.query_all_by_label("infinite").count(), 2, "Ms and Mt");
+    // A member is unstable: Ms and Mt have no finite peak, and there is no delay margin.
+    assert_eq!(h.query_all_by_label("unbounded").count(), 2, "Ms and Mt");
+    assert!(
+        h.query_all_by_label("none").count() >= 1,
+        "the delay margin"
+    );
+    let pm = app_pm(&h);
+    assert!(pm <= 0.0, "the worst member's phase margin {pm}");
+}
+
+/// The worst phase margin the app holds, deg.
+fn app_pm(h: &egui_kittest::Harness<'static, RobustServoApp>) -> f64 {
+    h.state()
+        .derived
+        .margins
+        .unwrap()
+        .phase_margin_deg
+        .value
+        .unwrap()
 }
 
 /// Runs the simulated campaign to its end (the job on its worker thread).

@@ -117,8 +117,17 @@ fn margin_row(
     label_tip(ui, name, tip);
     let text = match m.value {
         Some(v) => RichText::new(format!("{v:.digits$}")).color(if good(v) { GOOD } else { POOR }),
-        None if infinite_good => RichText::new("infinite").color(GOOD),
-        None => RichText::new("none").color(POOR),
+        None => {
+            // The reason's first word says which: "infinite", "unbounded" or "none".
+            let word = match m.reason {
+                Some(r) if r.starts_with("unbounded") => "unbounded",
+                Some(r) if r.starts_with("infinite") => "infinite",
+                None => "infinite",
+                Some(_) => "none",
+            };
+            let ok = word == "infinite" && infinite_good;
+            RichText::new(word).color(if ok { GOOD } else { POOR })
+        }
     };
     let response = ui.label(text);
     let at = match (m.omega_rad_s, m.plant) {
