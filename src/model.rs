@@ -96,18 +96,47 @@ pub(crate) fn strip_bom(text: &str) -> &str {
     text.strip_prefix('\u{feff}').unwrap_or(text)
 }
 
-/// The 1-based line of a record in `text`, counted from its byte offset (the csv reader's own
-/// line count, and its offset, stop at the blank lines before a record: they are skipped here).
-pub(crate) fn line_of(text: &str, record: &csv::StringRecord) -> u64 {
-    let bytes = text.as_bytes();
-    let mut byte = record
-        .position()
-        .map_or(0, |p| p.byte() as usize)
-        .min(bytes.len());
-    while byte < bytes.len() && matches!(bytes[byte], b'\n' | b'\r') {
-        byte += 1;
+/// The 1-based lines of the records of `text`, as the csv reader returns them (in order):
+/// counted from each record's byte offset, skipping the blank lines before it (the csv
+/// reader's own line count, and its offset, stop at them). The newlines are counted once,
+/// from the previous record's offset on, so that a whole file costs time linear in its
+/// length.
+pub(crate) struct LineCounter<'a> {
+    bytes: &'a [u8],
+    /// Bytes counted so far, and the newlines among them.
+    byte: usize,
+    newlines: u64,
+}
+
+impl<'a> LineCounter<'a> {
+    pub(crate) fn new(text: &'a str) -> Self {
+        Self {
+            bytes: text.as_bytes(),
+            byte: 0,
+            newlines: 0,
+        }
     }
-    bytes[..byte].iter().filter(|&&b| b == b'\n').count() as u64 + 1
+
+    /// The line of `record`; a record before the previous one is counted from the start.
+    pub(crate) fn line_of(&mut self, record: &csv::StringRecord) -> u64 {
+        let bytes = self.bytes;
+        let mut byte = record
+            .position()
+            .map_or(0, |p| p.byte() as usize)
+            .min(bytes.len());
+        while byte < bytes.len() && matches!(bytes[byte], b'\n' | b'\r') {
+            byte += 1;
+        }
+        if byte < self.byte {
+            (self.byte, self.newlines) = (0, 0);
+        }
+        self.newlines += bytes[self.byte..byte]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count() as u64;
+        self.byte = byte;
+        self.newlines + 1
+    }
 }
 
 /// The csv reader of every CSV input: fields trimmed, every row as long as the header.
@@ -270,9 +299,10 @@ impl Family {
             (need("label")?, need("K")?, need("tau")?, need("theta")?);
         let i_amp = col("amplitude_rev");
         let mut members = Vec::new();
+        let mut lines = LineCounter::new(text);
         for record in reader.records() {
             let record = record.map_err(|e| csv_error(&file, &e))?;
-            let line = line_of(text, &record);
+            let line = lines.line_of(&record);
             if record.iter().all(|f| f.is_empty()) {
                 continue;
             }

@@ -8,7 +8,7 @@
 //! file, the line (1-based, the header is line 1) and the field.
 
 use super::IdentError;
-use crate::model::{CsvInputError, csv_reader, line_of, read_input_file, strip_bom};
+use crate::model::{CsvInputError, LineCounter, csv_reader, read_input_file, strip_bom};
 use crate::sim::Signals;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -121,9 +121,10 @@ impl Record {
         let mut cols: [Vec<f64>; 4] = Default::default();
         // The file line of each sample (blank lines skipped), for the time checks' messages.
         let mut sample_lines = Vec::new();
+        let mut lines = LineCounter::new(text);
         for record in reader.records() {
             let record = record.map_err(|e| csv_error(&file, &e))?;
-            let line = line_of(text, &record);
+            let line = lines.line_of(&record);
             if record.iter().all(|f| f.is_empty()) {
                 continue;
             }
