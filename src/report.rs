@@ -357,6 +357,9 @@ pub struct ExperimentReport<'a> {
     /// Why the experiment is not used; absent when it is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// The poor-fit reasons waived by `--accept-poor-fits`; absent when none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accepted_by_flag: Option<String>,
 }
 
 impl<'a> From<&'a ExperimentFit> for ExperimentReport<'a> {
@@ -382,6 +385,7 @@ impl<'a> From<&'a ExperimentFit> for ExperimentReport<'a> {
             used: e.used,
             std_error: e.std_error.as_ref().map(StdErrorReport::from),
             reason: (!e.used).then(|| e.reason_text()),
+            accepted_by_flag: (!e.accepted.is_empty()).then(|| e.accepted_text()),
         }
     }
 }
@@ -423,6 +427,52 @@ impl<'a> From<&'a Identification> for IdentifyReport<'a> {
             noise_rev: id.noise.sigma_rev,
             threshold_rev: id.noise.threshold_rev,
             sample_period_s: id.sample_period_s,
+        }
+    }
+}
+
+/// How many experiments share one set of reasons (`identify --json` of a refused record).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReasonCountReport {
+    pub reasons: String,
+    pub experiments: usize,
+}
+
+/// `identify --json` of a record with no usable experiment: the summary, the counts by
+/// reason and every experiment.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RefusedReport<'a> {
+    pub error: String,
+    pub experiments_used: usize,
+    pub reason_counts: Vec<ReasonCountReport>,
+    pub experiments: Vec<ExperimentReport<'a>>,
+    pub noise_rev: f64,
+    pub threshold_rev: f64,
+    pub sample_period_s: f64,
+}
+
+impl<'a> RefusedReport<'a> {
+    /// The report of `experiments`, all refused, of a record with this noise and period.
+    pub fn new(
+        error: String,
+        experiments: &'a [ExperimentFit],
+        noise: &crate::ident::NoiseEstimate,
+        sample_period_s: f64,
+    ) -> Self {
+        Self {
+            error,
+            experiments_used: 0,
+            reason_counts: crate::ident::reason_counts(experiments)
+                .into_iter()
+                .map(|(reasons, experiments)| ReasonCountReport {
+                    reasons,
+                    experiments,
+                })
+                .collect(),
+            experiments: experiments.iter().map(ExperimentReport::from).collect(),
+            noise_rev: noise.sigma_rev,
+            threshold_rev: noise.threshold_rev,
+            sample_period_s,
         }
     }
 }

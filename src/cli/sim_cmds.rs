@@ -7,8 +7,8 @@ use super::{
 use crate::ident::{self, Record};
 use crate::model::{ImcPd, load_family};
 use crate::report::{
-    CampaignReport, IdentifyReport, LoopModel, PerTest, ServoLimitReport, ServoLimitRowReport,
-    SimulateReport, to_json_text,
+    CampaignReport, IdentifyReport, LoopModel, PerTest, RefusedReport, ServoLimitReport,
+    ServoLimitRowReport, SimulateReport, to_json_text,
 };
 use crate::sim::{self, ServoParams, StepResponse};
 use std::io::Write;
@@ -150,12 +150,27 @@ pub struct IdentifyArgs {
     /// format that --family reads: one member per experiment.
     #[arg(long)]
     pub family_csv: bool,
+    /// Use the fits that end on a bound of the fit's box (theta -> 0 included) or leave a
+    /// residual far above the record's noise; each is marked as accepted by this flag.
+    #[arg(long)]
+    pub accept_poor_fits: bool,
 }
 
 /// `identify`: the table, `--json`, or `--family-csv` (the used experiments as a family).
 pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let record = Record::from_csv_path(&args.file)?;
-    let id = ident::identify(&record)?;
+    let options = if args.accept_poor_fits {
+        ident::IdentifyOptions::ACCEPT_POOR_FITS
+    } else {
+        ident::IdentifyOptions::default()
+    };
+    let id = match ident::identify_with(&record, &options) {
+        Ok(id) => id,
+        Err(e @ ident::IdentError::NoUsableExperiments { .. }) => {
+            return Err(refused(&record, &e, args.json, out));
+        }
+        Err(e) => return Err(e.into()),
+    };
     if args.family_csv {
         return id.family().write_csv(&mut *out).map_err(csv_write_error);
     }
@@ -198,7 +213,13 @@ pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError
             pm(e.params.theta, se.map(|x| x.theta_s)),
             e.rms_rev,
             e.rms_to_noise,
-            if e.used {
+            if e.used && !e.accepted.is_empty() {
+                format!(
+                    "used ({}), accepted by --accept-poor-fits: {}",
+                    e.termination,
+                    e.accepted_text()
+                )
+            } else if e.used {
                 format!("used ({})", e.termination)
             } else {
                 format!("not used: {}", e.reason_text())
@@ -218,6 +239,38 @@ pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError
         id.used
     ));
     write_out(out, &s)
+}
+
+/// The error of a record without a usable experiment: the summary of
+/// [`ident::refusal_summary`] (counts by reason, the first experiments); with `--json` the
+/// report of every experiment is written to `out` first.
+fn refused(record: &Record, e: &ident::IdentError, json: bool, out: &mut dyn Write) -> CliError {
+    let ident::IdentError::NoUsableExperiments { experiments, .. } = e else {
+        return CliError::new(e.to_string());
+    };
+    let mut text = e.to_string();
+    if experiments
+        .iter()
+        .any(|x| x.reasons.iter().any(ident::Unusable::is_poor_fit))
+    {
+        text.push_str(
+            "\n  (--accept-poor-fits uses the fits at a bound or far above the noise, marked as such)",
+        );
+    }
+    if json {
+        let report = RefusedReport::new(
+            text.clone(),
+            experiments,
+            &ident::estimate_noise(record),
+            record.sample_period_s(),
+        );
+        if let Err(w) = write_out(out, &to_json_text(&report)) {
+            return w;
+        }
+    } else if experiments.len() > ident::REFUSAL_LISTED {
+        text.push_str("\n  (--json lists every experiment)");
+    }
+    CliError::new(text)
 }
 
 /// The options of `campaign`.

@@ -41,11 +41,22 @@
 //! and 1 rev overshoot by at most 0.11 % (Fig. 7: none), steady-state errors below 0.0005 rev.
 
 use super::{
-    IdentError, Identification, Record, experiment_spans, fit_span, identification_of, identify,
+    IdentError, Identification, IdentifyOptions, Record, experiment_spans, fit_span_with,
+    identification_of, identify_with,
 };
 use crate::model::{Family, Member, ParamBox, PlantParams};
 use crate::sim::{SampledController, ServoParams, run_sampled_loop};
 use serde::{Deserialize, Serialize};
+
+/// The campaign's identification: the linear model fitted to the nonlinear servo (as the
+/// paper fits it to the rig) leaves a residual far above the simulated sensor's noise (its
+/// quantisation: 85 times in the first experiment at 5/8 rev), which is the model's mismatch
+/// and no failed fit; those fits are used, marked as accepted
+/// ([`super::ExperimentFit::accepted`]). Fits on a bound stay refused.
+pub const CAMPAIGN_OPTIONS: IdentifyOptions = IdentifyOptions {
+    accept_at_bound: false,
+    accept_above_noise: true,
+};
 
 /// Time each set point is held, s.
 pub const HOLD_S: f64 = 4.0;
@@ -192,7 +203,7 @@ fn run_member(
     seed: u64,
 ) -> Result<CampaignMember, IdentError> {
     let record = simulate_member_record(servo, amplitude_rev, member_seed(seed, index))?;
-    let identification = identify(&record)?;
+    let identification = identify_with(&record, &CAMPAIGN_OPTIONS)?;
     Ok(CampaignMember {
         amplitude_rev,
         label: label(amplitude_rev),
@@ -320,7 +331,7 @@ impl CampaignRunner {
                 mut fits,
             } => {
                 if fits.len() < spans.len() {
-                    match fit_span(&record, &spans[fits.len()]) {
+                    match fit_span_with(&record, &spans[fits.len()], &CAMPAIGN_OPTIONS) {
                         Ok(f) => {
                             fits.push(f);
                             self.done_units += 1;

@@ -55,21 +55,26 @@
 //! Levenberg-Marquardt (the MINPACK port of the `levenberg-marquardt` crate, as Matlab's
 //! `leastsq`) over `p = (ln K, ln tau, ln theta)`, and `y_0 - y[0]` where the initial
 //! output is fitted, which keeps the parameters positive and well scaled. The parameters are clamped to a box ([`FitBounds`]: tau within
-//! [T/100, 10 D] and theta below D/2 for an experiment of duration D, K within
-//! [e^-25, e^8]); a fit that ends on a face of the box (but theta's lower face, theta -> 0,
-//! which is a plausible delay-free plant) is reported in [`RawFit::at_bound`]. The Jacobian
+//! [T/100, 10 D] and theta within [T/1000, D/2] for an experiment of duration D, K within
+//! [e^-25, e^8]); a fit that ends on a face of the box (theta's lower face, theta -> 0,
+//! included) is reported in [`RawFit::at_bound`]. The Jacobian
 //! columns of ln K (`yhat - y_0`, or minus the anchor: the output is linear in K from
 //! rest) and of `y_0` (one)
 //! are analytic; those of ln tau and ln theta are central differences with a step of 1e-6,
 //! checked against the crate's own numerical differentiation in the unit tests. Several
-//! starting points are tried when the first fit fails, leaves a residual above 2 % of the
-//! output's span or ends at theta -> 0, and the lowest residual is kept. Those starts are in
-//! the paper's units (K 2.5, tau 0.2, theta 0.1); for a plant far from them one more start
-//! is scaled from the experiment: the best point of a 12 x 12 grid of tau over [2T, D/2] and
-//! theta over {0} and [T/2, D/4] (D the experiment's duration), with K and the initial output
-//! from linear least squares at each point (the output is affine in them). Without it a
-//! slow plant (K 0.05, tau 2 s, theta 0.4 s) was fitted with theta -> 0 and tau 2.41 s: the
-//! delay traded for the time constant (tests/core/ident_rig.rs).
+//! starting points are tried when the first fit is poor: it fails, leaves a residual above
+//! 2 % of the output's span or ends on a face of the box (theta -> 0 included); the lowest
+//! residual is kept. Those starts are in the paper's units (K 2.5, tau 0.2, theta 0.1); for
+//! a plant far from them more starts are scaled from the experiment: the best point of a
+//! 12 x 12 grid of tau over [2T, D/2] and theta over {0} and [T/2, D/4] (D the experiment's
+//! duration), with K and the initial output from linear least squares at each point (the
+//! output is affine in them), and, while the fit is still poor, the best points with
+//! theta > 0 on three other rows of tau. A fit at theta -> 0 cannot leave it: the output's
+//! derivative in ln theta is theta times that in theta, zero there. Without the grid a slow
+//! plant (K 0.05, tau 2 s, theta 0.4 s) is fitted with theta -> 0 and tau 2.41 s, the delay
+//! traded for the time constant (tests/core/ident_rig.rs); without the starts with a delay,
+//! K 14.47, tau 1.504 s, theta 0.1797 s, whose grid's best point is at theta -> 0
+//! (tests/core/ident_poor_fits.rs).
 //!
 //! # Standard errors
 //! At the solution, with the residual variance `s^2 = SSR / (m - n)` (m samples, n = 3
@@ -201,21 +206,28 @@ pub struct FitBounds {
 
 const LOG_K_MIN: f64 = -25.0;
 const LOG_K_MAX: f64 = 8.0;
-const LOG_THETA_MIN: f64 = -25.0;
+/// theta's lower bound, in sample periods: no record resolves a thousandth of a sample, and
+/// in ln theta a fit creeping towards 0 stops anywhere below (the output's derivative in
+/// ln theta is theta times that in theta), so that a bound above that creep makes
+/// "theta -> 0" a face of the box.
+const THETA_MIN_PERIODS: f64 = 1e-3;
 const FD_STEP: f64 = 1e-6;
 /// A parameter within this (in its logarithm) of a face of the box is "at the bound".
 const AT_BOUND_LOG: f64 = 1e-4;
+/// The step of theta's one-sided derivative at theta -> 0, in sample periods.
+const THETA_FD_STEP_PERIODS: f64 = 1e-4;
 
 impl FitBounds {
     /// The box for an experiment of `samples` samples at period `sample_period_s`: tau in
-    /// [T/100, 10 D], theta in [e^-25 s, D/2], K in [e^-25, e^8], D = samples T.
+    /// [T/100, 10 D], theta in [T/1000, D/2], K in [e^-25, e^8], D = samples T.
     pub fn for_experiment(samples: usize, sample_period_s: f64) -> Self {
         let d = samples as f64 * sample_period_s;
         let tau_lo = (sample_period_s / 100.0).ln();
         let tau_hi = (10.0 * d).ln().max(tau_lo + 1.0);
-        let theta_hi = (0.5 * d).ln().max(LOG_THETA_MIN + 1.0);
+        let theta_lo = (THETA_MIN_PERIODS * sample_period_s).ln();
+        let theta_hi = (0.5 * d).ln().max(theta_lo + 1.0);
         Self {
-            lo: [LOG_K_MIN, tau_lo, LOG_THETA_MIN],
+            lo: [LOG_K_MIN, tau_lo, theta_lo],
             hi: [LOG_K_MAX, tau_hi, theta_hi],
         }
     }
@@ -235,13 +247,12 @@ impl FitBounds {
         q
     }
 
-    /// The faces of the box that `p` sits on; theta's lower face (theta -> 0, no
-    /// measurable delay) is not reported.
+    /// The faces of the box that `p` sits on (theta's lower face, theta -> 0, included).
     fn faces(&self, p: &Vector4<f64>) -> Vec<AtBound> {
         let names = ["K", "tau", "theta"];
         let mut out = Vec::new();
         for i in 0..3 {
-            if i != 2 && p[i] - self.lo[i] < AT_BOUND_LOG {
+            if p[i] - self.lo[i] < AT_BOUND_LOG {
                 out.push(AtBound {
                     param: names[i].into(),
                     bound: self.lo[i].exp(),
@@ -323,6 +334,10 @@ pub struct ExperimentFit {
     pub used: bool,
     /// Why the experiment is not used (empty when used).
     pub reasons: Vec<super::Unusable>,
+    /// Poor-fit reasons waived by the [`super::IdentifyOptions`]: the experiment is used in
+    /// spite of them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub accepted: Vec<super::Unusable>,
     /// Residual evaluations spent.
     pub evaluations: usize,
     /// Times and model output of the fitted model over the experiment ("fit vs record").
@@ -333,12 +348,21 @@ pub struct ExperimentFit {
 impl ExperimentFit {
     /// The reasons as one line ("" when used).
     pub fn reason_text(&self) -> String {
-        self.reasons
-            .iter()
-            .map(|r| r.to_string())
-            .collect::<Vec<_>>()
-            .join("; ")
+        join_reasons(&self.reasons)
     }
+
+    /// The waived poor-fit reasons as one line ("" when none).
+    pub fn accepted_text(&self) -> String {
+        join_reasons(&self.accepted)
+    }
+}
+
+fn join_reasons(reasons: &[super::Unusable]) -> String {
+    reasons
+        .iter()
+        .map(|r| r.to_string())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The least-squares problem of one experiment.
@@ -566,11 +590,12 @@ pub fn fit_samples_with_history(
                 || (!b.converged() && fit.converged() && fit.rms_rev <= b.rms_rev)
         }
     };
-    // A fit that failed, left a residual above 2 % of the output's span or ended at
-    // theta -> 0 (see the module docs) is worth the other starts.
+    // A fit that failed, left a residual above 2 % of the output's span or ended on a face
+    // of the box (theta -> 0 included; see the module docs) is worth the other starts.
     let span = y_span(y).max(1e-12);
-    let poor =
-        |b: &Candidate<'_>| !b.converged() || b.rms_rev >= 0.02 * span || b.at_theta_floor(&bounds);
+    let poor = |b: &Candidate<'_>| {
+        !b.converged() || b.rms_rev >= 0.02 * span || !bounds.faces(&b.problem.p).is_empty()
+    };
     let mut best: Option<Candidate<'_>> = None;
     for (i, &(k0, tau0, theta0)) in STARTS.iter().enumerate() {
         let start = bounds.clamp(&Vector4::new(k0.ln(), tau0.ln(), theta0.ln(), 0.0));
@@ -587,12 +612,19 @@ pub fn fit_samples_with_history(
     // delay the fit traded for tau, ending at theta -> 0) or a poor fit gets one more start
     // scaled from the experiment itself: the best point of a grid of tau and theta over the
     // experiment's duration, K (and the initial output) solved by linear least squares.
-    if best.as_ref().is_none_or(poor)
-        && let Some(start) = grid_start(&problem_at(Vector4::zeros()), &bounds)
-        && let Some(fit) = run(start)
-        && better(&fit, &best)
-    {
-        best = Some(fit);
+    // If its best point's fit is poor too (e.g. at theta -> 0, which a start there cannot
+    // leave), the best points with a delay on other rows of tau are tried as well.
+    if best.as_ref().is_none_or(poor) {
+        for start in grid_starts(&problem_at(Vector4::zeros()), &bounds) {
+            if let Some(fit) = run(start)
+                && better(&fit, &best)
+            {
+                best = Some(fit);
+            }
+            if best.as_ref().is_some_and(|b| !poor(b)) {
+                break;
+            }
+        }
     }
     best.map(|b| b.into_fit(&bounds))
 }
@@ -609,12 +641,6 @@ struct Candidate<'a> {
 impl Candidate<'_> {
     fn converged(&self) -> bool {
         self.termination.was_successful()
-    }
-
-    /// Whether theta ended on its lower face (theta -> 0): a delay-free plant, or a delay
-    /// the fit traded for tau from a start far from it.
-    fn at_theta_floor(&self, bounds: &FitBounds) -> bool {
-        self.problem.p[2] - bounds.lo[2] < AT_BOUND_LOG
     }
 
     fn into_fit(self, bounds: &FitBounds) -> RawFit {
@@ -635,16 +661,20 @@ impl Candidate<'_> {
     }
 }
 
-/// Grid points of tau and of theta tried by [`grid_start`].
+/// Grid points of tau and of theta of [`grid_starts`].
 const GRID_TAU: usize = 12;
 const GRID_THETA: usize = 12;
+/// Starts of the grid tried after its best point, where that one's fit is still poor.
+const GRID_EXTRA_STARTS: usize = 3;
 
-/// A starting point scaled from the experiment (D = its duration, T the sampling period):
+/// Starting points scaled from the experiment (D = its duration, T the sampling period):
 /// tau log-spaced over [2T, D/2], theta 0 and log-spaced over [T/2, D/4]; at each point the
 /// output is affine in K (and in the initial output when it is fitted), so those come from
-/// linear least squares, and the point of least residual is returned (None if no point has
-/// a positive K).
-fn grid_start(problem: &Problem<'_>, bounds: &FitBounds) -> Option<Vector4<f64>> {
+/// linear least squares. Returned: the point of least residual, then up to
+/// [`GRID_EXTRA_STARTS`] more, the best points with theta > 0 of other rows of tau (empty if
+/// no point has a positive K). A start at theta -> 0 cannot leave it: the output's
+/// derivative in ln theta is theta times that in theta and vanishes there.
+fn grid_starts(problem: &Problem<'_>, bounds: &FitBounds) -> Vec<Vector4<f64>> {
     let n = problem.y.len();
     let t = problem.sample_period_s;
     let d = n as f64 * t;
@@ -654,7 +684,7 @@ fn grid_start(problem: &Problem<'_>, bounds: &FitBounds) -> Option<Vector4<f64>>
     };
     let free_y0 = problem.fixed_y0.is_none();
     let (mut one, mut two) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    let mut best: Option<(f64, Vector4<f64>)> = None;
+    let mut points: Vec<GridPoint> = Vec::new();
     for i in 0..GRID_TAU {
         let tau = log_space(2.0 * t, 0.5 * d, i, GRID_TAU);
         for j in 0..GRID_THETA {
@@ -691,16 +721,49 @@ fn grid_start(problem: &Problem<'_>, bounds: &FitBounds) -> Option<Vector4<f64>>
                 continue;
             }
             let ssr: f64 = r.iter().zip(&b).map(|(r, b)| (r - k * b - c).powi(2)).sum();
-            if best.is_none_or(|(s, _)| ssr < s) {
-                best = Some((ssr, Vector4::new(k.ln(), tau.ln(), theta.ln(), c)));
+            if ssr.is_finite() {
+                points.push(GridPoint {
+                    ssr,
+                    tau_index: i,
+                    delay: j > 0,
+                    p: bounds.clamp(&Vector4::new(k.ln(), tau.ln(), theta.ln(), c)),
+                });
             }
         }
     }
-    best.map(|(_, p)| bounds.clamp(&p))
+    points.sort_by(|a, b| a.ssr.total_cmp(&b.ssr));
+    let Some(first) = points.first() else {
+        return Vec::new();
+    };
+    let mut starts = vec![first.p];
+    let mut rows = vec![first.tau_index];
+    for g in points.iter().skip(1).filter(|g| g.delay) {
+        if starts.len() > GRID_EXTRA_STARTS {
+            break;
+        }
+        if !rows.contains(&g.tau_index) {
+            rows.push(g.tau_index);
+            starts.push(g.p);
+        }
+    }
+    starts
+}
+
+/// One point of [`grid_starts`]' grid.
+struct GridPoint {
+    ssr: f64,
+    tau_index: usize,
+    /// theta above 0.
+    delay: bool,
+    p: Vector4<f64>,
 }
 
 /// `s^2 (J^T J)^-1` at the solution, mapped to K, tau, theta by the delta method.
-/// With a fixed initial output the parameters are K, tau, theta alone (3 columns).
+/// With a fixed initial output the parameters are K, tau, theta alone (3 columns). At
+/// theta's lower face (theta -> 0) the delta method's `theta se(ln theta)` vanishes with
+/// theta whatever the record says; there theta's column is the one-sided derivative in
+/// theta itself (a forward difference of [`THETA_FD_STEP_PERIODS`] T) and its standard
+/// error is in seconds directly.
 fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdError> {
     let m = problem.y.len();
     let n = if problem.fixed_y0.is_some() { 3 } else { 4 };
@@ -708,7 +771,19 @@ fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdError> {
         return None;
     }
     let full = LeastSquaresProblem::<f64, Dyn, U4>::jacobian(problem)?;
-    let jac = DMatrix::from_fn(m, n, |i, j| full[(i, j)]);
+    let mut jac = DMatrix::from_fn(m, n, |i, j| full[(i, j)]);
+    let theta_floor = problem.p[2] - problem.bounds.lo[2] < AT_BOUND_LOG;
+    if theta_floor {
+        let h = THETA_FD_STEP_PERIODS * problem.sample_period_s;
+        let mut shifted = problem.p;
+        shifted[2] = (problem.p[2].exp() + h).ln();
+        let (mut at, mut plus) = (Vec::with_capacity(m), Vec::with_capacity(m));
+        problem.output(&problem.p, &mut at);
+        problem.output(&shifted, &mut plus);
+        for i in 0..m {
+            jac[(i, 2)] = (plus[i] - at[i]) / h;
+        }
+    }
     let jtj = jac.transpose() * &jac;
     // Scale to unit diagonal before inverting, so that the condition test is scale-free.
     let diag = DVector::from_fn(n, |i, _| jtj[(i, i)].sqrt());
@@ -740,7 +815,7 @@ fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdError> {
     let out = ParamStdError {
         k: q.k * se(0),
         tau_s: q.tau * se(1),
-        theta_s: q.theta * se(2),
+        theta_s: if theta_floor { se(2) } else { q.theta * se(2) },
     };
     out.is_finite().then_some(out)
 }

@@ -46,7 +46,11 @@
 //! Every experiment is fitted ([`fit`]) and used in the mean unless one of the
 //! [`Unusable`] reasons applies:
 //! * the solver did not report convergence;
-//! * K or tau, or theta's upper bound, on a face of the fit's box ([`fit::FitBounds`]);
+//! * a parameter on a face of the fit's box ([`fit::FitBounds`]): K or tau on either, theta
+//!   on its upper one ([`Unusable::AtBound`]) or on its lower one, theta -> 0
+//!   ([`Unusable::DelayAtZero`]). A point on a face is no minimum of the residual: the box,
+//!   not the record, sets the value, and the standard error of a parameter there (theta
+//!   `se(ln theta)`, which vanishes with theta) describes no measurement;
 //! * no standard error (`J^T J` singular: the input does not excite the plant), or a
 //!   standard error above half of K or tau, or above `max(theta / 2, T)` for theta;
 //! * the output had not settled before the next change, or had not settled before the
@@ -55,13 +59,24 @@
 //!   `0.05 |step| + 4 sigma sqrt(12 / n)` (n samples in the window; the second term is 4
 //!   standard errors of that movement under white noise of sigma);
 //! * the residual rms above `max(3 sigma, 0.05 |step|)`: three times the noise, or 5 % of
-//!   the step for the model mismatch of a real (nonlinear) servo.
+//!   the step for the model mismatch of a real (nonlinear) servo
+//!   ([`Unusable::ResidualTooLarge`]);
+//! * else the residual rms above `max(3 sigma, 1e-5 |step|)` ([`Unusable::ResidualAboveNoise`]):
+//!   far above the noise, so the model does not explain the record (a right model leaves
+//!   the noise, rms about sigma; `1e-5 |step|` is the resolution of a fit to a record without
+//!   measurable noise, where sigma is rounding).
 //!
+//! The face and the noise reasons are the **poor fits** ([`Unusable::is_poor_fit`]): the
+//! [`IdentifyOptions`] that waive them (the CLI's `--accept-poor-fits` waives both) let
+//! such an experiment into the mean, the waived reasons listed in
+//! [`ExperimentFit::accepted`] and reported as accepted by that option.
 //! The mean is the arithmetic mean of the used experiments, its standard error
 //! `sqrt(sum se_i^2) / n` (the fits' errors propagated, the experiments independent) and
 //! its spread the sample standard deviation of the used experiments (0 for one). A record
-//! with no usable experiment is an error ([`IdentError::NoUsableExperiments`]) that lists
-//! the reasons.
+//! with no usable experiment is an error ([`IdentError::NoUsableExperiments`]) that holds
+//! every experiment; its text is a summary ([`refusal_summary`]): the experiments counted by
+//! their set of reasons ([`reason_counts`], the counts add up to the experiments) and the
+//! first [`REFUSAL_LISTED`] with their reasons.
 
 pub mod calibration;
 pub mod campaign;
@@ -91,6 +106,9 @@ pub const MIN_THRESHOLD_REV: f64 = 1e-9;
 pub const RMS_NOISE_FACTOR: f64 = 3.0;
 /// ... or this share of the step, whichever is larger.
 pub const RMS_STEP_FRACTION: f64 = 0.05;
+/// Residual rms far above the noise: above `RMS_NOISE_FACTOR sigma` and this share of the
+/// step (the resolution of a fit to a record without measurable noise).
+pub const RMS_RESOLUTION_FRACTION: f64 = 1e-5;
 /// Settled: the final quarter moves by at most this share of the step (plus noise).
 pub const SETTLED_STEP_FRACTION: f64 = 0.05;
 /// Largest relative standard error of K and tau in a used experiment.
@@ -129,11 +147,12 @@ pub enum IdentError {
         min = MIN_EXPERIMENT_SAMPLES
     )]
     NoExperiments { file: String, threshold_rev: f64 },
-    #[error("{file}: none of the {count} experiments is usable: {reasons}")]
+    /// Every experiment refused: the text is a summary (see [`refusal_summary`]), the
+    /// experiments are all here.
+    #[error("{}", refusal_summary(.file, .experiments))]
     NoUsableExperiments {
         file: String,
-        count: usize,
-        reasons: String,
+        experiments: Vec<ExperimentFit>,
     },
     #[error("simulation: {0}")]
     Sim(#[from] crate::sim::SimError),
@@ -146,12 +165,22 @@ pub enum Unusable {
     FitFailed,
     #[error("not converged ({termination})")]
     NotConverged { termination: String },
-    #[error("{param} at its {} bound {bound:.4e}", side(.upper))]
+    #[error(
+        "{param} at its {} bound {bound:.4e}: the fit's box, not the record, sets its value \
+         and standard error",
+        side(.upper)
+    )]
     AtBound {
         param: String,
         bound: f64,
         upper: bool,
     },
+    #[error(
+        "theta at its lower bound {bound_s:.1e} s: the fit found no delay (a delay traded for \
+         tau, or a plant without a measurable one); theta and its standard error are not \
+         measured"
+    )]
+    DelayAtZero { bound_s: f64 },
     #[error("not identifiable from this input (J^T J singular)")]
     NotIdentifiable,
     #[error("{param} poorly determined (std error {std_error:.3e} against {value:.3e})")]
@@ -172,6 +201,74 @@ pub enum Unusable {
         limit_rev: f64,
         noise_rev: f64,
     },
+    #[error(
+        "residual rms {rms_rev:.3e} rev is {:.3e} times the noise {noise_rev:.3e} rev, above \
+         the limit {limit_rev:.3e} rev: the model does not explain the record to its noise",
+        .rms_rev / .noise_rev
+    )]
+    ResidualAboveNoise {
+        rms_rev: f64,
+        limit_rev: f64,
+        noise_rev: f64,
+    },
+}
+
+impl Unusable {
+    /// Whether the reason is a poor fit ([`IdentifyOptions`] can waive it): a parameter on a
+    /// face of the fit's box (theta -> 0 included) or a residual far above the record's noise.
+    pub fn is_poor_fit(&self) -> bool {
+        self.is_at_bound() || matches!(self, Self::ResidualAboveNoise { .. })
+    }
+
+    /// Whether the reason is a parameter on a face of the fit's box (theta -> 0 included).
+    pub fn is_at_bound(&self) -> bool {
+        matches!(self, Self::AtBound { .. } | Self::DelayAtZero { .. })
+    }
+
+    /// The reason without its numbers, for counting experiments by reason.
+    pub fn kind(&self) -> String {
+        match self {
+            Self::FitFailed => "the fit failed".into(),
+            Self::NotConverged { .. } => "not converged".into(),
+            Self::AtBound { param, upper, .. } => format!("{param} at its {} bound", side(upper)),
+            Self::DelayAtZero { .. } => "theta at its lower bound (no delay)".into(),
+            Self::NotIdentifiable => "not identifiable".into(),
+            Self::PoorlyDetermined { param, .. } => format!("{param} poorly determined"),
+            Self::NotSettled => "not settled".into(),
+            Self::NotAtRest => "did not start at rest".into(),
+            Self::ResidualTooLarge { .. } => "residual above the limit".into(),
+            Self::ResidualAboveNoise { .. } => "residual far above the noise".into(),
+        }
+    }
+}
+
+/// Options of the identification: which poor fits ([`Unusable::is_poor_fit`]) are used
+/// anyway. Each such fit lists the waived reasons in [`ExperimentFit::accepted`]. The
+/// default refuses them all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct IdentifyOptions {
+    /// Use fits that end on a face of the fit's box (theta -> 0 included).
+    pub accept_at_bound: bool,
+    /// Use fits whose residual is far above the record's noise (a model mismatch the user
+    /// expects, e.g. of a nonlinear servo; the campaign's, see [`campaign`]).
+    pub accept_above_noise: bool,
+}
+
+impl IdentifyOptions {
+    /// Every poor fit used (the CLI's `--accept-poor-fits`).
+    pub const ACCEPT_POOR_FITS: Self = Self {
+        accept_at_bound: true,
+        accept_above_noise: true,
+    };
+
+    /// Whether `reason` is waived.
+    pub fn waives(&self, reason: &Unusable) -> bool {
+        if reason.is_at_bound() {
+            self.accept_at_bound
+        } else {
+            self.accept_above_noise && matches!(reason, Unusable::ResidualAboveNoise { .. })
+        }
+    }
 }
 
 fn side(upper: &bool) -> &'static str {
@@ -359,9 +456,20 @@ pub fn split_experiments_with(record: &Record, noise: &NoiseEstimate) -> Vec<Exp
     spans
 }
 
-/// Fits one experiment span of a record and judges the fit (see the module docs). A
-/// failed fit is an experiment that is not used, not an error.
+/// Fits one experiment span of a record and judges the fit (see the module docs), poor fits
+/// refused ([`IdentifyOptions::default`]). A failed fit is an experiment that is not used,
+/// not an error.
 pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit, IdentError> {
+    fit_span_with(record, span, &IdentifyOptions::default())
+}
+
+/// [`fit_span`] with options: the poor-fit reasons the options waive are moved to
+/// [`ExperimentFit::accepted`] and do not keep the experiment out of the mean.
+pub fn fit_span_with(
+    record: &Record,
+    span: &ExperimentSpan,
+    options: &IdentifyOptions,
+) -> Result<ExperimentFit, IdentError> {
     let sample_period_s = record.sample_period_s();
     let (s, e) = (span.start, span.end);
     if !(s < e && e <= record.len()) {
@@ -439,10 +547,14 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
         });
     }
     for b in &at_bound {
-        reasons.push(Unusable::AtBound {
-            param: b.param.clone(),
-            bound: b.bound,
-            upper: b.upper,
+        reasons.push(if b.param == "theta" && !b.upper {
+            Unusable::DelayAtZero { bound_s: b.bound }
+        } else {
+            Unusable::AtBound {
+                param: b.param.clone(),
+                bound: b.bound,
+                upper: b.upper,
+            }
         });
     }
     match &std_error {
@@ -479,10 +591,17 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
         reasons.push(Unusable::NotAtRest);
     }
     let limit_rev = (RMS_NOISE_FACTOR * sigma).max(RMS_STEP_FRACTION * step.abs());
+    let noise_limit_rev = (RMS_NOISE_FACTOR * sigma).max(RMS_RESOLUTION_FRACTION * step.abs());
     if rms_rev > limit_rev {
         reasons.push(Unusable::ResidualTooLarge {
             rms_rev,
             limit_rev,
+            noise_rev: sigma,
+        });
+    } else if rms_rev > noise_limit_rev {
+        reasons.push(Unusable::ResidualAboveNoise {
+            rms_rev,
+            limit_rev: noise_limit_rev,
             noise_rev: sigma,
         });
     }
@@ -495,6 +614,8 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
     if !finite && !reasons.contains(&Unusable::FitFailed) {
         reasons.push(Unusable::FitFailed);
     }
+    let (accepted, reasons): (Vec<_>, Vec<_>) =
+        reasons.into_iter().partition(|r| options.waives(r));
     Ok(ExperimentFit {
         from_rev: span.from_rev,
         to_rev: span.to_rev,
@@ -514,6 +635,7 @@ pub fn fit_span(record: &Record, span: &ExperimentSpan) -> Result<ExperimentFit,
         started_at_rest: span.started_at_rest,
         used: reasons.is_empty(),
         reasons,
+        accepted,
         evaluations: evals,
         t_s: record.signals.t_s[s..e].to_vec(),
         y_model,
@@ -581,17 +703,93 @@ impl Identification {
 }
 
 /// Identifies a record: splits it into experiments, fits each (in parallel on native),
-/// judges them and averages the used ones.
+/// judges them and averages the used ones; poor fits refused.
 pub fn identify(record: &Record) -> Result<Identification, IdentError> {
+    identify_with(record, &IdentifyOptions::default())
+}
+
+/// [`identify`] with options.
+pub fn identify_with(
+    record: &Record,
+    options: &IdentifyOptions,
+) -> Result<Identification, IdentError> {
     let (noise, spans) = experiment_spans(record)?;
     #[cfg(not(target_arch = "wasm32"))]
     let fits: Result<Vec<_>, _> = {
         use rayon::prelude::*;
-        spans.par_iter().map(|s| fit_span(record, s)).collect()
+        spans
+            .par_iter()
+            .map(|s| fit_span_with(record, s, options))
+            .collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let fits: Result<Vec<_>, _> = spans.iter().map(|s| fit_span(record, s)).collect();
+    let fits: Result<Vec<_>, _> = spans
+        .iter()
+        .map(|s| fit_span_with(record, s, options))
+        .collect();
     identification_of(record, &noise, fits?)
+}
+
+/// Experiments listed one by one in [`refusal_summary`].
+pub const REFUSAL_LISTED: usize = 5;
+
+/// The experiments counted by their reasons: each distinct set of reason kinds
+/// ([`Unusable::kind`], joined by "; ") with its number of experiments, most frequent
+/// first (ties in the order of first appearance). The counts add up to the experiments.
+pub fn reason_counts(experiments: &[ExperimentFit]) -> Vec<(String, usize)> {
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for e in experiments {
+        let key = if e.reasons.is_empty() {
+            "used".to_string()
+        } else {
+            e.reasons
+                .iter()
+                .map(Unusable::kind)
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        match counts.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((key, 1)),
+        }
+    }
+    // Stable: equal counts keep their order of first appearance.
+    counts.sort_by(|a, b| b.1.cmp(&a.1));
+    counts
+}
+
+/// The text of a refused record: the number of experiments, their counts by reason
+/// ([`reason_counts`]) and the first [`REFUSAL_LISTED`] experiments with their reasons,
+/// one per line.
+pub fn refusal_summary(file: &str, experiments: &[ExperimentFit]) -> String {
+    let n = experiments.len();
+    let mut s = format!("{file}: none of the {n} experiments is usable\n  experiments by reason:");
+    for (key, count) in reason_counts(experiments) {
+        s.push_str(&format!("\n    {count:>5}  {key}"));
+    }
+    let listed = n.min(REFUSAL_LISTED);
+    s.push_str(&format!(
+        "\n  {}:",
+        if listed < n {
+            format!("the first {listed}")
+        } else {
+            "each".to_string()
+        }
+    ));
+    for (i, e) in experiments.iter().take(listed).enumerate() {
+        s.push_str(&format!(
+            "\n    experiment {} ({} to {} rev at {} s): {}",
+            i + 1,
+            e.from_rev,
+            e.to_rev,
+            e.from_s,
+            e.reason_text()
+        ));
+    }
+    if listed < n {
+        s.push_str(&format!("\n  and {} more", n - listed));
+    }
+    s
 }
 
 /// The noise estimate and the experiments of a record, or the error that it has none.
@@ -618,25 +816,9 @@ pub fn identification_of(
     let used: Vec<&ExperimentFit> = experiments.iter().filter(|e| e.used).collect();
     let n = used.len();
     if n == 0 {
-        let reasons = experiments
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                format!(
-                    "experiment {} ({} to {} rev at {} s): {}",
-                    i + 1,
-                    e.from_rev,
-                    e.to_rev,
-                    e.from_s,
-                    e.reason_text()
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ");
         return Err(IdentError::NoUsableExperiments {
             file: record.source.clone(),
-            count: experiments.len(),
-            reasons,
+            experiments,
         });
     }
     let nf = n as f64;
@@ -705,6 +887,7 @@ pub fn identification_of(
 /// result as [`identify`].
 pub struct IdentifyRunner {
     record: Record,
+    options: IdentifyOptions,
     noise: Option<NoiseEstimate>,
     spans: Vec<ExperimentSpan>,
     fits: Vec<ExperimentFit>,
@@ -713,13 +896,20 @@ pub struct IdentifyRunner {
 }
 
 impl IdentifyRunner {
+    /// The runner of [`identify`] (poor fits refused).
     pub fn new(record: Record) -> Self {
+        Self::with_options(record, IdentifyOptions::default())
+    }
+
+    /// The runner of [`identify_with`].
+    pub fn with_options(record: Record, options: IdentifyOptions) -> Self {
         let (noise, spans, outcome) = match experiment_spans(&record) {
             Ok((noise, spans)) => (Some(noise), spans, None),
             Err(e) => (None, Vec::new(), Some(Err(e))),
         };
         Self {
             record,
+            options,
             noise,
             spans,
             fits: Vec::new(),
@@ -732,7 +922,7 @@ impl IdentifyRunner {
     pub fn step(&mut self) -> f64 {
         if !self.finished {
             let span = self.spans[self.fits.len()];
-            match fit_span(&self.record, &span) {
+            match fit_span_with(&self.record, &span, &self.options) {
                 Ok(fit) => {
                     self.fits.push(fit);
                     if self.fits.len() == self.spans.len() {

@@ -15,7 +15,9 @@ use common::run_cli;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
-use robust_servo::ident::{IdentError, Record, Unusable, identify, split_experiments};
+use robust_servo::ident::{
+    IdentError, IdentifyOptions, Record, Unusable, identify, identify_with, split_experiments,
+};
 use robust_servo::model::{Family, PlantParams};
 
 const T: f64 = 0.0084;
@@ -436,7 +438,18 @@ fn cli_bad_records_exit_2_without_nan() {
         for flag in ["--json", "--family-csv"] {
             let (code, out, err) = run_cli(&["identify", p.to_str().unwrap(), flag]);
             assert_eq!(code, 2, "{name} {flag}: {out}");
-            assert!(out.is_empty(), "{name}: {out}");
+            if flag == "--json" && expect != "out of range" {
+                // A refused record: every experiment's report on stdout.
+                let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+                assert_eq!(v["experiments_used"], serde_json::json!(0), "{name}");
+                assert_eq!(v["experiments"].as_array().unwrap().len(), 8, "{name}");
+                assert!(
+                    !out.contains("NaN") && !out.contains("null"),
+                    "{name}: {out}"
+                );
+            } else {
+                assert!(out.is_empty(), "{name}: {out}");
+            }
             assert!(err.contains(expect), "{name}: {err}");
             assert!(
                 !err.contains("NaN") && !err.contains("inf "),
@@ -468,7 +481,28 @@ fn plants_far_from_the_papers_scale_identify() {
             hold_s,
         };
         let rec = rig_record(&q, &quarter_levels(), &rig, 1);
-        let id = identify(&rec).unwrap_or_else(|e| panic!("{q:?}: {e}"));
+        // A plant without delay: its fits end at theta's lower bound (7 of the 8 here; one
+        // finds a delay of 0.05 T in the encoder's counts), refused unless the option
+        // accepts them.
+        let options = if q.theta == 0.0 {
+            let at_zero = match identify(&rec) {
+                Ok(id) => id.experiments,
+                Err(IdentError::NoUsableExperiments { experiments, .. }) => experiments,
+                Err(e) => panic!("{e}"),
+            }
+            .iter()
+            .filter(|e| {
+                e.reasons
+                    .iter()
+                    .any(|r| matches!(r, Unusable::DelayAtZero { .. }))
+            })
+            .count();
+            assert!(at_zero >= 6, "{at_zero} of 8 at theta -> 0");
+            IdentifyOptions::ACCEPT_POOR_FITS
+        } else {
+            IdentifyOptions::default()
+        };
+        let id = identify_with(&rec, &options).unwrap_or_else(|e| panic!("{q:?}: {e}"));
         assert_eq!(id.used, 8, "{q:?}: {:?}", id.experiments[0].reasons);
         let m = id.mean;
         assert!(rel(m.k, q.k) < 0.03, "{q:?}: K {}", m.k);

@@ -23,6 +23,7 @@ mod cli_worst;
 mod fuzz_inputs;
 mod ident_campaign;
 mod ident_cli;
+mod ident_poor_fits;
 mod ident_record;
 mod ident_recovery;
 mod ident_rig;
