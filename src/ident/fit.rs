@@ -68,7 +68,7 @@
 //! a plant far from them more starts are scaled from the experiment: the best point of a
 //! 12 x 12 grid of tau over [2T, D/2] and theta over {0} and [T/2, D/4] (D the experiment's
 //! duration), with K and the initial output from linear least squares at each point (the
-//! output is affine in them), and, while the fit is still poor, the best points with
+//! output is affine in them), and, while the fit still ends on a face, the best points with
 //! theta > 0 on three other rows of tau. A fit at theta -> 0 cannot leave it: the output's
 //! derivative in ln theta is theta times that in theta, zero there. Without the grid a slow
 //! plant (K 0.05, tau 2 s, theta 0.4 s) is fitted with theta -> 0 and tau 2.41 s, the delay
@@ -612,17 +612,21 @@ pub fn fit_samples_with_history(
     // delay the fit traded for tau, ending at theta -> 0) or a poor fit gets one more start
     // scaled from the experiment itself: the best point of a grid of tau and theta over the
     // experiment's duration, K (and the initial output) solved by linear least squares.
-    // If its best point's fit is poor too (e.g. at theta -> 0, which a start there cannot
-    // leave), the best points with a delay on other rows of tau are tried as well.
+    // If its best point's fit ends on a face too (e.g. at theta -> 0, which a start there
+    // cannot leave), the best points with a delay on other rows of tau are tried as well.
+    let at_face = |b: &Candidate<'_>| !bounds.faces(&b.problem.p).is_empty();
     if best.as_ref().is_none_or(poor) {
-        for start in grid_starts(&problem_at(Vector4::zeros()), &bounds) {
+        for (i, start) in grid_starts(&problem_at(Vector4::zeros()), &bounds)
+            .into_iter()
+            .enumerate()
+        {
+            if i > 0 && best.as_ref().is_some_and(|b| !at_face(b)) {
+                break;
+            }
             if let Some(fit) = run(start)
                 && better(&fit, &best)
             {
                 best = Some(fit);
-            }
-            if best.as_ref().is_some_and(|b| !poor(b)) {
-                break;
             }
         }
     }
@@ -664,7 +668,7 @@ impl Candidate<'_> {
 /// Grid points of tau and of theta of [`grid_starts`].
 const GRID_TAU: usize = 12;
 const GRID_THETA: usize = 12;
-/// Starts of the grid tried after its best point, where that one's fit is still poor.
+/// Starts of the grid tried after its best point, while the fit still ends on a face.
 const GRID_EXTRA_STARTS: usize = 3;
 
 /// Starting points scaled from the experiment (D = its duration, T the sampling period):

@@ -754,7 +754,7 @@ pub fn reason_counts(experiments: &[ExperimentFit]) -> Vec<(String, usize)> {
         }
     }
     // Stable: equal counts keep their order of first appearance.
-    counts.sort_by(|a, b| b.1.cmp(&a.1));
+    counts.sort_by_key(|c| std::cmp::Reverse(c.1));
     counts
 }
 
@@ -778,7 +778,7 @@ pub fn refusal_summary(file: &str, experiments: &[ExperimentFit]) -> String {
     ));
     for (i, e) in experiments.iter().take(listed).enumerate() {
         s.push_str(&format!(
-            "\n    experiment {} ({} to {} rev at {} s): {}",
+            "\n    experiment {} ({:.4} to {:.4} rev at {:.3} s): {}",
             i + 1,
             e.from_rev,
             e.to_rev,
