@@ -72,9 +72,7 @@
 //! theta > 0 on three other rows of tau. A fit at theta -> 0 cannot leave it: the output's
 //! derivative in ln theta is theta times that in theta, zero there. Without the grid a slow
 //! plant (K 0.05, tau 2 s, theta 0.4 s) is fitted with theta -> 0 and tau 2.41 s, the delay
-//! traded for the time constant (tests/core/ident_rig.rs); without the starts with a delay,
-//! K 14.47, tau 1.504 s, theta 0.1797 s, whose grid's best point is at theta -> 0
-//! (tests/core/ident_poor_fits.rs).
+//! traded for the time constant (tests/core/ident_rig.rs).
 //!
 //! # Standard errors
 //! At the solution, with the residual variance `s^2 = SSR / (m - n)` (m samples, n = 3
