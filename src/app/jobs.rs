@@ -13,9 +13,16 @@ use crate::ident::IdentError;
 use crate::ident::IdentifyRunner;
 use crate::ident::calibration::{CalibrationError, CalibrationReport};
 #[cfg(not(target_arch = "wasm32"))]
-use crate::ident::identify;
+use crate::ident::identify_with;
 use crate::ident::{CampaignResult, CampaignRunner, Identification, Record};
 use crate::sim::ServoParams;
+
+/// The app identifies a record as the campaign does ([`crate::ident::campaign::CAMPAIGN_OPTIONS`]):
+/// the app's records come from the servo (simulated or real), where the linear model's
+/// residual is always far above the sensor's quantisation, so such fits are used and marked
+/// as accepted in the experiments' table; fits that end on a bound stay refused.
+pub const APP_IDENTIFY_OPTIONS: crate::ident::IdentifyOptions =
+    crate::ident::campaign::CAMPAIGN_OPTIONS;
 
 /// Seed of the simulated campaign (reproducible).
 pub const CAMPAIGN_SEED: u64 = 2002;
@@ -97,7 +104,7 @@ impl IdentState {
             std::thread::Builder::new()
                 .name("identify".into())
                 .spawn(move || {
-                    let out = identify(&record).map_err(AppError::from);
+                    let out = identify_with(&record, &APP_IDENTIFY_OPTIONS).map_err(AppError::from);
                     let _ = tx.send(JobMsg::Done(JobOutput::Identified(out)));
                 })
                 .map_err(|e| AppError::Worker(e.to_string()))?;
@@ -113,7 +120,10 @@ impl IdentState {
             self.job = Some(Job {
                 label: "Identifying the record",
                 progress: Some(0.0),
-                work: WasmWork::Identify(Box::new(IdentifyRunner::new(record))),
+                work: WasmWork::Identify(Box::new(IdentifyRunner::with_options(
+                    record,
+                    APP_IDENTIFY_OPTIONS,
+                ))),
             });
         }
         Ok(())

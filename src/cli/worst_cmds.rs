@@ -88,7 +88,12 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
             ),
             (Some(v), Some(w), None) => format!("{v:.4} at w = {w:.4} rad/s"),
             (Some(v), _, _) => format!("{v:.4}"),
-            (None, _, _) => "none".to_string(),
+            // The reason's first word says which: "infinite", "unbounded" or "none".
+            (None, _, _) => match m.reason {
+                Some(r) if r.starts_with("unbounded") => "unbounded".to_string(),
+                Some(r) if r.starts_with("infinite") => "infinite".to_string(),
+                _ => "none".to_string(),
+            },
         };
         match m.reason {
             Some(reason) => format!("{name:<18} {value} ({reason})\n"),

@@ -419,7 +419,16 @@ fn an_identified_record_lists_its_experiments_with_their_quality() {
     // table shows each experiment, where its initial output came from and whether it is used.
     let servo = robust_servo::sim::ServoParams::default();
     let record = robust_servo::ident::campaign::simulate_member_record(&servo, 0.25, 1).unwrap();
-    let direct = robust_servo::ident::identify(&record).unwrap();
+    // The app identifies as the campaign does: the linear model's residual on the nonlinear
+    // servo is far above the sensor's quantisation, and those fits are used, marked accepted.
+    let direct =
+        robust_servo::ident::identify_with(&record, &robust_servo::app::jobs::APP_IDENTIFY_OPTIONS)
+            .unwrap();
+    assert!(
+        direct.experiments.iter().any(|e| !e.accepted.is_empty()),
+        "the servo's fits sit above the noise"
+    );
+    assert!(robust_servo::ident::identify(&record).is_err());
     let s = Session {
         view: View::Family,
         ..Session::default()

@@ -249,7 +249,15 @@ fn experiments_table(ui: &mut egui::Ui, id: &crate::ident::Identification) {
                          the settled rest before the step), first_sample (a record without \
                          measurable noise), fitted (a free parameter: no rest before the step).",
                     );
-                    if e.used {
+                    if e.used && !e.accepted.is_empty() {
+                        let waived: Vec<String> =
+                            e.accepted.iter().map(|u| u.to_string()).collect();
+                        ui.label("yes (accepted)").on_hover_text(format!(
+                            "{}; used although: {}",
+                            e.termination,
+                            waived.join("; ")
+                        ));
+                    } else if e.used {
                         ui.label("yes").on_hover_text(&e.termination);
                     } else {
                         ui.colored_label(ui.visuals().warn_fg_color, "no")
