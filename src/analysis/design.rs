@@ -671,7 +671,7 @@ fn lambda_min_of(fail_max: f64, omega_rad_s: f64, limit: f64) -> LambdaMin {
 }
 
 /// The index of the largest value (the first of equals).
-fn argmax(samples: &[(f64, f64)]) -> usize {
+pub(crate) fn argmax(samples: &[(f64, f64)]) -> usize {
     let mut best = 0;
     for (i, s) in samples.iter().enumerate() {
         if s.1 > samples[best].1 {

@@ -512,15 +512,7 @@ pub fn family_margins(
 /// point and above while it sits on the last, up to [`MAX_END_DECADES`] each way or until the
 /// values are flat to rounding (the curve has reached its limit).
 fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
-    let best = |s: &[(f64, f64)]| {
-        let mut i = 0;
-        for (k, p) in s.iter().enumerate() {
-            if p.1 > s[i].1 {
-                i = k;
-            }
-        }
-        i
-    };
+    let best = super::design::argmax;
     for _ in 0..MAX_END_DECADES {
         if best(samples) != 0 {
             break;
