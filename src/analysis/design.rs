@@ -349,7 +349,13 @@ impl DesignSearch {
             RobustnessTest::Disk => self.cache.disk_values(lambda_s).collect(),
             RobustnessTest::Cdt => self.cache.k_n_values(lambda_s).collect(),
         };
-        self.peak_of_grid_values(test, lambda_s, &values)
+        self.peak_of_grid_values(test, lambda_s, &values, self.event_omega(lambda_s))
+    }
+
+    /// The frequency of the event at `lambda_s` ([`DesignSearch::event_at`]), found once for
+    /// both peaks.
+    fn event_omega(&self, lambda_s: f64) -> Option<f64> {
+        self.event_at(lambda_s).map(|e| e.omega_rad_s)
     }
 
     /// Both peaks from curves already computed on this search's grid (e.g. by
@@ -367,15 +373,22 @@ impl DesignSearch {
         }
         let disk: Vec<f64> = curves.points.iter().map(|p| p.t0_l).collect();
         let cdt: Vec<f64> = curves.points.iter().map(|p| p.k_n).collect();
+        let event = self.event_omega(curves.lambda_s);
         Peaks {
-            disk: self.peak_of_grid_values(RobustnessTest::Disk, curves.lambda_s, &disk),
-            cdt: self.peak_of_grid_values(RobustnessTest::Cdt, curves.lambda_s, &cdt),
+            disk: self.peak_of_grid_values(RobustnessTest::Disk, curves.lambda_s, &disk, event),
+            cdt: self.peak_of_grid_values(RobustnessTest::Cdt, curves.lambda_s, &cdt, event),
         }
     }
 
     /// The peak from the test's values on the grid: extended, refined, and for the CDT the
-    /// crossovers added.
-    fn peak_of_grid_values(&self, test: RobustnessTest, lambda_s: f64, values: &[f64]) -> Peak {
+    /// crossovers added; `event_omega`: the frequency of the event at lambda, if any.
+    fn peak_of_grid_values(
+        &self,
+        test: RobustnessTest,
+        lambda_s: f64,
+        values: &[f64],
+        event_omega: Option<f64>,
+    ) -> Peak {
         let mut samples: Vec<(f64, f64)> = self
             .order
             .iter()
@@ -425,13 +438,10 @@ impl DesignSearch {
         // point's distance belongs to V). For the disk test alone, a frequency of its failing
         // band. These are the frequencies lambda_min comes from, so a peak below lambda_min
         // is always >= 1, however thin the box.
-        let failing = self
-            .event_at(lambda_s)
-            .map(|e| e.omega_rad_s)
-            .or_else(|| match test {
-                RobustnessTest::Disk => self.disk_failing_frequency(lambda_s),
-                RobustnessTest::Cdt => None,
-            });
+        let failing = event_omega.or_else(|| match test {
+            RobustnessTest::Disk => self.disk_failing_frequency(lambda_s),
+            RobustnessTest::Cdt => None,
+        });
         if let Some(w) = failing {
             let v = value(w).max(1.0);
             if v > best.1 {
@@ -467,9 +477,12 @@ impl DesignSearch {
 
     /// Both peaks at one lambda.
     pub fn peaks(&self, lambda_s: f64) -> Peaks {
+        let disk: Vec<f64> = self.cache.disk_values(lambda_s).collect();
+        let cdt: Vec<f64> = self.cache.k_n_values(lambda_s).collect();
+        let event = self.event_omega(lambda_s);
         Peaks {
-            disk: self.peak(RobustnessTest::Disk, lambda_s),
-            cdt: self.peak(RobustnessTest::Cdt, lambda_s),
+            disk: self.peak_of_grid_values(RobustnessTest::Disk, lambda_s, &disk, event),
+            cdt: self.peak_of_grid_values(RobustnessTest::Cdt, lambda_s, &cdt, event),
         }
     }
 

@@ -303,6 +303,12 @@ pub fn family_margins(
         });
     }
     let robust = search.verdicts(lambda_s).cdt.is_robust();
+    // Where a member is unstable: the one whose loop passes through -1 at lambda.
+    let event = if robust {
+        None
+    } else {
+        search.event_at(lambda_s)
+    };
     let gain_margin = match reach {
         Some(r) if r.reach > 0.0 => FamilyMargin {
             value: Some(lambda_s / r.reach),
@@ -397,7 +403,7 @@ pub fn family_margins(
             },
         )
     } else {
-        let at = search.event_at(lambda_s).or(search.critical_member());
+        let at = event.or(search.critical_member());
         let unbounded = FamilyMargin {
             value: None,
             omega_rad_s: at.map(|c| c.omega_rad_s),
@@ -483,7 +489,7 @@ pub fn family_margins(
     }
     if !robust {
         // A member with L(jw) = -1 has a phase margin of 0 at that w: the worst is <= 0.
-        if let Some(e) = search.event_at(lambda_s)
+        if let Some(e) = event
             && pm.value.is_none_or(|v| v > 0.0)
         {
             pm = FamilyMargin {
