@@ -49,6 +49,21 @@ pub const STEP_DURATION_S: f64 = 2.5;
 /// Seed of the nonlinear servo's sensor noise (fixed: the views are reproducible).
 pub const STEP_SEED: u64 = 1;
 
+/// A lambda within this fraction above a test's lambda_min reads "at the limit".
+pub const AT_THE_LIMIT_REL: f64 = 1e-3;
+
+/// The lambda slider's range for a family: its display range widened to both lambda_min and
+/// to `lambda_s`.
+fn lambda_range_for(
+    plant: &UncertainPlant,
+    lambda_min: [LambdaMin; 2],
+    lambda_s: f64,
+) -> (f64, f64) {
+    let mut extra: Vec<f64> = lambda_min.iter().filter_map(|m| m.lambda_s()).collect();
+    extra.push(lambda_s);
+    display_lambda_range_s(plant, &extra)
+}
+
 /// One nonlinear step response or why it failed.
 #[derive(Debug, Clone)]
 pub struct NonlinearStep {
@@ -124,6 +139,10 @@ pub struct Derived {
     /// change computes both at once).
     pub lambda_min_disk: LambdaMin,
     pub lambda_min_cdt: LambdaMin,
+    /// The lambda slider's range, s: the family's display range widened to both lambda_min
+    /// and to a lambda that an input placed outside it (a lesson step, a link, a session, a
+    /// typed value). It never follows the slider itself: a drag past an end stays at the end.
+    lambda_range_s: (f64, f64),
     /// Where the box reaches farthest out on the negative real axis (the gain margin's
     /// lambda-free part).
     pub reach: Option<NegativeReach>,
@@ -192,6 +211,8 @@ impl Derived {
         let lambda_min_disk = search.lambda_min(RobustnessTest::Disk);
         let lambda_min_cdt = search.lambda_min(RobustnessTest::Cdt);
         let reach = NegativeReach::of(&search);
+        let lambda_range_s =
+            lambda_range_for(&plant, [lambda_min_disk, lambda_min_cdt], session.lambda_s);
         let conservatism = conservatism(
             &search,
             &session.family,
@@ -215,6 +236,7 @@ impl Derived {
             search,
             lambda_min_disk,
             lambda_min_cdt,
+            lambda_range_s,
             reach,
             conservatism,
             worst: None,
@@ -251,6 +273,10 @@ impl Derived {
             return Ok(true);
         }
         let clock = Stopwatch::start();
+        let (lo, hi) = self.lambda_range_s;
+        if !(lo..=hi).contains(&session.lambda_s) {
+            self.fit_lambda_range(session.lambda_s);
+        }
         // Each input invalidates its own results: lambda everything below the family's cache,
         // the step amplitudes and the band option the step responses, the ribbon option the
         // ribbon, w the value set at w.
@@ -449,15 +475,28 @@ impl Derived {
         self.at_omega.value_set.nearest_edge(z)
     }
 
-    /// The lambda slider's range: the family's, widened to both lambda_min and lambda.
+    /// The lambda slider's range, s (see the field: fixed while the slider moves).
     pub fn lambda_slider_range_s(&self) -> (f64, f64) {
-        let mut extra = vec![self.controller.lambda_s];
-        extra.extend(
-            [self.lambda_min_disk, self.lambda_min_cdt]
-                .iter()
-                .filter_map(|m| m.lambda_s()),
+        self.lambda_range_s
+    }
+
+    /// Sets the lambda slider's range for a lambda placed by an input: the family's range
+    /// with both lambda_min, widened to `lambda_s` where it lies outside.
+    pub fn fit_lambda_range(&mut self, lambda_s: f64) {
+        self.lambda_range_s = lambda_range_for(
+            &self.plant,
+            [self.lambda_min_disk, self.lambda_min_cdt],
+            lambda_s,
         );
-        display_lambda_range_s(&self.plant, &extra)
+    }
+
+    /// Whether lambda lies on the robust side of a test's lambda_min, within
+    /// [`AT_THE_LIMIT_REL`] of it (a snap lands there).
+    pub fn at_the_limit(&self, test: RobustnessTest) -> bool {
+        let lambda_s = self.controller.lambda_s;
+        self.lambda_min(test)
+            .lambda_s()
+            .is_some_and(|m| m > 0.0 && lambda_s > m && lambda_s <= m * (1.0 + AT_THE_LIMIT_REL))
     }
 
     /// lambda_min of a test.

@@ -11,9 +11,32 @@ use super::{AppError, RobustServoApp, io};
 use crate::lesson::StepState;
 use crate::model::Family;
 
+/// A snap to lambda_min lands this fraction above it (far inside
+/// [`crate::app::derived::AT_THE_LIMIT_REL`], far above lambda_min's own accuracy).
+pub const SNAP_NUDGE: f64 = 1e-6;
+
 impl RobustServoApp {
-    /// Applies a session edit.
+    /// Applies a session edit. An edit that places lambda (a lesson step, a link, a session,
+    /// a typed value, a reset) also fits the lambda slider's range to it; the slider and the
+    /// keys never change the range.
     pub fn edit(&mut self, edit: Edit) -> Result<(), AppError> {
+        let places_lambda = matches!(
+            edit,
+            Edit::EnterLambda(_)
+                | Edit::ApplyLink(_)
+                | Edit::OpenSessionJson { .. }
+                | Edit::ResetSession
+                | Edit::GoToLessonStep { .. }
+                | Edit::OpenLessonJson { .. }
+        );
+        self.edit_session(edit)?;
+        if places_lambda {
+            self.derived.fit_lambda_range(self.session.lambda_s);
+        }
+        Ok(())
+    }
+
+    fn edit_session(&mut self, edit: Edit) -> Result<(), AppError> {
         let mut next = self.session.clone();
         match edit {
             Edit::SetLambda(l) => {
@@ -24,14 +47,46 @@ impl RobustServoApp {
                 let (lo, hi) = self.derived.omega_range_rad_s();
                 next.omega_rad_s = w.clamp(lo, hi);
             }
+            Edit::EnterLambda(l) => {
+                let [lo, hi] = crate::analysis::frequency::lambda_range_s(&self.derived.plant);
+                if !(l.is_finite() && (lo..=hi).contains(&l)) {
+                    return Err(SessionError::LambdaOutOfRange {
+                        lambda_s: l,
+                        lo,
+                        hi,
+                    }
+                    .into());
+                }
+                next.lambda_s = l;
+            }
+            Edit::EnterOmega(w) => {
+                let (lo, hi) = self.derived.omega_range_rad_s();
+                if !(w.is_finite() && (lo..=hi).contains(&w)) {
+                    return Err(SessionError::OmegaOutOfRange {
+                        omega_rad_s: w,
+                        lo,
+                        hi,
+                    }
+                    .into());
+                }
+                next.omega_rad_s = w;
+            }
             Edit::SnapLambda(test) => {
-                let lambda_s = self
+                let lambda_min_s = self
                     .derived
                     .lambda_min(test)
                     .lambda_s()
                     .ok_or(AppError::Unavailable("no lambda passes this test"))?;
+                // The verdict is strict (robust iff lambda > lambda_min): the snap lands a
+                // relative SNAP_NUDGE above, on the robust side, where the readout says "at
+                // the limit". lambda_min = 0 (every lambda passes) has no limit to snap to.
+                if lambda_min_s <= 0.0 {
+                    return Err(AppError::Unavailable(
+                        "every lambda passes this test: there is no limit to snap to",
+                    ));
+                }
                 let (lo, hi) = self.derived.lambda_slider_range_s();
-                next.lambda_s = lambda_s.clamp(lo, hi);
+                next.lambda_s = (lambda_min_s * (1.0 + SNAP_NUDGE)).clamp(lo, hi);
             }
             Edit::SetFamily(family) => set_family(&mut next, family),
             Edit::SetView(v) => next.view = v,

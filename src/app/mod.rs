@@ -52,8 +52,10 @@ const PNG_EXPORT_MAX_FRAMES: u32 = 120;
 const DESIGN_PANEL_WIDTH: f32 = 300.0;
 /// The UI scale of presentation mode (a projector seen from the back of a room).
 pub const PRESENTATION_ZOOM: f32 = 1.35;
-/// One arrow key press multiplies or divides lambda by this (2 %), and w by its own (5 %).
-pub const LAMBDA_KEY_STEP: f64 = 1.02;
+/// One arrow key press multiplies or divides lambda by about this (1.5 %: it never jumps
+/// over a lesson's 2 % window), and w by its own (5 %), landing on a round value
+/// ([`session::key_step`]).
+pub const LAMBDA_KEY_STEP: f64 = 1.015;
 pub const OMEGA_KEY_STEP: f64 = 1.05;
 /// A sweep of w (the Space key) lasts this long, s, over the w range less this factor at
 /// each end.
@@ -224,7 +226,7 @@ impl RobustServoApp {
     }
 
     /// The keys of classroom use (when no widget has the keyboard): Left / Right step lambda,
-    /// Up / Down step w, Space plays a sweep of w, Page Up / Down change the lesson step, H
+    /// Up / Down step w (to round values), Home returns both to the default, Space plays a sweep of w, Page Up / Down change the lesson step, H
     /// hides the design panel, P toggles presentation mode.
     fn keyboard(&mut self, ctx: &egui::Context, actions: &mut Actions) {
         if ctx.memory(|m| m.focused().is_some()) || ctx.egui_wants_keyboard_input() {
@@ -232,17 +234,23 @@ impl RobustServoApp {
         }
         let pressed = |k: egui::Key| ctx.input(|i| i.key_pressed(k));
         let s = &self.session;
+        let step = session::key_step;
         if pressed(egui::Key::ArrowRight) {
-            actions.push(Edit::SetLambda(s.lambda_s * LAMBDA_KEY_STEP));
+            actions.push(Edit::SetLambda(step(s.lambda_s, true, LAMBDA_KEY_STEP)));
         }
         if pressed(egui::Key::ArrowLeft) {
-            actions.push(Edit::SetLambda(s.lambda_s / LAMBDA_KEY_STEP));
+            actions.push(Edit::SetLambda(step(s.lambda_s, false, LAMBDA_KEY_STEP)));
         }
         if pressed(egui::Key::ArrowUp) {
-            actions.push(Edit::SetOmega(s.omega_rad_s * OMEGA_KEY_STEP));
+            actions.push(Edit::SetOmega(step(s.omega_rad_s, true, OMEGA_KEY_STEP)));
         }
         if pressed(egui::Key::ArrowDown) {
-            actions.push(Edit::SetOmega(s.omega_rad_s / OMEGA_KEY_STEP));
+            actions.push(Edit::SetOmega(step(s.omega_rad_s, false, OMEGA_KEY_STEP)));
+        }
+        if pressed(egui::Key::Home) {
+            let (lambda_s, omega_rad_s) = session::home_lambda_omega(&self.derived.plant);
+            actions.push(Edit::EnterLambda(lambda_s));
+            actions.push(Edit::EnterOmega(omega_rad_s));
         }
         if pressed(egui::Key::Space) {
             self.sweep = match self.sweep {

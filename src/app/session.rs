@@ -66,6 +66,55 @@ pub fn display_lambda_range_s(plant: &UncertainPlant, extra: &[f64]) -> (f64, f6
     (lo, hi)
 }
 
+/// The lambda and w that `Home` returns to for a family: the paper's design (lambda = 0.265 s,
+/// w = 5 rad/s) moved with the family's display scale like the ranges, so that it sits at the
+/// same place on each slider.
+pub fn home_lambda_omega(plant: &UncertainPlant) -> (f64, f64) {
+    let f = crate::analysis::frequency::display_scale(plant);
+    (PAPER_LAMBDA_S / f, PAPER_OMEGA_RAD_S * f)
+}
+
+/// One keyboard step of a log-scale value: `value` times (`up`) or divided by `ratio`,
+/// rounded to a round value, always strictly beyond `value` in the step's direction. The
+/// quantum is 0.005, 0.01 or 0.02 of the value's decade for mantissas in [1, 2), [2, 5) and
+/// [5, 10): 0.265 -> 0.269 -> 0.273 for a 1.5 % step, 0.1 -> 0.1015. It is at most 0.5 % of
+/// the value, so a step lies within a quarter of a per cent of `ratio` either way, and a
+/// 1.5 % step never jumps over a 2 % window (a lesson's "within 2 % of the limit").
+pub fn key_step(value: f64, up: bool, ratio: f64) -> f64 {
+    let target = if up { value * ratio } else { value / ratio };
+    if !(target.is_finite() && target > 0.0) {
+        return value;
+    }
+    let exponent = target.log10().floor() as i32;
+    let mantissa = target / 10f64.powi(exponent);
+    // The quantum is q 10^(exponent - 3), q in {5, 10, 20}: 0.2 % to 0.5 % of the value.
+    let q = if mantissa < 2.0 {
+        5.0
+    } else if mantissa < 5.0 {
+        10.0
+    } else {
+        20.0
+    };
+    // n q 10^e as the nearest double to that decimal (integer over an exact power of ten).
+    let decimal = |n: f64| {
+        let e = exponent - 3;
+        if e >= 0 {
+            n * q * 10f64.powi(e)
+        } else {
+            n * q / 10f64.powi(-e)
+        }
+    };
+    let k = (target / decimal(1.0)).round();
+    let rounded = decimal(k);
+    // A step of more than 0.5 % never rounds back to `value`; a smaller one could: then the
+    // next quantum in the step's direction.
+    match up {
+        true if rounded <= value => decimal(k + 1.0),
+        false if rounded >= value => decimal(k - 1.0),
+        _ => rounded,
+    }
+}
+
 /// The w slider's and the curve view's range for a family, rad/s.
 pub fn display_omega_range_rad_s(plant: &UncertainPlant) -> (f64, f64) {
     let f = crate::analysis::frequency::display_scale(plant);
@@ -73,6 +122,8 @@ pub fn display_omega_range_rad_s(plant: &UncertainPlant) -> (f64, f64) {
 }
 /// The paper's design, lambda = 0.265 s.
 pub const PAPER_LAMBDA_S: f64 = 0.265;
+/// The w at which the Nyquist view opens for the paper's family, rad/s.
+pub const PAPER_OMEGA_RAD_S: f64 = 5.0;
 
 /// Which view fills the central area.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -271,7 +322,7 @@ impl Default for Session {
         Self {
             family: Family::table2(),
             lambda_s: PAPER_LAMBDA_S,
-            omega_rad_s: 5.0,
+            omega_rad_s: PAPER_OMEGA_RAD_S,
             view: View::Overview,
             theme: ThemeChoice::Light,
             options: ViewOptions::default(),

@@ -71,36 +71,6 @@ fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
 }
 
 #[test]
-fn snap_buttons_land_on_lambda_min() {
-    let mut h = harness(Session::default());
-    h.get_by_label_contains("CDT: ").click();
-    h.run();
-    let app = h.state();
-    assert_eq!(
-        app.session.lambda_s,
-        app.derived.lambda_min_cdt.lambda_s().unwrap()
-    );
-    assert!((app.session.lambda_s - 0.196).abs() < 0.002, "paper: 0.196");
-    assert!(
-        (app.derived.peaks.cdt.value - 1.0).abs() < 1e-3,
-        "max k_N = 1 at lambda_min"
-    );
-
-    h.get_by_label_contains("Disk: ").click();
-    h.run();
-    let app = h.state();
-    assert_eq!(
-        app.session.lambda_s,
-        app.derived.lambda_min_disk.lambda_s().unwrap()
-    );
-    assert!(
-        (app.session.lambda_s - 0.2635).abs() < 0.002,
-        "reference: 0.2635"
-    );
-    assert!((app.derived.peaks.disk.value - 1.0).abs() < 1e-3);
-}
-
-#[test]
 fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
     let mut h = harness(Session::default());
     h.state_mut().apply(Edit::SetLambda(0.3));
@@ -307,9 +277,11 @@ fn a_family_change_gives_both_lambda_min_at_once() {
     }
     h.state_mut().apply(Edit::SnapLambda(RobustnessTest::Cdt));
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
-    assert_eq!(
-        h.state().session.lambda_s,
-        direct.lambda_min_cdt.lambda_s().unwrap()
+    let cdt = direct.lambda_min_cdt.lambda_s().unwrap();
+    let snapped = h.state().session.lambda_s;
+    assert!(
+        snapped > cdt && snapped / cdt - 1.0 < 1e-5,
+        "{snapped} just above {cdt}"
     );
 }
 
@@ -405,7 +377,7 @@ fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     h.state_mut().apply(Edit::SnapLambda(RobustnessTest::Cdt));
     h.run();
     let app = h.state();
-    assert_eq!(app.session.lambda_s, cdt);
+    assert!(app.session.lambda_s > cdt && app.session.lambda_s / cdt - 1.0 < 1e-5);
     let peak = app.derived.peaks.cdt;
     assert!(
         (peak.value - 1.0).abs() < 1e-3 && peak.omega_rad_s > 500.0,
@@ -615,8 +587,20 @@ fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
     assert_eq!(app.session.view, View::Steps);
     let search = DesignSearch::new(&campaign.family.uncertain_plant()).unwrap();
     let lambda_min = search.lambda_min(RobustnessTest::Disk).lambda_s().unwrap();
-    assert!((app.session.lambda_s - lambda_min).abs() < 1e-12);
+    // Just above the limit, on the robust side, and the readout says so.
+    let lambda = app.session.lambda_s;
+    assert!(
+        lambda > lambda_min && lambda / lambda_min - 1.0 < 1e-5,
+        "{lambda}"
+    );
+    assert_eq!(
+        app.derived.verdicts().disk,
+        robust_servo::analysis::Verdict::Robust
+    );
     assert_eq!(report.simulated_lambda_min.disk_s, Some(lambda_min));
+    h.get_by_label("Overview").click();
+    h.run();
+    assert!(h.query_by_label("robust (at the limit)").is_some());
 }
 
 #[test]

@@ -97,12 +97,18 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
     // The paper's figure (Fig. 5) within its 4 digits.
     assert!((lambda_min - 0.2635).abs() < 1e-4);
     assert!(!h.state().derived.lesson_outcome.as_ref().unwrap().solved);
-    // Left arrow: lambda / 1.02 per press, from the step's 0.6 s.
+    // Left arrow: lambda down by about 1.5 % per press to a round value, from the step's 0.6 s.
     let mut presses = 0;
+    let mut expected = 0.6;
     while h.state().session.lambda_s > lambda_min * 1.02 {
         h.key_press(egui::Key::ArrowLeft);
         h.run();
         presses += 1;
+        expected = robust_servo::app::session::key_step(
+            expected,
+            false,
+            robust_servo::app::LAMBDA_KEY_STEP,
+        );
         assert!(presses < 100);
         let o = h.state().derived.lesson_outcome.clone().unwrap();
         if h.state().session.lambda_s > lambda_min * 1.02 {
@@ -111,7 +117,7 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
     }
     let app = h.state();
     let lambda = app.session.lambda_s;
-    assert!((lambda / (0.6 / 1.02f64.powi(presses)) - 1.0).abs() < 1e-12);
+    assert_eq!(lambda, expected, "after {presses} presses");
     assert!(
         lambda >= lambda_min,
         "{lambda} went below {lambda_min} in one step"
@@ -123,9 +129,14 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
         h.query_by_label_contains("Solved: the disk test just holds")
             .is_some()
     );
-    // One more press: below lambda_min, the test fails (the task is solved before, though).
-    h.key_press(egui::Key::ArrowLeft);
-    h.run();
+    // On below lambda_min (one or two presses of 1.5 % from inside the 2 % window): the test
+    // fails (the task is solved before, though).
+    for _ in 0..2 {
+        if h.state().session.lambda_s >= lambda_min {
+            h.key_press(egui::Key::ArrowLeft);
+            h.run();
+        }
+    }
     let o = h.state().derived.lesson_outcome.clone().unwrap();
     assert!(h.state().session.lambda_s < lambda_min);
     assert!(!o.solved && o.feedback.contains("fails"), "{o:?}");
@@ -251,13 +262,20 @@ fn progress_survives_a_saved_session() {
 fn classroom_keys_sweep_hide_and_present() {
     let mut h = harness(Session::default());
     go(&mut h, 2);
-    // Up / Down step w by 5 %, Right / Left lambda by 2 %.
+    // Up / Down step w by about 5 %, Right / Left lambda by about 1.5 %, to round values.
     let (w0, l0) = (h.state().session.omega_rad_s, h.state().session.lambda_s);
     h.key_press(egui::Key::ArrowUp);
     h.key_press(egui::Key::ArrowRight);
     h.run();
-    assert!((h.state().session.omega_rad_s / w0 - 1.05).abs() < 1e-12);
-    assert!((h.state().session.lambda_s / l0 - 1.02).abs() < 1e-12);
+    let (w1, l1) = (h.state().session.omega_rad_s, h.state().session.lambda_s);
+    assert!(
+        (w1 / w0 / robust_servo::app::OMEGA_KEY_STEP - 1.0).abs() < 2.6e-3,
+        "{w0} -> {w1}"
+    );
+    assert!(
+        (l1 / l0 / robust_servo::app::LAMBDA_KEY_STEP - 1.0).abs() < 2.6e-3,
+        "{l0} -> {l1}"
+    );
     // Space plays a sweep of w upward over the range; the value set follows each frame.
     h.key_press(egui::Key::Space);
     h.step();

@@ -5,6 +5,7 @@
 //! * [`snapshots`]: whole frames rendered by wgpu (lavapipe), compared with tests/snapshots/;
 //! * [`fill_coverage`]: the value-set shader's pixels against an exact membership oracle;
 //! * [`lessons`]: lesson mode (steps, tasks, links, keys) and a snapshot per built-in step;
+//! * [`sliders`]: the lambda and w controls under pointer and key events;
 //! * [`io`]: the code behind the dialogs; [`render_cmd`]: `robust-servo render`.
 
 #[path = "../common/mod.rs"]
@@ -15,6 +16,7 @@ mod interaction;
 mod io;
 mod lessons;
 mod render_cmd;
+mod sliders;
 mod snapshots;
 
 /// egui_kittest harnesses of the whole app at 1280 x 800 points (the native window's size).

@@ -525,6 +525,46 @@ test("a hand-written link sets family, lambda, w and view", async () => {
   await p.context.close();
 });
 
+test("the lambda slider held past either end stays at the end it shows; one spot, one value", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry`);
+  await waitReady(p);
+  const page = p.page;
+  const r = (await hooks(page)).rects?.lambda_slider;
+  assert.ok(r && r.width > 50, `no lambda_slider rect: ${JSON.stringify(r)}`);
+  const box = await page.locator("#the_canvas_id").boundingBox();
+  const y = box.y + r.y + r.height / 2;
+  const at = (f) => box.x + r.x + f * r.width;
+  // Press on the rail, drag past an end, hold there for two seconds, release.
+  const holdPast = async (from, to) => {
+    await page.mouse.move(from, y);
+    await page.mouse.down();
+    await page.mouse.move(to, y, { steps: 10 });
+    const seen = [];
+    for (let i = 0; i < 20; i++) {
+      await page.waitForTimeout(100);
+      await page.mouse.move(to + (i % 2), y);
+      seen.push((await hooks(page)).lambda);
+    }
+    await page.mouse.up();
+    return seen;
+  };
+  // The paper's family shows 0.05 .. 2 s (README).
+  const right = await holdPast(at(0.3), box.x + r.x + r.width + 150);
+  assert.ok(right.every((l) => l === 2), `held past the right end: ${right.join(", ")}`);
+  const left = await holdPast(at(0.3), Math.max(box.x + 2, box.x + r.x - 150));
+  assert.ok(left.every((l) => l === 0.05), `held past the left end: ${left.join(", ")}`);
+  const click = async (f) => {
+    await page.mouse.click(at(f), y);
+    await page.waitForTimeout(300);
+    return (await hooks(page)).lambda;
+  };
+  const once = await click(0.3);
+  await click(0.6);
+  assert.equal(await click(0.3), once, "two clicks at one spot give one value");
+  assertNoErrors(p);
+  await p.context.close();
+});
+
 test("a malformed link falls back to the defaults with a visible notice", async () => {
   const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry#lambda=banana&view=nyquist`);
   await waitReady(p);

@@ -5,7 +5,7 @@ use super::{Actions, Edit, label_tip, palette};
 use crate::analysis::Verdict;
 use crate::analysis::design::RobustnessTest;
 use crate::app::derived::Derived;
-use crate::app::session::Session;
+use crate::app::session::{Session, home_lambda_omega, key_step};
 use crate::lesson::Highlight;
 use eframe::egui::{self, Color32, RichText};
 
@@ -33,11 +33,23 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .text("lambda");
     let response = ui.add(slider);
     super::note_rect("lambda_slider", &response);
-    ui.label(RichText::new(format!("lambda = {:.4} s", session.lambda_s)).strong());
-    if response.changed() && lambda_s != session.lambda_s {
-        actions.push(Edit::SetLambda(lambda_s));
+    let (home_lambda_s, home_omega_rad_s) = home_lambda_omega(&derived.plant);
+    match focused_keys(ui, &response) {
+        Some(SliderKey::Step(up)) => actions.push(Edit::SetLambda(key_step(
+            session.lambda_s,
+            up,
+            crate::app::LAMBDA_KEY_STEP,
+        ))),
+        Some(SliderKey::Home) => actions.push(Edit::EnterLambda(home_lambda_s)),
+        None if response.changed() && lambda_s != session.lambda_s => {
+            actions.push(Edit::SetLambda(lambda_s))
+        }
+        None => {}
     }
     lambda_markers(ui, response.rect, session, derived, lambda_range);
+    if let Some(typed) = value_field(ui, "lambda", "lambda_field", "s", session.lambda_s, 4) {
+        actions.push(Edit::EnterLambda(typed));
+    }
 
     // lambda_min of each test (None: no lambda passes it).
     ui.horizontal(|ui| {
@@ -149,14 +161,18 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
                 "Disk test",
                 "Verdict of the multiplicative uncertainty disk (Eq. 21).",
             );
-            verdict(ui, verdicts.disk);
+            verdict(
+                ui,
+                verdicts.disk,
+                derived.at_the_limit(RobustnessTest::Disk),
+            );
             ui.end_row();
             label_tip(
                 ui,
                 "CDT",
                 "Verdict of the critical direction theory (Eq. 22).",
             );
-            verdict(ui, verdicts.cdt);
+            verdict(ui, verdicts.cdt, derived.at_the_limit(RobustnessTest::Cdt));
             ui.end_row();
         });
     ui.separator();
@@ -171,12 +187,25 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     let response = ui.add(
         egui::Slider::new(&mut omega_rad_s, omega_range.0..=omega_range.1)
             .logarithmic(true)
+            .smart_aim(false)
             .show_value(false)
             .text("w"),
     );
-    ui.label(RichText::new(format!("w = {:.3} rad/s", session.omega_rad_s)).strong());
-    if response.changed() && omega_rad_s != session.omega_rad_s {
-        actions.push(Edit::SetOmega(omega_rad_s));
+    super::note_rect("omega_slider", &response);
+    match focused_keys(ui, &response) {
+        Some(SliderKey::Step(up)) => actions.push(Edit::SetOmega(key_step(
+            session.omega_rad_s,
+            up,
+            crate::app::OMEGA_KEY_STEP,
+        ))),
+        Some(SliderKey::Home) => actions.push(Edit::EnterOmega(home_omega_rad_s)),
+        None if response.changed() && omega_rad_s != session.omega_rad_s => {
+            actions.push(Edit::SetOmega(omega_rad_s))
+        }
+        None => {}
+    }
+    if let Some(typed) = value_field(ui, "w", "omega_field", "rad/s", session.omega_rad_s, 3) {
+        actions.push(Edit::EnterOmega(typed));
     }
     ui.horizontal(|ui| {
         for (label, w) in [
@@ -235,20 +264,109 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .on_hover_text(format!("What was recomputed: {}", t.what));
 }
 
-/// A verdict row: the library's verdict, with the reason where the nominal loop is unstable.
-fn verdict(ui: &mut egui::Ui, verdict: Verdict) {
+/// A verdict row: the library's verdict, "at the limit" just above lambda_min, with the reason
+/// where the nominal loop is unstable.
+fn verdict(ui: &mut egui::Ui, verdict: Verdict, at_the_limit: bool) {
     let (text, color) = match verdict {
+        Verdict::Robust if at_the_limit => {
+            ("robust (at the limit)", Color32::from_rgb(0x2c, 0xa0, 0x2c))
+        }
         Verdict::Robust => ("robust", Color32::from_rgb(0x2c, 0xa0, 0x2c)),
         Verdict::NotRobust => ("not robust", Color32::from_rgb(0xd6, 0x27, 0x28)),
         Verdict::NominalUnstable => ("nominal loop unstable", Color32::from_rgb(0xd6, 0x27, 0x28)),
     };
     let response = ui.label(RichText::new(text).color(color).strong());
-    if verdict == Verdict::NominalUnstable {
+    if at_the_limit && verdict == Verdict::Robust {
+        response.on_hover_text(
+            "lambda is just above this test's lambda_min: the peak reads 1.0000 to four \
+             decimals, and the strict test (peak < 1) holds.",
+        );
+    } else if verdict == Verdict::NominalUnstable {
         response.on_hover_text(
             "lambda <= 2 theta0/pi: the nominal loop L0 = e^(-theta0 s)/(lambda s) is unstable, \
              and both robustness tests assume a stable nominal loop.",
         );
     }
+}
+
+/// A key pressed on a focused slider: a step (up or down) or `Home`.
+enum SliderKey {
+    Step(bool),
+    Home,
+}
+
+/// The keys that a focused slider takes over from egui's own stepping (one point of rail per
+/// press, which lands on unround values): arrows step to round values, `Home` to the default.
+fn focused_keys(ui: &egui::Ui, response: &egui::Response) -> Option<SliderKey> {
+    if !response.has_focus() {
+        return None;
+    }
+    ui.input(|i| {
+        if i.key_pressed(egui::Key::Home) {
+            Some(SliderKey::Home)
+        } else if i.key_pressed(egui::Key::ArrowRight) || i.key_pressed(egui::Key::ArrowUp) {
+            Some(SliderKey::Step(true))
+        } else if i.key_pressed(egui::Key::ArrowLeft) || i.key_pressed(egui::Key::ArrowDown) {
+            Some(SliderKey::Step(false))
+        } else {
+            None
+        }
+    })
+}
+
+/// A value field beside a slider ("lambda = [0.2650] s"): shows the current value, and gives
+/// the typed value on Enter or when the field loses focus. Text that is not a number stays in
+/// the field with a message beside it; a number out of range is refused by the edit (the
+/// message line says why) and the value is kept.
+fn value_field(
+    ui: &mut egui::Ui,
+    name: &str,
+    note: &'static str,
+    unit: &str,
+    current: f64,
+    decimals: usize,
+) -> Option<f64> {
+    let id = ui.scope_id().with(("value_field", name));
+    let shown = format!("{current:.decimals$}");
+    let mut typed = None;
+    ui.horizontal(|ui| {
+        let label = ui.label(RichText::new(format!("{name} =")).strong());
+        let mut text = ui
+            .data_mut(|d| d.get_temp::<String>(id))
+            .unwrap_or_else(|| shown.clone());
+        let response = ui
+            .add(
+                egui::TextEdit::singleline(&mut text)
+                    .desired_width(80.0)
+                    .font(egui::TextStyle::Monospace),
+            )
+            .labelled_by(label.id)
+            .on_hover_text(format!("Type {name} and press Enter."));
+        super::note_rect(note, &response);
+        ui.label(unit);
+        if response.lost_focus() {
+            match text.trim().parse::<f64>() {
+                Ok(v) => {
+                    ui.data_mut(|d| {
+                        d.remove::<String>(id);
+                    });
+                    // The shown text left as it was is no new value (it is rounded).
+                    if text.trim() != shown {
+                        typed = Some(v);
+                    }
+                }
+                Err(_) => ui.data_mut(|d| {
+                    d.insert_temp(id, text.clone());
+                }),
+            }
+        } else if response.changed() {
+            ui.data_mut(|d| d.insert_temp(id, text.clone()));
+        }
+        if !response.has_focus() && text.trim().parse::<f64>().is_err() {
+            ui.colored_label(ui.visuals().error_fg_color, "not a number");
+        }
+    });
+    typed
 }
 
 /// Ticks under the lambda slider's rail at lambda_min (disk) and lambda_min (CDT).

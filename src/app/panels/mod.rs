@@ -29,9 +29,16 @@ pub enum Action {
 /// (else the state is kept and the error shown).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Edit {
+    /// lambda from the slider or a key step: held to the slider's range.
     SetLambda(f64),
+    /// w from the slider or a key step: held to its range.
     SetOmega(f64),
-    /// Set lambda to lambda_min of a test.
+    /// lambda typed (or `Home`): any value the family allows, else refused with the range;
+    /// the slider's range widens to it.
+    EnterLambda(f64),
+    /// w typed (or `Home`): within the family's w range, else refused with the range.
+    EnterOmega(f64),
+    /// Set lambda just above lambda_min of a test (on its robust side).
     SnapLambda(RobustnessTest),
     SetFamily(Family),
     SetView(View),
