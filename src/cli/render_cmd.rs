@@ -19,6 +19,16 @@ pub enum RenderView {
     Steps,
 }
 
+/// The view the whole app shows (`--view app`), as its view menu sets it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RenderTab {
+    Overview,
+    Nyquist,
+    Curves,
+    Steps,
+    Family,
+}
+
 /// The theme of the frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum RenderTheme {
@@ -66,6 +76,12 @@ pub struct RenderArgs {
     pub height: u32,
     #[arg(long, value_enum, default_value_t = RenderTheme::Light)]
     pub theme: RenderTheme,
+    /// With `--view app`: the view the app shows beside its design panel.
+    #[arg(long, value_enum, default_value_t = RenderTab::Overview)]
+    pub tab: RenderTab,
+    /// Presentation mode (the projector's scale, as the P key sets it).
+    #[arg(long)]
+    pub presentation: bool,
     /// A lesson step (its id or 1-based number) to draw, with its state, highlights and the
     /// lesson panel (a handout); --lambda, --omega and --view are then the step's.
     #[arg(long, value_name = "STEP")]
@@ -132,6 +148,17 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
             RenderTheme::Light => ThemeChoice::Light,
             RenderTheme::Dark => ThemeChoice::Dark,
             RenderTheme::Projector => ThemeChoice::Projector,
+        },
+        view: match req.tab {
+            RenderTab::Overview => View::Overview,
+            RenderTab::Nyquist => View::Nyquist,
+            RenderTab::Curves => View::Curves,
+            RenderTab::Steps => View::Steps,
+            RenderTab::Family => View::Family,
+        },
+        options: crate::app::session::ViewOptions {
+            presentation: req.presentation,
+            ..Default::default()
         },
         ..Session::default()
     };

@@ -56,6 +56,42 @@ fn renders_each_view_to_png() {
 }
 
 #[test]
+fn the_apps_views_and_presentation_mode_render_at_the_asked_pixels() {
+    // scripts/screenshots.sh: the whole app with each view, and presentation mode (its 1.35
+    // scale) still 1280 x 800 pixels.
+    let dir = std::env::temp_dir().join(format!("robust_servo_tabs_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut pictures = Vec::new();
+    for extra in [
+        vec!["--tab", "overview"],
+        vec!["--tab", "family"],
+        vec!["--tab", "overview", "--presentation"],
+    ] {
+        let out = dir.join(format!("{}.png", extra.join("_")));
+        let status = robust_servo()
+            .args(["render", "--out", out.to_str().unwrap(), "--view", "app"])
+            .args(extra.iter().copied())
+            .output()
+            .unwrap();
+        assert!(
+            status.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        assert_eq!(png_size(&out), (1280, 800), "{extra:?}");
+        pictures.push(std::fs::read(&out).unwrap());
+    }
+    assert_ne!(
+        pictures[0], pictures[1],
+        "the family view is another picture"
+    );
+    assert_ne!(
+        pictures[0], pictures[2],
+        "presentation mode is another picture"
+    );
+}
+
+#[test]
 fn bad_arguments_and_no_adapter_exit_with_2() {
     let out = std::env::temp_dir().join("robust_servo_never.png");
     for args in [

@@ -83,12 +83,17 @@ impl Offscreen {
         height_px: u32,
     ) -> Result<RgbaFrame, String> {
         let ctx = egui::Context::default();
-        let input = || egui::RawInput {
-            screen_rect: Some(egui::Rect::from_min_size(
-                egui::Pos2::ZERO,
-                egui::vec2(width_px as f32, height_px as f32),
-            )),
-            ..Default::default()
+        // The frame is width x height pixels whatever the app's zoom (presentation mode):
+        // the screen in points is the pixels divided by the zoom the app set.
+        let input = |ctx: &egui::Context| {
+            let zoom = ctx.zoom_factor();
+            egui::RawInput {
+                screen_rect: Some(egui::Rect::from_min_size(
+                    egui::Pos2::ZERO,
+                    egui::vec2(width_px as f32 / zoom, height_px as f32 / zoom),
+                )),
+                ..Default::default()
+            }
         };
         let mut last = None;
         for _ in 0..4 {
@@ -96,7 +101,7 @@ impl Offscreen {
                 self.upload_textures(&mut out);
                 self.free_textures(&mut out);
             }
-            let out = ctx.run_ui(input(), |ui| match view {
+            let out = ctx.run_ui(input(&ctx), |ui| match view {
                 Some(v) => app.show_single_view(ui, v),
                 None => app.show(ui),
             });
