@@ -6,6 +6,7 @@ use crate::common;
 use common::{box_grid, edge_samples, in_value_set, loop_value};
 use num_complex::Complex64;
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use robust_servo::model::{
     ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
@@ -48,6 +49,91 @@ fn scale(fa: &FrequencyAnalysis) -> f64 {
     fa.value_set.l0.norm() + fa.disk.radius
 }
 
+/// rho_c is the largest alpha with L0 + alpha d_c in V: just before it the line is in V
+/// (or touches V there), and no point beyond it is in V.
+fn rho_c_is_where_the_critical_line_leaves_the_value_set_at(
+    p: &UncertainPlant,
+    w: f64,
+    lambda: f64,
+) -> Result<(), TestCaseError> {
+    let p = p.clone();
+    let c = ImcPd::design(&p.nominal, lambda).unwrap();
+    let fa = FrequencyAnalysis::new(&p, &c, w);
+    let (l0, d, rho) = (fa.value_set.l0, fa.critical_line.d_c, fa.cpr.rho_c);
+    let inside = |z: Complex64| in_value_set(z, &p.param_box, &p.nominal, lambda, w);
+    prop_assert!(rho.is_finite() && fa.cpr.k_n.is_finite() && fa.l_mult.is_finite());
+    prop_assert!(inside(l0), "the nominal is in V");
+    let before = l0 + d * (rho * (1.0 - 1e-6));
+    if !inside(before) {
+        // The line only touches V at rho_c: some point right around it is in V.
+        let hit = l0 + d * rho;
+        let r = 1e-6 * scale(&fa);
+        let touches = (0..64).any(|i| {
+            inside(hit + Complex64::from_polar(r, i as f64 * std::f64::consts::TAU / 64.0))
+        }) || inside(hit);
+        prop_assert!(
+            touches,
+            "neither before rho_c = {rho} nor around it is in V"
+        );
+    }
+    // The margin past rho_c is 1e-6 relative plus 1e-9 of the set's scale (|L0| reaches
+    // 1e5 at low w, where an absolute 1e-9 is below the rounding of the oracle itself).
+    let radius = fa.disk.radius;
+    let margin = 1e-9 * scale(&fa);
+    // A set of zero width (one parameter varies) seen nearly edge-on, as at low w where
+    // d_c is within 1/|L0| of the segment, lets the oracle's own rounding accept points
+    // past rho_c: such a point must lie within 1e-9 of the scale of V's boundary, so a
+    // nudge that small takes it out. A point deep inside V takes no such nudge.
+    let eps = 1e-9 * scale(&fa);
+    for i in 0..40 {
+        let alpha =
+            rho * (1.0 + 1e-6) + margin + (i as f64 / 39.0).powi(2) * (2.0 * radius + margin);
+        let z = l0 + d * alpha;
+        let on_boundary =
+            || (0..16).any(|j| !inside(z + Complex64::from_polar(eps, j as f64 * 0.39)));
+        prop_assert!(
+            !inside(z) || on_boundary(),
+            "alpha {alpha} > rho_c {rho} is in V"
+        );
+    }
+    // The reported point is on the line and in V.
+    prop_assert!((fa.cpr.point - (l0 + d * rho)).norm() <= 1e-7 * scale(&fa));
+    Ok(())
+}
+
+/// Every point of a dense sample of the box lies in the disk; l is attained on the edges.
+fn disk_contains_the_box_and_l_is_attained_at(
+    p: &UncertainPlant,
+    w: f64,
+    lambda: f64,
+) -> Result<(), TestCaseError> {
+    let p = p.clone();
+    let c = ImcPd::design(&p.nominal, lambda).unwrap();
+    let fa = FrequencyAnalysis::new(&p, &c, w);
+    let l0 = loop_value(&p.nominal, &p.nominal, lambda, w);
+    let radius = fa.disk.radius;
+    let tol = 1e-9 * (l0.norm() + radius);
+    for q in box_grid(&p.param_box, 9) {
+        let z = loop_value(&q, &p.nominal, lambda, w);
+        prop_assert!((z - l0).norm() <= radius + tol, "{q:?} outside the disk");
+    }
+    // Sampled edges never exceed l and come within the sampling error of it.
+    let samples = edge_samples(&p.param_box, &p.nominal, lambda, w, 4001);
+    let far = samples.iter().map(|z| (z - l0).norm()).fold(0.0, f64::max);
+    prop_assert!(far <= radius + tol);
+    prop_assert!(
+        far >= radius * (1.0 - 2e-4) - tol,
+        "sampled max {far} vs radius {radius}"
+    );
+    prop_assert!(((fa.l_point - l0).norm() - radius).abs() <= tol);
+    prop_assert!(in_value_set(fa.l_point, &p.param_box, &p.nominal, lambda, w) || radius <= tol);
+    // rho_c cannot exceed the disk radius, so k_N <= l |T0|.
+    let k_n_bound = fa.l_mult * fa.t0_abs;
+    prop_assert!(fa.cpr.rho_c <= radius + tol);
+    prop_assert!(fa.cpr.k_n <= k_n_bound * (1.0 + 1e-9) + 1e-12);
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
 
@@ -55,64 +141,13 @@ proptest! {
     /// (or touches V there), and no point beyond it is in V.
     #[test]
     fn rho_c_is_where_the_critical_line_leaves_the_value_set((p, w, lambda) in case()) {
-        let c = ImcPd::design(&p.nominal, lambda).unwrap();
-        let fa = FrequencyAnalysis::new(&p, &c, w);
-        let (l0, d, rho) = (fa.value_set.l0, fa.critical_line.d_c, fa.cpr.rho_c);
-        let inside = |z: Complex64| in_value_set(z, &p.param_box, &p.nominal, lambda, w);
-        prop_assert!(rho.is_finite() && fa.cpr.k_n.is_finite() && fa.l_mult.is_finite());
-        prop_assert!(inside(l0), "the nominal is in V");
-        let before = l0 + d * (rho * (1.0 - 1e-6));
-        if !inside(before) {
-            // The line only touches V at rho_c: some point right around it is in V.
-            let hit = l0 + d * rho;
-            let r = 1e-6 * scale(&fa);
-            let touches = (0..64).any(|i| {
-                inside(hit + Complex64::from_polar(r, i as f64 * std::f64::consts::TAU / 64.0))
-            }) || inside(hit);
-            prop_assert!(touches, "neither before rho_c = {rho} nor around it is in V");
-        }
-        // The margin past rho_c is 1e-6 relative plus 1e-9 of the set's scale (|L0| reaches
-        // 1e5 at low w, where an absolute 1e-9 is below the rounding of the oracle itself).
-        let radius = fa.disk.radius;
-        let margin = 1e-9 * scale(&fa);
-        // A set of zero width (one parameter varies) seen nearly edge-on, as at low w where
-        // d_c is within 1/|L0| of the segment, lets the oracle's own rounding accept points
-        // past rho_c: such a point must lie within 1e-9 of the scale of V's boundary, so a
-        // nudge that small takes it out. A point deep inside V takes no such nudge.
-        let eps = 1e-9 * scale(&fa);
-        for i in 0..40 {
-            let alpha = rho * (1.0 + 1e-6) + margin + (i as f64 / 39.0).powi(2) * (2.0 * radius + margin);
-            let z = l0 + d * alpha;
-            let on_boundary = || (0..16).any(|j| !inside(z + Complex64::from_polar(eps, j as f64 * 0.39)));
-            prop_assert!(!inside(z) || on_boundary(), "alpha {alpha} > rho_c {rho} is in V");
-        }
-        // The reported point is on the line and in V.
-        prop_assert!((fa.cpr.point - (l0 + d * rho)).norm() <= 1e-7 * scale(&fa));
+        rho_c_is_where_the_critical_line_leaves_the_value_set_at(&p, w, lambda)?;
     }
 
     /// Every point of a dense sample of the box lies in the disk; l is attained on the edges.
     #[test]
     fn disk_contains_the_box_and_l_is_attained((p, w, lambda) in case()) {
-        let c = ImcPd::design(&p.nominal, lambda).unwrap();
-        let fa = FrequencyAnalysis::new(&p, &c, w);
-        let l0 = loop_value(&p.nominal, &p.nominal, lambda, w);
-        let radius = fa.disk.radius;
-        let tol = 1e-9 * (l0.norm() + radius);
-        for q in box_grid(&p.param_box, 9) {
-            let z = loop_value(&q, &p.nominal, lambda, w);
-            prop_assert!((z - l0).norm() <= radius + tol, "{q:?} outside the disk");
-        }
-        // Sampled edges never exceed l and come within the sampling error of it.
-        let samples = edge_samples(&p.param_box, &p.nominal, lambda, w, 4001);
-        let far = samples.iter().map(|z| (z - l0).norm()).fold(0.0, f64::max);
-        prop_assert!(far <= radius + tol);
-        prop_assert!(far >= radius * (1.0 - 2e-4) - tol, "sampled max {far} vs radius {radius}");
-        prop_assert!(((fa.l_point - l0).norm() - radius).abs() <= tol);
-        prop_assert!(in_value_set(fa.l_point, &p.param_box, &p.nominal, lambda, w) || radius <= tol);
-        // rho_c cannot exceed the disk radius, so k_N <= l |T0|.
-        let k_n_bound = fa.l_mult * fa.t0_abs;
-        prop_assert!(fa.cpr.rho_c <= radius + tol);
-        prop_assert!(fa.cpr.k_n <= k_n_bound * (1.0 + 1e-9) + 1e-12);
+        disk_contains_the_box_and_l_is_attained_at(&p, w, lambda)?;
     }
 
     /// The library's closed-form membership agrees with the oracle away from the boundary.
@@ -317,4 +352,22 @@ fn table2_rho_c_agrees_with_a_march_over_the_frequency_range() {
             fa.cpr.rho_c
         );
     }
+}
+
+/// A box where only K varies (tau and theta fixed, the nominal at K's lower end), at a low w
+/// and lambda near the nominal limit: the value set is a segment seen nearly edge-on. The case
+/// proptest once shrank to, kept by value so that it runs whatever the strategies become.
+#[test]
+fn a_k_only_box_seen_edge_on_at_low_w() {
+    let p = UncertainPlant {
+        nominal: PlantParams::new(0.5, 0.01, 0.005),
+        param_box: ParamBox {
+            k: Interval::new(0.5, 1.2153549992935286),
+            tau: Interval::new(0.01, 0.01),
+            theta: Interval::new(0.005, 0.005),
+        },
+    };
+    let (w, lambda) = (0.012864535906130684, 0.0032467608390746652);
+    rho_c_is_where_the_critical_line_leaves_the_value_set_at(&p, w, lambda).unwrap();
+    disk_contains_the_box_and_l_is_attained_at(&p, w, lambda).unwrap();
 }
