@@ -56,7 +56,7 @@ fn rho_c_is_where_the_critical_line_leaves_the_value_set_at(
     w: f64,
     lambda: f64,
 ) -> Result<(), TestCaseError> {
-    let p = p.clone();
+    let p = *p;
     let c = ImcPd::design(&p.nominal, lambda).unwrap();
     let fa = FrequencyAnalysis::new(&p, &c, w);
     let (l0, d, rho) = (fa.value_set.l0, fa.critical_line.d_c, fa.cpr.rho_c);
@@ -107,7 +107,7 @@ fn disk_contains_the_box_and_l_is_attained_at(
     w: f64,
     lambda: f64,
 ) -> Result<(), TestCaseError> {
-    let p = p.clone();
+    let p = *p;
     let c = ImcPd::design(&p.nominal, lambda).unwrap();
     let fa = FrequencyAnalysis::new(&p, &c, w);
     let l0 = loop_value(&p.nominal, &p.nominal, lambda, w);
