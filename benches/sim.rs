@@ -7,13 +7,13 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
-use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 use robust_servo::ident::{
     CalibrationReport, Record, campaign::simulate_member_record, fit_span, identify, run_campaign,
     split_experiments,
 };
 use robust_servo::model::{Family, ImcPd, PlantParams};
+use robust_servo::seeded::SeededRng;
 use robust_servo::sim::{
     LambdaLimitOptions, ServoParams, servo_lambda_limit, simulate_step_nonlinear,
 };
@@ -61,7 +61,7 @@ fn p_loop_csv(rows: usize) -> String {
     let delay = (q.theta / t).round() as usize;
     let hold = 4000;
     let levels = [0.25, 0.5, 0.25, 0.0, -0.25, -0.5, -0.25, 0.0];
-    let mut rng = StdRng::seed_from_u64(18);
+    let mut rng = SeededRng::seed_from_u64(18);
     let noise = Normal::new(0.0, 1e-4).unwrap();
     let a = (-t / q.tau).exp();
     let b = q.tau * (1.0 - a);

@@ -42,10 +42,10 @@
 //! `--robust N` calibrates on the mean cost of the servo and N such copies (the same
 //! factors at every point, so the cost stays deterministic), N + 1 times slower.
 
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use robust_servo::ident::{CalibrationReport, run_campaign};
 use robust_servo::model::{Family, ImcPd};
+use robust_servo::seeded::SeededRng;
 use robust_servo::sim::limit::{
     FIG7_AMPLITUDES_REV, LambdaLimitOptions, fig7_steps, linear_lambda_limit, servo_limit_table,
 };
@@ -186,7 +186,7 @@ fn evaluate(servo: &ServoParams) -> Option<Evaluation> {
 
 /// `n` seeded sets of relative perturbations in [-rel, rel], one factor per free parameter.
 fn perturbations(n: usize, count: usize, rel: f64) -> Vec<Vec<f64>> {
-    let mut rng = StdRng::seed_from_u64(CALIBRATION_SEED + 1);
+    let mut rng = SeededRng::seed_from_u64(CALIBRATION_SEED + 1);
     (0..n)
         .map(|_| {
             (0..count)
@@ -578,7 +578,7 @@ fn main() {
     let mut best = f(&z);
     // Random stage: points log-uniform within a factor SPREAD of the start (clamped to the
     // bounds), seeded; the best one starts the simplex.
-    let mut rng = StdRng::seed_from_u64(CALIBRATION_SEED);
+    let mut rng = SeededRng::seed_from_u64(CALIBRATION_SEED);
     let z_start = z.clone();
     for _ in 0..random_points {
         let zr: Vec<f64> = z_start

@@ -11,17 +11,21 @@
 //!   Eqs. 2-5) and the paper's identification campaign (Tables 1 and 2).
 //! * [`lesson`]: lessons as data (the built-in path through the paper, teachers' files) and
 //!   their tasks' checks.
+//! * [`bisection`]: the one bisection every boundary search uses.
+//! * [`seeded`]: the generator of every seeded random stream (stable across releases).
 //! * [`report`]: the JSON the CLI prints, as `Serialize` structs built from those results.
 //!
 //! The GUI (feature `gui`) lives in `app` and only reads the plain data these modules return.
 
 pub mod analysis;
+pub mod bisection;
 pub mod cli;
 mod csv_out;
 pub mod ident;
 pub mod lesson;
 pub mod model;
 pub mod report;
+pub mod seeded;
 pub mod sim;
 
 #[cfg(feature = "gui")]

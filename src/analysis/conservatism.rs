@@ -24,7 +24,7 @@ use super::design::{DesignSearch, LambdaMin, NoLambdaReason, RobustnessTest, ref
 use super::frequency::phase_crossovers;
 use super::{AnalysisError, OmegaGrid, ValueSet};
 use crate::model::{Family, ImcPd, PlantParams, nominal_stability_limit};
-use rand::rngs::StdRng;
+use crate::seeded::SeededRng;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
@@ -84,7 +84,7 @@ pub fn conservatism(
     let lambda_min_weight = lambda_min_with_bound(search, |w| weight.magnitude(w));
     let samples = samples.min(MAX_SAMPLES);
     let b = &plant.param_box;
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = SeededRng::seed_from_u64(seed);
     let mut draw = |lo: f64, hi: f64| {
         if hi > lo {
             rng.random_range(lo..=hi)
@@ -181,28 +181,26 @@ fn fit_weight(search: &DesignSearch) -> Result<RationalWeight, AnalysisError> {
         .hi
         .max(p.param_box.theta.hi)
         .max(p.nominal.tau);
-    let (mut lo, mut hi) = (scale * 1e-9, scale * 1e9);
+    let (lo, hi) = (scale * 1e-9, scale * 1e9);
     if !covers(&weight(hi), &grid) {
         return Ok(RationalWeight {
             verified: false,
             ..weight(hi)
         });
     }
-    if covers(&weight(lo), &grid) {
-        hi = lo;
+    // The smallest corner that covers the grid (to a relative 1e-9).
+    let hi = if covers(&weight(lo), &grid) {
+        lo
     } else {
-        for _ in 0..200 {
-            let m = (lo * hi).sqrt();
-            if covers(&weight(m), &grid) {
-                hi = m;
-            } else {
-                lo = m;
-            }
-            if hi / lo < 1.0 + 1e-9 {
-                break;
-            }
-        }
-    }
+        crate::bisection::boundary_of(
+            hi,
+            lo,
+            crate::bisection::Midpoint::Geometric,
+            |covering, short| covering / short < 1.0 + 1e-9,
+            |t| covers(&weight(t), &grid),
+        )
+        .0
+    };
     // The cover on a grid four times finer, l(w) computed afresh.
     let ws = &search.cache().grid.omega_rad_s;
     let (w_lo, w_hi) = ws

@@ -32,6 +32,7 @@
 //! machine precision, by bisection between the sign changes of a log scan), and the CDT is
 //! evaluated there too. For theta = 0 the phase stays in (-pi, 0): no crossover.
 
+use crate::bisection::{Midpoint, root};
 use crate::model::{PlantParams, UncertainPlant};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
@@ -176,7 +177,7 @@ pub fn phase_crossovers(q: &PlantParams, tau0: f64) -> Vec<f64> {
             let w = lo * (hi / lo).powf(i as f64 / n as f64);
             let fw = f(w);
             if prev_f < 0.0 && fw >= 0.0 || prev_f > 0.0 && fw <= 0.0 {
-                out.push(bisect(&f, prev_w, w, prev_f));
+                out.push(root(f, prev_w, w, prev_f, Midpoint::Arithmetic));
             }
             prev_w = w;
             prev_f = fw;
@@ -185,28 +186,6 @@ pub fn phase_crossovers(q: &PlantParams, tau0: f64) -> Vec<f64> {
     out.sort_by(f64::total_cmp);
     out.dedup();
     out
-}
-
-/// A root of `f` in [a, b] where f(a) = `fa` and f(b) differ in sign, to machine precision.
-fn bisect(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64) -> f64 {
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
-        if m <= a || m >= b {
-            break;
-        }
-        let fm = f(m);
-        if fm == 0.0 {
-            return m;
-        }
-        if (fm < 0.0) == (fa < 0.0) {
-            a = m;
-            fa = fm;
-        } else {
-            b = m;
-        }
-    }
-    // The end nearer the root.
-    if f(a).abs() <= f(b).abs() { a } else { b }
 }
 
 /// The phase crossovers of the box's 8 vertices and of the nominal (see the module docs),

@@ -177,21 +177,17 @@ fn gain_crossover(ch: &Characteristic) -> Option<f64> {
         let s = Complex64::new(0.0, w);
         (ch.gain * (1.0 + ch.td_s * s) / (s * (ch.tau_s * s + 1.0))).norm()
     };
-    let (mut lo, mut hi) = (1e-12, 1e12);
+    let (lo, hi) = (1e-12, 1e12);
     if !(mag(lo) > 1.0 && mag(hi) < 1.0) {
         return None;
     }
-    for _ in 0..200 {
-        let m = (lo * hi).sqrt();
-        if mag(m) > 1.0 {
-            lo = m
-        } else {
-            hi = m
-        }
-        if hi / lo < 1.0 + 1e-14 {
-            break;
-        }
-    }
+    let (lo, hi) = crate::bisection::boundary_of(
+        lo,
+        hi,
+        crate::bisection::Midpoint::Geometric,
+        |lo, hi| hi / lo < 1.0 + 1e-14,
+        |w| mag(w) > 1.0,
+    );
     Some((lo * hi).sqrt())
 }
 

@@ -68,26 +68,22 @@ pub fn first_crossover_rad_s(q: &PlantParams, tau0: f64) -> Option<f64> {
     // h < 0 where w (theta + tau) <= pi/2 (atan x <= x), h > 0 where w theta >= pi (the atan
     // terms differ by less than pi/2); the root is unique (module docs), so plain bisection in
     // log w converges to it.
-    let mut lo = FRAC_PI_2 / (q.theta + q.tau);
-    let mut hi = PI / q.theta;
+    let lo = FRAC_PI_2 / (q.theta + q.tau);
+    let hi = PI / q.theta;
     if !(lo > 0.0 && hi.is_finite()) {
         return None;
     }
-    if h(lo) >= 0.0 {
+    let h_lo = h(lo);
+    if h_lo >= 0.0 {
         return Some(lo);
     }
-    for _ in 0..200 {
-        let mid = (lo * hi).sqrt();
-        if !(mid > lo && mid < hi) {
-            break;
-        }
-        if h(mid) < 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(if h(lo).abs() <= h(hi).abs() { lo } else { hi })
+    Some(crate::bisection::root(
+        h,
+        lo,
+        hi,
+        h_lo,
+        crate::bisection::Midpoint::Geometric,
+    ))
 }
 
 /// |L(jw, q)| at lambda = 1 under the IMC-PD of nominal gain `k0` and Td = `tau0`, computed
@@ -154,21 +150,16 @@ pub fn event_at(plant: &UncertainPlant, critical: &Crossover, lambda_s: f64) -> 
         )
     };
     let reach = |t: f64| crossover_of(&along(t), n.k, n.tau).map_or(0.0, |c| c.reach_s);
-    let (mut lo, mut hi) = (0.0, 1.0);
-    let (r_lo, r_hi) = (reach(lo), critical.reach_s);
+    let (r_lo, r_hi) = (reach(0.0), critical.reach_s);
     if !(lambda_s >= r_lo && lambda_s <= r_hi) {
         return None;
     }
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if !(mid > lo && mid < hi) {
-            break;
-        }
-        if reach(mid) < lambda_s {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
+    let (_, hi) = crate::bisection::boundary_of(
+        0.0,
+        1.0,
+        crate::bisection::Midpoint::Arithmetic,
+        crate::bisection::to_machine_precision,
+        |t| reach(t) < lambda_s,
+    );
     crossover_of(&along(hi), n.k, n.tau)
 }

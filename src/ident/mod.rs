@@ -960,13 +960,13 @@ impl IdentifyRunner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::seeded::SeededRng;
     use rand::SeedableRng;
-    use rand::rngs::StdRng;
     use rand_distr::{Distribution, Normal};
 
     /// A record of steps (no plant: y is a smoothed copy of r plus white noise).
     fn noisy_steps(sigma: f64, seed: u64) -> Record {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = SeededRng::seed_from_u64(seed);
         let normal = Normal::new(0.0, sigma).unwrap();
         let n = 2000;
         let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
@@ -1015,7 +1015,7 @@ mod tests {
 
     #[test]
     fn settled_sees_a_ramp_and_not_the_noise() {
-        let mut rng = StdRng::seed_from_u64(1);
+        let mut rng = SeededRng::seed_from_u64(1);
         let normal = Normal::new(0.0, 0.002).unwrap();
         let flat: Vec<f64> = (0..400).map(|_| 0.25 + normal.sample(&mut rng)).collect();
         assert!(settled(&flat, 0.002, 0.25));

@@ -212,17 +212,21 @@ pub fn servo_lambda_limit(
             continue;
         }
         // Bisection between the failing l and the passing value above it.
-        let (mut good, mut bad, mut failure) = (passing, l, result);
-        while good - bad > options.rel_tol.ln_1p() {
-            let mid = 0.5 * (good + bad);
-            let r = check(mid.exp())?;
-            if r.settles() {
-                good = mid;
-            } else {
-                bad = mid;
-                failure = r;
-            }
-        }
+        let mut failure = result;
+        let (good, bad) = crate::bisection::boundary(
+            passing,
+            l,
+            crate::bisection::Midpoint::Arithmetic,
+            |good, bad| good - bad <= options.rel_tol.ln_1p(),
+            |mid| {
+                let r = check(mid.exp())?;
+                let settles = r.settles();
+                if !settles {
+                    failure = r;
+                }
+                Ok::<bool, LambdaLimitError>(settles)
+            },
+        )?;
         return Ok(ServoLambdaLimit::Limit {
             lambda_s: good.exp(),
             fails_at_s: bad.exp(),

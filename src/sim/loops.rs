@@ -52,8 +52,8 @@ use super::SimError;
 use super::servo::{ServoModel, ServoParams, ServoState};
 use super::signals::Signals;
 use crate::model::{ImcPd, PlantParams};
+use crate::seeded::SeededRng;
 use rand::SeedableRng;
-use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 
 /// A digital controller of the sampled loop.
@@ -125,7 +125,7 @@ pub fn run_sampled_loop(
     let n = setpoints_rev.len();
     let t = servo.sample_period_s;
     let mut state = ServoState::at_rest(initial_rev);
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = SeededRng::seed_from_u64(seed);
     let noise = if servo.noise_std_rev > 0.0 {
         Some(
             Normal::new(0.0, servo.noise_std_rev).map_err(|_| SimError::BadParameter {

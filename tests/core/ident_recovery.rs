@@ -6,10 +6,10 @@
 //! under test.
 
 use rand::SeedableRng;
-use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 use robust_servo::ident::{IdentifyRunner, Record, identify};
 use robust_servo::model::PlantParams;
+use robust_servo::seeded::SeededRng;
 
 const T: f64 = 0.0084;
 
@@ -40,7 +40,7 @@ fn synthetic_record(
     seed: u64,
 ) -> Record {
     let hold = (hold_s / T).round() as usize;
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = SeededRng::seed_from_u64(seed);
     let normal = Normal::new(0.0, noise_std.max(1e-300)).unwrap();
     let (mut y, mut v) = (levels[0], 0.0);
     let (mut t, mut r, mut u, mut ym) = (vec![], vec![], vec![], vec![]);

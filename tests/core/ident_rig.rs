@@ -13,12 +13,12 @@ use crate::common;
 
 use common::run_cli;
 use rand::SeedableRng;
-use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 use robust_servo::ident::{
     IdentError, IdentifyOptions, Record, Unusable, identify, identify_with, split_experiments,
 };
 use robust_servo::model::{Family, PlantParams};
+use robust_servo::seeded::SeededRng;
 
 const T: f64 = 0.0084;
 /// Fine steps per sample period.
@@ -68,7 +68,7 @@ fn rig_record(q: &PlantParams, levels: &[f64], rig: &Rig, seed: u64) -> Record {
 
 /// As [`rig_record`] with a hold time per set point: `(level, hold_s)`.
 fn rig_record_steps(q: &PlantParams, steps: &[(f64, f64)], rig: &Rig, seed: u64) -> Record {
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = SeededRng::seed_from_u64(seed);
     let normal = Normal::new(0.0, rig.noise_rev.max(1e-300)).unwrap();
     let h = T / FINE as f64;
     let delay_fine = (q.theta / h).round() as usize;

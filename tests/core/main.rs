@@ -9,7 +9,7 @@
 //! * identification: [`ident_record`], [`ident_recovery`], [`ident_rig`], [`ident_campaign`];
 //! * the CLI: [`cli_analysis`], [`sim_cli`], [`ident_cli`]; and [`fuzz_inputs`] (every input
 //!   a user brings, malformed on purpose), [`limits`] (lesson files' limits, the refusals every
-//!   family subcommand shares, the time of a big family).
+//!   family subcommand shares, the time of a big family), [`seeds`] (the seeded streams pinned).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -31,6 +31,7 @@ mod ident_recovery;
 mod ident_rig;
 mod lessons;
 mod limits;
+mod seeds;
 mod sim_calibration;
 mod sim_cli;
 mod sim_limit;
