@@ -29,26 +29,27 @@ fn main() -> anyhow::Result<()> {
             }
             Ok(())
         }
-        None => open_app(parsed.lessons),
+        None => open_app(&parsed),
     }
 }
 
 /// Without a subcommand: the interactive app (feature `gui`), else the help.
 #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
-fn open_app(lessons: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    // A lesson file is read here (an unreadable one is refused before the window opens) and
-    // checked by the app, which shows its error and keeps the session.
-    let lesson = match lessons {
-        Some(path) => match robust_servo::lesson::read_lesson_file(&path) {
-            Ok(read) => Some(read),
-            Err(e) => {
-                eprintln!("error: {e}");
-                std::process::exit(USER_ERROR_EXIT);
-            }
-        },
-        None => None,
+fn open_app(cli: &Cli) -> anyhow::Result<()> {
+    // The files of --session, --family and --lessons are read and checked here: a bad one is
+    // refused (its file, line and field) before the window opens.
+    let files = match robust_servo::app::launch::StartFiles::read(
+        cli.session.as_deref(),
+        cli.family.as_deref(),
+        cli.lessons.as_deref(),
+    ) {
+        Ok(files) => files,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(USER_ERROR_EXIT);
+        }
     };
-    if let Err(e) = robust_servo::app::run_native(lesson) {
+    if let Err(e) = robust_servo::app::run_native(files) {
         eprintln!("error: {e}");
         std::process::exit(USER_ERROR_EXIT);
     }
@@ -56,7 +57,7 @@ fn open_app(lessons: Option<std::path::PathBuf>) -> anyhow::Result<()> {
 }
 
 #[cfg(all(not(feature = "gui"), not(target_arch = "wasm32")))]
-fn open_app(_lessons: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+fn open_app(_cli: &Cli) -> anyhow::Result<()> {
     use clap::CommandFactory as _;
     Cli::command().print_help()?;
     println!();

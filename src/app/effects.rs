@@ -3,6 +3,7 @@
 //! line. None edits the session itself; an opened file becomes an edit
 //! ([`RobustServoApp::edit`]).
 
+use super::io::{FileKind, PathPrompt, PathTask};
 use super::panels::{Edit, Effect};
 use super::{AppError, RobustServoApp, io, jobs, share};
 use eframe::egui;
@@ -16,14 +17,8 @@ impl RobustServoApp {
             Effect::PickSessionJson => self.pick_and_open(io::FileKind::SessionJson),
             Effect::PickRecordCsv => self.pick_and_open(io::FileKind::RecordCsv),
             Effect::PickLessonJson => self.pick_and_open(io::FileKind::LessonJson),
-            Effect::SaveSessionJson => {
-                let text = self.session.to_json();
-                self.save_with_dialog("session.json", "Session JSON", "json", text.into_bytes())
-            }
-            Effect::ExportCurvesCsv => {
-                let text = self.derived.curves_csv();
-                self.save_with_dialog("curves.csv", "CSV", "csv", text.into_bytes())
-            }
+            Effect::SaveSessionJson => self.save_with_dialog(PathTask::SaveSession),
+            Effect::ExportCurvesCsv => self.save_with_dialog(PathTask::ExportCurves),
             Effect::ExportViewPng => self.request_png_export(),
             Effect::CopyShareLink => self.copy_share_link(),
             Effect::OpenRecordCsv { text, source } => self.open_record_csv(&text, &source),
@@ -41,7 +36,85 @@ impl RobustServoApp {
                 self.error = None;
                 Ok(())
             }
+            Effect::SubmitPath { task, path } => self.submit_path(task, &path),
+            Effect::ClosePathPrompt => {
+                self.path_prompt = None;
+                Ok(())
+            }
         }
+    }
+
+    /// What a save writes: its bytes, and the dialog's filter name and extension.
+    fn save_bytes(&self, task: PathTask) -> (Vec<u8>, &'static str, &'static str) {
+        match task {
+            PathTask::ExportCurves => (self.derived.curves_csv().into_bytes(), "CSV", "csv"),
+            _ => (self.session.to_json().into_bytes(), "Session JSON", "json"),
+        }
+    }
+
+    /// Where no dialog could open: the path window for `task`, and the error that says so.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn no_dialog(&mut self, task: PathTask, reason: String) -> AppError {
+        if self.path_prompt.as_ref().is_none_or(|p| p.task != task) {
+            self.path_prompt = Some(PathPrompt::new(task));
+        }
+        AppError::NoDialog {
+            action: task.action(),
+            reason,
+        }
+    }
+
+    /// Completes a File action with the path typed in the path window. The window closes when
+    /// it succeeds; after a failure (reported with the path and the reason) it stays open
+    /// with the path as typed.
+    fn submit_path(&mut self, task: PathTask, path: &str) -> Result<(), AppError> {
+        let path = path.trim();
+        if path.is_empty() {
+            return Err(AppError::File(format!(
+                "{}: the path is empty; type one",
+                task.action()
+            )));
+        }
+        self.complete_with_path(task, std::path::Path::new(path))
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn complete_with_path(
+        &mut self,
+        task: PathTask,
+        path: &std::path::Path,
+    ) -> Result<(), AppError> {
+        match task {
+            PathTask::Open(kind) => {
+                let (text, source) = io::read_text_file(kind, path)?;
+                self.open_text(kind, text, source)?;
+            }
+            PathTask::SaveSession | PathTask::ExportCurves => {
+                let (bytes, _, _) = self.save_bytes(task);
+                io::write_file(path, &bytes)?;
+                self.status = Some(format!("Saved {}", path.display()));
+            }
+            // The window closes when the PNG is written (Self::receive).
+            PathTask::ExportPng => return self.start_png_export(path.to_path_buf()),
+        }
+        if self.path_prompt.as_ref().is_some_and(|p| p.task == task) {
+            self.path_prompt = None;
+        }
+        // The message line now says what was done, not an earlier try's error.
+        self.error = None;
+        Ok(())
+    }
+
+    /// The browser has its own picker and downloads; no path is typed there.
+    #[cfg(target_arch = "wasm32")]
+    fn complete_with_path(
+        &mut self,
+        _task: PathTask,
+        _path: &std::path::Path,
+    ) -> Result<(), AppError> {
+        Err(AppError::Unavailable(
+            "the browser opens and saves files itself",
+        ))
     }
 
     /// Opens a record CSV's text (t,r,u,y); on error the state is kept.
@@ -56,32 +129,32 @@ impl RobustServoApp {
         Ok(())
     }
 
+    /// The dialog's file, read and opened; where no dialog opens, the path window.
     #[cfg(not(target_arch = "wasm32"))]
-    fn pick_and_open(&mut self, kind: io::FileKind) -> Result<(), AppError> {
-        let Some((text, source)) = io::pick_text_file(kind)? else {
-            return Ok(());
-        };
-        self.open_text(kind, text, source)
+    fn pick_and_open(&mut self, kind: FileKind) -> Result<(), AppError> {
+        match io::pick_open_path(&self.file_dialogs, kind) {
+            Ok(Some(path)) => {
+                let (text, source) = io::read_text_file(kind, &path)?;
+                self.open_text(kind, text, source)
+            }
+            Ok(None) => Ok(()),
+            Err(reason) => Err(self.no_dialog(PathTask::Open(kind), reason)),
+        }
     }
 
     /// Opens what a dialog read, by its kind (native dialog or the browser's picker).
-    fn open_text(
-        &mut self,
-        kind: io::FileKind,
-        text: String,
-        source: String,
-    ) -> Result<(), AppError> {
+    fn open_text(&mut self, kind: FileKind, text: String, source: String) -> Result<(), AppError> {
         match kind {
-            io::FileKind::FamilyCsv => self.edit(Edit::OpenFamilyCsv { text, source }),
-            io::FileKind::SessionJson => self.edit(Edit::OpenSessionJson { text, source }),
-            io::FileKind::RecordCsv => self.open_record_csv(&text, &source),
-            io::FileKind::LessonJson => self.edit(Edit::OpenLessonJson { text, source }),
+            FileKind::FamilyCsv => self.edit(Edit::OpenFamilyCsv { text, source }),
+            FileKind::SessionJson => self.edit(Edit::OpenSessionJson { text, source }),
+            FileKind::RecordCsv => self.open_record_csv(&text, &source),
+            FileKind::LessonJson => self.edit(Edit::OpenLessonJson { text, source }),
         }
     }
 
     /// The browser's picker answers on a later frame, through [`Self::receive_arrivals`].
     #[cfg(target_arch = "wasm32")]
-    fn pick_and_open(&mut self, kind: io::FileKind) -> Result<(), AppError> {
+    fn pick_and_open(&mut self, kind: FileKind) -> Result<(), AppError> {
         let tx = self.arrivals_tx.clone();
         let ctx = self.ctx.clone();
         io::web::pick_text_file(kind, move |arrival| {
@@ -101,7 +174,20 @@ impl RobustServoApp {
             }
             io::Arrival::Exported(result) => {
                 self.png_export_pending = None;
-                result.map(|message| self.status = Some(message))
+                // A typed path's window closes once its PNG is written (else it stays, with
+                // the path, for another try).
+                if result.is_ok()
+                    && self
+                        .path_prompt
+                        .as_ref()
+                        .is_some_and(|p| p.task == PathTask::ExportPng)
+                {
+                    self.path_prompt = None;
+                }
+                result.map(|message| {
+                    self.error = None;
+                    self.status = Some(message);
+                })
             }
         };
         if let Err(e) = result {
@@ -115,29 +201,26 @@ impl RobustServoApp {
         }
     }
 
+    /// Asks where to save and writes; where no dialog opens, the path window.
     #[cfg(not(target_arch = "wasm32"))]
-    fn save_with_dialog(
-        &mut self,
-        name: &str,
-        filter: &str,
-        ext: &str,
-        bytes: Vec<u8>,
-    ) -> Result<(), AppError> {
-        if let Some(path) = io::save_bytes_with_dialog(name, filter, ext, &bytes)? {
-            self.status = Some(format!("Saved {path}"));
+    fn save_with_dialog(&mut self, task: PathTask) -> Result<(), AppError> {
+        let (bytes, filter, ext) = self.save_bytes(task);
+        match io::pick_save_path(&self.file_dialogs, task.default_name(), filter, ext) {
+            Ok(Some(path)) => {
+                io::write_file(&path, &bytes)?;
+                self.status = Some(format!("Saved {}", path.display()));
+                Ok(())
+            }
+            Ok(None) => Ok(()),
+            Err(reason) => Err(self.no_dialog(task, reason)),
         }
-        Ok(())
     }
 
     /// In the browser: a download.
     #[cfg(target_arch = "wasm32")]
-    fn save_with_dialog(
-        &mut self,
-        name: &str,
-        _filter: &str,
-        ext: &str,
-        bytes: Vec<u8>,
-    ) -> Result<(), AppError> {
+    fn save_with_dialog(&mut self, task: PathTask) -> Result<(), AppError> {
+        let (bytes, _, ext) = self.save_bytes(task);
+        let name = task.default_name();
         let mime = match ext {
             "json" => "application/json",
             "csv" => "text/csv",
@@ -170,21 +253,38 @@ impl RobustServoApp {
         Ok(())
     }
 
-    /// Asks eframe for a screenshot of the next frame; its callback crops it to the view,
-    /// writes the PNG (native: to the chosen path; browser: as the download view.png) and
-    /// reports through [`Self::receive_arrivals`].
+    /// Native: asks where to save the PNG (the path window where no dialog opens), then
+    /// [`Self::start_png_export`].
+    #[cfg(not(target_arch = "wasm32"))]
     fn request_png_export(&mut self) -> Result<(), AppError> {
+        if self.ctx.is_none() {
+            return Err(AppError::Unavailable("the app has not drawn a frame yet"));
+        }
+        match io::pick_save_path(&self.file_dialogs, "view.png", "PNG", "png") {
+            Ok(Some(path)) => self.start_png_export(path),
+            Ok(None) => Ok(()),
+            Err(reason) => Err(self.no_dialog(PathTask::ExportPng, reason)),
+        }
+    }
+
+    /// Browser: the PNG becomes the download view.png.
+    #[cfg(target_arch = "wasm32")]
+    fn request_png_export(&mut self) -> Result<(), AppError> {
+        self.start_png_export(std::path::PathBuf::from("view.png"))
+    }
+
+    /// Asks eframe for a screenshot of the next frame; its callback crops it to the view,
+    /// writes the PNG (native: to `path`; browser: as the download view.png) and reports
+    /// through [`Self::receive_arrivals`].
+    fn start_png_export(&mut self, path: std::path::PathBuf) -> Result<(), AppError> {
         let ctx = self
             .ctx
             .clone()
             .ok_or(AppError::Unavailable("the app has not drawn a frame yet"))?;
-        #[cfg(not(target_arch = "wasm32"))]
-        let Some(path) = io::pick_save_path("view.png", "PNG", "png") else {
-            return Ok(());
-        };
         let crop = self.view_rect.map(|r| r * ctx.pixels_per_point());
         let tx = self.arrivals_tx.clone();
         let repaint = ctx.clone();
+        let target = path.display().to_string();
         ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(
             egui::ScreenshotCallback::new(move |image| {
                 #[cfg(not(target_arch = "wasm32"))]
@@ -194,12 +294,22 @@ impl RobustServoApp {
                 let result = io::color_image_png(&image, crop)
                     .and_then(|png| io::web::download("view.png", "image/png", &png))
                     .map(|()| "Downloaded view.png".to_string());
-                let _ = tx.send(io::Arrival::Exported(result));
+                let _ = tx.send(io::Arrival::Exported(
+                    result.map_err(|e| png_error_for(&path, e)),
+                ));
                 repaint.request_repaint();
             }),
         ));
-        self.status = Some("Exporting the view as PNG...".into());
-        self.png_export_pending = Some(0);
+        self.status = Some(format!("Exporting the view as PNG to {target}..."));
+        self.png_export_pending = Some((0, target));
         Ok(())
+    }
+}
+
+/// A PNG export's error, naming its file where the error itself does not.
+fn png_error_for(path: &std::path::Path, e: AppError) -> AppError {
+    match e {
+        AppError::Png(why) => AppError::Png(format!("{}: {why}", path.display())),
+        other => other,
     }
 }

@@ -38,6 +38,13 @@ pub enum AppError {
     /// A PNG export that produced nothing.
     #[error("PNG export: {0}")]
     Png(String),
+    /// No file dialog could open (no desktop portal, no zenity): the app shows a path field
+    /// for the action instead.
+    #[error("{action}: no file dialog could open ({reason}); type the path in the window")]
+    NoDialog {
+        action: &'static str,
+        reason: String,
+    },
     /// A form field of a panel that does not parse (the field and its text named).
     #[error("{field} `{text}` is not {expected}")]
     BadField {

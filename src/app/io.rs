@@ -2,7 +2,9 @@
 //! dialogs themselves are thin wrappers, kept out of the tests (they need a desktop portal or a
 //! user's click):
 //!
-//! * native: rfd's blocking dialogs ([`pick_text_file`], [`save_bytes_with_dialog`]);
+//! * native: rfd's blocking dialogs ([`pick_open_path`], [`pick_save_path`]), which tell a
+//!   cancel from a dialog that could not open ([`missing_dialog`], [`no_dialog_reason`]); where
+//!   none opens, the app asks for the path in a window ([`PathPrompt`]) and does the same;
 //! * browser ([`web`]): rfd's asynchronous file picker (`<input type="file">`), whose result
 //!   arrives on a later frame as an [`Arrival`], and saving as a download.
 
@@ -112,41 +114,271 @@ fn cannot_write(path: &std::path::Path, e: &std::io::Error) -> AppError {
     AppError::File(format!("{}: cannot write: {e}", path.display()))
 }
 
-/// Asks for a file to open and reads it: Ok(None) when cancelled.
+/// What a typed path completes where no file dialog can open: the File menu's actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathTask {
+    Open(FileKind),
+    SaveSession,
+    ExportCurves,
+    ExportPng,
+}
+
+impl PathTask {
+    /// The File menu's name of the action (the path window's title, the error's subject).
+    pub fn action(self) -> &'static str {
+        match self {
+            PathTask::Open(FileKind::FamilyCsv) => "Open family CSV",
+            PathTask::Open(FileKind::SessionJson) => "Open session JSON",
+            PathTask::Open(FileKind::RecordCsv) => "Open record CSV",
+            PathTask::Open(FileKind::LessonJson) => "Open lesson",
+            PathTask::SaveSession => "Save session JSON",
+            PathTask::ExportCurves => "Export curves as CSV",
+            PathTask::ExportPng => "Export view as PNG",
+        }
+    }
+
+    /// The window's button.
+    pub fn button(self) -> &'static str {
+        match self {
+            PathTask::Open(_) => "Open",
+            PathTask::SaveSession | PathTask::ExportCurves => "Save",
+            PathTask::ExportPng => "Export",
+        }
+    }
+
+    /// The file name a save starts with (empty for an open).
+    pub fn default_name(self) -> &'static str {
+        match self {
+            PathTask::Open(_) => "",
+            PathTask::SaveSession => "session.json",
+            PathTask::ExportCurves => "curves.csv",
+            PathTask::ExportPng => "view.png",
+        }
+    }
+}
+
+/// The path window: the action it completes and the path typed so far (kept after a
+/// failure, so that a typo is corrected rather than typed again).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathPrompt {
+    pub task: PathTask,
+    pub text: String,
+}
+
+impl PathPrompt {
+    pub fn new(task: PathTask) -> Self {
+        Self {
+            task,
+            text: task.default_name().to_string(),
+        }
+    }
+}
+
+/// How the native app asks for a path: the platform's dialogs (rfd), or none (the path
+/// window only, with the reason given on the message line).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum FileDialogs {
+    #[default]
+    Native,
+    Unavailable(String),
+}
+
+/// A file read from a typed or picked path: its text and its name (the path), or the error
+/// naming the path and why.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn pick_text_file(kind: FileKind) -> Result<Option<(String, String)>, AppError> {
+pub fn read_text_file(
+    kind: FileKind,
+    path: &std::path::Path,
+) -> Result<(String, String), AppError> {
+    match kind {
+        FileKind::LessonJson => crate::lesson::read_lesson_file(path)
+            .map_err(|e| AppError::from(crate::app::session::SessionError::from(e))),
+        _ => Ok(crate::model::read_input_file(path)?),
+    }
+}
+
+/// Writes bytes to a path; the error names the path and the system's reason.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<(), AppError> {
+    std::fs::write(path, bytes).map_err(|e| cannot_write(path, &e))
+}
+
+/// Asks for a file to open: Ok(None) when cancelled, Err(reason) when no dialog could open.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn pick_open_path(
+    dialogs: &FileDialogs,
+    kind: FileKind,
+) -> Result<Option<std::path::PathBuf>, String> {
     let (name, extensions) = kind.filter();
-    let Some(path) = rfd::FileDialog::new()
-        .add_filter(name, extensions)
-        .pick_file()
-    else {
-        return Ok(None);
-    };
-    Ok(Some(crate::model::read_input_file(&path)?))
+    run_dialog(dialogs, || {
+        rfd::FileDialog::new()
+            .add_filter(name, extensions)
+            .pick_file()
+    })
 }
 
-/// Asks where to save.
+/// Asks where to save: Ok(None) when cancelled, Err(reason) when no dialog could open.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn pick_save_path(name: &str, filter: &str, ext: &str) -> Option<std::path::PathBuf> {
-    rfd::FileDialog::new()
-        .set_file_name(name)
-        .add_filter(filter, &[ext])
-        .save_file()
-}
-
-/// Asks where to save and writes the bytes: the path written, None when cancelled.
-#[cfg(not(target_arch = "wasm32"))]
-pub fn save_bytes_with_dialog(
+pub fn pick_save_path(
+    dialogs: &FileDialogs,
     name: &str,
     filter: &str,
     ext: &str,
-    bytes: &[u8],
-) -> Result<Option<String>, AppError> {
-    let Some(path) = pick_save_path(name, filter, ext) else {
-        return Ok(None);
-    };
-    std::fs::write(&path, bytes).map_err(|e| cannot_write(&path, &e))?;
-    Ok(Some(path.display().to_string()))
+) -> Result<Option<std::path::PathBuf>, String> {
+    run_dialog(dialogs, || {
+        rfd::FileDialog::new()
+            .set_file_name(name)
+            .add_filter(filter, &[ext])
+            .save_file()
+    })
+}
+
+/// Runs one of rfd's blocking dialogs and tells a cancel from a dialog that never opened.
+///
+/// rfd answers None for both. Before it is asked, [`missing_dialog`] refuses where neither of
+/// its two ways can work on this system; after a None, the records rfd logged during the call
+/// ([`dialog_log`]) tell whether its last resort, zenity, failed to run.
+#[cfg(not(target_arch = "wasm32"))]
+fn run_dialog(
+    dialogs: &FileDialogs,
+    dialog: impl FnOnce() -> Option<std::path::PathBuf>,
+) -> Result<Option<std::path::PathBuf>, String> {
+    if let FileDialogs::Unavailable(reason) = dialogs {
+        return Err(reason.clone());
+    }
+    if let Some(reason) = missing_dialog(&SystemDialogEnv::current()) {
+        return Err(reason);
+    }
+    dialog_log::start();
+    let picked = dialog();
+    let records = dialog_log::finish();
+    match picked {
+        Some(path) => Ok(Some(path)),
+        None => match no_dialog_reason(&records) {
+            Some(reason) => Err(reason),
+            None => Ok(None),
+        },
+    }
+}
+
+/// What decides whether rfd can open a dialog on a Linux or BSD desktop: its xdg portal
+/// needs a D-Bus session bus, its fallback the `zenity` program.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SystemDialogEnv {
+    /// `PATH`.
+    pub path: Option<std::ffi::OsString>,
+    /// `DBUS_SESSION_BUS_ADDRESS`.
+    pub bus_address: Option<std::ffi::OsString>,
+    /// `XDG_RUNTIME_DIR` (where the session bus's socket `bus` lives when no address is set).
+    pub runtime_dir: Option<std::ffi::OsString>,
+}
+
+impl SystemDialogEnv {
+    pub fn current() -> Self {
+        Self {
+            path: std::env::var_os("PATH"),
+            bus_address: std::env::var_os("DBUS_SESSION_BUS_ADDRESS"),
+            runtime_dir: std::env::var_os("XDG_RUNTIME_DIR"),
+        }
+    }
+}
+
+/// Why no dialog can open here, or None where one may: on Linux and the BSDs, no session bus
+/// (no address, no `$XDG_RUNTIME_DIR/bus`) for the portal and no `zenity` on the `PATH`.
+/// Elsewhere (Windows, macOS) the system's own dialogs are always there.
+pub fn missing_dialog(env: &SystemDialogEnv) -> Option<String> {
+    if !cfg!(all(
+        unix,
+        not(target_os = "macos"),
+        not(target_arch = "wasm32")
+    )) {
+        return None;
+    }
+    let nonempty = |v: &Option<std::ffi::OsString>| v.as_ref().filter(|v| !v.is_empty()).cloned();
+    let bus = nonempty(&env.bus_address).is_some()
+        || nonempty(&env.runtime_dir)
+            .is_some_and(|dir| std::path::Path::new(&dir).join("bus").exists());
+    let zenity = nonempty(&env.path)
+        .is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join("zenity").is_file()));
+    (!bus && !zenity).then(|| {
+        "no D-Bus session bus for the desktop portal, and no zenity on the PATH".to_string()
+    })
+}
+
+/// The reason no dialog opened, from what rfd logged during a dialog that gave no path; None
+/// when it was cancelled. rfd (0.18) logs an error "Failed to ... with zenity: ERROR" when its
+/// portal gave no answer and its zenity fallback could not run either; the portal's own
+/// errors before it ("Failed to connect to session bus: ...") are part of the reason.
+pub fn no_dialog_reason(records: &[(log::Level, String)]) -> Option<String> {
+    let errors: Vec<&str> = records
+        .iter()
+        .filter(|(level, _)| *level == log::Level::Error)
+        .map(|(_, message)| message.as_str())
+        .collect();
+    errors
+        .iter()
+        .any(|m| m.contains("with zenity"))
+        .then(|| errors.join("; "))
+}
+
+/// rfd's log records while a dialog runs: the one signal it gives that its dialog never
+/// opened. The app installs this logger ([`dialog_log::install`]) when it opens its window;
+/// it keeps rfd's warnings and errors during a dialog and drops every other record (as no
+/// logger did before it).
+#[cfg(not(target_arch = "wasm32"))]
+pub mod dialog_log {
+    use std::sync::Mutex;
+
+    /// The records of the dialog running now (Some while one runs).
+    static RECORDS: Mutex<Option<Vec<(log::Level, String)>>> = Mutex::new(None);
+
+    struct DialogLog;
+
+    impl log::Log for DialogLog {
+        fn enabled(&self, metadata: &log::Metadata<'_>) -> bool {
+            metadata.level() <= log::Level::Warn && metadata.target().starts_with("rfd")
+        }
+
+        fn log(&self, record: &log::Record<'_>) {
+            if !self.enabled(record.metadata()) {
+                return;
+            }
+            if let Ok(mut records) = RECORDS.lock()
+                && let Some(records) = records.as_mut()
+            {
+                records.push((record.level(), record.args().to_string()));
+            }
+        }
+
+        fn flush(&self) {}
+    }
+
+    /// Installs the logger; false where the process already has another one (then only
+    /// [`super::missing_dialog`] tells that no dialog can open).
+    pub fn install() -> bool {
+        static LOGGER: DialogLog = DialogLog;
+        let installed = log::set_logger(&LOGGER).is_ok();
+        if installed {
+            log::set_max_level(log::LevelFilter::Warn);
+        }
+        installed
+    }
+
+    /// A dialog starts: records are kept from now.
+    pub(super) fn start() {
+        if let Ok(mut records) = RECORDS.lock() {
+            *records = Some(Vec::new());
+        }
+    }
+
+    /// The dialog ended: what rfd logged during it.
+    pub(super) fn finish() -> Vec<(log::Level, String)> {
+        RECORDS
+            .lock()
+            .ok()
+            .and_then(|mut records| records.take())
+            .unwrap_or_default()
+    }
 }
 
 /// The browser's side of the dialogs.

@@ -1,7 +1,9 @@
 //! The menu bar: File (open, save, export, share link, reset), Lesson, the views, the theme,
-//! presentation mode, and the message line (the last error, or the last status).
+//! presentation mode, and the message line (the last error, or the last status); and the path
+//! window, where a File action asks for its path when no file dialog can open.
 
 use super::RobustServoApp;
+use super::io::PathPrompt;
 use super::panels::{Actions, Edit, Effect, note_rect};
 use super::session::{ThemeChoice, View};
 use eframe::egui;
@@ -143,4 +145,46 @@ fn lesson_menu(ui: &mut egui::Ui, app: &RobustServoApp, actions: &mut Actions) {
     if active.is_some() && ui.button("Close the lesson").clicked() {
         actions.push(Edit::CloseLesson);
     }
+}
+
+/// The path window, shown where no file dialog could open: the File action's name, a path
+/// field, and its button (or Enter in the field) that completes the action with the path
+/// typed; Cancel closes it. The path typed stays in the field after a failure.
+pub fn path_window(ctx: &egui::Context, prompt: &mut PathPrompt, actions: &mut Actions) {
+    let task = prompt.task;
+    egui::Window::new(task.action())
+        .id(egui::Id::unique("path_window"))
+        .collapsible(false)
+        .resizable(false)
+        .anchor(egui::Align2::CENTER_TOP, [0.0, 60.0])
+        .show(ctx, |ui| {
+            ui.label("No file dialog could open here. Type the file's path:");
+            if let Ok(dir) = std::env::current_dir() {
+                ui.label(
+                    egui::RichText::new(format!("A relative path starts in {}", dir.display()))
+                        .small()
+                        .weak(),
+                );
+            }
+            let field = ui.add(
+                egui::TextEdit::singleline(&mut prompt.text)
+                    .desired_width(420.0)
+                    .hint_text("/path/to/file"),
+            );
+            note_rect("path_field", &field);
+            let entered = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            ui.horizontal(|ui| {
+                let submit = ui.button(task.button());
+                note_rect("path_submit", &submit);
+                if submit.clicked() || entered {
+                    actions.push(Effect::SubmitPath {
+                        task,
+                        path: prompt.text.clone(),
+                    });
+                }
+                if ui.button("Cancel").clicked() {
+                    actions.push(Effect::ClosePathPrompt);
+                }
+            });
+        });
 }

@@ -26,6 +26,8 @@ pub mod effects;
 pub mod error;
 pub mod io;
 pub mod jobs;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod launch;
 pub mod menu;
 pub mod panels;
 pub mod platform;
@@ -110,10 +112,14 @@ pub struct RobustServoApp {
     /// The context of the last frame, for effects that need it (screenshot, clipboard) and
     /// for asynchronous reports to ask for a repaint.
     ctx: Option<egui::Context>,
-    /// A PNG export waits for its screenshot (for this many frames so far): frames keep coming
-    /// until it arrives (the GPU read-back completes on a later frame's submit, in the
-    /// browser), at most [`PNG_EXPORT_MAX_FRAMES`].
-    png_export_pending: Option<u32>,
+    /// A PNG export waits for its screenshot (for this many frames so far, and the file it
+    /// writes): frames keep coming until it arrives (the GPU read-back completes on a later
+    /// frame's submit, in the browser), at most [`PNG_EXPORT_MAX_FRAMES`].
+    png_export_pending: Option<(u32, String)>,
+    /// How file actions ask for a path (native): rfd's dialogs, or the path window only.
+    pub file_dialogs: io::FileDialogs,
+    /// The path window, open where no file dialog could (its action and the typed path).
+    pub path_prompt: Option<io::PathPrompt>,
     /// A sweep of w plays since this input time, s (the Space key).
     sweep: Option<f64>,
     /// The design panel is hidden (the H key; presentation).
@@ -189,6 +195,8 @@ impl RobustServoApp {
             arrivals_rx,
             ctx: None,
             png_export_pending: None,
+            file_dialogs: io::FileDialogs::default(),
+            path_prompt: None,
             sweep: None,
             design_panel_hidden: false,
         }
@@ -336,12 +344,15 @@ impl RobustServoApp {
             self.ctx = Some(ui.ctx().clone());
         }
         self.receive_arrivals();
-        if let Some(frames) = self.png_export_pending.as_mut() {
+        if let Some((frames, target)) = self.png_export_pending.as_mut() {
             *frames += 1;
             if *frames > PNG_EXPORT_MAX_FRAMES {
+                let target = std::mem::take(target);
                 self.png_export_pending = None;
                 self.status = None;
-                self.error = Some(AppError::Png("the renderer gave no screenshot".into()));
+                self.error = Some(AppError::Png(format!(
+                    "{target}: the renderer gave no screenshot"
+                )));
             } else {
                 ui.ctx().request_repaint();
             }
@@ -380,6 +391,9 @@ impl RobustServoApp {
             self.view_rect = Some(ui.max_rect());
             self.show_view_contents(ui, self.session.view, &mut actions);
         });
+        if let Some(prompt) = self.path_prompt.as_mut() {
+            menu::path_window(ui.ctx(), prompt, &mut actions);
+        }
         for a in actions.0 {
             self.apply(a);
         }
@@ -470,9 +484,12 @@ impl eframe::App for RobustServoApp {
     }
 }
 
-/// Opens the native window (eframe with the wgpu renderer).
+/// Opens the native window (eframe with the wgpu renderer) with the command line's files
+/// ([`launch::StartFiles`], checked before).
 #[cfg(not(target_arch = "wasm32"))]
-pub fn run_native(lesson: Option<(String, String)>) -> Result<(), AppError> {
+pub fn run_native(files: launch::StartFiles) -> Result<(), AppError> {
+    // rfd's records tell a file dialog that could not open from a cancelled one.
+    io::dialog_log::install();
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default()
@@ -484,12 +501,10 @@ pub fn run_native(lesson: Option<(String, String)>) -> Result<(), AppError> {
     eframe::run_native(
         "Robust Servo Lab",
         options,
-        Box::new(|cc| {
-            let mut app = RobustServoApp::new(cc);
-            if let Some((text, source)) = lesson {
-                app.apply(Edit::OpenLessonJson { text, source });
-            }
-            Ok(Box::new(app))
+        Box::new(move |cc| {
+            let stored: Option<Session> =
+                cc.storage.and_then(|s| eframe::get_value(s, SESSION_KEY));
+            Ok(Box::new(files.app(cc, stored)))
         }),
     )
     .map_err(|e| AppError::File(format!("cannot open the app window: {e}")))

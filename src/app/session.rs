@@ -42,6 +42,37 @@ pub enum SessionError {
         file: String,
         error: Box<SessionError>,
     },
+    /// A value refused in a session file, at the line of its field.
+    #[error("{file}: line {line}: field `{field}`: {error}")]
+    InField {
+        file: String,
+        line: usize,
+        field: &'static str,
+        error: Box<SessionError>,
+    },
+}
+
+impl SessionError {
+    /// The session file's field that a validation error is about.
+    fn field(&self) -> Option<&'static str> {
+        match self {
+            SessionError::Family(_) => Some("family"),
+            SessionError::LambdaOutOfRange { .. } => Some("lambda_s"),
+            SessionError::OmegaOutOfRange { .. } => Some("omega_rad_s"),
+            SessionError::StepAmplitudes => Some("step_amplitudes_rev"),
+            SessionError::NyquistBox => Some("nyquist_box"),
+            SessionError::UnknownLesson(_) => Some("lesson_id"),
+            SessionError::NoSuchStep { .. } => Some("step"),
+            SessionError::Lesson(_) => Some("custom"),
+            _ => None,
+        }
+    }
+}
+
+/// The 1-based line of a JSON text where the key `field` first appears.
+fn line_of_key(text: &str, field: &str) -> Option<usize> {
+    let at = text.find(&format!("\"{field}\""))?;
+    Some(text[..at].matches('\n').count() + 1)
 }
 
 /// Most step amplitudes a session holds (the step view's legend and colours).
@@ -294,9 +325,23 @@ impl Session {
                 file: source.to_string(),
                 message: e.to_string(),
             })?;
-        session.validate().map_err(|e| SessionError::InFile {
-            file: source.to_string(),
-            error: Box::new(e),
+        session.validate().map_err(|e| {
+            let file = source.to_string();
+            match e
+                .field()
+                .and_then(|f| line_of_key(text, f).map(|line| (f, line)))
+            {
+                Some((field, line)) => SessionError::InField {
+                    file,
+                    line,
+                    field,
+                    error: Box::new(e),
+                },
+                None => SessionError::InFile {
+                    file,
+                    error: Box::new(e),
+                },
+            }
         })?;
         Ok(session)
     }

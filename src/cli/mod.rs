@@ -34,10 +34,20 @@ pub const USER_ERROR_EXIT: i32 = 2;
                   \"Identification and robust control of an experimental servo motor\". \
                   Without a subcommand it opens the interactive app."
 )]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
-    /// Without a subcommand: open the app with this lesson file (JSON, schema in README.md).
+    /// Without a subcommand: open the app with this session file (JSON, as File > Save
+    /// session JSON writes it) instead of the session it restores.
+    #[arg(long, value_name = "FILE.json")]
+    pub session: Option<PathBuf>,
+    /// Without a subcommand: open the app with this family (CSV label,K,tau,theta
+    /// [,amplitude_rev]), replacing the session's family.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "lessons")]
+    pub family: Option<PathBuf>,
+    /// Without a subcommand: open the app with this lesson file (JSON, schema in README.md)
+    /// at its first step.
     #[arg(long, value_name = "FILE.json")]
     pub lessons: Option<PathBuf>,
 }

@@ -5,7 +5,9 @@
 //! * [`snapshots`]: whole frames rendered by wgpu (lavapipe), compared with tests/snapshots/;
 //! * [`fill_coverage`]: the value-set shader's pixels against an exact membership oracle;
 //! * [`lessons`]: lesson mode (steps, tasks, links, keys) and a snapshot per built-in step;
-//! * [`io`]: the code behind the dialogs; [`render_cmd`]: `robust-servo render`.
+//! * [`io`]: the code behind the dialogs, and the path window where none opens;
+//!   [`launch`]: the files of `--session`, `--family`, `--lessons`; [`render_cmd`]:
+//!   `robust-servo render`.
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -13,6 +15,7 @@ mod common;
 mod fill_coverage;
 mod interaction;
 mod io;
+mod launch;
 mod lessons;
 mod render_cmd;
 mod snapshots;

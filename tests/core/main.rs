@@ -7,9 +7,10 @@
 //! * simulation: [`sim_linear`], [`sim_servo`], [`sim_calibration`] (Table 2 and lambda_min from
 //!   the campaign), [`sim_limit`] (the servo's own lambda limit);
 //! * identification: [`ident_record`], [`ident_recovery`], [`ident_rig`], [`ident_campaign`];
-//! * the CLI: [`cli_analysis`], [`sim_cli`], [`ident_cli`]; and [`fuzz_inputs`] (every input
-//!   a user brings, malformed on purpose), [`limits`] (lesson files' limits, the refusals every
-//!   family subcommand shares, the time of a big family).
+//! * the CLI: [`cli_analysis`], [`cli_app`] (the app's files), [`sim_cli`], [`ident_cli`];
+//!   and [`fuzz_inputs`] (every input a user brings, malformed on purpose), [`limits`]
+//!   (lesson files' limits, the refusals every family subcommand shares, the time of a big
+//!   family).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -21,6 +22,7 @@ mod analysis_oracle;
 mod analysis_paper;
 mod analysis_worst;
 mod cli_analysis;
+mod cli_app;
 mod cli_worst;
 mod fuzz_inputs;
 mod ident_campaign;

@@ -98,6 +98,13 @@ pub enum Effect {
     FindServoLimit,
     CancelJob,
     DismissError,
+    /// Complete a File action with a typed path (the path window, where no dialog opens).
+    SubmitPath {
+        task: crate::app::io::PathTask,
+        path: String,
+    },
+    /// Close the path window.
+    ClosePathPrompt,
 }
 
 /// The actions a frame's panels emit, in order.
