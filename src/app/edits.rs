@@ -163,8 +163,12 @@ impl RobustServoApp {
 }
 
 impl RobustServoApp {
-    /// Records the open step's task as solved when its check passes (progress persists).
-    fn note_solved_task(&mut self) {
+    /// Records the open step's task as solved when its check passes (progress persists); not
+    /// while a sweep of w plays.
+    pub(super) fn note_solved_task(&mut self) {
+        if self.sweep.is_some() {
+            return;
+        }
         let Some(outcome) = self.derived.lesson_outcome.as_ref() else {
             return;
         };
@@ -200,11 +204,7 @@ fn go_to_step(next: &mut Session, lesson_id: &str, step: usize) -> Result<(), Se
     next.view = state.view.into();
     next.options = options_of(&state, next.options.presentation);
     next.nyquist_box = None;
-    next.lesson.active = Some(ActiveLesson {
-        lesson_id: lesson_id.to_string(),
-        step,
-        answer: None,
-    });
+    next.lesson.active = Some(ActiveLesson::open(&next.lesson, lesson_id, step));
     Ok(())
 }
 

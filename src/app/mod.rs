@@ -83,6 +83,41 @@ pub fn projector_visuals() -> egui::Visuals {
     v
 }
 
+/// A sweep of w (the Space key): when it started (input time, s), the w it puts back when it
+/// stops, and the family and lesson step it sweeps (a new step or family ends it, keeping the
+/// new w).
+#[derive(Debug, Clone, PartialEq)]
+struct Sweep {
+    started_s: f64,
+    omega_before_rad_s: f64,
+    family: crate::model::Family,
+    step: Option<(String, usize)>,
+}
+
+impl Sweep {
+    fn start(started_s: f64, session: &Session) -> Self {
+        Self {
+            started_s,
+            omega_before_rad_s: session.omega_rad_s,
+            family: session.family.clone(),
+            step: Self::step_of(session),
+        }
+    }
+
+    fn step_of(session: &Session) -> Option<(String, usize)> {
+        session
+            .lesson
+            .active
+            .as_ref()
+            .map(|a| (a.lesson_id.clone(), a.step))
+    }
+
+    /// Whether the session still shows what the sweep started on.
+    fn sweeps(&self, session: &Session) -> bool {
+        self.family == session.family && self.step == Self::step_of(session)
+    }
+}
+
 /// The app: the session, what derives from it, and the UI-only state.
 pub struct RobustServoApp {
     pub session: Session,
@@ -120,8 +155,8 @@ pub struct RobustServoApp {
     pub file_dialogs: io::FileDialogs,
     /// The path window, open where no file dialog could (its action and the typed path).
     pub path_prompt: Option<io::PathPrompt>,
-    /// A sweep of w plays since this input time, s (the Space key).
-    sweep: Option<f64>,
+    /// The sweep of w playing (the Space key).
+    sweep: Option<Sweep>,
     /// The design panel is hidden (the H key; presentation).
     design_panel_hidden: bool,
 }
@@ -232,8 +267,8 @@ impl RobustServoApp {
     }
 
     /// The keys of classroom use (when no widget has the keyboard): Left / Right step lambda,
-    /// Up / Down step w, Space plays a sweep of w, Page Up / Down change the lesson step, H
-    /// hides the design panel, P toggles presentation mode.
+    /// Up / Down step w, Space plays a sweep of w (or stops it), Page Up / Down change the
+    /// lesson step, H hides the design panel, P toggles presentation mode.
     fn keyboard(&mut self, ctx: &egui::Context, actions: &mut Actions) {
         if ctx.memory(|m| m.focused().is_some()) || ctx.egui_wants_keyboard_input() {
             return;
@@ -251,12 +286,6 @@ impl RobustServoApp {
         }
         if pressed(egui::Key::ArrowDown) {
             actions.push(Edit::SetOmega(s.omega_rad_s / OMEGA_KEY_STEP));
-        }
-        if pressed(egui::Key::Space) {
-            self.sweep = match self.sweep {
-                Some(_) => None,
-                None => Some(ctx.input(|i| i.time)),
-            };
         }
         if let Some((lesson, index, _)) = s.lesson.current() {
             let go = |step: usize| Edit::GoToLessonStep {
@@ -278,22 +307,43 @@ impl RobustServoApp {
             options.presentation = !options.presentation;
             actions.push(Edit::SetOptions(options));
         }
+        if pressed(egui::Key::Space) {
+            if self.sweep.is_some() {
+                self.stop_sweep(actions);
+            } else {
+                self.sweep = Some(Sweep::start(ctx.input(|i| i.time), &self.session));
+            }
+        }
     }
 
-    /// A running sweep sets w along a log range of the family's w range, then stops.
+    /// A running sweep sets w along a log range of the family's w range, then stops. While it
+    /// plays, no lesson task is marked solved (its w is the sweep's, not the student's).
     fn advance_sweep(&mut self, ctx: &egui::Context, actions: &mut Actions) {
-        let Some(start) = self.sweep else {
+        let Some(sweep) = &self.sweep else {
             return;
         };
-        let f = ((ctx.input(|i| i.time) - start) / SWEEP_DURATION_S).clamp(0.0, 1.0);
+        if !sweep.sweeps(&self.session) {
+            // Another step or family was opened: its own w stays.
+            self.sweep = None;
+            self.note_solved_task();
+            return;
+        }
+        let f = ((ctx.input(|i| i.time) - sweep.started_s) / SWEEP_DURATION_S).clamp(0.0, 1.0);
+        if f >= 1.0 {
+            self.stop_sweep(actions);
+            return;
+        }
         let (lo, hi) = self.derived.omega_range_rad_s();
         // The sweep covers the range's middle decades, where the value set moves.
         let (a, b) = (lo * SWEEP_INSET, hi / SWEEP_INSET);
         actions.push(Edit::SetOmega(a * (b / a).powf(f)));
-        if f >= 1.0 {
-            self.sweep = None;
-        } else {
-            ctx.request_repaint();
+        ctx.request_repaint();
+    }
+
+    /// Ends the sweep and puts w back where it was before it.
+    fn stop_sweep(&mut self, actions: &mut Actions) {
+        if let Some(sweep) = self.sweep.take() {
+            actions.push(Edit::SetOmega(sweep.omega_before_rad_s));
         }
     }
 
@@ -362,8 +412,10 @@ impl RobustServoApp {
         }
         let mut actions = Actions::default();
         let ctx = ui.ctx().clone();
-        self.keyboard(&ctx, &mut actions);
+        // The sweep's w first: a key's (or a panel's) edit after it in this frame wins (Space
+        // puts w back, Page Down opens the next step with its own w).
         self.advance_sweep(&ctx, &mut actions);
+        self.keyboard(&ctx, &mut actions);
         egui::Panel::top("menu_bar").show(ui, |ui| {
             menu::show(ui, self, &mut actions);
         });

@@ -168,6 +168,26 @@ pub struct ActiveLesson {
     /// The student's choice in a choice task (K, tau or theta).
     #[serde(default)]
     pub answer: Option<Param>,
+    /// The step's task was already solved when the step was opened (the panel says "solved
+    /// before"; a first solve does not).
+    #[serde(default)]
+    pub solved_before: bool,
+}
+
+impl ActiveLesson {
+    /// Step `step` of a lesson, opened now, with what `progress` says was solved.
+    pub fn open(progress: &LessonProgress, lesson_id: &str, step: usize) -> Self {
+        let solved_before = progress
+            .lesson(lesson_id)
+            .and_then(|l| l.steps.get(step))
+            .is_some_and(|s| progress.is_solved(lesson_id, &s.id));
+        Self {
+            lesson_id: lesson_id.to_string(),
+            step,
+            answer: None,
+            solved_before,
+        }
+    }
 }
 
 /// Where the user is in the lessons and what they solved: persisted with the session.

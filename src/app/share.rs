@@ -68,11 +68,7 @@ impl ShareState {
         session.omega_rad_s = self.omega_rad_s;
         session.view = self.view;
         if let Some((lesson_id, step)) = &self.lesson {
-            session.lesson.active = Some(ActiveLesson {
-                lesson_id: lesson_id.clone(),
-                step: *step,
-                answer: None,
-            });
+            session.lesson.active = Some(ActiveLesson::open(&session.lesson, lesson_id, *step));
         }
     }
 

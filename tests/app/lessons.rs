@@ -258,24 +258,26 @@ fn classroom_keys_sweep_hide_and_present() {
     h.run();
     assert!((h.state().session.omega_rad_s / w0 - 1.05).abs() < 1e-12);
     assert!((h.state().session.lambda_s / l0 - 1.02).abs() < 1e-12);
-    // Space plays a sweep of w upward over the range; the value set follows each frame.
+    // Space plays a sweep of w upward over the range; the value set follows each frame, and
+    // w comes back when it ends.
+    let w_before = h.state().session.omega_rad_s;
     h.key_press(egui::Key::Space);
     h.step();
     assert!(h.state().sweep_playing());
     let mut last = 0.0;
-    for _ in 0..40 {
-        h.step();
+    let mut frames = 0;
+    while h.state().sweep_playing() {
         let w = h.state().session.omega_rad_s;
         assert!(w >= last, "the sweep goes up: {w} after {last}");
         assert_eq!(h.state().derived.at_omega.omega_rad_s, w);
         last = w;
+        h.step();
+        frames += 1;
+        assert!(frames <= 40, "the sweep ends (8 s of 0.25 s frames)");
     }
-    assert!(
-        !h.state().sweep_playing(),
-        "the sweep ends (8 s of 0.25 s frames)"
-    );
     let (lo, hi) = h.state().derived.omega_range_rad_s();
     assert!(last > lo * 10.0 && last < hi, "{last}");
+    assert_eq!(h.state().session.omega_rad_s, w_before, "w is put back");
     // Page Down: the next step.
     h.key_press(egui::Key::PageDown);
     h.run();
@@ -329,4 +331,136 @@ fn snapshot_every_builtin_step() {
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// Solves the `design-disk` step's task by the Left key, from the step's own lambda.
+fn solve_disk_task(h: &mut Harness<'static, RobustServoApp>) {
+    let lambda_min = h.state().derived.lambda_min_disk.lambda_s().unwrap();
+    let mut presses = 0;
+    while h.state().session.lambda_s > lambda_min * 1.02 {
+        h.key_press(egui::Key::ArrowLeft);
+        h.run();
+        presses += 1;
+        assert!(presses < 100);
+    }
+    assert!(h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+}
+
+#[test]
+fn solved_before_shows_only_when_a_task_is_solved_again() {
+    let mut h = harness(Session::default());
+    let i = paper().find_step("design-disk").unwrap();
+    go(&mut h, i);
+    assert!(h.query_by_label("(solved before)").is_none());
+    // The first solve: the feedback says solved, and nothing says "before".
+    solve_disk_task(&mut h);
+    assert!(h.state().session.lesson.is_solved("paper", "design-disk"));
+    assert!(
+        h.query_by_label_contains("Solved: the disk test just holds")
+            .is_some()
+    );
+    assert!(
+        h.query_by_label("(solved before)").is_none(),
+        "a first solve is not a solve before"
+    );
+    // Away (Next) and back (Previous): the step opens at its own lambda, solved before.
+    h.get_by_label("Next >").click();
+    h.run();
+    h.get_by_label("< Previous").click();
+    h.run();
+    assert_at_step(h.state(), i);
+    assert!(!h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    assert!(h.query_by_label("(solved before)").is_some());
+    // Solved again: both.
+    solve_disk_task(&mut h);
+    assert!(
+        h.query_by_label_contains("Solved: the disk test just holds")
+            .is_some()
+    );
+    assert!(h.query_by_label("(solved before)").is_some());
+    assert!(h.query_by_label_contains("1 of 6 tasks solved").is_some());
+}
+
+/// The k_N peak step with frames of `dt` seconds (fine enough for the sweep to land within
+/// the task's 5 % of the peak).
+fn at_peak_step(dt: f32) -> (Harness<'static, RobustServoApp>, usize) {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_step_dt(dt)
+        .build_eframe(|cc| RobustServoApp::with_creation_context(cc, Session::default()));
+    h.run();
+    let i = paper().find_step("k-n-peak").unwrap();
+    go(&mut h, i);
+    (h, i)
+}
+
+#[test]
+fn the_sweep_solves_no_task_and_puts_w_back() {
+    let (mut h, _) = at_peak_step(0.05);
+    let w0 = h.state().session.omega_rad_s;
+    assert!(!h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    // Space: the sweep plays to its end.
+    h.key_press(egui::Key::Space);
+    h.step();
+    let mut over_the_peak = false;
+    let mut frames = 0;
+    while h.state().sweep_playing() {
+        // The check passes while w crosses the peak: the sweep would solve the task.
+        over_the_peak |= h.state().derived.lesson_outcome.as_ref().unwrap().solved;
+        assert!(!h.state().session.lesson.is_solved("paper", "k-n-peak"));
+        h.step();
+        frames += 1;
+        assert!(frames < 400, "the sweep ends");
+    }
+    assert!(over_the_peak, "the sweep passed within 5 % of the k_N peak");
+    assert!(frames as f64 * 0.05 >= robust_servo::app::SWEEP_DURATION_S - 0.1);
+    h.run();
+    let app = h.state();
+    assert_eq!(app.session.omega_rad_s, w0, "w is back where it was");
+    assert!(!app.derived.lesson_outcome.as_ref().unwrap().solved);
+    assert!(!app.session.lesson.is_solved("paper", "k-n-peak"));
+    assert!(h.query_by_label_contains("0 of 6 tasks solved").is_some());
+    assert!(h.query_by_label("(solved before)").is_none());
+
+    // Stopped midway by Space again: w is put back too.
+    h.key_press(egui::Key::Space);
+    for _ in 0..30 {
+        h.step();
+    }
+    assert!(h.state().sweep_playing());
+    assert!(h.state().session.omega_rad_s != w0, "the sweep moved w");
+    h.key_press(egui::Key::Space);
+    h.step();
+    assert!(!h.state().sweep_playing());
+    h.run();
+    assert_eq!(h.state().session.omega_rad_s, w0);
+    assert!(!h.state().session.lesson.is_solved("paper", "k-n-peak"));
+
+    // The student's own w at the peak still solves it (Up key presses, 5 % each).
+    let peak = h.state().derived.peaks.cdt.omega_rad_s;
+    let mut presses = 0;
+    while h.state().session.omega_rad_s < peak * 0.97 {
+        h.key_press(egui::Key::ArrowUp);
+        h.run();
+        presses += 1;
+        assert!(presses < 100);
+    }
+    assert!(h.state().session.lesson.is_solved("paper", "k-n-peak"));
+}
+
+#[test]
+fn a_step_opened_during_a_sweep_keeps_its_own_w() {
+    let (mut h, i) = at_peak_step(0.25);
+    h.key_press(egui::Key::Space);
+    h.step();
+    h.step();
+    assert!(h.state().sweep_playing());
+    h.key_press(egui::Key::PageDown);
+    h.step();
+    h.step();
+    assert!(!h.state().sweep_playing(), "a new step ends the sweep");
+    for _ in 0..3 {
+        h.step();
+    }
+    assert_at_step(h.state(), i + 1);
 }

@@ -80,7 +80,13 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             };
             note_rect("lesson_feedback", &r);
         }
-        if session.lesson.is_solved(&lesson.id, &step.id) {
+        if session
+            .lesson
+            .active
+            .as_ref()
+            .is_some_and(|a| a.solved_before)
+            && session.lesson.is_solved(&lesson.id, &step.id)
+        {
             ui.label(RichText::new("(solved before)").color(SOLVED).small());
         }
     }
