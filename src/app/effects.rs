@@ -3,7 +3,7 @@
 //! line. None edits the session itself; an opened file becomes an edit
 //! ([`RobustServoApp::edit`]).
 
-use super::io::{FileKind, PathPrompt, PathTask};
+use super::io::{FileKind, PathTask};
 use super::panels::{Edit, Effect};
 use super::{AppError, RobustServoApp, io, jobs, share};
 use eframe::egui;
@@ -56,7 +56,7 @@ impl RobustServoApp {
     #[cfg(not(target_arch = "wasm32"))]
     fn no_dialog(&mut self, task: PathTask, reason: String) -> AppError {
         if self.path_prompt.as_ref().is_none_or(|p| p.task != task) {
-            self.path_prompt = Some(PathPrompt::new(task));
+            self.path_prompt = Some(io::PathPrompt::new(task));
         }
         AppError::NoDialog {
             action: task.action(),

@@ -13,7 +13,9 @@
 //! * [`edits`] (session edits), [`effects`] (dialogs, exports, clipboard, jobs), [`menu`].
 //! * [`platform`]: what the shell hands in (the page's address for share links, a widget
 //!   rectangle sink for tests). The app never imports the browser shell (src/web/).
-//! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs;
+//! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs, and
+//!   the path window's action where no dialog opens; [`launch`]: the files of the command
+//!   line (`--session`, `--family`, `--lessons`), checked before the window opens;
 //!   [`jobs`]: identification and the campaign off the frame; [`error`]: [`AppError`].
 //!
 //! Native and wasm32: threads, rfd's blocking dialogs and `std::time::Instant` are only used
