@@ -13,7 +13,9 @@
 //! * [`edits`] (session edits), [`effects`] (dialogs, exports, clipboard, jobs), [`menu`].
 //! * [`platform`]: what the shell hands in (the page's address for share links, a widget
 //!   rectangle sink for tests). The app never imports the browser shell (src/web/).
-//! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs;
+//! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs, and
+//!   the path window's action where no dialog opens; [`launch`]: the files of the command
+//!   line (`--session`, `--family`, `--lessons`), checked before the window opens;
 //!   [`jobs`]: identification and the campaign off the frame; [`error`]: [`AppError`].
 //!
 //! Native and wasm32: threads, rfd's blocking dialogs and `std::time::Instant` are only used
@@ -26,6 +28,8 @@ pub mod effects;
 pub mod error;
 pub mod io;
 pub mod jobs;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod launch;
 pub mod menu;
 pub mod panels;
 pub mod platform;
@@ -83,6 +87,41 @@ pub fn projector_visuals() -> egui::Visuals {
     v
 }
 
+/// A sweep of w (the Space key): when it started (input time, s), the w it puts back when it
+/// stops, and the family and lesson step it sweeps (a new step or family ends it, keeping the
+/// new w).
+#[derive(Debug, Clone, PartialEq)]
+struct Sweep {
+    started_s: f64,
+    omega_before_rad_s: f64,
+    family: crate::model::Family,
+    step: Option<(String, usize)>,
+}
+
+impl Sweep {
+    fn start(started_s: f64, session: &Session) -> Self {
+        Self {
+            started_s,
+            omega_before_rad_s: session.omega_rad_s,
+            family: session.family.clone(),
+            step: Self::step_of(session),
+        }
+    }
+
+    fn step_of(session: &Session) -> Option<(String, usize)> {
+        session
+            .lesson
+            .active
+            .as_ref()
+            .map(|a| (a.lesson_id.clone(), a.step))
+    }
+
+    /// Whether the session still shows what the sweep started on.
+    fn sweeps(&self, session: &Session) -> bool {
+        self.family == session.family && self.step == Self::step_of(session)
+    }
+}
+
 /// The app: the session, what derives from it, and the UI-only state.
 pub struct RobustServoApp {
     pub session: Session,
@@ -112,12 +151,16 @@ pub struct RobustServoApp {
     /// The context of the last frame, for effects that need it (screenshot, clipboard) and
     /// for asynchronous reports to ask for a repaint.
     ctx: Option<egui::Context>,
-    /// A PNG export waits for its screenshot (for this many frames so far): frames keep coming
-    /// until it arrives (the GPU read-back completes on a later frame's submit, in the
-    /// browser), at most [`PNG_EXPORT_MAX_FRAMES`].
-    png_export_pending: Option<u32>,
-    /// A sweep of w plays since this input time, s (the Space key).
-    sweep: Option<f64>,
+    /// A PNG export waits for its screenshot (for this many frames so far, and the file it
+    /// writes): frames keep coming until it arrives (the GPU read-back completes on a later
+    /// frame's submit, in the browser), at most [`PNG_EXPORT_MAX_FRAMES`].
+    png_export_pending: Option<(u32, String)>,
+    /// How file actions ask for a path (native): rfd's dialogs, or the path window only.
+    pub file_dialogs: io::FileDialogs,
+    /// The path window, open where no file dialog could (its action and the typed path).
+    pub path_prompt: Option<io::PathPrompt>,
+    /// The sweep of w playing (the Space key).
+    sweep: Option<Sweep>,
     /// The design panel is hidden (the H key; presentation).
     design_panel_hidden: bool,
 }
@@ -191,6 +234,8 @@ impl RobustServoApp {
             arrivals_rx,
             ctx: None,
             png_export_pending: None,
+            file_dialogs: io::FileDialogs::default(),
+            path_prompt: None,
             sweep: None,
             design_panel_hidden: false,
         }
@@ -226,8 +271,9 @@ impl RobustServoApp {
     }
 
     /// The keys of classroom use (when no widget has the keyboard): Left / Right step lambda,
-    /// Up / Down step w (to round values), Home returns both to the default, Space plays a sweep of w, Page Up / Down change the lesson step, H
-    /// hides the design panel, P toggles presentation mode.
+    /// Up / Down step w (to round values), Home returns both to the default, Space plays a
+    /// sweep of w (or stops it), Page Up / Down change the lesson step, H hides the design
+    /// panel, P toggles presentation mode.
     fn keyboard(&mut self, ctx: &egui::Context, actions: &mut Actions) {
         if ctx.memory(|m| m.focused().is_some()) || ctx.egui_wants_keyboard_input() {
             return;
@@ -252,12 +298,6 @@ impl RobustServoApp {
             actions.push(Edit::EnterLambda(lambda_s));
             actions.push(Edit::EnterOmega(omega_rad_s));
         }
-        if pressed(egui::Key::Space) {
-            self.sweep = match self.sweep {
-                Some(_) => None,
-                None => Some(ctx.input(|i| i.time)),
-            };
-        }
         if let Some((lesson, index, _)) = s.lesson.current() {
             let go = |step: usize| Edit::GoToLessonStep {
                 lesson_id: lesson.id.clone(),
@@ -278,22 +318,43 @@ impl RobustServoApp {
             options.presentation = !options.presentation;
             actions.push(Edit::SetOptions(options));
         }
+        if pressed(egui::Key::Space) {
+            if self.sweep.is_some() {
+                self.stop_sweep(actions);
+            } else {
+                self.sweep = Some(Sweep::start(ctx.input(|i| i.time), &self.session));
+            }
+        }
     }
 
-    /// A running sweep sets w along a log range of the family's w range, then stops.
+    /// A running sweep sets w along a log range of the family's w range, then stops. While it
+    /// plays, no lesson task is marked solved (its w is the sweep's, not the student's).
     fn advance_sweep(&mut self, ctx: &egui::Context, actions: &mut Actions) {
-        let Some(start) = self.sweep else {
+        let Some(sweep) = &self.sweep else {
             return;
         };
-        let f = ((ctx.input(|i| i.time) - start) / SWEEP_DURATION_S).clamp(0.0, 1.0);
+        if !sweep.sweeps(&self.session) {
+            // Another step or family was opened: its own w stays.
+            self.sweep = None;
+            self.note_solved_task();
+            return;
+        }
+        let f = ((ctx.input(|i| i.time) - sweep.started_s) / SWEEP_DURATION_S).clamp(0.0, 1.0);
+        if f >= 1.0 {
+            self.stop_sweep(actions);
+            return;
+        }
         let (lo, hi) = self.derived.omega_range_rad_s();
         // The sweep covers the range's middle decades, where the value set moves.
         let (a, b) = (lo * SWEEP_INSET, hi / SWEEP_INSET);
         actions.push(Edit::SetOmega(a * (b / a).powf(f)));
-        if f >= 1.0 {
-            self.sweep = None;
-        } else {
-            ctx.request_repaint();
+        ctx.request_repaint();
+    }
+
+    /// Ends the sweep and puts w back where it was before it.
+    fn stop_sweep(&mut self, actions: &mut Actions) {
+        if let Some(sweep) = self.sweep.take() {
+            actions.push(Edit::SetOmega(sweep.omega_before_rad_s));
         }
     }
 
@@ -344,12 +405,15 @@ impl RobustServoApp {
             self.ctx = Some(ui.ctx().clone());
         }
         self.receive_arrivals();
-        if let Some(frames) = self.png_export_pending.as_mut() {
+        if let Some((frames, target)) = self.png_export_pending.as_mut() {
             *frames += 1;
             if *frames > PNG_EXPORT_MAX_FRAMES {
+                let target = std::mem::take(target);
                 self.png_export_pending = None;
                 self.status = None;
-                self.error = Some(AppError::Png("the renderer gave no screenshot".into()));
+                self.error = Some(AppError::Png(format!(
+                    "{target}: the renderer gave no screenshot"
+                )));
             } else {
                 ui.ctx().request_repaint();
             }
@@ -359,8 +423,10 @@ impl RobustServoApp {
         }
         let mut actions = Actions::default();
         let ctx = ui.ctx().clone();
-        self.keyboard(&ctx, &mut actions);
+        // The sweep's w first: a key's (or a panel's) edit after it in this frame wins (Space
+        // puts w back, Page Down opens the next step with its own w).
         self.advance_sweep(&ctx, &mut actions);
+        self.keyboard(&ctx, &mut actions);
         egui::Panel::top("menu_bar").show(ui, |ui| {
             menu::show(ui, self, &mut actions);
         });
@@ -388,6 +454,9 @@ impl RobustServoApp {
             self.view_rect = Some(ui.max_rect());
             self.show_view_contents(ui, self.session.view, &mut actions);
         });
+        if let Some(prompt) = self.path_prompt.as_mut() {
+            menu::path_window(ui.ctx(), prompt, &mut actions);
+        }
         for a in actions.0 {
             self.apply(a);
         }
@@ -478,9 +547,12 @@ impl eframe::App for RobustServoApp {
     }
 }
 
-/// Opens the native window (eframe with the wgpu renderer).
+/// Opens the native window (eframe with the wgpu renderer) with the command line's files
+/// ([`launch::StartFiles`], checked before).
 #[cfg(not(target_arch = "wasm32"))]
-pub fn run_native(lesson: Option<(String, String)>) -> Result<(), AppError> {
+pub fn run_native(files: launch::StartFiles) -> Result<(), AppError> {
+    // rfd's records tell a file dialog that could not open from a cancelled one.
+    io::dialog_log::install();
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default()
@@ -492,12 +564,10 @@ pub fn run_native(lesson: Option<(String, String)>) -> Result<(), AppError> {
     eframe::run_native(
         "Robust Servo Lab",
         options,
-        Box::new(|cc| {
-            let mut app = RobustServoApp::new(cc);
-            if let Some((text, source)) = lesson {
-                app.apply(Edit::OpenLessonJson { text, source });
-            }
-            Ok(Box::new(app))
+        Box::new(move |cc| {
+            let stored: Option<Session> =
+                cc.storage.and_then(|s| eframe::get_value(s, SESSION_KEY));
+            Ok(Box::new(files.app(cc, stored)))
         }),
     )
     .map_err(|e| AppError::File(format!("cannot open the app window: {e}")))
