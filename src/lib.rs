@@ -12,10 +12,13 @@
 //! * [`lesson`]: lessons as data (the built-in path through the paper, teachers' files) and
 //!   their tasks' checks.
 //! * [`report`]: the JSON the CLI prints, as `Serialize` structs built from those results.
+//! * [`cancel`]: the token that stops a long computation (identification, campaign, the
+//!   servo's lambda limit) between its units of work.
 //!
 //! The GUI (feature `gui`) lives in `app` and only reads the plain data these modules return.
 
 pub mod analysis;
+pub mod cancel;
 pub mod cli;
 mod csv_out;
 pub mod ident;

@@ -575,5 +575,6 @@ fn limit_error(e: LambdaLimitError) -> AppError {
         LambdaLimitError::BadOptions(_) => {
             AppError::Unavailable("the lambda limit's default options are invalid")
         }
+        LambdaLimitError::Cancelled => AppError::Unavailable("cancelled"),
     }
 }

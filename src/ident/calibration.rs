@@ -127,12 +127,25 @@ pub enum CalibrationError {
 impl CalibrationReport {
     /// The campaign `result` against Table 2.
     pub fn against_table2(result: &CampaignResult) -> Result<Self, CalibrationError> {
-        Self::of(result, &Family::table2())
+        // Table 2's lambda_min, searched once per process.
+        static TABLE2_LAMBDA_MIN: std::sync::OnceLock<LambdaMins> = std::sync::OnceLock::new();
+        let table2 = Family::table2();
+        let reference_lambda_min = *TABLE2_LAMBDA_MIN.get_or_init(|| LambdaMins::of(&table2));
+        Self::with_reference_lambda_min(result, &table2, reference_lambda_min)
     }
 
     /// The campaign `result` against `reference` (members in the same order and at the same
     /// amplitudes).
     pub fn of(result: &CampaignResult, reference: &Family) -> Result<Self, CalibrationError> {
+        Self::with_reference_lambda_min(result, reference, LambdaMins::of(reference))
+    }
+
+    /// [`Self::of`] with the reference's lambda_min given.
+    fn with_reference_lambda_min(
+        result: &CampaignResult,
+        reference: &Family,
+        reference_lambda_min: LambdaMins,
+    ) -> Result<Self, CalibrationError> {
         let sim = &result.members;
         let refm = &reference.members;
         if sim.len() != refm.len() || sim.is_empty() {
@@ -202,7 +215,7 @@ impl CalibrationReport {
             simulated_nominal: result.nominal,
             reference_nominal: reference.nominal(),
             simulated_lambda_min: LambdaMins::of(&result.family),
-            reference_lambda_min: LambdaMins::of(reference),
+            reference_lambda_min,
         })
     }
 

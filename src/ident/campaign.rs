@@ -41,9 +41,10 @@
 //! and 1 rev overshoot by at most 0.11 % (Fig. 7: none), steady-state errors below 0.0005 rev.
 
 use super::{
-    IdentError, Identification, IdentifyOptions, Record, experiment_spans, fit_span_with,
+    IdentError, Identification, IdentifyOptions, Record, experiment_spans, fit_span_cancellable,
     identification_of, identify_with,
 };
+use crate::cancel::CancelToken;
 use crate::model::{Family, Member, ParamBox, PlantParams};
 use crate::sim::{SampledController, ServoParams, run_sampled_loop};
 use serde::{Deserialize, Serialize};
@@ -257,6 +258,7 @@ enum Stage {
 pub struct CampaignRunner {
     servo: ServoParams,
     seed: u64,
+    cancel: CancelToken,
     stage: Stage,
     members: Vec<CampaignMember>,
     result: Option<CampaignResult>,
@@ -280,6 +282,7 @@ impl CampaignRunner {
         Self {
             servo,
             seed,
+            cancel: CancelToken::new(),
             stage,
             members: Vec::new(),
             result: None,
@@ -289,8 +292,22 @@ impl CampaignRunner {
         }
     }
 
+    /// The runner stops at `cancel`: the step after the request, or the fit it interrupts
+    /// (which checks it at every model evaluation), ends the campaign with
+    /// [`IdentError::Cancelled`] and no result.
+    pub fn with_cancel(mut self, cancel: CancelToken) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
     /// Does one slice of work; returns the progress in [0, 1].
     pub fn step(&mut self) -> f64 {
+        if !self.is_done() && self.cancel.is_cancelled() {
+            self.stage = Stage::Done;
+            self.members.clear();
+            self.error = Some(IdentError::Cancelled);
+            return self.progress();
+        }
         let amps = campaign_amplitudes_rev();
         let stage = std::mem::replace(&mut self.stage, Stage::Done);
         self.stage = match stage {
@@ -331,7 +348,12 @@ impl CampaignRunner {
                 mut fits,
             } => {
                 if fits.len() < spans.len() {
-                    match fit_span_with(&record, &spans[fits.len()], &CAMPAIGN_OPTIONS) {
+                    match fit_span_cancellable(
+                        &record,
+                        &spans[fits.len()],
+                        &CAMPAIGN_OPTIONS,
+                        &self.cancel,
+                    ) {
                         Ok(f) => {
                             fits.push(f);
                             self.done_units += 1;

@@ -74,6 +74,11 @@
 //! plant (K 0.05, tau 2 s, theta 0.4 s) is fitted with theta -> 0 and tau 2.41 s, the delay
 //! traded for the time constant (tests/core/ident_rig.rs).
 //!
+//! # Cancellation
+//! [`fit_samples_cancellable`] checks its [`CancelToken`] before each start, on each row of
+//! the grid and at every residual and Jacobian evaluation (a cancelled problem has none,
+//! which ends the solver's run), so a fit stops within one model evaluation of the request.
+//!
 //! # Standard errors
 //! At the solution, with the residual variance `s^2 = SSR / (m - n)` (m samples, n = 3
 //! parameters, or 4 with a fitted initial output) and the Jacobian J of the residuals in p, the covariance of p is
@@ -82,6 +87,7 @@
 //! standard errors of K, tau, theta follow by the delta method (`se(K) = K se(ln K)`). A
 //! singular `J^T J` (an input that does not excite the plant) gives no standard error.
 
+use crate::cancel::CancelToken;
 use crate::model::PlantParams;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra::{DMatrix, DVector, Dyn, Owned, U3, U4, Vector3, Vector4};
@@ -375,6 +381,9 @@ struct Problem<'a> {
     fixed_y0: Option<Anchor>,
     p: Vector4<f64>,
     buf: std::cell::RefCell<Vec<f64>>,
+    /// Once cancelled, residuals and Jacobian are refused, which ends the
+    /// Levenberg-Marquardt run at its next evaluation.
+    cancel: &'a CancelToken,
 }
 
 fn params_of(p: &Vector4<f64>) -> PlantParams {
@@ -431,11 +440,17 @@ impl LeastSquaresProblem<f64, Dyn, U4> for Problem<'_> {
     }
 
     fn residuals(&self) -> Option<DVector<f64>> {
+        if self.cancel.is_cancelled() {
+            return None;
+        }
         let r = self.residuals_at(&self.p);
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
 
     fn jacobian(&self) -> Option<nalgebra::Matrix<f64, Dyn, U4, Owned<f64, Dyn, U4>>> {
+        if self.cancel.is_cancelled() {
+            return None;
+        }
         let m = self.y.len();
         let mut jac = nalgebra::Matrix::<f64, Dyn, U4, _>::zeros(m);
         let mut buf = self.buf.borrow_mut();
@@ -543,6 +558,27 @@ pub fn fit_samples_with_history(
     sample_period_s: f64,
     fixed_y0: Option<Anchor>,
 ) -> Option<RawFit> {
+    fit_samples_cancellable(
+        u_before,
+        u,
+        y,
+        sample_period_s,
+        fixed_y0,
+        &CancelToken::new(),
+    )
+}
+
+/// [`fit_samples_with_history`] that stops once `cancel` is cancelled: the grid of starts
+/// and each start are skipped, a running Levenberg-Marquardt run ends at its next
+/// evaluation, and the result is None.
+pub fn fit_samples_cancellable(
+    u_before: &[f64],
+    u: &[f64],
+    y: &[f64],
+    sample_period_s: f64,
+    fixed_y0: Option<Anchor>,
+    cancel: &CancelToken,
+) -> Option<RawFit> {
     if fixed_y0.is_some_and(|a| !a.value.is_finite()) {
         return None;
     }
@@ -560,10 +596,14 @@ pub fn fit_samples_with_history(
         fixed_y0,
         p,
         buf: std::cell::RefCell::new(Vec::with_capacity(u.len())),
+        cancel,
     };
     // One Levenberg-Marquardt run from `start`, if its residual is finite. Only the best
     // run is made into a fit (its model output and standard errors).
     let run = |start: Vector4<f64>| -> Option<Candidate<'_>> {
+        if cancel.is_cancelled() {
+            return None;
+        }
         let (problem, report) = if fixed_y0.is_some() {
             let (fixed, report) = solver.minimize(Fixed(problem_at(start)));
             (fixed.0, report)
@@ -613,7 +653,7 @@ pub fn fit_samples_with_history(
     // If its best point's fit ends on a face too (e.g. at theta -> 0, which a start there
     // cannot leave), the best points with a delay on other rows of tau are tried as well.
     let at_face = |b: &Candidate<'_>| !bounds.faces(&b.problem.p).is_empty();
-    if best.as_ref().is_none_or(poor) {
+    if best.as_ref().is_none_or(poor) && !cancel.is_cancelled() {
         for (i, start) in grid_starts(&problem_at(Vector4::zeros()), &bounds)
             .into_iter()
             .enumerate()
@@ -627,6 +667,9 @@ pub fn fit_samples_with_history(
                 best = Some(fit);
             }
         }
+    }
+    if cancel.is_cancelled() {
+        return None;
     }
     best.map(|b| b.into_fit(&bounds))
 }
@@ -688,6 +731,9 @@ fn grid_starts(problem: &Problem<'_>, bounds: &FitBounds) -> Vec<Vector4<f64>> {
     let (mut one, mut two) = (Vec::with_capacity(n), Vec::with_capacity(n));
     let mut points: Vec<GridPoint> = Vec::new();
     for i in 0..GRID_TAU {
+        if problem.cancel.is_cancelled() {
+            return Vec::new();
+        }
         let tau = log_space(2.0 * t, 0.5 * d, i, GRID_TAU);
         for j in 0..GRID_THETA {
             let theta = if j == 0 {
@@ -867,6 +913,7 @@ mod tests {
             fixed_y0: None,
             p: Vector4::new(q.k.ln(), q.tau.ln(), q.theta.ln(), 0.0),
             buf: std::cell::RefCell::new(Vec::new()),
+            cancel: &CancelToken::new(),
         };
         let ours = problem
             .jacobian()

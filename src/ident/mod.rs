@@ -77,6 +77,13 @@
 //! every experiment; its text is a summary ([`refusal_summary`]): the experiments counted by
 //! their set of reasons ([`reason_counts`], the counts add up to the experiments) and the
 //! first [`REFUSAL_LISTED`] with their reasons.
+//!
+//! # Cancellation
+//! [`identify_cancellable`], [`IdentifyRunner::with_cancel`] and
+//! [`CampaignRunner::with_cancel`] stop at a [`CancelToken`]: it is checked before each
+//! experiment's fit and, inside a fit, before each start and at every model evaluation
+//! ([`fit::fit_samples_cancellable`]), so the work ends within one model evaluation (or, in
+//! the campaign, one amplitude's simulation) with [`IdentError::Cancelled`].
 
 pub mod calibration;
 pub mod campaign;
@@ -93,6 +100,7 @@ pub use campaign::{
 pub use fit::{ExperimentFit, InitialOutput, ParamStdError, fit_samples, model_output};
 pub use record::Record;
 
+use crate::cancel::{CancelToken, Cancelled};
 use crate::model::{Family, Member, PlantParams};
 use serde::{Deserialize, Serialize};
 
@@ -156,6 +164,15 @@ pub enum IdentError {
     },
     #[error("simulation: {0}")]
     Sim(#[from] crate::sim::SimError),
+    /// Stopped by its [`CancelToken`] before it ended.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl From<Cancelled> for IdentError {
+    fn from(_: Cancelled) -> Self {
+        IdentError::Cancelled
+    }
 }
 
 /// Why an experiment is left out of the mean.
@@ -470,6 +487,18 @@ pub fn fit_span_with(
     span: &ExperimentSpan,
     options: &IdentifyOptions,
 ) -> Result<ExperimentFit, IdentError> {
+    fit_span_cancellable(record, span, options, &CancelToken::new())
+}
+
+/// [`fit_span_with`] that stops once `cancel` is cancelled ([`IdentError::Cancelled`]; the
+/// fit itself checks it at every model evaluation, [`fit::fit_samples_cancellable`]).
+pub fn fit_span_cancellable(
+    record: &Record,
+    span: &ExperimentSpan,
+    options: &IdentifyOptions,
+    cancel: &CancelToken,
+) -> Result<ExperimentFit, IdentError> {
+    cancel.check()?;
     let sample_period_s = record.sample_period_s();
     let (s, e) = (span.start, span.end);
     if !(s < e && e <= record.len()) {
@@ -508,7 +537,8 @@ pub fn fit_span_with(
         &record.signals.u[s.saturating_sub((e - s).max(rest_samples))..s]
     };
     let mut reasons = Vec::new();
-    let raw = fit::fit_samples_with_history(u_before, u, y, sample_period_s, anchor);
+    let raw = fit::fit_samples_cancellable(u_before, u, y, sample_period_s, anchor, cancel);
+    cancel.check()?;
     let (params, offset_rev, std_error, rms_rev, termination, converged, at_bound, evals, y_model) =
         match raw {
             Some(r) => (
@@ -713,21 +743,45 @@ pub fn identify_with(
     record: &Record,
     options: &IdentifyOptions,
 ) -> Result<Identification, IdentError> {
+    identify_cancellable(record, options, &CancelToken::new())
+}
+
+/// [`identify_with`] that stops once `cancel` is cancelled: every fit checks it
+/// ([`fit_span_cancellable`]), and the result is then [`IdentError::Cancelled`].
+pub fn identify_cancellable(
+    record: &Record,
+    options: &IdentifyOptions,
+    cancel: &CancelToken,
+) -> Result<Identification, IdentError> {
+    identify_with_progress(record, options, cancel, |_, _| {})
+}
+
+/// [`identify_cancellable`] that reports each finished fit: `fitted(done, total)` with the
+/// number of experiments fitted so far and their total (called from the fits' threads).
+pub fn identify_with_progress(
+    record: &Record,
+    options: &IdentifyOptions,
+    cancel: &CancelToken,
+    fitted: impl Fn(usize, usize) + Sync,
+) -> Result<Identification, IdentError> {
     let (noise, spans) = experiment_spans(record)?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let fit = |s: &ExperimentSpan| {
+        let f = fit_span_cancellable(record, s, options, cancel)?;
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        fitted(n, spans.len());
+        Ok::<_, IdentError>(f)
+    };
     #[cfg(not(target_arch = "wasm32"))]
     let fits: Result<Vec<_>, _> = {
         use rayon::prelude::*;
-        spans
-            .par_iter()
-            .map(|s| fit_span_with(record, s, options))
-            .collect()
+        spans.par_iter().map(fit).collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let fits: Result<Vec<_>, _> = spans
-        .iter()
-        .map(|s| fit_span_with(record, s, options))
-        .collect();
-    identification_of(record, &noise, fits?)
+    let fits: Result<Vec<_>, _> = spans.iter().map(fit).collect();
+    let fits = fits?;
+    cancel.check()?;
+    identification_of(record, &noise, fits)
 }
 
 /// Experiments listed one by one in [`refusal_summary`].
@@ -888,6 +942,7 @@ pub fn identification_of(
 pub struct IdentifyRunner {
     record: Record,
     options: IdentifyOptions,
+    cancel: CancelToken,
     noise: Option<NoiseEstimate>,
     spans: Vec<ExperimentSpan>,
     fits: Vec<ExperimentFit>,
@@ -910,6 +965,7 @@ impl IdentifyRunner {
         Self {
             record,
             options,
+            cancel: CancelToken::new(),
             noise,
             spans,
             fits: Vec::new(),
@@ -918,11 +974,18 @@ impl IdentifyRunner {
         }
     }
 
+    /// The runner stops at `cancel`: the step after the request (or the fit it interrupts)
+    /// ends it with [`IdentError::Cancelled`].
+    pub fn with_cancel(mut self, cancel: CancelToken) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
     /// Fits the next experiment; returns the progress in [0, 1].
     pub fn step(&mut self) -> f64 {
         if !self.finished {
             let span = self.spans[self.fits.len()];
-            match fit_span_with(&self.record, &span, &self.options) {
+            match fit_span_cancellable(&self.record, &span, &self.options, &self.cancel) {
                 Ok(fit) => {
                     self.fits.push(fit);
                     if self.fits.len() == self.spans.len() {

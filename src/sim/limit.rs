@@ -22,9 +22,16 @@
 //! end: the smallest lambda found that settles, with every grid value above it settling too.
 //! Where the step at `lambda_hi_s` already fails, or every value down to `lambda_lo_s`
 //! settles, the result says so ([`ServoLambdaLimit`]).
+//!
+//! # Slices and cancellation
+//! [`LambdaLimitSearch`] runs that search one step simulation at a time, and
+//! [`ServoLimitRunner`] the table over the amplitudes, checking a [`CancelToken`] before each
+//! simulation (a few milliseconds): a worker thread ends soon after a cancel, and a frame loop
+//! without threads (the browser) spreads the search over frames.
 
 use super::servo::ServoParams;
 use super::{SimError, simulate_step_nonlinear};
+use crate::cancel::{CancelToken, Cancelled};
 use crate::model::{ImcPd, PlantParams};
 use serde::{Deserialize, Serialize};
 
@@ -71,6 +78,15 @@ pub enum LambdaLimitError {
          band_fraction > 0, 0 < rel_tol < 1 and grid_points in 2..=10000 (got {0})"
     )]
     BadOptions(String),
+    /// Stopped by its [`CancelToken`] before the search ended.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl From<Cancelled> for LambdaLimitError {
+    fn from(_: Cancelled) -> Self {
+        LambdaLimitError::Cancelled
+    }
 }
 
 /// How one step ended (the criterion of the module docs).
@@ -192,46 +208,174 @@ pub fn servo_lambda_limit(
     amplitude_rev: f64,
     options: &LambdaLimitOptions,
 ) -> Result<ServoLambdaLimit, LambdaLimitError> {
-    options.validate()?;
-    let check = |lambda_s: f64| step_settling(servo, nominal, lambda_s, amplitude_rev, options);
-    let top = check(options.lambda_hi_s)?;
-    if !top.settles() {
-        return Ok(ServoLambdaLimit::FailsAtTop {
-            lambda_s: options.lambda_hi_s,
-            failure: top,
-        });
+    let mut search = LambdaLimitSearch::new(*servo, *nominal, amplitude_rev, *options);
+    while !search.is_done() {
+        search.step();
     }
-    let (l_hi, l_lo) = (options.lambda_hi_s.ln(), options.lambda_lo_s.ln());
-    let n = options.grid_points;
-    let mut passing = l_hi;
-    for i in 1..n {
-        let l = l_hi + (l_lo - l_hi) * i as f64 / (n - 1) as f64;
-        let result = check(l.exp())?;
-        if result.settles() {
-            passing = l;
-            continue;
+    search
+        .take_result()
+        .unwrap_or(Err(LambdaLimitError::Cancelled))
+}
+
+/// Where [`LambdaLimitSearch`] stands (lambda as its natural logarithm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum SearchStage {
+    /// The step at the top of the scan.
+    Top,
+    /// The grid value `index` of the scan, below `passing` (the last value that settled).
+    Scan {
+        index: usize,
+        passing: f64,
+    },
+    /// Bisection between `good` (settles) and `bad` (fails with `failure`).
+    Bisect {
+        good: f64,
+        bad: f64,
+        failure: Settling,
+    },
+    Done,
+}
+
+/// The search of [`servo_lambda_limit`] in slices of work: one step simulation per
+/// [`LambdaLimitSearch::step`] (a GUI frame loop, the web build without threads, a worker that
+/// checks a cancel token between simulations). Gives the same result as
+/// [`servo_lambda_limit`].
+#[derive(Debug, Clone)]
+pub struct LambdaLimitSearch {
+    servo: ServoParams,
+    nominal: PlantParams,
+    amplitude_rev: f64,
+    options: LambdaLimitOptions,
+    stage: SearchStage,
+    result: Option<Result<ServoLambdaLimit, LambdaLimitError>>,
+    simulations: usize,
+}
+
+impl LambdaLimitSearch {
+    pub fn new(
+        servo: ServoParams,
+        nominal: PlantParams,
+        amplitude_rev: f64,
+        options: LambdaLimitOptions,
+    ) -> Self {
+        let (stage, result) = match options.validate() {
+            Ok(()) => (SearchStage::Top, None),
+            Err(e) => (SearchStage::Done, Some(Err(e))),
+        };
+        Self {
+            servo,
+            nominal,
+            amplitude_rev,
+            options,
+            stage,
+            result,
+            simulations: 0,
         }
-        // Bisection between the failing l and the passing value above it.
-        let (mut good, mut bad, mut failure) = (passing, l, result);
-        while good - bad > options.rel_tol.ln_1p() {
-            let mid = 0.5 * (good + bad);
-            let r = check(mid.exp())?;
-            if r.settles() {
-                good = mid;
-            } else {
-                bad = mid;
-                failure = r;
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.stage == SearchStage::Done
+    }
+
+    /// The step simulations run so far.
+    pub fn simulations(&self) -> usize {
+        self.simulations
+    }
+
+    /// About how many simulations the search takes: the scan's grid and the bisection of
+    /// one grid interval (the scan ends earlier where the step fails higher up).
+    pub fn expected_simulations(&self) -> usize {
+        let o = &self.options;
+        let interval = (o.lambda_hi_s / o.lambda_lo_s).ln() / (o.grid_points.max(2) - 1) as f64;
+        let bisections = (interval / o.rel_tol.ln_1p()).log2().ceil().max(0.0) as usize;
+        o.grid_points + bisections
+    }
+
+    /// The result once done (taken: None afterwards).
+    pub fn take_result(&mut self) -> Option<Result<ServoLambdaLimit, LambdaLimitError>> {
+        self.result.take()
+    }
+
+    /// Ends the search with `result`.
+    fn finish(&mut self, result: Result<ServoLambdaLimit, LambdaLimitError>) {
+        self.stage = SearchStage::Done;
+        self.result = Some(result);
+    }
+
+    fn check(&mut self, lambda_s: f64) -> Result<Settling, LambdaLimitError> {
+        self.simulations += 1;
+        step_settling(
+            &self.servo,
+            &self.nominal,
+            lambda_s,
+            self.amplitude_rev,
+            &self.options,
+        )
+    }
+
+    /// The bisection goes on while its ends differ by the factor 1 + rel_tol or more.
+    fn bisect_or_finish(&mut self, good: f64, bad: f64, failure: Settling) {
+        if good - bad > self.options.rel_tol.ln_1p() {
+            self.stage = SearchStage::Bisect { good, bad, failure };
+        } else {
+            self.finish(Ok(ServoLambdaLimit::Limit {
+                lambda_s: good.exp(),
+                fails_at_s: bad.exp(),
+                failure,
+            }));
+        }
+    }
+
+    /// Runs one step simulation of the search (nothing once done).
+    pub fn step(&mut self) {
+        let o = self.options;
+        let (l_hi, l_lo) = (o.lambda_hi_s.ln(), o.lambda_lo_s.ln());
+        match self.stage {
+            SearchStage::Done => {}
+            SearchStage::Top => match self.check(o.lambda_hi_s) {
+                Err(e) => self.finish(Err(e)),
+                Ok(top) if !top.settles() => self.finish(Ok(ServoLambdaLimit::FailsAtTop {
+                    lambda_s: o.lambda_hi_s,
+                    failure: top,
+                })),
+                Ok(_) => {
+                    self.stage = SearchStage::Scan {
+                        index: 1,
+                        passing: l_hi,
+                    }
+                }
+            },
+            SearchStage::Scan { index, passing } => {
+                let n = o.grid_points;
+                let l = l_hi + (l_lo - l_hi) * index as f64 / (n - 1) as f64;
+                match self.check(l.exp()) {
+                    Err(e) => self.finish(Err(e)),
+                    Ok(r) if r.settles() => {
+                        if index + 1 < n {
+                            self.stage = SearchStage::Scan {
+                                index: index + 1,
+                                passing: l,
+                            };
+                        } else {
+                            self.finish(Ok(ServoLambdaLimit::BelowScan {
+                                lowest_s: o.lambda_lo_s,
+                            }));
+                        }
+                    }
+                    // Bisection between the failing l and the passing value above it.
+                    Ok(r) => self.bisect_or_finish(passing, l, r),
+                }
+            }
+            SearchStage::Bisect { good, bad, failure } => {
+                let mid = 0.5 * (good + bad);
+                match self.check(mid.exp()) {
+                    Err(e) => self.finish(Err(e)),
+                    Ok(r) if r.settles() => self.bisect_or_finish(mid, bad, failure),
+                    Ok(r) => self.bisect_or_finish(good, mid, r),
+                }
             }
         }
-        return Ok(ServoLambdaLimit::Limit {
-            lambda_s: good.exp(),
-            fails_at_s: bad.exp(),
-            failure,
-        });
     }
-    Ok(ServoLambdaLimit::BelowScan {
-        lowest_s: options.lambda_lo_s,
-    })
 }
 
 /// The amplitudes of Fig. 7 (and of the servo's lambda limit table), rev.
@@ -252,15 +396,147 @@ pub fn servo_limit_table(
     amplitudes_rev: &[f64],
     options: &LambdaLimitOptions,
 ) -> Result<Vec<ServoLimitRow>, LambdaLimitError> {
-    amplitudes_rev
-        .iter()
-        .map(|&a| {
-            Ok(ServoLimitRow {
-                amplitude_rev: a,
-                limit: servo_lambda_limit(servo, nominal, a, options)?,
-            })
-        })
-        .collect()
+    let mut runner = ServoLimitRunner::new(*servo, *nominal, amplitudes_rev, *options);
+    while !runner.is_done() {
+        runner.step();
+    }
+    runner
+        .take_result()
+        .unwrap_or(Err(LambdaLimitError::Cancelled))
+}
+
+/// [`servo_limit_table`] in slices of work, one step simulation per
+/// [`ServoLimitRunner::step`], that stops at a [`CancelToken`]; it reports which amplitude
+/// it searches and its progress. Gives the same result as [`servo_limit_table`].
+#[derive(Debug, Clone)]
+pub struct ServoLimitRunner {
+    servo: ServoParams,
+    nominal: PlantParams,
+    amplitudes_rev: Vec<f64>,
+    options: LambdaLimitOptions,
+    cancel: CancelToken,
+    /// The search of amplitude `rows.len()`, while there is one.
+    search: Option<LambdaLimitSearch>,
+    rows: Vec<ServoLimitRow>,
+    result: Option<Result<Vec<ServoLimitRow>, LambdaLimitError>>,
+    done: bool,
+}
+
+impl ServoLimitRunner {
+    pub fn new(
+        servo: ServoParams,
+        nominal: PlantParams,
+        amplitudes_rev: &[f64],
+        options: LambdaLimitOptions,
+    ) -> Self {
+        let mut runner = Self {
+            servo,
+            nominal,
+            amplitudes_rev: amplitudes_rev.to_vec(),
+            options,
+            cancel: CancelToken::new(),
+            search: None,
+            rows: Vec::new(),
+            result: None,
+            done: false,
+        };
+        runner.next_search();
+        runner
+    }
+
+    /// The runner stops at `cancel`: the step after the request ends it with
+    /// [`LambdaLimitError::Cancelled`].
+    pub fn with_cancel(mut self, cancel: CancelToken) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
+    /// Starts the next amplitude's search, or ends with the rows.
+    fn next_search(&mut self) {
+        match self.amplitudes_rev.get(self.rows.len()) {
+            Some(&a) => {
+                self.search = Some(LambdaLimitSearch::new(
+                    self.servo,
+                    self.nominal,
+                    a,
+                    self.options,
+                ))
+            }
+            None => {
+                let rows = std::mem::take(&mut self.rows);
+                self.finish(Ok(rows));
+            }
+        }
+    }
+
+    fn finish(&mut self, result: Result<Vec<ServoLimitRow>, LambdaLimitError>) {
+        self.search = None;
+        self.done = true;
+        self.result = Some(result);
+    }
+
+    /// Runs one step simulation (nothing once done).
+    pub fn step(&mut self) {
+        if self.done {
+            return;
+        }
+        if self.cancel.is_cancelled() {
+            self.finish(Err(LambdaLimitError::Cancelled));
+            return;
+        }
+        let Some(search) = self.search.as_mut() else {
+            return;
+        };
+        search.step();
+        if !search.is_done() {
+            return;
+        }
+        match search.take_result() {
+            Some(Ok(limit)) => {
+                let amplitude_rev = self.amplitudes_rev[self.rows.len()];
+                self.rows.push(ServoLimitRow {
+                    amplitude_rev,
+                    limit,
+                });
+                self.next_search();
+            }
+            Some(Err(e)) => self.finish(Err(e)),
+            None => self.finish(Err(LambdaLimitError::Cancelled)),
+        }
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
+
+    /// The amplitude searched now: its index and the number of amplitudes (the index equals
+    /// the number once done).
+    pub fn amplitude(&self) -> (usize, usize) {
+        let n = self.amplitudes_rev.len();
+        if self.done {
+            (n, n)
+        } else {
+            (self.rows.len(), n)
+        }
+    }
+
+    /// Progress in [0, 1]: the amplitudes done, and the share of the current amplitude's
+    /// expected simulations run (at most 1); never decreasing, 1 once done.
+    pub fn progress(&self) -> f64 {
+        let n = self.amplitudes_rev.len().max(1) as f64;
+        if self.done {
+            return 1.0;
+        }
+        let within = self.search.as_ref().map_or(0.0, |s| {
+            (s.simulations() as f64 / s.expected_simulations().max(1) as f64).min(1.0)
+        });
+        ((self.rows.len() as f64 + within) / n).min(1.0)
+    }
+
+    /// The rows once done (taken: None afterwards).
+    pub fn take_result(&mut self) -> Option<Result<Vec<ServoLimitRow>, LambdaLimitError>> {
+        self.result.take()
+    }
 }
 
 /// The stability limit of one linear plant `q` under the ideal IMC-PD designed on `nominal`:

@@ -20,6 +20,7 @@ mod analysis_families;
 mod analysis_oracle;
 mod analysis_paper;
 mod analysis_worst;
+mod cancel_jobs;
 mod cli_analysis;
 mod cli_worst;
 mod fuzz_inputs;
