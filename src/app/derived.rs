@@ -9,7 +9,7 @@
 //! | ribbon option | ribbon |
 //! | w | the [`FrequencyAnalysis`] at w, its fill parameters, edge polylines, member points |
 //! | lesson step, its answer, lambda, w | the open step's task check ([`crate::lesson::Task::check`]) |
-//! | (on request) | the servo's own lambda limit, kept until the family changes |
+//! | (on request) | the servo's own lambda limit (a job, [`crate::app::jobs`], whose result enters through [`Derived::apply_servo_limit`] for its family), kept until the family changes |
 //!
 //! Derived keeps no copy of lambda or w for the panels to read: they read the session. The
 //! inputs its results belong to are the controller's lambda and the analysis' w (and a private
@@ -26,10 +26,7 @@ pub use crate::app::render::valueset_fill::FillParams;
 use crate::app::session::{Session, display_lambda_range_s, display_omega_range_rad_s};
 use crate::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
 use crate::model::{Family, ImcPd, UncertainPlant, loop_response};
-use crate::sim::limit::{
-    FIG7_AMPLITUDES_REV, LambdaLimitError, LambdaLimitOptions, ServoLimitRow, linear_lambda_limit,
-    servo_limit_table,
-};
+use crate::sim::limit::ServoLimitRow;
 use crate::sim::{
     Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
     simulate_step_linear_plant, simulate_step_linear_plant_with, simulate_step_nonlinear,
@@ -152,9 +149,9 @@ pub struct Derived {
     pub at_omega_fill: FillParams,
     /// A display polyline per edge image of the value set at w.
     pub edge_polylines: Vec<Vec<Complex64>>,
-    /// The servo's own lambda limit at 1/4, 1/2 and 1 rev (issue 13), computed on request
-    /// ([`Derived::find_servo_limit`]: about 11 ms per amplitude) and kept until the family
-    /// changes; None until asked.
+    /// The servo's own lambda limit at 1/4, 1/2 and 1 rev, computed on request by a job
+    /// ([`crate::app::jobs`]; about 11 ms per amplitude in a release build, 150 ms in a debug
+    /// one) and kept until the family changes; None until a result for this family came.
     pub servo_limit: Option<Result<ServoLimit, AppError>>,
     // lesson
     /// The open step's task checked at the current state (None: no task open).
@@ -416,27 +413,19 @@ impl Derived {
         true
     }
 
-    /// Computes the servo's own lambda limit at the amplitudes of Fig. 7 for this family's
-    /// nominal (kept until the family changes).
-    pub fn find_servo_limit(&mut self) {
-        let servo = ServoParams::default();
-        let nominal = self.plant.nominal;
-        let result = servo_limit_table(
-            &servo,
-            &nominal,
-            &FIG7_AMPLITUDES_REV,
-            &LambdaLimitOptions::default(),
-        )
-        .map_err(limit_error)
-        .and_then(|rows| {
-            let small_signal_limit_s = linear_lambda_limit(&servo.small_signal_plant(), &nominal)
-                .map_err(AppError::from)?;
-            Ok(ServoLimit {
-                rows,
-                small_signal_limit_s,
-            })
-        });
+    /// Takes the servo's own lambda limit computed for `family` (a job's result:
+    /// [`crate::app::jobs`]) when `family` is still this one's; returns whether it was taken
+    /// (a result for another family is dropped).
+    pub fn apply_servo_limit(
+        &mut self,
+        family: &Family,
+        result: Result<ServoLimit, AppError>,
+    ) -> bool {
+        if *family != self.family {
+            return false;
+        }
         self.servo_limit = Some(result);
+        true
     }
 
     /// The family these results belong to.
@@ -564,17 +553,5 @@ impl Derived {
             inside: self.at_omega.value_set.contains(z),
             near_edge,
         }
-    }
-}
-
-/// A lambda-limit error as the app's (the options are the library's defaults, so only a
-/// simulation failure can reach the user).
-fn limit_error(e: LambdaLimitError) -> AppError {
-    match e {
-        LambdaLimitError::Sim(e) => AppError::Sim(e),
-        LambdaLimitError::BadOptions(_) => {
-            AppError::Unavailable("the lambda limit's default options are invalid")
-        }
-        LambdaLimitError::Cancelled => AppError::Unavailable("cancelled"),
     }
 }

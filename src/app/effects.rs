@@ -1,7 +1,7 @@
 //! Effects: what the user asks for beyond the session. File dialogs and what they read, saves,
-//! the PNG export, the share link on the clipboard, the identification jobs and the message
-//! line. None edits the session itself; an opened file becomes an edit
-//! ([`RobustServoApp::edit`]).
+//! the PNG export, the share link on the clipboard, the jobs (identification, campaign, the
+//! servo's lambda limit) and the message line. None edits the session itself; an opened file
+//! becomes an edit ([`RobustServoApp::edit`]).
 
 use super::panels::{Edit, Effect};
 use super::{AppError, RobustServoApp, io, jobs, share};
@@ -27,11 +27,18 @@ impl RobustServoApp {
             Effect::ExportViewPng => self.request_png_export(),
             Effect::CopyShareLink => self.copy_share_link(),
             Effect::OpenRecordCsv { text, source } => self.open_record_csv(&text, &source),
-            Effect::RunIdentification => self.ident.start_identification(),
-            Effect::RunCampaign => self.ident.start_campaign(),
+            Effect::RunIdentification => {
+                let started = self.ident.start_identification(self.ctx.clone());
+                self.job_started(started)
+            }
+            Effect::RunCampaign => {
+                let started = self.ident.start_campaign(self.ctx.clone());
+                self.job_started(started)
+            }
             Effect::FindServoLimit => {
-                self.derived.find_servo_limit();
-                Ok(())
+                let family = self.derived.family().clone();
+                let started = self.ident.start_servo_limit(family, self.ctx.clone());
+                self.job_started(started)
             }
             Effect::CancelJob => {
                 self.ident.cancel();
@@ -41,6 +48,32 @@ impl RobustServoApp {
                 self.error = None;
                 Ok(())
             }
+        }
+    }
+
+    /// A job that started runs from the next frame on (the web's slices run in frames).
+    fn job_started(&mut self, started: Result<(), AppError>) -> Result<(), AppError> {
+        started?;
+        self.status = None;
+        if let Some(ctx) = &self.ctx {
+            ctx.request_repaint();
+        }
+        Ok(())
+    }
+
+    /// Once per frame: the running job's progress and, when it ended, what it gives (the
+    /// servo's lambda limit enters Derived only for the family it was computed for; a
+    /// family change while it runs cancels it). The message line says how it ended.
+    pub(super) fn poll_jobs(&mut self, ctx: &egui::Context) {
+        if self
+            .ident
+            .servo_limit_family()
+            .is_some_and(|f| f != self.derived.family())
+        {
+            self.ident.cancel_because(jobs::DISCARDED_FAMILY_CHANGED);
+        }
+        if let Some(finished) = self.ident.poll(ctx) {
+            self.status = Some(jobs::apply_finished(finished, &mut self.derived));
         }
     }
 

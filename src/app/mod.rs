@@ -14,7 +14,8 @@
 //! * [`platform`]: what the shell hands in (the page's address for share links, a widget
 //!   rectangle sink for tests). The app never imports the browser shell (src/web/).
 //! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs;
-//!   [`jobs`]: identification and the campaign off the frame; [`error`]: [`AppError`].
+//!   [`jobs`]: identification, the campaign and the servo's lambda limit off the frame;
+//!   [`error`]: [`AppError`].
 //!
 //! Native and wasm32: threads, rfd's blocking dialogs and `std::time::Instant` are only used
 //! off wasm32. In the browser, files are opened with rfd's asynchronous picker and saved as
@@ -346,9 +347,7 @@ impl RobustServoApp {
                 ui.ctx().request_repaint();
             }
         }
-        if self.ident.poll() {
-            ui.ctx().request_repaint();
-        }
+        self.poll_jobs(ui.ctx());
         let mut actions = Actions::default();
         let ctx = ui.ctx().clone();
         self.keyboard(&ctx, &mut actions);
@@ -400,6 +399,7 @@ impl RobustServoApp {
     fn show_view_contents(&mut self, ui: &mut egui::Ui, view: View, actions: &mut Actions) {
         let fill = self.fill_mode();
         let (session, derived) = (&self.session, &self.derived);
+        let job = self.ident.job.as_ref();
         match view {
             View::Overview => {
                 let r = ui.available_rect_before_wrap();
@@ -421,12 +421,12 @@ impl RobustServoApp {
                 panels::curves::show(&mut child, session, derived, actions);
                 let mut child =
                     ui.new_child(egui::UiBuilder::new().max_rect(bottom).id_salt("ov_steps"));
-                panels::steps::show(&mut child, session, derived, actions);
+                panels::steps::show(&mut child, session, derived, job, actions);
                 ui.advance_cursor_after_rect(r);
             }
             View::Nyquist => panels::nyquist::show(ui, session, derived, fill, actions),
             View::Curves => panels::curves::show(ui, session, derived, actions),
-            View::Steps => panels::steps::show(ui, session, derived, actions),
+            View::Steps => panels::steps::show(ui, session, derived, job, actions),
             View::Family => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 12.0;

@@ -4,7 +4,7 @@
 //! opened: the code behind them is called with the text a dialog would have read.
 
 use eframe::egui;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use robust_servo::analysis::design::RobustnessTest;
 use robust_servo::app::RobustServoApp;
 use robust_servo::app::derived::Derived;
@@ -12,6 +12,7 @@ use robust_servo::app::panels::{Edit, Effect};
 use robust_servo::app::session::{Session, View};
 
 use crate::harness::app as harness;
+use std::time::{Duration, Instant};
 
 fn k_n_curve(app: &RobustServoApp) -> Vec<f64> {
     app.derived.curves.points.iter().map(|p| p.k_n).collect()
@@ -241,6 +242,65 @@ fn malformed_record_csv_shows_an_error_and_keeps_the_state() {
     assert!(h.query_by_label_contains("Error: bad_record.csv").is_some());
 }
 
+/// The longest a frame may take while a job runs, measured around each `h.step()` (one frame,
+/// whose input events were processed): an app frame takes 10 to 50 ms in a debug build on a
+/// loaded 2-core machine, work on the frame (the campaign's comparison with Table 2, 180 ms
+/// in a debug build; the servo's lambda limit, 460 ms; a whole campaign, seconds) does not fit.
+const FRAME_GAP_BOUND: Duration = Duration::from_millis(150);
+/// The longest a cancelled job may take to be gone (its thread ended and joined), from the
+/// click on Cancel, frames included: the work stops within a model evaluation or one
+/// simulation (under 100 ms; about 1 ms measured), the rest is the frames that notice.
+const CANCEL_BOUND: Duration = Duration::from_millis(400);
+
+/// Frames while the job runs, as the native window would get them: each frame is timed, and
+/// after each one the app must have asked for the next one within its busy poll (the worker
+/// also wakes it with each report). Runs until `done` holds (or the job ended); returns the
+/// longest frame and the progress values seen, in order.
+fn frames_while_busy(
+    h: &mut egui_kittest::Harness<'static, RobustServoApp>,
+    limit: Duration,
+    mut done: impl FnMut(&RobustServoApp) -> bool,
+) -> (Duration, Vec<f64>) {
+    let start = Instant::now();
+    let mut longest = Duration::ZERO;
+    let mut progress = Vec::new();
+    while h.state().ident.busy() && !done(h.state()) {
+        assert!(start.elapsed() < limit, "the job did not end in {limit:?}");
+        let t = Instant::now();
+        h.step();
+        longest = longest.max(t.elapsed());
+        if let Some(p) = h.state().ident.progress() {
+            progress.push(p);
+        }
+        if h.state().ident.busy() {
+            let delay = h.output().viewport_output[&egui::ViewportId::ROOT].repaint_delay;
+            assert!(
+                delay <= Duration::from_millis(100),
+                "a running job asks for frames (asked {delay:?})"
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    (longest, progress)
+}
+
+/// Clicks Cancel (`label`) and runs frames until the job is gone; returns the time it took.
+fn cancel_and_wait(
+    h: &mut egui_kittest::Harness<'static, RobustServoApp>,
+    label: &str,
+) -> Duration {
+    h.get_by_label(label).click();
+    let clicked = Instant::now();
+    while h.state().ident.busy() {
+        assert!(
+            clicked.elapsed() < Duration::from_secs(30),
+            "the cancelled job never stops"
+        );
+        h.step();
+    }
+    clicked.elapsed()
+}
+
 #[test]
 fn campaign_runs_off_the_ui_thread_with_progress() {
     let s = Session {
@@ -248,35 +308,111 @@ fn campaign_runs_off_the_ui_thread_with_progress() {
         ..Session::default()
     };
     let mut h = harness(s);
+    let t = Instant::now();
     h.get_by_label("Run simulated campaign").click();
     h.run_steps(2);
+    let click_frames = t.elapsed();
     assert!(h.state().ident.busy(), "the campaign runs");
-    // Frames keep coming while it runs; the progress grows.
-    let start = std::time::Instant::now();
-    let mut last = 0.0;
-    while start.elapsed().as_secs_f64() < 3.0 && h.state().ident.busy() {
-        h.step();
-        let p = h
-            .state()
-            .ident
-            .job
-            .as_ref()
-            .and_then(|j| j.progress)
-            .unwrap_or(1.0);
-        assert!(p >= last, "progress never goes back");
-        last = p;
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    assert!(last > 0.0, "some progress within 3 s");
-    if h.state().ident.busy() {
-        assert!(
-            h.query_by_label_contains("Simulated campaign").is_some(),
-            "progress bar shown"
-        );
-        h.get_by_label("cancel").click();
-        h.run_steps(2);
-        assert!(!h.state().ident.busy());
-    }
+    assert!(
+        h.query_by_label_contains("Simulated campaign").is_some(),
+        "progress bar shown"
+    );
+    // Frames keep coming while it runs, none long; the progress grows to its end, and the
+    // comparison with Table 2 arrives with the campaign (computed on the worker).
+    let (longest, progress) = frames_while_busy(&mut h, Duration::from_secs(300), |_| false);
+    eprintln!(
+        "campaign: click frames {click_frames:?}, longest frame {longest:?}, {} frames",
+        progress.len()
+    );
+    assert!(longest < FRAME_GAP_BOUND, "a frame took {longest:?}");
+    assert!(
+        progress.windows(2).all(|w| w[1] >= w[0]),
+        "progress never goes back"
+    );
+    let distinct = progress.windows(2).filter(|w| w[1] > w[0]).count();
+    assert!(
+        distinct >= 5,
+        "the progress bar moved {distinct} times: {progress:?}"
+    );
+    let t = Instant::now();
+    h.step();
+    assert!(
+        t.elapsed() < FRAME_GAP_BOUND,
+        "the first frame with the results"
+    );
+    let ident = &h.state().ident;
+    assert!(ident.campaign.is_some() && ident.calibration.is_some());
+    assert_eq!(
+        h.state().status.as_deref(),
+        Some("Simulated campaign: done")
+    );
+}
+
+#[test]
+fn cancelling_the_campaign_stops_its_worker_and_keeps_the_state() {
+    let s = Session {
+        view: View::Family,
+        ..Session::default()
+    };
+    let mut h = harness(s.clone());
+    h.get_by_label("Run simulated campaign").click();
+    h.run_steps(2);
+    // Into its second amplitude.
+    let (longest, _) = frames_while_busy(&mut h, Duration::from_secs(120), |app| {
+        app.ident.progress().is_some_and(|p| p > 0.15)
+    });
+    assert!(longest < FRAME_GAP_BOUND, "a frame took {longest:?}");
+    assert!(h.state().ident.busy(), "still running when cancelled");
+    let took = cancel_and_wait(&mut h, "cancel");
+    eprintln!("campaign: gone {took:?} after the click on cancel");
+    assert!(took < CANCEL_BOUND, "the campaign took {took:?} to stop");
+    h.run();
+    let app = h.state();
+    assert!(app.ident.campaign.is_none() && app.ident.calibration.is_none());
+    assert!(app.ident.error.is_none() && app.error.is_none());
+    assert_eq!(app.session, s, "the session (the family) is kept");
+    assert!(
+        h.query_by_label("Simulated campaign: cancelled").is_some(),
+        "on the message line"
+    );
+    // And it runs again.
+    assert!(
+        !h.get_by_label("Run simulated campaign")
+            .accesskit_node()
+            .is_disabled()
+    );
+}
+
+#[test]
+fn cancelling_an_identification_stops_it() {
+    let servo = robust_servo::sim::ServoParams::default();
+    let record = robust_servo::ident::campaign::simulate_member_record(&servo, 0.125, 1).unwrap();
+    let mut h = harness(Session {
+        view: View::Family,
+        ..Session::default()
+    });
+    h.state_mut().apply(Effect::OpenRecordCsv {
+        text: record.to_csv_string(),
+        source: "rig.csv".into(),
+    });
+    h.run();
+    h.get_by_label("Identify record").click();
+    h.run_steps(2);
+    assert!(h.state().ident.busy());
+    let took = cancel_and_wait(&mut h, "cancel");
+    eprintln!("identification: gone {took:?} after the click on cancel");
+    assert!(
+        took < CANCEL_BOUND,
+        "the identification took {took:?} to stop"
+    );
+    h.run();
+    let app = h.state();
+    assert!(app.ident.identification.is_none() && app.ident.error.is_none());
+    assert!(app.ident.record.is_some(), "the record is kept");
+    assert!(
+        h.query_by_label("Identifying the record: cancelled")
+            .is_some()
+    );
 }
 
 #[test]
@@ -630,7 +766,35 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
         "not computed until asked"
     );
     h.get_by_label("Find").click();
+    h.run_steps(2);
+    assert!(h.state().ident.busy(), "a job finds it");
+    assert!(h.query_by_label_contains("amplitude 1 of 3").is_some());
+    // Frames keep coming while it runs; the amplitudes are reported in turn.
+    let mut amplitudes = std::collections::BTreeSet::new();
+    let (longest, progress) = frames_while_busy(&mut h, Duration::from_secs(300), |app| {
+        if let Some(d) = app.ident.job.as_ref().and_then(|j| j.detail.clone()) {
+            amplitudes.insert(d);
+        }
+        false
+    });
+    eprintln!(
+        "servo limit: longest frame {longest:?}, {} frames",
+        progress.len()
+    );
+    assert!(longest < FRAME_GAP_BOUND, "a frame took {longest:?}");
+    assert!(
+        amplitudes.iter().any(|a| a.starts_with("amplitude 2 of 3")),
+        "{amplitudes:?}"
+    );
+    assert!(
+        progress.windows(2).all(|w| w[1] >= w[0]),
+        "progress never goes back"
+    );
     h.run();
+    assert_eq!(
+        h.state().status.as_deref(),
+        Some("Servo's lambda limit: done")
+    );
     let d = &h.state().derived;
     let limit = d.servo_limit.as_ref().unwrap().as_ref().unwrap();
     assert_eq!(limit.rows.len(), 3);
@@ -668,4 +832,76 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
     h.state_mut().apply(Edit::SetFamily(family));
     h.run();
     assert!(h.state().derived.servo_limit.is_none());
+}
+
+#[test]
+fn a_family_change_discards_a_running_servo_limit() {
+    let mut h = harness(Session {
+        view: View::Steps,
+        ..Session::default()
+    });
+    h.get_by_label("Find").click();
+    h.run_steps(2);
+    let (longest, _) = frames_while_busy(&mut h, Duration::from_secs(120), |app| {
+        app.ident.progress().is_some_and(|p| p > 0.1)
+    });
+    assert!(longest < FRAME_GAP_BOUND, "a frame took {longest:?}");
+    assert!(h.state().ident.busy(), "still running at the family change");
+    let table2 = robust_servo::model::Family::table2();
+    let mut family = table2.clone();
+    family.members.truncate(4);
+    h.state_mut().apply(Edit::SetFamily(family.clone()));
+    let changed = Instant::now();
+    while h.state().ident.busy() {
+        assert!(
+            changed.elapsed() < CANCEL_BOUND,
+            "the discarded job still runs"
+        );
+        h.step();
+    }
+    h.run();
+    let app = h.state();
+    assert_eq!(app.derived.family(), &family);
+    assert!(
+        app.derived.servo_limit.is_none(),
+        "nothing entered for the new family"
+    );
+    assert_eq!(
+        app.status.as_deref(),
+        Some("Servo's lambda limit: discarded (the family changed)")
+    );
+    assert!(
+        !h.get_by_label("Find").accesskit_node().is_disabled(),
+        "it can be found for the new family"
+    );
+    // A result keyed to another family never enters.
+    let limit = robust_servo::app::derived::ServoLimit {
+        rows: Vec::new(),
+        small_signal_limit_s: 0.03,
+    };
+    let derived = &mut h.state_mut().derived;
+    assert!(!derived.apply_servo_limit(&table2, Ok(limit.clone())));
+    assert!(derived.servo_limit.is_none());
+    assert!(derived.apply_servo_limit(&family, Ok(limit)));
+}
+
+#[test]
+fn the_servo_limit_is_cancelled_from_its_button() {
+    let mut h = harness(Session {
+        view: View::Steps,
+        ..Session::default()
+    });
+    h.get_by_label("Find").click();
+    h.run_steps(2);
+    assert!(h.state().ident.busy());
+    let took = cancel_and_wait(&mut h, "Cancel");
+    eprintln!("servo limit: gone {took:?} after the click on Cancel");
+    assert!(took < CANCEL_BOUND, "the servo limit took {took:?} to stop");
+    h.run();
+    assert!(h.state().derived.servo_limit.is_none());
+    assert_eq!(
+        h.state().status.as_deref(),
+        Some("Servo's lambda limit: cancelled")
+    );
+    assert!(!h.get_by_label("Find").accesskit_node().is_disabled());
 }

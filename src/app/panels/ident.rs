@@ -60,8 +60,16 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Actions) {
                 Some(p) => egui::ProgressBar::new(p as f32).show_percentage(),
                 None => egui::ProgressBar::new(0.0).animate(true),
             };
-            ui.add(bar.desired_width(220.0).text(job.label));
-            if ui.small_button("cancel").clicked() {
+            let text = if job.cancelling {
+                format!("{}: cancelling...", job.label)
+            } else {
+                job.label.to_string()
+            };
+            let r = ui.add(bar.desired_width(220.0).text(text));
+            note_rect("job_progress", &r);
+            let cancel = ui.add_enabled(!job.cancelling, egui::Button::new("cancel").small());
+            note_rect("cancel_job", &cancel);
+            if cancel.clicked() {
                 actions.push(Effect::CancelJob);
             }
         });

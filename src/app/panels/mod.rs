@@ -94,7 +94,7 @@ pub enum Effect {
     RunIdentification,
     /// Run the simulated identification campaign.
     RunCampaign,
-    /// Find the servo's own lambda limit (a computation on request, about 33 ms).
+    /// Find the servo's own lambda limit (a job on request, about 33 ms in a release build).
     FindServoLimit,
     CancelJob,
     DismissError,

@@ -5,6 +5,7 @@
 use super::{Actions, Edit, Effect, palette};
 use crate::app::AppError;
 use crate::app::derived::{Derived, StepsState};
+use crate::app::jobs::{Job, JobKind};
 use crate::app::session::{MAX_STEP_AMPLITUDES, Session, SessionError};
 use crate::lesson::Highlight;
 use crate::sim::limit::ServoLambdaLimit;
@@ -20,7 +21,14 @@ const AMPLITUDE_COLORS: [Color32; 4] = [
 ];
 
 /// The step-response view.
-pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
+/// `job`: the running job, if any (the servo limit's progress and Cancel are shown here).
+pub fn show(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    job: Option<&Job>,
+    actions: &mut Actions,
+) {
     let data = match &derived.steps {
         StepsState::NotAvailable(why) => {
             ui.strong("Step responses");
@@ -128,7 +136,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             }
         });
 
-    servo_limit(ui, derived, actions);
+    servo_limit(ui, derived, job, actions);
 
     let show_band = session.options.show_linear_band && !data.band_t_s.is_empty();
     let plot = Plot::new("step_responses")
@@ -278,7 +286,7 @@ pub fn parse_amplitudes(text: &str) -> Result<Vec<f64>, AppError> {
 
 /// The servo's own lambda limit beside both lambda_min of the family: the box's guarantee
 /// against one real loop (issue 13). Computed on request.
-fn servo_limit(ui: &mut egui::Ui, derived: &Derived, actions: &mut Actions) {
+fn servo_limit(ui: &mut egui::Ui, derived: &Derived, job: Option<&Job>, actions: &mut Actions) {
     let lambda_min = |m: crate::analysis::LambdaMin| {
         m.lambda_s()
             .map_or("none".to_string(), |l| format!("{l:.4} s"))
@@ -290,18 +298,45 @@ fn servo_limit(ui: &mut egui::Ui, derived: &Derived, actions: &mut Actions) {
                  sustained oscillation (src/sim/limit.rs), beside the family's lambda_min: the \
                  box guarantees every plant in it, the servo is one loop.",
             );
-        match &derived.servo_limit {
-            None => {
-                let r = ui.button("Find");
+        let finding = job.filter(|j| matches!(j.kind, JobKind::ServoLimit(_)));
+        match (&derived.servo_limit, finding) {
+            (None, Some(job)) => {
+                let text = match (&job.detail, job.cancelling) {
+                    (_, true) => "cancelling...".to_string(),
+                    (Some(d), false) => d.clone(),
+                    (None, false) => "finding...".to_string(),
+                };
+                let bar = egui::ProgressBar::new(job.progress.unwrap_or(0.0) as f32)
+                    .desired_width(260.0)
+                    .text(text);
+                let r = ui.add(bar);
+                super::note_rect("servo_limit_progress", &r);
+                let cancel = ui.add_enabled(!job.cancelling, egui::Button::new("Cancel"));
+                super::note_rect("cancel_servo_limit", &cancel);
+                if cancel.clicked() {
+                    actions.push(Effect::CancelJob);
+                }
+            }
+            (None, None) => {
+                let r = ui.add_enabled(job.is_none(), egui::Button::new("Find"));
+                let r = match job {
+                    Some(j) => {
+                        r.on_disabled_hover_text(format!("{} runs: wait or cancel it", j.label))
+                    }
+                    None => r.on_hover_text(
+                        "Runs in the background (about 100 step simulations); a family change \
+                         discards it.",
+                    ),
+                };
                 super::note_rect("find_servo_limit", &r);
                 if r.clicked() {
                     actions.push(Effect::FindServoLimit);
                 }
             }
-            Some(Err(e)) => {
+            (Some(Err(e)), _) => {
                 ui.colored_label(ui.visuals().error_fg_color, e.to_string());
             }
-            Some(Ok(limit)) => {
+            (Some(Ok(limit)), _) => {
                 let parts: Vec<String> = limit
                     .rows
                     .iter()
