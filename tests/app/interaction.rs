@@ -887,21 +887,38 @@ fn a_family_change_discards_a_running_servo_limit() {
 
 #[test]
 fn the_servo_limit_is_cancelled_from_its_button() {
-    let mut h = harness(Session {
-        view: View::Steps,
-        ..Session::default()
-    });
-    h.get_by_label("Find").click();
-    h.run_steps(2);
-    assert!(h.state().ident.busy());
-    let took = cancel_and_wait(&mut h, "Cancel");
-    eprintln!("servo limit: gone {took:?} after the click on Cancel");
-    assert!(took < CANCEL_BOUND, "the servo limit took {took:?} to stop");
-    h.run();
-    assert!(h.state().derived.servo_limit.is_none());
-    assert_eq!(
-        h.state().status.as_deref(),
-        Some("Servo's lambda limit: cancelled")
-    );
-    assert!(!h.get_by_label("Find").accesskit_node().is_disabled());
+    // In the step view and in the overview's step panel, at both window sizes: the progress
+    // bar and Cancel are on the screen and Cancel is clicked where it is drawn.
+    for (view, size) in [
+        (View::Steps, egui::vec2(1280.0, 800.0)),
+        (View::Steps, egui::vec2(1024.0, 768.0)),
+        (View::Overview, egui::vec2(1024.0, 768.0)),
+    ] {
+        let mut h = harness(Session {
+            view,
+            ..Session::default()
+        });
+        h.set_size(size);
+        h.run();
+        h.get_by_label("Find").click();
+        h.run_steps(2);
+        assert!(h.state().ident.busy());
+        let bar = h.get_by_label_contains("amplitude 1 of 3").rect();
+        let cancel = h.get_by_label("Cancel").rect();
+        let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, size);
+        assert!(
+            screen.contains_rect(bar) && screen.contains_rect(cancel),
+            "{view:?} {size:?}"
+        );
+        let took = cancel_and_wait(&mut h, "Cancel");
+        eprintln!("servo limit ({view:?}, {size:?}): gone {took:?} after the click on Cancel");
+        assert!(took < CANCEL_BOUND, "the servo limit took {took:?} to stop");
+        h.run();
+        assert!(h.state().derived.servo_limit.is_none());
+        assert_eq!(
+            h.state().status.as_deref(),
+            Some("Servo's lambda limit: cancelled")
+        );
+        assert!(!h.get_by_label("Find").accesskit_node().is_disabled());
+    }
 }
