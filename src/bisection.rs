@@ -19,7 +19,8 @@ pub enum Midpoint {
 }
 
 impl Midpoint {
-    fn of(self, a: f64, b: f64) -> f64 {
+    /// The midpoint of `a` and `b`.
+    pub fn of(self, a: f64, b: f64) -> f64 {
         match self {
             Midpoint::Arithmetic => 0.5 * (a + b),
             Midpoint::Geometric => (a * b).sqrt(),

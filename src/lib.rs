@@ -14,11 +14,14 @@
 //! * [`bisection`]: the one bisection every boundary search uses.
 //! * [`seeded`]: the generator of every seeded random stream (stable across releases).
 //! * [`report`]: the JSON the CLI prints, as `Serialize` structs built from those results.
+//! * [`cancel`]: the token that stops a long computation (identification, campaign, the
+//!   servo's lambda limit) between its units of work.
 //!
 //! The GUI (feature `gui`) lives in `app` and only reads the plain data these modules return.
 
 pub mod analysis;
 pub mod bisection;
+pub mod cancel;
 pub mod cli;
 mod csv_out;
 pub mod ident;

@@ -16,7 +16,8 @@
 //! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs, and
 //!   the path window's action where no dialog opens; [`launch`]: the files of the command
 //!   line (`--session`, `--family`, `--lessons`), checked before the window opens;
-//!   [`jobs`]: identification and the campaign off the frame; [`error`]: [`AppError`].
+//!   [`jobs`]: identification, the campaign and the servo's lambda limit off the frame;
+//!   [`error`]: [`AppError`].
 //!
 //! Native and wasm32: threads, rfd's blocking dialogs and `std::time::Instant` are only used
 //! off wasm32. In the browser, files are opened with rfd's asynchronous picker and saved as
@@ -418,9 +419,7 @@ impl RobustServoApp {
                 ui.ctx().request_repaint();
             }
         }
-        if self.ident.poll() {
-            ui.ctx().request_repaint();
-        }
+        self.poll_jobs(ui.ctx());
         let mut actions = Actions::default();
         let ctx = ui.ctx().clone();
         // The sweep's w first: a key's (or a panel's) edit after it in this frame wins (Space
@@ -477,6 +476,7 @@ impl RobustServoApp {
     fn show_view_contents(&mut self, ui: &mut egui::Ui, view: View, actions: &mut Actions) {
         let fill = self.fill_mode();
         let (session, derived) = (&self.session, &self.derived);
+        let job = self.ident.job.as_ref();
         match view {
             View::Overview => {
                 let r = ui.available_rect_before_wrap();
@@ -498,12 +498,12 @@ impl RobustServoApp {
                 panels::curves::show(&mut child, session, derived, actions);
                 let mut child =
                     ui.new_child(egui::UiBuilder::new().max_rect(bottom).id_salt("ov_steps"));
-                panels::steps::show(&mut child, session, derived, actions);
+                panels::steps::show(&mut child, session, derived, job, actions);
                 ui.advance_cursor_after_rect(r);
             }
             View::Nyquist => panels::nyquist::show(ui, session, derived, fill, actions),
             View::Curves => panels::curves::show(ui, session, derived, actions),
-            View::Steps => panels::steps::show(ui, session, derived, actions),
+            View::Steps => panels::steps::show(ui, session, derived, job, actions),
             View::Family => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 12.0;

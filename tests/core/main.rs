@@ -21,6 +21,7 @@ mod analysis_families;
 mod analysis_oracle;
 mod analysis_paper;
 mod analysis_worst;
+mod cancel_jobs;
 mod cli_analysis;
 mod cli_app;
 mod cli_worst;
