@@ -52,6 +52,18 @@ const PNG_EXPORT_MAX_FRAMES: u32 = 120;
 const DESIGN_PANEL_WIDTH: f32 = 300.0;
 /// The UI scale of presentation mode (a projector seen from the back of a room).
 pub const PRESENTATION_ZOOM: f32 = 1.35;
+/// The smallest text of presentation mode, physical pixels: egui's small style is raised to
+/// this (divided by the zoom), the other styles are larger already.
+pub const PRESENTATION_MIN_TEXT_PX: f32 = 14.0;
+/// The width of the design panel in presentation mode (lambda slider and verdicts only), as
+/// a share of the window's width, within bounds in points.
+const PRESENTATION_DESIGN_SHARE: f32 = 0.22;
+const PRESENTATION_DESIGN_WIDTH: (f32, f32) = (190.0, 240.0);
+/// The Overview of presentation mode: the plane's share of the width, in a column beside the
+/// curves and the steps (which need the room of their axes' ticks).
+const OVERVIEW_NYQUIST_SHARE: f32 = 0.47;
+/// Below this width (points) the family view stacks the identification under the table.
+const FAMILY_SIDE_BY_SIDE_MIN_WIDTH: f32 = 900.0;
 /// One arrow key press multiplies or divides lambda by this (2 %), and w by its own (5 %).
 pub const LAMBDA_KEY_STEP: f64 = 1.02;
 pub const OMEGA_KEY_STEP: f64 = 1.05;
@@ -194,9 +206,10 @@ impl RobustServoApp {
         }
     }
 
-    /// The theme (the projector's is egui's light theme with stronger contrast) and the UI
-    /// scale of presentation mode.
-    fn apply_theme(&self, ctx: &egui::Context) {
+    /// The theme (the projector's is egui's light theme with stronger contrast), the UI scale
+    /// and the smallest text size of presentation mode. Returns whether the scale changed:
+    /// egui applies a new zoom from the next pass on.
+    fn apply_theme(&self, ctx: &egui::Context) -> bool {
         let theme = match self.session.theme {
             ThemeChoice::Light | ThemeChoice::Projector => egui::Theme::Light,
             ThemeChoice::Dark => egui::Theme::Dark,
@@ -218,8 +231,48 @@ impl RobustServoApp {
         } else {
             1.0
         };
+        let small_pt = if self.session.options.presentation {
+            PRESENTATION_MIN_TEXT_PX / PRESENTATION_ZOOM
+        } else {
+            egui::Style::default()
+                .text_styles
+                .get(&egui::TextStyle::Small)
+                .map_or(9.0, |f| f.size)
+        };
+        let small_now = ctx
+            .global_style()
+            .text_styles
+            .get(&egui::TextStyle::Small)
+            .map(|f| f.size);
+        // Presentation mode: scroll bars beside the content, never over a widget at its edge.
+        let scroll = if self.session.options.presentation {
+            egui::style::ScrollStyle::solid()
+        } else {
+            egui::Style::default().spacing.scroll
+        };
+        if small_now != Some(small_pt) || ctx.global_style().spacing.scroll != scroll {
+            ctx.all_styles_mut(|style| {
+                if let Some(f) = style.text_styles.get_mut(&egui::TextStyle::Small) {
+                    f.size = small_pt;
+                }
+                style.spacing.scroll = scroll;
+            });
+        }
         if ctx.zoom_factor() != zoom {
             ctx.set_zoom_factor(zoom);
+            return true;
+        }
+        false
+    }
+
+    /// The design panel's width, points: narrower in presentation mode, where it shows only
+    /// the lambda slider and the verdicts.
+    fn design_panel_width(&self, window_width_pt: f32) -> f32 {
+        if self.session.options.presentation {
+            let (lo, hi) = PRESENTATION_DESIGN_WIDTH;
+            (window_width_pt * PRESENTATION_DESIGN_SHARE).clamp(lo, hi)
+        } else {
+            DESIGN_PANEL_WIDTH
         }
     }
 
@@ -356,24 +409,29 @@ impl RobustServoApp {
         egui::Panel::top("menu_bar").show(ui, |ui| {
             menu::show(ui, self, &mut actions);
         });
+        let window_width_pt = ui.max_rect().width();
         if !self.design_panel_hidden {
             egui::Panel::left("design_panel")
-                .exact_size(DESIGN_PANEL_WIDTH)
+                .exact_size(self.design_panel_width(window_width_pt))
                 .resizable(false)
                 .show(ui, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| {
+                    let out = egui::ScrollArea::vertical().show(ui, |ui| {
                         panels::design::show(ui, &self.session, &self.derived, &mut actions);
                     });
+                    panels::note_area(ui.ctx(), "design_scroll", out.inner_rect);
                 });
         }
         if self.session.lesson.current().is_some() {
+            let width =
+                panels::lesson::panel_width(self.session.options.presentation, window_width_pt);
             egui::Panel::right("lesson_panel")
-                .exact_size(panels::lesson::LESSON_PANEL_WIDTH)
+                .exact_size(width)
                 .resizable(false)
                 .show(ui, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| {
+                    let out = egui::ScrollArea::vertical().show(ui, |ui| {
                         panels::lesson::show(ui, &self.session, &self.derived, &mut actions);
                     });
+                    panels::note_area(ui.ctx(), "lesson_scroll", out.inner_rect);
                 });
         }
         egui::CentralPanel::default().show(ui, |ui| {
@@ -382,6 +440,10 @@ impl RobustServoApp {
         });
         for a in actions.0 {
             self.apply(a);
+        }
+        // A change of scale (the P key) is laid out again in this frame, not the next.
+        if self.apply_theme(&ctx) {
+            ctx.request_discard("presentation scale changed");
         }
     }
 
@@ -404,24 +466,51 @@ impl RobustServoApp {
             View::Overview => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 8.0;
-                let left_w = (r.width() * 0.52).floor();
-                let left = egui::Rect::from_min_size(r.min, egui::vec2(left_w, r.height()));
-                let right_x = r.min.x + left_w + gap;
-                let right_w = r.max.x - right_x;
-                let top = egui::Rect::from_min_size(
-                    egui::pos2(right_x, r.min.y),
-                    egui::vec2(right_w, r.height() * 0.5 - gap / 2.0),
+                let tiles = session.options.presentation;
+                let (nyquist, top, bottom) = if tiles {
+                    // Presentation: the plane in a column beside the curves and the steps.
+                    let left_w = (r.width() * OVERVIEW_NYQUIST_SHARE).floor();
+                    let nyquist = egui::Rect::from_min_size(r.min, egui::vec2(left_w, r.height()));
+                    let right_x = nyquist.max.x + gap;
+                    let half = ((r.height() - gap) * 0.5).floor();
+                    let top = egui::Rect::from_min_max(
+                        egui::pos2(right_x, r.min.y),
+                        egui::pos2(r.max.x, r.min.y + half),
+                    );
+                    let bottom =
+                        egui::Rect::from_min_max(egui::pos2(right_x, top.max.y + gap), r.max);
+                    (nyquist, top, bottom)
+                } else {
+                    let left_w = (r.width() * 0.52).floor();
+                    let left = egui::Rect::from_min_size(r.min, egui::vec2(left_w, r.height()));
+                    let right_x = r.min.x + left_w + gap;
+                    let right_w = r.max.x - right_x;
+                    let top = egui::Rect::from_min_size(
+                        egui::pos2(right_x, r.min.y),
+                        egui::vec2(right_w, r.height() * 0.5 - gap / 2.0),
+                    );
+                    let bottom =
+                        egui::Rect::from_min_max(egui::pos2(right_x, top.max.y + gap), r.max);
+                    (left, top, bottom)
+                };
+                let mut child = ui.new_child(
+                    egui::UiBuilder::new()
+                        .max_rect(nyquist)
+                        .id_salt("ov_nyquist"),
                 );
-                let bottom = egui::Rect::from_min_max(egui::pos2(right_x, top.max.y + gap), r.max);
-                let mut child =
-                    ui.new_child(egui::UiBuilder::new().max_rect(left).id_salt("ov_nyquist"));
-                panels::nyquist::show(&mut child, session, derived, fill, actions);
-                let mut child =
+                let mut child_curves =
                     ui.new_child(egui::UiBuilder::new().max_rect(top).id_salt("ov_curves"));
-                panels::curves::show(&mut child, session, derived, actions);
-                let mut child =
+                let mut child_steps =
                     ui.new_child(egui::UiBuilder::new().max_rect(bottom).id_salt("ov_steps"));
-                panels::steps::show(&mut child, session, derived, actions);
+                if tiles {
+                    panels::nyquist::show_tile(&mut child, session, derived, fill, actions);
+                    panels::curves::show_tile(&mut child_curves, session, derived, actions);
+                    panels::steps::show_tile(&mut child_steps, session, derived);
+                } else {
+                    panels::nyquist::show(&mut child, session, derived, fill, actions);
+                    panels::curves::show(&mut child_curves, session, derived, actions);
+                    panels::steps::show(&mut child_steps, session, derived, actions);
+                }
                 ui.advance_cursor_after_rect(r);
             }
             View::Nyquist => panels::nyquist::show(ui, session, derived, fill, actions),
@@ -430,29 +519,64 @@ impl RobustServoApp {
             View::Family => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 12.0;
-                let left = egui::Rect::from_min_size(
-                    r.min,
-                    egui::vec2((r.width() * 0.5).floor(), r.height()),
-                );
-                let right = egui::Rect::from_min_max(egui::pos2(left.max.x + gap, r.min.y), r.max);
-                let mut child = ui.new_child(
-                    egui::UiBuilder::new()
-                        .max_rect(left)
-                        .id_salt("family_table_side"),
-                );
-                panels::family::show(
-                    &mut child,
-                    session,
-                    derived,
-                    &mut self.family_editor,
-                    actions,
-                );
-                let mut child = ui.new_child(
-                    egui::UiBuilder::new()
-                        .max_rect(right)
-                        .id_salt("family_ident_side"),
-                );
-                panels::ident::show(&mut child, &self.ident, actions);
+                if r.width() >= FAMILY_SIDE_BY_SIDE_MIN_WIDTH {
+                    let left = egui::Rect::from_min_size(
+                        r.min,
+                        egui::vec2((r.width() * 0.5).floor(), r.height()),
+                    );
+                    let right =
+                        egui::Rect::from_min_max(egui::pos2(left.max.x + gap, r.min.y), r.max);
+                    let mut child = ui.new_child(
+                        egui::UiBuilder::new()
+                            .max_rect(left)
+                            .id_salt("family_table_side"),
+                    );
+                    panels::family::show(
+                        &mut child,
+                        session,
+                        derived,
+                        &mut self.family_editor,
+                        actions,
+                    );
+                    let mut child = ui.new_child(
+                        egui::UiBuilder::new()
+                            .max_rect(right)
+                            .id_salt("family_ident_side"),
+                    );
+                    panels::ident::show(&mut child, &self.ident, actions);
+                } else {
+                    // Narrow: the identification under the family's table, in what is left.
+                    let top = egui::Rect::from_min_size(
+                        r.min,
+                        egui::vec2(r.width(), (r.height() * 0.62).floor()),
+                    );
+                    let mut child = ui.new_child(
+                        egui::UiBuilder::new()
+                            .max_rect(top)
+                            .id_salt("family_table_side"),
+                    );
+                    panels::family::show(
+                        &mut child,
+                        session,
+                        derived,
+                        &mut self.family_editor,
+                        actions,
+                    );
+                    let used = child.min_rect();
+                    let below =
+                        egui::Rect::from_min_max(egui::pos2(r.min.x, used.max.y + gap), r.max);
+                    let mut child = ui.new_child(
+                        egui::UiBuilder::new()
+                            .max_rect(below)
+                            .id_salt("family_ident_side"),
+                    );
+                    let out = egui::ScrollArea::vertical()
+                        .id_salt("family_ident_scroll")
+                        .show(&mut child, |ui| {
+                            panels::ident::show(ui, &self.ident, actions);
+                        });
+                    panels::note_area(ui.ctx(), "family_ident_scroll", out.inner_rect);
+                }
                 ui.advance_cursor_after_rect(r);
             }
         }

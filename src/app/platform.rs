@@ -66,6 +66,15 @@ pub fn note_rect(name: &'static str, response: &egui::Response) {
     }
 }
 
+/// Notes a region that is not one widget (a scroll area's viewport, a painted legend), for a
+/// shell's tests to check the layout against (nothing unless a [`RectSink`] is installed).
+pub fn note_area(ctx: &egui::Context, name: &'static str, rect: egui::Rect) {
+    let sink = ctx.data(|d| d.get_temp::<RectSink>(RectSink::id()));
+    if let Some(sink) = sink {
+        sink.note(name, rect);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

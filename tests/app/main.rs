@@ -4,6 +4,7 @@
 //! * [`interaction`]: the app driven through egui_kittest (sliders, menus, files, jobs, links);
 //! * [`snapshots`]: whole frames rendered by wgpu (lavapipe), compared with tests/snapshots/;
 //! * [`fill_coverage`]: the value-set shader's pixels against an exact membership oracle;
+//! * [`layout`]: presentation mode on 1280 x 800 and 1024 x 768 projectors, every lesson step;
 //! * [`lessons`]: lesson mode (steps, tasks, links, keys) and a snapshot per built-in step;
 //! * [`io`]: the code behind the dialogs; [`render_cmd`]: `robust-servo render`.
 
@@ -13,6 +14,7 @@ mod common;
 mod fill_coverage;
 mod interaction;
 mod io;
+mod layout;
 mod lessons;
 mod render_cmd;
 mod snapshots;

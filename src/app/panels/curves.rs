@@ -2,7 +2,7 @@
 //! with the unity line; l(w) and |T0| on request; the current w as a cursor; a click sets w.
 //! egui_plot has no log axis: the x coordinate is log10(w) with a formatter that prints w.
 
-use super::{Actions, Edit, palette};
+use super::{Actions, Edit, Fit, palette};
 use crate::app::derived::Derived;
 use crate::app::session::Session;
 use crate::lesson::Highlight;
@@ -11,15 +11,69 @@ use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, VLine};
 
 /// The curves view in `ui`'s available rect.
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
+    show_fit(ui, session, derived, actions, Fit::Full);
+}
+
+/// The curves as a tile of the Overview in presentation mode: the caption with the legend,
+/// and the plot, without the curve switches.
+pub fn show_tile(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
+    show_fit(ui, session, derived, actions, Fit::Tile);
+}
+
+/// The curves' names and colours, for the legend (drawn by the plot, or in presentation mode
+/// beside the caption, where it covers no curve).
+/// A tile names the curves only (the unity line and the w cursor speak for themselves).
+fn legend_entries(session: &Session, fit: Fit) -> Vec<(&'static str, egui::Color32)> {
+    let mut v = vec![
+        ("|T0| l (disk)", palette::T0_L),
+        ("k_N (CDT)", palette::K_N),
+    ];
+    if session.options.show_l_curve {
+        v.push(("l(w)", palette::L_MULT));
+    }
+    if session.options.show_t0_curve {
+        v.push(("|T0|", palette::T0));
+    }
+    if fit == Fit::Tile {
+        return v;
+    }
+    if session.lesson.highlights(Highlight::KNPeak) {
+        v.push(("k_N peak (dot)", palette::K_N));
+    }
+    v.push(("unity (dashed)", palette::T0));
+    v.push(("w (cursor)", palette::CPR));
+    v
+}
+
+fn show_fit(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    actions: &mut Actions,
+    fit: Fit,
+) {
+    let presentation = session.options.presentation;
     ui.horizontal_wrapped(|ui| {
+        let hover = "Disk test: robust iff |T0(jw)| l(w) <= 1 for all w (Eq. 21). Critical \
+                     direction test: robust iff k_N(w) < 1 for all w (Eq. 22). Click to set w.";
+        if fit == Fit::Tile {
+            // The caption is the legend: the curves' names in their colours.
+            for (name, color) in legend_entries(session, fit) {
+                ui.label(egui::RichText::new(name).color(color).strong())
+                    .on_hover_text(hover);
+            }
+            return;
+        }
         ui.strong(format!(
             "Robustness over w at lambda = {:.4} s",
             session.lambda_s
         ))
-        .on_hover_text(
-            "Disk test: robust iff |T0(jw)| l(w) <= 1 for all w (Eq. 21). Critical \
-                 direction test: robust iff k_N(w) < 1 for all w (Eq. 22). Click to set w.",
-        );
+        .on_hover_text(hover);
+        if presentation {
+            for (name, color) in legend_entries(session, fit) {
+                ui.label(egui::RichText::new(name).color(color).strong());
+            }
+        }
         let mut opts = session.options.clone();
         let mut changed = ui
             .checkbox(&mut opts.show_l_curve, "l(w)")
@@ -52,10 +106,14 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     let t0 = session.options.show_t0_curve.then(|| series(|p| p.t0_abs));
     let cursor_x = session.omega_rad_s.log10();
 
-    let plot = Plot::new("curves_over_omega")
-        .legend(Legend::default())
-        .x_axis_label("w (rad/s)")
-        .y_axis_label("|T0| l,  k_N")
+    let mut plot = Plot::new("curves_over_omega");
+    if !presentation {
+        plot = plot.legend(Legend::default());
+    }
+    if fit == Fit::Full {
+        plot = plot.x_axis_label("w (rad/s)").y_axis_label("|T0| l,  k_N");
+    }
+    let plot = plot
         .x_axis_formatter(|mark, _range| {
             if (mark.value - mark.value.round()).abs() < 1e-9 {
                 format_omega(10f64.powf(mark.value.round()))
@@ -151,6 +209,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             None
         }
     });
+    super::note_rect("curves_plot", &response.response);
     if let Some(p) = response.inner {
         let w = 10f64.powf(p.x).clamp(w_lo, w_hi);
         if w.is_finite() {

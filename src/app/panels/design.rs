@@ -9,13 +9,19 @@ use crate::app::session::Session;
 use crate::lesson::Highlight;
 use eframe::egui::{self, Color32, RichText};
 
-/// Width of the two log sliders, points.
+/// Width of the two log sliders, points; in presentation mode's narrower panel at most the
+/// panel's width less this much, kept for the slider's name.
 const SLIDER_WIDTH: f32 = 230.0;
+const SLIDER_NAME_ROOM: f32 = 56.0;
 
 /// The design panel.
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
     ui.heading("IMC-PD design");
-    ui.spacing_mut().slider_width = SLIDER_WIDTH;
+    ui.spacing_mut().slider_width = if session.options.presentation {
+        SLIDER_WIDTH.min(ui.available_width() - SLIDER_NAME_ROOM)
+    } else {
+        SLIDER_WIDTH
+    };
 
     // lambda slider (log scale) with the two lambda_min markers under it.
     ui.label("Filter time constant lambda (s)").on_hover_text(
@@ -40,7 +46,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     lambda_markers(ui, response.rect, session, derived, lambda_range);
 
     // lambda_min of each test (None: no lambda passes it).
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         let tests = [
             (
                 RobustnessTest::Disk,
@@ -112,6 +118,11 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .num_columns(2)
         .striped(true)
         .show(ui, |ui| {
+            if session.options.presentation {
+                // Presentation mode: the verdicts only.
+                verdict_rows(ui, verdicts);
+                return;
+            }
             let c = &derived.controller;
             label_tip(ui, "Kc", "Proportional gain Kc = 1 / (lambda K0) (Eq. 18).");
             ui.label(format!("{:.4}", c.kc));
@@ -144,21 +155,12 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
                 derived.peaks.cdt.value, derived.peaks.cdt.omega_rad_s
             ));
             ui.end_row();
-            label_tip(
-                ui,
-                "Disk test",
-                "Verdict of the multiplicative uncertainty disk (Eq. 21).",
-            );
-            verdict(ui, verdicts.disk);
-            ui.end_row();
-            label_tip(
-                ui,
-                "CDT",
-                "Verdict of the critical direction theory (Eq. 22).",
-            );
-            verdict(ui, verdicts.cdt);
-            ui.end_row();
+            verdict_rows(ui, verdicts);
         });
+    if session.options.presentation {
+        // Presentation mode: lambda and the verdicts only (w follows the Up / Down keys).
+        return;
+    }
     ui.separator();
     super::worst::show_margins(ui, derived);
     super::worst::show_ladder(ui, session, derived);
@@ -235,6 +237,24 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         .on_hover_text(format!("What was recomputed: {}", t.what));
 }
 
+/// The verdicts' rows of the readouts' grid.
+fn verdict_rows(ui: &mut egui::Ui, verdicts: crate::analysis::Verdicts) {
+    label_tip(
+        ui,
+        "Disk test",
+        "Verdict of the multiplicative uncertainty disk (Eq. 21).",
+    );
+    verdict(ui, verdicts.disk);
+    ui.end_row();
+    label_tip(
+        ui,
+        "CDT",
+        "Verdict of the critical direction theory (Eq. 22).",
+    );
+    verdict(ui, verdicts.cdt);
+    ui.end_row();
+}
+
 /// A verdict row: the library's verdict, with the reason where the nominal loop is unstable.
 fn verdict(ui: &mut egui::Ui, verdict: Verdict) {
     let (text, color) = match verdict {
@@ -264,7 +284,7 @@ fn lambda_markers(
     // The rail is the slider width, inset by the handle radius (egui: height / 2.5).
     let handle_radius = ui.spacing().interact_size.y / 2.5;
     let x0 = slider_rect.left() + handle_radius;
-    let x1 = slider_rect.left() + SLIDER_WIDTH - handle_radius;
+    let x1 = slider_rect.left() + ui.spacing().slider_width - handle_radius;
     let (lo, hi) = (lambda_range.0.ln(), lambda_range.1.ln());
     let painter = ui.painter();
     for (found, color, highlight) in [

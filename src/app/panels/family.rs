@@ -127,7 +127,8 @@ pub fn show(
     });
     let mut edited = false;
     let mut remove = None;
-    egui::ScrollArea::vertical()
+    // In presentation mode both ways: the table is wider than the room the side panels leave.
+    let table = egui::ScrollArea::new([session.options.presentation, true])
         .max_height(ui.available_height() * 0.6)
         .show(ui, |ui| {
             egui::Grid::new("family_table")
@@ -173,6 +174,7 @@ pub fn show(
                     }
                 });
         });
+    super::note_area(ui.ctx(), "family_table_hscroll", table.inner_rect);
     if let Some(i) = remove {
         editor.rows.remove(i);
         edited = true;
@@ -202,6 +204,14 @@ pub fn show(
     }
     ui.separator();
     let p = &derived.plant;
+    let derived_grid = egui::ScrollArea::horizontal()
+        .id_salt("family_derived_scroll")
+        .show(ui, |ui| family_derived(ui, p));
+    super::note_area(ui.ctx(), "family_derived_hscroll", derived_grid.inner_rect);
+}
+
+/// The nominal plant and the box of the family.
+fn family_derived(ui: &mut egui::Ui, p: &crate::model::UncertainPlant) {
     egui::Grid::new("family_derived")
         .num_columns(4)
         .show(ui, |ui| {

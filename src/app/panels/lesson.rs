@@ -10,6 +10,20 @@ use eframe::egui::{self, Color32, RichText};
 
 /// The panel's width, points.
 pub const LESSON_PANEL_WIDTH: f32 = 330.0;
+/// In presentation mode the panel takes this share of the window's width, within bounds in
+/// points: the views keep room at the larger scale.
+const PRESENTATION_SHARE: f32 = 0.24;
+const PRESENTATION_WIDTH: (f32, f32) = (205.0, 280.0);
+
+/// The panel's width, points, in a window `window_width_pt` wide.
+pub fn panel_width(presentation: bool, window_width_pt: f32) -> f32 {
+    if presentation {
+        let (lo, hi) = PRESENTATION_WIDTH;
+        (window_width_pt * PRESENTATION_SHARE).clamp(lo, hi)
+    } else {
+        LESSON_PANEL_WIDTH
+    }
+}
 
 /// The colour of a solved task's feedback.
 const SOLVED: Color32 = Color32::from_rgb(0x1a, 0x8a, 0x3a);
@@ -86,7 +100,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     }
     ui.add_space(8.0);
     ui.separator();
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         let go = |step: usize| Edit::GoToLessonStep {
             lesson_id: lesson.id.clone(),
             step,

@@ -11,7 +11,7 @@ pub mod steps;
 pub mod worst;
 
 use crate::analysis::design::RobustnessTest;
-pub use crate::app::platform::note_rect;
+pub use crate::app::platform::{note_area, note_rect};
 use crate::app::session::{NyquistBox, Session, ThemeChoice, View, ViewOptions};
 use crate::app::share::ShareState;
 use crate::model::Family;
@@ -98,6 +98,14 @@ pub enum Effect {
     FindServoLimit,
     CancelJob,
     DismissError,
+}
+
+/// How much of a view is drawn: all of it, or (a tile of the Overview in presentation mode,
+/// where the lesson sets the layers) its caption and plot only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fit {
+    Full,
+    Tile,
 }
 
 /// The actions a frame's panels emit, in order.

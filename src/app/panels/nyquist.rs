@@ -4,7 +4,7 @@
 //! of value sets along it; pan (drag), zoom (scroll), reset (double click or button), and a
 //! hover readout (value, inside V or not, nearest edge).
 
-use super::{Actions, Edit, HALO_WIDTH, is_dark, line_scale, palette};
+use super::{Actions, Edit, Fit, HALO_WIDTH, is_dark, line_scale, palette};
 use crate::analysis::Param;
 use crate::app::derived::Derived;
 use crate::app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
@@ -97,7 +97,68 @@ pub fn show(
     fill: FillMode,
     actions: &mut Actions,
 ) {
+    show_fit(ui, session, derived, fill, actions, Fit::Full);
+}
+
+/// The Nyquist view as a tile of the Overview in presentation mode: its caption (with k_N and
+/// l(w)) and the plane, without the layer switches.
+pub fn show_tile(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    fill: FillMode,
+    actions: &mut Actions,
+) {
+    show_fit(ui, session, derived, fill, actions, Fit::Tile);
+}
+
+fn show_fit(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    fill: FillMode,
+    actions: &mut Actions,
+    fit: Fit,
+) {
     let dark = is_dark(session);
+    let presentation = session.options.presentation;
+    if fit == Fit::Tile {
+        let a = &derived.at_omega;
+        ui.strong(format!(
+            "Nyquist, w = {:.3} rad/s · k_N = {:.3} · l(w) = {:.3}",
+            session.omega_rad_s, a.cpr.k_n, a.l_mult
+        ));
+    } else {
+        header(ui, session, actions);
+    }
+    // In presentation mode the legend is a strip under the plane, where it covers nothing.
+    let strip = presentation.then(|| {
+        LegendStrip::layout(
+            ui,
+            ui.available_width(),
+            dark,
+            (fit == Fit::Full).then_some((derived.at_omega.cpr.k_n, derived.at_omega.l_mult)),
+        )
+    });
+    let strip_h = strip
+        .as_ref()
+        .map_or(0.0, |s| s.height + ui.spacing().item_spacing.y);
+    let size = (ui.available_size() - Vec2::new(0.0, strip_h)).max(Vec2::splat(64.0));
+    let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+    super::note_rect("nyquist_plot", &response);
+    let strip_rect = strip.map(|strip| {
+        let (strip_rect, _) =
+            ui.allocate_exact_size(Vec2::new(size.x, strip.height), egui::Sense::hover());
+        strip.paint(ui.painter(), strip_rect.min);
+        strip_rect
+    });
+    plane(
+        ui, session, derived, fill, actions, rect, &response, strip_rect,
+    );
+}
+
+/// The caption and the layer switches.
+fn header(ui: &mut egui::Ui, session: &Session, actions: &mut Actions) {
     ui.horizontal_wrapped(|ui| {
         ui.strong(format!("Nyquist, w = {:.3} rad/s", session.omega_rad_s))
             .on_hover_text(
@@ -142,9 +203,22 @@ pub fn show(
             actions.push(Edit::SetNyquistBox(None));
         }
     });
+}
 
-    let size = ui.available_size().max(Vec2::splat(64.0));
-    let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+/// The plane in `rect` (pan, zoom, every layer, the readout) and its legend: in the plane, or
+/// (presentation mode) already drawn in `strip`.
+#[allow(clippy::too_many_arguments)]
+fn plane(
+    ui: &egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    fill: FillMode,
+    actions: &mut Actions,
+    rect: Rect,
+    response: &egui::Response,
+    strip: Option<Rect>,
+) {
+    let dark = is_dark(session);
     let view = session
         .nyquist_box
         .unwrap_or_else(|| auto_box(derived, rect));
@@ -361,16 +435,22 @@ pub fn show(
 
     let f = &derived.at_omega_fill;
     let set_box = Rect::from_two_pos(map.to_screen(f.bbox_min), map.to_screen(f.bbox_max));
-    let legend_at = legend_rect(rect, LEGEND_SIZE, &[crit, l0, cpr], set_box);
-    legend(
-        &painter,
-        legend_at,
-        dark,
-        a.cpr.k_n,
-        a.l_mult,
-        text_color,
-        visuals.extreme_bg_color,
-    );
+    match strip {
+        Some(strip) => super::note_area(ui.ctx(), "nyquist_legend", strip),
+        None => {
+            let legend_at = legend_rect(rect, LEGEND_SIZE, &[crit, l0, cpr], set_box);
+            legend(
+                &painter,
+                legend_at,
+                dark,
+                a.cpr.k_n,
+                a.l_mult,
+                text_color,
+                visuals.extreme_bg_color,
+            );
+            super::note_area(ui.ctx(), "nyquist_legend", legend_at);
+        }
+    }
 
     // Hover readout.
     if let Some(p) = response.hover_pos() {
@@ -439,6 +519,83 @@ pub fn legend_rect(rect: Rect, size: Vec2, marks: &[egui::Pos2], set_box: Rect) 
         .unwrap_or(corners[0])
 }
 
+/// The legend's rows: each kind of line's colour, name, and short name (the strip's).
+fn legend_rows(dark: bool) -> [(Color32, &'static str, &'static str); LEGEND_ROWS] {
+    [
+        (palette::K_EDGE, "K-edges (segments)", "K-edges"),
+        (palette::TAU_EDGE, "tau-edges (arcs)", "tau-edges"),
+        (palette::THETA_EDGE, "theta-edges (arcs)", "theta-edges"),
+        (palette::DISK, "uncertainty disk", "disk"),
+        (palette::CRITICAL, "critical line to -1", "critical line"),
+        (palette::member(dark), "family members", "members"),
+        (palette::WORST, "worst member", "worst member"),
+    ]
+}
+
+/// The legend of presentation mode: the rows side by side, wrapped into lines as wide as the
+/// plane, under it; with k_N and l(w) where the caption does not show them.
+struct LegendStrip {
+    /// Each entry's offset from the strip's top left, its colour (None: text only) and text.
+    entries: Vec<(Vec2, Option<Color32>, std::sync::Arc<egui::Galley>)>,
+    height: f32,
+}
+
+impl LegendStrip {
+    const SWATCH: f32 = 18.0;
+    const GAP: f32 = 14.0;
+
+    fn layout(ui: &egui::Ui, width: f32, dark: bool, values: Option<(f64, f64)>) -> Self {
+        let font = egui::TextStyle::Body.resolve(ui.style());
+        let color = ui.visuals().text_color();
+        let mut items: Vec<(Option<Color32>, String)> = legend_rows(dark)
+            .into_iter()
+            .map(|(c, _, short)| (Some(c), short.to_string()))
+            .collect();
+        if let Some((k_n, l_mult)) = values {
+            items.push((None, format!("k_N = {k_n:.3}, l(w) = {l_mult:.3}")));
+        }
+        let mut entries = Vec::new();
+        let (mut x, mut y, mut row_h) = (0.0f32, 0.0f32, 0.0f32);
+        for (swatch, text) in items {
+            let galley = ui.painter().layout_no_wrap(text, font.clone(), color);
+            let lead = if swatch.is_some() {
+                Self::SWATCH + 4.0
+            } else {
+                0.0
+            };
+            let w = lead + galley.size().x;
+            if x > 0.0 && x + w > width {
+                x = 0.0;
+                y += row_h + 2.0;
+                row_h = 0.0;
+            }
+            row_h = row_h.max(galley.size().y);
+            entries.push((Vec2::new(x, y), swatch, galley));
+            x += w + Self::GAP;
+        }
+        Self {
+            entries,
+            height: y + row_h,
+        }
+    }
+
+    fn paint(&self, painter: &egui::Painter, top_left: Pos2) {
+        for (offset, swatch, galley) in &self.entries {
+            let p = top_left + *offset;
+            let mut text_at = p;
+            if let Some(c) = swatch {
+                let y = p.y + galley.size().y / 2.0;
+                painter.line_segment(
+                    [egui::pos2(p.x, y), egui::pos2(p.x + Self::SWATCH, y)],
+                    Stroke::new(3.0, *c),
+                );
+                text_at.x += Self::SWATCH + 4.0;
+            }
+            painter.galley(text_at, galley.clone(), Color32::PLACEHOLDER);
+        }
+    }
+}
+
 fn legend(
     painter: &egui::Painter,
     rect: Rect,
@@ -448,18 +605,10 @@ fn legend(
     text: Color32,
     bg: Color32,
 ) {
-    let rows: [(Color32, &str); LEGEND_ROWS] = [
-        (palette::K_EDGE, "K-edges (segments)"),
-        (palette::TAU_EDGE, "tau-edges (arcs)"),
-        (palette::THETA_EDGE, "theta-edges (arcs)"),
-        (palette::DISK, "uncertainty disk"),
-        (palette::CRITICAL, "critical line to -1"),
-        (palette::member(dark), "family members"),
-        (palette::WORST, "worst member"),
-    ];
+    let rows = legend_rows(dark);
     let top_left = rect.left_top();
     painter.rect_filled(rect, 3.0, bg.gamma_multiply(0.85));
-    for (i, (color, label)) in rows.iter().enumerate() {
+    for (i, (color, label, _)) in rows.iter().enumerate() {
         let y = top_left.y + 8.0 + 16.0 * i as f32;
         painter.line_segment(
             [

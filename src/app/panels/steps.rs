@@ -2,9 +2,9 @@
 //! the chosen amplitudes, raw or normalised, with the linear nominal response and the band of
 //! the family members' linear responses; overshoot and settling readouts.
 
-use super::{Actions, Edit, Effect, palette};
+use super::{Actions, Edit, Effect, Fit, palette};
 use crate::app::AppError;
-use crate::app::derived::{Derived, StepsState};
+use crate::app::derived::{Derived, StepsData, StepsState};
 use crate::app::session::{MAX_STEP_AMPLITUDES, Session, SessionError};
 use crate::lesson::Highlight;
 use crate::sim::limit::ServoLambdaLimit;
@@ -19,6 +19,34 @@ const AMPLITUDE_COLORS: [Color32; 4] = [
     Color32::from_rgb(0x94, 0x67, 0xbd),
 ];
 
+/// The step responses as a tile of the Overview in presentation mode: the caption and the
+/// plot (the readouts and switches are in the step view).
+pub fn show_tile(ui: &mut egui::Ui, session: &Session, derived: &Derived) {
+    let data = match &derived.steps {
+        StepsState::NotAvailable(why) => {
+            ui.strong("Step responses");
+            ui.label(why);
+            return;
+        }
+        StepsState::Ready(data) => data,
+    };
+    // The caption is the legend: each amplitude in its colour (servo solid, linear dashed).
+    ui.horizontal_wrapped(|ui| {
+        ui.strong("Steps:").on_hover_text(
+            "The servo's responses (solid) and the linear loop's (dashed), at each amplitude.",
+        );
+        for (i, s) in data.nonlinear.iter().enumerate() {
+            let color = AMPLITUDE_COLORS[i % AMPLITUDE_COLORS.len()];
+            ui.label(
+                egui::RichText::new(format!("{} rev", s.amplitude_rev))
+                    .color(color)
+                    .strong(),
+            );
+        }
+    });
+    plot(ui, session, data, Fit::Tile);
+}
+
 /// The step-response view.
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
     let data = match &derived.steps {
@@ -29,7 +57,6 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         }
         StepsState::Ready(data) => data,
     };
-    let normalised = session.options.normalised_steps;
     ui.horizontal_wrapped(|ui| {
         ui.strong(format!(
             "Step responses at lambda = {:.4} s",
@@ -129,18 +156,25 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         });
 
     servo_limit(ui, derived, actions);
+    plot(ui, session, data, Fit::Full);
+}
 
+/// The responses' plot, filling the rest of `ui`.
+fn plot(ui: &mut egui::Ui, session: &Session, data: &StepsData, fit: Fit) {
+    let normalised = session.options.normalised_steps;
     let show_band = session.options.show_linear_band && !data.band_t_s.is_empty();
-    let plot = Plot::new("step_responses")
-        .legend(Legend::default())
-        .x_axis_label("t (s)")
-        .y_axis_label(if normalised { "y / y_final" } else { "y (rev)" })
-        .include_y(0.0)
-        .allow_scroll(false);
+    let mut plot = Plot::new("step_responses");
+    if fit == Fit::Full {
+        plot = plot
+            .legend(Legend::default())
+            .x_axis_label("t (s)")
+            .y_axis_label(if normalised { "y / y_final" } else { "y (rev)" });
+    }
+    let plot = plot.include_y(0.0).allow_scroll(false);
     let ls = super::line_scale(session);
     let hl_servo = session.lesson.highlights(Highlight::ServoSteps);
     let hl_worst = session.lesson.highlights(Highlight::WorstMember);
-    plot.show(ui, |plot_ui| {
+    let response = plot.show(ui, |plot_ui| {
         if show_band && normalised {
             plot_ui.add(
                 FilledArea::new(
@@ -231,6 +265,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             );
         }
     });
+    super::note_rect("steps_plot", &response.response);
 }
 
 /// The overshoot and settling-time cells of a metrics row.
