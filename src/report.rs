@@ -286,7 +286,9 @@ pub struct SimulateReport<'a> {
     pub u: &'a [f64],
     pub y: &'a [f64],
     pub normalised: Vec<f64>,
-    /// Rise and settling times are `null` where the response never rises or settles.
+    /// Measured against the set point (`step`): rise and settling times are `null` where the
+    /// response never reaches 90 % of the step or does not settle within 2 % of it inside
+    /// the window (then `settled` is false).
     pub metrics: StepMetrics,
 }
 

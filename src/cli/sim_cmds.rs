@@ -114,6 +114,7 @@ fn check_response_finite(
         m.overshoot_pct,
         m.steady_state_error_rev,
         m.final_value_rev,
+        m.final_fraction,
         m.rise_time_s.unwrap_or(0.0),
         m.settling_time_s.unwrap_or(0.0),
     ];

@@ -4,7 +4,8 @@
 //! * analysis: [`analysis_paper`] (the paper's numbers), [`analysis_oracle`] (value sets, l,
 //!   rho_c against oracles written from the definitions, tests/common), [`analysis_families`]
 //!   (other families: tiny and huge parameters, zero delays, one member);
-//! * simulation: [`sim_linear`], [`sim_servo`], [`sim_calibration`] (Table 2 and lambda_min from
+//! * simulation: [`sim_linear`], [`sim_metrics`] (step metrics against the set
+//!   point), [`sim_servo`], [`sim_calibration`] (Table 2 and lambda_min from
 //!   the campaign), [`sim_limit`] (the servo's own lambda limit);
 //! * identification: [`ident_record`], [`ident_recovery`], [`ident_rig`], [`ident_campaign`];
 //! * the CLI: [`cli_analysis`], [`sim_cli`], [`ident_cli`]; and [`fuzz_inputs`] (every input
@@ -35,4 +36,5 @@ mod sim_calibration;
 mod sim_cli;
 mod sim_limit;
 mod sim_linear;
+mod sim_metrics;
 mod sim_servo;

@@ -225,3 +225,37 @@ fn servo_limit_json_and_table() {
     let (code, _, err) = run(&["servo-limit", "--step", "3"]);
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn simulate_json_metrics_are_against_the_set_point() {
+    // lambda = 2 s: the 1/4 rev step ends about 6.5 % short in the 3 s window, outside the
+    // 2 % band: not settled, whatever its own end value; the JSON says so.
+    let (code, out, err) = run(&[
+        "simulate", "--lambda", "2", "--step", "0.25", "--format", "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let m = &v["metrics"];
+    let y: Vec<f64> = v["y"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|y| y.as_f64().unwrap())
+        .collect();
+    let tail = &y[y.len() - y.len() / 20..];
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert_eq!(m["settled"], serde_json::Value::Bool(false), "{m}");
+    assert!(m["settling_time_s"].is_null(), "{m}");
+    let fraction = m["final_fraction"].as_f64().unwrap();
+    assert!((fraction - mean / 0.25).abs() < 1e-12, "{m}");
+    assert!(fraction < 0.95 && fraction > 0.9, "{m}");
+    // At the paper's design it settles, inside the window.
+    let (code, out, err) = run(&[
+        "simulate", "--lambda", "0.265", "--step", "0.25", "--format", "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["metrics"]["settled"], serde_json::Value::Bool(true));
+    let t = v["metrics"]["settling_time_s"].as_f64().unwrap();
+    assert!(t > 0.0 && t < 3.0, "{t}");
+}

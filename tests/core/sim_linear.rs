@@ -154,7 +154,8 @@ fn metrics_of_a_first_order_response() {
     let y: Vec<f64> = t.iter().map(|t| 2.0 * (1.0 - (-t).exp())).collect();
     let m = step_metrics(&t, &y, 2.0);
     assert!((m.rise_time_s.unwrap() - 9f64.ln()).abs() < 2e-3);
-    assert!((m.settling_time_s.unwrap() - 50f64.ln()).abs() < 2e-3);
+    assert!((m.settling_time_s.unwrap() - 50f64.ln()).abs() < 2e-3 && m.settled);
+    assert!((m.final_fraction - 1.0).abs() < 1e-6);
     assert!(m.overshoot_pct < 1e-6);
     assert!(m.steady_state_error_rev.abs() < 1e-6);
 }
@@ -168,8 +169,9 @@ fn metrics_of_an_overshooting_response() {
         .map(|t| -0.5 * (1.0 - (-t).exp() * (3.0 * t).cos()))
         .collect();
     let m = step_metrics(&t, &y, -0.5);
+    // Over the set point -0.5 (the most negative sample is the peak of a negative step).
     let peak = y.iter().cloned().fold(f64::INFINITY, f64::min);
-    let expected = 100.0 * (peak / m.final_value_rev - 1.0);
+    let expected = 100.0 * (peak / -0.5 - 1.0);
     assert!((m.overshoot_pct - expected).abs() < 1e-9 && m.overshoot_pct > 10.0);
     let r = simulate_step_linear(
         &PlantParams::new(2.6, 0.25, 0.1),

@@ -267,7 +267,8 @@ fn bad_parameters_are_errors_not_panics() {
 
 /// Fig. 7: with lambda = 0.265 (the paper's design on Table 2's nominal) the servo's step
 /// responses of 1/4, 1/2 and 1 rev show no overshoot: at most 0.5 % over the final value,
-/// computed here from the samples (not from the library's metrics), and they settle.
+/// computed here from the samples (not from the library's metrics), and they settle; the
+/// library's overshoot (over the set point) agrees with the samples.
 #[test]
 fn fig7_no_overshoot_at_lambda_0_265() {
     let c = ImcPd::design(&Family::table2().nominal(), 0.265).unwrap();
@@ -297,12 +298,14 @@ fn fig7_no_overshoot_at_lambda_0_265() {
             (final_value - amp).abs() < 0.005 * amp,
             "{amp} rev: final {final_value}"
         );
-        // The library's metric agrees with the one computed here (its final value is the mean
-        // of a slightly different last 5 %).
+        // The library measures overshoot over the set point: computed here from the peak, it
+        // is no larger than the one over the (slightly short) final value.
+        let over_set_point_pct = 100.0 * (peak - amp).max(0.0) / amp;
         assert!(
-            (r.metrics.overshoot_pct - overshoot_pct).abs() < 0.02,
-            "{amp} rev: the metric says {} %",
+            (r.metrics.overshoot_pct - over_set_point_pct).abs() < 1e-9,
+            "{amp} rev: the metric says {} %, the samples {over_set_point_pct} %",
             r.metrics.overshoot_pct
         );
+        assert!(over_set_point_pct <= overshoot_pct + 1e-12);
     }
 }
