@@ -4,8 +4,9 @@
 //! | input changed | recomputed |
 //! | --- | --- |
 //! | family | plant, [`DesignSearch`] (its lambda-free [`crate::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
-//! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's), then w |
-//! | step amplitudes, band option, normalised view | step responses |
+//! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
+//! | step amplitudes, band option | step responses |
+//! | normalised view | nothing (both views are computed with the step responses) |
 //! | ribbon option | ribbon |
 //! | w | the [`FrequencyAnalysis`] at w, its fill parameters, edge polylines, member points |
 //! | lesson step, its answer, lambda, w | the open step's task check ([`crate::lesson::Task::check`]) |
@@ -24,6 +25,7 @@ use crate::app::error::AppError;
 /// The renderer's input type (re-exported for the panels and tests that built it from here).
 pub use crate::app::render::valueset_fill::FillParams;
 use crate::app::session::{Session, display_lambda_range_s, display_omega_range_rad_s};
+use crate::app::step_view::{StepView, ViewInputs};
 use crate::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
 use crate::model::{Family, ImcPd, UncertainPlant, loop_response};
 use crate::sim::limit::ServoLimitRow;
@@ -79,8 +81,14 @@ pub struct StepsData {
     pub band_lo: Vec<f64>,
     pub band_hi: Vec<f64>,
     /// The worst member's exact linear response to a unit step (it diverges below
-    /// lambda_min CDT), if there is a worst member and the normalised view shows it.
+    /// lambda_min CDT), if there is a worst member.
     pub worst: Option<Result<StepResponse, SimError>>,
+    /// The amplitude the raw view scales the worst member's unit step to (the largest), rev.
+    pub worst_amplitude_rev: f64,
+    /// What each view draws: its y range, the worst member's response cut where it leaves
+    /// it, the band clamped to it.
+    pub raw_view: StepView,
+    pub normalised_view: StepView,
 }
 
 /// The step-response panel's data: what the simulator gave, or why there is none.
@@ -124,10 +132,7 @@ pub struct Derived {
     step_amplitudes_rev: Vec<f64>,
     /// The family band of linear responses is computed only while it is shown.
     band_shown: bool,
-    /// The worst member's step response is computed only while the normalised step view shows
-    /// it (one linear response costs about 2 ms).
-    worst_step_shown: bool,
-    /// The ribbon of value sets likewise (28 value sets per lambda change).
+    /// The ribbon of value sets is computed only while shown (28 value sets per lambda change).
     ribbon_shown: bool,
     // family
     pub plant: UncertainPlant,
@@ -225,7 +230,6 @@ impl Derived {
             family: session.family.clone(),
             step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
             band_shown: band_shown(session),
-            worst_step_shown: session.options.normalised_steps,
             ribbon_shown: session.options.show_ribbon,
             curves,
             peaks,
@@ -288,7 +292,6 @@ impl Derived {
             let mut parts = Vec::new();
             if session.options.step_amplitudes_rev != self.step_amplitudes_rev
                 || band_shown(session) != self.band_shown
-                || session.options.normalised_steps != self.worst_step_shown
             {
                 self.recompute_steps(session);
                 parts.push("steps");
@@ -368,7 +371,6 @@ impl Derived {
     fn recompute_steps(&mut self, session: &Session) {
         self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
         self.band_shown = band_shown(session);
-        self.worst_step_shown = session.options.normalised_steps;
         self.steps = steps_for(session, &self.plant, &self.controller, self.worst.as_ref());
     }
 
@@ -520,9 +522,9 @@ impl Derived {
     }
 }
 
-/// The band of the members' linear responses is drawn (normalised view, band on).
+/// The band of the members' linear responses is drawn (in either view).
 fn band_shown(session: &Session) -> bool {
-    session.options.show_linear_band && session.options.normalised_steps
+    session.options.show_linear_band
 }
 
 /// The step responses at the current design: the nonlinear servo for each amplitude, the
@@ -534,7 +536,7 @@ fn steps_for(
     worst: Option<&WorstMember>,
 ) -> StepsState {
     let servo = ServoParams::default();
-    let nonlinear = session
+    let nonlinear: Vec<NonlinearStep> = session
         .options
         .step_amplitudes_rev
         .iter()
@@ -559,16 +561,101 @@ fn steps_for(
         })
         .collect();
     let band = crate::sim::ResponseBand::of(&responses);
+    let worst_step = worst.map(|w| {
+        (
+            simulate_step_linear_plant(&w.plant, controller, 1.0, STEP_DURATION_S),
+            w.destabilising,
+        )
+    });
+    let worst_amplitude_rev = session
+        .options
+        .step_amplitudes_rev
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max);
+    let (raw_view, normalised_view) = step_views(
+        &nonlinear,
+        &linear_nominal,
+        &band,
+        worst_step.as_ref(),
+        worst_amplitude_rev,
+    );
     StepsState::Ready(Box::new(StepsData {
         nonlinear,
         linear_nominal,
         band_t_s: band.t_s,
         band_lo: band.lo_rev,
         band_hi: band.hi_rev,
-        worst: worst
-            .filter(|_| session.options.normalised_steps)
-            .map(|w| simulate_step_linear_plant(&w.plant, controller, 1.0, STEP_DURATION_S)),
+        worst: worst_step.map(|(r, _)| r),
+        worst_amplitude_rev,
+        raw_view,
+        normalised_view,
     }))
+}
+
+/// Both views of the step plot: raw (rev; the linear loops scaled to each amplitude, the
+/// worst member's to the largest) and normalised (the servo's y / y_final, the linear loops'
+/// unit steps).
+fn step_views(
+    nonlinear: &[NonlinearStep],
+    linear_nominal: &Result<StepResponse, SimError>,
+    band: &crate::sim::ResponseBand,
+    worst: Option<&(Result<StepResponse, SimError>, bool)>,
+    worst_amplitude_rev: f64,
+) -> (StepView, StepView) {
+    let servo: Vec<(f64, &StepResponse)> = nonlinear
+        .iter()
+        .filter_map(|s| s.response.as_ref().ok().map(|r| (s.amplitude_rev, r)))
+        .collect();
+    let unit_nominal = linear_nominal.as_ref().ok().map(|r| &r.signals.y_rev);
+    let scaled = |y: &[f64], a: f64| -> Vec<f64> { y.iter().map(|v| v * a).collect() };
+    let worst_pts = |a: f64| {
+        worst.and_then(|(r, unstable)| {
+            r.as_ref().ok().map(|r| {
+                let pts = r
+                    .signals
+                    .t_s
+                    .iter()
+                    .zip(&r.signals.y_rev)
+                    .map(|(t, y)| [*t, y * a])
+                    .collect();
+                (pts, *unstable)
+            })
+        })
+    };
+    let has_band = !band.t_s.is_empty();
+    // Raw: each servo response, the nominal scaled to each amplitude.
+    let nominal_raw: Vec<Vec<f64>> = unit_nominal
+        .map(|y| servo.iter().map(|(a, _)| scaled(y, *a)).collect())
+        .unwrap_or_default();
+    let mut stable: Vec<&[f64]> = servo.iter().map(|(_, r)| &r.signals.y_rev[..]).collect();
+    stable.extend(nominal_raw.iter().map(|y| &y[..]));
+    let raw = StepView::new(ViewInputs {
+        stable,
+        worst: worst_pts(worst_amplitude_rev),
+        bands: if has_band {
+            servo
+                .iter()
+                .map(|(a, _)| (scaled(&band.lo_rev, *a), scaled(&band.hi_rev, *a)))
+                .collect()
+        } else {
+            Vec::new()
+        },
+    });
+    // Normalised: the servo's y / y_final, the unit steps as they are.
+    let servo_norm: Vec<Vec<f64>> = servo.iter().map(|(_, r)| r.normalised()).collect();
+    let mut stable: Vec<&[f64]> = servo_norm.iter().map(|y| &y[..]).collect();
+    stable.extend(unit_nominal.map(|y| &y[..]));
+    let normalised = StepView::new(ViewInputs {
+        stable,
+        worst: worst_pts(1.0),
+        bands: if has_band {
+            vec![(band.lo_rev.clone(), band.hi_rev.clone())]
+        } else {
+            Vec::new()
+        },
+    });
+    (raw, normalised)
 }
 
 /// What the Nyquist view's hover readout says about a point.

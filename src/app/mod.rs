@@ -6,7 +6,8 @@
 //! read them and emit new actions.
 //!
 //! * [`session`]: the persisted state (serde), its validation.
-//! * [`derived`]: the results, with per-input invalidation.
+//! * [`derived`]: the results, with per-input invalidation; [`step_view`]: what the step
+//!   plot's two views draw (their y ranges, a diverging response cut at the edge).
 //! * [`panels`]: one file per view; panels read Session and Derived and emit actions.
 //! * [`render`]: our wgpu renderers (the exact value-set fill) and their input types, drawn
 //!   through egui_wgpu paint callbacks; [`render::offscreen`] renders frames headless.
@@ -37,6 +38,7 @@ pub mod platform;
 pub mod render;
 pub mod session;
 pub mod share;
+pub mod step_view;
 
 use derived::Derived;
 use eframe::egui;

@@ -623,9 +623,9 @@ fn the_worst_case_readouts_follow_lambda() {
     assert!(h.query_by_label(&format!("{gm:.3}")).is_some());
     assert!(h.query_by_label_contains("(stable)").is_some());
     assert!(h.query_by_label("diverges").is_none());
-    // The worst member's step is computed for the normalised view only (where it is drawn).
+    // The worst member's step is computed for both views (both draw it).
     assert!(
-        matches!(&h.state().derived.steps, robust_servo::app::derived::StepsState::Ready(d) if d.worst.is_none())
+        matches!(&h.state().derived.steps, robust_servo::app::derived::StepsState::Ready(d) if matches!(d.worst, Some(Ok(_))))
     );
     let mut opts = h.state().session.options.clone();
     opts.normalised_steps = true;

@@ -7,6 +7,8 @@
 //! * [`layout`]: presentation mode on 1280 x 800 and 1024 x 768 projectors, every lesson step;
 //! * [`lessons`]: lesson mode (steps, tasks, links, keys) and a snapshot per built-in step;
 //! * [`sliders`]: the lambda and w controls under pointer and key events;
+//! * [`steps`]: the step view (the worst member's step, the band, metrics against the set
+//!   point, keys off the curves) and the margins' colour key;
 //! * [`io`]: the code behind the dialogs, and the path window where none opens;
 //!   [`launch`]: the files of `--session`, `--family`, `--lessons`; [`render_cmd`]:
 //!   `robust-servo render`.
@@ -23,6 +25,7 @@ mod lessons;
 mod render_cmd;
 mod sliders;
 mod snapshots;
+mod steps;
 
 /// egui_kittest harnesses of the whole app at 1280 x 800 points (the native window's size).
 mod harness {

@@ -230,7 +230,8 @@ fn family_after_campaign() {
 #[test]
 fn steps_normalised_below_lambda_min_cdt() {
     // lambda = 0.15 < lambda_min (CDT): the worst member's linear step diverges beside the
-    // family band (normalised view, where both are drawn), its metrics row says so.
+    // family band (normalised view), cut where it leaves the plot and marked there; its
+    // metrics row says so.
     let mut s = session(0.15, 13.0, View::Steps);
     s.options.normalised_steps = true;
     let mut h = harness(s);
@@ -257,4 +258,17 @@ fn steps_normalised_below_lambda_min_cdt() {
         assert!(h.query_by_label("diverges").is_some());
     }
     h.snapshot("steps_normalised_below_lambda_min_cdt");
+}
+
+#[test]
+fn steps_raw_below_lambda_min_cdt() {
+    // lambda = 0.19, just below lambda_min (CDT) = 0.196: in rev, the worst member's step
+    // scaled to 1 rev grows out of the plot ("diverges" where it leaves), the band around each
+    // amplitude, the y range the stable curves'.
+    let mut h = harness(session(0.19, 13.0, View::Steps));
+    let robust_servo::app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
+        panic!("no steps");
+    };
+    assert!(steps.raw_view.worst_diverges_at.is_some());
+    h.snapshot("steps_raw_below_lambda_min_cdt");
 }

@@ -7,7 +7,7 @@ use crate::app::derived::Derived;
 use crate::app::session::Session;
 use crate::lesson::Highlight;
 use eframe::egui::{self, Stroke};
-use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, VLine};
+use egui_plot::{Corner, HLine, Legend, Line, Plot, PlotPoints, VLine};
 
 /// The curves view in `ui`'s available rect.
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
@@ -106,9 +106,12 @@ fn show_fit(
     let t0 = session.options.show_t0_curve.then(|| series(|p| p.t0_abs));
     let cursor_x = session.omega_rad_s.log10();
 
-    let mut plot = Plot::new("curves_over_omega");
+    let mut plot = Plot::new("curves_over_omega").id(egui::Id::unique(CURVES_PLOT_ID));
     if !presentation {
-        plot = plot.legend(Legend::default());
+        // Top left: at low w the curves are low (|T0| l, k_N and l about 0.13) or at 1 (|T0|,
+        // the unity line), under the room the y range keeps up to 1.2; top right is where
+        // l(w) climbs out of the plot at high w.
+        plot = plot.legend(Legend::default().position(Corner::LeftTop));
     }
     if fit == Fit::Full {
         plot = plot.x_axis_label("w (rad/s)").y_axis_label("|T0| l,  k_N");
@@ -217,6 +220,9 @@ fn show_fit(
         }
     }
 }
+
+/// The curve plot's egui id (its memory holds the transform from plot to screen).
+pub const CURVES_PLOT_ID: &str = "curves_over_omega_plot";
 
 /// A decade label: 0.1, 1, 10, 100.
 fn format_omega(w: f64) -> String {

@@ -1,16 +1,18 @@
 //! Step responses (Fig. 7): the nonlinear servo under the IMC-PD at the current lambda for
 //! the chosen amplitudes, raw or normalised, with the linear nominal response and the band of
-//! the family members' linear responses; overshoot and settling readouts.
+//! the family members' linear responses and the worst member's (cut where it leaves the plot,
+//! marked "diverges"); overshoot, settling and final value against the set point. The key
+//! sits above the plot, off the curves.
 
 use super::{Actions, Edit, Effect, Fit, palette};
 use crate::app::AppError;
-use crate::app::derived::{Derived, StepsData, StepsState};
+use crate::app::derived::{Derived, STEP_DURATION_S, StepsData, StepsState};
 use crate::app::jobs::{Job, JobKind};
 use crate::app::session::{MAX_STEP_AMPLITUDES, Session, SessionError};
 use crate::lesson::Highlight;
 use crate::sim::limit::ServoLambdaLimit;
 use eframe::egui::{self, Color32, Stroke};
-use egui_plot::{FilledArea, Legend, Line, LineStyle, Plot, PlotPoints};
+use egui_plot::{FilledArea, Line, LineStyle, Plot, PlotPoint, PlotPoints, Points, Text};
 
 /// Colours of the amplitudes, in order.
 const AMPLITUDE_COLORS: [Color32; 4] = [
@@ -122,17 +124,25 @@ pub fn show(
         .show(ui, |ui| {
             ui.strong("amplitude");
             ui.strong("overshoot")
-                .on_hover_text("Overshoot over the final value, %.");
-            ui.strong("settling (2 %)")
-                .on_hover_text("2 % settling time, s.");
-            ui.strong("final value");
+                .on_hover_text("Overshoot over the set point, % of the step.");
+            ui.strong("settling (2 %)").on_hover_text(
+                "When y enters the band set point +- 2 % of the step for the last time, s; \
+                 'not settled in the window' where the window ends outside that band.",
+            );
+            ui.strong("final value (% of step)").on_hover_text(
+                "The mean of the window's last 5 %, in rev and as a fraction of the step.",
+            );
             ui.end_row();
             for s in &data.nonlinear {
                 ui.label(format!("{} rev", s.amplitude_rev));
                 match &s.response {
                     Ok(r) => {
                         overshoot_and_settling(ui, &r.metrics);
-                        ui.label(format!("{:.4} rev", r.metrics.final_value_rev));
+                        ui.label(format!(
+                            "{:.4} rev, {:.1} %",
+                            r.metrics.final_value_rev,
+                            100.0 * r.metrics.final_fraction
+                        ));
                     }
                     Err(e) => {
                         ui.colored_label(ui.visuals().error_fg_color, e.to_string());
@@ -149,16 +159,17 @@ pub fn show(
                 if diverges {
                     ui.colored_label(ui.visuals().error_fg_color, "diverges");
                     ui.label("");
+                    ui.label("(unit step)");
                 } else {
                     overshoot_and_settling(ui, &r.metrics);
+                    unit_step_final(ui, &r.metrics);
                 }
-                ui.label("(unit step)");
                 ui.end_row();
             }
             if let Ok(r) = &data.linear_nominal {
                 ui.label("linear nominal");
                 overshoot_and_settling(ui, &r.metrics);
-                ui.label("(unit step)");
+                unit_step_final(ui, &r.metrics);
                 ui.end_row();
             }
         });
@@ -167,32 +178,97 @@ pub fn show(
     plot(ui, session, data, Fit::Full);
 }
 
-/// The responses' plot, filling the rest of `ui`.
+/// The responses' plot, filling the rest of `ui`; in the full view its key above it (off
+/// the curves) and its axis titles.
 fn plot(ui: &mut egui::Ui, session: &Session, data: &StepsData, fit: Fit) {
     let normalised = session.options.normalised_steps;
-    let show_band = session.options.show_linear_band && !data.band_t_s.is_empty();
-    let mut plot = Plot::new("step_responses");
-    if fit == Fit::Full {
-        plot = plot
-            .legend(Legend::default())
-            .x_axis_label("t (s)")
-            .y_axis_label(if normalised { "y / y_final" } else { "y (rev)" });
-    }
-    let plot = plot.include_y(0.0).allow_scroll(false);
+    let view = if normalised {
+        &data.normalised_view
+    } else {
+        &data.raw_view
+    };
+    let show_band = session.options.show_linear_band && !view.bands.is_empty();
+    let worst_name = if normalised {
+        "worst member (linear)".to_string()
+    } else {
+        format!("worst member (linear, {} rev)", data.worst_amplitude_rev)
+    };
     let ls = super::line_scale(session);
     let hl_servo = session.lesson.highlights(Highlight::ServoSteps);
     let hl_worst = session.lesson.highlights(Highlight::WorstMember);
+    // The key, above the plot: it never covers a curve (a tile's caption is its key).
+    if fit == Fit::Full {
+        let key = ui.horizontal_wrapped(|ui| {
+            for (i, s) in data.nonlinear.iter().enumerate() {
+                if s.response.is_ok() {
+                    let color = AMPLITUDE_COLORS[i % AMPLITUDE_COLORS.len()];
+                    key_entry(
+                        ui,
+                        Swatch::Line(color),
+                        &format!("servo {} rev", s.amplitude_rev),
+                    );
+                }
+            }
+            if data.linear_nominal.is_ok() {
+                let (swatch, text) = if normalised {
+                    (Swatch::Dashed(palette::T0), "linear nominal")
+                } else {
+                    let c = ui.visuals().text_color();
+                    (Swatch::Dashed(c), "linear nominal (dashed, per amplitude)")
+                };
+                key_entry(ui, swatch, text);
+            }
+            let worst_text = match (&data.worst, view.worst_diverges_at) {
+                (Some(Ok(_)), Some(at)) if view.worst_leaves_plot => {
+                    format!(
+                        "{worst_name}: diverges, leaves the plot at t = {:.2} s",
+                        at[0]
+                    )
+                }
+                (Some(Ok(_)), Some(_)) => {
+                    format!("{worst_name}: diverges (grows through the window)")
+                }
+                (Some(Ok(_)), None) => worst_name.clone(),
+                (Some(Err(e)), _) => format!("worst member (linear): {e}"),
+                (None, _) => "no worst member at this lambda".to_string(),
+            };
+            let r = key_entry(ui, Swatch::Line(palette::WORST), &worst_text);
+            super::note_rect("steps_key_worst", &r);
+            if show_band {
+                key_entry(
+                    ui,
+                    Swatch::Fill(palette::T0.gamma_multiply(0.35)),
+                    "family band (linear)",
+                );
+            }
+        });
+        super::note_rect("steps_key", &key.response);
+    }
+
+    let mut plot = Plot::new("step_responses").id(egui::Id::unique(STEP_PLOT_ID));
+    if fit == Fit::Full {
+        plot = plot.x_axis_label("t (s)").y_axis_label(if normalised {
+            "y / y_final"
+        } else {
+            "y (rev)"
+        });
+    }
+    let plot = plot
+        // The views' y ranges carry their own headroom: a diverging response is cut at the
+        // plot's edge.
+        .set_margin_fraction(egui::vec2(0.05, 0.0))
+        .include_y(view.y_min)
+        .include_y(view.y_max)
+        .allow_scroll(false);
+    let error_color = ui.visuals().error_fg_color;
     let response = plot.show(ui, |plot_ui| {
-        if show_band && normalised {
-            plot_ui.add(
-                FilledArea::new(
-                    "family (linear)",
-                    &data.band_t_s,
-                    &data.band_lo,
-                    &data.band_hi,
-                )
-                .fill_color(palette::T0.gamma_multiply(0.35)),
-            );
+        if show_band {
+            for b in &view.bands {
+                plot_ui.add(
+                    FilledArea::new("family (linear)", &data.band_t_s, &b.lo, &b.hi)
+                        .fill_color(palette::T0.gamma_multiply(0.35)),
+                );
+            }
         }
         for (i, s) in data.nonlinear.iter().enumerate() {
             let Ok(r) = &s.response else { continue };
@@ -239,23 +315,48 @@ fn plot(ui: &mut egui::Ui, session: &Session, data: &StepsData, fit: Fit) {
                 );
             }
         }
-        if normalised && let Some(Ok(worst)) = &data.worst {
-            // Unit step, so y is already normalised; a diverging response is clipped to the
-            // view (its growth is the point, not its size).
-            let pts: Vec<[f64; 2]> = worst
-                .signals
-                .t_s
-                .iter()
-                .zip(&worst.signals.y_rev)
-                .map(|(t, y)| [*t, y.clamp(-WORST_CLIP, WORST_CLIP)])
-                .collect();
+        if !view.worst.is_empty() {
             if hl_worst {
-                super::halo_line(plot_ui, &pts, session);
+                super::halo_line(plot_ui, &view.worst, session);
             }
             plot_ui.line(
-                Line::new("worst member (linear)", PlotPoints::from(pts))
+                Line::new(worst_name.clone(), PlotPoints::from(view.worst.clone()))
                     .color(palette::WORST)
                     .width(if hl_worst { 3.2 * ls } else { 1.6 * ls }),
+            );
+        }
+        if let Some(at) = view.worst_diverges_at {
+            // The marker where the diverging response leaves the plot (or ends), its word
+            // written inwards, 8 points clear of the dot.
+            let t_mid = 0.5 * STEP_DURATION_S;
+            let clear_t = 8.0 / plot_ui.transform().dpos_dvalue_x().abs().max(1e-9);
+            let (h, text_t) = if at[0] > t_mid {
+                (egui::Align::Max, at[0] - clear_t)
+            } else {
+                (egui::Align::Min, at[0] + clear_t)
+            };
+            let v = if at[1] >= view.y_max {
+                egui::Align::Min
+            } else if at[1] <= view.y_min {
+                egui::Align::Max
+            } else {
+                egui::Align::Center
+            };
+            plot_ui.points(
+                Points::new("", vec![at])
+                    .radius(4.0 * ls)
+                    .color(palette::WORST),
+            );
+            plot_ui.text(
+                Text::new(
+                    "",
+                    PlotPoint::new(text_t, at[1]),
+                    egui::RichText::new("diverges")
+                        .color(error_color)
+                        .size(14.0)
+                        .strong(),
+                )
+                .anchor(egui::Align2([h, v])),
             );
         }
         if normalised && let Ok(lin) = &data.linear_nominal {
@@ -276,18 +377,68 @@ fn plot(ui: &mut egui::Ui, session: &Session, data: &StepsData, fit: Fit) {
     super::note_rect("steps_plot", &response.response);
 }
 
+/// The step plot's egui id (its memory holds the transform from plot to screen).
+pub const STEP_PLOT_ID: &str = "step_responses_plot";
+
+/// How a key entry shows its curve.
+enum Swatch {
+    Line(Color32),
+    Dashed(Color32),
+    Fill(Color32),
+}
+
+/// One entry of a plot's key: its swatch, then its text, laid out as one piece (a wrapped row
+/// moves it whole to the next line), read by screen readers as its text.
+fn key_entry(ui: &mut egui::Ui, swatch: Swatch, text: &str) -> egui::Response {
+    let galley = egui::WidgetText::from(egui::RichText::new(text).small()).into_galley(
+        ui,
+        Some(egui::TextWrapMode::Extend),
+        f32::INFINITY,
+        egui::TextStyle::Small,
+    );
+    let swatch_size = egui::vec2(22.0, galley.size().y.max(10.0));
+    let gap = 4.0;
+    let size = egui::vec2(swatch_size.x + gap + galley.size().x, swatch_size.y);
+    let (rect, response) = ui.allocate_exact_size(size, egui::Sense::hover());
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, ui.is_enabled(), text));
+    let painter = ui.painter();
+    let sw = egui::Rect::from_min_size(rect.min, swatch_size);
+    let y = sw.center().y;
+    match swatch {
+        Swatch::Line(c) => {
+            painter.line_segment(
+                [egui::pos2(sw.left(), y), egui::pos2(sw.right(), y)],
+                Stroke::new(2.0, c),
+            );
+        }
+        Swatch::Dashed(c) => {
+            for k in 0..3 {
+                let x = sw.left() + 8.0 * k as f32;
+                painter.line_segment(
+                    [egui::pos2(x, y), egui::pos2(x + 5.0, y)],
+                    Stroke::new(1.5, c),
+                );
+            }
+        }
+        Swatch::Fill(c) => {
+            painter.rect_filled(sw.shrink2(egui::vec2(0.0, 2.0)), 1.0, c);
+        }
+    }
+    let text_pos = egui::pos2(sw.right() + gap, rect.top());
+    painter.galley(text_pos, galley, ui.visuals().text_color());
+    response
+}
+
 /// The overshoot and settling-time cells of a metrics row.
 fn overshoot_and_settling(ui: &mut egui::Ui, m: &crate::sim::StepMetrics) {
     ui.label(format!("{:.2} %", m.overshoot_pct));
-    ui.label(
-        m.settling_time_s
-            .map(|t| format!("{t:.3} s"))
-            .unwrap_or_else(|| "not settled".into()),
-    );
+    ui.label(m.settling_text());
 }
 
-/// The worst member's normalised response is drawn within +-this.
-const WORST_CLIP: f64 = 3.0;
+/// The final-value cell of a linear loop's unit step: the fraction reached.
+fn unit_step_final(ui: &mut egui::Ui, m: &crate::sim::StepMetrics) {
+    ui.label(format!("{:.1} % (unit step)", 100.0 * m.final_fraction));
+}
 
 /// "0.25, 0.5, 1".
 fn format_amplitudes(a: &[f64]) -> String {

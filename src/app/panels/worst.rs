@@ -58,7 +58,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "GM",
                     &m.gain_margin,
                     3,
-                    |v| v >= 2.0,
+                    |v| v >= GM_MIN,
                     "Gain margin of the worst plant: 1 / |L| at its phase crossover, the factor \
                      by which the gain may grow. Rule of thumb: GM > 2.",
                 );
@@ -67,7 +67,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "PM (deg)",
                     &m.phase_margin_deg,
                     2,
-                    |v| v >= 45.0,
+                    |v| v >= PM_MIN_DEG,
                     "Phase margin of the worst plant: 180 deg + arg L at its gain crossover. \
                      Rule of thumb: PM > 45 deg.",
                 );
@@ -85,7 +85,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "Ms",
                     &m.ms,
                     3,
-                    |v| v <= 2.0,
+                    |v| v <= MS_MAX,
                     "Peak sensitivity max |S| = max over w of 1 / dist(-1, V(jw)): the worst \
                      amplification of disturbances. Rule of thumb: Ms < 2.",
                 );
@@ -94,12 +94,39 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "Mt",
                     &m.mt,
                     3,
-                    |v| v <= 1.5,
+                    |v| v <= MT_MAX,
                     "Peak complementary sensitivity max |T| = max over w and V(jw) of \
                      |L / (1 + L)|. Rule of thumb: Mt < 1.5.",
                 );
             }
         });
+    if derived.margins.is_some() {
+        margin_key(ui);
+    }
+}
+
+/// The key of the margins' colours: which rule of thumb each value is held to.
+fn margin_key(ui: &mut egui::Ui) {
+    ui.horizontal_wrapped(|ui| {
+        ui.spacing_mut().item_spacing.x = 4.0;
+        ui.label(RichText::new("green").color(GOOD).small());
+        ui.label(RichText::new("meets its rule of thumb,").small());
+        ui.label(RichText::new("red").color(POOR).small());
+        ui.label(RichText::new("does not:").small());
+        ui.label(RichText::new(margin_rules()).small());
+    });
+}
+
+/// The rules of thumb the margins are coloured by.
+const GM_MIN: f64 = 2.0;
+const PM_MIN_DEG: f64 = 45.0;
+const MS_MAX: f64 = 2.0;
+const MT_MAX: f64 = 1.5;
+
+/// The rules in words, as the margins' rows apply them: "GM >= 2, PM >= 45 deg, DM > 0,
+/// Ms <= 2, Mt <= 1.5".
+pub fn margin_rules() -> String {
+    format!("GM >= {GM_MIN}, PM >= {PM_MIN_DEG} deg, DM > 0, Ms <= {MS_MAX}, Mt <= {MT_MAX}")
 }
 
 /// One margin: its value coloured by the rule of thumb, the frequency and plant on hover.
