@@ -345,11 +345,12 @@ impl IdentState {
             return Err(AppError::Unavailable("a job is already running"));
         }
         let cancel = CancelToken::new();
-        let mut work = ServoLimitWork::new(family.clone(), cancel.clone());
+        let work = ServoLimitWork::new(family.clone(), cancel.clone());
         let detail = work.detail();
         let kind = JobKind::ServoLimit(family);
         #[cfg(not(target_arch = "wasm32"))]
         self.spawn(SERVO_LIMIT_LABEL, kind, cancel, waker, move |report| {
+            let mut work = work;
             while !work.runner.is_done() {
                 work.runner.step();
                 report(work.runner.progress(), Some(work.detail()));

@@ -37,9 +37,16 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
     let peaks = search.peaks(lambda);
     let fa = FrequencyAnalysis::new(&up, &c, omega);
     // egui gives a label's text to accesskit as the node's value, a button's as its label;
-    // a label's text comes twice in a row (the label and its text run): kept once.
+    // a label's text comes twice in a row (the label and its text run): kept once. The typed
+    // value fields (lambda, w) are inputs, not readouts.
     let mut labels: Vec<String> = h
         .get_all_by(|n| n.label().is_some() || n.value().is_some())
+        .filter(|n| {
+            let input = |n: &egui_kittest::Node<'_>| {
+                n.accesskit_node().role() == egui::accesskit::Role::TextInput
+            };
+            !input(n) && !n.parent().is_some_and(|p| input(&p))
+        })
         .filter_map(|n| {
             let n = n.accesskit_node();
             n.value().or_else(|| n.label())

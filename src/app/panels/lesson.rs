@@ -136,8 +136,9 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ui.add_space(8.0);
     ui.label(
         RichText::new(
-            "Keys: Left / Right step lambda, Up / Down step w, Space sweeps w, \
-             Page Up / Page Down change step, H hides the design panel, P presentation mode.",
+            "Keys: Left / Right step lambda, Up / Down step w, Home goes back to the default, \
+             Space sweeps w, Page Up / Page Down change step, H hides the design panel, \
+             P presentation mode.",
         )
         .small()
         .weak(),

@@ -117,62 +117,15 @@ pub fn show(
             actions.push(Edit::SetOptions(opts));
         }
     });
-    // Readouts.
-    egui::Grid::new("step_metrics")
-        .num_columns(4)
-        .striped(true)
-        .show(ui, |ui| {
-            ui.strong("amplitude");
-            ui.strong("overshoot")
-                .on_hover_text("Overshoot over the set point, % of the step.");
-            ui.strong("settling (2 %)").on_hover_text(
-                "When y enters the band set point +- 2 % of the step for the last time, s; \
-                 'not settled in the window' where the window ends outside that band.",
-            );
-            ui.strong("final value (% of step)").on_hover_text(
-                "The mean of the window's last 5 %, in rev and as a fraction of the step.",
-            );
-            ui.end_row();
-            for s in &data.nonlinear {
-                ui.label(format!("{} rev", s.amplitude_rev));
-                match &s.response {
-                    Ok(r) => {
-                        overshoot_and_settling(ui, &r.metrics);
-                        ui.label(format!(
-                            "{:.4} rev, {:.1} %",
-                            r.metrics.final_value_rev,
-                            100.0 * r.metrics.final_fraction
-                        ));
-                    }
-                    Err(e) => {
-                        ui.colored_label(ui.visuals().error_fg_color, e.to_string());
-                        ui.label("");
-                        ui.label("");
-                    }
-                }
-                ui.end_row();
-            }
-            if let Some(Ok(r)) = &data.worst {
-                // The worst member's unit step: its metrics, or that it diverges.
-                let diverges = derived.worst.as_ref().is_some_and(|w| w.destabilising);
-                ui.label("worst member (linear)");
-                if diverges {
-                    ui.colored_label(ui.visuals().error_fg_color, "diverges");
-                    ui.label("");
-                    ui.label("(unit step)");
-                } else {
-                    overshoot_and_settling(ui, &r.metrics);
-                    unit_step_final(ui, &r.metrics);
-                }
-                ui.end_row();
-            }
-            if let Ok(r) = &data.linear_nominal {
-                ui.label("linear nominal");
-                overshoot_and_settling(ui, &r.metrics);
-                unit_step_final(ui, &r.metrics);
-                ui.end_row();
-            }
-        });
+    if ui.available_height() >= METRICS_OPEN_MIN_HEIGHT {
+        metrics_table(ui, data, derived);
+    } else {
+        // A short panel (the Overview's): the table folded, so that the plot keeps its room.
+        egui::CollapsingHeader::new("Step metrics")
+            .id_salt("step_metrics_folded")
+            .default_open(false)
+            .show(ui, |ui| metrics_table(ui, data, derived));
+    }
 
     servo_limit(ui, derived, job, actions);
     plot(ui, session, data, Fit::Full);
@@ -429,15 +382,142 @@ fn key_entry(ui: &mut egui::Ui, swatch: Swatch, text: &str) -> egui::Response {
     response
 }
 
-/// The overshoot and settling-time cells of a metrics row.
-fn overshoot_and_settling(ui: &mut egui::Ui, m: &crate::sim::StepMetrics) {
-    ui.label(format!("{:.2} %", m.overshoot_pct));
-    ui.label(m.settling_text());
+/// One cell of the metrics table: its text, red where it reports a failure.
+struct Cell {
+    text: String,
+    error: bool,
 }
 
-/// The final-value cell of a linear loop's unit step: the fraction reached.
-fn unit_step_final(ui: &mut egui::Ui, m: &crate::sim::StepMetrics) {
-    ui.label(format!("{:.1} % (unit step)", 100.0 * m.final_fraction));
+impl Cell {
+    fn plain(text: impl Into<String>) -> Self {
+        Self {
+            text: text.into(),
+            error: false,
+        }
+    }
+
+    fn error(text: impl Into<String>) -> Self {
+        Self {
+            text: text.into(),
+            error: true,
+        }
+    }
+}
+
+/// The metrics table's header: each column's title and what it measures.
+const METRIC_COLUMNS: [(&str, &str); 4] = [
+    ("amplitude", "The step's set point, rev."),
+    ("overshoot", "Overshoot over the set point, % of the step."),
+    (
+        "settling (2 %)",
+        "When y enters the band set point +- 2 % of the step for the last time, s; 'not \
+         settled in the window' where the window ends outside that band.",
+    ),
+    (
+        "final value (% of step)",
+        "The mean of the window's last 5 %, in rev and as a fraction of the step.",
+    ),
+];
+
+/// Below this width (points) the metrics are laid out as wrapped rows rather than a grid (a
+/// projector's narrow central panel): no cell is cut.
+const METRICS_GRID_MIN_WIDTH: f32 = 560.0;
+
+/// Below this height (points) of the step panel its metrics table starts folded.
+const METRICS_OPEN_MIN_HEIGHT: f32 = 450.0;
+
+/// The rows of the metrics table: each servo amplitude, the worst member's and the linear
+/// nominal's unit steps.
+fn metric_rows(data: &StepsData, derived: &Derived) -> Vec<[Cell; 4]> {
+    let measured = |m: &crate::sim::StepMetrics, last: String| {
+        [
+            Cell::plain(format!("{:.2} %", m.overshoot_pct)),
+            Cell::plain(m.settling_text()),
+            Cell::plain(last),
+        ]
+    };
+    let unit_final =
+        |m: &crate::sim::StepMetrics| format!("{:.1} % (unit step)", 100.0 * m.final_fraction);
+    let mut rows = Vec::new();
+    for s in &data.nonlinear {
+        let name = Cell::plain(format!("{} rev", s.amplitude_rev));
+        let [a, b, c] = match &s.response {
+            Ok(r) => measured(
+                &r.metrics,
+                format!(
+                    "{:.4} rev, {:.1} %",
+                    r.metrics.final_value_rev,
+                    100.0 * r.metrics.final_fraction
+                ),
+            ),
+            Err(e) => [Cell::error(e.to_string()), Cell::plain(""), Cell::plain("")],
+        };
+        rows.push([name, a, b, c]);
+    }
+    if let Some(Ok(r)) = &data.worst {
+        // The worst member's unit step: its metrics, or that it diverges.
+        let diverges = derived.worst.as_ref().is_some_and(|w| w.destabilising);
+        let name = Cell::plain("worst member (linear)");
+        let [a, b, c] = if diverges {
+            [
+                Cell::error("diverges"),
+                Cell::plain(""),
+                Cell::plain("(unit step)"),
+            ]
+        } else {
+            measured(&r.metrics, unit_final(&r.metrics))
+        };
+        rows.push([name, a, b, c]);
+    }
+    if let Ok(r) = &data.linear_nominal {
+        let [a, b, c] = measured(&r.metrics, unit_final(&r.metrics));
+        rows.push([Cell::plain("linear nominal"), a, b, c]);
+    }
+    rows
+}
+
+/// The step metrics: a grid where there is room, else one wrapped row per response (its
+/// cells move whole to the next line).
+fn metrics_table(ui: &mut egui::Ui, data: &StepsData, derived: &Derived) {
+    let rows = metric_rows(data, derived);
+    let error_color = ui.visuals().error_fg_color;
+    let cell = |ui: &mut egui::Ui, c: &Cell| {
+        if c.error {
+            ui.colored_label(error_color, &c.text);
+        } else {
+            ui.label(&c.text);
+        }
+    };
+    if ui.available_width() >= METRICS_GRID_MIN_WIDTH {
+        egui::Grid::new("step_metrics")
+            .num_columns(METRIC_COLUMNS.len())
+            .striped(true)
+            .show(ui, |ui| {
+                for (title, tip) in METRIC_COLUMNS {
+                    ui.strong(title).on_hover_text(tip);
+                }
+                ui.end_row();
+                for row in &rows {
+                    for c in row {
+                        cell(ui, c);
+                    }
+                    ui.end_row();
+                }
+            });
+    } else {
+        for row in &rows {
+            ui.horizontal_wrapped(|ui| {
+                ui.strong(&row[0].text);
+                for (c, (title, tip)) in row[1..].iter().zip(&METRIC_COLUMNS[1..]) {
+                    if c.text.is_empty() {
+                        continue;
+                    }
+                    ui.weak(*title).on_hover_text(*tip);
+                    cell(ui, c);
+                }
+            });
+        }
+    }
 }
 
 /// "0.25, 0.5, 1".
@@ -471,7 +551,7 @@ pub fn parse_amplitudes(text: &str) -> Result<Vec<f64>, AppError> {
 }
 
 /// The servo's own lambda limit beside both lambda_min of the family: the box's guarantee
-/// against one real loop (issue 13). Computed on request.
+/// against one real loop. Computed on request.
 fn servo_limit(ui: &mut egui::Ui, derived: &Derived, job: Option<&Job>, actions: &mut Actions) {
     let lambda_min = |m: crate::analysis::LambdaMin| {
         m.lambda_s()
