@@ -61,10 +61,9 @@ fn benches(c: &mut Criterion) {
     });
     // Beyond the paper: a 1 ms delay (the grid reaches 5e5 rad/s) and a delay-free family.
     for (name, theta_factor) in [("theta_over_100", 0.01), ("theta_zero", 0.0)] {
-        let mut f = Family::table2();
-        for m in &mut f.members {
-            m.params.theta *= theta_factor;
-        }
+        let f = Family::table2()
+            .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta *= theta_factor))
+            .unwrap();
         let other = f.uncertain_plant();
         c.bench_function(&format!("lambda_min_both_searches_{name}"), |b| {
             b.iter(|| {

@@ -105,7 +105,7 @@ fn main() {
     let linear_ms = time(&mut || {
         let r = robust_servo::sim::simulate_step_linear(&plant.nominal, &c, 1.0, 2.5);
         drop(std::hint::black_box(r));
-        for m in &robust_servo::model::Family::table2().members {
+        for m in robust_servo::model::Family::table2().members() {
             let r = robust_servo::sim::simulate_step_linear_plant(&m.params, &c, 1.0, 2.5);
             drop(std::hint::black_box(r));
         }

@@ -26,7 +26,7 @@ cargo clippy --no-default-features --lib --bins -- -D warnings
 
 step "wasm32 check of the library, clippy of the whole browser app"
 cargo check --target wasm32-unknown-unknown --no-default-features --lib
-# The app's wasm32-only code (src/web.rs, io::web, the sliced jobs), in its own target dir.
+# The app's wasm32-only code (src/web/, io::web, the sliced jobs), in its own target dir.
 CARGO_TARGET_DIR=target/wasm-check cargo clippy --target wasm32-unknown-unknown --bin robust-servo -- -D warnings
 
 step "tests"

@@ -157,8 +157,8 @@ mod tests {
             "é ü",
         ];
         const AMPLITUDES: [f64; 6] = [0.30000000000000004, 5e-324, 1.0 / 3.0, 0.125, 1.0, 0.5];
-        let family = Family {
-            members: labels
+        let family = Family::new(
+            labels
                 .iter()
                 .enumerate()
                 .map(|(i, l)| Member {
@@ -171,12 +171,13 @@ mod tests {
                     ),
                 })
                 .collect(),
-        };
+        )
+        .unwrap();
         let text = family.to_csv_string();
         assert!(text.starts_with("label,amplitude_rev,K,tau,theta\nplain,0.30000000000000004,"));
         let back = Family::from_csv_str(&text, "x").unwrap();
         assert_eq!(back, family);
-        for (a, b) in back.members.iter().zip(&family.members) {
+        for (a, b) in back.members().iter().zip(family.members()) {
             assert_eq!(a.params.k.to_bits(), b.params.k.to_bits());
         }
     }

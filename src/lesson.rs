@@ -25,7 +25,8 @@ use crate::analysis::design::RobustnessTest;
 use crate::analysis::{
     AnalysisError, DesignSearch, FrequencyAnalysis, Param, Peaks, Verdict, Verdicts,
 };
-use crate::model::{Family, ImcPd, Member};
+use crate::model::{Family, ImcPd, Member, ModelError};
+use crate::sim::StepAmplitudes;
 use serde::{Deserialize, Serialize};
 use std::sync::OnceLock;
 
@@ -58,8 +59,6 @@ pub const MAX_EQUATION_CHARS: usize = 200;
 pub const MAX_PROMPT_CHARS: usize = 400;
 /// Most steps in a lesson.
 pub const MAX_STEPS: usize = 100;
-/// Most step amplitudes a step sets (the step view's legend).
-pub const MAX_STEP_AMPLITUDES: usize = 4;
 /// Most members of a step's family.
 pub const MAX_FAMILY_MEMBERS: usize = 1000;
 /// Longest label of a member of a step's family, characters.
@@ -100,15 +99,23 @@ pub enum LessonError {
     },
 }
 
-/// The view a step shows (the app's central view).
+/// The app's central view, and the one a lesson step shows. Written in snake_case
+/// (`"nyquist"`, as lesson files and links name it); the capitalised names that session files
+/// hold (`"Nyquist"`) are read too.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum LessonView {
+pub enum View {
+    /// Nyquist plane, curves and step responses together.
     #[default]
+    #[serde(alias = "Overview")]
     Overview,
+    #[serde(alias = "Nyquist")]
     Nyquist,
+    #[serde(alias = "Curves")]
     Curves,
+    #[serde(alias = "Steps")]
     Steps,
+    #[serde(alias = "Family")]
     Family,
 }
 
@@ -143,38 +150,56 @@ pub struct StepState {
     pub lambda_s: f64,
     pub omega_rad_s: f64,
     #[serde(default)]
-    pub view: LessonView,
+    pub view: View,
     #[serde(default)]
     pub layers: Layers,
     /// Step amplitudes, rev (None: the app's default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub step_amplitudes_rev: Option<Vec<f64>>,
+    pub step_amplitudes_rev: Option<StepAmplitudes>,
     /// The family's members (None: Table 2), in the session file's member format.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub family: Option<Vec<Member>>,
 }
 
-impl LessonView {
+impl View {
+    pub const ALL: [View; 5] = [
+        View::Overview,
+        View::Nyquist,
+        View::Curves,
+        View::Steps,
+        View::Family,
+    ];
+
     /// The view's name in lesson files and links.
     pub fn name(self) -> &'static str {
         match self {
-            LessonView::Overview => "overview",
-            LessonView::Nyquist => "nyquist",
-            LessonView::Curves => "curves",
-            LessonView::Steps => "steps",
-            LessonView::Family => "family",
+            View::Overview => "overview",
+            View::Nyquist => "nyquist",
+            View::Curves => "curves",
+            View::Steps => "steps",
+            View::Family => "family",
+        }
+    }
+
+    /// The view's title on its tab.
+    pub fn label(self) -> &'static str {
+        match self {
+            View::Overview => "Overview",
+            View::Nyquist => "Nyquist plane",
+            View::Curves => "Curves over w",
+            View::Steps => "Step responses",
+            View::Family => "Family & identification",
         }
     }
 }
 
 impl StepState {
-    /// The family the step sets (Table 2 when it names none).
-    pub fn family(&self) -> Family {
+    /// The family the step sets (Table 2 when it names none); an error where its members do
+    /// not make a valid family (a lesson that was read is checked for this).
+    pub fn family(&self) -> Result<Family, ModelError> {
         match &self.family {
-            Some(members) => Family {
-                members: members.clone(),
-            },
-            None => Family::table2(),
+            Some(members) => Family::new(members.clone()),
+            None => Ok(Family::table2()),
         }
     }
 }
@@ -552,8 +577,7 @@ impl StepState {
                 ));
             }
         }
-        let family = self.family();
-        family.validate().map_err(|e| ("family", e.to_string()))?;
+        let family = self.family().map_err(|e| ("family", e.to_string()))?;
         let plant = family.uncertain_plant();
         let [lo, hi] = crate::analysis::frequency::lambda_range_s(&plant);
         if !(self.lambda_s.is_finite() && self.lambda_s >= lo && self.lambda_s <= hi) {
@@ -564,18 +588,6 @@ impl StepState {
         }
         if !(self.omega_rad_s.is_finite() && self.omega_rad_s > 0.0) {
             return Err(("omega_rad_s", format!("{} is not > 0", self.omega_rad_s)));
-        }
-        if let Some(amps) = &self.step_amplitudes_rev
-            && (amps.is_empty()
-                || amps.len() > MAX_STEP_AMPLITUDES
-                || amps
-                    .iter()
-                    .any(|a| !(a.is_finite() && *a > 0.0 && *a <= 1.0)))
-        {
-            return Err((
-                "step_amplitudes_rev",
-                format!("1 to {MAX_STEP_AMPLITUDES} values in (0, 1] rev"),
-            ));
         }
         Ok(())
     }

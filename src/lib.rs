@@ -13,7 +13,6 @@
 //!   their tasks' checks.
 //! * [`bisection`]: the one bisection every boundary search uses.
 //! * [`seeded`]: the generator of every seeded random stream (stable across releases).
-//! * [`report`]: the JSON the CLI prints, as `Serialize` structs built from those results.
 //! * [`cancel`]: the token that stops a long computation (identification, campaign, the
 //!   servo's lambda limit) between its units of work.
 //!
@@ -22,12 +21,12 @@
 pub mod analysis;
 pub mod bisection;
 pub mod cancel;
+/// The command-line interface and the JSON it prints ([`cli::report`]).
 pub mod cli;
 mod csv_out;
 pub mod ident;
 pub mod lesson;
 pub mod model;
-pub mod report;
 pub mod seeded;
 pub mod sim;
 

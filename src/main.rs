@@ -6,7 +6,7 @@ use clap::Parser as _;
 use robust_servo::cli::{self, Cli, USER_ERROR_EXIT};
 
 #[cfg(not(target_arch = "wasm32"))]
-fn main() -> anyhow::Result<()> {
+fn main() -> std::io::Result<()> {
     let parsed = match Cli::try_parse() {
         Ok(parsed) => parsed,
         // A flag's value refused by its parser: one line naming the flag and why, as every
@@ -35,7 +35,7 @@ fn main() -> anyhow::Result<()> {
 
 /// Without a subcommand: the interactive app (feature `gui`), else the help.
 #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
-fn open_app(cli: &Cli) -> anyhow::Result<()> {
+fn open_app(cli: &Cli) -> std::io::Result<()> {
     // The files of --session, --family and --lessons are read and checked here: a bad one is
     // refused (its file, line and field) before the window opens.
     let files = match robust_servo::app::launch::StartFiles::read(
@@ -57,14 +57,14 @@ fn open_app(cli: &Cli) -> anyhow::Result<()> {
 }
 
 #[cfg(all(not(feature = "gui"), not(target_arch = "wasm32")))]
-fn open_app(_cli: &Cli) -> anyhow::Result<()> {
+fn open_app(_cli: &Cli) -> std::io::Result<()> {
     use clap::CommandFactory as _;
     Cli::command().print_help()?;
     println!();
     Ok(())
 }
 
-/// The browser build (web/, scripts/build-web.sh): the app on the page's canvas (src/web.rs).
+/// The browser build (web/, scripts/build-web.sh): the app on the page's canvas (src/web/).
 #[cfg(target_arch = "wasm32")]
 fn main() {
     #[cfg(feature = "gui")]

@@ -207,11 +207,12 @@ impl PlantParams {
     /// K within [`MIN_GAIN`] ..= [`MAX_GAIN`], tau finite and > 0, theta finite and >= 0 (a
     /// delay-free plant is valid).
     pub fn validate(&self) -> Result<(), ModelError> {
-        for (name, value) in [("K", self.k), ("tau", self.tau), ("theta", self.theta)] {
-            let bound = param_bound(name);
-            if !param_ok(name, value) {
-                return Err(ModelError::BadParameter { name, value, bound });
-            }
+        for (field, value) in [
+            (MemberField::K, self.k),
+            (MemberField::Tau, self.tau),
+            (MemberField::Theta, self.theta),
+        ] {
+            field.check(value)?;
         }
         Ok(())
     }
@@ -224,22 +225,62 @@ impl PlantParams {
     }
 }
 
-/// Whether `value` is valid for the parameter `name`: K within [`MIN_GAIN`] ..= [`MAX_GAIN`],
-/// tau finite and > 0, theta finite and >= 0.
-fn param_ok(name: &str, value: f64) -> bool {
-    match name {
-        "K" => (MIN_GAIN..=MAX_GAIN).contains(&value),
-        "theta" => value.is_finite() && value >= 0.0,
-        _ => value.is_finite() && value > 0.0,
-    }
+/// The numbers of a family member, each with its bound: the one place where the bounds are
+/// written (the CSV reader, [`Family::new`], the app's family table use it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MemberField {
+    /// K within [`MIN_GAIN`] ..= [`MAX_GAIN`].
+    K,
+    /// tau finite and > 0.
+    Tau,
+    /// theta finite and >= 0 (a delay-free plant is valid).
+    Theta,
+    /// The step amplitude the member was identified at, finite and > 0.
+    AmplitudeRev,
 }
 
-/// The bound of [`param_ok`] in words.
-fn param_bound(name: &str) -> &'static str {
-    match name {
-        "K" => "within 1e-100 ..= 1e100 (gains beyond are not representable in the loop)",
-        "theta" => ">= 0",
-        _ => "> 0",
+impl MemberField {
+    /// The field's name in files and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            MemberField::K => "K",
+            MemberField::Tau => "tau",
+            MemberField::Theta => "theta",
+            MemberField::AmplitudeRev => "amplitude_rev",
+        }
+    }
+
+    /// Whether `value` lies within the field's bound.
+    pub fn admits(self, value: f64) -> bool {
+        match self {
+            MemberField::K => (MIN_GAIN..=MAX_GAIN).contains(&value),
+            MemberField::Theta => value.is_finite() && value >= 0.0,
+            MemberField::Tau | MemberField::AmplitudeRev => value.is_finite() && value > 0.0,
+        }
+    }
+
+    /// The bound in words ("must be ...").
+    pub fn bound(self) -> &'static str {
+        match self {
+            MemberField::K => {
+                "within 1e-100 ..= 1e100 (gains beyond are not representable in the loop)"
+            }
+            MemberField::Theta => "finite and >= 0",
+            MemberField::Tau | MemberField::AmplitudeRev => "finite and > 0",
+        }
+    }
+
+    /// [`MemberField::admits`] as a [`ModelError::BadParameter`].
+    pub fn check(self, value: f64) -> Result<(), ModelError> {
+        if self.admits(value) {
+            Ok(())
+        } else {
+            Err(ModelError::BadParameter {
+                name: self.name(),
+                value,
+                bound: self.bound(),
+            })
+        }
     }
 }
 
@@ -285,17 +326,40 @@ pub struct Member {
     pub params: PlantParams,
 }
 
-/// A family of plants: the members, from which the nominal and the box derive.
+/// A family of plants: the members, from which the nominal and the box derive. Built only
+/// valid ([`Family::new`], the CSV reader, serde through the same check): at least one member,
+/// every parameter within its bound, a finite nominal.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "FamilyFields")]
 pub struct Family {
-    pub members: Vec<Member>,
+    members: Vec<Member>,
+}
+
+/// The serialised form of [`Family`], checked by [`Family::new`] as it is read.
+#[derive(Deserialize)]
+struct FamilyFields {
+    members: Vec<Member>,
+}
+
+impl TryFrom<FamilyFields> for Family {
+    type Error = ModelError;
+
+    fn try_from(fields: FamilyFields) -> Result<Self, ModelError> {
+        Family::new(fields.members)
+    }
 }
 
 impl Family {
     /// Table 2 of the paper.
     pub fn table2() -> Self {
-        Self::from_csv_str(TABLE2_CSV, "assets/table2_family.csv")
-            .expect("the shipped Table 2 is valid")
+        // Parsed once per process (share links and defaults ask for it often), then cloned.
+        static TABLE2: std::sync::OnceLock<Family> = std::sync::OnceLock::new();
+        TABLE2
+            .get_or_init(|| {
+                Self::from_csv_str(TABLE2_CSV, "assets/table2_family.csv")
+                    .expect("the shipped Table 2 is valid")
+            })
+            .clone()
     }
 
     /// Reads a family CSV with the columns label,K,tau,theta and optionally amplitude_rev,
@@ -326,10 +390,10 @@ impl Family {
             if record.iter().all(|f| f.is_empty()) {
                 continue;
             }
-            let number = |idx: usize, field: &str| -> Result<f64, ModelError> {
+            let number = |idx: usize, field: MemberField| -> Result<f64, ModelError> {
                 let raw = record.get(idx).unwrap_or("");
                 let field_err = |message: String| {
-                    ModelError::from(CsvInputError::field(&file, line, field, message))
+                    ModelError::from(CsvInputError::field(&file, line, field.name(), message))
                 };
                 let v: f64 = raw
                     .parse()
@@ -337,19 +401,19 @@ impl Family {
                 if !v.is_finite() {
                     return Err(field_err(format!("{raw} is not finite")));
                 }
-                if !param_ok(field, v) {
-                    return Err(field_err(format!("{raw} must be {}", param_bound(field))));
+                if !field.admits(v) {
+                    return Err(field_err(format!("{raw} must be {}", field.bound())));
                 }
                 Ok(v)
             };
             let params = PlantParams {
-                k: number(i_k, "K")?,
-                tau: number(i_tau, "tau")?,
-                theta: number(i_theta, "theta")?,
+                k: number(i_k, MemberField::K)?,
+                tau: number(i_tau, MemberField::Tau)?,
+                theta: number(i_theta, MemberField::Theta)?,
             };
             let amplitude_rev = match i_amp {
                 Some(i) if !record.get(i).unwrap_or("").is_empty() => {
-                    Some(number(i, "amplitude_rev")?)
+                    Some(number(i, MemberField::AmplitudeRev)?)
                 }
                 _ => None,
             };
@@ -359,12 +423,49 @@ impl Family {
                 params,
             });
         }
+        Self::checked(members, &file)
+    }
+
+    /// A family of `members`, checked: at least one, each parameter within its bound (K within
+    /// [`MIN_GAIN`] ..= [`MAX_GAIN`], tau > 0, theta >= 0, an amplitude finite and > 0), a
+    /// finite nominal.
+    pub fn new(members: Vec<Member>) -> Result<Self, ModelError> {
+        Self::checked(members, "family")
+    }
+
+    /// [`Family::new`] with `file` named in its errors.
+    fn checked(members: Vec<Member>, file: &str) -> Result<Self, ModelError> {
         if members.is_empty() {
-            return Err(ModelError::Empty { file: file.clone() });
+            return Err(ModelError::Empty {
+                file: file.to_string(),
+            });
+        }
+        for m in &members {
+            m.params.validate()?;
+            if let Some(a) = m.amplitude_rev {
+                MemberField::AmplitudeRev.check(a)?;
+            }
         }
         let family = Self { members };
-        family.check_mean(&file)?;
+        family.check_mean(file)?;
         Ok(family)
+    }
+
+    /// The members, in their order.
+    pub fn members(&self) -> &[Member] {
+        &self.members
+    }
+
+    /// The members, to edit and build a new family from ([`Family::new`]).
+    pub fn into_members(self) -> Vec<Member> {
+        self.members
+    }
+
+    /// This family with its members edited by `edit`, checked again as [`Family::new`] does.
+    pub fn edited(self, edit: impl FnOnce(&mut Vec<Member>)) -> Result<Self, ModelError> {
+        let mut members = self.members;
+        edit(&mut members);
+        Self::new(members)
     }
 
     /// The nominal must be finite: members near f64::MAX can overflow a sum.
@@ -410,17 +511,6 @@ impl Family {
     /// [`Family::write_csv`] into a string.
     pub fn to_csv_string(&self) -> String {
         crate::csv_out::to_string(|buf| self.write_csv(buf))
-    }
-
-    /// Checks every member (used for families built in code or edited in the app).
-    pub fn validate(&self) -> Result<(), ModelError> {
-        if self.members.is_empty() {
-            return Err(ModelError::Empty {
-                file: "family".into(),
-            });
-        }
-        self.members.iter().try_for_each(|m| m.params.validate())?;
-        self.check_mean("family")
     }
 
     /// The nominal plant: the arithmetic mean of the members (Eq. 6), summed as x_i / n so
@@ -575,12 +665,12 @@ mod tests {
         let err = Family::from_csv_str("label,K,tau,theta\na,2.6,0.25,-0.1\n", "f.csv")
             .unwrap_err()
             .to_string();
-        assert!(err.contains("must be >= 0"), "{err}");
+        assert!(err.contains("must be finite and >= 0"), "{err}");
         let err = Family::from_csv_str("label,K,tau,theta\na,2.6,0,0.1\n", "f.csv")
             .unwrap_err()
             .to_string();
         assert!(
-            err.contains("`tau`") && err.contains("must be > 0"),
+            err.contains("`tau`") && err.contains("must be finite and > 0"),
             "{err}"
         );
         assert!(PlantParams::new(1.0, 1.0, 0.0).validate().is_ok());
@@ -610,5 +700,45 @@ mod tests {
             let text = format!("label,K,tau,theta\na,{k},0.25,0.1\n");
             assert!(Family::from_csv_str(&text, "f.csv").is_ok(), "{k}");
         }
+    }
+
+    #[test]
+    fn a_family_is_built_only_valid() {
+        let member = |k: f64, tau: f64, theta: f64, amplitude_rev: Option<f64>| Member {
+            label: "m".into(),
+            amplitude_rev,
+            params: PlantParams::new(k, tau, theta),
+        };
+        assert!(matches!(
+            Family::new(Vec::new()),
+            Err(ModelError::Empty { .. })
+        ));
+        let refused = |m: Member| match Family::new(vec![member(2.6, 0.25, 0.1, None), m]) {
+            Err(ModelError::BadParameter { name, .. }) => name,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(refused(member(0.0, 0.25, 0.1, None)), "K");
+        assert_eq!(refused(member(2.6, 0.0, 0.1, None)), "tau");
+        assert_eq!(refused(member(2.6, 0.25, -1e-9, None)), "theta");
+        assert_eq!(refused(member(2.6, 0.25, f64::NAN, None)), "theta");
+        assert_eq!(refused(member(2.6, 0.25, 0.1, Some(0.0))), "amplitude_rev");
+        // Members near f64::MAX: the mean, summed as x_i / n, stays finite.
+        assert!(
+            Family::new(vec![
+                member(1e100, f64::MAX, 0.1, None),
+                member(1e100, f64::MAX, 0.1, None)
+            ])
+            .is_ok()
+        );
+        // Read from JSON through the same check: the error names the field and its place.
+        let bad = r#"{"members": [{"label": "a", "K": 2.6, "tau": -0.25, "theta": 0.1}]}"#;
+        let e = serde_json::from_str::<Family>(bad).unwrap_err().to_string();
+        assert!(e.contains("tau") && e.contains("finite and > 0"), "{e}");
+        let good = r#"{"members": [{"label": "a", "K": 2.6, "tau": 0.25, "theta": 0.1}]}"#;
+        let f: Family = serde_json::from_str(good).unwrap();
+        assert_eq!(f.members().len(), 1);
+        // An edit is checked again.
+        assert!(Family::table2().edited(|ms| ms.clear()).is_err());
+        assert!(Family::table2().edited(|ms| ms.truncate(2)).is_ok());
     }
 }

@@ -101,7 +101,7 @@ pub fn conservatism(
             )
         })
         .collect();
-    members.extend(family.members.iter().map(|m| m.params));
+    members.extend(family.members().iter().map(|m| m.params));
     let limit = nominal_stability_limit(&plant.nominal);
     let mut best = (0.0, 0.0);
     for q in &members {

@@ -552,6 +552,14 @@ pub struct ValueSet {
 }
 
 impl ValueSet {
+    /// Whether an edge's image winds a full turn or more (a theta-edge at high w): the set
+    /// covers an annulus sector all around.
+    pub fn wraps(&self) -> bool {
+        self.edges
+            .iter()
+            .any(|e| matches!(e.shape, Shape::Arc { sweep_rad, .. } if sweep_rad.abs() >= TAU))
+    }
+
     /// The value set of L(jw, q) = p(jw, q) c(jw) over the box.
     pub fn new(plant: &UncertainPlant, controller: &ImcPd, omega_rad_s: f64) -> Self {
         let g = controller.freq_response(omega_rad_s) / Complex64::new(0.0, omega_rad_s);

@@ -129,7 +129,7 @@ impl Stopwatch {
 pub struct Derived {
     // The inputs these results belong to (lambda: the controller's, w: at_omega's).
     family: Family,
-    step_amplitudes_rev: Vec<f64>,
+    step_amplitudes_rev: crate::sim::StepAmplitudes,
     /// The family band of linear responses is computed only while it is shown.
     band_shown: bool,
     /// The ribbon of value sets is computed only while shown (28 value sets per lambda change).
@@ -387,7 +387,7 @@ impl Derived {
             .collect();
         self.member_points = self
             .family
-            .members
+            .members()
             .iter()
             .map(|m| (m.label.clone(), loop_response(&m.params, &c, omega_rad_s)))
             .collect();
@@ -548,7 +548,7 @@ fn steps_for(
     let linear_nominal = simulate_step_linear(&plant.nominal, controller, 1.0, STEP_DURATION_S);
     // The members' linear responses cost most of a lambda change: only while the band shows.
     let members = if band_shown(session) {
-        session.family.members.as_slice()
+        session.family.members()
     } else {
         &[]
     };
@@ -567,12 +567,7 @@ fn steps_for(
             w.destabilising,
         )
     });
-    let worst_amplitude_rev = session
-        .options
-        .step_amplitudes_rev
-        .iter()
-        .cloned()
-        .fold(0.0, f64::max);
+    let worst_amplitude_rev = session.options.step_amplitudes_rev.largest();
     let (raw_view, normalised_view) = step_views(
         &nonlinear,
         &linear_nominal,

@@ -159,11 +159,13 @@ impl RobustServoApp {
                     .as_ref()
                     .map(|r| r.source.clone())
                     .unwrap_or_else(|| "identified".into());
-                next.family.members.push(crate::model::Member {
-                    label,
-                    amplitude_rev: None,
-                    params: id.mean,
-                });
+                next.family = next.family.clone().edited(|members| {
+                    members.push(crate::model::Member {
+                        label,
+                        amplitude_rev: None,
+                        params: id.mean,
+                    })
+                })?;
             }
         }
         self.try_session(next)
@@ -255,8 +257,8 @@ fn go_to_step(next: &mut Session, lesson_id: &str, step: usize) -> Result<(), Se
         });
     };
     let state = s.state.clone();
-    place(next, state.family(), state.lambda_s, state.omega_rad_s);
-    next.view = state.view.into();
+    place(next, state.family()?, state.lambda_s, state.omega_rad_s);
+    next.view = state.view;
     next.options = options_of(&state, next.options.presentation);
     next.nyquist_box = None;
     next.lesson.active = Some(ActiveLesson::open(&next.lesson, lesson_id, step));

@@ -55,11 +55,7 @@ pub fn text_from_bytes(bytes: Vec<u8>, source: &str) -> Result<String, AppError>
 
 /// Parses a family CSV (label,K,tau,theta[,amplitude_rev]); `source` names it in errors.
 pub fn parse_family_csv(text: &str, source: &str) -> Result<Family, AppError> {
-    let family = Family::from_csv_str(text, source)?;
-    family
-        .validate()
-        .map_err(|e| AppError::from(e).in_file(source))?;
-    Ok(family)
+    Ok(Family::from_csv_str(text, source)?)
 }
 
 /// Encodes an RGBA8 image as PNG bytes.

@@ -8,6 +8,7 @@
 use crate::analysis::Param;
 use crate::lesson::{Highlight, Lesson, LessonError, Step};
 use crate::model::{Family, ModelError, UncertainPlant};
+use crate::sim::{StepAmplitudes, StepAmplitudesError};
 use serde::{Deserialize, Serialize};
 
 /// Why a session is refused (a file, a link or an edit); the current state is kept.
@@ -19,8 +20,8 @@ pub enum SessionError {
     LambdaOutOfRange { lambda_s: f64, lo: f64, hi: f64 },
     #[error("w = {omega_rad_s} rad/s is outside {lo} .. {hi} rad/s (this family's range)")]
     OmegaOutOfRange { omega_rad_s: f64, lo: f64, hi: f64 },
-    #[error("step amplitudes: 1 to {MAX_STEP_AMPLITUDES} values in (0, 1] rev")]
-    StepAmplitudes,
+    #[error(transparent)]
+    StepAmplitudes(#[from] StepAmplitudesError),
     #[error("the Nyquist view box is not finite")]
     NyquistBox,
     #[error("{file}: not a session file: {message}")]
@@ -59,7 +60,7 @@ impl SessionError {
             SessionError::Family(_) => Some("family"),
             SessionError::LambdaOutOfRange { .. } => Some("lambda_s"),
             SessionError::OmegaOutOfRange { .. } => Some("omega_rad_s"),
-            SessionError::StepAmplitudes => Some("step_amplitudes_rev"),
+            SessionError::StepAmplitudes(_) => Some("step_amplitudes_rev"),
             SessionError::NyquistBox => Some("nyquist_box"),
             SessionError::UnknownLesson(_) => Some("lesson_id"),
             SessionError::NoSuchStep { .. } => Some("step"),
@@ -74,9 +75,6 @@ fn line_of_key(text: &str, field: &str) -> Option<usize> {
     let at = text.find(&format!("\"{field}\""))?;
     Some(text[..at].matches('\n').count() + 1)
 }
-
-/// Most step amplitudes a session holds (the step view's legend and colours).
-pub const MAX_STEP_AMPLITUDES: usize = 4;
 
 /// lambda slider range for the paper's family, seconds (log scale); other families get it
 /// divided by [`crate::analysis::frequency::display_scale`] ([`display_lambda_range_s`]).
@@ -156,50 +154,8 @@ pub const PAPER_LAMBDA_S: f64 = 0.265;
 /// The w at which the Nyquist view opens for the paper's family, rad/s.
 pub const PAPER_OMEGA_RAD_S: f64 = 5.0;
 
-/// Which view fills the central area.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-pub enum View {
-    /// Nyquist plane, curves and step responses together.
-    #[default]
-    Overview,
-    Nyquist,
-    Curves,
-    Steps,
-    Family,
-}
-
-impl View {
-    pub const ALL: [View; 5] = [
-        View::Overview,
-        View::Nyquist,
-        View::Curves,
-        View::Steps,
-        View::Family,
-    ];
-    pub fn label(self) -> &'static str {
-        match self {
-            View::Overview => "Overview",
-            View::Nyquist => "Nyquist plane",
-            View::Curves => "Curves over w",
-            View::Steps => "Step responses",
-            View::Family => "Family & identification",
-        }
-    }
-}
-
-impl From<crate::lesson::LessonView> for View {
-    /// The app's view for a lesson's (the library names the same five views).
-    fn from(view: crate::lesson::LessonView) -> Self {
-        use crate::lesson::LessonView as L;
-        match view {
-            L::Overview => View::Overview,
-            L::Nyquist => View::Nyquist,
-            L::Curves => View::Curves,
-            L::Steps => View::Steps,
-            L::Family => View::Family,
-        }
-    }
-}
+/// Which view fills the central area (the library's, which lessons name too).
+pub use crate::lesson::View;
 
 /// Light or dark theme, or the projector's: light, pure white and black, stronger colours.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -330,7 +286,7 @@ pub struct ViewOptions {
     pub normalised_steps: bool,
     pub show_linear_band: bool,
     /// Step amplitudes, revolutions.
-    pub step_amplitudes_rev: Vec<f64>,
+    pub step_amplitudes_rev: StepAmplitudes,
     /// Presentation mode: a larger UI scale, thicker lines, bigger markers (a projector).
     pub presentation: bool,
 }
@@ -347,7 +303,7 @@ impl Default for ViewOptions {
             show_t0_curve: false,
             normalised_steps: false,
             show_linear_band: true,
-            step_amplitudes_rev: vec![0.25, 0.5, 1.0],
+            step_amplitudes_rev: StepAmplitudes::fig7(),
             presentation: false,
         }
     }
@@ -417,9 +373,8 @@ impl Session {
         Ok(session)
     }
 
-    /// lambda and w in range, a valid family.
+    /// lambda and w in range for the family (a family is valid by construction).
     pub fn validate(&self) -> Result<(), SessionError> {
-        self.family.validate()?;
         let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
         // lambda: what the analysis accepts for this family; w: the family's w range.
         let plant = self.family.uncertain_plant();
@@ -438,15 +393,6 @@ impl Session {
                 lo: w_lo,
                 hi: w_hi,
             });
-        }
-        let amps = &self.options.step_amplitudes_rev;
-        if amps.is_empty()
-            || amps.len() > MAX_STEP_AMPLITUDES
-            || amps
-                .iter()
-                .any(|a| !(a.is_finite() && *a > 0.0 && *a <= 1.0))
-        {
-            return Err(SessionError::StepAmplitudes);
         }
         if let Some(b) = self.nyquist_box
             && !(b.center_re.is_finite() && b.center_im.is_finite() && b.units_per_point > 0.0)

@@ -103,7 +103,7 @@ pub fn encode(state: &ShareState) -> String {
     if state.family != Family::table2() {
         // Serialising plain numbers and strings cannot fail; an empty string would be refused
         // by `decode`, never silently read as another family.
-        let json = serde_json::to_string(&state.family.members).unwrap_or_default();
+        let json = serde_json::to_string(&state.family.members()).unwrap_or_default();
         out.push_str("&family=");
         out.push_str(&base64url_encode(json.as_bytes()));
     }
@@ -196,10 +196,10 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
                 ));
             }
             let st = &lesson.steps[number - 1].state;
-            defaults.family = st.family();
+            defaults.family = st.family().map_err(|e| e.to_string())?;
             defaults.lambda_s = st.lambda_s;
             defaults.omega_rad_s = st.omega_rad_s;
-            defaults.view = st.view.into();
+            defaults.view = st.view;
             Some((id, number - 1))
         }
     };
@@ -217,12 +217,9 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
     Ok(state)
 }
 
-/// The name of a view in links: its serde name in lower case.
+/// The name of a view in links (as lesson files name it).
 pub fn view_name(view: View) -> String {
-    serde_json::to_value(view)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_ascii_lowercase))
-        .unwrap_or_default()
+    view.name().to_string()
 }
 
 fn parse_view(value: &str) -> Result<View, String> {
@@ -253,11 +250,7 @@ fn parse_family(value: &str) -> Result<Family, String> {
     let bytes = base64url_decode(value).ok_or("the family is not valid base64url")?;
     let members: Vec<Member> =
         serde_json::from_slice(&bytes).map_err(|e| format!("the family does not decode: {e}"))?;
-    let family = Family { members };
-    family
-        .validate()
-        .map_err(|e| format!("the family is not valid: {e}"))?;
-    Ok(family)
+    Family::new(members).map_err(|e| format!("the family is not valid: {e}"))
 }
 
 /// At most 40 characters of user input in a message.
@@ -287,20 +280,19 @@ mod tests {
     use crate::model::PlantParams;
 
     fn custom_family() -> Family {
-        Family {
-            members: vec![
-                Member {
-                    label: "a & b = c #1 é".into(),
-                    amplitude_rev: Some(0.25),
-                    params: PlantParams::new(2.1, 0.1234567890123, 0.1),
-                },
-                Member {
-                    label: "second".into(),
-                    amplitude_rev: None,
-                    params: PlantParams::new(3.0, 0.3, 0.07),
-                },
-            ],
-        }
+        Family::new(vec![
+            Member {
+                label: "a & b = c #1 é".into(),
+                amplitude_rev: Some(0.25),
+                params: PlantParams::new(2.1, 0.1234567890123, 0.1),
+            },
+            Member {
+                label: "second".into(),
+                amplitude_rev: None,
+                params: PlantParams::new(3.0, 0.3, 0.07),
+            },
+        ])
+        .unwrap()
     }
 
     #[test]
@@ -363,9 +355,9 @@ mod tests {
         }
         // The whole link of that family decodes to it.
         let state = decode(&format!("lambda=0.3&w=2&view=nyquist&family={family_text}")).unwrap();
-        assert_eq!(state.family.members.len(), 2);
-        assert_eq!(state.family.members[0].label, "a & b = c #1 é");
-        assert_eq!(state.family.members[0].params.tau, 0.1234567890123);
+        assert_eq!(state.family.members().len(), 2);
+        assert_eq!(state.family.members()[0].label, "a & b = c #1 é");
+        assert_eq!(state.family.members()[0].params.tau, 0.1234567890123);
     }
 
     #[test]
@@ -427,7 +419,7 @@ mod tests {
         assert_eq!(state.lesson, Some(("paper".to_string(), 6)));
         assert_eq!(state.lambda_s, step.state.lambda_s);
         assert_eq!(state.omega_rad_s, step.state.omega_rad_s);
-        assert_eq!(state.view, View::from(step.state.view));
+        assert_eq!(state.view, step.state.view);
         let link = encode(&state);
         assert!(link.starts_with("lesson=paper&step=7&"), "{link}");
         assert_eq!(decode(&link).unwrap(), state);
@@ -463,7 +455,7 @@ mod tests {
     #[test]
     fn malformed_links_are_errors_not_panics() {
         let good_family = base64url_encode(
-            serde_json::to_string(&custom_family().members)
+            serde_json::to_string(&custom_family().members())
                 .unwrap()
                 .as_bytes(),
         );

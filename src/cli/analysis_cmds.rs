@@ -6,13 +6,12 @@ use super::{
 };
 use crate::analysis::design::RobustnessTest;
 use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use crate::cli::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
 use crate::model::{Family, UncertainPlant, load_family};
-use crate::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
 use std::io::Write;
 
 pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliError> {
     let f = load_family(family.family.as_ref())?;
-    f.validate()?;
     let up = f.uncertain_plant();
     Ok((f, up))
 }
@@ -78,7 +77,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         min_cdt.describe(),
         range[0],
         range[1],
-        members = f.members.len(),
+        members = f.members().len(),
     );
     write_out(out, &text)
 }

@@ -2,8 +2,8 @@
 //! that a script can check a lesson file before a class and list what each step sets.
 
 use super::{CliError, write_out};
+use crate::cli::report::to_json_text;
 use crate::lesson::{Lesson, Step, builtin};
-use crate::report::to_json_text;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -7,6 +7,7 @@ mod analysis_cmds;
 mod lesson_cmds;
 #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
 pub mod render_cmd;
+pub mod report;
 mod sim_cmds;
 mod worst_cmds;
 

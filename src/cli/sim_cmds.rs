@@ -6,12 +6,12 @@ use super::{
 };
 use crate::analysis::LambdaMin;
 use crate::analysis::design::RobustnessTest;
-use crate::ident::{self, Record};
-use crate::model::{ImcPd, load_family};
-use crate::report::{
+use crate::cli::report::{
     CampaignReport, IdentifyReport, LoopModel, PerTest, RefusedReport, ServoLimitReport,
     ServoLimitRowReport, SimulateReport, to_json_text,
 };
+use crate::ident::{self, Record};
+use crate::model::{ImcPd, load_family};
 use crate::sim::{self, ServoParams, StepResponse};
 use std::io::Write;
 use std::path::PathBuf;
@@ -83,7 +83,6 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
         seed,
     } = *args;
     let f = load_family(family.family.as_ref())?;
-    f.validate()?;
     let nominal = f.nominal();
     let c = ImcPd::design(&nominal, lambda)?;
     let resp: StepResponse = match model {
@@ -175,7 +174,7 @@ pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError
         Err(e) => return Err(e.into()),
     };
     if args.family_csv {
-        return id.family().write_csv(&mut *out).map_err(csv_write_error);
+        return id.family()?.write_csv(&mut *out).map_err(csv_write_error);
     }
     if args.json {
         return write_out(out, &to_json_text(&IdentifyReport::from(&id)));

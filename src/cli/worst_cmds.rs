@@ -4,8 +4,8 @@ use super::{CliError, FamilyArg, parse_lambda, parse_omega, write_out};
 use crate::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
 use crate::analysis::design::DesignSearch;
 use crate::analysis::{FamilyMargin, NegativeReach, conservatism, family_margins, worst_member};
+use crate::cli::report::{ConservatismReport, MarginsReport, WorstReport, to_json_text};
 use crate::model::Family;
-use crate::report::{ConservatismReport, MarginsReport, WorstReport, to_json_text};
 use std::io::Write;
 
 /// The family (as `analyze` loads it) and its design search.

@@ -12,7 +12,7 @@
 //!   0.1960 s).
 //!
 //! [`CalibrationReport::of`] computes all of it; [`CalibrationReport::goals_met`] checks the
-//! goals of the calibration (issue 13): RMS relative error <= 5 % for each parameter, each
+//! goals of the calibration: RMS relative error <= 5 % for each parameter, each
 //! box width within 25 % of the paper's, both lambda_min within 5 % of the paper's.
 
 use super::CampaignResult;
@@ -147,7 +147,7 @@ impl CalibrationReport {
         reference_lambda_min: LambdaMins,
     ) -> Result<Self, CalibrationError> {
         let sim = &result.members;
-        let refm = &reference.members;
+        let refm = reference.members();
         if sim.len() != refm.len() || sim.is_empty() {
             return Err(CalibrationError::MemberCount {
                 simulated: sim.len(),

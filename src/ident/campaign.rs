@@ -177,9 +177,9 @@ pub struct CampaignResult {
 }
 
 impl CampaignResult {
-    fn from_members(members: Vec<CampaignMember>) -> Self {
-        let family = Family {
-            members: members
+    fn from_members(members: Vec<CampaignMember>) -> Result<Self, IdentError> {
+        let family = Family::new(
+            members
                 .iter()
                 .map(|m| Member {
                     label: m.label.clone(),
@@ -187,13 +187,13 @@ impl CampaignResult {
                     params: m.params,
                 })
                 .collect(),
-        };
-        Self {
+        )?;
+        Ok(Self {
             nominal: family.nominal(),
             param_box: family.param_box(),
             family,
             members,
-        }
+        })
     }
 }
 
@@ -232,7 +232,7 @@ pub fn run_campaign(servo: &ServoParams, seed: u64) -> Result<CampaignResult, Id
         .enumerate()
         .map(|(i, &a)| run_member(servo, i, a, seed))
         .collect();
-    Ok(CampaignResult::from_members(members?))
+    CampaignResult::from_members(members?)
 }
 
 /// What the incremental runner does next.
@@ -391,9 +391,10 @@ impl CampaignRunner {
                     if index + 1 < amps.len() {
                         Stage::Simulate { index: index + 1 }
                     } else {
-                        self.result = Some(CampaignResult::from_members(std::mem::take(
-                            &mut self.members,
-                        )));
+                        match CampaignResult::from_members(std::mem::take(&mut self.members)) {
+                            Ok(result) => self.result = Some(result),
+                            Err(e) => self.error = Some(e),
+                        }
                         Stage::Done
                     }
                 }

@@ -101,7 +101,7 @@ pub use fit::{ExperimentFit, InitialOutput, ParamStdError, fit_samples, model_ou
 pub use record::Record;
 
 use crate::cancel::{CancelToken, Cancelled};
-use crate::model::{Family, Member, PlantParams};
+use crate::model::{Family, Member, ModelError, PlantParams};
 use serde::{Deserialize, Serialize};
 
 /// Fewest samples of one experiment; shorter segments are skipped.
@@ -164,6 +164,9 @@ pub enum IdentError {
     },
     #[error("simulation: {0}")]
     Sim(#[from] crate::sim::SimError),
+    /// The identified parameters do not make a valid family (a parameter out of its bound).
+    #[error("the identified members do not make a family: {0}")]
+    Family(#[from] crate::model::ModelError),
     /// Stopped by its [`CancelToken`] before it ended.
     #[error("cancelled")]
     Cancelled,
@@ -709,8 +712,8 @@ pub struct Identification {
 
 impl Identification {
     /// The used experiments as a family (one member per experiment, the `--family` format
-    /// with `Family::to_csv_string`).
-    pub fn family(&self) -> Family {
+    /// with `Family::to_csv_string`); an error where a fit's parameters leave their bounds.
+    pub fn family(&self) -> Result<Family, ModelError> {
         let members = self
             .experiments
             .iter()
@@ -728,7 +731,7 @@ impl Identification {
                 params: e.params,
             })
             .collect();
-        Family { members }
+        Family::new(members)
     }
 }
 

@@ -1,5 +1,5 @@
 //! The servo's own lambda limit: the smallest IMC filter time constant at which the nonlinear
-//! servo's step still settles (issue 13, "the servo hardly answers lambda").
+//! servo's step still settles (the servo hardly answers lambda).
 //!
 //! The robust analysis gives lambda_min of a *family* (disk test, critical direction theory):
 //! below it some member of the box may be unstable. One real loop, the nonlinear servo under

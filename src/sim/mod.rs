@@ -20,12 +20,14 @@
 //! All step responses start at rest at y = 0 with the set point stepping to the amplitude
 //! at t = 0.
 
+pub mod amplitudes;
 pub mod limit;
 pub mod loops;
 pub mod metrics;
 pub mod servo;
 pub mod signals;
 
+pub use amplitudes::{StepAmplitudes, StepAmplitudesError};
 pub use limit::{
     LambdaLimitError, LambdaLimitOptions, ServoLambdaLimit, Settling, servo_lambda_limit,
     step_settling,
@@ -307,7 +309,7 @@ mod band_tests {
         let f = Family::table2();
         let c = ImcPd::design(&f.nominal(), 0.265).unwrap();
         let responses: Vec<StepResponse> = f
-            .members
+            .members()
             .iter()
             .map(|m| simulate_step_linear_plant(&m.params, &c, 1.0, 2.0).unwrap())
             .collect();

@@ -81,8 +81,8 @@
 //!    amplitude (and tau, K over the acceleration gain, with it). The calibrated `delta` =
 //!    0.189 lies between a Coulomb level (`delta = 0`) and viscous friction (`delta = 1`).
 //!
-//! With linear viscous friction, `Fs` = `Fc` and a compensation at the threshold (the model
-//! before issue 13) the campaign's K hardly depends on the amplitude (2.52 to 2.76, no order).
+//! With linear viscous friction, `Fs` = `Fc` and a compensation at the threshold (a simpler
+//! model) the campaign's K hardly depends on the amplitude (2.52 to 2.76, no order).
 //!
 //! # Integration
 //! Inside each sampling period the input is held (ZOH) and the mechanics advance by

@@ -172,7 +172,7 @@ impl Telemetry {
             text(app.error.as_ref().map(|e| e.to_string())),
         );
         set(&hooks, "status", text(app.status.clone()));
-        set(&hooks, "members", session.family.members.len() as f64);
+        set(&hooks, "members", session.family.members().len() as f64);
         let lambda_min = |m: crate::analysis::design::LambdaMin| {
             m.lambda_s().map_or(JsValue::NULL, JsValue::from_f64)
         };
@@ -186,7 +186,7 @@ impl Telemetry {
             "lambdaMinCdt",
             lambda_min(app.derived.lambda_min_cdt),
         );
-        // The worst case of the box at lambda (issue 11).
+        // The worst case of the box at lambda.
         let d = &app.derived;
         set(
             &hooks,
@@ -269,7 +269,7 @@ impl Telemetry {
             "campaignMembers",
             count(ident.campaign.as_ref().map(|c| c.members.len())),
         );
-        // The open lesson step (issue 12): id, 1-based step, its id and title, the task's
+        // The open lesson step: id, 1-based step, its id and title, the task's
         // check, and the solved tasks.
         set(
             &hooks,
@@ -303,7 +303,7 @@ impl Telemetry {
                 }),
         );
         set(&hooks, "presentation", session.options.presentation);
-        // Issue 13: the campaign beside Table 2, and the servo's own limit once found.
+        // The campaign beside Table 2, and the servo's own limit once found.
         set(
             &hooks,
             "calibration",

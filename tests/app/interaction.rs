@@ -114,7 +114,7 @@ fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
     h.run();
     let app = h.state();
     assert!(app.error.is_none());
-    assert_eq!(app.session.family.members.len(), 2);
+    assert_eq!(app.session.family.members().len(), 2);
     assert_eq!(app.derived.plant.param_box.k.lo, 2.3);
 }
 
@@ -427,8 +427,9 @@ fn a_share_link_is_applied_as_one_edit() {
     let mut h = harness(Session::default());
     h.run();
     let (recomputes, generation) = (h.state().recompute_count(), h.state().session_generation());
-    let mut family = robust_servo::model::Family::table2();
-    family.members.truncate(3);
+    let family = robust_servo::model::Family::table2()
+        .edited(|m| m.truncate(3))
+        .unwrap();
     let state = ShareState {
         family: family.clone(),
         lambda_s: 0.4,
@@ -491,10 +492,9 @@ fn below_the_nominal_limit_the_verdict_rows_say_so() {
 #[test]
 fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     // theta / 100: the k_N peak moves to about 1000 rad/s, beyond the paper's 0.1 .. 300.
-    let mut family = robust_servo::model::Family::table2();
-    for m in &mut family.members {
-        m.params.theta /= 100.0;
-    }
+    let family = robust_servo::model::Family::table2()
+        .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta /= 100.0))
+        .unwrap();
     let mut h = harness(Session::default());
     h.state_mut().apply(Edit::SetFamily(family));
     h.run();
@@ -561,6 +561,25 @@ fn an_identified_record_lists_its_experiments_with_their_quality() {
     let id = h.state().ident.identification.clone().expect("identified");
     assert_eq!(id.experiments.len(), direct.experiments.len());
     assert_eq!(id.mean, direct.mean);
+    // Against the paper: the simulated servo is calibrated to Table 2, and the record's fit
+    // lands near Table 2's 1/4 rev member (the campaign's RMS errors are 2.6 to 4.2 %).
+    let table2 = robust_servo::model::Family::table2();
+    let paper = table2
+        .members()
+        .iter()
+        .find(|m| m.amplitude_rev == Some(0.25))
+        .expect("Table 2 has a 1/4 rev member")
+        .params;
+    for (name, got, want) in [
+        ("K", id.mean.k, paper.k),
+        ("tau", id.mean.tau, paper.tau),
+        ("theta", id.mean.theta, paper.theta),
+    ] {
+        assert!(
+            (got / want - 1.0).abs() < 0.15,
+            "{name}: {got} against {want}"
+        );
+    }
     let header = format!("Experiments ({} of {} used)", id.used, id.experiments.len());
     h.get_by_label(&header).click();
     h.run();
@@ -581,7 +600,7 @@ fn each_input_recomputes_only_its_own_results() {
     let mut h = harness(Session::default());
     let curves_before = h.state().derived.curves.clone();
     let mut opts = h.state().session.options.clone();
-    opts.step_amplitudes_rev = vec![0.3, 0.6];
+    opts.step_amplitudes_rev = robust_servo::sim::StepAmplitudes::new(vec![0.3, 0.6]).unwrap();
     h.state_mut().apply(Edit::SetOptions(opts.clone()));
     h.run();
     let app = h.state();
@@ -622,7 +641,8 @@ fn the_worst_case_readouts_follow_lambda() {
     assert!((gm - 0.265 / cdt).abs() < 1e-12);
     assert!(h.query_by_label(&format!("{gm:.3}")).is_some());
     assert!(h.query_by_label_contains("(stable)").is_some());
-    assert!(h.query_by_label("diverges").is_none());
+    // The step panel's key names the worst member's step; it diverges only below lambda_min.
+    assert!(h.query_by_label_contains("diverges").is_none());
     // The worst member's step is computed for both views (both draw it).
     assert!(
         matches!(&h.state().derived.steps, robust_servo::app::derived::StepsState::Ready(d) if matches!(d.worst, Some(Ok(_))))
@@ -642,7 +662,10 @@ fn the_worst_case_readouts_follow_lambda() {
     let gm = app.derived.margins.unwrap().gain_margin.value.unwrap();
     assert!((gm - 0.15 / cdt).abs() < 1e-12 && gm < 1.0);
     assert!(h.query_by_label_contains("(unstable)").is_some());
-    assert!(h.query_by_label("diverges").is_some());
+    assert!(
+        h.query_by_label_contains("worst member (linear): diverges")
+            .is_some()
+    );
     // A member is unstable: Ms and Mt have no finite peak, and there is no delay margin.
     assert_eq!(h.query_all_by_label("unbounded").count(), 2, "Ms and Mt");
     assert!(
@@ -704,7 +727,7 @@ fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
     for (row, (sim, paper)) in report
         .rows
         .iter()
-        .zip(campaign.family.members.iter().zip(&table2.members))
+        .zip(campaign.family.members().iter().zip(table2.members()))
     {
         assert!((row.rel_diff.k - (sim.params.k / paper.params.k - 1.0)).abs() < 1e-12);
         assert!((row.rel_diff.tau - (sim.params.tau / paper.params.tau - 1.0)).abs() < 1e-12);
@@ -811,8 +834,9 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
     assert!(crossings(quarter * 0.8) >= 4, "oscillates below it");
     assert!(h.query_by_label_contains("0.25 rev ").is_some());
     // A family change forgets it.
-    let mut family = robust_servo::model::Family::table2();
-    family.members.truncate(4);
+    let family = robust_servo::model::Family::table2()
+        .edited(|m| m.truncate(4))
+        .unwrap();
     h.state_mut().apply(Edit::SetFamily(family));
     h.run();
     assert!(h.state().derived.servo_limit.is_none());
@@ -832,8 +856,7 @@ fn a_family_change_discards_a_running_servo_limit() {
     assert!(longest < FRAME_GAP_BOUND, "a frame took {longest:?}");
     assert!(h.state().ident.busy(), "still running at the family change");
     let table2 = robust_servo::model::Family::table2();
-    let mut family = table2.clone();
-    family.members.truncate(4);
+    let family = table2.clone().edited(|m| m.truncate(4)).unwrap();
     h.state_mut().apply(Edit::SetFamily(family.clone()));
     let changed = Instant::now();
     while h.state().ident.busy() {

@@ -33,8 +33,8 @@ fn a_family_csv_saved_with_a_bom_opens() {
     bytes.extend_from_slice(b"label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\n");
     let text = io::text_from_bytes(bytes, "bom.csv").unwrap();
     let family = io::parse_family_csv(&text, "bom.csv").unwrap();
-    assert_eq!(family.members.len(), 2);
-    assert_eq!(family.members[0].label, "a");
+    assert_eq!(family.members().len(), 2);
+    assert_eq!(family.members()[0].label, "a");
 }
 
 /// A 10 x 6 image whose pixel (x, y) is (10 x, 20 y, 7, 255).
@@ -117,7 +117,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
         text: Ok("label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\n".into()),
     });
     assert!(app.error.is_none(), "{:?}", app.error);
-    assert_eq!(app.session.family.members.len(), 2);
+    assert_eq!(app.session.family.members().len(), 2);
     assert_eq!(app.derived.plant.param_box.k.hi, 2.9);
     assert_eq!(app.status.as_deref(), Some("Opened good.csv"));
 
@@ -421,7 +421,7 @@ fn open_family_without_a_dialog_asks_for_the_path_and_reports_each_failure() {
         h.run();
         let app = h.state();
         assert!(app.error.is_none(), "{:?}", app.error);
-        assert_eq!(app.session.family.members.len(), 2);
+        assert_eq!(app.session.family.members().len(), 2);
         assert_eq!(app.derived.plant.param_box.k.hi, 2.9);
         assert_eq!(
             app.status.as_deref(),

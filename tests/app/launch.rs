@@ -47,7 +47,7 @@ fn a_family_file_opens_on_the_stored_session() {
     let labels: Vec<&str> = app
         .session
         .family
-        .members
+        .members()
         .iter()
         .map(|m| m.label.as_str())
         .collect();
@@ -94,7 +94,7 @@ fn a_session_file_replaces_the_stored_one_and_a_lesson_opens_on_it() {
     let files = StartFiles::read(Some(&session), Some(&family), None).unwrap();
     let h = opened(files, None);
     let s = &h.state().session;
-    assert_eq!(s.family.members.len(), 3);
+    assert_eq!(s.family.members().len(), 3);
     assert_eq!((s.lambda_s, s.omega_rad_s), (0.5, 7.0));
 }
 

@@ -27,7 +27,7 @@ fn go(h: &mut Harness<'static, RobustServoApp>, step: usize) {
 }
 
 fn view_of(step: usize) -> View {
-    View::from(paper().steps[step].state.view)
+    paper().steps[step].state.view
 }
 
 /// The session shows step `i`'s state.

@@ -19,9 +19,8 @@ use robust_servo::model::{Family, Member, PlantParams, UncertainPlant, nominal_s
 use std::f64::consts::PI;
 
 fn family(rows: &[(f64, f64, f64)]) -> Family {
-    Family {
-        members: rows
-            .iter()
+    Family::new(
+        rows.iter()
             .enumerate()
             .map(|(i, &(k, tau, theta))| Member {
                 label: format!("m{i}"),
@@ -29,16 +28,19 @@ fn family(rows: &[(f64, f64, f64)]) -> Family {
                 params: PlantParams::new(k, tau, theta),
             })
             .collect(),
-    }
+    )
+    .unwrap()
 }
 
 fn table2_scaled(theta_factor: f64, tau_factor: f64) -> Family {
-    let mut f = Family::table2();
-    for m in &mut f.members {
-        m.params.theta *= theta_factor;
-        m.params.tau *= tau_factor;
-    }
-    f
+    Family::table2()
+        .edited(|ms| {
+            for m in ms {
+                m.params.theta *= theta_factor;
+                m.params.tau *= tau_factor;
+            }
+        })
+        .unwrap()
 }
 
 /// L(jw, q; lambda = 1) under the IMC-PD of the nominal.
@@ -332,8 +334,9 @@ fn delay_free_family_is_cdt_robust_for_every_lambda() {
 
 #[test]
 fn mixed_family_with_one_delay_free_member() {
-    let mut f = Family::table2();
-    f.members[0].params.theta = 0.0;
+    let f = Family::table2()
+        .edited(|ms| ms[0].params.theta = 0.0)
+        .unwrap();
     check_family(&f, "theta- = 0");
 }
 

@@ -194,7 +194,7 @@ fn independent_loop_values_agree_with_the_model() {
     let f = Family::table2();
     let up = f.uncertain_plant();
     let c = ImcPd::design(&up.nominal, 0.265).unwrap();
-    for m in &f.members {
+    for m in f.members() {
         for w in [0.1, 3.0, 40.0] {
             let a = robust_servo::model::loop_response(&m.params, &c, w);
             let b = common::loop_value(&m.params, &up.nominal, 0.265, w);

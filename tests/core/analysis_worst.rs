@@ -1,4 +1,4 @@
-//! The worst member and the family's margins (issue 11) against references written without
+//! The worst member and the family's margins against references written without
 //! value sets: members sampled densely over the box, each one's loop evaluated on its own fine
 //! frequency grid, and closed-loop poles found by a root search of our own.
 
@@ -320,10 +320,9 @@ fn a_one_member_family_has_that_members_margins_and_a_delay_free_one_no_gain_mar
 
     // A small delay (theta / 100, lambda_min CDT 0.00312 s): the margins move with the
     // family's frequencies, and below lambda_min Ms is infinite (-1 in a value set).
-    let mut small = Family::table2();
-    for m in &mut small.members {
-        m.params.theta /= 100.0;
-    }
+    let small = Family::table2()
+        .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta /= 100.0))
+        .unwrap();
     let up = small.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     let below = family_margins(&search, NegativeReach::of(&search).as_ref(), 0.00265).unwrap();

@@ -1,4 +1,4 @@
-//! `worst`, `margins` and `conservatism` as scripts use them (issue 11): the documented keys,
+//! `worst`, `margins` and `conservatism` as scripts use them: the documented keys,
 //! the library's numbers, and clear errors.
 
 use crate::common;

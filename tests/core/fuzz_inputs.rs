@@ -414,10 +414,8 @@ fn family_csv_parser_and_analysis() {
         &(family_csv(), 0u8..11, param_text(), param_text()),
         |(text, pick, lambda, omega)| {
             let parsed = watched(|| text.clone(), || Family::from_csv_str(&text, "fuzz.csv"));
-            let Ok(f) = parsed else { return Ok(()) };
-            if f.validate().is_err() {
-                return Ok(());
-            }
+            // What the reader gives is a valid family (Family is only built valid).
+            let Ok(_) = parsed else { return Ok(()) };
             VALID_FAMILIES.fetch_add(1, Ordering::Relaxed);
             // A valid family: through the CLI's analysis commands, by file like a user.
             std::fs::write(&file, &text).unwrap();
@@ -621,7 +619,7 @@ fn session_json_and_share_fragments() {
         2 => family_csv().prop_map(|csv| {
             // A family as the link carries it: its members' JSON, base64url.
             let fam = robust_servo::model::Family::from_csv_str(&csv, "x")
-                .map(|f| serde_json::to_string(&f.members).unwrap_or_default())
+                .map(|f| serde_json::to_string(&f.members()).unwrap_or_default())
                 .unwrap_or(csv);
             format!("lambda=0.3&family={}", share::base64url_encode(fam.as_bytes()))
         }),
@@ -635,13 +633,14 @@ fn session_json_and_share_fragments() {
                 s.lambda_s.is_finite() && s.omega_rad_s.is_finite(),
                 "{json}"
             );
-            prop_assert!(s.family.validate().is_ok());
+            // The family is valid by construction; its box and nominal are finite.
+            prop_assert!(family_is_finite(&s.family), "{json}");
         }
         let d = watched(|| frag.clone(), || share::decode_fragment(&frag));
         if let Ok(Some(st)) = d {
             prop_assert!(st.lambda_s.is_finite() && st.lambda_s > 0.0, "{frag}");
             prop_assert!(st.omega_rad_s.is_finite() && st.omega_rad_s > 0.0, "{frag}");
-            prop_assert!(st.family.validate().is_ok(), "{frag}");
+            prop_assert!(family_is_finite(&st.family), "{frag}");
             // What decodes encodes back to exactly the same state (serde_json's
             // `float_roundtrip`: its default parser was an ulp off, found here with
             // K = 2.1697581109148405e-225).
@@ -651,4 +650,24 @@ fn session_json_and_share_fragments() {
         Ok(())
     });
     check(r.config().cases, "session JSON and share links", res);
+}
+
+/// The nominal and every bound of the box finite, K within its bounds, tau > 0 and theta >= 0
+/// on every member: what a valid family promises its users.
+fn family_is_finite(f: &robust_servo::model::Family) -> bool {
+    let n = f.nominal();
+    let b = f.param_box();
+    let finite = [
+        n.k, n.tau, n.theta, b.k.lo, b.k.hi, b.tau.lo, b.tau.hi, b.theta.lo, b.theta.hi,
+    ]
+    .iter()
+    .all(|v| v.is_finite());
+    finite
+        && !f.members().is_empty()
+        && f.members().iter().all(|m| {
+            m.params.k >= robust_servo::model::MIN_GAIN
+                && m.params.k <= robust_servo::model::MAX_GAIN
+                && m.params.tau > 0.0
+                && m.params.theta >= 0.0
+        })
 }

@@ -88,7 +88,7 @@ fn campaign_reproduces_table2_trends() {
     assert!((res.nominal.k - mean_k).abs() < 1e-12);
     // The family round-trips through the CSV that --family reads.
     let f = Family::from_csv_str(&res.family.to_csv_string(), "campaign").unwrap();
-    assert_eq!(f.members.len(), 8);
+    assert_eq!(f.members().len(), 8);
 }
 
 #[test]
@@ -185,7 +185,7 @@ fn table1_mean_is_table2_quarter_row() {
         rows += 1;
     }
     assert_eq!(rows, 8);
-    let q = &Family::table2().members[1].params;
+    let q = Family::table2().members()[1].params;
     assert!((s[0] / 8.0 - q.k).abs() < 6e-4, "{}", s[0] / 8.0);
     assert!((s[1] / 8.0 - q.tau).abs() < 6e-4, "{}", s[1] / 8.0);
     assert!((s[2] / 8.0 - q.theta).abs() < 6e-4, "{}", s[2] / 8.0);

@@ -1,4 +1,4 @@
-//! Identification of records as a rig gives them (issue 9): measurement noise, a
+//! Identification of records as a rig gives them: measurement noise, a
 //! 4096-count encoder, an absolute position offset, a slow sensor drift and a short first
 //! rest, and records that must be reported unusable (u all zero, u negated, steps held
 //! 0.5 s, a huge value).
@@ -172,7 +172,7 @@ fn rig_records_identify_within_three_percent() {
 
 #[test]
 fn a_long_noisy_rest_at_the_start_is_no_experiment() {
-    // Issue 9, item 4: a record that starts at rest with noise, y at 0 and r at 0.
+    // A record that starts at rest with noise, y at 0 and r at 0.
     let q = on_grid(2.6033, 0.2572, 0.1011);
     let rig = Rig {
         offset_rev: 0.0,
@@ -357,7 +357,7 @@ fn one_good_experiment_among_bad_ones_is_the_mean() {
     assert_eq!(id.mean, e[2].params);
     assert!(rel(id.mean.k, q.k) < 0.03 && rel(id.mean.theta, q.theta) < 0.03);
     // Only the used one goes to the family.
-    assert_eq!(id.family().members.len(), 1);
+    assert_eq!(id.family().unwrap().members().len(), 1);
 }
 
 fn tmp(name: &str, text: &str) -> std::path::PathBuf {
@@ -393,8 +393,8 @@ fn cli_reports_used_reason_std_errors_and_the_family() {
     let (code, out, err) = run_cli(&["identify", p.to_str().unwrap(), "--family-csv"]);
     assert_eq!(code, 0, "{err}");
     let f = Family::from_csv_str(&out, "identified").unwrap();
-    assert_eq!(f.members.len(), 8);
-    for m in &f.members {
+    assert_eq!(f.members().len(), 8);
+    for m in f.members() {
         assert!(rel(m.params.k, q.k) < 0.05, "{m:?}");
         assert!((m.amplitude_rev.unwrap() - 0.25).abs() < 0.01, "{m:?}");
     }

@@ -35,7 +35,7 @@ fn the_builtin_lesson_follows_the_paper() {
         at += i;
     }
     // A step goes below lambda_min (CDT) = 0.196 s (Table 2) and shows the worst member; the
-    // last one sets the servo far below both lambda_min (issue 13: its own limit).
+    // last one sets the servo far below both lambda_min (its own limit).
     let worst = &lesson.steps[lesson.find_step("below-limit").unwrap()];
     assert!(worst.state.lambda_s < 0.196);
     assert!(
@@ -44,7 +44,7 @@ fn the_builtin_lesson_follows_the_paper() {
             .contains(&robust_servo::lesson::Highlight::WorstMember)
     );
     let last = lesson.steps.last().unwrap();
-    assert_eq!(last.state.view, robust_servo::lesson::LessonView::Steps);
+    assert_eq!(last.state.view, robust_servo::lesson::View::Steps);
     assert!(last.state.lambda_s < 0.196 / 2.0);
     // Each step sets a state of its own (they draw different pictures).
     for (i, a) in lesson.steps.iter().enumerate() {
@@ -87,7 +87,7 @@ fn one_step(state: &str, task: &str) -> String {
 fn a_minimal_lesson_loads() {
     let text = one_step(r#"{ "lambda_s": 0.3, "omega_rad_s": 2 }"#, "");
     let lesson = Lesson::from_json(&text, "mine.json").unwrap();
-    assert_eq!(lesson.steps[0].state.family(), Family::table2());
+    assert_eq!(lesson.steps[0].state.family().unwrap(), Family::table2());
 }
 
 #[test]
@@ -160,7 +160,14 @@ fn a_bad_lesson_names_its_line() {
     assert!(e.contains("appears twice") && e.contains("step 2"), "{e}");
     let e = Lesson::from_json(r#"{"id":"t","title":"T","steps":[]}"#, "e.json").unwrap_err();
     assert!(e.to_string().contains("1 to 100 steps"), "{e}");
-    assert!(Lesson::from_json("<html>", "x.json").is_err());
+    assert!(matches!(
+        Lesson::from_json("<html>", "x.json"),
+        Err(LessonError::Syntax {
+            line: 1,
+            column: 1,
+            ..
+        })
+    ));
     let bom = format!("\u{feff}{}", one_step(state, ""));
     assert!(Lesson::from_json(&bom, "bom.json").is_ok());
 }

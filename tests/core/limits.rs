@@ -155,7 +155,7 @@ fn reading_a_family_is_linear_in_its_members() {
         let t = std::time::Instant::now();
         let f = Family::from_csv_str(&text, "f.csv").unwrap();
         let dt = t.elapsed().as_secs_f64();
-        assert_eq!(f.members.len(), n);
+        assert_eq!(f.members().len(), n);
         dt
     };
     let small = (0..3).map(|_| time(50_000)).fold(f64::INFINITY, f64::min);
@@ -177,11 +177,10 @@ fn reading_a_family_is_linear_in_its_members() {
 /// Table 2 with every gain multiplied by `scale` (the analysis depends on K/K0 only, so every
 /// lambda_min is Table 2's).
 fn table2_gain_scaled(scale: f64) -> String {
-    let mut f = Family::table2();
-    for m in &mut f.members {
-        m.params.k *= scale;
-    }
-    f.to_csv_string()
+    Family::table2()
+        .edited(|ms| ms.iter_mut().for_each(|m| m.params.k *= scale))
+        .unwrap()
+        .to_csv_string()
 }
 
 /// What `analyze` refuses, `servo-limit`, `conservatism`, `curves` and `valueset` refuse with
@@ -273,7 +272,7 @@ fn unexplained_nulls(v: &serde_json::Value) -> Vec<String> {
     if let Some(o) = rest.as_object_mut() {
         o.retain(|k, _| !keys.contains(&k.as_str()));
     }
-    if let Some(p) = robust_servo::report::first_null(&rest, "", &[]) {
+    if let Some(p) = robust_servo::cli::report::first_null(&rest, "", &[]) {
         bad.push(p);
     }
     bad

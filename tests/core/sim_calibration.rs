@@ -1,4 +1,4 @@
-//! The calibrated servo against the paper (issue 13): the campaign's family against Table 2,
+//! The calibrated servo against the paper: the campaign's family against Table 2,
 //! its lambda_min against the paper's, member by member within the tolerances the
 //! calibration reaches (examples/calibrate_servo.rs, README "Calibration"). The references are
 //! the paper's numbers, written here from the paper, not the program's earlier output.
@@ -48,8 +48,8 @@ fn params(p: &PlantParams) -> [f64; 3] {
 #[test]
 fn table2_is_the_papers() {
     let t2 = Family::table2();
-    assert_eq!(t2.members.len(), TABLE2.len());
-    for (m, &(a, k, tau, theta)) in t2.members.iter().zip(&TABLE2) {
+    assert_eq!(t2.members().len(), TABLE2.len());
+    for (m, &(a, k, tau, theta)) in t2.members().iter().zip(&TABLE2) {
         assert_eq!(m.amplitude_rev, Some(a));
         assert_eq!(params(&m.params), [k, tau, theta]);
     }

@@ -107,7 +107,7 @@ fn family_member_loop_matches_independent_solution() {
     let fam = Family::table2();
     let nominal = fam.nominal();
     let c = ImcPd::design(&nominal, 0.265).unwrap();
-    for m in [&fam.members[0], &fam.members[7], &fam.members[3]] {
+    for m in [&fam.members()[0], &fam.members()[7], &fam.members()[3]] {
         let resp = simulate_step_linear_plant(&m.params, &c, 0.25, 4.0).unwrap();
         let (h, yref) = plant_loop_reference(&m.params, &c, 0.25, 4.0, 20000);
         let worst = worst_error(&resp.signals.t_s, &resp.signals.y_rev, h, &yref);
@@ -325,7 +325,7 @@ fn member_loop_of_zero_and_tiny_delays_is_the_delay_free_second_order_loop() {
     let fam = Family::table2();
     let nominal = fam.nominal();
     let c = ImcPd::design(&nominal, 0.265).unwrap();
-    for member in [&fam.members[0], &fam.members[7]] {
+    for member in [&fam.members()[0], &fam.members()[7]] {
         for (theta, tol) in [(0.0, 1e-9), (1e-300, 1e-9), (1e-9, 1e-7)] {
             let q = PlantParams::new(member.params.k, member.params.tau, theta);
             let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
@@ -345,7 +345,7 @@ fn member_loop_of_zero_and_tiny_delays_is_the_delay_free_second_order_loop() {
 fn member_loop_of_a_small_delay_matches_the_independent_solution() {
     let fam = Family::table2();
     let c = ImcPd::design(&fam.nominal(), 0.265).unwrap();
-    let m = &fam.members[3];
+    let m = &fam.members()[3];
     for theta in [1e-3, 5e-5] {
         let q = PlantParams::new(m.params.k, m.params.tau, theta);
         let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
@@ -377,7 +377,7 @@ fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
     let nominal = fam.nominal();
     for lambda in [0.265, 0.17, 0.07] {
         let c = ImcPd::design(&nominal, lambda).unwrap();
-        let mut plants: Vec<PlantParams> = fam.members.iter().map(|m| m.params).collect();
+        let mut plants: Vec<PlantParams> = fam.members().iter().map(|m| m.params).collect();
         plants.push(PlantParams::new(2.6, 0.25, 0.0));
         plants.push(PlantParams::new(2.6, 0.25, 1e-3));
         for q in plants {

@@ -6,7 +6,7 @@ use super::{Actions, Edit, Effect, label_tip};
 use crate::app::AppError;
 use crate::app::derived::Derived;
 use crate::app::session::Session;
-use crate::model::{Family, Member, PlantParams};
+use crate::model::{Family, Member, MemberField, PlantParams};
 use eframe::egui;
 
 /// The text of one editable row.
@@ -34,7 +34,7 @@ impl FamilyEditor {
     pub fn sync(&mut self, family: &Family) {
         if self.loaded_from.as_ref() != Some(family) {
             self.rows = family
-                .members
+                .members()
                 .iter()
                 .map(|m| RowText {
                     label: m.label.clone(),
@@ -59,30 +59,29 @@ impl FamilyEditor {
         let mut members = Vec::with_capacity(self.rows.len());
         for (i, r) in self.rows.iter().enumerate() {
             let row = i + 1;
-            // K, tau and the amplitude > 0; theta >= 0 (a delay-free member is a plant too).
-            let num = |name: &str, text: &str, zero_ok: bool| -> Result<f64, AppError> {
+            // Each number within its field's bound (the model's).
+            let num = |field: MemberField, text: &str| -> Result<f64, AppError> {
                 let bad = |expected| AppError::BadField {
-                    field: format!("row {row}: {name}"),
+                    field: format!("row {row}: {}", field.name()),
                     text: text.to_string(),
                     expected,
                 };
                 let v: f64 = text.trim().parse().map_err(|_| bad("a number"))?;
-                match (v.is_finite(), zero_ok) {
-                    (true, true) if v >= 0.0 => Ok(v),
-                    (true, false) if v > 0.0 => Ok(v),
-                    (_, true) => Err(bad("finite and >= 0")),
-                    (_, false) => Err(bad("finite and > 0")),
+                if field.admits(v) {
+                    Ok(v)
+                } else {
+                    Err(bad(field.bound()))
                 }
             };
             let params = PlantParams::new(
-                num("K", &r.k, false)?,
-                num("tau", &r.tau, false)?,
-                num("theta", &r.theta, true)?,
+                num(MemberField::K, &r.k)?,
+                num(MemberField::Tau, &r.tau)?,
+                num(MemberField::Theta, &r.theta)?,
             );
             let amplitude_rev = if r.amplitude_rev.trim().is_empty() {
                 None
             } else {
-                Some(num("amplitude", &r.amplitude_rev, false)?)
+                Some(num(MemberField::AmplitudeRev, &r.amplitude_rev)?)
             };
             members.push(Member {
                 label: r.label.clone(),
@@ -90,9 +89,7 @@ impl FamilyEditor {
                 params,
             });
         }
-        let family = Family { members };
-        family.validate()?;
-        Ok(family)
+        Ok(Family::new(members)?)
     }
 }
 

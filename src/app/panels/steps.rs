@@ -8,8 +8,9 @@ use super::{Actions, Edit, Effect, Fit, palette};
 use crate::app::AppError;
 use crate::app::derived::{Derived, STEP_DURATION_S, StepsData, StepsState};
 use crate::app::jobs::{Job, JobKind};
-use crate::app::session::{MAX_STEP_AMPLITUDES, Session, SessionError};
+use crate::app::session::{Session, SessionError};
 use crate::lesson::Highlight;
+use crate::sim::StepAmplitudes;
 use crate::sim::limit::ServoLambdaLimit;
 use eframe::egui::{self, Color32, Stroke};
 use egui_plot::{FilledArea, Line, LineStyle, Plot, PlotPoint, PlotPoints, Points, Text};
@@ -528,26 +529,21 @@ fn format_amplitudes(a: &[f64]) -> String {
         .join(", ")
 }
 
-/// Parses 1 to 4 comma-separated amplitudes in (0, 1] rev.
-pub fn parse_amplitudes(text: &str) -> Result<Vec<f64>, AppError> {
+/// Parses 1 to 4 comma-separated amplitudes in (0, 1] rev ([`StepAmplitudes::new`] checks
+/// them; a part that is not a number is named).
+pub fn parse_amplitudes(text: &str) -> Result<StepAmplitudes, AppError> {
     let values = text
         .split(',')
         .map(|p| {
             let p = p.trim();
-            match p.parse::<f64>() {
-                Ok(v) if v.is_finite() && v > 0.0 && v <= 1.0 => Ok(v),
-                _ => Err(AppError::BadField {
-                    field: "amplitude".into(),
-                    text: p.to_string(),
-                    expected: "an amplitude in (0, 1] rev",
-                }),
-            }
+            p.parse::<f64>().map_err(|_| AppError::BadField {
+                field: "amplitude".into(),
+                text: p.to_string(),
+                expected: "a number",
+            })
         })
         .collect::<Result<Vec<f64>, AppError>>()?;
-    if values.is_empty() || values.len() > MAX_STEP_AMPLITUDES {
-        return Err(SessionError::StepAmplitudes.into());
-    }
-    Ok(values)
+    Ok(StepAmplitudes::new(values).map_err(SessionError::from)?)
 }
 
 /// The servo's own lambda limit beside both lambda_min of the family: the box's guarantee

@@ -251,9 +251,7 @@ impl ValueSetReport {
                 param_value: fa.cpr.param_value,
             },
             k_n: fa.cpr.k_n,
-            wrapped: vs.edges.iter().any(|e| {
-                matches!(e.shape, Shape::Arc { sweep_rad, .. } if sweep_rad.abs() >= std::f64::consts::TAU)
-            }),
+            wrapped: vs.wraps(),
             edges,
         }
     }
@@ -640,7 +638,7 @@ pub struct PoleReport {
     pub im: f64,
 }
 
-/// `worst --json`: the worst member of the box at one lambda (issue 11).
+/// `worst --json`: the worst member of the box at one lambda.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorstReport {
     pub lambda_s: f64,
