@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The browser tests of the web app (issue 5), as CI runs them from scripts/check.sh:
+# The browser tests of the web app, as CI runs them from scripts/check.sh:
 #
 #   scripts/test-web.sh            (SKIP_WEB_BUILD=1: test the web/dist already built)
 #

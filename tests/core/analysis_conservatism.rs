@@ -1,4 +1,4 @@
-//! The conservatism ladder (issue 11): lambda_min by the value sets (CDT), the disk, a rational
+//! The conservatism ladder: lambda_min by the value sets (CDT), the disk, a rational
 //! weight over l(w) and a sampled family, checked against references computed differently.
 
 use robust_servo::analysis::design::DesignSearch;
@@ -39,8 +39,8 @@ fn table_2s_ladder_runs_from_sampled_to_weight_and_each_rung_checks_out() {
         sampled <= cdt && cdt < disk && disk <= weight,
         "{sampled} {cdt} {disk} {weight}"
     );
+    // The 400 draws and the 8 members of Table 2.
     assert_eq!(ladder.sampled_members, 400 + 8);
-    assert_eq!((ladder.samples, ladder.seed), (400, 7));
     // Reproducible for a seed, different for another.
     assert_eq!(conservatism(&search, &family, 400, 7).unwrap(), ladder);
     assert_ne!(

@@ -50,8 +50,22 @@ fn simulate_linear_json_is_the_nominal_loop() {
             );
         }
     }
-    assert!(v["metrics"]["overshoot_pct"].as_f64().is_some());
-    assert!(v["normalised"].as_array().unwrap().len() == t.len());
+    // L = e^(-theta0 s) / (lambda s) with theta0 / lambda = 0.337 < 1/e: the delayed integrator
+    // does not oscillate, so a step has no overshoot, and after 2 s (over 6 lambda) it has
+    // settled on the set point.
+    let m = &v["metrics"];
+    assert!(m["overshoot_pct"].as_f64().unwrap().abs() < 1e-6, "{m}");
+    assert!(
+        (m["final_fraction"].as_f64().unwrap() - 1.0).abs() < 1e-2,
+        "{m}"
+    );
+    assert_eq!(m["settled"], serde_json::Value::Bool(true), "{m}");
+    let settling = m["settling_time_s"].as_f64().unwrap();
+    assert!(settling > 0.1011 && settling < 2.0, "{m}");
+    // Normalised: y / y_final, so ending at 1.
+    let norm = v["normalised"].as_array().unwrap();
+    assert_eq!(norm.len(), t.len());
+    assert!((norm.last().unwrap().as_f64().unwrap() - 1.0).abs() < 1e-2);
 }
 
 #[test]

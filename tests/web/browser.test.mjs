@@ -597,7 +597,7 @@ test("the worst case of the box: readouts that follow lambda, and below lambda_m
   const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry#lambda=0.265&w=5&view=overview`);
   await waitReady(p);
   const h = await hooks(p.page);
-  // GM = lambda / lambda_min (CDT); the figures of issue 11 for Table 2 at lambda = 0.265.
+  // GM = lambda / lambda_min (CDT); the figures for Table 2 at lambda = 0.265 (README, the worst case of the box).
   assert.ok(Math.abs(h.margins.gm - 0.265 / h.lambdaMinCdt) < 1e-9, JSON.stringify(h.margins));
   assert.ok(Math.abs(h.margins.pmDeg - 49.75) < 0.01 && Math.abs(h.margins.ms - 3.965) < 0.001, JSON.stringify(h.margins));
   assert.equal(h.worst.destabilising, false);
@@ -698,7 +698,7 @@ test("jobs: a record opened in the browser is identified in slices, the campaign
   timings.campaign = await frameStats(page, framesBefore);
   await canvasImage(page, "07-campaign");
 
-  // Beside Table 2 (issue 13): the RMS errors and the simulated family's lambda_min.
+  // Beside Table 2: the RMS errors and the simulated family's lambda_min.
   const cal = (await hooks(page)).calibration;
   assert.ok(cal && cal.rmsK > 0 && cal.rmsK < 0.06 && cal.lambdaMinCdt > 0.15, JSON.stringify(cal));
   // The chain in one more click: its family, lambda = its lambda_min (disk), the steps.
