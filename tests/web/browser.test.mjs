@@ -707,7 +707,9 @@ test("jobs: a record opened in the browser is identified in slices, the campaign
   const designed = await hooks(page);
   assert.equal(designed.members, 8);
   assert.equal(designed.lambdaMinDisk, cal.lambdaMinDisk);
-  assert.ok(Math.abs(designed.lambda - cal.lambdaMinDisk) < 1e-12, `lambda ${designed.lambda}`);
+  // Just above it, on the robust side (a relative 1e-6, as every snap to lambda_min).
+  const above = designed.lambda / cal.lambdaMinDisk - 1;
+  assert.ok(above > 0 && above < 2e-6, `lambda ${designed.lambda} against ${cal.lambdaMinDisk}`);
   // The servo's own limit, on request, far below both lambda_min.
   await clickRect(page, designed.rects.find_servo_limit);
   await page.waitForFunction(() => Array.isArray(window.__robustServo.servoLimit), null, { timeout: 30_000 });
