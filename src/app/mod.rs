@@ -598,25 +598,34 @@ impl RobustServoApp {
             View::Family => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 12.0;
-                if r.width() >= FAMILY_SIDE_BY_SIDE_MIN_WIDTH {
-                    let left = egui::Rect::from_min_size(
+                // Side by side where wide; narrow: the identification under the table.
+                let side_by_side = r.width() >= FAMILY_SIDE_BY_SIDE_MIN_WIDTH;
+                let table = if side_by_side {
+                    egui::Rect::from_min_size(
                         r.min,
                         egui::vec2((r.width() * 0.5).floor(), r.height()),
-                    );
+                    )
+                } else {
+                    egui::Rect::from_min_size(
+                        r.min,
+                        egui::vec2(r.width(), (r.height() * 0.62).floor()),
+                    )
+                };
+                let mut child = ui.new_child(
+                    egui::UiBuilder::new()
+                        .max_rect(table)
+                        .id_salt("family_table_side"),
+                );
+                panels::family::show(
+                    &mut child,
+                    session,
+                    derived,
+                    &mut self.family_editor,
+                    actions,
+                );
+                if side_by_side {
                     let right =
-                        egui::Rect::from_min_max(egui::pos2(left.max.x + gap, r.min.y), r.max);
-                    let mut child = ui.new_child(
-                        egui::UiBuilder::new()
-                            .max_rect(left)
-                            .id_salt("family_table_side"),
-                    );
-                    panels::family::show(
-                        &mut child,
-                        session,
-                        derived,
-                        &mut self.family_editor,
-                        actions,
-                    );
+                        egui::Rect::from_min_max(egui::pos2(table.max.x + gap, r.min.y), r.max);
                     let mut child = ui.new_child(
                         egui::UiBuilder::new()
                             .max_rect(right)
@@ -624,23 +633,7 @@ impl RobustServoApp {
                     );
                     panels::ident::show(&mut child, &self.ident, actions);
                 } else {
-                    // Narrow: the identification under the family's table, in what is left.
-                    let top = egui::Rect::from_min_size(
-                        r.min,
-                        egui::vec2(r.width(), (r.height() * 0.62).floor()),
-                    );
-                    let mut child = ui.new_child(
-                        egui::UiBuilder::new()
-                            .max_rect(top)
-                            .id_salt("family_table_side"),
-                    );
-                    panels::family::show(
-                        &mut child,
-                        session,
-                        derived,
-                        &mut self.family_editor,
-                        actions,
-                    );
+                    // In what the table left.
                     let used = child.min_rect();
                     let below =
                         egui::Rect::from_min_max(egui::pos2(r.min.x, used.max.y + gap), r.max);

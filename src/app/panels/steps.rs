@@ -23,16 +23,23 @@ const AMPLITUDE_COLORS: [Color32; 4] = [
     Color32::from_rgb(0x94, 0x67, 0xbd),
 ];
 
-/// The step responses as a tile of the Overview in presentation mode: the caption and the
-/// plot (the readouts and switches are in the step view).
-pub fn show_tile(ui: &mut egui::Ui, session: &Session, derived: &Derived) {
-    let data = match &derived.steps {
+/// The step responses' data, or (drawn in `ui`) why there is none.
+fn ready_or_why<'a>(ui: &mut egui::Ui, derived: &'a Derived) -> Option<&'a StepsData> {
+    match &derived.steps {
         StepsState::NotAvailable(why) => {
             ui.strong("Step responses");
             ui.label(why);
-            return;
+            None
         }
-        StepsState::Ready(data) => data,
+        StepsState::Ready(data) => Some(data),
+    }
+}
+
+/// The step responses as a tile of the Overview in presentation mode: the caption and the
+/// plot (the readouts and switches are in the step view).
+pub fn show_tile(ui: &mut egui::Ui, session: &Session, derived: &Derived) {
+    let Some(data) = ready_or_why(ui, derived) else {
+        return;
     };
     // The caption is the legend: each amplitude in its colour (servo solid, linear dashed).
     ui.horizontal_wrapped(|ui| {
@@ -60,13 +67,8 @@ pub fn show(
     job: Option<&Job>,
     actions: &mut Actions,
 ) {
-    let data = match &derived.steps {
-        StepsState::NotAvailable(why) => {
-            ui.strong("Step responses");
-            ui.label(why);
-            return;
-        }
-        StepsState::Ready(data) => data,
+    let Some(data) = ready_or_why(ui, derived) else {
+        return;
     };
     ui.horizontal_wrapped(|ui| {
         ui.strong(format!(
