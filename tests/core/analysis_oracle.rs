@@ -45,6 +45,12 @@ fn case() -> impl Strategy<Value = (UncertainPlant, f64, f64)> {
     })
 }
 
+/// The library's analysis at w of the plant under the IMC-PD of its nominal at lambda.
+fn analysed(p: &UncertainPlant, w: f64, lambda: f64) -> FrequencyAnalysis {
+    let c = ImcPd::design(&p.nominal, lambda).unwrap();
+    FrequencyAnalysis::new(p, &c, w)
+}
+
 fn scale(fa: &FrequencyAnalysis) -> f64 {
     fa.value_set.l0.norm() + fa.disk.radius
 }
@@ -56,9 +62,7 @@ fn rho_c_is_where_the_critical_line_leaves_the_value_set_at(
     w: f64,
     lambda: f64,
 ) -> Result<(), TestCaseError> {
-    let p = *p;
-    let c = ImcPd::design(&p.nominal, lambda).unwrap();
-    let fa = FrequencyAnalysis::new(&p, &c, w);
+    let fa = analysed(p, w, lambda);
     let (l0, d, rho) = (fa.value_set.l0, fa.critical_line.d_c, fa.cpr.rho_c);
     let inside = |z: Complex64| in_value_set(z, &p.param_box, &p.nominal, lambda, w);
     prop_assert!(rho.is_finite() && fa.cpr.k_n.is_finite() && fa.l_mult.is_finite());
@@ -107,9 +111,7 @@ fn disk_contains_the_box_and_l_is_attained_at(
     w: f64,
     lambda: f64,
 ) -> Result<(), TestCaseError> {
-    let p = *p;
-    let c = ImcPd::design(&p.nominal, lambda).unwrap();
-    let fa = FrequencyAnalysis::new(&p, &c, w);
+    let fa = analysed(p, w, lambda);
     let l0 = loop_value(&p.nominal, &p.nominal, lambda, w);
     let radius = fa.disk.radius;
     let tol = 1e-9 * (l0.norm() + radius);
@@ -153,8 +155,7 @@ proptest! {
     /// The library's closed-form membership agrees with the oracle away from the boundary.
     #[test]
     fn membership_agrees_with_the_oracle((p, w, lambda) in case(), pts in prop::collection::vec((-1.5..1.5f64, -1.5..1.5f64), 50)) {
-        let c = ImcPd::design(&p.nominal, lambda).unwrap();
-        let fa = FrequencyAnalysis::new(&p, &c, w);
+        let fa = analysed(&p, w, lambda);
         let r = fa.disk.radius.max(1e-3 * fa.value_set.l0.norm());
         for (x, y) in pts {
             let z = fa.value_set.l0 + Complex64::new(x, y) * r;
@@ -188,8 +189,7 @@ proptest! {
     /// The direct brute force: march along the critical line with the oracle.
     #[test]
     fn rho_c_agrees_with_a_march_along_the_line((p, w, lambda) in case()) {
-        let c = ImcPd::design(&p.nominal, lambda).unwrap();
-        let fa = FrequencyAnalysis::new(&p, &c, w);
+        let fa = analysed(&p, w, lambda);
         let (l0, d) = (fa.value_set.l0, fa.critical_line.d_c);
         let n = 2000;
         let reach = 1.5 * fa.disk.radius + 1e-12;
