@@ -6,13 +6,13 @@
 
 use clap::Parser as _;
 use criterion::{Criterion, criterion_group, criterion_main};
-use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
-use robust_servo::analysis::{
+use robust_servo::cli::{Cli, run};
+use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
+use robust_servo_core::analysis::{
     CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, conservatism, family_margins,
     worst_at_peak,
 };
-use robust_servo::cli::{Cli, run};
-use robust_servo::model::{Family, ImcPd};
+use robust_servo_core::model::{Family, ImcPd};
 use std::hint::black_box;
 
 /// A family CSV of `n` members spread over Table 2's box (K 2.27 .. 2.94, tau 0.088 .. 0.37 s,

@@ -4,8 +4,8 @@
 //!
 //! Run: `cargo bench --bench app`. Target: < 16 ms per frame, < 300 MB resident.
 
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::session::Session;
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::session::Session;
 use std::time::Instant;
 
 const FRAMES: usize = 100;
@@ -23,7 +23,7 @@ fn main() {
     // (its GPU work happens in the renderer, outside this measurement).
     let mut app = RobustServoApp::with_session(Session::default(), true);
     let build_ms = build.elapsed().as_secs_f64() * 1e3;
-    let t = robust_servo::frame_bench::drag_frames(&mut app, FRAMES);
+    let t = robust_servo_app::frame_bench::drag_frames(&mut app, FRAMES);
     let (recompute, ui_time, tess, frame) =
         (t.recompute_ms, t.ui_ms, t.tessellation_ms, t.frame_ms);
     let stats = |v: &[f64]| {
@@ -53,9 +53,9 @@ fn main() {
     // Stepping through the lesson: each frame a step change (its state set and recomputed,
     // the lesson panel drawn), two rounds of the built-in lesson.
     let mut lesson_app = RobustServoApp::with_session(Session::default(), true);
-    let steps = robust_servo::lesson::builtin(robust_servo::lesson::PAPER_LESSON_ID)
+    let steps = robust_servo_core::lesson::builtin(robust_servo_core::lesson::PAPER_LESSON_ID)
         .map_or(1, |l| l.steps.len());
-    let l = robust_servo::frame_bench::lesson_step_frames(&mut lesson_app, 2 * steps);
+    let l = robust_servo_app::frame_bench::lesson_step_frames(&mut lesson_app, 2 * steps);
     let (mean, worst) = stats(&l.frame_ms);
     let (rmean, rworst) = stats(&l.recompute_ms);
     println!(
@@ -64,7 +64,9 @@ fn main() {
         2 * steps,
         if worst < 16.0 { "met" } else { "MISSED" }
     );
-    if let Some(lesson) = robust_servo::lesson::builtin(robust_servo::lesson::PAPER_LESSON_ID) {
+    if let Some(lesson) =
+        robust_servo_core::lesson::builtin(robust_servo_core::lesson::PAPER_LESSON_ID)
+    {
         let per_step: Vec<String> = lesson
             .steps
             .iter()
@@ -81,10 +83,10 @@ fn main() {
         None => println!("  resident memory: /proc/self/status not readable"),
     }
     // Where the recompute goes (one lambda change, averaged over 20).
-    let plant = robust_servo::model::Family::table2().uncertain_plant();
-    let search = robust_servo::analysis::DesignSearch::new(&plant).expect("Table 2");
-    let c = robust_servo::model::ImcPd::design(&plant.nominal, 0.265).expect("lambda");
-    let servo = robust_servo::sim::ServoParams::default();
+    let plant = robust_servo_core::model::Family::table2().uncertain_plant();
+    let search = robust_servo_core::analysis::DesignSearch::new(&plant).expect("Table 2");
+    let c = robust_servo_core::model::ImcPd::design(&plant.nominal, 0.265).expect("lambda");
+    let servo = robust_servo_core::sim::ServoParams::default();
     let time = |f: &mut dyn FnMut()| {
         let t = Instant::now();
         for _ in 0..20 {
@@ -98,15 +100,15 @@ fn main() {
     });
     let nonlinear_ms = time(&mut || {
         for a in [0.25, 0.5, 1.0] {
-            let r = robust_servo::sim::simulate_step_nonlinear(&servo, &c, a, 2.5, 1);
+            let r = robust_servo_core::sim::simulate_step_nonlinear(&servo, &c, a, 2.5, 1);
             drop(std::hint::black_box(r));
         }
     });
     let linear_ms = time(&mut || {
-        let r = robust_servo::sim::simulate_step_linear(&plant.nominal, &c, 1.0, 2.5);
+        let r = robust_servo_core::sim::simulate_step_linear(&plant.nominal, &c, 1.0, 2.5);
         drop(std::hint::black_box(r));
-        for m in robust_servo::model::Family::table2().members() {
-            let r = robust_servo::sim::simulate_step_linear_plant(&m.params, &c, 1.0, 2.5);
+        for m in robust_servo_core::model::Family::table2().members() {
+            let r = robust_servo_core::sim::simulate_step_linear_plant(&m.params, &c, 1.0, 2.5);
             drop(std::hint::black_box(r));
         }
     });

@@ -8,13 +8,13 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use robust_servo::ident::{
+use robust_servo_core::ident::{
     CalibrationReport, Record, campaign::simulate_member_record, fit_span, identify, run_campaign,
     split_experiments,
 };
-use robust_servo::model::{Family, ImcPd, PlantParams};
-use robust_servo::seeded::SeededRng;
-use robust_servo::sim::{
+use robust_servo_core::model::{Family, ImcPd, PlantParams};
+use robust_servo_core::seeded::SeededRng;
+use robust_servo_core::sim::{
     LambdaLimitOptions, ServoParams, servo_lambda_limit, simulate_step_nonlinear,
 };
 use std::hint::black_box;

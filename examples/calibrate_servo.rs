@@ -7,7 +7,7 @@
 //! ```
 //!
 //! # Procedure
-//! The paper's campaign ([`robust_servo::ident::run_campaign`], seed [`CAMPAIGN_SEED`]; the
+//! The paper's campaign ([`robust_servo_core::ident::run_campaign`], seed [`CAMPAIGN_SEED`]; the
 //! default servo is noise-free, so the seed does not change the result) runs on a servo whose
 //! free parameters ([`FREE`]) are moved by a Nelder-Mead simplex in the parameters' logarithms
 //! (bounded: a point outside its bounds, or a servo `validate` rejects, costs [`REJECTED`]).
@@ -19,7 +19,7 @@
 //!
 //! # Cost
 //! With d the relative differences of the 24 identified numbers from Table 2
-//! ([`robust_servo::ident::CalibrationReport`]), r the box width ratios (simulated / paper),
+//! ([`robust_servo_core::ident::CalibrationReport`]), r the box width ratios (simulated / paper),
 //! l the lambda_min ratios (disk and CDT, simulated family / Table 2) and os the overshoots
 //! (%) of the IMC-PD steps of 1/4, 1/2 and 1 rev at lambda = 0.265 designed on Table 2's
 //! nominal (Fig. 7):
@@ -43,13 +43,13 @@
 //! factors at every point, so the cost stays deterministic), N + 1 times slower.
 
 use rand::{Rng, SeedableRng};
-use robust_servo::ident::{CalibrationReport, run_campaign};
-use robust_servo::model::{Family, ImcPd};
-use robust_servo::seeded::SeededRng;
-use robust_servo::sim::limit::{
+use robust_servo_core::ident::{CalibrationReport, run_campaign};
+use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::seeded::SeededRng;
+use robust_servo_core::sim::limit::{
     FIG7_AMPLITUDES_REV, LambdaLimitOptions, fig7_steps, linear_lambda_limit, servo_limit_table,
 };
-use robust_servo::sim::{
+use robust_servo_core::sim::{
     ServoParams, simulate_step_linear, simulate_step_linear_plant, simulate_step_nonlinear,
 };
 use serde_json::Value;
@@ -406,7 +406,7 @@ fn print_lambda_study(servo: &ServoParams) {
         let Ok(c) = ImcPd::design(&nominal, lambda) else {
             continue;
         };
-        let cell = |r: Result<robust_servo::sim::StepResponse, _>| match r {
+        let cell = |r: Result<robust_servo_core::sim::StepResponse, _>| match r {
             Ok(r) => format!(
                 "{:6.2} / {:5.3}",
                 r.metrics.overshoot_pct,

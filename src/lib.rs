@@ -1,39 +1,8 @@
-//! Robust Servo Lab: the numerics of "Identification and robust control of an
-//! experimental servo motor" (ISA Transactions, 2002), as a library without any GUI.
+//! The `robust-servo` binary's library: the command-line interface ([`cli`]) and its reports.
 //!
-//! * [`model`]: the plant family p(s, q) = K e^{-theta s} / (s (tau s + 1)) (Eq. 1, 7-11),
-//!   its nominal and uncertainty box, and the IMC-PD controller (Eqs. 18-20).
-//! * [`analysis`]: exact Nyquist value sets of the box, the multiplicative uncertainty
-//!   disk (Section 2.2.2.1, Eq. 21), the critical direction theory (Section 2.2.2.2,
-//!   Eq. 22 and the Appendix, Eqs. 23-33) and the design search for lambda_min.
-//! * [`sim`]: the nonlinear servo model and the sampled loops (Sections 2.1.1 and 4).
-//! * [`ident`]: closed-loop identification by Levenberg-Marquardt (Section 2.1.3,
-//!   Eqs. 2-5) and the paper's identification campaign (Tables 1 and 2).
-//! * [`lesson`]: lessons as data (the built-in path through the paper, teachers' files) and
-//!   their tasks' checks.
-//! * [`bisection`]: the one bisection every boundary search uses.
-//! * [`seeded`]: the generator of every seeded random stream (stable across releases).
-//! * [`cancel`]: the token that stops a long computation (identification, campaign, the
-//!   servo's lambda limit) between its units of work.
-//!
-//! The GUI (feature `gui`) lives in `app` and only reads the plain data these modules return.
+//! It owns the subcommands, their flags and the JSON and CSV they print, a contract that
+//! scripts depend on. It reads the plain results of [`robust_servo_core`] and prints them,
+//! computing no maths of its own; with the `gui` feature it also opens the app of
+//! `robust_servo_app` (the app without a subcommand, and `render`). Nothing depends on it.
 
-pub mod analysis;
-pub mod bisection;
-pub mod cancel;
-/// The command-line interface and the JSON it prints ([`cli::report`]).
 pub mod cli;
-mod csv_out;
-pub mod ident;
-pub mod lesson;
-pub mod model;
-pub mod seeded;
-pub mod sim;
-
-#[cfg(feature = "gui")]
-pub mod app;
-/// The app's frame measured headless (benches/app.rs and the browser's test page).
-#[cfg(feature = "gui")]
-pub mod frame_bench;
-#[cfg(all(feature = "gui", target_arch = "wasm32"))]
-pub mod web;

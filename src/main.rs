@@ -38,7 +38,7 @@ fn main() -> std::io::Result<()> {
 fn open_app(cli: &Cli) -> std::io::Result<()> {
     // The files of --session, --family and --lessons are read and checked here: a bad one is
     // refused (its file, line and field) before the window opens.
-    let files = match robust_servo::app::launch::StartFiles::read(
+    let files = match robust_servo_app::launch::StartFiles::read(
         cli.session.as_deref(),
         cli.family.as_deref(),
         cli.lessons.as_deref(),
@@ -49,7 +49,7 @@ fn open_app(cli: &Cli) -> std::io::Result<()> {
             std::process::exit(USER_ERROR_EXIT);
         }
     };
-    if let Err(e) = robust_servo::app::run_native(files) {
+    if let Err(e) = robust_servo_app::run_native(files) {
         eprintln!("error: {e}");
         std::process::exit(USER_ERROR_EXIT);
     }
@@ -64,9 +64,9 @@ fn open_app(_cli: &Cli) -> std::io::Result<()> {
     Ok(())
 }
 
-/// The browser build (web/, scripts/build-web.sh): the app on the page's canvas (src/web/).
+/// The browser build (web/, scripts/build-web.sh): the app on the page's canvas (crates/app/src/web/).
 #[cfg(target_arch = "wasm32")]
 fn main() {
     #[cfg(feature = "gui")]
-    robust_servo::web::main();
+    robust_servo_app::web::main();
 }

@@ -4,10 +4,10 @@ use super::{
     CliError, FamilyArg, Format, csv_write_error, parse_lambda, parse_omega, parse_omega_range,
     parse_points, write_out,
 };
-use crate::analysis::design::RobustnessTest;
-use crate::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
 use crate::cli::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
-use crate::model::{Family, UncertainPlant, load_family};
+use robust_servo_core::analysis::design::RobustnessTest;
+use robust_servo_core::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use robust_servo_core::model::{Family, UncertainPlant, load_family};
 use std::io::Write;
 
 pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliError> {
@@ -30,7 +30,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
     let verdicts = search.verdicts(lambda);
     let n = &up.nominal;
     let b = &up.param_box;
-    let limit = crate::model::nominal_stability_limit(n);
+    let limit = robust_servo_core::model::nominal_stability_limit(n);
     let range = peaks.omega_range_rad_s();
     if args.json {
         let lambda_min = PerTest {
@@ -40,7 +40,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         let report = AnalyzeReport::new(&up, &c, &lambda_min, &peaks);
         return write_out(out, &to_json_text(&report));
     }
-    let g = crate::analysis::design::format_4;
+    let g = robust_servo_core::analysis::design::format_4;
     let text = format!(
         "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
          Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\

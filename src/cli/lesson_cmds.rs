@@ -3,7 +3,7 @@
 
 use super::{CliError, write_out};
 use crate::cli::report::to_json_text;
-use crate::lesson::{Lesson, Step, builtin};
+use robust_servo_core::lesson::{Lesson, Step, builtin};
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -20,7 +20,7 @@ pub struct LessonsArgs {
 }
 
 /// The built-in lesson's id.
-pub const BUILTIN_LESSON_ID: &str = crate::lesson::PAPER_LESSON_ID;
+pub const BUILTIN_LESSON_ID: &str = robust_servo_core::lesson::PAPER_LESSON_ID;
 
 /// The lesson of a `--lessons` file, or the built-in lesson.
 pub fn load_lesson(path: Option<&Path>) -> Result<Lesson, CliError> {

@@ -18,8 +18,8 @@ pub use lesson_cmds::{BUILTIN_LESSON_ID, LessonsArgs, load_lesson};
 pub use sim_cmds::{CampaignArgs, IdentifyArgs, ServoLimitArgs, SimModel, SimulateArgs};
 pub use worst_cmds::{ConservatismArgs, MarginsArgs, WorstArgs, parse_samples};
 
-use crate::analysis::OmegaGrid;
 use clap::{Parser, Subcommand, ValueEnum};
+use robust_servo_core::analysis::OmegaGrid;
 use std::path::PathBuf;
 
 /// Exit code of every user error (bad file, bad flag value), as clap uses for usage errors.
@@ -116,20 +116,26 @@ pub enum Command {
 /// with the same message.
 pub(crate) fn load_search(
     family: &FamilyArg,
-) -> Result<(crate::model::Family, crate::analysis::DesignSearch), CliError> {
+) -> Result<
+    (
+        robust_servo_core::model::Family,
+        robust_servo_core::analysis::DesignSearch,
+    ),
+    CliError,
+> {
     let (f, up) = analysis_cmds::load(family)?;
-    let search = crate::analysis::DesignSearch::new(&up)?;
+    let search = robust_servo_core::analysis::DesignSearch::new(&up)?;
     Ok((f, search))
 }
 
 /// The IMC-PD at `lambda_s` on the search's nominal, as `analyze` designs it: lambda within
-/// the family's range ([`crate::analysis::DesignSearch::check_lambda`]) and a finite gain.
+/// the family's range ([`robust_servo_core::analysis::DesignSearch::check_lambda`]) and a finite gain.
 pub(crate) fn design_at(
-    search: &crate::analysis::DesignSearch,
+    search: &robust_servo_core::analysis::DesignSearch,
     lambda_s: f64,
-) -> Result<crate::model::ImcPd, CliError> {
+) -> Result<robust_servo_core::model::ImcPd, CliError> {
     let lambda_s = search.check_lambda(lambda_s)?;
-    Ok(crate::model::ImcPd::design(
+    Ok(robust_servo_core::model::ImcPd::design(
         &search.plant().nominal,
         lambda_s,
     )?)
@@ -146,14 +152,14 @@ impl CliError {
     }
 }
 
-impl From<crate::model::ModelError> for CliError {
-    fn from(e: crate::model::ModelError) -> Self {
+impl From<robust_servo_core::model::ModelError> for CliError {
+    fn from(e: robust_servo_core::model::ModelError) -> Self {
         Self(e.to_string())
     }
 }
 
-impl From<crate::analysis::AnalysisError> for CliError {
-    fn from(e: crate::analysis::AnalysisError) -> Self {
+impl From<robust_servo_core::analysis::AnalysisError> for CliError {
+    fn from(e: robust_servo_core::analysis::AnalysisError) -> Self {
         Self(e.to_string())
     }
 }
@@ -259,15 +265,15 @@ pub fn parse_step(text: &str) -> Result<f64, String> {
     }
 }
 
-/// `simulate --duration`: seconds in (0, [`crate::sim::MAX_DURATION_S`]].
+/// `simulate --duration`: seconds in (0, [`robust_servo_core::sim::MAX_DURATION_S`]].
 pub fn parse_duration(text: &str) -> Result<f64, String> {
     let v = number(text)?;
-    if v.is_finite() && v > 0.0 && v <= crate::sim::MAX_DURATION_S {
+    if v.is_finite() && v > 0.0 && v <= robust_servo_core::sim::MAX_DURATION_S {
         Ok(v)
     } else {
         Err(format!(
             "{v} must be a number of seconds in (0, {}]",
-            crate::sim::MAX_DURATION_S
+            robust_servo_core::sim::MAX_DURATION_S
         ))
     }
 }

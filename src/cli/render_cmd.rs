@@ -3,10 +3,10 @@
 //! device; where no GPU adapter exists (not even a software one) it fails with exit code 2.
 
 use super::{CliError, FamilyArg, parse_lambda, write_out};
-use crate::app::RobustServoApp;
-use crate::app::render::offscreen::Offscreen;
-use crate::app::session::{Session, ThemeChoice, View};
 use clap::ValueEnum;
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::render::offscreen::Offscreen;
+use robust_servo_app::session::{Session, ThemeChoice, View};
 use std::path::PathBuf;
 
 /// Which frame to render.
@@ -101,8 +101,8 @@ fn open_step(
     let lesson_id = match file {
         None => super::BUILTIN_LESSON_ID.to_string(),
         Some(path) => {
-            let (text, name) =
-                crate::lesson::read_lesson_file(path).map_err(|e| CliError::new(e.to_string()))?;
+            let (text, name) = robust_servo_core::lesson::read_lesson_file(path)
+                .map_err(|e| CliError::new(e.to_string()))?;
             app.open_lesson_json(&text, &name)
                 .map_err(|e| CliError::new(e.to_string()))?;
             app.session
@@ -131,7 +131,7 @@ fn open_step(
             lesson.steps.len()
         ))
     })?;
-    app.edit(crate::app::panels::Edit::GoToLessonStep {
+    app.edit(robust_servo_app::panels::Edit::GoToLessonStep {
         lesson_id,
         step: index,
     })
@@ -139,7 +139,7 @@ fn open_step(
 }
 
 pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliError> {
-    let family = crate::model::load_family(req.family.family.as_ref())?;
+    let family = robust_servo_core::model::load_family(req.family.family.as_ref())?;
     let session = Session {
         family,
         lambda_s: req.lambda,
@@ -156,7 +156,7 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
             RenderTab::Steps => View::Steps,
             RenderTab::Family => View::Family,
         },
-        options: crate::app::session::ViewOptions {
+        options: robust_servo_app::session::ViewOptions {
             presentation: req.presentation,
             ..Default::default()
         },
@@ -179,7 +179,7 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
     let frame = offscreen
         .render_app(&mut app, view, req.width, req.height)
         .map_err(CliError::new)?;
-    let png = crate::app::io::encode_png(frame.width, frame.height, &frame.rgba)
+    let png = robust_servo_app::io::encode_png(frame.width, frame.height, &frame.rgba)
         .map_err(|e| CliError::new(e.to_string()))?;
     std::fs::write(&req.out, png)
         .map_err(|e| CliError::new(format!("{}: cannot write: {e}", req.out.display())))?;

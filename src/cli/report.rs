@@ -6,14 +6,20 @@
 //! A number that is not finite would be written as `null` by serde_json; the CLI refuses such
 //! output where it can arise ([`first_null`]), so that the only `null`s are optional values.
 
-use crate::analysis::design::{LambdaMin, Peaks};
-use crate::analysis::valueset::Bound;
-use crate::analysis::{FrequencyAnalysis, Param, PrimitiveKind, Shape, Verdict, Verdicts};
-use crate::ident::fit::AtBound;
-use crate::ident::{CampaignResult, ExperimentFit, Identification, InitialOutput, ParamStdError};
-use crate::model::{ImcPd, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit};
-use crate::sim::{StepMetrics, StepResponse};
 use num_complex::Complex64;
+use robust_servo_core::analysis::design::{LambdaMin, Peaks};
+use robust_servo_core::analysis::valueset::Bound;
+use robust_servo_core::analysis::{
+    FrequencyAnalysis, Param, PrimitiveKind, Shape, Verdict, Verdicts,
+};
+use robust_servo_core::ident::fit::AtBound;
+use robust_servo_core::ident::{
+    CampaignResult, ExperimentFit, Identification, InitialOutput, ParamStdError,
+};
+use robust_servo_core::model::{
+    ImcPd, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
+};
+use robust_servo_core::sim::{StepMetrics, StepResponse};
 use serde::Serialize;
 
 /// One value for each robustness test.
@@ -461,13 +467,13 @@ impl<'a> RefusedReport<'a> {
     pub fn new(
         error: String,
         experiments: &'a [ExperimentFit],
-        noise: &crate::ident::NoiseEstimate,
+        noise: &robust_servo_core::ident::NoiseEstimate,
         sample_period_s: f64,
     ) -> Self {
         Self {
             error,
             experiments_used: 0,
-            reason_counts: crate::ident::reason_counts(experiments)
+            reason_counts: robust_servo_core::ident::reason_counts(experiments)
                 .into_iter()
                 .map(|(reasons, experiments)| ReasonCountReport {
                     reasons,
@@ -561,9 +567,9 @@ pub fn first_null(v: &serde_json::Value, path: &str, allowed: &[&str]) -> Option
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::DesignSearch;
-    use crate::analysis::design::RobustnessTest;
-    use crate::model::Family;
+    use robust_servo_core::analysis::DesignSearch;
+    use robust_servo_core::analysis::design::RobustnessTest;
+    use robust_servo_core::model::Family;
 
     fn keys(v: &serde_json::Value) -> Vec<&str> {
         let mut k: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
@@ -648,7 +654,7 @@ pub struct WorstReport {
     pub edge: Option<String>,
     /// `critical_perturbation` (the CPR point's member) or `negative_axis_reach` (below
     /// lambda_min CDT: a member whose loop is unstable).
-    pub kind: crate::analysis::WorstKind,
+    pub kind: robust_servo_core::analysis::WorstKind,
     pub k_n: f64,
     pub destabilising: bool,
     pub rightmost_pole: PoleReport,
@@ -656,8 +662,8 @@ pub struct WorstReport {
     pub pole_verified: bool,
 }
 
-impl From<&crate::analysis::WorstMember> for WorstReport {
-    fn from(w: &crate::analysis::WorstMember) -> Self {
+impl From<&robust_servo_core::analysis::WorstMember> for WorstReport {
+    fn from(w: &robust_servo_core::analysis::WorstMember) -> Self {
         Self {
             lambda_s: w.lambda_s,
             omega_rad_s: w.omega_rad_s,
@@ -684,15 +690,15 @@ pub struct MarginsReport {
     pub nominal_stable: bool,
     /// Every member of the box is stable (gain margin > 1).
     pub robust: bool,
-    pub gain_margin: crate::analysis::FamilyMargin,
-    pub phase_margin_deg: crate::analysis::FamilyMargin,
-    pub delay_margin_s: crate::analysis::FamilyMargin,
-    pub ms: crate::analysis::FamilyMargin,
-    pub mt: crate::analysis::FamilyMargin,
+    pub gain_margin: robust_servo_core::analysis::FamilyMargin,
+    pub phase_margin_deg: robust_servo_core::analysis::FamilyMargin,
+    pub delay_margin_s: robust_servo_core::analysis::FamilyMargin,
+    pub ms: robust_servo_core::analysis::FamilyMargin,
+    pub mt: robust_servo_core::analysis::FamilyMargin,
 }
 
-impl From<&crate::analysis::FamilyMargins> for MarginsReport {
-    fn from(m: &crate::analysis::FamilyMargins) -> Self {
+impl From<&robust_servo_core::analysis::FamilyMargins> for MarginsReport {
+    fn from(m: &robust_servo_core::analysis::FamilyMargins) -> Self {
         Self {
             lambda_s: m.lambda_s,
             nominal_stable: m.nominal_stable,
@@ -731,15 +737,15 @@ pub struct ConservatismReport {
     pub lambda_min: LadderReport,
     pub lambda_min_reason: LadderReasons,
     /// The rational weight over l(w): `num`, `den` (highest power of s first), `verified`.
-    pub weight: crate::analysis::RationalWeight,
+    pub weight: robust_servo_core::analysis::RationalWeight,
     /// Members of the sampled family: `samples` random ones plus the family's.
     pub sampled_members: usize,
     pub samples: usize,
     pub seed: u64,
 }
 
-impl From<&crate::analysis::Conservatism> for ConservatismReport {
-    fn from(c: &crate::analysis::Conservatism) -> Self {
+impl From<&robust_servo_core::analysis::Conservatism> for ConservatismReport {
+    fn from(c: &robust_servo_core::analysis::Conservatism) -> Self {
         Self {
             lambda_min: LadderReport {
                 cdt: c.lambda_min_cdt.lambda_s(),
@@ -775,9 +781,9 @@ pub struct ServoLimitRowReport {
     pub failure: Option<&'static str>,
 }
 
-impl From<&crate::sim::limit::ServoLimitRow> for ServoLimitRowReport {
-    fn from(r: &crate::sim::limit::ServoLimitRow) -> Self {
-        use crate::sim::limit::{ServoLambdaLimit, Settling};
+impl From<&robust_servo_core::sim::limit::ServoLimitRow> for ServoLimitRowReport {
+    fn from(r: &robust_servo_core::sim::limit::ServoLimitRow) -> Self {
+        use robust_servo_core::sim::limit::{ServoLambdaLimit, Settling};
         let failure_name = |s: &Settling| match s {
             Settling::Settles { .. } => "settles",
             Settling::Oscillates { .. } => "oscillates",
@@ -830,5 +836,5 @@ pub struct ServoLimitReport {
     /// The stability limit of the small-signal plant under the ideal IMC-PD, s.
     pub small_signal_limit_s: f64,
     pub rows: Vec<ServoLimitRowReport>,
-    pub options: crate::sim::LambdaLimitOptions,
+    pub options: robust_servo_core::sim::LambdaLimitOptions,
 }

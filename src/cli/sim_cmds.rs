@@ -4,15 +4,15 @@ use super::{
     CliError, FamilyArg, Format, csv_write_error, parse_duration, parse_lambda, parse_step,
     write_out,
 };
-use crate::analysis::LambdaMin;
-use crate::analysis::design::RobustnessTest;
 use crate::cli::report::{
     CampaignReport, IdentifyReport, LoopModel, PerTest, RefusedReport, ServoLimitReport,
     ServoLimitRowReport, SimulateReport, to_json_text,
 };
-use crate::ident::{self, Record};
-use crate::model::{ImcPd, load_family};
-use crate::sim::{self, ServoParams, StepResponse};
+use robust_servo_core::analysis::LambdaMin;
+use robust_servo_core::analysis::design::RobustnessTest;
+use robust_servo_core::ident::{self, Record};
+use robust_servo_core::model::{ImcPd, load_family};
+use robust_servo_core::sim::{self, ServoParams, StepResponse};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -106,7 +106,7 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
 fn check_response_finite(
     resp: &StepResponse,
     lambda: f64,
-    nominal: &crate::model::PlantParams,
+    nominal: &robust_servo_core::model::PlantParams,
 ) -> Result<(), CliError> {
     let m = &resp.metrics;
     let scalars = [
@@ -129,7 +129,7 @@ fn check_response_finite(
     if finite {
         return Ok(());
     }
-    let limit = crate::model::nominal_stability_limit(nominal);
+    let limit = robust_servo_core::model::nominal_stability_limit(nominal);
     let why = if lambda <= limit {
         format!(" (below the nominal stability limit 2 theta0/pi = {limit:.4} s the loop diverges)")
     } else {
@@ -378,7 +378,7 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
         nominal,
         lambda_min_s: lambda_min.map(LambdaMin::lambda_s),
         lambda_min_reason: lambda_min.map(LambdaMin::reason),
-        nominal_limit_s: crate::model::nominal_stability_limit(&nominal),
+        nominal_limit_s: robust_servo_core::model::nominal_stability_limit(&nominal),
         small_signal,
         small_signal_limit_s: sim::limit::linear_lambda_limit(&small_signal, &nominal)?,
         rows: rows.iter().map(ServoLimitRowReport::from).collect(),
@@ -420,7 +420,7 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
         small_signal.k,
         small_signal.tau,
         small_signal.theta,
-        crate::analysis::design::format_4(report.small_signal_limit_s)
+        robust_servo_core::analysis::design::format_4(report.small_signal_limit_s)
     ));
     write_out(out, &s)
 }

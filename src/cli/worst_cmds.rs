@@ -1,11 +1,13 @@
 //! `worst`, `margins` and `conservatism`: the worst case of the box.
 
 use super::{CliError, FamilyArg, parse_lambda, parse_omega, write_out};
-use crate::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
-use crate::analysis::design::DesignSearch;
-use crate::analysis::{FamilyMargin, NegativeReach, conservatism, family_margins, worst_member};
 use crate::cli::report::{ConservatismReport, MarginsReport, WorstReport, to_json_text};
-use crate::model::Family;
+use robust_servo_core::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
+use robust_servo_core::analysis::design::DesignSearch;
+use robust_servo_core::analysis::{
+    FamilyMargin, NegativeReach, conservatism, family_margins, worst_member,
+};
+use robust_servo_core::model::Family;
 use std::io::Write;
 
 /// The family (as `analyze` loads it) and its design search.
@@ -154,10 +156,10 @@ pub fn conservatism_cmd(args: &ConservatismArgs, out: &mut dyn Write) -> Result<
         return write_out(out, &to_json_text(&ConservatismReport::from(&c)));
     }
     // A number in seconds, or why there is none.
-    let l = |m: crate::analysis::LambdaMin| {
+    let l = |m: robust_servo_core::analysis::LambdaMin| {
         m.lambda_s().map_or_else(
             || m.describe(),
-            |l| format!("{} s", crate::analysis::design::format_4(l)),
+            |l| format!("{} s", robust_servo_core::analysis::design::format_4(l)),
         )
     };
     let text = format!(

@@ -12,11 +12,11 @@
 use crate::common;
 use eframe::egui;
 use num_complex::Complex64;
-use robust_servo::analysis::ValueSet;
-use robust_servo::app::render::offscreen::Offscreen;
-use robust_servo::app::render::valueset_fill::FillParams;
-use robust_servo::app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
-use robust_servo::model::{Family, ImcPd};
+use robust_servo_app::render::offscreen::Offscreen;
+use robust_servo_app::render::valueset_fill::FillParams;
+use robust_servo_app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
+use robust_servo_core::analysis::ValueSet;
+use robust_servo_core::model::{Family, ImcPd};
 use std::f64::consts::PI;
 
 const SIZE_PX: u32 = 480;

@@ -5,11 +5,11 @@
 
 use eframe::egui;
 use egui_kittest::kittest::{NodeT, Queryable};
-use robust_servo::analysis::design::RobustnessTest;
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::derived::Derived;
-use robust_servo::app::panels::{Edit, Effect};
-use robust_servo::app::session::{Session, View};
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::derived::Derived;
+use robust_servo_app::panels::{Edit, Effect};
+use robust_servo_app::session::{Session, View};
+use robust_servo_core::analysis::design::RobustnessTest;
 
 use crate::harness::app as harness;
 use std::time::{Duration, Instant};
@@ -355,8 +355,9 @@ fn cancelling_the_campaign_stops_its_worker_and_keeps_the_state() {
 
 #[test]
 fn cancelling_an_identification_stops_it() {
-    let servo = robust_servo::sim::ServoParams::default();
-    let record = robust_servo::ident::campaign::simulate_member_record(&servo, 0.125, 1).unwrap();
+    let servo = robust_servo_core::sim::ServoParams::default();
+    let record =
+        robust_servo_core::ident::campaign::simulate_member_record(&servo, 0.125, 1).unwrap();
     let mut h = harness(Session {
         view: View::Family,
         ..Session::default()
@@ -390,7 +391,7 @@ fn a_family_change_gives_both_lambda_min_at_once() {
     // lambda_min is exact and lambda-free (about a millisecond per test), so a family change
     // computes both in the same edit, on every build.
     let mut h = harness(Session::default());
-    let family = robust_servo::model::Family::from_csv_str(
+    let family = robust_servo_core::model::Family::from_csv_str(
         "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\nc,2.6,0.2,0.1\n",
         "three.csv",
     )
@@ -423,11 +424,11 @@ fn a_family_change_gives_both_lambda_min_at_once() {
 
 #[test]
 fn a_share_link_is_applied_as_one_edit() {
-    use robust_servo::app::share::{self, ShareState};
+    use robust_servo_app::share::{self, ShareState};
     let mut h = harness(Session::default());
     h.run();
     let (recomputes, generation) = (h.state().recompute_count(), h.state().session_generation());
-    let family = robust_servo::model::Family::table2()
+    let family = robust_servo_core::model::Family::table2()
         .edited(|m| m.truncate(3))
         .unwrap();
     let state = ShareState {
@@ -483,8 +484,11 @@ fn below_the_nominal_limit_the_verdict_rows_say_so() {
     h.run();
     let v = h.state().derived.verdicts();
     assert!(!v.nominal_stable);
-    assert_eq!(v.disk, robust_servo::analysis::Verdict::NominalUnstable);
-    assert_eq!(v.cdt, robust_servo::analysis::Verdict::NominalUnstable);
+    assert_eq!(
+        v.disk,
+        robust_servo_core::analysis::Verdict::NominalUnstable
+    );
+    assert_eq!(v.cdt, robust_servo_core::analysis::Verdict::NominalUnstable);
     assert!(h.query_all_by_label("nominal loop unstable").count() == 2);
     assert!(h.query_by_label("robust").is_none());
 }
@@ -492,7 +496,7 @@ fn below_the_nominal_limit_the_verdict_rows_say_so() {
 #[test]
 fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     // theta / 100: the k_N peak moves to about 1000 rad/s, beyond the paper's 0.1 .. 300.
-    let family = robust_servo::model::Family::table2()
+    let family = robust_servo_core::model::Family::table2()
         .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta /= 100.0))
         .unwrap();
     let mut h = harness(Session::default());
@@ -525,18 +529,21 @@ fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
 fn an_identified_record_lists_its_experiments_with_their_quality() {
     // A simulated rig record (the servo under unity P control, 1/4 rev steps): the panel's
     // table shows each experiment, where its initial output came from and whether it is used.
-    let servo = robust_servo::sim::ServoParams::default();
-    let record = robust_servo::ident::campaign::simulate_member_record(&servo, 0.25, 1).unwrap();
+    let servo = robust_servo_core::sim::ServoParams::default();
+    let record =
+        robust_servo_core::ident::campaign::simulate_member_record(&servo, 0.25, 1).unwrap();
     // The app identifies as the campaign does: the linear model's residual on the nonlinear
     // servo is far above the sensor's quantisation, and those fits are used, marked accepted.
-    let direct =
-        robust_servo::ident::identify_with(&record, &robust_servo::app::jobs::APP_IDENTIFY_OPTIONS)
-            .unwrap();
+    let direct = robust_servo_core::ident::identify_with(
+        &record,
+        &robust_servo_app::jobs::APP_IDENTIFY_OPTIONS,
+    )
+    .unwrap();
     assert!(
         direct.experiments.iter().any(|e| !e.accepted.is_empty()),
         "the servo's fits sit above the noise"
     );
-    assert!(robust_servo::ident::identify(&record).is_err());
+    assert!(robust_servo_core::ident::identify(&record).is_err());
     let s = Session {
         view: View::Family,
         ..Session::default()
@@ -563,7 +570,7 @@ fn an_identified_record_lists_its_experiments_with_their_quality() {
     assert_eq!(id.mean, direct.mean);
     // Against the paper: the simulated servo is calibrated to Table 2, and the record's fit
     // lands near Table 2's 1/4 rev member (the campaign's RMS errors are 2.6 to 4.2 %).
-    let table2 = robust_servo::model::Family::table2();
+    let table2 = robust_servo_core::model::Family::table2();
     let paper = table2
         .members()
         .iter()
@@ -600,7 +607,7 @@ fn each_input_recomputes_only_its_own_results() {
     let mut h = harness(Session::default());
     let curves_before = h.state().derived.curves.clone();
     let mut opts = h.state().session.options.clone();
-    opts.step_amplitudes_rev = robust_servo::sim::StepAmplitudes::new(vec![0.3, 0.6]).unwrap();
+    opts.step_amplitudes_rev = robust_servo_core::sim::StepAmplitudes::new(vec![0.3, 0.6]).unwrap();
     h.state_mut().apply(Edit::SetOptions(opts.clone()));
     h.run();
     let app = h.state();
@@ -609,7 +616,7 @@ fn each_input_recomputes_only_its_own_results() {
         app.derived.curves, curves_before,
         "the curves are not recomputed"
     );
-    let robust_servo::app::derived::StepsState::Ready(steps) = &app.derived.steps else {
+    let robust_servo_app::derived::StepsState::Ready(steps) = &app.derived.steps else {
         panic!("no step responses");
     };
     let amps: Vec<f64> = steps.nonlinear.iter().map(|s| s.amplitude_rev).collect();
@@ -645,7 +652,7 @@ fn the_worst_case_readouts_follow_lambda() {
     assert!(h.query_by_label_contains("diverges").is_none());
     // The worst member's step is computed for both views (both draw it).
     assert!(
-        matches!(&h.state().derived.steps, robust_servo::app::derived::StepsState::Ready(d) if matches!(d.worst, Some(Ok(_))))
+        matches!(&h.state().derived.steps, robust_servo_app::derived::StepsState::Ready(d) if matches!(d.worst, Some(Ok(_))))
     );
     let mut opts = h.state().session.options.clone();
     opts.normalised_steps = true;
@@ -707,7 +714,7 @@ fn run_campaign(h: &mut egui_kittest::Harness<'static, RobustServoApp>) {
 
 #[test]
 fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
-    use robust_servo::analysis::design::DesignSearch;
+    use robust_servo_core::analysis::design::DesignSearch;
     let mut h = harness(Session {
         view: View::Family,
         ..Session::default()
@@ -723,7 +730,7 @@ fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
         .unwrap();
     assert!(h.query_by_label_contains("Beside Table 2").is_some());
     // Its numbers against Table 2 computed here from the two families' members.
-    let table2 = robust_servo::model::Family::table2();
+    let table2 = robust_servo_core::model::Family::table2();
     for (row, (sim, paper)) in report
         .rows
         .iter()
@@ -754,7 +761,7 @@ fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
     );
     assert_eq!(
         app.derived.verdicts().disk,
-        robust_servo::analysis::Verdict::Robust
+        robust_servo_core::analysis::Verdict::Robust
     );
     assert_eq!(report.simulated_lambda_min.disk_s, Some(lambda_min));
     h.get_by_label("Overview").click();
@@ -813,10 +820,10 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
     );
     // Above it the 1/4 rev step settles, below it it does not: the servo itself, by a test
     // written here (zero crossings of the error, with 1 % hysteresis, over the last 2 s).
-    let servo = robust_servo::sim::ServoParams::default();
+    let servo = robust_servo_core::sim::ServoParams::default();
     let crossings = |lambda: f64| {
-        let c = robust_servo::model::ImcPd::design(&d.plant.nominal, lambda).unwrap();
-        let r = robust_servo::sim::simulate_step_nonlinear(&servo, &c, 0.25, 8.0, 0).unwrap();
+        let c = robust_servo_core::model::ImcPd::design(&d.plant.nominal, lambda).unwrap();
+        let r = robust_servo_core::sim::simulate_step_nonlinear(&servo, &c, 0.25, 8.0, 0).unwrap();
         let mut sign = 0.0;
         let mut n = 0;
         for (t, y) in r.signals.t_s.iter().zip(&r.signals.y_rev) {
@@ -834,7 +841,7 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
     assert!(crossings(quarter * 0.8) >= 4, "oscillates below it");
     assert!(h.query_by_label_contains("0.25 rev ").is_some());
     // A family change forgets it.
-    let family = robust_servo::model::Family::table2()
+    let family = robust_servo_core::model::Family::table2()
         .edited(|m| m.truncate(4))
         .unwrap();
     h.state_mut().apply(Edit::SetFamily(family));
@@ -855,7 +862,7 @@ fn a_family_change_discards_a_running_servo_limit() {
     });
     assert!(longest < FRAME_GAP_BOUND, "a frame took {longest:?}");
     assert!(h.state().ident.busy(), "still running at the family change");
-    let table2 = robust_servo::model::Family::table2();
+    let table2 = robust_servo_core::model::Family::table2();
     let family = table2.clone().edited(|m| m.truncate(4)).unwrap();
     h.state_mut().apply(Edit::SetFamily(family.clone()));
     let changed = Instant::now();
@@ -882,7 +889,7 @@ fn a_family_change_discards_a_running_servo_limit() {
         "it can be found for the new family"
     );
     // A result keyed to another family never enters.
-    let limit = robust_servo::app::derived::ServoLimit {
+    let limit = robust_servo_app::derived::ServoLimit {
         rows: Vec::new(),
         small_signal_limit_s: 0.03,
     };

@@ -1,13 +1,13 @@
-//! The code behind the file dialogs of both builds (src/app/io.rs), without the dialogs: what
+//! The code behind the file dialogs of both builds (crates/app/src/io.rs), without the dialogs: what
 //! a picked file's bytes become, how a screenshot is cropped and encoded for PNG export, and
 //! how the app applies what an asynchronous dialog (the browser's picker) or export reports
 //! on a later frame. The browser's picker and downloads themselves are driven in headless
 //! chromium by tests/web/browser.test.mjs.
 
 use eframe::egui;
-use robust_servo::app::io::{self, Arrival, FileKind};
-use robust_servo::app::session::Session;
-use robust_servo::app::{AppError, RobustServoApp};
+use robust_servo_app::io::{self, Arrival, FileKind};
+use robust_servo_app::session::Session;
+use robust_servo_app::{AppError, RobustServoApp};
 
 #[test]
 fn text_from_bytes_drops_a_bom_and_names_the_bad_byte() {
@@ -170,7 +170,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::app::io::{FileDialogs, SystemDialogEnv};
+use robust_servo_app::io::{FileDialogs, SystemDialogEnv};
 
 /// A directory of this test process's own, emptied.
 fn temp_dir(name: &str) -> std::path::PathBuf {

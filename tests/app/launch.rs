@@ -1,13 +1,13 @@
-//! `robust-servo --session S.json --family F.csv --lessons L.json` (src/app/launch.rs): the
+//! `robust-servo --session S.json --family F.csv --lessons L.json` (crates/app/src/launch.rs): the
 //! files checked before the window opens, and the app's first state built from them as the
-//! window builds it (the binary's refusals: tests/core/cli_app.rs).
+//! window builds it (the binary's refusals: tests/cli/cli_app.rs).
 
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::launch::StartFiles;
-use robust_servo::app::session::{Session, View};
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::launch::StartFiles;
+use robust_servo_app::session::{Session, View};
 
 fn temp(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("robust-servo-launch-{}", std::process::id()));

@@ -9,11 +9,11 @@
 use eframe::egui::{self, Pos2, Rect, Shape};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::app::panels::{Edit, palette};
-use robust_servo::app::platform::RectSink;
-use robust_servo::app::session::{Session, ThemeChoice, View};
-use robust_servo::app::{PRESENTATION_MIN_TEXT_PX, PRESENTATION_ZOOM, RobustServoApp};
-use robust_servo::lesson::builtin;
+use robust_servo_app::panels::{Edit, palette};
+use robust_servo_app::platform::RectSink;
+use robust_servo_app::session::{Session, ThemeChoice, View};
+use robust_servo_app::{PRESENTATION_MIN_TEXT_PX, PRESENTATION_ZOOM, RobustServoApp};
+use robust_servo_core::lesson::builtin;
 
 /// The projectors' sizes, physical pixels.
 const SIZES_PX: [(f32, f32); 2] = [(1280.0, 800.0), (1024.0, 768.0)];

@@ -1,15 +1,15 @@
-//! Lesson mode (src/app/panels/lesson.rs, src/lesson.rs): stepping, tasks checked at the right
+//! Lesson mode (crates/app/src/panels/lesson.rs, crates/core/src/lesson.rs): stepping, tasks checked at the right
 //! lambda and w, a malformed lesson file that keeps the state, links, persistence, the
 //! classroom keys, and a snapshot of every built-in step (with assertions of what it shows).
 
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::analysis::Param;
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::panels::Edit;
-use robust_servo::app::session::{Session, ThemeChoice, View};
-use robust_servo::lesson::{Lesson, builtin};
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::panels::Edit;
+use robust_servo_app::session::{Session, ThemeChoice, View};
+use robust_servo_core::analysis::Param;
+use robust_servo_core::lesson::{Lesson, builtin};
 
 use crate::harness::app as harness;
 
@@ -104,11 +104,8 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
         h.key_press(egui::Key::ArrowLeft);
         h.run();
         presses += 1;
-        expected = robust_servo::app::session::key_step(
-            expected,
-            false,
-            robust_servo::app::LAMBDA_KEY_STEP,
-        );
+        expected =
+            robust_servo_app::session::key_step(expected, false, robust_servo_app::LAMBDA_KEY_STEP);
         assert!(presses < 100);
         let o = h.state().derived.lesson_outcome.clone().unwrap();
         if h.state().session.lambda_s > lambda_min * 1.02 {
@@ -149,7 +146,7 @@ fn the_choice_task_checks_the_edge_the_analysis_finds() {
     let mut h = harness(Session::default());
     let i = paper().find_step("critical").unwrap();
     go(&mut h, i);
-    let right = robust_servo::lesson::cpr_edge_kind(&h.state().derived.at_omega).unwrap();
+    let right = robust_servo_core::lesson::cpr_edge_kind(&h.state().derived.at_omega).unwrap();
     assert_eq!(h.state().session.omega_rad_s, 5.0, "the task's own w");
     let label = |p: Param| match p {
         Param::K => "K",
@@ -218,7 +215,7 @@ fn a_malformed_lesson_file_keeps_the_state() {
 
 #[test]
 fn a_lesson_link_opens_its_step_in_one_edit() {
-    use robust_servo::app::share;
+    use robust_servo_app::share;
     let mut h = harness(Session::default());
     let (recomputes, generation) = (h.state().recompute_count(), h.state().session_generation());
     let state = share::decode("lesson=paper&step=3").unwrap();
@@ -269,11 +266,11 @@ fn classroom_keys_sweep_hide_and_present() {
     h.run();
     let (w1, l1) = (h.state().session.omega_rad_s, h.state().session.lambda_s);
     assert!(
-        (w1 / w0 / robust_servo::app::OMEGA_KEY_STEP - 1.0).abs() < 2.6e-3,
+        (w1 / w0 / robust_servo_app::OMEGA_KEY_STEP - 1.0).abs() < 2.6e-3,
         "{w0} -> {w1}"
     );
     assert!(
-        (l1 / l0 / robust_servo::app::LAMBDA_KEY_STEP - 1.0).abs() < 2.6e-3,
+        (l1 / l0 / robust_servo_app::LAMBDA_KEY_STEP - 1.0).abs() < 2.6e-3,
         "{l0} -> {l1}"
     );
     // Space plays a sweep of w upward over the range; the value set follows each frame, and
@@ -309,7 +306,7 @@ fn classroom_keys_sweep_hide_and_present() {
     h.key_press(egui::Key::P);
     h.run();
     assert!(h.state().session.options.presentation);
-    assert_eq!(h.ctx.zoom_factor(), robust_servo::app::PRESENTATION_ZOOM);
+    assert_eq!(h.ctx.zoom_factor(), robust_servo_app::PRESENTATION_ZOOM);
     h.key_press(egui::Key::P);
     h.run();
     assert_eq!(h.ctx.zoom_factor(), 1.0);
@@ -431,7 +428,7 @@ fn the_sweep_solves_no_task_and_puts_w_back() {
         assert!(frames < 400, "the sweep ends");
     }
     assert!(over_the_peak, "the sweep passed within 5 % of the k_N peak");
-    assert!(frames as f64 * 0.05 >= robust_servo::app::SWEEP_DURATION_S - 0.1);
+    assert!(frames as f64 * 0.05 >= robust_servo_app::SWEEP_DURATION_S - 0.1);
     h.run();
     let app = h.state();
     assert_eq!(app.session.omega_rad_s, w0, "w is back where it was");

@@ -1,5 +1,5 @@
 //! The app's integration tests (feature `gui`), one binary: eframe, wgpu and egui_kittest are
-//! linked once for all of them (tests/core/ holds the library's and the CLI's).
+//! linked once for all of them (tests/core/ holds the core crate's, tests/cli/ the CLI's).
 //!
 //! * [`interaction`]: the app driven through egui_kittest (sliders, menus, files, jobs, links);
 //! * [`snapshots`]: whole frames rendered by wgpu (lavapipe), compared with tests/snapshots/;
@@ -13,6 +13,8 @@
 //!   [`launch`]: the files of `--session`, `--family`, `--lessons`; [`render_cmd`]:
 //!   `robust-servo render`.
 
+#[path = "../common/cli.rs"]
+mod cli_support;
 #[path = "../common/mod.rs"]
 mod common;
 
@@ -31,8 +33,8 @@ mod steps;
 mod harness {
     use eframe::egui;
     use egui_kittest::Harness;
-    use robust_servo::app::RobustServoApp;
-    use robust_servo::app::session::Session;
+    use robust_servo_app::RobustServoApp;
+    use robust_servo_app::session::Session;
 
     /// The app for `session`, one frame run; no GPU (the fill's paint callback is recorded).
     pub fn app(session: Session) -> Harness<'static, RobustServoApp> {

@@ -147,10 +147,10 @@ fn plot_rect(img: &image::RgbaImage, bg: [u8; 3]) -> eframe::egui::Rect {
 #[test]
 fn nyquist_frame_shows_the_value_set_where_the_oracle_says() {
     use eframe::egui::pos2;
-    use robust_servo::analysis::ValueSet;
-    use robust_servo::app::derived::Derived;
-    use robust_servo::app::panels::nyquist::{ScreenFromNyquist, auto_box};
-    use robust_servo::app::session::{Session, ThemeChoice};
+    use robust_servo_app::derived::Derived;
+    use robust_servo_app::panels::nyquist::{ScreenFromNyquist, auto_box};
+    use robust_servo_app::session::{Session, ThemeChoice};
+    use robust_servo_core::analysis::ValueSet;
     let dir = std::env::temp_dir().join(format!("robust_servo_content_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     // (w, theme, background, fill colour unmultiplied + alpha: the app's palette::fill).
@@ -276,11 +276,11 @@ fn nyquist_frame_shows_the_value_set_where_the_oracle_says() {
 /// state and the highlights the step sets on the design panel and the view.
 #[test]
 fn each_builtin_lesson_step_renders_a_different_picture() {
-    let lesson = robust_servo::lesson::builtin("paper").unwrap();
+    let lesson = robust_servo_core::lesson::builtin("paper").unwrap();
     let dir = std::env::temp_dir().join(format!("robust_servo_lessons_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (w, h) = (1280u32, 800u32);
-    let panel_px = robust_servo::app::panels::lesson::LESSON_PANEL_WIDTH as u32 + 16;
+    let panel_px = robust_servo_app::panels::lesson::LESSON_PANEL_WIDTH as u32 + 16;
     let mut frames: Vec<(String, Vec<u8>)> = Vec::new();
     for (i, step) in lesson.steps.iter().enumerate() {
         let path = dir.join(format!("{}.png", step.id));
@@ -349,11 +349,11 @@ fn each_builtin_lesson_step_renders_a_different_picture() {
 fn the_nyquist_legend_keeps_clear_of_the_critical_point() {
     use eframe::egui::{Rect, pos2, vec2};
     use num_complex::Complex64;
-    use robust_servo::app::derived::Derived;
-    use robust_servo::app::panels::nyquist::{
+    use robust_servo_app::derived::Derived;
+    use robust_servo_app::panels::nyquist::{
         LEGEND_SIZE, ScreenFromNyquist, auto_box, legend_rect,
     };
-    use robust_servo::app::session::Session;
+    use robust_servo_app::session::Session;
     let size = LEGEND_SIZE;
     let mut moved = 0;
     for i in 0..40 {

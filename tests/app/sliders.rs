@@ -7,12 +7,12 @@ use eframe::egui;
 use eframe::egui::Key;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::analysis::Verdict;
-use robust_servo::analysis::design::RobustnessTest;
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::panels::Edit;
-use robust_servo::app::session::{PAPER_LAMBDA_S, Session, key_step};
-use robust_servo::app::share::ShareState;
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::panels::Edit;
+use robust_servo_app::session::{PAPER_LAMBDA_S, Session, key_step};
+use robust_servo_app::share::ShareState;
+use robust_servo_core::analysis::Verdict;
+use robust_servo_core::analysis::design::RobustnessTest;
 
 use crate::harness::app as harness;
 
@@ -270,8 +270,8 @@ fn key_step_is_monotone_round_and_about_its_ratio() {
     // Over nine decades and both directions, for the app's two ratios: within a quarter of a
     // per cent of the ratio (the quantum is at most 0.5 % of the value).
     for ratio in [
-        robust_servo::app::LAMBDA_KEY_STEP,
-        robust_servo::app::OMEGA_KEY_STEP,
+        robust_servo_app::LAMBDA_KEY_STEP,
+        robust_servo_app::OMEGA_KEY_STEP,
     ] {
         let mut x = 1.234_567e-4;
         while x < 1e5 {

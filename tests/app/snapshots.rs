@@ -4,8 +4,8 @@
 
 use eframe::egui;
 use egui_kittest::Harness;
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::session::{Session, ThemeChoice, View};
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::session::{Session, ThemeChoice, View};
 
 fn harness(session: Session) -> Harness<'static, RobustServoApp> {
     let mut h = crate::harness::app_wgpu(session);
@@ -28,9 +28,9 @@ pub(crate) fn mask_timing(h: &mut Harness<'static, RobustServoApp>) {
 /// 5e-5 plus rounding room).
 fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64) {
     use egui_kittest::kittest::{NodeT as _, Queryable as _};
-    use robust_servo::analysis::FrequencyAnalysis;
-    use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
-    use robust_servo::model::{Family, ImcPd};
+    use robust_servo_core::analysis::FrequencyAnalysis;
+    use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
+    use robust_servo_core::model::{Family, ImcPd};
     let up = Family::table2().uncertain_plant();
     let c = ImcPd::design(&up.nominal, lambda).unwrap();
     let search = DesignSearch::new(&up).unwrap();
@@ -93,9 +93,9 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
         .iter()
         .filter_map(|l| l.trim().parse().ok())
         .collect();
-    let m = robust_servo::analysis::family_margins(
+    let m = robust_servo_core::analysis::family_margins(
         &search,
-        robust_servo::analysis::NegativeReach::of(&search).as_ref(),
+        robust_servo_core::analysis::NegativeReach::of(&search).as_ref(),
         lambda,
     )
     .unwrap();
@@ -174,7 +174,7 @@ fn nyquist_wrapped_value_set() {
 fn nyquist_wrapped_value_set_zoomed() {
     // Zoomed on the origin: the set wraps around it, leaving a hole.
     let mut s = session(0.265, 120.0, View::Nyquist);
-    s.nyquist_box = Some(robust_servo::app::session::NyquistBox {
+    s.nyquist_box = Some(robust_servo_app::session::NyquistBox {
         center_re: 0.0,
         center_im: 0.0,
         units_per_point: 0.13 / 360.0,
@@ -214,7 +214,7 @@ fn family_after_campaign() {
     // The simulated campaign (worker thread) to its end, then the fit against the record.
     let mut h = harness(session(0.265, 5.0, View::Family));
     h.state_mut()
-        .apply(robust_servo::app::panels::Effect::RunCampaign);
+        .apply(robust_servo_app::panels::Effect::RunCampaign);
     let start = std::time::Instant::now();
     while h.state().ident.busy() {
         assert!(
@@ -244,7 +244,7 @@ fn steps_normalised_below_lambda_min_cdt() {
     let mut h = harness(s);
     let worst = h.state().derived.worst.expect("a worst member");
     assert!(worst.destabilising);
-    let robust_servo::app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
+    let robust_servo_app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
         panic!("no steps");
     };
     let y = &steps
@@ -273,7 +273,7 @@ fn steps_raw_below_lambda_min_cdt() {
     // scaled to 1 rev grows out of the plot ("diverges" where it leaves), the band around each
     // amplitude, the y range the stable curves'.
     let mut h = harness(session(0.19, 13.0, View::Steps));
-    let robust_servo::app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
+    let robust_servo_app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
         panic!("no steps");
     };
     assert!(steps.raw_view.worst_diverges_at.is_some());

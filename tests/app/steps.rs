@@ -6,12 +6,12 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT as _, Queryable as _};
 use egui_plot::PlotMemory;
-use robust_servo::app::RobustServoApp;
-use robust_servo::app::derived::{StepsData, StepsState};
-use robust_servo::app::panels::curves::CURVES_PLOT_ID;
-use robust_servo::app::panels::steps::STEP_PLOT_ID;
-use robust_servo::app::platform::RectSink;
-use robust_servo::app::session::{Session, View};
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::derived::{StepsData, StepsState};
+use robust_servo_app::panels::curves::CURVES_PLOT_ID;
+use robust_servo_app::panels::steps::STEP_PLOT_ID;
+use robust_servo_app::platform::RectSink;
+use robust_servo_app::session::{Session, View};
 
 /// The two window sizes the layout is checked at, points.
 const SIZES: [(f32, f32); 2] = [(1280.0, 800.0), (1024.0, 768.0)];
@@ -145,7 +145,7 @@ fn assert_diverging_worst(h: &Harness<'static, RobustServoApp>, normalised: bool
     );
     // The range: at most the stable height beyond the stable curves each side, plus headroom.
     let (lo, hi) = stable_extent(&d, normalised);
-    let most = 3.0 * (hi - lo) * (1.0 + 2.0 * robust_servo::app::step_view::HEADROOM);
+    let most = 3.0 * (hi - lo) * (1.0 + 2.0 * robust_servo_app::step_view::HEADROOM);
     assert!(view.y_max - view.y_min <= most + 1e-9, "{view:?}");
     assert!(view.y_max >= hi && view.y_min <= lo);
     // Up to where it stops, the polyline is the response itself.
@@ -356,10 +356,10 @@ fn the_curve_legend_stays_off_the_curves_last_third() {
         let d = &h.state().derived;
         let (w_lo, w_hi) = d.omega_range_rad_s();
         let curves: Vec<Vec<[f64; 2]>> = [
-            |p: &robust_servo::analysis::CurvePoint| p.t0_l,
-            |p: &robust_servo::analysis::CurvePoint| p.k_n,
-            |p: &robust_servo::analysis::CurvePoint| p.l_mult,
-            |p: &robust_servo::analysis::CurvePoint| p.t0_abs,
+            |p: &robust_servo_core::analysis::CurvePoint| p.t0_l,
+            |p: &robust_servo_core::analysis::CurvePoint| p.k_n,
+            |p: &robust_servo_core::analysis::CurvePoint| p.l_mult,
+            |p: &robust_servo_core::analysis::CurvePoint| p.t0_abs,
         ]
         .iter()
         .map(|f| {
@@ -383,7 +383,7 @@ fn the_curve_legend_stays_off_the_curves_last_third() {
 #[test]
 fn the_margins_have_a_colour_key() {
     let (h, _) = harness_at(session(0.265, View::Overview, false), SIZES[1]);
-    let rules = robust_servo::app::panels::worst::margin_rules();
+    let rules = robust_servo_app::panels::worst::margin_rules();
     assert_eq!(rules, "GM >= 2, PM >= 45 deg, DM > 0, Ms <= 2, Mt <= 1.5");
     let key = h.get_by_label(&rules);
     let green = h.get_by_label("green");
@@ -406,7 +406,7 @@ fn the_normalised_box_redraws_without_recomputing() {
     let after = steps(&h);
     assert_eq!(after.normalised_view, before.normalised_view);
     assert_eq!(after.raw_view, before.raw_view);
-    let mut derived = robust_servo::app::derived::Derived::new(&h.state().session).unwrap();
+    let mut derived = robust_servo_app::derived::Derived::new(&h.state().session).unwrap();
     let mut s = h.state().session.clone();
     s.options.normalised_steps = false;
     assert!(!derived.update(&s).unwrap(), "nothing to recompute");

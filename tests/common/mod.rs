@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use num_complex::Complex64;
-use robust_servo::model::{ParamBox, PlantParams};
+use robust_servo_core::model::{ParamBox, PlantParams};
 use std::f64::consts::PI;
 
 /// L(jw, q) = K e^{-jw theta} (1 + jw tau0) / (lambda K0 jw (1 + jw tau)), straight from Eqs. 1, 18-20.
@@ -144,36 +144,13 @@ pub fn edge_samples(
     out
 }
 
-/// Runs the binary: (exit code, stdout, stderr).
-pub fn run_cli(args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_robust-servo"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-/// Writes `text` to a file `name` in this test process's own temporary directory (`tag`
-/// names the test file) and returns its path.
-pub fn temp_file(tag: &str, name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("robust-servo-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
 /// Exact membership of z in V(jw) by the tau interval in closed form (the fill coverage test's
 /// oracle, tests/app/fill_coverage.rs's module docs): with a = z jw / c(jw), |a| sqrt(1 + (w
 /// tau)^2) in [K-, K+] gives the tau interval, over which arg r = arg a + atan(w tau) sweeps
 /// [phi0, phi1]; z is in V iff some 2 pi k shift of [-w theta+, -w theta-] meets it.
 pub fn in_value_set_by_tau_interval(
-    plant: &robust_servo::model::UncertainPlant,
-    c: &robust_servo::model::ImcPd,
+    plant: &robust_servo_core::model::UncertainPlant,
+    c: &robust_servo_core::model::ImcPd,
     w: f64,
     z: Complex64,
 ) -> bool {

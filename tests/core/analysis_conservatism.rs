@@ -1,9 +1,9 @@
 //! The conservatism ladder: lambda_min by the value sets (CDT), the disk, a rational
 //! weight over l(w) and a sampled family, checked against references computed differently.
 
-use robust_servo::analysis::design::DesignSearch;
-use robust_servo::analysis::{ValueSet, conservatism};
-use robust_servo::model::{Family, ImcPd, complementary_sensitivity};
+use robust_servo_core::analysis::design::DesignSearch;
+use robust_servo_core::analysis::{ValueSet, conservatism};
+use robust_servo_core::model::{Family, ImcPd, complementary_sensitivity};
 
 /// max over a fine log grid of |T0(jw)| b(w) at lambda (the disk test with the bound b).
 fn disk_peak(family: &Family, lambda: f64, b: impl Fn(f64) -> f64) -> f64 {
@@ -24,7 +24,7 @@ fn table_2s_ladder_runs_from_sampled_to_weight_and_each_rung_checks_out() {
     let up = family.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     let ladder = conservatism(&search, &family, 400, 7).unwrap();
-    let l = |m: robust_servo::analysis::LambdaMin| m.lambda_s().unwrap();
+    let l = |m: robust_servo_core::analysis::LambdaMin| m.lambda_s().unwrap();
     let (sampled, cdt, disk, weight) = (
         l(ladder.lambda_min_sampled),
         l(ladder.lambda_min_cdt),

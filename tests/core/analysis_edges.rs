@@ -4,10 +4,12 @@
 //! on the characteristic quasi-polynomial with the argument principle, not the value sets).
 
 use proptest::prelude::*;
-use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
-use robust_servo::analysis::poles::rightmost_pole;
-use robust_servo::analysis::{FamilyMargins, NegativeReach, Verdict, family_margins, worst_member};
-use robust_servo::model::{
+use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
+use robust_servo_core::analysis::poles::rightmost_pole;
+use robust_servo_core::analysis::{
+    FamilyMargins, NegativeReach, Verdict, family_margins, worst_member,
+};
+use robust_servo_core::model::{
     Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
 };
 
@@ -347,8 +349,8 @@ proptest! {
         // origin) rounds at about 1e-16 w tau: at the peaks' frequencies of a slow lag the
         // outputs carry that much, beyond the 1e-9 of the law itself.
         let conditioning = |lambda: f64| {
-            let [_, w_hi] = robust_servo::analysis::frequency::omega_range_rad_s(&up, lambda);
-            1e-9 + 1e-16 * w_hi * up.param_box.tau.hi / robust_servo::analysis::frequency::TAIL_FACTOR
+            let [_, w_hi] = robust_servo_core::analysis::frequency::omega_range_rad_s(&up, lambda);
+            1e-9 + 1e-16 * w_hi * up.param_box.tau.hi / robust_servo_core::analysis::frequency::TAIL_FACTOR
         };
         for test in [RobustnessTest::Cdt, RobustnessTest::Disk] {
             let (m1, m2) = (s1.lambda_min(test).lambda_s(), s2.lambda_min(test).lambda_s());
@@ -387,10 +389,10 @@ proptest! {
     fn l_never_exceeds_its_bound(up in any_box(), t in 0.0..=1.0f64, f in 0.5..3.0f64) {
         let limit = nominal_stability_limit(&up.nominal).max(1e-9);
         let lambda = limit * f;
-        let [lo, hi] = robust_servo::analysis::frequency::omega_limits_rad_s(&up, lambda);
+        let [lo, hi] = robust_servo_core::analysis::frequency::omega_limits_rad_s(&up, lambda);
         let w = lo * (hi / lo).powf(t);
         let c = ImcPd::design(&up.nominal, lambda).unwrap();
-        let fa = robust_servo::analysis::FrequencyAnalysis::new(&up, &c, w);
+        let fa = robust_servo_core::analysis::FrequencyAnalysis::new(&up, &c, w);
         let (n, b) = (&up.nominal, &up.param_box);
         let bound = b.k.hi / n.k * (n.tau / b.tau.lo).max(1.0) + 1.0;
         prop_assert!(fa.l_mult <= bound * (1.0 + 1e-12), "l {} > {} at w {}", fa.l_mult, bound, w);
@@ -412,9 +414,9 @@ fn l_stays_within_its_bound_far_above_the_paper_range() {
     let c = ImcPd::design(&up.nominal, 0.265).unwrap();
     let (n, b) = (&up.nominal, &up.param_box);
     let bound = b.k.hi / n.k * (n.tau / b.tau.lo).max(1.0) + 1.0;
-    let [_, hi] = robust_servo::analysis::frequency::omega_limits_rad_s(&up, 0.265);
+    let [_, hi] = robust_servo_core::analysis::frequency::omega_limits_rad_s(&up, 0.265);
     for w in [1e3, 1e5, 1e7, hi] {
-        let fa = robust_servo::analysis::FrequencyAnalysis::new(&up, &c, w);
+        let fa = robust_servo_core::analysis::FrequencyAnalysis::new(&up, &c, w);
         assert!(fa.l_mult <= bound, "l {} at w {w}", fa.l_mult);
     }
 }

@@ -13,9 +13,11 @@
 //!   arithmetic and bisection in lambda, maximised over a dense log grid of w.
 
 use num_complex::Complex64;
-use robust_servo::analysis::Verdict;
-use robust_servo::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
-use robust_servo::model::{Family, Member, PlantParams, UncertainPlant, nominal_stability_limit};
+use robust_servo_core::analysis::Verdict;
+use robust_servo_core::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
+use robust_servo_core::model::{
+    Family, Member, PlantParams, UncertainPlant, nominal_stability_limit,
+};
 use std::f64::consts::PI;
 
 fn family(rows: &[(f64, f64, f64)]) -> Family {

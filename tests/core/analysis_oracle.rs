@@ -7,8 +7,8 @@ use common::{box_grid, edge_samples, in_value_set, loop_value};
 use num_complex::Complex64;
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
-use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
-use robust_servo::model::{
+use robust_servo_core::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use robust_servo_core::model::{
     ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
 };
 
@@ -209,7 +209,7 @@ proptest! {
 }
 
 fn table2() -> UncertainPlant {
-    robust_servo::model::Family::table2().uncertain_plant()
+    robust_servo_core::model::Family::table2().uncertain_plant()
 }
 
 #[test]
@@ -248,9 +248,11 @@ fn degenerate_boxes_give_finite_results() {
         }
     }
     // A single member: the value set is the nominal point.
-    let single =
-        robust_servo::model::Family::from_csv_str("label,K,tau,theta\nonly,2,0.2,0.1\n", "x.csv")
-            .unwrap();
+    let single = robust_servo_core::model::Family::from_csv_str(
+        "label,K,tau,theta\nonly,2,0.2,0.1\n",
+        "x.csv",
+    )
+    .unwrap();
     let up = single.uncertain_plant();
     let c = ImcPd::design(&up.nominal, 0.3).unwrap();
     let fa = FrequencyAnalysis::new(&up, &c, 5.0);

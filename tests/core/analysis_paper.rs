@@ -3,9 +3,9 @@
 
 use crate::common;
 
-use robust_servo::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
-use robust_servo::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
-use robust_servo::model::{Family, ImcPd, nominal_stability_limit};
+use robust_servo_core::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
+use robust_servo_core::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use robust_servo_core::model::{Family, ImcPd, nominal_stability_limit};
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
@@ -196,14 +196,14 @@ fn independent_loop_values_agree_with_the_model() {
     let c = ImcPd::design(&up.nominal, 0.265).unwrap();
     for m in f.members() {
         for w in [0.1, 3.0, 40.0] {
-            let a = robust_servo::model::loop_response(&m.params, &c, w);
+            let a = robust_servo_core::model::loop_response(&m.params, &c, w);
             let b = common::loop_value(&m.params, &up.nominal, 0.265, w);
             assert!((a - b).norm() <= 1e-12 * b.norm());
         }
     }
     // The nominal loop is e^{-theta0 s}/(lambda s) (IMC, reference notes).
     let w = 2.0;
-    let l0 = robust_servo::model::loop_response(&up.nominal, &c, w);
+    let l0 = robust_servo_core::model::loop_response(&up.nominal, &c, w);
     let expect = num_complex::Complex64::from_polar(
         1.0 / (0.265 * w),
         -w * up.nominal.theta - std::f64::consts::FRAC_PI_2,

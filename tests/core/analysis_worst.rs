@@ -3,9 +3,9 @@
 //! frequency grid, and closed-loop poles found by a root search of our own.
 
 use num_complex::Complex64;
-use robust_servo::analysis::design::{DesignSearch, RobustnessTest};
-use robust_servo::analysis::{NegativeReach, WorstKind, family_margins, worst_member};
-use robust_servo::model::{Family, ImcPd, PlantParams, UncertainPlant};
+use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
+use robust_servo_core::analysis::{NegativeReach, WorstKind, family_margins, worst_member};
+use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant};
 
 /// The margins of one member from its loop on a log grid of `n` points over [lo, hi]:
 /// (GM, PM deg, DM s, Ms, Mt); GM/PM/DM are +inf without a crossover.
@@ -64,7 +64,7 @@ fn member_margins(q: &PlantParams, c: &ImcPd, lo: f64, hi: f64, n: usize) -> [f6
 fn sampled_family_margins(up: &UncertainPlant, lambda: f64, n: usize) -> [f64; 5] {
     let c = ImcPd::design(&up.nominal, lambda).unwrap();
     let b = &up.param_box;
-    let at = |iv: robust_servo::model::Interval, i: usize| {
+    let at = |iv: robust_servo_core::model::Interval, i: usize| {
         iv.lo + (iv.hi - iv.lo) * i as f64 / (n - 1) as f64
     };
     let mut worst = [f64::INFINITY, f64::INFINITY, f64::INFINITY, 0.0, 0.0];
@@ -93,7 +93,7 @@ fn table_2s_family_margins_are_never_more_optimistic_than_dense_sampling() {
     let lambda = 0.265;
     let ours = family_margins(&search, reach.as_ref(), lambda).unwrap();
     let sampled = sampled_family_margins(&up, lambda, 9);
-    let v = |m: robust_servo::analysis::FamilyMargin| m.value.unwrap();
+    let v = |m: robust_servo_core::analysis::FamilyMargin| m.value.unwrap();
     let (gm, pm, dm, ms, mt) = (
         v(ours.gain_margin),
         v(ours.phase_margin_deg),
@@ -256,7 +256,7 @@ fn below_lambda_min_the_worst_member_is_unstable_and_its_pole_is_the_rightmost()
         worst.rightmost_pole
     );
     let c = ImcPd::design(&up.nominal, lambda).unwrap();
-    let at = robust_servo::analysis::FrequencyAnalysis::new(&up, &c, worst.omega_rad_s);
+    let at = robust_servo_core::analysis::FrequencyAnalysis::new(&up, &c, worst.omega_rad_s);
     let l = worst.plant.freq_response(worst.omega_rad_s) * c.freq_response(worst.omega_rad_s);
     assert!(
         (l - at.cpr.point).norm() < 1e-9 * l.norm(),

@@ -3,12 +3,12 @@
 //! request with a "cancelled" error; the sliced lambda-limit search gives the result of a
 //! plain scan and bisection written here.
 
-use robust_servo::cancel::CancelToken;
-use robust_servo::ident::campaign::{CAMPAIGN_OPTIONS, simulate_member_record};
-use robust_servo::ident::{CampaignRunner, IdentError, IdentifyRunner, identify_cancellable};
-use robust_servo::model::Family;
-use robust_servo::sim::ServoParams;
-use robust_servo::sim::limit::{
+use robust_servo_core::cancel::CancelToken;
+use robust_servo_core::ident::campaign::{CAMPAIGN_OPTIONS, simulate_member_record};
+use robust_servo_core::ident::{CampaignRunner, IdentError, IdentifyRunner, identify_cancellable};
+use robust_servo_core::model::Family;
+use robust_servo_core::sim::ServoParams;
+use robust_servo_core::sim::limit::{
     FIG7_AMPLITUDES_REV, LambdaLimitError, LambdaLimitOptions, ServoLambdaLimit, ServoLimitRunner,
     servo_lambda_limit, step_settling,
 };
@@ -128,7 +128,7 @@ fn a_cancelled_servo_limit_stops_within_the_bound() {
 
 /// The scan and bisection of `sim::limit`'s docs, written out as one loop.
 fn plain_search(
-    nominal: &robust_servo::model::PlantParams,
+    nominal: &robust_servo_core::model::PlantParams,
     amp: f64,
     o: &LambdaLimitOptions,
 ) -> ServoLambdaLimit {

@@ -1,9 +1,9 @@
 //! The campaign on the simulated servo reproduces the trends of Table 2, and the
 //! incremental runner gives the parallel campaign's result.
 
-use robust_servo::ident::{CampaignRunner, run_campaign, setpoint_levels};
-use robust_servo::model::Family;
-use robust_servo::sim::ServoParams;
+use robust_servo_core::ident::{CampaignRunner, run_campaign, setpoint_levels};
+use robust_servo_core::model::Family;
+use robust_servo_core::sim::ServoParams;
 
 /// Spearman-free trend measure: the fraction of ordered pairs (i < j) with x_i < x_j.
 fn increasing_fraction(x: &[f64]) -> f64 {
@@ -114,11 +114,7 @@ fn runner_matches_parallel_campaign() {
 #[test]
 fn setpoint_sequences_cover_the_operating_space_both_ways() {
     // 1/4 rev is Table 1's schedule, in its order: the (from, to) pairs of its rows.
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/table1_quarter_rev.csv"
-    ))
-    .unwrap();
+    let text = include_str!("../table1_quarter_rev.csv");
     let table1: Vec<(f64, f64)> = text
         .lines()
         .skip(1)
@@ -166,11 +162,7 @@ fn setpoint_sequences_cover_the_operating_space_both_ways() {
 #[test]
 fn table1_mean_is_table2_quarter_row() {
     // Averaging as in the paper: the mean of Table 1's eight experiments is Table 2's row.
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/table1_quarter_rev.csv"
-    ))
-    .unwrap();
+    let text = include_str!("../table1_quarter_rev.csv");
     let mut rows = 0;
     let mut s = [0.0; 3];
     for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {

@@ -1,6 +1,6 @@
 //! Malformed records give clear errors naming the file, line and field.
 
-use robust_servo::ident::{IdentError, Record, identify};
+use robust_servo_core::ident::{IdentError, Record, identify};
 
 fn good(n: usize) -> String {
     let mut s = String::from("t,r,u,y\n");

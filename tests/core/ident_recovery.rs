@@ -7,9 +7,9 @@
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use robust_servo::ident::{IdentifyRunner, Record, identify};
-use robust_servo::model::PlantParams;
-use robust_servo::seeded::SeededRng;
+use robust_servo_core::ident::{IdentifyRunner, Record, identify};
+use robust_servo_core::model::PlantParams;
+use robust_servo_core::seeded::SeededRng;
 
 const T: f64 = 0.0084;
 

@@ -5,7 +5,7 @@
 
 use rand::{Rng, RngCore, SeedableRng};
 use rand_distr::{Distribution, Normal};
-use robust_servo::seeded::SeededRng;
+use robust_servo_core::seeded::SeededRng;
 
 #[test]
 fn the_generator_gives_the_same_first_words_for_a_seed() {

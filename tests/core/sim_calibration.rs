@@ -6,12 +6,12 @@
 //! `cargo test --release --test core sim_calibration -- --ignored --nocapture` prints the
 //! table (parameter overrides as JSON in SERVO_JSON).
 
-use robust_servo::analysis::DesignSearch;
-use robust_servo::analysis::design::RobustnessTest;
-use robust_servo::ident::{CalibrationReport, run_campaign};
-use robust_servo::model::{Family, PlantParams};
-use robust_servo::sim::ServoParams;
-use robust_servo::sim::limit::linear_lambda_limit;
+use robust_servo_core::analysis::DesignSearch;
+use robust_servo_core::analysis::design::RobustnessTest;
+use robust_servo_core::ident::{CalibrationReport, run_campaign};
+use robust_servo_core::model::{Family, PlantParams};
+use robust_servo_core::sim::ServoParams;
+use robust_servo_core::sim::limit::linear_lambda_limit;
 
 /// Table 2 of the paper: amplitude (rev), K, tau (s), theta (s).
 const TABLE2: [(f64, f64, f64, f64); 8] = [

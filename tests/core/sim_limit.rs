@@ -2,12 +2,12 @@
 //! written differently (zero crossings of the error with hysteresis, not the band of the
 //! library), and against the physics that explains it (the small-signal loop's limit).
 
-use robust_servo::model::{Family, ImcPd};
-use robust_servo::sim::limit::{
+use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::sim::limit::{
     LambdaLimitOptions, ServoLambdaLimit, Settling, linear_lambda_limit, servo_lambda_limit,
     servo_limit_table, step_settling,
 };
-use robust_servo::sim::{ServoParams, simulate_step_nonlinear};
+use robust_servo_core::sim::{ServoParams, simulate_step_nonlinear};
 
 /// The error r - y over the last `window_s` of a step of `duration_s`: its crossings of zero
 /// with a hysteresis of `h` (a crossing counts when the error goes from below -h to above +h

@@ -1,8 +1,8 @@
 //! The linear references against independent solutions of their delay equations, and the
 //! step-response metrics on signals with known metrics.
 
-use robust_servo::model::{Family, ImcPd, PlantParams};
-use robust_servo::sim::{simulate_step_linear, simulate_step_linear_plant, step_metrics};
+use robust_servo_core::model::{Family, ImcPd, PlantParams};
+use robust_servo_core::sim::{simulate_step_linear, simulate_step_linear_plant, step_metrics};
 
 /// lambda y'(t) = A - y(t - theta) for t > theta, y = 0 before: Heun with a delay buffer on a
 /// grid of theta / m (delayed values on grid points).
@@ -127,7 +127,7 @@ fn member_loop_of_the_nominal_is_the_nominal_loop() {
 
 /// The largest distance of a response from the delay-free closed form of its plant.
 fn error_from_delay_free(
-    resp: &robust_servo::sim::StepResponse,
+    resp: &robust_servo_core::sim::StepResponse,
     q: &PlantParams,
     c: &ImcPd,
     amplitude_rev: f64,
@@ -234,7 +234,7 @@ fn nominal_loop_of_zero_and_tiny_delays_is_the_delay_free_exponential() {
 
 #[test]
 fn nominal_loop_past_the_piece_limit_matches_the_delay_ode() {
-    use robust_servo::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
+    use robust_servo_core::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
     // duration / theta above the piece limit: the dominant-mode expansion takes over at
     // 2000 theta. theta/lambda = 0.0038 (real root), 0.38 (just past 1/e, complex pair) and
     // 1.565 (near the stability limit pi/2: an oscillation still of 0.5 % at 2000 theta).
@@ -270,7 +270,7 @@ fn nominal_loop_past_the_piece_limit_matches_the_delay_ode() {
 
 #[test]
 fn nominal_loop_of_the_paper_over_a_long_run() {
-    use robust_servo::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
+    use robust_servo_core::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
     let nominal = Family::table2().nominal();
     let c = ImcPd::design(&nominal, 0.265).unwrap();
     assert_eq!(nominal_loop_pieces(nominal.theta, 3.0), 32);
@@ -286,7 +286,7 @@ fn nominal_loop_of_the_paper_over_a_long_run() {
 
 #[test]
 fn pieces_and_steps_stay_bounded_for_any_delay() {
-    use robust_servo::sim::loops::{
+    use robust_servo_core::sim::loops::{
         MAX_HISTORY_SEGMENTS, MAX_RK_STEPS, MAX_STEP_PIECES, nominal_loop_pieces, plant_loop_plan,
     };
     for theta in [0.0, 1e-300, 5e-324, 1e-9, 1e-3, 0.1011, 10.0, 1e6] {
@@ -372,7 +372,7 @@ fn worst_error(t_s: &[f64], y_rev: &[f64], h: f64, yref: &[f64]) -> f64 {
 /// the delay-free closed form.
 #[test]
 fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
-    use robust_servo::sim::{Integration, simulate_step_linear_plant_with};
+    use robust_servo_core::sim::{Integration, simulate_step_linear_plant_with};
     let fam = Family::table2();
     let nominal = fam.nominal();
     for lambda in [0.265, 0.17, 0.07] {

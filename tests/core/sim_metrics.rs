@@ -2,8 +2,8 @@
 //! closed form, and the servo's own steps at a slow design (lambda = 2 s) and a very slow one
 //! (lambda = 20 s), checked against the samples themselves.
 
-use robust_servo::model::{Family, ImcPd};
-use robust_servo::sim::{ServoParams, StepMetrics, simulate_step_nonlinear, step_metrics};
+use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::sim::{ServoParams, StepMetrics, simulate_step_nonlinear, step_metrics};
 
 /// The step view's window and noise seed (the app's `derived::STEP_DURATION_S`, `STEP_SEED`).
 const STEP_DURATION_S: f64 = 2.5;

@@ -1,7 +1,7 @@
 //! Physical checks of the nonlinear servo model.
 
-use robust_servo::model::{Family, ImcPd};
-use robust_servo::sim::{
+use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::sim::{
     Contact, SampledController, ServoModel, ServoParams, ServoState, run_sampled_loop,
     simulate_step_nonlinear,
 };

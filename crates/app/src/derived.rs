@@ -1,0 +1,678 @@
+//! The derived results: everything the library computes from the [`Session`], for the panels
+//! and renderers to read. Never serialised; recomputed only where an input changed:
+//!
+//! | input changed | recomputed |
+//! | --- | --- |
+//! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
+//! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
+//! | step amplitudes, band option | step responses |
+//! | normalised view | nothing (both views are computed with the step responses) |
+//! | ribbon option | ribbon |
+//! | w | the [`FrequencyAnalysis`] at w, its fill parameters, edge polylines, member points |
+//! | lesson step, its answer, lambda, w | the open step's task check ([`robust_servo_core::lesson::Task::check`]) |
+//! | (on request) | the servo's own lambda limit (a job, [`crate::jobs`], whose result enters through [`Derived::apply_servo_limit`] for its family), kept until the family changes |
+//!
+//! Derived keeps no copy of lambda or w for the panels to read: they read the session. The
+//! inputs its results belong to are the controller's lambda and the analysis' w (and a private
+//! copy of the family and the step options, to see what changed).
+
+use crate::error::AppError;
+/// The renderer's input type (re-exported for the panels and tests that built it from here).
+pub use crate::render::valueset_fill::FillParams;
+use crate::session::{Session, display_lambda_range_s, display_omega_range_rad_s};
+use crate::step_view::{StepView, ViewInputs};
+use num_complex::Complex64;
+use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
+use robust_servo_core::analysis::{
+    Conservatism, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis, NegativeReach, Peaks,
+    ValueSet, Verdicts, WorstMember, conservatism, family_margins, worst_at_peak,
+};
+use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
+use robust_servo_core::model::{Family, ImcPd, UncertainPlant, loop_response};
+use robust_servo_core::sim::limit::ServoLimitRow;
+use robust_servo_core::sim::{
+    Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
+    simulate_step_linear_plant, simulate_step_linear_plant_with, simulate_step_nonlinear,
+};
+
+/// Frequencies of the ribbon of value sets along the nominal Nyquist curve, for the paper's
+/// family (rad/s; times [`robust_servo_core::analysis::frequency::display_scale`] for others).
+pub const RIBBON_OMEGA_RAD_S: (f64, f64, usize) = (1.0, 40.0, 28);
+/// Seed of the conservatism ladder's sampled members (reproducible).
+pub const CONSERVATISM_SEED: u64 = 1;
+/// Points per edge polyline drawn by egui's painter.
+const EDGE_POLYLINE_POINTS: usize = 96;
+
+/// Simulated duration of the step responses, s.
+pub const STEP_DURATION_S: f64 = 2.5;
+/// Seed of the nonlinear servo's sensor noise (fixed: the views are reproducible).
+pub const STEP_SEED: u64 = 1;
+
+/// A lambda within this fraction above a test's lambda_min reads "at the limit".
+pub const AT_THE_LIMIT_REL: f64 = 1e-3;
+
+/// The lambda slider's range for a family: its display range widened to both lambda_min and
+/// to `lambda_s`.
+fn lambda_range_for(
+    plant: &UncertainPlant,
+    lambda_min: [LambdaMin; 2],
+    lambda_s: f64,
+) -> (f64, f64) {
+    let mut extra: Vec<f64> = lambda_min.iter().filter_map(|m| m.lambda_s()).collect();
+    extra.push(lambda_s);
+    display_lambda_range_s(plant, &extra)
+}
+
+/// One nonlinear step response or why it failed.
+#[derive(Debug, Clone)]
+pub struct NonlinearStep {
+    pub amplitude_rev: f64,
+    pub response: Result<StepResponse, SimError>,
+}
+
+/// The step responses at the current design.
+#[derive(Debug, Clone)]
+pub struct StepsData {
+    pub nonlinear: Vec<NonlinearStep>,
+    /// The linear nominal loop's response to a unit step (rev), or its error.
+    pub linear_nominal: Result<StepResponse, SimError>,
+    /// The family members' linear responses to a unit step: t and the pointwise min / max.
+    pub band_t_s: Vec<f64>,
+    pub band_lo: Vec<f64>,
+    pub band_hi: Vec<f64>,
+    /// The worst member's exact linear response to a unit step (it diverges below
+    /// lambda_min CDT), if there is a worst member.
+    pub worst: Option<Result<StepResponse, SimError>>,
+    /// The amplitude the raw view scales the worst member's unit step to (the largest), rev.
+    pub worst_amplitude_rev: f64,
+    /// What each view draws: its y range, the worst member's response cut where it leaves
+    /// it, the band clamped to it.
+    pub raw_view: StepView,
+    pub normalised_view: StepView,
+}
+
+/// The step-response panel's data: what the simulator gave, or why there is none.
+#[derive(Debug, Clone)]
+pub enum StepsState {
+    /// Nothing to show (with the reason).
+    NotAvailable(String),
+    Ready(Box<StepsData>),
+}
+
+/// How long the last recompute took and what it covered.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RecomputeTiming {
+    /// What the last change recomputed (each input names its own part).
+    pub what: String,
+    /// Milliseconds (None where no clock is available, e.g. wasm32 without a timer crate).
+    pub ms: Option<f64>,
+}
+
+/// A wall clock for the recompute time, native and web (`std::time::Instant` panics on wasm32).
+struct Stopwatch {
+    // web_time::Instant is std's on native and performance.now() in the browser.
+    start: web_time::Instant,
+}
+
+impl Stopwatch {
+    fn start() -> Self {
+        Self {
+            start: web_time::Instant::now(),
+        }
+    }
+    fn elapsed_ms(&self) -> Option<f64> {
+        Some(self.start.elapsed().as_secs_f64() * 1e3)
+    }
+}
+
+/// Everything computed from the session.
+pub struct Derived {
+    // The inputs these results belong to (lambda: the controller's, w: at_omega's).
+    family: Family,
+    step_amplitudes_rev: robust_servo_core::sim::StepAmplitudes,
+    /// The family band of linear responses is computed only while it is shown.
+    band_shown: bool,
+    /// The ribbon of value sets is computed only while shown (28 value sets per lambda change).
+    ribbon_shown: bool,
+    // family
+    pub plant: UncertainPlant,
+    pub search: DesignSearch,
+    /// lambda_min by each test (exact and lambda-free: about 1 ms in the browser, so a family
+    /// change computes both at once).
+    pub lambda_min_disk: LambdaMin,
+    pub lambda_min_cdt: LambdaMin,
+    /// The lambda slider's range, s: the family's display range widened to both lambda_min
+    /// and to a lambda that an input placed outside it (a lesson step, a link, a session, a
+    /// typed value). It never follows the slider itself: a drag past an end stays at the end.
+    lambda_range_s: (f64, f64),
+    /// Where the box reaches farthest out on the negative real axis (the gain margin's
+    /// lambda-free part).
+    pub reach: Option<NegativeReach>,
+    /// lambda_min by each description of the uncertainty (or why it failed).
+    pub conservatism: Result<Conservatism, AppError>,
+    // lambda
+    pub controller: ImcPd,
+    pub curves: Curves,
+    pub peaks: Peaks,
+    /// The worst member at lambda (at the k_N peak; below lambda_min CDT one that is unstable).
+    pub worst: Option<WorstMember>,
+    /// The worst margins over the box at lambda.
+    pub margins: Option<FamilyMargins>,
+    /// The worst member's L(jw) on the curve grid.
+    pub worst_curve: Vec<Complex64>,
+    /// The worst member's L(jw) at the current w.
+    pub worst_point: Option<Complex64>,
+    /// L0(jw) on the curve grid.
+    pub nominal_curve: Vec<Complex64>,
+    /// Each member's L(jw) at the current w (points in the Nyquist view).
+    pub member_points: Vec<(String, Complex64)>,
+    pub ribbon: Vec<FillParams>,
+    pub steps: StepsState,
+    // omega
+    pub at_omega: FrequencyAnalysis,
+    pub at_omega_fill: FillParams,
+    /// A display polyline per edge image of the value set at w.
+    pub edge_polylines: Vec<Vec<Complex64>>,
+    /// The servo's own lambda limit at 1/4, 1/2 and 1 rev, computed on request by a job
+    /// ([`crate::jobs`]; about 11 ms per amplitude in a release build, 150 ms in a debug
+    /// one) and kept until the family changes; None until a result for this family came.
+    pub servo_limit: Option<Result<ServoLimit, AppError>>,
+    // lesson
+    /// The open step's task checked at the current state (None: no task open).
+    pub lesson_outcome: Option<TaskOutcome>,
+    /// What the outcome belongs to (lesson, step, answer, lambda, w).
+    lesson_key: Option<LessonKey>,
+    pub timing: RecomputeTiming,
+}
+
+/// The servo's own limit (the nonlinear servo under the IMC-PD designed on the family's
+/// nominal: [`robust_servo_core::sim::limit`]) and, for comparison, the linear limit of its small-signal
+/// plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServoLimit {
+    pub rows: Vec<ServoLimitRow>,
+    pub small_signal_limit_s: f64,
+}
+
+/// The inputs of a task's check.
+#[derive(Debug, Clone, PartialEq)]
+struct LessonKey {
+    lesson_id: String,
+    step: usize,
+    answer: Option<robust_servo_core::analysis::Param>,
+    lambda_s: f64,
+    omega_rad_s: f64,
+}
+
+impl Derived {
+    /// Computes everything for a session (its family must be valid).
+    pub fn new(session: &Session) -> Result<Self, AppError> {
+        let clock = Stopwatch::start();
+        let plant = session.family.uncertain_plant();
+        let search = DesignSearch::new(&plant)?;
+        let lambda_min_disk = search.lambda_min(RobustnessTest::Disk);
+        let lambda_min_cdt = search.lambda_min(RobustnessTest::Cdt);
+        let reach = NegativeReach::of(&search);
+        let lambda_range_s =
+            lambda_range_for(&plant, [lambda_min_disk, lambda_min_cdt], session.lambda_s);
+        let conservatism = conservatism(
+            &search,
+            &session.family,
+            robust_servo_core::analysis::conservatism::DEFAULT_SAMPLES,
+            CONSERVATISM_SEED,
+        )
+        .map_err(AppError::from);
+        let controller = ImcPd::design(&plant.nominal, session.lambda_s)?;
+        let at_omega = FrequencyAnalysis::new(&plant, &controller, session.omega_rad_s);
+        let curves = search.cache().curves(session.lambda_s);
+        let peaks = search.peaks_of(&curves);
+        let mut derived = Self {
+            family: session.family.clone(),
+            step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
+            band_shown: band_shown(session),
+            ribbon_shown: session.options.show_ribbon,
+            curves,
+            peaks,
+            plant,
+            search,
+            lambda_min_disk,
+            lambda_min_cdt,
+            lambda_range_s,
+            reach,
+            conservatism,
+            worst: None,
+            margins: None,
+            worst_curve: Vec::new(),
+            worst_point: None,
+            controller,
+            nominal_curve: Vec::new(),
+            member_points: Vec::new(),
+            ribbon: Vec::new(),
+            steps: StepsState::NotAvailable(String::new()),
+            at_omega_fill: FillParams::new(&at_omega.value_set),
+            edge_polylines: Vec::new(),
+            at_omega,
+            servo_limit: None,
+            lesson_outcome: None,
+            lesson_key: None,
+            timing: RecomputeTiming::default(),
+        };
+        derived.recompute_lambda(session);
+        derived.refresh_lesson(session);
+        derived.timing = RecomputeTiming {
+            what: "family (value-set cache, lambda_min, conservatism) + lambda + w".to_string(),
+            ms: clock.elapsed_ms(),
+        };
+        Ok(derived)
+    }
+
+    /// Brings the results up to date with the session, recomputing only what changed.
+    /// Returns true when anything was recomputed.
+    pub fn update(&mut self, session: &Session) -> Result<bool, AppError> {
+        if session.family != self.family {
+            *self = Self::new(session)?;
+            return Ok(true);
+        }
+        let clock = Stopwatch::start();
+        let (lo, hi) = self.lambda_range_s;
+        if !(lo..=hi).contains(&session.lambda_s) {
+            self.fit_lambda_range(session.lambda_s);
+        }
+        // Each input invalidates its own results: lambda everything below the family's cache,
+        // the step amplitudes and the band option the step responses, the ribbon option the
+        // ribbon, w the value set at w.
+        let what = if session.lambda_s != self.controller.lambda_s {
+            self.controller = ImcPd::design(&self.plant.nominal, session.lambda_s)?;
+            self.curves = self.search.cache().curves(session.lambda_s);
+            self.peaks = self.search.peaks_of(&self.curves);
+            self.recompute_lambda(session);
+            self.refresh_lesson(session);
+            "lambda (curves, peaks, worst member, margins, L0 curve, ribbon, steps) + w".to_string()
+        } else {
+            let mut parts = Vec::new();
+            if session.options.step_amplitudes_rev != self.step_amplitudes_rev
+                || band_shown(session) != self.band_shown
+            {
+                self.recompute_steps(session);
+                parts.push("steps");
+            }
+            if session.options.show_ribbon != self.ribbon_shown {
+                self.recompute_ribbon(session);
+                parts.push("ribbon");
+            }
+            if session.omega_rad_s != self.at_omega.omega_rad_s {
+                self.recompute_omega(session.omega_rad_s);
+                parts.push("w (value set, disk, CPR)");
+            }
+            if self.refresh_lesson(session) {
+                parts.push("lesson task");
+            }
+            if parts.is_empty() {
+                return Ok(false);
+            }
+            parts.join(" + ")
+        };
+        self.timing = RecomputeTiming {
+            what,
+            ms: clock.elapsed_ms(),
+        };
+        Ok(true)
+    }
+
+    /// The lambda-dependent part below the curves and peaks, then the w part.
+    fn recompute_lambda(&mut self, session: &Session) {
+        let c = self.controller;
+        let lambda_s = c.lambda_s;
+        self.worst = worst_at_peak(&self.search, lambda_s, &self.peaks.cdt).ok();
+        self.margins = family_margins(&self.search, self.reach.as_ref(), lambda_s).ok();
+        self.worst_curve = match &self.worst {
+            Some(w) => self
+                .search
+                .cache()
+                .grid
+                .omega_rad_s
+                .iter()
+                .map(|&om| loop_response(&w.plant, &c, om))
+                .collect(),
+            None => Vec::new(),
+        };
+        self.nominal_curve = self
+            .search
+            .cache()
+            .grid
+            .omega_rad_s
+            .iter()
+            .map(|&w| loop_response(&self.plant.nominal, &c, w))
+            .collect();
+        self.recompute_ribbon(session);
+        self.recompute_steps(session);
+        self.recompute_omega(session.omega_rad_s);
+    }
+
+    /// The ribbon of value sets, only while it is shown (empty otherwise); its frequencies move
+    /// with the family's display range like the w slider's.
+    fn recompute_ribbon(&mut self, session: &Session) {
+        let c = self.controller;
+        self.ribbon_shown = session.options.show_ribbon;
+        let (w0, w1, n) = RIBBON_OMEGA_RAD_S;
+        let scale = robust_servo_core::analysis::frequency::display_scale(&self.plant);
+        self.ribbon = match session.options.show_ribbon {
+            true => robust_servo_core::analysis::OmegaGrid::log_space(w0 * scale, w1 * scale, n)
+                .map(|g| g.omega_rad_s)
+                .unwrap_or_default()
+                .into_iter()
+                .map(|w| FillParams::new(&ValueSet::new(&self.plant, &c, w)))
+                .collect(),
+            false => Vec::new(),
+        };
+    }
+
+    /// The step responses at the current controller and amplitudes (the band while shown).
+    fn recompute_steps(&mut self, session: &Session) {
+        self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
+        self.band_shown = band_shown(session);
+        self.steps = steps_for(session, &self.plant, &self.controller, self.worst.as_ref());
+    }
+
+    fn recompute_omega(&mut self, omega_rad_s: f64) {
+        let c = self.controller;
+        self.at_omega = FrequencyAnalysis::new(&self.plant, &c, omega_rad_s);
+        self.at_omega_fill = FillParams::new(&self.at_omega.value_set);
+        self.edge_polylines = self
+            .at_omega
+            .value_set
+            .edges
+            .iter()
+            .map(|e| e.shape.polyline(EDGE_POLYLINE_POINTS))
+            .collect();
+        self.member_points = self
+            .family
+            .members()
+            .iter()
+            .map(|m| (m.label.clone(), loop_response(&m.params, &c, omega_rad_s)))
+            .collect();
+        self.worst_point = self
+            .worst
+            .as_ref()
+            .map(|w| loop_response(&w.plant, &c, omega_rad_s));
+    }
+
+    /// Checks the open step's task when its inputs changed; true when it was checked again.
+    fn refresh_lesson(&mut self, session: &Session) -> bool {
+        let current = session.lesson.current();
+        let key = current.and_then(|(lesson, step, s)| {
+            s.task.as_ref().map(|_| LessonKey {
+                lesson_id: lesson.id.clone(),
+                step,
+                answer: session.lesson.active.as_ref().and_then(|a| a.answer),
+                lambda_s: self.controller.lambda_s,
+                omega_rad_s: self.at_omega.omega_rad_s,
+            })
+        });
+        if key == self.lesson_key {
+            return false;
+        }
+        self.lesson_outcome = current.and_then(|(_, _, s)| s.task.as_ref()).map(|task| {
+            // A cpr_edge task asks about its own w: the analysis there (the one at the
+            // current w when they coincide).
+            let elsewhere;
+            let at_task = match task_omega_rad_s(task) {
+                Some(w) if w == self.at_omega.omega_rad_s => Some(&self.at_omega),
+                Some(w) => {
+                    elsewhere = FrequencyAnalysis::new(&self.plant, &self.controller, w);
+                    Some(&elsewhere)
+                }
+                None => None,
+            };
+            let facts = TaskFacts::from_results(
+                &self.family,
+                self.controller.lambda_s,
+                self.at_omega.omega_rad_s,
+                self.lambda_min_disk.lambda_s(),
+                self.lambda_min_cdt.lambda_s(),
+                &self.verdicts(),
+                &self.peaks,
+                at_task,
+                key.as_ref().and_then(|k| k.answer),
+            );
+            task.check(&facts)
+        });
+        self.lesson_key = key;
+        true
+    }
+
+    /// Takes the servo's own lambda limit computed for `family` (a job's result:
+    /// [`crate::jobs`]) when `family` is still this one's; returns whether it was taken
+    /// (a result for another family is dropped).
+    pub fn apply_servo_limit(
+        &mut self,
+        family: &Family,
+        result: Result<ServoLimit, AppError>,
+    ) -> bool {
+        if *family != self.family {
+            return false;
+        }
+        self.servo_limit = Some(result);
+        true
+    }
+
+    /// The family these results belong to.
+    pub fn family(&self) -> &Family {
+        &self.family
+    }
+
+    /// The nearest edge image to z (index, exact distance in Nyquist units: the library's).
+    pub fn nearest_edge(&self, z: Complex64) -> Option<(usize, f64)> {
+        self.at_omega.value_set.nearest_edge(z)
+    }
+
+    /// The lambda slider's range, s (see the field: fixed while the slider moves).
+    pub fn lambda_slider_range_s(&self) -> (f64, f64) {
+        self.lambda_range_s
+    }
+
+    /// Sets the lambda slider's range for a lambda placed by an input: the family's range
+    /// with both lambda_min, widened to `lambda_s` where it lies outside.
+    pub fn fit_lambda_range(&mut self, lambda_s: f64) {
+        self.lambda_range_s = lambda_range_for(
+            &self.plant,
+            [self.lambda_min_disk, self.lambda_min_cdt],
+            lambda_s,
+        );
+    }
+
+    /// Whether lambda lies on the robust side of a test's lambda_min, within
+    /// [`AT_THE_LIMIT_REL`] of it (a snap lands there).
+    pub fn at_the_limit(&self, test: RobustnessTest) -> bool {
+        let lambda_s = self.controller.lambda_s;
+        self.lambda_min(test)
+            .lambda_s()
+            .is_some_and(|m| m > 0.0 && lambda_s > m && lambda_s <= m * (1.0 + AT_THE_LIMIT_REL))
+    }
+
+    /// lambda_min of a test.
+    pub fn lambda_min(&self, test: RobustnessTest) -> LambdaMin {
+        match test {
+            RobustnessTest::Disk => self.lambda_min_disk,
+            RobustnessTest::Cdt => self.lambda_min_cdt,
+        }
+    }
+
+    /// The w slider's and curve view's range, rad/s.
+    pub fn omega_range_rad_s(&self) -> (f64, f64) {
+        display_omega_range_rad_s(&self.plant)
+    }
+
+    /// Both verdicts at the current lambda, decided by the library
+    /// ([`robust_servo_core::analysis::verdict`]: robust iff the nominal loop is stable and lambda is above
+    /// the test's lambda_min).
+    pub fn verdicts(&self) -> Verdicts {
+        Verdicts::of(
+            &self.plant.nominal,
+            self.controller.lambda_s,
+            &self.lambda_min_disk,
+            &self.lambda_min_cdt,
+        )
+    }
+
+    /// The curves as CSV (the columns of the `curves` command).
+    pub fn curves_csv(&self) -> String {
+        // The CLI's writer (the csv crate's): the same columns and numbers as `curves --csv`.
+        self.curves.to_csv_string()
+    }
+}
+
+/// The band of the members' linear responses is drawn (in either view).
+fn band_shown(session: &Session) -> bool {
+    session.options.show_linear_band
+}
+
+/// The step responses at the current design: the nonlinear servo for each amplitude, the
+/// linear nominal loop and the band of the members' linear loops (crates/core/src/sim).
+fn steps_for(
+    session: &Session,
+    plant: &UncertainPlant,
+    controller: &ImcPd,
+    worst: Option<&WorstMember>,
+) -> StepsState {
+    let servo = ServoParams::default();
+    let nonlinear: Vec<NonlinearStep> = session
+        .options
+        .step_amplitudes_rev
+        .iter()
+        .map(|&a| NonlinearStep {
+            amplitude_rev: a,
+            response: simulate_step_nonlinear(&servo, controller, a, STEP_DURATION_S, STEP_SEED),
+        })
+        .collect();
+    let linear_nominal = simulate_step_linear(&plant.nominal, controller, 1.0, STEP_DURATION_S);
+    // The members' linear responses cost most of a lambda change: only while the band shows.
+    let members = if band_shown(session) {
+        session.family.members()
+    } else {
+        &[]
+    };
+    let responses: Vec<_> = members
+        .iter()
+        .filter_map(|m| {
+            let display = Integration::Display;
+            simulate_step_linear_plant_with(&m.params, controller, 1.0, STEP_DURATION_S, display)
+                .ok()
+        })
+        .collect();
+    let band = robust_servo_core::sim::ResponseBand::of(&responses);
+    let worst_step = worst.map(|w| {
+        (
+            simulate_step_linear_plant(&w.plant, controller, 1.0, STEP_DURATION_S),
+            w.destabilising,
+        )
+    });
+    let worst_amplitude_rev = session.options.step_amplitudes_rev.largest();
+    let (raw_view, normalised_view) = step_views(
+        &nonlinear,
+        &linear_nominal,
+        &band,
+        worst_step.as_ref(),
+        worst_amplitude_rev,
+    );
+    StepsState::Ready(Box::new(StepsData {
+        nonlinear,
+        linear_nominal,
+        band_t_s: band.t_s,
+        band_lo: band.lo_rev,
+        band_hi: band.hi_rev,
+        worst: worst_step.map(|(r, _)| r),
+        worst_amplitude_rev,
+        raw_view,
+        normalised_view,
+    }))
+}
+
+/// Both views of the step plot: raw (rev; the linear loops scaled to each amplitude, the
+/// worst member's to the largest) and normalised (the servo's y / y_final, the linear loops'
+/// unit steps).
+fn step_views(
+    nonlinear: &[NonlinearStep],
+    linear_nominal: &Result<StepResponse, SimError>,
+    band: &robust_servo_core::sim::ResponseBand,
+    worst: Option<&(Result<StepResponse, SimError>, bool)>,
+    worst_amplitude_rev: f64,
+) -> (StepView, StepView) {
+    let servo: Vec<(f64, &StepResponse)> = nonlinear
+        .iter()
+        .filter_map(|s| s.response.as_ref().ok().map(|r| (s.amplitude_rev, r)))
+        .collect();
+    let unit_nominal = linear_nominal.as_ref().ok().map(|r| &r.signals.y_rev);
+    let scaled = |y: &[f64], a: f64| -> Vec<f64> { y.iter().map(|v| v * a).collect() };
+    let worst_pts = |a: f64| {
+        worst.and_then(|(r, unstable)| {
+            r.as_ref().ok().map(|r| {
+                let pts = r
+                    .signals
+                    .t_s
+                    .iter()
+                    .zip(&r.signals.y_rev)
+                    .map(|(t, y)| [*t, y * a])
+                    .collect();
+                (pts, *unstable)
+            })
+        })
+    };
+    let has_band = !band.t_s.is_empty();
+    // Raw: each servo response, the nominal scaled to each amplitude.
+    let nominal_raw: Vec<Vec<f64>> = unit_nominal
+        .map(|y| servo.iter().map(|(a, _)| scaled(y, *a)).collect())
+        .unwrap_or_default();
+    let mut stable: Vec<&[f64]> = servo.iter().map(|(_, r)| &r.signals.y_rev[..]).collect();
+    stable.extend(nominal_raw.iter().map(|y| &y[..]));
+    let raw = StepView::new(ViewInputs {
+        stable,
+        worst: worst_pts(worst_amplitude_rev),
+        bands: if has_band {
+            servo
+                .iter()
+                .map(|(a, _)| (scaled(&band.lo_rev, *a), scaled(&band.hi_rev, *a)))
+                .collect()
+        } else {
+            Vec::new()
+        },
+    });
+    // Normalised: the servo's y / y_final, the unit steps as they are.
+    let servo_norm: Vec<Vec<f64>> = servo.iter().map(|(_, r)| r.normalised()).collect();
+    let mut stable: Vec<&[f64]> = servo_norm.iter().map(|y| &y[..]).collect();
+    stable.extend(unit_nominal.map(|y| &y[..]));
+    let normalised = StepView::new(ViewInputs {
+        stable,
+        worst: worst_pts(1.0),
+        bands: if has_band {
+            vec![(band.lo_rev.clone(), band.hi_rev.clone())]
+        } else {
+            Vec::new()
+        },
+    });
+    (raw, normalised)
+}
+
+/// What the Nyquist view's hover readout says about a point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HoverInfo {
+    /// z in V(jw) by the exact membership test.
+    pub inside: bool,
+    /// The label of the nearest edge image when it is within the pick distance.
+    pub near_edge: Option<String>,
+}
+
+impl Derived {
+    /// The hover readout at z; edges within `pick_distance` (Nyquist units) are named.
+    pub fn hover_info(&self, z: Complex64, pick_distance: f64) -> HoverInfo {
+        let near_edge = self
+            .nearest_edge(z)
+            .filter(|&(_, d)| d <= pick_distance)
+            .and_then(|(i, _)| self.at_omega.value_set.edges.get(i))
+            .map(|e| e.id.label());
+        HoverInfo {
+            inside: self.at_omega.value_set.contains(z),
+            near_edge,
+        }
+    }
+}

@@ -1,0 +1,404 @@
+//! The persistent state: the [`Session`], everything the user chose and nothing derived.
+//!
+//! It is the one serialised struct (eframe persistence natively, the browser's local storage,
+//! Save session's JSON files, the share link's subset [`crate::share::ShareState`]).
+//! [`Session::validate`] checks it whole before it replaces anything: a session that does not
+//! validate never reaches [`crate::derived::Derived`].
+
+use robust_servo_core::analysis::Param;
+use robust_servo_core::lesson::{Highlight, Lesson, LessonError, Step};
+use robust_servo_core::model::{Family, ModelError, UncertainPlant};
+use robust_servo_core::sim::{StepAmplitudes, StepAmplitudesError};
+use serde::{Deserialize, Serialize};
+
+/// Why a session is refused (a file, a link or an edit); the current state is kept.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SessionError {
+    #[error(transparent)]
+    Family(#[from] ModelError),
+    #[error("lambda = {lambda_s} s is outside {lo:.3e} .. {hi:.3e} s (this family's range)")]
+    LambdaOutOfRange { lambda_s: f64, lo: f64, hi: f64 },
+    #[error("w = {omega_rad_s} rad/s is outside {lo} .. {hi} rad/s (this family's range)")]
+    OmegaOutOfRange { omega_rad_s: f64, lo: f64, hi: f64 },
+    #[error(transparent)]
+    StepAmplitudes(#[from] StepAmplitudesError),
+    #[error("the Nyquist view box is not finite")]
+    NyquistBox,
+    #[error("{file}: not a session file: {message}")]
+    NotASession { file: String, message: String },
+    #[error("the lesson '{0}' is not available (only built-in lessons and the last opened file)")]
+    UnknownLesson(String),
+    #[error("lesson '{lesson}' has {steps} steps, not a step {step}")]
+    NoSuchStep {
+        lesson: String,
+        step: usize,
+        steps: usize,
+    },
+    #[error(transparent)]
+    Lesson(#[from] LessonError),
+    #[error("{source_name}: the lesson id '{id}' is a built-in lesson's; give the file another id")]
+    LessonIdTaken { source_name: String, id: String },
+    #[error("{file}: {error}")]
+    InFile {
+        file: String,
+        error: Box<SessionError>,
+    },
+    /// A value refused in a session file, at the line of its field.
+    #[error("{file}: line {line}: field `{field}`: {error}")]
+    InField {
+        file: String,
+        line: usize,
+        field: &'static str,
+        error: Box<SessionError>,
+    },
+}
+
+impl SessionError {
+    /// The session file's field that a validation error is about.
+    fn field(&self) -> Option<&'static str> {
+        match self {
+            SessionError::Family(_) => Some("family"),
+            SessionError::LambdaOutOfRange { .. } => Some("lambda_s"),
+            SessionError::OmegaOutOfRange { .. } => Some("omega_rad_s"),
+            SessionError::StepAmplitudes(_) => Some("step_amplitudes_rev"),
+            SessionError::NyquistBox => Some("nyquist_box"),
+            SessionError::UnknownLesson(_) => Some("lesson_id"),
+            SessionError::NoSuchStep { .. } => Some("step"),
+            SessionError::Lesson(_) => Some("custom"),
+            _ => None,
+        }
+    }
+}
+
+/// The 1-based line of a JSON text where the key `field` first appears.
+fn line_of_key(text: &str, field: &str) -> Option<usize> {
+    let at = text.find(&format!("\"{field}\""))?;
+    Some(text[..at].matches('\n').count() + 1)
+}
+
+/// lambda slider range for the paper's family, seconds (log scale); other families get it
+/// divided by [`robust_servo_core::analysis::frequency::display_scale`] ([`display_lambda_range_s`]).
+pub const LAMBDA_RANGE_S: (f64, f64) = (0.05, 2.0);
+/// w slider and curve-view range for the paper's family, rad/s (log scale); other families
+/// get it times [`robust_servo_core::analysis::frequency::display_scale`] ([`display_omega_range_rad_s`]).
+pub const OMEGA_RANGE_RAD_S: (f64, f64) = (0.1, 300.0);
+
+/// The lambda slider's range for a family (s), widened to include `extra` values (the
+/// lambda_min of both tests, the current lambda) within a factor of 2.
+pub fn display_lambda_range_s(plant: &UncertainPlant, extra: &[f64]) -> (f64, f64) {
+    let f = robust_servo_core::analysis::frequency::display_scale(plant);
+    let (mut lo, mut hi) = (LAMBDA_RANGE_S.0 / f, LAMBDA_RANGE_S.1 / f);
+    for &x in extra.iter().filter(|x| x.is_finite() && **x > 0.0) {
+        lo = lo.min(x / 2.0);
+        hi = hi.max(x * 2.0);
+    }
+    (lo, hi)
+}
+
+/// The lambda and w that `Home` returns to for a family: the paper's design (lambda = 0.265 s,
+/// w = 5 rad/s) moved with the family's display scale like the ranges, so that it sits at the
+/// same place on each slider.
+pub fn home_lambda_omega(plant: &UncertainPlant) -> (f64, f64) {
+    let f = robust_servo_core::analysis::frequency::display_scale(plant);
+    (PAPER_LAMBDA_S / f, PAPER_OMEGA_RAD_S * f)
+}
+
+/// One keyboard step of a log-scale value: `value` times (`up`) or divided by `ratio`,
+/// rounded to a round value, always strictly beyond `value` in the step's direction. The
+/// quantum is 0.005, 0.01 or 0.02 of the value's decade for mantissas in [1, 2), [2, 5) and
+/// [5, 10): 0.265 -> 0.269 -> 0.273 for a 1.5 % step, 0.1 -> 0.1015. It is at most 0.5 % of
+/// the value, so a step lies within a quarter of a per cent of `ratio` either way, and a
+/// 1.5 % step never jumps over a 2 % window (a lesson's "within 2 % of the limit").
+pub fn key_step(value: f64, up: bool, ratio: f64) -> f64 {
+    let target = if up { value * ratio } else { value / ratio };
+    if !(target.is_finite() && target > 0.0) {
+        return value;
+    }
+    let exponent = target.log10().floor() as i32;
+    let mantissa = target / 10f64.powi(exponent);
+    // The quantum is q 10^(exponent - 3), q in {5, 10, 20}: 0.2 % to 0.5 % of the value.
+    let q = if mantissa < 2.0 {
+        5.0
+    } else if mantissa < 5.0 {
+        10.0
+    } else {
+        20.0
+    };
+    // n q 10^e as the nearest double to that decimal (integer over an exact power of ten).
+    let decimal = |n: f64| {
+        let e = exponent - 3;
+        if e >= 0 {
+            n * q * 10f64.powi(e)
+        } else {
+            n * q / 10f64.powi(-e)
+        }
+    };
+    let k = (target / decimal(1.0)).round();
+    let rounded = decimal(k);
+    // A step of more than 0.5 % never rounds back to `value`; a smaller one could: then the
+    // next quantum in the step's direction.
+    match up {
+        true if rounded <= value => decimal(k + 1.0),
+        false if rounded >= value => decimal(k - 1.0),
+        _ => rounded,
+    }
+}
+
+/// The w slider's and the curve view's range for a family, rad/s.
+pub fn display_omega_range_rad_s(plant: &UncertainPlant) -> (f64, f64) {
+    let f = robust_servo_core::analysis::frequency::display_scale(plant);
+    (OMEGA_RANGE_RAD_S.0 * f, OMEGA_RANGE_RAD_S.1 * f)
+}
+/// The paper's design, lambda = 0.265 s.
+pub const PAPER_LAMBDA_S: f64 = 0.265;
+/// The w at which the Nyquist view opens for the paper's family, rad/s.
+pub const PAPER_OMEGA_RAD_S: f64 = 5.0;
+
+/// Which view fills the central area (the library's, which lessons name too).
+pub use robust_servo_core::lesson::View;
+
+/// Light or dark theme, or the projector's: light, pure white and black, stronger colours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum ThemeChoice {
+    #[default]
+    Light,
+    Dark,
+    Projector,
+}
+
+/// The lesson open in the app.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActiveLesson {
+    pub lesson_id: String,
+    /// 0-based (links and the panel show it 1-based).
+    pub step: usize,
+    /// The student's choice in a choice task (K, tau or theta).
+    #[serde(default)]
+    pub answer: Option<Param>,
+    /// The step's task was already solved when the step was opened (the panel says "solved
+    /// before"; a first solve does not).
+    #[serde(default)]
+    pub solved_before: bool,
+}
+
+impl ActiveLesson {
+    /// Step `step` of a lesson, opened now, with what `progress` says was solved.
+    pub fn open(progress: &LessonProgress, lesson_id: &str, step: usize) -> Self {
+        let solved_before = progress
+            .lesson(lesson_id)
+            .and_then(|l| l.steps.get(step))
+            .is_some_and(|s| progress.is_solved(lesson_id, &s.id));
+        Self {
+            lesson_id: lesson_id.to_string(),
+            step,
+            answer: None,
+            solved_before,
+        }
+    }
+}
+
+/// Where the user is in the lessons and what they solved: persisted with the session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct LessonProgress {
+    pub active: Option<ActiveLesson>,
+    /// A teacher's lesson opened from a file, kept so that a restored session finds it again.
+    pub custom: Option<Lesson>,
+    /// The solved tasks, as "lesson/step".
+    pub solved: Vec<String>,
+}
+
+impl LessonProgress {
+    /// A lesson by id: the opened file's, else a built-in one.
+    pub fn lesson(&self, id: &str) -> Option<&Lesson> {
+        match &self.custom {
+            Some(l) if l.id == id => Some(l),
+            _ => robust_servo_core::lesson::builtin(id),
+        }
+    }
+
+    /// The open lesson, its step index and the step.
+    pub fn current(&self) -> Option<(&Lesson, usize, &Step)> {
+        let a = self.active.as_ref()?;
+        let lesson = self.lesson(&a.lesson_id)?;
+        lesson.steps.get(a.step).map(|s| (lesson, a.step, s))
+    }
+
+    /// Whether the open step highlights `h`.
+    pub fn highlights(&self, h: Highlight) -> bool {
+        self.current()
+            .is_some_and(|(_, _, s)| s.highlight.contains(&h))
+    }
+
+    /// Whether a step's task was solved.
+    pub fn is_solved(&self, lesson_id: &str, step_id: &str) -> bool {
+        self.solved
+            .iter()
+            .any(|k| *k == solved_key(lesson_id, step_id))
+    }
+
+    fn validate(&self) -> Result<(), SessionError> {
+        if let Some(custom) = &self.custom {
+            custom.check("the session's lesson")?;
+        }
+        if let Some(a) = &self.active {
+            let lesson = self
+                .lesson(&a.lesson_id)
+                .ok_or_else(|| SessionError::UnknownLesson(a.lesson_id.clone()))?;
+            if a.step >= lesson.steps.len() {
+                return Err(SessionError::NoSuchStep {
+                    lesson: a.lesson_id.clone(),
+                    step: a.step + 1,
+                    steps: lesson.steps.len(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The key of a solved task.
+pub fn solved_key(lesson_id: &str, step_id: &str) -> String {
+    format!("{lesson_id}/{step_id}")
+}
+
+/// A rectangle of the Nyquist plane chosen by pan / zoom (None in the session: fit automatically).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NyquistBox {
+    pub center_re: f64,
+    pub center_im: f64,
+    /// Nyquist units per screen point.
+    pub units_per_point: f64,
+}
+
+/// What the views show.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ViewOptions {
+    pub show_ribbon: bool,
+    pub show_members: bool,
+    pub show_disk: bool,
+    pub show_nominal_curve: bool,
+    /// The worst member's Nyquist curve (its point at w is always marked).
+    pub show_worst_curve: bool,
+    pub show_l_curve: bool,
+    pub show_t0_curve: bool,
+    pub normalised_steps: bool,
+    pub show_linear_band: bool,
+    /// Step amplitudes, revolutions.
+    pub step_amplitudes_rev: StepAmplitudes,
+    /// Presentation mode: a larger UI scale, thicker lines, bigger markers (a projector).
+    pub presentation: bool,
+}
+
+impl Default for ViewOptions {
+    fn default() -> Self {
+        Self {
+            show_ribbon: false,
+            show_members: true,
+            show_disk: true,
+            show_nominal_curve: true,
+            show_worst_curve: false,
+            show_l_curve: false,
+            show_t0_curve: false,
+            normalised_steps: false,
+            show_linear_band: true,
+            step_amplitudes_rev: StepAmplitudes::fig7(),
+            presentation: false,
+        }
+    }
+}
+
+/// Everything the user chose: the only persistent state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Session {
+    pub family: Family,
+    pub lambda_s: f64,
+    pub omega_rad_s: f64,
+    pub view: View,
+    pub theme: ThemeChoice,
+    pub options: ViewOptions,
+    pub nyquist_box: Option<NyquistBox>,
+    /// The lesson open, and the tasks solved.
+    pub lesson: LessonProgress,
+}
+
+impl Default for Session {
+    fn default() -> Self {
+        Self {
+            family: Family::table2(),
+            lambda_s: PAPER_LAMBDA_S,
+            omega_rad_s: PAPER_OMEGA_RAD_S,
+            view: View::Overview,
+            theme: ThemeChoice::Light,
+            options: ViewOptions::default(),
+            nyquist_box: None,
+            lesson: LessonProgress::default(),
+        }
+    }
+}
+
+impl Session {
+    /// The session as pretty JSON (the file format of Save session).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// Reads a session JSON file; checks it fully before it replaces anything.
+    pub fn from_json(text: &str, source: &str) -> Result<Self, SessionError> {
+        let session: Session =
+            serde_json::from_str(text).map_err(|e| SessionError::NotASession {
+                file: source.to_string(),
+                message: e.to_string(),
+            })?;
+        session.validate().map_err(|e| {
+            let file = source.to_string();
+            match e
+                .field()
+                .and_then(|f| line_of_key(text, f).map(|line| (f, line)))
+            {
+                Some((field, line)) => SessionError::InField {
+                    file,
+                    line,
+                    field,
+                    error: Box::new(e),
+                },
+                None => SessionError::InFile {
+                    file,
+                    error: Box::new(e),
+                },
+            }
+        })?;
+        Ok(session)
+    }
+
+    /// lambda and w in range for the family (a family is valid by construction).
+    pub fn validate(&self) -> Result<(), SessionError> {
+        let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
+        // lambda: what the analysis accepts for this family; w: the family's w range.
+        let plant = self.family.uncertain_plant();
+        let [l_lo, l_hi] = robust_servo_core::analysis::frequency::lambda_range_s(&plant);
+        if !in_range(self.lambda_s, (l_lo, l_hi)) {
+            return Err(SessionError::LambdaOutOfRange {
+                lambda_s: self.lambda_s,
+                lo: l_lo,
+                hi: l_hi,
+            });
+        }
+        let (w_lo, w_hi) = display_omega_range_rad_s(&plant);
+        if !in_range(self.omega_rad_s, (w_lo, w_hi)) {
+            return Err(SessionError::OmegaOutOfRange {
+                omega_rad_s: self.omega_rad_s,
+                lo: w_lo,
+                hi: w_hi,
+            });
+        }
+        if let Some(b) = self.nyquist_box
+            && !(b.center_re.is_finite() && b.center_im.is_finite() && b.units_per_point > 0.0)
+        {
+            return Err(SessionError::NyquistBox);
+        }
+        self.lesson.validate()
+    }
+}

@@ -1,0 +1,129 @@
+//! `worst`, `margins` and `conservatism` as scripts use them: the documented keys,
+//! the library's numbers, and clear errors.
+
+use crate::cli_support;
+use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
+use robust_servo_core::model::Family;
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let (code, out, err) = cli_support::run_cli(args);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("{args:?}: {e}\n{out}"))
+}
+
+fn keys(v: &serde_json::Value) -> Vec<&str> {
+    let mut k: Vec<&str> = v.as_object().unwrap().keys().map(|s| s.as_str()).collect();
+    k.sort();
+    k
+}
+
+#[test]
+fn worst_reports_the_vertex_that_breaks_the_loop_below_lambda_min() {
+    let up = Family::table2().uncertain_plant();
+    let cdt = DesignSearch::new(&up)
+        .unwrap()
+        .lambda_min(RobustnessTest::Cdt);
+    let v = json(&["worst", "--lambda", "0.15", "--json"]);
+    for k in [
+        "lambda_s",
+        "omega_rad_s",
+        "plant",
+        "k_n",
+        "destabilising",
+        "rightmost_pole",
+    ] {
+        assert!(v.get(k).is_some(), "{k} missing: {v}");
+    }
+    assert_eq!(keys(&v["plant"]), ["K", "tau", "theta"]);
+    assert_eq!(keys(&v["rightmost_pole"]), ["im", "re"]);
+    assert_eq!(v["destabilising"], true);
+    assert!(v["rightmost_pole"]["re"].as_f64().unwrap() > 0.0);
+    assert!(v["k_n"].as_f64().unwrap() > 1.0);
+    // At the paper's lambda the worst member is stable, and at a given w it is that w's.
+    let v = json(&["worst", "--lambda", "0.265", "--omega", "5", "--json"]);
+    assert_eq!(v["omega_rad_s"], 5.0);
+    assert_eq!(v["destabilising"], false);
+    assert!(v["rightmost_pole"]["re"].as_f64().unwrap() < 0.0);
+    // The text form says so.
+    let (code, text, _) = cli_support::run_cli(&[
+        "worst",
+        "--lambda",
+        &format!("{}", cdt.lambda_s().unwrap() * 0.9),
+    ]);
+    assert_eq!(code, 0);
+    assert!(text.contains("UNSTABLE"), "{text}");
+}
+
+#[test]
+fn margins_have_value_omega_and_plant_and_infinite_ones_are_null() {
+    let v = json(&["margins", "--lambda", "0.265", "--json"]);
+    for k in [
+        "gain_margin",
+        "phase_margin_deg",
+        "delay_margin_s",
+        "ms",
+        "mt",
+    ] {
+        assert_eq!(keys(&v[k]), ["omega_rad_s", "plant", "value"], "{k}: {v}");
+    }
+    let gm = v["gain_margin"]["value"].as_f64().unwrap();
+    assert!((gm - 1.352).abs() < 5e-4, "{gm}");
+    assert!((v["ms"]["value"].as_f64().unwrap() - 3.97).abs() < 5e-3);
+    // Below lambda_min: -1 lies in a value set, Ms is infinite: null.
+    let v = json(&["margins", "--lambda", "0.15", "--json"]);
+    assert!(
+        v["ms"]["value"].is_null() && v["mt"]["value"].is_null(),
+        "{v}"
+    );
+    // A delay-free family has no phase crossover: no gain margin.
+    let path = cli_support::temp_file(
+        "cli_worst",
+        "free.csv",
+        "label,K,tau,theta\na,2.3,0.1,0\nb,2.9,0.36,0\n",
+    );
+    let v = json(&[
+        "margins",
+        "--family",
+        path.to_str().unwrap(),
+        "--lambda",
+        "0.05",
+        "--json",
+    ]);
+    assert!(v["gain_margin"]["value"].is_null(), "{v}");
+    assert!(v["phase_margin_deg"]["value"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn conservatism_states_its_samples_and_seed_and_orders_the_ladder() {
+    let v = json(&["conservatism", "--samples", "50", "--seed", "3", "--json"]);
+    assert_eq!(keys(&v["lambda_min"]), ["cdt", "disk", "sampled", "weight"]);
+    assert_eq!(v["sampled_members"], 58);
+    assert_eq!(
+        (v["samples"].as_u64(), v["seed"].as_u64()),
+        (Some(50), Some(3))
+    );
+    let l = |k: &str| v["lambda_min"][k].as_f64().unwrap();
+    assert!(l("sampled") <= l("cdt") && l("cdt") < l("disk") && l("disk") <= l("weight"));
+    assert_eq!(v["weight"]["num"].as_array().unwrap().len(), 2);
+    assert_eq!(v["weight"]["den"].as_array().unwrap().len(), 2);
+    assert_eq!(v["weight"]["verified"], true);
+}
+
+#[test]
+fn bad_values_name_their_flag() {
+    for (args, needle) in [
+        (vec!["worst", "--lambda", "0"], "--lambda"),
+        (vec!["worst", "--omega", "-3"], "--omega"),
+        (vec!["margins", "--lambda", "nan"], "--lambda"),
+        (vec!["conservatism", "--samples", "x"], "--samples"),
+        (vec!["conservatism", "--samples", "100001"], "--samples"),
+        (vec!["worst", "--lambda", "1e9"], "lambda"),
+    ] {
+        let (code, _, err) = cli_support::run_cli(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}

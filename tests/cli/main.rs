@@ -1,0 +1,25 @@
+//! The `robust-servo` binary's integration tests, one binary: each module runs the CLI as a
+//! user does (tests/common/cli.rs) and checks what it prints against the core crate.
+//!
+//! * [`cli_analysis`], [`cli_worst`] (the analysis subcommands' JSON and CSV), [`cli_app`]
+//!   (the app's files on the command line), [`sim_cli`], [`ident_cli`];
+//! * identification by the CLI: [`ident_rig`] (records of the rig), [`ident_poor_fits`];
+//! * [`lessons`] (lesson files), [`fuzz_inputs`] (every input a user brings, malformed on
+//!   purpose), [`limits`] (lesson files' limits, the refusals every family subcommand shares,
+//!   the time of a big family).
+
+#[path = "../common/cli.rs"]
+mod cli_support;
+#[path = "../common/mod.rs"]
+mod common;
+
+mod cli_analysis;
+mod cli_app;
+mod cli_worst;
+mod fuzz_inputs;
+mod ident_cli;
+mod ident_poor_fits;
+mod ident_rig;
+mod lessons;
+mod limits;
+mod sim_cli;
