@@ -32,12 +32,11 @@ step "the CLI without the gui feature"
 cargo build -p robust-servo --no-default-features
 cargo clippy -p robust-servo --no-default-features --lib --bins -- -D warnings
 
-step "wasm32 check of the core, clippy of the whole browser app"
-cargo check --target wasm32-unknown-unknown -p robust-servo-core
-# The app's wasm32-only code (crates/app/src/web/, io::web, the sliced jobs), in its own
-# target dir.
+step "wasm32: clippy of the core, the app and the browser binary"
+# The core's, the app's wasm32-only code (crates/app/src/web/, io::web, the sliced jobs) and
+# the binary's, in a target dir of their own.
 CARGO_TARGET_DIR=target/wasm-check cargo clippy --target wasm32-unknown-unknown \
-    -p robust-servo-app -p robust-servo --lib --bins -- -D warnings
+    -p robust-servo-core -p robust-servo-app -p robust-servo --lib --bins -- -D warnings
 
 step "tests"
 cargo test --workspace --all-targets

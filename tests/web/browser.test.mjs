@@ -710,8 +710,10 @@ test("jobs: a record opened in the browser is identified in slices, the campaign
   // Just above it, on the robust side (a relative 1e-6, as every snap to lambda_min).
   const above = designed.lambda / cal.lambdaMinDisk - 1;
   assert.ok(above > 0 && above < 2e-6, `lambda ${designed.lambda} against ${cal.lambdaMinDisk}`);
-  // The servo's own limit, on request, far below both lambda_min.
-  await clickRect(page, designed.rects.find_servo_limit);
+  // The servo's own limit, on request, far below both lambda_min. Its button is drawn once the
+  // new family's steps are in, a frame or more after the view changed.
+  await page.waitForFunction(() => window.__robustServo.rects?.find_servo_limit?.width > 0, null, { timeout: 30_000 });
+  await clickRect(page, (await hooks(page)).rects.find_servo_limit);
   await page.waitForFunction(() => Array.isArray(window.__robustServo.servoLimit), null, { timeout: 30_000 });
   const limit = (await hooks(page)).servoLimit;
   assert.equal(limit.length, 3);
