@@ -7,7 +7,8 @@
 //! check. The built-in lesson ([`builtin_lessons`], `assets/lessons/paper.json`) follows the
 //! paper from the rig (Section 2.1) to what happens below lambda_min (CDT).
 //!
-//! This module is the library's part: parsing with the error's line, validation, and the
+//! This module is the library's part: the schema, whose types refuse what a lesson may not
+//! hold as serde reads them (so that an error carries serde_json's line and column), and the
 //! tasks' checks ([`Task::check`]) against plain facts ([`TaskFacts`]) that the caller takes
 //! from the analysis (the app from its derived results). It draws nothing.
 //!
@@ -27,7 +28,11 @@ use crate::analysis::{
 };
 use crate::model::{Family, ImcPd, Member, ModelError};
 use crate::sim::StepAmplitudes;
-use serde::{Deserialize, Serialize};
+use serde::de::value::MapAccessDeserializer;
+use serde::de::{self, DeserializeOwned, Deserializer, IntoDeserializer, Visitor};
+use serde::{Deserialize, Serialize, Serializer};
+use std::fmt;
+use std::marker::PhantomData;
 use std::sync::OnceLock;
 
 /// The id of the built-in lesson of the paper (`assets/lessons/paper.json`).
@@ -80,7 +85,7 @@ pub enum LessonError {
         max = MAX_FILE_BYTES
     )]
     TooLarge { source_name: String, bytes: u64 },
-    /// The JSON does not parse or does not follow the schema.
+    /// The text is not JSON (or ends early).
     #[error("{source_name}: line {line}, column {column}: {message}")]
     Syntax {
         source_name: String,
@@ -88,15 +93,329 @@ pub enum LessonError {
         column: usize,
         message: String,
     },
-    /// It parses, but a value is not allowed.
-    #[error("{source_name}: line {line}: {where_}: {message}")]
+    /// It is JSON, but a field is not in the schema or a value is refused. `line` and
+    /// `column` are serde_json's: for an unknown field, its name's closing quote; for a value
+    /// this module refuses, the value's last character (a string's closing quote, an object's
+    /// `}`; for an empty list of steps, its `]`). The message names the field.
+    #[error("{source_name}: line {line}, column {column}: {message}")]
     Invalid {
         source_name: String,
         line: usize,
-        /// `lesson` or `step 'id'` and the field.
-        where_: String,
+        column: usize,
         message: String,
     },
+}
+
+impl LessonError {
+    fn from_json(e: serde_json::Error, source_name: &str) -> Self {
+        let (source_name, line, column) = (source_name.to_string(), e.line(), e.column());
+        let message = strip_position(&e.to_string());
+        match e.classify() {
+            serde_json::error::Category::Data => LessonError::Invalid {
+                source_name,
+                line,
+                column,
+                message,
+            },
+            _ => LessonError::Syntax {
+                source_name,
+                line,
+                column,
+                message,
+            },
+        }
+    }
+}
+
+/// The JSON shape of a value read by [`read_checked`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    Str,
+    Map,
+}
+
+/// Reads a value of a lesson in two stages: first its raw form `Raw` (what the JSON schema
+/// allows), a string or an object (`shape`), then `check`, which refuses what a lesson may
+/// not hold with a message that names the field. The check runs inside serde_json's visit of
+/// the value, so serde_json gives its error the position of the value's last character: a
+/// string's closing quote, an object's `}`. (`#[serde(try_from)]` checks after the visit,
+/// where serde_json gives the position of whatever follows the value: the next line when the
+/// value ends its object.) `expecting` is serde's "invalid type" wording ("a task (an
+/// object)").
+fn read_checked<'de, D, Raw, T, F>(
+    d: D,
+    shape: Shape,
+    expecting: &'static str,
+    check: F,
+) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    Raw: DeserializeOwned,
+    F: FnOnce(Raw) -> Result<T, String>,
+{
+    struct CheckedVisitor<Raw, F> {
+        expecting: &'static str,
+        check: F,
+        raw: PhantomData<Raw>,
+    }
+    impl<'de, Raw, T, F> Visitor<'de> for CheckedVisitor<Raw, F>
+    where
+        Raw: DeserializeOwned,
+        F: FnOnce(Raw) -> Result<T, String>,
+    {
+        type Value = T;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str(self.expecting)
+        }
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<T, E> {
+            let raw = Raw::deserialize(v.into_deserializer())?;
+            (self.check)(raw).map_err(E::custom)
+        }
+        fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            let raw = Raw::deserialize(MapAccessDeserializer::new(map))?;
+            (self.check)(raw).map_err(de::Error::custom)
+        }
+    }
+    let visitor = CheckedVisitor {
+        expecting,
+        check,
+        raw: PhantomData,
+    };
+    match shape {
+        Shape::Str => d.deserialize_str(visitor),
+        Shape::Map => d.deserialize_map(visitor),
+    }
+}
+
+/// What one string field of a lesson allows: the field's name in errors and the check.
+pub trait TextRule {
+    /// The field, as errors name it ("step title").
+    const FIELD: &'static str;
+    /// Why `value` is refused; None when it is fine.
+    fn refuse(value: &str) -> Option<String>;
+}
+
+/// A string of a lesson that its rule `R` allows; built only valid ([`Text::new`], and serde
+/// through the same check).
+pub struct Text<R> {
+    text: String,
+    rule: PhantomData<R>,
+}
+
+/// The rules of a lesson's strings (see [`Text`]).
+pub mod rules {
+    use super::*;
+
+    /// A teacher's lesson id: an id ([`valid_id`]) that is not reserved
+    /// ([`RESERVED_LESSON_IDS`]).
+    pub enum LessonId {}
+    /// A built-in lesson's id: an id, reserved ones allowed.
+    pub(super) enum BuiltinLessonId {}
+    pub enum StepId {}
+    /// At most [`MAX_TITLE_CHARS`].
+    pub enum LessonTitle {}
+    /// At most [`MAX_TITLE_CHARS`].
+    pub enum StepTitle {}
+    /// At most [`MAX_SECTION_CHARS`].
+    pub enum Section {}
+    /// At most [`MAX_TEXT_CHARS`].
+    pub enum StepText {}
+    /// One line of at most [`MAX_EQUATION_CHARS`].
+    pub enum Equation {}
+    /// At most [`MAX_PROMPT_CHARS`].
+    pub enum Prompt {}
+
+    impl TextRule for LessonId {
+        const FIELD: &'static str = "lesson id";
+        fn refuse(value: &str) -> Option<String> {
+            BuiltinLessonId::refuse(value).or_else(|| {
+                RESERVED_LESSON_IDS.contains(&value).then(|| {
+                    format!(
+                        "'{value}' is the id of a built-in lesson (reserved: {}); choose another",
+                        RESERVED_LESSON_IDS.join(", ")
+                    )
+                })
+            })
+        }
+    }
+    impl TextRule for BuiltinLessonId {
+        const FIELD: &'static str = "lesson id";
+        fn refuse(value: &str) -> Option<String> {
+            id_refused(value)
+        }
+    }
+    impl TextRule for StepId {
+        const FIELD: &'static str = "step id";
+        fn refuse(value: &str) -> Option<String> {
+            id_refused(value)
+        }
+    }
+    impl TextRule for LessonTitle {
+        const FIELD: &'static str = "lesson title";
+        fn refuse(value: &str) -> Option<String> {
+            text_limit(value, MAX_TITLE_CHARS)
+        }
+    }
+    impl TextRule for StepTitle {
+        const FIELD: &'static str = "step title";
+        fn refuse(value: &str) -> Option<String> {
+            text_limit(value, MAX_TITLE_CHARS)
+        }
+    }
+    impl TextRule for Section {
+        const FIELD: &'static str = "step section";
+        fn refuse(value: &str) -> Option<String> {
+            text_limit(value, MAX_SECTION_CHARS)
+        }
+    }
+    impl TextRule for StepText {
+        const FIELD: &'static str = "step text";
+        fn refuse(value: &str) -> Option<String> {
+            text_limit(value, MAX_TEXT_CHARS)
+        }
+    }
+    impl TextRule for Equation {
+        const FIELD: &'static str = "step equation";
+        fn refuse(value: &str) -> Option<String> {
+            text_limit(value, MAX_EQUATION_CHARS).or_else(|| {
+                value
+                    .contains('\n')
+                    .then(|| "one line, one equation".into())
+            })
+        }
+    }
+    impl TextRule for Prompt {
+        const FIELD: &'static str = "task prompt";
+        fn refuse(value: &str) -> Option<String> {
+            text_limit(value, MAX_PROMPT_CHARS)
+        }
+    }
+
+    /// Why an id is refused: ids are 1 to 40 of a-z, 0-9, '_' or '-'.
+    fn id_refused(value: &str) -> Option<String> {
+        (!valid_id(value)).then(|| format!("'{value}' must be 1 to 40 of a-z, 0-9, '_' or '-'"))
+    }
+}
+
+/// A teacher's lesson id (the share link's `lesson=`).
+pub type LessonId = Text<rules::LessonId>;
+pub type StepId = Text<rules::StepId>;
+pub type LessonTitle = Text<rules::LessonTitle>;
+pub type StepTitle = Text<rules::StepTitle>;
+pub type Section = Text<rules::Section>;
+pub type StepText = Text<rules::StepText>;
+pub type Equation = Text<rules::Equation>;
+pub type Prompt = Text<rules::Prompt>;
+
+/// Why a string is not a [`Text`] of its rule: the field and the reason.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct TextError {
+    pub field: &'static str,
+    pub reason: String,
+}
+
+impl<R: TextRule> Text<R> {
+    /// `text`, checked by `R`.
+    pub fn new(text: impl Into<String>) -> Result<Self, TextError> {
+        let text = text.into();
+        match R::refuse(&text) {
+            Some(reason) => Err(TextError {
+                field: R::FIELD,
+                reason,
+            }),
+            None => Ok(Self {
+                text,
+                rule: PhantomData,
+            }),
+        }
+    }
+}
+
+impl<R> Text<R> {
+    pub fn as_str(&self) -> &str {
+        &self.text
+    }
+}
+
+impl<R> std::ops::Deref for Text<R> {
+    type Target = str;
+    fn deref(&self) -> &str {
+        &self.text
+    }
+}
+
+impl<R> AsRef<str> for Text<R> {
+    fn as_ref(&self) -> &str {
+        &self.text
+    }
+}
+
+impl<R> fmt::Display for Text<R> {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+impl<R> fmt::Debug for Text<R> {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        fmt::Debug::fmt(&self.text, f)
+    }
+}
+
+impl<R> Clone for Text<R> {
+    fn clone(&self) -> Self {
+        Self {
+            text: self.text.clone(),
+            rule: PhantomData,
+        }
+    }
+}
+
+impl<R> PartialEq for Text<R> {
+    fn eq(&self, other: &Self) -> bool {
+        self.text == other.text
+    }
+}
+
+impl<R> Eq for Text<R> {}
+
+impl<R> PartialEq<str> for Text<R> {
+    fn eq(&self, other: &str) -> bool {
+        self.text == other
+    }
+}
+
+impl<R> PartialEq<&str> for Text<R> {
+    fn eq(&self, other: &&str) -> bool {
+        self.text == *other
+    }
+}
+
+impl<R> PartialEq<Text<R>> for str {
+    fn eq(&self, other: &Text<R>) -> bool {
+        self == other.text
+    }
+}
+
+impl<R> PartialEq<Text<R>> for String {
+    fn eq(&self, other: &Text<R>) -> bool {
+        *self == other.text
+    }
+}
+
+impl<R> Serialize for Text<R> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.text)
+    }
+}
+
+impl<'de, R: TextRule> Deserialize<'de> for Text<R> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        read_checked(d, Shape::Str, "a string", |raw: String| {
+            Self::new(raw).map_err(|e| e.to_string())
+        })
+    }
 }
 
 /// The app's central view, and the one a lesson step shows. Written in snake_case
@@ -143,22 +462,61 @@ pub struct Layers {
     pub linear_band: Option<bool>,
 }
 
-/// The state a step sets.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// The state a step sets: lambda within the family's range
+/// ([`crate::analysis::frequency::lambda_range_s`]), w > 0, a family (if any) that is valid
+/// and within [`MAX_FAMILY_MEMBERS`] and [`MAX_LABEL_CHARS`]. A refused value's error is at
+/// the state's closing `}` and names the field.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StepState {
     pub lambda_s: f64,
     pub omega_rad_s: f64,
-    #[serde(default)]
     pub view: View,
-    #[serde(default)]
     pub layers: Layers,
     /// Step amplitudes, rev (None: the app's default).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub step_amplitudes_rev: Option<StepAmplitudes>,
     /// The family's members (None: Table 2), in the session file's member format.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub family: Option<Vec<Member>>,
+}
+
+/// A [`StepState`] as written, before its values are checked.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStepState {
+    lambda_s: f64,
+    omega_rad_s: f64,
+    #[serde(default)]
+    view: View,
+    #[serde(default)]
+    layers: Layers,
+    #[serde(default)]
+    step_amplitudes_rev: Option<StepAmplitudes>,
+    #[serde(default)]
+    family: Option<Vec<Member>>,
+}
+
+impl StepState {
+    fn from_raw(raw: RawStepState) -> Result<Self, String> {
+        let state = StepState {
+            lambda_s: raw.lambda_s,
+            omega_rad_s: raw.omega_rad_s,
+            view: raw.view,
+            layers: raw.layers,
+            step_amplitudes_rev: raw.step_amplitudes_rev,
+            family: raw.family,
+        };
+        match state.check_values() {
+            Ok(()) => Ok(state),
+            Err((field, why)) => Err(format!("state.{field}: {why}")),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for StepState {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        read_checked(d, Shape::Map, "a step's state (an object)", Self::from_raw)
+    }
 }
 
 impl View {
@@ -261,21 +619,22 @@ pub enum TaskKind {
     LargestSpread,
 }
 
-/// A task: what the student reads, and what is checked.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "RawTask")]
+/// A task: what the student reads, and what is checked. Its kind's fields and values (a
+/// tolerance in (0, 1], a w > 0) are checked as it is read; a refused one's error is at the
+/// task's closing `}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Task {
-    pub prompt: String,
+    pub prompt: Prompt,
     #[serde(flatten)]
     pub kind: TaskKind,
 }
 
 /// A task as written: serde cannot refuse unknown fields of a flattened enum, so the task is
-/// read flat and its fields checked against its kind here.
+/// read flat and its fields checked against its kind.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawTask {
-    prompt: String,
+    prompt: Prompt,
     kind: String,
     test: Option<LessonTest>,
     curve: Option<PeakCurve>,
@@ -283,9 +642,8 @@ struct RawTask {
     omega_rad_s: Option<f64>,
 }
 
-impl TryFrom<RawTask> for Task {
-    type Error = String;
-    fn try_from(raw: RawTask) -> Result<Self, String> {
+impl Task {
+    fn from_raw(raw: RawTask) -> Result<Self, String> {
         // Each kind's fields; every other optional field must be absent.
         let needs: &[&str] = match raw.kind.as_str() {
             "lambda_limit" => &["test", "tolerance"],
@@ -294,7 +652,7 @@ impl TryFrom<RawTask> for Task {
             "largest_spread" => &[],
             other => {
                 return Err(format!(
-                    "unknown task kind `{other}`, expected one of `lambda_limit`, \
+                    "task kind: unknown kind `{other}`, expected one of `lambda_limit`, \
                      `omega_peak`, `cpr_edge`, `largest_spread`"
                 ));
             }
@@ -323,10 +681,28 @@ impl TryFrom<RawTask> for Task {
             // The checks above leave only the four shapes.
             _ => return Err(format!("task kind `{}`: fields do not match", raw.kind)),
         };
-        Ok(Task {
-            prompt: raw.prompt,
-            kind,
-        })
+        match kind {
+            TaskKind::LambdaLimit { tolerance, .. } | TaskKind::OmegaPeak { tolerance, .. }
+                if !(tolerance.is_finite() && tolerance > 0.0 && tolerance <= 1.0) =>
+            {
+                Err(format!("task.tolerance: {tolerance} is not in (0, 1]"))
+            }
+            TaskKind::CprEdge { omega_rad_s }
+                if !(omega_rad_s.is_finite() && omega_rad_s > 0.0) =>
+            {
+                Err(format!("task.omega_rad_s: {omega_rad_s} is not > 0"))
+            }
+            _ => Ok(Task {
+                prompt: raw.prompt,
+                kind,
+            }),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Task {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        read_checked(d, Shape::Map, "a task (an object)", Self::from_raw)
     }
 }
 
@@ -334,14 +710,14 @@ impl TryFrom<RawTask> for Task {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Step {
-    pub id: String,
-    pub title: String,
+    pub id: StepId,
+    pub title: StepTitle,
     /// The paper's section (e.g. "2.2.2.1").
-    pub section: String,
-    pub text: String,
+    pub section: Section,
+    pub text: StepText,
     /// At most one equation, in plain text.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub equation: Option<String>,
+    pub equation: Option<Equation>,
     pub state: StepState,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub highlight: Vec<Highlight>,
@@ -349,13 +725,98 @@ pub struct Step {
     pub task: Option<Task>,
 }
 
-/// A lesson: an id (the share link's `lesson=`), a title and its steps.
+/// A lesson's steps: 1 to [`MAX_STEPS`], with distinct ids. Read step by step, so that a step
+/// past the limit or with an id taken before is refused at its own closing `}` (an empty list
+/// at its `]`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Steps(Vec<Step>);
+
+impl std::ops::Deref for Steps {
+    type Target = [Step];
+    fn deref(&self) -> &[Step] {
+        &self.0
+    }
+}
+
+impl<'a> IntoIterator for &'a Steps {
+    type Item = &'a Step;
+    type IntoIter = std::slice::Iter<'a, Step>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter()
+    }
+}
+
+impl<'de> Deserialize<'de> for Steps {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct StepsVisitor;
+        impl<'de> Visitor<'de> for StepsVisitor {
+            type Value = Steps;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a list of steps")
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Steps, A::Error> {
+                let mut steps: Vec<Step> = Vec::new();
+                while let Some(step) = seq.next_element_seed(NextStep { before: &steps })? {
+                    steps.push(step);
+                }
+                if steps.is_empty() {
+                    return Err(de::Error::custom(format!(
+                        "lesson steps: 0 steps; a lesson has 1 to {MAX_STEPS} steps"
+                    )));
+                }
+                Ok(Steps(steps))
+            }
+        }
+        d.deserialize_seq(StepsVisitor)
+    }
+}
+
+/// The next step of a list, checked against the steps before it (their number and ids).
+struct NextStep<'a> {
+    before: &'a [Step],
+}
+
+impl<'de> de::DeserializeSeed<'de> for NextStep<'_> {
+    type Value = Step;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Step, D::Error> {
+        let before = self.before;
+        read_checked(d, Shape::Map, "a step (an object)", |step: Step| {
+            let n = before.len() + 1;
+            if n > MAX_STEPS {
+                return Err(format!(
+                    "lesson steps: {n} steps or more; a lesson has 1 to {MAX_STEPS} steps"
+                ));
+            }
+            match before.iter().position(|s| s.id == step.id) {
+                Some(first) => Err(format!(
+                    "step {n} id: '{}' appears twice (step {} has it)",
+                    step.id,
+                    first + 1
+                )),
+                None => Ok(step),
+            }
+        })
+    }
+}
+
+/// A lesson: an id (the share link's `lesson=`), a title and its steps. Read through serde
+/// (a teacher's file, a saved session), its id may not be a built-in lesson's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lesson {
-    pub id: String,
-    pub title: String,
-    pub steps: Vec<Step>,
+    pub id: LessonId,
+    pub title: LessonTitle,
+    pub steps: Steps,
+}
+
+/// A built-in lesson as written: a [`Lesson`] whose id may be reserved.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BuiltinLesson {
+    id: Text<rules::BuiltinLessonId>,
+    title: LessonTitle,
+    steps: Steps,
 }
 
 /// The lessons shipped in the binary (and the .wasm).
@@ -367,7 +828,7 @@ pub fn builtin_lessons() -> &'static [Lesson] {
             .map(|(name, text)| {
                 // A shipped lesson that does not load is a programming error, caught by the
                 // tests (tests/core/lessons.rs loads every one).
-                Lesson::parse(text, name, Origin::Builtin).unwrap_or_else(|e| panic!("{e}"))
+                Lesson::parse_builtin(text, name).unwrap_or_else(|e| panic!("{e}"))
             })
             .collect()
     })
@@ -393,19 +854,19 @@ pub fn read_lesson_file(path: &std::path::Path) -> Result<(String, String), Less
     Ok(crate::model::read_input_file(path)?)
 }
 
-/// Whether a lesson is one of the shipped ones (which may take a reserved id).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Origin {
-    Builtin,
-    Teacher,
-}
-
 impl Lesson {
     /// Reads and checks a teacher's lesson file's text; `source_name` names it in errors.
     /// Past a stated limit (`MAX_*`), or with a built-in id ([`RESERVED_LESSON_IDS`]), it is
     /// refused.
     pub fn from_json(text: &str, source_name: &str) -> Result<Self, LessonError> {
-        Self::parse(text, source_name, Origin::Teacher)
+        if text.len() > MAX_FILE_BYTES {
+            return Err(LessonError::TooLarge {
+                source_name: source_name.to_string(),
+                bytes: text.len() as u64,
+            });
+        }
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        serde_json::from_str(text).map_err(|e| LessonError::from_json(e, source_name))
     }
 
     /// Reads and checks a teacher's lesson file ([`read_lesson_file`], [`Lesson::from_json`]).
@@ -414,28 +875,18 @@ impl Lesson {
         Self::from_json(&text, &name)
     }
 
-    fn parse(text: &str, source_name: &str, origin: Origin) -> Result<Self, LessonError> {
-        if text.len() > MAX_FILE_BYTES {
-            return Err(LessonError::TooLarge {
-                source_name: source_name.to_string(),
-                bytes: text.len() as u64,
-            });
-        }
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let lesson: Lesson = serde_json::from_str(text).map_err(|e| LessonError::Syntax {
-            source_name: source_name.to_string(),
-            line: e.line(),
-            column: e.column(),
-            message: strip_position(&e.to_string()),
-        })?;
-        lesson.validate(text, source_name, origin)?;
-        Ok(lesson)
-    }
-
-    /// Checks a teacher's lesson that did not come from a file's text (a restored session's);
-    /// errors name line 1.
-    pub fn check(&self, source_name: &str) -> Result<(), LessonError> {
-        self.validate("", source_name, Origin::Teacher)
+    /// Reads a shipped lesson, whose id may be reserved.
+    fn parse_builtin(text: &str, source_name: &str) -> Result<Self, LessonError> {
+        let raw: BuiltinLesson =
+            serde_json::from_str(text).map_err(|e| LessonError::from_json(e, source_name))?;
+        Ok(Lesson {
+            id: Text {
+                text: raw.id.text,
+                rule: PhantomData,
+            },
+            title: raw.title,
+            steps: raw.steps,
+        })
     }
 
     /// The step with an id, or the 1-based step number (as written in links and the CLI).
@@ -445,96 +896,6 @@ impl Lesson {
         }
         let n: usize = id_or_number.parse().ok()?;
         (1..=self.steps.len()).contains(&n).then(|| n - 1)
-    }
-
-    /// Checks the values serde cannot (`text`: the file, to give each error its line).
-    fn validate(&self, text: &str, source_name: &str, origin: Origin) -> Result<(), LessonError> {
-        let err = |line: usize, where_: String, message: String| LessonError::Invalid {
-            source_name: source_name.to_string(),
-            line,
-            where_,
-            message,
-        };
-        let id_line = line_of(text, "\"id\"", 0);
-        if !valid_id(&self.id) {
-            return Err(err(
-                id_line,
-                "lesson id".into(),
-                format!("'{}' must be 1 to 40 of a-z, 0-9, '_' or '-'", self.id),
-            ));
-        }
-        if origin == Origin::Teacher && RESERVED_LESSON_IDS.contains(&self.id.as_str()) {
-            return Err(err(
-                id_line,
-                "lesson id".into(),
-                format!(
-                    "'{}' is the id of a built-in lesson (reserved: {}); choose another",
-                    self.id,
-                    RESERVED_LESSON_IDS.join(", ")
-                ),
-            ));
-        }
-        if let Some(message) = text_limit(&self.title, MAX_TITLE_CHARS) {
-            return Err(err(
-                line_of(text, "\"title\"", 0),
-                "lesson title".into(),
-                message,
-            ));
-        }
-        if self.steps.is_empty() || self.steps.len() > MAX_STEPS {
-            return Err(err(
-                line_of(text, "\"steps\"", 0),
-                "lesson steps".into(),
-                format!(
-                    "{} steps; a lesson has 1 to {MAX_STEPS} steps",
-                    self.steps.len()
-                ),
-            ));
-        }
-        let mut search_from = line_of(text, "\"steps\"", 0).saturating_sub(1);
-        for (i, step) in self.steps.iter().enumerate() {
-            // Each step's line: its id's, searched from the previous step on.
-            let line = line_of(text, &format!("\"{}\"", step.id), search_from);
-            search_from = line;
-            let at = |field: &str| format!("step {} '{}' {field}", i + 1, step.id);
-            if !valid_id(&step.id) {
-                return Err(err(
-                    line,
-                    at("id"),
-                    "must be 1 to 40 of a-z, 0-9, '_' or '-'".into(),
-                ));
-            }
-            if self.steps[..i].iter().any(|s| s.id == step.id) {
-                return Err(err(line, at("id"), "appears twice".into()));
-            }
-            let fields = [
-                ("title", Some(&step.title), MAX_TITLE_CHARS),
-                ("section", Some(&step.section), MAX_SECTION_CHARS),
-                ("text", Some(&step.text), MAX_TEXT_CHARS),
-                ("equation", step.equation.as_ref(), MAX_EQUATION_CHARS),
-                (
-                    "task.prompt",
-                    step.task.as_ref().map(|t| &t.prompt),
-                    MAX_PROMPT_CHARS,
-                ),
-            ];
-            for (field, value, max) in fields {
-                if let Some(message) = value.and_then(|v| text_limit(v, max)) {
-                    return Err(err(line, at(field), message));
-                }
-            }
-            if step.equation.as_ref().is_some_and(|e| e.contains('\n')) {
-                return Err(err(line, at("equation"), "one line, one equation".into()));
-            }
-            step.state
-                .check()
-                .map_err(|(field, message)| err(line, at(&format!("state.{field}")), message))?;
-            if let Some(task) = &step.task {
-                task.check_values()
-                    .map_err(|(field, message)| err(line, at(&format!("task.{field}")), message))?;
-            }
-        }
-        Ok(())
     }
 }
 
@@ -550,7 +911,7 @@ fn text_limit(value: &str, max: usize) -> Option<String> {
 
 impl StepState {
     /// The values a session would refuse: (field, message).
-    fn check(&self) -> Result<(), (&'static str, String)> {
+    fn check_values(&self) -> Result<(), (&'static str, String)> {
         if let Some(members) = &self.family {
             if members.len() > MAX_FAMILY_MEMBERS {
                 return Err((
@@ -594,26 +955,6 @@ impl StepState {
 }
 
 impl Task {
-    fn check_values(&self) -> Result<(), (&'static str, String)> {
-        if self.prompt.trim().is_empty() {
-            return Err(("prompt", "is empty".into()));
-        }
-        match self.kind {
-            TaskKind::LambdaLimit { tolerance, .. } | TaskKind::OmegaPeak { tolerance, .. } => {
-                if !(tolerance.is_finite() && tolerance > 0.0 && tolerance <= 1.0) {
-                    return Err(("tolerance", format!("{tolerance} is not in (0, 1]")));
-                }
-            }
-            TaskKind::CprEdge { omega_rad_s } => {
-                if !(omega_rad_s.is_finite() && omega_rad_s > 0.0) {
-                    return Err(("omega_rad_s", format!("{omega_rad_s} is not > 0")));
-                }
-            }
-            TaskKind::LargestSpread => {}
-        }
-        Ok(())
-    }
-
     /// Whether the task asks the student to choose a parameter (K, tau or theta).
     pub fn is_choice(&self) -> bool {
         matches!(
@@ -893,21 +1234,6 @@ fn valid_id(id: &str) -> bool {
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_' || b == b'-')
 }
 
-/// The 1-based line of the first `needle` at or after line `from_line` (1-based; 0 = the
-/// start), or `from_line.max(1)` when it is not found.
-fn line_of(text: &str, needle: &str, from_line: usize) -> usize {
-    let start_line = from_line.max(1);
-    let offset: usize = text
-        .split_inclusive('\n')
-        .take(start_line - 1)
-        .map(str::len)
-        .sum();
-    match text[offset..].find(needle) {
-        Some(pos) => start_line + text[offset..offset + pos].matches('\n').count(),
-        None => start_line,
-    }
-}
-
 /// serde_json's message without its own " at line L column C" (the error carries them).
 fn strip_position(message: &str) -> String {
     match message.rfind(" at line ") {
@@ -919,14 +1245,6 @@ fn strip_position(message: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn line_of_counts_from_a_line() {
-        let text = "a\n\"x\"\nb\n\"x\"\n";
-        assert_eq!(line_of(text, "\"x\"", 0), 2);
-        assert_eq!(line_of(text, "\"x\"", 3), 4);
-        assert_eq!(line_of(text, "\"y\"", 3), 3);
-    }
 
     #[test]
     fn ids_are_checked() {

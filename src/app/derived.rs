@@ -402,7 +402,7 @@ impl Derived {
         let current = session.lesson.current();
         let key = current.and_then(|(lesson, step, s)| {
             s.task.as_ref().map(|_| LessonKey {
-                lesson_id: lesson.id.clone(),
+                lesson_id: lesson.id.to_string(),
                 step,
                 answer: session.lesson.active.as_ref().and_then(|a| a.answer),
                 lambda_s: self.controller.lambda_s,

@@ -119,7 +119,7 @@ impl RobustServoApp {
             Edit::OpenLessonJson { text, source } => {
                 let lesson =
                     crate::lesson::Lesson::from_json(&text, &source).map_err(SessionError::from)?;
-                let id = lesson.id.clone();
+                let id = lesson.id.to_string();
                 if crate::lesson::builtin(&id).is_some() {
                     return Err(SessionError::LessonIdTaken {
                         source_name: source,

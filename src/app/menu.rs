@@ -119,7 +119,7 @@ fn lesson_menu(ui: &mut egui::Ui, app: &RobustServoApp, actions: &mut Actions) {
         }
         if start.clicked() {
             actions.push(Edit::GoToLessonStep {
-                lesson_id: lesson.id.clone(),
+                lesson_id: lesson.id.to_string(),
                 step: 0,
             });
         }
@@ -131,7 +131,7 @@ fn lesson_menu(ui: &mut egui::Ui, app: &RobustServoApp, actions: &mut Actions) {
                     .clicked()
                 {
                     actions.push(Edit::GoToLessonStep {
-                        lesson_id: lesson.id.clone(),
+                        lesson_id: lesson.id.to_string(),
                         step: k,
                     });
                 }

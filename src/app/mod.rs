@@ -356,7 +356,7 @@ impl RobustServoApp {
         }
         if let Some((lesson, index, _)) = s.lesson.current() {
             let go = |step: usize| Edit::GoToLessonStep {
-                lesson_id: lesson.id.clone(),
+                lesson_id: lesson.id.to_string(),
                 step,
             };
             if pressed(egui::Key::PageDown) && index + 1 < lesson.steps.len() {

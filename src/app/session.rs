@@ -238,9 +238,6 @@ impl LessonProgress {
     }
 
     fn validate(&self) -> Result<(), SessionError> {
-        if let Some(custom) = &self.custom {
-            custom.check("the session's lesson")?;
-        }
         if let Some(a) = &self.active {
             let lesson = self
                 .lesson(&a.lesson_id)

@@ -109,7 +109,7 @@ fn open_step(
                 .lesson
                 .custom
                 .as_ref()
-                .map(|l| l.id.clone())
+                .map(|l| l.id.to_string())
                 .ok_or_else(|| CliError::new(format!("{name}: the lesson was not opened")))?
         }
     };

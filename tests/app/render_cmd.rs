@@ -312,7 +312,7 @@ fn each_builtin_lesson_step_renders_a_different_picture() {
                 kept.extend_from_slice(&img.get_pixel(x, y).0);
             }
         }
-        frames.push((step.id.clone(), kept));
+        frames.push((step.id.to_string(), kept));
     }
     for (i, (a, fa)) in frames.iter().enumerate() {
         for (b, fb) in &frames[i + 1..] {

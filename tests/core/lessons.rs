@@ -107,12 +107,15 @@ fn a_bad_lesson_names_its_line() {
         e.contains("mine.json: line 8") && e.contains("omega_rads"),
         "{e}"
     );
-    // A value out of range: the step's line and the field.
+    // A value out of range: the state's closing brace (line 8, column 51) and the field.
     let text = one_step(r#"{ "lambda_s": -1, "omega_rad_s": 2 }"#, "");
     let e = Lesson::from_json(&text, "mine.json")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("line 6") && e.contains("state.lambda_s"), "{e}");
+    assert!(
+        e.starts_with("mine.json: line 8, column 51: state.lambda_s: -1 is outside "),
+        "{e}"
+    );
     // A task of an unknown kind, and one missing a field.
     let state = r#"{ "lambda_s": 0.3, "omega_rad_s": 2 }"#;
     let text = one_step(
@@ -122,9 +125,9 @@ fn a_bad_lesson_names_its_line() {
     let e = Lesson::from_json(&text, "mine.json")
         .unwrap_err()
         .to_string();
-    // (serde reports a task's own checks where the step's object ends, one line below it.)
+    // A task's own checks are placed at its closing brace (line 9, column 42).
     assert!(
-        e.contains("unknown task kind `guess`") && e.contains("line 10"),
+        e.contains("unknown kind `guess`") && e.contains("mine.json: line 9, column 42: "),
         "{e}"
     );
     let text = one_step(
@@ -170,6 +173,148 @@ fn a_bad_lesson_names_its_line() {
     ));
     let bom = format!("\u{feff}{}", one_step(state, ""));
     assert!(Lesson::from_json(&bom, "bom.json").is_ok());
+}
+
+/// A teacher's lesson of two steps, a field a line (the layout an editor gives it).
+const TWO_STEPS: &str = r#"{
+  "id": "mine",
+  "title": "Mine",
+  "steps": [
+    {
+      "id": "one",
+      "title": "One",
+      "section": "2.1",
+      "text": "Hello.",
+      "equation": "L = K e^(-theta s) / (tau s + 1)",
+      "state": { "lambda_s": 0.3, "omega_rad_s": 2 }
+    },
+    {
+      "id": "two",
+      "title": "Two",
+      "section": "2.2",
+      "text": "Again.",
+      "state": { "lambda_s": 0.3, "omega_rad_s": 5 },
+      "task": { "prompt": "Find it.", "kind": "lambda_limit", "test": "disk", "tolerance": 0.02 }
+    }
+  ]
+}
+"#;
+
+/// The 1-based line and column of the last character of `needle`'s first occurrence in
+/// `text` (ASCII: serde_json counts a column in bytes).
+fn end_of(text: &str, needle: &str) -> (usize, usize) {
+    let end = text.find(needle).unwrap_or_else(|| panic!("no {needle:?}")) + needle.len();
+    let before = &text[..end];
+    let line = before.matches('\n').count() + 1;
+    (line, end - before.rfind('\n').map_or(0, |i| i + 1))
+}
+
+/// The line, column and message of the refusal of `text`.
+fn refusal(text: &str) -> (usize, usize, String) {
+    match Lesson::from_json(text, "mine.json") {
+        Err(e @ LessonError::Invalid { line, column, .. }) => {
+            let shown = e.to_string();
+            let prefix = format!("mine.json: line {line}, column {column}: ");
+            assert!(shown.starts_with(&prefix), "{shown}");
+            (line, column, shown[prefix.len()..].to_string())
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn each_kind_of_refusal_carries_the_line_and_column_where_its_value_ends() {
+    assert!(Lesson::from_json(TWO_STEPS, "mine.json").is_ok());
+    let long = |n: usize| "x".repeat(n);
+    // (what is replaced, by what, the text whose last character is the error's position, the
+    // message's start)
+    let task = r#""kind": "lambda_limit", "test": "disk", "tolerance": 0.02 }"#;
+    let cases: Vec<(&str, String, String, &str)> = vec![
+        // Ids: a string's closing quote.
+        (r#""id": "mine""#, r#""id": "Mine 2""#.into(), r#""id": "Mine 2""#.into(),
+         "lesson id: 'Mine 2' must be 1 to 40 of a-z, 0-9, '_' or '-'"),
+        (r#""id": "mine""#, r#""id": "paper""#.into(), r#""id": "paper""#.into(),
+         "lesson id: 'paper' is the id of a built-in lesson (reserved: paper)"),
+        (r#""id": "two""#, r#""id": "two!""#.into(), r#""id": "two!""#.into(),
+         "step id: 'two!' must be 1 to 40"),
+        // A step id taken before: the second step's closing brace.
+        (r#""id": "two""#, r#""id": "one""#.into(), format!("{task}\n    }}"),
+         "step 2 id: 'one' appears twice (step 1 has it)"),
+        // Text limits: the string's closing quote.
+        (r#""title": "Mine""#, r#""title": " ""#.into(), r#""title": " ""#.into(),
+         "lesson title: is empty"),
+        (r#""title": "Two""#, format!(r#""title": "{}""#, long(121)),
+         format!(r#""title": "{}""#, long(121)),
+         "step title: is 121 characters long; at most 120 are allowed"),
+        (r#""section": "2.2""#, format!(r#""section": "{}""#, long(41)),
+         format!(r#""section": "{}""#, long(41)),
+         "step section: is 41 characters long; at most 40 are allowed"),
+        (r#""text": "Again.""#, format!(r#""text": "{}""#, long(1201)),
+         format!(r#""text": "{}""#, long(1201)),
+         "step text: is 1201 characters long; at most 1200 are allowed"),
+        (r#"(tau s + 1)""#, r#"(tau s + 1)\n= 1""#.into(), r#"(tau s + 1)\n= 1""#.into(),
+         "step equation: one line, one equation"),
+        (r#""prompt": "Find it.""#, format!(r#""prompt": "{}""#, long(401)),
+         format!(r#""prompt": "{}""#, long(401)),
+         "task prompt: is 401 characters long; at most 400 are allowed"),
+        // A state's values: the state's closing brace.
+        (r#""lambda_s": 0.3, "omega_rad_s": 5 }"#, r#""lambda_s": 1e9, "omega_rad_s": 5 }"#.into(),
+         r#""lambda_s": 1e9, "omega_rad_s": 5 }"#.into(),
+         "state.lambda_s: 1000000000 is outside 3.658e-7 .. 3.658e5 s"),
+        (r#""lambda_s": 0.3, "omega_rad_s": 2 }"#, r#""lambda_s": 0.3, "omega_rad_s": 0 }"#.into(),
+         r#""lambda_s": 0.3, "omega_rad_s": 0 }"#.into(),
+         "state.omega_rad_s: 0 is not > 0"),
+        (r#""omega_rad_s": 2 }"#,
+         r#""omega_rad_s": 2, "family": [{ "label": "a", "K": -1, "tau": 0.1, "theta": 0.1 }] }"#.into(),
+         r#""theta": 0.1 }] }"#.into(),
+         "state.family: "),
+        // A task's kind and values: the task's closing brace.
+        (task, r#""kind": "guess" }"#.into(), r#""kind": "guess" }"#.into(),
+         "task kind: unknown kind `guess`"),
+        (task, r#""kind": "lambda_limit", "tolerance": 0.02 }"#.into(),
+         r#""kind": "lambda_limit", "tolerance": 0.02 }"#.into(),
+         "task kind `lambda_limit` needs the field `test`"),
+        (task, r#""kind": "lambda_limit", "test": "disk", "tolerance": 2 }"#.into(),
+         r#""test": "disk", "tolerance": 2 }"#.into(),
+         "task.tolerance: 2 is not in (0, 1]"),
+        // A field the schema does not have: its name's closing quote.
+        (r#""section": "2.2""#, r#""sektion": "2.2""#.into(), r#""sektion""#.into(),
+         "unknown field `sektion`, expected one of"),
+    ];
+    for (from, to, end, message) in cases {
+        assert!(TWO_STEPS.contains(from), "{from}");
+        let text = TWO_STEPS.replacen(from, &to, 1);
+        let (line, column, shown) = refusal(&text);
+        assert_eq!((line, column), end_of(&text, &end), "{shown}");
+        assert!(shown.starts_with(message), "{shown}");
+    }
+    // The number of steps: an empty list at its `]`; the 101st step at its closing brace.
+    let text = "{\n  \"id\": \"mine\",\n  \"title\": \"Mine\",\n  \"steps\": [\n  ]\n}\n";
+    let (line, column, shown) = refusal(text);
+    assert_eq!((line, column), (5, 3), "{shown}");
+    assert_eq!(shown, "lesson steps: 0 steps; a lesson has 1 to 100 steps");
+    let step = |i: usize| {
+        format!(
+            r#"    {{"id": "s{i}", "title": "T", "section": "1", "text": "x", "state": {{"lambda_s": 0.3, "omega_rad_s": 2}}}}"#
+        )
+    };
+    let steps: Vec<String> = (1..=101).map(step).collect();
+    let text = format!(
+        "{{\n  \"id\": \"mine\",\n  \"title\": \"Mine\",\n  \"steps\": [\n{}\n  ]\n}}\n",
+        steps.join(",\n")
+    );
+    let (line, column, shown) = refusal(&text);
+    assert_eq!((line, column), (105, step(101).len()), "{shown}");
+    assert_eq!(
+        shown,
+        "lesson steps: 101 steps or more; a lesson has 1 to 100 steps"
+    );
+    // Not JSON: serde_json's position of the syntax error (a missing comma on line 3).
+    let text = TWO_STEPS.replacen(r#""title": "Mine","#, r#""title": "Mine""#, 1);
+    match Lesson::from_json(&text, "mine.json") {
+        Err(LessonError::Syntax { line, column, .. }) => assert_eq!((line, column), (4, 3)),
+        other => panic!("{other:?}"),
+    }
 }
 
 fn task(lesson: &Lesson, id: &str) -> Task {

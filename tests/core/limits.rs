@@ -80,7 +80,7 @@ fn a_10_mb_lesson_title_is_refused_with_the_limit() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with("t.json: line 3: lesson title: ")
+        e.starts_with("t.json: line 3, column 134: lesson title: ")
             && e.contains("121 characters")
             && e.contains("at most 120"),
         "{e}"
@@ -88,7 +88,7 @@ fn a_10_mb_lesson_title_is_refused_with_the_limit() {
 }
 
 #[test]
-fn each_step_field_over_its_limit_names_the_step_and_field() {
+fn each_step_field_over_its_limit_names_its_line_and_field() {
     let long = |n: usize| "y".repeat(n);
     for (field, step, len, max) in [
         ("title", (&long(121)[..], "2.1", "Text."), 121, 120),
@@ -99,8 +99,8 @@ fn each_step_field_over_its_limit_names_the_step_and_field() {
         let text = lesson_json("mine", "L", &[FINE, FINE, step]);
         let e = Lesson::from_json(&text, "f.json").unwrap_err().to_string();
         assert!(
-            e.starts_with("f.json: line 9: ")
-                && e.contains(&format!("step 3 's3' {field}"))
+            e.starts_with("f.json: line 9, column ")
+                && e.contains(&format!(": step {field}: "))
                 && e.contains(&format!("{len} characters"))
                 && e.contains(&format!("at most {max}")),
             "{field}: {e}"
@@ -125,7 +125,7 @@ fn the_reserved_id_paper_is_refused_in_a_teachers_file() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with("mine.json: line 2: lesson id: ") && e.contains("'paper'"),
+        e.starts_with("mine.json: line 2, column 15: lesson id: ") && e.contains("'paper'"),
         "{e}"
     );
     let path = temp_file("limits", "paper-id.json", &text);

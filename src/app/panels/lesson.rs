@@ -33,7 +33,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
         return;
     };
     let answer = session.lesson.active.as_ref().and_then(|a| a.answer);
-    ui.add(egui::Label::new(RichText::new(&lesson.title).heading()).wrap());
+    ui.add(egui::Label::new(RichText::new(lesson.title.as_str()).heading()).wrap());
     let n = lesson.steps.len();
     let tasks = lesson.steps.iter().filter(|s| s.task.is_some()).count();
     let solved = lesson
@@ -47,22 +47,23 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ));
     ui.add(egui::ProgressBar::new((index + 1) as f32 / n as f32).desired_height(6.0));
     ui.add_space(6.0);
-    let title = ui.add(egui::Label::new(RichText::new(&step.title).strong().size(18.0)).wrap());
+    let title =
+        ui.add(egui::Label::new(RichText::new(step.title.as_str()).strong().size(18.0)).wrap());
     note_rect("lesson_title", &title);
     ui.label(RichText::new(format!("Paper, section {}", step.section)).weak());
     ui.add_space(4.0);
-    ui.label(&step.text);
+    ui.label(step.text.as_str());
     if let Some(eq) = &step.equation {
         ui.add_space(4.0);
         egui::Frame::group(ui.style()).show(ui, |ui| {
-            ui.label(RichText::new(eq).monospace().size(15.0));
+            ui.label(RichText::new(eq.as_str()).monospace().size(15.0));
         });
     }
     if let Some(task) = &step.task {
         ui.add_space(8.0);
         ui.separator();
         ui.label(RichText::new("Task").strong());
-        ui.label(&task.prompt);
+        ui.label(task.prompt.as_str());
         if task.is_choice() {
             ui.horizontal(|ui| {
                 for (p, name) in [
@@ -108,7 +109,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ui.separator();
     ui.horizontal_wrapped(|ui| {
         let go = |step: usize| Edit::GoToLessonStep {
-            lesson_id: lesson.id.clone(),
+            lesson_id: lesson.id.to_string(),
             step,
         };
         let prev = ui.add_enabled(index > 0, egui::Button::new("< Previous"));
