@@ -41,7 +41,7 @@ pub const PAPER_LESSON_ID: &str = "paper";
 /// The shipped lessons' sources (file name, text).
 const BUILTIN_SOURCES: &[(&str, &str)] = &[(
     "assets/lessons/paper.json",
-    include_str!("../assets/lessons/paper.json"),
+    include_str!("../../assets/lessons/paper.json"),
 )];
 
 // The stated limits of a lesson file (README.md, "Lessons in the app"): every string of a
