@@ -1,4 +1,4 @@
-//! Lesson mode (src/app/panels/lesson.rs, src/lesson.rs): stepping, tasks checked at the right
+//! Lesson mode (src/app/panels/lesson.rs, src/lesson/): stepping, tasks checked at the right
 //! lambda and w, a malformed lesson file that keeps the state, links, persistence, the
 //! classroom keys, and a snapshot of every built-in step (with assertions of what it shows).
 

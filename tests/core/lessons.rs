@@ -1,4 +1,4 @@
-//! Lessons (src/lesson.rs): the built-in lesson follows the paper, a teacher's file gets an
+//! Lessons (src/lesson/): the built-in lesson follows the paper, a teacher's file gets an
 //! error with its line, and each task's check agrees with references computed differently
 //! (the paper's lambda_min, a dense scan of k_N, the CPR point's own member, Table 2's
 //! columns).
