@@ -1,28 +1,12 @@
-//! The least-squares fit of K, tau, theta to one experiment (Section 2.1.3, Eqs. 2-5).
-//!
-//! # Model output
-//! Eq. (2) is the convolution of the plant's impulse response with the input; Eq. (3)
-//! approximates it by a rectangle rule. Here the convolution is evaluated exactly for the
-//! input the plant actually received, the recorded u held by the ZOH: the plant
-//! `K e^{-theta s}/(s (tau s + 1))` in the state form `y' = v`, `tau v' = -v + K u(t - theta)`
-//! is propagated exactly over each sub-interval on which the delayed input is constant.
-//! With `theta = d T + phi`, `0 <= phi < T`, the interval [nT, (n+1)T) sees `u_{n-d-1}` for
-//! the first `phi` seconds and `u_{n-d}` for the remaining `T - phi`; over a length h with a
-//! constant input w, with `a = e^{-h/tau}`:
-//!
-//! ```text
-//! v(h) = a v + (1 - a) K w
-//! y(h) = y + tau (1 - a) v + K w (h - tau (1 - a))
-//! ```
-//!
-//! The output is therefore a smooth (C1) function of theta, also across whole samples, so
-//! the fit reaches sub-sample delays.
+//! The least-squares fit of K, tau, theta to one experiment (Section 2.1.3, Eqs. 2-5): the
+//! Levenberg-Marquardt problem and its solution. The model output is [`super::zoh`]'s, the
+//! starting points are [`starts`]', the standard errors [`std_error`]'s.
 //!
 //! # Initial state
 //! The experiment's initial output is not fitted where the record gives it
-//! ([`InitialOutput`], chosen by `ident::fit_span`):
+//! ([`InitialOutput`](super::InitialOutput), chosen by [`super::fit_span`]):
 //! * **rest mean**: the step follows a settled rest (the end of the previous hold, see
-//!   `ident`'s "Initial output"). The model runs, from rest, over the recorded inputs before
+//!   `experiment_fit`'s "Initial output"). The model runs, from rest, over the recorded inputs before
 //!   the experiment (`u_before`, as many samples as the experiment has and at least the
 //!   rest, or back to the record's start), so that the velocity at the step is the one those
 //!   inputs give (a linear plant's velocity depends only on its input history, forgotten
@@ -54,141 +38,35 @@
 //! The residuals are `yhat(kT) - y(kT)` over the experiment's samples (Eq. 5), minimised by
 //! Levenberg-Marquardt (the MINPACK port of the `levenberg-marquardt` crate, as Matlab's
 //! `leastsq`) over `p = (ln K, ln tau, ln theta)`, and `y_0 - y[0]` where the initial
-//! output is fitted, which keeps the parameters positive and well scaled. The parameters are clamped to a box ([`FitBounds`]: tau within
-//! [T/100, 10 D] and theta within [T/1000, D/2] for an experiment of duration D, K within
-//! [e^-25, e^8]); a fit that ends on a face of the box (theta's lower face, theta -> 0,
-//! included) is reported in [`RawFit::at_bound`]. The Jacobian
-//! columns of ln K (`yhat - y_0`, or minus the anchor: the output is linear in K from
-//! rest) and of `y_0` (one)
-//! are analytic; those of ln tau and ln theta are central differences with a step of 1e-6,
-//! checked against the crate's own numerical differentiation in the unit tests. Several
-//! starting points are tried when the first fit is poor: it fails, leaves a residual above
-//! 2 % of the output's span or ends on a face of the box (theta -> 0 included); the lowest
-//! residual is kept. Those starts are in the paper's units (K 2.5, tau 0.2, theta 0.1); for
-//! a plant far from them more starts are scaled from the experiment: the best point of a
-//! 12 x 12 grid of tau over [2T, D/2] and theta over {0} and [T/2, D/4] (D the experiment's
-//! duration), with K and the initial output from linear least squares at each point (the
-//! output is affine in them), and, while the fit still ends on a face, the best points with
-//! theta > 0 on three other rows of tau. A fit at theta -> 0 cannot leave it: the output's
-//! derivative in ln theta is theta times that in theta, zero there. Without the grid a slow
-//! plant (K 0.05, tau 2 s, theta 0.4 s) is fitted with theta -> 0 and tau 2.41 s, the delay
-//! traded for the time constant (tests/core/ident_rig.rs).
+//! output is fitted, which keeps the parameters positive and well scaled. The parameters
+//! are clamped to a box ([`FitBounds`]: tau within [T/100, 10 D] and theta within
+//! [T/1000, D/2] for an experiment of duration D, K within [e^-25, e^8]); a fit that ends on
+//! a face of the box (theta's lower face, theta -> 0, included) is reported in
+//! [`RawFit::at_bound`]. The Jacobian columns of ln K (`yhat - y_0`, or minus the anchor:
+//! the output is linear in K from rest) and of `y_0` (one) are analytic; those of ln tau and
+//! ln theta are central differences with a step of 1e-6, checked against the crate's own
+//! numerical differentiation in the unit tests. Several starting points are tried when the
+//! first fit is poor ([`starts`]); the lowest residual is kept.
 //!
 //! # Cancellation
 //! [`fit_samples_cancellable`] checks its [`CancelToken`] before each start, on each row of
 //! the grid and at every residual and Jacobian evaluation (a cancelled problem has none,
 //! which ends the solver's run), so a fit stops within one model evaluation of the request.
-//!
-//! # Standard errors
-//! At the solution, with the residual variance `s^2 = SSR / (m - n)` (m samples, n = 3
-//! parameters, or 4 with a fitted initial output) and the Jacobian J of the residuals in p, the covariance of p is
-//! `s^2 (J^T J)^-1` (the Gauss-Newton linearisation; the residuals of a closed-loop record
-//! with the recorded input are white measurement noise when the model is right). The
-//! standard errors of K, tau, theta follow by the delta method (`se(K) = K se(ln K)`). A
-//! singular `J^T J` (an input that does not excite the plant) gives no standard error.
 
+mod starts;
+mod std_error;
+
+pub(crate) use starts::STARTS;
+pub use std_error::ParamStdError;
+
+use super::zoh::model_trajectory;
 use crate::cancel::CancelToken;
 use crate::model::PlantParams;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
-use nalgebra::{DMatrix, DVector, Dyn, Owned, U3, U4, Vector3, Vector4};
+use nalgebra::{DVector, Dyn, Owned, U3, U4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
-
-/// The model output yhat for inputs `u` (one per sample) from `y0` at rest, period `sample_period_s`,
-/// with zero input before the start. Writes `out[n]` for n = 0..u.len().
-pub fn model_output(
-    params: &PlantParams,
-    u: &[f64],
-    y0: f64,
-    sample_period_s: f64,
-    out: &mut Vec<f64>,
-) {
-    model_output_with_history(params, &[], u, y0, sample_period_s, out);
-}
-
-/// [`model_output`] with the inputs before the start: `u_before` (its last element the
-/// sample just before `u[0]`). The plant is at rest (v = 0) at the start of `u_before` and
-/// driven by it, so that its velocity at `u[0]` is what that input history gives; the
-/// output at `u[0]` is `y0`. Inputs before `u_before` are zero.
-pub fn model_output_with_history(
-    params: &PlantParams,
-    u_before: &[f64],
-    u: &[f64],
-    y0: f64,
-    sample_period_s: f64,
-    out: &mut Vec<f64>,
-) {
-    let nb = u_before.len();
-    model_trajectory(params, u_before, u, sample_period_s, out);
-    let c = y0 - out[nb];
-    out.drain(..nb);
-    for v in out.iter_mut() {
-        *v += c;
-    }
-}
-
-/// The model output over `u_before` and `u` from rest at y = 0 at the start of `u_before`:
-/// `out[n]` for n = 0..u_before.len() + u.len().
-fn model_trajectory(
-    params: &PlantParams,
-    u_before: &[f64],
-    u: &[f64],
-    sample_period_s: f64,
-    out: &mut Vec<f64>,
-) {
-    out.clear();
-    let (k, tau, theta) = (params.k, params.tau, params.theta.max(0.0));
-    let nb = u_before.len();
-    let total = nb + u.len();
-    let d = (theta / sample_period_s).floor();
-    let phi = theta - d * sample_period_s;
-    // Delays beyond the record's span only ever see zero input; the clamp keeps the index
-    // arithmetic finite for any theta.
-    let d = d.min((total + 2) as f64) as isize;
-    let h1 = phi;
-    let h2 = sample_period_s - phi;
-    let a1 = (-h1 / tau).exp();
-    let a2 = (-h2 / tau).exp();
-    let (b1, b2) = (tau * (1.0 - a1), tau * (1.0 - a2));
-    let (c1, c2) = (h1 - b1, h2 - b2);
-    let (e1, e2) = (k * (1.0 - a1), k * (1.0 - a2));
-    let input = |i: isize| -> f64 {
-        if i < 0 {
-            0.0
-        } else if (i as usize) < nb {
-            u_before[i as usize]
-        } else {
-            u[i as usize - nb]
-        }
-    };
-    let (mut y, mut v) = (0.0, 0.0_f64);
-    for n in 0..total {
-        out.push(y);
-        let n = n as isize;
-        let w1 = input(n - d - 1);
-        let w2 = input(n - d);
-        // First sub-interval, length phi, input u_{n-d-1}.
-        y += b1 * v + k * w1 * c1;
-        v = a1 * v + e1 * w1;
-        // Second, length T - phi, input u_{n-d}.
-        y += b2 * v + k * w2 * c2;
-        v = a2 * v + e2 * w2;
-    }
-}
-
-/// Standard errors of K (rev/(unit s)), tau (s) and theta (s).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ParamStdError {
-    #[serde(rename = "K")]
-    pub k: f64,
-    pub tau_s: f64,
-    pub theta_s: f64,
-}
-
-impl ParamStdError {
-    pub fn is_finite(&self) -> bool {
-        self.k.is_finite() && self.tau_s.is_finite() && self.theta_s.is_finite()
-    }
-}
+use starts::grid_starts;
+use std_error::std_errors;
 
 /// Which parameter ended on which face of the fit's box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -218,8 +96,6 @@ const THETA_MIN_PERIODS: f64 = 1e-3;
 const FD_STEP: f64 = 1e-6;
 /// A parameter within this (in its logarithm) of a face of the box is "at the bound".
 const AT_BOUND_LOG: f64 = 1e-4;
-/// The step of theta's one-sided derivative at theta -> 0, in sample periods.
-const THETA_FD_STEP_PERIODS: f64 = 1e-4;
 
 impl FitBounds {
     /// The box for an experiment of `samples` samples at period `sample_period_s`: tau in
@@ -273,100 +149,6 @@ impl FitBounds {
         }
         out
     }
-}
-
-/// Where the model's initial output y_0 of an experiment comes from (see `ident`'s
-/// "Initial output").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum InitialOutput {
-    /// The mean of the settled rest before the step, held fixed.
-    RestMean,
-    /// The experiment's first sample, held fixed (no rest before the step in a record
-    /// without measurable noise).
-    FirstSample,
-    /// A free parameter of the fit (no rest before the step in a noisy record).
-    Fitted,
-}
-
-impl InitialOutput {
-    /// The JSON spelling.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Self::RestMean => "rest_mean",
-            Self::FirstSample => "first_sample",
-            Self::Fitted => "fitted",
-        }
-    }
-}
-
-/// The result of fitting one experiment.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ExperimentFit {
-    /// Set point before the step, rev (the first segment of a record: its first output).
-    pub from_rev: f64,
-    /// Set point of the experiment, rev.
-    pub to_rev: f64,
-    /// Start and end time of the experiment in the record, s.
-    pub from_s: f64,
-    pub to_s: f64,
-    /// The fitted plant.
-    pub params: PlantParams,
-    /// The model's initial output y_0, rev.
-    pub offset_rev: f64,
-    /// Where `offset_rev` comes from.
-    pub initial_output: InitialOutput,
-    /// The samples of the rest averaged into `offset_rev` (0 unless `RestMean`).
-    pub rest_samples: usize,
-    /// Standard errors of the parameters (None where `J^T J` is singular).
-    pub std_error: Option<ParamStdError>,
-    /// RMS of the residuals, rev.
-    pub rms_rev: f64,
-    /// `rms_rev` over the record's noise estimate.
-    pub rms_to_noise: f64,
-    /// The solver's termination (Debug form of the crate's `TerminationReason`).
-    pub termination: String,
-    /// Whether the solver reported a successful termination.
-    pub converged: bool,
-    /// Parameters that ended on a face of the fit's box.
-    pub at_bound: Vec<AtBound>,
-    /// Whether the output had settled before the next set-point change.
-    pub settled: bool,
-    /// Whether the experiment started at rest (the previous segment settled).
-    pub started_at_rest: bool,
-    /// Whether the experiment enters the mean (no `reasons`).
-    pub used: bool,
-    /// Why the experiment is not used (empty when used).
-    pub reasons: Vec<super::Unusable>,
-    /// Poor-fit reasons waived by the [`super::IdentifyOptions`]: the experiment is used in
-    /// spite of them.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub accepted: Vec<super::Unusable>,
-    /// Residual evaluations spent.
-    pub evaluations: usize,
-    /// Times and model output of the fitted model over the experiment ("fit vs record").
-    pub t_s: Vec<f64>,
-    pub y_model: Vec<f64>,
-}
-
-impl ExperimentFit {
-    /// The reasons as one line ("" when used).
-    pub fn reason_text(&self) -> String {
-        join_reasons(&self.reasons)
-    }
-
-    /// The waived poor-fit reasons as one line ("" when none).
-    pub fn accepted_text(&self) -> String {
-        join_reasons(&self.accepted)
-    }
-}
-
-fn join_reasons(reasons: &[super::Unusable]) -> String {
-    reasons
-        .iter()
-        .map(|r| r.to_string())
-        .collect::<Vec<_>>()
-        .join("; ")
 }
 
 /// The least-squares problem of one experiment.
@@ -520,10 +302,6 @@ impl LeastSquaresProblem<f64, Dyn, U3> for Fixed<'_> {
             .map(|j| j.fixed_columns::<3>(0).into_owned())
     }
 }
-
-/// Starting points (K, tau, theta) tried by [`fit_samples`].
-pub(crate) const STARTS: [(f64, f64, f64); 3] =
-    [(2.5, 0.2, 0.1), (2.5, 0.08, 0.16), (3.0, 0.4, 0.05)];
 
 /// Fitted parameters, RMS, termination and evaluations of one experiment.
 #[derive(Debug, Clone, PartialEq)]
@@ -706,168 +484,6 @@ impl Candidate<'_> {
     }
 }
 
-/// Grid points of tau and of theta of [`grid_starts`].
-const GRID_TAU: usize = 12;
-const GRID_THETA: usize = 12;
-/// Starts of the grid tried after its best point, while the fit still ends on a face.
-const GRID_EXTRA_STARTS: usize = 3;
-
-/// Starting points scaled from the experiment (D = its duration, T the sampling period):
-/// tau log-spaced over [2T, D/2], theta 0 and log-spaced over [T/2, D/4]; at each point the
-/// output is affine in K (and in the initial output when it is fitted), so those come from
-/// linear least squares. Returned: the point of least residual, then up to
-/// [`GRID_EXTRA_STARTS`] more, the best points with theta > 0 of other rows of tau (empty if
-/// no point has a positive K). A start at theta -> 0 cannot leave it: the output's
-/// derivative in ln theta is theta times that in theta and vanishes there.
-fn grid_starts(problem: &Problem<'_>, bounds: &FitBounds) -> Vec<Vector4<f64>> {
-    let n = problem.y.len();
-    let t = problem.sample_period_s;
-    let d = n as f64 * t;
-    let log_space = |lo: f64, hi: f64, k: usize, m: usize| {
-        let (lo, hi) = (lo.ln(), hi.max(lo * 1.0001).ln());
-        (lo + (hi - lo) * k as f64 / (m - 1) as f64).exp()
-    };
-    let free_y0 = problem.fixed_y0.is_none();
-    let (mut one, mut two) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    let mut points: Vec<GridPoint> = Vec::new();
-    for i in 0..GRID_TAU {
-        if problem.cancel.is_cancelled() {
-            return Vec::new();
-        }
-        let tau = log_space(2.0 * t, 0.5 * d, i, GRID_TAU);
-        for j in 0..GRID_THETA {
-            let theta = if j == 0 {
-                bounds.lo[2].exp()
-            } else {
-                log_space(0.5 * t, 0.25 * d, j - 1, GRID_THETA - 1)
-            };
-            // yhat = a + K b: b from K = 2 minus K = 1, with p[3] = 0.
-            let p1 = Vector4::new(0.0, tau.ln(), theta.ln(), 0.0);
-            let p2 = Vector4::new(2f64.ln(), tau.ln(), theta.ln(), 0.0);
-            problem.output(&p1, &mut one);
-            problem.output(&p2, &mut two);
-            let b: Vec<f64> = two.iter().zip(&one).map(|(x2, x1)| x2 - x1).collect();
-            let a: Vec<f64> = one.iter().zip(&b).map(|(x1, bi)| x1 - bi).collect();
-            // Least squares of y - a = K b (+ c when the initial output is free).
-            let r: Vec<f64> = problem.y.iter().zip(&a).map(|(y, a)| y - a).collect();
-            let (sb, sbb, sr, srb) = b.iter().zip(&r).fold((0.0, 0.0, 0.0, 0.0), |s, (b, r)| {
-                (s.0 + b, s.1 + b * b, s.2 + r, s.3 + r * b)
-            });
-            let nf = n as f64;
-            let (k, c) = if free_y0 {
-                let det = nf * sbb - sb * sb;
-                if det.abs() <= f64::EPSILON * nf * sbb {
-                    continue;
-                }
-                ((nf * srb - sb * sr) / det, (sbb * sr - sb * srb) / det)
-            } else if sbb > 0.0 {
-                (srb / sbb, 0.0)
-            } else {
-                continue;
-            };
-            if !(k.is_finite() && k > 0.0 && c.is_finite()) {
-                continue;
-            }
-            let ssr: f64 = r.iter().zip(&b).map(|(r, b)| (r - k * b - c).powi(2)).sum();
-            if ssr.is_finite() {
-                points.push(GridPoint {
-                    ssr,
-                    tau_index: i,
-                    delay: j > 0,
-                    p: bounds.clamp(&Vector4::new(k.ln(), tau.ln(), theta.ln(), c)),
-                });
-            }
-        }
-    }
-    points.sort_by(|a, b| a.ssr.total_cmp(&b.ssr));
-    let Some(first) = points.first() else {
-        return Vec::new();
-    };
-    let mut starts = vec![first.p];
-    let mut rows = vec![first.tau_index];
-    for g in points.iter().skip(1).filter(|g| g.delay) {
-        if starts.len() > GRID_EXTRA_STARTS {
-            break;
-        }
-        if !rows.contains(&g.tau_index) {
-            rows.push(g.tau_index);
-            starts.push(g.p);
-        }
-    }
-    starts
-}
-
-/// One point of [`grid_starts`]' grid.
-struct GridPoint {
-    ssr: f64,
-    tau_index: usize,
-    /// theta above 0.
-    delay: bool,
-    p: Vector4<f64>,
-}
-
-/// `s^2 (J^T J)^-1` at the solution, mapped to K, tau, theta by the delta method.
-/// With a fixed initial output the parameters are K, tau, theta alone (3 columns). At
-/// theta's lower face (theta -> 0) the delta method's `theta se(ln theta)` vanishes with
-/// theta whatever the record says; there theta's column is the one-sided derivative in
-/// theta itself (a forward difference of [`THETA_FD_STEP_PERIODS`] T) and its standard
-/// error is in seconds directly.
-fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdError> {
-    let m = problem.y.len();
-    let n = if problem.fixed_y0.is_some() { 3 } else { 4 };
-    if m <= n {
-        return None;
-    }
-    let full = LeastSquaresProblem::<f64, Dyn, U4>::jacobian(problem)?;
-    let mut jac = DMatrix::from_fn(m, n, |i, j| full[(i, j)]);
-    let theta_floor = problem.p[2] - problem.bounds.lo[2] < AT_BOUND_LOG;
-    if theta_floor {
-        let h = THETA_FD_STEP_PERIODS * problem.sample_period_s;
-        let mut shifted = problem.p;
-        shifted[2] = (problem.p[2].exp() + h).ln();
-        let (mut at, mut plus) = (Vec::with_capacity(m), Vec::with_capacity(m));
-        problem.output(&problem.p, &mut at);
-        problem.output(&shifted, &mut plus);
-        for i in 0..m {
-            jac[(i, 2)] = (plus[i] - at[i]) / h;
-        }
-    }
-    let jtj = jac.transpose() * &jac;
-    // Scale to unit diagonal before inverting, so that the condition test is scale-free.
-    let diag = DVector::from_fn(n, |i, _| jtj[(i, i)].sqrt());
-    if diag.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
-        return None;
-    }
-    let scaled = DMatrix::from_fn(n, n, |i, j| jtj[(i, j)] / (diag[i] * diag[j]));
-    let chol = scaled.cholesky()?;
-    let inv = chol.inverse();
-    // A scaled inverse this large means columns that are numerically dependent.
-    if inv.diagonal().iter().any(|v| !(v.is_finite() && *v < 1e12)) {
-        return None;
-    }
-    let s2 = ssr / (m - n) as f64;
-    // A rest's mean as the anchor carries the noise of its samples (variance s^2 / n_rest):
-    // its effect on p, `-(J^T J)^-1 J^T 1` per unit of offset, adds to the covariance.
-    let mut extra = vec![0.0; n];
-    if let Some(Anchor { samples, .. }) = problem.fixed_y0
-        && samples > 0
-    {
-        let jt1 = DVector::from_fn(n, |i, _| jac.column(i).sum() / diag[i]);
-        let g = &inv * jt1;
-        for (i, x) in extra.iter_mut().enumerate() {
-            *x = (g[i] / diag[i]).powi(2) * s2 / samples as f64;
-        }
-    }
-    let se = |i: usize| (s2 * inv[(i, i)] / (diag[i] * diag[i]) + extra[i]).sqrt();
-    let q = params_of(&problem.p);
-    let out = ParamStdError {
-        k: q.k * se(0),
-        tau_s: q.tau * se(1),
-        theta_s: if theta_floor { se(2) } else { q.theta * se(2) },
-    };
-    out.is_finite().then_some(out)
-}
-
 fn y_span(y: &[f64]) -> f64 {
     let (lo, hi) = y
         .iter()
@@ -900,6 +516,8 @@ pub fn termination_text(t: &TerminationReason) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ident::zoh::model_output;
+    use nalgebra::DMatrix;
 
     /// A check of the numerical Jacobian against the crate's differentiation (for tests):
     /// returns the largest relative difference at the parameters `q` (initial output y[0]).
