@@ -207,14 +207,19 @@ impl PlantParams {
     /// K within [`MIN_GAIN`] ..= [`MAX_GAIN`], tau finite and > 0, theta finite and >= 0 (a
     /// delay-free plant is valid).
     pub fn validate(&self) -> Result<(), ModelError> {
-        for (field, value) in [
-            (MemberField::K, self.k),
-            (MemberField::Tau, self.tau),
-            (MemberField::Theta, self.theta),
-        ] {
-            field.check(value)?;
+        for param in Param::ALL {
+            MemberField::from(param).check(self.get(param))?;
         }
         Ok(())
+    }
+
+    /// The value of one parameter (K in rev/(unit s), tau and theta in s).
+    pub fn get(&self, param: Param) -> f64 {
+        match param {
+            Param::K => self.k,
+            Param::Tau => self.tau,
+            Param::Theta => self.theta,
+        }
     }
 
     /// p(jw, q) = K e^{-j w theta} / (j w (1 + j w tau)), exact (Eq. 1).
@@ -222,6 +227,31 @@ impl PlantParams {
         let jw = Complex64::new(0.0, omega_rad_s);
         let delay = Complex64::from_polar(1.0, -omega_rad_s * self.theta);
         self.k * delay / (jw * (1.0 + jw * self.tau))
+    }
+}
+
+/// One of the plant's three uncertain parameters: the gain K, the time constant tau, the
+/// delay theta (the axes of the box Q, Eq. 10; the value set's edges vary one of them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Param {
+    #[serde(rename = "K")]
+    K,
+    #[serde(rename = "tau")]
+    Tau,
+    #[serde(rename = "theta")]
+    Theta,
+}
+
+impl Param {
+    pub const ALL: [Param; 3] = [Param::K, Param::Tau, Param::Theta];
+
+    /// The parameter's name in files and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::K => "K",
+            Param::Tau => "tau",
+            Param::Theta => "theta",
+        }
     }
 }
 
@@ -243,9 +273,9 @@ impl MemberField {
     /// The field's name in files and messages.
     pub fn name(self) -> &'static str {
         match self {
-            MemberField::K => "K",
-            MemberField::Tau => "tau",
-            MemberField::Theta => "theta",
+            MemberField::K => Param::K.name(),
+            MemberField::Tau => Param::Tau.name(),
+            MemberField::Theta => Param::Theta.name(),
             MemberField::AmplitudeRev => "amplitude_rev",
         }
     }
@@ -280,6 +310,17 @@ impl MemberField {
                 value,
                 bound: self.bound(),
             })
+        }
+    }
+}
+
+/// A plant parameter's field, with its bound.
+impl From<Param> for MemberField {
+    fn from(param: Param) -> Self {
+        match param {
+            Param::K => MemberField::K,
+            Param::Tau => MemberField::Tau,
+            Param::Theta => MemberField::Theta,
         }
     }
 }

@@ -35,7 +35,7 @@ pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
 pub use stability_limit::Crossover;
-pub use valueset::{EdgeId, EdgeImage, Param, PrimitiveKind, Shape, ValueSet};
+pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, Shape, ValueSet};
 pub use verdict::{Verdict, Verdicts, nominal_stable};
 pub use worst::{WorstKind, WorstMember, worst_at_peak, worst_member};
 

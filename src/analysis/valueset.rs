@@ -17,31 +17,10 @@
 //! arg L in arg(G/(1+jw tau)) - w [theta-, theta+]. [`ValueSet::contains`] is that exact
 //! membership test. Nothing here samples an edge, except [`EdgeImage::polyline`] for drawing.
 
-use crate::model::{ImcPd, PlantParams, UncertainPlant};
+use crate::model::{ImcPd, Param, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::f64::consts::TAU;
-
-/// One of the three uncertain parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
-pub enum Param {
-    #[serde(rename = "K")]
-    K,
-    #[serde(rename = "tau")]
-    Tau,
-    #[serde(rename = "theta")]
-    Theta,
-}
-
-impl Param {
-    pub fn name(self) -> &'static str {
-        match self {
-            Param::K => "K",
-            Param::Tau => "tau",
-            Param::Theta => "theta",
-        }
-    }
-}
 
 /// Which end of an interval.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]

@@ -169,7 +169,8 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
 /// The edge of the box a member at K+ and theta+ lies on: a tau-edge, or a K- or theta-edge
 /// where tau sits at one of its bounds.
 fn critical_edge(plant: &crate::model::UncertainPlant, q: &PlantParams) -> Option<EdgeId> {
-    use super::valueset::{Bound, Param};
+    use super::valueset::Bound;
+    use crate::model::Param;
     let b = &plant.param_box;
     let tau_bound = if q.tau <= b.tau.lo {
         Some(Bound::Lo)

@@ -199,7 +199,7 @@ pub struct ServoLimit {
 struct LessonKey {
     lesson_id: String,
     step: usize,
-    answer: Option<crate::analysis::Param>,
+    answer: Option<crate::model::Param>,
     lambda_s: f64,
     omega_rad_s: f64,
 }

@@ -5,8 +5,8 @@
 //! [`Session::validate`] checks it whole before it replaces anything: a session that does not
 //! validate never reaches [`crate::app::derived::Derived`].
 
-use crate::analysis::Param;
 use crate::lesson::{Highlight, Lesson, LessonError, Step};
+use crate::model::Param;
 use crate::model::{Family, ModelError, UncertainPlant};
 use crate::sim::{StepAmplitudes, StepAmplitudesError};
 use serde::{Deserialize, Serialize};

@@ -8,9 +8,10 @@
 
 use crate::analysis::design::{LambdaMin, Peaks};
 use crate::analysis::valueset::Bound;
-use crate::analysis::{FrequencyAnalysis, Param, PrimitiveKind, Shape, Verdict, Verdicts};
+use crate::analysis::{FrequencyAnalysis, PrimitiveKind, Shape, Verdict, Verdicts};
 use crate::ident::fit::AtBound;
 use crate::ident::{CampaignResult, ExperimentFit, Identification, InitialOutput, ParamStdError};
+use crate::model::Param;
 use crate::model::{ImcPd, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit};
 use crate::sim::{StepMetrics, StepResponse};
 use num_complex::Complex64;

@@ -5,10 +5,8 @@
 
 use super::schema::{LessonTest, PeakCurve, Task, TaskKind};
 use crate::analysis::design::RobustnessTest;
-use crate::analysis::{
-    AnalysisError, DesignSearch, FrequencyAnalysis, Param, Peaks, Verdict, Verdicts,
-};
-use crate::model::{Family, ImcPd};
+use crate::analysis::{AnalysisError, DesignSearch, FrequencyAnalysis, Peaks, Verdict, Verdicts};
+use crate::model::{Family, ImcPd, Param};
 use serde::Serialize;
 
 impl Task {

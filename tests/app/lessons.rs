@@ -5,11 +5,11 @@
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use robust_servo::analysis::Param;
 use robust_servo::app::RobustServoApp;
 use robust_servo::app::panels::Edit;
 use robust_servo::app::session::{Session, ThemeChoice, View};
 use robust_servo::lesson::{Lesson, builtin};
+use robust_servo::model::Param;
 
 use crate::harness::app as harness;
 

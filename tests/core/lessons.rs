@@ -5,10 +5,11 @@
 
 use crate::common::{loop_value, run_cli, temp_file};
 use robust_servo::analysis::design::RobustnessTest;
-use robust_servo::analysis::{DesignSearch, FrequencyAnalysis, Param};
+use robust_servo::analysis::{DesignSearch, FrequencyAnalysis};
 use robust_servo::lesson::{
     Lesson, LessonError, Task, TaskFacts, TaskKind, builtin, builtin_lessons, cpr_edge_kind,
 };
+use robust_servo::model::Param;
 use robust_servo::model::{Family, ImcPd};
 
 fn paper() -> &'static Lesson {

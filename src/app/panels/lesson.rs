@@ -3,9 +3,9 @@
 //! It reads the session and the derived outcome; every button is an [`Edit`].
 
 use super::{Actions, Edit, note_rect};
-use crate::analysis::Param;
 use crate::app::derived::Derived;
 use crate::app::session::Session;
+use crate::model::Param;
 use eframe::egui::{self, Color32, RichText};
 
 /// The panel's width, points.

@@ -69,7 +69,7 @@ pub enum Edit {
         source: String,
     },
     /// The student's choice in the open step's choice task.
-    AnswerTask(crate::analysis::Param),
+    AnswerTask(crate::model::Param),
     /// Leave the lesson (the state stays as it is).
     CloseLesson,
     /// Replace the family by the campaign's members.

@@ -5,11 +5,11 @@
 //! hover readout (value, inside V or not, nearest edge).
 
 use super::{Actions, Edit, Fit, HALO_WIDTH, is_dark, line_scale, palette};
-use crate::analysis::Param;
 use crate::app::derived::Derived;
 use crate::app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
 use crate::app::session::{NyquistBox, Session};
 use crate::lesson::Highlight;
+use crate::model::Param;
 use eframe::egui::{self, Color32, Pos2, Rect, Stroke, Vec2};
 use num_complex::Complex64;
 
