@@ -8,7 +8,7 @@
 //! | step amplitudes, band option | step responses |
 //! | normalised view | nothing (both views are computed with the step responses) |
 //! | ribbon option | ribbon |
-//! | w | the [`FrequencyAnalysis`] at w, its fill parameters, edge polylines, member points |
+//! | w | the [`FrequencyAnalysis`] at w, its value set's bounding box, edge polylines, member points |
 //! | lesson step, its answer, lambda, w | the open step's task check ([`crate::lesson::Task::check`]) |
 //! | (on request) | the servo's own lambda limit (a job, [`crate::app::jobs`], whose result enters through [`Derived::apply_servo_limit`] for its family), kept until the family changes |
 //!
@@ -22,8 +22,6 @@ use crate::analysis::{
     ValueSet, Verdicts, WorstMember, conservatism, family_margins, worst_at_peak,
 };
 use crate::app::error::AppError;
-/// The renderer's input type (re-exported for the panels and tests that built it from here).
-pub use crate::app::render::valueset_fill::FillParams;
 use crate::app::session::{Session, display_lambda_range_s, display_omega_range_rad_s};
 use crate::app::step_view::{StepView, ViewInputs};
 use crate::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
@@ -42,6 +40,33 @@ pub const RIBBON_OMEGA_RAD_S: (f64, f64, usize) = (1.0, 40.0, 28);
 pub const CONSERVATISM_SEED: u64 = 1;
 /// Points per edge polyline drawn by egui's painter.
 const EDGE_POLYLINE_POINTS: usize = 96;
+/// Points per edge image sampled for a value set's bounding box, and the box's padding
+/// relative to its diagonal (a chord of 48 points cuts inside an arc by at most 0.3 %).
+const BBOX_POINTS: usize = 48;
+const BBOX_PAD_REL: f64 = 0.01;
+
+/// A box of the Nyquist plane that contains a value set: (lower left, upper right)
+/// ([`ValueSet::bounding_box`] at [`BBOX_POINTS`] points per edge, padded by
+/// [`BBOX_PAD_REL`]).
+pub fn value_set_bbox(value_set: &ValueSet) -> (Complex64, Complex64) {
+    value_set.bounding_box(BBOX_POINTS, BBOX_PAD_REL)
+}
+
+/// A value set and a box of the Nyquist plane that contains it ([`value_set_bbox`]),
+/// computed once per lambda: one value set of the ribbon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxedValueSet {
+    pub value_set: ValueSet,
+    /// (lower left, upper right).
+    pub bbox: (Complex64, Complex64),
+}
+
+impl BoxedValueSet {
+    pub fn new(value_set: ValueSet) -> Self {
+        let bbox = value_set_bbox(&value_set);
+        Self { value_set, bbox }
+    }
+}
 
 /// Simulated duration of the step responses, s.
 pub const STEP_DURATION_S: f64 = 2.5;
@@ -166,11 +191,13 @@ pub struct Derived {
     pub nominal_curve: Vec<Complex64>,
     /// Each member's L(jw) at the current w (points in the Nyquist view).
     pub member_points: Vec<(String, Complex64)>,
-    pub ribbon: Vec<FillParams>,
+    /// The ribbon of value sets along the nominal Nyquist curve (empty while not shown).
+    pub ribbon: Vec<BoxedValueSet>,
     pub steps: StepsState,
     // omega
     pub at_omega: FrequencyAnalysis,
-    pub at_omega_fill: FillParams,
+    /// The bounding box of the value set at w ([`value_set_bbox`]).
+    pub at_omega_bbox: (Complex64, Complex64),
     /// A display polyline per edge image of the value set at w.
     pub edge_polylines: Vec<Vec<Complex64>>,
     /// The servo's own lambda limit at 1/4, 1/2 and 1 rev, computed on request by a job
@@ -249,7 +276,7 @@ impl Derived {
             member_points: Vec::new(),
             ribbon: Vec::new(),
             steps: StepsState::NotAvailable(String::new()),
-            at_omega_fill: FillParams::new(&at_omega.value_set),
+            at_omega_bbox: value_set_bbox(&at_omega.value_set),
             edge_polylines: Vec::new(),
             at_omega,
             servo_limit: None,
@@ -361,7 +388,7 @@ impl Derived {
                 .map(|g| g.omega_rad_s)
                 .unwrap_or_default()
                 .into_iter()
-                .map(|w| FillParams::new(&ValueSet::new(&self.plant, &c, w)))
+                .map(|w| BoxedValueSet::new(ValueSet::new(&self.plant, &c, w)))
                 .collect(),
             false => Vec::new(),
         };
@@ -377,7 +404,7 @@ impl Derived {
     fn recompute_omega(&mut self, omega_rad_s: f64) {
         let c = self.controller;
         self.at_omega = FrequencyAnalysis::new(&self.plant, &c, omega_rad_s);
-        self.at_omega_fill = FillParams::new(&self.at_omega.value_set);
+        self.at_omega_bbox = value_set_bbox(&self.at_omega.value_set);
         self.edge_polylines = self
             .at_omega
             .value_set

@@ -26,7 +26,7 @@ fn render(offscreen: &Offscreen, w: f64) -> (Vec<bool>, Vec<bool>, (i64, i64)) {
     let plant = Family::table2().uncertain_plant();
     let c = ImcPd::design(&plant.nominal, 0.265).unwrap();
     let vs = ValueSet::new(&plant, &c, w);
-    let params = FillParams::new(&vs);
+    let params = FillParams::new(&vs, robust_servo::app::derived::value_set_bbox(&vs));
     let span = params.bbox_max - params.bbox_min;
     let half = 0.55 * span.re.max(span.im);
     let center = (params.bbox_min + params.bbox_max) * 0.5;

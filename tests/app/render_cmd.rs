@@ -375,8 +375,8 @@ fn the_nyquist_legend_keeps_clear_of_the_critical_point() {
             map.to_screen(a.value_set.l0),
             map.to_screen(a.cpr.point),
         ];
-        let f = &derived.at_omega_fill;
-        let set_box = Rect::from_two_pos(map.to_screen(f.bbox_min), map.to_screen(f.bbox_max));
+        let (bbox_min, bbox_max) = derived.at_omega_bbox;
+        let set_box = Rect::from_two_pos(map.to_screen(bbox_min), map.to_screen(bbox_max));
         let at = legend_rect(rect, size, &marks, set_box);
         assert!(rect.contains_rect(at), "w {omega}: {at:?} outside the plot");
         let top_left = Rect::from_min_size(pos2(8.0, 8.0), size);

@@ -6,7 +6,7 @@
 
 use super::{Actions, Edit, Fit, HALO_WIDTH, is_dark, line_scale, palette};
 use crate::app::derived::Derived;
-use crate::app::render::valueset_fill::{FillCallback, FillItem, NyquistWindow};
+use crate::app::render::valueset_fill::{FillCallback, FillItem, FillParams, NyquistWindow};
 use crate::app::session::{NyquistBox, Session};
 use crate::lesson::Highlight;
 use crate::model::Param;
@@ -50,9 +50,9 @@ impl ScreenFromNyquist {
 /// The automatic view: the value set, L0, the disk, -1 and the origin, with a margin.
 pub fn auto_box(derived: &Derived, rect: Rect) -> NyquistBox {
     let a = &derived.at_omega;
-    let f = &derived.at_omega_fill;
-    let mut lo = Complex64::new(f.bbox_min.re.min(-1.0).min(0.0), f.bbox_min.im.min(0.0));
-    let mut hi = Complex64::new(f.bbox_max.re.max(0.0), f.bbox_max.im.max(0.0));
+    let (bbox_min, bbox_max) = derived.at_omega_bbox;
+    let mut lo = Complex64::new(bbox_min.re.min(-1.0).min(0.0), bbox_min.im.min(0.0));
+    let mut hi = Complex64::new(bbox_max.re.max(0.0), bbox_max.im.max(0.0));
     let r = a.disk.radius;
     let dc = a.disk.center;
     if r.is_finite() && r < 1e3 {
@@ -268,13 +268,13 @@ fn plane(
         FillMode::Gpu(buffer_id) => {
             let mut items = Vec::new();
             if session.options.show_ribbon {
-                items.extend(derived.ribbon.iter().map(|p| FillItem {
-                    params: *p,
+                items.extend(derived.ribbon.iter().map(|b| FillItem {
+                    params: FillParams::new(&b.value_set, b.bbox),
                     color: palette::ribbon(dark),
                 }));
             }
             items.push(FillItem {
-                params: derived.at_omega_fill,
+                params: FillParams::new(&derived.at_omega.value_set, derived.at_omega_bbox),
                 color: palette::fill(dark),
             });
             painter.add(FillCallback::paint_callback(
@@ -433,8 +433,8 @@ fn plane(
         palette::CRITICAL,
     );
 
-    let f = &derived.at_omega_fill;
-    let set_box = Rect::from_two_pos(map.to_screen(f.bbox_min), map.to_screen(f.bbox_max));
+    let (bbox_min, bbox_max) = derived.at_omega_bbox;
+    let set_box = Rect::from_two_pos(map.to_screen(bbox_min), map.to_screen(bbox_max));
     match strip {
         Some(strip) => super::note_area(ui.ctx(), "nyquist_legend", strip),
         None => {

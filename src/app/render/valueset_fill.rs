@@ -38,9 +38,9 @@ pub struct FillParams {
 }
 
 impl FillParams {
-    /// The fill data of a value set (all the maths is the library's).
-    pub fn new(value_set: &ValueSet) -> Self {
-        let (bbox_min, bbox_max) = value_set.bounding_box(48, 0.01);
+    /// The fill data of a value set and a box that contains it (all the maths is the
+    /// library's; the box is the derived results', `crate::app::derived::value_set_bbox`).
+    pub fn new(value_set: &ValueSet, (bbox_min, bbox_max): (Complex64, Complex64)) -> Self {
         let q = value_set.param_box();
         Self {
             omega_rad_s: value_set.omega_rad_s,
