@@ -68,6 +68,21 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
     assert_eq!(peaks_shown.len(), 2, "{labels:?}");
     close(peaks_shown[0], peaks.disk.value, "max |T0| l");
     close(peaks_shown[1], peaks.cdt.value, "max k_N");
+    // ... and where: "at w = 7.75 rad/s", to 2 decimals.
+    let peak_omegas: Vec<f64> = labels
+        .iter()
+        .filter_map(|l| l.split("  at w = ").nth(1))
+        .map(|w| w.trim_end_matches(" rad/s").parse().unwrap())
+        .collect();
+    for (shown, want, what) in [
+        (peak_omegas[0], peaks.disk.omega_rad_s, "the disk peak's w"),
+        (peak_omegas[1], peaks.cdt.omega_rad_s, "the k_N peak's w"),
+    ] {
+        assert!(
+            (shown - want).abs() <= 5.1e-3,
+            "{what}: the app shows {shown}, the analysis gives {want}"
+        );
+    }
     // "lambda_min: disk 0.2635 s (w = 7.80), CDT 0.1960 s (w = 13.29)".
     let lm = labels
         .iter()
@@ -120,6 +135,58 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
     assert!(found, "readouts {plain:?}, the analysis gives {want:?}");
 }
 
+/// Every text the last frame paints where it can be seen (inside its clip rect): labels,
+/// table cells, plot labels and the readouts painted on the Nyquist plane, in paint order.
+fn painted_texts(h: &Harness<'static, RobustServoApp>) -> Vec<String> {
+    fn collect(shape: &egui::Shape, clip: egui::Rect, out: &mut Vec<String>) {
+        match shape {
+            egui::Shape::Text(t) => {
+                if clip.intersects(t.visual_bounding_rect()) {
+                    out.push(t.galley.text().to_string());
+                }
+            }
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| collect(s, clip, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    for c in &h.output().shapes {
+        collect(&c.shape, c.clip_rect, &mut out);
+    }
+    out
+}
+
+/// Asserts that the frame paints each of `wanted` (whole texts) where it can be seen.
+fn assert_paints(h: &Harness<'static, RobustServoApp>, wanted: &[String]) {
+    let texts = painted_texts(h);
+    for w in wanted {
+        assert!(
+            texts.iter().any(|t| t == w),
+            "the frame does not show {w:?}; it shows {texts:?}"
+        );
+    }
+}
+
+/// The Nyquist plane's painted readouts at (lambda, w) by the library's analysis of Table 2:
+/// the legend's k_N and l(w) and the CPR point's rho_c, to their 3 shown decimals.
+fn nyquist_readouts(lambda: f64, omega: f64) -> Vec<String> {
+    use robust_servo::analysis::FrequencyAnalysis;
+    use robust_servo::model::{Family, ImcPd};
+    let up = Family::table2().uncertain_plant();
+    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let fa = FrequencyAnalysis::new(&up, &c, omega);
+    vec![
+        format!("k_N = {:.3}\nl(w) = {:.3}", fa.cpr.k_n, fa.l_mult),
+        format!("rho_c = {:.3}", fa.cpr.rho_c),
+    ]
+}
+
+/// lambda_min by both tests as the paper gives them for Table 2 (Fig. 5: disk 0.2635 s; CDT
+/// 0.196 s), as the design panel's buttons show them.
+fn paper_lambda_min_buttons() -> Vec<String> {
+    vec!["Disk: 0.2635".to_string(), "CDT: 0.1960".to_string()]
+}
+
 fn session(lambda_s: f64, omega_rad_s: f64, view: View) -> Session {
     Session {
         lambda_s,
@@ -161,12 +228,17 @@ fn app_dark_theme() {
 #[test]
 fn nyquist_paper_defaults() {
     let mut h = harness(session(0.265, 5.0, View::Nyquist));
+    assert_readouts(&h, 0.265, 5.0);
+    assert_paints(&h, &nyquist_readouts(0.265, 5.0));
+    assert_paints(&h, &["Nyquist, w = 5.000 rad/s".to_string()]);
     h.snapshot("nyquist_paper_defaults");
 }
 
 #[test]
 fn nyquist_wrapped_value_set() {
     let mut h = harness(session(0.265, 120.0, View::Nyquist));
+    assert_readouts(&h, 0.265, 120.0);
+    assert_paints(&h, &nyquist_readouts(0.265, 120.0));
     h.snapshot("nyquist_wrapped_w120");
 }
 
@@ -180,6 +252,9 @@ fn nyquist_wrapped_value_set_zoomed() {
         units_per_point: 0.13 / 360.0,
     });
     let mut h = harness(s);
+    // Zooming moves no readout: the same numbers as the whole plane's.
+    assert_readouts(&h, 0.265, 120.0);
+    assert_paints(&h, &nyquist_readouts(0.265, 120.0));
     h.snapshot("nyquist_wrapped_w120_zoomed");
 }
 
@@ -188,24 +263,100 @@ fn nyquist_ribbon() {
     let mut s = session(0.265, 5.0, View::Nyquist);
     s.options.show_ribbon = true;
     let mut h = harness(s);
+    assert_readouts(&h, 0.265, 5.0);
+    assert_paints(&h, &nyquist_readouts(0.265, 5.0));
     h.snapshot("nyquist_ribbon");
 }
 
 #[test]
 fn curves_paper_defaults() {
     let mut h = harness(session(0.265, 5.0, View::Curves));
+    assert_readouts(&h, 0.265, 5.0);
+    assert_paints(&h, &paper_lambda_min_buttons());
+    assert_paints(&h, &["Robustness over w at lambda = 0.2650 s".to_string()]);
     h.snapshot("curves_paper_defaults");
 }
 
 #[test]
 fn steps_paper_defaults() {
+    use robust_servo::analysis::design::DesignSearch;
+    use robust_servo::analysis::worst_at_peak;
+    use robust_servo::app::derived::{STEP_DURATION_S, STEP_SEED};
+    use robust_servo::model::{Family, ImcPd};
+    use robust_servo::sim::{
+        ServoParams, simulate_step_linear, simulate_step_linear_plant, simulate_step_nonlinear,
+    };
     let mut h = harness(session(0.265, 5.0, View::Steps));
+    assert_readouts(&h, 0.265, 5.0);
+    assert_paints(&h, &paper_lambda_min_buttons());
+    assert_paints(
+        &h,
+        &["family's lambda_min: disk 0.2635 s, CDT 0.1960 s".to_string()],
+    );
+    // The metrics table, each cell by the library's simulation of the same loop: the servo
+    // at each amplitude (the view's seed), the worst member of the box at the k_N peak and
+    // the nominal plant, both linear unit steps.
+    let up = Family::table2().uncertain_plant();
+    let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+    let mut wanted = Vec::new();
+    let mut measured = |m: &robust_servo::sim::StepMetrics, last: String| {
+        wanted.push(format!("{:.2} %", m.overshoot_pct));
+        wanted.push(format!("{:.3} s", m.settling_time_s.expect("settled")));
+        wanted.push(last);
+    };
+    for a in [0.25, 0.5, 1.0] {
+        let r = simulate_step_nonlinear(&ServoParams::default(), &c, a, STEP_DURATION_S, STEP_SEED)
+            .unwrap();
+        let m = r.metrics;
+        measured(
+            &m,
+            format!(
+                "{:.4} rev, {:.1} %",
+                m.final_value_rev,
+                100.0 * m.final_fraction
+            ),
+        );
+    }
+    let search = DesignSearch::new(&up).unwrap();
+    let worst = worst_at_peak(&search, 0.265, &search.peaks(0.265).cdt).unwrap();
+    let worst_step = simulate_step_linear_plant(&worst.plant, &c, 1.0, STEP_DURATION_S);
+    let nominal_step = simulate_step_linear(&up.nominal, &c, 1.0, STEP_DURATION_S);
+    for m in [worst_step.unwrap().metrics, nominal_step.unwrap().metrics] {
+        measured(&m, format!("{:.1} % (unit step)", 100.0 * m.final_fraction));
+    }
+    assert_paints(&h, &wanted);
     h.snapshot("steps_paper_defaults");
 }
 
 #[test]
 fn family_table() {
     let mut h = harness(session(0.265, 5.0, View::Family));
+    assert_readouts(&h, 0.265, 5.0);
+    // Table 2 of the paper, each member's cells; the nominal is the columns' mean and the
+    // box Q their range (Eqs. 6 and 10), computed here from the paper's columns.
+    let amplitudes = [
+        "0.125", "0.25", "0.375", "0.5", "0.625", "0.75", "0.875", "1",
+    ];
+    let k = [
+        2.2858, 2.2669, 2.3935, 2.5229, 2.7573, 2.8144, 2.8499, 2.9354,
+    ];
+    let tau = [
+        0.0883, 0.1453, 0.2019, 0.2516, 0.3062, 0.3523, 0.3461, 0.3658,
+    ];
+    let theta = [
+        0.1499, 0.1411, 0.1192, 0.1045, 0.0825, 0.0693, 0.0736, 0.0687,
+    ];
+    let mut wanted: Vec<String> = amplitudes.iter().map(|a| a.to_string()).collect();
+    for column in [&k, &tau, &theta] {
+        wanted.extend(column.iter().map(|v| format!("{v:.4}")));
+        let mean = column.iter().sum::<f64>() / column.len() as f64;
+        let (lo, hi) = column
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+        wanted.push(format!("{mean:.4}"));
+        wanted.push(format!("[{lo:.4}, {hi:.4}]"));
+    }
+    assert_paints(&h, &wanted);
     h.snapshot("family_table");
 }
 
