@@ -140,10 +140,8 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
 fn painted_texts(h: &Harness<'static, RobustServoApp>) -> Vec<String> {
     fn collect(shape: &egui::Shape, clip: egui::Rect, out: &mut Vec<String>) {
         match shape {
-            egui::Shape::Text(t) => {
-                if clip.intersects(t.visual_bounding_rect()) {
-                    out.push(t.galley.text().to_string());
-                }
+            egui::Shape::Text(t) if clip.intersects(t.visual_bounding_rect()) => {
+                out.push(t.galley.text().to_string());
             }
             egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| collect(s, clip, out)),
             _ => {}
