@@ -9,13 +9,12 @@
 use num_complex::Complex64;
 use robust_servo_core::analysis::design::{LambdaMin, Peaks};
 use robust_servo_core::analysis::valueset::Bound;
-use robust_servo_core::analysis::{
-    FrequencyAnalysis, Param, PrimitiveKind, Shape, Verdict, Verdicts,
-};
+use robust_servo_core::analysis::{FrequencyAnalysis, PrimitiveKind, Shape, Verdict, Verdicts};
 use robust_servo_core::ident::fit::AtBound;
 use robust_servo_core::ident::{
     CampaignResult, ExperimentFit, Identification, InitialOutput, ParamStdError,
 };
+use robust_servo_core::model::Param;
 use robust_servo_core::model::{
     ImcPd, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
 };

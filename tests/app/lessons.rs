@@ -1,4 +1,4 @@
-//! Lesson mode (crates/app/src/panels/lesson.rs, crates/core/src/lesson.rs): stepping, tasks checked at the right
+//! Lesson mode (crates/app/src/panels/lesson.rs, crates/core/src/lesson/): stepping, tasks checked at the right
 //! lambda and w, a malformed lesson file that keeps the state, links, persistence, the
 //! classroom keys, and a snapshot of every built-in step (with assertions of what it shows).
 
@@ -8,8 +8,8 @@ use egui_kittest::kittest::Queryable;
 use robust_servo_app::RobustServoApp;
 use robust_servo_app::panels::Edit;
 use robust_servo_app::session::{Session, ThemeChoice, View};
-use robust_servo_core::analysis::Param;
 use robust_servo_core::lesson::{Lesson, builtin};
+use robust_servo_core::model::Param;
 
 use crate::harness::app as harness;
 

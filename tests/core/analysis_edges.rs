@@ -370,11 +370,13 @@ proptest! {
         if let (Some(x), Some(y)) = (g1.gain_margin.value, g2.gain_margin.value) {
             prop_assert!(rel(x, y) < 1e-9, "GM {} {}", x, y);
         }
+        // Ms = 1 / min dist(-1, V) and Mt alike: an absolute error e in the distance is a
+        // relative error of about e Ms in Ms, large just above lambda_min (where Ms is large).
         if let (Some(x), Some(y)) = (g1.ms.value, g2.ms.value) {
-            prop_assert!(rel(x, y) < conditioning(lambda), "Ms {} {}", x, y);
+            prop_assert!(rel(x, y) < conditioning(lambda) * x, "Ms {} {}", x, y);
         }
         if let (Some(x), Some(y)) = (g1.mt.value, g2.mt.value) {
-            prop_assert!(rel(x, y) < conditioning(lambda), "Mt {} {}", x, y);
+            prop_assert!(rel(x, y) < conditioning(lambda) * x, "Mt {} {}", x, y);
         }
     }
 }

@@ -20,6 +20,10 @@ use std::time::{Duration, Instant};
 /// build), so this bound is generous for a loaded 2-core machine and still catches a
 /// computation that runs on to its end (seconds).
 const CANCEL_BOUND: Duration = Duration::from_millis(250);
+/// How long after its start a computation is cancelled: well inside the identification's and
+/// the servo limit's runs (tens of milliseconds even with the core optimised), so that the
+/// cancel lands while their fits or simulations run.
+const WORK_UNDER_WAY: Duration = Duration::from_millis(5);
 
 /// Runs `work` on a thread, cancels its token after `after`, and returns what it gave and
 /// the time from the cancel to the thread's end.
@@ -58,7 +62,7 @@ fn a_cancelled_identification_stops_within_the_bound() {
     // Cancelled while its fits run (in parallel on native).
     let started = Instant::now();
     let (out, latency) = cancel_while_running(
-        || started.elapsed() > Duration::from_millis(60),
+        || started.elapsed() > WORK_UNDER_WAY,
         move |cancel| identify_cancellable(&record, &CAMPAIGN_OPTIONS, &cancel),
     );
     assert_eq!(out, Err(IdentError::Cancelled));
@@ -107,7 +111,7 @@ fn a_cancelled_servo_limit_stops_within_the_bound() {
     let nominal = Family::table2().nominal();
     let started = Instant::now();
     let (out, latency) = cancel_while_running(
-        || started.elapsed() > Duration::from_millis(60),
+        || started.elapsed() > WORK_UNDER_WAY,
         move |cancel| {
             let mut runner = ServoLimitRunner::new(
                 ServoParams::default(),

@@ -120,7 +120,7 @@ impl RobustServoApp {
             Edit::OpenLessonJson { text, source } => {
                 let lesson = robust_servo_core::lesson::Lesson::from_json(&text, &source)
                     .map_err(SessionError::from)?;
-                let id = lesson.id.clone();
+                let id = lesson.id.to_string();
                 if robust_servo_core::lesson::builtin(&id).is_some() {
                     return Err(SessionError::LessonIdTaken {
                         source_name: source,

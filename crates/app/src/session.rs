@@ -5,8 +5,8 @@
 //! [`Session::validate`] checks it whole before it replaces anything: a session that does not
 //! validate never reaches [`crate::derived::Derived`].
 
-use robust_servo_core::analysis::Param;
 use robust_servo_core::lesson::{Highlight, Lesson, LessonError, Step};
+use robust_servo_core::model::Param;
 use robust_servo_core::model::{Family, ModelError, UncertainPlant};
 use robust_servo_core::sim::{StepAmplitudes, StepAmplitudesError};
 use serde::{Deserialize, Serialize};
@@ -238,9 +238,6 @@ impl LessonProgress {
     }
 
     fn validate(&self) -> Result<(), SessionError> {
-        if let Some(custom) = &self.custom {
-            custom.check("the session's lesson")?;
-        }
         if let Some(a) = &self.active {
             let lesson = self
                 .lesson(&a.lesson_id)

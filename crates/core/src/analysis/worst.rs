@@ -143,7 +143,9 @@ fn member(
         edge,
         kind,
         k_n,
-        destabilising: pole.pole.re > 1e-9 * (1.0 + pole.pole.norm()),
+        // Relative to the pole's own size, so that the test is the same at any time scale
+        // (a box whose poles sit at 1e-8 rad/s is as unstable as one at 1e3).
+        destabilising: pole.pole.re > 1e-9 * pole.pole.norm(),
         rightmost_pole: pole.pole,
         pole_verified: pole.verified,
     }
@@ -169,7 +171,8 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
 /// The edge of the box a member at K+ and theta+ lies on: a tau-edge, or a K- or theta-edge
 /// where tau sits at one of its bounds.
 fn critical_edge(plant: &crate::model::UncertainPlant, q: &PlantParams) -> Option<EdgeId> {
-    use super::valueset::{Bound, Param};
+    use super::valueset::Bound;
+    use crate::model::Param;
     let b = &plant.param_box;
     let tau_bound = if q.tau <= b.tau.lo {
         Some(Bound::Lo)
