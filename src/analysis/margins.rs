@@ -133,10 +133,10 @@ fn unit(search: &DesignSearch) -> Result<ImcPd, AnalysisError> {
 }
 
 /// One quantity at one frequency (frame of lambda = 1) and the edge and fraction attaining it.
-type Attained = (f64, Option<(usize, f64)>);
+pub(super) type Attained = (f64, Option<(usize, f64)>);
 
 /// max |S| over V(jw): lambda / dist(-lambda, V(jw; 1)), infinite where -lambda is in V.
-fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
+pub(super) fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
     let critical = Complex64::new(-lambda_s, 0.0);
     if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
@@ -161,7 +161,7 @@ fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
 
 /// max |T| over V(jw): max over the edge images of |u| / |u + lambda| (frame of lambda = 1),
 /// in closed form ([`Shape::max_distance_ratio`]).
-fn mt_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
+pub(super) fn mt_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
     let critical = Complex64::new(-lambda_s, 0.0);
     if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
@@ -241,7 +241,7 @@ fn disk_bounds(l0: Complex64, l_mult: f64, lambda_s: f64) -> DiskBounds {
 /// Where a primitive of V(jw; 1) meets |u| = lambda (the unit circle of the loop at lambda):
 /// its intersections, and for an arc lying on that circle (a theta-edge of that radius) its
 /// point nearest to -lambda.
-fn unit_circle_fractions(shape: &Shape, lambda_s: f64) -> Vec<f64> {
+pub(super) fn unit_circle_fractions(shape: &Shape, lambda_s: f64) -> Vec<f64> {
     if let Shape::Arc { center, radius, .. } = *shape
         && center.norm() <= 1e-12 * radius
         && (radius - lambda_s).abs() <= 1e-12 * lambda_s

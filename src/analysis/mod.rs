@@ -20,9 +20,12 @@
 //! k_N is reported as a huge finite number, never NaN.
 
 pub mod conservatism;
+pub mod controller;
+pub mod controller_analysis;
 pub mod curves;
 pub mod design;
 pub mod frequency;
+pub mod gain_ray;
 pub mod margins;
 pub mod poles;
 pub mod stability_limit;
@@ -31,8 +34,11 @@ pub mod verdict;
 pub mod worst;
 
 pub use conservatism::{Conservatism, RationalWeight, conservatism, member_lambda_limit};
+pub use controller::{Controller, ControllerError, ControllerKind};
+pub use controller_analysis::{ControllerAnalysis, ControllerWorst, analyse_controller};
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
+pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
 pub use stability_limit::Crossover;
 pub use valueset::{EdgeId, EdgeImage, Param, PrimitiveKind, Shape, ValueSet};
@@ -142,13 +148,53 @@ pub struct FrequencyAnalysis {
 impl FrequencyAnalysis {
     /// The full analysis at one frequency.
     pub fn new(plant: &UncertainPlant, controller: &ImcPd, omega_rad_s: f64) -> Self {
-        let value_set = ValueSet::new(plant, controller, omega_rad_s);
+        let at = LoopAnalysis::of(ValueSet::new(plant, controller, omega_rad_s));
+        Self {
+            omega_rad_s,
+            lambda_s: controller.lambda_s,
+            l_mult: at.l_mult,
+            l_point: at.l_point,
+            l_edge: at.l_edge,
+            t0_abs: at.t0_abs,
+            disk: at.disk,
+            critical_line: at.critical_line,
+            cpr: at.cpr,
+            value_set: at.value_set,
+        }
+    }
+}
+
+/// Everything about one frequency under any controller ([`Controller`]): the value set
+/// C(jw) V(jw), l(w), the disk (T0 the nominal loop's under C), the critical line, rho_c and
+/// k_N. The same quantities as [`FrequencyAnalysis`], without a lambda.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoopAnalysis {
+    pub omega_rad_s: f64,
+    pub value_set: ValueSet,
+    /// l(w), dimensionless (the plant's: C cancels in |L - L0| / |L0|).
+    pub l_mult: f64,
+    pub l_point: Complex64,
+    pub l_edge: Option<usize>,
+    /// |T0(jw)|.
+    pub t0_abs: f64,
+    pub disk: Disk,
+    pub critical_line: CriticalLine,
+    pub cpr: Cpr,
+}
+
+impl LoopAnalysis {
+    /// The analysis at one frequency of the loop `controller` makes with the box.
+    pub fn new(plant: &UncertainPlant, controller: &Controller, omega_rad_s: f64) -> Self {
+        Self::of(ValueSet::with_controller(plant, controller, omega_rad_s))
+    }
+
+    /// The analysis of one value set (its frame's critical point is -1).
+    pub fn of(value_set: ValueSet) -> Self {
         let bound = value_set.uncertainty_bound();
         let (critical_line, cpr) = critical_perturbation(&value_set, CRITICAL_POINT);
         let l0 = value_set.l0;
         Self {
-            omega_rad_s,
-            lambda_s: controller.lambda_s,
+            omega_rad_s: value_set.omega_rad_s,
             l_mult: bound.l_mult,
             l_point: bound.point,
             l_edge: bound.edge,
@@ -202,4 +248,6 @@ pub enum AnalysisError {
     GainRatioOverflow { ratio: f64 },
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
 }

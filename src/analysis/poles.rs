@@ -225,7 +225,7 @@ pub fn zeros_right_of(ch: &Characteristic, sigma: f64) -> Option<usize> {
 }
 
 /// The change of arg f from t0 to t1, subdividing until each piece turns by less than pi/4.
-fn arg_change(
+pub(crate) fn arg_change(
     f: &impl Fn(f64) -> Complex64,
     t0: f64,
     f0: Complex64,

@@ -566,6 +566,17 @@ impl ValueSet {
         Self::from_g(plant, g, omega_rad_s)
     }
 
+    /// The value set of L(jw, q) = p(jw, q) C(jw) over the box, for any controller: the
+    /// edge images are those of the plant's set scaled and rotated by C(jw).
+    pub fn with_controller(
+        plant: &UncertainPlant,
+        controller: &crate::analysis::controller::Controller,
+        omega_rad_s: f64,
+    ) -> Self {
+        let g = controller.freq_response(omega_rad_s) / Complex64::new(0.0, omega_rad_s);
+        Self::from_g(plant, g, omega_rad_s)
+    }
+
     fn from_g(plant: &UncertainPlant, g: Complex64, w: f64) -> Self {
         let q = &plant.param_box;
         let n = &plant.nominal;
@@ -767,8 +778,8 @@ impl ValueSet {
         } else {
             0.0
         };
-        // |L - L0| <= |L| + |L0| and |L / L0| = (K / K0) |1 + jw tau0| / |1 + jw tau| under the
-        // IMC-PD, so l <= (K+ / K0) |1 + jw tau0| / |1 + jw tau-| + 1. At w tau near 1e9 the
+        // |L - L0| <= |L| + |L0| and |L / L0| = (K / K0) |1 + jw tau0| / |1 + jw tau| (the
+        // controller cancels), so l <= (K+ / K0) |1 + jw tau0| / |1 + jw tau-| + 1. At w tau near 1e9 the
         // tau-arcs' points (centre + radius e^{j phi}, with a radius w tau times their distance
         // from the origin) carry a rounding of about 1e-16 w tau, which can put the farthest
         // distance a few digits above that identity: it is held to it.

@@ -201,3 +201,90 @@ pub fn in_value_set_by_tau_interval(
     let k_hi = ((phi1 - b0) / (2.0 * PI)).floor();
     k_lo <= k_hi
 }
+
+/// L(jw) = C(jw) p(jw, q) for C = Kp + Ki/s + Kd s/(Tf s + 1), straight from the definitions.
+pub fn member_loop(c: &robust_servo::analysis::Controller, q: &PlantParams, w: f64) -> Complex64 {
+    loop_at(c, q, Complex64::new(0.0, w))
+}
+
+fn loop_at(c: &robust_servo::analysis::Controller, q: &PlantParams, s: Complex64) -> Complex64 {
+    let cs = c.kp() + c.ki() / s + c.kd() * s / (c.tf_s() * s + 1.0);
+    cs * q.k * (-q.theta * s).exp() / (s * (q.tau * s + 1.0))
+}
+
+/// The rightmost root of 1 + C(s) p(s, q) = 0 that Newton's method (central-difference
+/// derivative) finds from a grid of starts over the region of the closed right half-plane where
+/// roots can lie (|C p| >= 1 needs |s| <= R, from |e^{-theta s}| <= 1 there), from the frequencies
+/// where the member's Nyquist curve crosses the negative real axis (a dense scan), and from the
+/// real axis. Roots at the loop's poles (s = 0, -1/tau, -1/Tf) are discarded.
+pub fn rightmost_root(c: &robust_servo::analysis::Controller, q: &PlantParams) -> Complex64 {
+    let f = |s: Complex64| 1.0 + loop_at(c, q, s);
+    let bound = |r: f64| {
+        q.k * (c.kp().abs() + c.ki().abs() / r + c.kd().abs() * r / (c.tf_s() * r).max(1.0))
+            / (r * (q.tau * r).max(1.0))
+    };
+    let mut r = 1e-12;
+    while bound(r) >= 1.0 && r < 1e300 {
+        r *= 1.5;
+    }
+    let r = r * 1.5;
+    let mut starts = Vec::new();
+    for a in [0.0, 0.01, 0.1, 0.4, 1.0] {
+        starts.push(Complex64::new(a * r, 0.0));
+        for i in 0..=40 {
+            let b = r * 1e-4 * 1e4f64.powf(i as f64 / 40.0);
+            starts.push(Complex64::new(a * r, b));
+        }
+    }
+    // Crossings of the negative real axis, from a dense scan of Im L.
+    let (lo, hi) = (r * 1e-6, r * 2.0);
+    let n = 20000;
+    let mut prev: Option<(f64, Complex64)> = None;
+    for i in 0..=n {
+        let w = lo * (hi / lo).powf(i as f64 / n as f64);
+        let l = member_loop(c, q, w);
+        if let Some((wp, lp)) = prev
+            && lp.im.signum() != l.im.signum()
+            && (lp.re < 0.0 || l.re < 0.0)
+        {
+            starts.push(Complex64::new(0.0, (wp * w).sqrt()));
+        }
+        prev = Some((w, l));
+    }
+    let poles = [
+        0.0,
+        -1.0 / q.tau,
+        if c.tf_s() > 0.0 { -1.0 / c.tf_s() } else { 0.0 },
+    ];
+    let mut best = Complex64::new(f64::NEG_INFINITY, 0.0);
+    for s0 in starts {
+        let mut s = s0;
+        let mut ok = false;
+        for _ in 0..80 {
+            let h = 1e-7 * (1.0 + s.norm());
+            let fs = f(s);
+            let d = (f(s + h) - f(s - h)) / (2.0 * h);
+            if !fs.is_finite() || !d.is_finite() || d.norm() == 0.0 {
+                break;
+            }
+            let step = fs / d;
+            s -= step;
+            if step.norm() < 1e-13 * (1.0 + s.norm()) {
+                ok = true;
+                break;
+            }
+        }
+        let at_pole = poles
+            .iter()
+            .any(|&p| (s - p).norm() < 1e-6 * (1.0 + p.abs()));
+        if ok && !at_pole && f(s).norm() < 1e-8 && s.re > best.re {
+            best = s;
+        }
+    }
+    best
+}
+
+/// Whether the member's closed loop under C has a root with Re s >= 0.
+pub fn closed_loop_unstable(c: &robust_servo::analysis::Controller, q: &PlantParams) -> bool {
+    rightmost_root(c, q).re >= 0.0
+}

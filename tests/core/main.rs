@@ -26,6 +26,7 @@ mod cancel_jobs;
 mod cli_analysis;
 mod cli_app;
 mod cli_worst;
+mod controller_oracle;
 mod fuzz_inputs;
 mod ident_campaign;
 mod ident_cli;
