@@ -133,7 +133,7 @@ impl Controller {
         let kp = check_gain("Kp", kp)?;
         let ki = check_gain("Ki", ki)?;
         let kd = check_gain("Kd", kd)?;
-        if !(tf_s.is_finite() && tf_s >= 0.0 && tf_s <= MAX_GAIN) {
+        if !(tf_s.is_finite() && (0.0..=MAX_GAIN).contains(&tf_s)) {
             return Err(ControllerError::BadFilter(tf_s));
         }
         if kp == 0.0 && ki == 0.0 {
@@ -274,7 +274,7 @@ impl Controller {
     /// Refuses a loop that would not be strictly proper (see the module docs).
     pub fn check_loop(&self, plant: &UncertainPlant) -> Result<(), ControllerError> {
         let tau_lo = plant.param_box.tau.lo.min(plant.nominal.tau);
-        if self.kd != 0.0 && self.tf_s == 0.0 && !(tau_lo > 0.0) {
+        if self.kd != 0.0 && self.tf_s == 0.0 && (tau_lo.is_nan() || tau_lo <= 0.0) {
             return Err(ControllerError::NeutralLoop {
                 kd: self.kd,
                 tau_s: tau_lo,

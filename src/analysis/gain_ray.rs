@@ -239,6 +239,21 @@ fn refine_grid(grid: Vec<f64>, fs: &[&dyn Fn(f64) -> f64]) -> Vec<f64> {
     out
 }
 
+/// The most decades and phase turns one scan may cover: beyond, the family's and the
+/// controller's time scales are too far apart for one scan (a clear error, not a huge grid).
+const MAX_SPAN_DECADES: f64 = 40.0;
+const MAX_PHASE_RAD: f64 = 2e5;
+
+fn check_span(lo: f64, hi: f64, fs: &[&dyn Fn(f64) -> f64]) -> Result<(), AnalysisError> {
+    let decades = (hi / lo).log10();
+    let turned = fs.iter().map(|f| (f(hi) - f(lo)).abs()).fold(0.0, f64::max);
+    if decades.is_finite() && decades <= MAX_SPAN_DECADES && turned <= MAX_PHASE_RAD {
+        Ok(())
+    } else {
+        Err(AnalysisError::BadScales { decades })
+    }
+}
+
 /// Z(g) from Z(0+) and the crossings.
 fn unstable_roots(z0: usize, crossings: &[NominalCrossing], g: f64) -> i64 {
     let mut z = z0 as i64;
@@ -370,7 +385,7 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     let phase = LoopPhase::new(c1);
     let (slow, fast) = time_scales(plant, c1);
     let w_lo = LOW_FACTOR / slow;
-    let delay_free = !(b.theta.hi > 0.0);
+    let delay_free = b.theta.hi.is_nan() || b.theta.hi <= 0.0;
     let w_df = HIGH_FACTOR / fast;
     if !(w_lo > 0.0 && w_lo.is_finite() && w_df.is_finite()) {
         return Err(AnalysisError::BadScales {
@@ -406,6 +421,7 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     let mut nominal_intervals;
     let mut decades = 0;
     loop {
+        check_span(w_lo, w_end, &[&h0])?;
         crossings.extend(member_crossings(c1, &phase, n, scanned, w_end));
         scanned = w_end;
         let mut by_gain = crossings.clone();
@@ -454,6 +470,7 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     let w_top = if delay_free { w_top.max(w_df) } else { w_top };
     let upper = |w: f64| trace.upper(w);
     let lower = |w: f64| trace.lower(w);
+    check_span(w_lo, w_top, &[&upper, &lower])?;
     let grid = refine_grid(log_grid(w_lo, w_top), &[&upper, &lower]);
     let mut open: BTreeMap<i64, Run> = BTreeMap::new();
     let mut closed: Vec<(i64, Run, bool)> = Vec::new();
@@ -676,7 +693,7 @@ fn merge_reach(sorted: Vec<ReachInterval>) -> Vec<ReachInterval> {
 
 /// Golden-section search for the maximum of `f` over [lo, hi] in log w: (w, value).
 fn golden_max(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
-    if !(lo < hi) {
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
         return (lo, f(lo));
     }
     let ratio = (5f64.sqrt() - 1.0) / 2.0;
@@ -787,13 +804,14 @@ pub fn member_reaching(
     let mut best: Option<(f64, f64, i64)> = None;
     for &w in &grid {
         for k in turns(&[upper(w)], &[lower(w)]) {
-            if let Some((lo, hi)) = trace.interval(k, w) {
-                if lo <= x && x <= hi {
-                    // Deepest inside, relative.
-                    let depth = (x / lo).ln().min((hi / x).ln());
-                    if best.is_none_or(|bst| depth > bst.1) {
-                        best = Some((w, depth, k));
-                    }
+            if let Some((lo, hi)) = trace.interval(k, w)
+                && lo <= x
+                && x <= hi
+            {
+                // Deepest inside, relative.
+                let depth = (x / lo).ln().min((hi / x).ln());
+                if best.is_none_or(|bst| depth > bst.1) {
+                    best = Some((w, depth, k));
                 }
             }
         }

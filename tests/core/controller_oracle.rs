@@ -293,9 +293,8 @@ fn tiny_and_huge_scales_give_the_same_relative_numbers() {
         scaled.nominal.tau *= s;
         scaled.nominal.theta *= s;
         // K in rev/(unit s): p(s') with s' = s / scale keeps K / scale.
-        for iv in [&mut scaled.param_box.k] {
-            *iv = Interval::new(iv.lo / s, iv.hi / s);
-        }
+        let k = scaled.param_box.k;
+        scaled.param_box.k = Interval::new(k.lo / s, k.hi / s);
         scaled.nominal.k /= s;
         let cs = Controller::pid(1.2, 0.8 / s, 0.3 * s, 0.02 * s).unwrap();
         let other = gain_ray(&scaled, &cs).unwrap();
