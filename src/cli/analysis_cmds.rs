@@ -20,6 +20,9 @@ pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliEr
 pub type AnalyzeArgs = super::LambdaArgs;
 
 pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if let Some(c) = args.controller.resolve()? {
+        return analyze_controller(args, &c, out);
+    }
     let (f, search) = super::load_search(&args.family)?;
     let up = *search.plant();
     let c = super::design_at(&search, args.lambda)?;
@@ -37,7 +40,8 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
             disk: min_disk,
             cdt: min_cdt,
         };
-        let report = AnalyzeReport::new(&up, &c, &lambda_min, &peaks);
+        let reach = crate::analysis::NegativeReach::of(&search);
+        let report = AnalyzeReport::new(&up, &c, &lambda_min, &peaks, reach.as_ref());
         return write_out(out, &to_json_text(&report));
     }
     let g = crate::analysis::design::format_4;
@@ -77,6 +81,85 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         min_cdt.describe(),
         range[0],
         range[1],
+        members = f.members().len(),
+    );
+    write_out(out, &text)
+}
+
+/// `analyze --controller`: any PD, PI or PID over the box.
+fn analyze_controller(
+    args: &AnalyzeArgs,
+    c: &crate::analysis::Controller,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let (f, search) = super::load_search(&args.family)?;
+    let up = *search.plant();
+    let a = crate::analysis::analyse_controller(&up, c)?;
+    if args.json {
+        let report = crate::cli::report::ControllerAnalyzeReport::new(&up, &a);
+        return write_out(out, &to_json_text(&report));
+    }
+    let g = crate::analysis::design::format_4;
+    let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
+    let margin = match a.robust_gain_margin.value {
+        None => "infinite".to_string(),
+        Some(m) => format!(
+            "{}{}",
+            g(m),
+            a.robust_gain_margin
+                .omega_rad_s
+                .map(|w| format!(" (member through -1/g at w = {w:.3} rad/s)"))
+                .unwrap_or_default()
+        ),
+    };
+    let intervals: Vec<String> = a
+        .ray
+        .robust_intervals
+        .iter()
+        .map(|i| format!("({}, {})", g(i.lo), i.hi.map_or("inf".into(), g)))
+        .collect();
+    let text = format!(
+        "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
+         Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\
+         Controller {}: Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s\n\
+         Nominal loop: {}\n\
+         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}\n\
+         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}\n\
+         Robust gain margin (gains times g): {margin}\n\
+         Robustly stable gain factors g: {}\n\
+         Frequencies examined: {:.3e} .. {:.3e} rad/s\n",
+        g(n.k),
+        g(n.tau),
+        g(n.theta),
+        g(b.k.lo),
+        g(b.k.hi),
+        g(b.tau.lo),
+        g(b.tau.hi),
+        g(b.theta.lo),
+        g(b.theta.hi),
+        c.kind().name().to_uppercase(),
+        g(c.kp()),
+        g(c.ki()),
+        g(c.kd()),
+        g(c.tf_s()),
+        if v.nominal_stable {
+            "stable"
+        } else {
+            "UNSTABLE"
+        },
+        a.peaks.disk.value,
+        a.peaks.disk.omega_rad_s,
+        v.disk.text(),
+        a.peaks.cdt.value,
+        a.peaks.cdt.omega_rad_s,
+        v.cdt.text(),
+        if intervals.is_empty() {
+            "none".to_string()
+        } else {
+            intervals.join(" ")
+        },
+        a.omega_range_rad_s[0],
+        a.omega_range_rad_s[1],
         members = f.members().len(),
     );
     write_out(out, &text)

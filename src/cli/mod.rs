@@ -72,6 +72,99 @@ pub struct LambdaArgs {
     /// Print JSON instead of a readable report.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
+}
+
+/// Which controller `--controller` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerChoice {
+    Pd,
+    Pi,
+    Pid,
+}
+
+/// Any PD, PI or PID controller C = Kp + Ki/s + Kd s/(Tf s + 1) instead of the IMC-PD of
+/// `--lambda`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ControllerArgs {
+    /// Analyse this controller instead of the IMC-PD of --lambda (needs --kp; --kd for pd and
+    /// pid, --ki for pi and pid, --tf optional).
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerChoice>,
+    /// Proportional gain Kp.
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    pub kp: Option<f64>,
+    /// Integral gain Ki, 1/s.
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    pub ki: Option<f64>,
+    /// Derivative gain Kd, s.
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    pub kd: Option<f64>,
+    /// Derivative filter time constant Tf, s (default 0).
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_filter)]
+    pub tf: Option<f64>,
+}
+
+impl ControllerArgs {
+    /// The controller named, None for the IMC-PD default; errors name the flag.
+    pub fn resolve(&self) -> Result<Option<crate::analysis::Controller>, CliError> {
+        use crate::analysis::{Controller, ControllerKind};
+        let Some(choice) = self.controller else {
+            for (flag, v) in [
+                ("--kp", self.kp),
+                ("--ki", self.ki),
+                ("--kd", self.kd),
+                ("--tf", self.tf),
+            ] {
+                if v.is_some() {
+                    return Err(CliError::new(format!(
+                        "{flag} needs --controller pd|pi|pid (without it the IMC-PD of --lambda is analysed)"
+                    )));
+                }
+            }
+            return Ok(None);
+        };
+        let kind = match choice {
+            ControllerChoice::Pd => ControllerKind::Pd,
+            ControllerChoice::Pi => ControllerKind::Pi,
+            ControllerChoice::Pid => ControllerKind::Pid,
+        };
+        let need = |flag: &str, v: Option<f64>| {
+            v.ok_or_else(|| CliError::new(format!("--controller {} needs {flag}", kind.name())))
+        };
+        let kp = need("--kp", self.kp)?;
+        let (ki, kd) = match kind {
+            ControllerKind::Pd => (self.ki.unwrap_or(0.0), need("--kd", self.kd)?),
+            ControllerKind::Pi => (need("--ki", self.ki)?, self.kd.unwrap_or(0.0)),
+            ControllerKind::Pid => (need("--ki", self.ki)?, need("--kd", self.kd)?),
+        };
+        Controller::of_kind(kind, kp, ki, kd, self.tf.unwrap_or(0.0))
+            .map(Some)
+            .map_err(|e| CliError::new(format!("--controller {}: {e}", kind.name())))
+    }
+}
+
+/// `--kp`, `--ki`, `--kd`: a finite number.
+pub fn parse_controller_gain(text: &str) -> Result<f64, String> {
+    let v = number(text)?;
+    if v.is_finite() && (v == 0.0 || (1e-100..=1e100).contains(&v.abs())) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} must be a finite number, 0 or within 1e-100 ..= 1e100 in magnitude"
+        ))
+    }
+}
+
+/// `--tf`: a finite number of seconds >= 0.
+pub fn parse_filter(text: &str) -> Result<f64, String> {
+    let v = number(text)?;
+    if v.is_finite() && (0.0..=1e100).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} must be a finite number of seconds >= 0"))
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

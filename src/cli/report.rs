@@ -8,7 +8,10 @@
 
 use crate::analysis::design::{LambdaMin, Peaks};
 use crate::analysis::valueset::Bound;
-use crate::analysis::{FrequencyAnalysis, Param, PrimitiveKind, Shape, Verdict, Verdicts};
+use crate::analysis::{
+    Controller, ControllerAnalysis, ControllerKind, FrequencyAnalysis, NegativeReach, Param,
+    PrimitiveKind, RobustGainMargin, Shape, Verdict, Verdicts,
+};
 use crate::ident::fit::AtBound;
 use crate::ident::{CampaignResult, ExperimentFit, Identification, InitialOutput, ParamStdError};
 use crate::model::{ImcPd, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit};
@@ -92,6 +95,97 @@ pub struct AnalyzeReport {
     pub lambda_min_reason: PerTest<Option<String>>,
     pub peaks: Peaks,
     pub omega_range_rad_s: [f64; 2],
+    /// The box's robust gain margin along the ray through the controller (null value:
+    /// infinite).
+    pub robust_gain_margin: GainMarginReport,
+    /// The robustly stable intervals of the gain factor g (C = g C1), `[lo, hi]`, hi null:
+    /// unbounded.
+    pub robust_gain_intervals: Vec<(f64, Option<f64>)>,
+}
+
+/// `robust_gain_margin` of `analyze --json`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GainMarginReport {
+    /// null: infinite.
+    pub value: Option<f64>,
+    pub omega_rad_s: Option<f64>,
+    pub plant: Option<PlantParams>,
+}
+
+impl From<&RobustGainMargin> for GainMarginReport {
+    fn from(m: &RobustGainMargin) -> Self {
+        Self {
+            value: m.value,
+            omega_rad_s: m.omega_rad_s,
+            plant: m.plant,
+        }
+    }
+}
+
+/// `analyze --controller ... --json`: the analysis of any PD, PI or PID over the box.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControllerAnalyzeReport {
+    pub nominal: PlantParams,
+    #[serde(rename = "box")]
+    pub param_box: BoxReport,
+    pub controller: ControllerGainsReport,
+    pub nominal_stable: bool,
+    pub robust: PerTest<bool>,
+    pub verdict: PerTest<Verdict>,
+    pub peaks: Peaks,
+    pub omega_range_rad_s: [f64; 2],
+    pub robust_gain_margin: GainMarginReport,
+    pub robust_gain_intervals: Vec<(f64, Option<f64>)>,
+}
+
+/// A controller's kind and gains.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControllerGainsReport {
+    pub kind: ControllerKind,
+    #[serde(rename = "Kp")]
+    pub kp: f64,
+    #[serde(rename = "Ki")]
+    pub ki: f64,
+    #[serde(rename = "Kd")]
+    pub kd: f64,
+    #[serde(rename = "Tf")]
+    pub tf: f64,
+}
+
+impl From<&Controller> for ControllerGainsReport {
+    fn from(c: &Controller) -> Self {
+        Self {
+            kind: c.kind(),
+            kp: c.kp(),
+            ki: c.ki(),
+            kd: c.kd(),
+            tf: c.tf_s(),
+        }
+    }
+}
+
+impl ControllerAnalyzeReport {
+    pub fn new(plant: &UncertainPlant, a: &ControllerAnalysis) -> Self {
+        let v = &a.verdicts;
+        Self {
+            nominal: plant.nominal,
+            param_box: BoxReport::from(&plant.param_box),
+            controller: ControllerGainsReport::from(&a.controller),
+            nominal_stable: v.nominal_stable,
+            robust: PerTest {
+                disk: v.disk.is_robust(),
+                cdt: v.cdt.is_robust(),
+            },
+            verdict: PerTest {
+                disk: v.disk,
+                cdt: v.cdt,
+            },
+            peaks: a.peaks,
+            omega_range_rad_s: a.omega_range_rad_s,
+            robust_gain_margin: GainMarginReport::from(&a.robust_gain_margin),
+            robust_gain_intervals: a.ray.interval_pairs(),
+        }
+    }
 }
 
 impl AnalyzeReport {
@@ -102,7 +196,22 @@ impl AnalyzeReport {
         controller: &ImcPd,
         lambda_min: &PerTest<LambdaMin>,
         peaks: &Peaks,
+        reach: Option<&NegativeReach>,
     ) -> Self {
+        // Along the IMC line every crossing is destabilising (analysis::stability_limit): the
+        // robust gains are (0, lambda / x_0), x_0 the critical member's reach.
+        let margin = match reach {
+            Some(r) if r.reach > 0.0 => GainMarginReport {
+                value: Some(controller.lambda_s / r.reach),
+                omega_rad_s: Some(r.omega_rad_s),
+                plant: r.plant,
+            },
+            _ => GainMarginReport {
+                value: None,
+                omega_rad_s: None,
+                plant: None,
+            },
+        };
         let verdicts = Verdicts::of(
             &plant.nominal,
             controller.lambda_s,
@@ -128,6 +237,8 @@ impl AnalyzeReport {
             lambda_min_reason: lambda_min.map(LambdaMin::reason),
             peaks: *peaks,
             omega_range_rad_s: peaks.omega_range_rad_s(),
+            robust_gain_margin: margin,
+            robust_gain_intervals: vec![(0.0, margin.value)],
         }
     }
 }
@@ -580,7 +691,8 @@ mod tests {
             disk: search.lambda_min(RobustnessTest::Disk),
             cdt: search.lambda_min(RobustnessTest::Cdt),
         };
-        let report = AnalyzeReport::new(&up, &c, &lambda_min, &search.peaks(0.265));
+        let reach = crate::analysis::NegativeReach::of(&search);
+        let report = AnalyzeReport::new(&up, &c, &lambda_min, &search.peaks(0.265), reach.as_ref());
         let v = serde_json::to_value(&report).unwrap();
         let mut want = vec![
             "nominal",
@@ -595,6 +707,8 @@ mod tests {
             "lambda_min_reason",
             "peaks",
             "omega_range_rad_s",
+            "robust_gain_margin",
+            "robust_gain_intervals",
         ];
         want.sort_unstable();
         assert_eq!(keys(&v), want);

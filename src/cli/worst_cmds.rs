@@ -74,6 +74,12 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
 pub type MarginsArgs = super::LambdaArgs;
 
 pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if args.controller.resolve()?.is_some() {
+        return Err(CliError::new(
+            "margins --controller is not available yet: `analyze --controller ... --json` gives \
+             the robust gain margin",
+        ));
+    }
     let (_, search) = load(&args.family)?;
     let reach = NegativeReach::of(&search);
     let m = family_margins(&search, reach.as_ref(), args.lambda)?;

@@ -25,6 +25,7 @@ mod analysis_worst;
 mod cancel_jobs;
 mod cli_analysis;
 mod cli_app;
+mod cli_controller;
 mod cli_worst;
 mod controller_oracle;
 mod fuzz_inputs;
