@@ -22,6 +22,7 @@ mod analysis_oracle;
 mod analysis_paper;
 mod analysis_worst;
 mod cancel_jobs;
+mod controller_oracle;
 mod ident_campaign;
 mod ident_record;
 mod ident_recovery;
