@@ -22,7 +22,7 @@ cargo clippy --workspace --all-targets -- -D warnings
 
 step "the layers: no GUI or CLI crate under the core, no CLI crate under the app"
 # deps_match PACKAGE PATTERN: prints the crates of PACKAGE's dependency tree named by PATTERN.
-deps_match() { cargo tree -p "$1" -e normal,build --prefix none | grep -E "^($2) v" | sort -u; }
+deps_match() { cargo tree -p "$1" -e normal,build --prefix none | { grep -E "^($2) v" || true; } | sort -u; }
 bad=$(deps_match robust-servo-core 'eframe|egui[a-z_-]*|wgpu[a-z_-]*|winit|rfd|clap[a-z_-]*')
 if [ -n "$bad" ]; then echo "robust-servo-core depends on: $bad" >&2; exit 1; fi
 bad=$(deps_match robust-servo-app 'clap[a-z_-]*|robust-servo')
