@@ -242,6 +242,12 @@ pub enum Param {
     Theta,
 }
 
+impl std::fmt::Display for Param {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl Param {
     pub const ALL: [Param; 3] = [Param::K, Param::Tau, Param::Theta];
 

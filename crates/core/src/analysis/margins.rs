@@ -14,7 +14,7 @@
 //!   images.
 //! * Mt = max over V(jw) of |z / (1 + z)| = |u| / |u + lambda| in the frame of lambda = 1, on
 //!   the boundary (maximum modulus), each edge image's maximum in closed form
-//!   ([`crate::analysis::valueset::Shape::max_distance_ratio`]).
+//!   ([`crate::analysis::geometry::Shape::max_distance_ratio`]).
 //! * Phase margin: each point z of V(jw) with |z| = 1 belongs to a member with a gain
 //!   crossover at w, whose phase margin is pi plus its unwrapped phase there (negative for a
 //!   member that is unstable, never wrapped). The worst member's lies on an edge: on the

@@ -26,6 +26,7 @@ pub mod curves;
 pub mod design;
 pub mod frequency;
 pub mod gain_ray;
+pub mod geometry;
 pub mod margins;
 pub mod poles;
 pub mod stability_limit;
@@ -39,9 +40,10 @@ pub use controller_analysis::{ControllerAnalysis, ControllerWorst, analyse_contr
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};
+pub use geometry::Shape;
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
 pub use stability_limit::Crossover;
-pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, Shape, ValueSet};
+pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, ValueSet};
 pub use verdict::{Verdict, Verdicts, nominal_stable};
 pub use worst::{WorstKind, WorstMember, worst_at_peak, worst_member};
 

@@ -43,7 +43,7 @@ use super::fit::{self, AtBound, ParamStdError};
 use super::split::ExperimentSpan;
 use super::{IdentError, Record};
 use crate::cancel::CancelToken;
-use crate::model::PlantParams;
+use crate::model::{Param, PlantParams};
 use serde::{Deserialize, Serialize};
 
 /// Residual rms limit: this many noise standard deviations ...
@@ -69,7 +69,7 @@ pub enum Unusable {
         side(.upper)
     )]
     AtBound {
-        param: String,
+        param: Param,
         bound: f64,
         upper: bool,
     },
@@ -83,7 +83,7 @@ pub enum Unusable {
     NotIdentifiable,
     #[error("{param} poorly determined (std error {std_error:.3e} against {value:.3e})")]
     PoorlyDetermined {
-        param: String,
+        param: Param,
         value: f64,
         std_error: f64,
     },
@@ -277,11 +277,11 @@ pub fn fit_span_cancellable(
         });
     }
     for b in &at_bound {
-        reasons.push(if b.param == "theta" && !b.upper {
+        reasons.push(if b.param == Param::Theta && !b.upper {
             Unusable::DelayAtZero { bound_s: b.bound }
         } else {
             Unusable::AtBound {
-                param: b.param.clone(),
+                param: b.param,
                 bound: b.bound,
                 upper: b.upper,
             }
@@ -295,10 +295,15 @@ pub fn fit_span_cancellable(
         }
         Some(se) => {
             for (name, value, err, limit) in [
-                ("K", params.k, se.k, MAX_REL_STD_ERROR * params.k),
-                ("tau", params.tau, se.tau_s, MAX_REL_STD_ERROR * params.tau),
+                (Param::K, params.k, se.k, MAX_REL_STD_ERROR * params.k),
                 (
-                    "theta",
+                    Param::Tau,
+                    params.tau,
+                    se.tau_s,
+                    MAX_REL_STD_ERROR * params.tau,
+                ),
+                (
+                    Param::Theta,
                     params.theta,
                     se.theta_s,
                     (0.5 * params.theta).max(sample_period_s),
@@ -306,7 +311,7 @@ pub fn fit_span_cancellable(
             ] {
                 if err > limit {
                     reasons.push(Unusable::PoorlyDetermined {
-                        param: name.into(),
+                        param: name,
                         value,
                         std_error: err,
                     });

@@ -61,7 +61,7 @@ pub use std_error::ParamStdError;
 
 use super::zoh::model_trajectory;
 use crate::cancel::CancelToken;
-use crate::model::PlantParams;
+use crate::model::{Param, PlantParams};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra::{DVector, Dyn, Owned, U3, U4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
@@ -71,8 +71,8 @@ use std_error::std_errors;
 /// Which parameter ended on which face of the fit's box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AtBound {
-    /// "K", "tau" or "theta".
-    pub param: String,
+    /// K, tau or theta (written "K", "tau", "theta").
+    pub param: Param,
     /// The bound it sits on (K in rev/(unit s), tau and theta in s).
     pub bound: f64,
     /// True for the upper face.
@@ -129,19 +129,18 @@ impl FitBounds {
 
     /// The faces of the box that `p` sits on (theta's lower face, theta -> 0, included).
     fn faces(&self, p: &Vector4<f64>) -> Vec<AtBound> {
-        let names = ["K", "tau", "theta"];
         let mut out = Vec::new();
-        for i in 0..3 {
+        for (i, param) in Param::ALL.into_iter().enumerate() {
             if p[i] - self.lo[i] < AT_BOUND_LOG {
                 out.push(AtBound {
-                    param: names[i].into(),
+                    param,
                     bound: self.lo[i].exp(),
                     upper: false,
                 });
             }
             if self.hi[i] - p[i] < AT_BOUND_LOG {
                 out.push(AtBound {
-                    param: names[i].into(),
+                    param,
                     bound: self.hi[i].exp(),
                     upper: true,
                 });
