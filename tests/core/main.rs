@@ -26,6 +26,7 @@ mod controller_oracle;
 mod ident_campaign;
 mod ident_record;
 mod ident_recovery;
+mod region_oracle;
 mod seeds;
 mod sim_calibration;
 mod sim_limit;

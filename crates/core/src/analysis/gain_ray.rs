@@ -730,6 +730,11 @@ impl GainRay {
         self.robust_intervals.iter().find(|i| i.contains(g))
     }
 
+    /// Z(g): the nominal's right half-plane roots at gain `g` (not at a crossing's own gain).
+    pub fn unstable_roots_at(&self, g: f64) -> i64 {
+        unstable_roots(self.small_gain_unstable_roots, &self.nominal_crossings, g)
+    }
+
     /// Whether the nominal loop is stable at gain `g`.
     pub fn nominal_stable_at(&self, g: f64) -> bool {
         unstable_roots(self.small_gain_unstable_roots, &self.nominal_crossings, g) == 0

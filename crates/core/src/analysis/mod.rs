@@ -28,6 +28,7 @@ pub mod frequency;
 pub mod gain_ray;
 pub mod margins;
 pub mod poles;
+pub mod region;
 pub mod stability_limit;
 pub mod valueset;
 pub mod verdict;
@@ -40,6 +41,9 @@ pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
+pub use region::{
+    BoundaryPolyline, ImcLine, Plane, PlaneKind, Region, RegionError, RegionRay, RegionSet, region,
+};
 pub use stability_limit::Crossover;
 pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, Shape, ValueSet};
 pub use verdict::{Verdict, Verdicts, nominal_stable};
@@ -250,4 +254,14 @@ pub enum AnalysisError {
     Model(#[from] crate::model::ModelError),
     #[error(transparent)]
     Controller(#[from] ControllerError),
+    #[error(transparent)]
+    Region(#[from] RegionError),
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl From<crate::cancel::Cancelled> for AnalysisError {
+    fn from(_: crate::cancel::Cancelled) -> Self {
+        AnalysisError::Cancelled
+    }
 }
