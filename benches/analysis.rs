@@ -9,9 +9,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::cli::{Cli, run};
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::{
-    CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, conservatism, family_margins,
-    worst_at_peak,
+    Controller, CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, Plane, analyse_controller,
+    conservatism, family_margins, region, worst_at_peak,
 };
+use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::model::{Family, ImcPd};
 use std::hint::black_box;
 
@@ -108,6 +109,51 @@ fn benches(c: &mut Criterion) {
     });
 }
 
+/// The controller plane: one dragged controller analysed (verdicts, peaks, gain ray, worst
+/// member, margins: what every view shows; target < 2 ms), and the region of 512 rays on a
+/// family change (target < 250 ms on 2 cores), PD (with the IMC line) and PI; the PID plane at a
+/// fixed Ki with 16 rays.
+fn controller_plane(c: &mut Criterion) {
+    let up = Family::table2().uncertain_plant();
+    let n = up.nominal;
+    // A PD near the IMC-PD at lambda = 0.3 s, Td off tau0.
+    let dragged = Controller::pd(1.0 / (0.3 * n.k), 0.8 * n.tau / (0.3 * n.k), 0.0).unwrap();
+    c.bench_function("analyse_controller_dragged_pd", |b| {
+        b.iter(|| {
+            let a = analyse_controller(black_box(&up), &dragged).unwrap();
+            let worst = a.worst_member(&up, None).unwrap();
+            let margins = a.margins(&up);
+            (a, worst, margins)
+        })
+    });
+    let pid = Controller::pid(
+        1.0 / (0.3 * n.k),
+        0.5 / (n.k * n.tau * n.tau),
+        0.25 / n.k,
+        0.0,
+    )
+    .unwrap();
+    c.bench_function("analyse_controller_dragged_pid", |b| {
+        b.iter(|| {
+            let a = analyse_controller(black_box(&up), &pid).unwrap();
+            let worst = a.worst_member(&up, None).unwrap();
+            let margins = a.margins(&up);
+            (a, worst, margins)
+        })
+    });
+    let cancel = CancelToken::new();
+    for (name, plane) in [("pd", Plane::pd(0.0)), ("pi", Plane::pi())] {
+        c.bench_function(&format!("region_512_rays_{name}"), |b| {
+            b.iter(|| region(black_box(&up), &plane, 512, &cancel).unwrap())
+        });
+    }
+    // The PID plane's D-partition rays are far slower (about 0.1 s a ray): 16 rays.
+    let pid_plane = Plane::pid(0.5 / (n.k * n.tau * n.tau), 0.0);
+    c.bench_function("region_16_rays_pid", |b| {
+        b.iter(|| region(black_box(&up), &pid_plane, 16, &cancel).unwrap())
+    });
+}
+
 /// `robust-servo analyze --family F.csv` on a 100k-member family (about 3 MB): reading the
 /// file, parsing and checking every member, the nominal and box, both lambda_min, the peaks
 /// and the report (target < 1 s).
@@ -137,4 +183,9 @@ criterion_group! {
     config = Criterion::default().sample_size(20);
     targets = benches
 }
-criterion_main!(analysis, big_family);
+criterion_group! {
+    name = plane;
+    config = Criterion::default().sample_size(10);
+    targets = controller_plane
+}
+criterion_main!(analysis, big_family, plane);

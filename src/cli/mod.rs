@@ -5,6 +5,7 @@
 
 mod analysis_cmds;
 mod lesson_cmds;
+mod region_cmd;
 #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
 pub mod render_cmd;
 pub mod report;
@@ -15,6 +16,7 @@ pub use analysis_cmds::{
     AnalyzeArgs, CurvesArgs, MAX_CURVE_POINTS, MAX_POLYLINE_POINTS, ValuesetArgs,
 };
 pub use lesson_cmds::{BUILTIN_LESSON_ID, LessonsArgs, load_lesson};
+pub use region_cmd::{RegionArgs, parse_rays};
 pub use sim_cmds::{CampaignArgs, IdentifyArgs, ServoLimitArgs, SimModel, SimulateArgs};
 pub use worst_cmds::{ConservatismArgs, MarginsArgs, WorstArgs, parse_samples};
 
@@ -200,6 +202,9 @@ pub enum Command {
     Lessons(LessonsArgs),
     /// The servo's own lambda limit: the smallest lambda at which its step still settles.
     ServoLimit(ServoLimitArgs),
+    /// The region of robust controllers in the PD, PI or PID (fixed Ki) plane: per ray the
+    /// nominal's, the box's (exact) and the disk test's stable gains, and the IMC-PD line.
+    Region(RegionArgs),
 }
 
 /// The family of `--family` and its design search, as every subcommand that analyses a family
@@ -272,6 +277,7 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
         Command::Campaign(args) => sim_cmds::campaign(&args, out),
         Command::Lessons(args) => lesson_cmds::lessons(&args, out),
         Command::ServoLimit(args) => sim_cmds::servo_limit(&args, out),
+        Command::Region(args) => region_cmd::region_cmd(&args, out),
         #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
         Command::Render(args) => render_cmd::render(&args, out),
     }

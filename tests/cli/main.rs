@@ -16,6 +16,7 @@ mod common;
 mod cli_analysis;
 mod cli_app;
 mod cli_controller;
+mod cli_region;
 mod cli_worst;
 mod fuzz_inputs;
 mod ident_cli;
