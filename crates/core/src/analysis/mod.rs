@@ -29,6 +29,7 @@ pub mod gain_ray;
 pub mod geometry;
 pub mod margins;
 pub mod poles;
+pub mod region;
 pub mod stability_limit;
 pub mod valueset;
 pub mod verdict;
@@ -42,6 +43,9 @@ pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};
 pub use geometry::Shape;
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
+pub use region::{
+    BoundaryPolyline, ImcLine, Plane, PlaneKind, Region, RegionError, RegionRay, RegionSet, region,
+};
 pub use stability_limit::Crossover;
 pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, ValueSet};
 pub use verdict::{Verdict, Verdicts, nominal_stable};
@@ -252,4 +256,14 @@ pub enum AnalysisError {
     Model(#[from] crate::model::ModelError),
     #[error(transparent)]
     Controller(#[from] ControllerError),
+    #[error(transparent)]
+    Region(#[from] RegionError),
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl From<crate::cancel::Cancelled> for AnalysisError {
+    fn from(_: crate::cancel::Cancelled) -> Self {
+        AnalysisError::Cancelled
+    }
 }
