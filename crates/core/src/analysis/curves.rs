@@ -8,8 +8,9 @@
 //! k_N = rho_c,1 / |lambda + L0,1|, |T0| = |L0,1| / |lambda + L0,1|. l(w) does not depend on
 //! lambda at all. A [`CurveCache`] holds that lambda-free part for one grid.
 
+use super::controller::Controller;
 use super::valueset::ValueSet;
-use super::{AnalysisError, critical_perturbation};
+use super::{AnalysisError, LoopAnalysis, critical_perturbation};
 use crate::model::{ImcPd, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -78,6 +79,34 @@ pub struct CurvePoint {
     pub rho_c: f64,
     #[serde(rename = "kN")]
     pub k_n: f64,
+}
+
+impl CurvePoint {
+    /// The curves' quantities of one frequency's analysis under any controller
+    /// ([`LoopAnalysis`]): |T0| l is the disk test's quantity, k_N the critical direction's.
+    pub fn of_loop(at: &LoopAnalysis) -> Self {
+        Self {
+            omega_rad_s: at.omega_rad_s,
+            l_mult: at.l_mult,
+            t0_abs: at.t0_abs,
+            t0_l: at.t0_abs * at.l_mult,
+            rho_c: at.cpr.rho_c,
+            k_n: at.cpr.k_n,
+        }
+    }
+}
+
+/// The curves under any controller `c` on `grid`, one point per frequency (the value set
+/// C(jw) V(jw) at each: no lambda scaling applies, so nothing is cached).
+pub fn controller_curves(
+    plant: &UncertainPlant,
+    c: &Controller,
+    grid: &OmegaGrid,
+) -> Vec<CurvePoint> {
+    grid.omega_rad_s
+        .iter()
+        .map(|&w| CurvePoint::of_loop(&LoopAnalysis::new(plant, c, w)))
+        .collect()
 }
 
 /// The curves at one lambda, one point per grid frequency.

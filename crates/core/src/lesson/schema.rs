@@ -34,6 +34,8 @@ pub enum View {
     Steps,
     #[serde(alias = "Family")]
     Family,
+    /// The controller plane: the design point among the robustly stable gains.
+    Plane,
 }
 
 /// Which layers a step shows; a layer left out keeps the app's default.
@@ -118,12 +120,13 @@ impl<'de> Deserialize<'de> for StepState {
 }
 
 impl View {
-    pub const ALL: [View; 5] = [
+    pub const ALL: [View; 6] = [
         View::Overview,
         View::Nyquist,
         View::Curves,
         View::Steps,
         View::Family,
+        View::Plane,
     ];
 
     /// The view's name in lesson files and links.
@@ -134,6 +137,7 @@ impl View {
             View::Curves => "curves",
             View::Steps => "steps",
             View::Family => "family",
+            View::Plane => "plane",
         }
     }
 
@@ -145,6 +149,7 @@ impl View {
             View::Curves => "Curves over w",
             View::Steps => "Step responses",
             View::Family => "Family & identification",
+            View::Plane => "Controller plane",
         }
     }
 }
