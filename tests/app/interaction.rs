@@ -434,6 +434,7 @@ fn a_share_link_is_applied_as_one_edit() {
     let state = ShareState {
         family: family.clone(),
         lambda_s: 0.4,
+        design: robust_servo_app::session::Design::ImcPd,
         omega_rad_s: 7.0,
         view: View::Curves,
         lesson: None,

@@ -4,7 +4,7 @@
 
 use super::panels::Edit;
 use super::session::{
-    ActiveLesson, Session, SessionError, ViewOptions, display_lambda_range_s,
+    ActiveLesson, Design, Session, SessionError, ViewOptions, display_lambda_range_s,
     display_omega_range_rad_s, solved_key,
 };
 use super::{AppError, RobustServoApp, io};
@@ -38,7 +38,16 @@ impl RobustServoApp {
 
     fn edit_session(&mut self, edit: Edit) -> Result<(), AppError> {
         let mut next = self.session.clone();
+        // The lambda slider, its keys, its field and its snaps move the design point onto
+        // the IMC-PD line.
+        if matches!(
+            edit,
+            Edit::SetLambda(_) | Edit::EnterLambda(_) | Edit::SnapLambda(_)
+        ) {
+            next.design = Design::ImcPd;
+        }
         match edit {
+            Edit::SetDesign(design) => next.design = design,
             Edit::SetLambda(l) => {
                 let (lo, hi) = self.derived.lambda_slider_range_s();
                 next.lambda_s = l.clamp(lo, hi);
@@ -101,6 +110,7 @@ impl RobustServoApp {
                     go_to_step(&mut next, lesson_id, *step)?;
                 }
                 place(&mut next, state.family, state.lambda_s, state.omega_rad_s);
+                next.design = state.design;
                 next.view = state.view;
             }
             Edit::OpenFamilyCsv { text, source } => {
@@ -259,6 +269,7 @@ fn go_to_step(next: &mut Session, lesson_id: &str, step: usize) -> Result<(), Se
     };
     let state = s.state.clone();
     place(next, state.family()?, state.lambda_s, state.omega_rad_s);
+    next.design = Design::ImcPd;
     next.view = state.view;
     next.options = options_of(&state, next.options.presentation);
     next.nyquist_box = None;

@@ -5,6 +5,7 @@
 //! [`Session::validate`] checks it whole before it replaces anything: a session that does not
 //! validate never reaches [`crate::derived::Derived`].
 
+use robust_servo_core::analysis::{Controller, ControllerError, ControllerKind};
 use robust_servo_core::lesson::{Highlight, Lesson, LessonError, Step};
 use robust_servo_core::model::Param;
 use robust_servo_core::model::{Family, ModelError, UncertainPlant};
@@ -22,6 +23,8 @@ pub enum SessionError {
     OmegaOutOfRange { omega_rad_s: f64, lo: f64, hi: f64 },
     #[error(transparent)]
     StepAmplitudes(#[from] StepAmplitudesError),
+    #[error("the design's controller is refused: {0}")]
+    Controller(#[from] ControllerError),
     #[error("the Nyquist view box is not finite")]
     NyquistBox,
     #[error("{file}: not a session file: {message}")]
@@ -61,6 +64,7 @@ impl SessionError {
             SessionError::LambdaOutOfRange { .. } => Some("lambda_s"),
             SessionError::OmegaOutOfRange { .. } => Some("omega_rad_s"),
             SessionError::StepAmplitudes(_) => Some("step_amplitudes_rev"),
+            SessionError::Controller(_) => Some("design"),
             SessionError::NyquistBox => Some("nyquist_box"),
             SessionError::UnknownLesson(_) => Some("lesson_id"),
             SessionError::NoSuchStep { .. } => Some("step"),
@@ -306,12 +310,83 @@ impl Default for ViewOptions {
     }
 }
 
+/// The controller every view analyses: the IMC-PD of the session's lambda (the default; the
+/// lambda slider sets it), or a free design point of the controller plane.
+///
+/// In a session file: `"design": {"mode": "imc_pd"}` or `"design": {"mode": "free",
+/// "controller": "pd", "kp": 1.45, "kd_s": 0.36}` (a term left out is 0).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "mode", rename_all = "snake_case")]
+pub enum Design {
+    /// Kc = 1/(lambda K0), Td = tau0 (Eqs. 18-20), at the session's lambda.
+    #[default]
+    ImcPd,
+    /// C = Kp + Ki/s + Kd s/(Tf s + 1), the gains as chosen.
+    Free(FreeController),
+}
+
+/// A free PD, PI or PID design point: C(s) = Kp + Ki/s + Kd s/(Tf s + 1). Plain numbers,
+/// checked by [`FreeController::controller`] (and so by [`Session::validate`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FreeController {
+    /// Which plane it lives in: `pd` (Kp, Kd), `pi` (Kp, Ki) or `pid` ((Kp, Kd) at its Ki).
+    pub controller: ControllerKind,
+    /// Proportional gain Kp, V/rev.
+    pub kp: f64,
+    /// Integral gain Ki, V/(rev s).
+    #[serde(default)]
+    pub ki_per_s: f64,
+    /// Derivative gain Kd, V s/rev.
+    #[serde(default)]
+    pub kd_s: f64,
+    /// Derivative filter time constant Tf, s.
+    #[serde(default)]
+    pub tf_s: f64,
+}
+
+impl FreeController {
+    /// The checked controller (a term the kind lacks must be 0).
+    pub fn controller(&self) -> Result<Controller, ControllerError> {
+        Controller::of_kind(
+            self.controller,
+            self.kp,
+            self.ki_per_s,
+            self.kd_s,
+            self.tf_s,
+        )
+    }
+
+    /// The design point of a controller (its own kind's plane).
+    pub fn of(kind: ControllerKind, c: &Controller) -> Self {
+        Self {
+            controller: kind,
+            kp: c.kp(),
+            ki_per_s: c.ki(),
+            kd_s: c.kd(),
+            tf_s: c.tf_s(),
+        }
+    }
+}
+
+impl Design {
+    /// The free design point, if any.
+    pub fn free(&self) -> Option<&FreeController> {
+        match self {
+            Design::ImcPd => None,
+            Design::Free(f) => Some(f),
+        }
+    }
+}
+
 /// Everything the user chose: the only persistent state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Session {
     pub family: Family,
     pub lambda_s: f64,
+    /// The controller the views analyse (the IMC-PD of `lambda_s` unless a free point).
+    pub design: Design,
     pub omega_rad_s: f64,
     pub view: View,
     pub theme: ThemeChoice,
@@ -326,6 +401,7 @@ impl Default for Session {
         Self {
             family: Family::table2(),
             lambda_s: PAPER_LAMBDA_S,
+            design: Design::ImcPd,
             omega_rad_s: PAPER_OMEGA_RAD_S,
             view: View::Overview,
             theme: ThemeChoice::Light,
@@ -370,7 +446,8 @@ impl Session {
         Ok(session)
     }
 
-    /// lambda and w in range for the family (a family is valid by construction).
+    /// lambda and w in range for the family, a free design's controller checked for it (a
+    /// family is valid by construction).
     pub fn validate(&self) -> Result<(), SessionError> {
         let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
         // lambda: what the analysis accepts for this family; w: the family's w range.
@@ -391,11 +468,89 @@ impl Session {
                 hi: w_hi,
             });
         }
+        if let Design::Free(f) = &self.design {
+            f.controller()?.check_loop(&plant)?;
+        }
         if let Some(b) = self.nyquist_box
             && !(b.center_re.is_finite() && b.center_im.is_finite() && b.units_per_point > 0.0)
         {
             return Err(SessionError::NyquistBox);
         }
         self.lesson.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_free_design_round_trips_and_old_files_load_as_the_imc_pd() {
+        let session = Session {
+            design: Design::Free(FreeController {
+                controller: ControllerKind::Pid,
+                kp: 1.2,
+                ki_per_s: 0.3,
+                kd_s: 0.25,
+                tf_s: 0.01,
+            }),
+            view: View::Plane,
+            ..Session::default()
+        };
+        let text = session.to_json();
+        assert!(text.contains("\"mode\": \"free\""), "{text}");
+        assert_eq!(Session::from_json(&text, "s.json").unwrap(), session);
+        // A file without the design is the IMC-PD of its lambda.
+        let old = Session::default()
+            .to_json()
+            .replace("  \"design\": {\n    \"mode\": \"imc_pd\"\n  },\n", "");
+        assert!(!old.contains("design"), "{old}");
+        assert_eq!(
+            Session::from_json(&old, "old.json").unwrap().design,
+            Design::ImcPd
+        );
+    }
+
+    #[test]
+    fn a_bad_design_is_refused_at_its_line_and_field() {
+        let good = Session {
+            design: Design::Free(FreeController {
+                controller: ControllerKind::Pd,
+                kp: 1.0,
+                ki_per_s: 0.0,
+                kd_s: 0.3,
+                tf_s: 0.0,
+            }),
+            ..Session::default()
+        }
+        .to_json();
+        let line = good.lines().position(|l| l.contains("\"design\"")).unwrap() + 1;
+        for (from, to, why) in [
+            ("\"kp\": 1.0", "\"kp\": 0.0", "Kp and Ki are both 0"),
+            ("\"kd_s\": 0.3", "\"kd_s\": 1e300", "Kd = 1e300"),
+            ("\"ki_per_s\": 0.0", "\"ki_per_s\": 2.0", "no integral term"),
+            ("\"tf_s\": 0.0", "\"tf_s\": -1.0", "Tf = -1"),
+        ] {
+            assert!(good.contains(from), "{from} in {good}");
+            let bad = good.replace(from, to);
+            let e = Session::from_json(&bad, "bad.json")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("bad.json: line {line}: field `design`")) && e.contains(why),
+                "{to}: {e}"
+            );
+        }
+        // Not a design at all: serde's message with its position.
+        let bad = good.replace("\"controller\": \"pd\"", "\"controller\": \"lead\"");
+        let e = Session::from_json(&bad, "bad.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("not a session file") && e.contains("line"),
+            "{e}"
+        );
+        let bad = good.replace("\"kp\": 1.0", "\"kp\": 1.0, \"gain\": 2");
+        assert!(Session::from_json(&bad, "bad.json").is_err());
     }
 }

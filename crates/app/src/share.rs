@@ -8,6 +8,9 @@
 //! * `view` is the view's name in lower case (`overview`, `nyquist`, `curves`, ...);
 //! * `family` is present only when the family is not the paper's Table 2: the members as JSON
 //!   (the session file's format), in unpadded base64url;
+//! * `controller` (`pd`, `pi` or `pid`) with `kp`, and `ki`, `kd`, `tf` where not 0: a free
+//!   design point of the controller plane ([`crate::session::FreeController`]); without
+//!   `controller` the design is the IMC-PD of `lambda`;
 //! * `lesson` and `step` (1-based) open a step of a built-in lesson, e.g.
 //!   `#lesson=paper&step=4`: the step's state is the default of every other key, so a link with
 //!   only these two sets the step as written, and one with `lambda=` too keeps the student's
@@ -19,9 +22,10 @@
 //! [`Err`] with a message for the notice the app shows; the caller then falls back to the
 //! defaults. Nothing here panics on any input.
 
-use crate::session::{ActiveLesson, Session, View};
+use crate::session::{ActiveLesson, Design, FreeController, Session, View};
 use base64::Engine as _;
 use base64::engine::general_purpose::URL_SAFE_NO_PAD;
+use robust_servo_core::analysis::ControllerKind;
 use robust_servo_core::model::{Family, Member};
 
 /// The longest fragment accepted, bytes (a family of a few hundred members fits).
@@ -32,6 +36,8 @@ pub const MAX_FRAGMENT_LEN: usize = 64 * 1024;
 pub struct ShareState {
     pub family: Family,
     pub lambda_s: f64,
+    /// The IMC-PD of lambda, or a free design point.
+    pub design: Design,
     pub omega_rad_s: f64,
     pub view: View,
     /// A built-in lesson's id and the step (0-based).
@@ -50,6 +56,7 @@ impl ShareState {
         Self {
             family: session.family.clone(),
             lambda_s: session.lambda_s,
+            design: session.design,
             omega_rad_s: session.omega_rad_s,
             view: session.view,
             lesson: session
@@ -65,6 +72,7 @@ impl ShareState {
     pub fn apply_to(&self, session: &mut Session) {
         session.family = self.family.clone();
         session.lambda_s = self.lambda_s;
+        session.design = self.design;
         session.omega_rad_s = self.omega_rad_s;
         session.view = self.view;
         if let Some((lesson_id, step)) = &self.lesson {
@@ -76,6 +84,7 @@ impl ShareState {
     pub fn matches(&self, session: &Session) -> bool {
         session.family == self.family
             && session.lambda_s == self.lambda_s
+            && session.design == self.design
             && session.omega_rad_s == self.omega_rad_s
             && session.view == self.view
             && self.lesson.as_ref().is_none_or(|(id, step)| {
@@ -100,6 +109,14 @@ pub fn encode(state: &ShareState) -> String {
         state.omega_rad_s,
         view_name(state.view)
     );
+    if let Design::Free(f) = &state.design {
+        out.push_str(&format!("&controller={}&kp={}", f.controller.name(), f.kp));
+        for (key, value) in [("ki", f.ki_per_s), ("kd", f.kd_s), ("tf", f.tf_s)] {
+            if value != 0.0 {
+                out.push_str(&format!("&{key}={value}"));
+            }
+        }
+    }
     if state.family != Family::table2() {
         // Serialising plain numbers and strings cannot fail; an empty string would be refused
         // by `decode`, never silently read as another family.
@@ -134,6 +151,9 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
     let mut omega_rad_s = None;
     let mut view = None;
     let mut family = None;
+    let mut controller = None;
+    // kp, ki, kd, tf.
+    let mut gains: [Option<f64>; 4] = [None; 4];
     for pair in fragment.split('&') {
         if pair.is_empty() {
             continue;
@@ -164,6 +184,18 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
             "family" => {
                 repeated(family.is_some())?;
                 family = Some(parse_family(value)?);
+            }
+            "controller" => {
+                repeated(controller.is_some())?;
+                controller = Some(parse_controller_kind(value)?);
+            }
+            "kp" | "ki" | "kd" | "tf" => {
+                let i = ["kp", "ki", "kd", "tf"]
+                    .iter()
+                    .position(|k| *k == key)
+                    .unwrap_or(0);
+                repeated(gains[i].is_some())?;
+                gains[i] = Some(number(key, value)?);
             }
             "lesson" => {
                 repeated(lesson_id.is_some())?;
@@ -203,9 +235,22 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
             Some((id, number - 1))
         }
     };
+    let design = match (controller, gains) {
+        (None, [None, None, None, None]) => Design::ImcPd,
+        (None, _) => return Err("'kp', 'ki', 'kd' and 'tf' need a 'controller'".into()),
+        (Some(_), [None, ..]) => return Err("'controller' needs a 'kp'".into()),
+        (Some(kind), [Some(kp), ki, kd, tf]) => Design::Free(FreeController {
+            controller: kind,
+            kp,
+            ki_per_s: ki.unwrap_or(0.0),
+            kd_s: kd.unwrap_or(0.0),
+            tf_s: tf.unwrap_or(0.0),
+        }),
+    };
     let state = ShareState {
         family: family.unwrap_or(defaults.family),
         lambda_s: lambda_s.unwrap_or(defaults.lambda_s),
+        design,
         omega_rad_s: omega_rad_s.unwrap_or(defaults.omega_rad_s),
         view: view.unwrap_or(defaults.view),
         lesson,
@@ -234,6 +279,13 @@ fn parse_view(value: &str) -> Result<View, String> {
                 names.join(", ")
             )
         })
+}
+
+fn parse_controller_kind(value: &str) -> Result<ControllerKind, String> {
+    [ControllerKind::Pd, ControllerKind::Pi, ControllerKind::Pid]
+        .into_iter()
+        .find(|k| k.name().eq_ignore_ascii_case(value))
+        .ok_or_else(|| format!("unknown controller '{}' (one of pd, pi, pid)", clip(value)))
 }
 
 fn number(key: &str, value: &str) -> Result<f64, String> {
@@ -374,6 +426,7 @@ mod tests {
             let state = ShareState {
                 family: custom_family(),
                 lambda_s: 0.1 + 0.2, // 0.30000000000000004: not a short decimal
+                design: Design::ImcPd,
                 omega_rad_s: std::f64::consts::PI,
                 view,
                 lesson: None,
@@ -400,6 +453,7 @@ mod tests {
         let state = ShareState {
             family: custom_family(),
             lambda_s: 0.5,
+            design: Design::ImcPd,
             omega_rad_s: 12.0,
             view: View::Curves,
             lesson: None,
@@ -409,6 +463,58 @@ mod tests {
         assert!(state.matches(&session));
         assert_eq!(ShareState::from_session(&session), state);
         assert_eq!(session.theme, crate::session::ThemeChoice::Dark);
+    }
+
+    #[test]
+    fn a_free_design_point_round_trips_and_bad_ones_are_refused() {
+        use robust_servo_core::analysis::ControllerKind;
+        let pid = FreeController {
+            controller: ControllerKind::Pid,
+            kp: 1.0 / 3.0,
+            ki_per_s: 0.25,
+            kd_s: 0.1 + 0.2,
+            tf_s: 0.01,
+        };
+        let pd = FreeController {
+            controller: ControllerKind::Pd,
+            kp: 1.2,
+            ki_per_s: 0.0,
+            kd_s: 0.4,
+            tf_s: 0.0,
+        };
+        for free in [pid, pd] {
+            let state = ShareState {
+                design: Design::Free(free),
+                view: View::Plane,
+                ..ShareState::default()
+            };
+            let link = encode(&state);
+            assert!(link.contains("&controller="), "{link}");
+            let back = decode(&link).unwrap();
+            assert_eq!(back, state, "{link}");
+        }
+        assert_eq!(
+            encode(&ShareState {
+                design: Design::Free(pd),
+                ..ShareState::default()
+            }),
+            "lambda=0.265&w=5&view=overview&controller=pd&kp=1.2&kd=0.4"
+        );
+        for (bad, why) in [
+            ("controller=pd", "needs a 'kp'"),
+            ("kp=1&kd=0.3", "need a 'controller'"),
+            ("controller=lead&kp=1", "unknown controller"),
+            ("controller=pd&kp=1&kp=2", "twice"),
+            ("controller=pd&kp=0", "Kp and Ki are both 0"),
+            ("controller=pd&kp=1&ki=2", "no integral term"),
+            ("controller=pi&kp=1&kd=2", "no derivative term"),
+            ("controller=pid&kp=1&ki=1&kd=1&tf=-1", "Tf = -1"),
+            ("controller=pd&kp=1e300", "Kp = 1e300"),
+            ("controller=pd&kp=x", "not a number"),
+        ] {
+            let e = decode(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
     }
 
     #[test]

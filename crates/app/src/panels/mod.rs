@@ -7,11 +7,12 @@ pub mod family;
 pub mod ident;
 pub mod lesson;
 pub mod nyquist;
+pub mod plane;
 pub mod steps;
 pub mod worst;
 
 pub use crate::platform::{note_area, note_rect};
-use crate::session::{NyquistBox, Session, ThemeChoice, View, ViewOptions};
+use crate::session::{Design, NyquistBox, Session, ThemeChoice, View, ViewOptions};
 use crate::share::ShareState;
 use eframe::egui;
 use robust_servo_core::analysis::design::RobustnessTest;
@@ -40,6 +41,9 @@ pub enum Edit {
     EnterOmega(f64),
     /// Set lambda just above lambda_min of a test (on its robust side).
     SnapLambda(RobustnessTest),
+    /// The controller the views analyse: a free design point (the controller plane's drag)
+    /// or the IMC-PD of lambda. Every lambda edit puts the design back on the IMC-PD.
+    SetDesign(Design),
     SetFamily(Family),
     SetView(View),
     SetTheme(ThemeChoice),
