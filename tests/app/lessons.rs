@@ -146,7 +146,14 @@ fn the_choice_task_checks_the_edge_the_analysis_finds() {
     let mut h = harness(Session::default());
     let i = paper().find_step("critical").unwrap();
     go(&mut h, i);
-    let right = robust_servo_core::lesson::cpr_edge_kind(&h.state().derived.at_omega).unwrap();
+    // The edge by the library's own analysis at the step's lambda and w.
+    let right = {
+        let s = &h.state().session;
+        let plant = s.family.uncertain_plant();
+        let c = robust_servo_core::model::ImcPd::design(&plant.nominal, s.lambda_s).unwrap();
+        let at = robust_servo_core::analysis::FrequencyAnalysis::new(&plant, &c, s.omega_rad_s);
+        robust_servo_core::lesson::cpr_edge_kind(&at).unwrap()
+    };
     assert_eq!(h.state().session.omega_rad_s, 5.0, "the task's own w");
     let label = |p: Param| match p {
         Param::K => "K",

@@ -5,28 +5,38 @@
 //! | --- | --- |
 //! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
 //! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
+//! | design (a free point of the controller plane) | the controller's analysis ([`robust_servo_core::analysis::analyse_controller`]: the gain ray, verdicts, peaks), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), then w; never the family's cache. The step responses simulate the IMC-PD only: under a free controller they say so |
 //! | step amplitudes, band option | step responses |
 //! | normalised view | nothing (both views are computed with the step responses) |
 //! | ribbon option | ribbon |
-//! | w | the [`FrequencyAnalysis`] at w, its value set's bounding box, edge polylines, member points |
-//! | lesson step, its answer, lambda, w | the open step's task check ([`robust_servo_core::lesson::Task::check`]) |
+//! | w | the [`LoopAnalysis`] at w, its value set's bounding box, edge polylines, member points |
+//! | lesson step, its answer, lambda, design, w | the open step's task check ([`robust_servo_core::lesson::Task::check`]) |
 //! | (on request) | the servo's own lambda limit (a job, [`crate::jobs`], whose result enters through [`Derived::apply_servo_limit`] for its family), kept until the family changes |
 //!
 //! Derived keeps no copy of lambda or w for the panels to read: they read the session. The
 //! inputs its results belong to are the controller's lambda and the analysis' w (and a private
-//! copy of the family and the step options, to see what changed).
+//! copy of the family, the design and the step options, to see what changed).
+//!
+//! Under the IMC-PD (the default design) every number is the lambda path's: the curves from
+//! the family's cache, lambda_min's verdicts, the worst member at the k_N peak. Under a free
+//! controller the same fields hold the controller analysis' results (the types are the ones
+//! both share: [`ControllerWorst`], [`ControllerMargins`], [`LoopAnalysis`]).
 
 use crate::error::AppError;
-use crate::session::{Session, display_lambda_range_s, display_omega_range_rad_s};
+use crate::session::{Design, Session, display_lambda_range_s, display_omega_range_rad_s};
 use crate::step_view::{StepView, ViewInputs};
 use num_complex::Complex64;
+use robust_servo_core::analysis::controller_analysis::ControllerMargins;
+use robust_servo_core::analysis::curves::controller_curves;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::{
-    Conservatism, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis, NegativeReach, Peaks,
-    ValueSet, Verdicts, WorstMember, conservatism, family_margins, worst_at_peak,
+    Conservatism, Controller, ControllerAnalysis, ControllerWorst, Curves, DesignSearch,
+    FamilyMargins, FrequencyAnalysis, LoopAnalysis, NegativeReach, Peaks, RobustGainMargin,
+    ValueSet, Verdicts, WorstMember, analyse_controller, conservatism, family_margins, gain_ray,
+    worst_at_peak,
 };
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
-use robust_servo_core::model::{Family, ImcPd, UncertainPlant, loop_response};
+use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant, loop_response};
 use robust_servo_core::sim::limit::ServoLimitRow;
 use robust_servo_core::sim::{
     Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
@@ -150,10 +160,63 @@ impl Stopwatch {
     }
 }
 
+/// A free design point's controller and its analysis over the box.
+#[derive(Debug, Clone)]
+pub struct FreeAnalysis {
+    pub controller: Controller,
+    pub analysis: ControllerAnalysis,
+}
+
+/// The IMC-PD line of the PD plane (Kp, Kd): its points at round lambdas of the slider's range
+/// and at both lambda_min.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ImcLine {
+    /// (lambda s, [Kp, Kd]).
+    pub ticks: Vec<(f64, [f64; 2])>,
+    pub lambda_min_cdt: Option<[f64; 2]>,
+    pub lambda_min_disk: Option<[f64; 2]>,
+}
+
+/// The round lambdas of the plane's ticks: 1, 2 and 5 times powers of ten.
+const TICK_MANTISSAS: [f64; 3] = [1.0, 2.0, 5.0];
+
+impl ImcLine {
+    /// The line's points for a family: ticks at 1-2-5 lambdas within `range_s`.
+    fn new(plant: &UncertainPlant, range_s: (f64, f64), lambda_min: [LambdaMin; 2]) -> Self {
+        let point = |lambda_s: f64| {
+            ImcPd::design(&plant.nominal, lambda_s).ok().map(|c| {
+                let c = Controller::imc_pd(&c);
+                [c.kp(), c.kd()]
+            })
+        };
+        let (lo, hi) = range_s;
+        let mut ticks = Vec::new();
+        let mut decade = 10f64.powi(lo.log10().floor() as i32);
+        while decade <= hi {
+            for m in TICK_MANTISSAS {
+                let lambda_s = m * decade;
+                if (lo..=hi).contains(&lambda_s)
+                    && let Some(p) = point(lambda_s)
+                {
+                    ticks.push((lambda_s, p));
+                }
+            }
+            decade *= 10.0;
+        }
+        let at = |m: LambdaMin| m.lambda_s().filter(|l| *l > 0.0).and_then(point);
+        Self {
+            ticks,
+            lambda_min_disk: at(lambda_min[0]),
+            lambda_min_cdt: at(lambda_min[1]),
+        }
+    }
+}
+
 /// Everything computed from the session.
 pub struct Derived {
     // The inputs these results belong to (lambda: the controller's, w: at_omega's).
     family: Family,
+    design: Design,
     step_amplitudes_rev: robust_servo_core::sim::StepAmplitudes,
     /// The family band of linear responses is computed only while it is shown.
     band_shown: bool,
@@ -170,19 +233,25 @@ pub struct Derived {
     /// and to a lambda that an input placed outside it (a lesson step, a link, a session, a
     /// typed value). It never follows the slider itself: a drag past an end stays at the end.
     lambda_range_s: (f64, f64),
+    /// The IMC-PD line in the controller plane (the family's display range of lambda).
+    pub imc_line: ImcLine,
     /// Where the box reaches farthest out on the negative real axis (the gain margin's
     /// lambda-free part).
     pub reach: Option<NegativeReach>,
     /// lambda_min by each description of the uncertainty (or why it failed).
     pub conservatism: Result<Conservatism, AppError>,
-    // lambda
+    // lambda, design
+    /// The IMC-PD of lambda (the design unless a free point is chosen).
     pub controller: ImcPd,
+    /// The free design point's controller and analysis (None: the IMC-PD of lambda).
+    pub free: Option<FreeAnalysis>,
+    /// The curves over w (under a free controller `lambda_s` is NaN: they are not lambda's).
     pub curves: Curves,
     pub peaks: Peaks,
-    /// The worst member at lambda (at the k_N peak; below lambda_min CDT one that is unstable).
-    pub worst: Option<WorstMember>,
-    /// The worst margins over the box at lambda.
-    pub margins: Option<FamilyMargins>,
+    /// The worst member (at the k_N peak; where the box is not robust, one that is unstable).
+    pub worst: Option<ControllerWorst>,
+    /// The worst margins over the box.
+    pub margins: Option<ControllerMargins>,
     /// The worst member's L(jw) on the curve grid.
     pub worst_curve: Vec<Complex64>,
     /// The worst member's L(jw) at the current w.
@@ -195,7 +264,7 @@ pub struct Derived {
     pub ribbon: Vec<BoxedValueSet>,
     pub steps: StepsState,
     // omega
-    pub at_omega: FrequencyAnalysis,
+    pub at_omega: LoopAnalysis,
     /// The bounding box of the value set at w ([`value_set_bbox`]).
     pub at_omega_bbox: (Complex64, Complex64),
     /// A display polyline per edge image of the value set at w.
@@ -228,7 +297,58 @@ struct LessonKey {
     step: usize,
     answer: Option<robust_servo_core::model::Param>,
     lambda_s: f64,
+    design: Design,
     omega_rad_s: f64,
+}
+
+/// The design's results below the family: curves, peaks and, for a free point, its analysis.
+struct DesignResults {
+    free: Option<FreeAnalysis>,
+    curves: Curves,
+    peaks: Peaks,
+}
+
+/// The worst member of the lambda path as the controller analysis reports one.
+fn worst_of(w: WorstMember) -> ControllerWorst {
+    ControllerWorst {
+        omega_rad_s: w.omega_rad_s,
+        plant: w.plant,
+        edge: w.edge,
+        kind: w.kind,
+        k_n: w.k_n,
+        destabilising: w.destabilising,
+        rightmost_pole: w.rightmost_pole,
+        pole_verified: w.pole_verified,
+    }
+}
+
+/// The lambda path's margins as the controller analysis reports them.
+fn margins_of(m: FamilyMargins) -> ControllerMargins {
+    ControllerMargins {
+        nominal_stable: m.nominal_stable,
+        robust: m.robust,
+        gain_margin: m.gain_margin,
+        phase_margin_deg: m.phase_margin_deg,
+        delay_margin_s: m.delay_margin_s,
+        ms: m.ms,
+        mt: m.mt,
+    }
+}
+
+/// A loop analysis at one frequency as the lesson's task facts read it.
+fn frequency_analysis(at: &LoopAnalysis, lambda_s: f64) -> FrequencyAnalysis {
+    FrequencyAnalysis {
+        omega_rad_s: at.omega_rad_s,
+        lambda_s,
+        value_set: at.value_set.clone(),
+        l_mult: at.l_mult,
+        l_point: at.l_point,
+        l_edge: at.l_edge,
+        t0_abs: at.t0_abs,
+        disk: at.disk,
+        critical_line: at.critical_line,
+        cpr: at.cpr,
+    }
 }
 
 impl Derived {
@@ -250,11 +370,22 @@ impl Derived {
         )
         .map_err(AppError::from);
         let controller = ImcPd::design(&plant.nominal, session.lambda_s)?;
-        let at_omega = FrequencyAnalysis::new(&plant, &controller, session.omega_rad_s);
-        let curves = search.cache().curves(session.lambda_s);
-        let peaks = search.peaks_of(&curves);
+        let imc_line = ImcLine::new(
+            &plant,
+            display_lambda_range_s(&plant, &[]),
+            [lambda_min_disk, lambda_min_cdt],
+        );
+        let DesignResults {
+            free,
+            curves,
+            peaks,
+        } = design_results(&search, session.lambda_s, &session.design)?;
+        let at_omega = loop_at_omega(&plant, &controller, free.as_ref(), session.omega_rad_s);
         let mut derived = Self {
             family: session.family.clone(),
+            design: session.design,
+            imc_line,
+            free,
             step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
             band_shown: band_shown(session),
             ribbon_shown: session.options.show_ribbon,
@@ -308,13 +439,27 @@ impl Derived {
         // Each input invalidates its own results: lambda everything below the family's cache,
         // the step amplitudes and the band option the step responses, the ribbon option the
         // ribbon, w the value set at w.
-        let what = if session.lambda_s != self.controller.lambda_s {
-            self.controller = ImcPd::design(&self.plant.nominal, session.lambda_s)?;
-            self.curves = self.search.cache().curves(session.lambda_s);
-            self.peaks = self.search.peaks_of(&self.curves);
+        let what = if session.lambda_s != self.controller.lambda_s || session.design != self.design
+        {
+            let controller = ImcPd::design(&self.plant.nominal, session.lambda_s)?;
+            let results = design_results(&self.search, session.lambda_s, &session.design)?;
+            self.controller = controller;
+            self.design = session.design;
+            self.free = results.free;
+            self.curves = results.curves;
+            self.peaks = results.peaks;
             self.recompute_lambda(session);
             self.refresh_lesson(session);
-            "lambda (curves, peaks, worst member, margins, L0 curve, ribbon, steps) + w".to_string()
+            match session.design {
+                Design::ImcPd => {
+                    "lambda (curves, peaks, worst member, margins, L0 curve, ribbon, steps) + w"
+                }
+                Design::Free(_) => {
+                    "design point (controller analysis, curves, worst member, margins, L0 \
+                     curve, ribbon) + w"
+                }
+            }
+            .to_string()
         } else {
             let mut parts = Vec::new();
             if session.options.step_amplitudes_rev != self.step_amplitudes_rev
@@ -346,30 +491,31 @@ impl Derived {
         Ok(true)
     }
 
-    /// The lambda-dependent part below the curves and peaks, then the w part.
+    /// The design-dependent part below the curves and peaks, then the w part.
     fn recompute_lambda(&mut self, session: &Session) {
-        let c = self.controller;
-        let lambda_s = c.lambda_s;
-        self.worst = worst_at_peak(&self.search, lambda_s, &self.peaks.cdt).ok();
-        self.margins = family_margins(&self.search, self.reach.as_ref(), lambda_s).ok();
+        match &self.free {
+            None => {
+                let lambda_s = self.controller.lambda_s;
+                self.worst = worst_at_peak(&self.search, lambda_s, &self.peaks.cdt)
+                    .ok()
+                    .map(worst_of);
+                self.margins = family_margins(&self.search, self.reach.as_ref(), lambda_s)
+                    .ok()
+                    .map(margins_of);
+            }
+            Some(f) => {
+                self.worst = f.analysis.worst_member(&self.plant, None).ok();
+                self.margins = Some(f.analysis.margins(&self.plant));
+            }
+        }
+        let grid = &self.search.cache().grid.omega_rad_s;
         self.worst_curve = match &self.worst {
-            Some(w) => self
-                .search
-                .cache()
-                .grid
-                .omega_rad_s
-                .iter()
-                .map(|&om| loop_response(&w.plant, &c, om))
-                .collect(),
+            Some(w) => grid.iter().map(|&om| self.loop_at(&w.plant, om)).collect(),
             None => Vec::new(),
         };
-        self.nominal_curve = self
-            .search
-            .cache()
-            .grid
-            .omega_rad_s
+        self.nominal_curve = grid
             .iter()
-            .map(|&w| loop_response(&self.plant.nominal, &c, w))
+            .map(|&w| self.loop_at(&self.plant.nominal, w))
             .collect();
         self.recompute_ribbon(session);
         self.recompute_steps(session);
@@ -379,7 +525,6 @@ impl Derived {
     /// The ribbon of value sets, only while it is shown (empty otherwise); its frequencies move
     /// with the family's display range like the w slider's.
     fn recompute_ribbon(&mut self, session: &Session) {
-        let c = self.controller;
         self.ribbon_shown = session.options.show_ribbon;
         let (w0, w1, n) = RIBBON_OMEGA_RAD_S;
         let scale = robust_servo_core::analysis::frequency::display_scale(&self.plant);
@@ -388,7 +533,7 @@ impl Derived {
                 .map(|g| g.omega_rad_s)
                 .unwrap_or_default()
                 .into_iter()
-                .map(|w| BoxedValueSet::new(ValueSet::new(&self.plant, &c, w)))
+                .map(|w| BoxedValueSet::new(self.value_set_at(w)))
                 .collect(),
             false => Vec::new(),
         };
@@ -398,12 +543,39 @@ impl Derived {
     fn recompute_steps(&mut self, session: &Session) {
         self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
         self.band_shown = band_shown(session);
-        self.steps = steps_for(session, &self.plant, &self.controller, self.worst.as_ref());
+        self.steps = match &self.free {
+            None => steps_for(session, &self.plant, &self.controller, self.worst.as_ref()),
+            Some(_) => StepsState::NotAvailable(FREE_STEPS_NOT_SIMULATED.to_string()),
+        };
+    }
+
+    /// The loop of member `q` under the design at `omega_rad_s`.
+    fn loop_at(&self, q: &PlantParams, omega_rad_s: f64) -> Complex64 {
+        match &self.free {
+            None => loop_response(q, &self.controller, omega_rad_s),
+            Some(f) => robust_servo_core::analysis::controller::loop_response(
+                &f.controller,
+                q,
+                omega_rad_s,
+            ),
+        }
+    }
+
+    /// The loop's value set under the design at `omega_rad_s`.
+    fn value_set_at(&self, omega_rad_s: f64) -> ValueSet {
+        match &self.free {
+            None => ValueSet::new(&self.plant, &self.controller, omega_rad_s),
+            Some(f) => ValueSet::with_controller(&self.plant, &f.controller, omega_rad_s),
+        }
     }
 
     fn recompute_omega(&mut self, omega_rad_s: f64) {
-        let c = self.controller;
-        self.at_omega = FrequencyAnalysis::new(&self.plant, &c, omega_rad_s);
+        self.at_omega = loop_at_omega(
+            &self.plant,
+            &self.controller,
+            self.free.as_ref(),
+            omega_rad_s,
+        );
         self.at_omega_bbox = value_set_bbox(&self.at_omega.value_set);
         self.edge_polylines = self
             .at_omega
@@ -416,12 +588,12 @@ impl Derived {
             .family
             .members()
             .iter()
-            .map(|m| (m.label.clone(), loop_response(&m.params, &c, omega_rad_s)))
+            .map(|m| (m.label.clone(), self.loop_at(&m.params, omega_rad_s)))
             .collect();
         self.worst_point = self
             .worst
             .as_ref()
-            .map(|w| loop_response(&w.plant, &c, omega_rad_s));
+            .map(|w| self.loop_at(&w.plant, omega_rad_s));
     }
 
     /// Checks the open step's task when its inputs changed; true when it was checked again.
@@ -433,6 +605,7 @@ impl Derived {
                 step,
                 answer: session.lesson.active.as_ref().and_then(|a| a.answer),
                 lambda_s: self.controller.lambda_s,
+                design: self.design,
                 omega_rad_s: self.at_omega.omega_rad_s,
             })
         });
@@ -442,15 +615,15 @@ impl Derived {
         self.lesson_outcome = current.and_then(|(_, _, s)| s.task.as_ref()).map(|task| {
             // A cpr_edge task asks about its own w: the analysis there (the one at the
             // current w when they coincide).
-            let elsewhere;
-            let at_task = match task_omega_rad_s(task) {
-                Some(w) if w == self.at_omega.omega_rad_s => Some(&self.at_omega),
-                Some(w) => {
-                    elsewhere = FrequencyAnalysis::new(&self.plant, &self.controller, w);
-                    Some(&elsewhere)
+            let lambda_s = self.controller.lambda_s;
+            let at_task = task_omega_rad_s(task).map(|w| {
+                if w == self.at_omega.omega_rad_s {
+                    frequency_analysis(&self.at_omega, lambda_s)
+                } else {
+                    let at = loop_at_omega(&self.plant, &self.controller, self.free.as_ref(), w);
+                    frequency_analysis(&at, lambda_s)
                 }
-                None => None,
-            };
+            });
             let facts = TaskFacts::from_results(
                 &self.family,
                 self.controller.lambda_s,
@@ -459,7 +632,7 @@ impl Derived {
                 self.lambda_min_cdt.lambda_s(),
                 &self.verdicts(),
                 &self.peaks,
-                at_task,
+                at_task.as_ref(),
                 key.as_ref().and_then(|k| k.answer),
             );
             task.check(&facts)
@@ -511,6 +684,9 @@ impl Derived {
     /// Whether lambda lies on the robust side of a test's lambda_min, within
     /// [`AT_THE_LIMIT_REL`] of it (a snap lands there).
     pub fn at_the_limit(&self, test: RobustnessTest) -> bool {
+        if self.free.is_some() {
+            return false;
+        }
         let lambda_s = self.controller.lambda_s;
         self.lambda_min(test)
             .lambda_s()
@@ -530,10 +706,35 @@ impl Derived {
         display_omega_range_rad_s(&self.plant)
     }
 
-    /// Both verdicts at the current lambda, decided by the library
+    /// The controller the views analyse: the free point's, else the IMC-PD of lambda.
+    pub fn design_controller(&self) -> Controller {
+        match &self.free {
+            Some(f) => f.controller,
+            None => Controller::imc_pd(&self.controller),
+        }
+    }
+
+    /// The robust gain margin along the ray through a controller of the plane (the hover
+    /// readout: its margin, frequency and the member on the boundary), from the library's
+    /// gain ray.
+    pub fn ray_margin(&self, c: &Controller) -> Result<RobustGainMargin, AppError> {
+        c.check_loop(&self.plant)
+            .map_err(crate::session::SessionError::from)?;
+        Ok(gain_ray(&self.plant, c)?.margin())
+    }
+
+    /// Both verdicts at the current design (for the IMC-PD at lambda), decided by the library
     /// ([`robust_servo_core::analysis::verdict`]: robust iff the nominal loop is stable and lambda is above
     /// the test's lambda_min).
     pub fn verdicts(&self) -> Verdicts {
+        if let Some(f) = &self.free {
+            let v = f.analysis.verdicts;
+            return Verdicts {
+                nominal_stable: v.nominal_stable,
+                disk: v.disk,
+                cdt: v.cdt,
+            };
+        }
         Verdicts::of(
             &self.plant.nominal,
             self.controller.lambda_s,
@@ -549,6 +750,64 @@ impl Derived {
     }
 }
 
+/// What the step view says under a free controller.
+pub const FREE_STEPS_NOT_SIMULATED: &str = "The step responses simulate the IMC-PD of lambda: \
+     a free design point has no simulation yet (move the lambda slider to return to the IMC-PD).";
+
+/// The design's curves and peaks: the IMC-PD's from the family's cache, a free point's from
+/// its controller analysis (curves on the cache's grid).
+fn design_results(
+    search: &DesignSearch,
+    lambda_s: f64,
+    design: &Design,
+) -> Result<DesignResults, AppError> {
+    match design {
+        Design::ImcPd => {
+            let curves = search.cache().curves(lambda_s);
+            let peaks = search.peaks_of(&curves);
+            Ok(DesignResults {
+                free: None,
+                curves,
+                peaks,
+            })
+        }
+        Design::Free(f) => {
+            let plant = search.plant();
+            let controller = f.controller().map_err(crate::session::SessionError::from)?;
+            controller
+                .check_loop(plant)
+                .map_err(crate::session::SessionError::from)?;
+            let analysis = analyse_controller(plant, &controller)?;
+            let curves = Curves {
+                lambda_s: f64::NAN,
+                points: controller_curves(plant, &controller, &search.cache().grid),
+            };
+            let peaks = analysis.peaks;
+            Ok(DesignResults {
+                free: Some(FreeAnalysis {
+                    controller,
+                    analysis,
+                }),
+                curves,
+                peaks,
+            })
+        }
+    }
+}
+
+/// The analysis at w under the design (the IMC-PD's value set, or the free controller's).
+fn loop_at_omega(
+    plant: &UncertainPlant,
+    imc: &ImcPd,
+    free: Option<&FreeAnalysis>,
+    omega_rad_s: f64,
+) -> LoopAnalysis {
+    match free {
+        None => LoopAnalysis::of(ValueSet::new(plant, imc, omega_rad_s)),
+        Some(f) => LoopAnalysis::new(plant, &f.controller, omega_rad_s),
+    }
+}
+
 /// The band of the members' linear responses is drawn (in either view).
 fn band_shown(session: &Session) -> bool {
     session.options.show_linear_band
@@ -560,7 +819,7 @@ fn steps_for(
     session: &Session,
     plant: &UncertainPlant,
     controller: &ImcPd,
-    worst: Option<&WorstMember>,
+    worst: Option<&ControllerWorst>,
 ) -> StepsState {
     let servo = ServoParams::default();
     let nonlinear: Vec<NonlinearStep> = session

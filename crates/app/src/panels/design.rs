@@ -16,7 +16,13 @@ const SLIDER_NAME_ROOM: f32 = 56.0;
 
 /// The design panel.
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
-    ui.heading("IMC-PD design");
+    match session.design.free() {
+        None => ui.heading("IMC-PD design"),
+        Some(f) => ui.heading(format!(
+            "Free {} design",
+            f.controller.name().to_uppercase()
+        )),
+    };
     ui.spacing_mut().slider_width = if session.options.presentation {
         SLIDER_WIDTH.min(ui.available_width() - SLIDER_NAME_ROOM)
     } else {
@@ -135,17 +141,21 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
                 verdict_rows(ui, verdicts, derived);
                 return;
             }
-            let c = &derived.controller;
-            label_tip(ui, "Kc", "Proportional gain Kc = 1 / (lambda K0) (Eq. 18).");
-            ui.label(format!("{:.4}", c.kc));
-            ui.end_row();
-            label_tip(
-                ui,
-                "Td (s)",
-                "Derivative time Td = tau0 (Eq. 20); Ti -> infinity (Eq. 19).",
-            );
-            ui.label(format!("{:.4}", c.td_s));
-            ui.end_row();
+            if session.design.free().is_some() {
+                gain_rows(ui, derived);
+            } else {
+                let c = &derived.controller;
+                label_tip(ui, "Kc", "Proportional gain Kc = 1 / (lambda K0) (Eq. 18).");
+                ui.label(format!("{:.4}", c.kc));
+                ui.end_row();
+                label_tip(
+                    ui,
+                    "Td (s)",
+                    "Derivative time Td = tau0 (Eq. 20); Ti -> infinity (Eq. 19).",
+                );
+                ui.label(format!("{:.4}", c.td_s));
+                ui.end_row();
+            }
             label_tip(
                 ui,
                 "max |T0| l",
@@ -260,6 +270,25 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             .unwrap_or_else(|| "n/a".into());
     ui.label(RichText::new(format!("Last recompute: {ms}")).small())
         .on_hover_text(format!("What was recomputed: {}", t.what));
+}
+
+/// The free design point's gains, rows of the readouts' grid (C = Kp + Ki/s + Kd s/(Tf s + 1)).
+pub fn gain_rows(ui: &mut egui::Ui, derived: &Derived) {
+    let c = derived.design_controller();
+    for (name, value, tip) in [
+        ("Kp", c.kp(), "Proportional gain Kp."),
+        ("Ki (1/s)", c.ki(), "Integral gain Ki (the term Ki/s)."),
+        (
+            "Kd (s)",
+            c.kd(),
+            "Derivative gain Kd (the term Kd s/(Tf s + 1)).",
+        ),
+        ("Tf (s)", c.tf_s(), "Derivative filter time constant Tf."),
+    ] {
+        label_tip(ui, name, tip);
+        ui.label(format!("{value:.4}"));
+        ui.end_row();
+    }
 }
 
 /// The verdicts' rows of the readouts' grid.
