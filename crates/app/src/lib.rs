@@ -605,6 +605,7 @@ impl RobustServoApp {
             View::Nyquist => panels::nyquist::show(ui, session, derived, fill, actions),
             View::Curves => panels::curves::show(ui, session, derived, actions),
             View::Steps => panels::steps::show(ui, session, derived, job, actions),
+            View::Plane => panels::plane::show(ui, session, derived, actions),
             View::Family => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 12.0;

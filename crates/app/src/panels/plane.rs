@@ -1,0 +1,542 @@
+//! The controller plane: the design point among the gains of a PD (axes Kp, Kd), a PI (Kp, Ki)
+//! or a PID ((Kp, Kd) at its fixed Ki) controller, with the IMC-PD line (its lambda ticks and
+//! both lambda_min) in the PD plane.
+//!
+//! * Press on the design point and drag it anywhere in the plane: every view follows live, as
+//!   with the lambda slider (each move is an [`Edit::SetDesign`]); the lambda slider puts the
+//!   point back on the IMC-PD line.
+//! * Hover any point of the plane: the robust gain margin along the ray through it and the
+//!   member of the box on the boundary there (the library's gain ray, through
+//!   [`Derived::ray_margin`]).
+//!
+//! The view's box depends on the family only (the IMC-PD line's scale), never on the point, so
+//! that it holds still under a drag; a drag is held inside it.
+
+use super::{Actions, Edit, label_tip, palette};
+use crate::derived::Derived;
+use crate::session::{Design, FreeController, Session};
+use eframe::egui::{self, Color32, RichText, Stroke};
+use robust_servo_core::analysis::{ControllerKind, RobustGainMargin, Verdict};
+
+/// How far (points) from the design point a press picks it up.
+pub const PICK_RADIUS_PT: f32 = 12.0;
+/// The design point's radius, points.
+const POINT_RADIUS_PT: f32 = 6.0;
+/// The view's box: this many times the gains of the IMC-PD at lambda_min (CDT).
+const BOX_OVER_LIMIT: f64 = 2.5;
+/// The box's margin below 0 on each axis, as a share of its extent.
+const BOX_BELOW_ZERO: f64 = 0.06;
+/// Inner padding of the plot inside its rect for the tick labels, points.
+const AXIS_ROOM_PT: (f32, f32) = (52.0, 28.0);
+
+/// The plane the design lives in: PD unless a free PI or PID point is chosen.
+pub fn plane_kind(session: &Session) -> ControllerKind {
+    session
+        .design
+        .free()
+        .map_or(ControllerKind::Pd, |f| f.controller)
+}
+
+/// The plane's axis names with units.
+pub fn axis_names(kind: ControllerKind) -> (&'static str, &'static str) {
+    match kind {
+        ControllerKind::Pi => ("Kp", "Ki (1/s)"),
+        ControllerKind::Pd | ControllerKind::Pid => ("Kp", "Kd (s)"),
+    }
+}
+
+/// The plane's coordinates of the design in effect: (Kp, Kd), or (Kp, Ki) in the PI plane.
+pub fn design_point(session: &Session, derived: &Derived) -> [f64; 2] {
+    let c = derived.design_controller();
+    match plane_kind(session) {
+        ControllerKind::Pi => [c.kp(), c.ki()],
+        _ => [c.kp(), c.kd()],
+    }
+}
+
+/// The free design point at plane coordinates `p`, the other terms kept (Tf, and the PID
+/// plane's Ki).
+pub fn free_at(session: &Session, derived: &Derived, p: [f64; 2]) -> FreeController {
+    let c = derived.design_controller();
+    let kind = plane_kind(session);
+    let tf_s = c.tf_s();
+    match kind {
+        ControllerKind::Pd => FreeController {
+            controller: kind,
+            kp: p[0],
+            ki_per_s: 0.0,
+            kd_s: p[1],
+            tf_s,
+        },
+        ControllerKind::Pi => FreeController {
+            controller: kind,
+            kp: p[0],
+            ki_per_s: p[1],
+            kd_s: 0.0,
+            tf_s: 0.0,
+        },
+        ControllerKind::Pid => FreeController {
+            controller: kind,
+            kp: p[0],
+            ki_per_s: c.ki(),
+            kd_s: p[1],
+            tf_s,
+        },
+    }
+}
+
+/// The map between the plane's gains and the screen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneFrame {
+    /// Where the axes' box is drawn (inside the view's rect, room left for the labels).
+    pub plot: egui::Rect,
+    pub x_range: [f64; 2],
+    pub y_range: [f64; 2],
+}
+
+impl PlaneFrame {
+    /// The frame of the plane `kind` in the view's rect `rect`.
+    pub fn new(derived: &Derived, kind: ControllerKind, rect: egui::Rect) -> Self {
+        let plot = egui::Rect::from_min_max(
+            egui::pos2(rect.left() + AXIS_ROOM_PT.0, rect.top() + 8.0),
+            egui::pos2(rect.right() - 12.0, rect.bottom() - AXIS_ROOM_PT.1),
+        );
+        let (x_max, y_max) = box_extent(derived, kind);
+        let range = |max: f64| [-BOX_BELOW_ZERO * max, max];
+        Self {
+            plot,
+            x_range: range(x_max),
+            y_range: range(y_max),
+        }
+    }
+
+    /// The screen position of plane point `p`.
+    pub fn to_screen(&self, p: [f64; 2]) -> egui::Pos2 {
+        let fx = (p[0] - self.x_range[0]) / (self.x_range[1] - self.x_range[0]);
+        let fy = (p[1] - self.y_range[0]) / (self.y_range[1] - self.y_range[0]);
+        egui::pos2(
+            self.plot.left() + fx as f32 * self.plot.width(),
+            self.plot.bottom() - fy as f32 * self.plot.height(),
+        )
+    }
+
+    /// The plane point under screen position `pos`.
+    pub fn from_screen(&self, pos: egui::Pos2) -> [f64; 2] {
+        let fx = f64::from((pos.x - self.plot.left()) / self.plot.width());
+        let fy = f64::from((self.plot.bottom() - pos.y) / self.plot.height());
+        [
+            self.x_range[0] + fx * (self.x_range[1] - self.x_range[0]),
+            self.y_range[0] + fy * (self.y_range[1] - self.y_range[0]),
+        ]
+    }
+
+    /// `p` held inside the box.
+    pub fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            p[0].clamp(self.x_range[0], self.x_range[1]),
+            p[1].clamp(self.y_range[0], self.y_range[1]),
+        ]
+    }
+}
+
+/// The view's extent on each axis: a multiple of the IMC-PD's gains at lambda_min (CDT), or
+/// at the home lambda where there is none.
+fn box_extent(derived: &Derived, kind: ControllerKind) -> (f64, f64) {
+    let line = &derived.imc_line;
+    let limit = line
+        .lambda_min_cdt
+        .or(line.lambda_min_disk)
+        .unwrap_or_else(|| {
+            let c = derived.controller;
+            [c.kc, c.kc * c.td_s]
+        });
+    let x_max = BOX_OVER_LIMIT * limit[0];
+    let y_max = match kind {
+        ControllerKind::Pi => {
+            // Ki's scale: Kp over the family's slowest nominal time scale.
+            let n = &derived.plant.nominal;
+            x_max / (n.tau + n.theta).max(f64::MIN_POSITIVE)
+        }
+        _ => BOX_OVER_LIMIT * limit[1],
+    };
+    let ok = |v: f64| if v.is_finite() && v > 0.0 { v } else { 1.0 };
+    (ok(x_max), ok(y_max))
+}
+
+/// The hover readout of a plane point, kept while the pointer stays on it.
+#[derive(Debug, Clone, PartialEq)]
+struct HoverReadout {
+    at: [f64; 2],
+    margin: Result<RobustGainMargin, String>,
+}
+
+/// Whether the design point is being dragged (egui's temporary memory).
+fn drag_id() -> egui::Id {
+    egui::Id::unique("plane_point_dragged")
+}
+
+/// The controller plane view in `ui`'s available rect.
+pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
+    let kind = plane_kind(session);
+    controls(ui, session, derived, kind, actions);
+    let available = ui.available_rect_before_wrap();
+    let rect = egui::Rect::from_min_max(
+        available.min,
+        egui::pos2(available.max.x, available.max.y - READOUT_ROOM_PT),
+    );
+    let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+    super::note_rect("plane_plot", &response);
+    let frame = PlaneFrame::new(derived, kind, rect);
+    let point = design_point(session, derived);
+    let point_pos = frame.to_screen(frame.clamp(point));
+
+    // The drag: pressed on the point, it follows the pointer until released.
+    if response.drag_started() {
+        let origin = ui.input(|i| i.pointer.press_origin());
+        let on_point = origin.is_some_and(|o| o.distance(point_pos) <= PICK_RADIUS_PT);
+        ui.data_mut(|d| d.insert_temp(drag_id(), on_point));
+    }
+    let dragging = ui.data(|d| d.get_temp::<bool>(drag_id())).unwrap_or(false);
+    if dragging
+        && (response.dragged() || response.drag_stopped())
+        && let Some(pos) = response.interact_pointer_pos()
+    {
+        let p = frame.clamp(frame.from_screen(pos));
+        let free = free_at(session, derived, p);
+        if session.design.free() != Some(&free) {
+            actions.push(Edit::SetDesign(Design::Free(free)));
+        }
+    }
+    if response.drag_stopped() {
+        ui.data_mut(|d| d.insert_temp(drag_id(), false));
+    }
+
+    let painter = ui.painter_at(rect);
+    let dark = super::is_dark(session);
+    draw_axes(&painter, &frame, kind, ui.visuals());
+    if kind == ControllerKind::Pd {
+        draw_imc_line(&painter, &frame, derived, dark);
+    }
+    // The design point, coloured by the CDT's verdict.
+    let verdict = derived.verdicts().cdt;
+    let fill = match verdict {
+        Verdict::Robust => Color32::from_rgb(0x2c, 0xa0, 0x2c),
+        _ => Color32::from_rgb(0xd6, 0x27, 0x28),
+    };
+    let outline = ui.visuals().strong_text_color();
+    painter.circle(
+        point_pos,
+        POINT_RADIUS_PT * super::line_scale(session),
+        fill,
+        Stroke::new(1.5, outline),
+    );
+
+    // The hover readout (not while dragging: the point's own readouts move then).
+    let hovered = response
+        .hover_pos()
+        .filter(|p| frame.plot.contains(*p) && !dragging);
+    let readout = hovered.map(|pos| {
+        let at = frame.from_screen(pos);
+        let id = egui::Id::unique("plane_hover_readout");
+        let kept: Option<HoverReadout> = ui.data(|d| d.get_temp(id));
+        match kept {
+            Some(r) if r.at == at => r,
+            _ => {
+                let margin = free_at(session, derived, at)
+                    .controller()
+                    .map_err(|e| e.to_string())
+                    .and_then(|c| derived.ray_margin(&c).map_err(|e| e.to_string()));
+                let r = HoverReadout { at, margin };
+                ui.data_mut(|d| d.insert_temp(id, r.clone()));
+                r
+            }
+        }
+    });
+    let (x_name, y_name) = axis_names(kind);
+    let text = match &readout {
+        Some(r) => format!(
+            "{x_name} {:.4}, {y_name} {:.4}: {}",
+            r.at[0],
+            r.at[1],
+            margin_text(&r.margin)
+        ),
+        None => "Hover a point: its robust gain margin along the ray through it and the worst \
+                 member there. Drag the design point to move it."
+            .to_string(),
+    };
+    let r = ui.label(RichText::new(text).small());
+    super::note_rect("plane_hover_readout", &r);
+}
+
+/// Room under the plane for the hover readout, points.
+const READOUT_ROOM_PT: f32 = 22.0;
+
+/// The plane's choice (PD, PI, PID), the design point's gains, Tf and the PID plane's Ki, and
+/// the way back to the IMC-PD of lambda.
+fn controls(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    kind: ControllerKind,
+    actions: &mut Actions,
+) {
+    let c = derived.design_controller();
+    ui.horizontal_wrapped(|ui| {
+        ui.strong("Controller plane").on_hover_text(
+            "C = Kp + Ki/s + Kd s/(Tf s + 1). Drag the point: every view follows. Hover a \
+             point: its robust gain margin along the ray through it.",
+        );
+        for (k, label) in [
+            (ControllerKind::Pd, "PD (Kp, Kd)"),
+            (ControllerKind::Pi, "PI (Kp, Ki)"),
+            (ControllerKind::Pid, "PID (Kp, Kd) at Ki"),
+        ] {
+            let on = k == kind && (session.design.free().is_some() || k == ControllerKind::Pd);
+            if ui.selectable_label(on, label).clicked() && k != kind {
+                let free = FreeController {
+                    controller: k,
+                    kp: c.kp(),
+                    ki_per_s: if k == ControllerKind::Pd { 0.0 } else { c.ki() },
+                    kd_s: if k == ControllerKind::Pi { 0.0 } else { c.kd() },
+                    tf_s: if k == ControllerKind::Pi {
+                        0.0
+                    } else {
+                        c.tf_s()
+                    },
+                };
+                actions.push(Edit::SetDesign(Design::Free(free)));
+            }
+        }
+        let imc = session.design.free().is_none();
+        if ui
+            .add_enabled(!imc, egui::Button::new("IMC-PD of lambda"))
+            .on_hover_text("Back to the IMC-PD line at the lambda slider's value.")
+            .clicked()
+        {
+            actions.push(Edit::SetDesign(Design::ImcPd));
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        let (x_name, y_name) = axis_names(kind);
+        let p = design_point(session, derived);
+        label_tip(
+            ui,
+            format!("{x_name} = {:.4}", p[0]),
+            "The design point's proportional gain.",
+        );
+        label_tip(
+            ui,
+            format!("{y_name} = {:.4}", p[1]),
+            "The design point's other gain (the plane's vertical axis).",
+        );
+        if kind == ControllerKind::Pid {
+            let mut ki = c.ki();
+            ui.label("Ki (1/s)");
+            if ui.add(egui::DragValue::new(&mut ki).speed(0.01)).changed()
+                && let Some(f) = session.design.free()
+            {
+                actions.push(Edit::SetDesign(Design::Free(FreeController {
+                    ki_per_s: ki,
+                    ..*f
+                })));
+            }
+        }
+        if kind != ControllerKind::Pi {
+            let mut tf_s = c.tf_s();
+            ui.label("Tf (s)");
+            if ui
+                .add(
+                    egui::DragValue::new(&mut tf_s)
+                        .speed(0.001)
+                        .range(0.0..=10.0),
+                )
+                .changed()
+            {
+                let p = design_point(session, derived);
+                let free = FreeController {
+                    tf_s,
+                    ..free_at(session, derived, p)
+                };
+                actions.push(Edit::SetDesign(Design::Free(free)));
+            }
+        }
+        let v = derived.verdicts();
+        ui.label(RichText::new(format!("CDT: {}", v.cdt.text())).strong());
+        ui.label(format!("disk: {}", v.disk.text()));
+    });
+}
+
+/// Round tick values across `range`: 1, 2 or 5 times a power of ten apart, about 6 of them.
+fn ticks(range: [f64; 2]) -> Vec<f64> {
+    let span = range[1] - range[0];
+    if !(span.is_finite() && span > 0.0) {
+        return Vec::new();
+    }
+    let raw = span / 6.0;
+    let decade = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * decade)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * decade);
+    let first = (range[0] / step).ceil() as i64;
+    let last = (range[1] / step).floor() as i64;
+    (first..=last).map(|i| i as f64 * step).collect()
+}
+
+fn draw_axes(
+    painter: &egui::Painter,
+    frame: &PlaneFrame,
+    kind: ControllerKind,
+    visuals: &egui::Visuals,
+) {
+    let text = visuals.text_color();
+    let grid = visuals.weak_text_color().gamma_multiply(0.3);
+    let axis = Stroke::new(1.0, visuals.weak_text_color());
+    let font = egui::FontId::proportional(11.0);
+    painter.rect_stroke(
+        frame.plot,
+        0.0,
+        Stroke::new(1.0, grid),
+        egui::StrokeKind::Inside,
+    );
+    for x in ticks(frame.x_range) {
+        let top = frame.to_screen([x, frame.y_range[1]]);
+        let bottom = frame.to_screen([x, frame.y_range[0]]);
+        painter.line_segment([top, bottom], Stroke::new(1.0, grid));
+        painter.text(
+            bottom + egui::vec2(0.0, 3.0),
+            egui::Align2::CENTER_TOP,
+            format!("{}", round_label(x)),
+            font.clone(),
+            text,
+        );
+    }
+    for y in ticks(frame.y_range) {
+        let left = frame.to_screen([frame.x_range[0], y]);
+        let right = frame.to_screen([frame.x_range[1], y]);
+        painter.line_segment([left, right], Stroke::new(1.0, grid));
+        painter.text(
+            left - egui::vec2(4.0, 0.0),
+            egui::Align2::RIGHT_CENTER,
+            format!("{}", round_label(y)),
+            font.clone(),
+            text,
+        );
+    }
+    // The axes through 0.
+    let o = frame.to_screen([0.0, 0.0]);
+    painter.line_segment(
+        [
+            egui::pos2(frame.plot.left(), o.y),
+            egui::pos2(frame.plot.right(), o.y),
+        ],
+        axis,
+    );
+    painter.line_segment(
+        [
+            egui::pos2(o.x, frame.plot.top()),
+            egui::pos2(o.x, frame.plot.bottom()),
+        ],
+        axis,
+    );
+    let (x_name, y_name) = axis_names(kind);
+    painter.text(
+        frame.plot.right_bottom() + egui::vec2(0.0, 16.0),
+        egui::Align2::RIGHT_TOP,
+        x_name,
+        font.clone(),
+        text,
+    );
+    painter.text(
+        frame.plot.left_top() + egui::vec2(6.0, 4.0),
+        egui::Align2::LEFT_TOP,
+        y_name,
+        font,
+        text,
+    );
+}
+
+/// A tick value as printed: without float noise (0.30000000000000004 reads 0.3).
+fn round_label(v: f64) -> f64 {
+    if v == 0.0 {
+        return 0.0;
+    }
+    let digits = 6 - v.abs().log10().ceil() as i32;
+    let f = 10f64.powi(digits.clamp(0, 15));
+    (v * f).round() / f
+}
+
+/// The IMC-PD line through the origin, its lambda ticks and both lambda_min.
+fn draw_imc_line(painter: &egui::Painter, frame: &PlaneFrame, derived: &Derived, dark: bool) {
+    let line = &derived.imc_line;
+    let color = if dark {
+        Color32::from_gray(200)
+    } else {
+        Color32::from_gray(70)
+    };
+    let font = egui::FontId::proportional(10.5);
+    if let Some(far) = line
+        .ticks
+        .iter()
+        .map(|t| t.1)
+        .max_by(|a, b| a[0].total_cmp(&b[0]))
+    {
+        painter.line_segment(
+            [frame.to_screen([0.0, 0.0]), frame.to_screen(far)],
+            Stroke::new(1.5, color),
+        );
+    }
+    for (lambda_s, p) in &line.ticks {
+        let at = frame.to_screen(*p);
+        if !frame.plot.contains(at) {
+            continue;
+        }
+        painter.circle_filled(at, 2.5, color);
+        painter.text(
+            at + egui::vec2(6.0, 2.0),
+            egui::Align2::LEFT_TOP,
+            format!("lambda {lambda_s}"),
+            font.clone(),
+            color,
+        );
+    }
+    for (p, name, c) in [
+        (line.lambda_min_cdt, "lambda_min CDT", palette::K_N),
+        (line.lambda_min_disk, "lambda_min disk", palette::T0_L),
+    ] {
+        let Some(p) = p else { continue };
+        let at = frame.to_screen(p);
+        painter.circle_stroke(at, 5.0, Stroke::new(2.0, c));
+        painter.text(
+            at + egui::vec2(-8.0, -4.0),
+            egui::Align2::RIGHT_BOTTOM,
+            name,
+            font.clone(),
+            c,
+        );
+    }
+}
+
+/// A robust gain margin in words: "robust gain margin 1.352 (w 3.21 rad/s; K 2.89, tau 0.29,
+/// theta 0.11)".
+pub fn margin_text(margin: &Result<RobustGainMargin, String>) -> String {
+    match margin {
+        Err(e) => format!("no analysis: {e}"),
+        Ok(m) => {
+            let value = match m.value {
+                None => "infinite".to_string(),
+                Some(v) => format!("{v:.4}"),
+            };
+            let robust = if m.robust { "" } else { " (not robust)" };
+            let at = match (m.omega_rad_s, m.plant) {
+                (Some(w), Some(q)) => format!(
+                    " at w {w:.3} rad/s, worst member K {:.3}, tau {:.3}, theta {:.3}",
+                    q.k, q.tau, q.theta
+                ),
+                _ => String::new(),
+            };
+            format!("robust gain margin {value}{robust}{at}")
+        }
+    }
+}
