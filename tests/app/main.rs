@@ -7,6 +7,7 @@
 //! * [`layout`]: presentation mode on 1280 x 800 and 1024 x 768 projectors, every lesson step;
 //! * [`lessons`]: lesson mode (steps, tasks, links, keys) and a snapshot per built-in step;
 //! * [`sliders`]: the lambda and w controls under pointer and key events;
+//! * [`plane`]: the controller plane's design point dragged, the lambda slider, hover readouts;
 //! * [`steps`]: the step view (the worst member's step, the band, metrics against the set
 //!   point, keys off the curves) and the margins' colour key;
 //! * [`io`]: the code behind the dialogs, and the path window where none opens;
@@ -24,6 +25,7 @@ mod io;
 mod launch;
 mod layout;
 mod lessons;
+mod plane;
 mod render_cmd;
 mod sliders;
 mod snapshots;

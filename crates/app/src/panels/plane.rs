@@ -331,8 +331,11 @@ fn controls(
         );
         if kind == ControllerKind::Pid {
             let mut ki = c.ki();
-            ui.label("Ki (1/s)");
-            if ui.add(egui::DragValue::new(&mut ki).speed(0.01)).changed()
+            let label = ui.label("Ki (1/s)");
+            if ui
+                .add(egui::DragValue::new(&mut ki).speed(0.01))
+                .labelled_by(label.id)
+                .changed()
                 && let Some(f) = session.design.free()
             {
                 actions.push(Edit::SetDesign(Design::Free(FreeController {
@@ -343,13 +346,14 @@ fn controls(
         }
         if kind != ControllerKind::Pi {
             let mut tf_s = c.tf_s();
-            ui.label("Tf (s)");
+            let label = ui.label("Tf (s)");
             if ui
                 .add(
                     egui::DragValue::new(&mut tf_s)
                         .speed(0.001)
                         .range(0.0..=10.0),
                 )
+                .labelled_by(label.id)
                 .changed()
             {
                 let p = design_point(session, derived);

@@ -462,6 +462,12 @@ impl Characteristic {
                 vec![c.kp, c.kp * c.tf_s + c.kd],
             )
         };
+        // Tf = 0 leaves a zero leading coefficient: dropped, so that the zero-free radius
+        // (which bounds by the leading term) is finite.
+        let mut d = d;
+        while d.len() > 1 && d.last() == Some(&0.0) {
+            d.pop();
+        }
         Self {
             d,
             m,
@@ -549,7 +555,8 @@ pub fn zeros_right_of(ch: &Characteristic, sigma: f64) -> Option<usize> {
         }
     };
     let f = |t: f64| ch.eval(point(t)).0;
-    let n = ((2.0 * r * ch.theta_s).ceil() as usize * 8).clamp(256, 2_000_000);
+    // In floating point before the cast: a huge or infinite radius must not overflow.
+    let n = ((2.0 * r * ch.theta_s).ceil() * 8.0).clamp(256.0, 2_000_000.0) as usize;
     let mut total = 0.0;
     let (mut t0, mut f0) = (0.0, f(0.0));
     for i in 1..=2 * n {

@@ -1,0 +1,261 @@
+//! The controller plane under a user's hands (egui_kittest pointer events): the design point
+//! pressed, dragged and released moves the gains and every verdict to what the library says
+//! for that controller; the lambda slider puts it back on the IMC-PD line; the hover readout
+//! is the gain ray's robust gain margin; a snapshot of the view with what it shows asserted.
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use robust_servo_app::RobustServoApp;
+use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text, plane_kind};
+use robust_servo_app::platform::RectSink;
+use robust_servo_app::session::{Design, Session, View};
+use robust_servo_core::analysis::{Controller, Verdict, analyse_controller, gain_ray};
+use robust_servo_core::model::{Family, ImcPd};
+
+/// The two window sizes the view is driven at, points.
+const SIZES: [(f32, f32); 2] = [(1280.0, 800.0), (1024.0, 768.0)];
+
+fn plane_session() -> Session {
+    Session {
+        view: View::Plane,
+        ..Session::default()
+    }
+}
+
+fn harness_at(
+    session: Session,
+    size: (f32, f32),
+    wgpu: bool,
+) -> (Harness<'static, RobustServoApp>, RectSink) {
+    let builder = Harness::builder().with_size(egui::vec2(size.0, size.1));
+    let builder = if wgpu { builder.wgpu() } else { builder };
+    let mut h = builder.build_eframe(move |cc| RobustServoApp::with_creation_context(cc, session));
+    let sink = RectSink::install(&h.ctx);
+    h.run();
+    h.run();
+    (h, sink)
+}
+
+/// The plane's frame as the last frame drew it.
+fn frame(h: &Harness<'static, RobustServoApp>, sink: &RectSink) -> PlaneFrame {
+    let rects = sink.take();
+    let rect = rects
+        .iter()
+        .find(|(n, _)| *n == "plane_plot")
+        .unwrap_or_else(|| panic!("the plane was not drawn: {rects:?}"))
+        .1;
+    let app = h.state();
+    PlaneFrame::new(&app.derived, plane_kind(&app.session), rect)
+}
+
+/// Presses at `from`, moves to `to` in ten steps, releases there.
+fn drag(h: &mut Harness<'static, RobustServoApp>, from: egui::Pos2, to: egui::Pos2) {
+    h.drag_at(from);
+    h.step();
+    for i in 1..=10 {
+        h.hover_at(from + (to - from) * (i as f32 / 10.0));
+        h.step();
+    }
+    h.drop_at(to);
+    h.run();
+}
+
+/// The verdicts' words in the design panel's rows.
+fn verdict_word(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Robust => "robust",
+        Verdict::NotRobust => "not robust",
+        Verdict::NominalUnstable => "nominal loop unstable",
+    }
+}
+
+#[test]
+fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
+    let plant = Family::table2().uncertain_plant();
+    for size in SIZES {
+        let (mut h, sink) = harness_at(plane_session(), size, false);
+        // Two targets: half the gains of lambda_min (CDT) on the IMC line's side, robust; and
+        // twice them, not robust.
+        for (share, want_robust) in [(0.5, true), (2.0, false)] {
+            let f = frame(&h, &sink);
+            let limit = h.state().derived.imc_line.lambda_min_cdt.unwrap();
+            let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+            let to = f.to_screen([limit[0] * share, limit[1] * share * 0.8]);
+            drag(&mut h, from, to);
+            let app = h.state();
+            assert!(app.error.is_none(), "{size:?}: {:?}", app.error);
+            let Design::Free(free) = app.session.design else {
+                panic!(
+                    "{size:?}: the drag left the design at {:?}",
+                    app.session.design
+                );
+            };
+            // The point is where the pointer let go (the frame's own inverse, within a
+            // hundredth of a point's worth of gain).
+            let want = f.from_screen(to);
+            let per_pt = [
+                (f.x_range[1] - f.x_range[0]) / f64::from(f.plot.width()),
+                (f.y_range[1] - f.y_range[0]) / f64::from(f.plot.height()),
+            ];
+            assert!(
+                (free.kp - want[0]).abs() <= 0.01 * per_pt[0]
+                    && (free.kd_s - want[1]).abs() <= 0.01 * per_pt[1],
+                "{size:?}: {free:?} vs {want:?}"
+            );
+            // The readouts show those gains.
+            for text in [
+                format!("Kp = {:.4}", free.kp),
+                format!("Kd (s) = {:.4}", free.kd_s),
+            ] {
+                assert!(h.query_by_label(&text).is_some(), "{size:?}: no {text}");
+            }
+            // The verdicts are the library's for that controller, and the panel says them.
+            let c = Controller::pd(free.kp, free.kd_s, 0.0).unwrap();
+            let a = analyse_controller(&plant, &c).unwrap();
+            let v = app.derived.verdicts();
+            assert_eq!(
+                (v.nominal_stable, v.disk, v.cdt),
+                (a.verdicts.nominal_stable, a.verdicts.disk, a.verdicts.cdt),
+                "{size:?}"
+            );
+            assert_eq!(v.cdt.is_robust(), want_robust, "{size:?}: {c:?}");
+            assert_eq!(app.derived.peaks, a.peaks);
+            let worst = a.worst_member(&plant, None).unwrap();
+            assert_eq!(app.derived.worst, Some(worst));
+            let shown: Vec<_> = h.query_all_by_label(verdict_word(a.verdicts.cdt)).collect();
+            assert!(
+                !shown.is_empty(),
+                "{size:?}: the CDT's verdict is not shown"
+            );
+            // The value set at w is the controller's.
+            let at =
+                robust_servo_core::analysis::LoopAnalysis::new(&plant, &c, app.session.omega_rad_s);
+            assert_eq!(app.derived.at_omega, at);
+        }
+    }
+}
+
+#[test]
+fn a_press_away_from_the_point_does_not_move_it() {
+    let (mut h, sink) = harness_at(plane_session(), SIZES[0], false);
+    let f = frame(&h, &sink);
+    let at = f.to_screen(design_point(&h.state().session, &h.state().derived));
+    let away = at + egui::vec2(80.0, -60.0);
+    drag(&mut h, away, away + egui::vec2(40.0, 0.0));
+    assert_eq!(h.state().session.design, Design::ImcPd);
+}
+
+#[test]
+fn the_lambda_slider_moves_the_point_onto_the_imc_line() {
+    for size in SIZES {
+        let (mut h, sink) = harness_at(plane_session(), size, false);
+        let f = frame(&h, &sink);
+        let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+        drag(&mut h, from, from + egui::vec2(60.0, 30.0));
+        assert!(matches!(h.state().session.design, Design::Free(_)));
+        // A click on the lambda slider, 70 % along.
+        let rect = h
+            .get_by_role_and_label(egui::accesskit::Role::Slider, "lambda")
+            .rect();
+        let spot = egui::pos2(rect.left() + 0.7 * rect.width(), rect.center().y);
+        h.drag_at(spot);
+        h.step();
+        h.drop_at(spot);
+        h.run();
+        let app = h.state();
+        assert_eq!(app.session.design, Design::ImcPd, "{size:?}");
+        let imc = ImcPd::design(
+            &app.session.family.uncertain_plant().nominal,
+            app.session.lambda_s,
+        )
+        .unwrap();
+        let p = design_point(&app.session, &app.derived);
+        assert_eq!(p, [imc.kc, imc.kc * imc.td_s], "{size:?}");
+        assert!(h.query_by_label(&format!("Kp = {:.4}", imc.kc)).is_some());
+        // The lambda path's own numbers: the curves of the family's cache.
+        assert_eq!(
+            app.derived.curves,
+            app.derived.search.cache().curves(app.session.lambda_s)
+        );
+    }
+}
+
+#[test]
+fn the_hover_readout_is_the_gain_ray_s() {
+    let plant = Family::table2().uncertain_plant();
+    for size in SIZES {
+        let (mut h, sink) = harness_at(plane_session(), size, false);
+        let f = frame(&h, &sink);
+        for rel in [(0.3, 0.6), (0.8, 0.2)] {
+            let pos = egui::pos2(
+                f.plot.left() + rel.0 * f.plot.width(),
+                f.plot.top() + rel.1 * f.plot.height(),
+            );
+            h.hover_at(pos);
+            h.run();
+            let p = f.from_screen(pos);
+            let c = Controller::pd(p[0], p[1], 0.0).unwrap();
+            let margin = gain_ray(&plant, &c).unwrap().margin();
+            let want = margin_text(&Ok(margin));
+            assert!(
+                h.query_by_label_contains(&want).is_some(),
+                "{size:?}: no readout {want:?}"
+            );
+            assert!(margin.plant.is_some(), "a worst member on the boundary");
+        }
+    }
+}
+
+/// Every text the last frame paints where it can be seen.
+fn painted_texts(h: &Harness<'static, RobustServoApp>) -> Vec<String> {
+    fn collect(shape: &egui::Shape, clip: egui::Rect, out: &mut Vec<String>) {
+        match shape {
+            egui::Shape::Text(t) if clip.intersects(t.visual_bounding_rect()) => {
+                out.push(t.galley.text().to_string());
+            }
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| collect(s, clip, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    for c in &h.output().shapes {
+        collect(&c.shape, c.clip_rect, &mut out);
+    }
+    out
+}
+
+#[test]
+fn snapshot_plane_after_a_drag() {
+    let (mut h, sink) = harness_at(plane_session(), SIZES[0], true);
+    let f = frame(&h, &sink);
+    let limit = h.state().derived.imc_line.lambda_min_cdt.unwrap();
+    let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+    // Snap the target to whole points: the snapshot's point lands on the same pixels.
+    let to = f.to_screen([limit[0] * 0.6, limit[1] * 0.5]).round();
+    drag(&mut h, from, to);
+    h.run();
+    crate::snapshots::mask_timing(&mut h);
+    // What the view shows: the IMC line's ticks and both lambda_min, the axes' names, the
+    // gains and the verdict of the point.
+    let texts = painted_texts(&h);
+    for want in [
+        "lambda_min CDT",
+        "lambda_min disk",
+        "Kp",
+        "Kd (s)",
+        "lambda 0.2",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == want),
+            "the frame does not show {want:?}: {texts:?}"
+        );
+    }
+    let Design::Free(free) = h.state().session.design else {
+        panic!("not moved");
+    };
+    assert!(h.query_by_label(&format!("Kp = {:.4}", free.kp)).is_some());
+    assert!(h.query_by_label("Free PD design").is_some());
+    assert!(h.state().derived.verdicts().cdt.is_robust());
+    h.snapshot("plane_free_pd_after_drag");
+}
