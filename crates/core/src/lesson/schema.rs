@@ -149,7 +149,7 @@ impl View {
             View::Curves => "Curves over w",
             View::Steps => "Step responses",
             View::Family => "Family & identification",
-            View::Plane => "Controller plane",
+            View::Plane => "Plane",
         }
     }
 }
