@@ -1449,7 +1449,15 @@ mod tests {
                 );
                 let u = inverse_plant(&q, w);
                 assert!(in_u_set(&plant, w, u), "{q:?} at {w}");
-                assert!(!in_u_set(&plant, w, u * 3.0), "3 u of {q:?} at {w}");
+                // Past the largest |1/p| of the box, w sqrt(1 + (w tau+)^2) / K-: outside
+                // whatever the phase (a fixed factor such as 3 can still land on a member at
+                // high w, where tau spreads |1/p| by a factor of about 4).
+                let largest = w * (1.0 + (w * b.tau.hi).powi(2)).sqrt() / b.k.lo;
+                let past = u * (1.01 * largest / u.norm());
+                assert!(
+                    !in_u_set(&plant, w, past),
+                    "{past} beyond the box's 1/p at {w}"
+                );
             }
         }
     }
