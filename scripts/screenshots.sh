@@ -11,7 +11,7 @@ cargo build --quiet --bin robust-servo
 bin=target/debug/robust-servo
 out=assets/screenshots
 mkdir -p "$out"
-for tab in overview nyquist curves steps family; do
+for tab in overview nyquist curves steps family plane; do
   "$bin" render --view app --tab "$tab" --width 1280 --height 800 --out "$out/$tab.png"
 done
 "$bin" render --lesson design-cdt --theme projector --presentation --width 1280 --height 800 \

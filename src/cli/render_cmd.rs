@@ -27,6 +27,8 @@ pub enum RenderTab {
     Curves,
     Steps,
     Family,
+    /// The controller plane (the design point, the IMC-PD line and its lambda ticks).
+    Plane,
 }
 
 /// The theme of the frame.
@@ -155,6 +157,7 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
             RenderTab::Curves => View::Curves,
             RenderTab::Steps => View::Steps,
             RenderTab::Family => View::Family,
+            RenderTab::Plane => View::Plane,
         },
         options: robust_servo_app::session::ViewOptions {
             presentation: req.presentation,
