@@ -2,7 +2,8 @@
 //! user does (tests/common/cli.rs) and checks what it prints against the core crate.
 //!
 //! * [`cli_analysis`], [`cli_worst`] (the analysis subcommands' JSON and CSV), [`cli_app`]
-//!   (the app's files on the command line), [`sim_cli`], [`ident_cli`];
+//!   (the app's files on the command line), [`cli_controller`] (`analyze --controller`),
+//!   [`cli_region`] (`region`), [`sim_cli`], [`ident_cli`];
 //! * identification by the CLI: [`ident_rig`] (records of the rig), [`ident_poor_fits`];
 //! * [`lessons`] (lesson files), [`fuzz_inputs`] (every input a user brings, malformed on
 //!   purpose), [`limits`] (lesson files' limits, the refusals every family subcommand shares,

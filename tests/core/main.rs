@@ -4,7 +4,10 @@
 //! * analysis: [`analysis_paper`] (the paper's numbers), [`analysis_oracle`] (value sets, l,
 //!   rho_c against oracles written from the definitions, tests/common), [`analysis_families`]
 //!   (other families: tiny and huge parameters, zero delays, one member), [`analysis_edges`],
-//!   [`analysis_worst`], [`analysis_conservatism`];
+//!   [`analysis_worst`], [`analysis_conservatism`]; any controller: [`controller_oracle`]
+//!   (PD, PI, PID over random boxes against Newton poles of sampled members, the gain ray's
+//!   interval ends), [`region_oracle`] (the region of robust controllers against gain rays,
+//!   the design search and the members' poles);
 //! * simulation: [`sim_linear`], [`sim_metrics`] (step metrics against the set
 //!   point), [`sim_servo`], [`sim_calibration`] (Table 2 and lambda_min from
 //!   the campaign), [`sim_limit`] (the servo's own lambda limit);
