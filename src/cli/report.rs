@@ -797,9 +797,14 @@ impl From<&robust_servo_core::analysis::WorstMember> for WorstReport {
 /// `margins --json`: the worst margins over the box at one lambda; each `{value, omega_rad_s,
 /// plant, reason}`, `value` `null` where the margin is infinite or undefined, and `reason`
 /// saying why (or what a value that is not an ordinary margin means).
+/// With `--controller`, `lambda_s` gives way to `controller` (its kind and gains) and the gain
+/// margin is the box's robust gain margin along the controller's ray.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MarginsReport {
-    pub lambda_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerGainsReport>,
     pub nominal_stable: bool,
     /// Every member of the box is stable (gain margin > 1).
     pub robust: bool,
@@ -813,7 +818,28 @@ pub struct MarginsReport {
 impl From<&robust_servo_core::analysis::FamilyMargins> for MarginsReport {
     fn from(m: &robust_servo_core::analysis::FamilyMargins) -> Self {
         Self {
-            lambda_s: m.lambda_s,
+            lambda_s: Some(m.lambda_s),
+            controller: None,
+            nominal_stable: m.nominal_stable,
+            robust: m.robust,
+            gain_margin: m.gain_margin,
+            phase_margin_deg: m.phase_margin_deg,
+            delay_margin_s: m.delay_margin_s,
+            ms: m.ms,
+            mt: m.mt,
+        }
+    }
+}
+
+impl MarginsReport {
+    /// The margins of the box under any controller `c`.
+    pub fn of_controller(
+        c: &Controller,
+        m: &robust_servo_core::analysis::controller_analysis::ControllerMargins,
+    ) -> Self {
+        Self {
+            lambda_s: None,
+            controller: Some(ControllerGainsReport::from(c)),
             nominal_stable: m.nominal_stable,
             robust: m.robust,
             gain_margin: m.gain_margin,

@@ -5,7 +5,7 @@ use crate::cli::report::{ConservatismReport, MarginsReport, WorstReport, to_json
 use robust_servo_core::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
 use robust_servo_core::analysis::design::DesignSearch;
 use robust_servo_core::analysis::{
-    FamilyMargin, NegativeReach, conservatism, family_margins, worst_member,
+    FamilyMargin, NegativeReach, analyse_controller, conservatism, family_margins, worst_member,
 };
 use robust_servo_core::model::Family;
 use std::io::Write;
@@ -75,18 +75,37 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
 /// The options of `margins`: a family, lambda, `--json`.
 pub type MarginsArgs = super::LambdaArgs;
 
+/// `margins`: the worst margins over the box, for the IMC-PD of `--lambda` or, with
+/// `--controller`, for any PD, PI or PID (its gain margin: the robust gain margin along its ray).
 pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if args.controller.resolve()?.is_some() {
-        return Err(CliError::new(
-            "margins --controller is not available yet: `analyze --controller ... --json` gives \
-             the robust gain margin",
-        ));
-    }
+    let controller = args.controller.resolve()?;
     let (_, search) = load(&args.family)?;
-    let reach = NegativeReach::of(&search);
-    let m = family_margins(&search, reach.as_ref(), args.lambda)?;
+    let (report, design) = match &controller {
+        None => {
+            let reach = NegativeReach::of(&search);
+            let m = family_margins(&search, reach.as_ref(), args.lambda)?;
+            (
+                MarginsReport::from(&m),
+                format!("lambda = {} s", m.lambda_s),
+            )
+        }
+        Some(c) => {
+            let plant = search.plant();
+            let a = analyse_controller(plant, c)?;
+            let m = a.margins(plant);
+            let design = format!(
+                "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
+                c.kind().name().to_uppercase(),
+                c.kp(),
+                c.ki(),
+                c.kd(),
+                c.tf_s()
+            );
+            (MarginsReport::of_controller(c, &m), design)
+        }
+    };
     if args.json {
-        return write_out(out, &to_json_text(&MarginsReport::from(&m)));
+        return write_out(out, &to_json_text(&report));
     }
     let row = |name: &str, m: &FamilyMargin| {
         let value = match (m.value, m.omega_rad_s, m.plant) {
@@ -108,21 +127,20 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
             None => format!("{name:<18} {value}\n"),
         }
     };
-    let state = if !m.nominal_stable {
+    let state = if !report.nominal_stable {
         "the nominal loop is unstable"
-    } else if m.robust {
+    } else if report.robust {
         "every member of the box is stable"
     } else {
         "a member of the box is unstable or on the stability boundary"
     };
     let text = format!(
-        "Worst margins over the box at lambda = {} s ({state}):\n{}{}{}{}{}",
-        m.lambda_s,
-        row("gain margin", &m.gain_margin),
-        row("phase margin (deg)", &m.phase_margin_deg),
-        row("delay margin (s)", &m.delay_margin_s),
-        row("Ms = max |S|", &m.ms),
-        row("Mt = max |T|", &m.mt),
+        "Worst margins over the box at {design} ({state}):\n{}{}{}{}{}",
+        row("gain margin", &report.gain_margin),
+        row("phase margin (deg)", &report.phase_margin_deg),
+        row("delay margin (s)", &report.delay_margin_s),
+        row("Ms = max |S|", &report.ms),
+        row("Mt = max |T|", &report.mt),
     );
     write_out(out, &text)
 }

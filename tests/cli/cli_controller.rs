@@ -1,5 +1,6 @@
 //! `analyze --controller pd|pi|pid`: the IMC-PD as a PD gives the `--lambda` numbers, the robust
-//! gain margin and intervals in the JSON, and bad controllers refused with the flag named.
+//! gain margin and intervals in the JSON, `margins --controller` the lambda path's margins, and
+//! bad controllers refused with the flag named.
 
 use crate::cli_support::run_cli;
 use serde_json::Value;
@@ -132,4 +133,70 @@ fn bad_controllers_exit_2_naming_the_flag() {
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
+}
+
+#[test]
+fn margins_of_the_imc_pd_as_a_pd_match_the_lambda_path() {
+    // The lambda path takes the margins from the design search's cached frame of lambda = 1;
+    // the controller path from the controller's own loop analysis and gain ray: two ways to
+    // the same numbers, robust (0.265 s) and not (0.15 s).
+    let nominal = json(&["analyze", "--json"])["nominal"].clone();
+    let (k0, tau0) = (
+        nominal["K"].as_f64().unwrap(),
+        nominal["tau"].as_f64().unwrap(),
+    );
+    for lambda in [0.265, 0.15] {
+        let l = lambda.to_string();
+        let imc = json(&["margins", "--lambda", &l, "--json"]);
+        let kp = format!("{:e}", 1.0 / (lambda * k0));
+        let kd = format!("{:e}", tau0 / (lambda * k0));
+        let pd = json(&[
+            "margins",
+            "--controller",
+            "pd",
+            "--kp",
+            &kp,
+            "--kd",
+            &kd,
+            "--json",
+        ]);
+        assert_eq!(pd["controller"]["kind"], "pd");
+        assert!(pd.get("lambda_s").is_none() && imc["lambda_s"].as_f64() == Some(lambda));
+        assert_eq!(imc["robust"], pd["robust"], "lambda {lambda}");
+        assert_eq!(
+            imc["nominal_stable"], pd["nominal_stable"],
+            "lambda {lambda}"
+        );
+        for key in [
+            "gain_margin",
+            "phase_margin_deg",
+            "delay_margin_s",
+            "ms",
+            "mt",
+        ] {
+            match (imc[key]["value"].as_f64(), pd[key]["value"].as_f64()) {
+                (Some(a), Some(b)) => assert!(
+                    (a - b).abs() <= 1e-4 * a.abs().max(1.0),
+                    "{key} at lambda {lambda}: {a} against {b}"
+                ),
+                (None, None) => {}
+                (a, b) => panic!("{key} at lambda {lambda}: {a:?} against {b:?}"),
+            }
+        }
+    }
+    // Text output names the controller.
+    let (code, out, err) = run_cli(&[
+        "margins",
+        "--controller",
+        "pi",
+        "--kp",
+        "0.3",
+        "--ki",
+        "0.2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.starts_with("Worst margins over the box at PI Kp = 0.3"),
+        "{out}"
+    );
 }
