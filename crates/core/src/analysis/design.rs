@@ -753,8 +753,14 @@ pub(crate) fn refine_maxima_with(
     best
 }
 
-/// Golden-section search for the maximum of `f` over [lo, hi] in log w: (w, value).
-fn golden_max(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, iterations: usize) -> (f64, f64) {
+/// Golden-section search for the maximum of `f` over [lo, hi] in log w: (w, value). The one
+/// golden section of the analysis (the peaks, the gain ray's and the region's extremes).
+pub(crate) fn golden_max(
+    f: &impl Fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    iterations: usize,
+) -> (f64, f64) {
     let ratio = (5f64.sqrt() - 1.0) / 2.0;
     let (mut a, mut b) = (lo.ln(), hi.ln());
     let g = |x: f64| f(x.exp());

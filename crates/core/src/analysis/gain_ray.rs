@@ -696,32 +696,7 @@ fn golden_max(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
     if lo.is_nan() || hi.is_nan() || lo >= hi {
         return (lo, f(lo));
     }
-    let ratio = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut a, mut b) = (lo.ln(), hi.ln());
-    let g = |x: f64| f(x.exp());
-    let mut c = b - ratio * (b - a);
-    let mut d = a + ratio * (b - a);
-    let (mut fc, mut fd) = (g(c), g(d));
-    for _ in 0..GOLDEN_STEPS {
-        if fc >= fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - ratio * (b - a);
-            fc = g(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + ratio * (b - a);
-            fd = g(d);
-        }
-    }
-    if fc >= fd {
-        (c.exp(), fc)
-    } else {
-        (d.exp(), fd)
-    }
+    super::design::golden_max(&f, lo, hi, GOLDEN_STEPS)
 }
 
 impl GainRay {

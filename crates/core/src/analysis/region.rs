@@ -1197,36 +1197,15 @@ fn subtract(
 /// worse than the value at `start`: (w, value).
 fn golden(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, start: f64, maximise: bool) -> (f64, f64) {
     let s = if maximise { 1.0 } else { -1.0 };
-    let g = |x: f64| s * f(x.exp());
-    let mut best = (start.ln(), g(start.ln()));
+    let start = start.ln().exp();
+    let mut best = (start, s * f(start));
     if lo < hi {
-        let ratio = (5f64.sqrt() - 1.0) / 2.0;
-        let (mut a, mut b) = (lo.ln(), hi.ln());
-        let mut c = b - ratio * (b - a);
-        let mut d = a + ratio * (b - a);
-        let (mut fc, mut fd) = (g(c), g(d));
-        for _ in 0..GOLDEN_STEPS {
-            if fc >= fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - ratio * (b - a);
-                fc = g(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + ratio * (b - a);
-                fd = g(d);
-            }
-        }
-        for cand in [(c, fc), (d, fd)] {
-            if cand.1 > best.1 {
-                best = cand;
-            }
+        let (w, v) = super::design::golden_max(&|w: f64| s * f(w), lo, hi, GOLDEN_STEPS);
+        if v > best.1 {
+            best = (w, v);
         }
     }
-    (best.0.exp(), s * best.1)
+    (best.0, s * best.1)
 }
 
 /// The plant's l(w) at the points of a lattice w_k = 10^(k / LATTICE_PER_DECADE) / T shared by
