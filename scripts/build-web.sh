@@ -5,7 +5,8 @@
 #
 # 1. the wasm32 target (rustup) and wasm-bindgen-cli at exactly the version of the wasm-bindgen
 #    crate in Cargo.lock, installed by `cargo install` only when the one on PATH differs
-#    (cached in ~/.cargo/bin; 6 to 11 minutes the first time);
+#    (cached in ~/.cargo/bin; about 2.5 minutes on 2 cores the first time);
+#    (never through a RUSTC_WORKSPACE_WRAPPER such as scripts/clippy-rustc: that would lint it);
 # 2. `cargo build --profile web-release --target wasm32-unknown-unknown` of the app, in its own
 #    target directory (target/web, or $WEB_TARGET_DIR) so that it does not wait on the native
 #    builds' lock on target/;
@@ -44,7 +45,13 @@ have=$(wasm-bindgen --version 2>/dev/null | awk '{ print $2 }' || true)
 if [ "$have" != "$want" ]; then
     echo "build-web: installing wasm-bindgen-cli $want (found: ${have:-none}) ($(stamp))"
     # Without --locked: the CLI's own lock file names versions this registry mirror may lack.
-    cargo install wasm-bindgen-cli --version "$want"
+    # Without the default features (rustls for the test runner's downloads, unused here) and
+    # built for compile time rather than speed (opt-level 1, no LTO, no debug info): 2.4 minutes
+    # on 2 cores instead of 6 to 11, and its output is byte for byte the same (it runs 1.3 s
+    # instead of 1.1 s on this app's .wasm; measured 2026-12-17).
+    CARGO_PROFILE_RELEASE_OPT_LEVEL=1 CARGO_PROFILE_RELEASE_LTO=false \
+        CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 CARGO_PROFILE_RELEASE_DEBUG=false \
+        env -u RUSTC_WORKSPACE_WRAPPER cargo install wasm-bindgen-cli --version "$want" --no-default-features
 fi
 
 echo "build-web: cargo build --profile $PROFILE --target $TARGET ($(stamp))"
@@ -66,7 +73,7 @@ if [ "$WASM_OPT" = "install" ]; then
     v=$(wasm_opt_version)
     if [ -z "$v" ] || [ "$v" -lt "$WASM_OPT_MIN_VERSION" ]; then
         echo "build-web: installing wasm-opt $WASM_OPT_CRATE_VERSION with cargo (found: ${v:-none}) ($(stamp))"
-        cargo install wasm-opt --version "$WASM_OPT_CRATE_VERSION"
+        env -u RUSTC_WORKSPACE_WRAPPER cargo install wasm-opt --version "$WASM_OPT_CRATE_VERSION"
     fi
     WASM_OPT=auto
 fi

@@ -1,24 +1,42 @@
 #!/usr/bin/env bash
-# Everything CI runs, in order: system packages, fmt, clippy, the core's dependency tree, the
-# CLI without the app, the wasm32 checks, and every test (snapshots on lavapipe included).
-# Usage: scripts/check.sh            (the README's test command; .ci/run calls it)
+# Everything CI runs: fmt, clippy on every crate and target (native and wasm32), the layers'
+# check, the CLI without the app, every test (snapshots on lavapipe included) and the browser
+# tests of the web build.
+#
+#   scripts/check.sh            (the README's test command; .ci/run calls it)
+#
+# Each crate is compiled once per target: the native tests' build and the web build go through
+# scripts/clippy-rustc, which lints while it compiles, so there is no separate `cargo clippy`
+# pass (that would check every dependency again). Two lines of work run side by side on the
+# cores' idle time, each with its own target directory:
+#
+#   background  system packages (scripts/setup.sh), then the web build (scripts/build-web.sh:
+#               wasm32, linted) into target/web;
+#   foreground  fmt, the layers, the native build of every target (linted), the CLI without
+#               `gui`; then, once the background line is done, the tests on quiet cores: the
+#               native tests, the doc tests, the browser tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n=== %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
-
-step "system packages"
-scripts/setup.sh
+start=$(date +%s)
 
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-runtime-$(id -u)}"
 mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 export CARGO_TERM_COLOR=never
+# Clippy's lints, as errors, on the workspace's crates of every build below.
+export RUSTC_WORKSPACE_WRAPPER="$PWD/scripts/clippy-rustc"
+
+logs=target/check-logs
+mkdir -p "$logs"
+step "background: system packages, then the wasm32 build (log: $logs/web-build.log)"
+(scripts/setup.sh && scripts/build-web.sh) >"$logs/web-build.log" 2>&1 &
+background=$!
+# Stop the background line too when this script fails or is interrupted.
+trap 'kill "$background" 2>/dev/null || true' EXIT
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
-
-step "cargo clippy --workspace --all-targets -D warnings"
-cargo clippy --workspace --all-targets -- -D warnings
 
 step "the layers: no GUI or CLI crate under the core, no CLI crate under the app"
 # deps_match PACKAGE PATTERN: prints the crates of PACKAGE's dependency tree named by PATTERN.
@@ -28,22 +46,27 @@ if [ -n "$bad" ]; then echo "robust-servo-core depends on: $bad" >&2; exit 1; fi
 bad=$(deps_match robust-servo-app 'clap[a-z_-]*|robust-servo')
 if [ -n "$bad" ]; then echo "robust-servo-app depends on: $bad" >&2; exit 1; fi
 
-step "the CLI without the gui feature"
-cargo build -p robust-servo --no-default-features
-cargo clippy -p robust-servo --no-default-features --lib --bins -- -D warnings
+step "build and clippy: every crate and target of the workspace"
+cargo test --workspace --all-targets --no-run
 
-step "wasm32: clippy of the core, the app and the browser binary"
-# The core's, the app's wasm32-only code (crates/app/src/web/, io::web, the sliced jobs) and
-# the binary's, in a target dir of their own.
-CARGO_TARGET_DIR=target/wasm-check cargo clippy --target wasm32-unknown-unknown \
-    -p robust-servo-core -p robust-servo-app -p robust-servo --lib --bins -- -D warnings
+step "build and clippy: the CLI without the gui feature"
+cargo build -p robust-servo --no-default-features
+
+step "waiting for the background line (system packages, wasm32 build)"
+if ! wait "$background"; then
+    cat "$logs/web-build.log" >&2
+    echo "the system packages or the wasm32 build failed (above)" >&2
+    exit 1
+fi
+trap - EXIT
+cat "$logs/web-build.log"
 
 step "tests"
 cargo test --workspace --all-targets
 cargo test --workspace --doc
 
-step "web: wasm32 build of the whole app (web/dist) and the browser tests"
-scripts/test-web.sh
+step "web: the browser tests of the wasm32 build (web/dist)"
+SKIP_WEB_BUILD=1 scripts/test-web.sh
 
 echo
-echo "all checks passed"
+echo "all checks passed in $(($(date +%s) - start)) s"
