@@ -51,33 +51,72 @@ pub enum SessionError {
     InField {
         file: String,
         line: usize,
-        field: &'static str,
+        /// Its keys from the top, joined by dots (`options.step_amplitudes_rev`).
+        field: String,
         error: Box<SessionError>,
     },
 }
 
 impl SessionError {
-    /// The session file's field that a validation error is about.
-    fn field(&self) -> Option<&'static str> {
-        match self {
-            SessionError::Family(_) => Some("family"),
-            SessionError::LambdaOutOfRange { .. } => Some("lambda_s"),
-            SessionError::OmegaOutOfRange { .. } => Some("omega_rad_s"),
-            SessionError::StepAmplitudes(_) => Some("step_amplitudes_rev"),
-            SessionError::Controller(_) => Some("design"),
-            SessionError::NyquistBox => Some("nyquist_box"),
-            SessionError::UnknownLesson(_) => Some("lesson_id"),
-            SessionError::NoSuchStep { .. } => Some("step"),
-            SessionError::Lesson(_) => Some("custom"),
-            _ => None,
-        }
+    /// The session file's field that a validation error is about: its keys from the top.
+    fn field(&self) -> Option<&'static [&'static str]> {
+        Some(match self {
+            SessionError::Family(_) => &["family"],
+            SessionError::LambdaOutOfRange { .. } => &["lambda_s"],
+            SessionError::OmegaOutOfRange { .. } => &["omega_rad_s"],
+            SessionError::StepAmplitudes(_) => &["options", "step_amplitudes_rev"],
+            SessionError::Controller(_) => &["design"],
+            SessionError::NyquistBox => &["nyquist_box"],
+            SessionError::UnknownLesson(_) => &["lesson", "active", "lesson_id"],
+            SessionError::NoSuchStep { .. } => &["lesson", "active", "step"],
+            SessionError::Lesson(_) => &["lesson", "custom"],
+            _ => return None,
+        })
     }
 }
 
-/// The 1-based line of a JSON text where the key `field` first appears.
-fn line_of_key(text: &str, field: &str) -> Option<usize> {
-    let at = text.find(&format!("\"{field}\""))?;
-    Some(text[..at].matches('\n').count() + 1)
+/// The 1-based line of `text` (JSON) where serde_json reads the key at `path` (object keys
+/// from the top level down), or None when there is no such key. The parser finds it, so a key
+/// of the same name elsewhere (a lesson step's own `lambda_s`) or inside a string is never
+/// taken for it: the walk descends along `path`, skips every other value unread, and stops
+/// with a marker error right after the last key, which serde_json tags with its position.
+fn line_of_field(text: &str, path: &[&str]) -> Option<usize> {
+    use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, Visitor};
+    const FOUND: &str = "the field is here";
+    struct Walk<'p>(&'p [&'p str]);
+    impl<'de> DeserializeSeed<'de> for Walk<'_> {
+        type Value = ();
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+            d.deserialize_any(self)
+        }
+    }
+    impl<'de> Visitor<'de> for Walk<'_> {
+        type Value = ();
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("an object")
+        }
+        // Any other value on the path is a mismatch: serde's "invalid type" error, not FOUND.
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+            let Some((first, rest)) = self.0.split_first() else {
+                return Ok(());
+            };
+            while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+                if key == *first {
+                    if rest.is_empty() {
+                        return Err(de::Error::custom(FOUND));
+                    }
+                    return map.next_value_seed(Walk(rest));
+                }
+                map.next_value::<IgnoredAny>()?;
+            }
+            Ok(())
+        }
+    }
+    let mut de = serde_json::Deserializer::from_str(text);
+    match Walk(path).deserialize(&mut de) {
+        Err(e) if e.to_string().starts_with(FOUND) => Some(e.line()),
+        _ => None,
+    }
 }
 
 /// lambda slider range for the paper's family, seconds (log scale); other families get it
@@ -429,7 +468,7 @@ impl Session {
             let file = source.to_string();
             match e
                 .field()
-                .and_then(|f| line_of_key(text, f).map(|line| (f, line)))
+                .and_then(|path| line_of_field(text, path).map(|line| (path.join("."), line)))
             {
                 Some((field, line)) => SessionError::InField {
                     file,
@@ -508,6 +547,44 @@ mod tests {
         assert_eq!(
             Session::from_json(&old, "old.json").unwrap().design,
             Design::ImcPd
+        );
+    }
+
+    #[test]
+    fn the_field_line_is_the_parsers_not_the_first_match_in_the_text() {
+        let text = "{\n  \"note\": \"\\\"lambda_s\\\": 1\",\n  \"lesson\": {\"state\": {\"lambda_s\": 1}},\n  \"lambda_s\": 2,\n  \"options\": {\n    \"x\": [{\"step\": 1}],\n    \"step\": 3\n  }\n}";
+        assert_eq!(line_of_field(text, &["lambda_s"]), Some(4), "{text}");
+        assert_eq!(
+            line_of_field(text, &["lesson", "state", "lambda_s"]),
+            Some(3)
+        );
+        assert_eq!(line_of_field(text, &["options", "step"]), Some(7));
+        assert_eq!(line_of_field(text, &["options", "missing"]), None);
+        assert_eq!(line_of_field(text, &["note", "lambda_s"]), None);
+        assert_eq!(line_of_field("not json", &["lambda_s"]), None);
+    }
+
+    #[test]
+    fn a_nested_field_is_named_by_its_path() {
+        let mut session = Session::default();
+        session.lesson.active = Some(ActiveLesson {
+            lesson_id: "no-such-lesson".into(),
+            step: 0,
+            answer: None,
+            solved_before: false,
+        });
+        let text = session.to_json();
+        let line = text
+            .lines()
+            .position(|l| l.contains("\"lesson_id\""))
+            .unwrap()
+            + 1;
+        let e = Session::from_json(&text, "s.json").unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!(
+                "s.json: line {line}: field `lesson.active.lesson_id`"
+            )),
+            "{e}"
         );
     }
 
