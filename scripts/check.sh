@@ -13,8 +13,8 @@
 #   background  system packages (scripts/setup.sh), then the web build (scripts/build-web.sh:
 #               wasm32, linted) into target/web;
 #   foreground  fmt, the layers, the native build of every target (linted), the CLI without
-#               `gui`; then, once the background line is done, the native tests and the doc
-#               tests, with the browser tests beside them.
+#               `gui`; then, once the background line is done, the tests on quiet cores: the
+#               native tests, the doc tests, the browser tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -61,23 +61,14 @@ fi
 trap - EXIT
 cat "$logs/web-build.log"
 
-# The browser tests wait on frames and pointer events far more than they compute (chromium
-# used under a tenth of a core in them), so they run beside the native tests.
-step "tests: the browser tests in the background (log: $logs/web-tests.log), the native tests"
-SKIP_WEB_BUILD=1 scripts/test-web.sh >"$logs/web-tests.log" 2>&1 &
-web_tests=$!
-trap 'kill "$web_tests" 2>/dev/null || true' EXIT
+step "tests"
 cargo test --workspace --all-targets
 cargo test --workspace --doc
 
-step "waiting for the browser tests"
-if ! wait "$web_tests"; then
-    cat "$logs/web-tests.log" >&2
-    echo "the browser tests failed (above)" >&2
-    exit 1
-fi
-trap - EXIT
-cat "$logs/web-tests.log"
+# After the native tests, not beside them: chromium paints on the CPU (SwiftShader) and keeps
+# about 1.9 cores busy through them (360 CPU-seconds in a 190-second run, measured 2026-12-17).
+step "web: the browser tests of the wasm32 build (web/dist)"
+SKIP_WEB_BUILD=1 scripts/test-web.sh
 
 echo
 echo "all checks passed in $(($(date +%s) - start)) s"

@@ -26,6 +26,12 @@ fn go(h: &mut Harness<'static, RobustServoApp>, step: usize) {
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
 }
 
+/// The panel's progress line with `n` tasks solved, of the built-in lesson's tasks.
+fn solved_of(n: usize) -> String {
+    let tasks = paper().steps.iter().filter(|s| s.task.is_some()).count();
+    format!("{n} of {tasks} tasks solved")
+}
+
 fn view_of(step: usize) -> View {
     paper().steps[step].state.view
 }
@@ -138,7 +144,7 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
     assert!(h.state().session.lambda_s < lambda_min);
     assert!(!o.solved && o.feedback.contains("fails"), "{o:?}");
     assert!(h.state().session.lesson.is_solved("paper", "design-disk"));
-    assert!(h.query_by_label_contains("1 of 6 tasks solved").is_some());
+    assert!(h.query_by_label_contains(&solved_of(1)).is_some());
 }
 
 #[test]
@@ -400,7 +406,7 @@ fn solved_before_shows_only_when_a_task_is_solved_again() {
             .is_some()
     );
     assert!(h.query_by_label("(solved before)").is_some());
-    assert!(h.query_by_label_contains("1 of 6 tasks solved").is_some());
+    assert!(h.query_by_label_contains(&solved_of(1)).is_some());
 }
 
 /// The k_N peak step with frames of `dt` seconds (fine enough for the sweep to land within
@@ -441,7 +447,7 @@ fn the_sweep_solves_no_task_and_puts_w_back() {
     assert_eq!(app.session.omega_rad_s, w0, "w is back where it was");
     assert!(!app.derived.lesson_outcome.as_ref().unwrap().solved);
     assert!(!app.session.lesson.is_solved("paper", "k-n-peak"));
-    assert!(h.query_by_label_contains("0 of 6 tasks solved").is_some());
+    assert!(h.query_by_label_contains(&solved_of(0)).is_some());
     assert!(h.query_by_label("(solved before)").is_none());
 
     // Stopped midway by Space again: w is put back too.
@@ -485,4 +491,40 @@ fn a_step_opened_during_a_sweep_keeps_its_own_w() {
         h.step();
     }
     assert_at_step(h.state(), i + 1);
+}
+
+/// The "why Td = tau0?" step's task solved as a student does it: the design point pressed on
+/// the IMC-PD line and dragged off it, to a robust PD with a larger Kp than the line allows.
+#[test]
+fn the_why_td_tau0_task_is_solved_by_dragging_the_point_off_the_imc_line() {
+    use robust_servo_app::panels::plane::design_point;
+    use robust_servo_app::session::Design;
+    let i = paper()
+        .steps
+        .iter()
+        .position(|s| s.id == "why-td-tau0")
+        .unwrap();
+    let (mut h, sink) = crate::plane::harness_at(Session::default(), (1280.0, 800.0), false);
+    go(&mut h, i);
+    h.run();
+    assert_at_step(h.state(), i);
+    let o = h.state().derived.lesson_outcome.clone().unwrap();
+    assert!(!o.solved && o.feedback.contains("Kp"), "{o:?}");
+    let f = crate::plane::frame(&h, &sink);
+    let app = h.state();
+    // The line's largest robust Kc, 1/(lambda_min K0) (Eq. 18), and a PD with half as much
+    // again at Kd / Kp = 0.07 s, inside the box's robust region (it reaches Kp = 3.6 there).
+    let limit =
+        1.0 / (app.derived.lambda_min_cdt.lambda_s().unwrap() * app.derived.plant.nominal.k);
+    let from = f.to_screen(design_point(&app.session, &app.derived));
+    let to = f.to_screen([1.5 * limit, 0.07 * 1.5 * limit]);
+    crate::plane::drag(&mut h, from, to);
+    let app = h.state();
+    let Design::Free(free) = app.session.design else {
+        panic!("the drag left the IMC-PD: {:?}", app.session.design);
+    };
+    assert!((free.kp / (1.5 * limit) - 1.0).abs() < 0.02, "{free:?}");
+    let o = app.derived.lesson_outcome.clone().unwrap();
+    assert!(o.solved, "{o:?}");
+    assert!(h.query_by_label(&o.feedback).is_some(), "{}", o.feedback);
 }

@@ -23,7 +23,7 @@ fn plane_session() -> Session {
     }
 }
 
-fn harness_at(
+pub(crate) fn harness_at(
     session: Session,
     size: (f32, f32),
     wgpu: bool,
@@ -38,7 +38,7 @@ fn harness_at(
 }
 
 /// The plane's frame as the last frame drew it.
-fn frame(h: &Harness<'static, RobustServoApp>, sink: &RectSink) -> PlaneFrame {
+pub(crate) fn frame(h: &Harness<'static, RobustServoApp>, sink: &RectSink) -> PlaneFrame {
     let rects = sink.take();
     let rect = rects
         .iter()
@@ -50,7 +50,7 @@ fn frame(h: &Harness<'static, RobustServoApp>, sink: &RectSink) -> PlaneFrame {
 }
 
 /// Presses at `from`, moves to `to` in ten steps, releases there.
-fn drag(h: &mut Harness<'static, RobustServoApp>, from: egui::Pos2, to: egui::Pos2) {
+pub(crate) fn drag(h: &mut Harness<'static, RobustServoApp>, from: egui::Pos2, to: egui::Pos2) {
     h.drag_at(from);
     h.step();
     for i in 1..=10 {

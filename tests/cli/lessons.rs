@@ -510,6 +510,81 @@ fn a_lambda_task_on_a_family_where_no_lambda_passes_says_so() {
     );
 }
 
+/// The facts of a free controller as the app takes them: the controller analysis' verdicts
+/// and peaks, both lambda_min of the family.
+fn facts_of(
+    search: &DesignSearch,
+    family: &Family,
+    c: &robust_servo_core::analysis::Controller,
+) -> TaskFacts {
+    let a = robust_servo_core::analysis::analyse_controller(search.plant(), c).unwrap();
+    let v = robust_servo_core::analysis::Verdicts {
+        nominal_stable: a.verdicts.nominal_stable,
+        disk: a.verdicts.disk,
+        cdt: a.verdicts.cdt,
+    };
+    TaskFacts::from_results(
+        family,
+        0.265,
+        5.0,
+        search.lambda_min(RobustnessTest::Disk).lambda_s(),
+        search.lambda_min(RobustnessTest::Cdt).lambda_s(),
+        &v,
+        &a.peaks,
+        None,
+        None,
+        c.kp(),
+    )
+}
+
+#[test]
+fn the_robust_kp_task_needs_a_robust_pd_off_the_imc_line_beyond_its_limit() {
+    use crate::common::closed_loop_unstable;
+    use robust_servo_core::analysis::Controller;
+    let family = Family::table2();
+    let plant = family.uncertain_plant();
+    let search = DesignSearch::new(&plant).unwrap();
+    let t = task(paper(), "why-td-tau0");
+    let TaskKind::RobustKp { ratio } = t.kind else {
+        panic!("{t:?}");
+    };
+    let lambda_min = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
+    let limit = 1.0 / (lambda_min * plant.nominal.k);
+    // The paper: lambda_min (CDT) = 0.196 s, so the line's largest robust Kc is about 1.96.
+    assert!(
+        (limit - 1.0 / (0.196 * plant.nominal.k)).abs() < 0.01 * limit,
+        "{limit}"
+    );
+    // On the IMC-PD line no lambda solves it: robust ones have Kc <= limit, the others fail.
+    for lambda in [0.15, 0.19, lambda_min * 1.001, 0.265, 0.6] {
+        let f = TaskFacts::compute(&search, &family, &t, lambda, 5.0, None).unwrap();
+        let o = t.check(&f);
+        assert!(!o.solved, "lambda {lambda}: {o:?}");
+    }
+    // Off the line: members of the box sampled on a grid, their closed-loop poles by the
+    // independent oracle, decide which PDs are robust.
+    let grid = crate::common::box_grid(&plant.param_box, 3);
+    let robust_by_poles = |c: &Controller| grid.iter().all(|q| !closed_loop_unstable(c, q));
+    // Kd / Kp = 0.07 s, a third of tau0: robust well past the line's Kc (the region reaches
+    // about Kp = 3.6 there, against 1.3 x 1.2 x 1.96 = 3.06 here).
+    let good = Controller::pd(1.3 * ratio * limit, 0.07 * 1.3 * ratio * limit, 0.0).unwrap();
+    assert!(robust_by_poles(&good), "{good:?}");
+    let o = t.check(&facts_of(&search, &family, &good));
+    assert!(o.solved && o.feedback.contains("Td = tau0"), "{o:?}");
+    // The same Kp on the line's direction (Kd = tau0 Kp) is not robust: a member goes unstable.
+    let on_line = Controller::pd(good.kp(), plant.nominal.tau * good.kp(), 0.0).unwrap();
+    assert!(!robust_by_poles(&on_line), "{on_line:?}");
+    let o = t.check(&facts_of(&search, &family, &on_line));
+    assert!(!o.solved && o.feedback.contains("not robust"), "{o:?}");
+    // Robust but below the target Kp.
+    let small = Controller::pd(0.9 * limit, 0.07 * 0.9 * limit, 0.0).unwrap();
+    let o = t.check(&facts_of(&search, &family, &small));
+    assert!(
+        !o.solved && o.feedback.contains("find a Kd off the line"),
+        "{o:?}"
+    );
+}
+
 #[test]
 fn cli_lessons_lists_the_steps() {
     let (code, out, err) = run_cli(&["lessons", "--json"]);

@@ -634,6 +634,7 @@ impl Derived {
                 &self.peaks,
                 at_task.as_ref(),
                 key.as_ref().and_then(|k| k.answer),
+                self.design_controller().kp(),
             );
             task.check(&facts)
         });

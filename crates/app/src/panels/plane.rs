@@ -182,7 +182,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     let available = ui.available_rect_before_wrap();
     let rect = egui::Rect::from_min_max(
         available.min,
-        egui::pos2(available.max.x, available.max.y - READOUT_ROOM_PT),
+        egui::pos2(available.max.x, available.max.y - readout_room_pt(ui)),
     );
     let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
     super::note_rect("plane_plot", &response);
@@ -268,8 +268,11 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     super::note_rect("plane_hover_readout", &r);
 }
 
-/// Room under the plane for the hover readout, points.
-const READOUT_ROOM_PT: f32 = 22.0;
+/// Room under the plane for the hover readout, points: two lines of its small text (it wraps
+/// on a narrow window or a projector's scale) and the space between them and the plane.
+fn readout_room_pt(ui: &egui::Ui) -> f32 {
+    2.0 * ui.text_style_height(&egui::TextStyle::Small) + 2.0 * ui.spacing().item_spacing.y
+}
 
 /// The plane's choice (PD, PI, PID), the design point's gains, Tf and the PID plane's Ki, and
 /// the way back to the IMC-PD of lambda.

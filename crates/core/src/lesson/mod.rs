@@ -23,7 +23,11 @@
 //! * `cpr_edge`: which kind of edge (K, tau or theta) attains the critical perturbation radius
 //!   rho_c at a given w (the Appendix);
 //! * `largest_spread`: which parameter varies most over the family, relative to its nominal
-//!   ((max - min) / nominal, Eqs. 6 and 11).
+//!   ((max - min) / nominal, Eqs. 6 and 11);
+//! * `robust_kp`: a design point of the controller plane, robust by CDT, whose Kp exceeds
+//!   `ratio` times the largest robust Kp of the IMC-PD line (Kc = 1/(lambda_min K0) at
+//!   lambda_min of CDT, Eq. 18): the line Td = tau0 is one ray of the plane, and the box's
+//!   robust region reaches further along others.
 
 mod checked;
 mod schema;

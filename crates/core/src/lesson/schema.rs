@@ -220,6 +220,7 @@ pub enum TaskKind {
     OmegaPeak { curve: PeakCurve, tolerance: f64 },
     CprEdge { omega_rad_s: f64 },
     LargestSpread,
+    RobustKp { ratio: f64 },
 }
 
 /// A task: what the student reads, and what is checked. Its kind's fields and values (a
@@ -243,6 +244,7 @@ struct RawTask {
     curve: Option<PeakCurve>,
     tolerance: Option<f64>,
     omega_rad_s: Option<f64>,
+    ratio: Option<f64>,
 }
 
 impl Task {
@@ -253,10 +255,11 @@ impl Task {
             "omega_peak" => &["curve", "tolerance"],
             "cpr_edge" => &["omega_rad_s"],
             "largest_spread" => &[],
+            "robust_kp" => &["ratio"],
             other => {
                 return Err(format!(
                     "task kind: unknown kind `{other}`, expected one of `lambda_limit`, \
-                     `omega_peak`, `cpr_edge`, `largest_spread`"
+                     `omega_peak`, `cpr_edge`, `largest_spread`, `robust_kp`"
                 ));
             }
         };
@@ -265,6 +268,7 @@ impl Task {
             ("curve", raw.curve.is_some()),
             ("tolerance", raw.tolerance.is_some()),
             ("omega_rad_s", raw.omega_rad_s.is_some()),
+            ("ratio", raw.ratio.is_some()),
         ];
         for name in needs {
             if !present.iter().any(|(n, p)| n == name && *p) {
@@ -276,12 +280,24 @@ impl Task {
                 return Err(format!("task kind `{}` has no field `{name}`", raw.kind));
             }
         }
-        let kind = match (raw.test, raw.curve, raw.tolerance, raw.omega_rad_s) {
-            (Some(test), None, Some(tolerance), None) => TaskKind::LambdaLimit { test, tolerance },
-            (None, Some(curve), Some(tolerance), None) => TaskKind::OmegaPeak { curve, tolerance },
-            (None, None, None, Some(omega_rad_s)) => TaskKind::CprEdge { omega_rad_s },
-            (None, None, None, None) => TaskKind::LargestSpread,
-            // The checks above leave only the four shapes.
+        let fields = (
+            raw.test,
+            raw.curve,
+            raw.tolerance,
+            raw.omega_rad_s,
+            raw.ratio,
+        );
+        let kind = match fields {
+            (Some(test), None, Some(tolerance), None, None) => {
+                TaskKind::LambdaLimit { test, tolerance }
+            }
+            (None, Some(curve), Some(tolerance), None, None) => {
+                TaskKind::OmegaPeak { curve, tolerance }
+            }
+            (None, None, None, Some(omega_rad_s), None) => TaskKind::CprEdge { omega_rad_s },
+            (None, None, None, None, Some(ratio)) => TaskKind::RobustKp { ratio },
+            (None, None, None, None, None) => TaskKind::LargestSpread,
+            // The checks above leave only the five shapes.
             _ => return Err(format!("task kind `{}`: fields do not match", raw.kind)),
         };
         match kind {
@@ -294,6 +310,11 @@ impl Task {
                 if !(omega_rad_s.is_finite() && omega_rad_s > 0.0) =>
             {
                 Err(format!("task.omega_rad_s: {omega_rad_s} is not > 0"))
+            }
+            TaskKind::RobustKp { ratio }
+                if !(ratio.is_finite() && (1.0..=100.0).contains(&ratio)) =>
+            {
+                Err(format!("task.ratio: {ratio} is not in [1, 100]"))
             }
             _ => Ok(Task {
                 prompt: raw.prompt,

@@ -38,6 +38,7 @@ impl Task {
                     "look at which edge the critical line leaves the value set through",
                 ),
             },
+            TaskKind::RobustKp { ratio } => check_robust_kp(facts, ratio),
             TaskKind::LargestSpread => check_choice(
                 facts.answer,
                 facts.largest_spread,
@@ -74,6 +75,11 @@ pub struct TaskFacts {
     pub largest_spread_percent: f64,
     /// The student's choice (choice tasks).
     pub answer: Option<Param>,
+    /// The design's proportional gain Kp (the IMC-PD's Kc on its line).
+    pub kp: f64,
+    /// The largest robust Kp (CDT) on the IMC-PD line: 1/(lambda_min K0) (None: every lambda
+    /// passes).
+    pub imc_kp_limit: Option<f64>,
 }
 
 impl TaskFacts {
@@ -90,8 +96,10 @@ impl TaskFacts {
         peaks: &Peaks,
         at_task_omega: Option<&FrequencyAnalysis>,
         answer: Option<Param>,
+        kp: f64,
     ) -> Self {
         let (largest_spread, largest_spread_percent) = largest_spread(family);
+        let k0 = family.uncertain_plant().nominal.k;
         Self {
             lambda_s,
             omega_rad_s,
@@ -107,6 +115,8 @@ impl TaskFacts {
             largest_spread,
             largest_spread_percent,
             answer,
+            kp,
+            imc_kp_limit: lambda_min_cdt_s.map(|l| 1.0 / (l * k0)),
         }
     }
 
@@ -139,6 +149,7 @@ impl TaskFacts {
             &peaks,
             at_task.as_ref(),
             answer,
+            controller.kc,
         ))
     }
 }
@@ -269,6 +280,37 @@ fn check_peak(facts: &TaskFacts, curve: PeakCurve, tolerance: f64) -> TaskOutcom
             "Not yet: {name} peaks at a {direction} frequency than w = {w:.3} rad/s (within {:.0} \
              % counts).",
             tolerance * 100.0
+        ))
+    }
+}
+
+/// A robust design (CDT) whose Kp exceeds `ratio` times the IMC-PD line's largest robust Kp.
+fn check_robust_kp(facts: &TaskFacts, ratio: f64) -> TaskOutcome {
+    let kp = facts.kp;
+    let Some(limit) = facts.imc_kp_limit else {
+        return TaskOutcome::not_yet(
+            "every lambda of the IMC-PD line passes CDT for this family: its Kc has no robust \
+             limit to beat"
+                .to_string(),
+        );
+    };
+    let target = ratio * limit;
+    if !facts.cdt_holds {
+        TaskOutcome::not_yet(format!(
+            "Kp = {kp:.3} here is not robust (CDT fails): drag the point back inside the box's \
+             robust region"
+        ))
+    } else if kp <= target {
+        TaskOutcome::not_yet(format!(
+            "robust, with Kp = {kp:.3}; the IMC-PD line stays robust up to Kc = {limit:.3} \
+             (lambda_min of CDT): find a Kd off the line where Kp passes {target:.3}"
+        ))
+    } else {
+        TaskOutcome::solved(format!(
+            "robust with Kp = {kp:.3}, {:.2} times the IMC-PD line's largest robust Kc = \
+             {limit:.3}: Td = tau0 is not what makes the box robust; it cancels the nominal \
+             pole, so that the nominal loop is exp(-theta0 s)/(lambda s) with one knob",
+            kp / limit
         ))
     }
 }
