@@ -604,7 +604,7 @@ mod tests {
         let line = good.lines().position(|l| l.contains("\"design\"")).unwrap() + 1;
         for (from, to, why) in [
             ("\"kp\": 1.0", "\"kp\": 0.0", "Kp and Ki are both 0"),
-            ("\"kd_s\": 0.3", "\"kd_s\": 1e300", "Kd = 1000"),
+            ("\"kd_s\": 0.3", "\"kd_s\": 1e300", "Kd = 1e300 must be"),
             ("\"ki_per_s\": 0.0", "\"ki_per_s\": 2.0", "no integral term"),
             ("\"tf_s\": 0.0", "\"tf_s\": -1.0", "Tf = -1"),
         ] {

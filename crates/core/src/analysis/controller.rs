@@ -73,11 +73,15 @@ impl ControllerKind {
 /// Why a controller (or a loop it makes) is refused.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum ControllerError {
-    #[error("{name} = {value} must be a finite number, 0 or within 1e-100 ..= 1e100 in magnitude")]
+    #[error(
+        "{name} = {v} must be a finite number, 0 or within 1e-100 ..= 1e100 in magnitude",
+        v = Shown(*.value)
+    )]
     BadGain { name: &'static str, value: f64 },
     #[error(
-        "Tf = {0} s must be finite, >= 0 and at most 1e100 (a negative derivative filter time \
-         constant puts the controller's pole in the right half-plane)"
+        "Tf = {v} s must be finite, >= 0 and at most 1e100 (a negative derivative filter time \
+         constant puts the controller's pole in the right half-plane)",
+        v = Shown(*.0)
     )]
     BadFilter(f64),
     #[error(
@@ -86,8 +90,9 @@ pub enum ControllerError {
     )]
     CancelsIntegrator,
     #[error(
-        "a {kind} controller has no {term} term: {name} = {value} must be 0 (use --controller \
-         pid for all three terms)"
+        "a {kind} controller has no {term} term: {name} = {v} must be 0 (use --controller \
+         pid for all three terms)",
+        v = Shown(*.value)
     )]
     WrongKind {
         kind: &'static str,
@@ -96,13 +101,29 @@ pub enum ControllerError {
         value: f64,
     },
     #[error(
-        "the loop is not strictly proper: Kd = {kd} with Tf = 0 and a member with tau = {tau_s} s \
+        "the loop is not strictly proper: Kd = {v} with Tf = 0 and a member with tau = {tau_s} s \
          makes L biproper and the characteristic quasi-polynomial neutral (|L| -> K Kd as w -> \
-         infinity); give a derivative filter Tf > 0"
+         infinity); give a derivative filter Tf > 0",
+        v = Shown(*.kd)
     )]
     NeutralLoop { kd: f64, tau_s: f64 },
-    #[error("the gain factor g = {0} must be finite and > 0")]
+    #[error("the gain factor g = {v} must be finite and > 0", v = Shown(*.0))]
     BadFactor(f64),
+}
+
+/// A number as an error message shows it: as written for everyday magnitudes, in exponent
+/// form beyond them (1e300, not its 301 digits).
+struct Shown(f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e7).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
 }
 
 /// C(s) = Kp + Ki/s + Kd s/(Tf s + 1), checked (see the module docs).
@@ -670,5 +691,18 @@ mod tests {
             Controller::of_kind(ControllerKind::Pd, 1.0, 1.0, 0.0, 0.0),
             Err(ControllerError::WrongKind { name: "Ki", .. })
         ));
+    }
+
+    #[test]
+    fn a_refused_number_reads_short_at_any_magnitude() {
+        let e = Controller::pd(1.0, 1e300, 0.0).unwrap_err().to_string();
+        assert!(e.starts_with("Kd = 1e300 must be"), "{e}");
+        let e = Controller::pd(1.0, -3e-120, 0.0).unwrap_err().to_string();
+        assert!(e.starts_with("Kd = -3e-120 must be"), "{e}");
+        let e = Controller::pd(1.0, f64::NAN, 0.0).unwrap_err().to_string();
+        assert!(e.starts_with("Kd = NaN must be"), "{e}");
+        let e = Controller::pd(1.0, 0.5, -0.25).unwrap_err().to_string();
+        assert!(e.starts_with("Tf = -0.25 s must be"), "{e}");
+        assert!(e.len() < 200, "{e}");
     }
 }
