@@ -8,7 +8,8 @@
 //!   (PD, PI, PID over random boxes against Newton poles of sampled members, the gain ray's
 //!   interval ends), [`region_oracle`] (the region of robust controllers against gain rays,
 //!   the design search and the members' poles);
-//! * simulation: [`sim_linear`], [`sim_metrics`] (step metrics against the set
+//! * simulation: [`sim_linear`], [`sim_controller`] (any PD, PI or PID on the rig and the
+//!   linear plants), [`sim_metrics`] (step metrics against the set
 //!   point), [`sim_servo`], [`sim_calibration`] (Table 2 and lambda_min from
 //!   the campaign), [`sim_limit`] (the servo's own lambda limit);
 //! * identification: [`ident_record`], [`ident_recovery`], [`ident_campaign`];
@@ -32,6 +33,7 @@ mod ident_recovery;
 mod region_oracle;
 mod seeds;
 mod sim_calibration;
+mod sim_controller;
 mod sim_limit;
 mod sim_linear;
 mod sim_metrics;

@@ -10,6 +10,22 @@
 //!   `D_k = (Tf D_{k-1} + Td (e_k - e_{k-1})) / (Tf + T)`, `u_k = Kc (e_k + D_k)`,
 //!   with e = r - y. A step in r gives the derivative kick `Kc Td/(Tf + T) A`, which the
 //!   drive clips at 12 V. `a = 0` gives the unfiltered backward difference.
+//! * Any PD, PI or PID `C(s) = Kp + Ki/s + Kd s/(Tf s + 1)` ([`Controller`]), discretised by
+//!   the same backward-Euler rule:
+//!   `D_k = (Tf D_{k-1} + Kd (e_k - e_{k-1})) / (Tf + T)`, `I_k = I_{k-1} + Ki T e_k`,
+//!   `u_k = Kp e_k + D_k + I_k`. On the rig ([`SampledController::rig`]) a controller
+//!   without a derivative filter (Tf = 0) gets the rig's, `Tf = a |Kd / Kp|` (the IMC-PD's
+//!   `a Td`), so that the IMC-PD written as a PD (Kp = Kc, Kd = Kc Td) runs as the IMC-PD
+//!   does; a given Tf > 0 is kept. Without Kp the derivative is the plain backward difference.
+//!   The IMC-PD's `Kc (e_k + D_k)` and the PD's `Kp e_k + D_k` differ only by rounding.
+//! * Anti-windup by conditional integration (clamping): the drive saturates beyond
+//!   `|u| = u_max` ([`ServoParams::saturation_output_limit`]); at a sample where the output
+//!   with the new integral, `Kp e_k + D_k + I_{k-1} + Ki T e_k`, lies beyond `u_max` and the
+//!   integration step `Ki T e_k` pushes it further out, the integral is held
+//!   (`I_k = I_{k-1}`). The integral therefore never grows while the output is saturated in
+//!   its direction, and it unwinds at once when the error changes sign. The output itself is
+//!   not clipped (the drive clips it), so below saturation the controller is the linear one.
+//!   `u_max = inf` switches the anti-windup off.
 //!
 //! # Linear references
 //! * [`nominal_loop_step`]: the exact nominal continuous loop of the analysis,
@@ -44,12 +60,24 @@
 //!   taken from each stage's own state. The samples are the cubic Hermite interpolants of y
 //!   and v. Memory and work are bounded (at most [`MAX_RK_STEPS`] steps, else an error),
 //!   never proportional to duration/theta.
+//! * [`controller_loop_step`]: the same for any PD, PI or PID C(s) = Kp + Ki/s +
+//!   Kd s/(Tf s + 1) (continuous, exact delay): the controller's states enter the RK4 state
+//!   with the plant's, z = int e (z' = e) and, for Tf > 0, the derivative filter x
+//!   (Tf x' = e - x, x(0) = 0), so that u = Kp e + Ki z + (Kd/Tf)(e - x); with Tf = 0 the
+//!   derivative is ideal, u = Kp e + Ki z - Kd v for t > 0, and its impulse Kd A delta(t)
+//!   enters as the velocity jump `K Kd A / tau` at t = theta. The delayed u is the cubic
+//!   Hermite interpolant of the stored steps (values and slopes u'), the grid and the cuts
+//!   are those of [`plant_loop_step`], with the step also at most Tf/2 and
+//!   sqrt(Tf tau / (K |Kd|))/2 where Tf > 0 (the filter's and the filtered derivative's
+//!   modes, for RK4's stability). The IMC-PD is the instance Kp = Kc, Kd = Kc Td, Ki = 0,
+//!   Tf = 0: [`plant_loop_step`] is computed by it.
 //!
-//! In both linear references the reported u is the controller output without the Dirac
+//! In the linear references the reported u is the controller output without the Dirac
 //! impulse of the ideal derivative at t = 0.
 
 use super::SimError;
 use super::servo::{ServoModel, ServoParams, ServoState};
+use crate::analysis::Controller;
 use super::signals::Signals;
 use crate::model::{ImcPd, PlantParams};
 use crate::seeded::SeededRng;
@@ -68,6 +96,18 @@ pub enum SampledController {
         tf_s: f64,
         prev_error: f64,
         derivative: f64,
+    },
+    /// Any PD, PI or PID, with anti-windup beyond `output_limit` (see the module docs).
+    Pid {
+        kp: f64,
+        ki_per_s: f64,
+        kd_s: f64,
+        tf_s: f64,
+        /// |u| beyond which the drive saturates (controller units; infinite: no anti-windup).
+        output_limit: f64,
+        prev_error: f64,
+        derivative: f64,
+        integral: f64,
     },
 }
 
@@ -88,6 +128,43 @@ impl SampledController {
         }
     }
 
+    /// Any PD, PI or PID with the derivative filter `tf_s` and the anti-windup limit
+    /// `output_limit` (> 0; `f64::INFINITY`: none), from rest.
+    pub fn pid(c: &Controller, tf_s: f64, output_limit: f64) -> Self {
+        Self::Pid {
+            kp: c.kp(),
+            ki_per_s: c.ki(),
+            kd_s: c.kd(),
+            tf_s,
+            output_limit,
+            prev_error: 0.0,
+            derivative: 0.0,
+            integral: 0.0,
+        }
+    }
+
+    /// `c` as the rig runs it: its Tf, or where it has none the rig's derivative filter
+    /// `Tf = derivative_filter_ratio |Kd / Kp|`, and the anti-windup at the drive's
+    /// saturation ([`ServoParams::saturation_output_limit`]); see the module docs.
+    pub fn rig(c: &Controller, servo: &ServoParams) -> Self {
+        let tf_s = if c.tf_s() > 0.0 {
+            c.tf_s()
+        } else if c.kd() != 0.0 && c.kp() != 0.0 {
+            servo.derivative_filter_ratio * (c.kd() / c.kp()).abs()
+        } else {
+            0.0
+        };
+        Self::pid(c, tf_s, servo.saturation_output_limit())
+    }
+
+    /// The integral term I_k of a PI or PID (None for the other controllers).
+    pub fn integral(&self) -> Option<f64> {
+        match self {
+            Self::Pid { integral, .. } => Some(*integral),
+            _ => None,
+        }
+    }
+
     /// The output for the sample (r, y), sampling period `sample_period_s`.
     #[inline]
     pub fn update(&mut self, r: f64, y: f64, sample_period_s: f64) -> f64 {
@@ -105,6 +182,28 @@ impl SampledController {
                     (*tf_s * *derivative + *td_s * (e - *prev_error)) / (*tf_s + sample_period_s);
                 *prev_error = e;
                 *kc * (e + *derivative)
+            }
+            Self::Pid {
+                kp,
+                ki_per_s,
+                kd_s,
+                tf_s,
+                output_limit,
+                prev_error,
+                derivative,
+                integral,
+            } => {
+                *derivative =
+                    (*tf_s * *derivative + *kd_s * (e - *prev_error)) / (*tf_s + sample_period_s);
+                *prev_error = e;
+                let step = *ki_per_s * sample_period_s * e;
+                let ahead = *kp * e + *derivative + *integral + step;
+                // Conditional integration: hold the integral where the step pushes a
+                // saturated output further out.
+                if !(ahead.abs() > *output_limit && step * ahead > 0.0) {
+                    *integral += step;
+                }
+                *kp * e + *derivative + *integral
             }
         }
     }
@@ -382,7 +481,36 @@ pub fn plant_loop_plan_with(
     sample_period_s: f64,
     steps_per_sample: f64,
 ) -> Result<PlantLoopPlan, SimError> {
-    let h_stable = 0.5 * plant.tau;
+    loop_plan(plant, 0.5 * plant.tau, duration_s, sample_period_s, steps_per_sample)
+}
+
+/// The grid of [`controller_loop_step`] for `c`: [`plant_loop_plan_with`]'s, with the step
+/// also at most Tf/2 and sqrt(Tf tau / (K |Kd|))/2 where Tf > 0 (module docs).
+pub fn controller_loop_plan(
+    plant: &PlantParams,
+    c: &Controller,
+    duration_s: f64,
+    sample_period_s: f64,
+    steps_per_sample: f64,
+) -> Result<PlantLoopPlan, SimError> {
+    let mut h_stable = 0.5 * plant.tau;
+    let tf = c.tf_s();
+    if tf > 0.0 {
+        h_stable = h_stable.min(0.5 * tf);
+        if c.kd() != 0.0 {
+            h_stable = h_stable.min(0.5 * (tf * plant.tau / (plant.k * c.kd().abs())).sqrt());
+        }
+    }
+    loop_plan(plant, h_stable, duration_s, sample_period_s, steps_per_sample)
+}
+
+fn loop_plan(
+    plant: &PlantParams,
+    h_stable: f64,
+    duration_s: f64,
+    sample_period_s: f64,
+    steps_per_sample: f64,
+) -> Result<PlantLoopPlan, SimError> {
     let mut h = (sample_period_s / steps_per_sample).min(h_stable);
     let span = plant.theta.min(duration_s);
     if span / h > (MAX_HISTORY_SEGMENTS - 8) as f64 {
@@ -410,8 +538,8 @@ pub fn plant_loop_plan_with(
     })
 }
 
-/// One step of the history of w = r - y - Td v: cubic Hermite data on [t0, t1], right limits
-/// at t0, left limits at t1.
+/// One step of the history of the controller output u: cubic Hermite data on [t0, t1], right
+/// limits at t0, left limits at t1.
 #[derive(Debug, Clone, Copy)]
 struct Segment {
     t0: f64,
@@ -466,6 +594,7 @@ pub fn plant_loop_step(
 
 /// [`plant_loop_step`] with h = min(T / `steps_per_sample`, tau/2): [`ACCURATE_STEPS_PER_SAMPLE`]
 /// there, [`DISPLAY_STEPS_PER_SAMPLE`] for plots that follow a slider (about 4 times faster).
+/// The IMC-PD's loop is [`controller_loop_step`]'s with Kp = Kc, Kd = Kc Td.
 pub fn plant_loop_step_with(
     plant: &PlantParams,
     c: &ImcPd,
@@ -474,16 +603,92 @@ pub fn plant_loop_step_with(
     sample_period_s: f64,
     steps_per_sample: f64,
 ) -> Result<SampledSignals, SimError> {
+    controller_loop_step(
+        plant,
+        &Controller::imc_pd(c),
+        amplitude_rev,
+        duration_s,
+        sample_period_s,
+        steps_per_sample,
+    )
+}
+
+/// The state of [`controller_loop_step`]: the plant's y and v = y', the integral z of e and
+/// the derivative filter's x.
+#[derive(Debug, Clone, Copy, Default)]
+struct LoopState {
+    y: f64,
+    v: f64,
+    z: f64,
+    x: f64,
+}
+
+impl LoopState {
+    /// self + h d.
+    fn plus(&self, h: f64, d: &LoopState) -> Self {
+        Self {
+            y: self.y + h * d.y,
+            v: self.v + h * d.v,
+            z: self.z + h * d.z,
+            x: self.x + h * d.x,
+        }
+    }
+
+    fn is_finite(&self) -> bool {
+        self.y.is_finite() && self.v.is_finite() && self.z.is_finite() && self.x.is_finite()
+    }
+}
+
+/// The step response of `plant` under any continuous PD, PI or PID `c`, exact delay (see the
+/// module docs), sampled at `sample_period_s`, with h = [`controller_loop_plan`]'s. Returns
+/// (t, y, u) with u without the ideal derivative's impulse.
+pub fn controller_loop_step(
+    plant: &PlantParams,
+    c: &Controller,
+    amplitude_rev: f64,
+    duration_s: f64,
+    sample_period_s: f64,
+    steps_per_sample: f64,
+) -> Result<SampledSignals, SimError> {
     use std::collections::VecDeque;
-    let plan = plant_loop_plan_with(plant, duration_s, sample_period_s, steps_per_sample)?;
+    let plan = controller_loop_plan(plant, c, duration_s, sample_period_s, steps_per_sample)?;
     let (k, tau, theta) = (plant.k, plant.tau, plant.theta);
-    let (kc, td) = (c.kc, c.td_s);
+    let (kp, ki, kd, tf) = (c.kp(), c.ki(), c.kd(), c.tf_s());
     let a = amplitude_rev;
-    let g = k * kc;
     let h = plan.step_s;
-    let jump = g * td * a / tau;
+    // The ideal derivative's impulse Kd A delta(t), delayed, as a jump of v.
+    let jump = if tf > 0.0 { 0.0 } else { k * kd * a / tau };
+    // The controller's output and its slope (given v') for t > 0.
+    let u_of = |s: &LoopState| -> f64 {
+        let e = a - s.y;
+        let d = if tf > 0.0 {
+            kd / tf * (e - s.x)
+        } else {
+            -kd * s.v
+        };
+        kp * e + ki * s.z + d
+    };
+    let du_of = |s: &LoopState, dv: f64| -> f64 {
+        let e = a - s.y;
+        let dd = if tf > 0.0 {
+            kd / tf * (-s.v - (e - s.x) / tf)
+        } else {
+            -kd * dv
+        };
+        -kp * s.v + ki * e + dd
+    };
+    // The state's derivative under the delayed controller output ud.
+    let deriv = |s: &LoopState, ud: f64| -> LoopState {
+        let e = a - s.y;
+        LoopState {
+            y: s.v,
+            v: (k * ud - s.v) / tau,
+            z: e,
+            x: if tf > 0.0 { (e - s.x) / tf } else { 0.0 },
+        }
+    };
     let mut history: VecDeque<Segment> = VecDeque::with_capacity(plan.history_segments + 2);
-    // The delayed w at time q = s - theta: 0 before the step, else the history or the
+    // The delayed u at time q = s - theta: 0 before the step, else the history or the
     // provisional segment of the current step (delay shorter than the step).
     let delayed = |history: &VecDeque<Segment>, prov: &Segment, q: f64| -> f64 {
         if q < 0.0 {
@@ -499,17 +704,17 @@ pub fn plant_loop_step_with(
                 .map_or(prov.w0, |sg| sg.eval(q))
         }
     };
-    let w_of = |y: f64, v: f64| a - y - td * v;
     let n_out = sample_count(duration_s, sample_period_s);
     let mut t_out = Vec::with_capacity(n_out);
     let mut y_out = Vec::with_capacity(n_out);
     let mut u_out = Vec::with_capacity(n_out);
-    let (mut t, mut y, mut v) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let mut t = 0.0_f64;
+    let mut st = LoopState::default();
     let breakpoints = [theta, 2.0 * theta, 3.0 * theta];
     if theta == 0.0 {
-        v += jump;
+        st.v += jump;
     }
-    let mut wd_now = if theta == 0.0 { w_of(y, v) } else { 0.0 };
+    let mut ud_now = if theta == 0.0 { u_of(&st) } else { 0.0 };
     let mut next_sample = 0usize;
     let t_end = (n_out - 1) as f64 * sample_period_s;
     let mut guard = 0usize;
@@ -523,43 +728,45 @@ pub fn plant_loop_step_with(
             }
         }
         let hs = t1 - t;
-        let dv0 = (g * wd_now - v) / tau;
-        let w0 = w_of(y, v);
-        let dw0 = -v - td * dv0;
-        // RK4 on (y, v); the delayed w from the history, or with theta = 0 from the stage.
+        let d0 = deriv(&st, ud_now);
+        let u0 = u_of(&st);
+        let du0 = du_of(&st, d0.v);
+        // RK4 on the state; the delayed u from the history, or with theta = 0 from the stage.
         let mut prov = Segment {
             t0: t,
             t1,
-            w0,
-            dw0,
-            w1: w0 + hs * dw0,
-            dw1: dw0,
+            w0: u0,
+            dw0: du0,
+            w1: u0 + hs * du0,
+            dw1: du0,
         };
         let overlap = theta > 0.0 && t1 - theta > t;
         let passes = if overlap { 4 } else { 1 };
-        let (mut y1, mut v1, mut wd1) = (y, v, wd_now);
+        let (mut st1, mut ud1, mut d1) = (st, ud_now, d0);
         for _ in 0..passes {
-            let wd = |s: f64, ys: f64, vs: f64| {
+            let ud = |s: f64, x: &LoopState| {
                 if theta == 0.0 {
-                    w_of(ys, vs)
+                    u_of(x)
                 } else {
                     delayed(&history, &prov, s - theta)
                 }
             };
-            let f = |s: f64, ys: f64, vs: f64| (vs, (g * wd(s, ys, vs) - vs) / tau);
-            let (k1y, k1v) = (v, dv0);
-            let (k2y, k2v) = f(t + 0.5 * hs, y + 0.5 * hs * k1y, v + 0.5 * hs * k1v);
-            let (k3y, k3v) = f(t + 0.5 * hs, y + 0.5 * hs * k2y, v + 0.5 * hs * k2v);
-            let (k4y, k4v) = f(t1, y + hs * k3y, v + hs * k3v);
-            y1 = y + hs / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y);
-            v1 = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-            wd1 = wd(t1, y1, v1);
-            let dv1 = (g * wd1 - v1) / tau;
-            prov.w1 = w_of(y1, v1);
-            prov.dw1 = -v1 - td * dv1;
+            let f = |s: f64, x: &LoopState| deriv(x, ud(s, x));
+            let k1 = d0;
+            let k2 = f(t + 0.5 * hs, &st.plus(0.5 * hs, &k1));
+            let k3 = f(t + 0.5 * hs, &st.plus(0.5 * hs, &k2));
+            let k4 = f(t1, &st.plus(hs, &k3));
+            let mut sum = k1;
+            for (kk, wgt) in [(k2, 2.0), (k3, 2.0), (k4, 1.0)] {
+                sum = sum.plus(wgt, &kk);
+            }
+            st1 = st.plus(hs / 6.0, &sum);
+            ud1 = ud(t1, &st1);
+            d1 = deriv(&st1, ud1);
+            prov.w1 = u_of(&st1);
+            prov.dw1 = du_of(&st1, d1.v);
         }
-        // Samples in [t, t1) (and the last one at the end), by cubic Hermite on y and v.
-        let dv1 = (g * wd1 - v1) / tau;
+        // Samples in [t, t1) (and the last one at the end), by cubic Hermite on the state.
         while next_sample < n_out {
             let ts = next_sample as f64 * sample_period_s;
             let last = t1 >= t_end;
@@ -571,14 +778,18 @@ pub fn plant_loop_step_with(
             } else {
                 0.0
             };
-            let ys = hermite(s, hs, y, v, y1, v1);
-            let vs = hermite(s, hs, v, dv0, v1, dv1);
+            let at = LoopState {
+                y: hermite(s, hs, st.y, d0.y, st1.y, d1.y),
+                v: hermite(s, hs, st.v, d0.v, st1.v, d1.v),
+                z: hermite(s, hs, st.z, d0.z, st1.z, d1.z),
+                x: hermite(s, hs, st.x, d0.x, st1.x, d1.x),
+            };
             t_out.push(ts);
-            y_out.push(ys);
-            u_out.push(kc * w_of(ys, vs));
+            y_out.push(at.y);
+            u_out.push(u_of(&at));
             next_sample += 1;
         }
-        if !(y1.is_finite() && v1.is_finite()) {
+        if !st1.is_finite() {
             return Err(SimError::NonFinite);
         }
         if next_sample >= n_out {
@@ -592,13 +803,12 @@ pub fn plant_loop_step_with(
             history.pop_front();
         }
         t = t1;
-        y = y1;
-        v = v1;
-        wd_now = wd1;
+        st = st1;
+        ud_now = ud1;
         if theta > 0.0 && t == theta {
-            // The delayed Dirac impulse of Kc Td r'.
-            v += jump;
-            wd_now = delayed(&history, &prov, 0.0);
+            // The delayed Dirac impulse of Kd r'.
+            st.v += jump;
+            ud_now = delayed(&history, &prov, 0.0);
         }
         guard += 1;
         if guard > plan.steps + 8 {

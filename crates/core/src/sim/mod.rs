@@ -5,9 +5,10 @@
 //!   position dependence, quantised sensor) and its integration; [`ServoParams`] holds
 //!   every parameter in SI units (`Default` = the calibrated servo).
 //! * [`loops`]: the sampled loop (ZOH at T = 0.0084 s) with the unity proportional
-//!   controller of the identification or the filtered IMC-PD, and the linear references
-//!   (the exact nominal loop `lambda y' = r(t - theta0) - y(t - theta0)` and any member of
-//!   the family under the ideal IMC-PD).
+//!   controller of the identification, the filtered IMC-PD or any PD, PI or PID (backward
+//!   Euler, the rig's derivative filter, anti-windup by conditional integration), and the
+//!   linear references (the exact nominal loop `lambda y' = r(t - theta0) - y(t - theta0)`
+//!   and any member of the family under the ideal IMC-PD or any continuous PD, PI or PID).
 //! * [`limit`]: the servo's own lambda limit (the smallest lambda at which its step still
 //!   settles), by simulation and bisection.
 //! * [`metrics`]: overshoot, rise time, settling time, steady-state error and the
@@ -37,6 +38,7 @@ pub use metrics::{StepMetrics, normalise, step_metrics};
 pub use servo::{Contact, ServoModel, ServoParams, ServoState};
 pub use signals::Signals;
 
+use crate::analysis::Controller;
 use crate::model::{ImcPd, PlantParams};
 use serde::{Deserialize, Serialize};
 
@@ -158,6 +160,52 @@ pub fn simulate_step_nonlinear(
     let ctrl = SampledController::imc_pd(controller, servo.derivative_filter_ratio);
     let signals = run_sampled_loop(servo, ctrl, &setpoints, 0.0, seed)?;
     StepResponse::from_signals(signals, amplitude_rev)
+}
+
+/// The step response of the nonlinear servo under any digital PD, PI or PID `controller` as
+/// the rig runs it ([`SampledController::rig`]: its derivative filter, or the rig's where it
+/// has none, and anti-windup at the drive's saturation), from rest at 0, set point
+/// `amplitude_rev` from t = 0, sampled at T. Deterministic for `seed`. For the IMC-PD
+/// written as a PD (Kp = Kc, Kd = Kc Td) it is [`simulate_step_nonlinear`]'s response.
+pub fn simulate_step_nonlinear_controller(
+    servo: &ServoParams,
+    controller: &Controller,
+    amplitude_rev: f64,
+    duration_s: f64,
+    seed: u64,
+) -> Result<StepResponse, SimError> {
+    servo.validate()?;
+    check_duration(duration_s)?;
+    check_amplitude(amplitude_rev, servo.sensor_range_rev)?;
+    let n = loops::sample_count(duration_s, servo.sample_period_s);
+    let setpoints = vec![amplitude_rev; n];
+    let ctrl = SampledController::rig(controller, servo);
+    let signals = run_sampled_loop(servo, ctrl, &setpoints, 0.0, seed)?;
+    StepResponse::from_signals(signals, amplitude_rev)
+}
+
+/// The step response of any plant K e^{-theta s}/(s (tau s + 1)) of the family under any
+/// continuous PD, PI or PID `controller`, exact delay ([`loops::controller_loop_step`]),
+/// sampled at T. `u` is without the ideal derivative's impulse at t = 0.
+pub fn simulate_step_linear_controller(
+    plant: &PlantParams,
+    controller: &Controller,
+    amplitude_rev: f64,
+    duration_s: f64,
+    integration: Integration,
+) -> Result<StepResponse, SimError> {
+    check_plant(plant)?;
+    check_duration(duration_s)?;
+    check_amplitude(amplitude_rev, f64::INFINITY)?;
+    let (t, y, u) = loops::controller_loop_step(
+        plant,
+        controller,
+        amplitude_rev,
+        duration_s,
+        crate::model::SAMPLING_PERIOD_S,
+        integration.steps_per_sample(),
+    )?;
+    linear_step_response(t, y, u, amplitude_rev)
 }
 
 /// The exact step response of the nominal loop L0 = e^{-theta0 s}/(lambda s) with unity

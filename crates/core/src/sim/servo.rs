@@ -282,6 +282,18 @@ impl ServoParams {
                 / self.torque_constant_n_m_per_a
     }
 
+    /// The controller output beyond which the drive saturates, controller units: the output
+    /// stage clips `|v| - V_dz` at the supply limit, and the amplifier's input is
+    /// `g u + sgn(u) V_comp`, so in steady state the terminal voltage reaches the supply limit
+    /// at `|u| = (supply_limit_v + dead_zone_v - dead_zone_compensation_v) / g` (1.046 units
+    /// by default; 0 where the compensation alone saturates). The sampled PID's anti-windup
+    /// stops integrating beyond it ([`super::SampledController`]).
+    pub fn saturation_output_limit(&self) -> f64 {
+        ((self.supply_limit_v + self.dead_zone_v - self.dead_zone_compensation_v)
+            / self.drive_gain_v_per_unit)
+            .max(0.0)
+    }
+
     /// Checks that every parameter is finite and in its range.
     pub fn validate(&self) -> Result<(), super::SimError> {
         let bad = |name: &'static str, value: f64| super::SimError::BadParameter { name, value };
