@@ -1,12 +1,13 @@
-//! `analyze`, `curves` and `valueset`.
+//! `analyze`, `curves` and `valueset`, for the IMC-PD of `--lambda` or any `--controller`.
 
 use super::{
-    CliError, FamilyArg, Format, csv_write_error, parse_lambda, parse_omega, parse_omega_range,
-    parse_points, write_out,
+    CliError, ControllerArgs, FamilyArg, Format, csv_write_error, design_flag, parse_lambda,
+    parse_omega, parse_omega_range, parse_points, write_out,
 };
 use crate::cli::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
 use robust_servo_core::analysis::design::RobustnessTest;
-use robust_servo_core::analysis::{CurveCache, FrequencyAnalysis, OmegaGrid};
+use robust_servo_core::analysis::curves::controller_curves;
+use robust_servo_core::analysis::{CurveCache, Curves, FrequencyAnalysis, LoopAnalysis, OmegaGrid};
 use robust_servo_core::model::{Family, UncertainPlant, load_family};
 use std::io::Write;
 
@@ -176,9 +177,15 @@ pub const MAX_POLYLINE_POINTS: usize = 10_000;
 pub struct CurvesArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_lambda)]
-    pub lambda: f64,
+    /// IMC filter time constant lambda, seconds (or --controller).
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_parser = parse_lambda,
+        required_unless_present = "controller",
+        conflicts_with = "controller"
+    )]
+    pub lambda: Option<f64>,
     /// Frequencies in rad/s, comma separated, in the order wanted (at most 100000).
     #[arg(
         long,
@@ -195,10 +202,11 @@ pub struct CurvesArgs {
     pub omega_range: Option<OmegaGrid>,
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
 }
 
 pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let lambda = args.lambda;
     let grid = match (&args.omega, &args.omega_range) {
         (Some(list), _) => {
             if list.len() > MAX_CURVE_POINTS {
@@ -217,13 +225,25 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     };
     let (_, search) = super::load_search(&args.family)?;
-    super::design_at(&search, lambda)?;
-    for &w in &grid.omega_rad_s {
-        search
-            .check_omega(lambda, w)
-            .map_err(|e| CliError::new(format!("--omega: {e}")))?;
-    }
-    let curves = CurveCache::new(search.plant(), grid)?.curves(lambda);
+    let controller = args.controller.resolve_for(search.plant())?;
+    let curves = match &controller {
+        Some(c) => Curves {
+            lambda_s: f64::NAN,
+            points: controller_curves(search.plant(), c, &grid),
+        },
+        None => {
+            let lambda = args
+                .lambda
+                .ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))?;
+            super::design_at(&search, lambda)?;
+            for &w in &grid.omega_rad_s {
+                search
+                    .check_omega(lambda, w)
+                    .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+            }
+            CurveCache::new(search.plant(), grid)?.curves(lambda)
+        }
+    };
     // Every number finite, or an error naming the frequency (e.g. 1/(lambda w) overflows
     // for a subnormal w): never a NaN or inf at exit 0.
     for p in &curves.points {
@@ -236,9 +256,10 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ];
         if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
             return Err(CliError::new(format!(
-                "--omega {:?} rad/s with --lambda {lambda:?} s: `{name}` = {v} is not finite at \
-                 this frequency; choose frequencies where the loop's numbers are representable",
-                p.omega_rad_s
+                "--omega {:?} rad/s with {}: `{name}` = {v} is not finite at this frequency; \
+                 choose frequencies where the loop's numbers are representable",
+                p.omega_rad_s,
+                design_flag(args.lambda, controller.as_ref())
             )));
         }
     }
@@ -254,9 +275,15 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
 pub struct ValuesetArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_lambda)]
-    pub lambda: f64,
+    /// IMC filter time constant lambda, seconds (or --controller).
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_parser = parse_lambda,
+        required_unless_present = "controller",
+        conflicts_with = "controller"
+    )]
+    pub lambda: Option<f64>,
     /// Frequency w, rad/s.
     #[arg(long, allow_negative_numbers = true, value_parser = parse_omega)]
     pub omega: f64,
@@ -267,25 +294,42 @@ pub struct ValuesetArgs {
     /// number of the summary); without it a three-line readable summary.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
 }
 
 pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let (lambda, omega) = (args.lambda, args.omega);
+    let omega = args.omega;
     let (_, search) = super::load_search(&args.family)?;
-    let c = super::design_at(&search, lambda)?;
-    search
-        .check_omega(lambda, omega)
-        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
-    let fa = FrequencyAnalysis::new(search.plant(), &c, omega);
-    let report = ValueSetReport::new(&fa, args.points);
+    let controller = args.controller.resolve_for(search.plant())?;
+    let (fa, report) = match &controller {
+        Some(c) => {
+            let fa = frequency_view(&LoopAnalysis::new(search.plant(), c, omega));
+            let report = ValueSetReport::of_controller(&fa, c, args.points);
+            (fa, report)
+        }
+        None => {
+            let lambda = args
+                .lambda
+                .ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))?;
+            let c = super::design_at(&search, lambda)?;
+            search
+                .check_omega(lambda, omega)
+                .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+            let fa = FrequencyAnalysis::new(search.plant(), &c, omega);
+            let report = ValueSetReport::new(&fa, args.points);
+            (fa, report)
+        }
+    };
+    let design = design_flag(args.lambda, controller.as_ref());
     if let Some(p) = fa.cpr.param_value.filter(|p| !p.is_finite()) {
-        return Err(not_finite_valueset(omega, lambda, "cpr.param_value", p));
+        return Err(not_finite_valueset(omega, &design, "cpr.param_value", p));
     }
     // serde_json writes a NaN or inf as null: a null anywhere else than at the optional
     // edge labels and parameter value (None: no such edge) is a number that is not finite.
     let value = serde_json::to_value(&report).unwrap_or(serde_json::Value::Null);
     if let Some(path) = first_null(&value, "", &ValueSetReport::OPTIONAL_KEYS) {
-        return Err(not_finite_valueset(omega, lambda, &path, f64::NAN));
+        return Err(not_finite_valueset(omega, &design, &path, f64::NAN));
     }
     if args.json {
         return write_out(out, &to_json_text(&report));
@@ -303,9 +347,20 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
         _ => String::new(),
     };
     let text = format!(
-        "Value set V(jw) at w = {omega} rad/s, lambda = {lambda} s: 12 edge images{}\n\
+        "Value set V(jw) at w = {omega} rad/s, {}: 12 edge images{}\n\
          L0 = {:.4} {:+.4}j, |T0| = {:.4}, l(w) = {:.4} (disk radius {:.4}{})\n\
          Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
+        match &controller {
+            Some(c) => format!(
+                "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
+                c.kind().name().to_uppercase(),
+                c.kp(),
+                c.ki(),
+                c.kd(),
+                c.tf_s()
+            ),
+            None => format!("lambda = {} s", args.lambda.unwrap_or(f64::NAN)),
+        },
         if report.wrapped {
             ", wrapped around the origin"
         } else {
@@ -329,9 +384,25 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
     write_out(out, &text)
 }
 
-fn not_finite_valueset(omega: f64, lambda: f64, field: &str, v: f64) -> CliError {
+fn not_finite_valueset(omega: f64, design: &str, field: &str, v: f64) -> CliError {
     CliError::new(format!(
-        "--omega {omega:?} rad/s with --lambda {lambda:?} s: `{field}` = {v} is not finite at \
-         this frequency; choose a frequency where the loop's numbers are representable"
+        "--omega {omega:?} rad/s with {design}: `{field}` = {v} is not finite at this \
+         frequency; choose a frequency where the loop's numbers are representable"
     ))
+}
+
+/// A loop analysis at one frequency in the form the lambda path's summary reads.
+fn frequency_view(at: &LoopAnalysis) -> FrequencyAnalysis {
+    FrequencyAnalysis {
+        omega_rad_s: at.omega_rad_s,
+        lambda_s: f64::NAN,
+        value_set: at.value_set.clone(),
+        l_mult: at.l_mult,
+        l_point: at.l_point,
+        l_edge: at.l_edge,
+        t0_abs: at.t0_abs,
+        disk: at.disk,
+        critical_line: at.critical_line,
+        cpr: at.cpr,
+    }
 }

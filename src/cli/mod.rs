@@ -147,6 +147,42 @@ impl ControllerArgs {
     }
 }
 
+impl ControllerArgs {
+    /// [`ControllerArgs::resolve`], and the loop it makes with `plant` checked
+    /// ([`robust_servo_core::analysis::Controller::check_loop`]): errors name `--controller`.
+    pub fn resolve_for(
+        &self,
+        plant: &robust_servo_core::model::UncertainPlant,
+    ) -> Result<Option<robust_servo_core::analysis::Controller>, CliError> {
+        let Some(c) = self.resolve()? else {
+            return Ok(None);
+        };
+        c.check_loop(plant)
+            .map_err(|e| CliError::new(format!("--controller {}: {e}", c.kind().name())))?;
+        Ok(Some(c))
+    }
+}
+
+/// What a command that takes `--lambda` or `--controller` ran, for its messages:
+/// `--lambda 0.265 s` or `--controller pd (Kp = 1.45, Kd = 0.37 s)`.
+pub(crate) fn design_flag(
+    lambda_s: Option<f64>,
+    c: Option<&robust_servo_core::analysis::Controller>,
+) -> String {
+    match (c, lambda_s) {
+        (Some(c), _) => format!(
+            "--controller {} (Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s)",
+            c.kind().name(),
+            c.kp(),
+            c.ki(),
+            c.kd(),
+            c.tf_s()
+        ),
+        (None, Some(l)) => format!("--lambda {l:?} s"),
+        (None, None) => "the design".to_string(),
+    }
+}
+
 /// `--kp`, `--ki`, `--kd`: a finite number.
 pub fn parse_controller_gain(text: &str) -> Result<f64, String> {
     let v = number(text)?;
@@ -179,20 +215,23 @@ pub enum Format {
 pub enum Command {
     /// Nominal, box, IMC-PD, lambda_min by both tests and the peaks at one lambda.
     Analyze(AnalyzeArgs),
-    /// The curves l, |T0|, |T0| l, rho_c, k_N on a frequency grid.
+    /// The curves l, |T0|, |T0| l, rho_c, k_N on a frequency grid (IMC-PD or --controller).
     Curves(CurvesArgs),
-    /// The exact value set at one frequency: edge images, L0, disk, critical line, rho_c, k_N.
+    /// The exact value set at one frequency: edge images, L0, disk, critical line, rho_c, k_N
+    /// (IMC-PD or --controller).
     Valueset(ValuesetArgs),
     /// The app's frames (whole app or one view) written headless as a PNG file.
     #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
     Render(render_cmd::RenderArgs),
-    /// The worst member of the box at one lambda, with its rightmost closed-loop pole.
+    /// The worst member of the box at one lambda or under --controller, with its rightmost
+    /// closed-loop pole.
     Worst(WorstArgs),
     /// The worst gain, phase and delay margins, Ms and Mt over the box at one lambda.
     Margins(MarginsArgs),
     /// lambda_min by each description of the uncertainty: sampled, CDT, disk, rational weight.
     Conservatism(ConservatismArgs),
-    /// Step response of the servo under the IMC-PD designed on the family's nominal.
+    /// Step response of the servo under the IMC-PD designed on the family's nominal, or under
+    /// any --controller.
     Simulate(SimulateArgs),
     /// Fits K, tau, theta to every experiment of a record (CSV t,r,u,y) and their mean.
     Identify(IdentifyArgs),
@@ -421,7 +460,7 @@ mod tests {
             args.omega_range,
             Some(OmegaGrid::log_space(0.1, 100.0, 7).unwrap())
         );
-        assert_eq!((args.lambda, args.omega), (0.2, None));
+        assert_eq!((args.lambda, args.omega), (Some(0.2), None));
         // Spaces around the parts are accepted, as before.
         assert!(parse(&["curves", "--lambda", "0.2", "--omega-range", "1, 10, 3"]).is_ok());
     }

@@ -305,7 +305,12 @@ pub struct CprReport {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ValueSetReport {
     pub omega: f64,
-    pub lambda: f64,
+    /// The IMC-PD's lambda, s (absent under `--controller`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    /// The controller of `--controller` (absent for the IMC-PD of lambda).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerGainsReport>,
     #[serde(rename = "L0")]
     pub l0: Complex64,
     /// |T0(jw)|.
@@ -344,7 +349,8 @@ impl ValueSetReport {
             .collect();
         Self {
             omega: fa.omega_rad_s,
-            lambda: fa.lambda_s,
+            lambda: Some(fa.lambda_s),
+            controller: None,
             l0: vs.l0,
             t0: fa.t0_abs,
             l: fa.l_mult,
@@ -372,6 +378,16 @@ impl ValueSetReport {
         }
     }
 
+    /// The report of the value set of any controller `c` at one frequency (`fa`, its
+    /// `lambda_s` unused), with `points` points per edge polyline.
+    pub fn of_controller(fa: &FrequencyAnalysis, c: &Controller, points: usize) -> Self {
+        Self {
+            lambda: None,
+            controller: Some(ControllerGainsReport::from(c)),
+            ..Self::new(fa, points)
+        }
+    }
+
     /// The keys whose `null` is an optional value (no such edge), not a number that is not
     /// finite.
     pub const OPTIONAL_KEYS: [&'static str; 3] = ["farthest_edge", "edge", "param_value"];
@@ -381,10 +397,20 @@ impl ValueSetReport {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LoopModel {
-    /// The nonlinear servo under the digital filtered IMC-PD.
+    /// The nonlinear servo under the digital controller.
     Nonlinear,
-    /// The exact nominal loop L0 = e^{-theta0 s}/(lambda s).
+    /// The exact nominal loop L0 = e^{-theta0 s}/(lambda s), or the nominal plant under the
+    /// continuous controller.
     Linear,
+}
+
+/// The controller `simulate` ran: the IMC-PD (`lambda`, `Kc`, `Td`) or any PD, PI or PID
+/// (`kind`, `Kp`, `Ki`, `Kd`, `Tf`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum SimulatedController {
+    Imc(ControllerReport),
+    Gains(ControllerGainsReport),
 }
 
 /// `simulate --format json`: the response (t, r, u, y), the normalised response of Fig. 7
@@ -392,7 +418,7 @@ pub enum LoopModel {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SimulateReport<'a> {
     pub model: LoopModel,
-    pub controller: ControllerReport,
+    pub controller: SimulatedController,
     /// Set-point step, rev.
     pub step: f64,
     pub t: &'a [f64],
@@ -409,14 +435,14 @@ pub struct SimulateReport<'a> {
 impl<'a> SimulateReport<'a> {
     pub fn new(
         model: LoopModel,
-        controller: &ImcPd,
+        controller: SimulatedController,
         step_rev: f64,
         response: &'a StepResponse,
     ) -> Self {
         let s = &response.signals;
         Self {
             model,
-            controller: ControllerReport::from(controller),
+            controller,
             step: step_rev,
             t: &s.t_s,
             r: &s.r_rev,
@@ -757,10 +783,15 @@ pub struct PoleReport {
     pub im: f64,
 }
 
-/// `worst --json`: the worst member of the box at one lambda.
+/// `worst --json`: the worst member of the box at one lambda or under `--controller`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorstReport {
-    pub lambda_s: f64,
+    /// The IMC-PD's lambda, s (absent under `--controller`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_s: Option<f64>,
+    /// The controller of `--controller` (absent for the IMC-PD of lambda).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerGainsReport>,
     pub omega_rad_s: f64,
     pub plant: PlantParams,
     /// The box edge it lies on, e.g. `K-edge (tau-, theta+)`; `null` for a point box.
@@ -778,7 +809,29 @@ pub struct WorstReport {
 impl From<&robust_servo_core::analysis::WorstMember> for WorstReport {
     fn from(w: &robust_servo_core::analysis::WorstMember) -> Self {
         Self {
-            lambda_s: w.lambda_s,
+            lambda_s: Some(w.lambda_s),
+            controller: None,
+            omega_rad_s: w.omega_rad_s,
+            plant: w.plant,
+            edge: w.edge.map(|e| e.label()),
+            kind: w.kind,
+            k_n: w.k_n,
+            destabilising: w.destabilising,
+            rightmost_pole: PoleReport {
+                re: w.rightmost_pole.re,
+                im: w.rightmost_pole.im,
+            },
+            pole_verified: w.pole_verified,
+        }
+    }
+}
+
+impl WorstReport {
+    /// The worst member of the box under any controller `c`.
+    pub fn of_controller(c: &Controller, w: &robust_servo_core::analysis::ControllerWorst) -> Self {
+        Self {
+            lambda_s: None,
+            controller: Some(ControllerGainsReport::from(c)),
             omega_rad_s: w.omega_rad_s,
             plant: w.plant,
             edge: w.edge.map(|e| e.label()),

@@ -1,12 +1,13 @@
 //! `simulate`, `identify`, `campaign` and `servo-limit`.
 
 use super::{
-    CliError, FamilyArg, Format, csv_write_error, parse_duration, parse_lambda, parse_step,
-    write_out,
+    CliError, ControllerArgs, FamilyArg, Format, csv_write_error, design_flag, parse_duration,
+    parse_lambda, parse_step, write_out,
 };
 use crate::cli::report::{
-    CampaignReport, IdentifyReport, LoopModel, PerTest, RefusedReport, ServoLimitReport,
-    ServoLimitRowReport, SimulateReport, to_json_text,
+    CampaignReport, ControllerGainsReport, ControllerReport, IdentifyReport, LoopModel, PerTest,
+    RefusedReport, ServoLimitReport, ServoLimitRowReport, SimulateReport, SimulatedController,
+    to_json_text,
 };
 use robust_servo_core::analysis::LambdaMin;
 use robust_servo_core::analysis::design::RobustnessTest;
@@ -19,9 +20,10 @@ use std::path::PathBuf;
 /// Which loop `simulate` runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SimModel {
-    /// The nonlinear servo under the digital filtered IMC-PD.
+    /// The nonlinear servo under the digital controller (the filtered IMC-PD or --controller).
     Nonlinear,
-    /// The exact nominal loop L0 = e^{-theta0 s}/(lambda s) (T0).
+    /// The exact nominal loop L0 = e^{-theta0 s}/(lambda s) (T0), or the nominal plant under
+    /// the continuous --controller.
     Linear,
 }
 
@@ -51,14 +53,21 @@ impl From<SimModel> for LoopModel {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_lambda)]
-    pub lambda: f64,
+    /// IMC filter time constant lambda, seconds (or --controller).
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_parser = parse_lambda,
+        required_unless_present = "controller",
+        conflicts_with = "controller"
+    )]
+    pub lambda: Option<f64>,
     /// Set-point step amplitude, rev (nonzero, within [-1, 1]).
     #[arg(long, allow_negative_numbers = true, value_parser = parse_step)]
     pub step: f64,
-    /// nonlinear: the servo model under the digital filtered IMC-PD; linear: the exact
-    /// nominal loop L0 = e^{-theta0 s}/(lambda s).
+    /// nonlinear: the servo model under the digital controller (the filtered IMC-PD, or the
+    /// --controller as the rig runs it); linear: the exact nominal loop
+    /// L0 = e^{-theta0 s}/(lambda s), or the nominal plant under the continuous --controller.
     #[arg(long, value_enum, default_value_t = SimModel::Nonlinear)]
     pub model: SimModel,
     /// Simulated time, seconds, in (0, 3600]: at most 428572 samples at T = 0.0084 s. The
@@ -70,6 +79,8 @@ pub struct SimulateArgs {
     /// Seed of the measurement noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
 }
 
 pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -81,33 +92,59 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
         duration,
         format,
         seed,
+        ref controller,
     } = *args;
     let f = load_family(family.family.as_ref())?;
     let nominal = f.nominal();
-    let c = ImcPd::design(&nominal, lambda)?;
-    let resp: StepResponse = match model {
-        SimModel::Nonlinear => {
-            sim::simulate_step_nonlinear(&ServoParams::default(), &c, step, duration, seed)?
+    let servo = ServoParams::default();
+    let (resp, design) = match controller.resolve_for(&f.uncertain_plant())? {
+        Some(c) => {
+            let resp = match model {
+                SimModel::Nonlinear => {
+                    sim::simulate_step_nonlinear_controller(&servo, &c, step, duration, seed)
+                }
+                SimModel::Linear => sim::simulate_step_linear_controller(
+                    &nominal,
+                    &c,
+                    step,
+                    duration,
+                    sim::Integration::Accurate,
+                ),
+            }
+            .map_err(|e| CliError::new(format!("{}: {e}", design_flag(None, Some(&c)))))?;
+            if !response_finite(&resp) {
+                return Err(CliError::new(format!(
+                    "{}: the step response is not finite (the loop diverges)",
+                    design_flag(None, Some(&c))
+                )));
+            }
+            (resp, SimulatedController::Gains(ControllerGainsReport::from(&c)))
         }
-        SimModel::Linear => sim::simulate_step_linear(&nominal, &c, step, duration)?,
+        None => {
+            let lambda =
+                lambda.ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))?;
+            let c = ImcPd::design(&nominal, lambda)?;
+            let resp = match model {
+                SimModel::Nonlinear => {
+                    sim::simulate_step_nonlinear(&servo, &c, step, duration, seed)?
+                }
+                SimModel::Linear => sim::simulate_step_linear(&nominal, &c, step, duration)?,
+            };
+            check_response_finite(&resp, lambda, &nominal)?;
+            (resp, SimulatedController::Imc(ControllerReport::from(&c)))
+        }
     };
-    check_response_finite(&resp, lambda, &nominal)?;
     let text = match format {
         Format::Csv => {
             return resp.signals.write_csv(&mut *out).map_err(csv_write_error);
         }
-        Format::Json => to_json_text(&SimulateReport::new(model.into(), &c, step, &resp)),
+        Format::Json => to_json_text(&SimulateReport::new(model.into(), design, step, &resp)),
     };
     write_out(out, &text)
 }
 
-/// Every number `simulate` prints finite (y, u, the normalised response, the metrics), or
-/// an error naming --lambda: never a NaN, inf or null at exit 0.
-fn check_response_finite(
-    resp: &StepResponse,
-    lambda: f64,
-    nominal: &robust_servo_core::model::PlantParams,
-) -> Result<(), CliError> {
+/// Every number `simulate` prints is finite (y, u, the normalised response, the metrics).
+fn response_finite(resp: &StepResponse) -> bool {
     let m = &resp.metrics;
     let scalars = [
         m.overshoot_pct,
@@ -117,16 +154,24 @@ fn check_response_finite(
         m.rise_time_s.unwrap_or(0.0),
         m.settling_time_s.unwrap_or(0.0),
     ];
-    let finite = resp
-        .signals
+    resp.signals
         .y_rev
         .iter()
         .chain(&resp.signals.u)
         .chain(&resp.signals.t_s)
         .chain(&resp.normalised())
         .chain(&scalars)
-        .all(|v| v.is_finite());
-    if finite {
+        .all(|v| v.is_finite())
+}
+
+/// Every number `simulate` prints finite, or an error naming --lambda: never a NaN, inf or
+/// null at exit 0.
+fn check_response_finite(
+    resp: &StepResponse,
+    lambda: f64,
+    nominal: &robust_servo_core::model::PlantParams,
+) -> Result<(), CliError> {
+    if response_finite(resp) {
         return Ok(());
     }
     let limit = robust_servo_core::model::nominal_stability_limit(nominal);

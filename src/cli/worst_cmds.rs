@@ -1,6 +1,6 @@
 //! `worst`, `margins` and `conservatism`: the worst case of the box.
 
-use super::{CliError, FamilyArg, parse_lambda, parse_omega, write_out};
+use super::{CliError, ControllerArgs, FamilyArg, parse_lambda, parse_omega, write_out};
 use crate::cli::report::{ConservatismReport, MarginsReport, WorstReport, to_json_text};
 use robust_servo_core::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
 use robust_servo_core::analysis::design::DesignSearch;
@@ -29,9 +29,14 @@ pub struct WorstArgs {
     /// Print JSON instead of a readable report.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
 }
 
 pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if let Some(c) = args.controller.resolve()? {
+        return worst_controller(args, &c, out);
+    }
     let (_, search) = load(&args.family)?;
     if let Some(w) = args.omega {
         search
@@ -39,36 +44,69 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
             .map_err(|e| CliError::new(format!("--omega: {e}")))?;
     }
     let w = worst_member(&search, args.lambda, args.omega)?;
+    let report = WorstReport::from(&w);
     if args.json {
-        return write_out(out, &to_json_text(&WorstReport::from(&w)));
+        return write_out(out, &to_json_text(&report));
     }
-    let q = &w.plant;
-    let p = w.rightmost_pole;
     write_out(
         out,
-        &format!(
-            "Worst member at lambda = {} s, w = {:.4} rad/s ({}): K = {}, tau = {} s, theta = {} s\n\
-             k_N = {:.4}; rightmost closed-loop pole {:.6} +- j{:.6} -> {}{}\n",
-            w.lambda_s,
-            w.omega_rad_s,
-            w.edge.map_or("the nominal".to_string(), |e| e.label()),
-            q.k,
-            q.tau,
-            q.theta,
-            w.k_n,
-            p.re,
-            p.im,
-            if w.destabilising {
-                "UNSTABLE"
-            } else {
-                "stable"
-            },
-            if w.pole_verified {
-                ""
-            } else {
-                " (not verified: a pole further right was not excluded)"
-            },
-        ),
+        &worst_text(&format!("at lambda = {} s", w.lambda_s), &report),
+    )
+}
+
+/// `worst --controller`: the worst member of the box under any PD, PI or PID
+/// ([`robust_servo_core::analysis::ControllerAnalysis::worst_member`]).
+fn worst_controller(
+    args: &WorstArgs,
+    c: &robust_servo_core::analysis::Controller,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let (_, search) = load(&args.family)?;
+    let plant = search.plant();
+    let a = analyse_controller(plant, c)?;
+    let w = a
+        .worst_member(plant, args.omega)
+        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+    let report = WorstReport::of_controller(c, &w);
+    if args.json {
+        return write_out(out, &to_json_text(&report));
+    }
+    let design = format!(
+        "under {} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
+        c.kind().name().to_uppercase(),
+        c.kp(),
+        c.ki(),
+        c.kd(),
+        c.tf_s()
+    );
+    write_out(out, &worst_text(&design, &report))
+}
+
+/// The readable report of `worst`: the member, k_N and its rightmost pole.
+fn worst_text(design: &str, w: &WorstReport) -> String {
+    let q = &w.plant;
+    let p = &w.rightmost_pole;
+    format!(
+        "Worst member {design}, w = {:.4} rad/s ({}): K = {}, tau = {} s, theta = {} s\n\
+         k_N = {:.4}; rightmost closed-loop pole {:.6} +- j{:.6} -> {}{}\n",
+        w.omega_rad_s,
+        w.edge.as_deref().unwrap_or("the nominal"),
+        q.k,
+        q.tau,
+        q.theta,
+        w.k_n,
+        p.re,
+        p.im,
+        if w.destabilising {
+            "UNSTABLE"
+        } else {
+            "stable"
+        },
+        if w.pole_verified {
+            ""
+        } else {
+            " (not verified: a pole further right was not excluded)"
+        },
     )
 }
 

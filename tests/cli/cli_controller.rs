@@ -1,6 +1,7 @@
-//! `analyze --controller pd|pi|pid`: the IMC-PD as a PD gives the `--lambda` numbers, the robust
-//! gain margin and intervals in the JSON, `margins --controller` the lambda path's margins, and
-//! bad controllers refused with the flag named.
+//! `--controller pd|pi|pid`: on `analyze` the IMC-PD as a PD gives the `--lambda` numbers, the
+//! robust gain margin and intervals in the JSON; `margins`, `simulate` (both models), `curves`,
+//! `valueset` and `worst` give the lambda path's numbers for the IMC-PD as a PD; bad controllers
+//! are refused with the flag named.
 
 use crate::cli_support::run_cli;
 use serde_json::Value;
@@ -199,4 +200,267 @@ fn margins_of_the_imc_pd_as_a_pd_match_the_lambda_path() {
         out.starts_with("Worst margins over the box at PI Kp = 0.3"),
         "{out}"
     );
+}
+
+/// Kp = 1/(lambda K0), Kd = tau0/(lambda K0): the IMC-PD of lambda as `--kp`, `--kd`.
+fn imc_as_pd(lambda: f64) -> (String, String) {
+    let nominal = json(&["analyze", "--json"])["nominal"].clone();
+    let (k0, tau0) = (
+        nominal["K"].as_f64().unwrap(),
+        nominal["tau"].as_f64().unwrap(),
+    );
+    (
+        format!("{:e}", 1.0 / (lambda * k0)),
+        format!("{:e}", tau0 / (lambda * k0)),
+    )
+}
+
+/// The numbers of a JSON array.
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn simulate_of_the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
+    for lambda in [0.265, 0.15] {
+        let l = lambda.to_string();
+        let (kp, kd) = imc_as_pd(lambda);
+        for (model, tol) in [("nonlinear", 1e-9), ("linear", 2e-4)] {
+            let base = ["simulate", "--step", "0.5", "--model", model, "--format", "json"];
+            let mut a = base.to_vec();
+            a.extend(["--lambda", l.as_str()]);
+            let mut b = base.to_vec();
+            b.extend(["--controller", "pd", "--kp", kp.as_str(), "--kd", kd.as_str()]);
+            let (imc, pd) = (json(&a), json(&b));
+            assert_eq!(pd["controller"]["kind"], "pd");
+            assert_eq!(imc["controller"]["lambda"].as_f64(), Some(lambda));
+            assert_eq!(numbers(&imc["t"]), numbers(&pd["t"]));
+            for key in ["y", "u", "normalised"] {
+                let d = largest_difference(&numbers(&imc[key]), &numbers(&pd[key]));
+                // The linear u holds Kd y', whose RK4 error is larger than y's.
+                let tol = if key == "u" && model == "linear" {
+                    20.0 * tol
+                } else {
+                    tol
+                };
+                assert!(d <= tol, "{model} {key} at lambda {lambda}: {d:e}");
+            }
+            let m = |v: &Value, k: &str| v["metrics"][k].as_f64();
+            for k in ["overshoot_pct", "final_value_rev"] {
+                let (x, y) = (m(&imc, k).unwrap(), m(&pd, k).unwrap());
+                assert!((x - y).abs() <= 100.0 * tol, "{model} {k}: {x} against {y}");
+            }
+            assert_eq!(imc["metrics"]["settled"], pd["metrics"]["settled"]);
+        }
+    }
+}
+
+#[test]
+fn simulate_runs_a_pi_and_a_pid_and_refuses_bad_controllers() {
+    let pi = json(&[
+        "simulate",
+        "--controller",
+        "pi",
+        "--kp",
+        "0.5",
+        "--ki",
+        "0.2",
+        "--step",
+        "0.5",
+        "--model",
+        "linear",
+        "--duration",
+        "30",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(pi["controller"]["kind"], "pi");
+    let y = numbers(&pi["y"]);
+    assert!((y.last().unwrap() - 0.5).abs() < 1e-3, "{:?}", y.last());
+    let (code, out, err) = run_cli(&[
+        "simulate",
+        "--controller",
+        "pid",
+        "--kp",
+        "1.2",
+        "--ki",
+        "0.5",
+        "--kd",
+        "0.3",
+        "--tf",
+        "0.02",
+        "--step",
+        "0.25",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("t,r,u,y"), "{out}");
+    for (args, needle) in [
+        (
+            vec![
+                "simulate",
+                "--controller",
+                "pd",
+                "--kp",
+                "1",
+                "--step",
+                "0.5",
+            ],
+            "--kd",
+        ),
+        (
+            vec![
+                "simulate",
+                "--lambda",
+                "0.3",
+                "--controller",
+                "pd",
+                "--kp",
+                "1",
+                "--kd",
+                "0.3",
+                "--step",
+                "0.5",
+            ],
+            "--controller",
+        ),
+        (vec!["simulate", "--step", "0.5"], "--lambda"),
+        (
+            vec![
+                "simulate",
+                "--controller",
+                "pd",
+                "--kp",
+                "-1e4",
+                "--kd",
+                "0.3",
+                "--step",
+                "0.5",
+                "--model",
+                "linear",
+                "--duration",
+                "60",
+            ],
+            "--controller pd",
+        ),
+        (
+            vec!["curves", "--controller", "pi", "--kp", "1", "--omega", "1"],
+            "--ki",
+        ),
+        (vec!["valueset", "--kd", "1", "--omega", "1"], "--lambda"),
+        (
+            vec!["worst", "--controller", "pd", "--kp", "0", "--kd", "1"],
+            "cancels the plant's integrator",
+        ),
+    ] {
+        let (code, _, err) = run_cli(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+/// The relative difference of two JSON numbers, or 0 where both are equal non-numbers.
+fn rel(a: &Value, b: &Value) -> f64 {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => (x - y).abs() / x.abs().max(1e-12),
+        _ => {
+            assert_eq!(a, b);
+            0.0
+        }
+    }
+}
+
+#[test]
+fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
+    let lambda = 0.265;
+    let (kp, kd) = imc_as_pd(lambda);
+    let pd = ["--controller", "pd", "--kp", kp.as_str(), "--kd", kd.as_str()];
+    let mut a = vec!["curves", "--lambda", "0.265", "--omega", "0.5,5,13.3,40"];
+    a.extend(["--format", "json"]);
+    let mut b = vec!["curves", "--omega", "0.5,5,13.3,40", "--format", "json"];
+    b.extend(pd);
+    let (imc, free) = (json(&a), json(&b));
+    let (imc, free) = (imc.as_array().unwrap(), free.as_array().unwrap());
+    assert_eq!(imc.len(), 4);
+    for (p, q) in imc.iter().zip(free) {
+        for key in ["omega", "l", "T0", "T0_l", "rho_c", "kN"] {
+            assert!(rel(&p[key], &q[key]) < 1e-9, "{key}: {} against {}", p[key], q[key]);
+        }
+    }
+    // CSV: the same columns.
+    let mut c = vec!["curves", "--omega", "1,2"];
+    c.extend(pd);
+    let (code, out, err) = run_cli(&c);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("omega,l,T0,T0_l,rho_c,kN\n"), "{out}");
+
+    let mut a = vec!["valueset", "--lambda", "0.265", "--omega", "5", "--json"];
+    a.extend(["--points", "8"]);
+    let mut b = vec!["valueset", "--omega", "5", "--json", "--points", "8"];
+    b.extend(pd);
+    let (imc, free) = (json(&a), json(&b));
+    assert_eq!(free["controller"]["kind"], "pd");
+    assert!(free.get("lambda").is_none() && imc["lambda"].as_f64() == Some(lambda));
+    for key in ["T0", "l", "rho_c", "kN"] {
+        assert!(rel(&imc[key], &free[key]) < 1e-9, "{key}");
+    }
+    for part in ["re", "im"] {
+        assert!(rel(&imc["L0"][part], &free["L0"][part]) < 1e-9);
+    }
+    assert_eq!(imc["cpr"]["edge"], free["cpr"]["edge"]);
+    assert_eq!(imc["edges"].as_array().unwrap().len(), 12);
+    let mut b = vec!["valueset", "--omega", "5"];
+    b.extend(pd);
+    let (code, out, err) = run_cli(&b);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("Value set V(jw) at w = 5 rad/s, PD Kp = "), "{out}");
+}
+
+#[test]
+fn worst_of_the_imc_pd_as_a_pd_gives_the_lambda_member() {
+    // Robust (0.265 s) and not (0.15 s): the member, its k_N and whether it is unstable.
+    for lambda in [0.265, 0.15] {
+        let l = lambda.to_string();
+        let (kp, kd) = imc_as_pd(lambda);
+        let imc = json(&["worst", "--lambda", &l, "--json"]);
+        let pd = json(&[
+            "worst",
+            "--controller",
+            "pd",
+            "--kp",
+            &kp,
+            "--kd",
+            &kd,
+            "--json",
+        ]);
+        assert_eq!(pd["controller"]["kind"], "pd");
+        assert!(pd.get("lambda_s").is_none());
+        assert_eq!(imc["destabilising"], pd["destabilising"], "lambda {lambda}");
+        assert_eq!(imc["kind"], pd["kind"], "lambda {lambda}");
+        for key in ["K", "tau", "theta"] {
+            let d = rel(&imc["plant"][key], &pd["plant"][key]);
+            assert!(d < 1e-4, "lambda {lambda} {key}: {d:e}");
+        }
+        for key in ["omega_rad_s", "k_n"] {
+            let d = rel(&imc[key], &pd[key]);
+            assert!(d < 1e-4, "lambda {lambda} {key}: {d:e}");
+        }
+        let d = rel(&imc["rightmost_pole"]["re"], &pd["rightmost_pole"]["re"]);
+        assert!(d < 1e-3, "lambda {lambda} pole: {d:e}");
+    }
+    let (code, out, err) = run_cli(&["worst", "--controller", "pi", "--kp", "0.3", "--ki", "0.2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("Worst member under PI Kp = 0.3"), "{out}");
 }
