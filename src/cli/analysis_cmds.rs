@@ -5,8 +5,8 @@ use super::{
     parse_omega, parse_omega_range, parse_points, write_out,
 };
 use crate::cli::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
-use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::curves::controller_curves;
+use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{CurveCache, Curves, FrequencyAnalysis, LoopAnalysis, OmegaGrid};
 use robust_servo_core::model::{Family, UncertainPlant, load_family};
 use std::io::Write;

@@ -118,7 +118,10 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
                     design_flag(None, Some(&c))
                 )));
             }
-            (resp, SimulatedController::Gains(ControllerGainsReport::from(&c)))
+            (
+                resp,
+                SimulatedController::Gains(ControllerGainsReport::from(&c)),
+            )
         }
         None => {
             let lambda =

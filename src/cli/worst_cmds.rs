@@ -50,7 +50,11 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     write_out(
         out,
-        &worst_text(&format!("at lambda = {} s", w.lambda_s), &report),
+        &worst_text(
+            &format!("at lambda = {} s", w.lambda_s),
+            &report,
+            &search.plant().nominal,
+        ),
     )
 }
 
@@ -79,18 +83,28 @@ fn worst_controller(
         c.kd(),
         c.tf_s()
     );
-    write_out(out, &worst_text(&design, &report))
+    write_out(out, &worst_text(&design, &report, &plant.nominal))
 }
 
-/// The readable report of `worst`: the member, k_N and its rightmost pole.
-fn worst_text(design: &str, w: &WorstReport) -> String {
+/// The readable report of `worst`: the member (its edge, or whether it is the nominal), k_N
+/// and its rightmost pole.
+fn worst_text(
+    design: &str,
+    w: &WorstReport,
+    nominal: &robust_servo_core::model::PlantParams,
+) -> String {
     let q = &w.plant;
+    let on = match &w.edge {
+        Some(e) => e.as_str(),
+        None if q == nominal => "the nominal",
+        None => "a member of the box",
+    };
     let p = &w.rightmost_pole;
     format!(
         "Worst member {design}, w = {:.4} rad/s ({}): K = {}, tau = {} s, theta = {} s\n\
          k_N = {:.4}; rightmost closed-loop pole {:.6} +- j{:.6} -> {}{}\n",
         w.omega_rad_s,
-        w.edge.as_deref().unwrap_or("the nominal"),
+        on,
         q.k,
         q.tau,
         q.theta,

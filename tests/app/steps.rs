@@ -414,3 +414,134 @@ fn the_normalised_box_redraws_without_recomputing() {
     h.run();
     assert_diverging_worst(&h, true);
 }
+
+/// A free design point in the session, the step view open.
+fn free_session(free: robust_servo_app::session::FreeController) -> Session {
+    Session {
+        design: robust_servo_app::session::Design::Free(free),
+        view: View::Steps,
+        ..Session::default()
+    }
+}
+
+#[test]
+fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
+    use robust_servo_app::derived::{STEP_DURATION_S, STEP_SEED};
+    use robust_servo_app::session::FreeController;
+    use robust_servo_core::analysis::{ControllerKind, analyse_controller};
+    use robust_servo_core::sim::{
+        Integration, ResponseBand, ServoParams, simulate_step_linear_controller,
+        simulate_step_nonlinear_controller,
+    };
+    let plant = robust_servo_core::model::Family::table2().uncertain_plant();
+    // A gentle PI, and a PD at three times the gains of lambda_min (CDT) with Kd/Kp below tau0,
+    // which is not robust (its worst member diverges).
+    for free in [
+        FreeController {
+            controller: ControllerKind::Pi,
+            kp: 0.5,
+            ki_per_s: 0.2,
+            kd_s: 0.0,
+            tf_s: 0.0,
+        },
+        FreeController {
+            controller: ControllerKind::Pd,
+            kp: 6.0,
+            ki_per_s: 0.0,
+            kd_s: 1.1,
+            tf_s: 0.0,
+        },
+    ] {
+        // Opened with the design in the session, and set by the edit a plane drag emits from
+        // the IMC-PD.
+        let (opened, _) = harness_at(free_session(free), SIZES[0]);
+        let (mut h, _) = harness_at(session(0.265, View::Steps, false), SIZES[0]);
+        h.state_mut()
+            .apply(robust_servo_app::panels::Edit::SetDesign(
+                robust_servo_app::session::Design::Free(free),
+            ));
+        h.run();
+        let (d_opened, d_edited) = (steps(&opened), steps(&h));
+        assert_eq!(d_opened.nonlinear.len(), d_edited.nonlinear.len());
+        for (a, b) in d_opened.nonlinear.iter().zip(&d_edited.nonlinear) {
+            assert_eq!(a.response, b.response);
+        }
+        assert_eq!(d_opened.raw_view, d_edited.raw_view);
+        let app = h.state();
+        assert!(app.error.is_none(), "{:?}", app.error);
+        let d = steps(&h);
+        let c = free.controller().unwrap();
+        let servo = ServoParams::default();
+        for s in &d.nonlinear {
+            let want = simulate_step_nonlinear_controller(
+                &servo,
+                &c,
+                s.amplitude_rev,
+                STEP_DURATION_S,
+                STEP_SEED,
+            );
+            assert_eq!(s.response, want, "{free:?} at {} rev", s.amplitude_rev);
+        }
+        let nominal = simulate_step_linear_controller(
+            &plant.nominal,
+            &c,
+            1.0,
+            STEP_DURATION_S,
+            Integration::Accurate,
+        );
+        assert_eq!(d.linear_nominal, nominal);
+        // The family band (shown by default) and the worst member, under the same controller.
+        let members: Vec<_> = robust_servo_core::model::Family::table2()
+            .members()
+            .iter()
+            .map(|m| {
+                simulate_step_linear_controller(
+                    &m.params,
+                    &c,
+                    1.0,
+                    STEP_DURATION_S,
+                    Integration::Display,
+                )
+                .unwrap()
+            })
+            .collect();
+        let band = ResponseBand::of(&members);
+        assert_eq!((&d.band_lo, &d.band_hi), (&band.lo_rev, &band.hi_rev));
+        let a = analyse_controller(&plant, &c).unwrap();
+        let worst = a.worst_member(&plant, None).unwrap();
+        let worst_step = simulate_step_linear_controller(
+            &worst.plant,
+            &c,
+            1.0,
+            STEP_DURATION_S,
+            Integration::Accurate,
+        );
+        assert_eq!(d.worst.as_ref(), Some(&worst_step));
+        assert_eq!(worst.destabilising, !a.verdicts.cdt.is_robust());
+        // The panel: its title names the controller, the table shows the servo's metrics, and
+        // no notice says the steps are not simulated.
+        let title = format!(
+            "Step responses under {} Kp = {:.4}, Ki = {:.4} 1/s, Kd = {:.4} s, Tf = {:.4} s",
+            free.controller.name().to_uppercase(),
+            free.kp,
+            free.ki_per_s,
+            free.kd_s,
+            free.tf_s
+        );
+        assert!(h.query_by_label(&title).is_some(), "no title {title}");
+        let first = d.nonlinear[0].response.as_ref().unwrap();
+        let overshoot = format!("{:.2} %", first.metrics.overshoot_pct);
+        assert!(
+            h.query_all_by_label(&overshoot).next().is_some(),
+            "no {overshoot}"
+        );
+        assert!(
+            h.query_all_by_label_contains("no simulation")
+                .next()
+                .is_none()
+        );
+        if worst.destabilising {
+            assert!(h.query_by_label("diverges").is_some());
+        }
+    }
+}

@@ -238,11 +238,20 @@ fn simulate_of_the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
         let l = lambda.to_string();
         let (kp, kd) = imc_as_pd(lambda);
         for (model, tol) in [("nonlinear", 1e-9), ("linear", 2e-4)] {
-            let base = ["simulate", "--step", "0.5", "--model", model, "--format", "json"];
+            let base = [
+                "simulate", "--step", "0.5", "--model", model, "--format", "json",
+            ];
             let mut a = base.to_vec();
             a.extend(["--lambda", l.as_str()]);
             let mut b = base.to_vec();
-            b.extend(["--controller", "pd", "--kp", kp.as_str(), "--kd", kd.as_str()]);
+            b.extend([
+                "--controller",
+                "pd",
+                "--kp",
+                kp.as_str(),
+                "--kd",
+                kd.as_str(),
+            ]);
             let (imc, pd) = (json(&a), json(&b));
             assert_eq!(pd["controller"]["kind"], "pd");
             assert_eq!(imc["controller"]["lambda"].as_f64(), Some(lambda));
@@ -386,7 +395,14 @@ fn rel(a: &Value, b: &Value) -> f64 {
 fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
     let lambda = 0.265;
     let (kp, kd) = imc_as_pd(lambda);
-    let pd = ["--controller", "pd", "--kp", kp.as_str(), "--kd", kd.as_str()];
+    let pd = [
+        "--controller",
+        "pd",
+        "--kp",
+        kp.as_str(),
+        "--kd",
+        kd.as_str(),
+    ];
     let mut a = vec!["curves", "--lambda", "0.265", "--omega", "0.5,5,13.3,40"];
     a.extend(["--format", "json"]);
     let mut b = vec!["curves", "--omega", "0.5,5,13.3,40", "--format", "json"];
@@ -396,7 +412,12 @@ fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
     assert_eq!(imc.len(), 4);
     for (p, q) in imc.iter().zip(free) {
         for key in ["omega", "l", "T0", "T0_l", "rho_c", "kN"] {
-            assert!(rel(&p[key], &q[key]) < 1e-9, "{key}: {} against {}", p[key], q[key]);
+            assert!(
+                rel(&p[key], &q[key]) < 1e-9,
+                "{key}: {} against {}",
+                p[key],
+                q[key]
+            );
         }
     }
     // CSV: the same columns.
@@ -425,7 +446,10 @@ fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
     b.extend(pd);
     let (code, out, err) = run_cli(&b);
     assert_eq!(code, 0, "{err}");
-    assert!(out.starts_with("Value set V(jw) at w = 5 rad/s, PD Kp = "), "{out}");
+    assert!(
+        out.starts_with("Value set V(jw) at w = 5 rad/s, PD Kp = "),
+        "{out}"
+    );
 }
 
 #[test]

@@ -90,12 +90,11 @@ fn the_imc_pd_written_as_a_pd_runs_as_the_imc_pd_on_the_rig() {
     )
     .unwrap();
     let b = run_sampled_loop(&noisy, SampledController::rig(&pd, &noisy), &r, 0.0, 9).unwrap();
-    let d = a
-        .u
-        .iter()
-        .zip(&b.u)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let d =
+        a.u.iter()
+            .zip(&b.u)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
     assert!(d <= 1e-9, "{d:e}");
 }
 
@@ -109,9 +108,8 @@ fn the_continuous_pd_on_the_nominal_is_the_exact_nominal_loop() {
         let imc = ImcPd::design(&nominal, lambda).unwrap();
         let pd = Controller::pd(imc.kc, imc.kc * imc.td_s, 0.0).unwrap();
         let exact = simulate_step_linear(&nominal, &imc, 1.0, 3.0).unwrap();
-        let rk4 =
-            simulate_step_linear_controller(&nominal, &pd, 1.0, 3.0, Integration::Accurate)
-                .unwrap();
+        let rk4 = simulate_step_linear_controller(&nominal, &pd, 1.0, 3.0, Integration::Accurate)
+            .unwrap();
         let d = exact
             .signals
             .y_rev
@@ -144,9 +142,8 @@ fn the_continuous_reference_agrees_with_a_finely_sampled_loop() {
     for q in &plants {
         for c in &controllers {
             let duration = 4.0;
-            let cont =
-                simulate_step_linear_controller(q, c, 1.0, duration, Integration::Accurate)
-                    .unwrap();
+            let cont = simulate_step_linear_controller(q, c, 1.0, duration, Integration::Accurate)
+                .unwrap();
             let samples = (duration / period_s).round() as usize + 2;
             let sampled = SampledController::pid(c, c.tf_s(), f64::INFINITY);
             let (ys, _, _) = zoh_loop(q, sampled, 1.0, period_s, samples, 0.0, f64::INFINITY);
@@ -200,7 +197,11 @@ fn a_pi_removes_a_constant_load_where_the_pd_keeps_its_offset() {
     );
     let y_end = *y_pi.last().unwrap();
     assert!((y_end - a).abs() < 1e-6, "PI: {y_end} against {a}");
-    assert!((i_pi.last().unwrap() + load).abs() < 1e-6, "{:?}", i_pi.last());
+    assert!(
+        (i_pi.last().unwrap() + load).abs() < 1e-6,
+        "{:?}",
+        i_pi.last()
+    );
 }
 
 #[test]
@@ -227,7 +228,10 @@ fn the_anti_windup_holds_the_integral_while_saturated() {
         (1..u.len()).any(|k| u[k].abs() > limit && (i[k] - i[k - 1]) * u[k] > 0.0)
     };
     let (y_aw, u_aw, i_aw) = run(limit);
-    assert!(!winds_up(&u_aw, &i_aw), "the clamped integral moved outwards");
+    assert!(
+        !winds_up(&u_aw, &i_aw),
+        "the clamped integral moved outwards"
+    );
     assert!(
         u_aw.iter().any(|u| u.abs() > limit),
         "the step never saturates: the test checks nothing"

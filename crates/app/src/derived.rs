@@ -5,7 +5,7 @@
 //! | --- | --- |
 //! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
 //! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
-//! | design (a free point of the controller plane) | the controller's analysis ([`robust_servo_core::analysis::analyse_controller`]: the gain ray, verdicts, peaks), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), then w; never the family's cache. The step responses simulate the IMC-PD only: under a free controller they say so |
+//! | design (a free point of the controller plane) | the controller's analysis ([`robust_servo_core::analysis::analyse_controller`]: the gain ray, verdicts, peaks), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), the step responses under that controller (the servo as the rig runs it, the nominal, the family band while shown and the worst member under the continuous controller, both views' y ranges), then w; never the family's cache |
 //! | step amplitudes, band option | step responses |
 //! | normalised view | nothing (both views are computed with the step responses) |
 //! | ribbon option | ribbon |
@@ -40,7 +40,8 @@ use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant, loop_
 use robust_servo_core::sim::limit::ServoLimitRow;
 use robust_servo_core::sim::{
     Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
-    simulate_step_linear_plant, simulate_step_linear_plant_with, simulate_step_nonlinear,
+    simulate_step_linear_controller, simulate_step_linear_plant_with, simulate_step_nonlinear,
+    simulate_step_nonlinear_controller,
 };
 
 /// Frequencies of the ribbon of value sets along the nominal Nyquist curve, for the paper's
@@ -456,7 +457,7 @@ impl Derived {
                 }
                 Design::Free(_) => {
                     "design point (controller analysis, curves, worst member, margins, L0 \
-                     curve, ribbon) + w"
+                     curve, ribbon, steps) + w"
                 }
             }
             .to_string()
@@ -543,10 +544,11 @@ impl Derived {
     fn recompute_steps(&mut self, session: &Session) {
         self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
         self.band_shown = band_shown(session);
-        self.steps = match &self.free {
-            None => steps_for(session, &self.plant, &self.controller, self.worst.as_ref()),
-            Some(_) => StepsState::NotAvailable(FREE_STEPS_NOT_SIMULATED.to_string()),
+        let design = match &self.free {
+            None => StepDesign::ImcPd(&self.controller),
+            Some(f) => StepDesign::Free(&f.controller),
         };
+        self.steps = steps_for(session, &self.plant, design, self.worst.as_ref());
     }
 
     /// The loop of member `q` under the design at `omega_rad_s`.
@@ -750,10 +752,6 @@ impl Derived {
     }
 }
 
-/// What the step view says under a free controller.
-pub const FREE_STEPS_NOT_SIMULATED: &str = "The step responses simulate the IMC-PD of lambda: \
-     a free design point has no simulation yet (move the lambda slider to return to the IMC-PD).";
-
 /// The design's curves and peaks: the IMC-PD's from the family's cache, a free point's from
 /// its controller analysis (curves on the cache's grid).
 fn design_results(
@@ -813,12 +811,62 @@ fn band_shown(session: &Session) -> bool {
     session.options.show_linear_band
 }
 
+/// The controller the step responses simulate.
+#[derive(Debug, Clone, Copy)]
+enum StepDesign<'a> {
+    /// The IMC-PD of lambda: the servo under its filtered digital form, the exact nominal loop
+    /// and the members under the ideal IMC-PD.
+    ImcPd(&'a ImcPd),
+    /// A free design point: the servo under it as the rig runs it
+    /// ([`robust_servo_core::sim::SampledController::rig`]), the nominal and the members under
+    /// the continuous controller.
+    Free(&'a Controller),
+}
+
+impl StepDesign<'_> {
+    /// The nonlinear servo's step.
+    fn servo(&self, servo: &ServoParams, a: f64) -> Result<StepResponse, SimError> {
+        match self {
+            Self::ImcPd(c) => simulate_step_nonlinear(servo, c, a, STEP_DURATION_S, STEP_SEED),
+            Self::Free(c) => {
+                simulate_step_nonlinear_controller(servo, c, a, STEP_DURATION_S, STEP_SEED)
+            }
+        }
+    }
+
+    /// The nominal loop's unit step.
+    fn nominal(&self, plant: &UncertainPlant) -> Result<StepResponse, SimError> {
+        match self {
+            Self::ImcPd(c) => simulate_step_linear(&plant.nominal, c, 1.0, STEP_DURATION_S),
+            Self::Free(c) => simulate_step_linear_controller(
+                &plant.nominal,
+                c,
+                1.0,
+                STEP_DURATION_S,
+                Integration::Accurate,
+            ),
+        }
+    }
+
+    /// A member's unit step.
+    fn member(&self, q: &PlantParams, integration: Integration) -> Result<StepResponse, SimError> {
+        match self {
+            Self::ImcPd(c) => {
+                simulate_step_linear_plant_with(q, c, 1.0, STEP_DURATION_S, integration)
+            }
+            Self::Free(c) => {
+                simulate_step_linear_controller(q, c, 1.0, STEP_DURATION_S, integration)
+            }
+        }
+    }
+}
+
 /// The step responses at the current design: the nonlinear servo for each amplitude, the
 /// linear nominal loop and the band of the members' linear loops (crates/core/src/sim).
 fn steps_for(
     session: &Session,
     plant: &UncertainPlant,
-    controller: &ImcPd,
+    design: StepDesign,
     worst: Option<&ControllerWorst>,
 ) -> StepsState {
     let servo = ServoParams::default();
@@ -828,10 +876,10 @@ fn steps_for(
         .iter()
         .map(|&a| NonlinearStep {
             amplitude_rev: a,
-            response: simulate_step_nonlinear(&servo, controller, a, STEP_DURATION_S, STEP_SEED),
+            response: design.servo(&servo, a),
         })
         .collect();
-    let linear_nominal = simulate_step_linear(&plant.nominal, controller, 1.0, STEP_DURATION_S);
+    let linear_nominal = design.nominal(plant);
     // The members' linear responses cost most of a lambda change: only while the band shows.
     let members = if band_shown(session) {
         session.family.members()
@@ -840,16 +888,12 @@ fn steps_for(
     };
     let responses: Vec<_> = members
         .iter()
-        .filter_map(|m| {
-            let display = Integration::Display;
-            simulate_step_linear_plant_with(&m.params, controller, 1.0, STEP_DURATION_S, display)
-                .ok()
-        })
+        .filter_map(|m| design.member(&m.params, Integration::Display).ok())
         .collect();
     let band = robust_servo_core::sim::ResponseBand::of(&responses);
     let worst_step = worst.map(|w| {
         (
-            simulate_step_linear_plant(&w.plant, controller, 1.0, STEP_DURATION_S),
+            design.member(&w.plant, Integration::Accurate),
             w.destabilising,
         )
     });

@@ -1,8 +1,9 @@
-//! Step responses (Fig. 7): the nonlinear servo under the IMC-PD at the current lambda for
-//! the chosen amplitudes, raw or normalised, with the linear nominal response and the band of
-//! the family members' linear responses and the worst member's (cut where it leaves the plot,
-//! marked "diverges"); overshoot, settling and final value against the set point. The key
-//! sits above the plot, off the curves.
+//! Step responses (Fig. 7): the nonlinear servo under the design (the IMC-PD at the current
+//! lambda, or a free design point of the controller plane) for the chosen amplitudes, raw or
+//! normalised, with the linear nominal response and the band of the family members' linear
+//! responses and the worst member's (cut where it leaves the plot, marked "diverges");
+//! overshoot, settling and final value against the set point. The key sits above the plot,
+//! off the curves.
 
 use super::{Actions, Edit, Effect, Fit, palette};
 use crate::AppError;
@@ -71,14 +72,29 @@ pub fn show(
         return;
     };
     ui.horizontal_wrapped(|ui| {
-        ui.strong(format!(
-            "Step responses at lambda = {:.4} s",
-            session.lambda_s
-        ))
-        .on_hover_text(
-            "The simulated nonlinear servo (dead zone, friction, backlash; Section 2.1.1) \
+        let (title, tip) = match session.design.free() {
+            None => (
+                format!("Step responses at lambda = {:.4} s", session.lambda_s),
+                "The simulated nonlinear servo (dead zone, friction, backlash; Section 2.1.1) \
                  under the digital IMC-PD, and the linear loops (Section 4, Fig. 7).",
-        );
+            ),
+            Some(f) => (
+                format!(
+                    "Step responses under {} Kp = {:.4}, Ki = {:.4} 1/s, Kd = {:.4} s, Tf = {:.4} s",
+                    f.controller.name().to_uppercase(),
+                    f.kp,
+                    f.ki_per_s,
+                    f.kd_s,
+                    f.tf_s
+                ),
+                "The simulated nonlinear servo (dead zone, friction, backlash; Section 2.1.1) \
+                 under the design point as the rig runs it (backward Euler, its derivative \
+                 filter, anti-windup at the drive's saturation), and the linear loops under \
+                 the continuous controller.",
+            ),
+        };
+        let r = ui.strong(title).on_hover_text(tip);
+        super::note_rect("steps_title", &r);
         let mut opts = session.options.clone();
         let mut changed = ui
             .checkbox(&mut opts.normalised_steps, "normalised")
@@ -186,7 +202,7 @@ fn plot(ui: &mut egui::Ui, session: &Session, data: &StepsData, fit: Fit) {
                 }
                 (Some(Ok(_)), None) => worst_name.clone(),
                 (Some(Err(e)), _) => format!("worst member (linear): {e}"),
-                (None, _) => "no worst member at this lambda".to_string(),
+                (None, _) => "no worst member at this design".to_string(),
             };
             let r = key_entry(ui, Swatch::Line(palette::WORST), &worst_text);
             super::note_rect("steps_key_worst", &r);

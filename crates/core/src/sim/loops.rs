@@ -77,8 +77,8 @@
 
 use super::SimError;
 use super::servo::{ServoModel, ServoParams, ServoState};
-use crate::analysis::Controller;
 use super::signals::Signals;
+use crate::analysis::Controller;
 use crate::model::{ImcPd, PlantParams};
 use crate::seeded::SeededRng;
 use rand::SeedableRng;
@@ -481,7 +481,13 @@ pub fn plant_loop_plan_with(
     sample_period_s: f64,
     steps_per_sample: f64,
 ) -> Result<PlantLoopPlan, SimError> {
-    loop_plan(plant, 0.5 * plant.tau, duration_s, sample_period_s, steps_per_sample)
+    loop_plan(
+        plant,
+        0.5 * plant.tau,
+        duration_s,
+        sample_period_s,
+        steps_per_sample,
+    )
 }
 
 /// The grid of [`controller_loop_step`] for `c`: [`plant_loop_plan_with`]'s, with the step
@@ -501,7 +507,13 @@ pub fn controller_loop_plan(
             h_stable = h_stable.min(0.5 * (tf * plant.tau / (plant.k * c.kd().abs())).sqrt());
         }
     }
-    loop_plan(plant, h_stable, duration_s, sample_period_s, steps_per_sample)
+    loop_plan(
+        plant,
+        h_stable,
+        duration_s,
+        sample_period_s,
+        steps_per_sample,
+    )
 }
 
 fn loop_plan(
