@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The README's screenshots: one per view of the app at 1280x800 and one in presentation mode
+# The README's screenshots: one per view of the app at 1280x800, the controller plane's region
+# alone (`--view region`) and one in presentation mode
 # (the projector theme, the built-in lesson open), rendered headless by `robust-servo render`
 # (egui + the wgpu fill on the machine's adapter; lavapipe where there is no GPU).
 # Usage: scripts/screenshots.sh            (writes assets/screenshots/*.png)
@@ -14,5 +15,6 @@ mkdir -p "$out"
 for tab in overview nyquist curves steps family plane; do
   "$bin" render --view app --tab "$tab" --width 1280 --height 800 --out "$out/$tab.png"
 done
+"$bin" render --view region --width 1280 --height 800 --out "$out/region.png"
 "$bin" render --lesson design-cdt --theme projector --presentation --width 1280 --height 800 \
   --out "$out/presentation.png"

@@ -1,6 +1,8 @@
 //! `robust-servo render`: the app's frames written headless as PNG, for handouts and slides.
-//! The same code draws them as in the window (egui + our wgpu fill), on an offscreen wgpu
+//! The same code draws them as in the window (egui + our wgpu renderers), on an offscreen wgpu
 //! device; where no GPU adapter exists (not even a software one) it fails with exit code 2.
+//! The controller plane (`--view region`, `--tab plane`) is drawn with its region computed
+//! first (the window's job, run to its end).
 
 use super::{CliError, FamilyArg, parse_lambda, write_out};
 use clap::ValueEnum;
@@ -17,6 +19,9 @@ pub enum RenderView {
     Nyquist,
     Curves,
     Steps,
+    /// The controller plane with the region of robust controllers (the PD plane of the IMC-PD
+    /// at --lambda): the nominal, box (CDT) and disk test's regions, the IMC-PD line.
+    Region,
 }
 
 /// The view the whole app shows (`--view app`), as its view menu sets it.
@@ -178,7 +183,12 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
         RenderView::Nyquist => Some(View::Nyquist),
         RenderView::Curves => Some(View::Curves),
         RenderView::Steps => Some(View::Steps),
+        RenderView::Region => Some(View::Plane),
     };
+    if view == Some(View::Plane) || (view.is_none() && app.session.view == View::Plane) {
+        // The app computes the region in a job; a frame written once is drawn with it.
+        app.derived.compute_region_now();
+    }
     let frame = offscreen
         .render_app(&mut app, view, req.width, req.height)
         .map_err(CliError::new)?;

@@ -2,6 +2,9 @@
 //! pressed, dragged and released moves the gains and every verdict to what the library says
 //! for that controller; the lambda slider puts it back on the IMC-PD line; the hover readout
 //! is the gain ray's robust gain margin; a snapshot of the view with what it shows asserted.
+//! The region of robust controllers is a job started by the view (its progress shown on the
+//! first frame), gives the library's region of the design's plane, is kept while the point is
+//! dragged, and is computed again for another plane and for another family.
 
 use eframe::egui;
 use egui_kittest::Harness;
@@ -10,7 +13,13 @@ use robust_servo_app::RobustServoApp;
 use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text, plane_kind};
 use robust_servo_app::platform::RectSink;
 use robust_servo_app::session::{Design, Session, View};
-use robust_servo_core::analysis::{Controller, Verdict, analyse_controller, gain_ray};
+use robust_servo_app::derived::{REGION_RAYS, RegionState};
+use robust_servo_app::panels::Edit;
+use robust_servo_app::panels::plane::LEGEND;
+use robust_servo_core::analysis::{
+    Controller, Plane, Verdict, analyse_controller, gain_ray, region,
+};
+use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::model::{Family, ImcPd};
 
 /// The two window sizes the view is driven at, points.
@@ -228,6 +237,7 @@ fn painted_texts(h: &Harness<'static, RobustServoApp>) -> Vec<String> {
 #[test]
 fn snapshot_plane_after_a_drag() {
     let (mut h, sink) = harness_at(plane_session(), SIZES[0], true);
+    wait_for_region(&mut h);
     let f = frame(&h, &sink);
     let limit = h.state().derived.imc_line.lambda_min_cdt.unwrap();
     let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
@@ -258,4 +268,94 @@ fn snapshot_plane_after_a_drag() {
     assert!(h.query_by_label("Free PD design").is_some());
     assert!(h.state().derived.verdicts().cdt.is_robust());
     h.snapshot("plane_free_pd_after_drag");
+}
+
+/// Steps the app until the region of its current plane is in and no region job runs (at most
+/// 5 minutes); a failed region fails the test.
+pub(crate) fn wait_for_region(h: &mut Harness<'static, RobustServoApp>) {
+    let start = std::time::Instant::now();
+    loop {
+        let app = h.state();
+        if let Some(RegionState::Failed(e)) = app.derived.region_state() {
+            panic!("the region failed: {e}");
+        }
+        if app.derived.current_region().is_some() && !app.region_jobs.busy() {
+            break;
+        }
+        assert!(
+            start.elapsed().as_secs() < 300,
+            "the region should come within 5 minutes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.step();
+    }
+    h.run();
+}
+
+#[test]
+fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_eframe(move |cc| RobustServoApp::with_creation_context(cc, plane_session()));
+    let sink = RectSink::install(&h.ctx);
+    h.step();
+    // The first frame started the job and says how far it is.
+    assert!(h.state().region_jobs.busy());
+    assert!(matches!(
+        h.state().derived.region_state(),
+        Some(RegionState::Computing { .. })
+    ));
+    assert!(
+        painted_texts(&h)
+            .iter()
+            .any(|t| t.starts_with("Computing the region of robust controllers: ")),
+        "no progress on the plane"
+    );
+    wait_for_region(&mut h);
+    // The library's region of the PD plane over Table 2's box, with its legend.
+    let plant = Family::table2().uncertain_plant();
+    let cancel = CancelToken::new();
+    let pd = region(&plant, &Plane::pd(0.0), REGION_RAYS, &cancel).unwrap();
+    let (got, _, generation) = h.state().derived.current_region().unwrap();
+    assert_eq!(*got, pd);
+    let texts = painted_texts(&h);
+    for want in LEGEND {
+        assert!(texts.iter().any(|t| t == want), "no legend row {want:?}");
+    }
+    // Dragging the point (within the plane) starts no job and keeps the region.
+    let f = frame(&h, &sink);
+    let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+    drag(&mut h, from, from + egui::vec2(-70.0, 40.0));
+    assert!(matches!(h.state().session.design, Design::Free(_)));
+    assert!(!h.state().region_jobs.busy(), "a drag started a region job");
+    let (_, _, after) = h.state().derived.current_region().expect("kept");
+    assert_eq!(after, generation, "the drag recomputed the region");
+    // The PI plane: its own region.
+    h.get_by_label("PI (Kp, Ki)").click();
+    h.step();
+    assert!(matches!(
+        h.state().derived.region_state(),
+        Some(RegionState::Computing { .. })
+    ));
+    wait_for_region(&mut h);
+    let pi = region(&plant, &Plane::pi(), REGION_RAYS, &cancel).unwrap();
+    assert_eq!(*h.state().derived.current_region().unwrap().0, pi);
+    // Another family: the region of its box (in the PI plane still).
+    let family = Family::from_csv_str(
+        "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\nc,2.6,0.2,0.1\n",
+        "three.csv",
+    )
+    .unwrap();
+    h.state_mut().apply(Edit::SetFamily(family.clone()));
+    h.step();
+    wait_for_region(&mut h);
+    let other = region(
+        &family.uncertain_plant(),
+        &Plane::pi(),
+        REGION_RAYS,
+        &cancel,
+    )
+    .unwrap();
+    assert_eq!(*h.state().derived.current_region().unwrap().0, other);
+    assert_ne!(other, pi);
 }

@@ -37,6 +37,7 @@ fn renders_each_view_to_png() {
         ),
         ("curves", 700, 400, vec!["--lambda", "0.18"]),
         ("steps", 700, 400, vec![]),
+        ("region", 800, 600, vec!["--theme", "dark"]),
     ] {
         let out = dir.join(format!("{view}.png"));
         let (ws, hs) = (w.to_string(), h.to_string());

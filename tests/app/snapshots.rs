@@ -428,3 +428,121 @@ fn steps_raw_below_lambda_min_cdt() {
     assert!(steps.raw_view.worst_diverges_at.is_some());
     h.snapshot("steps_raw_below_lambda_min_cdt");
 }
+
+#[test]
+fn plane_region_paper_defaults() {
+    // The controller plane of Table 2's box with its region: pixels where the library's
+    // region says (computed here on its own), then the snapshot.
+    use robust_servo_app::derived::REGION_RAYS;
+    use robust_servo_app::panels::palette;
+    use robust_servo_app::panels::plane::{LEGEND, PlaneFrame, plane_kind};
+    use robust_servo_app::platform::RectSink;
+    use robust_servo_core::analysis::{Controller, Plane, analyse_controller, region};
+    use robust_servo_core::cancel::CancelToken;
+    use robust_servo_core::model::Family;
+    let mut h = crate::harness::app_wgpu(session(0.265, 5.0, View::Plane));
+    let sink = RectSink::install(&h.ctx);
+    crate::plane::wait_for_region(&mut h);
+    h.run();
+    mask_timing(&mut h);
+    let rect = sink
+        .take()
+        .into_iter()
+        .find(|(n, _)| *n == "plane_plot")
+        .expect("the plane was drawn")
+        .1;
+    let app = h.state();
+    let f = PlaneFrame::new(&app.derived, plane_kind(&app.session), rect);
+    let plant = Family::table2().uncertain_plant();
+    let reg = region(&plant, &Plane::pd(0.0), REGION_RAYS, &CancelToken::new()).unwrap();
+    let texts = painted_texts(&h);
+    for want in LEGEND {
+        assert!(texts.iter().any(|t| t == want), "no legend row {want:?}");
+    }
+    let legend_zone = egui::Rect::from_min_max(
+        egui::pos2(f.plot.right() - 230.0, f.plot.top()),
+        egui::pos2(f.plot.right(), f.plot.top() + 70.0),
+    );
+    let imc_dir = reg.imc_line.as_ref().unwrap().direction;
+    // The points to check: for rays 25 to 65 degrees off the IMC-PD line (clear of its ticks'
+    // labels), the middle of the disk test's first interval (disk colour) and the middle
+    // between its end and the CDT's (CDT colour only: robust, the disk test undecided).
+    let mut disk_points = Vec::new();
+    let mut cdt_points = Vec::new();
+    for ray in &reg.rays {
+        let d = ray.direction;
+        let cos = d[0] * imc_dir[0] + d[1] * imc_dir[1];
+        let off_deg = cos.clamp(-1.0, 1.0).acos().to_degrees();
+        if !(25.0..=65.0).contains(&off_deg) {
+            continue;
+        }
+        let (Some(b), Some(k)) = (ray.box_intervals.first(), ray.disk_intervals.first()) else {
+            continue;
+        };
+        let (Some(b_hi), Some(k_hi)) = (b.hi, k.hi) else {
+            continue;
+        };
+        if b.lo == 0.0 && k.lo == 0.0 && k_hi < 0.8 * b_hi {
+            disk_points.push(ray.point(0.5 * k_hi));
+            cdt_points.push(ray.point(0.5 * (k_hi + b_hi)));
+        }
+    }
+    assert!(
+        cdt_points.len() >= 4,
+        "rays to check: {}",
+        cdt_points.len()
+    );
+    let colors = palette::region(false);
+    let bg = h.ctx.global_style().visuals.panel_fill;
+    let image = h.render().expect("rendered");
+    let ppp = h.ctx.pixels_per_point();
+    // The colour most of a 5 x 5 pixel block shows (grid lines are one pixel wide).
+    let block_colour = |p: egui::Pos2| -> [u8; 3] {
+        let mut seen: Vec<([u8; 3], usize)> = Vec::new();
+        for dy in -2i32..=2 {
+            for dx in -2i32..=2 {
+                let x = (p.x * ppp).round() as i32 + dx;
+                let y = (p.y * ppp).round() as i32 + dy;
+                let px = image.get_pixel(x as u32, y as u32).0;
+                let c = [px[0], px[1], px[2]];
+                match seen.iter_mut().find(|(s, _)| *s == c) {
+                    Some(slot) => slot.1 += 1,
+                    None => seen.push((c, 1)),
+                }
+            }
+        }
+        seen.into_iter().max_by_key(|(_, n)| *n).unwrap().0
+    };
+    let near = |a: [u8; 3], b: egui::Color32| {
+        a.iter()
+            .zip([b.r(), b.g(), b.b()])
+            .all(|(x, y)| (i32::from(*x) - i32::from(y)).abs() <= 3)
+    };
+    let mut checked = [0usize; 3];
+    for (points, color, what, slot) in [
+        (&cdt_points, colors[1], "CDT", 1usize),
+        (&disk_points, colors[2], "disk", 2),
+    ] {
+        for p in points.iter() {
+            let at = f.to_screen(*p);
+            if !f.plot.shrink(4.0).contains(at) || legend_zone.contains(at) {
+                continue;
+            }
+            let c = block_colour(at);
+            assert!(near(c, color), "{what} point {p:?} at {at:?}: {c:?}, want {color:?}");
+            checked[slot] += 1;
+        }
+    }
+    assert!(checked[1] >= 3 && checked[2] >= 3, "checked {checked:?}");
+    // Left of the Kd axis (Kp < 0) the nominal loop is unstable (the one-controller analysis
+    // says so): the plane's background there.
+    for share in [0.3, 0.6] {
+        let p = [0.5 * f.x_range[0], share * f.y_range[1]];
+        let c = Controller::pd(p[0], p[1], 0.0).unwrap();
+        let a = analyse_controller(&plant, &c).unwrap();
+        assert!(!a.verdicts.nominal_stable, "{p:?}");
+        let got = block_colour(f.to_screen(p));
+        assert!(near(got, bg), "outside at {p:?}: {got:?}, want {bg:?}");
+    }
+    h.snapshot("plane_region_paper_defaults");
+}

@@ -871,6 +871,94 @@ test("a failed download of the app shows the error box", async () => {
   await context.close();
 });
 
+test("the controller plane: the region is computed in the page, filled where it lies, kept by a drag of the point, renewed by a family change", async () => {
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry#lambda=0.265&w=5&view=plane`);
+  await waitReady(p);
+  const { page } = p;
+  /// Waits for a region newer than `generation` (the app counts them), then the frame's hooks.
+  const waitRegion = async (generation) => {
+    await page.waitForFunction(
+      (g) => {
+        const h = window.__robustServo;
+        return h.region?.state === "ready" && h.region.generation > g && h.plane !== null;
+      },
+      generation,
+      { timeout: READY_TIMEOUT_MS, polling: 100 },
+    );
+    return hooks(page);
+  };
+  const t0 = Date.now();
+  const h = await waitRegion(0);
+  timings.regionMs = Date.now() - t0;
+  assert.equal(h.view, "plane");
+  assert.equal(h.region.rays, 512);
+  const { plot, xRange, yRange } = h.plane;
+  const plotBox = [plot.x, plot.y, plot.x + plot.width, plot.y + plot.height].map(Math.round);
+  const toCanvas = ([x, y]) => [
+    plot.x + ((x - xRange[0]) / (xRange[1] - xRange[0])) * plot.width,
+    plot.y + plot.height - ((y - yRange[0]) / (yRange[1] - yRange[0])) * plot.height,
+  ];
+  const pixel = (img, [x, y]) => {
+    const i = (Math.round(y) * img.width + Math.round(x)) * 4;
+    return [img.data[i], img.data[i + 1], img.data[i + 2]];
+  };
+  const near = (a, b) => a.every((v, k) => Math.abs(v - b[k]) <= 4);
+  const img = await canvasImage(page, "region-01-plane");
+  // Each of the three fills covers a good share of the plot.
+  const counts = h.region.colors.map((c) => {
+    let n = 0;
+    for (let y = plotBox[1]; y < plotBox[3]; y++) {
+      for (let x = plotBox[0]; x < plotBox[2]; x++) if (near(pixel(img, [x, y]), c)) n++;
+    }
+    return n;
+  });
+  assert.ok(counts.every((n) => n > 2_000), `pixels of each fill (nominal, box, disk): ${counts}`);
+  // Kp < 0: the nominal loop is unstable (its characteristic quasi-polynomial
+  // s (tau s + 1) + K (Kp + Kd s) e^{-theta s} is K Kp < 0 at s = 0 and grows without bound
+  // along the positive real axis: a real root in the right half-plane), so no fill there.
+  for (const share of [0.3, 0.6]) {
+    const at = toCanvas([0.5 * xRange[0], share * yRange[1]]);
+    const c = pixel(img, at);
+    assert.ok(h.region.colors.every((f) => !near(c, f)), `a fill at Kp < 0 (${at}): ${c}`);
+  }
+  // Drag the design point with pointer events: it lands where released; the region stays.
+  const box = await page.locator("#the_canvas_id").boundingBox();
+  const from = h.plane.point;
+  const targetPlane = [0.6 * h.design[0], 0.3 * h.design[1]];
+  const to = toCanvas(targetPlane);
+  await page.mouse.move(box.x + from.x, box.y + from.y);
+  await page.mouse.down();
+  await page.mouse.move(box.x + to[0], box.y + to[1], { steps: 12 });
+  await page.mouse.up();
+  await page.waitForFunction((d) => window.__robustServo.design[0] !== d, h.design[0], { timeout: 10_000 });
+  const dragged = await hooks(page);
+  for (const k of [0, 1]) {
+    const span = k === 0 ? xRange[1] - xRange[0] : yRange[1] - yRange[0];
+    assert.ok(
+      Math.abs(dragged.design[k] - targetPlane[k]) <= 0.01 * span,
+      `the point is at ${dragged.design}, released at ${targetPlane}`,
+    );
+  }
+  assert.equal(dragged.region.state, "ready");
+  assert.equal(dragged.region.generation, h.region.generation, "the drag recomputed the region");
+  // Another family (a link pasted into the tab): a new region, other pixels in the plot.
+  const members = [
+    { label: "light", K: 2.0, tau: 0.1, theta: 0.08 },
+    { label: "heavy", amplitude_rev: 0.5, K: 3.0, tau: 0.3, theta: 0.12 },
+  ];
+  const family = base64url(JSON.stringify(members));
+  await page.evaluate((f) => {
+    location.hash = `#lambda=0.265&w=5&view=plane&family=${f}`;
+  }, family);
+  const renewed = await waitRegion(dragged.region.generation);
+  assert.equal(renewed.members, 2);
+  const img2 = await canvasImage(page, "region-02-other-family");
+  const changed = changedPixels(img, img2, plotBox);
+  assert.ok(changed > 5_000, `only ${changed} pixels of the plot changed with the family`);
+  assertNoErrors(p);
+  await p.context.close();
+});
+
 test("WebGPU: the app starts on it where the browser has it", async (t) => {
   const gpuBrowser = await chromium.launch({
     executablePath: CHROMIUM,

@@ -148,6 +148,12 @@ impl RobustServoApp {
         if let Some(finished) = self.ident.poll(ctx) {
             self.status = Some(jobs::apply_finished(finished, &mut self.derived));
         }
+        let shown = self.session.view == crate::session::View::Plane;
+        if let Some(message) =
+            jobs::drive_region(&mut self.region_jobs, &mut self.derived, shown, ctx)
+        {
+            self.status = Some(message);
+        }
     }
 
     /// Opens a record CSV's text (t,r,u,y); on error the state is kept.

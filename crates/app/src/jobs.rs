@@ -18,9 +18,20 @@
 //! The servo's lambda limit belongs to the family it was computed for: its job carries that
 //! family and its result enters [`Derived`] only while the family is still the current one
 //! ([`Derived::apply_servo_limit`]); a family change while it runs discards it.
+//!
+//! The region of robust controllers in the design's plane has a job slot of its own
+//! ([`RegionJobs`], beside the one above: it never waits for an identification, nor blocks
+//! one). [`drive_region`] keeps it in step with [`Derived`] once per frame: while the plane
+//! view is shown and the family's region for the design's plane ([`Derived::region_key`]) is
+//! neither computed nor computing, it starts one; a job whose key is no longer the current one
+//! (a family change, another plane) is cancelled and its result dropped; the design point
+//! moving inside its plane changes no key. The work is the library's
+//! [`robust_servo_core::analysis::region::RegionRunner`]: natively [`REGION_BATCH`] rays per
+//! step on a worker thread (the rays of a step in parallel), on wasm32 one ray per slice for
+//! [`WEB_JOB_BUDGET_MS`] per frame. Its progress enters [`Derived`] with each report.
 
 use super::AppError;
-use super::derived::{Derived, ServoLimit};
+use super::derived::{Derived, RegionKey, ServoLimit};
 use eframe::egui;
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::ident::IdentError;
@@ -621,4 +632,216 @@ pub fn apply_finished(finished: Finished, derived: &mut Derived) -> String {
             }
         }
     }
+}
+
+/// Rays per step of the region's work on a worker thread (in parallel inside a step).
+#[cfg(not(target_arch = "wasm32"))]
+pub const REGION_BATCH: usize = 16;
+/// The region job's label (the plane's progress line).
+pub const REGION_LABEL: &str = "Region of robust controllers";
+
+/// What a region job reports.
+#[cfg(not(target_arch = "wasm32"))]
+enum RegionMsg {
+    Progress(f64),
+    Done(Result<robust_servo_core::analysis::Region, AppError>),
+}
+
+/// A running region job: the region of `key`.
+pub struct RegionJob {
+    pub key: RegionKey,
+    pub progress: f64,
+    cancel: CancelToken,
+    #[cfg(not(target_arch = "wasm32"))]
+    rx: std::sync::mpsc::Receiver<RegionMsg>,
+    #[cfg(not(target_arch = "wasm32"))]
+    thread: Option<std::thread::JoinHandle<()>>,
+    #[cfg(target_arch = "wasm32")]
+    runner: Option<Box<robust_servo_core::analysis::region::RegionRunner>>,
+}
+
+/// What a region job gave when it ended: the region of its key, or why not.
+pub struct RegionDone {
+    pub key: RegionKey,
+    pub result: Result<robust_servo_core::analysis::Region, AppError>,
+}
+
+/// The region's job slot (at most one job; a new one cancels the old).
+#[derive(Default)]
+pub struct RegionJobs {
+    pub job: Option<RegionJob>,
+}
+
+impl RegionJobs {
+    /// Whether a region job runs.
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// The running job's key.
+    pub fn key(&self) -> Option<&RegionKey> {
+        self.job.as_ref().map(|j| &j.key)
+    }
+
+    /// Cancels the running job; its result, if any comes, is dropped (natively its thread
+    /// ends by itself at its next check of the cancel, within one ray).
+    pub fn cancel(&mut self) {
+        if let Some(job) = self.job.take() {
+            job.cancel.cancel();
+        }
+    }
+
+    /// Starts computing the region of `key` (a running job is cancelled first); `waker` is
+    /// repainted when it ends.
+    pub fn start(&mut self, key: RegionKey, waker: Option<egui::Context>) -> Result<(), AppError> {
+        self.cancel();
+        let runner = key.runner()?;
+        let cancel = CancelToken::new();
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let stop = cancel.clone();
+            let thread = std::thread::Builder::new()
+                .name(REGION_LABEL.to_string())
+                .spawn(move || {
+                    let mut runner = runner;
+                    let mut last = std::time::Instant::now();
+                    while !runner.step(REGION_BATCH, &stop) {
+                        if last.elapsed().as_millis() >= PROGRESS_INTERVAL_MS {
+                            last = std::time::Instant::now();
+                            // No repaint asked: the frame loop wakes every BUSY_POLL while
+                            // the job runs, which is often enough for a progress line.
+                            if tx.send(RegionMsg::Progress(runner.progress())).is_err() {
+                                return;
+                            }
+                        }
+                    }
+                    let result = match runner.finish() {
+                        Some(r) => r.map_err(AppError::from),
+                        None => Err(AppError::Worker("the region ended unfinished".into())),
+                    };
+                    let _ = tx.send(RegionMsg::Done(result));
+                    if let Some(ctx) = &waker {
+                        ctx.request_repaint();
+                    }
+                })
+                .map_err(|e| AppError::Worker(e.to_string()))?;
+            self.job = Some(RegionJob {
+                key,
+                progress: 0.0,
+                cancel,
+                rx,
+                thread: Some(thread),
+            });
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let _ = waker;
+            self.job = Some(RegionJob {
+                key,
+                progress: 0.0,
+                cancel,
+                runner: Some(Box::new(runner)),
+            });
+        }
+        Ok(())
+    }
+
+    /// Advances the job (wasm32: its slices of this frame) and collects its reports: its
+    /// progress while it runs, its result once it ended. Asks `ctx` for the frames it needs.
+    pub fn poll(&mut self, ctx: &egui::Context) -> Option<RegionDone> {
+        let job = self.job.as_mut()?;
+        #[cfg(not(target_arch = "wasm32"))]
+        let result = {
+            let mut out = None;
+            loop {
+                match job.rx.try_recv() {
+                    Ok(RegionMsg::Progress(p)) => job.progress = p,
+                    Ok(RegionMsg::Done(r)) => {
+                        out = Some(r);
+                        break;
+                    }
+                    Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                    Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                        out = Some(Err(AppError::Worker("the region's worker stopped".into())));
+                        break;
+                    }
+                }
+            }
+            match out {
+                Some(r) => {
+                    if let Some(t) = job.thread.take() {
+                        let _ = t.join();
+                    }
+                    Some(r)
+                }
+                None => {
+                    ctx.request_repaint_after(BUSY_POLL);
+                    None
+                }
+            }
+        };
+        #[cfg(target_arch = "wasm32")]
+        let result = {
+            let runner = job.runner.as_mut()?;
+            let cancel = job.cancel.clone();
+            run_for(WEB_JOB_BUDGET_MS, || runner.step(1, &cancel));
+            job.progress = runner.progress();
+            if runner.is_done() {
+                let runner = job.runner.take()?;
+                Some(match runner.finish() {
+                    Some(r) => r.map_err(AppError::from),
+                    None => Err(AppError::Worker("the region ended unfinished".into())),
+                })
+            } else {
+                ctx.request_repaint();
+                None
+            }
+        };
+        let result = result?;
+        let key = self.job.take()?.key;
+        Some(RegionDone { key, result })
+    }
+}
+
+/// Keeps the region's job in step with `derived` (module docs): cancels a job whose key is not
+/// the current one, starts one where `shown` (the plane view is drawn) and the current region
+/// is neither computed nor computing, and brings its progress and result into `derived`.
+/// Returns the message line's text where it has one (a failed start, a failed region).
+pub fn drive_region(
+    jobs: &mut RegionJobs,
+    derived: &mut Derived,
+    shown: bool,
+    ctx: &egui::Context,
+) -> Option<String> {
+    let key = derived.region_key();
+    if jobs.key().is_some_and(|k| *k != key) {
+        jobs.cancel();
+    }
+    let mut message = None;
+    if shown && !jobs.busy() && derived.region_needed() == Some(key) {
+        match jobs.start(key, Some(ctx.clone())) {
+            Ok(()) => derived.region_progress(key, 0.0),
+            Err(e) => {
+                message = Some(format!("{REGION_LABEL}: {e}"));
+                derived.apply_region(key, Err(e));
+            }
+        }
+    }
+    match jobs.poll(ctx) {
+        Some(RegionDone { key, result }) => {
+            if let Err(e) = &result
+                && *e != AppError::Analysis(robust_servo_core::analysis::AnalysisError::Cancelled)
+            {
+                message = Some(format!("{REGION_LABEL}: {e}"));
+            }
+            derived.apply_region(key, result);
+        }
+        None => {
+            if let Some(job) = &jobs.job {
+                derived.region_progress(job.key, job.progress);
+            }
+        }
+    }
+    message
 }

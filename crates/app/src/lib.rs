@@ -14,7 +14,8 @@
 //! * [`derived`]: the results, with per-input invalidation; [`step_view`]: what the step
 //!   plot's two views draw (their y ranges, a diverging response cut at the edge).
 //! * [`panels`]: one file per view; panels read Session and Derived and emit actions.
-//! * [`render`]: our wgpu renderers (the exact value-set fill) and their input types, drawn
+//! * [`render`]: our wgpu renderers (the exact value-set fill, the controller plane's region)
+//!   and their input types, drawn
 //!   through egui_wgpu paint callbacks; [`render::offscreen`] renders frames headless.
 //! * [`edits`] (session edits), [`effects`] (dialogs, exports, clipboard, jobs), [`menu`].
 //! * [`platform`]: what the shell hands in (the page's address for share links, a widget
@@ -22,7 +23,8 @@
 //! * [`io`]: the code behind the file dialogs (parse, save), testable without dialogs, and
 //!   the path window's action where no dialog opens; `launch`: the files of the command
 //!   line (`--session`, `--family`, `--lessons`), checked before the window opens;
-//!   [`jobs`]: identification, the campaign and the servo's lambda limit off the frame;
+//!   [`jobs`]: identification, the campaign, the servo's lambda limit and the controller
+//!   plane's region off the frame;
 //!   [`error`]: [`AppError`].
 //! * [`frame_bench`]: the app's frame measured headless (benches/app.rs and the browser's
 //!   test page); `web` (wasm32): the browser shell, the canvas, persistence, links, telemetry.
@@ -164,6 +166,8 @@ pub struct RobustServoApp {
     view_rect: Option<egui::Rect>,
     /// Identification: the record, results and the running job (not persisted).
     pub ident: jobs::IdentState,
+    /// The region of robust controllers in the design's plane, computed off the frame.
+    pub region_jobs: jobs::RegionJobs,
     /// How many times the results were recomputed (the web page reports each one's time).
     recomputes: u64,
     /// Counts the session's changes: a shell that persists the session compares it instead of
@@ -253,6 +257,7 @@ impl RobustServoApp {
             status: None,
             view_rect: None,
             ident: jobs::IdentState::default(),
+            region_jobs: jobs::RegionJobs::default(),
             recomputes: 0,
             session_generation: 0,
             arrivals_tx,
@@ -605,7 +610,7 @@ impl RobustServoApp {
             View::Nyquist => panels::nyquist::show(ui, session, derived, fill, actions),
             View::Curves => panels::curves::show(ui, session, derived, actions),
             View::Steps => panels::steps::show(ui, session, derived, job, actions),
-            View::Plane => panels::plane::show(ui, session, derived, actions),
+            View::Plane => panels::plane::show(ui, session, derived, self.gpu_fill, actions),
             View::Family => {
                 let r = ui.available_rect_before_wrap();
                 let gap = 12.0;

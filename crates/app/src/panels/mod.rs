@@ -181,6 +181,31 @@ pub mod palette {
             Color32::from_rgba_unmultiplied(0x4a, 0x80, 0xc8, 110)
         }
     }
+    /// The controller plane's region fills, opaque, in drawing order: the nominal plant's
+    /// stabilising region, the box's robust region (CDT) over it, the disk test's over that.
+    pub fn region(dark: bool) -> [Color32; 3] {
+        if dark {
+            [
+                Color32::from_rgb(0x3a, 0x36, 0x2a),
+                Color32::from_rgb(0x2b, 0x55, 0x33),
+                Color32::from_rgb(0x27, 0x4f, 0x6c),
+            ]
+        } else {
+            [
+                Color32::from_rgb(0xec, 0xe6, 0xd2),
+                Color32::from_rgb(0xb5, 0xde, 0xae),
+                Color32::from_rgb(0x86, 0xbc, 0xdc),
+            ]
+        }
+    }
+    /// The outline of the box's robust region (the exact CDT boundary).
+    pub fn region_outline(dark: bool) -> Color32 {
+        if dark {
+            Color32::from_rgb(0x8f, 0xd6, 0x8a)
+        } else {
+            Color32::from_rgb(0x1e, 0x6b, 0x1e)
+        }
+    }
     pub fn ribbon(dark: bool) -> Color32 {
         if dark {
             Color32::from_rgba_unmultiplied(0xb0, 0xb0, 0xb0, 40)

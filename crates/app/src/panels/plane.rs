@@ -9,14 +9,33 @@
 //!   member of the box on the boundary there (the library's gain ray, through
 //!   [`Derived::ray_margin`]).
 //!
+//! * The plane is filled with the region of robust controllers ([`Derived::current_region`],
+//!   the library's [`robust_servo_core::analysis::region`], computed by a job while this view
+//!   is shown): the nominal plant's stabilising region, the box's robustly stable region (CDT,
+//!   exact) over it and the disk test's robust region (conservative) over that, drawn by our
+//!   wgpu renderer ([`crate::render::region_fill`]), with the CDT region's boundary outlined,
+//!   a legend, and the IMC-PD line over them. While the region computes, the plane says how
+//!   far it is; dragging the point never recomputes it.
+//!
 //! The view's box depends on the family only (the IMC-PD line's scale), never on the point, so
 //! that it holds still under a drag; a drag is held inside it.
 
 use super::{Actions, Edit, label_tip, palette};
-use crate::derived::Derived;
+use crate::derived::{Derived, RegionState};
+use crate::render::region_fill::{GpuVertex, PlaneWindow, RegionCallback, region_mesh};
 use crate::session::{Design, FreeController, Session};
 use eframe::egui::{self, Color32, RichText, Stroke};
-use robust_servo_core::analysis::{ControllerKind, RobustGainMargin, Verdict};
+use robust_servo_core::analysis::{ControllerKind, RegionSet, RobustGainMargin, Verdict};
+use std::sync::Arc;
+
+/// The id of the plane's buffers in the region renderer.
+pub const REGION_FILL_BUFFER: u64 = 2;
+/// The legend's rows: each set's name, in the fills' order.
+pub const LEGEND: [&str; 3] = [
+    "nominal plant stable",
+    "robust: box (CDT, exact)",
+    "robust: disk test",
+];
 
 /// How far (points) from the design point a press picks it up.
 pub const PICK_RADIUS_PT: f32 = 12.0;
@@ -175,8 +194,15 @@ fn drag_id() -> egui::Id {
     egui::Id::unique("plane_point_dragged")
 }
 
-/// The controller plane view in `ui`'s available rect.
-pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
+/// The controller plane view in `ui`'s available rect; `gpu`: the region renderer is
+/// installed (without it the region is outlined only).
+pub fn show(
+    ui: &mut egui::Ui,
+    session: &Session,
+    derived: &Derived,
+    gpu: bool,
+    actions: &mut Actions,
+) {
     let kind = plane_kind(session);
     controls(ui, session, derived, kind, actions);
     let available = ui.available_rect_before_wrap();
@@ -213,7 +239,11 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
 
     let painter = ui.painter_at(rect);
     let dark = super::is_dark(session);
+    if gpu {
+        fill_region(ui, &painter, &frame, derived, dark);
+    }
     draw_axes(&painter, &frame, kind, ui.visuals());
+    outline_region(&painter, &frame, derived, dark);
     if kind == ControllerKind::Pd {
         draw_imc_line(&painter, &frame, derived, dark);
     }
@@ -264,8 +294,161 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
                  member there. Drag the design point to move it."
             .to_string(),
     };
+    draw_legend(&painter, &frame, derived, dark, ui.visuals());
     let r = ui.label(RichText::new(text).small());
     super::note_rect("plane_hover_readout", &r);
+}
+
+/// The region's mesh for the view's box, built once per region and box (kept in egui's
+/// temporary memory with its key).
+fn cached_mesh(
+    ui: &egui::Ui,
+    frame: &PlaneFrame,
+    derived: &Derived,
+) -> Option<(u64, Arc<Vec<GpuVertex>>)> {
+    let (region, _, generation) = derived.current_region()?;
+    let key = {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::hash::DefaultHasher::new();
+        generation.hash(&mut h);
+        for v in frame.x_range.iter().chain(&frame.y_range) {
+            v.to_bits().hash(&mut h);
+        }
+        h.finish()
+    };
+    let id = egui::Id::unique("plane_region_mesh");
+    if let Some((k, mesh)) = ui.data(|d| d.get_temp::<(u64, Arc<Vec<GpuVertex>>)>(id))
+        && k == key
+    {
+        return Some((k, mesh));
+    }
+    let window = PlaneWindow {
+        x_range: frame.x_range,
+        y_range: frame.y_range,
+    };
+    let mesh = Arc::new(region_mesh(region, &window));
+    ui.data_mut(|d| d.insert_temp(id, (key, mesh.clone())));
+    Some((key, mesh))
+}
+
+/// The region's three fills (our wgpu renderer), under everything else of the plane.
+fn fill_region(
+    ui: &egui::Ui,
+    painter: &egui::Painter,
+    frame: &PlaneFrame,
+    derived: &Derived,
+    dark: bool,
+) {
+    let Some((key, mesh)) = cached_mesh(ui, frame, derived) else {
+        return;
+    };
+    painter.add(RegionCallback::paint_callback(
+        frame.plot,
+        REGION_FILL_BUFFER,
+        key,
+        mesh,
+        palette::region(dark),
+    ));
+}
+
+/// The CDT region's boundary (the library's polylines), inside the plot.
+fn outline_region(painter: &egui::Painter, frame: &PlaneFrame, derived: &Derived, dark: bool) {
+    let Some((_, outlines, _)) = derived.current_region() else {
+        return;
+    };
+    let clipped = painter.with_clip_rect(frame.plot.intersect(painter.clip_rect()));
+    let stroke = Stroke::new(1.5, palette::region_outline(dark));
+    for line in outlines.iter().filter(|l| l.set == RegionSet::Box) {
+        let points: Vec<egui::Pos2> = line.points.iter().map(|p| frame.to_screen(*p)).collect();
+        if points.len() >= 2 {
+            clipped.add(egui::Shape::line(points, stroke));
+        }
+    }
+}
+
+/// The legend (top right of the plot), or the region's progress or failure.
+fn draw_legend(
+    painter: &egui::Painter,
+    frame: &PlaneFrame,
+    derived: &Derived,
+    dark: bool,
+    visuals: &egui::Visuals,
+) {
+    let font = egui::FontId::proportional(11.0);
+    let text = visuals.text_color();
+    let note = |msg: String| {
+        let at = frame.plot.center_top() + egui::vec2(0.0, 10.0);
+        let galley = painter.layout_no_wrap(msg, font.clone(), text);
+        let r = egui::Align2::CENTER_TOP
+            .anchor_size(at, galley.size())
+            .expand(4.0);
+        painter.rect_filled(r, 3.0, visuals.panel_fill);
+        painter.galley(r.min + egui::vec2(4.0, 4.0), galley, text);
+    };
+    match derived.region_state() {
+        Some(RegionState::Computing { progress }) => {
+            note(format!(
+                "Computing the region of robust controllers: {:.0} %",
+                100.0 * progress
+            ));
+            return;
+        }
+        Some(RegionState::Failed(e)) => {
+            note(format!("No region: {e}"));
+            return;
+        }
+        Some(RegionState::Ready { .. }) => {}
+        None => return,
+    }
+    let colors = palette::region(dark);
+    let row_h = 15.0;
+    let swatch = egui::vec2(14.0, 10.0);
+    let width = LEGEND
+        .iter()
+        .map(|t| {
+            painter
+                .layout_no_wrap(t.to_string(), font.clone(), text)
+                .size()
+                .x
+        })
+        .fold(0.0f32, f32::max)
+        + swatch.x
+        + 14.0;
+    let height = row_h * LEGEND.len() as f32 + 6.0;
+    let box_rect = egui::Rect::from_min_size(
+        frame.plot.right_top() + egui::vec2(-width - 8.0, 8.0),
+        egui::vec2(width, height),
+    );
+    painter.rect_filled(box_rect, 3.0, visuals.panel_fill.gamma_multiply(0.92));
+    painter.rect_stroke(
+        box_rect,
+        3.0,
+        Stroke::new(1.0, visuals.weak_text_color()),
+        egui::StrokeKind::Inside,
+    );
+    for (i, (name, color)) in LEGEND.iter().zip(colors).enumerate() {
+        let y = box_rect.top() + 3.0 + row_h * i as f32;
+        let sw = egui::Rect::from_min_size(
+            egui::pos2(box_rect.left() + 5.0, y + (row_h - swatch.y) * 0.5),
+            swatch,
+        );
+        painter.rect_filled(sw, 1.0, color);
+        if i == 1 {
+            painter.rect_stroke(
+                sw,
+                1.0,
+                Stroke::new(1.0, palette::region_outline(dark)),
+                egui::StrokeKind::Inside,
+            );
+        }
+        painter.text(
+            egui::pos2(sw.right() + 5.0, y + row_h * 0.5),
+            egui::Align2::LEFT_CENTER,
+            *name,
+            font.clone(),
+            text,
+        );
+    }
 }
 
 /// Room under the plane for the hover readout, points.

@@ -10,7 +10,8 @@
 //! rmsTheta, lambdaMinDisk, lambdaMinCdt } (the campaign beside Table 2, null before one ran),
 //! servoLimit [{ amplitude, lambda }] (null until found), share, notice,
 //! error, status, jobProgress, jobError, recordSamples, identified { experiments, K, tau,
-//! theta }, campaignMembers, rects, uiMs, frameMs, recomputeMs }`, where `error` and `status`
+//! theta }, campaignMembers, rects, design, region, plane, uiMs, frameMs, recomputeMs }` (the
+//! controller plane's: [`Telemetry::publish_plane`]), where `error` and `status`
 //! are the app's message line, `rects` the CSS-pixel rectangles (relative to the canvas) of the
 //! widgets the app noted ([`crate::platform::note_rect`]: the lambda slider, the File
 //! menu and its items, the identification buttons), `uiMs` the CPU time of the app's last `ui`
@@ -154,8 +155,12 @@ impl Telemetry {
             notice.map_or(JsValue::NULL, JsValue::from_str),
         );
         let rects = js_sys::Object::new();
+        let mut plane_rect = None;
         // The next frame notes what it draws (a closed menu's items are gone).
         for (name, r) in self.rects.take() {
+            if name == "plane_plot" {
+                plane_rect = Some(r);
+            }
             let o = js_sys::Object::new();
             set(&o, "x", f64::from(r.min.x * zoom));
             set(&o, "y", f64::from(r.min.y * zoom));
@@ -164,6 +169,7 @@ impl Telemetry {
             set(&rects, name, o);
         }
         set(&hooks, "rects", rects);
+        self.publish_plane(&hooks, app, plane_rect, zoom);
         set(&hooks, "kc", app.derived.controller.kc);
         let text = |t: Option<String>| t.map_or(JsValue::NULL, |t| JsValue::from_str(&t));
         set(
@@ -353,6 +359,93 @@ impl Telemetry {
             JsValue::from_str(&share::view_name(session.view)),
         );
         set(window, "__robustServo", hooks);
+    }
+}
+
+impl Telemetry {
+    /// The controller plane: `design` [x, y] (the design point in the plane's axes), `region`
+    /// { state ("computing", "ready", "failed"), progress, rays, generation, colors (the
+    /// fills' RGB: nominal, box, disk) } (null: not started), and, where the plane was drawn,
+    /// `plane` { plot { x, y, width, height } (CSS pixels), xRange, yRange, point { x, y } (the
+    /// design point on the canvas) }.
+    fn publish_plane(
+        &self,
+        hooks: &js_sys::Object,
+        app: &RobustServoApp,
+        plane_rect: Option<egui::Rect>,
+        zoom: f32,
+    ) {
+        use crate::derived::RegionState;
+        use crate::panels::plane::{PlaneFrame, design_point, plane_kind};
+        let (session, d) = (&app.session, &app.derived);
+        let pair = |v: [f64; 2]| {
+            let a = js_sys::Array::new();
+            a.push(&JsValue::from_f64(v[0]));
+            a.push(&JsValue::from_f64(v[1]));
+            a
+        };
+        let p = design_point(session, d);
+        set(hooks, "design", pair(p));
+        let region = match d.region_state() {
+            None => JsValue::NULL,
+            Some(state) => {
+                let o = js_sys::Object::new();
+                match state {
+                    RegionState::Computing { progress } => {
+                        set(&o, "state", "computing");
+                        set(&o, "progress", *progress);
+                    }
+                    RegionState::Ready { region, .. } => {
+                        set(&o, "state", "ready");
+                        set(&o, "progress", 1.0);
+                        set(&o, "rays", region.rays.len() as f64);
+                    }
+                    RegionState::Failed(e) => {
+                        set(&o, "state", "failed");
+                        set(&o, "error", JsValue::from_str(&e.to_string()));
+                    }
+                }
+                set(
+                    &o,
+                    "generation",
+                    d.region.as_ref().map_or(0.0, |r| r.generation as f64),
+                );
+                let colors = js_sys::Array::new();
+                let dark = crate::panels::is_dark(session);
+                for c in crate::panels::palette::region(dark) {
+                    let rgb = js_sys::Array::new();
+                    for v in [c.r(), c.g(), c.b()] {
+                        rgb.push(&JsValue::from_f64(f64::from(v)));
+                    }
+                    colors.push(&rgb);
+                }
+                set(&o, "colors", colors);
+                o.into()
+            }
+        };
+        set(hooks, "region", region);
+        let plane = match plane_rect {
+            None => JsValue::NULL,
+            Some(rect) => {
+                let f = PlaneFrame::new(d, plane_kind(session), rect);
+                let o = js_sys::Object::new();
+                let plot = js_sys::Object::new();
+                set(&plot, "x", f64::from(f.plot.min.x * zoom));
+                set(&plot, "y", f64::from(f.plot.min.y * zoom));
+                set(&plot, "width", f64::from(f.plot.width() * zoom));
+                set(&plot, "height", f64::from(f.plot.height() * zoom));
+                set(&o, "plot", plot);
+                set(&o, "xRange", pair(f.x_range));
+                set(&o, "yRange", pair(f.y_range));
+                let at = f.to_screen(f.clamp(p));
+                let point = js_sys::Object::new();
+                set(&point, "x", f64::from(at.x * zoom));
+                set(&point, "y", f64::from(at.y * zoom));
+                set(&o, "point", point);
+                o.into()
+            }
+        };
+        set(hooks, "plane", plane);
     }
 }
 

@@ -97,6 +97,9 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
+mod runner;
+pub use runner::RegionRunner;
+
 /// The fewest and most rays a region may have.
 pub const MIN_RAYS: usize = 4;
 pub const MAX_RAYS: usize = 16_384;
