@@ -10,12 +10,12 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use robust_servo_app::RobustServoApp;
-use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text, plane_kind};
-use robust_servo_app::platform::RectSink;
-use robust_servo_app::session::{Design, Session, View};
 use robust_servo_app::derived::{REGION_RAYS, RegionState};
 use robust_servo_app::panels::Edit;
 use robust_servo_app::panels::plane::LEGEND;
+use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text, plane_kind};
+use robust_servo_app::platform::RectSink;
+use robust_servo_app::session::{Design, Session, View};
 use robust_servo_core::analysis::{
     Controller, Plane, Verdict, analyse_controller, gain_ray, region,
 };
@@ -332,6 +332,8 @@ fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
     assert_eq!(after, generation, "the drag recomputed the region");
     // The PI plane: its own region.
     h.get_by_label("PI (Kp, Ki)").click();
+    // The click's edit applies at the end of its frame; the next frame starts the job.
+    h.step();
     h.step();
     assert!(matches!(
         h.state().derived.region_state(),

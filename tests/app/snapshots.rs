@@ -463,34 +463,57 @@ fn plane_region_paper_defaults() {
         egui::pos2(f.plot.right() - 230.0, f.plot.top()),
         egui::pos2(f.plot.right(), f.plot.top() + 70.0),
     );
-    let imc_dir = reg.imc_line.as_ref().unwrap().direction;
-    // The points to check: for rays 25 to 65 degrees off the IMC-PD line (clear of its ticks'
-    // labels), the middle of the disk test's first interval (disk colour) and the middle
+    let imc = reg.imc_line.as_ref().unwrap();
+    // Clear of the IMC-PD line, its ticks' and lambda_min's labels and the design point: the
+    // fills show there alone (grid lines aside).
+    let mut marks: Vec<egui::Pos2> = imc.ticks.iter().map(|t| f.to_screen(t.1)).collect();
+    marks.extend(
+        imc.lambda_min_cdt
+            .iter()
+            .chain(&imc.lambda_min_disk)
+            .map(|p| f.to_screen(*p)),
+    );
+    marks.push(f.to_screen(robust_servo_app::panels::plane::design_point(
+        &app.session,
+        &app.derived,
+    )));
+    let o = f.to_screen([0.0, 0.0]);
+    let far = f.to_screen(imc.direction);
+    let clear = |at: egui::Pos2| {
+        let d = (far - o).normalized();
+        let off_line = ((at - o).x * d.y - (at - o).y * d.x).abs();
+        f.plot.shrink(4.0).contains(at)
+            && !legend_zone.contains(at)
+            && off_line > 14.0
+            && marks.iter().all(|m| (at - *m).length() > 90.0)
+    };
+    // On each ray: the middle of the disk test's first interval (disk colour) and the middle
     // between its end and the CDT's (CDT colour only: robust, the disk test undecided).
     let mut disk_points = Vec::new();
     let mut cdt_points = Vec::new();
     for ray in &reg.rays {
-        let d = ray.direction;
-        let cos = d[0] * imc_dir[0] + d[1] * imc_dir[1];
-        let off_deg = cos.clamp(-1.0, 1.0).acos().to_degrees();
-        if !(25.0..=65.0).contains(&off_deg) {
-            continue;
-        }
         let (Some(b), Some(k)) = (ray.box_intervals.first(), ray.disk_intervals.first()) else {
             continue;
         };
         let (Some(b_hi), Some(k_hi)) = (b.hi, k.hi) else {
             continue;
         };
-        if b.lo == 0.0 && k.lo == 0.0 && k_hi < 0.8 * b_hi {
-            disk_points.push(ray.point(0.5 * k_hi));
-            cdt_points.push(ray.point(0.5 * (k_hi + b_hi)));
+        if b.lo == 0.0 && k.lo == 0.0 && k_hi < 0.9 * b_hi {
+            for (g, out) in [
+                (0.5 * k_hi, &mut disk_points),
+                (0.5 * (k_hi + b_hi), &mut cdt_points),
+            ] {
+                if clear(f.to_screen(ray.point(g))) {
+                    out.push(ray.point(g));
+                }
+            }
         }
     }
     assert!(
-        cdt_points.len() >= 4,
-        "rays to check: {}",
-        cdt_points.len()
+        cdt_points.len() >= 3 && disk_points.len() >= 3,
+        "points to check: {} CDT, {} disk",
+        cdt_points.len(),
+        disk_points.len()
     );
     let colors = palette::region(false);
     let bg = h.ctx.global_style().visuals.panel_fill;
@@ -525,11 +548,11 @@ fn plane_region_paper_defaults() {
     ] {
         for p in points.iter() {
             let at = f.to_screen(*p);
-            if !f.plot.shrink(4.0).contains(at) || legend_zone.contains(at) {
-                continue;
-            }
             let c = block_colour(at);
-            assert!(near(c, color), "{what} point {p:?} at {at:?}: {c:?}, want {color:?}");
+            assert!(
+                near(c, color),
+                "{what} point {p:?} at {at:?}: {c:?}, want {color:?}"
+            );
             checked[slot] += 1;
         }
     }

@@ -30,14 +30,14 @@ use num_complex::Complex64;
 use robust_servo_core::analysis::controller_analysis::ControllerMargins;
 use robust_servo_core::analysis::curves::controller_curves;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
+use robust_servo_core::analysis::region::RegionRunner;
+use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
 use robust_servo_core::analysis::{
     Conservatism, Controller, ControllerAnalysis, ControllerWorst, Curves, DesignSearch,
     FamilyMargins, FrequencyAnalysis, LoopAnalysis, NegativeReach, Peaks, RobustGainMargin,
     ValueSet, Verdicts, WorstMember, analyse_controller, conservatism, family_margins, gain_ray,
     worst_at_peak,
 };
-use robust_servo_core::analysis::region::RegionRunner;
-use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
 use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant, loop_response};
@@ -327,7 +327,9 @@ impl RegionKey {
 #[derive(Debug, Clone)]
 pub enum RegionState {
     /// Its job runs; progress in [0, 1].
-    Computing { progress: f64 },
+    Computing {
+        progress: f64,
+    },
     /// The region and the boundary polylines of its three sets (the library's).
     Ready {
         region: std::sync::Arc<Region>,

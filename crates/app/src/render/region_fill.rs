@@ -136,11 +136,7 @@ pub fn region_mesh(region: &Region, window: &PlaneWindow) -> Vec<GpuVertex> {
     if !window.is_valid() {
         return out;
     }
-    let rays: Vec<Option<NdcRay>> = region
-        .rays
-        .iter()
-        .map(|r| NdcRay::new(window, r))
-        .collect();
+    let rays: Vec<Option<NdcRay>> = region.rays.iter().map(|r| NdcRay::new(window, r)).collect();
     let n = region.rays.len();
     for set in RegionSet::ALL {
         let index = set_index(set) as f32;
@@ -259,7 +255,7 @@ impl RegionResources {
                     ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: false,
                     min_binding_size: std::num::NonZeroU64::new(
-                        std::mem::size_of::<GpuUniforms>() as u64,
+                        std::mem::size_of::<GpuUniforms>() as u64
                     ),
                 },
                 count: None,
@@ -566,7 +562,10 @@ mod tests {
             assert!(!covered(&mesh, 1, at(1.01)), "box at 1.01, phi {phi}");
             // The nominal window: the ring [2, 3], its hole left open.
             assert!(covered(&mesh, 0, at(2.5)), "nominal at 2.5, phi {phi}");
-            assert!(!covered(&mesh, 0, at(1.5)), "nominal hole at 1.5, phi {phi}");
+            assert!(
+                !covered(&mesh, 0, at(1.5)),
+                "nominal hole at 1.5, phi {phi}"
+            );
             assert!(!covered(&mesh, 0, at(3.1)), "nominal past 3, phi {phi}");
         }
         assert!(mesh.iter().all(|v| v.set != 2.0), "the disk set is empty");
@@ -596,8 +595,7 @@ mod tests {
         // each is drawn as a half wedge, and the gap (1.8, 2.2) stays open near ray 1.
         let mut region = rings(4);
         region.rays[0].box_intervals = vec![interval(1.0, Some(3.0))];
-        region.rays[1].box_intervals =
-            vec![interval(1.0, Some(1.8)), interval(2.2, Some(3.0))];
+        region.rays[1].box_intervals = vec![interval(1.0, Some(1.8)), interval(2.2, Some(3.0))];
         let window = PlaneWindow {
             x_range: [-4.0, 4.0],
             y_range: [-4.0, 4.0],

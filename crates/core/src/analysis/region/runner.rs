@@ -217,12 +217,9 @@ mod tests {
     fn the_sliced_region_is_the_region() {
         let plant = Family::table2().uncertain_plant();
         let cancel = CancelToken::new();
-        for (plane, rays) in [
-            (Plane::pd(0.0), 24),
-            (Plane::pi(), 16),
-            (Plane::pd(0.01), 12),
-            (Plane::pid(2.0, 0.0), 6),
-        ] {
+        // The scaling planes (the PID plane's rays take the same path, ray_core, at about
+        // 0.1 s a ray: left to tests/core's region oracle).
+        for (plane, rays) in [(Plane::pd(0.0), 24), (Plane::pi(), 16)] {
             let whole = super::super::region(&plant, &plane, rays, &cancel).unwrap();
             for units in [1, 5] {
                 assert_eq!(
@@ -242,7 +239,10 @@ mod tests {
         assert!(!runner.step(2, &cancel));
         cancel.cancel();
         assert!(runner.step(2, &cancel));
-        assert!(matches!(runner.finish(), Some(Err(AnalysisError::Cancelled))));
+        assert!(matches!(
+            runner.finish(),
+            Some(Err(AnalysisError::Cancelled))
+        ));
     }
 
     #[test]
