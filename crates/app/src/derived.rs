@@ -5,7 +5,7 @@
 //! | --- | --- |
 //! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
 //! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
-//! | design (a free point of the controller plane) | the controller's analysis ([`robust_servo_core::analysis::analyse_controller`]: the gain ray, verdicts, peaks), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), then w; never the family's cache. The step responses simulate the IMC-PD only: under a free controller they say so |
+//! | design (a free point of the controller plane) | the controller's analysis ([`robust_servo_core::analysis::analyse_controller_in`]: the gain ray, verdicts, peaks, read on the family's cached value sets and l(w)), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), then w; the family's cache is read, never rebuilt. The step responses simulate the IMC-PD only: under a free controller they say so |
 //! | step amplitudes, band option | step responses |
 //! | normalised view | nothing (both views are computed with the step responses) |
 //! | ribbon option | ribbon |
@@ -27,12 +27,11 @@ use crate::session::{Design, Session, display_lambda_range_s, display_omega_rang
 use crate::step_view::{StepView, ViewInputs};
 use num_complex::Complex64;
 use robust_servo_core::analysis::controller_analysis::ControllerMargins;
-use robust_servo_core::analysis::curves::controller_curves;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::{
     Conservatism, Controller, ControllerAnalysis, ControllerWorst, Curves, DesignSearch,
     FamilyMargins, FrequencyAnalysis, LoopAnalysis, NegativeReach, Peaks, RobustGainMargin,
-    ValueSet, Verdicts, WorstMember, analyse_controller, conservatism, family_margins, gain_ray,
+    ValueSet, Verdicts, WorstMember, analyse_controller_in, conservatism, family_margins, gain_ray,
     worst_at_peak,
 };
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
@@ -505,7 +504,7 @@ impl Derived {
             }
             Some(f) => {
                 self.worst = f.analysis.worst_member(&self.plant, None).ok();
-                self.margins = Some(f.analysis.margins(&self.plant));
+                self.margins = Some(f.analysis.margins_in(&self.search));
             }
         }
         let grid = &self.search.cache().grid.omega_rad_s;
@@ -777,10 +776,10 @@ fn design_results(
             controller
                 .check_loop(plant)
                 .map_err(crate::session::SessionError::from)?;
-            let analysis = analyse_controller(plant, &controller)?;
+            let (analysis, points) = analyse_controller_in(search, &controller)?;
             let curves = Curves {
                 lambda_s: f64::NAN,
-                points: controller_curves(plant, &controller, &search.cache().grid),
+                points,
             };
             let peaks = analysis.peaks;
             Ok(DesignResults {

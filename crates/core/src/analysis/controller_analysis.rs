@@ -31,21 +31,49 @@
 //!   [`super::controller`]), the delay margin min PM/w: as in [`super::margins`], on the grid and
 //!   refined.
 //!
+//! * Where they are read: on one geometric lattice of frequencies, the family's grid
+//!   ([`DesignSearch::family_grid`]) continued at its density over the controller's range. At
+//!   each, C(jw) V(jw) = r V1(jw) with V1 the value set under the unit IMC-PD
+//!   c1(s) = (1 + tau0 s)/K0 and r = C(jw)/c1(jw), a complex number: the loop reaches -1 where
+//!   the unit frame's reaches -1/r. So every quantity is read in the unit frame with the
+//!   critical point moved there (as [`super::curves`] does for lambda, r = 1/lambda):
+//!   |T0| = |L1| / |L1 + 1/r|, k_N and l(w) unchanged (ratios), rho_c scaled by |r|,
+//!   Ms = |1/r| / dist(-1/r, V1), Mt = max over V1 of |u| / |u + 1/r|, and the unit circle is
+//!   |u| = 1/|r|. The unit frames depend on the family only: [`analyse_controller_in`] and
+//!   [`ControllerAnalysis::margins_in`] read them from the design search's cache (value sets and
+//!   l(w) built once per family), [`analyse_controller`] builds them. Where the disk (centre L1,
+//!   radius |L1| l, holding V1) shows that a frequency cannot hold the maximum of Ms or Mt found
+//!   so far, or that V1 misses the unit circle, it is not evaluated exactly, as for the lambda
+//!   path ([`super::margins`]). The refinements are evaluated in the loop's own frame.
+//!
 //! Assumptions: the loop is strictly proper ([`Controller::check_loop`]) and the box connected.
 
 use super::controller::{Controller, LoopPhase, Pole, phase_residual, rightmost_pole};
-use super::design::{Peak, Peaks, refine_maxima};
+use super::curves::{
+    CurveCache, CurvePoint, UnitFrame, controller_curves, critical_reach, unit_controller,
+};
+use super::design::{DesignSearch, Peak, Peaks, refine_maxima, refine_maxima_with};
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
-use super::margins::{FamilyMargin, ms_at, mt_at, unit_circle_fractions};
-use super::{AnalysisError, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind};
-use crate::model::{PlantParams, UncertainPlant};
+use super::margins::{
+    DiskBounds, FamilyMargin, disk_bounds_toward, ms_toward, mt_toward,
+    unit_circle_fractions_toward,
+};
+use super::{AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind};
+use crate::model::{ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
+use std::borrow::Cow;
 
-/// Points per decade of the peak grid.
+/// Points per decade of the lattice where no family grid defines it.
 const POINTS_PER_DECADE: f64 = 200.0;
 /// Where every member's |L| is below this, neither test can reach 1 (see the module docs).
 const TAIL_MAGNITUDE: f64 = 0.01;
+/// The most lattice points one search reads.
+const MAX_POINTS: i64 = 1_000_000;
+/// Local extrema refined per margin and golden-section steps each, as for the lambda path's
+/// margins ([`super::margins`]).
+const MARGIN_REFINED: usize = 2;
+const MARGIN_GOLDEN_STEPS: usize = 30;
 
 /// Both verdicts and the nominal's stability under C.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -101,11 +129,154 @@ pub fn peak_range_rad_s(plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
     [lo, hi]
 }
 
-fn log_points(lo: f64, hi: f64) -> Vec<f64> {
-    let n = (((hi / lo).log10() * POINTS_PER_DECADE).ceil() as usize).clamp(2, 1_000_000);
-    (0..=n)
-        .map(|i| lo * (hi / lo).powf(i as f64 / n as f64))
-        .collect()
+/// The frequencies the peaks and the margins are read at: the geometric lattice
+/// w_k = e^(a + k d) of the family's grid ([`DesignSearch::family_grid`]), continued beyond its
+/// ends at the same density. Where the design search's cache of that grid is given, its frames
+/// (the value sets in the frame of the unit IMC-PD c1(s) = (1 + tau0 s)/K0, and l(w)) are read
+/// from it instead of being built again.
+struct Lattice<'a> {
+    plant: &'a UncertainPlant,
+    unit: ImcPd,
+    ln_lo: f64,
+    step: f64,
+    cache: Option<&'a CurveCache>,
+}
+
+/// (ln w_0, d) of a grid that is one geometric lattice, ascending.
+fn geometric(w: &[f64]) -> Option<(f64, f64)> {
+    let n = w.len();
+    if n < 2 {
+        return None;
+    }
+    let a = w[0].ln();
+    let step = (w[n - 1].ln() - a) / (n - 1) as f64;
+    let on_lattice = w
+        .iter()
+        .enumerate()
+        .all(|(i, &x)| ((x.ln() - a) / step - i as f64).abs() < 1e-6);
+    (step > 0.0 && step.is_finite() && on_lattice).then_some((a, step))
+}
+
+/// One frequency of the lattice (or an extra one): the frame of the unit IMC-PD there, the
+/// controller's critical point in it, -c1(jw)/C(jw) (the loop is C p = r c1 p with
+/// r = C/c1, so L = -1 where the frame's loop is -1/r), and |r|, which scales lengths back to
+/// the loop's frame. |T0|, l(w), k_N, Ms and Mt are ratios, unchanged by the scaling: each is
+/// read in the frame with the critical point moved (module [`super::curves`] does the same for
+/// lambda, r = 1/lambda).
+struct Sample<'a> {
+    frame: Cow<'a, UnitFrame>,
+    critical: Complex64,
+    scale: f64,
+}
+
+impl Sample<'_> {
+    fn omega_rad_s(&self) -> f64 {
+        self.frame.value_set.omega_rad_s
+    }
+
+    /// C(jw) != 0: the frame can be read (else the loop frame's own analysis is taken).
+    fn readable(&self) -> bool {
+        self.critical.is_finite() && self.scale > 0.0 && self.scale.is_finite()
+    }
+}
+
+impl<'a> Lattice<'a> {
+    fn new(
+        plant: &'a UncertainPlant,
+        cache: Option<&'a CurveCache>,
+    ) -> Result<Self, AnalysisError> {
+        let unit = unit_controller(plant)?;
+        let cached = cache.and_then(|c| geometric(&c.grid.omega_rad_s).map(|g| (g, c)));
+        let (ln_lo, step, cache) = match cached {
+            Some(((a, d), c)) => (a, d, Some(c)),
+            None => match DesignSearch::family_grid(plant)
+                .ok()
+                .and_then(|g| geometric(&g.omega_rad_s))
+            {
+                Some((a, d)) => (a, d, None),
+                None => (0.0, std::f64::consts::LN_10 / POINTS_PER_DECADE, None),
+            },
+        };
+        Ok(Self {
+            plant,
+            unit,
+            ln_lo,
+            step,
+            cache,
+        })
+    }
+
+    fn cached(&self, k: i64) -> Option<&'a UnitFrame> {
+        let c = self.cache?;
+        usize::try_from(k).ok().and_then(|k| c.frames().get(k))
+    }
+
+    /// The indices covering [lo, hi] (one step beyond each end at most).
+    fn indices(&self, [lo, hi]: [f64; 2]) -> std::ops::RangeInclusive<i64> {
+        let index = |w: f64| (w.ln() - self.ln_lo) / self.step;
+        let a = index(lo).floor().clamp(-1e15, 1e15) as i64;
+        let b = (index(hi).ceil().clamp(-1e15, 1e15) as i64).clamp(a + 1, a + MAX_POINTS);
+        a..=b
+    }
+
+    fn with_frame(&self, c: &Controller, frame: Cow<'a, UnitFrame>) -> Sample<'a> {
+        let w = frame.value_set.omega_rad_s;
+        let r = c.freq_response(w) / self.unit.freq_response(w);
+        Sample {
+            frame,
+            critical: -1.0 / r,
+            scale: r.norm(),
+        }
+    }
+
+    fn sample(&self, c: &Controller, k: i64) -> Sample<'a> {
+        let frame = match self.cached(k) {
+            Some(f) => Cow::Borrowed(f),
+            None => {
+                let w = (self.ln_lo + k as f64 * self.step).exp();
+                Cow::Owned(UnitFrame::new(self.plant, &self.unit, w))
+            }
+        };
+        self.with_frame(c, frame)
+    }
+
+    fn fresh(&self, c: &Controller, w: f64) -> Sample<'a> {
+        self.with_frame(c, Cow::Owned(UnitFrame::new(self.plant, &self.unit, w)))
+    }
+
+    /// The curves' point of a sample.
+    fn point(&self, c: &Controller, s: &Sample) -> CurvePoint {
+        if s.readable() {
+            s.frame.toward(s.critical, s.scale)
+        } else {
+            CurvePoint::of_loop(&LoopAnalysis::new(self.plant, c, s.omega_rad_s()))
+        }
+    }
+}
+
+/// Both closures, on two threads where there are (rayon; one after the other in the browser).
+fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        rayon::join(a, b)
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        (a(), b())
+    }
+}
+
+/// `f` over `items` in order, spread over the threads there are (chunks of 64).
+fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        items.par_iter().with_min_len(64).map(f).collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        items.iter().map(f).collect()
+    }
 }
 
 /// The analysis of `c` over the box of `plant` (module docs).
@@ -113,7 +284,49 @@ pub fn analyse_controller(
     plant: &UncertainPlant,
     c: &Controller,
 ) -> Result<ControllerAnalysis, AnalysisError> {
-    let ray = gain_ray(plant, c)?;
+    Ok(analyse_on(&Lattice::new(plant, None)?, c, false)?.0)
+}
+
+/// [`analyse_controller`] on the family of `search`, reading its cached frames (value sets
+/// and l(w)) wherever the analysis' frequencies are its grid's, with the curves under `c` on
+/// that grid (what [`controller_curves`] gives): everything a change of the controller needs,
+/// without rebuilding what depends on the family only.
+pub fn analyse_controller_in(
+    search: &DesignSearch,
+    c: &Controller,
+) -> Result<(ControllerAnalysis, Vec<CurvePoint>), AnalysisError> {
+    let lattice = Lattice::new(search.plant(), Some(search.cache()))?;
+    let (analysis, curves) = analyse_on(&lattice, c, true)?;
+    let curves = match lattice.cache {
+        Some(_) => curves,
+        None => controller_curves(search.plant(), c, &search.cache().grid),
+    };
+    Ok((analysis, curves))
+}
+
+/// The analysis on `lattice`; with `curves`, the curves on its cache's grid too.
+fn analyse_on(
+    lattice: &Lattice,
+    c: &Controller,
+    curves: bool,
+) -> Result<(ControllerAnalysis, Vec<CurvePoint>), AnalysisError> {
+    let plant = lattice.plant;
+    // The lattice over the peaks' range, and over the cache's grid for the curves: read while
+    // the gain ray is computed (it needs neither).
+    let range = peak_range_rad_s(plant, c);
+    let in_range = lattice.indices(range);
+    let n_cached = match (curves, lattice.cache) {
+        (true, Some(cache)) => cache.grid.len() as i64,
+        _ => 0,
+    };
+    let mut ks: Vec<i64> = (0..n_cached).chain(in_range.clone()).collect();
+    ks.sort_unstable();
+    ks.dedup();
+    let (ray, points) = join(
+        || gain_ray(plant, c),
+        || par_map(&ks, |&k| lattice.point(c, &lattice.sample(c, k))),
+    );
+    let ray = ray?;
     let margin = ray.margin();
     let nominal_stable = ray.nominal_stable_at(1.0);
     let event = if nominal_stable && !margin.robust {
@@ -121,8 +334,6 @@ pub fn analyse_controller(
     } else {
         None
     };
-    let range = peak_range_rad_s(plant, c);
-    let mut grid = log_points(range[0], range[1]);
     let mut extra: Vec<f64> = ray
         .nominal_crossings
         .iter()
@@ -133,21 +344,29 @@ pub fn analyse_controller(
         extra.extend(r.hi_at.map(|a| a.0));
     }
     extra.extend(event.map(|e| e.0));
-    grid.extend(extra.iter().copied().filter(|w| w.is_finite() && *w > 0.0));
-    grid.sort_by(f64::total_cmp);
-    grid.dedup();
-    let values: Vec<(f64, f64, f64)> = grid
-        .iter()
-        .map(|&w| {
-            let at = LoopAnalysis::new(plant, c, w);
-            (w, at.t0_abs * at.l_mult, at.cpr.k_n)
-        })
-        .collect();
+    extra.retain(|w| w.is_finite() && *w > 0.0);
+    let mut curve_points = Vec::with_capacity(n_cached as usize);
+    let mut values: Vec<(f64, f64, f64)> = Vec::with_capacity(ks.len() + extra.len());
+    for (&k, p) in ks.iter().zip(points) {
+        if k < n_cached {
+            curve_points.push(p);
+        }
+        if in_range.contains(&k) {
+            values.push((p.omega_rad_s, p.t0_l, p.k_n));
+        }
+    }
+    for &w in &extra {
+        let p = lattice.point(c, &lattice.fresh(c, w));
+        values.push((p.omega_rad_s, p.t0_l, p.k_n));
+    }
+    values.sort_by(|a, b| a.0.total_cmp(&b.0));
+    values.dedup_by(|a, b| a.0 == b.0);
     let disk_at = |w: f64| {
-        let at = LoopAnalysis::new(plant, c, w);
-        at.t0_abs * at.l_mult
+        let vs = ValueSet::with_controller(plant, c, w);
+        let l0 = vs.l0;
+        vs.uncertainty_bound().l_mult * l0.norm() / (1.0 + l0).norm().max(1e-300)
     };
-    let cdt_at = |w: f64| LoopAnalysis::new(plant, c, w).cpr.k_n;
+    let cdt_at = |w: f64| critical_reach(&ValueSet::with_controller(plant, c, w), CRITICAL_POINT).1;
     let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &dyn Fn(f64) -> f64| {
         let samples: Vec<(f64, f64)> = values.iter().map(|v| (v.0, pick(v))).collect();
         let mut best = refine_maxima(&samples, f);
@@ -179,7 +398,7 @@ pub fn analyse_controller(
         Verdict::Robust if peaks.disk.value < 1.0 => Verdict::Robust,
         _ => Verdict::NotRobust,
     };
-    Ok(ControllerAnalysis {
+    let analysis = ControllerAnalysis {
         controller: *c,
         verdicts: ControllerVerdicts {
             nominal_stable,
@@ -191,7 +410,8 @@ pub fn analyse_controller(
         ray,
         event,
         omega_range_rad_s: range,
-    })
+    };
+    Ok((analysis, curve_points))
 }
 
 /// The rightmost pole of member `q` under `c`, with its own crossings as Newton's starts.
@@ -272,6 +492,40 @@ impl ControllerAnalysis {
 
     /// The worst margins of the box under the controller (module docs).
     pub fn margins(&self, plant: &UncertainPlant) -> ControllerMargins {
+        match Lattice::new(plant, None) {
+            Ok(lattice) => self.margins_on(&lattice),
+            Err(_) => self.margins_on_unreadable(),
+        }
+    }
+
+    /// [`ControllerAnalysis::margins`] on the family of `search`, reading its cached frames.
+    pub fn margins_in(&self, search: &DesignSearch) -> ControllerMargins {
+        match Lattice::new(search.plant(), Some(search.cache())) {
+            Ok(lattice) => self.margins_on(&lattice),
+            Err(_) => self.margins_on_unreadable(),
+        }
+    }
+
+    fn margins_on_unreadable(&self) -> ControllerMargins {
+        let n = FamilyMargin {
+            value: None,
+            omega_rad_s: None,
+            plant: None,
+            reason: Some("the family's nominal plant is not a valid plant: no margin is defined"),
+        };
+        ControllerMargins {
+            nominal_stable: self.verdicts.nominal_stable,
+            robust: self.verdicts.cdt.is_robust(),
+            gain_margin: n,
+            phase_margin_deg: n,
+            delay_margin_s: n,
+            ms: n,
+            mt: n,
+        }
+    }
+
+    fn margins_on(&self, lattice: &Lattice) -> ControllerMargins {
+        let plant = lattice.plant;
         let c = &self.controller;
         let null = |reason: &'static str| FamilyMargin {
             value: None,
@@ -309,15 +563,30 @@ impl ControllerAnalysis {
                 ),
             },
         };
-        let [lo, hi] = self.omega_range_rad_s;
-        let grid = log_points(lo, hi);
+        // The lattice over the range, each frame with the disk's cheap bounds: a frequency
+        // whose bound cannot beat the best value so far, or whose disk (which holds V) misses
+        // the unit circle, is not evaluated exactly (as for the lambda path's margins).
+        let samples: Vec<Sample> = lattice
+            .indices(self.omega_range_rad_s)
+            .map(|k| lattice.sample(c, k))
+            .collect();
+        let grid: Vec<f64> = samples.iter().map(Sample::omega_rad_s).collect();
+        let bounds: Vec<Option<DiskBounds>> = samples
+            .iter()
+            .map(|s| {
+                s.readable()
+                    .then(|| disk_bounds_toward(s.frame.value_set.l0, s.frame.l_mult, s.critical))
+            })
+            .collect();
         let vs_at = |w: f64| ValueSet::with_controller(plant, c, w);
         let phase = LoopPhase::new(c);
-        let pm_at = |vs: &ValueSet| -> (f64, Option<PlantParams>) {
+        // The smallest phase margin of a member with a gain crossover at the value set's
+        // frequency, in a frame whose critical point is `critical`.
+        let pm_toward = |vs: &ValueSet, critical: Complex64| -> (f64, Option<PlantParams>) {
             let w = vs.omega_rad_s;
             let mut best = (f64::INFINITY, None);
             for (i, e) in vs.edges.iter().enumerate() {
-                for s in unit_circle_fractions(&e.shape, 1.0) {
+                for s in unit_circle_fractions_toward(&e.shape, critical) {
                     let q = vs.edge_params(i, s);
                     let pm = phase_residual(&phase, &q, w);
                     if pm < best.0 {
@@ -327,6 +596,7 @@ impl ControllerAnalysis {
             }
             best
         };
+        let pm_at = |vs: &ValueSet| pm_toward(vs, CRITICAL_POINT);
         let margin_of =
             |w: f64, value: f64, q: Option<PlantParams>, finite_only: bool| FamilyMargin {
                 value: (value.is_finite() || !finite_only).then_some(value),
@@ -334,23 +604,80 @@ impl ControllerAnalysis {
                 plant: q,
                 reason: None,
             };
-        let maximum = |f: &dyn Fn(f64) -> f64| {
-            let samples: Vec<(f64, f64)> = grid.iter().map(|&w| (w, f(w))).collect();
-            refine_maxima(&samples, f)
+        type Exact = fn(&ValueSet, Complex64, bool) -> super::margins::Attained;
+        // The exact value at sample k (-inf where its bound says it cannot be the maximum).
+        let exact_at = |k: usize, exact: Exact| match &bounds[k] {
+            Some(b) => {
+                exact(
+                    &samples[k].frame.value_set,
+                    samples[k].critical,
+                    b.maybe_inside,
+                )
+                .0
+            }
+            None => exact(&vs_at(grid[k]), CRITICAL_POINT, true).0,
         };
-        let (ms, mt) = if robust {
-            let ms_f = |w: f64| ms_at(&vs_at(w), 1.0, true).0;
-            let mt_f = |w: f64| mt_at(&vs_at(w), 1.0, true).0;
-            let (w_ms, v_ms) = maximum(&ms_f);
-            let (w_mt, v_mt) = maximum(&mt_f);
-            let member = |w: f64, f: fn(&ValueSet, f64, bool) -> super::margins::Attained| {
-                let vs = vs_at(w);
-                f(&vs, 1.0, true).1.map(|(i, s)| vs.edge_params(i, s))
-            };
-            (
-                margin_of(w_ms, v_ms, member(w_ms, ms_at), true),
-                margin_of(w_mt, v_mt, member(w_mt, mt_at), true),
+        let maximum = |bound: fn(&DiskBounds) -> f64, exact: Exact| {
+            let bound_of = |k: usize| bounds[k].as_ref().map_or(f64::INFINITY, bound);
+            let mut by_bound: Vec<usize> = (0..samples.len()).collect();
+            by_bound.sort_by(|&a, &b| bound_of(b).total_cmp(&bound_of(a)));
+            let mut values = vec![f64::NEG_INFINITY; samples.len()];
+            let mut best = f64::NEG_INFINITY;
+            for k in by_bound {
+                if bound_of(k) < best {
+                    break;
+                }
+                values[k] = exact_at(k, exact);
+                best = best.max(values[k]);
+            }
+            let points: Vec<(f64, f64)> = grid.iter().copied().zip(values).collect();
+            refine_maxima_with(
+                &points,
+                |w| exact(&vs_at(w), CRITICAL_POINT, true).0,
+                MARGIN_REFINED,
+                MARGIN_GOLDEN_STEPS,
             )
+        };
+        let ms_mt = || {
+            let member = |w: f64, f: Exact| {
+                let vs = vs_at(w);
+                f(&vs, CRITICAL_POINT, true)
+                    .1
+                    .map(|(i, s)| vs.edge_params(i, s))
+            };
+            let at = |bound: fn(&DiskBounds) -> f64, f: Exact| {
+                let (w, v) = maximum(bound, f);
+                margin_of(w, v, member(w, f), true)
+            };
+            join(|| at(|b| b.ms, ms_toward), || at(|b| b.mt, mt_toward))
+        };
+        let pm_dm = || {
+            // PM at each sample, +inf where the disk misses the unit circle (so does V).
+            let pm_values: Vec<f64> = (0..samples.len())
+                .map(|k| match &bounds[k] {
+                    Some(b) if !b.maybe_crossover => f64::INFINITY,
+                    Some(_) => pm_toward(&samples[k].frame.value_set, samples[k].critical).0,
+                    None => pm_at(&vs_at(grid[k])).0,
+                })
+                .collect();
+            let minimum = |per_w: fn(f64, f64) -> f64| {
+                let points: Vec<(f64, f64)> = grid
+                    .iter()
+                    .zip(&pm_values)
+                    .map(|(&w, &pm)| (w, -per_w(pm, w)))
+                    .collect();
+                refine_maxima_with(
+                    &points,
+                    |w| -per_w(pm_at(&vs_at(w)).0, w),
+                    MARGIN_REFINED,
+                    MARGIN_GOLDEN_STEPS,
+                )
+            };
+            join(|| minimum(|pm, _| pm), || minimum(|pm, w| pm / w))
+        };
+        let (ms_mt, ((w_pm, neg_pm), (w_dm, neg_dm))) = join(|| robust.then(ms_mt), pm_dm);
+        let (ms, mt) = if let Some(both) = ms_mt {
+            both
         } else {
             let unbounded = FamilyMargin {
                 value: None,
@@ -363,10 +690,6 @@ impl ControllerAnalysis {
             };
             (unbounded, unbounded)
         };
-        let pm_f = |w: f64| -pm_at(&vs_at(w)).0;
-        let dm_f = |w: f64| -pm_at(&vs_at(w)).0 / w;
-        let (w_pm, neg_pm) = maximum(&pm_f);
-        let (w_dm, neg_dm) = maximum(&dm_f);
         let none = null("infinite: no member of the box has a gain crossover");
         let (mut pm, mut dm) = if neg_pm.is_finite() {
             (

@@ -179,10 +179,85 @@ impl UnitFrame {
         }
     }
 
+    /// The curves' point under a loop r L1 (L1 the frame's loop, r any nonzero complex
+    /// factor): its critical point in this frame is `critical` = -1/r, and `scale` = |r| scales
+    /// rho_c back to the loop's own frame (|T0|, l and k_N are ratios, unchanged by the scaling).
+    pub(crate) fn toward(&self, critical: Complex64, scale: f64) -> CurvePoint {
+        let l0 = self.value_set.l0;
+        let (rho_c, k_n, distance) = critical_reach(&self.value_set, critical);
+        let t0_abs = l0.norm() / distance.max(1e-300);
+        CurvePoint {
+            omega_rad_s: self.value_set.omega_rad_s,
+            l_mult: self.l_mult,
+            t0_abs,
+            t0_l: t0_abs * self.l_mult,
+            rho_c: rho_c * scale,
+            k_n,
+        }
+    }
+
     pub(crate) fn disk_only(&self, lambda_s: f64) -> f64 {
         let l0 = self.value_set.l0;
         self.l_mult * l0.norm() / (l0 + lambda_s).norm().max(1e-300)
     }
+}
+
+/// rho_c, k_N and |L0 - critical| of a value set for the critical point `critical`, the
+/// numbers of [`critical_perturbation`] without the edge and the point attaining rho_c: rho_c
+/// is the largest intersection of the critical half-line with the edge images, and an edge is
+/// intersected only where its bound (the largest projection of its points on the half-line: a
+/// segment's ends, an arc's circle) can beat the largest found so far.
+pub(crate) fn critical_reach(vs: &ValueSet, critical: Complex64) -> (f64, f64, f64) {
+    use super::geometry::Shape;
+    let line = super::CriticalLine::new(vs.l0, critical);
+    let (from, dir) = (vs.l0, line.d_c);
+    let along = |z: Complex64| {
+        let v = z - from;
+        (v.re * dir.re + v.im * dir.im, v.re.abs() + v.im.abs())
+    };
+    // The signed distance of a point from the half-line's line.
+    let across = |z: Complex64| {
+        let v = z - from;
+        v.im * dir.re - v.re * dir.im
+    };
+    let mut order: Vec<(f64, usize)> = vs
+        .edges
+        .iter()
+        .enumerate()
+        .filter_map(|(i, e)| {
+            let (top, size, missed) = match e.shape {
+                Shape::Segment { a, b } => {
+                    let ((pa, sa), (pb, sb)) = (along(a), along(b));
+                    let (xa, xb) = (across(a), across(b));
+                    // Both ends strictly on one side of the line: no intersection.
+                    let missed = xa * xb > 0.0 && xa.abs().min(xb.abs()) > 1e-6 * (sa + sb);
+                    (pa.max(pb), sa + sb, missed)
+                }
+                Shape::Arc { center, radius, .. } => {
+                    let (pc, sc) = along(center);
+                    // The line passes farther from the centre than the radius: no intersection.
+                    let missed = across(center).abs() > radius + 1e-6 * (sc + radius);
+                    (pc + radius, sc + radius, missed)
+                }
+            };
+            (!missed).then_some((top + 1e-6 * (top.abs() + size), i))
+        })
+        .collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut rho = 0.0;
+    for (top, i) in order {
+        if top < rho {
+            break;
+        }
+        for (alpha, _) in vs.edges[i].shape.intersect_ray(from, dir) {
+            if alpha > rho {
+                rho = alpha;
+            }
+        }
+    }
+    let distance = line.distance_to_critical;
+    let k_n = (rho / distance.max(super::MIN_RETURN_DIFFERENCE)).min(f64::MAX);
+    (rho, k_n, distance)
 }
 
 /// The unit-lambda controller of the cache's frame.

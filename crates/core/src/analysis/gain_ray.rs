@@ -219,23 +219,42 @@ fn log_grid(lo: f64, hi: f64) -> Vec<f64> {
         .collect()
 }
 
-/// `grid` subdivided until no residual in `fs` moves by more than [`MAX_PHASE_STEP`] per step.
-fn refine_grid(grid: Vec<f64>, fs: &[&dyn Fn(f64) -> f64]) -> Vec<f64> {
+/// The points of `grid` subdivided (geometrically) until no residual of `residuals` moves by
+/// more than [`MAX_PHASE_STEP`] per step, each point evaluated once by `eval`: (w, the point,
+/// its residuals).
+fn refine_points<P: Copy, const N: usize>(
+    grid: &[f64],
+    eval: impl Fn(f64) -> P,
+    residuals: impl Fn(&P) -> [f64; N],
+) -> Vec<(f64, P, [f64; N])> {
+    let at = |w: f64| {
+        let p = eval(w);
+        (w, p, residuals(&p))
+    };
     let mut out = Vec::with_capacity(grid.len());
-    for pair in grid.windows(2) {
-        let (a, b) = (pair[0], pair[1]);
-        out.push(a);
-        let change = fs.iter().map(|f| (f(b) - f(a)).abs()).fold(0.0, f64::max);
+    let mut prev = match grid.first() {
+        Some(&w) => at(w),
+        None => return out,
+    };
+    for &b in &grid[1..] {
+        let next = at(b);
+        let a = prev.0;
+        out.push(prev);
+        let change = prev
+            .2
+            .iter()
+            .zip(&next.2)
+            .map(|(x, y)| (y - x).abs())
+            .fold(0.0, f64::max);
         if change > MAX_PHASE_STEP {
             let n = ((change / MAX_PHASE_STEP).ceil() as usize).min(100_000);
             for i in 1..n {
-                out.push(a * (b / a).powf(i as f64 / n as f64));
+                out.push(at(a * (b / a).powf(i as f64 / n as f64)));
             }
         }
+        prev = next;
     }
-    if let Some(&last) = grid.last() {
-        out.push(last);
-    }
+    out.push(prev);
     out
 }
 
@@ -322,36 +341,71 @@ struct BoxTrace<'a> {
     phase: &'a LoopPhase,
 }
 
+/// What the trace needs at one frequency, computed once: psi(w), atan(w tau-), atan(w tau+).
+#[derive(Debug, Clone, Copy)]
+struct TracePoint {
+    w: f64,
+    psi: f64,
+    t_lo: f64,
+    t_hi: f64,
+}
+
 impl BoxTrace<'_> {
-    /// A(w): the residual of the vertex (tau-, theta-), the largest over the box.
-    fn upper(&self, w: f64) -> f64 {
+    fn at(&self, w: f64) -> TracePoint {
         let b = &self.plant.param_box;
-        self.phase.psi(w) - (w * b.tau.lo).atan() - w * b.theta.lo
+        TracePoint {
+            w,
+            psi: self.phase.psi(w),
+            t_lo: (w * b.tau.lo).atan(),
+            t_hi: (w * b.tau.hi).atan(),
+        }
+    }
+
+    /// A(w): the residual of the vertex (tau-, theta-), the largest over the box.
+    fn upper_at(&self, p: &TracePoint) -> f64 {
+        p.psi - p.t_lo - p.w * self.plant.param_box.theta.lo
     }
 
     /// B(w): the residual of the vertex (tau+, theta+), the smallest.
-    fn lower(&self, w: f64) -> f64 {
-        let b = &self.plant.param_box;
-        self.phase.psi(w) - (w * b.tau.hi).atan() - w * b.theta.hi
+    fn lower_at(&self, p: &TracePoint) -> f64 {
+        p.psi - p.t_hi - p.w * self.plant.param_box.theta.hi
     }
 
-    /// The angles [alpha_a, alpha_b] of turn k at w, None where it does not exist.
-    fn angles(&self, k: i64, w: f64) -> Option<(f64, f64)> {
+    fn upper(&self, w: f64) -> f64 {
+        self.upper_at(&self.at(w))
+    }
+
+    fn lower(&self, w: f64) -> f64 {
+        self.lower_at(&self.at(w))
+    }
+
+    /// The angles [alpha_a, alpha_b] of turn k at a point, None where it does not exist.
+    fn angles_at(&self, k: i64, p: &TracePoint) -> Option<(f64, f64)> {
         let b = &self.plant.param_box;
-        let base = self.phase.psi(w) + TAU * k as f64;
-        let (t_lo, t_hi) = ((w * b.tau.lo).atan(), (w * b.tau.hi).atan());
+        let (w, t_lo, t_hi) = (p.w, p.t_lo, p.t_hi);
+        let base = p.psi + TAU * k as f64;
         let a = (base - w * b.theta.hi).max(t_lo);
         let bb = (base - w * b.theta.lo).min(t_hi);
         let tol = 1e-12 * (1.0 + base.abs());
         (a <= bb + tol).then_some((a.min(bb), bb.max(a.min(bb))))
     }
 
-    /// The reach interval (lo, hi) of turn k at w.
-    fn interval(&self, k: i64, w: f64) -> Option<(f64, f64)> {
-        let (a, bb) = self.angles(k, w)?;
-        let g = plant_free_magnitude(self.c, w);
+    /// The angles [alpha_a, alpha_b] of turn k at w, None where it does not exist.
+    fn angles(&self, k: i64, w: f64) -> Option<(f64, f64)> {
+        self.angles_at(k, &self.at(w))
+    }
+
+    /// The reach interval (lo, hi) of turn k at a point.
+    fn interval_at(&self, k: i64, p: &TracePoint) -> Option<(f64, f64)> {
+        let (a, bb) = self.angles_at(k, p)?;
+        let g = plant_free_magnitude(self.c, p.w);
         let b = &self.plant.param_box;
         Some((b.k.lo * g * bb.cos(), b.k.hi * g * a.cos()))
+    }
+
+    /// The reach interval (lo, hi) of turn k at w.
+    fn interval(&self, k: i64, w: f64) -> Option<(f64, f64)> {
+        self.interval_at(k, &self.at(w))
     }
 
     /// The member reaching the interval's upper (`upper`) or lower end of turn k at w.
@@ -471,32 +525,33 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     let upper = |w: f64| trace.upper(w);
     let lower = |w: f64| trace.lower(w);
     check_span(w_lo, w_top, &[&upper, &lower])?;
-    let grid = refine_grid(log_grid(w_lo, w_top), &[&upper, &lower]);
+    let grid = refine_points(
+        &log_grid(w_lo, w_top),
+        |w| trace.at(w),
+        |p| [trace.upper_at(p), trace.lower_at(p)],
+    );
     let mut open: BTreeMap<i64, Run> = BTreeMap::new();
     let mut closed: Vec<(i64, Run, bool)> = Vec::new();
-    let mut values: Vec<(f64, f64)> = grid.iter().map(|&w| (upper(w), lower(w))).collect();
-    if values.len() < 2 {
-        values.push(values[0]);
-    }
     let last = grid.len() - 1;
     for i in 0..last {
-        let (wa, wb) = (grid[i], grid[i + 1]);
-        let ((aa, ba), (ab, bb)) = (values[i], values[i + 1]);
+        let ((wa, pa, [aa, ba]), (wb, pb, [ab, bb])) = (grid[i], grid[i + 1]);
         let mut continued: Vec<i64> = Vec::new();
         for k in turns(&[aa, ab], &[ba, bb]) {
             let shift = TAU * k as f64;
-            let mut points: Vec<f64> = vec![wa, wb];
+            let mut points: Vec<TracePoint> = vec![pa, pb];
             for (fa, fb, f) in [
                 (aa + shift, ab + shift, &upper as &dyn Fn(f64) -> f64),
                 (ba + shift, bb + shift, &lower as &dyn Fn(f64) -> f64),
             ] {
                 if (fa > 0.0 && fb <= 0.0) || (fa < 0.0 && fb >= 0.0) {
-                    points.push(root(|w| f(w) + shift, wa, wb, fa, Midpoint::Geometric));
+                    let w = root(|w| f(w) + shift, wa, wb, fa, Midpoint::Geometric);
+                    points.push(trace.at(w));
                 }
             }
-            points.sort_by(f64::total_cmp);
+            points.sort_by(|a, b| a.w.total_cmp(&b.w));
             let feasible: Vec<Option<(f64, f64)>> =
-                points.iter().map(|&w| trace.interval(k, w)).collect();
+                points.iter().map(|p| trace.interval_at(k, p)).collect();
+            let points: Vec<f64> = points.iter().map(|p| p.w).collect();
             let mut run = if feasible[0].is_some() {
                 open.remove(&k)
             } else {
@@ -614,10 +669,9 @@ pub fn member_crossings(
 ) -> Vec<NominalCrossing> {
     let h = |w: f64| phase.psi(w) - (w * q.tau).atan() - w * q.theta;
     let mut out = Vec::new();
-    let grid = refine_grid(log_grid(from, to), &[&h]);
+    let grid = refine_points(&log_grid(from, to), h, |&v| [v]);
     for pair in grid.windows(2) {
-        let (wa, wb) = (pair[0], pair[1]);
-        let (ha, hb) = (h(wa), h(wb));
+        let ((wa, ha, _), (wb, hb, _)) = (pair[0], pair[1]);
         for k in turns(&[ha, hb], &[ha, hb]) {
             let shift = TAU * k as f64;
             let (fa, fb) = (ha + shift, hb + shift);
@@ -777,14 +831,16 @@ pub fn member_reaching(
         c: c1,
         phase: &phase,
     };
-    let upper = |w: f64| trace.upper(w);
-    let lower = |w: f64| trace.lower(w);
-    let grid = refine_grid(log_grid(range[0], range[1]), &[&upper, &lower]);
+    let grid = refine_points(
+        &log_grid(range[0], range[1]),
+        |w| trace.at(w),
+        |p| [trace.upper_at(p), trace.lower_at(p)],
+    );
     let b = &plant.param_box;
     let mut best: Option<(f64, f64, i64)> = None;
-    for &w in &grid {
-        for k in turns(&[upper(w)], &[lower(w)]) {
-            if let Some((lo, hi)) = trace.interval(k, w)
+    for &(w, p, [upper, lower]) in &grid {
+        for k in turns(&[upper], &[lower]) {
+            if let Some((lo, hi)) = trace.interval_at(k, &p)
                 && lo <= x
                 && x <= hi
             {

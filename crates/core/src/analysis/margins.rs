@@ -137,17 +137,41 @@ pub(super) type Attained = (f64, Option<(usize, f64)>);
 
 /// max |S| over V(jw): lambda / dist(-lambda, V(jw; 1)), infinite where -lambda is in V.
 pub(super) fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
-    let critical = Complex64::new(-lambda_s, 0.0);
+    ms_toward(vs, Complex64::new(-lambda_s, 0.0), maybe_inside)
+}
+
+/// max |S| over V(jw) in a frame whose critical point is `critical` (the loop is
+/// z / (-critical) there): |critical| / dist(critical, V), infinite where `critical` is in V.
+pub(super) fn ms_toward(vs: &ValueSet, critical: Complex64, maybe_inside: bool) -> Attained {
+    let lambda_s = critical.norm();
     if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
     }
-    let mut best = (f64::INFINITY, None);
-    for (i, e) in vs.edges.iter().enumerate() {
-        let d = e.shape.distance_to(critical);
-        if d < best.0 {
-            best = (d, Some(i));
+    // The edges in the order of a lower bound of their distance (an arc's from its whole
+    // circle), the exact distance only while that bound can beat the best so far; then the
+    // first edge attaining the minimum, as a plain scan over the edges finds it.
+    let mut order: Vec<(f64, usize)> = vs
+        .edges
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (distance_floor(&e.shape, critical), i))
+        .collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut exact: Vec<(usize, f64)> = Vec::with_capacity(order.len());
+    let mut least = f64::INFINITY;
+    for (floor, i) in order {
+        if floor > least {
+            break;
         }
+        let d = vs.edges[i].shape.distance_to(critical);
+        least = least.min(d);
+        exact.push((i, d));
     }
+    let best = exact
+        .iter()
+        .filter(|(_, d)| *d == least && least < f64::INFINITY)
+        .min_by_key(|(i, _)| *i)
+        .map_or((f64::INFINITY, None), |&(i, d)| (d, Some(i)));
     let at = best
         .1
         .map(|i| (i, vs.edges[i].shape.nearest_fraction(critical)));
@@ -162,20 +186,73 @@ pub(super) fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attaine
 /// max |T| over V(jw): max over the edge images of |u| / |u + lambda| (frame of lambda = 1),
 /// in closed form ([`Shape::max_distance_ratio`]).
 pub(super) fn mt_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
-    let critical = Complex64::new(-lambda_s, 0.0);
+    mt_toward(vs, Complex64::new(-lambda_s, 0.0), maybe_inside)
+}
+
+/// max |T| over V(jw) in a frame whose critical point is `critical`: max over the edge images
+/// of |u| / |u - critical|.
+pub(super) fn mt_toward(vs: &ValueSet, critical: Complex64, maybe_inside: bool) -> Attained {
     if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
     }
-    let mut best = (0.0, None);
-    for (i, e) in vs.edges.iter().enumerate() {
-        let (m, s) = e
+    // The edges in the order of an upper bound of their ratio (max |u| over min |u - q|), the
+    // exact ratio only while that bound can beat the best so far; then the first edge attaining
+    // the maximum, as a plain scan over the edges finds it.
+    let mut order: Vec<(f64, usize)> = vs
+        .edges
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (ratio_ceiling(&e.shape, critical), i))
+        .collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut exact: Vec<(usize, f64, f64)> = Vec::with_capacity(order.len());
+    let mut most = 0.0;
+    for (ceiling, i) in order {
+        if ceiling < most {
+            break;
+        }
+        let (m, s) = vs.edges[i]
             .shape
             .max_distance_ratio(Complex64::new(0.0, 0.0), critical);
-        if m > best.0 {
-            best = (m, Some((i, s)));
+        if m > most {
+            most = m;
+        }
+        exact.push((i, m, s));
+    }
+    exact
+        .iter()
+        .filter(|(_, m, _)| *m == most && most > 0.0)
+        .min_by_key(|(i, _, _)| *i)
+        .map_or((0.0, None), |&(i, m, s)| (m, Some((i, s))))
+}
+
+/// A lower bound of the distance from `z` to a primitive, cheaper than the distance: a
+/// segment's own, an arc's circle's, each less a slack relative to the lengths involved, so
+/// that rounding never lifts it above the computed distance.
+fn distance_floor(shape: &Shape, z: Complex64) -> f64 {
+    match *shape {
+        Shape::Segment { .. } => shape.distance_to(z) * (1.0 - 1e-9),
+        Shape::Arc { center, radius, .. } => {
+            let v = (z - center).norm();
+            ((v - radius).abs() * (1.0 - 1e-9) - 1e-12 * (v + radius)).max(0.0)
         }
     }
-    best
+}
+
+/// An upper bound of max |u| / |u - q| over a primitive: its largest |u| (a segment's ends; an
+/// arc's circle: |centre| + radius) over a lower bound of its distance from q
+/// ([`distance_floor`]), with a relative slack.
+fn ratio_ceiling(shape: &Shape, q: Complex64) -> f64 {
+    let top = match *shape {
+        Shape::Segment { a, b } => a.norm().max(b.norm()),
+        Shape::Arc { center, radius, .. } => center.norm() + radius,
+    };
+    let floor = distance_floor(shape, q);
+    if floor > 0.0 {
+        top * (1.0 + 1e-9) / floor
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// The smallest phase margin, rad, of a member with a gain crossover at w (+inf: none here):
@@ -209,17 +286,24 @@ pub(crate) fn unwrapped_phase(q: &PlantParams, tau0: f64, omega_rad_s: f64) -> f
 /// What the frame's disk (centre L0, radius |L0| l, which holds V) says cheaply: whether -lambda
 /// may lie in V, upper bounds of Ms and Mt, and whether V may meet |u| = lambda.
 #[derive(Debug, Clone, Copy)]
-struct DiskBounds {
-    maybe_inside: bool,
-    ms: f64,
-    mt: f64,
-    maybe_crossover: bool,
+pub(super) struct DiskBounds {
+    pub(super) maybe_inside: bool,
+    pub(super) ms: f64,
+    pub(super) mt: f64,
+    pub(super) maybe_crossover: bool,
 }
 
 fn disk_bounds(l0: Complex64, l_mult: f64, lambda_s: f64) -> DiskBounds {
+    disk_bounds_toward(l0, l_mult, Complex64::new(-lambda_s, 0.0))
+}
+
+/// [`disk_bounds`] in a frame whose critical point is `critical` (the unit circle of the loop
+/// is |u| = |critical| there).
+pub(super) fn disk_bounds_toward(l0: Complex64, l_mult: f64, critical: Complex64) -> DiskBounds {
     // A little slack: the bounds only decide what to skip.
+    let lambda_s = critical.norm();
     let r = l0.norm() * l_mult * (1.0 + 1e-9) + 1e-300;
-    let d = (l0 + lambda_s).norm();
+    let d = (l0 - critical).norm();
     let c = l0.norm();
     let maybe_inside = d <= r;
     DiskBounds {
@@ -232,21 +316,40 @@ fn disk_bounds(l0: Complex64, l_mult: f64, lambda_s: f64) -> DiskBounds {
         mt: if maybe_inside {
             f64::INFINITY
         } else {
-            (c + r) / (d - r)
+            mt_over_disk(l0, r, critical, d).min((c + r) / (d - r))
         },
         maybe_crossover: c - r <= lambda_s && lambda_s <= c + r,
     }
+}
+
+/// max |u| / |u - q| over the disk |u - l0| <= r that does not hold q (d = |l0 - q| > r),
+/// exactly: u / (u - q) = 1 + q / (u - q), and u -> 1 / (u - q) maps the disk onto the disk of
+/// centre conj(l0 - q) / (d^2 - r^2) and radius r / (d^2 - r^2), so the image of the whole map
+/// is the disk of centre 1 + q conj(l0 - q) / (d^2 - r^2) and radius |q| r / (d^2 - r^2), whose
+/// largest modulus is |centre| + radius (with a relative slack: a bound only decides what to
+/// skip).
+fn mt_over_disk(l0: Complex64, r: f64, q: Complex64, d: f64) -> f64 {
+    let den = (d - r) * (d + r);
+    let centre = 1.0 + q * (l0 - q).conj() / den;
+    (centre.norm() + q.norm() * r / den) * (1.0 + 1e-9)
 }
 
 /// Where a primitive of V(jw; 1) meets |u| = lambda (the unit circle of the loop at lambda):
 /// its intersections, and for an arc lying on that circle (a theta-edge of that radius) its
 /// point nearest to -lambda.
 pub(super) fn unit_circle_fractions(shape: &Shape, lambda_s: f64) -> Vec<f64> {
+    unit_circle_fractions_toward(shape, Complex64::new(-lambda_s, 0.0))
+}
+
+/// [`unit_circle_fractions`] in a frame whose critical point is `critical`: the circle
+/// |u| = |critical|, and for an arc on it the point nearest to `critical`.
+pub(super) fn unit_circle_fractions_toward(shape: &Shape, critical: Complex64) -> Vec<f64> {
+    let lambda_s = critical.norm();
     if let Shape::Arc { center, radius, .. } = *shape
         && center.norm() <= 1e-12 * radius
         && (radius - lambda_s).abs() <= 1e-12 * lambda_s
     {
-        return vec![shape.nearest_fraction(Complex64::new(-lambda_s, 0.0))];
+        return vec![shape.nearest_fraction(critical)];
     }
     shape.intersect_circle(Complex64::new(0.0, 0.0), lambda_s)
 }

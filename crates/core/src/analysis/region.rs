@@ -469,9 +469,17 @@ pub fn region(
     if imc {
         directions.push(unit([1.0, n.tau]));
     }
+    // The PID plane's rays share their base Ki/s: its root count once.
+    let base_roots = match plane.kind {
+        PlaneKind::Pid { ki } if !plane.scales_from_origin() => Some(base_unstable_roots(
+            plant,
+            &Controller::pid(0.0, ki, 0.0, 0.0)?,
+        )?),
+        _ => None,
+    };
     let cores = map_all(&directions, |d| {
         cancel.check()?;
-        ray_core(plant, plane, *d)
+        ray_core(plant, plane, *d, base_roots)
     })?;
     cancel.check()?;
     let lattice = Lattice::new(plant, &cores)?;
@@ -541,12 +549,15 @@ fn imc_line(plant: &UncertainPlant, ray: &RegionRay) -> ImcLine {
 }
 
 /// The nominal's and the box's intervals along one ray.
+/// `base_roots`: on the PID plane, Z(0) under its base Ki/s (computed once for all its rays;
+/// None: computed here).
 fn ray_core(
     plant: &UncertainPlant,
     plane: &Plane,
     direction: [f64; 2],
+    base_roots: Option<i64>,
 ) -> Result<RayCore, AnalysisError> {
-    let mut core = ray_intervals(plant, plane, direction)?;
+    let mut core = ray_intervals(plant, plane, direction, base_roots)?;
     core.omega_range_rad_s = disk_range(plant, plane.tf_s, &core);
     Ok(core)
 }
@@ -555,6 +566,7 @@ fn ray_intervals(
     plant: &UncertainPlant,
     plane: &Plane,
     direction: [f64; 2],
+    base_roots: Option<i64>,
 ) -> Result<RayCore, AnalysisError> {
     let dir = plane.gains_of(direction);
     if plane.scales_from_origin() {
@@ -583,7 +595,11 @@ fn ray_intervals(
             unreachable!("only the PID plane at Ki != 0 does not scale")
         };
         let base = Controller::pid(0.0, ki, 0.0, 0.0)?;
-        let line = Line::new(plant, base, dir, plane.tf_s)?;
+        let roots = match base_roots {
+            Some(z) => z,
+            None => base_unstable_roots(plant, &base)?,
+        };
+        let line = Line::with_base_roots(plant, base, dir, plane.tf_s, roots)?;
         let core = line.analyse()?;
         Ok(RayCore {
             direction,
@@ -595,6 +611,13 @@ fn ray_intervals(
             omega_range_rad_s: core.3,
         })
     }
+}
+
+/// The nominal's right half-plane roots under the base controller `base` of a line (from its
+/// gain ray at g = 1).
+fn base_unstable_roots(plant: &UncertainPlant, base: &Controller) -> Result<i64, AnalysisError> {
+    base.check_loop(plant)?;
+    Ok(gain_ray(plant, base)?.unstable_roots_at(1.0))
 }
 
 /// A line of controllers C(t) = C_B + t D with a base controller C_B (module docs: the
@@ -625,12 +648,24 @@ impl<'a> Line<'a> {
         dir: Gains,
         tf_s: f64,
     ) -> Result<Self, AnalysisError> {
+        let roots = base_unstable_roots(plant, &base)?;
+        Self::with_base_roots(plant, base, dir, tf_s, roots)
+    }
+
+    /// [`Line::new`] with the base's right half-plane root count Z(0) given
+    /// ([`base_unstable_roots`]: the same for every line of a plane through one base).
+    fn with_base_roots(
+        plant: &'a UncertainPlant,
+        base: Controller,
+        dir: Gains,
+        tf_s: f64,
+        base_unstable_roots: i64,
+    ) -> Result<Self, AnalysisError> {
         base.check_loop(plant)?;
         if dir.kd != 0.0 && tf_s == 0.0 {
             // The line's controllers have the direction's derivative term.
             Controller::pd(1.0, dir.kd, 0.0)?.check_loop(plant)?;
         }
-        let base_ray = gain_ray(plant, &base)?;
         let (n, b) = (&plant.nominal, &plant.param_box);
         let mut scales = vec![b.tau.hi, b.tau.lo, n.tau, tf_s];
         if b.theta.hi > 0.0 {
@@ -659,7 +694,7 @@ impl<'a> Line<'a> {
             },
             dir,
             tf_s,
-            base_unstable_roots: base_ray.unstable_roots_at(1.0),
+            base_unstable_roots,
             slow_s,
             fast_s,
         })
