@@ -10,7 +10,7 @@ use robust_servo::cli::{Cli, run};
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::{
     Controller, CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, Plane, analyse_controller,
-    conservatism, family_margins, region, worst_at_peak,
+    analyse_controller_in, conservatism, family_margins, region, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::model::{Family, ImcPd};
@@ -109,23 +109,19 @@ fn benches(c: &mut Criterion) {
     });
 }
 
-/// The controller plane: one dragged controller analysed (verdicts, peaks, gain ray, worst
-/// member, margins: what every view shows; target < 2 ms), and the region of 512 rays on a
-/// family change (target < 250 ms on 2 cores), PD (with the IMC line) and PI; the PID plane at a
-/// fixed Ki with 16 rays.
+/// The controller plane: one dragged controller analysed as the app does on a drag
+/// (crates/app/src/derived.rs: `analyse_controller_in` on the family's design search, its curves
+/// on the family's grid, the worst member, the margins: what every view shows; target < 2 ms),
+/// the same through the CLI's path (`analyse_controller`, no cache), and the region of 512 rays
+/// on a family change (target < 250 ms on 2 cores), PD (with the IMC line) and PI; the PID plane
+/// at a fixed Ki with 16 rays.
 fn controller_plane(c: &mut Criterion) {
     let up = Family::table2().uncertain_plant();
     let n = up.nominal;
-    // A PD near the IMC-PD at lambda = 0.3 s, Td off tau0.
+    let search = DesignSearch::new(&up).unwrap();
+    // A PD near the IMC-PD at lambda = 0.3 s, Td off tau0; a PID; a PD off the IMC line that
+    // no member of the box survives (the worst member's search over the trace's ends).
     let dragged = Controller::pd(1.0 / (0.3 * n.k), 0.8 * n.tau / (0.3 * n.k), 0.0).unwrap();
-    c.bench_function("analyse_controller_dragged_pd", |b| {
-        b.iter(|| {
-            let a = analyse_controller(black_box(&up), &dragged).unwrap();
-            let worst = a.worst_member(&up, None).unwrap();
-            let margins = a.margins(&up);
-            (a, worst, margins)
-        })
-    });
     let pid = Controller::pid(
         1.0 / (0.3 * n.k),
         0.5 / (n.k * n.tau * n.tau),
@@ -133,9 +129,20 @@ fn controller_plane(c: &mut Criterion) {
         0.0,
     )
     .unwrap();
-    c.bench_function("analyse_controller_dragged_pid", |b| {
+    let unstable = Controller::pd(1.0 / (0.15 * n.k), 0.6 * n.tau / (0.15 * n.k), 0.0).unwrap();
+    for (name, ctrl) in [("pd", dragged), ("pid", pid), ("pd_not_robust", unstable)] {
+        c.bench_function(&format!("drag_{name}"), |b| {
+            b.iter(|| {
+                let (a, curves) = analyse_controller_in(black_box(&search), &ctrl).unwrap();
+                let worst = a.worst_member(&up, None).unwrap();
+                let margins = a.margins_in(&search);
+                (a, curves, worst, margins)
+            })
+        });
+    }
+    c.bench_function("analyse_controller_cli_pd", |b| {
         b.iter(|| {
-            let a = analyse_controller(black_box(&up), &pid).unwrap();
+            let a = analyse_controller(black_box(&up), &dragged).unwrap();
             let worst = a.worst_member(&up, None).unwrap();
             let margins = a.margins(&up);
             (a, worst, margins)

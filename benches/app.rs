@@ -1,5 +1,6 @@
 //! Headless benchmark of the app's frame while lambda is dragged: 100 frames, each one
-//! recompute (what lambda invalidates) + UI (every panel of the overview) + tessellation.
+//! recompute (what lambda invalidates) + UI (every panel of the overview) + tessellation; the
+//! same while the design point is dragged in the controller plane (plane view).
 //! Prints the mean and worst frame time and the resident memory (VmRSS).
 //!
 //! Run: `cargo bench --bench app`. Target: < 16 ms per frame, < 300 MB resident.
@@ -49,6 +50,43 @@ fn main() {
         "  target < 16 ms: mean {}, worst {}",
         if mean < 16.0 { "met" } else { "MISSED" },
         if worst < 16.0 { "met" } else { "MISSED" }
+    );
+    // Dragging the design point in the controller plane (the plane view shown), against the
+    // lambda slider's frame figure above (target: under it plus 1 ms), and the lambda slider
+    // dragged in the same plane view for a like-for-like view.
+    let mut plane_app = RobustServoApp::with_session(Session::default(), true);
+    let p = robust_servo_app::frame_bench::plane_drag_frames(&mut plane_app, FRAMES);
+    let mut plane_lambda_app = RobustServoApp::with_session(
+        Session {
+            view: robust_servo_core::lesson::View::Plane,
+            ..Session::default()
+        },
+        true,
+    );
+    let pl = robust_servo_app::frame_bench::drag_frames(&mut plane_lambda_app, FRAMES);
+    println!(
+        "  plane drag: {FRAMES} frames moving a PD point (Kp of lambda 0.15 .. 0.6 .. 0.15 s,          Td 0.7 .. 1.3 tau0), plane view"
+    );
+    for (name, v) in [
+        ("recompute", &p.recompute_ms),
+        ("UI", &p.ui_ms),
+        ("tessellation", &p.tessellation_ms),
+        ("frame total", &p.frame_ms),
+    ] {
+        let (mean, worst) = stats(v);
+        println!("    {name:<13} mean {mean:7.3} ms   worst {worst:7.3} ms");
+    }
+    let (lambda_mean, _) = stats(&frame);
+    let (plane_mean, plane_worst) = stats(&p.frame_ms);
+    let (pl_mean, pl_worst) = stats(&pl.frame_ms);
+    println!(
+        "    target < lambda drag + 1 ms = {:.3} ms: mean {}; the lambda slider in the plane          view: frame mean {pl_mean:.3} ms, worst {pl_worst:.3} ms (plane drag worst          {plane_worst:.3} ms)",
+        lambda_mean + 1.0,
+        if plane_mean < lambda_mean + 1.0 {
+            "met"
+        } else {
+            "MISSED"
+        }
     );
     // Stepping through the lesson: each frame a step change (its state set and recomputed,
     // the lesson panel drawn), two rounds of the built-in lesson.

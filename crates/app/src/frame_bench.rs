@@ -1,4 +1,5 @@
-//! The app's frame while lambda is dragged (and while a lesson is stepped through), measured
+//! The app's frame while lambda is dragged (and while the design point is dragged in the
+//! controller plane, and while a lesson is stepped through), measured
 //! headless: the same loop for the native
 //! benchmark (`cargo bench --bench app`) and for the browser's test page
 //! (`window.__robustServoBench`, crates/app/src/web/telemetry.rs; `scripts/bench-web.sh`), so that both
@@ -60,6 +61,40 @@ pub fn drag_lambda_s(i: usize, frames: usize) -> f64 {
 /// caches) and returns their timings.
 pub fn drag_frames(app: &mut RobustServoApp, frames: usize) -> DragTimings {
     timed_frames(app, frames, |i| Edit::SetLambda(drag_lambda_s(i, frames)))
+}
+
+/// The design point of frame `i` of `frames` of a drag in the PD plane: Kp = 1/(lambda K0)
+/// with lambda as in [`drag_lambda_s`] (0.15 .. 0.6 .. 0.15 s, across lambda_min), Kd = Td Kp
+/// with Td swinging from 0.7 tau0 to 1.3 tau0 and back along the way (off the IMC line).
+pub fn drag_plane_point(
+    plant: &robust_servo_core::model::UncertainPlant,
+    i: usize,
+    frames: usize,
+) -> crate::session::FreeController {
+    let n = &plant.nominal;
+    let kp = 1.0 / (drag_lambda_s(i, frames) * n.k);
+    let f = i as f64 / (frames.max(2) - 1) as f64;
+    let td_s = n.tau * (1.0 + 0.3 * (std::f64::consts::TAU * f).sin());
+    crate::session::FreeController {
+        controller: robust_servo_core::analysis::ControllerKind::Pd,
+        kp,
+        ki_per_s: 0.0,
+        kd_s: td_s * kp,
+        tf_s: 0.0,
+    }
+}
+
+/// Runs `frames` frames of a drag of the design point in the controller plane (the plane view
+/// shown; each frame one [`drag_plane_point`]: the controller analysis, curves, worst member
+/// and margins recomputed, the plane drawn) after 5 warm-up frames.
+pub fn plane_drag_frames(app: &mut RobustServoApp, frames: usize) -> DragTimings {
+    app.apply(Edit::SetView(robust_servo_core::lesson::View::Plane));
+    let plant = app.session.family.uncertain_plant();
+    timed_frames(app, frames, |i| {
+        Edit::SetDesign(crate::session::Design::Free(drag_plane_point(
+            &plant, i, frames,
+        )))
+    })
 }
 
 /// Runs `frames` frames that each go to the next step of the built-in lesson (cycling), as a
