@@ -140,6 +140,9 @@ struct Lattice<'a> {
     ln_lo: f64,
     step: f64,
     cache: Option<&'a CurveCache>,
+    /// The family grid's own frequencies where no cache is given (so that a frame built here is
+    /// the one the cache holds, bit for bit).
+    grid: Vec<f64>,
 }
 
 /// (ln w_0, d) of a grid that is one geometric lattice, ascending.
@@ -187,14 +190,19 @@ impl<'a> Lattice<'a> {
     ) -> Result<Self, AnalysisError> {
         let unit = unit_controller(plant)?;
         let cached = cache.and_then(|c| geometric(&c.grid.omega_rad_s).map(|g| (g, c)));
-        let (ln_lo, step, cache) = match cached {
-            Some(((a, d), c)) => (a, d, Some(c)),
+        let (ln_lo, step, cache, grid) = match cached {
+            Some(((a, d), c)) => (a, d, Some(c), Vec::new()),
             None => match DesignSearch::family_grid(plant)
                 .ok()
-                .and_then(|g| geometric(&g.omega_rad_s))
+                .and_then(|g| geometric(&g.omega_rad_s).map(|l| (l, g.omega_rad_s)))
             {
-                Some((a, d)) => (a, d, None),
-                None => (0.0, std::f64::consts::LN_10 / POINTS_PER_DECADE, None),
+                Some(((a, d), g)) => (a, d, None, g),
+                None => (
+                    0.0,
+                    std::f64::consts::LN_10 / POINTS_PER_DECADE,
+                    None,
+                    Vec::new(),
+                ),
             },
         };
         Ok(Self {
@@ -203,6 +211,7 @@ impl<'a> Lattice<'a> {
             ln_lo,
             step,
             cache,
+            grid,
         })
     }
 
@@ -233,7 +242,10 @@ impl<'a> Lattice<'a> {
         let frame = match self.cached(k) {
             Some(f) => Cow::Borrowed(f),
             None => {
-                let w = (self.ln_lo + k as f64 * self.step).exp();
+                let w = usize::try_from(k)
+                    .ok()
+                    .and_then(|i| self.grid.get(i).copied())
+                    .unwrap_or_else(|| (self.ln_lo + k as f64 * self.step).exp());
                 Cow::Owned(UnitFrame::new(self.plant, &self.unit, w))
             }
         };
