@@ -498,19 +498,25 @@ fn plane_region_paper_defaults() {
         let (Some(b_hi), Some(k_hi)) = (b.hi, k.hi) else {
             continue;
         };
-        if b.lo == 0.0 && k.lo == 0.0 && k_hi < 0.9 * b_hi {
-            for (g, out) in [
-                (0.5 * k_hi, &mut disk_points),
-                (0.5 * (k_hi + b_hi), &mut cdt_points),
-            ] {
-                if clear(f.to_screen(ray.point(g))) {
-                    out.push(ray.point(g));
-                }
+        if b.lo != 0.0 || k.lo != 0.0 {
+            continue;
+        }
+        // The disk's middle on every such ray; the band between the two ends only where it is
+        // wide enough to hold a pixel of the CDT's colour alone.
+        let mut checks = vec![(0.5 * k_hi, &mut disk_points)];
+        if k_hi < 0.9 * b_hi {
+            checks.push((0.5 * (k_hi + b_hi), &mut cdt_points));
+        }
+        for (g, out) in checks {
+            if clear(f.to_screen(ray.point(g))) {
+                out.push(ray.point(g));
             }
         }
     }
+    // The disk test's region is the smallest and sits by the IMC-PD line's ticks near the
+    // origin, so fewer of its points are clear of every mark.
     assert!(
-        cdt_points.len() >= 3 && disk_points.len() >= 3,
+        cdt_points.len() >= 3 && disk_points.len() >= 2,
         "points to check: {} CDT, {} disk",
         cdt_points.len(),
         disk_points.len()
@@ -556,7 +562,7 @@ fn plane_region_paper_defaults() {
             checked[slot] += 1;
         }
     }
-    assert!(checked[1] >= 3 && checked[2] >= 3, "checked {checked:?}");
+    assert!(checked[1] >= 3 && checked[2] >= 2, "checked {checked:?}");
     // Left of the Kd axis (Kp < 0) the nominal loop is unstable (the one-controller analysis
     // says so): the plane's background there.
     for share in [0.3, 0.6] {

@@ -509,7 +509,7 @@ mod tests {
             ("controller=pd&kp=1&ki=2", "no integral term"),
             ("controller=pi&kp=1&kd=2", "no derivative term"),
             ("controller=pid&kp=1&ki=1&kd=1&tf=-1", "Tf = -1"),
-            ("controller=pd&kp=1e300", "Kp = 1000"),
+            ("controller=pd&kp=1e300", "Kp = 1e300 must be"),
             ("controller=pd&kp=x", "not a number"),
         ] {
             let e = decode(bad).unwrap_err();

@@ -472,14 +472,7 @@ pub fn region(
     if imc {
         directions.push(unit([1.0, n.tau]));
     }
-    // The PID plane's rays share their base Ki/s: its root count once.
-    let base_roots = match plane.kind {
-        PlaneKind::Pid { ki } if !plane.scales_from_origin() => Some(base_unstable_roots(
-            plant,
-            &Controller::pid(0.0, ki, 0.0, 0.0)?,
-        )?),
-        _ => None,
-    };
+    let base_roots = base_roots_of(plant, plane)?;
     let cores = map_all(&directions, |d| {
         cancel.check()?;
         ray_core(plant, plane, *d, base_roots)
@@ -552,6 +545,18 @@ fn imc_line(plant: &UncertainPlant, ray: &RegionRay) -> ImcLine {
 }
 
 /// The nominal's and the box's intervals along one ray.
+/// The PID plane's rays share their base Ki/s: its unstable root count, once for all rays
+/// (None on the planes that scale from the origin).
+fn base_roots_of(plant: &UncertainPlant, plane: &Plane) -> Result<Option<i64>, AnalysisError> {
+    Ok(match plane.kind {
+        PlaneKind::Pid { ki } if !plane.scales_from_origin() => Some(base_unstable_roots(
+            plant,
+            &Controller::pid(0.0, ki, 0.0, 0.0)?,
+        )?),
+        _ => None,
+    })
+}
+
 /// `base_roots`: on the PID plane, Z(0) under its base Ki/s (computed once for all its rays;
 /// None: computed here).
 fn ray_core(

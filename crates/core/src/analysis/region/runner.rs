@@ -14,7 +14,7 @@ use super::{
     AnalysisError, Lattice, Plane, PlaneKind, RayCore, Region, RegionError, RegionRay, imc_line,
     interval_ends, map_all, plant_l, ray_core, unit,
 };
-use super::{MAX_RAYS, MIN_RAYS, disk_intervals};
+use super::{MAX_RAYS, MIN_RAYS, base_roots_of, disk_intervals};
 use crate::cancel::CancelToken;
 use crate::model::UncertainPlant;
 
@@ -28,6 +28,8 @@ pub struct RegionRunner {
     /// The rays' directions, then the IMC-PD line's where the plane has it.
     directions: Vec<[f64; 2]>,
     imc: bool,
+    /// The PID plane's base root count, shared by its rays.
+    base_roots: Option<i64>,
     cores: Vec<RayCore>,
     /// Created once every core is done; filled LATTICE_CHUNK points per unit.
     lattice: Option<Lattice>,
@@ -55,6 +57,7 @@ impl RegionRunner {
             plane: *plane,
             directions,
             imc,
+            base_roots: base_roots_of(plant, plane)?,
             cores: Vec::new(),
             lattice: None,
             done: Vec::new(),
@@ -116,14 +119,14 @@ impl RegionRunner {
 
     fn try_step(&mut self, units: usize, cancel: &CancelToken) -> Result<(), AnalysisError> {
         cancel.check()?;
-        let (plant, plane) = (&self.plant, &self.plane);
+        let (plant, plane, base_roots) = (&self.plant, &self.plane, self.base_roots);
         let n = self.directions.len();
         if self.cores.len() < n {
             let end = (self.cores.len() + units).min(n);
             let batch = &self.directions[self.cores.len()..end];
             let cores = map_all(batch, |d| {
                 cancel.check()?;
-                ray_core(plant, plane, *d)
+                ray_core(plant, plane, *d, base_roots)
             })?;
             self.cores.extend(cores);
             return Ok(());
