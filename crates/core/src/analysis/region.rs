@@ -460,18 +460,7 @@ pub fn region(
     rays: usize,
     cancel: &CancelToken,
 ) -> Result<Region, AnalysisError> {
-    plane.check()?;
-    if !(MIN_RAYS..=MAX_RAYS).contains(&rays) {
-        return Err(RegionError::BadRays(rays).into());
-    }
-    plant.nominal.validate()?;
-    let mut directions: Vec<[f64; 2]> =
-        (0..rays).map(|i| plane.direction(plant, i, rays)).collect();
-    let imc = plane.scales_from_origin() && plane.kind != PlaneKind::Pi && plane.tf_s == 0.0;
-    let n = &plant.nominal;
-    if imc {
-        directions.push(unit([1.0, n.tau]));
-    }
+    let (directions, imc) = checked_directions(plant, plane, rays)?;
     let base_roots = base_roots_of(plant, plane)?;
     let cores = map_all(&directions, |d| {
         cancel.check()?;
@@ -482,18 +471,7 @@ pub fn region(
     let lattice = lattice.fill(plant, cancel)?;
     let mut done = map_all(&cores, |core| {
         cancel.check()?;
-        let disk = disk_intervals(plant, plane, core, &lattice);
-        let boundary = interval_ends(&core.box_intervals)
-            .into_iter()
-            .map(|g| [g * core.direction[0], g * core.direction[1]])
-            .collect();
-        Ok(RegionRay {
-            direction: core.direction,
-            box_intervals: core.box_intervals.clone(),
-            nominal_intervals: core.nominal_intervals.clone(),
-            disk_intervals: disk,
-            boundary,
-        })
+        Ok(finish_ray(plant, plane, core, &lattice))
     })?;
     let imc_line = if imc {
         done.pop().map(|r| imc_line(plant, &r))
@@ -545,6 +523,48 @@ fn imc_line(plant: &UncertainPlant, ray: &RegionRay) -> ImcLine {
 }
 
 /// The nominal's and the box's intervals along one ray.
+/// The inputs checked, then the rays' directions and, where the plane has it, the IMC-PD
+/// line's last (the flag says so).
+fn checked_directions(
+    plant: &UncertainPlant,
+    plane: &Plane,
+    rays: usize,
+) -> Result<(Vec<[f64; 2]>, bool), AnalysisError> {
+    plane.check()?;
+    if !(MIN_RAYS..=MAX_RAYS).contains(&rays) {
+        return Err(RegionError::BadRays(rays).into());
+    }
+    plant.nominal.validate()?;
+    let mut directions: Vec<[f64; 2]> =
+        (0..rays).map(|i| plane.direction(plant, i, rays)).collect();
+    let imc = plane.scales_from_origin() && plane.kind != PlaneKind::Pi && plane.tf_s == 0.0;
+    if imc {
+        directions.push(unit([1.0, plant.nominal.tau]));
+    }
+    Ok((directions, imc))
+}
+
+/// A ray's result from its core and the filled lattice: the disk test's intervals and the
+/// box's boundary points.
+fn finish_ray(
+    plant: &UncertainPlant,
+    plane: &Plane,
+    core: &RayCore,
+    lattice: &Lattice,
+) -> RegionRay {
+    let boundary = interval_ends(&core.box_intervals)
+        .into_iter()
+        .map(|g| [g * core.direction[0], g * core.direction[1]])
+        .collect();
+    RegionRay {
+        direction: core.direction,
+        box_intervals: core.box_intervals.clone(),
+        nominal_intervals: core.nominal_intervals.clone(),
+        disk_intervals: disk_intervals(plant, plane, core, lattice),
+        boundary,
+    }
+}
+
 /// The PID plane's rays share their base Ki/s: its unstable root count, once for all rays
 /// (None on the planes that scale from the origin).
 fn base_roots_of(plant: &UncertainPlant, plane: &Plane) -> Result<Option<i64>, AnalysisError> {

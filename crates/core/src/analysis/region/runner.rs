@@ -11,10 +11,9 @@
 //! [`super::region`]'s exactly (tested).
 
 use super::{
-    AnalysisError, Lattice, Plane, PlaneKind, RayCore, Region, RegionError, RegionRay, imc_line,
-    interval_ends, map_all, plant_l, ray_core, unit,
+    AnalysisError, Lattice, Plane, RayCore, Region, RegionRay, base_roots_of, checked_directions,
+    finish_ray, imc_line, map_all, plant_l, ray_core,
 };
-use super::{MAX_RAYS, MIN_RAYS, base_roots_of, disk_intervals};
 use crate::cancel::CancelToken;
 use crate::model::UncertainPlant;
 
@@ -41,17 +40,7 @@ impl RegionRunner {
     /// A runner for the region of `plane` over the box of `plant` with `rays` rays; the
     /// refusals of [`super::region`] come here.
     pub fn new(plant: &UncertainPlant, plane: &Plane, rays: usize) -> Result<Self, AnalysisError> {
-        plane.check()?;
-        if !(MIN_RAYS..=MAX_RAYS).contains(&rays) {
-            return Err(RegionError::BadRays(rays).into());
-        }
-        plant.nominal.validate()?;
-        let mut directions: Vec<[f64; 2]> =
-            (0..rays).map(|i| plane.direction(plant, i, rays)).collect();
-        let imc = plane.scales_from_origin() && plane.kind != PlaneKind::Pi && plane.tf_s == 0.0;
-        if imc {
-            directions.push(unit([1.0, plant.nominal.tau]));
-        }
+        let (directions, imc) = checked_directions(plant, plane, rays)?;
         Ok(Self {
             plant: *plant,
             plane: *plane,
@@ -157,18 +146,7 @@ impl RegionRunner {
         let batch = &self.cores[self.done.len()..end];
         let rays = map_all(batch, |core| {
             cancel.check()?;
-            let disk = disk_intervals(plant, plane, core, lattice);
-            let boundary = interval_ends(&core.box_intervals)
-                .into_iter()
-                .map(|g| [g * core.direction[0], g * core.direction[1]])
-                .collect();
-            Ok(RegionRay {
-                direction: core.direction,
-                box_intervals: core.box_intervals.clone(),
-                nominal_intervals: core.nominal_intervals.clone(),
-                disk_intervals: disk,
-                boundary,
-            })
+            Ok(finish_ray(plant, plane, core, lattice))
         })?;
         self.done.extend(rays);
         Ok(())
