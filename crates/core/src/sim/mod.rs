@@ -151,13 +151,30 @@ pub fn simulate_step_nonlinear(
     duration_s: f64,
     seed: u64,
 ) -> Result<StepResponse, SimError> {
+    nonlinear_step(servo, amplitude_rev, duration_s, seed, || {
+        check_controller(controller)?;
+        Ok(SampledController::imc_pd(
+            controller,
+            servo.derivative_filter_ratio,
+        ))
+    })
+}
+
+/// A step of the nonlinear servo from rest under the sampled controller that `ctrl` makes;
+/// `ctrl` runs once the servo, the duration and the amplitude are checked, in that order.
+fn nonlinear_step(
+    servo: &ServoParams,
+    amplitude_rev: f64,
+    duration_s: f64,
+    seed: u64,
+    ctrl: impl FnOnce() -> Result<SampledController, SimError>,
+) -> Result<StepResponse, SimError> {
     servo.validate()?;
     check_duration(duration_s)?;
     check_amplitude(amplitude_rev, servo.sensor_range_rev)?;
-    check_controller(controller)?;
+    let ctrl = ctrl()?;
     let n = loops::sample_count(duration_s, servo.sample_period_s);
     let setpoints = vec![amplitude_rev; n];
-    let ctrl = SampledController::imc_pd(controller, servo.derivative_filter_ratio);
     let signals = run_sampled_loop(servo, ctrl, &setpoints, 0.0, seed)?;
     StepResponse::from_signals(signals, amplitude_rev)
 }
@@ -174,14 +191,9 @@ pub fn simulate_step_nonlinear_controller(
     duration_s: f64,
     seed: u64,
 ) -> Result<StepResponse, SimError> {
-    servo.validate()?;
-    check_duration(duration_s)?;
-    check_amplitude(amplitude_rev, servo.sensor_range_rev)?;
-    let n = loops::sample_count(duration_s, servo.sample_period_s);
-    let setpoints = vec![amplitude_rev; n];
-    let ctrl = SampledController::rig(controller, servo);
-    let signals = run_sampled_loop(servo, ctrl, &setpoints, 0.0, seed)?;
-    StepResponse::from_signals(signals, amplitude_rev)
+    nonlinear_step(servo, amplitude_rev, duration_s, seed, || {
+        Ok(SampledController::rig(controller, servo))
+    })
 }
 
 /// The step response of any plant K e^{-theta s}/(s (tau s + 1)) of the family under any
