@@ -304,7 +304,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
     let controller = args.controller.resolve_for(search.plant())?;
     let (fa, report) = match &controller {
         Some(c) => {
-            let fa = frequency_view(&LoopAnalysis::new(search.plant(), c, omega));
+            let fa = LoopAnalysis::new(search.plant(), c, omega).as_frequency_analysis(f64::NAN);
             let report = ValueSetReport::of_controller(&fa, c, args.points);
             (fa, report)
         }
@@ -389,20 +389,4 @@ fn not_finite_valueset(omega: f64, design: &str, field: &str, v: f64) -> CliErro
         "--omega {omega:?} rad/s with {design}: `{field}` = {v} is not finite at this \
          frequency; choose a frequency where the loop's numbers are representable"
     ))
-}
-
-/// A loop analysis at one frequency in the form the lambda path's summary reads.
-fn frequency_view(at: &LoopAnalysis) -> FrequencyAnalysis {
-    FrequencyAnalysis {
-        omega_rad_s: at.omega_rad_s,
-        lambda_s: f64::NAN,
-        value_set: at.value_set.clone(),
-        l_mult: at.l_mult,
-        l_point: at.l_point,
-        l_edge: at.l_edge,
-        t0_abs: at.t0_abs,
-        disk: at.disk,
-        critical_line: at.critical_line,
-        cpr: at.cpr,
-    }
 }

@@ -33,9 +33,8 @@ use robust_servo_core::analysis::region::RegionRunner;
 use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
 use robust_servo_core::analysis::{
     Conservatism, Controller, ControllerAnalysis, ControllerWorst, Curves, DesignSearch,
-    FamilyMargins, FrequencyAnalysis, LoopAnalysis, NegativeReach, Peaks, RobustGainMargin,
-    ValueSet, Verdicts, WorstMember, analyse_controller_in, conservatism, family_margins, gain_ray,
-    worst_at_peak,
+    FamilyMargins, LoopAnalysis, NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts,
+    WorstMember, analyse_controller_in, conservatism, family_margins, gain_ray, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
@@ -424,22 +423,6 @@ fn margins_of(m: FamilyMargins) -> ControllerMargins {
     }
 }
 
-/// A loop analysis at one frequency as the lesson's task facts read it.
-fn frequency_analysis(at: &LoopAnalysis, lambda_s: f64) -> FrequencyAnalysis {
-    FrequencyAnalysis {
-        omega_rad_s: at.omega_rad_s,
-        lambda_s,
-        value_set: at.value_set.clone(),
-        l_mult: at.l_mult,
-        l_point: at.l_point,
-        l_edge: at.l_edge,
-        t0_abs: at.t0_abs,
-        disk: at.disk,
-        critical_line: at.critical_line,
-        cpr: at.cpr,
-    }
-}
-
 impl Derived {
     /// Computes everything for a session (its family must be valid).
     pub fn new(session: &Session) -> Result<Self, AppError> {
@@ -713,10 +696,10 @@ impl Derived {
             let lambda_s = self.controller.lambda_s;
             let at_task = task_omega_rad_s(task).map(|w| {
                 if w == self.at_omega.omega_rad_s {
-                    frequency_analysis(&self.at_omega, lambda_s)
+                    self.at_omega.as_frequency_analysis(lambda_s)
                 } else {
                     let at = loop_at_omega(&self.plant, &self.controller, self.free.as_ref(), w);
-                    frequency_analysis(&at, lambda_s)
+                    at.as_frequency_analysis(lambda_s)
                 }
             });
             let facts = TaskFacts::from_results(

@@ -216,6 +216,23 @@ impl LoopAnalysis {
             value_set,
         }
     }
+
+    /// The same analysis as a [`FrequencyAnalysis`] tagged with `lambda_s` (NaN where the
+    /// controller is not the IMC-PD of a lambda).
+    pub fn as_frequency_analysis(&self, lambda_s: f64) -> FrequencyAnalysis {
+        FrequencyAnalysis {
+            omega_rad_s: self.omega_rad_s,
+            lambda_s,
+            value_set: self.value_set.clone(),
+            l_mult: self.l_mult,
+            l_point: self.l_point,
+            l_edge: self.l_edge,
+            t0_abs: self.t0_abs,
+            disk: self.disk,
+            critical_line: self.critical_line,
+            cpr: self.cpr,
+        }
+    }
 }
 
 /// Errors of the analysis inputs.
