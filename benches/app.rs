@@ -142,17 +142,32 @@ fn main() {
             drop(std::hint::black_box(r));
         }
     });
+    // The linear steps as the app computes them: the nominal (exact), the family band (each
+    // member at the display integration) and the worst member (accurate: its metrics are
+    // printed).
+    let members = robust_servo_core::model::Family::table2();
     let linear_ms = time(&mut || {
+        use robust_servo_core::sim::{Integration, simulate_step_linear_plant_with};
         let r = robust_servo_core::sim::simulate_step_linear(&plant.nominal, &c, 1.0, 2.5);
         drop(std::hint::black_box(r));
-        for m in robust_servo_core::model::Family::table2().members() {
-            let r = robust_servo_core::sim::simulate_step_linear_plant(&m.params, &c, 1.0, 2.5);
+        for m in members.members() {
+            let r = simulate_step_linear_plant_with(&m.params, &c, 1.0, 2.5, Integration::Display);
             drop(std::hint::black_box(r));
         }
+        let r = simulate_step_linear_plant_with(
+            &members.members()[0].params,
+            &c,
+            1.0,
+            2.5,
+            Integration::Accurate,
+        );
+        drop(std::hint::black_box(r));
     });
     println!(
         "  recompute breakdown: curves {curves_ms:.2} ms, peaks {peaks_ms:.2} ms, \
-         3 nonlinear steps {nonlinear_ms:.2} ms, 9 linear steps {linear_ms:.2} ms"
+         3 nonlinear steps {nonlinear_ms:.2} ms, the linear steps (nominal, {} band members, \
+         the worst member) {linear_ms:.2} ms",
+        members.members().len()
     );
     println!(
         "  threads available: {}",

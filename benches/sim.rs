@@ -1,9 +1,9 @@
-//! Benchmarks of the simulator and the identification (issue 3): a 3 s nonlinear step
-//! response (target < 1 ms), the fit of one experiment (< 5 ms) and the whole campaign
-//! (< 2 s); issue 13: the servo's own lambda limit at 1/4 rev (a scan and a bisection of
-//! 8 s steps) and the campaign's comparison with Table 2 (its two lambda_min included);
-//! issue 18: identifying records of 25k, 50k and 100k rows from their CSV text (target for
-//! 100k: < 2 s), time linear in the length.
+//! Benchmarks of the simulator and the identification: a 3 s nonlinear step response (target
+//! < 1 ms), the app's family band (every member's linear step at the display integration), the
+//! fit of one experiment (< 5 ms) and the whole campaign (< 2 s); the servo's own lambda limit
+//! at 1/4 rev (a scan and a bisection of 8 s steps) and the campaign's comparison with Table 2
+//! (its two lambda_min included); identifying records of 25k, 50k and 100k rows from their
+//! CSV text (target for 100k: < 2 s), time linear in the length.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
@@ -15,7 +15,8 @@ use robust_servo_core::ident::{
 use robust_servo_core::model::{Family, ImcPd, PlantParams};
 use robust_servo_core::seeded::SeededRng;
 use robust_servo_core::sim::{
-    LambdaLimitOptions, ServoParams, servo_lambda_limit, simulate_step_nonlinear,
+    Integration, LambdaLimitOptions, ServoParams, servo_lambda_limit,
+    simulate_step_linear_plant_with, simulate_step_nonlinear,
 };
 use std::hint::black_box;
 
@@ -25,6 +26,25 @@ fn benches(c: &mut Criterion) {
     c.bench_function("nonlinear_step_3s", |b| {
         b.iter(|| {
             simulate_step_nonlinear(black_box(&servo), &ctrl, black_box(0.5), 3.0, 1).unwrap()
+        })
+    });
+    // The app's family band: every member's linear unit step over the step view's 2.5 s at
+    // the display integration.
+    let family = Family::table2();
+    c.bench_function("family_band_2_5s_display", |b| {
+        b.iter(|| {
+            for m in family.members() {
+                black_box(
+                    simulate_step_linear_plant_with(
+                        &m.params,
+                        &ctrl,
+                        1.0,
+                        2.5,
+                        Integration::Display,
+                    )
+                    .unwrap(),
+                );
+            }
         })
     });
     let record = simulate_member_record(&servo, 0.25, 1).unwrap();

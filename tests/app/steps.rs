@@ -482,7 +482,7 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
             );
             assert_eq!(s.response, want, "{free:?} at {} rev", s.amplitude_rev);
         }
-        // The nominal at the display's fineness, within 5e-4 of the accurate integration.
+        // The nominal at the display's fineness, within 5e-6 of the accurate integration.
         let nominal = simulate_step_linear_controller(
             &plant.nominal,
             &c,
@@ -501,7 +501,7 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
         .unwrap();
         let shown = d.linear_nominal.as_ref().unwrap();
         for (a, b) in accurate.signals.y_rev.iter().zip(&shown.signals.y_rev) {
-            assert!((a - b).abs() < 5e-4, "{free:?}: {a} against {b}");
+            assert!((a - b).abs() < 5e-6, "{free:?}: {a} against {b}");
         }
         // The family band (shown by default) and the worst member, under the same controller.
         let members: Vec<_> = robust_servo_core::model::Family::table2()

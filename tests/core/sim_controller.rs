@@ -117,7 +117,7 @@ fn the_continuous_pd_on_the_nominal_is_the_exact_nominal_loop() {
             .zip(&rk4.signals.y_rev)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(d < 2e-4, "lambda {lambda}: {d:e}");
+        assert!(d < 1e-7, "lambda {lambda}: {d:e}");
     }
 }
 

@@ -109,9 +109,16 @@ fn family_member_loop_matches_independent_solution() {
     let c = ImcPd::design(&nominal, 0.265).unwrap();
     for m in [&fam.members()[0], &fam.members()[7], &fam.members()[3]] {
         let resp = simulate_step_linear_plant(&m.params, &c, 0.25, 4.0).unwrap();
-        let (h, yref) = plant_loop_reference(&m.params, &c, 0.25, 4.0, 20000);
-        let worst = worst_error(&resp.signals.t_s, &resp.signals.y_rev, h, &yref);
-        assert!(worst < 1e-3 * 0.25, "{}: max error {worst}", m.label);
+        // Euler's error is first order with the jumps on grid points: Richardson's
+        // extrapolation 2 y(h/2) - y(h) of two grids is second order.
+        let (_, coarse) = plant_loop_reference(&m.params, &c, 0.25, 4.0, 10000);
+        let (h, fine) = plant_loop_reference(&m.params, &c, 0.25, 4.0, 20000);
+        let yref: Vec<f64> = (0..coarse.len().min(fine.len().div_ceil(2)))
+            .map(|i| 2.0 * fine[2 * i] - coarse[i])
+            .collect();
+        let worst = worst_error(&resp.signals.t_s, &resp.signals.y_rev, 2.0 * h, &yref);
+        eprintln!("{}: max error {worst:.2e}", m.label);
+        assert!(worst < 1e-6 * 0.25, "{}: max error {worst}", m.label);
     }
 }
 
@@ -122,7 +129,8 @@ fn member_loop_of_the_nominal_is_the_nominal_loop() {
     let a = simulate_step_linear(&nominal, &c, 1.0, 3.0).unwrap();
     let b = simulate_step_linear_plant(&nominal, &c, 1.0, 3.0).unwrap();
     let worst = max_abs_diff(&a.signals.y_rev, &b.signals.y_rev);
-    assert!(worst < 1e-3, "{worst}");
+    eprintln!("the nominal as a member: max difference {worst:.2e}");
+    assert!(worst < 1e-7, "{worst}");
 }
 
 /// The largest distance of a response from the delay-free closed form of its plant.
@@ -294,7 +302,11 @@ fn pieces_and_steps_stay_bounded_for_any_delay() {
         let p = plant_loop_plan(&PlantParams::new(2.6, 0.25, theta), 3600.0, 0.0084).unwrap();
         assert!(p.history_segments <= MAX_HISTORY_SEGMENTS, "{theta}: {p:?}");
         assert!(p.steps <= MAX_RK_STEPS, "{theta}: {p:?}");
-        assert!(p.step_s <= 0.0084 / 64.0 || theta > 3.0, "{theta}: {p:?}");
+        assert!(
+            p.step_s <= 0.0084 / robust_servo_core::sim::loops::ACCURATE_STEPS_PER_SAMPLE
+                || theta > 3.0,
+            "{theta}: {p:?}"
+        );
     }
     assert_eq!(nominal_loop_pieces(0.0, 3.0), 0);
     assert_eq!(nominal_loop_pieces(1e-9, 3.0), MAX_STEP_PIECES);
@@ -326,7 +338,7 @@ fn member_loop_of_zero_and_tiny_delays_is_the_delay_free_second_order_loop() {
     let nominal = fam.nominal();
     let c = ImcPd::design(&nominal, 0.265).unwrap();
     for member in [&fam.members()[0], &fam.members()[7]] {
-        for (theta, tol) in [(0.0, 1e-9), (1e-300, 1e-9), (1e-9, 1e-7)] {
+        for (theta, tol) in [(0.0, 1e-8), (1e-300, 1e-8), (1e-9, 1e-7)] {
             let q = PlantParams::new(member.params.k, member.params.tau, theta);
             let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
             let worst = error_from_delay_free(&resp, &q, &c, 0.25);
@@ -365,11 +377,11 @@ fn worst_error(t_s: &[f64], y_rev: &[f64], h: f64, yref: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The display integration (16 RK4 steps per sample instead of 64) stays within 5e-4 of the
-/// step of the accurate one on the same samples (half a pixel of a 1000-pixel plot): Table
-/// 2's members at a robust lambda and below lambda_min (where members oscillate or grow:
-/// relative to the largest output, 2e-3 for those that grow), and members with no or tiny delays, checked too against
-/// the delay-free closed form.
+/// The display integration (one RK4 step per sample instead of four) stays within 5e-6 of the
+/// step of the accurate one (1.6e-6 measured) on the same samples (far under a pixel of a 1000-pixel plot):
+/// Table 2's members at a robust lambda and below lambda_min (where members oscillate or
+/// grow: relative to the largest output, 1e-5 for those that grow), and members with no or
+/// tiny delays, checked too against the delay-free closed form.
 #[test]
 fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
     use robust_servo_core::sim::{Integration, simulate_step_linear_plant_with};
@@ -391,9 +403,8 @@ fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
                 .iter()
                 .fold(1.0_f64, |m, y| m.max(y.abs()));
             let worst = max_abs_diff(&fine.signals.y_rev, &coarse.signals.y_rev);
-            // A member that grows without bound (below lambda_min) accumulates phase error:
-            // 6.3e-4 of its largest output at lambda 0.07, where it reaches 2.8e4.
-            let tol = if scale > 2.0 { 2e-3 } else { 5e-4 };
+            // A member that grows without bound (below lambda_min) accumulates phase error.
+            let tol = if scale > 2.0 { 1e-5 } else { 5e-6 };
             assert!(
                 worst <= tol * scale,
                 "lambda {lambda}, {q:?}: {worst:e} of {scale}"
@@ -401,10 +412,52 @@ fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
             if q.theta == 0.0 {
                 let exact = error_from_delay_free(&coarse, &q, &c, 1.0);
                 assert!(
-                    exact <= 5e-4,
+                    exact <= 5e-6,
                     "lambda {lambda}: {exact:e} from the closed form"
                 );
             }
+        }
+    }
+}
+
+/// RK4 keeps a high order through the jumps of the delayed input (at theta and 2 theta): on
+/// every member of Table 2, at a robust lambda and below lambda_min, the distance to a 64
+/// times finer grid falls more than 20 times over two halvings of the step (above second
+/// order's 16; 40 to 80 measured; a step that took the delayed input's value past a jump
+/// leaves an O(h) error: 4 times, or plateaus) and never grows, and the display grid of one
+/// step per sample is within 2e-6 of the largest output of it (1.2e-6 for a member that
+/// oscillates with a growing amplitude below lambda_min).
+#[test]
+fn the_member_loop_converges_at_high_order_through_the_delayed_jumps() {
+    use robust_servo_core::analysis::controller::Controller;
+    use robust_servo_core::sim::loops::controller_loop_step;
+    let fam = Family::table2();
+    let mut controllers: Vec<(String, Controller)> = [0.265, 0.17]
+        .iter()
+        .map(|&l| {
+            let c = Controller::imc_pd(&ImcPd::design(&fam.nominal(), l).unwrap());
+            (format!("lambda {l}"), c)
+        })
+        .collect();
+    // The filtered derivative and the integral: u jumps at t = 0 (delayed: at theta).
+    controllers.push(("PI".into(), Controller::pi(0.5, 0.2).unwrap()));
+    controllers.push(("PID".into(), Controller::pid(1.0, 0.3, 0.3, 0.02).unwrap()));
+    for (lambda, c) in &controllers {
+        for m in fam.members() {
+            let run = |sps: f64| controller_loop_step(&m.params, c, 1.0, 2.5, 0.0084, sps);
+            let (_, y_ref, _) = run(64.0).unwrap();
+            let scale = y_ref.iter().fold(1.0_f64, |a, y| a.max(y.abs()));
+            let err: Vec<f64> = [1.0, 2.0, 4.0]
+                .iter()
+                .map(|&sps| max_abs_diff(&run(sps).unwrap().1, &y_ref) / scale)
+                .collect();
+            eprintln!("{lambda}, {}: {err:?}", m.label);
+            assert!(err[0] < 2e-6, "{lambda}, {}: {err:?}", m.label);
+            assert!(
+                (err[2] < err[0] / 20.0 && err[1] < err[0] && err[2] < err[1]) || err[0] < 1e-11,
+                "{lambda}, {}: {err:?}",
+                m.label
+            );
         }
     }
 }

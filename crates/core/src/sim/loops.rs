@@ -50,10 +50,14 @@
 //!   continuous c(s) = Kc (1 + Td s), exact delay, theta >= 0: with v = y' and
 //!   w = r - y - Td v, `tau v' + v = K Kc [w + Td r'](t - theta)`. The Dirac impulse of r' at
 //!   the step enters as the velocity jump `K Kc Td A / tau` at t = theta. The rest is
-//!   integrated by RK4 with a fixed step h = min(T/64, tau/2) ([`plant_loop_plan`]), cut at
-//!   theta, 2 theta and 3 theta (the kinks of the solution). The delayed w(t - theta) is
-//!   the cubic Hermite interpolant (values and slopes w' = -v - Td v') of the stored steps,
-//!   kept only as far back as theta (a ring of at most [`MAX_HISTORY_SEGMENTS`] steps). Where
+//!   integrated by RK4 with a fixed step h = min(T, s/10)/4, s the loop's fastest time
+//!   scale ([`loop_time_scale_s`]), and at most tau/2 ([`controller_loop_plan`]), cut at
+//!   theta, 2 theta and 3 theta (the jumps and kinks of the solution). The delayed
+//!   w(t - theta) is the cubic Hermite interpolant (values and slopes w' = -v - Td v') of the
+//!   stored steps, kept only as far back as theta (a ring of at most [`MAX_HISTORY_SEGMENTS`]
+//!   steps); where it jumps (at theta and 2 theta), a step ending there integrates with its
+//!   left limit and the next starts from its right one, which keeps RK4's fourth order (the
+//!   error falls 16 times per halving of h on Table 2's members). Where
 //!   theta is shorter than the step, t - theta falls in the step being taken: its interpolant
 //!   is predicted by extrapolation and corrected three times from the step's end state
 //!   (an implicit continuous Runge-Kutta). theta = 0 is the delay-free 2nd-order loop, w
@@ -447,51 +451,44 @@ pub struct PlantLoopPlan {
     pub steps: usize,
 }
 
-/// The grid of [`plant_loop_step`]: h = min(T/64, tau/2) (sampling accuracy, RK4 stability
-/// of the velocity mode), lengthened where the delay history over min(theta, duration) would
-/// exceed [`MAX_HISTORY_SEGMENTS`]; an error where that breaks the stability bound or needs
-/// more than [`MAX_RK_STEPS`] steps.
+/// The grid of [`plant_loop_step`] for a plant alone: [`controller_loop_plan`]'s with tau
+/// as the only time scale, h = min(T, tau/10)/4 and at most tau/2 (RK4 stability of the
+/// velocity mode), lengthened where the delay history over min(theta, duration) would exceed
+/// [`MAX_HISTORY_SEGMENTS`]; an error where that breaks the stability bound or needs more than
+/// [`MAX_RK_STEPS`] steps.
 pub fn plant_loop_plan(
     plant: &PlantParams,
     duration_s: f64,
     sample_period_s: f64,
 ) -> Result<PlantLoopPlan, SimError> {
-    plant_loop_plan_with(
+    loop_plan(
         plant,
+        0.5 * plant.tau,
+        plant.tau,
         duration_s,
         sample_period_s,
         ACCURATE_STEPS_PER_SAMPLE,
     )
 }
 
-/// RK4 steps per sampling period of [`plant_loop_step`]: within 2e-4 of the step of an
-/// independent solution (tests/core/sim_linear.rs).
-pub const ACCURATE_STEPS_PER_SAMPLE: f64 = 64.0;
-/// RK4 steps per sampling period for display ([`plant_loop_step_with`]): 4 times fewer. The
-/// difference from the accurate response stays below 5e-4 of the step on Table 2's members
-/// (2.6e-4 measured; tests/core/sim_linear.rs): under half a pixel of a 1000-pixel plot.
-/// (The integration's error falls only like h^1.6 here, not h^4: 8 steps per sample gave
-/// 7.7e-4, 32 gave 4.5e-5.)
-pub const DISPLAY_STEPS_PER_SAMPLE: f64 = 16.0;
+/// RK4 steps per sampling period (and per tenth of the loop's fastest time scale, where that
+/// is shorter) of [`plant_loop_step`]: every number printed. On Table 2's members under the
+/// IMC-PD the response is within 2e-8 of the step of a 128 times finer integration, and
+/// within the tolerances of independent solutions (tests/core/sim_linear.rs).
+pub const ACCURATE_STEPS_PER_SAMPLE: f64 = 4.0;
+/// RK4 steps per sampling period for display ([`plant_loop_step_with`]): 4 times fewer than
+/// [`ACCURATE_STEPS_PER_SAMPLE`], within 5e-6 of the step of the accurate response on
+/// Table 2's members from lambda = 0.07 to 0.265 s (1.6e-6 measured; tests/core/sim_linear.rs),
+/// far under a pixel.
+pub const DISPLAY_STEPS_PER_SAMPLE: f64 = 1.0;
+/// Steps per fastest time scale of the loop at one step per sample: the grid follows a loop
+/// faster than the paper's (at Table 2's scale the sampling period, 0.0084 s, is about a tenth
+/// of the fastest member's tau) instead of staying at the sampling period.
+pub const STEPS_PER_TIME_SCALE: f64 = 10.0;
 
-/// [`plant_loop_plan`] with h = min(T / `steps_per_sample`, tau/2).
-pub fn plant_loop_plan_with(
-    plant: &PlantParams,
-    duration_s: f64,
-    sample_period_s: f64,
-    steps_per_sample: f64,
-) -> Result<PlantLoopPlan, SimError> {
-    loop_plan(
-        plant,
-        0.5 * plant.tau,
-        duration_s,
-        sample_period_s,
-        steps_per_sample,
-    )
-}
-
-/// The grid of [`controller_loop_step`] for `c`: [`plant_loop_plan_with`]'s, with the step
-/// also at most Tf/2 and sqrt(Tf tau / (K |Kd|))/2 where Tf > 0 (module docs).
+/// The grid of [`controller_loop_step`] for `c`: h = min(T, s/10)/`steps_per_sample`, s the
+/// loop's fastest time scale ([`loop_time_scale_s`]), and at most the RK4 stability bounds
+/// tau/2 and, where Tf > 0, Tf/2 and sqrt(Tf tau / (K |Kd|))/2 (module docs).
 pub fn controller_loop_plan(
     plant: &PlantParams,
     c: &Controller,
@@ -510,20 +507,55 @@ pub fn controller_loop_plan(
     loop_plan(
         plant,
         h_stable,
+        loop_time_scale_s(plant, c),
         duration_s,
         sample_period_s,
         steps_per_sample,
     )
 }
 
+/// The fastest time scale of the loop of `plant` under `c`, s: the plant's tau, and those the
+/// controller's terms give the loop (each the time over which that term alone would move the
+/// loop by its own size): tau/(K |Kd|) for the ideal derivative, Tf and
+/// sqrt(Tf tau/(K |Kd|)) for the filtered one, sqrt(tau/(K |Kp|)) for the proportional
+/// term's oscillation and (tau/(K |Ki|))^(1/3) for the integral's. A pure delay adds none: the
+/// grid is cut at its multiples.
+pub fn loop_time_scale_s(plant: &PlantParams, c: &Controller) -> f64 {
+    let (k, tau) = (plant.k.abs(), plant.tau);
+    let (kp, ki, kd, tf) = (c.kp().abs(), c.ki().abs(), c.kd().abs(), c.tf_s());
+    let mut s = tau;
+    let mut fold = |x: f64| {
+        if x.is_finite() && x > 0.0 {
+            s = s.min(x);
+        }
+    };
+    if kd > 0.0 {
+        if tf > 0.0 {
+            fold(tf);
+            fold((tf * tau / (k * kd)).sqrt());
+        } else {
+            fold(tau / (k * kd));
+        }
+    }
+    if kp > 0.0 {
+        fold((tau / (k * kp)).sqrt());
+    }
+    if ki > 0.0 {
+        fold((tau / (k * ki)).cbrt());
+    }
+    s
+}
+
 fn loop_plan(
     plant: &PlantParams,
     h_stable: f64,
+    time_scale_s: f64,
     duration_s: f64,
     sample_period_s: f64,
     steps_per_sample: f64,
 ) -> Result<PlantLoopPlan, SimError> {
-    let mut h = (sample_period_s / steps_per_sample).min(h_stable);
+    let mut h =
+        (sample_period_s.min(time_scale_s / STEPS_PER_TIME_SCALE) / steps_per_sample).min(h_stable);
     let span = plant.theta.min(duration_s);
     if span / h > (MAX_HISTORY_SEGMENTS - 8) as f64 {
         h = span / (MAX_HISTORY_SEGMENTS - 8) as f64;
@@ -548,6 +580,13 @@ fn loop_plan(
         history_segments: ((span / h).ceil() as usize + 4).min(MAX_HISTORY_SEGMENTS),
         steps: steps as usize,
     })
+}
+
+/// Which limit a query of the delayed input takes where it jumps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    Left,
+    Right,
 }
 
 /// One step of the history of the controller output u: cubic Hermite data on [t0, t1], right
@@ -604,9 +643,9 @@ pub fn plant_loop_step(
     )
 }
 
-/// [`plant_loop_step`] with h = min(T / `steps_per_sample`, tau/2): [`ACCURATE_STEPS_PER_SAMPLE`]
-/// there, [`DISPLAY_STEPS_PER_SAMPLE`] for plots that follow a slider (about 4 times faster).
-/// The IMC-PD's loop is [`controller_loop_step`]'s with Kp = Kc, Kd = Kc Td.
+/// [`plant_loop_step`] with h = [`controller_loop_plan`]'s for `steps_per_sample`:
+/// [`ACCURATE_STEPS_PER_SAMPLE`] there, [`DISPLAY_STEPS_PER_SAMPLE`] for plots that follow a
+/// slider. The IMC-PD's loop is [`controller_loop_step`]'s with Kp = Kc, Kd = Kc Td.
 pub fn plant_loop_step_with(
     plant: &PlantParams,
     c: &ImcPd,
@@ -701,16 +740,25 @@ pub fn controller_loop_step(
     };
     let mut history: VecDeque<Segment> = VecDeque::with_capacity(plan.history_segments + 2);
     // The delayed u at time q = s - theta: 0 before the step, else the history or the
-    // provisional segment of the current step (delay shorter than the step).
-    let delayed = |history: &VecDeque<Segment>, prov: &Segment, q: f64| -> f64 {
-        if q < 0.0 {
+    // provisional segment of the current step (delay shorter than the step). u jumps where
+    // segments meet (at t = 0, and at theta under the ideal derivative's impulse), so a query
+    // at a boundary says which side it wants: `Side::Right` at the start of a step (the value
+    // the step starts from), `Side::Left` for the stages inside a step and at its end (a step
+    // that ends at a jump of the delayed input integrates up to it, not past it; taking the
+    // right limit there costs an O(h) error that no finer step removes).
+    let delayed = |history: &VecDeque<Segment>, prov: &Segment, q: f64, side: Side| -> f64 {
+        let starts_by = |t0: f64| match side {
+            Side::Right => t0 <= q,
+            Side::Left => t0 < q,
+        };
+        if q < 0.0 || (side == Side::Left && q == 0.0) {
             0.0
-        } else if q >= prov.t0 {
+        } else if starts_by(prov.t0) {
             prov.eval(q)
         } else {
             // Unreachable without a segment: the first one (t0 = 0) is kept while a query
             // q >= 0 can come (theta <= end + h).
-            let i = history.partition_point(|sg| sg.t0 <= q);
+            let i = history.partition_point(|sg| starts_by(sg.t0));
             history
                 .get(i.saturating_sub(1))
                 .map_or(prov.w0, |sg| sg.eval(q))
@@ -756,14 +804,14 @@ pub fn controller_loop_step(
         let passes = if overlap { 4 } else { 1 };
         let (mut st1, mut ud1, mut d1) = (st, ud_now, d0);
         for _ in 0..passes {
-            let ud = |s: f64, x: &LoopState| {
+            let ud = |s: f64, x: &LoopState, side: Side| {
                 if theta == 0.0 {
                     u_of(x)
                 } else {
-                    delayed(&history, &prov, s - theta)
+                    delayed(&history, &prov, s - theta, side)
                 }
             };
-            let f = |s: f64, x: &LoopState| deriv(x, ud(s, x));
+            let f = |s: f64, x: &LoopState| deriv(x, ud(s, x, Side::Left));
             let k1 = d0;
             let k2 = f(t + 0.5 * hs, &st.plus(0.5 * hs, &k1));
             let k3 = f(t + 0.5 * hs, &st.plus(0.5 * hs, &k2));
@@ -773,8 +821,10 @@ pub fn controller_loop_step(
                 sum = sum.plus(wgt, &kk);
             }
             st1 = st.plus(hs / 6.0, &sum);
-            ud1 = ud(t1, &st1);
-            d1 = deriv(&st1, ud1);
+            // The end of this step (left limit: its samples' slope, its segment's end) and
+            // the start of the next (right limit).
+            d1 = deriv(&st1, ud(t1, &st1, Side::Left));
+            ud1 = ud(t1, &st1, Side::Right);
             prov.w1 = u_of(&st1);
             prov.dw1 = du_of(&st1, d1.v);
         }
@@ -820,7 +870,7 @@ pub fn controller_loop_step(
         if theta > 0.0 && t == theta {
             // The delayed Dirac impulse of Kd r'.
             st.v += jump;
-            ud_now = delayed(&history, &prov, 0.0);
+            ud_now = delayed(&history, &prov, 0.0, Side::Right);
         }
         guard += 1;
         if guard > plan.steps + 8 {

@@ -271,9 +271,9 @@ pub fn simulate_step_linear_plant(
 pub enum Integration {
     /// [`loops::ACCURATE_STEPS_PER_SAMPLE`] RK4 steps per sample: every number printed.
     Accurate,
-    /// [`loops::DISPLAY_STEPS_PER_SAMPLE`]: within 5e-4 of the step of the accurate response
-    /// (under half a pixel of a 1000-pixel plot), about 4 times faster. For plots that follow
-    /// a slider (the app's band of the members' responses).
+    /// [`loops::DISPLAY_STEPS_PER_SAMPLE`]: within 5e-6 of the step of the accurate response
+    /// (far under a pixel of a 1000-pixel plot), 4 times faster. For plots that follow a
+    /// slider (the app's band of the members' responses).
     Display,
 }
 
