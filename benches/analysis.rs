@@ -1,7 +1,7 @@
-//! Benchmarks of the analysis core (issue 2): one frequency's full analysis, a 1000-point
-//! curve set at a new lambda with l cached, and both lambda_min searches (the family's grid
-//! built included) for Table 2, a family with a 1 ms delay and a delay-free one; the worst
-//! member, the family's margins and the conservatism ladder (issue 11); and `analyze` of a
+//! Benchmarks of the analysis core: one frequency's full analysis, a 1000-point curve set at a
+//! new lambda with l cached, and both lambda_min searches (the family's grid built included)
+//! for Table 2, a family with a 1 ms delay and a delay-free one; the worst member, the
+//! family's margins and the conservatism ladder; and `analyze` of a
 //! 100k-member family, its CSV file read, parsed and reported by the CLI in-process.
 
 use clap::Parser as _;
@@ -80,7 +80,7 @@ fn benches(c: &mut Criterion) {
     c.bench_function("peaks_at_lambda", |b| {
         b.iter(|| search.peaks(black_box(0.265)))
     });
-    // Issue 11: what a new lambda adds (target < 2 ms): the worst member at the known k_N peak
+    // What a new lambda adds (target < 2 ms): the worst member at the known k_N peak
     // (its rightmost pole checked) and the family's margins, from the cached grid; above and
     // below lambda_min (CDT).
     let reach = NegativeReach::of(&search);

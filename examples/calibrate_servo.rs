@@ -1,4 +1,4 @@
-//! The calibration of the default servo against Table 2 (issue 13), repeatable:
+//! The calibration of the default servo against Table 2, repeatable:
 //!
 //! ```text
 //! cargo run --release --no-default-features --example calibrate_servo            # calibrate
