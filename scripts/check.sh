@@ -49,8 +49,11 @@ if [ -n "$bad" ]; then echo "robust-servo-app depends on: $bad" >&2; exit 1; fi
 step "build and clippy: every crate and target of the workspace"
 cargo test --workspace --all-targets --no-run
 
-step "build and clippy: the CLI without the gui feature"
-cargo build -p robust-servo --no-default-features
+# A check, not a build: the GUI crates widen the features of serde, num-traits, bytemuck,
+# either and zerocopy, so this variant recompiles them and everything above them (nalgebra, the
+# core); type-checking them is what this step is for, and costs a fraction of their codegen.
+step "check and clippy: the CLI without the gui feature"
+cargo check -p robust-servo --no-default-features
 
 step "waiting for the background line (system packages, wasm32 build)"
 if ! wait "$background"; then
