@@ -212,17 +212,20 @@ fn malformed_record_csv_shows_an_error_and_keeps_the_state() {
     assert!(h.query_by_label_contains("Error: bad_record.csv").is_some());
 }
 
-/// The longest a frame may take while a job runs, measured around each `h.step()` (one frame,
-/// whose input events were processed): an app frame takes 10 to 50 ms in a debug build on a
-/// loaded 2-core machine, work on the frame (the campaign's comparison with Table 2, 180 ms
+/// The most CPU time a frame may take on the test's thread while a job runs, measured around
+/// each `h.step()` (one frame, whose input events were processed): an app frame takes 10 to
+/// 50 ms in a debug build, work on the frame (the campaign's comparison with Table 2, 180 ms
 /// in a debug build; the servo's lambda limit, 460 ms; a whole campaign, seconds) does not fit.
+/// CPU time of this thread, not wall time: the job's worker thread and the other test binaries
+/// on a loaded 2-core machine delay a frame without being work done on it.
 const FRAME_GAP_BOUND: Duration = Duration::from_millis(150);
 /// The longest a cancelled job may take to be gone (its thread ended and joined), from the
 /// click on Cancel, frames included: the work stops within a model evaluation or one
 /// simulation (under 100 ms; about 1 ms measured), the rest is the frames that notice.
 const CANCEL_BOUND: Duration = Duration::from_millis(400);
 
-/// Frames while the job runs, as the native window would get them: each frame is timed, and
+/// Frames while the job runs, as the native window would get them: each frame's CPU time on
+/// this thread is measured, and
 /// after each one the app must have asked for the next one within its busy poll (the worker
 /// also wakes it with each report). Runs until `done` holds (or the job ended); returns the
 /// longest frame and the progress values seen, in order.
@@ -236,9 +239,8 @@ fn frames_while_busy(
     let mut progress = Vec::new();
     while h.state().ident.busy() && !done(h.state()) {
         assert!(start.elapsed() < limit, "the job did not end in {limit:?}");
-        let t = Instant::now();
-        h.step();
-        longest = longest.max(t.elapsed());
+        let (frame, ()) = crate::cpu_time::on_this_thread(|| h.step());
+        longest = longest.max(frame);
         if let Some(p) = h.state().ident.progress() {
             progress.push(p);
         }
@@ -304,11 +306,10 @@ fn campaign_runs_off_the_ui_thread_with_progress() {
         distinct >= 5,
         "the progress bar moved {distinct} times: {progress:?}"
     );
-    let t = Instant::now();
-    h.step();
+    let (frame, ()) = crate::cpu_time::on_this_thread(|| h.step());
     assert!(
-        t.elapsed() < FRAME_GAP_BOUND,
-        "the first frame with the results"
+        frame < FRAME_GAP_BOUND,
+        "the first frame with the results: {frame:?}"
     );
     let ident = &h.state().ident;
     assert!(ident.campaign.is_some() && ident.calibration.is_some());

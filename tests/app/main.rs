@@ -18,6 +18,8 @@
 mod cli_support;
 #[path = "../common/mod.rs"]
 mod common;
+#[path = "../common/cpu_time.rs"]
+mod cpu_time;
 
 mod fill_coverage;
 mod interaction;

@@ -139,8 +139,9 @@ fn the_reserved_id_paper_is_refused_in_a_teachers_file() {
     assert!(Lesson::from_json(&lesson_json("paper2", "Mine", &[FINE]), "m.json").is_ok());
 }
 
-/// Reading a family is linear in its members: 200k members take at most a few times 4 x
-/// 50k's (quadratic would be 16 x).
+/// Reading a family is linear in its members: 200k members take at most twice 4 x 50k's CPU
+/// time on this thread (quadratic would be 16 x). CPU time, not wall time: the other test
+/// binaries and the browser beside it on 2 cores stretch the wall clock, not the work.
 #[test]
 fn reading_a_family_is_linear_in_its_members() {
     let csv = |n: usize| {
@@ -152,11 +153,10 @@ fn reading_a_family_is_linear_in_its_members() {
     };
     let time = |n: usize| {
         let text = csv(n);
-        let t = std::time::Instant::now();
-        let f = Family::from_csv_str(&text, "f.csv").unwrap();
-        let dt = t.elapsed().as_secs_f64();
+        let (dt, f) =
+            crate::cpu_time::on_this_thread(|| Family::from_csv_str(&text, "f.csv").unwrap());
         assert_eq!(f.members().len(), n);
-        dt
+        dt.as_secs_f64()
     };
     let small = (0..3).map(|_| time(50_000)).fold(f64::INFINITY, f64::min);
     let large = (0..3).map(|_| time(200_000)).fold(f64::INFINITY, f64::min);

@@ -13,6 +13,8 @@
 mod cli_support;
 #[path = "../common/mod.rs"]
 mod common;
+#[path = "../common/cpu_time.rs"]
+mod cpu_time;
 
 mod cli_analysis;
 mod cli_app;
