@@ -13,7 +13,7 @@ use robust_servo_app::RobustServoApp;
 use robust_servo_app::derived::{REGION_RAYS, RegionState};
 use robust_servo_app::panels::Edit;
 use robust_servo_app::panels::plane::LEGEND;
-use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text, plane_kind};
+use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text};
 use robust_servo_app::platform::RectSink;
 use robust_servo_app::session::{Design, Session, View};
 use robust_servo_core::analysis::{
@@ -55,7 +55,7 @@ pub(crate) fn frame(h: &Harness<'static, RobustServoApp>, sink: &RectSink) -> Pl
         .unwrap_or_else(|| panic!("the plane was not drawn: {rects:?}"))
         .1;
     let app = h.state();
-    PlaneFrame::new(&app.derived, plane_kind(&app.session), rect)
+    PlaneFrame::new(&app.session, &app.derived, rect)
 }
 
 /// Presses at `from`, moves to `to` in ten steps, releases there.
@@ -142,6 +142,62 @@ fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
                 robust_servo_core::analysis::LoopAnalysis::new(&plant, &c, app.session.omega_rad_s);
             assert_eq!(app.derived.at_omega, at);
         }
+    }
+}
+
+/// A design point far outside the family's box (as a share link or a session file can place
+/// it) is in view: the box doubles on each axis until the point lies inside with a fifth to
+/// spare. The point dragged past the plot's edge stops at the edge of the frame it was pressed
+/// in (the plane does not rescale under the pointer); a point held at the edge of the
+/// family's own box leaves the box as it is.
+#[test]
+fn a_point_placed_outside_the_box_is_in_view_and_drags_in_its_frame() {
+    use robust_servo_app::session::FreeController;
+    use robust_servo_core::analysis::ControllerKind;
+    for size in SIZES {
+        let (h0, sink0) = harness_at(plane_session(), size, false);
+        let home = frame(&h0, &sink0);
+        let limit = h0.state().derived.imc_line.lambda_min_cdt.unwrap();
+        // 7 and 3 times the gains of lambda_min (CDT); the box is 2.5 times them.
+        let far = [7.0 * limit[0], 3.0 * limit[1]];
+        let session = Session {
+            design: Design::Free(FreeController {
+                controller: ControllerKind::Pd,
+                kp: far[0],
+                ki_per_s: 0.0,
+                kd_s: far[1],
+                tf_s: 0.0,
+            }),
+            ..plane_session()
+        };
+        let (mut h, sink) = harness_at(session, size, false);
+        let f = frame(&h, &sink);
+        assert_eq!(f.x_range[1] / home.x_range[1], 4.0, "{size:?}: {f:?}");
+        assert_eq!(f.y_range[1] / home.y_range[1], 2.0, "{size:?}: {f:?}");
+        assert_eq!(f.clamp(far), far, "{size:?}: the point is inside");
+        let at = f.to_screen(far);
+        assert!(f.plot.contains(at), "{size:?}: {at:?} in {:?}", f.plot);
+        // Pressed on it, dragged past the right edge, released there.
+        let past = egui::pos2(f.plot.right() + 60.0, at.y);
+        drag(&mut h, at, past);
+        let Design::Free(moved) = h.state().session.design else {
+            panic!("{size:?}: {:?}", h.state().session.design);
+        };
+        assert_eq!(moved.kp, f.x_range[1], "{size:?}: held at the edge");
+        let after = frame(&h, &sink);
+        assert!(after.x_range[1] >= f.x_range[1], "{size:?}: {after:?}");
+        assert!(after.plot.contains(after.to_screen([moved.kp, moved.kd_s])));
+
+        // The family's own box: the point dragged past its right edge stays at the edge,
+        // and the box is the same after the release.
+        let (mut h, sink) = (h0, sink0);
+        let from = home.to_screen(design_point(&h.state().session, &h.state().derived));
+        drag(&mut h, from, egui::pos2(home.plot.right() + 60.0, from.y));
+        let Design::Free(moved) = h.state().session.design else {
+            panic!("{size:?}: {:?}", h.state().session.design);
+        };
+        assert_eq!(moved.kp, home.x_range[1], "{size:?}");
+        assert_eq!(frame(&h, &sink), home, "{size:?}");
     }
 }
 

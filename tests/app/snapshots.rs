@@ -435,7 +435,7 @@ fn plane_region_paper_defaults() {
     // region says (computed here on its own), then the snapshot.
     use robust_servo_app::derived::REGION_RAYS;
     use robust_servo_app::panels::palette;
-    use robust_servo_app::panels::plane::{LEGEND, PlaneFrame, plane_kind};
+    use robust_servo_app::panels::plane::{LEGEND, PlaneFrame};
     use robust_servo_app::platform::RectSink;
     use robust_servo_core::analysis::{Controller, Plane, analyse_controller, region};
     use robust_servo_core::cancel::CancelToken;
@@ -452,7 +452,7 @@ fn plane_region_paper_defaults() {
         .expect("the plane was drawn")
         .1;
     let app = h.state();
-    let f = PlaneFrame::new(&app.derived, plane_kind(&app.session), rect);
+    let f = PlaneFrame::new(&app.session, &app.derived, rect);
     let plant = Family::table2().uncertain_plant();
     let reg = region(&plant, &Plane::pd(0.0), REGION_RAYS, &CancelToken::new()).unwrap();
     let texts = painted_texts(&h);

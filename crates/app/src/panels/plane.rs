@@ -114,18 +114,20 @@ pub struct PlaneFrame {
 }
 
 impl PlaneFrame {
-    /// The frame of the plane `kind` in the view's rect `rect`.
-    pub fn new(derived: &Derived, kind: ControllerKind, rect: egui::Rect) -> Self {
-        let plot = egui::Rect::from_min_max(
-            egui::pos2(rect.left() + AXIS_ROOM_PT.0, rect.top() + 8.0),
-            egui::pos2(rect.right() - 12.0, rect.bottom() - AXIS_ROOM_PT.1),
-        );
+    /// The frame of the design's plane in the view's rect `rect`: the family's box
+    /// ([`box_extent`]), doubled on an axis as often as it takes to hold a design point that
+    /// lies outside it (one placed by a link, a session or a lesson), with a fifth of the
+    /// extent to spare. A point inside the box never widens it, so a drag held to the box's
+    /// edge stays at the edge.
+    pub fn new(session: &Session, derived: &Derived, rect: egui::Rect) -> Self {
+        let kind = plane_kind(session);
+        let point = design_point(session, derived);
         let (x_max, y_max) = box_extent(derived, kind);
         let range = |max: f64| [-BOX_BELOW_ZERO * max, max];
         Self {
-            plot,
-            x_range: range(x_max),
-            y_range: range(y_max),
+            plot: plot_rect(rect),
+            x_range: range(fit_extent(x_max, point[0])),
+            y_range: range(fit_extent(y_max, point[1])),
         }
     }
 
@@ -156,6 +158,32 @@ impl PlaneFrame {
             p[1].clamp(self.y_range[0], self.y_range[1]),
         ]
     }
+}
+
+/// Where the axes' box is drawn inside the view's rect (room left for the tick labels).
+fn plot_rect(rect: egui::Rect) -> egui::Rect {
+    egui::Rect::from_min_max(
+        egui::pos2(rect.left() + AXIS_ROOM_PT.0, rect.top() + 8.0),
+        egui::pos2(rect.right() - 12.0, rect.bottom() - AXIS_ROOM_PT.1),
+    )
+}
+
+/// The axis extent `max` (the axis spans [-BOX_BELOW_ZERO max, max]) kept where it holds
+/// `p`, else doubled until `p` lies inside with a fifth of the extent to spare (at most 2^64
+/// times: a finite gain always fits).
+fn fit_extent(max: f64, p: f64) -> f64 {
+    let inside = |m: f64, room: f64| p <= room * m && p >= -room * BOX_BELOW_ZERO * m;
+    if !p.is_finite() || inside(max, 1.0) {
+        return max;
+    }
+    let mut m = max;
+    for _ in 0..64 {
+        m *= 2.0;
+        if inside(m, 0.8) {
+            break;
+        }
+    }
+    m
 }
 
 /// The view's extent on each axis: a multiple of the IMC-PD's gains at lambda_min (CDT), or
@@ -194,6 +222,12 @@ fn drag_id() -> egui::Id {
     egui::Id::unique("plane_point_dragged")
 }
 
+/// The frame's ranges held while the point is dragged (egui's temporary memory): the plane
+/// does not rescale under the pointer.
+fn drag_ranges_id() -> egui::Id {
+    egui::Id::unique("plane_drag_ranges")
+}
+
 /// The controller plane view in `ui`'s available rect; `gpu`: the region renderer is
 /// installed (without it the region is outlined only).
 pub fn show(
@@ -212,15 +246,31 @@ pub fn show(
     );
     let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
     super::note_rect("plane_plot", &response);
-    let frame = PlaneFrame::new(derived, kind, rect);
+    let held: Option<[[f64; 2]; 2]> = ui
+        .data(|d| d.get_temp::<bool>(drag_id()))
+        .unwrap_or(false)
+        .then(|| ui.data(|d| d.get_temp(drag_ranges_id())))
+        .flatten();
+    let frame = match held {
+        Some([x_range, y_range]) => PlaneFrame {
+            plot: plot_rect(rect),
+            x_range,
+            y_range,
+        },
+        None => PlaneFrame::new(session, derived, rect),
+    };
     let point = design_point(session, derived);
     let point_pos = frame.to_screen(frame.clamp(point));
 
-    // The drag: pressed on the point, it follows the pointer until released.
+    // The drag: pressed on the point, it follows the pointer until released, in the frame it
+    // was pressed in.
     if response.drag_started() {
         let origin = ui.input(|i| i.pointer.press_origin());
         let on_point = origin.is_some_and(|o| o.distance(point_pos) <= PICK_RADIUS_PT);
-        ui.data_mut(|d| d.insert_temp(drag_id(), on_point));
+        ui.data_mut(|d| {
+            d.insert_temp(drag_id(), on_point);
+            d.insert_temp(drag_ranges_id(), [frame.x_range, frame.y_range]);
+        });
     }
     let dragging = ui.data(|d| d.get_temp::<bool>(drag_id())).unwrap_or(false);
     if dragging

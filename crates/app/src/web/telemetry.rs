@@ -376,7 +376,7 @@ impl Telemetry {
         zoom: f32,
     ) {
         use crate::derived::RegionState;
-        use crate::panels::plane::{PlaneFrame, design_point, plane_kind};
+        use crate::panels::plane::{PlaneFrame, design_point};
         let (session, d) = (&app.session, &app.derived);
         let pair = |v: [f64; 2]| {
             let a = js_sys::Array::new();
@@ -427,7 +427,7 @@ impl Telemetry {
         let plane = match plane_rect {
             None => JsValue::NULL,
             Some(rect) => {
-                let f = PlaneFrame::new(d, plane_kind(session), rect);
+                let f = PlaneFrame::new(session, d, rect);
                 let o = js_sys::Object::new();
                 let plot = js_sys::Object::new();
                 set(&plot, "x", f64::from(f.plot.min.x * zoom));
