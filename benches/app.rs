@@ -51,9 +51,9 @@ fn main() {
         if mean < 16.0 { "met" } else { "MISSED" },
         if worst < 16.0 { "met" } else { "MISSED" }
     );
-    // Dragging the design point in the controller plane (the plane view shown), against the
-    // lambda slider's frame figure above (target: under it plus 1 ms), and the lambda slider
-    // dragged in the same plane view for a like-for-like view.
+    // Dragging the design point in the controller plane (the plane view shown, its region
+    // computed), against the lambda slider's frame figure above (target: under it plus 1 ms),
+    // and the lambda slider dragged in the same plane view for a like-for-like view.
     let mut plane_app = RobustServoApp::with_session(Session::default(), true);
     let p = robust_servo_app::frame_bench::plane_drag_frames(&mut plane_app, FRAMES);
     let mut plane_lambda_app = RobustServoApp::with_session(
@@ -63,6 +63,7 @@ fn main() {
         },
         true,
     );
+    robust_servo_app::frame_bench::wait_for_region(&mut plane_lambda_app);
     let pl = robust_servo_app::frame_bench::drag_frames(&mut plane_lambda_app, FRAMES);
     println!(
         "  plane drag: {FRAMES} frames moving a PD point (Kp of lambda 0.15 .. 0.6 .. 0.15 s,          Td 0.7 .. 1.3 tau0), plane view"

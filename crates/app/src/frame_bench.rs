@@ -86,15 +86,37 @@ pub fn drag_plane_point(
 
 /// Runs `frames` frames of a drag of the design point in the controller plane (the plane view
 /// shown; each frame one [`drag_plane_point`]: the controller analysis, curves, worst member
-/// and margins recomputed, the plane drawn) after 5 warm-up frames.
+/// and margins recomputed, the plane drawn) after 5 warm-up frames. The drag starts once the
+/// plane's region is there, as a user's does: the region is a job of its own, once per family
+/// and plane (its worker would share the cores with the frames it is not part of).
 pub fn plane_drag_frames(app: &mut RobustServoApp, frames: usize) -> DragTimings {
     app.apply(Edit::SetView(robust_servo_core::lesson::View::Plane));
+    wait_for_region(app);
     let plant = app.session.family.uncertain_plant();
     timed_frames(app, frames, |i| {
         Edit::SetDesign(crate::session::Design::Free(drag_plane_point(
             &plant, i, frames,
         )))
     })
+}
+
+/// Frames of the current view until its region job (the plane view's) has ended, at most
+/// 60 s: a drag timed after it times the drag alone.
+pub fn wait_for_region(app: &mut RobustServoApp) {
+    let ctx = egui::Context::default();
+    let start = Instant::now();
+    loop {
+        let out = ctx.run_ui(Default::default(), |ui| app.show(ui));
+        drop(out);
+        if (app.derived.current_region().is_some() && !app.region_jobs.busy())
+            || start.elapsed().as_secs() >= 60
+        {
+            break;
+        }
+        // Natively the job's worker thread runs it; in the browser each frame runs a slice.
+        #[cfg(not(target_arch = "wasm32"))]
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 }
 
 /// Runs `frames` frames that each go to the next step of the built-in lesson (cycling), as a
