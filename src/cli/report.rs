@@ -806,32 +806,23 @@ pub struct WorstReport {
     pub pole_verified: bool,
 }
 
-impl From<&robust_servo_core::analysis::WorstMember> for WorstReport {
-    fn from(w: &robust_servo_core::analysis::WorstMember) -> Self {
-        Self {
-            lambda_s: Some(w.lambda_s),
-            controller: None,
-            omega_rad_s: w.omega_rad_s,
-            plant: w.plant,
-            edge: w.edge.map(|e| e.label()),
-            kind: w.kind,
-            k_n: w.k_n,
-            destabilising: w.destabilising,
-            rightmost_pole: PoleReport {
-                re: w.rightmost_pole.re,
-                im: w.rightmost_pole.im,
-            },
-            pole_verified: w.pole_verified,
-        }
-    }
+/// The design a worst member belongs to: the IMC-PD of a lambda or any controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WorstDesign<'a> {
+    Lambda(f64),
+    Controller(&'a Controller),
 }
 
 impl WorstReport {
-    /// The worst member of the box under any controller `c`.
-    pub fn of_controller(c: &Controller, w: &robust_servo_core::analysis::ControllerWorst) -> Self {
+    /// The worst member `w` of the box under `design`.
+    pub fn new(design: WorstDesign, w: &robust_servo_core::analysis::WorstMember) -> Self {
+        let (lambda_s, controller) = match design {
+            WorstDesign::Lambda(l) => (Some(l), None),
+            WorstDesign::Controller(c) => (None, Some(ControllerGainsReport::from(c))),
+        };
         Self {
-            lambda_s: None,
-            controller: Some(ControllerGainsReport::from(c)),
+            lambda_s,
+            controller,
             omega_rad_s: w.omega_rad_s,
             plant: w.plant,
             edge: w.edge.map(|e| e.label()),

@@ -1,7 +1,9 @@
 //! `worst`, `margins` and `conservatism`: the worst case of the box.
 
 use super::{CliError, ControllerArgs, FamilyArg, parse_lambda, parse_omega, write_out};
-use crate::cli::report::{ConservatismReport, MarginsReport, WorstReport, to_json_text};
+use crate::cli::report::{
+    ConservatismReport, MarginsReport, WorstDesign, WorstReport, to_json_text,
+};
 use robust_servo_core::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
 use robust_servo_core::analysis::design::DesignSearch;
 use robust_servo_core::analysis::{
@@ -43,15 +45,16 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
             .check_omega(search.check_lambda(args.lambda)?, w)
             .map_err(|e| CliError::new(format!("--omega: {e}")))?;
     }
-    let w = worst_member(&search, args.lambda, args.omega)?;
-    let report = WorstReport::from(&w);
+    let lambda_s = search.check_lambda(args.lambda)?;
+    let w = worst_member(&search, lambda_s, args.omega)?;
+    let report = WorstReport::new(WorstDesign::Lambda(lambda_s), &w);
     if args.json {
         return write_out(out, &to_json_text(&report));
     }
     write_out(
         out,
         &worst_text(
-            &format!("at lambda = {} s", w.lambda_s),
+            &format!("at lambda = {lambda_s} s"),
             &report,
             &search.plant().nominal,
         ),
@@ -71,7 +74,7 @@ fn worst_controller(
     let w = a
         .worst_member(plant, args.omega)
         .map_err(|e| CliError::new(format!("--omega: {e}")))?;
-    let report = WorstReport::of_controller(c, &w);
+    let report = WorstReport::new(WorstDesign::Controller(c), &w);
     if args.json {
         return write_out(out, &to_json_text(&report));
     }

@@ -21,7 +21,7 @@
 //! Under the IMC-PD (the default design) every number is the lambda path's: the curves from
 //! the family's cache, lambda_min's verdicts, the worst member at the k_N peak. Under a free
 //! controller the same fields hold the controller analysis' results (the types are the ones
-//! both share: [`ControllerWorst`], [`ControllerMargins`], [`LoopAnalysis`]).
+//! both share: [`WorstMember`], [`ControllerMargins`], [`LoopAnalysis`]).
 
 use crate::error::AppError;
 use crate::session::{Design, Session, display_lambda_range_s, display_omega_range_rad_s};
@@ -32,9 +32,9 @@ use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::region::RegionRunner;
 use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
 use robust_servo_core::analysis::{
-    Conservatism, Controller, ControllerAnalysis, ControllerWorst, Curves, DesignSearch,
-    FamilyMargins, LoopAnalysis, NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts,
-    WorstMember, analyse_controller_in, conservatism, family_margins, gain_ray, worst_at_peak,
+    Conservatism, Controller, ControllerAnalysis, Curves, DesignSearch, FamilyMargins,
+    LoopAnalysis, NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts, WorstMember,
+    analyse_controller_in, conservatism, family_margins, gain_ray, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
@@ -252,7 +252,7 @@ pub struct Derived {
     pub curves: Curves,
     pub peaks: Peaks,
     /// The worst member (at the k_N peak; where the box is not robust, one that is unstable).
-    pub worst: Option<ControllerWorst>,
+    pub worst: Option<WorstMember>,
     /// The worst margins over the box.
     pub margins: Option<ControllerMargins>,
     /// The worst member's L(jw) on the curve grid.
@@ -394,20 +394,6 @@ struct DesignResults {
     free: Option<FreeAnalysis>,
     curves: Curves,
     peaks: Peaks,
-}
-
-/// The worst member of the lambda path as the controller analysis reports one.
-fn worst_of(w: WorstMember) -> ControllerWorst {
-    ControllerWorst {
-        omega_rad_s: w.omega_rad_s,
-        plant: w.plant,
-        edge: w.edge,
-        kind: w.kind,
-        k_n: w.k_n,
-        destabilising: w.destabilising,
-        rightmost_pole: w.rightmost_pole,
-        pole_verified: w.pole_verified,
-    }
 }
 
 /// The lambda path's margins as the controller analysis reports them.
@@ -573,9 +559,7 @@ impl Derived {
         match &self.free {
             None => {
                 let lambda_s = self.controller.lambda_s;
-                self.worst = worst_at_peak(&self.search, lambda_s, &self.peaks.cdt)
-                    .ok()
-                    .map(worst_of);
+                self.worst = worst_at_peak(&self.search, lambda_s, &self.peaks.cdt).ok();
                 self.margins = family_margins(&self.search, self.reach.as_ref(), lambda_s)
                     .ok()
                     .map(margins_of);
@@ -1029,7 +1013,7 @@ fn steps_for(
     session: &Session,
     plant: &UncertainPlant,
     design: StepDesign,
-    worst: Option<&ControllerWorst>,
+    worst: Option<&WorstMember>,
 ) -> StepsState {
     let servo = ServoParams::default();
     let nonlinear: Vec<NonlinearStep> = session

@@ -58,7 +58,9 @@ use super::margins::{
     DiskBounds, FamilyMargin, disk_bounds_toward, ms_toward, mt_toward,
     unit_circle_fractions_toward,
 };
-use super::{AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind};
+use super::{
+    AnalysisError, CRITICAL_POINT, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
+};
 use crate::model::{ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -96,21 +98,6 @@ pub struct ControllerAnalysis {
     pub event: Option<(f64, PlantParams)>,
     /// The frequencies the peaks were searched over, rad/s.
     pub omega_range_rad_s: [f64; 2],
-}
-
-/// The worst member under a controller.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ControllerWorst {
-    pub omega_rad_s: f64,
-    pub plant: PlantParams,
-    pub edge: Option<EdgeId>,
-    pub kind: WorstKind,
-    /// k_N at `omega_rad_s`.
-    pub k_n: f64,
-    /// Its closed loop has a pole with Re > 0.
-    pub destabilising: bool,
-    pub rightmost_pole: Complex64,
-    pub pole_verified: bool,
 }
 
 /// The frequency range of the peaks for `c` on `plant`.
@@ -443,7 +430,7 @@ impl ControllerAnalysis {
         &self,
         plant: &UncertainPlant,
         omega_rad_s: Option<f64>,
-    ) -> Result<ControllerWorst, AnalysisError> {
+    ) -> Result<WorstMember, AnalysisError> {
         let c = &self.controller;
         let w = match omega_rad_s {
             Some(w) if w.is_finite() && w > 0.0 => w,
@@ -490,16 +477,15 @@ impl ControllerAnalysis {
         }
         let (w, q, edge, kind, pole) = best;
         let k_n = LoopAnalysis::new(plant, c, w).cpr.k_n;
-        Ok(ControllerWorst {
-            omega_rad_s: w,
-            plant: q,
+        Ok(WorstMember::new(
+            w,
+            q,
             edge,
             kind,
             k_n,
-            destabilising: pole.pole.re > 1e-9 * pole.pole.norm(),
-            rightmost_pole: pole.pole,
-            pole_verified: pole.verified,
-        })
+            pole.pole,
+            pole.verified,
+        ))
     }
 
     /// The worst margins of the box under the controller (module docs).

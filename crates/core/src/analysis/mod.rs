@@ -37,9 +37,7 @@ pub mod worst;
 
 pub use conservatism::{Conservatism, RationalWeight, conservatism, member_lambda_limit};
 pub use controller::{Controller, ControllerError, ControllerKind};
-pub use controller_analysis::{
-    ControllerAnalysis, ControllerWorst, analyse_controller, analyse_controller_in,
-};
+pub use controller_analysis::{ControllerAnalysis, analyse_controller, analyse_controller_in};
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
 pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};

@@ -32,14 +32,16 @@ pub enum WorstKind {
     NegativeAxisReach,
 }
 
-/// The worst member at one lambda.
+/// The worst member of the box under one controller: the IMC-PD of a lambda ([`worst_member`],
+/// [`worst_at_peak`]) or any PD, PI or PID
+/// ([`crate::analysis::ControllerAnalysis::worst_member`]). The caller knows the controller.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WorstMember {
-    pub lambda_s: f64,
     /// The frequency it is the worst at, rad/s.
     pub omega_rad_s: f64,
     pub plant: PlantParams,
-    /// The edge of the box it lies on.
+    /// The edge of the box it lies on (None: a member inside a face or the box, e.g. the
+    /// nominal).
     pub edge: Option<EdgeId>,
     pub kind: WorstKind,
     /// k_N at `omega_rad_s`.
@@ -99,7 +101,6 @@ fn worst_at(
     at_peak: bool,
 ) -> Result<WorstMember, AnalysisError> {
     let plant = search.plant();
-    let lambda_s = controller.lambda_s;
     let at = FrequencyAnalysis::new(plant, controller, w);
     let (plant_q, edge) = match (at.cpr.edge, at.cpr.param_value) {
         (Some(i), Some(v)) => (
@@ -110,7 +111,6 @@ fn worst_at(
     };
     let pole = rightmost_pole(&plant_q, controller, Some(w));
     let mut worst = member(
-        lambda_s,
         w,
         plant_q,
         edge,
@@ -119,7 +119,7 @@ fn worst_at(
         pole,
     );
     if at_peak
-        && search.verdicts(lambda_s).cdt == super::Verdict::NotRobust
+        && search.verdicts(controller.lambda_s).cdt == super::Verdict::NotRobust
         && let Some(critical) = critical_member(search, controller)
     {
         worst = critical;
@@ -128,7 +128,6 @@ fn worst_at(
 }
 
 fn member(
-    lambda_s: f64,
     omega_rad_s: f64,
     plant: PlantParams,
     edge: Option<EdgeId>,
@@ -136,18 +135,41 @@ fn member(
     k_n: f64,
     pole: RightmostPole,
 ) -> WorstMember {
-    WorstMember {
-        lambda_s,
+    WorstMember::new(
         omega_rad_s,
         plant,
         edge,
         kind,
         k_n,
-        // Relative to the pole's own size, so that the test is the same at any time scale
-        // (a box whose poles sit at 1e-8 rad/s is as unstable as one at 1e3).
-        destabilising: pole.pole.re > 1e-9 * pole.pole.norm(),
-        rightmost_pole: pole.pole,
-        pole_verified: pole.verified,
+        pole.pole,
+        pole.verified,
+    )
+}
+
+impl WorstMember {
+    /// The member with its rightmost closed-loop pole `pole` (`pole_verified`: by the argument
+    /// principle); `destabilising` is read from the pole.
+    pub(crate) fn new(
+        omega_rad_s: f64,
+        plant: PlantParams,
+        edge: Option<EdgeId>,
+        kind: WorstKind,
+        k_n: f64,
+        pole: Complex64,
+        pole_verified: bool,
+    ) -> Self {
+        Self {
+            omega_rad_s,
+            plant,
+            edge,
+            kind,
+            k_n,
+            // Relative to the pole's own size, so that the test is the same at any time scale
+            // (a box whose poles sit at 1e-8 rad/s is as unstable as one at 1e3).
+            destabilising: pole.re > 1e-9 * pole.norm(),
+            rightmost_pole: pole,
+            pole_verified,
+        }
     }
 }
 
@@ -158,7 +180,6 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
     let at = FrequencyAnalysis::new(plant, controller, c.omega_rad_s);
     let pole = rightmost_pole(&c.plant, controller, Some(c.omega_rad_s));
     Some(member(
-        controller.lambda_s,
         c.omega_rad_s,
         c.plant,
         critical_edge(plant, &c.plant),
