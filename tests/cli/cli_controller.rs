@@ -3,8 +3,15 @@
 //! `valueset` and `worst` give the lambda path's numbers for the IMC-PD as a PD; bad controllers
 //! are refused with the flag named.
 
-use crate::cli_support::run_cli;
+use crate::cli_support::{run_cli, temp_file};
 use serde_json::Value;
+
+/// [`json`] of the command on `family` (None: Table 2).
+fn json_in(family: Option<&str>, args: &[&str]) -> Value {
+    let mut args = args.to_vec();
+    args.extend(family.iter().flat_map(|f| ["--family", f]));
+    json(&args)
+}
 
 fn json(args: &[&str]) -> Value {
     let (code, out, err) = run_cli(args);
@@ -452,37 +459,99 @@ fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
     );
 }
 
+/// Table 2 with every theta set to theta0: a box of zero theta width (theta- = theta+).
+fn fixed_theta_family() -> std::path::PathBuf {
+    let table2 = include_str!("../../assets/table2_family.csv");
+    let mut text = String::new();
+    for (i, line) in table2.lines().enumerate() {
+        let (head, _theta) = line.rsplit_once(',').unwrap();
+        text.push_str(head);
+        text.push_str(if i == 0 { ",theta\n" } else { ",0.1011\n" });
+    }
+    temp_file("cli-controller", "fixed_theta.csv", &text)
+}
+
+/// Whether `q` sits on the box edge `label` names (`K-edge (tau-, theta+)`): the two fixed
+/// parameters at those bounds of `box_` (exactly: a member on an edge is put on it), the
+/// varying one within its interval.
+fn on_edge(label: &str, q: &Value, box_: &Value) -> bool {
+    let (varying, fixed) = label.split_once("-edge (").unwrap();
+    let fixed = fixed.trim_end_matches(')');
+    let at_bounds = fixed.split(", ").all(|f| {
+        let (name, sign) = f.split_at(f.len() - 1);
+        let [lo, hi] = [0, 1].map(|i| box_[name][i].as_f64().unwrap());
+        q[name].as_f64() == Some(if sign == "-" { lo } else { hi })
+    });
+    let v = q[varying].as_f64().unwrap();
+    let [lo, hi] = [0, 1].map(|i| box_[varying][i].as_f64().unwrap());
+    at_bounds && lo <= v && v <= hi
+}
+
 #[test]
 fn worst_of_the_imc_pd_as_a_pd_gives_the_lambda_member() {
-    // Robust (0.265 s) and not (0.15 s): the member, its k_N and whether it is unstable.
-    for lambda in [0.265, 0.15] {
-        let l = lambda.to_string();
-        let (kp, kd) = imc_as_pd(lambda);
-        let imc = json(&["worst", "--lambda", &l, "--json"]);
-        let pd = json(&[
-            "worst",
-            "--controller",
-            "pd",
-            "--kp",
-            &kp,
-            "--kd",
-            &kd,
-            "--json",
-        ]);
-        assert_eq!(pd["controller"]["kind"], "pd");
-        assert!(pd.get("lambda_s").is_none());
-        assert_eq!(imc["destabilising"], pd["destabilising"], "lambda {lambda}");
-        assert_eq!(imc["kind"], pd["kind"], "lambda {lambda}");
-        for key in ["K", "tau", "theta"] {
-            let d = rel(&imc["plant"][key], &pd["plant"][key]);
-            assert!(d < 1e-4, "lambda {lambda} {key}: {d:e}");
+    // On both sides of lambda_min (CDT), for Table 2 (0.19599 s) and for a box of zero theta
+    // width: the member, its edge, kind, frequency, k_N and whether it is unstable.
+    let fixed = fixed_theta_family();
+    let fixed = fixed.to_str().unwrap();
+    for (family, lambdas) in [
+        (None, vec![0.1, 0.15, 0.19, 0.2, 0.265, 0.4]),
+        (Some(fixed), vec![0.1, 0.14, 0.16, 0.265]),
+    ] {
+        let analyze = json_in(family, &["analyze", "--json"]);
+        let lambda_min = analyze["lambda_min"]["cdt"].as_f64().unwrap();
+        let (k0, tau0) = (
+            analyze["nominal"]["K"].as_f64().unwrap(),
+            analyze["nominal"]["tau"].as_f64().unwrap(),
+        );
+        assert!(lambdas.iter().any(|&l| l < lambda_min) && lambdas.iter().any(|&l| l > lambda_min));
+        for lambda in lambdas {
+            let at = format!("{family:?} lambda {lambda}");
+            let l = lambda.to_string();
+            let imc = json_in(family, &["worst", "--lambda", &l, "--json"]);
+            let kp = format!("{:e}", 1.0 / (lambda * k0));
+            let kd = format!("{:e}", tau0 / (lambda * k0));
+            let pd = json_in(
+                family,
+                &[
+                    "worst",
+                    "--controller",
+                    "pd",
+                    "--kp",
+                    &kp,
+                    "--kd",
+                    &kd,
+                    "--json",
+                ],
+            );
+            assert_eq!(pd["controller"]["kind"], "pd");
+            assert!(pd.get("lambda_s").is_none());
+            assert_eq!(imc["destabilising"], pd["destabilising"], "{at}");
+            assert_eq!(imc["destabilising"], lambda < lambda_min, "{at}");
+            assert_eq!(imc["kind"], pd["kind"], "{at}");
+            let below = if lambda < lambda_min {
+                "negative_axis_reach"
+            } else {
+                "critical_perturbation"
+            };
+            assert_eq!(imc["kind"], below, "{at}");
+            // The same edge, and one the member lies on.
+            assert_eq!(imc["edge"], pd["edge"], "{at}");
+            let edge = imc["edge"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{at}: no edge"));
+            assert!(on_edge(edge, &imc["plant"], &analyze["box"]), "{at}: {imc}");
+            assert!(on_edge(edge, &pd["plant"], &analyze["box"]), "{at}: {pd}");
+            for key in ["K", "tau", "theta"] {
+                let d = rel(&imc["plant"][key], &pd["plant"][key]);
+                assert!(d < 1e-6, "{at} {key}: {d:e}");
+            }
+            for key in ["omega_rad_s", "k_n"] {
+                let d = rel(&imc[key], &pd[key]);
+                assert!(d < 1e-6, "{at} {key}: {d:e}");
+            }
+            let d = rel(&imc["rightmost_pole"]["re"], &pd["rightmost_pole"]["re"]);
+            assert!(d < 1e-3, "{at} pole: {d:e}");
         }
-        for key in ["omega_rad_s", "k_n"] {
-            let d = rel(&imc[key], &pd[key]);
-            assert!(d < 1e-4, "lambda {lambda} {key}: {d:e}");
-        }
-        let d = rel(&imc["rightmost_pole"]["re"], &pd["rightmost_pole"]["re"]);
-        assert!(d < 1e-3, "lambda {lambda} pole: {d:e}");
     }
     let (code, out, err) = run_cli(&["worst", "--controller", "pi", "--kp", "0.3", "--ki", "0.2"]);
     assert_eq!(code, 0, "{err}");

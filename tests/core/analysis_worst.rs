@@ -339,3 +339,80 @@ fn a_one_member_family_has_that_members_margins_and_a_delay_free_one_no_gain_mar
         m.ms
     );
 }
+
+#[test]
+fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
+    use robust_servo_core::analysis::EdgeId;
+    use robust_servo_core::analysis::valueset::Bound;
+    use robust_servo_core::model::{Interval, Param, ParamBox};
+    let b = ParamBox {
+        k: Interval::new(2.0, 3.0),
+        tau: Interval::new(0.1, 0.4),
+        theta: Interval::new(0.07, 0.15),
+    };
+    let edge = |varying, fixed| Some(EdgeId { varying, fixed });
+    // Interior of a tau-edge: named by it, unchanged.
+    let q = PlantParams::new(3.0, 0.25, 0.15);
+    assert_eq!(
+        EdgeId::of_member(&b, &q),
+        (
+            edge(
+                Param::Tau,
+                [(Param::K, Bound::Hi), (Param::Theta, Bound::Hi)]
+            ),
+            q
+        )
+    );
+    // A vertex reached to rounding (theta 2.7e-16 inside, as a search lands there): its
+    // K-edge, the member put on the vertex exactly.
+    let near = PlantParams::new(3.0, 0.1, 0.15 - 2.7e-16);
+    let (id, on) = EdgeId::of_member(&b, &near);
+    assert_eq!(
+        id,
+        edge(
+            Param::K,
+            [(Param::Tau, Bound::Lo), (Param::Theta, Bound::Hi)]
+        )
+    );
+    assert_eq!(on, PlantParams::new(3.0, 0.1, 0.15));
+    // 1e-6 of the width inside is not rounding: a theta-edge member.
+    let inside = PlantParams::new(3.0, 0.1, 0.15 - 0.08e-6);
+    assert_eq!(
+        EdgeId::of_member(&b, &inside),
+        (
+            edge(
+                Param::Theta,
+                [(Param::K, Bound::Hi), (Param::Tau, Bound::Lo)]
+            ),
+            inside
+        )
+    );
+    // On a face, or inside: no edge.
+    for q in [
+        PlantParams::new(3.0, 0.2, 0.1),
+        PlantParams::new(2.5, 0.2, 0.1),
+    ] {
+        assert_eq!(EdgeId::of_member(&b, &q), (None, q));
+    }
+    // Zero theta width: theta sits at both bounds, named by theta-.
+    let thin = ParamBox {
+        theta: Interval::new(0.1, 0.1),
+        ..b
+    };
+    let q = PlantParams::new(2.5, 0.4, 0.1);
+    assert_eq!(
+        EdgeId::of_member(&thin, &q).0,
+        edge(
+            Param::K,
+            [(Param::Tau, Bound::Hi), (Param::Theta, Bound::Lo)]
+        )
+    );
+    // A point box has no edges.
+    let point = ParamBox {
+        k: Interval::new(2.0, 2.0),
+        tau: Interval::new(0.1, 0.1),
+        theta: Interval::new(0.1, 0.1),
+    };
+    let q = PlantParams::new(2.0, 0.1, 0.1);
+    assert_eq!(EdgeId::of_member(&point, &q), (None, q));
+}

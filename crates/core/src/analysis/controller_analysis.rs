@@ -24,7 +24,10 @@
 //!   perturbation point (Eq. 33); where the box is not robust, among that one, the member through
 //!   -1 and the members at the ends of the trace's component holding 1, the one whose rightmost
 //!   closed-loop pole lies farthest right (Newton on the characteristic quasi-polynomial,
-//!   checked by the argument principle).
+//!   checked by the argument principle); on a tie (poles within 1e-9 of their size, often one
+//!   member reached both ways) a member of the trace, as the lambda path names the box's
+//!   critical member below lambda_min. Members on an edge are named by it
+//!   ([`EdgeId::of_member`]), as the lambda path names them, vertices alike.
 //! * The margins of the box: the gain margin is the robust gain margin; Ms = max 1/dist(-1, V),
 //!   Mt = max |z/(1 + z)| over V, the phase margin min over the members' gain crossovers of
 //!   pi + Phi (the edge images' intersections with the unit circle, Phi the continuous phase of
@@ -58,8 +61,9 @@ use super::margins::{
     DiskBounds, FamilyMargin, disk_bounds_toward, ms_toward, mt_toward,
     unit_circle_fractions_toward,
 };
+use super::worst::cpr_member;
 use super::{
-    AnalysisError, CRITICAL_POINT, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
+    AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
 };
 use crate::model::{ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
@@ -76,6 +80,9 @@ const MAX_POINTS: i64 = 1_000_000;
 /// margins ([`super::margins`]).
 const MARGIN_REFINED: usize = 2;
 const MARGIN_GOLDEN_STEPS: usize = 30;
+/// Rightmost poles closer than this, relative to the pole's size, are taken as one (the worst
+/// member's choice between a CPR member and a member reaching the negative real axis).
+const POLE_TIE_REL: f64 = 1e-9;
 
 /// Both verdicts and the nominal's stability under C.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -438,13 +445,7 @@ impl ControllerAnalysis {
             None => self.peaks.cdt.omega_rad_s.max(self.omega_range_rad_s[0]),
         };
         let at = LoopAnalysis::new(plant, c, w);
-        let (q, edge) = match (at.cpr.edge, at.cpr.param_value) {
-            (Some(i), Some(v)) => (
-                at.value_set.edge_member(i, v),
-                Some(at.value_set.edges[i].id),
-            ),
-            _ => (plant.nominal, None),
-        };
+        let (edge, q) = cpr_member(&at.value_set, &at.cpr);
         let range = self.ray.omega_range_rad_s;
         let mut best = (
             w,
@@ -468,11 +469,25 @@ impl ControllerAnalysis {
             if !self.verdicts.nominal_stable {
                 candidates.push((w, plant.nominal));
             }
+            let mut farthest: Option<(f64, PlantParams, Option<EdgeId>, Pole)> = None;
             for (wc, qc) in candidates {
+                // The trace's members lie on a face of the box to rounding: on an edge, they
+                // are moved onto it and named by it, as the lambda path names its members.
+                let (edge, qc) = EdgeId::of_member(&plant.param_box, &qc);
                 let pole = member_pole(c, &qc, range, wc);
-                if pole.pole.re > best.4.pole.re {
-                    best = (wc, qc, None, WorstKind::NegativeAxisReach, pole);
+                if farthest.is_none_or(|f| pole.pole.re > f.3.pole.re) {
+                    farthest = Some((wc, qc, edge, pole));
                 }
+            }
+            // The member reaching out on the negative real axis is the worst (as the lambda
+            // path's box critical member below lambda_min) unless the CPR member's pole lies
+            // clearly further right: the two are often one member (a vertex), whose poles then
+            // agree only to rounding.
+            let cpr_re = best.4.pole.re - POLE_TIE_REL * best.4.pole.norm();
+            if let Some((wc, qc, edge, pole)) = farthest
+                && pole.pole.re >= cpr_re
+            {
+                best = (wc, qc, edge, WorstKind::NegativeAxisReach, pole);
             }
         }
         let (w, q, edge, kind, pole) = best;

@@ -48,7 +48,61 @@ pub struct EdgeId {
     pub fixed: [(Param, Bound); 2],
 }
 
+/// Distance, relative to the interval's width, within which a computed member sits at a bound
+/// of the box (at least a few ulps of the bound, for a parameter of zero width): members found
+/// by a search (the gain ray's trace) land on a face only to rounding.
+const AT_BOUND_REL: f64 = 1e-9;
+
 impl EdgeId {
+    /// The edge of `b` that member `q` lies on, and `q` moved onto it exactly (each parameter
+    /// within rounding of a bound, [`AT_BOUND_REL`] of the width, put at it); None and `q` as
+    /// it is in a point box or unless two of its parameters sit at a bound. At a vertex its
+    /// K-edge is named (the value set's first edges are its K-edges); a parameter of zero width
+    /// sits at both bounds and is named by its lower one (the value set's first of the two).
+    pub fn of_member(b: &crate::model::ParamBox, q: &PlantParams) -> (Option<EdgeId>, PlantParams) {
+        let at = |v: f64, iv: crate::model::Interval| {
+            let tol =
+                (AT_BOUND_REL * iv.width()).max(8.0 * f64::EPSILON * iv.lo.abs().max(iv.hi.abs()));
+            if (v - iv.lo).abs() <= tol {
+                Some(Bound::Lo)
+            } else if (v - iv.hi).abs() <= tol {
+                Some(Bound::Hi)
+            } else {
+                None
+            }
+        };
+        if [b.k, b.tau, b.theta].iter().all(|iv| iv.width() == 0.0) {
+            // A point box has no edge.
+            return (None, *q);
+        }
+        let (k, tau, theta) = (at(q.k, b.k), at(q.tau, b.tau), at(q.theta, b.theta));
+        let id = match (k, tau, theta) {
+            (_, Some(bt), Some(bth)) => EdgeId {
+                varying: Param::K,
+                fixed: [(Param::Tau, bt), (Param::Theta, bth)],
+            },
+            (Some(bk), Some(bt), None) => EdgeId {
+                varying: Param::Theta,
+                fixed: [(Param::K, bk), (Param::Tau, bt)],
+            },
+            (Some(bk), None, Some(bth)) => EdgeId {
+                varying: Param::Tau,
+                fixed: [(Param::K, bk), (Param::Theta, bth)],
+            },
+            _ => return (None, *q),
+        };
+        // Every parameter at a bound is put there (a vertex's three).
+        let snap = |v: f64, at: Option<Bound>, iv: crate::model::Interval| {
+            at.map_or(v, |bound| bound.pick(iv.lo, iv.hi))
+        };
+        let on = PlantParams::new(
+            snap(q.k, k, b.k),
+            snap(q.tau, tau, b.tau),
+            snap(q.theta, theta, b.theta),
+        );
+        (Some(id), on)
+    }
+
     /// A short label such as `K-edge (tau hi, theta lo)`.
     pub fn label(&self) -> String {
         let b = |b: Bound| if b == Bound::Lo { "-" } else { "+" };

@@ -4,7 +4,8 @@
 //! * At a frequency w the critical perturbation radius rho_c is attained at a point of an edge
 //!   image (Appendix, Eq. 33), known with its edge and the value of the edge's varying
 //!   parameter; the box point q with L(jw, q) at that point is the worst member at w. Without
-//!   a frequency, w is where k_N peaks (Eq. 22).
+//!   a frequency, w is where k_N peaks (Eq. 22). A member is named by the edge it lies on
+//!   ([`EdgeId::of_member`]: a vertex by its K-edge, whichever edge the search landed on).
 //! * At or below lambda_min (CDT) the box's critical member ([`crate::analysis::stability_limit`]:
 //!   K+, theta+ and the tau whose first phase crossover reaches farthest out on the negative
 //!   real axis, x_0) is returned instead: its Nyquist curve crosses the negative real axis at
@@ -17,7 +18,7 @@
 
 use super::design::{DesignSearch, Peak, RobustnessTest};
 use super::poles::{RightmostPole, rightmost_pole};
-use super::{AnalysisError, EdgeId, FrequencyAnalysis};
+use super::{AnalysisError, Cpr, EdgeId, FrequencyAnalysis, ValueSet};
 use crate::model::{ImcPd, PlantParams};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -76,6 +77,24 @@ pub fn worst_member(
     worst_at(search, &controller, w, false)
 }
 
+/// The box point at the critical perturbation point `cpr` of `vs` and its edge (the nominal and
+/// None where no edge attains rho_c). A point within rounding of a vertex is moved onto it and
+/// named by [`EdgeId::of_member`]: the same member is named alike whichever of its edges the
+/// search landed on, at any frequency and under any controller.
+pub(crate) fn cpr_member(vs: &ValueSet, cpr: &Cpr) -> (Option<EdgeId>, PlantParams) {
+    match (cpr.edge, cpr.param_value) {
+        (Some(i), Some(v)) => {
+            let on_edge = vs.edge_member(i, v);
+            match EdgeId::of_member(vs.param_box(), &on_edge) {
+                (Some(e), q) => (Some(e), q),
+                // A point box: the value set's own edge.
+                (None, q) => (Some(vs.edges[i].id), q),
+            }
+        }
+        _ => (None, *vs.nominal()),
+    }
+}
+
 /// The worst member at `lambda_s` at the k_N peak `peak` (already computed, e.g. with the
 /// curves); below lambda_min (CDT) an unstable one.
 pub fn worst_at_peak(
@@ -102,13 +121,7 @@ fn worst_at(
 ) -> Result<WorstMember, AnalysisError> {
     let plant = search.plant();
     let at = FrequencyAnalysis::new(plant, controller, w);
-    let (plant_q, edge) = match (at.cpr.edge, at.cpr.param_value) {
-        (Some(i), Some(v)) => (
-            at.value_set.edge_member(i, v),
-            Some(at.value_set.edges[i].id),
-        ),
-        _ => (plant.nominal, None),
-    };
+    let (edge, plant_q) = cpr_member(&at.value_set, &at.cpr);
     let pole = rightmost_pole(&plant_q, controller, Some(w));
     let mut worst = member(
         w,
@@ -177,39 +190,16 @@ impl WorstMember {
 fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMember> {
     let c = search.critical_member()?;
     let plant = search.plant();
+    // K+ and theta+: on a tau-edge, or at a vertex.
+    let (edge, q) = EdgeId::of_member(&plant.param_box, &c.plant);
     let at = FrequencyAnalysis::new(plant, controller, c.omega_rad_s);
-    let pole = rightmost_pole(&c.plant, controller, Some(c.omega_rad_s));
+    let pole = rightmost_pole(&q, controller, Some(c.omega_rad_s));
     Some(member(
         c.omega_rad_s,
-        c.plant,
-        critical_edge(plant, &c.plant),
+        q,
+        edge,
         WorstKind::NegativeAxisReach,
         at.cpr.k_n,
         pole,
     ))
-}
-
-/// The edge of the box a member at K+ and theta+ lies on: a tau-edge, or a K- or theta-edge
-/// where tau sits at one of its bounds.
-fn critical_edge(plant: &crate::model::UncertainPlant, q: &PlantParams) -> Option<EdgeId> {
-    use super::valueset::Bound;
-    use crate::model::Param;
-    let b = &plant.param_box;
-    let tau_bound = if q.tau <= b.tau.lo {
-        Some(Bound::Lo)
-    } else if q.tau >= b.tau.hi {
-        Some(Bound::Hi)
-    } else {
-        None
-    };
-    Some(match tau_bound {
-        Some(bt) => EdgeId {
-            varying: Param::K,
-            fixed: [(Param::Tau, bt), (Param::Theta, Bound::Hi)],
-        },
-        None => EdgeId {
-            varying: Param::Tau,
-            fixed: [(Param::K, Bound::Hi), (Param::Theta, Bound::Hi)],
-        },
-    })
 }
