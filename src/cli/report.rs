@@ -419,6 +419,11 @@ pub enum SimulatedController {
 pub struct SimulateReport<'a> {
     pub model: LoopModel,
     pub controller: SimulatedController,
+    /// The derivative filter time constant Tf of the controller that ran, s: on the nonlinear
+    /// model the sampled controller's (`--tf`, or where none is given the rig's
+    /// `derivative_filter_ratio |Kd/Kp|`; the IMC-PD's `derivative_filter_ratio Td`), on the
+    /// linear model the continuous controller's (`--tf`, else 0; the IMC-PD's T0: 0).
+    pub tf_s: f64,
     /// Set-point step, rev.
     pub step: f64,
     pub t: &'a [f64],
@@ -436,6 +441,7 @@ impl<'a> SimulateReport<'a> {
     pub fn new(
         model: LoopModel,
         controller: SimulatedController,
+        tf_s: f64,
         step_rev: f64,
         response: &'a StepResponse,
     ) -> Self {
@@ -443,6 +449,7 @@ impl<'a> SimulateReport<'a> {
         Self {
             model,
             controller,
+            tf_s,
             step: step_rev,
             t: &s.t_s,
             r: &s.r_rev,

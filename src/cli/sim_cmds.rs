@@ -97,7 +97,7 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
     let f = load_family(family.family.as_ref())?;
     let nominal = f.nominal();
     let servo = ServoParams::default();
-    let (resp, design) = match controller.resolve_for(&f.uncertain_plant())? {
+    let (resp, design, tf_s) = match controller.resolve_for(&f.uncertain_plant())? {
         Some(c) => {
             let resp = match model {
                 SimModel::Nonlinear => {
@@ -118,9 +118,16 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
                     design_flag(None, Some(&c))
                 )));
             }
+            let tf_s = match model {
+                SimModel::Nonlinear => {
+                    sim::SampledController::rig(&c, &servo).derivative_filter_s()
+                }
+                SimModel::Linear => c.tf_s(),
+            };
             (
                 resp,
                 SimulatedController::Gains(ControllerGainsReport::from(&c)),
+                tf_s,
             )
         }
         None => {
@@ -134,14 +141,32 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
                 SimModel::Linear => sim::simulate_step_linear(&nominal, &c, step, duration)?,
             };
             check_response_finite(&resp, lambda, &nominal)?;
-            (resp, SimulatedController::Imc(ControllerReport::from(&c)))
+            // The exact nominal loop T0 is the unfiltered IMC-PD's.
+            let tf_s = match model {
+                SimModel::Nonlinear => {
+                    sim::SampledController::imc_pd(&c, servo.derivative_filter_ratio)
+                        .derivative_filter_s()
+                }
+                SimModel::Linear => 0.0,
+            };
+            (
+                resp,
+                SimulatedController::Imc(ControllerReport::from(&c)),
+                tf_s,
+            )
         }
     };
     let text = match format {
         Format::Csv => {
             return resp.signals.write_csv(&mut *out).map_err(csv_write_error);
         }
-        Format::Json => to_json_text(&SimulateReport::new(model.into(), design, step, &resp)),
+        Format::Json => to_json_text(&SimulateReport::new(
+            model.into(),
+            design,
+            tf_s,
+            step,
+            &resp,
+        )),
     };
     write_out(out, &text)
 }

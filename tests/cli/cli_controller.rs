@@ -284,6 +284,68 @@ fn simulate_of_the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
 }
 
 #[test]
+fn simulate_reports_the_derivative_filter_the_controller_ran_with() {
+    let servo = robust_servo_core::sim::ServoParams::default();
+    let sim = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "--step",
+            "0.5",
+            "--duration",
+            "1",
+            "--format",
+            "json",
+        ];
+        args.extend_from_slice(extra);
+        json(&args)
+    };
+    let tf = |v: &Value| v["tf_s"].as_f64().unwrap_or_else(|| panic!("no tf_s: {v}"));
+    let pd = ["--controller", "pd", "--kp", "1.6", "--kd", "0.33"];
+    // Given: the value of --tf, on both models.
+    for model in ["nonlinear", "linear"] {
+        let mut args = pd.to_vec();
+        args.extend(["--tf", "0.02", "--model", model]);
+        let v = sim(&args);
+        assert_eq!(tf(&v), 0.02, "{model}");
+        assert_eq!(v["controller"]["Tf"].as_f64(), Some(0.02), "{model}");
+    }
+    // Not given: on the servo the rig's filter, ratio |Kd/Kp|, at least a sampling period
+    // here; the response is the one with that --tf given.
+    let rig = sim(&pd);
+    let default = tf(&rig);
+    assert_eq!(
+        default,
+        servo.derivative_filter_ratio * (0.33f64 / 1.6).abs()
+    );
+    assert!(
+        default > 0.0 && default >= servo.sample_period_s,
+        "{default}"
+    );
+    assert_eq!(rig["controller"]["Tf"].as_f64(), Some(0.0));
+    let mut args = pd.to_vec();
+    let given = format!("{default:e}");
+    args.extend(["--tf", given.as_str()]);
+    let explicit = sim(&args);
+    assert_eq!(tf(&explicit), default);
+    for key in ["y", "u"] {
+        assert_eq!(numbers(&rig[key]), numbers(&explicit[key]), "{key}");
+    }
+    // The continuous controller has none unless given; a PI has no derivative to filter.
+    let mut args = pd.to_vec();
+    args.extend(["--model", "linear"]);
+    assert_eq!(tf(&sim(&args)), 0.0);
+    assert_eq!(
+        tf(&sim(&["--controller", "pi", "--kp", "0.5", "--ki", "0.2"])),
+        0.0
+    );
+    // The IMC-PD: the digital one's ratio Td on the servo, none in T0.
+    let imc = sim(&["--lambda", "0.265"]);
+    let td = imc["controller"]["Td"].as_f64().unwrap();
+    assert_eq!(tf(&imc), servo.derivative_filter_ratio * td);
+    assert_eq!(tf(&sim(&["--lambda", "0.265", "--model", "linear"])), 0.0);
+}
+
+#[test]
 fn simulate_runs_a_pi_and_a_pid_and_refuses_bad_controllers() {
     let pi = json(&[
         "simulate",

@@ -157,6 +157,14 @@ impl SampledController {
         Self::pid(c, tf_s, servo.saturation_output_limit())
     }
 
+    /// The derivative filter's time constant Tf, s (0: none, or no derivative term).
+    pub fn derivative_filter_s(&self) -> f64 {
+        match self {
+            Self::Proportional { .. } => 0.0,
+            Self::ImcPd { tf_s, .. } | Self::Pid { tf_s, .. } => *tf_s,
+        }
+    }
+
     /// The integral term I_k of a PI or PID (None for the other controllers).
     pub fn integral(&self) -> Option<f64> {
         match self {
