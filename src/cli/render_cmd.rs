@@ -2,13 +2,15 @@
 //! The same code draws them as in the window (egui + our wgpu renderers), on an offscreen wgpu
 //! device; where no GPU adapter exists (not even a software one) it fails with exit code 2.
 //! The controller plane (`--view region`, `--tab plane`) is drawn with its region computed
-//! first (the window's job, run to its end).
+//! first (the window's job, run to its end). `--controller pd|pi|pid` sets the design point as
+//! a point dragged in the controller plane does (the session's free design); every view then
+//! follows it.
 
-use super::{CliError, FamilyArg, parse_lambda, write_out};
+use super::{CliError, ControllerArgs, FamilyArg, parse_lambda, write_out};
 use clap::ValueEnum;
 use robust_servo_app::RobustServoApp;
 use robust_servo_app::render::offscreen::Offscreen;
-use robust_servo_app::session::{Session, ThemeChoice, View};
+use robust_servo_app::session::{Design, FreeController, Session, ThemeChoice, View};
 use std::path::PathBuf;
 
 /// Which frame to render.
@@ -20,7 +22,8 @@ pub enum RenderView {
     Curves,
     Steps,
     /// The controller plane with the region of robust controllers (the PD plane of the IMC-PD
-    /// at --lambda): the nominal, box (CDT) and disk test's regions, the IMC-PD line.
+    /// at --lambda, or the plane of --controller): the nominal, box (CDT) and disk test's
+    /// regions, the IMC-PD line.
     Region,
 }
 
@@ -68,8 +71,12 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE.png")]
     pub out: PathBuf,
     /// IMC filter time constant lambda, seconds.
-    #[arg(long, default_value_t = 0.265, value_parser = parse_lambda)]
+    #[arg(long, default_value_t = 0.265, value_parser = parse_lambda, conflicts_with = "controller")]
     pub lambda: f64,
+    // The design point: a PD, PI or PID instead of the IMC-PD of --lambda, as a point dragged
+    // in the controller plane sets it.
+    #[command(flatten)]
+    pub controller: ControllerArgs,
     /// Frequency w of the Nyquist view, rad/s (0.1 .. 300).
     #[arg(long, default_value_t = 5.0)]
     pub omega: f64,
@@ -91,7 +98,7 @@ pub struct RenderArgs {
     pub presentation: bool,
     /// A lesson step (its id or 1-based number) to draw, with its state, highlights and the
     /// lesson panel (a handout); --lambda, --omega and --view are then the step's.
-    #[arg(long, value_name = "STEP")]
+    #[arg(long, value_name = "STEP", conflicts_with = "controller")]
     pub lesson: Option<String>,
     /// The lesson file the step is in (default: the built-in lesson of the paper).
     #[arg(long, value_name = "FILE.json", requires = "lesson")]
@@ -147,9 +154,14 @@ fn open_step(
 
 pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     let family = robust_servo_core::model::load_family(req.family.family.as_ref())?;
+    let design = match req.controller.resolve_for(&family.uncertain_plant())? {
+        Some(c) => Design::Free(FreeController::of(c.kind(), &c)),
+        None => Design::ImcPd,
+    };
     let session = Session {
         family,
         lambda_s: req.lambda,
+        design,
         omega_rad_s: req.omega,
         theme: match req.theme {
             RenderTheme::Light => ThemeChoice::Light,

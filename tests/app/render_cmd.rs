@@ -403,3 +403,147 @@ fn the_nyquist_legend_keeps_clear_of_the_critical_point() {
     }
     assert!(moved > 0);
 }
+
+/// `render --controller`: the design point set to a free controller. The IMC-PD of lambda
+/// written as a PD draws the `--lambda` frame (within the snapshots' pixel budget, kittest.toml;
+/// below the curves view's title, which names the design); a lambda other than the default, so
+/// that a render ignoring `--controller` (the default lambda's frame) fails. Another PD draws
+/// another picture. Bad combinations exit 2 before drawing.
+#[test]
+fn render_draws_a_free_controller_as_the_design_point() {
+    use egui_kittest::{SnapshotOptions, try_image_snapshot_options};
+    let dir = std::env::temp_dir().join(format!("robust_servo_free_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let nominal = robust_servo_core::model::Family::table2().nominal();
+    let lambda = 0.2;
+    let kp = format!("{:e}", 1.0 / (lambda * nominal.k));
+    let kd = format!("{:e}", nominal.tau / (lambda * nominal.k));
+    // Rows of the frame compared: the curves view's below its title row.
+    let below_title = |view: &str| if view == "curves" { 32 } else { 0 };
+    let render = |name: &str, view: &str, design: &[&str]| {
+        let out = dir.join(format!("{name}.png"));
+        let r = robust_servo()
+            .args(["render", "--out", out.to_str().unwrap(), "--view", view])
+            .args(["--width", "640", "--height", "400"])
+            .args(design)
+            .output()
+            .unwrap();
+        assert!(
+            r.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        let img = image::open(&out).unwrap().to_rgba8();
+        let top = below_title(view);
+        let kept = image::imageops::crop_imm(&img, 0, top, img.width(), img.height() - top);
+        let kept = kept.to_image();
+        // The compared rows are what `matches` reads back as `name`.png.
+        kept.save(&out).unwrap();
+        kept
+    };
+    // The snapshots' comparison (kittest.toml's threshold and pixel budget) of `img` against
+    // the rows `render` saved as `name`.png.
+    let options = SnapshotOptions::new().output_path(&dir);
+    let matches = |img: &image::RgbaImage, name: &str| {
+        try_image_snapshot_options(img, name, &options).is_ok()
+    };
+    let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
+    };
+    let pd = [
+        "--controller",
+        "pd",
+        "--kp",
+        kp.as_str(),
+        "--kd",
+        kd.as_str(),
+    ];
+    // Under UPDATE_SNAPSHOTS kittest saves `img` as the reference instead of comparing.
+    let compare = std::env::var_os("UPDATE_SNAPSHOTS").is_none();
+    for view in ["curves", "nyquist"].into_iter().filter(|_| compare) {
+        let imc = render(&format!("{view}_imc"), view, &["--lambda", "0.2"]);
+        let default = render(&format!("{view}_default"), view, &[]);
+        assert!(
+            !matches(&default, &format!("{view}_imc")),
+            "{view}: lambda 0.265 draws lambda 0.2's frame"
+        );
+        let free = render(&format!("{view}_free"), view, &pd);
+        assert!(
+            matches(&free, &format!("{view}_imc")),
+            "{view}: the IMC-PD as a PD differs from --lambda in {} px",
+            differing(&free, &imc)
+        );
+        let other = render(
+            &format!("{view}_other"),
+            view,
+            &["--controller", "pd", "--kp", "1.6", "--kd", "0.6"],
+        );
+        let n = differing(&other, &imc);
+        eprintln!(
+            "{view}: the IMC-PD as a PD differs from --lambda in {} px, another PD in {n} px",
+            differing(&free, &imc)
+        );
+        assert!(
+            !matches(&other, &format!("{view}_imc")) && n > 1000,
+            "{view}: another PD differs in {n} px only"
+        );
+    }
+    // Every view draws a free PI (the region view: the PI plane's region).
+    for view in ["app", "steps", "region"] {
+        render(
+            &format!("{view}_pi"),
+            view,
+            &["--controller", "pi", "--kp", "0.5", "--ki", "0.2"],
+        );
+    }
+    let out = dir.join("never.png");
+    for (args, needle) in [
+        (
+            vec![
+                "--lambda",
+                "0.2",
+                "--controller",
+                "pd",
+                "--kp",
+                "1",
+                "--kd",
+                "0.3",
+            ],
+            "--lambda",
+        ),
+        (vec!["--controller", "pd", "--kp", "1"], "--kd"),
+        (vec!["--controller", "pi", "--kp", "1"], "--ki"),
+        (vec!["--kd", "0.3"], "--controller"),
+        (
+            vec!["--controller", "pd", "--kp", "0", "--kd", "1"],
+            "cancels the plant's integrator",
+        ),
+        (
+            vec![
+                "--controller",
+                "pd",
+                "--kp",
+                "1",
+                "--kd",
+                "0.3",
+                "--lesson",
+                "1",
+            ],
+            "--lesson",
+        ),
+    ] {
+        let r = robust_servo()
+            .args(["render", "--out", out.to_str().unwrap()])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?} wrote a frame");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -396,6 +396,19 @@ impl FreeController {
         )
     }
 
+    /// Its kind and gains as the views' titles name it: `PD Kp = 1.4496, Ki = 0.0000 1/s,
+    /// Kd = 0.3728 s, Tf = 0.0000 s`.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} Kp = {:.4}, Ki = {:.4} 1/s, Kd = {:.4} s, Tf = {:.4} s",
+            self.controller.name().to_uppercase(),
+            self.kp,
+            self.ki_per_s,
+            self.kd_s,
+            self.tf_s
+        )
+    }
+
     /// The design point of a controller (its own kind's plane).
     pub fn of(kind: ControllerKind, c: &Controller) -> Self {
         Self {

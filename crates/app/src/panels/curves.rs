@@ -64,11 +64,11 @@ fn show_fit(
             }
             return;
         }
-        ui.strong(format!(
-            "Robustness over w at lambda = {:.4} s",
-            session.lambda_s
-        ))
-        .on_hover_text(hover);
+        let title = match session.design.free() {
+            None => format!("Robustness over w at lambda = {:.4} s", session.lambda_s),
+            Some(f) => format!("Robustness over w under {}", f.describe()),
+        };
+        ui.strong(title).on_hover_text(hover);
         if presentation {
             for (name, color) in legend_entries(session, fit) {
                 ui.label(egui::RichText::new(name).color(color).strong());

@@ -79,14 +79,7 @@ pub fn show(
                  under the digital IMC-PD, and the linear loops (Section 4, Fig. 7).",
             ),
             Some(f) => (
-                format!(
-                    "Step responses under {} Kp = {:.4}, Ki = {:.4} 1/s, Kd = {:.4} s, Tf = {:.4} s",
-                    f.controller.name().to_uppercase(),
-                    f.kp,
-                    f.ki_per_s,
-                    f.kd_s,
-                    f.tf_s
-                ),
+                format!("Step responses under {}", f.describe()),
                 "The simulated nonlinear servo (dead zone, friction, backlash; Section 2.1.1) \
                  under the design point as the rig runs it (backward Euler, its derivative \
                  filter, anti-windup at the drive's saturation), and the linear loops under \
