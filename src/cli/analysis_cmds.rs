@@ -1,8 +1,8 @@
 //! `analyze`, `curves` and `valueset`, for the IMC-PD of `--lambda` or any `--controller`.
 
 use super::{
-    CliError, ControllerArgs, FamilyArg, Format, csv_write_error, design_flag, parse_lambda,
-    parse_omega, parse_omega_range, parse_points, write_out,
+    CliError, DesignArgs, FamilyArg, Format, csv_write_error, design_flag, parse_omega,
+    parse_omega_range, parse_points, write_out,
 };
 use crate::cli::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
 use robust_servo_core::analysis::curves::controller_curves;
@@ -21,12 +21,12 @@ pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliEr
 pub type AnalyzeArgs = super::LambdaArgs;
 
 pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if let Some(c) = args.controller.resolve()? {
+    if let Some(c) = args.design.controller.resolve()? {
         return analyze_controller(args, &c, out);
     }
     let (f, search) = super::load_search(&args.family)?;
     let up = *search.plant();
-    let c = super::design_at(&search, args.lambda)?;
+    let c = super::design_at(&search, args.design.lambda()?)?;
     let lambda = c.lambda_s;
     let min_disk = search.lambda_min(RobustnessTest::Disk);
     let min_cdt = search.lambda_min(RobustnessTest::Cdt);
@@ -177,15 +177,8 @@ pub const MAX_POLYLINE_POINTS: usize = 10_000;
 pub struct CurvesArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds (or --controller).
-    #[arg(
-        long,
-        allow_negative_numbers = true,
-        value_parser = parse_lambda,
-        required_unless_present = "controller",
-        conflicts_with = "controller"
-    )]
-    pub lambda: Option<f64>,
+    #[command(flatten)]
+    pub design: DesignArgs<false>,
     /// Frequencies in rad/s, comma separated, in the order wanted (at most 100000).
     #[arg(
         long,
@@ -202,8 +195,6 @@ pub struct CurvesArgs {
     pub omega_range: Option<OmegaGrid>,
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
-    #[command(flatten)]
-    pub controller: ControllerArgs,
 }
 
 pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -225,16 +216,14 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     };
     let (_, search) = super::load_search(&args.family)?;
-    let controller = args.controller.resolve_for(search.plant())?;
+    let controller = args.design.controller.resolve_for(search.plant())?;
     let curves = match &controller {
         Some(c) => Curves {
             lambda_s: f64::NAN,
             points: controller_curves(search.plant(), c, &grid),
         },
         None => {
-            let lambda = args
-                .lambda
-                .ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))?;
+            let lambda = args.design.lambda()?;
             super::design_at(&search, lambda)?;
             for &w in &grid.omega_rad_s {
                 search
@@ -259,7 +248,7 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 "--omega {:?} rad/s with {}: `{name}` = {v} is not finite at this frequency; \
                  choose frequencies where the loop's numbers are representable",
                 p.omega_rad_s,
-                design_flag(args.lambda, controller.as_ref())
+                design_flag(args.design.lambda, controller.as_ref())
             )));
         }
     }
@@ -275,15 +264,8 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
 pub struct ValuesetArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds (or --controller).
-    #[arg(
-        long,
-        allow_negative_numbers = true,
-        value_parser = parse_lambda,
-        required_unless_present = "controller",
-        conflicts_with = "controller"
-    )]
-    pub lambda: Option<f64>,
+    #[command(flatten)]
+    pub design: DesignArgs<false>,
     /// Frequency w, rad/s.
     #[arg(long, allow_negative_numbers = true, value_parser = parse_omega)]
     pub omega: f64,
@@ -294,14 +276,12 @@ pub struct ValuesetArgs {
     /// number of the summary); without it a three-line readable summary.
     #[arg(long)]
     pub json: bool,
-    #[command(flatten)]
-    pub controller: ControllerArgs,
 }
 
 pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let omega = args.omega;
     let (_, search) = super::load_search(&args.family)?;
-    let controller = args.controller.resolve_for(search.plant())?;
+    let controller = args.design.controller.resolve_for(search.plant())?;
     let (fa, report) = match &controller {
         Some(c) => {
             let fa = LoopAnalysis::new(search.plant(), c, omega).as_frequency_analysis(f64::NAN);
@@ -309,9 +289,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
             (fa, report)
         }
         None => {
-            let lambda = args
-                .lambda
-                .ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))?;
+            let lambda = args.design.lambda()?;
             let c = super::design_at(&search, lambda)?;
             search
                 .check_omega(lambda, omega)
@@ -321,7 +299,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
             (fa, report)
         }
     };
-    let design = design_flag(args.lambda, controller.as_ref());
+    let design = design_flag(args.design.lambda, controller.as_ref());
     if let Some(p) = fa.cpr.param_value.filter(|p| !p.is_finite()) {
         return Err(not_finite_valueset(omega, &design, "cpr.param_value", p));
     }
@@ -359,7 +337,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
                 c.kd(),
                 c.tf_s()
             ),
-            None => format!("lambda = {} s", args.lambda.unwrap_or(f64::NAN)),
+            None => format!("lambda = {} s", args.design.lambda()?),
         },
         if report.wrapped {
             ", wrapped around the origin"

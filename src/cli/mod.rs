@@ -63,19 +63,48 @@ pub struct FamilyArg {
     pub family: Option<PathBuf>,
 }
 
-/// The options of the subcommands that take a family and one lambda (`analyze`, `margins`).
+/// The options of the subcommands that take a family and one design (`analyze`, `margins`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct LambdaArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds.
-    #[arg(long, default_value_t = 0.265, allow_negative_numbers = true, value_parser = parse_lambda)]
-    pub lambda: f64,
+    #[command(flatten)]
+    pub design: DesignArgs<true>,
     /// Print JSON instead of a readable report.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The design a subcommand analyses: the IMC-PD of `--lambda` or any `--controller` with its
+/// gains, never both. With `DEFAULTED` (`analyze`, `worst`, `margins`, `render`) `--lambda` is
+/// the paper's 0.265 s unless given; without it (`curves`, `valueset`, `simulate`) one of the
+/// two must be given.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DesignArgs<const DEFAULTED: bool> {
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_parser = parse_lambda,
+        conflicts_with = "controller",
+        default_value = DEFAULTED.then_some("0.265"),
+        required_unless_present_any = if DEFAULTED { &[][..] } else { &["controller"][..] },
+        help = if DEFAULTED {
+            "IMC filter time constant lambda, seconds"
+        } else {
+            "IMC filter time constant lambda, seconds (or --controller)"
+        }
+    )]
+    pub lambda: Option<f64>,
     #[command(flatten)]
     pub controller: ControllerArgs,
+}
+
+impl<const DEFAULTED: bool> DesignArgs<DEFAULTED> {
+    /// The IMC-PD's lambda, s (for a command run without `--controller`).
+    pub fn lambda(&self) -> Result<f64, CliError> {
+        self.lambda
+            .ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))
+    }
 }
 
 /// Which controller `--controller` names.
@@ -460,7 +489,7 @@ mod tests {
             args.omega_range,
             Some(OmegaGrid::log_space(0.1, 100.0, 7).unwrap())
         );
-        assert_eq!((args.lambda, args.omega), (Some(0.2), None));
+        assert_eq!((args.design.lambda, args.omega), (Some(0.2), None));
         // Spaces around the parts are accepted, as before.
         assert!(parse(&["curves", "--lambda", "0.2", "--omega-range", "1, 10, 3"]).is_ok());
     }

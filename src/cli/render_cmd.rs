@@ -6,7 +6,7 @@
 //! a point dragged in the controller plane does (the session's free design); every view then
 //! follows it.
 
-use super::{CliError, ControllerArgs, FamilyArg, parse_lambda, write_out};
+use super::{CliError, DesignArgs, FamilyArg, write_out};
 use clap::ValueEnum;
 use robust_servo_app::RobustServoApp;
 use robust_servo_app::render::offscreen::Offscreen;
@@ -70,13 +70,10 @@ pub struct RenderArgs {
     /// Output PNG file.
     #[arg(long, value_name = "FILE.png")]
     pub out: PathBuf,
-    /// IMC filter time constant lambda, seconds.
-    #[arg(long, default_value_t = 0.265, value_parser = parse_lambda, conflicts_with = "controller")]
-    pub lambda: f64,
-    // The design point: a PD, PI or PID instead of the IMC-PD of --lambda, as a point dragged
-    // in the controller plane sets it.
+    // The design point: the IMC-PD of --lambda, or a PD, PI or PID as a point dragged in the
+    // controller plane sets it.
     #[command(flatten)]
-    pub controller: ControllerArgs,
+    pub design: DesignArgs<true>,
     /// Frequency w of the Nyquist view, rad/s (0.1 .. 300).
     #[arg(long, default_value_t = 5.0)]
     pub omega: f64,
@@ -154,13 +151,17 @@ fn open_step(
 
 pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     let family = robust_servo_core::model::load_family(req.family.family.as_ref())?;
-    let design = match req.controller.resolve_for(&family.uncertain_plant())? {
+    let design = match req
+        .design
+        .controller
+        .resolve_for(&family.uncertain_plant())?
+    {
         Some(c) => Design::Free(FreeController::of(c.kind(), &c)),
         None => Design::ImcPd,
     };
     let session = Session {
         family,
-        lambda_s: req.lambda,
+        lambda_s: req.design.lambda()?,
         design,
         omega_rad_s: req.omega,
         theme: match req.theme {

@@ -1,8 +1,8 @@
 //! `simulate`, `identify`, `campaign` and `servo-limit`.
 
 use super::{
-    CliError, ControllerArgs, FamilyArg, Format, csv_write_error, design_flag, parse_duration,
-    parse_lambda, parse_step, write_out,
+    CliError, DesignArgs, FamilyArg, Format, csv_write_error, design_flag, parse_duration,
+    parse_step, write_out,
 };
 use crate::cli::report::{
     CampaignReport, ControllerGainsReport, ControllerReport, IdentifyReport, LoopModel, PerTest,
@@ -53,15 +53,8 @@ impl From<SimModel> for LoopModel {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds (or --controller).
-    #[arg(
-        long,
-        allow_negative_numbers = true,
-        value_parser = parse_lambda,
-        required_unless_present = "controller",
-        conflicts_with = "controller"
-    )]
-    pub lambda: Option<f64>,
+    #[command(flatten)]
+    pub design: DesignArgs<false>,
     /// Set-point step amplitude, rev (nonzero, within [-1, 1]).
     #[arg(long, allow_negative_numbers = true, value_parser = parse_step)]
     pub step: f64,
@@ -79,25 +72,22 @@ pub struct SimulateArgs {
     /// Seed of the measurement noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    #[command(flatten)]
-    pub controller: ControllerArgs,
 }
 
 pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let SimulateArgs {
         ref family,
-        lambda,
+        ref design,
         step,
         model,
         duration,
         format,
         seed,
-        ref controller,
     } = *args;
     let f = load_family(family.family.as_ref())?;
     let nominal = f.nominal();
     let servo = ServoParams::default();
-    let (resp, design, tf_s) = match controller.resolve_for(&f.uncertain_plant())? {
+    let (resp, report, tf_s) = match design.controller.resolve_for(&f.uncertain_plant())? {
         Some(c) => {
             let resp = match model {
                 SimModel::Nonlinear => {
@@ -131,8 +121,7 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
             )
         }
         None => {
-            let lambda =
-                lambda.ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))?;
+            let lambda = design.lambda()?;
             let c = ImcPd::design(&nominal, lambda)?;
             let resp = match model {
                 SimModel::Nonlinear => {
@@ -162,7 +151,7 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
         }
         Format::Json => to_json_text(&SimulateReport::new(
             model.into(),
-            design,
+            report,
             tf_s,
             step,
             &resp,

@@ -1,6 +1,6 @@
 //! `worst`, `margins` and `conservatism`: the worst case of the box.
 
-use super::{CliError, ControllerArgs, FamilyArg, parse_lambda, parse_omega, write_out};
+use super::{CliError, DesignArgs, FamilyArg, parse_omega, write_out};
 use crate::cli::report::{
     ConservatismReport, MarginsReport, WorstDesign, WorstReport, to_json_text,
 };
@@ -22,30 +22,27 @@ fn load(family: &FamilyArg) -> Result<(Family, DesignSearch), CliError> {
 pub struct WorstArgs {
     #[command(flatten)]
     pub family: FamilyArg,
-    /// IMC filter time constant lambda, seconds.
-    #[arg(long, default_value_t = 0.265, allow_negative_numbers = true, value_parser = parse_lambda)]
-    pub lambda: f64,
+    #[command(flatten)]
+    pub design: DesignArgs<true>,
     /// The frequency to take the worst member at, rad/s (default: where k_N peaks).
     #[arg(long, allow_negative_numbers = true, value_parser = parse_omega)]
     pub omega: Option<f64>,
     /// Print JSON instead of a readable report.
     #[arg(long)]
     pub json: bool,
-    #[command(flatten)]
-    pub controller: ControllerArgs,
 }
 
 pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if let Some(c) = args.controller.resolve()? {
+    if let Some(c) = args.design.controller.resolve()? {
         return worst_controller(args, &c, out);
     }
     let (_, search) = load(&args.family)?;
+    let lambda_s = search.check_lambda(args.design.lambda()?)?;
     if let Some(w) = args.omega {
         search
-            .check_omega(search.check_lambda(args.lambda)?, w)
+            .check_omega(lambda_s, w)
             .map_err(|e| CliError::new(format!("--omega: {e}")))?;
     }
-    let lambda_s = search.check_lambda(args.lambda)?;
     let w = worst_member(&search, lambda_s, args.omega)?;
     let report = WorstReport::new(WorstDesign::Lambda(lambda_s), &w);
     if args.json {
@@ -133,12 +130,12 @@ pub type MarginsArgs = super::LambdaArgs;
 /// `margins`: the worst margins over the box, for the IMC-PD of `--lambda` or, with
 /// `--controller`, for any PD, PI or PID (its gain margin: the robust gain margin along its ray).
 pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let controller = args.controller.resolve()?;
+    let controller = args.design.controller.resolve()?;
     let (_, search) = load(&args.family)?;
     let (report, design) = match &controller {
         None => {
             let reach = NegativeReach::of(&search);
-            let m = family_margins(&search, reach.as_ref(), args.lambda)?;
+            let m = family_margins(&search, reach.as_ref(), args.design.lambda()?)?;
             (
                 MarginsReport::from(&m),
                 format!("lambda = {} s", m.lambda_s),
