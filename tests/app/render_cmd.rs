@@ -16,6 +16,22 @@ fn robust_servo() -> Command {
     c
 }
 
+/// Runs `render --out OUT --view VIEW --width W --height H EXTRA...`; it must succeed.
+fn render_ok(out: &std::path::Path, view: &str, (w, h): (u32, u32), extra: &[&str]) {
+    let (ws, hs) = (w.to_string(), h.to_string());
+    let r = robust_servo()
+        .args(["render", "--out", out.to_str().unwrap(), "--view", view])
+        .args(["--width", &ws, "--height", &hs])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        r.status.success(),
+        "{view} {extra:?}: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
 fn png_size(path: &std::path::Path) -> (u32, u32) {
     let bytes = std::fs::read(path).expect("the PNG was written");
     assert_eq!(&bytes[1..4], b"PNG");
@@ -40,18 +56,7 @@ fn renders_each_view_to_png() {
         ("region", 800, 600, vec!["--theme", "dark"]),
     ] {
         let out = dir.join(format!("{view}.png"));
-        let (ws, hs) = (w.to_string(), h.to_string());
-        let status = robust_servo()
-            .args(["render", "--out", out.to_str().unwrap(), "--view", view])
-            .args(["--width", &ws, "--height", &hs])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            status.status.success(),
-            "{view}: {}",
-            String::from_utf8_lossy(&status.stderr)
-        );
+        render_ok(&out, view, (w, h), &extra);
         assert_eq!(png_size(&out), (w, h), "{view}");
     }
 }
@@ -69,16 +74,7 @@ fn the_apps_views_and_presentation_mode_render_at_the_asked_pixels() {
         vec!["--tab", "overview", "--presentation"],
     ] {
         let out = dir.join(format!("{}.png", extra.join("_")));
-        let status = robust_servo()
-            .args(["render", "--out", out.to_str().unwrap(), "--view", "app"])
-            .args(extra.iter().copied())
-            .output()
-            .unwrap();
-        assert!(
-            status.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&status.stderr)
-        );
+        render_ok(&out, "app", (1280, 800), &extra);
         assert_eq!(png_size(&out), (1280, 800), "{extra:?}");
         pictures.push(std::fs::read(&out).unwrap());
     }
@@ -415,24 +411,13 @@ fn render_draws_a_free_controller_as_the_design_point() {
     let dir = std::env::temp_dir().join(format!("robust_servo_free_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let nominal = robust_servo_core::model::Family::table2().nominal();
-    let lambda = 0.2;
-    let kp = format!("{:e}", 1.0 / (lambda * nominal.k));
-    let kd = format!("{:e}", nominal.tau / (lambda * nominal.k));
+    let pd = crate::cli_support::imc_as_pd_args(nominal.k, nominal.tau, 0.2);
+    let pd: Vec<&str> = pd.iter().map(String::as_str).collect();
     // Rows of the frame compared: the curves view's below its title row.
     let below_title = |view: &str| if view == "curves" { 32 } else { 0 };
     let render = |name: &str, view: &str, design: &[&str]| {
         let out = dir.join(format!("{name}.png"));
-        let r = robust_servo()
-            .args(["render", "--out", out.to_str().unwrap(), "--view", view])
-            .args(["--width", "640", "--height", "400"])
-            .args(design)
-            .output()
-            .unwrap();
-        assert!(
-            r.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&r.stderr)
-        );
+        render_ok(&out, view, (640, 400), design);
         let img = image::open(&out).unwrap().to_rgba8();
         let top = below_title(view);
         let kept = image::imageops::crop_imm(&img, 0, top, img.width(), img.height() - top);
@@ -450,14 +435,6 @@ fn render_draws_a_free_controller_as_the_design_point() {
     let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
         a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
     };
-    let pd = [
-        "--controller",
-        "pd",
-        "--kp",
-        kp.as_str(),
-        "--kd",
-        kd.as_str(),
-    ];
     // Under UPDATE_SNAPSHOTS kittest saves `img` as the reference instead of comparing.
     let compare = std::env::var_os("UPDATE_SNAPSHOTS").is_none();
     for view in ["curves", "nyquist"].into_iter().filter(|_| compare) {
@@ -498,43 +475,19 @@ fn render_draws_a_free_controller_as_the_design_point() {
     }
     let out = dir.join("never.png");
     for (args, needle) in [
+        ("--lambda 0.2 --controller pd --kp 1 --kd 0.3", "--lambda"),
+        ("--controller pd --kp 1", "--kd"),
+        ("--controller pi --kp 1", "--ki"),
+        ("--kd 0.3", "--controller"),
         (
-            vec![
-                "--lambda",
-                "0.2",
-                "--controller",
-                "pd",
-                "--kp",
-                "1",
-                "--kd",
-                "0.3",
-            ],
-            "--lambda",
-        ),
-        (vec!["--controller", "pd", "--kp", "1"], "--kd"),
-        (vec!["--controller", "pi", "--kp", "1"], "--ki"),
-        (vec!["--kd", "0.3"], "--controller"),
-        (
-            vec!["--controller", "pd", "--kp", "0", "--kd", "1"],
+            "--controller pd --kp 0 --kd 1",
             "cancels the plant's integrator",
         ),
-        (
-            vec![
-                "--controller",
-                "pd",
-                "--kp",
-                "1",
-                "--kd",
-                "0.3",
-                "--lesson",
-                "1",
-            ],
-            "--lesson",
-        ),
+        ("--controller pd --kp 1 --kd 0.3 --lesson 1", "--lesson"),
     ] {
         let r = robust_servo()
             .args(["render", "--out", out.to_str().unwrap()])
-            .args(&args)
+            .args(args.split_whitespace())
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&r.stderr);

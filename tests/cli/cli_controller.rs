@@ -1,9 +1,10 @@
 //! `--controller pd|pi|pid`: on `analyze` the IMC-PD as a PD gives the `--lambda` numbers, the
 //! robust gain margin and intervals in the JSON; `margins`, `simulate` (both models), `curves`,
-//! `valueset` and `worst` give the lambda path's numbers for the IMC-PD as a PD; bad controllers
-//! are refused with the flag named.
+//! `valueset` and `worst` give the lambda path's numbers for the IMC-PD as a PD (one table of
+//! runs each, [`imc_as_pd_runs`]); `simulate` reports the derivative filter it ran with; bad
+//! controllers are refused with the flag named.
 
-use crate::cli_support::{run_cli, temp_file};
+use crate::cli_support::{imc_as_pd_args, run_cli, temp_file};
 use serde_json::Value;
 
 /// [`json`] of the command on `family` (None: Table 2).
@@ -19,38 +20,86 @@ fn json(args: &[&str]) -> Value {
     serde_json::from_str(&out).unwrap_or_else(|e| panic!("{args:?}: {e}: {out}"))
 }
 
+/// A command's report for the IMC-PD of a lambda (`--lambda`) and for it written as a PD
+/// ([`imc_as_pd_args`]), on one family.
+struct ImcAsPd {
+    /// The run, for messages: the command, the family and lambda.
+    at: String,
+    lambda: f64,
+    /// `analyze --json` of the family (its nominal, box and lambda_min).
+    family: Value,
+    imc: Value,
+    pd: Value,
+}
+
+/// The runs of `args` (a command and its arguments but the design), one per row (family, None:
+/// Table 2; lambda) of `table`, with what every report shares checked: the `--lambda` report
+/// names lambda at the JSON pointer `lambda_at`, the PD's names no lambda there and its
+/// `controller.kind` is `pd` (None: the report names no design, as the curves' array).
+fn imc_as_pd_runs(
+    args: &[&str],
+    lambda_at: Option<&str>,
+    table: &[(Option<&str>, f64)],
+) -> Vec<ImcAsPd> {
+    table
+        .iter()
+        .map(|&(family, lambda)| {
+            let at = format!("{args:?} on {family:?} at lambda {lambda}");
+            let analyze = json_in(family, &["analyze", "--json"]);
+            let nominal = &analyze["nominal"];
+            let pd_args = imc_as_pd_args(
+                nominal["K"].as_f64().unwrap(),
+                nominal["tau"].as_f64().unwrap(),
+                lambda,
+            );
+            let l = lambda.to_string();
+            let mut a = args.to_vec();
+            a.extend(["--lambda", l.as_str()]);
+            let mut b = args.to_vec();
+            b.extend(pd_args.iter().map(String::as_str));
+            let (imc, pd) = (json_in(family, &a), json_in(family, &b));
+            if let Some(pointer) = lambda_at {
+                let named = imc.pointer(pointer).and_then(Value::as_f64);
+                assert_eq!(named, Some(lambda), "{at}: {pointer}");
+                assert!(pd.pointer(pointer).is_none(), "{at}: {pointer} in {pd}");
+                assert_eq!(pd["controller"]["kind"], "pd", "{at}");
+            }
+            ImcAsPd {
+                at,
+                lambda,
+                family: analyze,
+                imc,
+                pd,
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn the_imc_pd_as_a_pd_matches_the_lambda_path() {
-    let lambda = 0.265;
-    let imc = json(&["analyze", "--lambda", "0.265", "--json"]);
-    let k0 = imc["nominal"]["K"].as_f64().unwrap();
-    let tau0 = imc["nominal"]["tau"].as_f64().unwrap();
-    let kp = format!("{:e}", 1.0 / (lambda * k0));
-    let kd = format!("{:e}", tau0 / (lambda * k0));
-    let pd = json(&[
-        "analyze",
-        "--controller",
-        "pd",
-        "--kp",
-        &kp,
-        "--kd",
-        &kd,
-        "--json",
-    ]);
-    let margin = |v: &Value| v["robust_gain_margin"]["value"].as_f64().unwrap();
-    assert!((margin(&imc) / margin(&pd) - 1.0).abs() < 1e-9);
-    assert!((margin(&imc) - 1.35209).abs() < 2e-4, "{}", margin(&imc));
-    let lambda_min = imc["lambda_min"]["cdt"].as_f64().unwrap();
-    assert!((lambda / margin(&imc) / lambda_min - 1.0).abs() < 1e-6);
-    for test in ["disk", "cdt"] {
-        assert_eq!(imc["verdict"][test], pd["verdict"][test], "{test}");
+    let runs = imc_as_pd_runs(
+        &["analyze", "--json"],
+        Some("/controller/lambda"),
+        &[(None, 0.265)],
+    );
+    for ImcAsPd {
+        lambda, imc, pd, ..
+    } in &runs
+    {
+        let margin = |v: &Value| v["robust_gain_margin"]["value"].as_f64().unwrap();
+        assert!((margin(imc) / margin(pd) - 1.0).abs() < 1e-9);
+        assert!((margin(imc) - 1.35209).abs() < 2e-4, "{}", margin(imc));
+        let lambda_min = imc["lambda_min"]["cdt"].as_f64().unwrap();
+        assert!((lambda / margin(imc) / lambda_min - 1.0).abs() < 1e-6);
+        for test in ["disk", "cdt"] {
+            assert_eq!(imc["verdict"][test], pd["verdict"][test], "{test}");
+        }
+        let intervals = pd["robust_gain_intervals"].as_array().unwrap();
+        assert_eq!(intervals[0][0].as_f64(), Some(0.0));
+        assert!((intervals[0][1].as_f64().unwrap() / margin(pd) - 1.0).abs() < 1e-12);
+        let w = pd["robust_gain_margin"]["omega_rad_s"].as_f64().unwrap();
+        assert!((w - 13.29).abs() < 0.05, "{w}");
     }
-    let intervals = pd["robust_gain_intervals"].as_array().unwrap();
-    assert_eq!(intervals[0][0].as_f64(), Some(0.0));
-    assert!((intervals[0][1].as_f64().unwrap() / margin(&pd) - 1.0).abs() < 1e-12);
-    assert_eq!(pd["controller"]["kind"], "pd");
-    let w = pd["robust_gain_margin"]["omega_rad_s"].as_f64().unwrap();
-    assert!((w - 13.29).abs() < 0.05, "{w}");
 }
 
 #[test]
@@ -148,28 +197,15 @@ fn margins_of_the_imc_pd_as_a_pd_match_the_lambda_path() {
     // The lambda path takes the margins from the design search's cached frame of lambda = 1;
     // the controller path from the controller's own loop analysis and gain ray: two ways to
     // the same numbers, robust (0.265 s) and not (0.15 s).
-    let nominal = json(&["analyze", "--json"])["nominal"].clone();
-    let (k0, tau0) = (
-        nominal["K"].as_f64().unwrap(),
-        nominal["tau"].as_f64().unwrap(),
+    let runs = imc_as_pd_runs(
+        &["margins", "--json"],
+        Some("/lambda_s"),
+        &[(None, 0.265), (None, 0.15)],
     );
-    for lambda in [0.265, 0.15] {
-        let l = lambda.to_string();
-        let imc = json(&["margins", "--lambda", &l, "--json"]);
-        let kp = format!("{:e}", 1.0 / (lambda * k0));
-        let kd = format!("{:e}", tau0 / (lambda * k0));
-        let pd = json(&[
-            "margins",
-            "--controller",
-            "pd",
-            "--kp",
-            &kp,
-            "--kd",
-            &kd,
-            "--json",
-        ]);
-        assert_eq!(pd["controller"]["kind"], "pd");
-        assert!(pd.get("lambda_s").is_none() && imc["lambda_s"].as_f64() == Some(lambda));
+    for ImcAsPd {
+        lambda, imc, pd, ..
+    } in &runs
+    {
         assert_eq!(imc["robust"], pd["robust"], "lambda {lambda}");
         assert_eq!(
             imc["nominal_stable"], pd["nominal_stable"],
@@ -209,19 +245,6 @@ fn margins_of_the_imc_pd_as_a_pd_match_the_lambda_path() {
     );
 }
 
-/// Kp = 1/(lambda K0), Kd = tau0/(lambda K0): the IMC-PD of lambda as `--kp`, `--kd`.
-fn imc_as_pd(lambda: f64) -> (String, String) {
-    let nominal = json(&["analyze", "--json"])["nominal"].clone();
-    let (k0, tau0) = (
-        nominal["K"].as_f64().unwrap(),
-        nominal["tau"].as_f64().unwrap(),
-    );
-    (
-        format!("{:e}", 1.0 / (lambda * k0)),
-        format!("{:e}", tau0 / (lambda * k0)),
-    )
-}
-
 /// The numbers of a JSON array.
 fn numbers(v: &Value) -> Vec<f64> {
     v.as_array()
@@ -241,27 +264,18 @@ fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn simulate_of_the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
-    for lambda in [0.265, 0.15] {
-        let l = lambda.to_string();
-        let (kp, kd) = imc_as_pd(lambda);
-        for (model, tol) in [("nonlinear", 1e-9), ("linear", 2e-4)] {
-            let base = [
+    for (model, tol) in [("nonlinear", 1e-9), ("linear", 2e-4)] {
+        let runs = imc_as_pd_runs(
+            &[
                 "simulate", "--step", "0.5", "--model", model, "--format", "json",
-            ];
-            let mut a = base.to_vec();
-            a.extend(["--lambda", l.as_str()]);
-            let mut b = base.to_vec();
-            b.extend([
-                "--controller",
-                "pd",
-                "--kp",
-                kp.as_str(),
-                "--kd",
-                kd.as_str(),
-            ]);
-            let (imc, pd) = (json(&a), json(&b));
-            assert_eq!(pd["controller"]["kind"], "pd");
-            assert_eq!(imc["controller"]["lambda"].as_f64(), Some(lambda));
+            ],
+            Some("/controller/lambda"),
+            &[(None, 0.265), (None, 0.15)],
+        );
+        for ImcAsPd {
+            lambda, imc, pd, ..
+        } in &runs
+        {
             assert_eq!(numbers(&imc["t"]), numbers(&pd["t"]));
             for key in ["y", "u", "normalised"] {
                 let d = largest_difference(&numbers(&imc[key]), &numbers(&pd[key]));
@@ -275,7 +289,7 @@ fn simulate_of_the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
             }
             let m = |v: &Value, k: &str| v["metrics"][k].as_f64();
             for k in ["overshoot_pct", "final_value_rev"] {
-                let (x, y) = (m(&imc, k).unwrap(), m(&pd, k).unwrap());
+                let (x, y) = (m(imc, k).unwrap(), m(pd, k).unwrap());
                 assert!((x - y).abs() <= 100.0 * tol, "{model} {k}: {x} against {y}");
             }
             assert_eq!(imc["metrics"]["settled"], pd["metrics"]["settled"]);
@@ -462,22 +476,15 @@ fn rel(a: &Value, b: &Value) -> f64 {
 
 #[test]
 fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
-    let lambda = 0.265;
-    let (kp, kd) = imc_as_pd(lambda);
-    let pd = [
-        "--controller",
-        "pd",
-        "--kp",
-        kp.as_str(),
-        "--kd",
-        kd.as_str(),
-    ];
-    let mut a = vec!["curves", "--lambda", "0.265", "--omega", "0.5,5,13.3,40"];
-    a.extend(["--format", "json"]);
-    let mut b = vec!["curves", "--omega", "0.5,5,13.3,40", "--format", "json"];
-    b.extend(pd);
-    let (imc, free) = (json(&a), json(&b));
-    let (imc, free) = (imc.as_array().unwrap(), free.as_array().unwrap());
+    let runs = imc_as_pd_runs(
+        &["curves", "--omega", "0.5,5,13.3,40", "--format", "json"],
+        None,
+        &[(None, 0.265)],
+    );
+    let (imc, free) = (
+        runs[0].imc.as_array().unwrap(),
+        runs[0].pd.as_array().unwrap(),
+    );
     assert_eq!(imc.len(), 4);
     for (p, q) in imc.iter().zip(free) {
         for key in ["omega", "l", "T0", "T0_l", "rho_c", "kN"] {
@@ -489,20 +496,26 @@ fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
             );
         }
     }
+    let nominal = &runs[0].family["nominal"];
+    let pd_args = imc_as_pd_args(
+        nominal["K"].as_f64().unwrap(),
+        nominal["tau"].as_f64().unwrap(),
+        0.265,
+    );
+    let pd: Vec<&str> = pd_args.iter().map(String::as_str).collect();
     // CSV: the same columns.
     let mut c = vec!["curves", "--omega", "1,2"];
-    c.extend(pd);
+    c.extend(&pd);
     let (code, out, err) = run_cli(&c);
     assert_eq!(code, 0, "{err}");
     assert!(out.starts_with("omega,l,T0,T0_l,rho_c,kN\n"), "{out}");
 
-    let mut a = vec!["valueset", "--lambda", "0.265", "--omega", "5", "--json"];
-    a.extend(["--points", "8"]);
-    let mut b = vec!["valueset", "--omega", "5", "--json", "--points", "8"];
-    b.extend(pd);
-    let (imc, free) = (json(&a), json(&b));
-    assert_eq!(free["controller"]["kind"], "pd");
-    assert!(free.get("lambda").is_none() && imc["lambda"].as_f64() == Some(lambda));
+    let runs = imc_as_pd_runs(
+        &["valueset", "--omega", "5", "--json", "--points", "8"],
+        Some("/lambda"),
+        &[(None, 0.265)],
+    );
+    let (imc, free) = (&runs[0].imc, &runs[0].pd);
     for key in ["T0", "l", "rho_c", "kN"] {
         assert!(rel(&imc[key], &free[key]) < 1e-9, "{key}");
     }
@@ -512,7 +525,7 @@ fn curves_and_valueset_of_the_imc_pd_as_a_pd_give_the_lambda_numbers() {
     assert_eq!(imc["cpr"]["edge"], free["cpr"]["edge"]);
     assert_eq!(imc["edges"].as_array().unwrap().len(), 12);
     let mut b = vec!["valueset", "--omega", "5"];
-    b.extend(pd);
+    b.extend(&pd);
     let (code, out, err) = run_cli(&b);
     assert_eq!(code, 0, "{err}");
     assert!(
@@ -555,65 +568,63 @@ fn worst_of_the_imc_pd_as_a_pd_gives_the_lambda_member() {
     // width: the member, its edge, kind, frequency, k_N and whether it is unstable.
     let fixed = fixed_theta_family();
     let fixed = fixed.to_str().unwrap();
-    for (family, lambdas) in [
-        (None, vec![0.1, 0.15, 0.19, 0.2, 0.265, 0.4]),
-        (Some(fixed), vec![0.1, 0.14, 0.16, 0.265]),
-    ] {
-        let analyze = json_in(family, &["analyze", "--json"]);
-        let lambda_min = analyze["lambda_min"]["cdt"].as_f64().unwrap();
-        let (k0, tau0) = (
-            analyze["nominal"]["K"].as_f64().unwrap(),
-            analyze["nominal"]["tau"].as_f64().unwrap(),
+    let mut table: Vec<(Option<&str>, f64)> = [0.1, 0.15, 0.19, 0.2, 0.265, 0.4]
+        .map(|l| (None, l))
+        .to_vec();
+    table.extend([0.1, 0.14, 0.16, 0.265].map(|l| (Some(fixed), l)));
+    let runs = imc_as_pd_runs(&["worst", "--json"], Some("/lambda_s"), &table);
+    for family in [None, Some(fixed)] {
+        // Each family's lambdas lie on both sides of its lambda_min.
+        let sides: Vec<std::cmp::Ordering> = runs
+            .iter()
+            .zip(&table)
+            .filter(|(_, row)| row.0 == family)
+            .map(|(r, _)| {
+                r.lambda
+                    .total_cmp(&r.family["lambda_min"]["cdt"].as_f64().unwrap())
+            })
+            .collect();
+        assert!(
+            sides.contains(&std::cmp::Ordering::Less)
+                && sides.contains(&std::cmp::Ordering::Greater),
+            "{family:?}"
         );
-        assert!(lambdas.iter().any(|&l| l < lambda_min) && lambdas.iter().any(|&l| l > lambda_min));
-        for lambda in lambdas {
-            let at = format!("{family:?} lambda {lambda}");
-            let l = lambda.to_string();
-            let imc = json_in(family, &["worst", "--lambda", &l, "--json"]);
-            let kp = format!("{:e}", 1.0 / (lambda * k0));
-            let kd = format!("{:e}", tau0 / (lambda * k0));
-            let pd = json_in(
-                family,
-                &[
-                    "worst",
-                    "--controller",
-                    "pd",
-                    "--kp",
-                    &kp,
-                    "--kd",
-                    &kd,
-                    "--json",
-                ],
-            );
-            assert_eq!(pd["controller"]["kind"], "pd");
-            assert!(pd.get("lambda_s").is_none());
-            assert_eq!(imc["destabilising"], pd["destabilising"], "{at}");
-            assert_eq!(imc["destabilising"], lambda < lambda_min, "{at}");
-            assert_eq!(imc["kind"], pd["kind"], "{at}");
-            let below = if lambda < lambda_min {
-                "negative_axis_reach"
-            } else {
-                "critical_perturbation"
-            };
-            assert_eq!(imc["kind"], below, "{at}");
-            // The same edge, and one the member lies on.
-            assert_eq!(imc["edge"], pd["edge"], "{at}");
-            let edge = imc["edge"]
-                .as_str()
-                .unwrap_or_else(|| panic!("{at}: no edge"));
-            assert!(on_edge(edge, &imc["plant"], &analyze["box"]), "{at}: {imc}");
-            assert!(on_edge(edge, &pd["plant"], &analyze["box"]), "{at}: {pd}");
-            for key in ["K", "tau", "theta"] {
-                let d = rel(&imc["plant"][key], &pd["plant"][key]);
-                assert!(d < 1e-6, "{at} {key}: {d:e}");
-            }
-            for key in ["omega_rad_s", "k_n"] {
-                let d = rel(&imc[key], &pd[key]);
-                assert!(d < 1e-6, "{at} {key}: {d:e}");
-            }
-            let d = rel(&imc["rightmost_pole"]["re"], &pd["rightmost_pole"]["re"]);
-            assert!(d < 1e-3, "{at} pole: {d:e}");
+    }
+    for ImcAsPd {
+        at,
+        lambda,
+        family,
+        imc,
+        pd,
+    } in &runs
+    {
+        let lambda_min = family["lambda_min"]["cdt"].as_f64().unwrap();
+        assert_eq!(imc["destabilising"], pd["destabilising"], "{at}");
+        assert_eq!(imc["destabilising"], *lambda < lambda_min, "{at}");
+        assert_eq!(imc["kind"], pd["kind"], "{at}");
+        let kind = if *lambda < lambda_min {
+            "negative_axis_reach"
+        } else {
+            "critical_perturbation"
+        };
+        assert_eq!(imc["kind"], kind, "{at}");
+        // The same edge, and one the member lies on.
+        assert_eq!(imc["edge"], pd["edge"], "{at}");
+        let edge = imc["edge"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{at}: no edge"));
+        assert!(on_edge(edge, &imc["plant"], &family["box"]), "{at}: {imc}");
+        assert!(on_edge(edge, &pd["plant"], &family["box"]), "{at}: {pd}");
+        for key in ["K", "tau", "theta"] {
+            let d = rel(&imc["plant"][key], &pd["plant"][key]);
+            assert!(d < 1e-6, "{at} {key}: {d:e}");
         }
+        for key in ["omega_rad_s", "k_n"] {
+            let d = rel(&imc[key], &pd[key]);
+            assert!(d < 1e-6, "{at} {key}: {d:e}");
+        }
+        let d = rel(&imc["rightmost_pole"]["re"], &pd["rightmost_pole"]["re"]);
+        assert!(d < 1e-3, "{at} pole: {d:e}");
     }
     let (code, out, err) = run_cli(&["worst", "--controller", "pi", "--kp", "0.3", "--ki", "0.2"]);
     assert_eq!(code, 0, "{err}");

@@ -24,3 +24,14 @@ pub fn temp_file(tag: &str, name: &str, text: &str) -> std::path::PathBuf {
     std::fs::write(&path, text).unwrap();
     path
 }
+
+/// The IMC-PD of `lambda` on the nominal (`k0`, `tau0`) as `--controller pd` arguments:
+/// Kp = 1/(lambda K0), Kd = tau0/(lambda K0) (Eqs. 18-20), each in Rust's shortest round-trip
+/// form.
+pub fn imc_as_pd_args(k0: f64, tau0: f64, lambda: f64) -> Vec<String> {
+    let kp = format!("{:e}", 1.0 / (lambda * k0));
+    let kd = format!("{:e}", tau0 / (lambda * k0));
+    ["--controller", "pd", "--kp", &kp, "--kd", &kd]
+        .map(String::from)
+        .to_vec()
+}
