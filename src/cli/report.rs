@@ -801,7 +801,8 @@ pub struct WorstReport {
     pub controller: Option<ControllerGainsReport>,
     pub omega_rad_s: f64,
     pub plant: PlantParams,
-    /// The box edge it lies on, e.g. `K-edge (tau-, theta+)`; `null` for a point box.
+    /// The box edge it lies on, e.g. `K-edge (tau-, theta+)` (a vertex is named by its K-edge);
+    /// `null` for a member inside a face (e.g. the nominal) or a point box.
     pub edge: Option<String>,
     /// `critical_perturbation` (the CPR point's member) or `negative_axis_reach` (below
     /// lambda_min CDT: a member whose loop is unstable).
