@@ -419,6 +419,11 @@ pub enum SimulatedController {
 pub struct SimulateReport<'a> {
     pub model: LoopModel,
     pub controller: SimulatedController,
+    /// The derivative filter time constant Tf of the controller that ran, s: on the nonlinear
+    /// model the sampled controller's (`--tf`, or where none is given the rig's
+    /// `derivative_filter_ratio |Kd/Kp|`; the IMC-PD's `derivative_filter_ratio Td`), on the
+    /// linear model the continuous controller's (`--tf`, else 0; the IMC-PD's T0: 0).
+    pub tf_s: f64,
     /// Set-point step, rev.
     pub step: f64,
     pub t: &'a [f64],
@@ -436,6 +441,7 @@ impl<'a> SimulateReport<'a> {
     pub fn new(
         model: LoopModel,
         controller: SimulatedController,
+        tf_s: f64,
         step_rev: f64,
         response: &'a StepResponse,
     ) -> Self {
@@ -443,6 +449,7 @@ impl<'a> SimulateReport<'a> {
         Self {
             model,
             controller,
+            tf_s,
             step: step_rev,
             t: &s.t_s,
             r: &s.r_rev,
@@ -794,7 +801,8 @@ pub struct WorstReport {
     pub controller: Option<ControllerGainsReport>,
     pub omega_rad_s: f64,
     pub plant: PlantParams,
-    /// The box edge it lies on, e.g. `K-edge (tau-, theta+)`; `null` for a point box.
+    /// The box edge it lies on, e.g. `K-edge (tau-, theta+)` (a vertex is named by its K-edge);
+    /// `null` for a member inside a face (e.g. the nominal) or a point box.
     pub edge: Option<String>,
     /// `critical_perturbation` (the CPR point's member) or `negative_axis_reach` (below
     /// lambda_min CDT: a member whose loop is unstable).
@@ -806,32 +814,23 @@ pub struct WorstReport {
     pub pole_verified: bool,
 }
 
-impl From<&robust_servo_core::analysis::WorstMember> for WorstReport {
-    fn from(w: &robust_servo_core::analysis::WorstMember) -> Self {
-        Self {
-            lambda_s: Some(w.lambda_s),
-            controller: None,
-            omega_rad_s: w.omega_rad_s,
-            plant: w.plant,
-            edge: w.edge.map(|e| e.label()),
-            kind: w.kind,
-            k_n: w.k_n,
-            destabilising: w.destabilising,
-            rightmost_pole: PoleReport {
-                re: w.rightmost_pole.re,
-                im: w.rightmost_pole.im,
-            },
-            pole_verified: w.pole_verified,
-        }
-    }
+/// The design a worst member belongs to: the IMC-PD of a lambda or any controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WorstDesign<'a> {
+    Lambda(f64),
+    Controller(&'a Controller),
 }
 
 impl WorstReport {
-    /// The worst member of the box under any controller `c`.
-    pub fn of_controller(c: &Controller, w: &robust_servo_core::analysis::ControllerWorst) -> Self {
+    /// The worst member `w` of the box under `design`.
+    pub fn new(design: WorstDesign, w: &robust_servo_core::analysis::WorstMember) -> Self {
+        let (lambda_s, controller) = match design {
+            WorstDesign::Lambda(l) => (Some(l), None),
+            WorstDesign::Controller(c) => (None, Some(ControllerGainsReport::from(c))),
+        };
         Self {
-            lambda_s: None,
-            controller: Some(ControllerGainsReport::from(c)),
+            lambda_s,
+            controller,
             omega_rad_s: w.omega_rad_s,
             plant: w.plant,
             edge: w.edge.map(|e| e.label()),
