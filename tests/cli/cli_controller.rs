@@ -264,7 +264,7 @@ fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn simulate_of_the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
-    for (model, tol) in [("nonlinear", 1e-9), ("linear", 2e-4)] {
+    for (model, tol) in [("nonlinear", 1e-9), ("linear", 1e-7)] {
         let runs = imc_as_pd_runs(
             &[
                 "simulate", "--step", "0.5", "--model", model, "--format", "json",
