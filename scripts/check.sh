@@ -46,8 +46,12 @@ if [ -n "$bad" ]; then echo "robust-servo-core depends on: $bad" >&2; exit 1; fi
 bad=$(deps_match robust-servo-app 'clap[a-z_-]*|robust-servo')
 if [ -n "$bad" ]; then echo "robust-servo-app depends on: $bad" >&2; exit 1; fi
 
+# Every target that has tests or is built by them: the libraries' unit tests, the test
+# binaries, the benches (run once each as tests) and the example; not a test harness of
+# main.rs, which has no tests (`test = false`; `--all-targets` would build and link one).
+TARGETS=(--tests --benches --examples)
 step "build and clippy: every crate and target of the workspace"
-cargo test --workspace --all-targets --no-run
+cargo test --workspace "${TARGETS[@]}" --no-run
 
 # A check, not a build: the GUI crates widen the features of serde, num-traits, bytemuck,
 # either and zerocopy, so this variant recompiles them and everything above them (nalgebra, the
@@ -65,7 +69,7 @@ trap - EXIT
 cat "$logs/web-build.log"
 
 step "tests"
-cargo test --workspace --all-targets
+cargo test --workspace "${TARGETS[@]}"
 cargo test --workspace --doc
 
 # After the native tests, not beside them: chromium paints on the CPU (SwiftShader) and keeps
