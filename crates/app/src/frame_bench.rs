@@ -106,8 +106,8 @@ pub fn wait_for_region(app: &mut RobustServoApp) {
     let ctx = egui::Context::default();
     let start = Instant::now();
     loop {
-        let out = ctx.run_ui(Default::default(), |ui| app.show(ui));
-        drop(out);
+        let mut out = ctx.run_ui(Default::default(), |ui| app.show(ui));
+        out.textures_delta.clear();
         if (app.derived.current_region().is_some() && !app.region_jobs.busy())
             || start.elapsed().as_secs() >= 60
         {
