@@ -712,7 +712,7 @@ test("jobs: a record opened in the browser is identified in slices, the campaign
   assert.ok(above > 0 && above < 2e-6, `lambda ${designed.lambda} against ${cal.lambdaMinDisk}`);
   // The servo's own limit, on request, far below both lambda_min. Its button is drawn once the
   // new family's steps are in, a frame or more after the view changed.
-  await page.waitForFunction(() => window.__robustServo.rects?.find_servo_limit?.width > 0, null, { timeout: 30_000 });
+  await framesUntil(page, (h) => h.rects?.find_servo_limit?.width > 0, "the Find button");
   await clickRect(page, (await hooks(page)).rects.find_servo_limit);
   await page.waitForFunction(() => Array.isArray(window.__robustServo.servoLimit), null, { timeout: 30_000 });
   const limit = (await hooks(page)).servoLimit;
@@ -722,6 +722,19 @@ test("jobs: a record opened in the browser is identified in slices, the campaign
   assertNoErrors(p);
   await p.context.close();
 });
+
+/// Waits (at most 30 s) until `cond` holds of the app's hooks, the pointer moving at the
+/// canvas's bottom edge to keep frames coming: an idle egui draws no frame, so a rect the next
+/// frame would publish may otherwise never come.
+async function framesUntil(page, cond, what) {
+  const box = await page.locator("#the_canvas_id").boundingBox();
+  const start = Date.now();
+  for (let i = 0; !cond(await hooks(page)); i++) {
+    assert.ok(Date.now() - start < 30_000, `${what}: not in 30 s of frames`);
+    await page.mouse.move(box.x + box.width / 2 - (i % 2), box.y + box.height - 5);
+    await page.waitForTimeout(50);
+  }
+}
 
 /// Waits until the app has drawn two more frames (the pointer moves to keep frames coming).
 async function twoFrames(page) {
