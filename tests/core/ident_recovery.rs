@@ -7,7 +7,8 @@
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use robust_servo_core::ident::{IdentifyRunner, Record, identify};
+use robust_servo_core::cancel::CancelToken;
+use robust_servo_core::ident::{IdentifyRunner, Record, identify, identify_with_progress};
 use robust_servo_core::model::PlantParams;
 use robust_servo_core::seeded::SeededRng;
 
@@ -185,5 +186,48 @@ fn the_stepped_runner_gives_what_identify_gives() {
     assert_eq!(
         runner.take_result(),
         Some(Err(identify(&flat).unwrap_err()))
+    );
+}
+
+#[test]
+fn the_runner_in_batches_gives_what_the_parallel_identification_gives() {
+    // The app's worker steps an IdentifyRunner a batch of fits at a time (in parallel), the
+    // browser one fit at a time; identify_with_progress fits all of them in parallel. On a
+    // record of the simulated servo, identified with the campaign's options as the app does.
+    let servo = robust_servo_core::sim::ServoParams::default();
+    let record =
+        robust_servo_core::ident::campaign::simulate_member_record(&servo, 0.25, 1).unwrap();
+    let options = robust_servo_core::ident::campaign::CAMPAIGN_OPTIONS;
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let whole = identify_with_progress(&record, &options, &CancelToken::new(), |_, _| {
+        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    })
+    .unwrap();
+    let n = whole.experiments.len();
+    assert!(n >= 3, "{n} experiments");
+    assert_eq!(calls.into_inner(), n, "one report per fit");
+    for batch in [1, 2, n, n + 5] {
+        let mut runner = IdentifyRunner::with_options(record.clone(), options);
+        let mut progress = vec![runner.progress()];
+        while !runner.is_done() {
+            progress.push(runner.step_batch(batch));
+        }
+        assert_eq!(progress.len(), n.div_ceil(batch) + 1, "batch {batch}");
+        assert!(progress.windows(2).all(|w| w[1] > w[0]), "{progress:?}");
+        assert_eq!(
+            runner.take_result(),
+            Some(Ok(whole.clone())),
+            "batch {batch}"
+        );
+    }
+    // A batch stops at its cancel like a single fit.
+    let token = CancelToken::new();
+    let mut runner = IdentifyRunner::with_options(record, options).with_cancel(token.clone());
+    token.cancel();
+    runner.step_batch(n);
+    assert!(runner.is_done());
+    assert_eq!(
+        runner.take_result(),
+        Some(Err(robust_servo_core::ident::IdentError::Cancelled))
     );
 }

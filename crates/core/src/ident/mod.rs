@@ -11,7 +11,7 @@
 //!   experiment, its starts and its standard errors;
 //! * [`experiment_fit`]: one experiment fitted and judged (the reasons it is not used);
 //! * [`mean`]: the mean of the used experiments, or the refusal of the record;
-//! * [`runner`]: the whole identification, at once or one fit per step;
+//! * [`runner`]: the whole identification, at once or a few fits per step;
 //! * [`campaign`]: the paper's procedure on the simulated servo (Tables 1 and 2), in
 //!   parallel ([`run_campaign`]) or in slices for a GUI frame loop ([`CampaignRunner`]);
 //!   [`calibration`]: the campaign's members against Table 2.

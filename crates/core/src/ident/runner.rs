@@ -1,7 +1,8 @@
 //! Identifying a record: its experiments ([`super::split`]), each fitted and judged
 //! ([`super::experiment_fit`]), then the mean ([`super::mean`]); at once (the experiments
-//! fitted in parallel on native), or one fit per step for a frame loop ([`IdentifyRunner`]).
-//! Both give the same result and stop at a [`CancelToken`].
+//! fitted in parallel on native), or a few fits per step ([`IdentifyRunner`]: one for a
+//! frame loop, a batch in parallel for a worker thread that reports its progress). Both give
+//! the same result and stop at a [`CancelToken`].
 
 use super::experiment_fit::{ExperimentFit, IdentifyOptions, fit_span_cancellable};
 use super::mean::{Identification, identification_of};
@@ -62,9 +63,10 @@ pub fn identify_with_progress(
     identification_of(record, &noise, fits)
 }
 
-/// [`identify`] in slices of work, one experiment's fit per [`IdentifyRunner::step`]: the
-/// browser build (no threads) spreads a record's fits over frames with it. Gives the same
-/// result as [`identify`].
+/// [`identify`] in slices of work, one experiment's fit per [`IdentifyRunner::step`] (the
+/// browser build, without threads, spreads a record's fits over frames with it), or a batch
+/// of fits in parallel per [`IdentifyRunner::step_batch`] (the app's worker thread). Gives the
+/// same result as [`identify`].
 pub struct IdentifyRunner {
     record: Record,
     options: IdentifyOptions,
@@ -109,11 +111,19 @@ impl IdentifyRunner {
 
     /// Fits the next experiment; returns the progress in [0, 1].
     pub fn step(&mut self) -> f64 {
+        self.step_batch(1)
+    }
+
+    /// Fits the next `fits` experiments (at least one; fewer where fewer are left), in
+    /// parallel on native; returns the progress in [0, 1]. An error of one of them ends the
+    /// work with that error (the first in the record's order).
+    pub fn step_batch(&mut self, fits: usize) -> f64 {
         if !self.finished {
-            let span = self.spans[self.fits.len()];
-            match fit_span_cancellable(&self.record, &span, &self.options, &self.cancel) {
-                Ok(fit) => {
-                    self.fits.push(fit);
+            let from = self.fits.len();
+            let to = (from + fits.max(1)).min(self.spans.len());
+            match self.fit_spans(from, to) {
+                Ok(batch) => {
+                    self.fits.extend(batch);
                     if self.fits.len() == self.spans.len() {
                         let fits = std::mem::take(&mut self.fits);
                         let noise = self.noise.unwrap_or_else(|| estimate_noise(&self.record));
@@ -125,6 +135,21 @@ impl IdentifyRunner {
             self.finished = self.outcome.is_some();
         }
         self.progress()
+    }
+
+    /// The fits of the spans `from..to`, in order (one on this thread; several in parallel on
+    /// native).
+    fn fit_spans(&self, from: usize, to: usize) -> Result<Vec<ExperimentFit>, IdentError> {
+        let fit =
+            |s: &ExperimentSpan| fit_span_cancellable(&self.record, s, &self.options, &self.cancel);
+        let spans = &self.spans[from..to];
+        #[cfg(not(target_arch = "wasm32"))]
+        if spans.len() > 1 {
+            use rayon::prelude::*;
+            let fits: Vec<_> = spans.par_iter().map(fit).collect();
+            return fits.into_iter().collect();
+        }
+        spans.iter().map(fit).collect()
     }
 
     /// The share of the experiments fitted (1 once done, also after an error).
