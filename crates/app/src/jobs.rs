@@ -1,18 +1,34 @@
 //! Heavy work off the UI frame: identification of a record, the simulated campaign and the
-//! servo's own lambda limit, one job at a time.
+//! servo's own lambda limit, one job at a time ([`IdentState`]), and the region of robust
+//! controllers in the design's plane ([`RegionJobs`]).
 //!
-//! On native targets a worker thread runs the job, reports progress over a channel and wakes
-//! the frame loop (the context's repaint) with each report; everything a job gives is
-//! computed there, the campaign's comparison with Table 2 included, so the frame only stores
-//! it. On wasm32 (no threads) the job advances inside the frame loop by slices of work
-//! ([`CampaignRunner::step`]: one simulation or one fit; [`IdentifyRunner::step`]: one
-//! experiment's fit; [`ServoLimitRunner::step`]: one step simulation), as many per frame as
-//! fit in [`WEB_JOB_BUDGET_MS`] (at least one), so the page never freezes and the progress
-//! bar moves. Either way the app polls [`IdentState::poll`] once per frame.
+//! Each kind of job is written once, as resumable work: a small wrapper of the library's
+//! runner ([`CampaignRunner`]: one simulation or one fit per step; [`IdentifyRunner`]: one
+//! experiment's fit; [`ServoLimitRunner`]: one step simulation; [`RegionRunner`]: one ray)
+//! behind the private `Work` trait, whose `step` does one slice and returns the progress,
+//! `is_done` says when the slices are over, `detail` says what it does now ("amplitude 2 of 3
+//! (0.5 rev)") and `finish` gives the job's output. Everything a job gives is computed by its
+//! work, the campaign's comparison with Table 2 included (in its `finish`), so the frame only
+//! stores it.
+//!
+//! One driver, the private `Task`, decides where the work runs (`Task::spawn`, `Task::poll`):
+//! * natively, on a worker thread that steps it to its end and then finishes it. A step there
+//!   may do a batch of units in parallel where the work has them ([`REGION_BATCH`] rays of
+//!   the region, as many experiments' fits as the machine has threads). The worker reports
+//!   its progress over a channel at most every `PROGRESS_INTERVAL_MS` and its output when it
+//!   ended, waking the frame loop (the context's repaint) with each report (a region job's
+//!   progress wakes nothing: the frame loop's own `BUSY_POLL` while a job runs is often
+//!   enough for the plane's progress line, and notices a worker that ended without a report);
+//! * on wasm32 (no threads), inside the frame loop: each frame runs steps of one unit for
+//!   [`WEB_JOB_BUDGET_MS`] (at least one) and asks for the next frame, so the page never
+//!   freezes and the progress bar moves; the `finish` gets a frame of its own (the
+//!   campaign's comparison with Table 2 is two lambda_min searches).
+//!
+//! The app polls [`IdentState::poll`] and [`drive_region`] once per frame.
 //!
 //! Cancel sets the job's [`CancelToken`]; the work checks it between its units (and inside a
 //! fit at every model evaluation), ends with "cancelled", and the job is gone once its
-//! thread has ended: [`IdentState::busy`] stays true until then. Nothing the app held
+//! work has ended: [`IdentState::busy`] stays true until then. Nothing the app held
 //! changes.
 //!
 //! The servo's lambda limit belongs to the family it was computed for: its job carries that
@@ -25,20 +41,17 @@
 //! view is shown and the family's region for the design's plane ([`Derived::region_key`]) is
 //! neither computed nor computing, it starts one; a job whose key is no longer the current one
 //! (a family change, another plane) is cancelled and its result dropped; the design point
-//! moving inside its plane changes no key. The work is the library's
-//! [`robust_servo_core::analysis::region::RegionRunner`]: natively [`REGION_BATCH`] rays per
-//! step on a worker thread (the rays of a step in parallel), on wasm32 one ray per slice for
-//! [`WEB_JOB_BUDGET_MS`] per frame. Its progress enters [`Derived`] with each report.
+//! moving inside its plane changes no key. Its progress enters [`Derived`] with each poll.
 
 use super::AppError;
 use super::derived::{Derived, RegionKey, ServoLimit};
 use eframe::egui;
+use robust_servo_core::analysis::region::RegionRunner;
 use robust_servo_core::cancel::CancelToken;
-use robust_servo_core::ident::IdentError;
-#[cfg(target_arch = "wasm32")]
-use robust_servo_core::ident::IdentifyRunner;
 use robust_servo_core::ident::calibration::{CalibrationError, CalibrationReport};
-use robust_servo_core::ident::{CampaignResult, CampaignRunner, Identification, Record};
+use robust_servo_core::ident::{
+    CampaignResult, CampaignRunner, IdentError, Identification, IdentifyRunner, Record,
+};
 use robust_servo_core::model::{Family, PlantParams};
 use robust_servo_core::sim::ServoParams;
 use robust_servo_core::sim::limit::{
@@ -66,6 +79,8 @@ const PROGRESS_INTERVAL_MS: u128 = 15;
 /// ended without a report is noticed).
 #[cfg(not(target_arch = "wasm32"))]
 const BUSY_POLL: std::time::Duration = std::time::Duration::from_millis(100);
+/// Rays per step of the region's work on a worker thread (in parallel inside a step).
+pub const REGION_BATCH: usize = 16;
 
 /// Why a job was cancelled: the user's Cancel, or a family change under the servo limit.
 pub const CANCELLED: &str = "cancelled";
@@ -75,6 +90,8 @@ pub const DISCARDED_FAMILY_CHANGED: &str = "discarded (the family changed)";
 pub const IDENTIFY_LABEL: &str = "Identifying the record";
 pub const CAMPAIGN_LABEL: &str = "Simulated campaign";
 pub const SERVO_LIMIT_LABEL: &str = "Servo's lambda limit";
+/// The region job's label (the plane's progress line, its worker thread's name).
+pub const REGION_LABEL: &str = "Region of robust controllers";
 
 /// A finished campaign and its comparison with Table 2.
 pub type CampaignOutput = (CampaignResult, Result<CalibrationReport, CalibrationError>);
@@ -120,55 +137,120 @@ pub enum JobKind {
     ServoLimit(Family),
 }
 
-#[cfg(not(target_arch = "wasm32"))]
-enum JobMsg {
-    Progress {
-        progress: f64,
-        detail: Option<String>,
-    },
-    Done(JobOutput),
+// The work of each kind of job, written once; `Task` below runs it.
+
+/// How much one step of a job's work does where the work has several units to do at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Slice {
+    /// A batch of units, in parallel inside the step (a worker thread).
+    Batch,
+    /// One unit (a slice of a frame).
+    One,
 }
 
-/// A running job.
-pub struct Job {
-    pub label: &'static str,
-    pub kind: JobKind,
-    /// In [0, 1]; None when the job cannot tell.
-    pub progress: Option<f64>,
-    /// What the job does now, beside its progress ("amplitude 2 of 3 (0.5 rev)").
-    pub detail: Option<String>,
-    /// Cancel was asked; the job ends as soon as its work sees it.
-    pub cancelling: bool,
-    /// Why it was cancelled, for the message line.
-    cancel_reason: &'static str,
-    cancel: CancelToken,
-    #[cfg(not(target_arch = "wasm32"))]
-    rx: std::sync::mpsc::Receiver<JobMsg>,
-    #[cfg(not(target_arch = "wasm32"))]
-    thread: Option<std::thread::JoinHandle<()>>,
-    #[cfg(target_arch = "wasm32")]
-    work: WasmWork,
+/// The steps of this target: batches on the native worker thread, single units in the
+/// browser's frames.
+const SLICE: Slice = if cfg!(target_arch = "wasm32") {
+    Slice::One
+} else {
+    Slice::Batch
+};
+
+/// A job's work, resumable: stepped until it is done, then finished once.
+trait Work {
+    /// What the job gives.
+    type Output;
+
+    /// Does one slice of the work (nothing once done); returns the progress in [0, 1].
+    fn step(&mut self, slice: Slice) -> f64;
+
+    /// Whether the slices are over (done, failed or cancelled): [`Work::finish`] comes next.
+    fn is_done(&self) -> bool;
+
+    /// What the work does now, for the progress line.
+    fn detail(&self) -> Option<String> {
+        None
+    }
+
+    /// The job's output, once done: its result, its error, or that it was cancelled.
+    fn finish(self: Box<Self>) -> Self::Output;
 }
 
-impl Job {
-    /// Whether the job's worker thread still runs (always false on wasm32, where the job's
-    /// work runs inside the frames).
-    pub fn thread_running(&self) -> bool {
-        #[cfg(not(target_arch = "wasm32"))]
-        return self.thread.as_ref().is_some_and(|t| !t.is_finished());
-        #[cfg(target_arch = "wasm32")]
-        return false;
+/// Identifying a record: one experiment's fit per step, or natively a batch of them (one per
+/// thread of the machine) in parallel.
+struct IdentifyWork {
+    runner: IdentifyRunner,
+    batch: usize,
+}
+
+impl IdentifyWork {
+    fn new(record: Record, cancel: CancelToken) -> Self {
+        Self {
+            runner: IdentifyRunner::with_options(record, APP_IDENTIFY_OPTIONS).with_cancel(cancel),
+            batch: std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get),
+        }
     }
 }
 
-#[cfg(target_arch = "wasm32")]
-enum WasmWork {
-    Campaign(Box<CampaignRunner>),
-    Identify(Box<IdentifyRunner>),
-    ServoLimit(Box<ServoLimitWork>),
+impl Work for IdentifyWork {
+    type Output = JobOutput;
+
+    fn step(&mut self, slice: Slice) -> f64 {
+        match slice {
+            Slice::Batch => self.runner.step_batch(self.batch),
+            Slice::One => self.runner.step(),
+        }
+    }
+
+    fn is_done(&self) -> bool {
+        self.runner.is_done()
+    }
+
+    fn finish(mut self: Box<Self>) -> JobOutput {
+        match self.runner.take_result() {
+            Some(Err(IdentError::Cancelled)) => JobOutput::Cancelled,
+            Some(out) => JobOutput::Identified(out.map_err(AppError::from)),
+            None => JobOutput::Identified(Err(AppError::Worker(
+                "the identification ended without a result".into(),
+            ))),
+        }
+    }
 }
 
-/// The servo limit's work: the table's runner and what ends it.
+/// The simulated campaign: one simulation or one fit per step; its finish compares the
+/// campaign with Table 2 (two lambda_min searches).
+struct CampaignWork {
+    runner: CampaignRunner,
+}
+
+impl Work for CampaignWork {
+    type Output = JobOutput;
+
+    fn step(&mut self, _: Slice) -> f64 {
+        self.runner.step()
+    }
+
+    fn is_done(&self) -> bool {
+        self.runner.is_done()
+    }
+
+    fn finish(self: Box<Self>) -> JobOutput {
+        match (self.runner.result(), self.runner.error()) {
+            (Some(r), _) => {
+                let report = CalibrationReport::against_table2(r);
+                JobOutput::Campaign(Ok(Box::new((r.clone(), report))))
+            }
+            (None, Some(IdentError::Cancelled)) => JobOutput::Cancelled,
+            (None, Some(e)) => JobOutput::Campaign(Err(AppError::from(e.clone()))),
+            (None, None) => JobOutput::Campaign(Err(AppError::Worker(
+                "the campaign ended without a result".into(),
+            ))),
+        }
+    }
+}
+
+/// The servo limit's work: the table's runner (one step simulation per step) and the family
+/// its result belongs to.
 struct ServoLimitWork {
     runner: ServoLimitRunner,
     nominal: PlantParams,
@@ -191,23 +273,35 @@ impl ServoLimitWork {
             family,
         }
     }
+}
 
-    /// Which amplitude is searched, for the progress line.
-    fn detail(&self) -> String {
-        let (i, n) = self.runner.amplitude();
-        match FIG7_AMPLITUDES_REV.get(i) {
-            Some(a) => format!("amplitude {} of {n} ({a} rev)", i + 1),
-            None => format!("amplitude {n} of {n}"),
-        }
+impl Work for ServoLimitWork {
+    type Output = JobOutput;
+
+    fn step(&mut self, _: Slice) -> f64 {
+        self.runner.step();
+        self.runner.progress()
     }
 
-    /// The output once the runner is done.
-    fn output(&mut self) -> Option<JobOutput> {
-        let rows = self.runner.take_result()?;
-        let result = match rows {
-            Err(LambdaLimitError::Cancelled) => return Some(JobOutput::Cancelled),
-            Err(e) => Err(limit_error(e)),
-            Ok(rows) => {
+    fn is_done(&self) -> bool {
+        self.runner.is_done()
+    }
+
+    /// Which amplitude is searched.
+    fn detail(&self) -> Option<String> {
+        let (i, n) = self.runner.amplitude();
+        Some(match FIG7_AMPLITUDES_REV.get(i) {
+            Some(a) => format!("amplitude {} of {n} ({a} rev)", i + 1),
+            None => format!("amplitude {n} of {n}"),
+        })
+    }
+
+    /// The rows with the small-signal limit beside them, for the family computed for.
+    fn finish(mut self: Box<Self>) -> JobOutput {
+        let result = match self.runner.take_result() {
+            None | Some(Err(LambdaLimitError::Cancelled)) => return JobOutput::Cancelled,
+            Some(Err(e)) => Err(limit_error(e)),
+            Some(Ok(rows)) => {
                 linear_lambda_limit(&ServoParams::default().small_signal_plant(), &self.nominal)
                     .map_err(AppError::from)
                     .map(|small_signal_limit_s| ServoLimit {
@@ -216,10 +310,10 @@ impl ServoLimitWork {
                     })
             }
         };
-        Some(JobOutput::ServoLimit {
-            family: self.family.clone(),
+        JobOutput::ServoLimit {
+            family: self.family,
             result,
-        })
+        }
     }
 }
 
@@ -235,13 +329,245 @@ fn limit_error(e: LambdaLimitError) -> AppError {
     }
 }
 
+/// The region of a key: one ray per step, or natively [`REGION_BATCH`] rays in parallel (the
+/// lattice's points likewise, by chunks).
+struct RegionWork {
+    runner: RegionRunner,
+    cancel: CancelToken,
+}
+
+impl Work for RegionWork {
+    type Output = Result<robust_servo_core::analysis::Region, AppError>;
+
+    fn step(&mut self, slice: Slice) -> f64 {
+        let units = match slice {
+            Slice::Batch => REGION_BATCH,
+            Slice::One => 1,
+        };
+        self.runner.step(units, &self.cancel);
+        self.runner.progress()
+    }
+
+    fn is_done(&self) -> bool {
+        self.runner.is_done()
+    }
+
+    fn finish(self: Box<Self>) -> Self::Output {
+        match self.runner.finish() {
+            Some(r) => r.map_err(AppError::from),
+            None => Err(AppError::Worker("the region ended unfinished".into())),
+        }
+    }
+}
+
+// Where the work runs: the one place that tells the native build from the browser's.
+
+/// When a native worker wakes the frame loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wake {
+    /// With each progress report and when it ended.
+    EachReport,
+    /// Only when it ended (the frame loop's busy poll shows the progress).
+    AtEnd,
+}
+
+/// What a native worker sends.
+#[cfg(not(target_arch = "wasm32"))]
+enum TaskMsg<O> {
+    Progress {
+        progress: f64,
+        detail: Option<String>,
+    },
+    Done(O),
+}
+
+/// A job's work where it runs (module docs): natively on its worker thread, on wasm32 in the
+/// frames that poll it. It holds what the work last reported.
+struct Task<O> {
+    /// In [0, 1].
+    progress: f64,
+    /// What the work does now ([`Work::detail`]), once it said.
+    detail: Option<String>,
+    #[cfg(not(target_arch = "wasm32"))]
+    rx: std::sync::mpsc::Receiver<TaskMsg<O>>,
+    #[cfg(not(target_arch = "wasm32"))]
+    thread: Option<std::thread::JoinHandle<()>>,
+    /// The work, until its finish.
+    #[cfg(target_arch = "wasm32")]
+    work: Option<Box<dyn Work<Output = O>>>,
+}
+
+impl<O: Send + 'static> Task<O> {
+    /// Starts `work`: natively on a thread named `name`, which wakes `waker` as `wake` says;
+    /// on wasm32 its first slices run in the next poll.
+    fn spawn<W>(
+        name: &'static str,
+        work: W,
+        waker: Option<egui::Context>,
+        wake: Wake,
+    ) -> Result<Self, AppError>
+    where
+        W: Work<Output = O> + Send + 'static,
+    {
+        let detail = work.detail();
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let thread = std::thread::Builder::new()
+                .name(name.to_string())
+                .spawn(move || work_on_thread(Box::new(work), &tx, waker.as_ref(), wake))
+                .map_err(|e| AppError::Worker(e.to_string()))?;
+            Ok(Self {
+                progress: 0.0,
+                detail,
+                rx,
+                thread: Some(thread),
+            })
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let _ = (name, waker, wake);
+            Ok(Self {
+                progress: 0.0,
+                detail,
+                work: Some(Box::new(work)),
+            })
+        }
+    }
+
+    /// Once per frame: the work's reports (natively; the worker's thread joined once it
+    /// ended) or this frame's slices (wasm32); the output once the work ended, or an error
+    /// where the worker stopped without one. Asks `ctx` for the frames a running job needs.
+    fn poll(&mut self, ctx: &egui::Context) -> Option<Result<O, AppError>> {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            use std::sync::mpsc::TryRecvError;
+            let out = loop {
+                match self.rx.try_recv() {
+                    Ok(TaskMsg::Progress { progress, detail }) => {
+                        self.progress = progress;
+                        if detail.is_some() {
+                            self.detail = detail;
+                        }
+                    }
+                    Ok(TaskMsg::Done(out)) => break Ok(out),
+                    Err(TryRecvError::Empty) => {
+                        ctx.request_repaint_after(BUSY_POLL);
+                        return None;
+                    }
+                    Err(TryRecvError::Disconnected) => {
+                        break Err(AppError::Worker("the worker stopped".into()));
+                    }
+                }
+            };
+            // The worker sent its last message: its thread ends now.
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+            Some(out)
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let work = self.work.as_mut()?;
+            if work.is_done() {
+                return self.work.take().map(|w| Ok(w.finish()));
+            }
+            let mut progress = self.progress;
+            run_for(WEB_JOB_BUDGET_MS, || {
+                progress = work.step(SLICE);
+                work.is_done()
+            });
+            self.progress = progress;
+            if let Some(detail) = work.detail() {
+                self.detail = Some(detail);
+            }
+            ctx.request_repaint();
+            None
+        }
+    }
+
+    /// Whether the work's worker thread still runs (always false on wasm32, where the work
+    /// runs inside the frames).
+    fn thread_running(&self) -> bool {
+        #[cfg(not(target_arch = "wasm32"))]
+        return self.thread.as_ref().is_some_and(|t| !t.is_finished());
+        #[cfg(target_arch = "wasm32")]
+        return false;
+    }
+}
+
+/// A native worker's loop: steps `work` to its end, reporting its progress at most every
+/// [`PROGRESS_INTERVAL_MS`], then sends its output; wakes `waker` as `wake` says. Stops early
+/// where nobody listens any more (the job was dropped).
+#[cfg(not(target_arch = "wasm32"))]
+fn work_on_thread<W: Work + ?Sized>(
+    mut work: Box<W>,
+    tx: &std::sync::mpsc::Sender<TaskMsg<W::Output>>,
+    waker: Option<&egui::Context>,
+    wake: Wake,
+) {
+    let mut last = None::<std::time::Instant>;
+    while !work.is_done() {
+        let progress = work.step(SLICE);
+        if work.is_done() || last.is_some_and(|t| t.elapsed().as_millis() < PROGRESS_INTERVAL_MS) {
+            continue;
+        }
+        last = Some(std::time::Instant::now());
+        let detail = work.detail();
+        if tx.send(TaskMsg::Progress { progress, detail }).is_err() {
+            return;
+        }
+        if wake == Wake::EachReport
+            && let Some(ctx) = waker
+        {
+            ctx.request_repaint();
+        }
+    }
+    let _ = tx.send(TaskMsg::Done(work.finish()));
+    if let Some(ctx) = waker {
+        ctx.request_repaint();
+    }
+}
+
+/// Runs `step`, which returns true once the work is done, until it is done or `budget_ms` is
+/// spent, and at least once (so that a slow machine still makes progress): the browser
+/// build's share of a job per frame.
+pub fn run_for(budget_ms: f64, mut step: impl FnMut() -> bool) {
+    let start = web_time::Instant::now();
+    while !step() && start.elapsed().as_secs_f64() * 1e3 < budget_ms {}
+}
+
+/// A running job.
+pub struct Job {
+    pub label: &'static str,
+    pub kind: JobKind,
+    /// In [0, 1]; None when the job cannot tell.
+    pub progress: Option<f64>,
+    /// What the job does now, beside its progress ("amplitude 2 of 3 (0.5 rev)").
+    pub detail: Option<String>,
+    /// Cancel was asked; the job ends as soon as its work sees it.
+    pub cancelling: bool,
+    /// Why it was cancelled, for the message line.
+    cancel_reason: &'static str,
+    cancel: CancelToken,
+    task: Task<JobOutput>,
+}
+
+impl Job {
+    /// Whether the job's worker thread still runs (always false on wasm32, where the job's
+    /// work runs inside the frames).
+    pub fn thread_running(&self) -> bool {
+        self.task.thread_running()
+    }
+}
+
 /// The identification side of the app: the last record, results, the running job.
 #[derive(Default)]
 pub struct IdentState {
     pub record: Option<Record>,
     pub identification: Option<Identification>,
     pub campaign: Option<CampaignResult>,
-    /// The campaign's family beside Table 2, computed with the campaign on its worker.
+    /// The campaign's family beside Table 2, computed with the campaign by its work.
     pub calibration: Option<Result<CalibrationReport, CalibrationError>>,
     pub job: Option<Job>,
     /// The last job's error.
@@ -259,91 +585,36 @@ impl IdentState {
         self.job.is_some()
     }
 
-    /// Starts identifying the loaded record; `waker` is repainted with each report.
-    pub fn start_identification(&mut self, waker: Option<egui::Context>) -> Result<(), AppError> {
+    /// Refuses a second job.
+    fn check_idle(&self) -> Result<(), AppError> {
         if self.busy() {
             return Err(AppError::Unavailable("a job is already running"));
         }
+        Ok(())
+    }
+
+    /// Starts identifying the loaded record; `waker` is repainted with each report.
+    pub fn start_identification(&mut self, waker: Option<egui::Context>) -> Result<(), AppError> {
+        self.check_idle()?;
         let record = self
             .record
             .clone()
             .ok_or(AppError::Unavailable("open a record CSV first"))?;
         self.error = None;
         let cancel = CancelToken::new();
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            let stop = cancel.clone();
-            self.spawn(
-                IDENTIFY_LABEL,
-                JobKind::Identify,
-                cancel,
-                waker,
-                move |report| {
-                    let out = robust_servo_core::ident::identify_with_progress(
-                        &record,
-                        &APP_IDENTIFY_OPTIONS,
-                        &stop,
-                        |done, total| report(done as f64 / total.max(1) as f64, None),
-                    );
-                    match out {
-                        Err(IdentError::Cancelled) => JobOutput::Cancelled,
-                        out => JobOutput::Identified(out.map_err(AppError::from)),
-                    }
-                },
-            )
-        }
-        #[cfg(target_arch = "wasm32")]
-        {
-            let _ = waker;
-            let runner = IdentifyRunner::with_options(record, APP_IDENTIFY_OPTIONS)
-                .with_cancel(cancel.clone());
-            self.job = Some(Job::wasm(
-                IDENTIFY_LABEL,
-                JobKind::Identify,
-                cancel,
-                WasmWork::Identify(Box::new(runner)),
-            ));
-            Ok(())
-        }
+        let work = IdentifyWork::new(record, cancel.clone());
+        self.start(IDENTIFY_LABEL, JobKind::Identify, cancel, work, waker)
     }
 
     /// Starts the simulated identification campaign (Tables 1 and 2 analogue).
     pub fn start_campaign(&mut self, waker: Option<egui::Context>) -> Result<(), AppError> {
-        if self.busy() {
-            return Err(AppError::Unavailable("a job is already running"));
-        }
+        self.check_idle()?;
         self.error = None;
         let cancel = CancelToken::new();
         let runner =
             CampaignRunner::new(ServoParams::default(), CAMPAIGN_SEED).with_cancel(cancel.clone());
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            let mut runner = runner;
-            self.spawn(
-                CAMPAIGN_LABEL,
-                JobKind::Campaign,
-                cancel,
-                waker,
-                move |report| {
-                    while !runner.is_done() {
-                        let p = runner.step();
-                        report(p, None);
-                    }
-                    campaign_output(&runner)
-                },
-            )
-        }
-        #[cfg(target_arch = "wasm32")]
-        {
-            let _ = waker;
-            self.job = Some(Job::wasm(
-                CAMPAIGN_LABEL,
-                JobKind::Campaign,
-                cancel,
-                WasmWork::Campaign(Box::new(runner)),
-            ));
-            Ok(())
-        }
+        let work = CampaignWork { runner };
+        self.start(CAMPAIGN_LABEL, JobKind::Campaign, cancel, work, waker)
     }
 
     /// Starts finding the servo's own lambda limit for `family` (the current one).
@@ -352,85 +623,32 @@ impl IdentState {
         family: Family,
         waker: Option<egui::Context>,
     ) -> Result<(), AppError> {
-        if self.busy() {
-            return Err(AppError::Unavailable("a job is already running"));
-        }
+        self.check_idle()?;
         let cancel = CancelToken::new();
         let work = ServoLimitWork::new(family.clone(), cancel.clone());
-        let detail = work.detail();
         let kind = JobKind::ServoLimit(family);
-        #[cfg(not(target_arch = "wasm32"))]
-        self.spawn(SERVO_LIMIT_LABEL, kind, cancel, waker, move |report| {
-            let mut work = work;
-            while !work.runner.is_done() {
-                work.runner.step();
-                report(work.runner.progress(), Some(work.detail()));
-            }
-            work.output().unwrap_or(JobOutput::Cancelled)
-        })?;
-        #[cfg(target_arch = "wasm32")]
-        {
-            let _ = waker;
-            self.job = Some(Job::wasm(
-                SERVO_LIMIT_LABEL,
-                kind,
-                cancel,
-                WasmWork::ServoLimit(Box::new(work)),
-            ));
-        }
-        if let Some(job) = self.job.as_mut() {
-            job.detail = Some(detail);
-        }
-        Ok(())
+        self.start(SERVO_LIMIT_LABEL, kind, cancel, work, waker)
     }
 
-    /// Runs `work` on a worker thread as the job; `work` reports its progress through the
-    /// function it is given (at most every [`PROGRESS_INTERVAL_MS`], each report waking
-    /// `waker`) and returns the output.
-    #[cfg(not(target_arch = "wasm32"))]
-    fn spawn(
+    /// Starts `work` as the job (its task wakes `waker` with each report).
+    fn start(
         &mut self,
         label: &'static str,
         kind: JobKind,
         cancel: CancelToken,
+        work: impl Work<Output = JobOutput> + Send + 'static,
         waker: Option<egui::Context>,
-        work: impl FnOnce(&(dyn Fn(f64, Option<String>) + Sync)) -> JobOutput + Send + 'static,
     ) -> Result<(), AppError> {
-        let (tx, rx) = std::sync::mpsc::channel();
-        let thread = std::thread::Builder::new()
-            .name(label.to_string())
-            .spawn(move || {
-                let last = std::sync::Mutex::new(None::<std::time::Instant>);
-                let progress_tx = std::sync::Mutex::new(tx.clone());
-                let report = |progress: f64, detail: Option<String>| {
-                    let mut last = last.lock().unwrap_or_else(|e| e.into_inner());
-                    if last.is_some_and(|t| t.elapsed().as_millis() < PROGRESS_INTERVAL_MS) {
-                        return;
-                    }
-                    *last = Some(std::time::Instant::now());
-                    let tx = progress_tx.lock().unwrap_or_else(|e| e.into_inner());
-                    let _ = tx.send(JobMsg::Progress { progress, detail });
-                    if let Some(ctx) = &waker {
-                        ctx.request_repaint();
-                    }
-                };
-                let out = work(&report);
-                let _ = tx.send(JobMsg::Done(out));
-                if let Some(ctx) = &waker {
-                    ctx.request_repaint();
-                }
-            })
-            .map_err(|e| AppError::Worker(e.to_string()))?;
+        let task = Task::spawn(label, work, waker, Wake::EachReport)?;
         self.job = Some(Job {
             label,
             kind,
-            progress: Some(0.0),
-            detail: None,
+            progress: Some(task.progress),
+            detail: task.detail.clone(),
             cancelling: false,
             cancel_reason: CANCELLED,
             cancel,
-            rx,
-            thread: Some(thread),
+            task,
         });
         Ok(())
     }
@@ -462,55 +680,21 @@ impl IdentState {
     /// `ctx` for the frames a running job needs (the web's slices run in frames).
     pub fn poll(&mut self, ctx: &egui::Context) -> Option<Finished> {
         let job = self.job.as_mut()?;
-        #[cfg(not(target_arch = "wasm32"))]
-        let finished = {
-            let mut out = None;
-            loop {
-                match job.rx.try_recv() {
-                    Ok(JobMsg::Progress { progress, detail }) => {
-                        job.progress = Some(progress);
-                        if detail.is_some() {
-                            job.detail = detail;
-                        }
-                    }
-                    Ok(JobMsg::Done(o)) => {
-                        out = Some(o);
-                        break;
-                    }
-                    Err(std::sync::mpsc::TryRecvError::Empty) => break,
-                    Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                        out = Some(match job.kind {
-                            JobKind::ServoLimit(ref family) => JobOutput::ServoLimit {
-                                family: family.clone(),
-                                result: Err(AppError::Worker("the worker stopped".into())),
-                            },
-                            _ => JobOutput::Campaign(Err(AppError::Worker(
-                                "the worker stopped".into(),
-                            ))),
-                        });
-                        break;
-                    }
-                }
-            }
-            if out.is_some() {
-                // The worker sent its last message: its thread ends now.
-                if let Some(t) = job.thread.take() {
-                    let _ = t.join();
-                }
-            } else {
-                ctx.request_repaint_after(BUSY_POLL);
-            }
-            out
+        let ended = job.task.poll(ctx);
+        job.progress = Some(job.task.progress);
+        job.detail.clone_from(&job.task.detail);
+        let out = match ended? {
+            Ok(out) => out,
+            // The worker stopped without an output: its kind's error.
+            Err(e) => match &job.kind {
+                JobKind::Identify => JobOutput::Identified(Err(e)),
+                JobKind::Campaign => JobOutput::Campaign(Err(e)),
+                JobKind::ServoLimit(family) => JobOutput::ServoLimit {
+                    family: family.clone(),
+                    result: Err(e),
+                },
+            },
         };
-        #[cfg(target_arch = "wasm32")]
-        let finished = {
-            let out = step_wasm(job);
-            if out.is_none() {
-                ctx.request_repaint();
-            }
-            out
-        };
-        let out = finished?;
         let (label, reason) = (job.label, job.cancel_reason);
         self.job = None;
         Some(match out {
@@ -531,82 +715,6 @@ impl IdentState {
             }
             JobOutput::ServoLimit { family, result } => Finished::ServoLimit { family, result },
         })
-    }
-}
-
-#[cfg(target_arch = "wasm32")]
-impl Job {
-    fn wasm(label: &'static str, kind: JobKind, cancel: CancelToken, work: WasmWork) -> Self {
-        Self {
-            label,
-            kind,
-            progress: Some(0.0),
-            detail: None,
-            cancelling: false,
-            cancel_reason: CANCELLED,
-            cancel,
-            work,
-        }
-    }
-}
-
-/// What a finished campaign gives: its result and the comparison with Table 2 (computed
-/// here, off the frame natively).
-fn campaign_output(runner: &CampaignRunner) -> JobOutput {
-    match (runner.result(), runner.error()) {
-        (Some(r), _) => {
-            let report = CalibrationReport::against_table2(r);
-            JobOutput::Campaign(Ok(Box::new((r.clone(), report))))
-        }
-        (None, Some(IdentError::Cancelled)) => JobOutput::Cancelled,
-        (None, Some(e)) => JobOutput::Campaign(Err(AppError::from(e.clone()))),
-        (None, None) => JobOutput::Campaign(Err(AppError::Worker(
-            "the campaign ended without a result".into(),
-        ))),
-    }
-}
-
-/// Runs `step`, which returns true once the work is done, until it is done or `budget_ms` is
-/// spent, and at least once (so that a slow machine still makes progress): the browser
-/// build's share of a job per frame.
-pub fn run_for(budget_ms: f64, mut step: impl FnMut() -> bool) {
-    let start = web_time::Instant::now();
-    while !step() && start.elapsed().as_secs_f64() * 1e3 < budget_ms {}
-}
-
-/// One frame's share of work on the web: job slices for [`WEB_JOB_BUDGET_MS`].
-#[cfg(target_arch = "wasm32")]
-fn step_wasm(job: &mut Job) -> Option<JobOutput> {
-    let progress = &mut job.progress;
-    match &mut job.work {
-        // The comparison with Table 2 (two lambda_min searches) gets a frame of its own.
-        WasmWork::Campaign(runner) if runner.is_done() => Some(campaign_output(runner)),
-        WasmWork::Campaign(runner) => {
-            run_for(WEB_JOB_BUDGET_MS, || {
-                *progress = Some(runner.step());
-                runner.is_done()
-            });
-            None
-        }
-        WasmWork::Identify(runner) => {
-            run_for(WEB_JOB_BUDGET_MS, || {
-                *progress = Some(runner.step());
-                runner.is_done()
-            });
-            match runner.take_result()? {
-                Err(IdentError::Cancelled) => Some(JobOutput::Cancelled),
-                out => Some(JobOutput::Identified(out.map_err(AppError::from))),
-            }
-        }
-        WasmWork::ServoLimit(work) => {
-            run_for(WEB_JOB_BUDGET_MS, || {
-                work.runner.step();
-                work.runner.is_done()
-            });
-            *progress = Some(work.runner.progress());
-            job.detail = Some(work.detail());
-            work.output()
-        }
     }
 }
 
@@ -634,30 +742,12 @@ pub fn apply_finished(finished: Finished, derived: &mut Derived) -> String {
     }
 }
 
-/// Rays per step of the region's work on a worker thread (in parallel inside a step).
-#[cfg(not(target_arch = "wasm32"))]
-pub const REGION_BATCH: usize = 16;
-/// The region job's label (the plane's progress line).
-pub const REGION_LABEL: &str = "Region of robust controllers";
-
-/// What a region job reports.
-#[cfg(not(target_arch = "wasm32"))]
-enum RegionMsg {
-    Progress(f64),
-    Done(Result<robust_servo_core::analysis::Region, AppError>),
-}
-
 /// A running region job: the region of `key`.
 pub struct RegionJob {
     pub key: RegionKey,
     pub progress: f64,
     cancel: CancelToken,
-    #[cfg(not(target_arch = "wasm32"))]
-    rx: std::sync::mpsc::Receiver<RegionMsg>,
-    #[cfg(not(target_arch = "wasm32"))]
-    thread: Option<std::thread::JoinHandle<()>>,
-    #[cfg(target_arch = "wasm32")]
-    runner: Option<Box<robust_servo_core::analysis::region::RegionRunner>>,
+    task: Task<Result<robust_servo_core::analysis::Region, AppError>>,
 }
 
 /// What a region job gave when it ended: the region of its key, or why not.
@@ -697,53 +787,17 @@ impl RegionJobs {
         self.cancel();
         let runner = key.runner()?;
         let cancel = CancelToken::new();
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            let (tx, rx) = std::sync::mpsc::channel();
-            let stop = cancel.clone();
-            let thread = std::thread::Builder::new()
-                .name(REGION_LABEL.to_string())
-                .spawn(move || {
-                    let mut runner = runner;
-                    let mut last = std::time::Instant::now();
-                    while !runner.step(REGION_BATCH, &stop) {
-                        if last.elapsed().as_millis() >= PROGRESS_INTERVAL_MS {
-                            last = std::time::Instant::now();
-                            // No repaint asked: the frame loop wakes every BUSY_POLL while
-                            // the job runs, which is often enough for a progress line.
-                            if tx.send(RegionMsg::Progress(runner.progress())).is_err() {
-                                return;
-                            }
-                        }
-                    }
-                    let result = match runner.finish() {
-                        Some(r) => r.map_err(AppError::from),
-                        None => Err(AppError::Worker("the region ended unfinished".into())),
-                    };
-                    let _ = tx.send(RegionMsg::Done(result));
-                    if let Some(ctx) = &waker {
-                        ctx.request_repaint();
-                    }
-                })
-                .map_err(|e| AppError::Worker(e.to_string()))?;
-            self.job = Some(RegionJob {
-                key,
-                progress: 0.0,
-                cancel,
-                rx,
-                thread: Some(thread),
-            });
-        }
-        #[cfg(target_arch = "wasm32")]
-        {
-            let _ = waker;
-            self.job = Some(RegionJob {
-                key,
-                progress: 0.0,
-                cancel,
-                runner: Some(Box::new(runner)),
-            });
-        }
+        let work = RegionWork {
+            runner,
+            cancel: cancel.clone(),
+        };
+        let task = Task::spawn(REGION_LABEL, work, waker, Wake::AtEnd)?;
+        self.job = Some(RegionJob {
+            key,
+            progress: task.progress,
+            cancel,
+            task,
+        });
         Ok(())
     }
 
@@ -751,54 +805,9 @@ impl RegionJobs {
     /// progress while it runs, its result once it ended. Asks `ctx` for the frames it needs.
     pub fn poll(&mut self, ctx: &egui::Context) -> Option<RegionDone> {
         let job = self.job.as_mut()?;
-        #[cfg(not(target_arch = "wasm32"))]
-        let result = {
-            let mut out = None;
-            loop {
-                match job.rx.try_recv() {
-                    Ok(RegionMsg::Progress(p)) => job.progress = p,
-                    Ok(RegionMsg::Done(r)) => {
-                        out = Some(r);
-                        break;
-                    }
-                    Err(std::sync::mpsc::TryRecvError::Empty) => break,
-                    Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                        out = Some(Err(AppError::Worker("the region's worker stopped".into())));
-                        break;
-                    }
-                }
-            }
-            match out {
-                Some(r) => {
-                    if let Some(t) = job.thread.take() {
-                        let _ = t.join();
-                    }
-                    Some(r)
-                }
-                None => {
-                    ctx.request_repaint_after(BUSY_POLL);
-                    None
-                }
-            }
-        };
-        #[cfg(target_arch = "wasm32")]
-        let result = {
-            let runner = job.runner.as_mut()?;
-            let cancel = job.cancel.clone();
-            run_for(WEB_JOB_BUDGET_MS, || runner.step(1, &cancel));
-            job.progress = runner.progress();
-            if runner.is_done() {
-                let runner = job.runner.take()?;
-                Some(match runner.finish() {
-                    Some(r) => r.map_err(AppError::from),
-                    None => Err(AppError::Worker("the region ended unfinished".into())),
-                })
-            } else {
-                ctx.request_repaint();
-                None
-            }
-        };
-        let result = result?;
+        let ended = job.task.poll(ctx);
+        job.progress = job.task.progress;
+        let result = ended?.and_then(|region| region);
         let key = self.job.take()?.key;
         Some(RegionDone { key, result })
     }
