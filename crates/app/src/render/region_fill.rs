@@ -221,17 +221,13 @@ pub fn region_mesh(region: &Region, window: &PlaneWindow) -> Vec<GpuVertex> {
 
 /// The pipeline and each view's buffers, kept in the callback resources.
 pub struct RegionResources {
-    pipeline: wgpu::RenderPipeline,
-    bind_group_layout: wgpu::BindGroupLayout,
-    /// The target is sRGB-encoding: colours must then be given linear.
-    srgb_target: bool,
+    pipeline: super::FillPipeline,
     views: HashMap<u64, ViewBuffers>,
 }
 
 /// One view's uniform buffer and mesh.
 struct ViewBuffers {
-    uniforms: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
+    uniforms: super::UniformBuffer,
     vertices: Option<wgpu::Buffer>,
     /// The key of the uploaded mesh and its vertex count.
     mesh_key: Option<u64>,
@@ -240,14 +236,6 @@ struct ViewBuffers {
 
 impl RegionResources {
     pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("region_fill"),
-            source: wgpu::ShaderSource::Wgsl(
-                include_str!("../../../../shaders/region_fill.wgsl").into(),
-            ),
-        });
-        let (bind_group_layout, layout) =
-            super::uniform_layouts(device, "region_fill", std::mem::size_of::<GpuUniforms>());
         let attributes = [
             wgpu::VertexAttribute {
                 format: wgpu::VertexFormat::Float32x2,
@@ -260,39 +248,20 @@ impl RegionResources {
                 shader_location: 1,
             },
         ];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("region_fill"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attributes,
-                })],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: target_format,
-                    blend: Some(super::PREMULTIPLIED_BLEND),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            }),
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = super::FillPipeline::new(
+            device,
+            target_format,
+            "region_fill",
+            include_str!("../../../../shaders/region_fill.wgsl"),
+            std::mem::size_of::<GpuUniforms>(),
+            &[Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &attributes,
+            })],
+        );
         Self {
             pipeline,
-            bind_group_layout,
-            srgb_target: target_format.is_srgb(),
             views: HashMap::new(),
         }
     }
@@ -329,24 +298,6 @@ impl RegionCallback {
     }
 }
 
-/// A colour as the shader takes it: premultiplied, linear for an sRGB-encoding target.
-fn premultiplied(color: egui::Color32, srgb_target: bool) -> [f32; 4] {
-    let to_linear = |c: f32| {
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    let [r, g, b, a] = color.to_srgba_unmultiplied().map(|v| f32::from(v) / 255.0);
-    let (r, g, b) = if srgb_target {
-        (to_linear(r), to_linear(g), to_linear(b))
-    } else {
-        (r, g, b)
-    };
-    [r * a, g * a, b * a, a]
-}
-
 impl egui_wgpu::CallbackTrait for RegionCallback {
     fn prepare(
         &self,
@@ -359,31 +310,16 @@ impl egui_wgpu::CallbackTrait for RegionCallback {
         let Some(res) = callback_resources.get_mut::<RegionResources>() else {
             return Vec::new();
         };
-        let srgb = res.srgb_target;
-        let layout = &res.bind_group_layout;
-        let view = res.views.entry(self.buffer_id).or_insert_with(|| {
-            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("region_fill uniforms"),
-                size: std::mem::size_of::<GpuUniforms>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("region_fill"),
-                layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniforms.as_entire_binding(),
-                }],
-            });
-            ViewBuffers {
-                uniforms,
-                bind_group,
+        let pipeline = &res.pipeline;
+        let view = res
+            .views
+            .entry(self.buffer_id)
+            .or_insert_with(|| ViewBuffers {
+                uniforms: pipeline.uniform_buffer(device),
                 vertices: None,
                 mesh_key: None,
                 count: 0,
-            }
-        });
+            });
         if view.mesh_key != Some(self.mesh_key) {
             let bytes: &[u8] = bytemuck::cast_slice(self.mesh.as_slice());
             let fits = view
@@ -408,9 +344,11 @@ impl egui_wgpu::CallbackTrait for RegionCallback {
         }
         let uniforms = GpuUniforms {
             map: [0.0, 0.0, 1.0, 1.0],
-            colors: self.colors.map(|c| premultiplied(c, srgb)),
+            colors: self
+                .colors
+                .map(|c| pipeline.premultiplied(super::unmultiplied(c))),
         };
-        queue.write_buffer(&view.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        view.uniforms.write(queue, bytemuck::bytes_of(&uniforms));
         Vec::new()
     }
 
@@ -432,8 +370,7 @@ impl egui_wgpu::CallbackTrait for RegionCallback {
         if view.count == 0 {
             return;
         }
-        render_pass.set_pipeline(&res.pipeline);
-        render_pass.set_bind_group(0, &view.bind_group, &[]);
+        res.pipeline.bind(render_pass, &view.uniforms);
         render_pass.set_vertex_buffer(0, vertices.slice(..));
         render_pass.draw(0..view.count, 0..1);
     }

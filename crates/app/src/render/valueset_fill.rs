@@ -129,10 +129,7 @@ pub fn gpu_instance(item: &FillItem, window: &NyquistWindow) -> Option<GpuInstan
     let per_y = inv_g * Complex64::new(0.0, window.half_extent_im);
     let theta_start = (p.omega_rad_s * p.theta_lo).rem_euclid(TAU);
     let theta_width = p.omega_rad_s * (p.theta_hi - p.theta_lo);
-    let c = item
-        .color
-        .to_srgba_unmultiplied()
-        .map(|v| f32::from(v) / 255.0);
+    let c = super::unmultiplied(item.color);
     Some(GpuInstance {
         zr_affine_a: [
             origin.re as f32,
@@ -176,52 +173,22 @@ pub fn gpu_uniforms(items: &[FillItem], window: &NyquistWindow, supersample: boo
 
 /// The pipeline and one uniform buffer per callback id, kept in the callback resources.
 pub struct FillResources {
-    pipeline: wgpu::RenderPipeline,
-    bind_group_layout: wgpu::BindGroupLayout,
-    /// The target is sRGB-encoding: colours must then be given linear.
-    srgb_target: bool,
-    buffers: HashMap<u64, (wgpu::Buffer, wgpu::BindGroup)>,
+    pipeline: super::FillPipeline,
+    buffers: HashMap<u64, super::UniformBuffer>,
 }
 
 impl FillResources {
     pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("valueset_fill"),
-            source: wgpu::ShaderSource::Wgsl(
-                include_str!("../../../../shaders/valueset_fill.wgsl").into(),
-            ),
-        });
-        let (bind_group_layout, layout) =
-            super::uniform_layouts(device, "valueset_fill", std::mem::size_of::<GpuUniforms>());
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("valueset_fill"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                buffers: &[],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: target_format,
-                    blend: Some(super::PREMULTIPLIED_BLEND),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            }),
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = super::FillPipeline::new(
+            device,
+            target_format,
+            "valueset_fill",
+            include_str!("../../../../shaders/valueset_fill.wgsl"),
+            std::mem::size_of::<GpuUniforms>(),
+            &[],
+        );
         Self {
             pipeline,
-            bind_group_layout,
-            srgb_target: target_format.is_srgb(),
             buffers: HashMap::new(),
         }
     }
@@ -253,24 +220,6 @@ impl FillCallback {
     }
 }
 
-/// Premultiplies a colour, converting it to linear for an sRGB-encoding target.
-fn premultiplied(color: [f32; 4], srgb_target: bool) -> [f32; 4] {
-    let to_linear = |c: f32| {
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    let [r, g, b, a] = color;
-    let (r, g, b) = if srgb_target {
-        (to_linear(r), to_linear(g), to_linear(b))
-    } else {
-        (r, g, b)
-    };
-    [r * a, g * a, b * a, a]
-}
-
 impl egui_wgpu::CallbackTrait for FillCallback {
     fn prepare(
         &self,
@@ -285,27 +234,14 @@ impl egui_wgpu::CallbackTrait for FillCallback {
         };
         let mut uniforms = *self.uniforms;
         for inst in uniforms.instances.iter_mut() {
-            inst.color = premultiplied(inst.color, res.srgb_target);
+            inst.color = res.pipeline.premultiplied(inst.color);
         }
-        let layout = &res.bind_group_layout;
-        let (buffer, _) = res.buffers.entry(self.buffer_id).or_insert_with(|| {
-            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("valueset_fill uniforms"),
-                size: std::mem::size_of::<GpuUniforms>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("valueset_fill"),
-                layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: buffer.as_entire_binding(),
-                }],
-            });
-            (buffer, bind_group)
-        });
-        queue.write_buffer(buffer, 0, bytemuck::bytes_of(&uniforms));
+        let pipeline = &res.pipeline;
+        let buffer = res
+            .buffers
+            .entry(self.buffer_id)
+            .or_insert_with(|| pipeline.uniform_buffer(device));
+        buffer.write(queue, bytemuck::bytes_of(&uniforms));
         Vec::new()
     }
 
@@ -318,15 +254,14 @@ impl egui_wgpu::CallbackTrait for FillCallback {
         let Some(res) = callback_resources.get::<FillResources>() else {
             return;
         };
-        let Some((_, bind_group)) = res.buffers.get(&self.buffer_id) else {
+        let Some(uniforms) = res.buffers.get(&self.buffer_id) else {
             return;
         };
         let count = self.uniforms.header[0] as u32;
         if count == 0 {
             return;
         }
-        render_pass.set_pipeline(&res.pipeline);
-        render_pass.set_bind_group(0, bind_group, &[]);
+        res.pipeline.bind(render_pass, uniforms);
         render_pass.draw(0..6, 0..count);
     }
 }
