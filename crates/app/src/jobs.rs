@@ -148,14 +148,6 @@ enum Slice {
     One,
 }
 
-/// The steps of this target: batches on the native worker thread, single units in the
-/// browser's frames.
-const SLICE: Slice = if cfg!(target_arch = "wasm32") {
-    Slice::One
-} else {
-    Slice::Batch
-};
-
 /// A job's work, resumable: stepped until it is done, then finished once.
 trait Work {
     /// What the job gives.
@@ -361,6 +353,14 @@ impl Work for RegionWork {
 }
 
 // Where the work runs: the one place that tells the native build from the browser's.
+
+/// The steps of this target: batches on the native worker thread, single units in the
+/// browser's frames.
+const SLICE: Slice = if cfg!(target_arch = "wasm32") {
+    Slice::One
+} else {
+    Slice::Batch
+};
 
 /// When a native worker wakes the frame loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
