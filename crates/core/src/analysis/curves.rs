@@ -9,6 +9,7 @@
 //! lambda at all. A [`CurveCache`] holds that lambda-free part for one grid.
 
 use super::controller::Controller;
+use super::geometry::Modulus;
 use super::valueset::ValueSet;
 use super::{AnalysisError, LoopAnalysis, critical_perturbation};
 use crate::model::{ImcPd, UncertainPlant};
@@ -168,7 +169,7 @@ impl UnitFrame {
         let l0 = self.value_set.l0;
         let critical = Complex64::new(-lambda_s, 0.0);
         let (line, cpr) = critical_perturbation(&self.value_set, critical);
-        let t0_abs = l0.norm() / line.distance_to_critical.max(1e-300);
+        let t0_abs = l0.modulus() / line.distance_to_critical.max(1e-300);
         CurvePoint {
             omega_rad_s: self.value_set.omega_rad_s,
             l_mult: self.l_mult,
@@ -185,7 +186,7 @@ impl UnitFrame {
     pub(crate) fn toward(&self, critical: Complex64, scale: f64) -> CurvePoint {
         let l0 = self.value_set.l0;
         let (rho_c, k_n, distance) = critical_reach(&self.value_set, critical);
-        let t0_abs = l0.norm() / distance.max(1e-300);
+        let t0_abs = l0.modulus() / distance.max(1e-300);
         CurvePoint {
             omega_rad_s: self.value_set.omega_rad_s,
             l_mult: self.l_mult,
@@ -198,7 +199,7 @@ impl UnitFrame {
 
     pub(crate) fn disk_only(&self, lambda_s: f64) -> f64 {
         let l0 = self.value_set.l0;
-        self.l_mult * l0.norm() / (l0 + lambda_s).norm().max(1e-300)
+        self.l_mult * l0.modulus() / (l0 + lambda_s).modulus().max(1e-300)
     }
 }
 
@@ -220,45 +221,60 @@ pub(crate) fn critical_reach(vs: &ValueSet, critical: Complex64) -> (f64, f64, f
         let v = z - from;
         v.im * dir.re - v.re * dir.im
     };
-    let mut order: Vec<(f64, usize)> = vs
-        .edges
-        .iter()
-        .enumerate()
-        .filter_map(|(i, e)| {
-            let (top, size, missed) = match e.shape {
-                Shape::Segment { a, b } => {
-                    let ((pa, sa), (pb, sb)) = (along(a), along(b));
-                    let (xa, xb) = (across(a), across(b));
-                    // Both ends strictly on one side of the line: no intersection.
-                    let missed = xa * xb > 0.0 && xa.abs().min(xb.abs()) > 1e-6 * (sa + sb);
-                    (pa.max(pb), sa + sb, missed)
-                }
-                Shape::Arc { center, radius, .. } => {
-                    let (pc, sc) = along(center);
-                    // The line passes farther from the centre than the radius: no intersection.
-                    let missed = across(center).abs() > radius + 1e-6 * (sc + radius);
-                    (pc + radius, sc + radius, missed)
-                }
-            };
-            (!missed).then_some((top + 1e-6 * (top.abs() + size), i))
-        })
-        .collect();
+    // The edges' bounds on the stack (a value set has 12 edges).
+    let mut order = [(0.0, 0usize); EDGES_ON_STACK];
+    let mut spill: Vec<(f64, usize)> = Vec::new();
+    let mut count = 0;
+    let bounds = vs.edges.iter().enumerate().filter_map(|(i, e)| {
+        let (top, size, missed) = match e.shape {
+            Shape::Segment { a, b } => {
+                let ((pa, sa), (pb, sb)) = (along(a), along(b));
+                let (xa, xb) = (across(a), across(b));
+                // Both ends strictly on one side of the line: no intersection.
+                let missed = xa * xb > 0.0 && xa.abs().min(xb.abs()) > 1e-6 * (sa + sb);
+                (pa.max(pb), sa + sb, missed)
+            }
+            Shape::Arc { center, radius, .. } => {
+                let (pc, sc) = along(center);
+                // The line passes farther from the centre than the radius: no intersection.
+                let missed = across(center).abs() > radius + 1e-6 * (sc + radius);
+                (pc + radius, sc + radius, missed)
+            }
+        };
+        (!missed).then_some((top + 1e-6 * (top.abs() + size), i))
+    });
+    for b in bounds {
+        if count < EDGES_ON_STACK {
+            order[count] = b;
+        } else {
+            spill.push(b);
+        }
+        count += 1;
+    }
+    let mut all: Vec<(f64, usize)>;
+    let order: &mut [(f64, usize)] = if spill.is_empty() {
+        &mut order[..count]
+    } else {
+        all = order.to_vec();
+        all.append(&mut spill);
+        &mut all
+    };
     order.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut rho = 0.0;
-    for (top, i) in order {
+    for &(top, i) in order.iter() {
         if top < rho {
             break;
         }
-        for (alpha, _) in vs.edges[i].shape.intersect_ray(from, dir) {
-            if alpha > rho {
-                rho = alpha;
-            }
-        }
+        // Only intersections beyond the largest so far can raise it.
+        rho = vs.edges[i].shape.ray_reach_beyond(from, dir, rho);
     }
     let distance = line.distance_to_critical;
     let k_n = (rho / distance.max(super::MIN_RETURN_DIFFERENCE)).min(f64::MAX);
     (rho, k_n, distance)
 }
+
+/// Edges whose bounds [`critical_reach`] sorts on the stack (a value set has 12).
+const EDGES_ON_STACK: usize = 12;
 
 /// The unit-lambda controller of the cache's frame.
 pub(crate) fn unit_controller(plant: &UncertainPlant) -> Result<ImcPd, AnalysisError> {

@@ -28,6 +28,26 @@ pub enum Shape {
     },
 }
 
+/// |z| without `hypot`'s cost: the square root of re^2 + im^2 where neither the sum overflows
+/// nor its terms lose bits to underflow (within an ulp of `hypot` there), `hypot` elsewhere
+/// (huge, tiny, infinite or NaN parts). The analysis of one controller takes tens of thousands of
+/// moduli, and glibc's correctly rounded `hypot` is several times slower than a square root.
+pub(crate) trait Modulus {
+    fn modulus(self) -> f64;
+}
+
+impl Modulus for Complex64 {
+    #[inline]
+    fn modulus(self) -> f64 {
+        let s = self.re * self.re + self.im * self.im;
+        if s > 1e-290 && s < 1e300 {
+            s.sqrt()
+        } else {
+            self.re.hypot(self.im)
+        }
+    }
+}
+
 /// Relative tolerance of the geometric predicates (a few ulps of the values involved).
 pub const REL_EPS: f64 = 1e-12;
 
@@ -71,7 +91,7 @@ impl Shape {
     pub fn farthest_from(&self, p: Complex64) -> (f64, f64) {
         match *self {
             Shape::Segment { a, b } => {
-                let (da, db) = ((a - p).norm(), (b - p).norm());
+                let (da, db) = ((a - p).modulus(), (b - p).modulus());
                 if da >= db { (da, 0.0) } else { (db, 1.0) }
             }
             Shape::Arc {
@@ -81,13 +101,13 @@ impl Shape {
                 ..
             } => {
                 let mut best = {
-                    let d0 = (self.point_at(0.0) - p).norm();
-                    let d1 = (self.point_at(1.0) - p).norm();
+                    let d0 = (self.point_at(0.0) - p).modulus();
+                    let d1 = (self.point_at(1.0) - p).modulus();
                     if d0 >= d1 { (d0, 0.0) } else { (d1, 1.0) }
                 };
                 let away = center - p;
                 // The farthest point of the whole circle lies opposite p, seen from the centre.
-                let phi = if away.norm() > 0.0 {
+                let phi = if away.modulus() > 0.0 {
                     away.arg()
                 } else {
                     start_rad
@@ -96,7 +116,7 @@ impl Shape {
                     // The distance of the arc's own point at s: where the opposite point was
                     // accepted within the angle tolerance of an end of a very short arc, the
                     // whole circle's farthest point would overstate it.
-                    let d = (self.point_at(s) - p).norm();
+                    let d = (self.point_at(s) - p).modulus();
                     if d > best.0 {
                         best = (d, s);
                     }
@@ -110,22 +130,47 @@ impl Shape {
     /// primitive, as (alpha, s). Where the half-line runs along a segment, the farthest common
     /// point is reported (that is all rho_c needs).
     pub fn intersect_ray(&self, origin: Complex64, dir: Complex64) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        self.ray_hits_beyond(origin, dir, f64::NEG_INFINITY, &mut |alpha, s| {
+            out.push((alpha, s))
+        });
+        out
+    }
+
+    /// The intersections of [`Shape::intersect_ray`] with alpha > `beyond`, handed to `hit` in
+    /// the same order, without allocating; an arc's angle (its `atan2`) is taken only for a
+    /// root beyond `beyond`. With `beyond` = -inf it reports every intersection.
+    pub(crate) fn ray_hits_beyond(
+        &self,
+        origin: Complex64,
+        dir: Complex64,
+        beyond: f64,
+        hit: &mut impl FnMut(f64, f64),
+    ) {
         let cross = |u: Complex64, v: Complex64| u.re * v.im - u.im * v.re;
         let dot = |u: Complex64, v: Complex64| u.re * v.re + u.im * v.im;
-        let mut out = Vec::new();
+        let mut out = |alpha: f64, s: f64| {
+            if alpha > beyond {
+                hit(alpha, s);
+            }
+        };
         match *self {
             Shape::Segment { a, b } => {
                 let e = b - a;
-                let scale = a.norm().max(b.norm()).max(origin.norm()).max(1e-300);
+                let scale = a
+                    .modulus()
+                    .max(b.modulus())
+                    .max(origin.modulus())
+                    .max(1e-300);
                 let den = cross(dir, e);
-                if den.abs() > REL_EPS * e.norm() {
+                if den.abs() > REL_EPS * e.modulus() {
                     // origin + alpha dir = a + s e (Eqs. 26-28, without slopes).
                     let ao = a - origin;
                     let alpha = cross(ao, e) / den;
                     let s = cross(ao, dir) / den;
                     let tol = 1e-10;
                     if alpha >= -REL_EPS * scale && (-tol..=1.0 + tol).contains(&s) {
-                        out.push((alpha.max(0.0), s.clamp(0.0, 1.0)));
+                        out(alpha.max(0.0), s.clamp(0.0, 1.0));
                     }
                 } else if cross(a - origin, dir).abs() <= REL_EPS * scale
                     && cross(b - origin, dir).abs() <= REL_EPS * scale
@@ -138,7 +183,7 @@ impl Shape {
                         (alpha_b, 1.0)
                     };
                     if alpha >= -REL_EPS * scale {
-                        out.push((alpha.max(0.0), s));
+                        out(alpha.max(0.0), s);
                     }
                 }
             }
@@ -153,7 +198,7 @@ impl Shape {
                 // near tangent to it, and the root's rounding, amplified, gave rho_c ~ 1e-12
                 // for a point box where it is 0.)
                 let p = center + Complex64::from_polar(radius, start_rad);
-                return Shape::Segment { a: p, b: p }.intersect_ray(origin, dir);
+                Shape::Segment { a: p, b: p }.ray_hits_beyond(origin, dir, beyond, hit);
             }
             Shape::Arc {
                 center,
@@ -166,9 +211,9 @@ impl Shape {
                 let half_b = dot(dir, oc);
                 let c = oc.norm_sqr() - radius * radius;
                 let disc = half_b * half_b - c;
-                let scale = (oc.norm() + radius).max(1e-300);
+                let scale = (oc.modulus() + radius).max(1e-300);
                 if disc < -REL_EPS * scale * scale {
-                    return out;
+                    return;
                 }
                 let root = disc.max(0.0).sqrt();
                 for alpha in [-half_b - root, -half_b + root] {
@@ -176,16 +221,62 @@ impl Shape {
                         continue;
                     }
                     let alpha = alpha.max(0.0);
+                    if alpha <= beyond {
+                        continue;
+                    }
                     let phi = (origin + dir * alpha - center).arg();
                     if radius == 0.0 {
-                        out.push((alpha, 0.0));
+                        out(alpha, 0.0);
                     } else if let Some(s) = Self::arc_fraction(start_rad, sweep_rad, phi) {
-                        out.push((alpha, s));
+                        out(alpha, s);
                     }
                 }
             }
         }
-        out
+    }
+
+    /// The largest alpha of [`Shape::intersect_ray`]'s intersections if it exceeds `beyond`,
+    /// else `beyond`: what rho_c needs of an edge. An arc's roots are tried from the farther,
+    /// so the nearer one's angle is taken only where the farther misses the arc.
+    pub(crate) fn ray_reach_beyond(&self, origin: Complex64, dir: Complex64, beyond: f64) -> f64 {
+        let mut reach = beyond;
+        match *self {
+            Shape::Arc {
+                center,
+                radius,
+                start_rad,
+                sweep_rad,
+            } if sweep_rad != 0.0 && radius != 0.0 => {
+                // The roots and tolerances of [`Shape::ray_hits_beyond`], the farther first.
+                let oc = origin - center;
+                let half_b = dir.re * oc.re + dir.im * oc.im;
+                let c = oc.norm_sqr() - radius * radius;
+                let disc = half_b * half_b - c;
+                let scale = (oc.modulus() + radius).max(1e-300);
+                if disc < -REL_EPS * scale * scale {
+                    return reach;
+                }
+                let root = disc.max(0.0).sqrt();
+                for alpha in [-half_b + root, -half_b - root] {
+                    if alpha < -REL_EPS * scale {
+                        continue;
+                    }
+                    let alpha = alpha.max(0.0);
+                    if alpha <= reach {
+                        break;
+                    }
+                    let phi = (origin + dir * alpha - center).arg();
+                    if Self::arc_fraction(start_rad, sweep_rad, phi).is_some() {
+                        reach = alpha;
+                        break;
+                    }
+                }
+            }
+            _ => self.ray_hits_beyond(origin, dir, beyond, &mut |alpha, _| {
+                reach = reach.max(alpha);
+            }),
+        }
+        reach
     }
 
     /// The exact distance from `z` to the primitive (a segment: the clamped projection; an arc:
@@ -200,7 +291,7 @@ impl Shape {
                 } else {
                     0.0
                 };
-                (a + ab * t - z).norm()
+                (a + ab * t - z).modulus()
             }
             Shape::Arc {
                 center,
@@ -209,14 +300,14 @@ impl Shape {
                 sweep_rad,
             } => {
                 let v = z - center;
-                let on_arc =
-                    v.norm() > 0.0 && Self::arc_fraction(start_rad, sweep_rad, v.arg()).is_some();
+                let on_arc = v.modulus() > 0.0
+                    && Self::arc_fraction(start_rad, sweep_rad, v.arg()).is_some();
                 if on_arc || radius == 0.0 {
-                    (v.norm() - radius).abs()
+                    (v.modulus() - radius).abs()
                 } else {
                     (self.point_at(0.0) - z)
-                        .norm()
-                        .min((self.point_at(1.0) - z).norm())
+                        .modulus()
+                        .min((self.point_at(1.0) - z).modulus())
                 }
             }
         }
@@ -241,13 +332,13 @@ impl Shape {
                 ..
             } => {
                 let v = z - center;
-                let on_arc = (v.norm() > 0.0)
+                let on_arc = (v.modulus() > 0.0)
                     .then(|| Self::arc_fraction(start_rad, sweep_rad, v.arg()))
                     .flatten();
                 on_arc.unwrap_or_else(|| {
                     let (d0, d1) = (
-                        (self.point_at(0.0) - z).norm(),
-                        (self.point_at(1.0) - z).norm(),
+                        (self.point_at(0.0) - z).modulus(),
+                        (self.point_at(1.0) - z).modulus(),
                     );
                     if d0 <= d1 { 0.0 } else { 1.0 }
                 })
@@ -291,7 +382,7 @@ impl Shape {
                 start_rad,
                 sweep_rad,
             } => {
-                let d = (center - c2).norm();
+                let d = (center - c2).modulus();
                 if d == 0.0 || r2 == 0.0 || d > radius + r2 || d < (radius - r2).abs() {
                     return out;
                 }
@@ -327,9 +418,9 @@ impl Shape {
     pub fn max_distance_ratio(&self, p: Complex64, q: Complex64) -> (f64, f64) {
         let ratio = |s: f64| {
             let z = self.point_at(s);
-            let den = (z - q).norm();
+            let den = (z - q).modulus();
             if den > 0.0 {
-                (z - p).norm() / den
+                (z - p).modulus() / den
             } else {
                 f64::INFINITY
             }
@@ -362,12 +453,12 @@ impl Shape {
                 let c2 = center - q;
                 let (big_a, big_b, alpha) = (
                     c1.norm_sqr() + radius * radius,
-                    2.0 * radius * c1.norm(),
+                    2.0 * radius * c1.modulus(),
                     c1.arg(),
                 );
                 let (big_c, big_d, beta) = (
                     c2.norm_sqr() + radius * radius,
-                    2.0 * radius * c2.norm(),
+                    2.0 * radius * c2.modulus(),
                     c2.arg(),
                 );
                 // P sin phi + Q cos phi + R = 0.

@@ -54,6 +54,7 @@ pub use verdict::{Verdict, Verdicts, nominal_stable};
 pub use worst::{WorstKind, WorstMember, worst_at_peak, worst_member};
 
 use crate::model::{ImcPd, UncertainPlant, complementary_sensitivity};
+use geometry::Modulus;
 use num_complex::Complex64;
 use serde::Serialize;
 
@@ -85,11 +86,11 @@ impl CriticalLine {
     /// The critical line from `l0` to the critical point `critical`.
     pub fn new(l0: Complex64, critical: Complex64) -> Self {
         let v = critical - l0;
-        let distance_to_critical = v.norm();
+        let distance_to_critical = v.modulus();
         let d_c = if distance_to_critical > 0.0 {
             v / distance_to_critical
-        } else if l0.norm() > 0.0 {
-            -l0 / l0.norm()
+        } else if l0.modulus() > 0.0 {
+            -l0 / l0.modulus()
         } else {
             Complex64::new(-1.0, 0.0)
         };
@@ -206,7 +207,7 @@ impl LoopAnalysis {
             l_mult: bound.l_mult,
             l_point: bound.point,
             l_edge: bound.edge,
-            t0_abs: complementary_sensitivity(l0).norm(),
+            t0_abs: complementary_sensitivity(l0).modulus(),
             disk: Disk {
                 center: l0,
                 radius: bound.radius,

@@ -17,7 +17,7 @@
 //! arg L in arg(G/(1+jw tau)) - w [theta-, theta+]. [`ValueSet::contains`] is that exact
 //! membership test. Nothing here samples an edge, except [`EdgeImage::polyline`] for drawing.
 
-use super::geometry::{Shape, arcs_overlap};
+use super::geometry::{Modulus, Shape, arcs_overlap};
 use crate::model::{ImcPd, Param, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -180,7 +180,7 @@ impl ValueSet {
                     kind: PrimitiveKind::ArcAboutOrigin,
                     shape: Shape::Arc {
                         center: Complex64::new(0.0, 0.0),
-                        radius: base.norm(),
+                        radius: base.modulus(),
                         start_rad: base.arg() - w * q.theta.lo,
                         sweep_rad: -w * q.theta.width(),
                     },
@@ -203,7 +203,7 @@ impl ValueSet {
                     kind: PrimitiveKind::TauArc,
                     shape: Shape::Arc {
                         center: h * 0.5,
-                        radius: h.norm() * 0.5,
+                        radius: h.modulus() * 0.5,
                         start_rad: h.arg() - 2.0 * a_lo,
                         sweep_rad: -2.0 * (a_hi - a_lo),
                     },
@@ -247,7 +247,7 @@ impl ValueSet {
                 hi = Complex64::new(hi.re.max(p.re), hi.im.max(p.im));
             }
         }
-        let pad = (hi - lo).norm() * pad_rel + 1e-12;
+        let pad = (hi - lo).modulus() * pad_rel + 1e-12;
         (lo - Complex64::new(pad, pad), hi + Complex64::new(pad, pad))
     }
 
@@ -321,8 +321,8 @@ impl ValueSet {
                 }
                 for value in e.param_range {
                     let end = self.point(&self.edge_member(i, value));
-                    if (end - self.l0).norm() > d {
-                        d = (end - self.l0).norm();
+                    if (end - self.l0).modulus() > d {
+                        d = (end - self.l0).modulus();
                         point = end;
                     }
                 }
@@ -336,8 +336,8 @@ impl ValueSet {
                 };
             }
         }
-        best.l_mult = if self.l0.norm() > 0.0 {
-            best.radius / self.l0.norm()
+        best.l_mult = if self.l0.modulus() > 0.0 {
+            best.radius / self.l0.modulus()
         } else {
             0.0
         };
@@ -349,7 +349,7 @@ impl ValueSet {
         let cap = self.l_cap();
         if best.l_mult > cap {
             best.l_mult = cap;
-            best.radius = cap * self.l0.norm();
+            best.radius = cap * self.l0.modulus();
         }
         best
     }
@@ -393,7 +393,7 @@ impl ValueSet {
         let q = &self.plant.param_box;
         let w = self.omega_rad_s;
         let zr = z / self.g; // = r / (1 + j w tau)
-        let m = zr.norm();
+        let m = zr.modulus();
         if m == 0.0 {
             return false;
         }
@@ -468,7 +468,7 @@ mod tests {
                         // L = K e^{-j w theta} G / (1 + j w tau).
                         let again = q.k * Complex64::from_polar(1.0, -w * q.theta) * g
                             / Complex64::new(1.0, w * q.tau);
-                        assert!((again - z).norm() <= 1e-12 * z.norm());
+                        assert!((again - z).modulus() <= 1e-12 * z.modulus());
                     }
                 }
             }
@@ -494,10 +494,10 @@ mod tests {
                             .shape
                             .polyline(20001)
                             .into_iter()
-                            .map(|p| (p - z).norm())
+                            .map(|p| (p - z).modulus())
                             .fold(f64::INFINITY, f64::min);
                         let exact = e.shape.distance_to(z);
-                        let scale = (hi - lo).norm();
+                        let scale = (hi - lo).modulus();
                         assert!(exact <= dense + 1e-12 * scale, "{exact} > {dense}");
                         assert!(dense - exact <= 1e-6 * scale, "{exact} vs {dense} at {z}");
                     }
