@@ -14,7 +14,8 @@
 //! * The peaks max_w |T0| l and max_w k_N are taken on a log grid over the family's and the
 //!   controller's frequencies (the lowest 1e-2 / T, T the slowest time scale; the highest where
 //!   the loop-magnitude bound of every member falls to 0.01, above which both quantities are
-//!   below 0.0203, as in [`super::frequency`]), refined by golden sections, with the frequencies
+//!   below 0.0203, as in [`super::frequency`]), refined by Brent's search (golden sections with
+//!   parabolic steps, to the bracket 40 golden sections leave), with the frequencies
 //!   of the nominal's crossings and of the ray's boundary members added; where the CDT fails
 //!   with a stable nominal, a member whose loop passes through -1 is found on the trace and its
 //!   frequency added too (-1 lies in V and in the disk there, so both peaks are >= 1). The disk
@@ -44,7 +45,10 @@
 //!   l(w) built once per family), [`analyse_controller`] builds them. Where the disk (centre L1,
 //!   radius |L1| l, holding V1) shows that a frequency cannot hold the maximum of Ms or Mt found
 //!   so far, or that V1 misses the unit circle, it is not evaluated exactly, as for the lambda
-//!   path ([`super::margins`]). The refinements are evaluated in the loop's own frame.
+//!   path ([`super::margins`]); the frequencies where the maximum is likely (the nominal's
+//!   largest |S| or |T|, the k_N peak) are evaluated first, and at each frequency only the edges
+//!   whose own bound reaches the best so far. The refinements (Brent's search, as for the peaks)
+//!   are evaluated in the loop's own frame.
 //!
 //! Assumptions: the loop is strictly proper ([`Controller::check_loop`]) and the box connected.
 
@@ -52,11 +56,14 @@ use super::controller::{Controller, LoopPhase, Pole, phase_residual, rightmost_p
 use super::curves::{
     CurveCache, CurvePoint, UnitFrame, controller_curves, critical_reach, unit_controller,
 };
-use super::design::{DesignSearch, Peak, Peaks, refine_maxima, refine_maxima_with};
+use super::design::{
+    DesignSearch, GOLDEN_ITERATIONS, Peak, Peaks, REFINED_CANDIDATES, refine_maxima_brent,
+};
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
+use super::geometry::Modulus;
 use super::margins::{
-    DiskBounds, FamilyMargin, disk_bounds_toward, ms_toward, mt_toward,
-    unit_circle_fractions_toward,
+    DiskBounds, FamilyMargin, disk_bounds_toward, ms_toward, ms_toward_above, mt_toward,
+    mt_toward_above, unit_circle_fractions_toward,
 };
 use super::{AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind};
 use crate::model::{ImcPd, PlantParams, UncertainPlant};
@@ -234,7 +241,7 @@ impl<'a> Lattice<'a> {
         Sample {
             frame,
             critical: -1.0 / r,
-            scale: r.norm(),
+            scale: r.modulus(),
         }
     }
 
@@ -280,10 +287,19 @@ fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + 
 
 /// `f` over `items` in order, spread over the threads there are (chunks of 64).
 fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
+    par_map_chunks(items, 64, f)
+}
+
+/// [`par_map`] in chunks of `min_len` items at least.
+fn par_map_chunks<T: Sync, R: Send>(
+    items: &[T],
+    min_len: usize,
+    f: impl Fn(&T) -> R + Sync + Send,
+) -> Vec<R> {
     #[cfg(not(target_arch = "wasm32"))]
     {
         use rayon::prelude::*;
-        items.par_iter().with_min_len(64).map(f).collect()
+        items.par_iter().with_min_len(min_len).map(f).collect()
     }
     #[cfg(target_arch = "wasm32")]
     {
@@ -376,12 +392,12 @@ fn analyse_on(
     let disk_at = |w: f64| {
         let vs = ValueSet::with_controller(plant, c, w);
         let l0 = vs.l0;
-        vs.uncertainty_bound().l_mult * l0.norm() / (1.0 + l0).norm().max(1e-300)
+        vs.uncertainty_bound().l_mult * l0.modulus() / (1.0 + l0).modulus().max(1e-300)
     };
     let cdt_at = |w: f64| critical_reach(&ValueSet::with_controller(plant, c, w), CRITICAL_POINT).1;
-    let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &dyn Fn(f64) -> f64| {
+    let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &(dyn Fn(f64) -> f64 + Sync)| {
         let samples: Vec<(f64, f64)> = values.iter().map(|v| (v.0, pick(v))).collect();
-        let mut best = refine_maxima(&samples, f);
+        let mut best = refine_maxima_brent(&samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS);
         if let Some((w, _)) = event {
             let v = f(w).max(1.0);
             if v > best.1 {
@@ -394,9 +410,10 @@ fn analyse_on(
             range_rad_s: range,
         }
     };
+    let (disk_peak, cdt_peak) = join(|| peak(|v| v.1, &disk_at), || peak(|v| v.2, &cdt_at));
     let peaks = Peaks {
-        disk: peak(|v| v.1, &disk_at),
-        cdt: peak(|v| v.2, &cdt_at),
+        disk: disk_peak,
+        cdt: cdt_peak,
     };
     let cdt = if !nominal_stable {
         Verdict::NominalUnstable
@@ -459,15 +476,10 @@ impl ControllerAnalysis {
             _ => (plant.nominal, None),
         };
         let range = self.ray.omega_range_rad_s;
-        let mut best = (
-            w,
-            q,
-            edge,
-            WorstKind::CriticalPerturbation,
-            member_pole(c, &q, range, w),
-        );
+        // The critical perturbation's member first, then (where the box is not robust) the
+        // other candidates; their poles on the threads there are, compared in this order.
+        let mut candidates: Vec<(f64, PlantParams)> = vec![(w, q)];
         if omega_rad_s.is_none() && !self.verdicts.cdt.is_robust() {
-            let mut candidates: Vec<(f64, PlantParams)> = Vec::new();
             candidates.extend(self.event);
             if let Some(r) = self
                 .ray
@@ -481,22 +493,30 @@ impl ControllerAnalysis {
             if !self.verdicts.nominal_stable {
                 candidates.push((w, plant.nominal));
             }
-            for (wc, qc) in candidates {
-                let pole = member_pole(c, &qc, range, wc);
-                if pole.pole.re > best.4.pole.re {
-                    best = (wc, qc, None, WorstKind::NegativeAxisReach, pole);
-                }
+        }
+        let mut poles =
+            par_map_chunks(&candidates, 1, |&(wc, qc)| member_pole(c, &qc, range, wc)).into_iter();
+        let first = poles.next().expect("the critical perturbation's member");
+        let mut best = (w, q, edge, WorstKind::CriticalPerturbation, first);
+        for (&(wc, qc), pole) in candidates[1..].iter().zip(poles) {
+            if pole.pole.re > best.4.pole.re {
+                best = (wc, qc, None, WorstKind::NegativeAxisReach, pole);
             }
         }
-        let (w, q, edge, kind, pole) = best;
-        let k_n = LoopAnalysis::new(plant, c, w).cpr.k_n;
+        let (w_worst, q, edge, kind, pole) = best;
+        let k_n = if w_worst == w {
+            at.cpr.k_n
+        } else {
+            LoopAnalysis::new(plant, c, w_worst).cpr.k_n
+        };
+        let w = w_worst;
         Ok(ControllerWorst {
             omega_rad_s: w,
             plant: q,
             edge,
             kind,
             k_n,
-            destabilising: pole.pole.re > 1e-9 * pole.pole.norm(),
+            destabilising: pole.pole.re > 1e-9 * pole.pole.modulus(),
             rightmost_pole: pole.pole,
             pole_verified: pole.verified,
         })
@@ -617,39 +637,73 @@ impl ControllerAnalysis {
                 reason: None,
             };
         type Exact = fn(&ValueSet, Complex64, bool) -> super::margins::Attained;
-        // The exact value at sample k (-inf where its bound says it cannot be the maximum).
-        let exact_at = |k: usize, exact: Exact| match &bounds[k] {
+        type ExactAbove = fn(&ValueSet, Complex64, bool, f64) -> super::margins::Attained;
+        // The exact value at sample k where it is >= `floor` (below `floor` elsewhere).
+        let exact_at = |k: usize, exact: ExactAbove, floor: f64| match &bounds[k] {
             Some(b) => {
                 exact(
                     &samples[k].frame.value_set,
                     samples[k].critical,
                     b.maybe_inside,
+                    floor,
                 )
                 .0
             }
-            None => exact(&vs_at(grid[k]), CRITICAL_POINT, true).0,
+            None => exact(&vs_at(grid[k]), CRITICAL_POINT, true, floor).0,
         };
-        let maximum = |bound: fn(&DiskBounds) -> f64, exact: Exact| {
-            let bound_of = |k: usize| bounds[k].as_ref().map_or(f64::INFINITY, bound);
-            let mut by_bound: Vec<usize> = (0..samples.len()).collect();
-            by_bound.sort_by(|&a, &b| bound_of(b).total_cmp(&bound_of(a)));
-            let mut values = vec![f64::NEG_INFINITY; samples.len()];
-            let mut best = f64::NEG_INFINITY;
-            for k in by_bound {
-                if bound_of(k) < best {
-                    break;
+        // The nominal member's |S| or |T| at a readable sample (where the maximum over V is
+        // likely high).
+        type Nominal = fn(&Sample) -> f64;
+        let maximum =
+            |bound: fn(&DiskBounds) -> f64, nominal: Nominal, exact: Exact, above: ExactAbove| {
+                let bound_of = |k: usize| bounds[k].as_ref().map_or(f64::INFINITY, bound);
+                let mut by_bound: Vec<usize> = (0..samples.len()).collect();
+                by_bound.sort_by(|&a, &b| bound_of(b).total_cmp(&bound_of(a)));
+                let mut values = vec![f64::NEG_INFINITY; samples.len()];
+                let mut evaluated = vec![false; samples.len()];
+                let mut best = f64::NEG_INFINITY;
+                // First where the maximum is likely (the sample of the largest nominal value
+                // and the one at the k_N peak, where V comes nearest to -1 along the critical
+                // line), so that the best so far is high before the bounds are read: the disk's
+                // bounds exceed the exact values severalfold across the band about the peak,
+                // and each edge whose own bound is below the best is skipped. Any sample's
+                // exact value is a lower bound of the grid's maximum, so the order changes no
+                // value that can be the maximum.
+                let nominal_top = (0..samples.len())
+                    .filter(|&k| bounds[k].is_some())
+                    .max_by(|&a, &b| nominal(&samples[a]).total_cmp(&nominal(&samples[b])));
+                let at_peak = grid
+                    .iter()
+                    .position(|&w| w >= self.peaks.cdt.omega_rad_s)
+                    .or(grid.len().checked_sub(1));
+                for k in nominal_top.into_iter().chain(at_peak) {
+                    if !evaluated[k] && bound_of(k) >= best {
+                        values[k] = exact_at(k, above, best);
+                        evaluated[k] = true;
+                        best = best.max(values[k]);
+                    }
                 }
-                values[k] = exact_at(k, exact);
-                best = best.max(values[k]);
-            }
-            let points: Vec<(f64, f64)> = grid.iter().copied().zip(values).collect();
-            refine_maxima_with(
-                &points,
-                |w| exact(&vs_at(w), CRITICAL_POINT, true).0,
-                MARGIN_REFINED,
-                MARGIN_GOLDEN_STEPS,
-            )
-        };
+                for k in by_bound {
+                    if bound_of(k) < best {
+                        break;
+                    }
+                    if evaluated[k] {
+                        continue;
+                    }
+                    // Only a value >= the best so far can be the maximum: the exact value of
+                    // every sample that reaches it (the grid's maximum among them).
+                    values[k] = exact_at(k, above, best);
+                    evaluated[k] = true;
+                    best = best.max(values[k]);
+                }
+                let points: Vec<(f64, f64)> = grid.iter().copied().zip(values).collect();
+                refine_maxima_brent(
+                    &points,
+                    |w| exact(&vs_at(w), CRITICAL_POINT, true).0,
+                    MARGIN_REFINED,
+                    MARGIN_GOLDEN_STEPS,
+                )
+            };
         let ms_mt = || {
             let member = |w: f64, f: Exact| {
                 let vs = vs_at(w);
@@ -657,11 +711,21 @@ impl ControllerAnalysis {
                     .1
                     .map(|(i, s)| vs.edge_params(i, s))
             };
-            let at = |bound: fn(&DiskBounds) -> f64, f: Exact| {
-                let (w, v) = maximum(bound, f);
-                margin_of(w, v, member(w, f), true)
-            };
-            join(|| at(|b| b.ms, ms_toward), || at(|b| b.mt, mt_toward))
+            let at =
+                |bound: fn(&DiskBounds) -> f64, nominal: Nominal, f: Exact, above: ExactAbove| {
+                    let (w, v) = maximum(bound, nominal, f, above);
+                    margin_of(w, v, member(w, f), true)
+                };
+            // The nominal loop's |S| and |T| in a sample's frame: |critical| / |l0 - critical|
+            // and |l0| / |l0 - critical|.
+            let s_nominal: Nominal =
+                |s| s.critical.modulus() / (s.frame.value_set.l0 - s.critical).modulus();
+            let t_nominal: Nominal =
+                |s| s.frame.value_set.l0.modulus() / (s.frame.value_set.l0 - s.critical).modulus();
+            join(
+                || at(|b| b.ms, s_nominal, ms_toward, ms_toward_above),
+                || at(|b| b.mt, t_nominal, mt_toward, mt_toward_above),
+            )
         };
         let pm_dm = || {
             // PM at each sample, +inf where the disk misses the unit circle (so does V).
@@ -678,7 +742,7 @@ impl ControllerAnalysis {
                     .zip(&pm_values)
                     .map(|(&w, &pm)| (w, -per_w(pm, w)))
                     .collect();
-                refine_maxima_with(
+                refine_maxima_brent(
                     &points,
                     |w| -per_w(pm_at(&vs_at(w)).0, w),
                     MARGIN_REFINED,

@@ -38,6 +38,7 @@
 //! loop broken at the plant input (L = p c), the usual ones.
 
 use super::design::{DesignSearch, refine_maxima_with};
+use super::geometry::Modulus;
 use super::poles::gain_crossover_rad_s;
 use super::{AnalysisError, Shape, ValueSet};
 use crate::model::{ImcPd, PlantParams};
@@ -143,7 +144,26 @@ pub(super) fn ms_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attaine
 /// max |S| over V(jw) in a frame whose critical point is `critical` (the loop is
 /// z / (-critical) there): |critical| / dist(critical, V), infinite where `critical` is in V.
 pub(super) fn ms_toward(vs: &ValueSet, critical: Complex64, maybe_inside: bool) -> Attained {
-    let lambda_s = critical.norm();
+    ms_toward_above(vs, critical, maybe_inside, f64::NEG_INFINITY)
+}
+
+/// [`ms_toward`] where only a value >= `at_least` matters: an edge whose distance bound shows
+/// it cannot give |S| >= `at_least` is not evaluated. The value is [`ms_toward`]'s wherever
+/// that is >= `at_least`; elsewhere it is some value below `at_least` (a lower bound of the
+/// exact one).
+pub(super) fn ms_toward_above(
+    vs: &ValueSet,
+    critical: Complex64,
+    maybe_inside: bool,
+    at_least: f64,
+) -> Attained {
+    let lambda_s = critical.modulus();
+    // |S| = |critical| / d >= at_least needs d <= |critical| / at_least.
+    let reach = if at_least > 0.0 {
+        lambda_s / at_least
+    } else {
+        f64::INFINITY
+    };
     if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
     }
@@ -160,7 +180,7 @@ pub(super) fn ms_toward(vs: &ValueSet, critical: Complex64, maybe_inside: bool) 
     let mut exact: Vec<(usize, f64)> = Vec::with_capacity(order.len());
     let mut least = f64::INFINITY;
     for (floor, i) in order {
-        if floor > least {
+        if floor > least || floor > reach {
             break;
         }
         let d = vs.edges[i].shape.distance_to(critical);
@@ -192,6 +212,18 @@ pub(super) fn mt_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attaine
 /// max |T| over V(jw) in a frame whose critical point is `critical`: max over the edge images
 /// of |u| / |u - critical|.
 pub(super) fn mt_toward(vs: &ValueSet, critical: Complex64, maybe_inside: bool) -> Attained {
+    mt_toward_above(vs, critical, maybe_inside, f64::NEG_INFINITY)
+}
+
+/// [`mt_toward`] where only a value >= `at_least` matters: an edge whose ratio bound is below
+/// `at_least` is not evaluated. The value is [`mt_toward`]'s wherever that is >= `at_least`;
+/// elsewhere it is some value below `at_least` (a lower bound of the exact one).
+pub(super) fn mt_toward_above(
+    vs: &ValueSet,
+    critical: Complex64,
+    maybe_inside: bool,
+    at_least: f64,
+) -> Attained {
     if maybe_inside && vs.contains(critical) {
         return (f64::INFINITY, None);
     }
@@ -208,7 +240,7 @@ pub(super) fn mt_toward(vs: &ValueSet, critical: Complex64, maybe_inside: bool) 
     let mut exact: Vec<(usize, f64, f64)> = Vec::with_capacity(order.len());
     let mut most = 0.0;
     for (ceiling, i) in order {
-        if ceiling < most {
+        if ceiling < most || ceiling < at_least {
             break;
         }
         let (m, s) = vs.edges[i]
@@ -233,7 +265,7 @@ fn distance_floor(shape: &Shape, z: Complex64) -> f64 {
     match *shape {
         Shape::Segment { .. } => shape.distance_to(z) * (1.0 - 1e-9),
         Shape::Arc { center, radius, .. } => {
-            let v = (z - center).norm();
+            let v = (z - center).modulus();
             ((v - radius).abs() * (1.0 - 1e-9) - 1e-12 * (v + radius)).max(0.0)
         }
     }
@@ -241,18 +273,57 @@ fn distance_floor(shape: &Shape, z: Complex64) -> f64 {
 
 /// An upper bound of max |u| / |u - q| over a primitive: its largest |u| (a segment's ends; an
 /// arc's circle: |centre| + radius) over a lower bound of its distance from q
-/// ([`distance_floor`]), with a relative slack.
+/// ([`distance_floor`]), with a relative slack; for an arc, also the ratio's maximum over its
+/// whole circle ([`ratio_over_circle`]), the smaller of the two.
 fn ratio_ceiling(shape: &Shape, q: Complex64) -> f64 {
     let top = match *shape {
-        Shape::Segment { a, b } => a.norm().max(b.norm()),
-        Shape::Arc { center, radius, .. } => center.norm() + radius,
+        Shape::Segment { a, b } => a.modulus().max(b.modulus()),
+        Shape::Arc { center, radius, .. } => center.modulus() + radius,
     };
     let floor = distance_floor(shape, q);
-    if floor > 0.0 {
+    let ceiling = if floor > 0.0 {
         top * (1.0 + 1e-9) / floor
     } else {
         f64::INFINITY
+    };
+    match *shape {
+        Shape::Arc {
+            center,
+            radius,
+            sweep_rad,
+            ..
+        } => {
+            let circle = ceiling.min(ratio_over_circle(center, radius, q));
+            if sweep_rad.abs() <= PI {
+                // An arc of at most half a turn lies in the disk on its chord as diameter
+                // (its points are no farther from the chord's midpoint than its ends).
+                let (a, b) = (shape.point_at(0.0), shape.point_at(1.0));
+                let (mid, half) = (0.5 * (a + b), 0.5 * (b - a).modulus() * (1.0 + 1e-9));
+                let d = (mid - q).modulus();
+                if d > half * (1.0 + 1e-6) {
+                    return circle.min(mt_over_disk(mid, half, q, d) * (1.0 + 1e-8));
+                }
+            }
+            circle
+        }
+        Shape::Segment { .. } => ceiling,
     }
+}
+
+/// An upper bound of max |u| / |u - q| over the circle |u - c| = r, from its image: u / (u - q)
+/// = 1 + q / (u - q), and u -> 1 / (u - q) maps the circle onto the circle of centre
+/// conj(c - q) / (d^2 - r^2) and radius r / |d^2 - r^2| (d = |c - q|), so the ratio's largest
+/// value is |1 + q conj(c - q) / (d^2 - r^2)| + |q| r / |d^2 - r^2|. Infinite where q lies on
+/// the circle or so near it that rounding could matter; a relative slack covers the rest.
+fn ratio_over_circle(c: Complex64, r: f64, q: Complex64) -> f64 {
+    let v = c - q;
+    let d2 = v.norm_sqr();
+    let den = d2 - r * r;
+    if den.is_nan() || den.abs() <= 1e-6 * (d2 + r * r) {
+        return f64::INFINITY;
+    }
+    let centre = 1.0 + q * v.conj() / den;
+    (centre.modulus() + q.modulus() * r / den.abs()) * (1.0 + 1e-8)
 }
 
 /// The smallest phase margin, rad, of a member with a gain crossover at w (+inf: none here):
@@ -301,10 +372,10 @@ fn disk_bounds(l0: Complex64, l_mult: f64, lambda_s: f64) -> DiskBounds {
 /// is |u| = |critical| there).
 pub(super) fn disk_bounds_toward(l0: Complex64, l_mult: f64, critical: Complex64) -> DiskBounds {
     // A little slack: the bounds only decide what to skip.
-    let lambda_s = critical.norm();
-    let r = l0.norm() * l_mult * (1.0 + 1e-9) + 1e-300;
-    let d = (l0 - critical).norm();
-    let c = l0.norm();
+    let lambda_s = critical.modulus();
+    let r = l0.modulus() * l_mult * (1.0 + 1e-9) + 1e-300;
+    let d = (l0 - critical).modulus();
+    let c = l0.modulus();
     let maybe_inside = d <= r;
     DiskBounds {
         maybe_inside,
@@ -331,7 +402,7 @@ pub(super) fn disk_bounds_toward(l0: Complex64, l_mult: f64, critical: Complex64
 fn mt_over_disk(l0: Complex64, r: f64, q: Complex64, d: f64) -> f64 {
     let den = (d - r) * (d + r);
     let centre = 1.0 + q * (l0 - q).conj() / den;
-    (centre.norm() + q.norm() * r / den) * (1.0 + 1e-9)
+    (centre.modulus() + q.modulus() * r / den) * (1.0 + 1e-9)
 }
 
 /// Where a primitive of V(jw; 1) meets |u| = lambda (the unit circle of the loop at lambda):
@@ -344,9 +415,9 @@ pub(super) fn unit_circle_fractions(shape: &Shape, lambda_s: f64) -> Vec<f64> {
 /// [`unit_circle_fractions`] in a frame whose critical point is `critical`: the circle
 /// |u| = |critical|, and for an arc on it the point nearest to `critical`.
 pub(super) fn unit_circle_fractions_toward(shape: &Shape, critical: Complex64) -> Vec<f64> {
-    let lambda_s = critical.norm();
+    let lambda_s = critical.modulus();
     if let Shape::Arc { center, radius, .. } = *shape
-        && center.norm() <= 1e-12 * radius
+        && center.modulus() <= 1e-12 * radius
         && (radius - lambda_s).abs() <= 1e-12 * lambda_s
     {
         return vec![shape.nearest_fraction(critical)];
