@@ -6,7 +6,8 @@
 //!   (other families: tiny and huge parameters, zero delays, one member), [`analysis_edges`],
 //!   [`analysis_worst`], [`analysis_conservatism`]; any controller: [`controller_oracle`]
 //!   (PD, PI, PID over random boxes against Newton poles of sampled members, the gain ray's
-//!   interval ends), [`region_oracle`] (the region of robust controllers against gain rays,
+//!   interval ends), [`controller_drag`] (one dragged controller's analysis and margins
+//!   against slow paths without its shortcuts), [`region_oracle`] (the region of robust controllers against gain rays,
 //!   the design search and the members' poles);
 //! * simulation: [`sim_linear`], [`sim_controller`] (any PD, PI or PID on the rig and the
 //!   linear plants), [`sim_metrics`] (step metrics against the set
@@ -26,6 +27,7 @@ mod analysis_oracle;
 mod analysis_paper;
 mod analysis_worst;
 mod cancel_jobs;
+mod controller_drag;
 mod controller_oracle;
 mod ident_campaign;
 mod ident_record;
