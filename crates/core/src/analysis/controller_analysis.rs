@@ -295,8 +295,10 @@ fn par_map_chunks<T: Sync, R: Send>(
         use rayon::prelude::*;
         items.par_iter().with_min_len(min_len).map(f).collect()
     }
+    // One thread in the browser: in order, whatever the chunks.
     #[cfg(target_arch = "wasm32")]
     {
+        let _ = min_len;
         items.iter().map(f).collect()
     }
 }
