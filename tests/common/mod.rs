@@ -273,3 +273,23 @@ pub fn rightmost_root(c: &robust_servo_core::analysis::Controller, q: &PlantPara
 pub fn closed_loop_unstable(c: &robust_servo_core::analysis::Controller, q: &PlantParams) -> bool {
     rightmost_root(c, q).re >= 0.0
 }
+
+/// A random controller of the kind `kind` (0 PD, 1 PI, 2 PID) on the family's scales, from four
+/// numbers in [0, 1): gains about the IMC-PD's at lambda ~ theta0 .. 10 theta0.
+pub fn random_controller(
+    kind: u8,
+    v: &[f64; 4],
+    up: &robust_servo_core::model::UncertainPlant,
+) -> robust_servo_core::analysis::Controller {
+    use robust_servo_core::analysis::Controller;
+    let n = &up.nominal;
+    let kc = 1.0 / ((0.5 + 8.0 * v[0]) * n.theta.max(1e-3 * n.tau) * n.k);
+    let td = n.tau * (0.1 + 2.0 * v[1]);
+    let ti = (n.tau + n.theta) * (0.3 + 8.0 * v[2]);
+    let tf = td * 0.1 * v[3];
+    match kind {
+        0 => Controller::pd(kc, kc * td, tf).unwrap(),
+        1 => Controller::pi(kc * 0.3, kc * 0.3 / ti).unwrap(),
+        _ => Controller::pid(kc, kc / ti, kc * td, tf).unwrap(),
+    }
+}

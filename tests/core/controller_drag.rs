@@ -48,20 +48,6 @@ fn family(v: &[f64; 7], scale_s: f64, fixed: u8) -> UncertainPlant {
     }
 }
 
-/// A random controller of the kind `kind` (0 PD, 1 PI, 2 PID) about the IMC-PD's gains.
-fn controller(kind: u8, v: &[f64; 4], up: &UncertainPlant) -> Controller {
-    let n = &up.nominal;
-    let kc = 1.0 / ((0.5 + 8.0 * v[0]) * n.theta.max(1e-3 * n.tau) * n.k);
-    let td = n.tau * (0.1 + 2.0 * v[1]);
-    let ti = (n.tau + n.theta) * (0.3 + 8.0 * v[2]);
-    let tf = td * 0.1 * v[3];
-    match kind {
-        0 => Controller::pd(kc, kc * td, tf).unwrap(),
-        1 => Controller::pi(kc * 0.3, kc * 0.3 / ti).unwrap(),
-        _ => Controller::pid(kc, kc / ti, kc * td, tf).unwrap(),
-    }
-}
-
 fn log_grid([lo, hi]: [f64; 2], n: usize) -> Vec<f64> {
     (0..n)
         .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
@@ -272,7 +258,7 @@ fn a_dragged_controller_matches_the_slow_paths() {
     runner(24, 0x0d7a_66ed_2002)
         .run(&strategy, |(fv, cv, kind, scale, fixed)| {
             let up = family(&fv, scale, fixed);
-            let c = controller(kind, &cv, &up);
+            let c = crate::common::random_controller(kind, &cv, &up);
             check_drag(&up, &c)
         })
         .unwrap();

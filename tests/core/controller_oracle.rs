@@ -132,21 +132,6 @@ fn family(rng_vals: &[f64; 7], scale_s: f64) -> UncertainPlant {
     }
 }
 
-/// A random controller of the kind `kind` (0 PD, 1 PI, 2 PID) on the family's scales.
-fn controller(kind: u8, v: &[f64; 4], up: &UncertainPlant) -> Controller {
-    let n = &up.nominal;
-    // Gains about the IMC-PD's at lambda ~ theta0 .. 10 theta0.
-    let kc = 1.0 / ((0.5 + 8.0 * v[0]) * n.theta.max(1e-3 * n.tau) * n.k);
-    let td = n.tau * (0.1 + 2.0 * v[1]);
-    let ti = (n.tau + n.theta) * (0.3 + 8.0 * v[2]);
-    let tf = td * 0.1 * v[3];
-    match kind {
-        0 => Controller::pd(kc, kc * td, tf).unwrap(),
-        1 => Controller::pi(kc * 0.3, kc * 0.3 / ti).unwrap(),
-        _ => Controller::pid(kc, kc / ti, kc * td, tf).unwrap(),
-    }
-}
-
 #[test]
 fn robust_exactly_when_every_sampled_member_is_stable() {
     let mut bytes = [0u8; 32];
@@ -172,7 +157,7 @@ fn robust_exactly_when_every_sampled_member_is_stable() {
     runner
         .run(&strategy, |(fv, cv, kind, picks, scale)| {
             let up = family(&fv, scale);
-            let c = controller(kind, &cv, &up);
+            let c = crate::common::random_controller(kind, &cv, &up);
             let a = analyse_controller(&up, &c).map_err(|e| TestCaseError::fail(e.to_string()))?;
             let nominal_unstable = closed_loop_unstable(&c, &up.nominal);
             prop_assert_eq!(
@@ -237,7 +222,7 @@ fn the_interval_ends_are_members_through_minus_one_over_g() {
     runner
         .run(&strategy, |(fv, cv, kind, scale)| {
             let up = family(&fv, scale);
-            let c = controller(kind, &cv, &up);
+            let c = crate::common::random_controller(kind, &cv, &up);
             let ray = gain_ray(&up, &c).map_err(|e| TestCaseError::fail(e.to_string()))?;
             for i in &ray.robust_intervals {
                 for end in [i.lo_at, i.hi_at].into_iter().flatten() {
