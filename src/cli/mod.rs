@@ -119,8 +119,8 @@ pub enum ControllerChoice {
 /// `--lambda`.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ControllerArgs {
-    /// Analyse this controller instead of the IMC-PD of --lambda (needs --kp; --kd for pd and
-    /// pid, --ki for pi and pid, --tf optional).
+    /// Design with this controller instead of the IMC-PD of --lambda (needs --kp; --kd for pd
+    /// and pid, --ki for pi and pid, --tf optional).
     #[arg(long, value_enum)]
     pub controller: Option<ControllerChoice>,
     /// Proportional gain Kp.
@@ -132,7 +132,8 @@ pub struct ControllerArgs {
     /// Derivative gain Kd, s.
     #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
     pub kd: Option<f64>,
-    /// Derivative filter time constant Tf, s (default 0).
+    /// Derivative filter time constant Tf, s (default 0; `simulate` on the servo model takes
+    /// the rig's 0.1 |Kd/Kp| where it is not given).
     #[arg(long, allow_negative_numbers = true, value_parser = parse_filter)]
     pub tf: Option<f64>,
 }

@@ -301,9 +301,12 @@ fn campaign_runs_off_the_ui_thread_with_progress() {
         progress.windows(2).all(|w| w[1] >= w[0]),
         "progress never goes back"
     );
+    // Seen moving while it runs: the worker does its 56 units between the frames at its own
+    // pace (a loaded machine slows the frames more than the worker: 4 moves in 13 frames were
+    // seen there), so three moves, not a number tied to the frame rate.
     let distinct = progress.windows(2).filter(|w| w[1] > w[0]).count();
     assert!(
-        distinct >= 5,
+        distinct >= 3,
         "the progress bar moved {distinct} times: {progress:?}"
     );
     let (frame, ()) = crate::cpu_time::on_this_thread(|| h.step());

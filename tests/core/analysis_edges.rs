@@ -7,7 +7,7 @@ use proptest::prelude::*;
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::poles::rightmost_pole;
 use robust_servo_core::analysis::{
-    FamilyMargins, NegativeReach, Verdict, family_margins, worst_member,
+    Controller, FamilyMargins, LoopAnalysis, NegativeReach, Verdict, family_margins, worst_member,
 };
 use robust_servo_core::model::{
     Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
@@ -286,6 +286,30 @@ fn any_box() -> impl Strategy<Value = UncertainPlant> {
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// The CDT's w -> 0 limit (the peak reported at w = 0 where k_N still rises at the end of
+    /// its search) is k_N itself at a frequency six decades below the loop's slowest time
+    /// scale, computed from the value set's edges (no formula shared), on any box and lambda
+    /// from just above the nominal limit to 1000 times it.
+    #[test]
+    fn the_cdt_low_frequency_limit_is_k_n_far_below_the_time_scales(
+        up in any_box(),
+        f in 0.0..3.0f64,
+    ) {
+        let Ok(search) = DesignSearch::new(&up) else { return Ok(()); };
+        let (n, b) = (&up.nominal, &up.param_box);
+        let lambda = nominal_stability_limit(n).max(1e-3 * n.tau) * 1.01 * 10f64.powf(f);
+        let slow = [b.tau.hi, b.theta.hi, n.tau, lambda].into_iter().fold(0.0, f64::max);
+        let w = 1e-6 / slow;
+        let c = Controller::imc_pd(&ImcPd::design(n, lambda).unwrap());
+        let k_n = LoopAnalysis::new(&up, &c, w).cpr.k_n;
+        let limit = search.low_frequency_limit(RobustnessTest::Cdt, lambda);
+        prop_assert!(
+            (limit - k_n).abs() <= 1e-5,
+            "lambda {}: limit {} against k_N {} at {} rad/s ({:?})",
+            lambda, limit, k_n, w, up
+        );
+    }
 
     /// CDT robust <=> lambda > lambda_min <=> k_N peak < 1 <=> GM > 1 <=> the worst member is
     /// stable; lambda_min (CDT) <= lambda_min (disk); the critical member is on the stability

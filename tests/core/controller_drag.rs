@@ -12,8 +12,8 @@
 //!   the member the margin names at its frequency;
 //! * the path through the family's cache against the path that builds every frame
 //!   ([`analyse_controller`], [`ControllerAnalysis::margins`]), and the IMC-PD given as a PD
-//!   against the lambda path's margins ([`family_margins`]) where that path gives an ordinary
-//!   maximum (not its w -> 0 or w -> infinity limit).
+//!   against the lambda path's margins ([`family_margins`]), its w -> 0 and w -> infinity
+//!   limits (Mt = 1, Ms = 1) included.
 
 use crate::common::member_loop;
 use proptest::prelude::*;
@@ -210,6 +210,14 @@ fn check_margins(
         }),
     ] {
         let value = margin.value.unwrap();
+        // Never below the limits w -> infinity (|S| -> 1) and w -> 0 (|T(0)| = 1).
+        prop_assert!(
+            value >= 1.0,
+            "{} {} below 1 ({:?})",
+            name,
+            value,
+            margin.reason
+        );
         prop_assert!(
             value >= sampled * (1.0 - 1e-9),
             "{} {} below the sampled members' {}",
@@ -268,7 +276,8 @@ fn a_dragged_controller_matches_the_slow_paths() {
 fn the_imc_pd_as_a_dragged_pd_has_the_lambda_paths_margins() {
     let strategy = (
         prop::array::uniform7(0.0..1.0f64),
-        0.8..6.0f64,
+        // Up to 20 lambda_min: slow loops, whose Mt is the w -> 0 limit.
+        0.8..20.0f64,
         prop::sample::select(vec![1e-6, 1.0, 1e6]),
         0u8..4,
     );
@@ -297,21 +306,22 @@ fn the_imc_pd_as_a_dragged_pd_has_the_lambda_paths_margins() {
                 ("ms", ours.ms, theirs.ms),
                 ("mt", ours.mt, theirs.mt),
             ] {
-                // Where the lambda path gives a limit (Mt = 1 as w -> 0, Ms = 1 as w -> oo)
-                // in place of a maximum on its grid, the controller path gives its grid's
-                // maximum: only ordinary maxima are compared.
-                if y.reason.is_some() {
+                // A limit (Mt = 1 as w -> 0, Ms = 1 as w -> oo, value 1 with its reason) on
+                // both paths alike; a maximum just above 1 may be a limit on the other path.
+                let (Some(u), Some(v)) = (x.value, y.value) else {
+                    prop_assert_eq!(x.value, y.value, "{} at lambda {}", name, lambda);
                     continue;
-                }
-                if let (Some(u), Some(v)) = (x.value, y.value) {
-                    prop_assert!(
-                        (u - v).abs() <= 1e-6 * u.abs().max(1.0),
-                        "{} at lambda {}: {} against {}",
-                        name,
-                        lambda,
-                        u,
-                        v
-                    );
+                };
+                prop_assert!(
+                    (u - v).abs() <= 1e-6 * u.abs().max(1.0),
+                    "{} at lambda {}: {} against {}",
+                    name,
+                    lambda,
+                    u,
+                    v
+                );
+                if (v - 1.0).abs() > 1e-6 {
+                    prop_assert_eq!(x.reason, y.reason, "{} at lambda {}", name, lambda);
                 }
             }
             Ok(())

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
-    Controller, DesignSearch, Verdict, analyse_controller, gain_ray,
+    Controller, DesignSearch, NegativeReach, Verdict, analyse_controller, family_margins, gain_ray,
 };
 use robust_servo_core::model::{Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant};
 
@@ -96,6 +96,87 @@ fn the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
             a.peaks.disk.value,
             peaks.disk.value
         );
+    }
+}
+
+#[test]
+fn a_slow_imc_pd_as_a_pd_gives_the_lambda_paths_peaks_and_margins() {
+    // lambda far above lambda_min: the loops cross over at about 1/lambda, decades below the
+    // plants' time scales, where the peaks are their w -> 0 limits and Mt its limit 1.
+    let up = table2();
+    let search = DesignSearch::new(&up).unwrap();
+    let reach = NegativeReach::of(&search);
+    let n = &up.nominal;
+    for lambda in [5.0, 100.0, 1e4, 3e5] {
+        let pd = Controller::pd(1.0 / (lambda * n.k), n.tau / (lambda * n.k), 0.0).unwrap();
+        let a = analyse_controller(&up, &pd).unwrap();
+        let peaks = search.peaks(lambda);
+        for (name, ours, theirs) in [
+            ("disk", a.peaks.disk.value, peaks.disk.value),
+            ("cdt", a.peaks.cdt.value, peaks.cdt.value),
+        ] {
+            assert!(
+                (ours - theirs).abs() <= 1e-3 * theirs,
+                "lambda {lambda}: {name} peak {ours} against {theirs}"
+            );
+        }
+        let ours = a.margins(&up);
+        let theirs = family_margins(&search, reach.as_ref(), lambda).unwrap();
+        for (name, x, y) in [
+            ("pm", ours.phase_margin_deg, theirs.phase_margin_deg),
+            ("dm", ours.delay_margin_s, theirs.delay_margin_s),
+            ("ms", ours.ms, theirs.ms),
+            ("mt", ours.mt, theirs.mt),
+        ] {
+            let (u, v) = (x.value.unwrap(), y.value.unwrap());
+            assert!(
+                (u - v).abs() <= 1e-6 * v.abs(),
+                "lambda {lambda}: {name} {u} against {v}"
+            );
+            assert_eq!(x.reason, y.reason, "lambda {lambda}: {name}");
+        }
+    }
+}
+
+#[test]
+fn a_tiny_gain_has_its_crossovers_phase_and_delay_margins() {
+    // A PD of tiny Kp crosses over at about K Kp, far below the plants' time scales; also on a
+    // box pinned to one member, whose value set is a point that meets the unit circle at one
+    // frequency only. Oracle: each vertex's crossover by bisection of |L| = 1 on the test's
+    // own loop, its phase margin 180 + arg L in degrees.
+    let c = Controller::pd(1e-4, 0.0, 0.0).unwrap();
+    let one = PlantParams::new(2.6, 0.25, 0.1);
+    let point = UncertainPlant {
+        nominal: one,
+        param_box: ParamBox {
+            k: Interval::new(2.6, 2.6),
+            tau: Interval::new(0.25, 0.25),
+            theta: Interval::new(0.1, 0.1),
+        },
+    };
+    for up in [table2(), point] {
+        let (mut pm_min, mut dm_min) = (f64::INFINITY, f64::INFINITY);
+        for q in members(&up.param_box, &[]) {
+            let (mut lo, mut hi) = (1e-9f64, 1e3f64);
+            for _ in 0..200 {
+                let mid = (lo * hi).sqrt();
+                if member_loop(&c, &q, mid).norm() > 1.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let l = member_loop(&c, &q, lo);
+            let pm = 180.0 + l.arg().to_degrees();
+            pm_min = pm_min.min(pm);
+            dm_min = dm_min.min(pm.to_radians() / lo);
+        }
+        let m = analyse_controller(&up, &c).unwrap().margins(&up);
+        let pm = m.phase_margin_deg.value.unwrap();
+        let dm = m.delay_margin_s.value.unwrap();
+        assert!((pm - pm_min).abs() < 1e-6 * pm_min, "{pm} against {pm_min}");
+        assert!((dm - dm_min).abs() < 1e-6 * dm_min, "{dm} against {dm_min}");
+        assert!(pm > 89.0 && dm > 5000.0, "{pm} deg, {dm} s");
     }
 }
 

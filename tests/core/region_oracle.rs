@@ -212,6 +212,55 @@ fn disk_inside_box_inside_nominal_and_the_verdicts_agree() {
 }
 
 #[test]
+fn a_pi_rays_disk_region_keeps_away_from_the_origin() {
+    // On a PI ray the nominal's phase margin tends to 0 with the gain, so |T0| l(0) exceeds 1
+    // at small gains (l(w) >= l(0) = max |K/K0 - 1|: the members K+-, tau0, theta0). Oracle:
+    // the nominal's |T0| on a dense grid, from the test's own loop.
+    let up = table2();
+    let n = up.nominal;
+    let b = &up.param_box;
+    let l_zero = (b.k.hi / n.k - 1.0).max(1.0 - b.k.lo / n.k);
+    let plane = Plane::pi();
+    let r = region(&up, &plane, 128, &CancelToken::new()).unwrap();
+    let mut checked = 0;
+    for ray in &r.rays {
+        let (Some(first_box), Some(first_disk)) =
+            (ray.box_intervals.first(), ray.disk_intervals.first())
+        else {
+            continue;
+        };
+        assert!(first_box.lo == 0.0, "{:?}", ray.box_intervals);
+        assert!(
+            first_disk.lo > 0.0,
+            "{:?}: {:?}",
+            ray.direction,
+            ray.disk_intervals
+        );
+        let g = first_disk.lo / 3.0;
+        let c = plane.controller_at(ray.point(g)).unwrap();
+        let t0_peak = (0..40_000)
+            .map(|i| 10f64.powf(-8.0 + 10.0 * i as f64 / 40_000.0))
+            .map(|w| {
+                let l = crate::common::member_loop(&c, &n, w);
+                (l / (1.0 + l)).norm()
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            t0_peak * l_zero > 1.0,
+            "{:?} at {g}: {t0_peak}",
+            ray.direction
+        );
+        let a = analyse_controller(&up, &c).unwrap();
+        assert!(
+            a.verdicts.cdt.is_robust() && !a.verdicts.disk.is_robust(),
+            "{g}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked}");
+}
+
+#[test]
 fn sampled_members_are_stable_inside_and_the_boundary_member_unstable_beyond() {
     let up = table2();
     let r = pd_region(&up, 12);

@@ -164,7 +164,7 @@ fn fit_weight(search: &DesignSearch) -> Result<RationalWeight, AnalysisError> {
         .iter()
         .map(|f| (f.value_set.omega_rad_s, f.l_mult))
         .collect();
-    let r0 = search.low_frequency_limit(RobustnessTest::Disk) * (1.0 + WEIGHT_MARGIN);
+    let r0 = search.l_zero() * (1.0 + WEIGHT_MARGIN);
     let l_max = grid.iter().map(|g| g.1).fold(0.0, f64::max);
     let r_inf = l_max.max(r0) * (1.0 + WEIGHT_MARGIN);
     let weight = |t: f64| RationalWeight {

@@ -42,7 +42,7 @@
 //! Phi(w, q) = psi(w) - pi - atan(w tau) - w theta, and |L| = K |N(jw)| / (w^2 |1 + j w Tf|
 //! |1 + j w tau|).
 
-use super::poles::arg_change;
+use super::poles::{RightmostPole, arg_change};
 use crate::model::{ImcPd, MAX_GAIN, MIN_GAIN, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -430,6 +430,44 @@ pub fn loop_magnitude(c: &Controller, q: &PlantParams, omega_rad_s: f64) -> f64 
     q.k * plant_free_magnitude(c, omega_rad_s) / (omega_rad_s * q.tau).hypot(1.0)
 }
 
+/// The frequencies in [`lo`, `hi`] where member `q`'s |L(jw, q)| crosses 1 (its gain
+/// crossovers), ascending: the sign changes of |L| - 1 on a geometric scan of `per_decade`
+/// points a decade, each bisected until its ends are 1e-14 apart relative. |L| need not
+/// fall monotonically (a PID's lead may lift it again), so every change the scan sees counts;
+/// two crossings closer than the scan's step are missed.
+pub fn gain_crossovers_rad_s(
+    c: &Controller,
+    q: &PlantParams,
+    [lo, hi]: [f64; 2],
+    per_decade: f64,
+) -> Vec<f64> {
+    let n = ((hi / lo).log10() * per_decade).ceil().clamp(1.0, 1e6) as usize;
+    let ratio = (hi / lo).powf(1.0 / n as f64);
+    let above = |w: f64| loop_magnitude(c, q, w) > 1.0;
+    let mut out = Vec::new();
+    let (mut w0, mut a0) = (lo, above(lo));
+    for i in 1..=n {
+        let w1 = if i == n {
+            hi
+        } else {
+            lo * ratio.powi(i as i32)
+        };
+        let a1 = above(w1);
+        if a1 != a0 {
+            let (x, y) = crate::bisection::boundary_of(
+                w0,
+                w1,
+                crate::bisection::Midpoint::Geometric,
+                |x, y| (y / x - 1.0).abs() < 1e-14,
+                |w| above(w) == a0,
+            );
+            out.push((x * y).sqrt());
+        }
+        (w0, a0) = (w1, a1);
+    }
+    out
+}
+
 /// |G(jw)| = |C(jw)| / w = |N(jw)| / (w^2 |1 + j w Tf|).
 pub fn plant_free_magnitude(c: &Controller, omega_rad_s: f64) -> f64 {
     let w = omega_rad_s;
@@ -539,13 +577,6 @@ impl Characteristic {
     }
 }
 
-/// The rightmost closed-loop pole and whether the argument principle confirmed it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Pole {
-    pub pole: Complex64,
-    pub verified: bool,
-}
-
 /// Newton from `s0`; the root if it converged (residual tiny relative to the terms).
 fn newton(ch: &Characteristic, mut s: Complex64) -> Option<Complex64> {
     for _ in 0..100 {
@@ -595,7 +626,7 @@ pub fn zeros_right_of(ch: &Characteristic, sigma: f64) -> Option<usize> {
 /// where a root is expected near the imaginary axis (the loop's crossings of the negative
 /// real axis). Newton from the hints, the real axis and a grid, checked by the argument
 /// principle.
-pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]) -> Pole {
+pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]) -> RightmostPole {
     let ch = Characteristic::new(c, q);
     let mut starts: Vec<Complex64> = omega_hints_rad_s
         .iter()
@@ -620,7 +651,7 @@ pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]
         let Some(p) = found else { break };
         let sigma = p.re + 1e-7 * (1.0 + p.norm());
         if zeros_right_of(&ch, sigma) == Some(0) {
-            return Pole {
+            return RightmostPole {
                 pole: Complex64::new(p.re, p.im.abs()),
                 verified: true,
             };
@@ -638,7 +669,7 @@ pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]
         }
     }
     let pole = found.unwrap_or(Complex64::new(f64::NAN, f64::NAN));
-    Pole {
+    RightmostPole {
         pole: Complex64::new(pole.re, pole.im.abs()),
         verified: false,
     }

@@ -33,7 +33,9 @@
 //!   Mt = max |z/(1 + z)| over V, the phase margin min over the members' gain crossovers of
 //!   pi + Phi (the edge images' intersections with the unit circle, Phi the continuous phase of
 //!   [`super::controller`]), the delay margin min PM/w: as in [`super::margins`], on the grid and
-//!   refined.
+//!   refined. Ms and Mt are at least 1, their limits at w -> infinity (the loop is strictly
+//!   proper) and w -> 0 (|T(0)| = 1: Kp and Ki are not both 0, so the loop integrates), which a
+//!   maximum below 1 on the grid reports with that reason, as the lambda path does.
 //!
 //! * Where they are read: on one geometric lattice of frequencies, the family's grid
 //!   ([`DesignSearch::family_grid`]) continued at its density over the controller's range. At
@@ -55,7 +57,9 @@
 //!
 //! Assumptions: the loop is strictly proper ([`Controller::check_loop`]) and the box connected.
 
-use super::controller::{Controller, LoopPhase, Pole, phase_residual, rightmost_pole};
+use super::controller::{
+    Controller, LoopPhase, gain_crossovers_rad_s, loop_magnitude, phase_residual, rightmost_pole,
+};
 use super::curves::{
     CurveCache, CurvePoint, UnitFrame, controller_curves, critical_reach, unit_controller,
 };
@@ -65,9 +69,10 @@ use super::design::{
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
 use super::geometry::Modulus;
 use super::margins::{
-    DiskBounds, FamilyMargin, disk_bounds_toward, ms_toward, ms_toward_above, mt_toward,
-    mt_toward_above, unit_circle_fractions_toward,
+    DiskBounds, FamilyMargin, MS_AT_INFINITY, MT_AT_ZERO, disk_bounds_toward, extend_while_at_ends,
+    ms_toward, ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
 };
+use super::poles::RightmostPole;
 use super::worst::cpr_member;
 use super::{
     AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
@@ -81,6 +86,10 @@ use std::borrow::Cow;
 const POINTS_PER_DECADE: f64 = 200.0;
 /// Where every member's |L| is below this, neither test can reach 1 (see the module docs).
 const TAIL_MAGNITUDE: f64 = 0.01;
+/// The weakest member's |L| at the lower end of the range, at least ([`peak_range_rad_s`]).
+const LOW_END_MAGNITUDE: f64 = 4.0;
+/// Points per decade of the scan for a vertex's gain crossovers.
+const CROSSOVER_SCAN_PER_DECADE: f64 = 50.0;
 /// The most lattice points one search reads.
 const MAX_POINTS: i64 = 1_000_000;
 /// Local extrema refined per margin and golden-section steps each, as for the lambda path's
@@ -114,14 +123,24 @@ pub struct ControllerAnalysis {
     pub omega_range_rad_s: [f64; 2],
 }
 
-/// The frequency range of the peaks for `c` on `plant`.
+/// The frequency range of the peaks and the margins for `c` on `plant`: from two decades
+/// below the slowest time scale of the plants and the controller, or lower, to where every
+/// member's |L| is below [`TAIL_MAGNITUDE`]. Below the time scales every member's |L| falls as
+/// a power of w (1/w, 1/w^2 with Ki), and at every w |L| grows with K and falls with tau, so
+/// where the weakest member (K-, tau+) has |L| >= [`LOW_END_MAGNITUDE`] no member has a gain
+/// crossover lower: the lower end goes down until it does, so that a slow loop's crossovers
+/// (a small gain) lie in the range.
 pub fn peak_range_rad_s(plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
     let (n, b) = (&plant.nominal, &plant.param_box);
     let slow = [b.tau.hi, n.tau, b.theta.hi]
         .into_iter()
         .chain(c.time_scales_s())
         .fold(0.0, f64::max);
-    let lo = 1e-2 / slow;
+    let mut lo = 1e-2 / slow;
+    let weakest = PlantParams::new(b.k.lo, b.tau.hi, n.theta);
+    while loop_magnitude(c, &weakest, lo) < LOW_END_MAGNITUDE && lo > 1e-290 {
+        lo /= 2.0;
+    }
     let bound = |w: f64| b.k.hi * c.magnitude_bound(w) / (w * (w * b.tau.lo).hypot(1.0));
     let mut hi = lo * 10.0;
     while bound(hi) >= TAIL_MAGNITUDE && hi < f64::MAX / 4.0 {
@@ -392,7 +411,9 @@ fn analyse_on(
     };
     let cdt_at = |w: f64| critical_reach(&ValueSet::with_controller(plant, c, w), CRITICAL_POINT).1;
     let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &(dyn Fn(f64) -> f64 + Sync)| {
-        let samples: Vec<(f64, f64)> = values.iter().map(|v| (v.0, pick(v))).collect();
+        let mut samples: Vec<(f64, f64)> = values.iter().map(|v| (v.0, pick(v))).collect();
+        // A curve still rising at an end (toward its w -> 0 limit: |T0| -> 1, l -> l(0)).
+        extend_while_at_ends(&mut samples, &f);
         let mut best = refine_maxima_brent(&samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS);
         if let Some((w, _)) = event {
             let v = f(w).max(1.0);
@@ -440,7 +461,7 @@ fn analyse_on(
 }
 
 /// The rightmost pole of member `q` under `c`, with its own crossings as Newton's starts.
-pub fn member_pole(c: &Controller, q: &PlantParams, range: [f64; 2], hint: f64) -> Pole {
+pub fn member_pole(c: &Controller, q: &PlantParams, range: [f64; 2], hint: f64) -> RightmostPole {
     let phase = LoopPhase::new(c);
     let mut hints: Vec<f64> = member_crossings(c, &phase, q, range[0], range[1])
         .into_iter()
@@ -498,7 +519,7 @@ impl ControllerAnalysis {
         .into_iter();
         let first = poles.next().expect("the critical perturbation's member");
         let mut best = (w, q, edge, WorstKind::CriticalPerturbation, first);
-        let mut farthest: Option<(f64, PlantParams, Option<EdgeId>, Pole)> = None;
+        let mut farthest: Option<(f64, PlantParams, Option<EdgeId>, RightmostPole)> = None;
         for (&(wc, qc, edge), pole) in candidates[1..].iter().zip(poles) {
             if farthest.is_none_or(|f| pole.pole.re > f.3.pole.re) {
                 farthest = Some((wc, qc, edge, pole));
@@ -705,13 +726,10 @@ impl ControllerAnalysis {
                     evaluated[k] = true;
                     best = best.max(values[k]);
                 }
-                let points: Vec<(f64, f64)> = grid.iter().copied().zip(values).collect();
-                refine_maxima_brent(
-                    &points,
-                    |w| exact(&vs_at(w), CRITICAL_POINT, true).0,
-                    MARGIN_REFINED,
-                    MARGIN_GOLDEN_STEPS,
-                )
+                let mut points: Vec<(f64, f64)> = grid.iter().copied().zip(values).collect();
+                let value = |w: f64| exact(&vs_at(w), CRITICAL_POINT, true).0;
+                extend_while_at_ends(&mut points, &value);
+                refine_maxima_brent(&points, value, MARGIN_REFINED, MARGIN_GOLDEN_STEPS)
             };
         let ms_mt = || {
             let member = |w: f64, f: Exact| {
@@ -731,9 +749,13 @@ impl ControllerAnalysis {
                 |s| s.critical.modulus() / (s.frame.value_set.l0 - s.critical).modulus();
             let t_nominal: Nominal =
                 |s| s.frame.value_set.l0.modulus() / (s.frame.value_set.l0 - s.critical).modulus();
-            join(
+            let (ms, mt) = join(
                 || at(|b| b.ms, s_nominal, ms_toward, ms_toward_above),
                 || at(|b| b.mt, t_nominal, mt_toward, mt_toward_above),
+            );
+            (
+                ms.at_least_its_limit(MS_AT_INFINITY),
+                mt.at_least_its_limit(MT_AT_ZERO),
             )
         };
         let pm_dm = || {
@@ -784,6 +806,28 @@ impl ControllerAnalysis {
         } else {
             (none, none)
         };
+        // The vertices' own gain crossovers, exact: a thin box (one member, or a segment)
+        // meets the unit circle only at isolated frequencies, which no lattice lands on (as
+        // the lambda path does). |L| does not depend on theta: one scan per (K, tau).
+        let b = &plant.param_box;
+        for k in b.k.bounds() {
+            for tau in b.tau.bounds() {
+                let magnitude_of = PlantParams::new(k, tau, b.theta.lo);
+                let range = self.omega_range_rad_s;
+                for w in gain_crossovers_rad_s(c, &magnitude_of, range, CROSSOVER_SCAN_PER_DECADE) {
+                    for theta in b.theta.bounds() {
+                        let q = PlantParams::new(k, tau, theta);
+                        let pm_rad = phase_residual(&phase, &q, w);
+                        if pm.value.is_none_or(|v| pm_rad.to_degrees() < v) {
+                            pm = margin_of(w, pm_rad.to_degrees(), Some(q), true);
+                        }
+                        if dm.value.is_none_or(|v| pm_rad / w < v) {
+                            dm = margin_of(w, pm_rad / w, Some(q), true);
+                        }
+                    }
+                }
+            }
+        }
         if !robust {
             pm.reason = Some("<= 0: a member of the box is unstable or on the stability boundary");
             if pm.value.is_none_or(|v| v > 0.0)

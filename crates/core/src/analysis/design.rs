@@ -12,7 +12,8 @@
 //! and the loop-gain bound), extended above to w_hi(lambda) where lambda is smaller than the
 //! grid was built for, and extended below a decade at a time while the maximum sits on the
 //! first point (up to [`MAX_LOW_DECADES`]; if the curve still rises there, the peak is its
-//! w -> 0 limit, l(0) for the disk test and 1 - K-/K0 for the CDT, reported at w = 0). The
+//! w -> 0 limit, l(0) for the disk test and for the CDT the k_N of the limiting strip
+//! ([`DesignSearch::low_frequency_limit`]), reported at w = 0). The
 //! best local maxima are refined by a golden-section search between their grid neighbours
 //! (the curves are continuous but, for k_N, not smooth). The CDT is also evaluated exactly at
 //! the phase crossovers of the box's vertices, where a thin value set gives k_N a spike that no
@@ -420,7 +421,7 @@ impl DesignSearch {
         let range_rad_s = [samples[0].0.min(lo), samples[samples.len() - 1].0.max(hi)];
         let mut best = refine_maxima(&samples, value);
         if low_limit {
-            let limit = self.low_frequency_limit(test);
+            let limit = self.low_frequency_limit(test, lambda_s);
             if limit >= best.1 {
                 best = (0.0, limit);
             }
@@ -455,13 +456,36 @@ impl DesignSearch {
         }
     }
 
-    /// The w -> 0 limit of the test's quantity: l(0) for the disk test (|T0| -> 1), 1 - K-/K0
-    /// for the CDT (see [`crate::analysis::frequency`]).
-    pub fn low_frequency_limit(&self, test: RobustnessTest) -> f64 {
+    /// l(0) = max |K/K0 - 1|, the box's gain spread: the w -> 0 limit of l(w) (L / L0 -> K / K0)
+    /// and of |T0| l (|T0| -> 1).
+    pub fn l_zero(&self) -> f64 {
+        let (n, b) = (&self.plant.nominal, &self.plant.param_box);
+        (b.k.hi / n.k - 1.0).abs().max((1.0 - b.k.lo / n.k).abs())
+    }
+
+    /// The w -> 0 limit of the test's quantity at `lambda_s`: l(0) for the disk test
+    /// ([`Self::l_zero`]); for the CDT the k_N of the limit below.
+    ///
+    /// As w -> 0, lambda w L(jw, q) = -j K/K0 - w (K/K0) (theta + tau - tau0) + O(w^2): in that
+    /// frame the value set is a vertical strip, the members of gain K = (1 - t) K0 at height
+    /// -(1 - t) with real parts -w (1 - t) [A, B] (A = theta+ + tau+ - tau0, B = theta- + tau- -
+    /// tau0), and the critical line runs from lambda w L0 = -j - w theta0 to the critical point
+    /// -lambda w, through -w (theta0 + t (lambda - theta0)) at height -(1 - t). k_N is the
+    /// largest t for which that point lies in the strip: the smaller of 1 - K-/K0 (the top of
+    /// the strip) and (A - theta0) / (lambda - theta0 + A), where the line leaves the strip on
+    /// the left (for lambda > theta0, when it leans toward -1; the right side, B, would bind
+    /// only beyond t = 1). Only where the line is nearly vertical (lambda about theta0, or wide
+    /// theta and tau intervals) is it the gain spread 1 - K-/K0; a box with theta and tau at
+    /// their nominal tops (A = theta0) gives 0.
+    pub fn low_frequency_limit(&self, test: RobustnessTest, lambda_s: f64) -> f64 {
         let (n, b) = (&self.plant.nominal, &self.plant.param_box);
         match test {
-            RobustnessTest::Disk => (b.k.hi / n.k - 1.0).abs().max((1.0 - b.k.lo / n.k).abs()),
-            RobustnessTest::Cdt => 1.0 - b.k.lo / n.k,
+            RobustnessTest::Disk => self.l_zero(),
+            RobustnessTest::Cdt => {
+                let a = b.theta.hi + b.tau.hi - n.tau;
+                let leaves = (a - n.theta) / (lambda_s - n.theta + a);
+                (1.0 - b.k.lo / n.k).min(leaves).max(0.0)
+            }
         }
     }
 
@@ -552,7 +576,7 @@ impl DesignSearch {
     }
 
     fn search_disk(&self) -> DiskLimit {
-        let l_zero = self.low_frequency_limit(RobustnessTest::Disk);
+        let l_zero = self.l_zero();
         if l_zero >= 1.0 {
             return DiskLimit {
                 lambda_min: LambdaMin::NoLambda {

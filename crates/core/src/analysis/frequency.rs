@@ -16,7 +16,8 @@
 //!   quantities are below 0.0203: nothing above w_hi can reach 1, nor change a reported peak
 //!   by more than that.
 //! * **Lower end.** As w -> 0, |T0| -> 1, |T0| l -> l(0) = max |K / K0 - 1| (the box's gain
-//!   spread) and k_N -> 1 - K- / K0; both curves are flat below the slowest time scale of the
+//!   spread) and k_N to the limit of [`crate::analysis::design::DesignSearch::low_frequency_limit`]
+//!   (at most 1 - K- / K0); both curves are flat below the slowest time scale of the
 //!   loop. The range starts at w_lo = [`LOW_FACTOR`] / max(tau+, theta+, tau0, lambda). A peak
 //!   search whose maximum sits on the first point extends the range downwards, a decade at a
 //!   time, and takes the w -> 0 limit where the curve keeps rising (see

@@ -66,6 +66,23 @@ pub struct FamilyMargin {
 }
 
 impl FamilyMargin {
+    /// `self` where its value is >= 1 (or infinite), else 1 as the limit `reason`
+    /// ([`MS_AT_INFINITY`], [`MT_AT_ZERO`]): a maximum over the frequencies of |S| or |T| of
+    /// a loop whose members are all stable is never below its limit at w -> infinity (|S| -> 1,
+    /// the loop strictly proper) or w -> 0 (|T(0)| = 1, the loop integrating), which no grid
+    /// reaches.
+    pub(super) fn at_least_its_limit(self, reason: &'static str) -> Self {
+        match self.value {
+            Some(v) if v < 1.0 => Self {
+                value: Some(1.0),
+                omega_rad_s: None,
+                plant: None,
+                reason: Some(reason),
+            },
+            _ => self,
+        }
+    }
+
     fn null(reason: &'static str) -> Self {
         Self {
             value: None,
@@ -441,9 +458,10 @@ const NEGATIVE_PM: &str =
 const NO_DELAY_MARGIN: &str =
     "none: a member of the box is already unstable or on the stability boundary at this lambda";
 /// The reason of Mt = 1 as the w -> 0 limit.
-const MT_AT_ZERO: &str = "the w -> 0 limit: |T(0)| = 1 for every member (integrating loop)";
+pub(super) const MT_AT_ZERO: &str =
+    "the w -> 0 limit: |T(0)| = 1 for every member (integrating loop)";
 /// The reason of Ms = 1 as the w -> infinity limit.
-const MS_AT_INFINITY: &str = "the w -> infinity limit: |S| -> 1 for every member";
+pub(super) const MS_AT_INFINITY: &str = "the w -> infinity limit: |S| -> 1 for every member";
 
 /// The worst margins of the family at `lambda_s`; `reach`: [`NegativeReach::of`] the same
 /// search (lambda-free: computed once per family).
@@ -558,23 +576,9 @@ pub fn family_margins(
                 reason: None,
             }
         };
-        let limit = |reason| FamilyMargin {
-            value: Some(1.0),
-            omega_rad_s: None,
-            plant: None,
-            reason: Some(reason),
-        };
         (
-            if ms_value >= 1.0 {
-                attained(w_ms, ms_value, ms_at)
-            } else {
-                limit(MS_AT_INFINITY)
-            },
-            if mt_value >= 1.0 {
-                attained(w_mt, mt_value, mt_at)
-            } else {
-                limit(MT_AT_ZERO)
-            },
+            attained(w_ms, ms_value, ms_at).at_least_its_limit(MS_AT_INFINITY),
+            attained(w_mt, mt_value, mt_at).at_least_its_limit(MT_AT_ZERO),
         )
     } else {
         let at = event.or(search.critical_member());
@@ -691,7 +695,7 @@ pub fn family_margins(
 /// Extends `samples` (ascending in w) by decades below while the maximum sits on the first
 /// point and above while it sits on the last, up to [`MAX_END_DECADES`] each way or until the
 /// values are flat to rounding (the curve has reached its limit).
-fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
+pub(super) fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
     let best = super::design::argmax;
     for _ in 0..MAX_END_DECADES {
         if best(samples) != 0 {

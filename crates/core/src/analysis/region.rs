@@ -79,6 +79,16 @@
 //! with t_max the largest finite robust gain of the ray and l_cap = K+/K0 |1 + jw tau0| /
 //! |1 + jw tau-| + 1 >= l.
 //!
+//! Below the lattice, on a scaling ray, the failing sets keep going: far below every time scale
+//! beta ~ -K0 Ki1 / w^2 (with Ki, nearly real and negative) or K0 Kp1 / (jw) (without), and
+//! l -> l(0), so the failing set at w is the one at the lattice's lowest frequency w_lo
+//! scaled by (w / w_lo)^2 (or w / w_lo), to O(w T). Its ends move continuously to 0 as w -> 0,
+//! so the union of the sets below w_lo covers every gain between 0 and the top of the set at
+//! w_lo: where that set is not empty, the disk test fails for every smaller gain too. On a PI
+//! ray the nominal's phase margin tends to 0 with the gain, so where l(0) > 0 |T0| l grows
+//! without bound and the disk region keeps away from the origin; without Ki the set at low
+//! frequency is empty unless l(0) is near 1.
+//!
 //! # The IMC-PD line
 //! On the PD plane with Tf = 0 the IMC-PD of lambda is the point (1, tau0)/(lambda K0): a ray
 //! of the plane with g proportional to 1/lambda. Its robust gains (0, g*) give
@@ -1446,12 +1456,18 @@ fn disk_intervals(
             .map(|&w| (w, plant_l(plant, w))),
     );
     grid.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let samples: Vec<Sample> = grid
+    let mut samples: Vec<Sample> = grid
         .iter()
         .map(|&(w, l)| (w, disk_failing(plant, core, tf, w, l)))
         .collect();
     if samples.is_empty() {
         return core.box_intervals.clone();
+    }
+    // Below the lattice on a scaling ray: the failing set at the lowest frequency reaches
+    // down to 0 (module docs).
+    let scaling = core.base.kp == 0.0 && core.base.ki == 0.0 && core.base.kd == 0.0;
+    if scaling && let Some(lowest) = samples[0].1.iter_mut().min_by(|x, y| x.0.total_cmp(&y.0)) {
+        lowest.0 = 0.0;
     }
     let sets = |w: f64| disk_failing(plant, core, tf, w, plant_l(plant, w));
     subtract(&core.box_intervals, &samples, &sets, &|t, w| GainBoundary {
