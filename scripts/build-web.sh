@@ -5,7 +5,7 @@
 #
 # 1. the wasm32 target (rustup) and wasm-bindgen-cli at exactly the version of the wasm-bindgen
 #    crate in Cargo.lock, installed by `cargo install` only when the one on PATH differs
-#    (cached in ~/.cargo/bin; about 2.5 minutes on 2 cores the first time);
+#    (cached in ~/.cargo/bin; about a minute on 2 cores the first time);
 #    (never through a RUSTC_WORKSPACE_WRAPPER such as scripts/clippy-rustc: that would lint it);
 # 2. `cargo build --profile web-release --target wasm32-unknown-unknown` of the app, in its own
 #    target directory (target/web, or $WEB_TARGET_DIR) so that it does not wait on the native
@@ -46,10 +46,11 @@ if [ "$have" != "$want" ]; then
     echo "build-web: installing wasm-bindgen-cli $want (found: ${have:-none}) ($(stamp))"
     # Without --locked: the CLI's own lock file names versions this registry mirror may lack.
     # Without the default features (rustls for the test runner's downloads, unused here) and
-    # built for compile time rather than speed (opt-level 1, no LTO, no debug info): 2.4 minutes
-    # on 2 cores instead of 6 to 11, and its output is byte for byte the same (it runs 1.3 s
-    # instead of 1.1 s on this app's .wasm; measured 2026-12-17).
-    CARGO_PROFILE_RELEASE_OPT_LEVEL=1 CARGO_PROFILE_RELEASE_LTO=false \
+    # built for compile time rather than speed (opt-level 0, no LTO, no debug info): 54 s on 2
+    # cores instead of 112 s at opt-level 1 and 6 to 11 minutes at cargo install's release
+    # profile; its output is byte for byte the same, and it runs 3.5 s instead of 0.8 s on
+    # this app's .wasm (measured 2026-12-17).
+    CARGO_PROFILE_RELEASE_OPT_LEVEL=0 CARGO_PROFILE_RELEASE_LTO=false \
         CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 CARGO_PROFILE_RELEASE_DEBUG=false \
         env -u RUSTC_WORKSPACE_WRAPPER cargo install wasm-bindgen-cli --version "$want" --no-default-features
 fi

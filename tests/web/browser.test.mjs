@@ -25,7 +25,13 @@ const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
 const ARTIFACTS = path.join(HERE, "artifacts");
 /// The first frame computes the design search in wasm and SwiftShader compiles the shaders.
 const READY_TIMEOUT_MS = 120_000;
-const VIEWPORT = { width: 1280, height: 800 };
+/// The window sizes people use: the first page (load, screenshot, lambda drag) and the pages
+/// compared with its pictures (share links) open at a laptop's 1280x800, every other page at a
+/// classroom projector's 1024x768. SwiftShader paints on the CPU and each input event waits for
+/// a painted frame, so the smaller window runs the suite about a fifth faster (143 s against
+/// 175 s with every page at 1280x800, on the 2-core machine, 2026-12-17).
+const WIDE = { width: 1280, height: 800 };
+const VIEWPORT = { width: 1024, height: 768 };
 
 // Flags that work offline, as root and without a GPU (see web/README.md).
 const BASE_ARGS = [
@@ -73,8 +79,8 @@ function startServer() {
 }
 
 /// A fresh context (empty local storage) and page; collects console errors and page errors.
-async function openPage(b, url, { init } = {}) {
-  const context = await b.newContext({ viewport: VIEWPORT, deviceScaleFactor: 1 });
+async function openPage(b, url, { init, viewport = VIEWPORT } = {}) {
+  const context = await b.newContext({ viewport, deviceScaleFactor: 1 });
   if (init) await context.addInitScript(init);
   const page = await context.newPage();
   const errors = [];
@@ -200,7 +206,7 @@ let first;
 let firstImage;
 
 test("the page loads, the app starts on WebGL2 and signals ready, without console errors", async () => {
-  first = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry`);
+  first = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry`, { viewport: WIDE });
   timings.loadToReadyMs = Math.round(await waitReady(first));
   const h = await hooks(first.page);
   assert.equal(h.ready, true);
@@ -219,7 +225,8 @@ test("the page loads, the app starts on WebGL2 and signals ready, without consol
 
 test("a screenshot of the canvas is neither blank nor uniform", async () => {
   firstImage = await canvasImage(first.page, "01-default");
-  assert.equal(firstImage.width, VIEWPORT.width);
+  assert.equal(firstImage.width, WIDE.width);
+  assert.equal(firstImage.height, WIDE.height);
   const stats = colourStats(firstImage);
   assert.ok(stats.distinct > 200, `only ${stats.distinct} colours`);
   assert.ok(stats.topShare < 0.9, `${(stats.topShare * 100).toFixed(1)} % of the pixels have one colour`);
@@ -288,7 +295,7 @@ test("dragging the lambda slider changes the Kc readout and the rendered pixels"
 
 test("a share link restores exactly its state in a fresh browser context", async () => {
   const { hash, lambda, omega, view, kc, image } = first.shared;
-  const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry${hash}`);
+  const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry${hash}`, { viewport: WIDE });
   await waitReady(p);
   const h = await hooks(p.page);
   assert.equal(h.lambda, lambda);
@@ -468,8 +475,8 @@ test("files: save session, export curves CSV and the view as PNG are downloads; 
   writeFileSync(path.join(ARTIFACTS, "08-exported-view.png"), png.bytes);
   const img = PNG.sync.read(png.bytes);
   // The central view only: the canvas less the design panel and the menu bar.
-  assert.ok(img.width > 800 && img.width < VIEWPORT.width, `width ${img.width}`);
-  assert.ok(img.height > 600 && img.height < VIEWPORT.height, `height ${img.height}`);
+  assert.ok(img.width > 0.6 * VIEWPORT.width && img.width < VIEWPORT.width, `width ${img.width}`);
+  assert.ok(img.height > 0.75 * VIEWPORT.height && img.height < VIEWPORT.height, `height ${img.height}`);
   const stats = colourStats(img);
   assert.ok(stats.distinct > 100 && stats.topShare < 0.95, JSON.stringify(stats));
   await page.waitForFunction(() => /Downloaded view\.png/.test(window.__robustServo.status ?? ""), null, { timeout: 10_000 });
@@ -512,7 +519,11 @@ test("a hand-written link sets family, lambda, w and view", async () => {
     { label: "heavy", amplitude_rev: 0.5, K: 3.0, tau: 0.3, theta: 0.12 },
   ];
   const family = base64url(JSON.stringify(members));
-  const p = await openPage(browser, `${baseUrl}?renderer=webgl&telemetry#lambda=0.5&w=12&view=curves&family=${family}`);
+  const p = await openPage(
+    browser,
+    `${baseUrl}?renderer=webgl&telemetry#lambda=0.5&w=12&view=curves&family=${family}`,
+    { viewport: WIDE },
+  );
   await waitReady(p);
   const h = await hooks(p.page);
   assert.equal(h.lambda, 0.5);
