@@ -88,8 +88,10 @@ const POINTS_PER_DECADE: f64 = 200.0;
 const TAIL_MAGNITUDE: f64 = 0.01;
 /// The weakest member's |L| at the lower end of the range, at least ([`peak_range_rad_s`]).
 const LOW_END_MAGNITUDE: f64 = 4.0;
-/// Points per decade of the scan for a vertex's gain crossovers.
-const CROSSOVER_SCAN_PER_DECADE: f64 = 50.0;
+/// Points per decade of the scan for a vertex's gain crossovers, 12 % apart in w (a PID's
+/// lead can lift |L| back over 1; two crossings closer than a step are not seen here, the
+/// lattice's value sets still see them where the box is not thin).
+const CROSSOVER_SCAN_PER_DECADE: f64 = 20.0;
 /// The most lattice points one search reads.
 const MAX_POINTS: i64 = 1_000_000;
 /// Local extrema refined per margin and golden-section steps each, as for the lambda path's
