@@ -45,6 +45,8 @@ have=$(wasm-bindgen --version 2>/dev/null | awk '{ print $2 }' || true)
 if [ "$have" != "$want" ]; then
     echo "build-web: installing wasm-bindgen-cli $want (found: ${have:-none}) ($(stamp))"
     # Without --locked: the CLI's own lock file names versions this registry mirror may lack.
+    # --force: cargo's own record of installed crates may name the version while its binary
+    # is gone or another (then cargo install would skip it, and the build fail below).
     # Without the default features (rustls for the test runner's downloads, unused here) and
     # built for compile time rather than speed (opt-level 0, no LTO, no debug info): 54 s on 2
     # cores instead of 112 s at opt-level 1 and 6 to 11 minutes at cargo install's release
@@ -52,7 +54,7 @@ if [ "$have" != "$want" ]; then
     # this app's .wasm (measured 2026-12-17).
     CARGO_PROFILE_RELEASE_OPT_LEVEL=0 CARGO_PROFILE_RELEASE_LTO=false \
         CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 CARGO_PROFILE_RELEASE_DEBUG=false \
-        env -u RUSTC_WORKSPACE_WRAPPER cargo install wasm-bindgen-cli --version "$want" --no-default-features
+        env -u RUSTC_WORKSPACE_WRAPPER cargo install wasm-bindgen-cli --version "$want" --no-default-features --force
 fi
 
 echo "build-web: cargo build --profile $PROFILE --target $TARGET ($(stamp))"

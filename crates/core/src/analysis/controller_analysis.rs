@@ -423,10 +423,12 @@ fn analyse_on(
                 best = (w, v);
             }
         }
+        let first = samples.first().map_or(range[0], |s| s.0.min(range[0]));
+        let last = samples.last().map_or(range[1], |s| s.0.max(range[1]));
         Peak {
             value: best.1,
             omega_rad_s: best.0,
-            range_rad_s: range,
+            range_rad_s: [first, last],
         }
     };
     let (disk_peak, cdt_peak) = join(|| peak(|v| v.1, &disk_at), || peak(|v| v.2, &cdt_at));

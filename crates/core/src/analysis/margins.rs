@@ -696,6 +696,9 @@ pub fn family_margins(
 /// point and above while it sits on the last, up to [`MAX_END_DECADES`] each way or until the
 /// values are flat to rounding (the curve has reached its limit).
 pub(super) fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
+    if samples.is_empty() {
+        return;
+    }
     let best = super::design::argmax;
     for _ in 0..MAX_END_DECADES {
         if best(samples) != 0 {
