@@ -57,9 +57,11 @@
 //! a decade at a time both ways from 1e-3 / T to 1e3 / T' (T, T' the slowest and fastest time
 //! scales of the family and the controllers), until a lower bound of t at every crossing
 //! beyond, (| |1/p| - |C_B| |) / |D| over the box, exceeds the top of the nominal's stable gains
-//! found so far (assumption: no stable interval of the nominal starts above that bound; as
-//! t -> infinity with theta0 > 0 each new crossing lies at high w, where ds/dt ~ 1/(t theta0)
-//! moves a pair to the right).
+//! found so far, or, where none is found, four times the largest t of a crossing that moves a
+//! pair left (only there can a stable gap open; the right-moving crossings at high w, whose t
+//! grows with w, would otherwise keep the scan going to its phase limit) (assumption: no
+//! stable interval of the nominal starts above that bound; as t -> infinity with theta0 > 0
+//! each new crossing lies at high w, where ds/dt ~ 1/(t theta0) moves a pair to the right).
 //!
 //! # The disk test along a ray, exact at each w
 //! With L0 = (C_B + t D) p0 = alpha + t beta (alpha = 0 on a scaling ray) and l(w) the plant's
@@ -864,7 +866,17 @@ impl<'a> Line<'a> {
             let beyond = nominal_gain_bound(lo).min(nominal_gain_bound(hi));
             let top = nominal.last().map(|i| i.hi);
             let settled = match top {
-                None => crossings.last().is_some_and(|c| beyond > 4.0 * c.1),
+                // No stable gap: one can open only where a crossing moves a pair left, and
+                // every crossing below `beyond` has been found (the right-moving ones at high
+                // w, t growing with w, need no longer scan).
+                None => {
+                    let left_top = crossings
+                        .iter()
+                        .filter(|c| c.2 < 0)
+                        .map(|c| c.1)
+                        .fold(0.0, f64::max);
+                    !crossings.is_empty() && beyond > 4.0 * left_top
+                }
                 Some(None) => false,
                 Some(Some(t)) => beyond > t,
             };
