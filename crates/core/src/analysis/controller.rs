@@ -432,38 +432,26 @@ pub fn loop_magnitude(c: &Controller, q: &PlantParams, omega_rad_s: f64) -> f64 
 
 /// The frequencies in [`lo`, `hi`] where member `q`'s |L(jw, q)| crosses 1 (its gain
 /// crossovers), ascending: the sign changes of |L| - 1 on a geometric scan of `per_decade`
-/// points a decade, each bisected until its ends are 1e-14 apart relative. |L| need not
-/// fall monotonically (a PID's lead may lift it again), so every change the scan sees counts;
-/// two crossings closer than the scan's step are missed.
+/// points a decade, each a root to machine precision ([`crate::bisection::root`]). |L| need
+/// not fall monotonically (a PID's lead may lift it again), so every change the scan sees
+/// counts; two crossings closer than the scan's step are missed.
 pub fn gain_crossovers_rad_s(
     c: &Controller,
     q: &PlantParams,
     [lo, hi]: [f64; 2],
     per_decade: f64,
 ) -> Vec<f64> {
-    let n = ((hi / lo).log10() * per_decade).ceil().clamp(1.0, 1e6) as usize;
-    let ratio = (hi / lo).powf(1.0 / n as f64);
-    let above = |w: f64| loop_magnitude(c, q, w) > 1.0;
+    let excess = |w: f64| loop_magnitude(c, q, w) - 1.0;
+    let grid = super::gain_ray::log_grid(lo, hi, per_decade);
     let mut out = Vec::new();
-    let (mut w0, mut a0) = (lo, above(lo));
-    for i in 1..=n {
-        let w1 = if i == n {
-            hi
-        } else {
-            lo * ratio.powi(i as i32)
-        };
-        let a1 = above(w1);
-        if a1 != a0 {
-            let (x, y) = crate::bisection::boundary_of(
-                w0,
-                w1,
-                crate::bisection::Midpoint::Geometric,
-                |x, y| (y / x - 1.0).abs() < 1e-14,
-                |w| above(w) == a0,
-            );
-            out.push((x * y).sqrt());
+    let mut prev = (grid[0], excess(grid[0]));
+    for &w in &grid[1..] {
+        let v = excess(w);
+        if (prev.1 > 0.0) != (v > 0.0) {
+            let m = crate::bisection::Midpoint::Geometric;
+            out.push(crate::bisection::root(excess, prev.0, w, prev.1, m));
         }
-        (w0, a0) = (w1, a1);
+        prev = (w, v);
     }
     out
 }

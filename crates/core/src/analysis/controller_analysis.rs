@@ -813,11 +813,10 @@ impl ControllerAnalysis {
         // The vertices' own gain crossovers, exact: a thin box (one member, or a segment)
         // meets the unit circle only at isolated frequencies, which no lattice lands on (as
         // the lambda path does). |L| does not depend on theta: one scan per (K, tau).
-        let b = &plant.param_box;
+        let (b, range) = (&plant.param_box, self.omega_range_rad_s);
         for k in b.k.bounds() {
             for tau in b.tau.bounds() {
                 let magnitude_of = PlantParams::new(k, tau, b.theta.lo);
-                let range = self.omega_range_rad_s;
                 for w in gain_crossovers_rad_s(c, &magnitude_of, range, CROSSOVER_SCAN_PER_DECADE) {
                     for theta in b.theta.bounds() {
                         let q = PlantParams::new(k, tau, theta);

@@ -205,9 +205,9 @@ fn bound_inverse(f: impl Fn(f64) -> f64, y: f64, from: f64) -> f64 {
     .1
 }
 
-/// Log-spaced points from `lo` to `hi` inclusive.
-fn log_grid(lo: f64, hi: f64) -> Vec<f64> {
-    let n = (((hi / lo).log10() * POINTS_PER_DECADE).ceil() as usize).clamp(2, 2_000_000);
+/// Log-spaced points from `lo` to `hi` inclusive, `per_decade` a decade.
+pub(super) fn log_grid(lo: f64, hi: f64, per_decade: f64) -> Vec<f64> {
+    let n = (((hi / lo).log10() * per_decade).ceil() as usize).clamp(2, 2_000_000);
     (0..=n)
         .map(|i| {
             if i == n {
@@ -526,7 +526,7 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     let lower = |w: f64| trace.lower(w);
     check_span(w_lo, w_top, &[&upper, &lower])?;
     let grid = refine_points(
-        &log_grid(w_lo, w_top),
+        &log_grid(w_lo, w_top, POINTS_PER_DECADE),
         |w| trace.at(w),
         |p| [trace.upper_at(p), trace.lower_at(p)],
     );
@@ -669,7 +669,7 @@ pub fn member_crossings(
 ) -> Vec<NominalCrossing> {
     let h = |w: f64| phase.psi(w) - (w * q.tau).atan() - w * q.theta;
     let mut out = Vec::new();
-    let grid = refine_points(&log_grid(from, to), h, |&v| [v]);
+    let grid = refine_points(&log_grid(from, to, POINTS_PER_DECADE), h, |&v| [v]);
     for pair in grid.windows(2) {
         let ((wa, ha, _), (wb, hb, _)) = (pair[0], pair[1]);
         for k in turns(&[ha, hb], &[ha, hb]) {
@@ -832,7 +832,7 @@ pub fn member_reaching(
         phase: &phase,
     };
     let grid = refine_points(
-        &log_grid(range[0], range[1]),
+        &log_grid(range[0], range[1], POINTS_PER_DECADE),
         |w| trace.at(w),
         |p| [trace.upper_at(p), trace.lower_at(p)],
     );

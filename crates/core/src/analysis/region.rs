@@ -1477,8 +1477,9 @@ fn disk_intervals(
     }
     // Below the lattice on a scaling ray: the failing set at the lowest frequency reaches
     // down to 0 (module docs).
-    let scaling = core.base.kp == 0.0 && core.base.ki == 0.0 && core.base.kd == 0.0;
-    if scaling && let Some(lowest) = samples[0].1.iter_mut().min_by(|x, y| x.0.total_cmp(&y.0)) {
+    if plane.scales_from_origin()
+        && let Some(lowest) = samples[0].1.iter_mut().min_by(|x, y| x.0.total_cmp(&y.0))
+    {
         lowest.0 = 0.0;
     }
     let sets = |w: f64| disk_failing(plant, core, tf, w, plant_l(plant, w));
