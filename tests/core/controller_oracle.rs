@@ -178,6 +178,20 @@ fn a_tiny_gain_has_its_crossovers_phase_and_delay_margins() {
         assert!((dm - dm_min).abs() < 1e-6 * dm_min, "{dm} against {dm_min}");
         assert!(pm > 89.0 && dm > 5000.0, "{pm} deg, {dm} s");
     }
+    // The smallest gain a controller takes, 1e-100: its loops cross over near 2.6e-100 rad/s,
+    // where |L| = x with phase -90 deg to 1e-98, so |S| = 1/sqrt(1 + x^2) and |T| =
+    // x/sqrt(1 + x^2) stay below 1: both maxima are their limits, and PM is 90 deg.
+    let up = table2();
+    let c = Controller::pd(1e-100, 0.0, 0.0).unwrap();
+    let m = analyse_controller(&up, &c).unwrap().margins(&up);
+    assert!(
+        (m.phase_margin_deg.value.unwrap() - 90.0).abs() < 1e-6,
+        "{m:?}"
+    );
+    for x in [m.ms, m.mt] {
+        assert_eq!(x.value, Some(1.0), "{x:?}");
+        assert!(x.reason.is_some_and(|r| r.contains("limit")), "{x:?}");
+    }
 }
 
 #[test]

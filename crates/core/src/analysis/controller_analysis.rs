@@ -92,6 +92,9 @@ const LOW_END_MAGNITUDE: f64 = 4.0;
 /// lead can lift |L| back over 1; two crossings closer than a step are not seen here, the
 /// lattice's value sets still see them where the box is not thin).
 const CROSSOVER_SCAN_PER_DECADE: f64 = 20.0;
+/// How far |r| = |C/c1| may be from 1, either way, for a sample to be read in the unit frame
+/// ([`Sample::readable`]).
+const MAX_FRAME_SCALE: f64 = 1e40;
 /// The most lattice points one search reads.
 const MAX_POINTS: i64 = 1_000_000;
 /// Local extrema refined per margin and golden-section steps each, as for the lambda path's
@@ -199,9 +202,15 @@ impl Sample<'_> {
         self.frame.value_set.omega_rad_s
     }
 
-    /// C(jw) != 0: the frame can be read (else the loop frame's own analysis is taken).
+    /// The frame can be read: C(jw) != 0 and |r| within [`MAX_FRAME_SCALE`] of 1 either way
+    /// (else the loop frame's own analysis is taken). Far from 1 (a tiny or huge gain, at
+    /// frequencies far below the family's grid) the frame's lengths and the critical point are
+    /// so far apart in magnitude that products of their squares overflow, while the loop's own
+    /// frame keeps |L| near 1 there.
     fn readable(&self) -> bool {
-        self.critical.is_finite() && self.scale > 0.0 && self.scale.is_finite()
+        self.critical.is_finite()
+            && self.scale > 1.0 / MAX_FRAME_SCALE
+            && self.scale < MAX_FRAME_SCALE
     }
 }
 
