@@ -4,11 +4,9 @@ use super::{
     CliError, DesignArgs, FamilyArg, Format, csv_write_error, design_flag, parse_omega,
     parse_omega_range, parse_points, write_out,
 };
-use crate::cli::report::{AnalyzeReport, PerTest, ValueSetReport, first_null, to_json_text};
-use robust_servo_core::analysis::curves::controller_curves;
-use robust_servo_core::analysis::design::RobustnessTest;
-use robust_servo_core::analysis::{CurveCache, Curves, FrequencyAnalysis, LoopAnalysis, OmegaGrid};
-use robust_servo_core::model::{Family, UncertainPlant, load_family};
+use crate::cli::report::{AnalyzeReport, ValueSetReport, first_null, to_json_text};
+use robust_servo_core::analysis::{Design, OmegaGrid, analyse};
+use robust_servo_core::model::{Family, UncertainPlant, load_family, nominal_stability_limit};
 use std::io::Write;
 
 pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliError> {
@@ -21,113 +19,90 @@ pub(super) fn load(family: &FamilyArg) -> Result<(Family, UncertainPlant), CliEr
 pub type AnalyzeArgs = super::LambdaArgs;
 
 pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if let Some(c) = args.design.controller.resolve()? {
-        return analyze_controller(args, &c, out);
-    }
     let (f, search) = super::load_search(&args.family)?;
     let up = *search.plant();
-    let c = super::design_at(&search, args.design.lambda()?)?;
-    let lambda = c.lambda_s;
-    let min_disk = search.lambda_min(RobustnessTest::Disk);
-    let min_cdt = search.lambda_min(RobustnessTest::Cdt);
-    let peaks = search.peaks(lambda);
-    let verdicts = search.verdicts(lambda);
-    let n = &up.nominal;
-    let b = &up.param_box;
-    let limit = robust_servo_core::model::nominal_stability_limit(n);
-    let range = peaks.omega_range_rad_s();
+    let design = super::design_of(&args.design, &search)?;
+    let a = analyse(&search, &design)?;
     if args.json {
-        let lambda_min = PerTest {
-            disk: min_disk,
-            cdt: min_cdt,
-        };
-        let reach = robust_servo_core::analysis::NegativeReach::of(&search);
-        let report = AnalyzeReport::new(&up, &c, &lambda_min, &peaks, reach.as_ref());
-        return write_out(out, &to_json_text(&report));
-    }
-    let g = robust_servo_core::analysis::design::format_4;
-    let text = format!(
-        "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
-         Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\
-         IMC-PD at lambda = {} s (Eqs. 18-20): Kc = {}, Ti -> inf, Td = {} s\n\
-         Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {}\n\
-         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {}\n\
-         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}; lambda_min = {}\n\
-         Frequencies examined: {:.3e} .. {:.3e} rad/s\n",
-        g(n.k),
-        g(n.tau),
-        g(n.theta),
-        g(b.k.lo),
-        g(b.k.hi),
-        g(b.tau.lo),
-        g(b.tau.hi),
-        g(b.theta.lo),
-        g(b.theta.hi),
-        g(c.lambda_s),
-        g(c.kc),
-        g(c.td_s),
-        g(limit),
-        if verdicts.nominal_stable {
-            "stable"
-        } else {
-            "UNSTABLE"
-        },
-        peaks.disk.value,
-        peaks.disk.omega_rad_s,
-        verdicts.disk.text(),
-        min_disk.describe(),
-        peaks.cdt.value,
-        peaks.cdt.omega_rad_s,
-        verdicts.cdt.text(),
-        min_cdt.describe(),
-        range[0],
-        range[1],
-        members = f.members().len(),
-    );
-    write_out(out, &text)
-}
-
-/// `analyze --controller`: any PD, PI or PID over the box.
-fn analyze_controller(
-    args: &AnalyzeArgs,
-    c: &robust_servo_core::analysis::Controller,
-    out: &mut dyn Write,
-) -> Result<(), CliError> {
-    let (f, search) = super::load_search(&args.family)?;
-    let up = *search.plant();
-    let a = robust_servo_core::analysis::analyse_controller(&up, c)?;
-    if args.json {
-        let report = crate::cli::report::ControllerAnalyzeReport::new(&up, &a);
-        return write_out(out, &to_json_text(&report));
+        return write_out(out, &to_json_text(&AnalyzeReport::new(&up, &a)));
     }
     let g = robust_servo_core::analysis::design::format_4;
     let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
-    let margin = match a.robust_gain_margin.value {
-        None => "infinite".to_string(),
-        Some(m) => format!(
-            "{}{}",
-            g(m),
-            a.robust_gain_margin
-                .omega_rad_s
-                .map(|w| format!(" (member through -1/g at w = {w:.3} rad/s)"))
-                .unwrap_or_default()
+    // The design's lines: the IMC-PD with its nominal limit and lambda_min per test, or the
+    // controller with its robust gain margin and intervals.
+    let (design_lines, disk_min, cdt_min, gain_lines) = match (&design, a.lambda_min) {
+        (Design::ImcPd(c), Some(m)) => (
+            format!(
+                "IMC-PD at lambda = {} s (Eqs. 18-20): Kc = {}, Ti -> inf, Td = {} s\n\
+                 Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {}\n",
+                g(c.lambda_s),
+                g(c.kc),
+                g(c.td_s),
+                g(nominal_stability_limit(n)),
+                if v.nominal_stable {
+                    "stable"
+                } else {
+                    "UNSTABLE"
+                },
+            ),
+            format!("; lambda_min = {}", m.disk.describe()),
+            format!("; lambda_min = {}", m.cdt.describe()),
+            String::new(),
         ),
+        _ => {
+            let c = &a.controller;
+            let margin = match a.robust_gain_margin.value {
+                None => "infinite".to_string(),
+                Some(m) => format!(
+                    "{}{}",
+                    g(m),
+                    a.robust_gain_margin
+                        .omega_rad_s
+                        .map(|w| format!(" (member through -1/g at w = {w:.3} rad/s)"))
+                        .unwrap_or_default()
+                ),
+            };
+            let intervals: Vec<String> = a
+                .robust_gain_intervals
+                .iter()
+                .map(|(lo, hi)| format!("({}, {})", g(*lo), hi.map_or("inf".into(), g)))
+                .collect();
+            (
+                format!(
+                    "Controller {}: Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s\n\
+                     Nominal loop: {}\n",
+                    c.kind().name().to_uppercase(),
+                    g(c.kp()),
+                    g(c.ki()),
+                    g(c.kd()),
+                    g(c.tf_s()),
+                    if v.nominal_stable {
+                        "stable"
+                    } else {
+                        "UNSTABLE"
+                    },
+                ),
+                String::new(),
+                String::new(),
+                format!(
+                    "Robust gain margin (gains times g): {margin}\n\
+                     Robustly stable gain factors g: {}\n",
+                    if intervals.is_empty() {
+                        "none".to_string()
+                    } else {
+                        intervals.join(" ")
+                    }
+                ),
+            )
+        }
     };
-    let intervals: Vec<String> = a
-        .ray
-        .robust_intervals
-        .iter()
-        .map(|i| format!("({}, {})", g(i.lo), i.hi.map_or("inf".into(), g)))
-        .collect();
     let text = format!(
         "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
          Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\
-         Controller {}: Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s\n\
-         Nominal loop: {}\n\
-         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}\n\
-         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}\n\
-         Robust gain margin (gains times g): {margin}\n\
-         Robustly stable gain factors g: {}\n\
+         {design_lines}\
+         Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}{disk_min}\n\
+         CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}{cdt_min}\n\
+         {gain_lines}\
          Frequencies examined: {:.3e} .. {:.3e} rad/s\n",
         g(n.k),
         g(n.tau),
@@ -138,27 +113,12 @@ fn analyze_controller(
         g(b.tau.hi),
         g(b.theta.lo),
         g(b.theta.hi),
-        c.kind().name().to_uppercase(),
-        g(c.kp()),
-        g(c.ki()),
-        g(c.kd()),
-        g(c.tf_s()),
-        if v.nominal_stable {
-            "stable"
-        } else {
-            "UNSTABLE"
-        },
         a.peaks.disk.value,
         a.peaks.disk.omega_rad_s,
         v.disk.text(),
         a.peaks.cdt.value,
         a.peaks.cdt.omega_rad_s,
         v.cdt.text(),
-        if intervals.is_empty() {
-            "none".to_string()
-        } else {
-            intervals.join(" ")
-        },
         a.omega_range_rad_s[0],
         a.omega_range_rad_s[1],
         members = f.members().len(),
@@ -216,23 +176,10 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     };
     let (_, search) = super::load_search(&args.family)?;
-    let controller = args.design.controller.resolve_for(search.plant())?;
-    let curves = match &controller {
-        Some(c) => Curves {
-            lambda_s: f64::NAN,
-            points: controller_curves(search.plant(), c, &grid),
-        },
-        None => {
-            let lambda = args.design.lambda()?;
-            super::design_at(&search, lambda)?;
-            for &w in &grid.omega_rad_s {
-                search
-                    .check_omega(lambda, w)
-                    .map_err(|e| CliError::new(format!("--omega: {e}")))?;
-            }
-            CurveCache::new(search.plant(), grid)?.curves(lambda)
-        }
-    };
+    let design = super::design_of(&args.design, &search)?;
+    let curves = design
+        .curves(&search, &grid)
+        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
     // Every number finite, or an error naming the frequency (e.g. 1/(lambda w) overflows
     // for a subnormal w): never a NaN or inf at exit 0.
     for p in &curves.points {
@@ -248,7 +195,7 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 "--omega {:?} rad/s with {}: `{name}` = {v} is not finite at this frequency; \
                  choose frequencies where the loop's numbers are representable",
                 p.omega_rad_s,
-                design_flag(args.design.lambda, controller.as_ref())
+                design_flag(&design)
             )));
         }
     }
@@ -281,33 +228,26 @@ pub struct ValuesetArgs {
 pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let omega = args.omega;
     let (_, search) = super::load_search(&args.family)?;
-    let controller = args.design.controller.resolve_for(search.plant())?;
-    let (fa, report) = match &controller {
-        Some(c) => {
-            let fa = LoopAnalysis::new(search.plant(), c, omega).as_frequency_analysis(f64::NAN);
-            let report = ValueSetReport::of_controller(&fa, c, args.points);
-            (fa, report)
-        }
-        None => {
-            let lambda = args.design.lambda()?;
-            let c = super::design_at(&search, lambda)?;
-            search
-                .check_omega(lambda, omega)
-                .map_err(|e| CliError::new(format!("--omega: {e}")))?;
-            let fa = FrequencyAnalysis::new(search.plant(), &c, omega);
-            let report = ValueSetReport::new(&fa, args.points);
-            (fa, report)
-        }
-    };
-    let design = design_flag(args.design.lambda, controller.as_ref());
+    let design = super::design_of(&args.design, &search)?;
+    let omega = design
+        .check_omega(&search, omega)
+        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+    let fa = design.at(search.plant(), omega);
+    let report = ValueSetReport::new(&design, &fa, args.points);
+    let design_text = design_flag(&design);
     if let Some(p) = fa.cpr.param_value.filter(|p| !p.is_finite()) {
-        return Err(not_finite_valueset(omega, &design, "cpr.param_value", p));
+        return Err(not_finite_valueset(
+            omega,
+            &design_text,
+            "cpr.param_value",
+            p,
+        ));
     }
     // serde_json writes a NaN or inf as null: a null anywhere else than at the optional
     // edge labels and parameter value (None: no such edge) is a number that is not finite.
     let value = serde_json::to_value(&report).unwrap_or(serde_json::Value::Null);
     if let Some(path) = first_null(&value, "", &ValueSetReport::OPTIONAL_KEYS) {
-        return Err(not_finite_valueset(omega, &design, &path, f64::NAN));
+        return Err(not_finite_valueset(omega, &design_text, &path, f64::NAN));
     }
     if args.json {
         return write_out(out, &to_json_text(&report));
@@ -328,8 +268,8 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
         "Value set V(jw) at w = {omega} rad/s, {}: 12 edge images{}\n\
          L0 = {:.4} {:+.4}j, |T0| = {:.4}, l(w) = {:.4} (disk radius {:.4}{})\n\
          Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
-        match &controller {
-            Some(c) => format!(
+        match &design {
+            Design::Free(c) => format!(
                 "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
                 c.kind().name().to_uppercase(),
                 c.kp(),
@@ -337,7 +277,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
                 c.kd(),
                 c.tf_s()
             ),
-            None => format!("lambda = {} s", args.design.lambda()?),
+            Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
         },
         if report.wrapped {
             ", wrapped around the origin"

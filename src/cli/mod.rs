@@ -194,13 +194,11 @@ impl ControllerArgs {
 }
 
 /// What a command that takes `--lambda` or `--controller` ran, for its messages:
-/// `--lambda 0.265 s` or `--controller pd (Kp = 1.45, Kd = 0.37 s)`.
-pub(crate) fn design_flag(
-    lambda_s: Option<f64>,
-    c: Option<&robust_servo_core::analysis::Controller>,
-) -> String {
-    match (c, lambda_s) {
-        (Some(c), _) => format!(
+/// `--lambda 0.265 s` or `--controller pd (Kp = 1.45, Ki = 0 1/s, Kd = 0.37 s, Tf = 0 s)`.
+pub(crate) fn design_flag(design: &robust_servo_core::analysis::Design) -> String {
+    use robust_servo_core::analysis::Design;
+    match design {
+        Design::Free(c) => format!(
             "--controller {} (Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s)",
             c.kind().name(),
             c.kp(),
@@ -208,8 +206,7 @@ pub(crate) fn design_flag(
             c.kd(),
             c.tf_s()
         ),
-        (None, Some(l)) => format!("--lambda {l:?} s"),
-        (None, None) => "the design".to_string(),
+        Design::ImcPd(c) => format!("--lambda {:?} s", c.lambda_s),
     }
 }
 
@@ -295,17 +292,18 @@ pub(crate) fn load_search(
     Ok((f, search))
 }
 
-/// The IMC-PD at `lambda_s` on the search's nominal, as `analyze` designs it: lambda within
-/// the family's range ([`robust_servo_core::analysis::DesignSearch::check_lambda`]) and a finite gain.
-pub(crate) fn design_at(
+/// The design a command analyses: the `--controller` (checked for the family's loops, the
+/// error naming the flag) or the IMC-PD of `--lambda` on the search's nominal (lambda within
+/// the family's range, [`robust_servo_core::analysis::DesignSearch::check_lambda`]).
+pub(crate) fn design_of<const DEFAULTED: bool>(
+    args: &DesignArgs<DEFAULTED>,
     search: &robust_servo_core::analysis::DesignSearch,
-    lambda_s: f64,
-) -> Result<robust_servo_core::model::ImcPd, CliError> {
-    let lambda_s = search.check_lambda(lambda_s)?;
-    Ok(robust_servo_core::model::ImcPd::design(
-        &search.plant().nominal,
-        lambda_s,
-    )?)
+) -> Result<robust_servo_core::analysis::Design, CliError> {
+    use robust_servo_core::analysis::Design;
+    match args.controller.resolve_for(search.plant())? {
+        Some(c) => Ok(Design::Free(c)),
+        None => Ok(Design::imc_pd(search, args.lambda()?)?),
+    }
 }
 
 /// A user error: printed as one line, exit code 2.

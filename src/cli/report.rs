@@ -10,8 +10,8 @@ use num_complex::Complex64;
 use robust_servo_core::analysis::design::{LambdaMin, Peaks};
 use robust_servo_core::analysis::valueset::Bound;
 use robust_servo_core::analysis::{
-    Controller, ControllerAnalysis, ControllerKind, FrequencyAnalysis, NegativeReach,
-    PrimitiveKind, RobustGainMargin, Shape, Verdict, Verdicts,
+    Analysis, Controller, ControllerKind, Design, FrequencyAnalysis, PrimitiveKind,
+    RobustGainMargin, Shape, Verdict,
 };
 use robust_servo_core::ident::fit::AtBound;
 use robust_servo_core::ident::{
@@ -80,38 +80,66 @@ impl From<&ImcPd> for ControllerReport {
     }
 }
 
-/// `analyze --json`: the nominal, the box, the IMC-PD, the verdicts, lambda_min of both tests
-/// and the peaks at one lambda.
+/// The design of a report: the IMC-PD {lambda, Kc, Td} or a controller {kind, Kp, Ki, Kd, Tf}.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum DesignReport {
+    ImcPd(ControllerReport),
+    Free(ControllerGainsReport),
+}
+
+/// A report's design keys: `lambda` of the IMC-PD, or the controller's kind and gains.
+fn design_keys(design: &Design) -> (Option<f64>, Option<ControllerGainsReport>) {
+    match design {
+        Design::ImcPd(c) => (Some(c.lambda_s), None),
+        Design::Free(c) => (None, Some(ControllerGainsReport::from(c))),
+    }
+}
+
+impl From<&Design> for DesignReport {
+    fn from(d: &Design) -> Self {
+        match d {
+            Design::ImcPd(c) => Self::ImcPd(ControllerReport::from(c)),
+            Design::Free(c) => Self::Free(ControllerGainsReport::from(c)),
+        }
+    }
+}
+
+/// `analyze --json`: the nominal, the box, the design, the verdicts, the peaks, the robust gain
+/// margin and intervals; for the IMC-PD of `--lambda` also its nominal stability limit and
+/// lambda_min of both tests (absent under `--controller`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AnalyzeReport {
     pub nominal: PlantParams,
     #[serde(rename = "box")]
     pub param_box: BoxReport,
-    pub controller: ControllerReport,
-    /// 2 theta0 / pi, s.
-    pub nominal_stability_limit: f64,
+    pub controller: DesignReport,
+    /// 2 theta0 / pi, s (the IMC-PD's nominal loop is stable above it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nominal_stability_limit: Option<f64>,
     pub nominal_stable: bool,
     pub robust: PerTest<bool>,
     pub verdict: PerTest<Verdict>,
-    /// s; `null` where no lambda passes (then `lambda_min_reason` says why).
-    pub lambda_min: PerTest<Option<f64>>,
-    /// rad/s; `null` where lambda_min is not set by a peak.
-    pub lambda_min_omega: PerTest<Option<f64>>,
-    pub lambda_min_reason: PerTest<Option<String>>,
+    /// The smallest robust lambda of each test (None where no lambda passes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_min: Option<PerTest<Option<f64>>>,
+    /// The frequency of the peak that sets it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_min_omega: Option<PerTest<Option<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_min_reason: Option<PerTest<Option<String>>>,
     pub peaks: Peaks,
     pub omega_range_rad_s: [f64; 2],
-    /// The box's robust gain margin along the ray through the controller (null value:
-    /// infinite).
+    /// The factor the design's gains may be multiplied by before a member becomes unstable.
     pub robust_gain_margin: GainMarginReport,
-    /// The robustly stable intervals of the gain factor g (C = g C1), `[lo, hi]`, hi null:
-    /// unbounded.
+    /// The robustly stable gain factors g, ascending, as [lo, hi] (hi null: unbounded).
     pub robust_gain_intervals: Vec<(f64, Option<f64>)>,
 }
 
-/// `robust_gain_margin` of `analyze --json`.
+/// A robust gain margin: its value (null: infinite) and the member and frequency that set it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GainMarginReport {
-    /// null: infinite.
+    /// The factor (null: infinite).
     pub value: Option<f64>,
     pub omega_rad_s: Option<f64>,
     pub plant: Option<PlantParams>,
@@ -125,22 +153,6 @@ impl From<&RobustGainMargin> for GainMarginReport {
             plant: m.plant,
         }
     }
-}
-
-/// `analyze --controller ... --json`: the analysis of any PD, PI or PID over the box.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ControllerAnalyzeReport {
-    pub nominal: PlantParams,
-    #[serde(rename = "box")]
-    pub param_box: BoxReport,
-    pub controller: ControllerGainsReport,
-    pub nominal_stable: bool,
-    pub robust: PerTest<bool>,
-    pub verdict: PerTest<Verdict>,
-    pub peaks: Peaks,
-    pub omega_range_rad_s: [f64; 2],
-    pub robust_gain_margin: GainMarginReport,
-    pub robust_gain_intervals: Vec<(f64, Option<f64>)>,
 }
 
 /// A controller's kind and gains.
@@ -169,13 +181,20 @@ impl From<&Controller> for ControllerGainsReport {
     }
 }
 
-impl ControllerAnalyzeReport {
-    pub fn new(plant: &UncertainPlant, a: &ControllerAnalysis) -> Self {
+impl AnalyzeReport {
+    /// The report of the analysis `a` of a design on `plant`.
+    pub fn new(plant: &UncertainPlant, a: &Analysis) -> Self {
         let v = &a.verdicts;
+        let imc = matches!(a.design, Design::ImcPd(_));
+        let lambda_min = a.lambda_min.filter(|_| imc).map(|m| PerTest {
+            disk: m.disk,
+            cdt: m.cdt,
+        });
         Self {
             nominal: plant.nominal,
             param_box: BoxReport::from(&plant.param_box),
-            controller: ControllerGainsReport::from(&a.controller),
+            controller: DesignReport::from(&a.design),
+            nominal_stability_limit: imc.then(|| nominal_stability_limit(&plant.nominal)),
             nominal_stable: v.nominal_stable,
             robust: PerTest {
                 disk: v.disk.is_robust(),
@@ -185,65 +204,13 @@ impl ControllerAnalyzeReport {
                 disk: v.disk,
                 cdt: v.cdt,
             },
+            lambda_min: lambda_min.map(|m| m.map(LambdaMin::lambda_s)),
+            lambda_min_omega: lambda_min.map(|m| m.map(LambdaMin::omega_rad_s)),
+            lambda_min_reason: lambda_min.map(|m| m.map(LambdaMin::reason)),
             peaks: a.peaks,
             omega_range_rad_s: a.omega_range_rad_s,
             robust_gain_margin: GainMarginReport::from(&a.robust_gain_margin),
-            robust_gain_intervals: a.ray.interval_pairs(),
-        }
-    }
-}
-
-impl AnalyzeReport {
-    /// The report of the design `controller` on `plant`, given both tests' lambda_min and the
-    /// peaks at the controller's lambda.
-    pub fn new(
-        plant: &UncertainPlant,
-        controller: &ImcPd,
-        lambda_min: &PerTest<LambdaMin>,
-        peaks: &Peaks,
-        reach: Option<&NegativeReach>,
-    ) -> Self {
-        // Along the IMC line every crossing is destabilising (analysis::stability_limit): the
-        // robust gains are (0, lambda / x_0), x_0 the critical member's reach.
-        let margin = match reach {
-            Some(r) if r.reach > 0.0 => GainMarginReport {
-                value: Some(controller.lambda_s / r.reach),
-                omega_rad_s: Some(r.omega_rad_s),
-                plant: r.plant,
-            },
-            _ => GainMarginReport {
-                value: None,
-                omega_rad_s: None,
-                plant: None,
-            },
-        };
-        let verdicts = Verdicts::of(
-            &plant.nominal,
-            controller.lambda_s,
-            &lambda_min.disk,
-            &lambda_min.cdt,
-        );
-        Self {
-            nominal: plant.nominal,
-            param_box: BoxReport::from(&plant.param_box),
-            controller: ControllerReport::from(controller),
-            nominal_stability_limit: nominal_stability_limit(&plant.nominal),
-            nominal_stable: verdicts.nominal_stable,
-            robust: PerTest {
-                disk: verdicts.disk.is_robust(),
-                cdt: verdicts.cdt.is_robust(),
-            },
-            verdict: PerTest {
-                disk: verdicts.disk,
-                cdt: verdicts.cdt,
-            },
-            lambda_min: lambda_min.map(LambdaMin::lambda_s),
-            lambda_min_omega: lambda_min.map(LambdaMin::omega_rad_s),
-            lambda_min_reason: lambda_min.map(LambdaMin::reason),
-            peaks: *peaks,
-            omega_range_rad_s: peaks.omega_range_rad_s(),
-            robust_gain_margin: margin,
-            robust_gain_intervals: vec![(0.0, margin.value)],
+            robust_gain_intervals: a.robust_gain_intervals.clone(),
         }
     }
 }
@@ -330,8 +297,9 @@ pub struct ValueSetReport {
 }
 
 impl ValueSetReport {
-    /// The report of `fa` with `points` points per edge polyline.
-    pub fn new(fa: &FrequencyAnalysis, points: usize) -> Self {
+    /// The report of `fa` under `design` with `points` points per edge polyline.
+    pub fn new(design: &Design, fa: &FrequencyAnalysis, points: usize) -> Self {
+        let (lambda, controller) = design_keys(design);
         let vs = &fa.value_set;
         let edge_label = |i: Option<usize>| i.and_then(|i| vs.edges.get(i)).map(|e| e.id.label());
         let edges = vs
@@ -349,8 +317,8 @@ impl ValueSetReport {
             .collect();
         Self {
             omega: fa.omega_rad_s,
-            lambda: Some(fa.lambda_s),
-            controller: None,
+            lambda,
+            controller,
             l0: vs.l0,
             t0: fa.t0_abs,
             l: fa.l_mult,
@@ -375,16 +343,6 @@ impl ValueSetReport {
             k_n: fa.cpr.k_n,
             wrapped: vs.wraps(),
             edges,
-        }
-    }
-
-    /// The report of the value set of any controller `c` at one frequency (`fa`, its
-    /// `lambda_s` unused), with `points` points per edge polyline.
-    pub fn of_controller(fa: &FrequencyAnalysis, c: &Controller, points: usize) -> Self {
-        Self {
-            lambda: None,
-            controller: Some(ControllerGainsReport::from(c)),
-            ..Self::new(fa, points)
         }
     }
 
@@ -711,7 +669,6 @@ pub fn first_null(v: &serde_json::Value, path: &str, allowed: &[&str]) -> Option
 mod tests {
     use super::*;
     use robust_servo_core::analysis::DesignSearch;
-    use robust_servo_core::analysis::design::RobustnessTest;
     use robust_servo_core::model::Family;
 
     fn keys(v: &serde_json::Value) -> Vec<&str> {
@@ -724,13 +681,9 @@ mod tests {
     fn analyze_report_has_the_documented_keys() {
         let up = Family::table2().uncertain_plant();
         let search = DesignSearch::new(&up).unwrap();
-        let c = ImcPd::design(&up.nominal, 0.265).unwrap();
-        let lambda_min = PerTest {
-            disk: search.lambda_min(RobustnessTest::Disk),
-            cdt: search.lambda_min(RobustnessTest::Cdt),
-        };
-        let reach = robust_servo_core::analysis::NegativeReach::of(&search);
-        let report = AnalyzeReport::new(&up, &c, &lambda_min, &search.peaks(0.265), reach.as_ref());
+        let design = Design::imc_pd(&search, 0.265).unwrap();
+        let a = robust_servo_core::analysis::analyse(&search, &design).unwrap();
+        let report = AnalyzeReport::new(&up, &a);
         let v = serde_json::to_value(&report).unwrap();
         let mut want = vec![
             "nominal",
@@ -765,12 +718,13 @@ mod tests {
         let up = Family::table2().uncertain_plant();
         let c = ImcPd::design(&up.nominal, 0.265).unwrap();
         let mut fa = FrequencyAnalysis::new(&up, &c, 5.0);
-        let ok = serde_json::to_value(ValueSetReport::new(&fa, 4)).unwrap();
+        let design = Design::ImcPd(c);
+        let ok = serde_json::to_value(ValueSetReport::new(&design, &fa, 4)).unwrap();
         assert_eq!(first_null(&ok, "", &ValueSetReport::OPTIONAL_KEYS), None);
         assert_eq!(ok["L0"].as_array().unwrap().len(), 2, "[re, im]");
         fa.disk.radius = f64::NAN;
         fa.l_edge = None;
-        let bad = serde_json::to_value(ValueSetReport::new(&fa, 4)).unwrap();
+        let bad = serde_json::to_value(ValueSetReport::new(&design, &fa, 4)).unwrap();
         assert!(bad["disk"]["farthest_edge"].is_null());
         assert_eq!(
             first_null(&bad, "", &ValueSetReport::OPTIONAL_KEYS).as_deref(),
@@ -814,20 +768,10 @@ pub struct WorstReport {
     pub pole_verified: bool,
 }
 
-/// The design a worst member belongs to: the IMC-PD of a lambda or any controller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum WorstDesign<'a> {
-    Lambda(f64),
-    Controller(&'a Controller),
-}
-
 impl WorstReport {
     /// The worst member `w` of the box under `design`.
-    pub fn new(design: WorstDesign, w: &robust_servo_core::analysis::WorstMember) -> Self {
-        let (lambda_s, controller) = match design {
-            WorstDesign::Lambda(l) => (Some(l), None),
-            WorstDesign::Controller(c) => (None, Some(ControllerGainsReport::from(c))),
-        };
+    pub fn new(design: &Design, w: &robust_servo_core::analysis::WorstMember) -> Self {
+        let (lambda_s, controller) = design_keys(design);
         Self {
             lambda_s,
             controller,
@@ -846,11 +790,11 @@ impl WorstReport {
     }
 }
 
-/// `margins --json`: the worst margins over the box at one lambda; each `{value, omega_rad_s,
-/// plant, reason}`, `value` `null` where the margin is infinite or undefined, and `reason`
-/// saying why (or what a value that is not an ordinary margin means).
-/// With `--controller`, `lambda_s` gives way to `controller` (its kind and gains) and the gain
-/// margin is the box's robust gain margin along the controller's ray.
+/// `margins --json`: the worst margins over the box under the design; each `{value,
+/// omega_rad_s, plant, reason}`, `value` `null` where the margin is infinite or undefined, and
+/// `reason` saying why (or what a value that is not an ordinary margin means). The design is
+/// `lambda_s` for the IMC-PD of `--lambda`, `controller` (its kind and gains) under
+/// `--controller`; the gain margin is the box's robust gain margin along the design's ray.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MarginsReport {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -867,31 +811,13 @@ pub struct MarginsReport {
     pub mt: robust_servo_core::analysis::FamilyMargin,
 }
 
-impl From<&robust_servo_core::analysis::FamilyMargins> for MarginsReport {
-    fn from(m: &robust_servo_core::analysis::FamilyMargins) -> Self {
-        Self {
-            lambda_s: Some(m.lambda_s),
-            controller: None,
-            nominal_stable: m.nominal_stable,
-            robust: m.robust,
-            gain_margin: m.gain_margin,
-            phase_margin_deg: m.phase_margin_deg,
-            delay_margin_s: m.delay_margin_s,
-            ms: m.ms,
-            mt: m.mt,
-        }
-    }
-}
-
 impl MarginsReport {
-    /// The margins of the box under any controller `c`.
-    pub fn of_controller(
-        c: &Controller,
-        m: &robust_servo_core::analysis::controller_analysis::ControllerMargins,
-    ) -> Self {
+    /// The margins `m` of the box under `design`.
+    pub fn new(design: &Design, m: &robust_servo_core::analysis::FamilyMargins) -> Self {
+        let (lambda_s, controller) = design_keys(design);
         Self {
-            lambda_s: None,
-            controller: Some(ControllerGainsReport::from(c)),
+            lambda_s,
+            controller,
             nominal_stable: m.nominal_stable,
             robust: m.robust,
             gain_margin: m.gain_margin,

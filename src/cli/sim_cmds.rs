@@ -101,11 +101,16 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
                     sim::Integration::Accurate,
                 ),
             }
-            .map_err(|e| CliError::new(format!("{}: {e}", design_flag(None, Some(&c)))))?;
+            .map_err(|e| {
+                CliError::new(format!(
+                    "{}: {e}",
+                    design_flag(&robust_servo_core::analysis::Design::Free(c))
+                ))
+            })?;
             if !response_finite(&resp) {
                 return Err(CliError::new(format!(
                     "{}: the step response is not finite (the loop diverges)",
-                    design_flag(None, Some(&c))
+                    design_flag(&robust_servo_core::analysis::Design::Free(c))
                 )));
             }
             let tf_s = match model {

@@ -1,13 +1,11 @@
 //! `worst`, `margins` and `conservatism`: the worst case of the box.
 
 use super::{CliError, DesignArgs, FamilyArg, parse_omega, write_out};
-use crate::cli::report::{
-    ConservatismReport, MarginsReport, WorstDesign, WorstReport, to_json_text,
-};
+use crate::cli::report::{ConservatismReport, MarginsReport, WorstReport, to_json_text};
 use robust_servo_core::analysis::conservatism::{DEFAULT_SAMPLES, MAX_SAMPLES};
 use robust_servo_core::analysis::design::DesignSearch;
 use robust_servo_core::analysis::{
-    FamilyMargin, NegativeReach, analyse_controller, conservatism, family_margins, worst_member,
+    Design, FamilyMargin, MarginKind, MarginReason, analyse, conservatism,
 };
 use robust_servo_core::model::Family;
 use std::io::Write;
@@ -33,57 +31,33 @@ pub struct WorstArgs {
 }
 
 pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if let Some(c) = args.design.controller.resolve()? {
-        return worst_controller(args, &c, out);
-    }
     let (_, search) = load(&args.family)?;
-    let lambda_s = search.check_lambda(args.design.lambda()?)?;
+    let design = super::design_of(&args.design, &search)?;
     if let Some(w) = args.omega {
-        search
-            .check_omega(lambda_s, w)
+        design
+            .check_omega(&search, w)
             .map_err(|e| CliError::new(format!("--omega: {e}")))?;
     }
-    let w = worst_member(&search, lambda_s, args.omega)?;
-    let report = WorstReport::new(WorstDesign::Lambda(lambda_s), &w);
-    if args.json {
-        return write_out(out, &to_json_text(&report));
-    }
-    write_out(
-        out,
-        &worst_text(
-            &format!("at lambda = {lambda_s} s"),
-            &report,
-            &search.plant().nominal,
-        ),
-    )
-}
-
-/// `worst --controller`: the worst member of the box under any PD, PI or PID
-/// ([`robust_servo_core::analysis::ControllerAnalysis::worst_member`]).
-fn worst_controller(
-    args: &WorstArgs,
-    c: &robust_servo_core::analysis::Controller,
-    out: &mut dyn Write,
-) -> Result<(), CliError> {
-    let (_, search) = load(&args.family)?;
-    let plant = search.plant();
-    let a = analyse_controller(plant, c)?;
+    let a = analyse(&search, &design)?;
     let w = a
-        .worst_member(plant, args.omega)
+        .worst_member(&search, args.omega)
         .map_err(|e| CliError::new(format!("--omega: {e}")))?;
-    let report = WorstReport::new(WorstDesign::Controller(c), &w);
+    let report = WorstReport::new(&design, &w);
     if args.json {
         return write_out(out, &to_json_text(&report));
     }
-    let design = format!(
-        "under {} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-        c.kind().name().to_uppercase(),
-        c.kp(),
-        c.ki(),
-        c.kd(),
-        c.tf_s()
-    );
-    write_out(out, &worst_text(&design, &report, &plant.nominal))
+    let at = match &design {
+        Design::ImcPd(c) => format!("at lambda = {} s", c.lambda_s),
+        Design::Free(c) => format!(
+            "under {} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
+            c.kind().name().to_uppercase(),
+            c.kp(),
+            c.ki(),
+            c.kd(),
+            c.tf_s()
+        ),
+    };
+    write_out(out, &worst_text(&at, &report, &search.plant().nominal))
 }
 
 /// The readable report of `worst`: the member (its edge, or whether it is the nominal), k_N
@@ -130,31 +104,20 @@ pub type MarginsArgs = super::LambdaArgs;
 /// `margins`: the worst margins over the box, for the IMC-PD of `--lambda` or, with
 /// `--controller`, for any PD, PI or PID (its gain margin: the robust gain margin along its ray).
 pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let controller = args.design.controller.resolve()?;
     let (_, search) = load(&args.family)?;
-    let (report, design) = match &controller {
-        None => {
-            let reach = NegativeReach::of(&search);
-            let m = family_margins(&search, reach.as_ref(), args.design.lambda()?)?;
-            (
-                MarginsReport::from(&m),
-                format!("lambda = {} s", m.lambda_s),
-            )
-        }
-        Some(c) => {
-            let plant = search.plant();
-            let a = analyse_controller(plant, c)?;
-            let m = a.margins(plant);
-            let design = format!(
-                "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-                c.kind().name().to_uppercase(),
-                c.kp(),
-                c.ki(),
-                c.kd(),
-                c.tf_s()
-            );
-            (MarginsReport::of_controller(c, &m), design)
-        }
+    let design = super::design_of(&args.design, &search)?;
+    let m = analyse(&search, &design)?.margins(&search)?;
+    let report = MarginsReport::new(&design, &m);
+    let design = match &design {
+        Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
+        Design::Free(c) => format!(
+            "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
+            c.kind().name().to_uppercase(),
+            c.kp(),
+            c.ki(),
+            c.kd(),
+            c.tf_s()
+        ),
     };
     if args.json {
         return write_out(out, &to_json_text(&report));
@@ -167,10 +130,9 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
             ),
             (Some(v), Some(w), None) => format!("{v:.4} at w = {w:.4} rad/s"),
             (Some(v), _, _) => format!("{v:.4}"),
-            // The reason's first word says which: "infinite", "unbounded" or "none".
-            (None, _, _) => match m.reason {
-                Some(r) if r.starts_with("unbounded") => "unbounded".to_string(),
-                Some(r) if r.starts_with("infinite") => "infinite".to_string(),
+            (None, _, _) => match m.reason.map(MarginReason::null_kind) {
+                Some(MarginKind::Unbounded) => "unbounded".to_string(),
+                Some(MarginKind::Infinite) => "infinite".to_string(),
                 _ => "none".to_string(),
             },
         };

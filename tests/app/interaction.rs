@@ -22,7 +22,7 @@ fn k_n_curve(app: &RobustServoApp) -> Vec<f64> {
 fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
     let mut h = harness(Session::default());
     let lambda_before = h.state().session.lambda_s;
-    let peak_before = h.state().derived.peaks.cdt.value;
+    let peak_before = h.state().derived.analysis.peaks.cdt.value;
     let curve_before = k_n_curve(h.state());
     let readout_before = format!("{peak_before:.4}  at w");
     assert!(h.query_by_label_contains(&readout_before).is_some());
@@ -53,7 +53,7 @@ fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
         (app.derived.controller.lambda_s - app.session.lambda_s).abs() < 1e-15,
         "derived follows"
     );
-    let peak_after = app.derived.peaks.cdt.value;
+    let peak_after = app.derived.analysis.peaks.cdt.value;
     assert!(peak_after > peak_before, "smaller lambda, larger max k_N");
     let curve_after = k_n_curve(app);
     assert_eq!(curve_after.len(), curve_before.len());
@@ -523,7 +523,7 @@ fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     h.run();
     let app = h.state();
     assert!(app.session.lambda_s > cdt && app.session.lambda_s / cdt - 1.0 < 1e-5);
-    let peak = app.derived.peaks.cdt;
+    let peak = app.derived.analysis.peaks.cdt;
     assert!(
         (peak.value - 1.0).abs() < 1e-3 && peak.omega_rad_s > 500.0,
         "{peak:?}"

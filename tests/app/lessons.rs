@@ -465,7 +465,7 @@ fn the_sweep_solves_no_task_and_puts_w_back() {
     assert!(!h.state().session.lesson.is_solved("paper", "k-n-peak"));
 
     // The student's own w at the peak still solves it (Up key presses, 5 % each).
-    let peak = h.state().derived.peaks.cdt.omega_rad_s;
+    let peak = h.state().derived.analysis.peaks.cdt.omega_rad_s;
     let mut presses = 0;
     while h.state().session.omega_rad_s < peak * 0.97 {
         h.key_press(egui::Key::ArrowUp);

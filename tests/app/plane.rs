@@ -129,7 +129,7 @@ fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
                 "{size:?}"
             );
             assert_eq!(v.cdt.is_robust(), want_robust, "{size:?}: {c:?}");
-            assert_eq!(app.derived.peaks, a.peaks);
+            assert_eq!(app.derived.analysis.peaks, a.peaks);
             let worst = a.worst_member(&plant, None).unwrap();
             assert_eq!(app.derived.worst, Some(worst));
             let shown: Vec<_> = h.query_all_by_label(verdict_word(a.verdicts.cdt)).collect();
@@ -138,8 +138,11 @@ fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
                 "{size:?}: the CDT's verdict is not shown"
             );
             // The value set at w is the controller's.
-            let at =
-                robust_servo_core::analysis::LoopAnalysis::new(&plant, &c, app.session.omega_rad_s);
+            let at = robust_servo_core::analysis::FrequencyAnalysis::with_controller(
+                &plant,
+                &c,
+                app.session.omega_rad_s,
+            );
             assert_eq!(app.derived.at_omega, at);
         }
     }

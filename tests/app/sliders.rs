@@ -325,8 +325,8 @@ fn every_snap_lands_on_the_robust_side_at_the_limit() {
         assert_eq!(verdict, Verdict::Robust);
         // The peak this test bounds reads 1 to four decimals, and is below 1.
         let peak = match test {
-            RobustnessTest::Disk => app.derived.peaks.disk.value,
-            RobustnessTest::Cdt => app.derived.peaks.cdt.value,
+            RobustnessTest::Disk => app.derived.analysis.peaks.disk.value,
+            RobustnessTest::Cdt => app.derived.analysis.peaks.cdt.value,
         };
         assert!(peak < 1.0 && peak > 1.0 - 1e-4, "peak {peak}");
         assert!(

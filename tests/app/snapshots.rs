@@ -207,7 +207,7 @@ fn app_below_lambda_min_cdt() {
     let mut h = harness(session(0.18, 13.0, View::Overview));
     let d = &h.state().derived;
     assert!(
-        d.peaks.cdt.value > 1.0,
+        d.analysis.peaks.cdt.value > 1.0,
         "lambda 0.18 is below lambda_min (CDT)"
     );
     assert_readouts(&h, 0.18, 13.0);

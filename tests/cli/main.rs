@@ -3,7 +3,8 @@
 //!
 //! * [`cli_analysis`], [`cli_worst`] (the analysis subcommands' JSON and CSV), [`cli_app`]
 //!   (the app's files on the command line), [`cli_controller`] (`analyze --controller`),
-//!   [`cli_region`] (`region`), [`sim_cli`], [`ident_cli`];
+//!   [`cli_region`] (`region`), [`one_design`] (the IMC-PD given either way prints the same
+//!   numbers), [`sim_cli`], [`ident_cli`];
 //! * identification by the CLI: [`ident_rig`] (records of the rig), [`ident_poor_fits`];
 //! * [`lessons`] (lesson files), [`fuzz_inputs`] (every input a user brings, malformed on
 //!   purpose), [`limits`] (lesson files' limits, the refusals every family subcommand shares,
@@ -27,4 +28,5 @@ mod ident_poor_fits;
 mod ident_rig;
 mod lessons;
 mod limits;
+mod one_design;
 mod sim_cli;

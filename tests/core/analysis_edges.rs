@@ -7,7 +7,8 @@ use proptest::prelude::*;
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::poles::rightmost_pole;
 use robust_servo_core::analysis::{
-    Controller, FamilyMargins, LoopAnalysis, NegativeReach, Verdict, family_margins, worst_member,
+    Controller, FamilyMargins, FrequencyAnalysis, NegativeReach, Verdict, family_margins,
+    worst_member,
 };
 use robust_servo_core::model::{
     Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
@@ -302,7 +303,7 @@ proptest! {
         let slow = [b.tau.hi, b.theta.hi, n.tau, lambda].into_iter().fold(0.0, f64::max);
         let w = 1e-6 / slow;
         let c = Controller::imc_pd(&ImcPd::design(n, lambda).unwrap());
-        let k_n = LoopAnalysis::new(&up, &c, w).cpr.k_n;
+        let k_n = FrequencyAnalysis::with_controller(&up, &c, w).cpr.k_n;
         let limit = search.low_frequency_limit(RobustnessTest::Cdt, lambda);
         prop_assert!(
             (limit - k_n).abs() <= 1e-5,

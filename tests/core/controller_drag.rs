@@ -4,7 +4,7 @@
 //! and PID controllers:
 //!
 //! * the peaks of |T0| l and k_N: each is the value the plain one-frequency analysis
-//!   ([`LoopAnalysis::new`], the loop's own frame, every edge intersected) gives at the peak's
+//!   ([`FrequencyAnalysis::new`], the loop's own frame, every edge intersected) gives at the peak's
 //!   frequency, and no lower than that analysis' maximum over a dense grid;
 //! * the curves: each point's k_N and |T0| l are that analysis' at the point's frequency;
 //! * Ms and Mt: no lower than the largest |S| and |T| of members sampled along the box's 12
@@ -20,8 +20,8 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
-    Controller, ControllerAnalysis, DesignSearch, LoopAnalysis, NegativeReach, analyse_controller,
-    analyse_controller_in, family_margins,
+    Controller, ControllerAnalysis, DesignSearch, FrequencyAnalysis, NegativeReach,
+    analyse_controller, analyse_controller_in, family_margins,
 };
 use robust_servo_core::model::{ImcPd, Interval, ParamBox, PlantParams, UncertainPlant};
 
@@ -100,7 +100,7 @@ fn check_drag(up: &UncertainPlant, c: &Controller) -> Result<(), TestCaseError> 
     }
     // The curves, point by point, against the loop frame's own analysis.
     for p in curves.iter().step_by(7) {
-        let at = LoopAnalysis::new(up, c, p.omega_rad_s);
+        let at = FrequencyAnalysis::with_controller(up, c, p.omega_rad_s);
         prop_assert!(
             (p.k_n - at.cpr.k_n).abs() <= 1e-7 * (1.0 + at.cpr.k_n),
             "k_N at {}: {} against {}",
@@ -121,12 +121,12 @@ fn check_drag(up: &UncertainPlant, c: &Controller) -> Result<(), TestCaseError> 
     let dense = log_grid(a.omega_range_rad_s, 3000);
     let (mut disk_max, mut cdt_max) = (0.0f64, 0.0f64);
     for &w in &dense {
-        let at = LoopAnalysis::new(up, c, w);
+        let at = FrequencyAnalysis::with_controller(up, c, w);
         disk_max = disk_max.max(at.t0_abs * at.l_mult);
         cdt_max = cdt_max.max(at.cpr.k_n);
     }
-    let at_disk = LoopAnalysis::new(up, c, a.peaks.disk.omega_rad_s);
-    let at_cdt = LoopAnalysis::new(up, c, a.peaks.cdt.omega_rad_s);
+    let at_disk = FrequencyAnalysis::with_controller(up, c, a.peaks.disk.omega_rad_s);
+    let at_cdt = FrequencyAnalysis::with_controller(up, c, a.peaks.cdt.omega_rad_s);
     if a.event.is_none() {
         prop_assert!(
             close(a.peaks.disk.value, at_disk.t0_abs * at_disk.l_mult, 1e-9),

@@ -8,7 +8,8 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
-    Controller, DesignSearch, NegativeReach, Verdict, analyse_controller, family_margins, gain_ray,
+    Controller, DesignSearch, MarginReason, NegativeReach, Verdict, analyse_controller,
+    family_margins, gain_ray,
 };
 use robust_servo_core::model::{Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant};
 
@@ -190,7 +191,13 @@ fn a_tiny_gain_has_its_crossovers_phase_and_delay_margins() {
     );
     for x in [m.ms, m.mt] {
         assert_eq!(x.value, Some(1.0), "{x:?}");
-        assert!(x.reason.is_some_and(|r| r.contains("limit")), "{x:?}");
+        assert!(
+            matches!(
+                x.reason,
+                Some(MarginReason::MsAtInfinity | MarginReason::MtAtZero)
+            ),
+            "{x:?}"
+        );
     }
 }
 

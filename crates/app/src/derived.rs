@@ -5,11 +5,11 @@
 //! | --- | --- |
 //! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
 //! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
-//! | design (a free point of the controller plane) | the controller's analysis ([`robust_servo_core::analysis::analyse_controller_in`]: the gain ray, verdicts, peaks, read on the family's cached value sets and l(w)), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), the step responses under that controller (the servo as the rig runs it, the nominal, the family band while shown and the worst member under the continuous controller, both views' y ranges), then w; the family's cache is read, never rebuilt |
+//! | design (a free point of the controller plane) | the design's analysis ([`robust_servo_core::analysis::analyse_with_curves`]: verdicts, peaks, the robust gain margin, read on the family's cached value sets and l(w)), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), the step responses under that controller (the servo as the rig runs it, the nominal, the family band while shown and the worst member under the continuous controller, both views' y ranges), then w; the family's cache is read, never rebuilt |
 //! | step amplitudes, band option | step responses |
 //! | normalised view | nothing (both views are computed with the step responses) |
 //! | ribbon option | ribbon |
-//! | w | the [`LoopAnalysis`] at w, its value set's bounding box, edge polylines, member points |
+//! | w | the [`FrequencyAnalysis`] at w, its value set's bounding box, edge polylines, member points |
 //! | lesson step, its answer, lambda, design, w | the open step's task check ([`robust_servo_core::lesson::Task::check`]) |
 //! | family, the design's plane (PD, PI, or PID at its Ki; Tf) | the region of robust controllers in that plane ([`PlaneRegion`]): a job ([`crate::jobs::RegionJobs`]) started while the plane view is shown, whose result enters through [`Derived::apply_region`] for its key; never the design point within the plane |
 //! | (on request) | the servo's own lambda limit (a job, [`crate::jobs`], whose result enters through [`Derived::apply_servo_limit`] for its family), kept until the family changes |
@@ -18,27 +18,27 @@
 //! inputs its results belong to are the controller's lambda and the analysis' w (and a private
 //! copy of the family, the design and the step options, to see what changed).
 //!
-//! Under the IMC-PD (the default design) every number is the lambda path's: the curves from
-//! the family's cache, lambda_min's verdicts, the worst member at the k_N peak. Under a free
-//! controller the same fields hold the controller analysis' results (the types are the ones
-//! both share: [`WorstMember`], [`ControllerMargins`], [`LoopAnalysis`]).
+//! The session's design is turned into the core's [`CoreDesign`] in one place
+//! ([`core_design`]); every result below the family comes from the one analysis of it
+//! ([`Analysis`]), which decides how to compute it. Derived never asks which design it is,
+//! except for the step responses (the IMC-PD's digital form on the servo, or the rig's form of a
+//! free controller: [`StepDesign::of`]).
 
 use crate::error::AppError;
 use crate::session::{Design, Session, display_lambda_range_s, display_omega_range_rad_s};
 use crate::step_view::{StepView, ViewInputs};
 use num_complex::Complex64;
-use robust_servo_core::analysis::controller_analysis::ControllerMargins;
+use robust_servo_core::analysis::Design as CoreDesign;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::region::RegionRunner;
-use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
 use robust_servo_core::analysis::{
-    Conservatism, Controller, ControllerAnalysis, Curves, DesignSearch, FamilyMargins,
-    LoopAnalysis, NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts, WorstMember,
-    analyse_controller_in, conservatism, family_margins, gain_ray, worst_at_peak,
+    Analysis, Conservatism, Controller, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis,
+    RobustGainMargin, ValueSet, Verdicts, WorstMember, analyse_with_curves, conservatism, gain_ray,
 };
+use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
-use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant, loop_response};
+use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant};
 use robust_servo_core::sim::limit::ServoLimitRow;
 use robust_servo_core::sim::{
     Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
@@ -163,13 +163,6 @@ impl Stopwatch {
     }
 }
 
-/// A free design point's controller and its analysis over the box.
-#[derive(Debug, Clone)]
-pub struct FreeAnalysis {
-    pub controller: Controller,
-    pub analysis: ControllerAnalysis,
-}
-
 /// The IMC-PD line of the PD plane (Kp, Kd): its points at round lambdas of the slider's range
 /// and at both lambda_min.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -238,23 +231,20 @@ pub struct Derived {
     lambda_range_s: (f64, f64),
     /// The IMC-PD line in the controller plane (the family's display range of lambda).
     pub imc_line: ImcLine,
-    /// Where the box reaches farthest out on the negative real axis (the gain margin's
-    /// lambda-free part).
-    pub reach: Option<NegativeReach>,
     /// lambda_min by each description of the uncertainty (or why it failed).
     pub conservatism: Result<Conservatism, AppError>,
     // lambda, design
-    /// The IMC-PD of lambda (the design unless a free point is chosen).
+    /// The IMC-PD of the session's lambda (the lambda slider's design; the design itself unless
+    /// a free point is chosen).
     pub controller: ImcPd,
-    /// The free design point's controller and analysis (None: the IMC-PD of lambda).
-    pub free: Option<FreeAnalysis>,
+    /// The one analysis of the design over the box: verdicts, peaks, the robust gain margin.
+    pub analysis: Analysis,
     /// The curves over w (under a free controller `lambda_s` is NaN: they are not lambda's).
     pub curves: Curves,
-    pub peaks: Peaks,
     /// The worst member (at the k_N peak; where the box is not robust, one that is unstable).
     pub worst: Option<WorstMember>,
     /// The worst margins over the box.
-    pub margins: Option<ControllerMargins>,
+    pub margins: Option<FamilyMargins>,
     /// The worst member's L(jw) on the curve grid.
     pub worst_curve: Vec<Complex64>,
     /// The worst member's L(jw) at the current w.
@@ -267,7 +257,7 @@ pub struct Derived {
     pub ribbon: Vec<BoxedValueSet>,
     pub steps: StepsState,
     // omega
-    pub at_omega: LoopAnalysis,
+    pub at_omega: FrequencyAnalysis,
     /// The bounding box of the value set at w ([`value_set_bbox`]).
     pub at_omega_bbox: (Complex64, Complex64),
     /// A display polyline per edge image of the value set at w.
@@ -389,26 +379,6 @@ struct LessonKey {
     omega_rad_s: f64,
 }
 
-/// The design's results below the family: curves, peaks and, for a free point, its analysis.
-struct DesignResults {
-    free: Option<FreeAnalysis>,
-    curves: Curves,
-    peaks: Peaks,
-}
-
-/// The lambda path's margins as the controller analysis reports them.
-fn margins_of(m: FamilyMargins) -> ControllerMargins {
-    ControllerMargins {
-        nominal_stable: m.nominal_stable,
-        robust: m.robust,
-        gain_margin: m.gain_margin,
-        phase_margin_deg: m.phase_margin_deg,
-        delay_margin_s: m.delay_margin_s,
-        ms: m.ms,
-        mt: m.mt,
-    }
-}
-
 impl Derived {
     /// Computes everything for a session (its family must be valid).
     pub fn new(session: &Session) -> Result<Self, AppError> {
@@ -417,7 +387,6 @@ impl Derived {
         let search = DesignSearch::new(&plant)?;
         let lambda_min_disk = search.lambda_min(RobustnessTest::Disk);
         let lambda_min_cdt = search.lambda_min(RobustnessTest::Cdt);
-        let reach = NegativeReach::of(&search);
         let lambda_range_s =
             lambda_range_for(&plant, [lambda_min_disk, lambda_min_cdt], session.lambda_s);
         let conservatism = conservatism(
@@ -433,28 +402,23 @@ impl Derived {
             display_lambda_range_s(&plant, &[]),
             [lambda_min_disk, lambda_min_cdt],
         );
-        let DesignResults {
-            free,
-            curves,
-            peaks,
-        } = design_results(&search, session.lambda_s, &session.design)?;
-        let at_omega = loop_at_omega(&plant, &controller, free.as_ref(), session.omega_rad_s);
+        let design = core_design(&search, session.lambda_s, &session.design)?;
+        let (analysis, curves) = analyse_with_curves(&search, &design)?;
+        let at_omega = design.at(&plant, session.omega_rad_s);
         let mut derived = Self {
             family: session.family.clone(),
             design: session.design,
             imc_line,
-            free,
+            analysis,
             step_amplitudes_rev: session.options.step_amplitudes_rev.clone(),
             band_shown: band_shown(session),
             ribbon_shown: session.options.show_ribbon,
             curves,
-            peaks,
             plant,
             search,
             lambda_min_disk,
             lambda_min_cdt,
             lambda_range_s,
-            reach,
             conservatism,
             worst: None,
             margins: None,
@@ -505,12 +469,12 @@ impl Derived {
         let what = if session.lambda_s != self.controller.lambda_s || session.design != self.design
         {
             let controller = ImcPd::design(&self.plant.nominal, session.lambda_s)?;
-            let results = design_results(&self.search, session.lambda_s, &session.design)?;
+            let design = core_design(&self.search, session.lambda_s, &session.design)?;
+            let (analysis, curves) = analyse_with_curves(&self.search, &design)?;
             self.controller = controller;
             self.design = session.design;
-            self.free = results.free;
-            self.curves = results.curves;
-            self.peaks = results.peaks;
+            self.analysis = analysis;
+            self.curves = curves;
             self.recompute_lambda(session);
             self.refresh_lesson(session);
             match session.design {
@@ -556,19 +520,8 @@ impl Derived {
 
     /// The design-dependent part below the curves and peaks, then the w part.
     fn recompute_lambda(&mut self, session: &Session) {
-        match &self.free {
-            None => {
-                let lambda_s = self.controller.lambda_s;
-                self.worst = worst_at_peak(&self.search, lambda_s, &self.peaks.cdt).ok();
-                self.margins = family_margins(&self.search, self.reach.as_ref(), lambda_s)
-                    .ok()
-                    .map(margins_of);
-            }
-            Some(f) => {
-                self.worst = f.analysis.worst_member(&self.plant, None).ok();
-                self.margins = Some(f.analysis.margins_in(&self.search));
-            }
-        }
+        self.worst = self.analysis.worst_member(&self.search, None).ok();
+        self.margins = self.analysis.margins(&self.search).ok();
         let grid = &self.search.cache().grid.omega_rad_s;
         self.worst_curve = match &self.worst {
             Some(w) => grid.iter().map(|&om| self.loop_at(&w.plant, om)).collect(),
@@ -594,7 +547,7 @@ impl Derived {
                 .map(|g| g.omega_rad_s)
                 .unwrap_or_default()
                 .into_iter()
-                .map(|w| BoxedValueSet::new(self.value_set_at(w)))
+                .map(|w| BoxedValueSet::new(self.analysis.design.value_set(&self.plant, w)))
                 .collect(),
             false => Vec::new(),
         };
@@ -604,40 +557,17 @@ impl Derived {
     fn recompute_steps(&mut self, session: &Session) {
         self.step_amplitudes_rev = session.options.step_amplitudes_rev.clone();
         self.band_shown = band_shown(session);
-        let design = match &self.free {
-            None => StepDesign::ImcPd(&self.controller),
-            Some(f) => StepDesign::Free(&f.controller),
-        };
+        let design = StepDesign::of(&self.analysis.design);
         self.steps = steps_for(session, &self.plant, design, self.worst.as_ref());
     }
 
     /// The loop of member `q` under the design at `omega_rad_s`.
     fn loop_at(&self, q: &PlantParams, omega_rad_s: f64) -> Complex64 {
-        match &self.free {
-            None => loop_response(q, &self.controller, omega_rad_s),
-            Some(f) => robust_servo_core::analysis::controller::loop_response(
-                &f.controller,
-                q,
-                omega_rad_s,
-            ),
-        }
-    }
-
-    /// The loop's value set under the design at `omega_rad_s`.
-    fn value_set_at(&self, omega_rad_s: f64) -> ValueSet {
-        match &self.free {
-            None => ValueSet::new(&self.plant, &self.controller, omega_rad_s),
-            Some(f) => ValueSet::with_controller(&self.plant, &f.controller, omega_rad_s),
-        }
+        self.analysis.design.loop_response(q, omega_rad_s)
     }
 
     fn recompute_omega(&mut self, omega_rad_s: f64) {
-        self.at_omega = loop_at_omega(
-            &self.plant,
-            &self.controller,
-            self.free.as_ref(),
-            omega_rad_s,
-        );
+        self.at_omega = self.analysis.design.at(&self.plant, omega_rad_s);
         self.at_omega_bbox = value_set_bbox(&self.at_omega.value_set);
         self.edge_polylines = self
             .at_omega
@@ -677,13 +607,11 @@ impl Derived {
         self.lesson_outcome = current.and_then(|(_, _, s)| s.task.as_ref()).map(|task| {
             // A cpr_edge task asks about its own w: the analysis there (the one at the
             // current w when they coincide).
-            let lambda_s = self.controller.lambda_s;
             let at_task = task_omega_rad_s(task).map(|w| {
                 if w == self.at_omega.omega_rad_s {
-                    self.at_omega.as_frequency_analysis(lambda_s)
+                    self.at_omega.clone()
                 } else {
-                    let at = loop_at_omega(&self.plant, &self.controller, self.free.as_ref(), w);
-                    at.as_frequency_analysis(lambda_s)
+                    self.analysis.design.at(&self.plant, w)
                 }
             });
             let facts = TaskFacts::from_results(
@@ -692,8 +620,8 @@ impl Derived {
                 self.at_omega.omega_rad_s,
                 self.lambda_min_disk.lambda_s(),
                 self.lambda_min_cdt.lambda_s(),
-                &self.verdicts(),
-                &self.peaks,
+                &self.analysis.verdicts,
+                &self.analysis.peaks,
                 at_task.as_ref(),
                 key.as_ref().and_then(|k| k.answer),
                 self.design_controller().kp(),
@@ -830,10 +758,9 @@ impl Derived {
     /// Whether lambda lies on the robust side of a test's lambda_min, within
     /// [`AT_THE_LIMIT_REL`] of it (a snap lands there).
     pub fn at_the_limit(&self, test: RobustnessTest) -> bool {
-        if self.free.is_some() {
+        let Some(lambda_s) = self.analysis.design.lambda_s() else {
             return false;
-        }
-        let lambda_s = self.controller.lambda_s;
+        };
         self.lambda_min(test)
             .lambda_s()
             .is_some_and(|m| m > 0.0 && lambda_s > m && lambda_s <= m * (1.0 + AT_THE_LIMIT_REL))
@@ -854,10 +781,7 @@ impl Derived {
 
     /// The controller the views analyse: the free point's, else the IMC-PD of lambda.
     pub fn design_controller(&self) -> Controller {
-        match &self.free {
-            Some(f) => f.controller,
-            None => Controller::imc_pd(&self.controller),
-        }
+        self.analysis.controller
     }
 
     /// The robust gain margin along the ray through a controller of the plane (the hover
@@ -869,24 +793,9 @@ impl Derived {
         Ok(gain_ray(&self.plant, c)?.margin())
     }
 
-    /// Both verdicts at the current design (for the IMC-PD at lambda), decided by the library
-    /// ([`robust_servo_core::analysis::verdict`]: robust iff the nominal loop is stable and lambda is above
-    /// the test's lambda_min).
+    /// Both verdicts at the current design, decided by the library's one analysis.
     pub fn verdicts(&self) -> Verdicts {
-        if let Some(f) = &self.free {
-            let v = f.analysis.verdicts;
-            return Verdicts {
-                nominal_stable: v.nominal_stable,
-                disk: v.disk,
-                cdt: v.cdt,
-            };
-        }
-        Verdicts::of(
-            &self.plant.nominal,
-            self.controller.lambda_s,
-            &self.lambda_min_disk,
-            &self.lambda_min_cdt,
-        )
+        self.analysis.verdicts
     }
 
     /// The curves as CSV (the columns of the `curves` command).
@@ -896,57 +805,23 @@ impl Derived {
     }
 }
 
-/// The design's curves and peaks: the IMC-PD's from the family's cache, a free point's from
-/// its controller analysis (curves on the cache's grid).
-fn design_results(
+/// The core's design of the session's: the IMC-PD of lambda, or the free point's controller
+/// (checked for the family's loops). The one place the app turns its design into the
+/// library's.
+pub fn core_design(
     search: &DesignSearch,
     lambda_s: f64,
     design: &Design,
-) -> Result<DesignResults, AppError> {
+) -> Result<CoreDesign, AppError> {
     match design {
-        Design::ImcPd => {
-            let curves = search.cache().curves(lambda_s);
-            let peaks = search.peaks_of(&curves);
-            Ok(DesignResults {
-                free: None,
-                curves,
-                peaks,
-            })
-        }
+        Design::ImcPd => Ok(CoreDesign::imc_pd(search, lambda_s)?),
         Design::Free(f) => {
-            let plant = search.plant();
             let controller = f.controller().map_err(crate::session::SessionError::from)?;
             controller
-                .check_loop(plant)
+                .check_loop(search.plant())
                 .map_err(crate::session::SessionError::from)?;
-            let (analysis, points) = analyse_controller_in(search, &controller)?;
-            let curves = Curves {
-                lambda_s: f64::NAN,
-                points,
-            };
-            let peaks = analysis.peaks;
-            Ok(DesignResults {
-                free: Some(FreeAnalysis {
-                    controller,
-                    analysis,
-                }),
-                curves,
-                peaks,
-            })
+            Ok(CoreDesign::Free(controller))
         }
-    }
-}
-
-/// The analysis at w under the design (the IMC-PD's value set, or the free controller's).
-fn loop_at_omega(
-    plant: &UncertainPlant,
-    imc: &ImcPd,
-    free: Option<&FreeAnalysis>,
-    omega_rad_s: f64,
-) -> LoopAnalysis {
-    match free {
-        None => LoopAnalysis::of(ValueSet::new(plant, imc, omega_rad_s)),
-        Some(f) => LoopAnalysis::new(plant, &f.controller, omega_rad_s),
     }
 }
 
@@ -967,7 +842,15 @@ enum StepDesign<'a> {
     Free(&'a Controller),
 }
 
-impl StepDesign<'_> {
+impl<'a> StepDesign<'a> {
+    /// How the step responses simulate a design.
+    fn of(design: &'a CoreDesign) -> Self {
+        match design {
+            CoreDesign::ImcPd(c) => Self::ImcPd(c),
+            CoreDesign::Free(c) => Self::Free(c),
+        }
+    }
+
     /// The nonlinear servo's step.
     fn servo(&self, servo: &ServoParams, a: f64) -> Result<StepResponse, SimError> {
         match self {

@@ -157,8 +157,8 @@ fn show_fit(
         hl(Highlight::KNPeak),
     );
     let peak = [
-        derived.peaks.cdt.omega_rad_s.log10(),
-        derived.peaks.cdt.value,
+        derived.analysis.peaks.cdt.omega_rad_s.log10(),
+        derived.analysis.peaks.cdt.value,
     ];
     let response = plot.show(ui, move |plot_ui| {
         plot_ui.hline(

@@ -163,7 +163,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             );
             ui.label(format!(
                 "{:.4}  at w = {:.2} rad/s",
-                derived.peaks.disk.value, derived.peaks.disk.omega_rad_s
+                derived.analysis.peaks.disk.value, derived.analysis.peaks.disk.omega_rad_s
             ));
             ui.end_row();
             label_tip(
@@ -174,7 +174,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             );
             ui.label(format!(
                 "{:.4}  at w = {:.2} rad/s",
-                derived.peaks.cdt.value, derived.peaks.cdt.omega_rad_s
+                derived.analysis.peaks.cdt.value, derived.analysis.peaks.cdt.omega_rad_s
             ));
             ui.end_row();
             verdict_rows(ui, verdicts, derived);
@@ -218,8 +218,8 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ui.horizontal(|ui| {
         for (label, w) in [
             ("w = 5", 5.0),
-            ("disk peak", derived.peaks.disk.omega_rad_s),
-            ("k_N peak", derived.peaks.cdt.omega_rad_s),
+            ("disk peak", derived.analysis.peaks.disk.omega_rad_s),
+            ("k_N peak", derived.analysis.peaks.cdt.omega_rad_s),
         ] {
             if ui
                 .small_button(label)

@@ -7,7 +7,7 @@ use super::{label_tip, palette};
 use crate::derived::Derived;
 use crate::session::Session;
 use eframe::egui::{self, Color32, RichText};
-use robust_servo_core::analysis::{FamilyMargin, LambdaMin};
+use robust_servo_core::analysis::{FamilyMargin, LambdaMin, MarginKind, MarginReason};
 
 /// Readout colours: a rule of thumb met, or not.
 const GOOD: Color32 = Color32::from_rgb(0x2c, 0xa0, 0x2c);
@@ -145,11 +145,9 @@ fn margin_row(
     let text = match m.value {
         Some(v) => RichText::new(format!("{v:.digits$}")).color(if good(v) { GOOD } else { POOR }),
         None => {
-            // The reason's first word says which: "infinite", "unbounded" or "none".
-            let word = match m.reason {
-                Some(r) if r.starts_with("unbounded") => "unbounded",
-                Some(r) if r.starts_with("infinite") => "infinite",
-                None => "infinite",
+            let word = match m.reason.map(MarginReason::null_kind) {
+                Some(MarginKind::Unbounded) => "unbounded",
+                Some(MarginKind::Infinite) | None => "infinite",
                 Some(_) => "none",
             };
             let ok = word == "infinite" && infinite_good;
@@ -164,7 +162,12 @@ fn margin_row(
         )),
         _ => None,
     };
-    let hover: Vec<String> = m.reason.map(str::to_string).into_iter().chain(at).collect();
+    let hover: Vec<String> = m
+        .reason
+        .map(|r| r.to_string())
+        .into_iter()
+        .chain(at)
+        .collect();
     if !hover.is_empty() {
         response.on_hover_text(hover.join("\n"));
     }

@@ -4,7 +4,7 @@
 //! * At one frequency the loop's value set is C(jw) V(jw), a rotation and scaling of the plant's
 //!   exact set, so its boundary is still on the 12 edge images; the disk (l(w) is the plant's,
 //!   since C cancels in |L - L0| / |L0|; T0 = L0/(1 + L0) with L0 = C p0), the critical line,
-//!   rho_c and k_N (Eqs. 21, 22, 33) are read on it as for the IMC-PD ([`super::LoopAnalysis`]).
+//!   rho_c and k_N (Eqs. 21, 22, 33) are read on it as for the IMC-PD ([`super::FrequencyAnalysis`]).
 //! * Nominal stability and the CDT verdict are exact, from the gain ray through C
 //!   ([`super::gain_ray`]: g = 1 on the ray g C): the nominal loop is stable iff its root count
 //!   Z(1) is 0, and the box is robustly stable (zero exclusion, Eq. 22's theorem with exact value
@@ -69,13 +69,15 @@ use super::design::{
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
 use super::geometry::Modulus;
 use super::margins::{
-    DiskBounds, FamilyMargin, MS_AT_INFINITY, MT_AT_ZERO, disk_bounds_toward, extend_while_at_ends,
-    ms_toward, ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
+    DiskBounds, FamilyMargin, FamilyMargins, MarginReason, disk_bounds_toward,
+    extend_while_at_ends, ms_toward, ms_toward_above, mt_toward, mt_toward_above,
+    unit_circle_fractions_toward,
 };
 use super::poles::RightmostPole;
 use super::worst::cpr_member;
 use super::{
-    AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
+    AnalysisError, CRITICAL_POINT, EdgeId, FrequencyAnalysis, ValueSet, Verdict, Verdicts,
+    WorstKind, WorstMember,
 };
 use crate::model::{ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
@@ -105,19 +107,11 @@ const MARGIN_GOLDEN_STEPS: usize = 30;
 /// member's choice between a CPR member and a member reaching the negative real axis).
 const POLE_TIE_REL: f64 = 1e-9;
 
-/// Both verdicts and the nominal's stability under C.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct ControllerVerdicts {
-    pub nominal_stable: bool,
-    pub disk: Verdict,
-    pub cdt: Verdict,
-}
-
 /// The analysis of one controller over the box.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ControllerAnalysis {
     pub controller: Controller,
-    pub verdicts: ControllerVerdicts,
+    pub verdicts: Verdicts,
     pub peaks: Peaks,
     pub robust_gain_margin: RobustGainMargin,
     pub ray: GainRay,
@@ -292,7 +286,11 @@ impl<'a> Lattice<'a> {
         if s.readable() {
             s.frame.toward(s.critical, s.scale)
         } else {
-            CurvePoint::of_loop(&LoopAnalysis::new(self.plant, c, s.omega_rad_s()))
+            CurvePoint::of_loop(&FrequencyAnalysis::with_controller(
+                self.plant,
+                c,
+                s.omega_rad_s(),
+            ))
         }
     }
 }
@@ -356,6 +354,20 @@ pub fn analyse_controller_in(
         None => controller_curves(search.plant(), c, &search.cache().grid),
     };
     Ok((analysis, curves))
+}
+
+/// [`analyse_controller`] on the family of `search`, reading its cached frames; with `curves`,
+/// the curves under `c` on the cache's grid as well (None where the lattice could not read
+/// the cache).
+pub(crate) fn analyse_controller_cached(
+    search: &DesignSearch,
+    c: &Controller,
+    curves: bool,
+) -> Result<(ControllerAnalysis, Option<Vec<CurvePoint>>), AnalysisError> {
+    let lattice = Lattice::new(search.plant(), Some(search.cache()))?;
+    let (analysis, points) = analyse_on(&lattice, c, curves)?;
+    let points = (curves && lattice.cache.is_some()).then_some(points);
+    Ok((analysis, points))
 }
 
 /// The analysis on `lattice`; with `curves`, the curves on its cache's grid too.
@@ -459,7 +471,7 @@ fn analyse_on(
     };
     let analysis = ControllerAnalysis {
         controller: *c,
-        verdicts: ControllerVerdicts {
+        verdicts: Verdicts {
             nominal_stable,
             disk,
             cdt,
@@ -497,7 +509,7 @@ impl ControllerAnalysis {
             Some(w) => return Err(AnalysisError::BadOmega(w)),
             None => self.peaks.cdt.omega_rad_s.max(self.omega_range_rad_s[0]),
         };
-        let at = LoopAnalysis::new(plant, c, w);
+        let at = FrequencyAnalysis::with_controller(plant, c, w);
         let (edge, q) = cpr_member(&at.value_set, &at.cpr);
         let range = self.ray.omega_range_rad_s;
         // The critical perturbation's member first, then (where the box is not robust) the
@@ -552,7 +564,9 @@ impl ControllerAnalysis {
         let k_n = if w_worst == w {
             at.cpr.k_n
         } else {
-            LoopAnalysis::new(plant, c, w_worst).cpr.k_n
+            FrequencyAnalysis::with_controller(plant, c, w_worst)
+                .cpr
+                .k_n
         };
         Ok(WorstMember::new(
             w_worst,
@@ -566,7 +580,7 @@ impl ControllerAnalysis {
     }
 
     /// The worst margins of the box under the controller (module docs).
-    pub fn margins(&self, plant: &UncertainPlant) -> ControllerMargins {
+    pub fn margins(&self, plant: &UncertainPlant) -> FamilyMargins {
         match Lattice::new(plant, None) {
             Ok(lattice) => self.margins_on(&lattice),
             Err(_) => self.margins_on_unreadable(),
@@ -574,21 +588,21 @@ impl ControllerAnalysis {
     }
 
     /// [`ControllerAnalysis::margins`] on the family of `search`, reading its cached frames.
-    pub fn margins_in(&self, search: &DesignSearch) -> ControllerMargins {
+    pub fn margins_in(&self, search: &DesignSearch) -> FamilyMargins {
         match Lattice::new(search.plant(), Some(search.cache())) {
             Ok(lattice) => self.margins_on(&lattice),
             Err(_) => self.margins_on_unreadable(),
         }
     }
 
-    fn margins_on_unreadable(&self) -> ControllerMargins {
+    fn margins_on_unreadable(&self) -> FamilyMargins {
         let n = FamilyMargin {
             value: None,
             omega_rad_s: None,
             plant: None,
-            reason: Some("the family's nominal plant is not a valid plant: no margin is defined"),
+            reason: Some(MarginReason::InvalidNominal),
         };
-        ControllerMargins {
+        FamilyMargins {
             nominal_stable: self.verdicts.nominal_stable,
             robust: self.verdicts.cdt.is_robust(),
             gain_margin: n,
@@ -599,22 +613,15 @@ impl ControllerAnalysis {
         }
     }
 
-    fn margins_on(&self, lattice: &Lattice) -> ControllerMargins {
+    fn margins_on(&self, lattice: &Lattice) -> FamilyMargins {
         let plant = lattice.plant;
         let c = &self.controller;
-        let null = |reason: &'static str| FamilyMargin {
-            value: None,
-            omega_rad_s: None,
-            plant: None,
-            reason: Some(reason),
-        };
+        let null = FamilyMargin::null;
         let nominal_stable = self.verdicts.nominal_stable;
         let robust = self.verdicts.cdt.is_robust();
         if !nominal_stable {
-            let n = null(
-                "the nominal loop is unstable under this controller: no margin of the family is defined",
-            );
-            return ControllerMargins {
+            let n = null(MarginReason::NominalUnstable);
+            return FamilyMargins {
                 nominal_stable,
                 robust,
                 gain_margin: n,
@@ -630,12 +637,9 @@ impl ControllerAnalysis {
             omega_rad_s: m.omega_rad_s,
             plant: m.plant,
             reason: match (m.robust, m.value) {
-                (true, None) => Some("infinite: no gain above makes a member unstable"),
+                (true, None) => Some(MarginReason::NoDestabilisingGain),
                 (true, _) => None,
-                (false, _) => Some(
-                    "<= 1: a member is unstable or on the stability boundary; the value is the \
-                     factor the gains must shrink by to be robust (0: no smaller gain is)",
-                ),
+                (false, _) => Some(MarginReason::GainBelowOne),
             },
         };
         // The lattice over the range, each frame with the disk's cheap bounds: a frequency
@@ -767,8 +771,8 @@ impl ControllerAnalysis {
                 || at(|b| b.mt, t_nominal, mt_toward, mt_toward_above),
             );
             (
-                ms.at_least_its_limit(MS_AT_INFINITY),
-                mt.at_least_its_limit(MT_AT_ZERO),
+                ms.at_least_its_limit(MarginReason::MsAtInfinity),
+                mt.at_least_its_limit(MarginReason::MtAtZero),
             )
         };
         let pm_dm = || {
@@ -803,14 +807,11 @@ impl ControllerAnalysis {
                 value: None,
                 omega_rad_s: self.event.map(|e| e.0),
                 plant: self.event.map(|e| e.1),
-                reason: Some(
-                    "unbounded: a member of the box has a closed-loop pole on or right of the \
-                     imaginary axis",
-                ),
+                reason: Some(MarginReason::MemberUnstable),
             };
             (unbounded, unbounded)
         };
-        let none = null("infinite: no member of the box has a gain crossover");
+        let none = null(MarginReason::NoGainCrossover);
         let (mut pm, mut dm) = if neg_pm.is_finite() {
             (
                 margin_of(w_pm, (-neg_pm).to_degrees(), pm_at(&vs_at(w_pm)).1, true),
@@ -841,7 +842,7 @@ impl ControllerAnalysis {
             }
         }
         if !robust {
-            pm.reason = Some("<= 0: a member of the box is unstable or on the stability boundary");
+            pm.reason = Some(MarginReason::NegativePhaseMargin);
             if pm.value.is_none_or(|v| v > 0.0)
                 && let Some((w, q)) = self.event
             {
@@ -849,9 +850,9 @@ impl ControllerAnalysis {
                 pm.omega_rad_s = Some(w);
                 pm.plant = Some(q);
             }
-            dm = null("none: a member of the box is already unstable or on the stability boundary");
+            dm = null(MarginReason::NoDelayMargin);
         }
-        ControllerMargins {
+        FamilyMargins {
             nominal_stable,
             robust,
             gain_margin,
@@ -861,17 +862,4 @@ impl ControllerAnalysis {
             mt,
         }
     }
-}
-
-/// The worst margins over the box under one controller.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ControllerMargins {
-    pub nominal_stable: bool,
-    pub robust: bool,
-    /// The robust gain margin ([`RobustGainMargin`]).
-    pub gain_margin: FamilyMargin,
-    pub phase_margin_deg: FamilyMargin,
-    pub delay_margin_s: FamilyMargin,
-    pub ms: FamilyMargin,
-    pub mt: FamilyMargin,
 }

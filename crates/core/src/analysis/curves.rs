@@ -11,7 +11,7 @@
 use super::controller::Controller;
 use super::geometry::Modulus;
 use super::valueset::ValueSet;
-use super::{AnalysisError, LoopAnalysis, critical_perturbation};
+use super::{AnalysisError, FrequencyAnalysis, critical_perturbation};
 use crate::model::{ImcPd, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -84,8 +84,8 @@ pub struct CurvePoint {
 
 impl CurvePoint {
     /// The curves' quantities of one frequency's analysis under any controller
-    /// ([`LoopAnalysis`]): |T0| l is the disk test's quantity, k_N the critical direction's.
-    pub fn of_loop(at: &LoopAnalysis) -> Self {
+    /// ([`FrequencyAnalysis`]): |T0| l is the disk test's quantity, k_N the critical direction's.
+    pub fn of_loop(at: &FrequencyAnalysis) -> Self {
         Self {
             omega_rad_s: at.omega_rad_s,
             l_mult: at.l_mult,
@@ -106,7 +106,7 @@ pub fn controller_curves(
 ) -> Vec<CurvePoint> {
     grid.omega_rad_s
         .iter()
-        .map(|&w| CurvePoint::of_loop(&LoopAnalysis::new(plant, c, w)))
+        .map(|&w| CurvePoint::of_loop(&FrequencyAnalysis::with_controller(plant, c, w)))
         .collect()
 }
 

@@ -62,16 +62,77 @@ pub struct FamilyMargin {
     /// of the box already unstable, a limit at w -> 0 or infinity); None for an ordinary
     /// margin (and then absent from the JSON).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub reason: Option<&'static str>,
+    pub reason: Option<MarginReason>,
+}
+
+/// Why a margin is null, or what a value that is not an ordinary margin means. Serialised as
+/// its sentence (the JSON's `reason`); its first word says what the value is ("infinite",
+/// "unbounded", "none", "<= 0", "<= 1", or the limit it is).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, thiserror::Error)]
+pub enum MarginReason {
+    #[error("the nominal loop is unstable under this design: no margin of the family is defined")]
+    NominalUnstable,
+    #[error("the family's nominal plant is not a valid plant: no margin is defined")]
+    InvalidNominal,
+    #[error("infinite: no larger gain makes a member of the box unstable")]
+    NoDestabilisingGain,
+    #[error(
+        "<= 1: a member is unstable or on the stability boundary; the value is the factor the \
+         gains must shrink by to be robust (0: no smaller gain is)"
+    )]
+    GainBelowOne,
+    #[error(
+        "unbounded: a member of the box has a closed-loop pole on or right of the imaginary axis \
+         (gain margin <= 1); the frequency and plant are where its loop passes through -1"
+    )]
+    MemberUnstable,
+    #[error("<= 0: a member of the box is unstable or on the stability boundary")]
+    NegativePhaseMargin,
+    #[error("none: a member of the box is already unstable or on the stability boundary")]
+    NoDelayMargin,
+    #[error("infinite: no member of the box has a gain crossover")]
+    NoGainCrossover,
+    #[error("the w -> 0 limit: |T(0)| = 1 for every member (integrating loop)")]
+    MtAtZero,
+    #[error("the w -> infinity limit: |S| -> 1 for every member")]
+    MsAtInfinity,
+}
+
+/// What the value of a margin with this reason is, in a word.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarginKind {
+    /// A number (possibly a limit or a bound: the reason says which).
+    Value,
+    Infinite,
+    Unbounded,
+    /// Not defined.
+    Undefined,
+}
+
+impl MarginReason {
+    /// What a null value with this reason stands for.
+    pub fn null_kind(self) -> MarginKind {
+        match self {
+            Self::NoDestabilisingGain | Self::NoGainCrossover => MarginKind::Infinite,
+            Self::MemberUnstable => MarginKind::Unbounded,
+            _ => MarginKind::Undefined,
+        }
+    }
+}
+
+impl Serialize for MarginReason {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 impl FamilyMargin {
     /// `self` where its value is >= 1 (or infinite), else 1 as the limit `reason`
-    /// ([`MS_AT_INFINITY`], [`MT_AT_ZERO`]): a maximum over the frequencies of |S| or |T| of
+    /// ([`MarginReason::MsAtInfinity`], [`MarginReason::MtAtZero`]): a maximum over the frequencies of |S| or |T| of
     /// a loop whose members are all stable is never below its limit at w -> infinity (|S| -> 1,
     /// the loop strictly proper) or w -> 0 (|T(0)| = 1, the loop integrating), which no grid
     /// reaches.
-    pub(super) fn at_least_its_limit(self, reason: &'static str) -> Self {
+    pub(super) fn at_least_its_limit(self, reason: MarginReason) -> Self {
         match self.value {
             Some(v) if v < 1.0 => Self {
                 value: Some(1.0),
@@ -83,7 +144,7 @@ impl FamilyMargin {
         }
     }
 
-    fn null(reason: &'static str) -> Self {
+    pub(super) fn null(reason: MarginReason) -> Self {
         Self {
             value: None,
             omega_rad_s: None,
@@ -93,14 +154,15 @@ impl FamilyMargin {
     }
 }
 
-/// The worst margins over the box at one lambda.
+/// The worst margins over the box under one design.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FamilyMargins {
-    pub lambda_s: f64,
-    /// The nominal loop is stable (lambda > 2 theta0 / pi); without it no margin is given.
+    /// The nominal loop is stable; without it no margin is given.
     pub nominal_stable: bool,
-    /// Every member of the box is stable: the gain margin is > 1 (lambda > lambda_min CDT).
+    /// Every member of the box is stable: the gain margin is > 1 (for the IMC-PD: lambda >
+    /// lambda_min CDT).
     pub robust: bool,
+    /// The robust gain margin along the design's ray (g C, g > 0).
     pub gain_margin: FamilyMargin,
     pub phase_margin_deg: FamilyMargin,
     pub delay_margin_s: FamilyMargin,
@@ -442,27 +504,6 @@ pub(super) fn unit_circle_fractions_toward(shape: &Shape, critical: Complex64) -
     shape.intersect_circle(Complex64::new(0.0, 0.0), lambda_s)
 }
 
-/// The reason given where the nominal loop itself is unstable.
-const NOMINAL_UNSTABLE: &str =
-    "the nominal loop is unstable (lambda <= 2 theta0/pi): no margin of the family is defined";
-/// The reason of an infinite gain margin.
-const NO_CROSSOVER: &str = "infinite: no member of the box has a phase crossover (no delay)";
-/// The reason of unbounded Ms and Mt.
-const MEMBER_UNSTABLE: &str = "unbounded: a member of the box has a closed-loop pole on or right \
-     of the imaginary axis (gain margin <= 1); the frequency and plant are where its loop passes \
-     through -1";
-/// The reason of a phase margin <= 0.
-const NEGATIVE_PM: &str =
-    "<= 0: a member of the box is unstable or on the stability boundary at this lambda";
-/// The reason of a missing delay margin.
-const NO_DELAY_MARGIN: &str =
-    "none: a member of the box is already unstable or on the stability boundary at this lambda";
-/// The reason of Mt = 1 as the w -> 0 limit.
-pub(super) const MT_AT_ZERO: &str =
-    "the w -> 0 limit: |T(0)| = 1 for every member (integrating loop)";
-/// The reason of Ms = 1 as the w -> infinity limit.
-pub(super) const MS_AT_INFINITY: &str = "the w -> infinity limit: |S| -> 1 for every member";
-
 /// The worst margins of the family at `lambda_s`; `reach`: [`NegativeReach::of`] the same
 /// search (lambda-free: computed once per family).
 ///
@@ -482,9 +523,8 @@ pub fn family_margins(
     let plant = search.plant();
     let nominal_stable = super::nominal_stable(&plant.nominal, lambda_s);
     if !nominal_stable {
-        let null = FamilyMargin::null(NOMINAL_UNSTABLE);
+        let null = FamilyMargin::null(MarginReason::NominalUnstable);
         return Ok(FamilyMargins {
-            lambda_s,
             nominal_stable,
             robust: false,
             gain_margin: null,
@@ -506,9 +546,9 @@ pub fn family_margins(
             value: Some(lambda_s / r.reach),
             omega_rad_s: Some(r.omega_rad_s),
             plant: r.plant,
-            reason: None,
+            reason: (!robust).then_some(MarginReason::GainBelowOne),
         },
-        _ => FamilyMargin::null(NO_CROSSOVER),
+        _ => FamilyMargin::null(MarginReason::NoDestabilisingGain),
     };
     let unit = unit(search)?;
     let frames = search.cache().frames();
@@ -577,8 +617,8 @@ pub fn family_margins(
             }
         };
         (
-            attained(w_ms, ms_value, ms_at).at_least_its_limit(MS_AT_INFINITY),
-            attained(w_mt, mt_value, mt_at).at_least_its_limit(MT_AT_ZERO),
+            attained(w_ms, ms_value, ms_at).at_least_its_limit(MarginReason::MsAtInfinity),
+            attained(w_mt, mt_value, mt_at).at_least_its_limit(MarginReason::MtAtZero),
         )
     } else {
         let at = event.or(search.critical_member());
@@ -586,7 +626,7 @@ pub fn family_margins(
             value: None,
             omega_rad_s: at.map(|c| c.omega_rad_s),
             plant: at.map(|c| c.plant),
-            reason: Some(MEMBER_UNSTABLE),
+            reason: Some(MarginReason::MemberUnstable),
         };
         (unbounded, unbounded)
     };
@@ -625,7 +665,7 @@ pub fn family_margins(
             Some((w, PI + unwrapped_phase(&q, plant.nominal.tau, w), q))
         })
         .collect();
-    let none = FamilyMargin::null("infinite: no member of the box has a gain crossover here");
+    let none = FamilyMargin::null(MarginReason::NoGainCrossover);
     let (mut pm, mut dm) = if any_crossover {
         let (w_pm, pm, q_pm) = minimum(|pm, _| pm);
         let (w_dm, dm, q_dm) = minimum(|pm, w| pm / w);
@@ -677,11 +717,10 @@ pub fn family_margins(
                 reason: None,
             };
         }
-        pm.reason = Some(NEGATIVE_PM);
-        dm = FamilyMargin::null(NO_DELAY_MARGIN);
+        pm.reason = Some(MarginReason::NegativePhaseMargin);
+        dm = FamilyMargin::null(MarginReason::NoDelayMargin);
     }
     Ok(FamilyMargins {
-        lambda_s,
         nominal_stable,
         robust,
         gain_margin,

@@ -24,6 +24,7 @@ pub mod controller;
 pub mod controller_analysis;
 pub mod curves;
 pub mod design;
+pub mod design_analysis;
 pub mod frequency;
 pub mod gain_ray;
 pub mod geometry;
@@ -40,9 +41,12 @@ pub use controller::{Controller, ControllerError, ControllerKind};
 pub use controller_analysis::{ControllerAnalysis, analyse_controller, analyse_controller_in};
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
+pub use design_analysis::{Analysis, Design, LambdaMins, analyse, analyse_with_curves};
 pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};
 pub use geometry::Shape;
-pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
+pub use margins::{
+    FamilyMargin, FamilyMargins, MarginKind, MarginReason, NegativeReach, family_margins,
+};
 pub use region::{
     BoundaryPolyline, ImcLine, Plane, PlaneKind, Region, RegionError, RegionRay, RegionSet, region,
 };
@@ -134,13 +138,14 @@ pub fn critical_perturbation(vs: &ValueSet, critical: Complex64) -> (CriticalLin
     )
 }
 
-/// Everything about one frequency at one lambda: the data the Nyquist view draws.
+/// Everything about one frequency under one controller (the IMC-PD of a lambda or any PD, PI,
+/// PID): the value set C(jw) V(jw), l(w), the disk (T0 the nominal loop's), the critical line,
+/// rho_c and k_N. The data the Nyquist view draws and `valueset` reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FrequencyAnalysis {
     pub omega_rad_s: f64,
-    pub lambda_s: f64,
     pub value_set: ValueSet,
-    /// l(w), dimensionless.
+    /// l(w), dimensionless (the plant's: C cancels in |L - L0| / |L0|).
     pub l_mult: f64,
     /// The point of V farthest from L0, which sets l(w), and its edge.
     pub l_point: Complex64,
@@ -153,45 +158,17 @@ pub struct FrequencyAnalysis {
 }
 
 impl FrequencyAnalysis {
-    /// The full analysis at one frequency.
+    /// The analysis at one frequency of the IMC-PD `controller`'s loops with the box.
     pub fn new(plant: &UncertainPlant, controller: &ImcPd, omega_rad_s: f64) -> Self {
-        let at = LoopAnalysis::of(ValueSet::new(plant, controller, omega_rad_s));
-        Self {
-            omega_rad_s,
-            lambda_s: controller.lambda_s,
-            l_mult: at.l_mult,
-            l_point: at.l_point,
-            l_edge: at.l_edge,
-            t0_abs: at.t0_abs,
-            disk: at.disk,
-            critical_line: at.critical_line,
-            cpr: at.cpr,
-            value_set: at.value_set,
-        }
+        Self::of(ValueSet::new(plant, controller, omega_rad_s))
     }
-}
 
-/// Everything about one frequency under any controller ([`Controller`]): the value set
-/// C(jw) V(jw), l(w), the disk (T0 the nominal loop's under C), the critical line, rho_c and
-/// k_N. The same quantities as [`FrequencyAnalysis`], without a lambda.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct LoopAnalysis {
-    pub omega_rad_s: f64,
-    pub value_set: ValueSet,
-    /// l(w), dimensionless (the plant's: C cancels in |L - L0| / |L0|).
-    pub l_mult: f64,
-    pub l_point: Complex64,
-    pub l_edge: Option<usize>,
-    /// |T0(jw)|.
-    pub t0_abs: f64,
-    pub disk: Disk,
-    pub critical_line: CriticalLine,
-    pub cpr: Cpr,
-}
-
-impl LoopAnalysis {
     /// The analysis at one frequency of the loop `controller` makes with the box.
-    pub fn new(plant: &UncertainPlant, controller: &Controller, omega_rad_s: f64) -> Self {
+    pub fn with_controller(
+        plant: &UncertainPlant,
+        controller: &Controller,
+        omega_rad_s: f64,
+    ) -> Self {
         Self::of(ValueSet::with_controller(plant, controller, omega_rad_s))
     }
 
@@ -213,23 +190,6 @@ impl LoopAnalysis {
             critical_line,
             cpr,
             value_set,
-        }
-    }
-
-    /// The same analysis as a [`FrequencyAnalysis`] tagged with `lambda_s` (NaN where the
-    /// controller is not the IMC-PD of a lambda).
-    pub fn as_frequency_analysis(&self, lambda_s: f64) -> FrequencyAnalysis {
-        FrequencyAnalysis {
-            omega_rad_s: self.omega_rad_s,
-            lambda_s,
-            value_set: self.value_set.clone(),
-            l_mult: self.l_mult,
-            l_point: self.l_point,
-            l_edge: self.l_edge,
-            t0_abs: self.t0_abs,
-            disk: self.disk,
-            critical_line: self.critical_line,
-            cpr: self.cpr,
         }
     }
 }
