@@ -9,8 +9,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::cli::{Cli, run};
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::{
-    Controller, CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, Plane, analyse_controller,
-    analyse_controller_in, conservatism, family_margins, region, worst_at_peak,
+    Controller, CurveCache, Design, FrequencyAnalysis, NegativeReach, OmegaGrid, Plane, analyse,
+    analyse_with_curves, conservatism, family_margins, region, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::model::{Family, ImcPd};
@@ -102,6 +102,17 @@ fn benches(c: &mut Criterion) {
     c.bench_function("margins_only", |b| {
         b.iter(|| family_margins(&search, reach.as_ref(), black_box(0.265)).unwrap())
     });
+    // A lambda change as the app computes it: the one analysis of the IMC-PD with its curves
+    // on the family's grid, its worst member and its margins.
+    c.bench_function("lambda_change_analysis", |b| {
+        b.iter(|| {
+            let design = Design::imc_pd(&search, black_box(0.265)).unwrap();
+            let (a, curves) = analyse_with_curves(&search, &design).unwrap();
+            let worst = a.worst_member(&search, None).unwrap();
+            let margins = a.margins(&search).unwrap();
+            (a, curves, worst, margins)
+        })
+    });
     // The ladder on a family change (target < 50 ms): weight fit and check, 200 samples.
     let family = Family::table2();
     c.bench_function("conservatism_ladder_200_samples", |b| {
@@ -110,9 +121,9 @@ fn benches(c: &mut Criterion) {
 }
 
 /// The controller plane: one dragged controller analysed as the app does on a drag
-/// (crates/app/src/derived.rs: `analyse_controller_in` on the family's design search, its curves
+/// (crates/app/src/derived.rs: the one analysis on the family's design search with its curves
 /// on the family's grid, the worst member, the margins: what every view shows; target < 2 ms),
-/// the same through the CLI's path (`analyse_controller`, no cache), and the region of 512 rays
+/// the same as the CLI runs it (the design search built first), and the region of 512 rays
 /// on a family change (target < 250 ms on 2 cores), PD (with the IMC line) and PI; the PID plane
 /// at a fixed Ki with 16 rays.
 fn controller_plane(c: &mut Criterion) {
@@ -133,18 +144,22 @@ fn controller_plane(c: &mut Criterion) {
     for (name, ctrl) in [("pd", dragged), ("pid", pid), ("pd_not_robust", unstable)] {
         c.bench_function(&format!("drag_{name}"), |b| {
             b.iter(|| {
-                let (a, curves) = analyse_controller_in(black_box(&search), &ctrl).unwrap();
-                let worst = a.worst_member(&up, None).unwrap();
-                let margins = a.margins_in(&search);
+                let design = Design::Free(ctrl);
+                let (a, curves) = analyse_with_curves(black_box(&search), &design).unwrap();
+                let worst = a.worst_member(&search, None).unwrap();
+                let margins = a.margins(&search).unwrap();
                 (a, curves, worst, margins)
             })
         });
     }
+    // The CLI's `analyze`, `worst` and `margins` of one controller: the family's design search
+    // built, then the one analysis on it.
     c.bench_function("analyse_controller_cli_pd", |b| {
         b.iter(|| {
-            let a = analyse_controller(black_box(&up), &dragged).unwrap();
-            let worst = a.worst_member(&up, None).unwrap();
-            let margins = a.margins(&up);
+            let search = DesignSearch::new(black_box(&up)).unwrap();
+            let a = analyse(&search, &Design::Free(dragged)).unwrap();
+            let worst = a.worst_member(&search, None).unwrap();
+            let margins = a.margins(&search).unwrap();
             (a, worst, margins)
         })
     });

@@ -9,6 +9,11 @@ use serde_json::Value;
 
 /// Relative agreement of two numbers of the same field.
 const REL: f64 = 1e-9;
+/// Relative agreement of where a maximum is attained (its frequency, the member there): a
+/// smooth maximum's value is known to rounding, its place only to about the square root of
+/// that (the value changes to second order), so the lambda that 1/(Kp K0) gives back, an ulp
+/// off, may move it by 1e-8.
+const AT_MAX_REL: f64 = 1e-6;
 
 fn json(args: &[String]) -> Value {
     let (code, out, err) = run_cli(&args.iter().map(String::as_str).collect::<Vec<_>>());
@@ -28,9 +33,9 @@ fn scaled_table2(t: f64, k: f64) -> String {
         (2.8499, 0.3461, 0.0736),
         (2.9354, 0.3658, 0.0687),
     ];
-    let mut csv = String::from("K,tau,theta\n");
-    for (kk, tau, theta) in rows {
-        csv.push_str(&format!("{},{},{}\n", kk * k, tau * t, theta * t));
+    let mut csv = String::from("label,K,tau,theta\n");
+    for (i, (kk, tau, theta)) in rows.into_iter().enumerate() {
+        csv.push_str(&format!("m{i},{},{},{}\n", kk * k, tau * t, theta * t));
     }
     csv
 }
@@ -64,9 +69,11 @@ fn assert_same(what: &str, imc: &Value, pd: &Value) {
         let a = imc
             .pointer(&pointer)
             .unwrap_or_else(|| panic!("{what}: {pointer} missing from the --lambda report"));
+        let at_max = pointer.contains("omega") || pointer.contains("/plant/");
+        let rel = if at_max { AT_MAX_REL } else { REL };
         match (a.as_f64(), b.as_f64()) {
             (Some(x), Some(y)) => assert!(
-                x == y || (x - y).abs() <= REL * x.abs().max(y.abs()),
+                x == y || (x - y).abs() <= rel * x.abs().max(y.abs()),
                 "{what}: {pointer} = {x} (--lambda) against {y} (--controller pd)"
             ),
             _ => assert_eq!(a, b, "{what}: {pointer}"),
@@ -82,11 +89,11 @@ fn the_imc_pd_as_a_pd_prints_the_lambda_numbers_in_every_field() {
         ("slow", Some(scaled_table2(30.0, 1e-2))),
         (
             "thin",
-            Some("K,tau,theta\n2.5,0.25,0.1\n2.5000001,0.25,0.1000001\n".to_string()),
+            Some("label,K,tau,theta\na,2.5,0.25,0.1\nb,2.5000001,0.25,0.1000001\n".to_string()),
         ),
         (
             "delay-free",
-            Some("K,tau,theta\n2.3,0.1,0\n2.9,0.36,0\n".to_string()),
+            Some("label,K,tau,theta\na,2.3,0.1,0\nb,2.9,0.36,0\n".to_string()),
         ),
     ];
     for (name, csv) in &families {

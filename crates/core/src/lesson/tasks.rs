@@ -5,8 +5,10 @@
 
 use super::schema::{LessonTest, PeakCurve, Task, TaskKind};
 use crate::analysis::design::RobustnessTest;
-use crate::analysis::{AnalysisError, DesignSearch, FrequencyAnalysis, Peaks, Verdict, Verdicts};
-use crate::model::{Family, ImcPd, Param};
+use crate::analysis::{
+    AnalysisError, Design, DesignSearch, FrequencyAnalysis, Peaks, Verdict, Verdicts, analyse,
+};
+use crate::model::{Family, Param};
 use serde::Serialize;
 
 impl Task {
@@ -130,13 +132,11 @@ impl TaskFacts {
         answer: Option<Param>,
     ) -> Result<Self, AnalysisError> {
         let plant = search.plant();
-        let controller = ImcPd::design(&plant.nominal, lambda_s)?;
-        let peaks = search.peaks(lambda_s);
-        let verdicts = search.verdicts(lambda_s);
+        let design = Design::imc_pd(search, lambda_s)?;
+        let a = analyse(search, &design)?;
+        let (peaks, verdicts) = (a.peaks, a.verdicts);
         let at_task = match task.kind {
-            TaskKind::CprEdge { omega_rad_s } => {
-                Some(FrequencyAnalysis::new(plant, &controller, omega_rad_s))
-            }
+            TaskKind::CprEdge { omega_rad_s } => Some(design.at(plant, omega_rad_s)),
             _ => None,
         };
         Ok(Self::from_results(
@@ -149,7 +149,7 @@ impl TaskFacts {
             &peaks,
             at_task.as_ref(),
             answer,
-            controller.kc,
+            a.controller.kp(),
         ))
     }
 }
