@@ -8,7 +8,8 @@
 //!   (PD, PI, PID over random boxes against Newton poles of sampled members, the gain ray's
 //!   interval ends), [`controller_drag`] (one dragged controller's analysis and margins
 //!   against slow paths without its shortcuts), [`region_oracle`] (the region of robust controllers against gain rays,
-//!   the design search and the members' poles);
+//!   the design search and the members' poles), [`plane_mapping`] (a plane's points and
+//!   their controllers, the IMC-PD line, the controller's JSON and text);
 //! * simulation: [`sim_linear`], [`sim_controller`] (any PD, PI or PID on the rig and the
 //!   linear plants), [`sim_metrics`] (step metrics against the set
 //!   point), [`sim_servo`], [`sim_calibration`] (Table 2 and lambda_min from
@@ -32,6 +33,7 @@ mod controller_oracle;
 mod ident_campaign;
 mod ident_record;
 mod ident_recovery;
+mod plane_mapping;
 mod region_oracle;
 mod seeds;
 mod sim_calibration;

@@ -90,8 +90,7 @@ pub enum ControllerError {
     )]
     CancelsIntegrator,
     #[error(
-        "a {kind} controller has no {term} term: {name} = {v} must be 0 (use --controller \
-         pid for all three terms)",
+        "a {kind} controller has no {term} term: {name} = {v} must be 0",
         v = Shown(*.value)
     )]
     WrongKind {
@@ -126,8 +125,11 @@ impl std::fmt::Display for Shown {
     }
 }
 
-/// C(s) = Kp + Ki/s + Kd s/(Tf s + 1), checked (see the module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// C(s) = Kp + Ki/s + Kd s/(Tf s + 1), checked (see the module docs). Its JSON is
+/// `{"Kp": .., "Ki": .., "Kd": .., "Tf": ..}`, read back through [`Controller::new`] (a term
+/// left out is 0).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ControllerFields")]
 pub struct Controller {
     #[serde(rename = "Kp")]
     kp: f64,
@@ -139,12 +141,24 @@ pub struct Controller {
     tf_s: f64,
 }
 
-fn check_gain(name: &'static str, value: f64) -> Result<f64, ControllerError> {
+/// A gain `name` = `value` as a controller accepts it: finite, 0 or within
+/// [`MIN_GAIN`] ..= [`MAX_GAIN`] in magnitude.
+pub fn check_gain(name: &'static str, value: f64) -> Result<f64, ControllerError> {
     let a = value.abs();
     if value.is_finite() && (a == 0.0 || (MIN_GAIN..=MAX_GAIN).contains(&a)) {
         Ok(value)
     } else {
         Err(ControllerError::BadGain { name, value })
+    }
+}
+
+/// A derivative filter time constant Tf as a controller accepts it: finite, >= 0 and at
+/// most [`MAX_GAIN`] s.
+pub fn check_filter(tf_s: f64) -> Result<f64, ControllerError> {
+    if tf_s.is_finite() && (0.0..=MAX_GAIN).contains(&tf_s) {
+        Ok(tf_s)
+    } else {
+        Err(ControllerError::BadFilter(tf_s))
     }
 }
 
@@ -154,9 +168,7 @@ impl Controller {
         let kp = check_gain("Kp", kp)?;
         let ki = check_gain("Ki", ki)?;
         let kd = check_gain("Kd", kd)?;
-        if !(tf_s.is_finite() && (0.0..=MAX_GAIN).contains(&tf_s)) {
-            return Err(ControllerError::BadFilter(tf_s));
-        }
+        let tf_s = check_filter(tf_s)?;
         if kp == 0.0 && ki == 0.0 {
             return Err(ControllerError::CancelsIntegrator);
         }
@@ -660,6 +672,46 @@ pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]
     RightmostPole {
         pole: Complex64::new(pole.re, pole.im.abs()),
         verified: false,
+    }
+}
+
+/// A controller's JSON before it is checked.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControllerFields {
+    #[serde(rename = "Kp")]
+    kp: f64,
+    #[serde(rename = "Ki", default)]
+    ki: f64,
+    #[serde(rename = "Kd", default)]
+    kd: f64,
+    #[serde(rename = "Tf", default)]
+    tf_s: f64,
+}
+
+impl TryFrom<ControllerFields> for Controller {
+    type Error = ControllerError;
+    fn try_from(f: ControllerFields) -> Result<Self, ControllerError> {
+        Controller::new(f.kp, f.ki, f.kd, f.tf_s)
+    }
+}
+
+/// Its kind and gains: `PD Kp = 1.4496, Ki = 0 1/s, Kd = 0.3728 s, Tf = 0 s`, each number
+/// with the formatter's precision where one is given (`{:.4}`), else as Rust writes it.
+impl std::fmt::Display for Controller {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let kind = self.kind().name().to_uppercase();
+        let [kp, ki, kd, tf] = [self.kp, self.ki, self.kd, self.tf_s];
+        match f.precision() {
+            Some(p) => write!(
+                f,
+                "{kind} Kp = {kp:.p$}, Ki = {ki:.p$} 1/s, Kd = {kd:.p$} s, Tf = {tf:.p$} s"
+            ),
+            None => write!(
+                f,
+                "{kind} Kp = {kp}, Ki = {ki} 1/s, Kd = {kd} s, Tf = {tf} s"
+            ),
+        }
     }
 }
 

@@ -99,7 +99,7 @@
 //! Assumptions: the box is connected and its nominal lies in it; the loop is strictly proper
 //! ([`Controller::check_loop`]); on the PID plane, the stop rule above.
 
-use super::controller::{Controller, ControllerError};
+use super::controller::{Controller, ControllerError, ControllerKind};
 use super::gain_ray::{GainBoundary, GainInterval, gain_ray};
 use super::{AnalysisError, ValueSet};
 use crate::bisection::{Midpoint, root};
@@ -246,6 +246,35 @@ impl Plane {
         unit([sx * phi.cos(), sy * phi.sin()])
     }
 
+    /// The plane a controller of kind `kind` is a point of: the PD plane at its Tf, the PI
+    /// plane, or the PID plane at its Ki and Tf.
+    pub fn of(kind: ControllerKind, c: &Controller) -> Self {
+        match kind {
+            ControllerKind::Pd => Self::pd(c.tf_s()),
+            ControllerKind::Pi => Self::pi(),
+            ControllerKind::Pid => Self::pid(c.ki(), c.tf_s()),
+        }
+    }
+
+    /// The kind of the plane's controllers.
+    pub fn controller_kind(&self) -> ControllerKind {
+        match self.kind {
+            PlaneKind::Pd => ControllerKind::Pd,
+            PlaneKind::Pi => ControllerKind::Pi,
+            PlaneKind::Pid { .. } => ControllerKind::Pid,
+        }
+    }
+
+    /// The point of the plane of a controller: (Kp, Kd), or (Kp, Ki) on the PI plane (its
+    /// other terms are left out: on the plane of [`Plane::of`] it is the inverse of
+    /// [`Plane::controller_at`]).
+    pub fn point_of(&self, c: &Controller) -> [f64; 2] {
+        match self.kind {
+            PlaneKind::Pi => [c.kp(), c.ki()],
+            _ => [c.kp(), c.kd()],
+        }
+    }
+
     /// The coefficients (Kp, Ki, Kd) of the point `p` of the plane, without the fixed Ki.
     fn gains_of(&self, p: [f64; 2]) -> Gains {
         match self.kind {
@@ -304,6 +333,56 @@ pub struct ImcLine {
     pub lambda_min_disk: Option<[f64; 2]>,
     pub lambda_min_cdt_s: Option<f64>,
     pub lambda_min_disk_s: Option<f64>,
+}
+
+/// The round lambdas of the IMC-PD line's ticks: 1, 2 and 5 times powers of ten.
+const TICK_MANTISSAS: [f64; 3] = [1.0, 2.0, 5.0];
+
+impl ImcLine {
+    /// The IMC-PD line of `plant`'s nominal: its ticks at the 1-2-5 lambdas within
+    /// `range_s` (s) and its points at the lambda_min given (a lambda that is not finite and
+    /// > 0 has no point).
+    pub fn new(
+        plant: &UncertainPlant,
+        range_s: [f64; 2],
+        lambda_min_cdt_s: Option<f64>,
+        lambda_min_disk_s: Option<f64>,
+    ) -> Self {
+        let point = |lambda_s: f64| Self::point_at(&plant.nominal, lambda_s);
+        let [lo, hi] = range_s;
+        let mut ticks = Vec::new();
+        if lo.is_finite() && hi.is_finite() && lo > 0.0 {
+            let mut decade = 10f64.powi(lo.log10().floor() as i32);
+            while decade <= hi {
+                for m in TICK_MANTISSAS {
+                    let lambda_s = m * decade;
+                    if (lo..=hi).contains(&lambda_s)
+                        && let Some(p) = point(lambda_s)
+                    {
+                        ticks.push((lambda_s, p));
+                    }
+                }
+                decade *= 10.0;
+            }
+        }
+        let cdt = lambda_min_cdt_s.filter(|l| point(*l).is_some());
+        let disk = lambda_min_disk_s.filter(|l| point(*l).is_some());
+        Self {
+            direction: unit([1.0, plant.nominal.tau]),
+            ticks,
+            lambda_min_cdt: cdt.and_then(point),
+            lambda_min_disk: disk.and_then(point),
+            lambda_min_cdt_s: cdt,
+            lambda_min_disk_s: disk,
+        }
+    }
+
+    /// The point (Kc, Kc tau0) of the IMC-PD of `lambda_s` designed on `nominal`, Kc =
+    /// 1/(lambda K0) (None where lambda is not finite and > 0 or Kc overflows).
+    pub fn point_at(nominal: &PlantParams, lambda_s: f64) -> Option<[f64; 2]> {
+        let c = crate::model::ImcPd::design(nominal, lambda_s).ok()?;
+        Some([c.kc, c.kc * c.td_s])
+    }
 }
 
 /// The region of one plane over the box.
@@ -497,41 +576,18 @@ pub fn region(
     })
 }
 
-/// The IMC-PD line from its ray: g = 1/(lambda K0 u1).
+/// The IMC-PD line from its ray: g = 1/(lambda K0 u1), ticks from a quarter of lambda_min
+/// (CDT; tau0 + theta0 where there is none) to twenty times it.
 fn imc_line(plant: &UncertainPlant, ray: &RegionRay) -> ImcLine {
     let n = &plant.nominal;
     let u = ray.direction;
     let lambda_of = |g: f64| 1.0 / (g * n.k * u[0]);
     let first_top =
         |intervals: &[GainInterval]| intervals.first().filter(|i| i.lo == 0.0).and_then(|i| i.hi);
-    let cdt = first_top(&ray.box_intervals);
-    let disk = first_top(&ray.disk_intervals);
-    let point = |lambda: f64| {
-        let kc = 1.0 / (lambda * n.k);
-        [kc, kc * n.tau]
-    };
-    let reference = cdt.map_or(n.tau + n.theta, lambda_of);
-    let mut ticks = Vec::new();
-    let lo = reference / 4.0;
-    let hi = reference * 20.0;
-    let mut decade = 10f64.powf(lo.log10().floor());
-    while decade <= hi {
-        for m in [1.0, 2.0, 5.0] {
-            let lambda = m * decade;
-            if (lo..=hi).contains(&lambda) {
-                ticks.push((lambda, point(lambda)));
-            }
-        }
-        decade *= 10.0;
-    }
-    ImcLine {
-        direction: u,
-        ticks,
-        lambda_min_cdt: cdt.map(|g| ray.point(g)),
-        lambda_min_disk: disk.map(|g| ray.point(g)),
-        lambda_min_cdt_s: cdt.map(lambda_of),
-        lambda_min_disk_s: disk.map(lambda_of),
-    }
+    let cdt = first_top(&ray.box_intervals).map(lambda_of);
+    let disk = first_top(&ray.disk_intervals).map(lambda_of);
+    let reference = cdt.unwrap_or(n.tau + n.theta);
+    ImcLine::new(plant, [reference / 4.0, reference * 20.0], cdt, disk)
 }
 
 /// The nominal's and the box's intervals along one ray.
