@@ -371,7 +371,7 @@ fn round_sig(v: f64, digits: i32) -> f64 {
 }
 
 fn print_evaluation(servo: &ServoParams, e: &Evaluation) {
-    print!("{}", e.report.table_text());
+    print!("{}", robust_servo::cli::text::calibration_table(&e.report));
     let [rms, widths, lambdas] = e.report.goals_met();
     println!(
         "goals: RMS <= 5 % {}, box widths within 25 % {}, lambda_min within 5 % {}",

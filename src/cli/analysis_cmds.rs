@@ -45,7 +45,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         let report = AnalyzeReport::new(&up, &c, &lambda_min, &peaks, reach.as_ref());
         return write_out(out, &to_json_text(&report));
     }
-    let g = robust_servo_core::analysis::design::format_4;
+    let g = super::text::format_4;
     let text = format!(
         "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
          Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\
@@ -75,11 +75,11 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         peaks.disk.value,
         peaks.disk.omega_rad_s,
         verdicts.disk.text(),
-        min_disk.describe(),
+        super::text::lambda_min_text(&min_disk),
         peaks.cdt.value,
         peaks.cdt.omega_rad_s,
         verdicts.cdt.text(),
-        min_cdt.describe(),
+        super::text::lambda_min_text(&min_cdt),
         range[0],
         range[1],
         members = f.members().len(),
@@ -100,7 +100,7 @@ fn analyze_controller(
         let report = crate::cli::report::ControllerAnalyzeReport::new(&up, &a);
         return write_out(out, &to_json_text(&report));
     }
-    let g = robust_servo_core::analysis::design::format_4;
+    let g = super::text::format_4;
     let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
     let margin = match a.robust_gain_margin.value {
         None => "infinite".to_string(),
@@ -122,7 +122,7 @@ fn analyze_controller(
     let text = format!(
         "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
          Uncertainty box (Eq. 11): K in [{}, {}], tau in [{}, {}] s, theta in [{}, {}] s\n\
-         Controller {}: Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s\n\
+         Controller {c}\n\
          Nominal loop: {}\n\
          Disk test (Eq. 21):  max |T0| l = {:.4} at w = {:.3} rad/s -> {}\n\
          CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}\n\
@@ -138,11 +138,6 @@ fn analyze_controller(
         g(b.tau.hi),
         g(b.theta.lo),
         g(b.theta.hi),
-        c.kind().name().to_uppercase(),
-        g(c.kp()),
-        g(c.ki()),
-        g(c.kd()),
-        g(c.tf_s()),
         if v.nominal_stable {
             "stable"
         } else {
@@ -329,14 +324,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
          L0 = {:.4} {:+.4}j, |T0| = {:.4}, l(w) = {:.4} (disk radius {:.4}{})\n\
          Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
         match &controller {
-            Some(c) => format!(
-                "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-                c.kind().name().to_uppercase(),
-                c.kp(),
-                c.ki(),
-                c.kd(),
-                c.tf_s()
-            ),
+            Some(c) => c.to_string(),
             None => format!("lambda = {} s", args.design.lambda()?),
         },
         if report.wrapped {

@@ -10,6 +10,7 @@ mod region_cmd;
 pub mod render_cmd;
 pub mod report;
 mod sim_cmds;
+pub mod text;
 mod worst_cmds;
 
 pub use analysis_cmds::{
@@ -173,7 +174,7 @@ impl ControllerArgs {
         };
         Controller::of_kind(kind, kp, ki, kd, self.tf.unwrap_or(0.0))
             .map(Some)
-            .map_err(|e| CliError::new(format!("--controller {}: {e}", kind.name())))
+            .map_err(|e| controller_error(kind, e))
     }
 }
 
@@ -188,51 +189,57 @@ impl ControllerArgs {
             return Ok(None);
         };
         c.check_loop(plant)
-            .map_err(|e| CliError::new(format!("--controller {}: {e}", c.kind().name())))?;
+            .map_err(|e| controller_error(c.kind(), e))?;
         Ok(Some(c))
     }
 }
 
+/// A refused controller as the CLI reports it: `--controller KIND: why`, and where a term
+/// the kind lacks was given, the flag's value that has all three.
+pub(crate) fn controller_error(
+    kind: robust_servo_core::analysis::ControllerKind,
+    e: robust_servo_core::analysis::ControllerError,
+) -> CliError {
+    let hint = match e {
+        robust_servo_core::analysis::ControllerError::WrongKind { .. } => {
+            " (use --controller pid for all three terms)"
+        }
+        _ => "",
+    };
+    CliError::new(format!("--controller {}: {e}{hint}", kind.name()))
+}
+
 /// What a command that takes `--lambda` or `--controller` ran, for its messages:
-/// `--lambda 0.265 s` or `--controller pd (Kp = 1.45, Kd = 0.37 s)`.
+/// `--lambda 0.265 s` or `--controller pd (PD Kp = 1.45, Ki = 0 1/s, Kd = 0.37 s, Tf = 0 s)`.
 pub(crate) fn design_flag(
     lambda_s: Option<f64>,
     c: Option<&robust_servo_core::analysis::Controller>,
 ) -> String {
     match (c, lambda_s) {
-        (Some(c), _) => format!(
-            "--controller {} (Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s)",
-            c.kind().name(),
-            c.kp(),
-            c.ki(),
-            c.kd(),
-            c.tf_s()
-        ),
+        (Some(c), _) => format!("--controller {} ({c})", c.kind().name()),
         (None, Some(l)) => format!("--lambda {l:?} s"),
         (None, None) => "the design".to_string(),
     }
 }
 
-/// `--kp`, `--ki`, `--kd`: a finite number.
+/// `--kp`, `--ki`, `--kd`: a gain as a controller accepts it
+/// ([`robust_servo_core::analysis::controller::check_gain`]).
 pub fn parse_controller_gain(text: &str) -> Result<f64, String> {
+    use robust_servo_core::model::{MAX_GAIN, MIN_GAIN};
     let v = number(text)?;
-    if v.is_finite() && (v == 0.0 || (1e-100..=1e100).contains(&v.abs())) {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{v} must be a finite number, 0 or within 1e-100 ..= 1e100 in magnitude"
-        ))
-    }
+    robust_servo_core::analysis::controller::check_gain("gain", v).map_err(|_| {
+        format!(
+            "{v} must be a finite number, 0 or within {MIN_GAIN:e} ..= {MAX_GAIN:e} in magnitude"
+        )
+    })
 }
 
-/// `--tf`: a finite number of seconds >= 0.
+/// `--tf`: a derivative filter as a controller accepts it
+/// ([`robust_servo_core::analysis::controller::check_filter`]).
 pub fn parse_filter(text: &str) -> Result<f64, String> {
     let v = number(text)?;
-    if v.is_finite() && (0.0..=1e100).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("{v} must be a finite number of seconds >= 0"))
-    }
+    robust_servo_core::analysis::controller::check_filter(v)
+        .map_err(|_| format!("{v} must be a finite number of seconds >= 0"))
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -193,7 +193,7 @@ pub fn region_cmd(args: &RegionArgs, out: &mut dyn Write) -> Result<(), CliError
     if args.csv {
         return write_csv(&r, out);
     }
-    let g = robust_servo_core::analysis::design::format_4;
+    let g = super::text::format_4;
     let [x, y] = plane.axes();
     let robust = r
         .rays

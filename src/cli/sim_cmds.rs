@@ -27,9 +27,14 @@ pub enum SimModel {
     Linear,
 }
 
+/// A simulator's error as the CLI reports it: a duration too long for the plant's time
+/// scales names `--duration`.
 impl From<sim::SimError> for CliError {
     fn from(e: sim::SimError) -> Self {
-        Self(e.to_string())
+        match e {
+            sim::SimError::TooManySteps { .. } => Self(format!("--duration: {e}")),
+            _ => Self(e.to_string()),
+        }
     }
 }
 
@@ -101,7 +106,10 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
                     sim::Integration::Accurate,
                 ),
             }
-            .map_err(|e| CliError::new(format!("{}: {e}", design_flag(None, Some(&c)))))?;
+            .map_err(|e| {
+                let e = CliError::from(e).0;
+                CliError::new(format!("{}: {e}", design_flag(None, Some(&c))))
+            })?;
             if !response_finite(&resp) {
                 return Err(CliError::new(format!(
                     "{}: the step response is not finite (the loop diverges)",
@@ -367,7 +375,7 @@ pub fn campaign(args: &CampaignArgs, out: &mut dyn Write) -> Result<(), CliError
             return write_out(out, &to_json_text(&report));
         }
         let mut s = String::from("The simulated campaign's family beside Table 2\n");
-        s.push_str(&report.table_text());
+        s.push_str(&super::text::calibration_table(&report));
         return write_out(out, &s);
     }
     if args.json {
@@ -476,13 +484,13 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
     s.push_str(&format!(
         "Family: lambda_min disk {}; CDT {}; nominal loop stable above {:.4} s\n\
          Small-signal servo K = {:.4}, tau = {:.4} s, theta = {:.4} s: linear limit {} s\n",
-        lambda_min.disk.describe(),
-        lambda_min.cdt.describe(),
+        super::text::lambda_min_text(&lambda_min.disk),
+        super::text::lambda_min_text(&lambda_min.cdt),
         report.nominal_limit_s,
         small_signal.k,
         small_signal.tau,
         small_signal.theta,
-        robust_servo_core::analysis::design::format_4(report.small_signal_limit_s)
+        super::text::format_4(report.small_signal_limit_s)
     ));
     write_out(out, &s)
 }

@@ -75,14 +75,7 @@ fn worst_controller(
     if args.json {
         return write_out(out, &to_json_text(&report));
     }
-    let design = format!(
-        "under {} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-        c.kind().name().to_uppercase(),
-        c.kp(),
-        c.ki(),
-        c.kd(),
-        c.tf_s()
-    );
+    let design = format!("under {c}");
     write_out(out, &worst_text(&design, &report, &plant.nominal))
 }
 
@@ -145,14 +138,7 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
             let plant = search.plant();
             let a = analyse_controller(plant, c)?;
             let m = a.margins(plant);
-            let design = format!(
-                "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-                c.kind().name().to_uppercase(),
-                c.kp(),
-                c.ki(),
-                c.kd(),
-                c.tf_s()
-            );
+            let design = c.to_string();
             (MarginsReport::of_controller(c, &m), design)
         }
     };
@@ -234,8 +220,8 @@ pub fn conservatism_cmd(args: &ConservatismArgs, out: &mut dyn Write) -> Result<
     // A number in seconds, or why there is none.
     let l = |m: robust_servo_core::analysis::LambdaMin| {
         m.lambda_s().map_or_else(
-            || m.describe(),
-            |l| format!("{} s", robust_servo_core::analysis::design::format_4(l)),
+            || super::text::lambda_min_text(&m),
+            |l| format!("{} s", super::text::format_4(l)),
         )
     };
     let text = format!(

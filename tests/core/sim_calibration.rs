@@ -156,6 +156,6 @@ fn calibration_report() {
     };
     let res = run_campaign(&servo, 1).expect("campaign");
     let report = CalibrationReport::against_table2(&res).expect("report");
-    print!("{}", report.table_text());
+    println!("{}", serde_json::to_string_pretty(&report).expect("report"));
     println!("small-signal plant: {:?}", servo.small_signal_plant());
 }

@@ -159,35 +159,6 @@ impl LambdaMin {
             )),
         }
     }
-
-    /// One line for reports: `0.2635 s (peak at w = 7.778 rad/s)`, or the reason.
-    pub fn describe(&self) -> String {
-        match *self {
-            LambdaMin::Frequency {
-                lambda_s,
-                omega_rad_s,
-            } => format!(
-                "{} s (peak at w = {omega_rad_s:.3} rad/s)",
-                format_4(lambda_s)
-            ),
-            LambdaMin::NominalLimit { lambda_s: 0.0 } => "0: robust for every lambda > 0".into(),
-            LambdaMin::NominalLimit { lambda_s } => format!(
-                "{} s (the nominal stability limit 2 theta0/pi)",
-                format_4(lambda_s)
-            ),
-            LambdaMin::NoLambda { .. } => format!("none: {}", self.reason().unwrap_or_default()),
-        }
-    }
-}
-
-/// `x` with 4 decimals, or with 4 significant decimals in scientific form below 0.01 (a
-/// family with small delays has lambda_min of a few ms).
-pub fn format_4(x: f64) -> String {
-    if x != 0.0 && x.abs() < 0.01 {
-        format!("{x:.4e}")
-    } else {
-        format!("{x:.4}")
-    }
 }
 
 /// Which robustness test.

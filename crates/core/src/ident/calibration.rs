@@ -252,48 +252,4 @@ impl CalibrationReport {
             .all(|d| d.is_some_and(|d| d.abs() <= GOAL_LAMBDA_MIN_DEVIATION));
         [rms, widths, lambda]
     }
-
-    /// The report as a plain-text table (the example `calibrate_servo` and the CLI print it).
-    pub fn table_text(&self) -> String {
-        let mut s = format!(
-            "{:>8} | {:>7} {:>7} {:>6} | {:>7} {:>7} {:>6} | {:>7} {:>7} {:>7}\n",
-            "member", "K", "tau_s", "thet_s", "K T2", "tau T2", "th T2", "dK %", "dtau %", "dth %"
-        );
-        for r in &self.rows {
-            s.push_str(&format!(
-                "{:>8} | {:7.4} {:7.4} {:6.4} | {:7.4} {:7.4} {:6.4} | {:7.1} {:7.1} {:7.1}\n",
-                r.label,
-                r.simulated.k,
-                r.simulated.tau,
-                r.simulated.theta,
-                r.reference.k,
-                r.reference.tau,
-                r.reference.theta,
-                100.0 * r.rel_diff.k,
-                100.0 * r.rel_diff.tau,
-                100.0 * r.rel_diff.theta
-            ));
-        }
-        let e = &self.rms_rel_error;
-        let w = &self.box_width_ratio;
-        s.push_str(&format!(
-            "RMS relative error: K {:.1} %, tau {:.1} %, theta {:.1} %\n\
-             box width simulated / paper: K {:.0} %, tau {:.0} %, theta {:.0} %\n",
-            100.0 * e.k,
-            100.0 * e.tau,
-            100.0 * e.theta,
-            100.0 * w.k,
-            100.0 * w.tau,
-            100.0 * w.theta
-        ));
-        let f = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4}"));
-        s.push_str(&format!(
-            "lambda_min disk {} s (paper family {}), CDT {} s (paper family {})\n",
-            f(self.simulated_lambda_min.disk_s),
-            f(self.reference_lambda_min.disk_s),
-            f(self.simulated_lambda_min.cdt_s),
-            f(self.reference_lambda_min.cdt_s)
-        ));
-        s
-    }
 }

@@ -61,7 +61,7 @@ pub enum SimError {
     #[error("the simulation diverged (non-finite values)")]
     NonFinite,
     #[error(
-        "the simulation would need {needed:.3e} {what} (at most {max}); shorten --duration or use a plant with a larger tau"
+        "the simulation would need {needed:.3e} {what} (at most {max}); shorten the simulated duration or use a plant with a larger tau"
     )]
     TooManySteps {
         what: &'static str,
