@@ -8,8 +8,7 @@
 
 use super::{CliError, DesignArgs, FamilyArg, write_out};
 use clap::ValueEnum;
-use robust_servo_app::RobustServoApp;
-use robust_servo_app::render::offscreen::Offscreen;
+use robust_servo_app::headless::{self, LessonFile, LessonStep, RenderRequest};
 use robust_servo_app::session::{Design, FreeController, Session, ThemeChoice, View};
 use std::path::PathBuf;
 
@@ -102,53 +101,6 @@ pub struct RenderArgs {
     pub lessons: Option<PathBuf>,
 }
 
-/// Opens a lesson's step in the app (a teacher's file is read once and opened as the app
-/// opens it: checked, kept in the session).
-fn open_step(
-    app: &mut RobustServoApp,
-    step: &str,
-    file: Option<&std::path::Path>,
-) -> Result<(), CliError> {
-    let lesson_id = match file {
-        None => super::BUILTIN_LESSON_ID.to_string(),
-        Some(path) => {
-            let (text, name) = robust_servo_core::lesson::read_lesson_file(path)
-                .map_err(|e| CliError::new(e.to_string()))?;
-            app.open_lesson_json(&text, &name)
-                .map_err(|e| CliError::new(e.to_string()))?;
-            app.session
-                .lesson
-                .custom
-                .as_ref()
-                .map(|l| l.id.to_string())
-                .ok_or_else(|| CliError::new(format!("{name}: the lesson was not opened")))?
-        }
-    };
-    let lesson = app
-        .session
-        .lesson
-        .lesson(&lesson_id)
-        .ok_or_else(|| CliError::new(format!("the lesson '{lesson_id}' is missing")))?;
-    let index = lesson.find_step(step).ok_or_else(|| {
-        CliError::new(format!(
-            "lesson '{}' has no step '{step}' (ids: {}; or 1 to {})",
-            lesson.id,
-            lesson
-                .steps
-                .iter()
-                .map(|s| s.id.as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
-            lesson.steps.len()
-        ))
-    })?;
-    app.edit(robust_servo_app::panels::Edit::GoToLessonStep {
-        lesson_id,
-        step: index,
-    })
-    .map_err(|e| CliError::new(e.to_string()))
-}
-
 pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     let family = robust_servo_core::model::load_family(req.family.family.as_ref())?;
     let design = match req
@@ -156,7 +108,7 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
         .controller
         .resolve_for(&family.uncertain_plant())?
     {
-        Some(c) => Design::Free(FreeController::of(c.kind(), &c)),
+        Some(c) => Design::Free(FreeController::of(&c)),
         None => Design::ImcPd,
     };
     let session = Session {
@@ -183,14 +135,20 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
         },
         ..Session::default()
     };
-    session
-        .validate()
-        .map_err(|e| CliError::new(e.to_string()))?;
-    let offscreen = Offscreen::new().map_err(CliError::new)?;
-    let mut app = RobustServoApp::with_session(session, true);
-    if let Some(step) = &req.lesson {
-        open_step(&mut app, step, req.lessons.as_deref())?;
-    }
+    let lesson_step = match &req.lesson {
+        None => None,
+        Some(step) => Some(LessonStep {
+            step: step.clone(),
+            file: match &req.lessons {
+                None => None,
+                Some(path) => {
+                    let (text, name) = robust_servo_core::lesson::read_lesson_file(path)
+                        .map_err(|e| CliError::new(e.to_string()))?;
+                    Some(LessonFile { text, name })
+                }
+            },
+        }),
+    };
     let view = match req.view {
         RenderView::App => None,
         RenderView::Nyquist => Some(View::Nyquist),
@@ -198,25 +156,24 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
         RenderView::Steps => Some(View::Steps),
         RenderView::Region => Some(View::Plane),
     };
-    if view == Some(View::Plane) || (view.is_none() && app.session.view == View::Plane) {
-        // The app computes the region in a job; a frame written once is drawn with it.
-        app.derived.compute_region_now();
-    }
-    let frame = offscreen
-        .render_app(&mut app, view, req.width, req.height)
-        .map_err(CliError::new)?;
-    let png = robust_servo_app::io::encode_png(frame.width, frame.height, &frame.rgba)
-        .map_err(|e| CliError::new(e.to_string()))?;
-    std::fs::write(&req.out, png)
+    let frame = headless::render(&RenderRequest {
+        session,
+        lesson_step,
+        view,
+        width_px: req.width,
+        height_px: req.height,
+    })
+    .map_err(|e| CliError::new(e.to_string()))?;
+    std::fs::write(&req.out, &frame.png)
         .map_err(|e| CliError::new(format!("{}: cannot write: {e}", req.out.display())))?;
     write_out(
         out,
         &format!(
             "wrote {} ({}x{}, {})\n",
             req.out.display(),
-            frame.width,
-            frame.height,
-            offscreen.adapter_name()
+            frame.width_px,
+            frame.height_px,
+            frame.adapter
         ),
     )
 }

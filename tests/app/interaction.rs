@@ -15,14 +15,14 @@ use crate::harness::app as harness;
 use std::time::{Duration, Instant};
 
 fn k_n_curve(app: &RobustServoApp) -> Vec<f64> {
-    app.derived.curves.points.iter().map(|p| p.k_n).collect()
+    app.derived().curves.points.iter().map(|p| p.k_n).collect()
 }
 
 #[test]
 fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
     let mut h = harness(Session::default());
-    let lambda_before = h.state().session.lambda_s;
-    let peak_before = h.state().derived.peaks.cdt.value;
+    let lambda_before = h.state().session().lambda_s;
+    let peak_before = h.state().derived().peaks.cdt.value;
     let curve_before = k_n_curve(h.state());
     let readout_before = format!("{peak_before:.4}  at w");
     assert!(h.query_by_label_contains(&readout_before).is_some());
@@ -45,15 +45,15 @@ fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
 
     let app = h.state();
     assert!(
-        app.session.lambda_s < lambda_before,
+        app.session().lambda_s < lambda_before,
         "lambda {} should have dropped below {lambda_before}",
-        app.session.lambda_s
+        app.session().lambda_s
     );
     assert!(
-        (app.derived.controller.lambda_s - app.session.lambda_s).abs() < 1e-15,
+        (app.derived().controller.lambda_s - app.session().lambda_s).abs() < 1e-15,
         "derived follows"
     );
-    let peak_after = app.derived.peaks.cdt.value;
+    let peak_after = app.derived().peaks.cdt.value;
     assert!(peak_after > peak_before, "smaller lambda, larger max k_N");
     let curve_after = k_n_curve(app);
     assert_eq!(curve_after.len(), curve_before.len());
@@ -76,8 +76,8 @@ fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
     let mut h = harness(Session::default());
     h.state_mut().apply(Edit::SetLambda(0.3));
     h.run();
-    let before = h.state().session.clone();
-    let plant_before = h.state().derived.plant;
+    let before = h.state().session().clone();
+    let plant_before = h.state().derived().plant;
     // What the dialog would hand over: a header without theta, then a bad number.
     for (text, needle) in [
         ("label,K,tau\na,2.5,0.2\n", "theta"),
@@ -97,8 +97,8 @@ fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
             err.contains(needle) || err.contains("column"),
             "{err} lacks {needle}"
         );
-        assert_eq!(app.session, before, "the session is kept");
-        assert_eq!(app.derived.plant, plant_before);
+        assert_eq!(*app.session(), before, "the session is kept");
+        assert_eq!(app.derived().plant, plant_before);
         assert!(
             h.query_by_label_contains("Error: bad.csv").is_some(),
             "shown in the app"
@@ -114,14 +114,14 @@ fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
     h.run();
     let app = h.state();
     assert!(app.error.is_none());
-    assert_eq!(app.session.family.members().len(), 2);
-    assert_eq!(app.derived.plant.param_box.k.lo, 2.3);
+    assert_eq!(app.session().family.members().len(), 2);
+    assert_eq!(app.derived().plant.param_box.k.lo, 2.3);
 }
 
 #[test]
 fn malformed_session_json_keeps_the_state() {
     let mut h = harness(Session::default());
-    let before = h.state().session.clone();
+    let before = h.state().session().clone();
     for text in ["{", "{\"lambda_s\": -1}", "{\"family\": {\"members\": []}}"] {
         h.state_mut().apply(Edit::OpenSessionJson {
             text: text.into(),
@@ -129,7 +129,7 @@ fn malformed_session_json_keeps_the_state() {
         });
         h.run();
         assert!(h.state().error.is_some(), "{text}");
-        assert_eq!(h.state().session, before);
+        assert_eq!(*h.state().session(), before);
     }
     // Round trip.
     let mut s = Session {
@@ -145,7 +145,7 @@ fn malformed_session_json_keeps_the_state() {
         source: "s.json".into(),
     });
     h.run();
-    assert_eq!(h.state().session, s);
+    assert_eq!(*h.state().session(), s);
 }
 
 #[test]
@@ -155,7 +155,7 @@ fn invalid_family_edit_is_shown_and_not_applied() {
         ..Session::default()
     };
     let mut h = harness(s);
-    let before = h.state().session.family.clone();
+    let before = h.state().session().family.clone();
     // The first K cell holds 2.2858 (Table 2, 1/8 rev).
     h.get_all_by_role(egui::accesskit::Role::TextInput)
         .find(|n| n.value().as_deref() == Some("2.2858"))
@@ -166,7 +166,7 @@ fn invalid_family_edit_is_shown_and_not_applied() {
     h.run();
     h.event(egui::Event::Text("x".into()));
     h.run();
-    assert_eq!(h.state().session.family, before, "not applied");
+    assert_eq!(h.state().session().family, before, "not applied");
     assert!(h.query_by_label_contains("Not applied: row 1: K").is_some());
 }
 
@@ -176,19 +176,19 @@ fn omega_from_the_curves_and_recompute_scope() {
     h.state_mut().apply(Edit::SetOmega(120.0));
     h.run();
     let app = h.state();
-    assert_eq!(app.derived.at_omega.omega_rad_s, 120.0);
+    assert_eq!(app.derived().at_omega.omega_rad_s, 120.0);
     assert!(
-        app.derived.timing.what.starts_with("w "),
+        app.derived().timing.what.starts_with("w "),
         "{}",
-        app.derived.timing.what
+        app.derived().timing.what
     );
     // Out-of-range values are clamped, never applied raw.
     h.state_mut().apply(Edit::SetOmega(1e9));
     h.state_mut().apply(Edit::SetLambda(f64::NAN));
     h.run();
     let app = h.state();
-    assert_eq!(app.session.omega_rad_s, 300.0);
-    assert!(app.session.lambda_s.is_finite());
+    assert_eq!(app.session().omega_rad_s, 300.0);
+    assert!(app.session().lambda_s.is_finite());
 }
 
 #[test]
@@ -198,7 +198,7 @@ fn malformed_record_csv_shows_an_error_and_keeps_the_state() {
         ..Session::default()
     };
     let mut h = harness(s);
-    let before = h.state().session.clone();
+    let before = h.state().session().clone();
     h.state_mut().apply(Effect::OpenRecordCsv {
         text: "t,r,u\n0,0,0\n".into(),
         source: "bad_record.csv".into(),
@@ -208,7 +208,7 @@ fn malformed_record_csv_shows_an_error_and_keeps_the_state() {
     let err = app.error.clone().expect("an error is shown").to_string();
     assert!(err.contains("bad_record.csv"), "{err}");
     assert!(app.ident.record.is_none());
-    assert_eq!(app.session, before);
+    assert_eq!(*app.session(), before);
     assert!(h.query_by_label_contains("Error: bad_record.csv").is_some());
 }
 
@@ -344,7 +344,7 @@ fn cancelling_the_campaign_stops_its_worker_and_keeps_the_state() {
     let app = h.state();
     assert!(app.ident.campaign.is_none() && app.ident.calibration.is_none());
     assert!(app.ident.error.is_none() && app.error.is_none());
-    assert_eq!(app.session, s, "the session (the family) is kept");
+    assert_eq!(*app.session(), s, "the session (the family) is kept");
     assert!(
         h.query_by_label("Simulated campaign: cancelled").is_some(),
         "on the message line"
@@ -408,9 +408,9 @@ fn a_family_change_gives_both_lambda_min_at_once() {
     .unwrap();
     {
         let app = h.state();
-        assert_eq!(app.derived.plant, family.uncertain_plant());
-        assert_eq!(app.derived.lambda_min_disk, direct.lambda_min_disk);
-        assert_eq!(app.derived.lambda_min_cdt, direct.lambda_min_cdt);
+        assert_eq!(app.derived().plant, family.uncertain_plant());
+        assert_eq!(app.derived().lambda_min_disk, direct.lambda_min_disk);
+        assert_eq!(app.derived().lambda_min_cdt, direct.lambda_min_cdt);
         // An independent check of what the CDT lambda_min means: at it, the k_N peak is 1.
         let cdt = direct.lambda_min_cdt.lambda_s().unwrap();
         let peak = direct.search.peaks(cdt).cdt.value;
@@ -419,7 +419,7 @@ fn a_family_change_gives_both_lambda_min_at_once() {
     h.state_mut().apply(Edit::SnapLambda(RobustnessTest::Cdt));
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
     let cdt = direct.lambda_min_cdt.lambda_s().unwrap();
-    let snapped = h.state().session.lambda_s;
+    let snapped = h.state().session().lambda_s;
     assert!(
         snapped > cdt && snapped / cdt - 1.0 < 1e-5,
         "{snapped} just above {cdt}"
@@ -446,20 +446,20 @@ fn a_share_link_is_applied_as_one_edit() {
     h.state_mut().apply(Edit::ApplyLink(state.clone()));
     let app = h.state();
     assert!(app.error.is_none(), "{:?}", app.error);
-    assert_eq!(app.session.family, family);
+    assert_eq!(app.session().family, family);
     assert_eq!(
         (
-            app.session.lambda_s,
-            app.session.omega_rad_s,
-            app.session.view
+            app.session().lambda_s,
+            app.session().omega_rad_s,
+            app.session().view
         ),
         (0.4, 7.0, View::Curves)
     );
     // One recompute and one session change, not one per field.
     assert_eq!(app.recompute_count(), recomputes + 1);
     assert_eq!(app.session_generation(), generation + 1);
-    assert_eq!(app.derived.controller.lambda_s, 0.4);
-    assert_eq!(app.derived.at_omega.omega_rad_s, 7.0);
+    assert_eq!(app.derived().controller.lambda_s, 0.4);
+    assert_eq!(app.derived().at_omega.omega_rad_s, 7.0);
     // Without a page address there is no share link and no menu item for it.
     assert_eq!(app.share_link(), None);
     h.get_by_label("File").click();
@@ -487,7 +487,7 @@ fn below_the_nominal_limit_the_verdict_rows_say_so() {
         ..Session::default()
     });
     h.run();
-    let v = h.state().derived.verdicts();
+    let v = h.state().derived().verdicts();
     assert!(!v.nominal_stable);
     assert_eq!(
         v.disk,
@@ -509,21 +509,21 @@ fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     h.run();
     let app = h.state();
     assert!(app.error.is_none(), "{:?}", app.error);
-    let (w_lo, w_hi) = app.derived.omega_range_rad_s();
+    let (w_lo, w_hi) = app.derived().omega_range_rad_s();
     assert_eq!((w_lo, w_hi), (10.0, 30_000.0));
     // w was moved into the new range, and the curves cover it.
-    assert!((w_lo..=w_hi).contains(&app.session.omega_rad_s));
-    let pts = &app.derived.curves.points;
+    assert!((w_lo..=w_hi).contains(&app.session().omega_rad_s));
+    let pts = &app.derived().curves.points;
     assert!(pts.first().unwrap().omega_rad_s <= w_lo && pts.last().unwrap().omega_rad_s >= w_hi);
     // lambda_min (CDT) = 0.00312 s is on the slider, and snapping lands there.
-    let cdt = app.derived.lambda_min_cdt.lambda_s().unwrap();
-    let (l_lo, l_hi) = app.derived.lambda_slider_range_s();
+    let cdt = app.derived().lambda_min_cdt.lambda_s().unwrap();
+    let (l_lo, l_hi) = app.derived().lambda_slider_range_s();
     assert!(l_lo < cdt && cdt < l_hi, "{cdt} in {l_lo} .. {l_hi}");
     h.state_mut().apply(Edit::SnapLambda(RobustnessTest::Cdt));
     h.run();
     let app = h.state();
-    assert!(app.session.lambda_s > cdt && app.session.lambda_s / cdt - 1.0 < 1e-5);
-    let peak = app.derived.peaks.cdt;
+    assert!(app.session().lambda_s > cdt && app.session().lambda_s / cdt - 1.0 < 1e-5);
+    let peak = app.derived().peaks.cdt;
     assert!(
         (peak.value - 1.0).abs() < 1e-3 && peak.omega_rad_s > 500.0,
         "{peak:?}"
@@ -610,18 +610,19 @@ fn an_identified_record_lists_its_experiments_with_their_quality() {
 fn each_input_recomputes_only_its_own_results() {
     // Step amplitudes and the ribbon used to fire the whole lambda branch (and report it).
     let mut h = harness(Session::default());
-    let curves_before = h.state().derived.curves.clone();
-    let mut opts = h.state().session.options.clone();
+    let curves_before = h.state().derived().curves.clone();
+    let mut opts = h.state().session().options.clone();
     opts.step_amplitudes_rev = robust_servo_core::sim::StepAmplitudes::new(vec![0.3, 0.6]).unwrap();
     h.state_mut().apply(Edit::SetOptions(opts.clone()));
     h.run();
     let app = h.state();
-    assert_eq!(app.derived.timing.what, "steps");
+    assert_eq!(app.derived().timing.what, "steps");
     assert_eq!(
-        app.derived.curves, curves_before,
+        app.derived().curves,
+        curves_before,
         "the curves are not recomputed"
     );
-    let robust_servo_app::derived::StepsState::Ready(steps) = &app.derived.steps else {
+    let robust_servo_app::derived::StepsState::Ready(steps) = &app.derived().steps else {
         panic!("no step responses");
     };
     let amps: Vec<f64> = steps.nonlinear.iter().map(|s| s.amplitude_rev).collect();
@@ -630,14 +631,14 @@ fn each_input_recomputes_only_its_own_results() {
     h.state_mut().apply(Edit::SetOptions(opts));
     h.run();
     let app = h.state();
-    assert_eq!(app.derived.timing.what, "ribbon");
+    assert_eq!(app.derived().timing.what, "ribbon");
     assert_eq!(
-        app.derived.ribbon.is_empty(),
-        !app.session.options.show_ribbon
+        app.derived().ribbon.is_empty(),
+        !app.session().options.show_ribbon
     );
     h.state_mut().apply(Edit::SetLambda(0.3));
     h.run();
-    assert!(h.state().derived.timing.what.starts_with("lambda"));
+    assert!(h.state().derived().timing.what.starts_with("lambda"));
 }
 
 #[test]
@@ -645,8 +646,8 @@ fn the_worst_case_readouts_follow_lambda() {
     let mut h = harness(Session::default());
     let (gm, cdt) = {
         let app = h.state();
-        let m = app.derived.margins.expect("margins");
-        let cdt = app.derived.lambda_min_cdt.lambda_s().unwrap();
+        let m = app.derived().margins.expect("margins");
+        let cdt = app.derived().lambda_min_cdt.lambda_s().unwrap();
         (m.gain_margin.value.unwrap(), cdt)
     };
     // GM = lambda / lambda_min (CDT): shown to 3 digits.
@@ -657,21 +658,21 @@ fn the_worst_case_readouts_follow_lambda() {
     assert!(h.query_by_label_contains("diverges").is_none());
     // The worst member's step is computed for both views (both draw it).
     assert!(
-        matches!(&h.state().derived.steps, robust_servo_app::derived::StepsState::Ready(d) if matches!(d.worst, Some(Ok(_))))
+        matches!(&h.state().derived().steps, robust_servo_app::derived::StepsState::Ready(d) if matches!(d.worst, Some(Ok(_))))
     );
-    let mut opts = h.state().session.options.clone();
+    let mut opts = h.state().session().options.clone();
     opts.normalised_steps = true;
     h.state_mut().apply(Edit::SetOptions(opts));
     // Below lambda_min (CDT): the worst member's loop is unstable, and so is its step.
     h.state_mut().apply(Edit::SetLambda(0.15));
     h.run();
     let app = h.state();
-    let worst = app.derived.worst.expect("a worst member");
+    let worst = app.derived().worst.expect("a worst member");
     assert!(
         worst.destabilising && worst.rightmost_pole.re > 0.0,
         "{worst:?}"
     );
-    let gm = app.derived.margins.unwrap().gain_margin.value.unwrap();
+    let gm = app.derived().margins.unwrap().gain_margin.value.unwrap();
     assert!((gm - 0.15 / cdt).abs() < 1e-12 && gm < 1.0);
     assert!(h.query_by_label_contains("(unstable)").is_some());
     assert!(
@@ -691,7 +692,7 @@ fn the_worst_case_readouts_follow_lambda() {
 /// The worst phase margin the app holds, deg.
 fn app_pm(h: &egui_kittest::Harness<'static, RobustServoApp>) -> f64 {
     h.state()
-        .derived
+        .derived()
         .margins
         .unwrap()
         .phase_margin_deg
@@ -754,18 +755,18 @@ fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
     h.run();
     let app = h.state();
     assert!(app.error.is_none(), "{:?}", app.error);
-    assert_eq!(app.session.family, campaign.family);
-    assert_eq!(app.session.view, View::Steps);
+    assert_eq!(app.session().family, campaign.family);
+    assert_eq!(app.session().view, View::Steps);
     let search = DesignSearch::new(&campaign.family.uncertain_plant()).unwrap();
     let lambda_min = search.lambda_min(RobustnessTest::Disk).lambda_s().unwrap();
     // Just above the limit, on the robust side, and the readout says so.
-    let lambda = app.session.lambda_s;
+    let lambda = app.session().lambda_s;
     assert!(
         lambda > lambda_min && lambda / lambda_min - 1.0 < 1e-5,
         "{lambda}"
     );
     assert_eq!(
-        app.derived.verdicts().disk,
+        app.derived().verdicts().disk,
         robust_servo_core::analysis::Verdict::Robust
     );
     assert_eq!(report.simulated_lambda_min.disk_s, Some(lambda_min));
@@ -781,7 +782,7 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
         ..Session::default()
     });
     assert!(
-        h.state().derived.servo_limit.is_none(),
+        h.state().derived().servo_limit.is_none(),
         "not computed until asked"
     );
     h.get_by_label("Find").click();
@@ -824,7 +825,7 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
         h.state().status.as_deref(),
         Some("Servo's lambda limit: done")
     );
-    let d = &h.state().derived;
+    let d = &h.state().derived();
     let limit = d.servo_limit.as_ref().unwrap().as_ref().unwrap();
     assert_eq!(limit.rows.len(), 3);
     let cdt = d.lambda_min_cdt.lambda_s().unwrap();
@@ -861,7 +862,7 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
         .unwrap();
     h.state_mut().apply(Edit::SetFamily(family));
     h.run();
-    assert!(h.state().derived.servo_limit.is_none());
+    assert!(h.state().derived().servo_limit.is_none());
 }
 
 #[test]
@@ -890,9 +891,9 @@ fn a_family_change_discards_a_running_servo_limit() {
     }
     h.run();
     let app = h.state();
-    assert_eq!(app.derived.family(), &family);
+    assert_eq!(app.derived().family(), &family);
     assert!(
-        app.derived.servo_limit.is_none(),
+        app.derived().servo_limit.is_none(),
         "nothing entered for the new family"
     );
     assert_eq!(
@@ -908,10 +909,10 @@ fn a_family_change_discards_a_running_servo_limit() {
         rows: Vec::new(),
         small_signal_limit_s: 0.03,
     };
-    let derived = &mut h.state_mut().derived;
-    assert!(!derived.apply_servo_limit(&table2, Ok(limit.clone())));
-    assert!(derived.servo_limit.is_none());
-    assert!(derived.apply_servo_limit(&family, Ok(limit)));
+    let app = h.state_mut();
+    assert!(!app.offer_servo_limit(&table2, Ok(limit.clone())));
+    assert!(app.derived().servo_limit.is_none());
+    assert!(app.offer_servo_limit(&family, Ok(limit)));
 }
 
 #[test]
@@ -943,7 +944,7 @@ fn the_servo_limit_is_cancelled_from_its_button() {
         eprintln!("servo limit ({view:?}, {size:?}): gone {took:?} after the click on Cancel");
         assert!(took < CANCEL_BOUND, "the servo limit took {took:?} to stop");
         h.run();
-        assert!(h.state().derived.servo_limit.is_none());
+        assert!(h.state().derived().servo_limit.is_none());
         assert_eq!(
             h.state().status.as_deref(),
             Some("Servo's lambda limit: cancelled")

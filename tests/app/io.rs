@@ -88,7 +88,7 @@ fn png_export_crops_to_the_view_and_keeps_the_pixels() {
 #[test]
 fn arrivals_are_applied_like_the_native_dialogs() {
     let mut app = RobustServoApp::with_session(Session::default(), false);
-    let before = app.session.clone();
+    let before = app.session().clone();
 
     // A file the picker could not read as text: an error naming it, the state kept.
     app.receive(Arrival::Opened {
@@ -98,7 +98,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
     });
     let err = app.error.take().expect("an error is shown").to_string();
     assert!(err.contains("latin1.csv"), "{err}");
-    assert_eq!(app.session, before);
+    assert_eq!(*app.session(), before);
 
     // A malformed family: the parser's error with file and line, the state kept.
     app.receive(Arrival::Opened {
@@ -108,7 +108,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
     });
     let err = app.error.take().expect("an error is shown").to_string();
     assert!(err.contains("bad.csv") && err.contains("line 3"), "{err}");
-    assert_eq!(app.session, before);
+    assert_eq!(*app.session(), before);
 
     // A good family and a good session are applied.
     app.receive(Arrival::Opened {
@@ -117,8 +117,8 @@ fn arrivals_are_applied_like_the_native_dialogs() {
         text: Ok("label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\n".into()),
     });
     assert!(app.error.is_none(), "{:?}", app.error);
-    assert_eq!(app.session.family.members().len(), 2);
-    assert_eq!(app.derived.plant.param_box.k.hi, 2.9);
+    assert_eq!(app.session().family.members().len(), 2);
+    assert_eq!(app.derived().plant.param_box.k.hi, 2.9);
     assert_eq!(app.status.as_deref(), Some("Opened good.csv"));
 
     let saved = Session {
@@ -131,8 +131,8 @@ fn arrivals_are_applied_like_the_native_dialogs() {
         text: Ok(saved.to_json()),
     });
     assert!(app.error.is_none(), "{:?}", app.error);
-    assert_eq!(app.session, saved);
-    assert_eq!(app.derived.controller.lambda_s, 0.4);
+    assert_eq!(*app.session(), saved);
+    assert_eq!(app.derived().controller.lambda_s, 0.4);
 
     // A record for the identification (12 samples of a step).
     let mut record = String::from("t,r,u,y\n");
@@ -162,7 +162,59 @@ fn arrivals_are_applied_like_the_native_dialogs() {
         app.error.as_ref().map(ToString::to_string).as_deref(),
         Some("PNG export: nothing to export")
     );
-    assert_eq!(app.session, saved, "an export changes nothing");
+    assert_eq!(*app.session(), saved, "an export changes nothing");
+}
+
+/// A session file whose free design's controller the core refuses (read through its checking
+/// constructor) is refused whole, the error naming the file, the line and the field, and
+/// the state kept; the same file with a good controller opens as that controller.
+#[test]
+fn a_session_with_a_refused_controller_is_refused_at_its_field() {
+    use robust_servo_app::session::{Design, FreeController};
+    use robust_servo_core::analysis::ControllerKind;
+    let mut app = RobustServoApp::with_session(Session::default(), false);
+    let before = app.session().clone();
+    let good = Session {
+        design: Design::Free(FreeController::new(ControllerKind::Pd, 1.2, 0.0, 0.3, 0.0).unwrap()),
+        ..Session::default()
+    }
+    .to_json();
+    let line = good.lines().position(|l| l.contains("\"design\"")).unwrap() + 1;
+    for (from, to, why) in [
+        ("\"kp\": 1.2", "\"kp\": 0.0", "Kp and Ki are both 0"),
+        (
+            "\"ki_per_s\": 0.0",
+            "\"ki_per_s\": 0.5",
+            "a pd controller has no integral term",
+        ),
+        ("\"tf_s\": 0.0", "\"tf_s\": -0.1", "Tf = -0.1 s must be"),
+    ] {
+        assert!(good.contains(from), "{from} in {good}");
+        app.receive(Arrival::Opened {
+            kind: FileKind::SessionJson,
+            source: "bad.json".into(),
+            text: Ok(good.replace(from, to)),
+        });
+        let err = app.error.take().expect("an error is shown").to_string();
+        assert!(
+            err.starts_with(&format!("bad.json: line {line}: field `design`: "))
+                && err.contains(why)
+                && !err.contains("--"),
+            "{to}: {err}"
+        );
+        assert_eq!(*app.session(), before);
+    }
+    app.receive(Arrival::Opened {
+        kind: FileKind::SessionJson,
+        source: "good.json".into(),
+        text: Ok(good),
+    });
+    assert!(app.error.is_none(), "{:?}", app.error);
+    let Design::Free(free) = app.session().design else {
+        panic!("{:?}", app.session().design);
+    };
+    assert_eq!(free.controller().kp(), 1.2);
+    assert_eq!(app.derived().design_controller(), free.controller());
 }
 
 // File actions where no dialog can open: the reason on the message line, the path window,
@@ -360,7 +412,7 @@ fn open_family_without_a_dialog_asks_for_the_path_and_reports_each_failure() {
     let dir = temp_dir("open");
     for (w, hgt) in [(1280.0, 800.0), (1024.0, 768.0)] {
         let mut h = harness_sized(w, hgt);
-        let before = h.state().session.clone();
+        let before = h.state().session().clone();
         file_menu(&mut h, "Open family CSV...");
         let e = message(h.state());
         assert!(
@@ -393,7 +445,7 @@ fn open_family_without_a_dialog_asks_for_the_path_and_reports_each_failure() {
             Some(missing.to_str().unwrap()),
             "the typed path stays"
         );
-        assert_eq!(h.state().session, before);
+        assert_eq!(*h.state().session(), before);
 
         // A malformed family: file, line and field; the session kept.
         let bad = dir.join("bad.csv");
@@ -406,7 +458,7 @@ fn open_family_without_a_dialog_asks_for_the_path_and_reports_each_failure() {
             e.contains(&format!("{}: line 3", bad.display())) && e.contains('K'),
             "{e}"
         );
-        assert_eq!(h.state().session, before);
+        assert_eq!(*h.state().session(), before);
         assert!(h.state().path_prompt.is_some());
 
         // A good one opens, and the window closes.
@@ -421,8 +473,8 @@ fn open_family_without_a_dialog_asks_for_the_path_and_reports_each_failure() {
         h.run();
         let app = h.state();
         assert!(app.error.is_none(), "{:?}", app.error);
-        assert_eq!(app.session.family.members().len(), 2);
-        assert_eq!(app.derived.plant.param_box.k.hi, 2.9);
+        assert_eq!(app.session().family.members().len(), 2);
+        assert_eq!(app.derived().plant.param_box.k.hi, 2.9);
         assert_eq!(
             app.status.as_deref(),
             Some(format!("Opened {}", good.display()).as_str())
@@ -481,7 +533,7 @@ fn save_and_cancel_without_a_dialog() {
     let text = std::fs::read_to_string(&good).unwrap();
     assert_eq!(
         Session::from_json(&text, "s.json").unwrap(),
-        h.state().session
+        *h.state().session()
     );
     // Export curves: the same window, its own name; Cancel closes it and writes nothing.
     file_menu(&mut h, "Export curves as CSV...");

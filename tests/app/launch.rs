@@ -45,17 +45,17 @@ fn a_family_file_opens_on_the_stored_session() {
     let app = h.state();
     assert!(app.error.is_none(), "{:?}", app.error);
     let labels: Vec<&str> = app
-        .session
+        .session()
         .family
         .members()
         .iter()
         .map(|m| m.label.as_str())
         .collect();
     assert_eq!(labels, ["a", "b", "c"]);
-    assert_eq!(app.derived.plant.param_box.k.hi, 2.9);
+    assert_eq!(app.derived().plant.param_box.k.hi, 2.9);
     // The stored session's other choices stay.
     assert_eq!(
-        (app.session.lambda_s, app.session.view),
+        (app.session().lambda_s, app.session().view),
         (0.4, View::Curves)
     );
     assert_eq!(
@@ -79,12 +79,12 @@ fn a_session_file_replaces_the_stored_one_and_a_lesson_opens_on_it() {
         ..Session::default()
     };
     let h = opened(files, Some(stored.clone()));
-    assert_eq!(h.state().session, saved);
+    assert_eq!(*h.state().session(), saved);
     // Session, then the lesson at its first step (its state set).
     let lesson = temp("l.json", LESSON);
     let files = StartFiles::read(Some(&session), None, Some(&lesson)).unwrap();
     let h = opened(files, Some(stored));
-    let s = &h.state().session;
+    let s = &h.state().session();
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
     assert_eq!(s.lesson.active.as_ref().unwrap().lesson_id, "mine");
     assert_eq!((s.lambda_s, s.omega_rad_s, s.view), (0.3, 2.0, View::Steps));
@@ -93,7 +93,7 @@ fn a_session_file_replaces_the_stored_one_and_a_lesson_opens_on_it() {
     let family = temp("f2.csv", FAMILY);
     let files = StartFiles::read(Some(&session), Some(&family), None).unwrap();
     let h = opened(files, None);
-    let s = &h.state().session;
+    let s = &h.state().session();
     assert_eq!(s.family.members().len(), 3);
     assert_eq!((s.lambda_s, s.omega_rad_s), (0.5, 7.0));
 }

@@ -256,13 +256,13 @@ fn presentation_fits_both_projectors_at_every_lesson_step() {
                 h.run();
             }
             let app = h.state();
-            assert_eq!(app.session.lesson.active.as_ref().unwrap().step, i);
-            assert!(app.session.options.presentation);
+            assert_eq!(app.session().lesson.active.as_ref().unwrap().step, i);
+            assert!(app.session().options.presentation);
             assert_eq!(h.output().pixels_per_point, PRESENTATION_ZOOM);
             // The window is the projector's size in pixels.
             let window_px = h.ctx.content_rect().size() * PRESENTATION_ZOOM;
             assert!((window_px.x - size.0).abs() < 1.0 && (window_px.y - size.1).abs() < 1.0);
-            let view = app.session.view;
+            let view = app.session().view;
             views.push(view);
             // The lesson panel is open and shows the step.
             assert!(h.query_by_label(&lesson.steps[i].title).is_some());
@@ -321,7 +321,7 @@ fn the_p_key_scales_the_ui_in_the_same_frame() {
     // One frame: the key goes down (a press is a down and an up, two frames in kittest).
     h.key_down(egui::Key::P);
     h.step();
-    assert!(h.state().session.options.presentation);
+    assert!(h.state().session().options.presentation);
     assert_eq!(h.ctx.zoom_factor(), PRESENTATION_ZOOM);
     assert_eq!(h.output().pixels_per_point, PRESENTATION_ZOOM);
     let after = noted(&sink.take(), "design_scroll").expect("the design panel");
@@ -366,7 +366,7 @@ fn snapshot_presentation_on_both_projectors() {
             // The essentials of the design panel, and not the rest.
             assert!(h.query_by_label("IMC-PD design").is_some());
             assert!(h.query_by_label_contains("Last recompute").is_none());
-            match h.state().session.view {
+            match h.state().session().view {
                 View::Family => {
                     assert!(h.query_by_label("Family of plants").is_some());
                     assert!(noted(&rects, "open_record").is_some());

@@ -40,20 +40,20 @@ fn view_of(step: usize) -> View {
 fn assert_at_step(app: &RobustServoApp, i: usize) {
     let st = &paper().steps[i].state;
     let a = app
-        .session
+        .session()
         .lesson
         .active
         .as_ref()
         .expect("a lesson is open");
     assert_eq!((a.lesson_id.as_str(), a.step), ("paper", i));
-    assert_eq!(app.session.lambda_s, st.lambda_s);
-    assert_eq!(app.session.omega_rad_s, st.omega_rad_s);
-    assert_eq!(app.session.view, view_of(i));
+    assert_eq!(app.session().lambda_s, st.lambda_s);
+    assert_eq!(app.session().omega_rad_s, st.omega_rad_s);
+    assert_eq!(app.session().view, view_of(i));
     if let Some(amps) = &st.step_amplitudes_rev {
-        assert_eq!(&app.session.options.step_amplitudes_rev, amps);
+        assert_eq!(&app.session().options.step_amplitudes_rev, amps);
     }
     if let Some(n) = st.layers.normalised_steps {
-        assert_eq!(app.session.options.normalised_steps, n);
+        assert_eq!(app.session().options.normalised_steps, n);
     }
 }
 
@@ -82,15 +82,15 @@ fn next_previous_and_reset_set_each_steps_state() {
     h.state_mut().apply(Edit::SetLambda(0.4));
     h.state_mut().apply(Edit::SetOmega(9.0));
     h.run();
-    assert_eq!(h.state().session.lesson.active.as_ref().unwrap().step, 3);
-    assert_eq!(h.state().session.lambda_s, 0.4);
+    assert_eq!(h.state().session().lesson.active.as_ref().unwrap().step, 3);
+    assert_eq!(h.state().session().lambda_s, 0.4);
     h.get_by_label("Reset step").click();
     h.run();
     assert_at_step(h.state(), 3);
     // Closing leaves the state as it is and hides the panel.
     h.state_mut().apply(Edit::CloseLesson);
     h.run();
-    assert!(h.state().session.lesson.active.is_none());
+    assert!(h.state().session().lesson.active.is_none());
     assert!(h.query_by_label("Reset step").is_none());
 }
 
@@ -99,35 +99,35 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
     let mut h = harness(Session::default());
     let i = paper().find_step("design-disk").unwrap();
     go(&mut h, i);
-    let lambda_min = h.state().derived.lambda_min_disk.lambda_s().unwrap();
+    let lambda_min = h.state().derived().lambda_min_disk.lambda_s().unwrap();
     // The paper's figure (Fig. 5) within its 4 digits.
     assert!((lambda_min - 0.2635).abs() < 1e-4);
-    assert!(!h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    assert!(!h.state().derived().lesson_outcome.as_ref().unwrap().solved);
     // Left arrow: lambda down by about 1.5 % per press to a round value, from the step's 0.6 s.
     let mut presses = 0;
     let mut expected = 0.6;
-    while h.state().session.lambda_s > lambda_min * 1.02 {
+    while h.state().session().lambda_s > lambda_min * 1.02 {
         h.key_press(egui::Key::ArrowLeft);
         h.run();
         presses += 1;
         expected =
             robust_servo_app::session::key_step(expected, false, robust_servo_app::LAMBDA_KEY_STEP);
         assert!(presses < 100);
-        let o = h.state().derived.lesson_outcome.clone().unwrap();
-        if h.state().session.lambda_s > lambda_min * 1.02 {
-            assert!(!o.solved, "at {}: {o:?}", h.state().session.lambda_s);
+        let o = h.state().derived().lesson_outcome.clone().unwrap();
+        if h.state().session().lambda_s > lambda_min * 1.02 {
+            assert!(!o.solved, "at {}: {o:?}", h.state().session().lambda_s);
         }
     }
     let app = h.state();
-    let lambda = app.session.lambda_s;
+    let lambda = app.session().lambda_s;
     assert_eq!(lambda, expected, "after {presses} presses");
     assert!(
         lambda >= lambda_min,
         "{lambda} went below {lambda_min} in one step"
     );
-    let o = app.derived.lesson_outcome.as_ref().unwrap();
+    let o = app.derived().lesson_outcome.as_ref().unwrap();
     assert!(o.solved, "{o:?}");
-    assert!(app.session.lesson.is_solved("paper", "design-disk"));
+    assert!(app.session().lesson.is_solved("paper", "design-disk"));
     assert!(
         h.query_by_label_contains("Solved: the disk test just holds")
             .is_some()
@@ -135,15 +135,15 @@ fn the_disk_task_passes_and_fails_at_the_right_lambda_by_the_arrow_keys() {
     // On below lambda_min (one or two presses of 1.5 % from inside the 2 % window): the test
     // fails (the task is solved before, though).
     for _ in 0..2 {
-        if h.state().session.lambda_s >= lambda_min {
+        if h.state().session().lambda_s >= lambda_min {
             h.key_press(egui::Key::ArrowLeft);
             h.run();
         }
     }
-    let o = h.state().derived.lesson_outcome.clone().unwrap();
-    assert!(h.state().session.lambda_s < lambda_min);
+    let o = h.state().derived().lesson_outcome.clone().unwrap();
+    assert!(h.state().session().lambda_s < lambda_min);
     assert!(!o.solved && o.feedback.contains("fails"), "{o:?}");
-    assert!(h.state().session.lesson.is_solved("paper", "design-disk"));
+    assert!(h.state().session().lesson.is_solved("paper", "design-disk"));
     assert!(h.query_by_label_contains(&solved_of(1)).is_some());
 }
 
@@ -154,13 +154,13 @@ fn the_choice_task_checks_the_edge_the_analysis_finds() {
     go(&mut h, i);
     // The edge by the library's own analysis at the step's lambda and w.
     let right = {
-        let s = &h.state().session;
+        let s = h.state().session();
         let plant = s.family.uncertain_plant();
         let c = robust_servo_core::model::ImcPd::design(&plant.nominal, s.lambda_s).unwrap();
         let at = robust_servo_core::analysis::FrequencyAnalysis::new(&plant, &c, s.omega_rad_s);
         robust_servo_core::lesson::cpr_edge_kind(&at).unwrap()
     };
-    assert_eq!(h.state().session.omega_rad_s, 5.0, "the task's own w");
+    assert_eq!(h.state().session().omega_rad_s, 5.0, "the task's own w");
     let label = |p: Param| match p {
         Param::K => "K",
         Param::Tau => "tau",
@@ -172,16 +172,16 @@ fn the_choice_task_checks_the_edge_the_analysis_finds() {
         .unwrap();
     h.get_by_label(label(wrong)).click();
     h.run();
-    let o = h.state().derived.lesson_outcome.clone().unwrap();
+    let o = h.state().derived().lesson_outcome.clone().unwrap();
     assert!(!o.solved && o.feedback.starts_with("Not "), "{o:?}");
     h.get_by_label(label(right)).click();
     h.run();
-    let o = h.state().derived.lesson_outcome.clone().unwrap();
+    let o = h.state().derived().lesson_outcome.clone().unwrap();
     assert!(o.solved, "{o:?}");
     // The task is about w = 5 even when the student moves w.
     h.state_mut().apply(Edit::SetOmega(20.0));
     h.run();
-    assert!(h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    assert!(h.state().derived().lesson_outcome.as_ref().unwrap().solved);
 }
 
 #[test]
@@ -190,7 +190,7 @@ fn a_malformed_lesson_file_keeps_the_state() {
     go(&mut h, 4);
     h.state_mut().apply(Edit::SetLambda(0.33));
     h.run();
-    let before = h.state().session.clone();
+    let before = h.state().session().clone();
     let text = r#"{ "id": "mine", "title": "Mine", "steps": [
   { "id": "a", "title": "A", "section": "1", "text": "x",
     "state": { "lambda_s": 0.3, "omega_rad_s": 2, "veiw": "steps" } } ] }"#;
@@ -203,7 +203,7 @@ fn a_malformed_lesson_file_keeps_the_state() {
     });
     h.run();
     assert!(h.state().error.is_some());
-    assert_eq!(h.state().session, before, "nothing the user had is lost");
+    assert_eq!(*h.state().session(), before, "nothing the user had is lost");
     // A lesson that takes a built-in id is refused too.
     let taken = text
         .replace("\"mine\"", "\"paper\"")
@@ -213,12 +213,12 @@ fn a_malformed_lesson_file_keeps_the_state() {
         .open_lesson_json(&taken, "p.json")
         .unwrap_err();
     assert!(e.to_string().contains("built-in"), "{e}");
-    assert_eq!(h.state().session, before);
+    assert_eq!(*h.state().session(), before);
     // The good file opens at its first step, and persists with the session.
     let good = text.replace("veiw", "view");
     h.state_mut().open_lesson_json(&good, "mine.json").unwrap();
     h.run();
-    let s = &h.state().session;
+    let s = h.state().session();
     assert_eq!(s.lesson.active.as_ref().unwrap().lesson_id, "mine");
     assert_eq!((s.lambda_s, s.omega_rad_s, s.view), (0.3, 2.0, View::Steps));
     let back = Session::from_json(&s.to_json(), "saved.json").unwrap();
@@ -240,7 +240,7 @@ fn a_lesson_link_opens_its_step_in_one_edit() {
     assert_eq!(h.state().session_generation(), generation + 1);
     assert!(h.query_by_label(&paper().steps[2].title).is_some());
     // The link of this state names the step.
-    let link = share::encode(&share::ShareState::from_session(&h.state().session));
+    let link = share::encode(&share::ShareState::from_session(h.state().session()));
     assert!(link.starts_with("lesson=paper&step=3&"), "{link}");
 }
 
@@ -249,15 +249,15 @@ fn progress_survives_a_saved_session() {
     let mut h = harness(Session::default());
     let i = paper().find_step("design-cdt").unwrap();
     go(&mut h, i);
-    let lambda_min = h.state().derived.lambda_min_cdt.lambda_s().unwrap();
+    let lambda_min = h.state().derived().lambda_min_cdt.lambda_s().unwrap();
     h.state_mut().apply(Edit::SetLambda(lambda_min * 1.005));
     h.run();
-    assert!(h.state().session.lesson.is_solved("paper", "design-cdt"));
-    let json = h.state().session.to_json();
+    assert!(h.state().session().lesson.is_solved("paper", "design-cdt"));
+    let json = h.state().session().to_json();
     let restored = Session::from_json(&json, "s.json").unwrap();
     let h2 = harness(restored);
-    assert!(h2.state().session.lesson.is_solved("paper", "design-cdt"));
-    assert_eq!(h2.state().session.lesson.active.as_ref().unwrap().step, i);
+    assert!(h2.state().session().lesson.is_solved("paper", "design-cdt"));
+    assert_eq!(h2.state().session().lesson.active.as_ref().unwrap().step, i);
     assert!(h2.query_by_label(&paper().steps[i].title).is_some());
     // A session naming a step that does not exist is refused whole.
     let bad = json.replace(&format!("\"step\": {i}"), "\"step\": 99");
@@ -273,11 +273,17 @@ fn classroom_keys_sweep_hide_and_present() {
     let mut h = harness(Session::default());
     go(&mut h, 2);
     // Up / Down step w by about 5 %, Right / Left lambda by about 1.5 %, to round values.
-    let (w0, l0) = (h.state().session.omega_rad_s, h.state().session.lambda_s);
+    let (w0, l0) = (
+        h.state().session().omega_rad_s,
+        h.state().session().lambda_s,
+    );
     h.key_press(egui::Key::ArrowUp);
     h.key_press(egui::Key::ArrowRight);
     h.run();
-    let (w1, l1) = (h.state().session.omega_rad_s, h.state().session.lambda_s);
+    let (w1, l1) = (
+        h.state().session().omega_rad_s,
+        h.state().session().lambda_s,
+    );
     assert!(
         (w1 / w0 / robust_servo_app::OMEGA_KEY_STEP - 1.0).abs() < 2.6e-3,
         "{w0} -> {w1}"
@@ -288,24 +294,24 @@ fn classroom_keys_sweep_hide_and_present() {
     );
     // Space plays a sweep of w upward over the range; the value set follows each frame, and
     // w comes back when it ends.
-    let w_before = h.state().session.omega_rad_s;
+    let w_before = h.state().session().omega_rad_s;
     h.key_press(egui::Key::Space);
     h.step();
     assert!(h.state().sweep_playing());
     let mut last = 0.0;
     let mut frames = 0;
     while h.state().sweep_playing() {
-        let w = h.state().session.omega_rad_s;
+        let w = h.state().session().omega_rad_s;
         assert!(w >= last, "the sweep goes up: {w} after {last}");
-        assert_eq!(h.state().derived.at_omega.omega_rad_s, w);
+        assert_eq!(h.state().derived().at_omega.omega_rad_s, w);
         last = w;
         h.step();
         frames += 1;
         assert!(frames <= 40, "the sweep ends (8 s of 0.25 s frames)");
     }
-    let (lo, hi) = h.state().derived.omega_range_rad_s();
+    let (lo, hi) = h.state().derived().omega_range_rad_s();
     assert!(last > lo * 10.0 && last < hi, "{last}");
-    assert_eq!(h.state().session.omega_rad_s, w_before, "w is put back");
+    assert_eq!(h.state().session().omega_rad_s, w_before, "w is put back");
     // Page Down: the next step.
     h.key_press(egui::Key::PageDown);
     h.run();
@@ -318,7 +324,7 @@ fn classroom_keys_sweep_hide_and_present() {
     assert!(h.state().design_panel_hidden());
     h.key_press(egui::Key::P);
     h.run();
-    assert!(h.state().session.options.presentation);
+    assert!(h.state().session().options.presentation);
     assert_eq!(h.ctx.zoom_factor(), robust_servo_app::PRESENTATION_ZOOM);
     h.key_press(egui::Key::P);
     h.run();
@@ -350,7 +356,13 @@ fn snapshot_every_builtin_step() {
         assert_at_step(h.state(), i);
         assert!(h.query_by_label(&step.title).is_some(), "{}", step.id);
         if step.task.is_some() {
-            let fb = &h.state().derived.lesson_outcome.as_ref().unwrap().feedback;
+            let fb = &h
+                .state()
+                .derived()
+                .lesson_outcome
+                .as_ref()
+                .unwrap()
+                .feedback;
             assert!(h.query_by_label(fb).is_some(), "{}: {fb}", step.id);
         }
         crate::snapshots::mask_timing(&mut h);
@@ -363,15 +375,15 @@ fn snapshot_every_builtin_step() {
 
 /// Solves the `design-disk` step's task by the Left key, from the step's own lambda.
 fn solve_disk_task(h: &mut Harness<'static, RobustServoApp>) {
-    let lambda_min = h.state().derived.lambda_min_disk.lambda_s().unwrap();
+    let lambda_min = h.state().derived().lambda_min_disk.lambda_s().unwrap();
     let mut presses = 0;
-    while h.state().session.lambda_s > lambda_min * 1.02 {
+    while h.state().session().lambda_s > lambda_min * 1.02 {
         h.key_press(egui::Key::ArrowLeft);
         h.run();
         presses += 1;
         assert!(presses < 100);
     }
-    assert!(h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    assert!(h.state().derived().lesson_outcome.as_ref().unwrap().solved);
 }
 
 #[test]
@@ -382,7 +394,7 @@ fn solved_before_shows_only_when_a_task_is_solved_again() {
     assert!(h.query_by_label("(solved before)").is_none());
     // The first solve: the feedback says solved, and nothing says "before".
     solve_disk_task(&mut h);
-    assert!(h.state().session.lesson.is_solved("paper", "design-disk"));
+    assert!(h.state().session().lesson.is_solved("paper", "design-disk"));
     assert!(
         h.query_by_label_contains("Solved: the disk test just holds")
             .is_some()
@@ -397,7 +409,7 @@ fn solved_before_shows_only_when_a_task_is_solved_again() {
     h.get_by_label("< Previous").click();
     h.run();
     assert_at_step(h.state(), i);
-    assert!(!h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    assert!(!h.state().derived().lesson_outcome.as_ref().unwrap().solved);
     assert!(h.query_by_label("(solved before)").is_some());
     // Solved again: both.
     solve_disk_task(&mut h);
@@ -425,8 +437,8 @@ fn at_peak_step(dt: f32) -> (Harness<'static, RobustServoApp>, usize) {
 #[test]
 fn the_sweep_solves_no_task_and_puts_w_back() {
     let (mut h, _) = at_peak_step(0.05);
-    let w0 = h.state().session.omega_rad_s;
-    assert!(!h.state().derived.lesson_outcome.as_ref().unwrap().solved);
+    let w0 = h.state().session().omega_rad_s;
+    assert!(!h.state().derived().lesson_outcome.as_ref().unwrap().solved);
     // Space: the sweep plays to its end.
     h.key_press(egui::Key::Space);
     h.step();
@@ -434,8 +446,8 @@ fn the_sweep_solves_no_task_and_puts_w_back() {
     let mut frames = 0;
     while h.state().sweep_playing() {
         // The check passes while w crosses the peak: the sweep would solve the task.
-        over_the_peak |= h.state().derived.lesson_outcome.as_ref().unwrap().solved;
-        assert!(!h.state().session.lesson.is_solved("paper", "k-n-peak"));
+        over_the_peak |= h.state().derived().lesson_outcome.as_ref().unwrap().solved;
+        assert!(!h.state().session().lesson.is_solved("paper", "k-n-peak"));
         h.step();
         frames += 1;
         assert!(frames < 400, "the sweep ends");
@@ -444,9 +456,9 @@ fn the_sweep_solves_no_task_and_puts_w_back() {
     assert!(frames as f64 * 0.05 >= robust_servo_app::SWEEP_DURATION_S - 0.1);
     h.run();
     let app = h.state();
-    assert_eq!(app.session.omega_rad_s, w0, "w is back where it was");
-    assert!(!app.derived.lesson_outcome.as_ref().unwrap().solved);
-    assert!(!app.session.lesson.is_solved("paper", "k-n-peak"));
+    assert_eq!(app.session().omega_rad_s, w0, "w is back where it was");
+    assert!(!app.derived().lesson_outcome.as_ref().unwrap().solved);
+    assert!(!app.session().lesson.is_solved("paper", "k-n-peak"));
     assert!(h.query_by_label_contains(&solved_of(0)).is_some());
     assert!(h.query_by_label("(solved before)").is_none());
 
@@ -456,24 +468,24 @@ fn the_sweep_solves_no_task_and_puts_w_back() {
         h.step();
     }
     assert!(h.state().sweep_playing());
-    assert!(h.state().session.omega_rad_s != w0, "the sweep moved w");
+    assert!(h.state().session().omega_rad_s != w0, "the sweep moved w");
     h.key_press(egui::Key::Space);
     h.step();
     assert!(!h.state().sweep_playing());
     h.run();
-    assert_eq!(h.state().session.omega_rad_s, w0);
-    assert!(!h.state().session.lesson.is_solved("paper", "k-n-peak"));
+    assert_eq!(h.state().session().omega_rad_s, w0);
+    assert!(!h.state().session().lesson.is_solved("paper", "k-n-peak"));
 
     // The student's own w at the peak still solves it (Up key presses, 5 % each).
-    let peak = h.state().derived.peaks.cdt.omega_rad_s;
+    let peak = h.state().derived().peaks.cdt.omega_rad_s;
     let mut presses = 0;
-    while h.state().session.omega_rad_s < peak * 0.97 {
+    while h.state().session().omega_rad_s < peak * 0.97 {
         h.key_press(egui::Key::ArrowUp);
         h.run();
         presses += 1;
         assert!(presses < 100);
     }
-    assert!(h.state().session.lesson.is_solved("paper", "k-n-peak"));
+    assert!(h.state().session().lesson.is_solved("paper", "k-n-peak"));
 }
 
 #[test]
@@ -508,23 +520,26 @@ fn the_why_td_tau0_task_is_solved_by_dragging_the_point_off_the_imc_line() {
     go(&mut h, i);
     h.run();
     assert_at_step(h.state(), i);
-    let o = h.state().derived.lesson_outcome.clone().unwrap();
+    let o = h.state().derived().lesson_outcome.clone().unwrap();
     assert!(!o.solved && o.feedback.contains("Kp"), "{o:?}");
     let f = crate::plane::frame(&h, &sink);
     let app = h.state();
     // The line's largest robust Kc, 1/(lambda_min K0) (Eq. 18), and a PD with half as much
     // again at Kd / Kp = 0.07 s, inside the box's robust region (it reaches Kp = 3.6 there).
     let limit =
-        1.0 / (app.derived.lambda_min_cdt.lambda_s().unwrap() * app.derived.plant.nominal.k);
-    let from = f.to_screen(design_point(&app.session, &app.derived));
+        1.0 / (app.derived().lambda_min_cdt.lambda_s().unwrap() * app.derived().plant.nominal.k);
+    let from = f.to_screen(design_point(app.session(), app.derived()));
     let to = f.to_screen([1.5 * limit, 0.07 * 1.5 * limit]);
     crate::plane::drag(&mut h, from, to);
     let app = h.state();
-    let Design::Free(free) = app.session.design else {
-        panic!("the drag left the IMC-PD: {:?}", app.session.design);
+    let Design::Free(free) = app.session().design else {
+        panic!("the drag left the IMC-PD: {:?}", app.session().design);
     };
-    assert!((free.kp / (1.5 * limit) - 1.0).abs() < 0.02, "{free:?}");
-    let o = app.derived.lesson_outcome.clone().unwrap();
+    assert!(
+        (free.controller().kp() / (1.5 * limit) - 1.0).abs() < 0.02,
+        "{free:?}"
+    );
+    let o = app.derived().lesson_outcome.clone().unwrap();
     assert!(o.solved, "{o:?}");
     assert!(h.query_by_label(&o.feedback).is_some(), "{}", o.feedback);
 }

@@ -55,7 +55,7 @@ pub(crate) fn frame(h: &Harness<'static, RobustServoApp>, sink: &RectSink) -> Pl
         .unwrap_or_else(|| panic!("the plane was not drawn: {rects:?}"))
         .1;
     let app = h.state();
-    PlaneFrame::new(&app.session, &app.derived, rect)
+    PlaneFrame::new(app.session(), app.derived(), rect)
 }
 
 /// Presses at `from`, moves to `to` in ten steps, releases there.
@@ -88,16 +88,16 @@ fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
         // twice them, not robust.
         for (share, want_robust) in [(0.5, true), (2.0, false)] {
             let f = frame(&h, &sink);
-            let limit = h.state().derived.imc_line.lambda_min_cdt.unwrap();
-            let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+            let limit = h.state().derived().imc_line.lambda_min_cdt.unwrap();
+            let from = f.to_screen(design_point(h.state().session(), h.state().derived()));
             let to = f.to_screen([limit[0] * share, limit[1] * share * 0.8]);
             drag(&mut h, from, to);
             let app = h.state();
             assert!(app.error.is_none(), "{size:?}: {:?}", app.error);
-            let Design::Free(free) = app.session.design else {
+            let Design::Free(free) = app.session().design else {
                 panic!(
                     "{size:?}: the drag left the design at {:?}",
-                    app.session.design
+                    app.session().design
                 );
             };
             // The point is where the pointer let go (the frame's own inverse, within a
@@ -108,39 +108,42 @@ fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
                 (f.y_range[1] - f.y_range[0]) / f64::from(f.plot.height()),
             ];
             assert!(
-                (free.kp - want[0]).abs() <= 0.01 * per_pt[0]
-                    && (free.kd_s - want[1]).abs() <= 0.01 * per_pt[1],
+                (free.controller().kp() - want[0]).abs() <= 0.01 * per_pt[0]
+                    && (free.controller().kd() - want[1]).abs() <= 0.01 * per_pt[1],
                 "{size:?}: {free:?} vs {want:?}"
             );
             // The readouts show those gains.
             for text in [
-                format!("Kp = {:.4}", free.kp),
-                format!("Kd (s) = {:.4}", free.kd_s),
+                format!("Kp = {:.4}", free.controller().kp()),
+                format!("Kd (s) = {:.4}", free.controller().kd()),
             ] {
                 assert!(h.query_by_label(&text).is_some(), "{size:?}: no {text}");
             }
             // The verdicts are the library's for that controller, and the panel says them.
-            let c = Controller::pd(free.kp, free.kd_s, 0.0).unwrap();
+            let c = Controller::pd(free.controller().kp(), free.controller().kd(), 0.0).unwrap();
             let a = analyse_controller(&plant, &c).unwrap();
-            let v = app.derived.verdicts();
+            let v = app.derived().verdicts();
             assert_eq!(
                 (v.nominal_stable, v.disk, v.cdt),
                 (a.verdicts.nominal_stable, a.verdicts.disk, a.verdicts.cdt),
                 "{size:?}"
             );
             assert_eq!(v.cdt.is_robust(), want_robust, "{size:?}: {c:?}");
-            assert_eq!(app.derived.peaks, a.peaks);
+            assert_eq!(app.derived().peaks, a.peaks);
             let worst = a.worst_member(&plant, None).unwrap();
-            assert_eq!(app.derived.worst, Some(worst));
+            assert_eq!(app.derived().worst, Some(worst));
             let shown: Vec<_> = h.query_all_by_label(verdict_word(a.verdicts.cdt)).collect();
             assert!(
                 !shown.is_empty(),
                 "{size:?}: the CDT's verdict is not shown"
             );
             // The value set at w is the controller's.
-            let at =
-                robust_servo_core::analysis::LoopAnalysis::new(&plant, &c, app.session.omega_rad_s);
-            assert_eq!(app.derived.at_omega, at);
+            let at = robust_servo_core::analysis::LoopAnalysis::new(
+                &plant,
+                &c,
+                app.session().omega_rad_s,
+            );
+            assert_eq!(app.derived().at_omega, at);
         }
     }
 }
@@ -157,17 +160,13 @@ fn a_point_placed_outside_the_box_is_in_view_and_drags_in_its_frame() {
     for size in SIZES {
         let (h0, sink0) = harness_at(plane_session(), size, false);
         let home = frame(&h0, &sink0);
-        let limit = h0.state().derived.imc_line.lambda_min_cdt.unwrap();
+        let limit = h0.state().derived().imc_line.lambda_min_cdt.unwrap();
         // 7 and 3 times the gains of lambda_min (CDT); the box is 2.5 times them.
         let far = [7.0 * limit[0], 3.0 * limit[1]];
         let session = Session {
-            design: Design::Free(FreeController {
-                controller: ControllerKind::Pd,
-                kp: far[0],
-                ki_per_s: 0.0,
-                kd_s: far[1],
-                tf_s: 0.0,
-            }),
+            design: Design::Free(
+                FreeController::new(ControllerKind::Pd, far[0], 0.0, far[1], 0.0).unwrap(),
+            ),
             ..plane_session()
         };
         let (mut h, sink) = harness_at(session, size, false);
@@ -180,23 +179,31 @@ fn a_point_placed_outside_the_box_is_in_view_and_drags_in_its_frame() {
         // Pressed on it, dragged past the right edge, released there.
         let past = egui::pos2(f.plot.right() + 60.0, at.y);
         drag(&mut h, at, past);
-        let Design::Free(moved) = h.state().session.design else {
-            panic!("{size:?}: {:?}", h.state().session.design);
+        let Design::Free(moved) = h.state().session().design else {
+            panic!("{size:?}: {:?}", h.state().session().design);
         };
-        assert_eq!(moved.kp, f.x_range[1], "{size:?}: held at the edge");
+        assert_eq!(
+            moved.controller().kp(),
+            f.x_range[1],
+            "{size:?}: held at the edge"
+        );
         let after = frame(&h, &sink);
         assert!(after.x_range[1] >= f.x_range[1], "{size:?}: {after:?}");
-        assert!(after.plot.contains(after.to_screen([moved.kp, moved.kd_s])));
+        assert!(
+            after
+                .plot
+                .contains(after.to_screen([moved.controller().kp(), moved.controller().kd()]))
+        );
 
         // The family's own box: the point dragged past its right edge stays at the edge,
         // and the box is the same after the release.
         let (mut h, sink) = (h0, sink0);
-        let from = home.to_screen(design_point(&h.state().session, &h.state().derived));
+        let from = home.to_screen(design_point(h.state().session(), h.state().derived()));
         drag(&mut h, from, egui::pos2(home.plot.right() + 60.0, from.y));
-        let Design::Free(moved) = h.state().session.design else {
-            panic!("{size:?}: {:?}", h.state().session.design);
+        let Design::Free(moved) = h.state().session().design else {
+            panic!("{size:?}: {:?}", h.state().session().design);
         };
-        assert_eq!(moved.kp, home.x_range[1], "{size:?}");
+        assert_eq!(moved.controller().kp(), home.x_range[1], "{size:?}");
         assert_eq!(frame(&h, &sink), home, "{size:?}");
     }
 }
@@ -205,10 +212,10 @@ fn a_point_placed_outside_the_box_is_in_view_and_drags_in_its_frame() {
 fn a_press_away_from_the_point_does_not_move_it() {
     let (mut h, sink) = harness_at(plane_session(), SIZES[0], false);
     let f = frame(&h, &sink);
-    let at = f.to_screen(design_point(&h.state().session, &h.state().derived));
+    let at = f.to_screen(design_point(h.state().session(), h.state().derived()));
     let away = at + egui::vec2(80.0, -60.0);
     drag(&mut h, away, away + egui::vec2(40.0, 0.0));
-    assert_eq!(h.state().session.design, Design::ImcPd);
+    assert_eq!(h.state().session().design, Design::ImcPd);
 }
 
 #[test]
@@ -216,9 +223,9 @@ fn the_lambda_slider_moves_the_point_onto_the_imc_line() {
     for size in SIZES {
         let (mut h, sink) = harness_at(plane_session(), size, false);
         let f = frame(&h, &sink);
-        let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+        let from = f.to_screen(design_point(h.state().session(), h.state().derived()));
         drag(&mut h, from, from + egui::vec2(60.0, 30.0));
-        assert!(matches!(h.state().session.design, Design::Free(_)));
+        assert!(matches!(h.state().session().design, Design::Free(_)));
         // A click on the lambda slider, 70 % along.
         let rect = h
             .get_by_role_and_label(egui::accesskit::Role::Slider, "lambda")
@@ -229,19 +236,19 @@ fn the_lambda_slider_moves_the_point_onto_the_imc_line() {
         h.drop_at(spot);
         h.run();
         let app = h.state();
-        assert_eq!(app.session.design, Design::ImcPd, "{size:?}");
+        assert_eq!(app.session().design, Design::ImcPd, "{size:?}");
         let imc = ImcPd::design(
-            &app.session.family.uncertain_plant().nominal,
-            app.session.lambda_s,
+            &app.session().family.uncertain_plant().nominal,
+            app.session().lambda_s,
         )
         .unwrap();
-        let p = design_point(&app.session, &app.derived);
+        let p = design_point(app.session(), app.derived());
         assert_eq!(p, [imc.kc, imc.kc * imc.td_s], "{size:?}");
         assert!(h.query_by_label(&format!("Kp = {:.4}", imc.kc)).is_some());
         // The lambda path's own numbers: the curves of the family's cache.
         assert_eq!(
-            app.derived.curves,
-            app.derived.search.cache().curves(app.session.lambda_s)
+            app.derived().curves,
+            app.derived().search.cache().curves(app.session().lambda_s)
         );
     }
 }
@@ -295,8 +302,8 @@ fn snapshot_plane_after_a_drag() {
     let (mut h, sink) = harness_at(plane_session(), SIZES[0], true);
     wait_for_region(&mut h);
     let f = frame(&h, &sink);
-    let limit = h.state().derived.imc_line.lambda_min_cdt.unwrap();
-    let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+    let limit = h.state().derived().imc_line.lambda_min_cdt.unwrap();
+    let from = f.to_screen(design_point(h.state().session(), h.state().derived()));
     // Snap the target to whole points: the snapshot's point lands on the same pixels.
     let to = f.to_screen([limit[0] * 0.6, limit[1] * 0.5]).round();
     drag(&mut h, from, to);
@@ -317,12 +324,15 @@ fn snapshot_plane_after_a_drag() {
             "the frame does not show {want:?}: {texts:?}"
         );
     }
-    let Design::Free(free) = h.state().session.design else {
+    let Design::Free(free) = h.state().session().design else {
         panic!("not moved");
     };
-    assert!(h.query_by_label(&format!("Kp = {:.4}", free.kp)).is_some());
+    assert!(
+        h.query_by_label(&format!("Kp = {:.4}", free.controller().kp()))
+            .is_some()
+    );
     assert!(h.query_by_label("Free PD design").is_some());
-    assert!(h.state().derived.verdicts().cdt.is_robust());
+    assert!(h.state().derived().verdicts().cdt.is_robust());
     h.snapshot("plane_free_pd_after_drag");
 }
 
@@ -332,10 +342,10 @@ pub(crate) fn wait_for_region(h: &mut Harness<'static, RobustServoApp>) {
     let start = std::time::Instant::now();
     loop {
         let app = h.state();
-        if let Some(RegionState::Failed(e)) = app.derived.region_state() {
+        if let Some(RegionState::Failed(e)) = app.derived().region_state() {
             panic!("the region failed: {e}");
         }
-        if app.derived.current_region().is_some() && !app.region_jobs.busy() {
+        if app.derived().current_region().is_some() && !app.region_jobs.busy() {
             break;
         }
         assert!(
@@ -358,7 +368,7 @@ fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
     // The first frame started the job and says how far it is.
     assert!(h.state().region_jobs.busy());
     assert!(matches!(
-        h.state().derived.region_state(),
+        h.state().derived().region_state(),
         Some(RegionState::Computing { .. })
     ));
     assert!(
@@ -372,7 +382,7 @@ fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
     let plant = Family::table2().uncertain_plant();
     let cancel = CancelToken::new();
     let pd = region(&plant, &Plane::pd(0.0), REGION_RAYS, &cancel).unwrap();
-    let (got, _, generation) = h.state().derived.current_region().unwrap();
+    let (got, _, generation) = h.state().derived().current_region().unwrap();
     assert_eq!(*got, pd);
     let texts = painted_texts(&h);
     for want in LEGEND {
@@ -380,11 +390,11 @@ fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
     }
     // Dragging the point (within the plane) starts no job and keeps the region.
     let f = frame(&h, &sink);
-    let from = f.to_screen(design_point(&h.state().session, &h.state().derived));
+    let from = f.to_screen(design_point(h.state().session(), h.state().derived()));
     drag(&mut h, from, from + egui::vec2(-70.0, 40.0));
-    assert!(matches!(h.state().session.design, Design::Free(_)));
+    assert!(matches!(h.state().session().design, Design::Free(_)));
     assert!(!h.state().region_jobs.busy(), "a drag started a region job");
-    let (_, _, after) = h.state().derived.current_region().expect("kept");
+    let (_, _, after) = h.state().derived().current_region().expect("kept");
     assert_eq!(after, generation, "the drag recomputed the region");
     // The PI plane: its own region.
     h.get_by_label("PI (Kp, Ki)").click();
@@ -392,12 +402,12 @@ fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
     h.step();
     h.step();
     assert!(matches!(
-        h.state().derived.region_state(),
+        h.state().derived().region_state(),
         Some(RegionState::Computing { .. })
     ));
     wait_for_region(&mut h);
     let pi = region(&plant, &Plane::pi(), REGION_RAYS, &cancel).unwrap();
-    assert_eq!(*h.state().derived.current_region().unwrap().0, pi);
+    assert_eq!(*h.state().derived().current_region().unwrap().0, pi);
     // Another family: the region of its box (in the PI plane still).
     let family = Family::from_csv_str(
         "label,K,tau,theta\na,2.3,0.1,0.14\nb,2.9,0.36,0.07\nc,2.6,0.2,0.1\n",
@@ -414,6 +424,6 @@ fn the_region_is_a_job_that_a_drag_keeps_and_a_plane_or_family_change_renews() {
         &cancel,
     )
     .unwrap();
-    assert_eq!(*h.state().derived.current_region().unwrap().0, other);
+    assert_eq!(*h.state().derived().current_region().unwrap().0, other);
     assert_ne!(other, pi);
 }

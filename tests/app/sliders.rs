@@ -40,7 +40,7 @@ fn drag_and_hold(
         // A held pointer sends no events; egui still runs frames (animation, repaint).
         h.hover_at(to);
         h.step();
-        seen.push(h.state().session.lambda_s);
+        seen.push(h.state().session().lambda_s);
     }
     h.drop_at(to);
     h.run();
@@ -50,7 +50,7 @@ fn drag_and_hold(
 #[test]
 fn lambda_held_past_either_end_stays_at_that_end() {
     let mut h = harness(Session::default());
-    let range = h.state().derived.lambda_slider_range_s();
+    let range = h.state().derived().lambda_slider_range_s();
     assert!(
         (range.0 - 0.05).abs() < 1e-12 && (range.1 - 2.0).abs() < 1e-12,
         "the paper's family shows 0.05 .. 2 s, got {range:?}"
@@ -68,7 +68,7 @@ fn lambda_held_past_either_end_stays_at_that_end() {
         range.1,
         &held[..5]
     );
-    assert_eq!(h.state().derived.lambda_slider_range_s(), range);
+    assert_eq!(h.state().derived().lambda_slider_range_s(), range);
 
     // Past the left end, from the right end.
     let start = egui::pos2(rect.right() - 2.0, y);
@@ -80,7 +80,7 @@ fn lambda_held_past_either_end_stays_at_that_end() {
         range.0,
         &held[..5]
     );
-    assert_eq!(h.state().derived.lambda_slider_range_s(), range);
+    assert_eq!(h.state().derived().lambda_slider_range_s(), range);
     // The step plot's scale follows a lambda inside the range (no 1e21 labels).
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
 }
@@ -95,7 +95,7 @@ fn two_clicks_at_one_spot_give_one_value() {
         h.step();
         h.drop_at(at);
         h.run();
-        h.state().session.lambda_s
+        h.state().session().lambda_s
     };
     let first = click(&mut h, spot);
     // Elsewhere, including a drag run past the right end in between.
@@ -112,7 +112,7 @@ fn two_clicks_at_one_spot_give_one_value() {
     let second = click(&mut h, spot);
     assert_eq!(first, second, "the same spot, the same lambda");
     // And the spot means the same place on the displayed log scale.
-    let (lo, hi) = h.state().derived.lambda_slider_range_s();
+    let (lo, hi) = h.state().derived().lambda_slider_range_s();
     assert!(
         first > lo && first < (lo * hi).sqrt(),
         "30 % along: {first}"
@@ -122,15 +122,15 @@ fn two_clicks_at_one_spot_give_one_value() {
 #[test]
 fn a_link_outside_the_range_widens_it_once_and_never_during_a_drag() {
     let mut h = harness(Session::default());
-    let base = h.state().derived.lambda_slider_range_s();
+    let base = h.state().derived().lambda_slider_range_s();
     let state = ShareState {
         lambda_s: 5.0,
         ..ShareState::default()
     };
     h.state_mut().apply(Edit::ApplyLink(state));
     h.run();
-    assert_eq!(h.state().session.lambda_s, 5.0, "the link's lambda");
-    let widened = h.state().derived.lambda_slider_range_s();
+    assert_eq!(h.state().session().lambda_s, 5.0, "the link's lambda");
+    let widened = h.state().derived().lambda_slider_range_s();
     assert!(widened.1 >= 5.0 && widened.0 == base.0, "{widened:?}");
 
     // A drag past the right end stays at the widened end, which does not move.
@@ -142,12 +142,12 @@ fn a_link_outside_the_range_widens_it_once_and_never_during_a_drag() {
         60,
     );
     assert!(held.iter().all(|&l| l == widened.1), "{:?}", &held[..3]);
-    assert_eq!(h.state().derived.lambda_slider_range_s(), widened);
+    assert_eq!(h.state().derived().lambda_slider_range_s(), widened);
 
     // The next placement inside the family's range gives the family's range back.
     h.state_mut().apply(Edit::ResetSession);
     h.run();
-    assert_eq!(h.state().derived.lambda_slider_range_s(), base);
+    assert_eq!(h.state().derived().lambda_slider_range_s(), base);
 }
 
 /// Clicks into a value field, selects its text, types `text` and presses Enter.
@@ -167,19 +167,19 @@ fn type_into(h: &mut Harness<'static, RobustServoApp>, field: &str, text: &str) 
 fn lambda_and_w_can_be_typed() {
     let mut h = harness(Session::default());
     type_into(&mut h, "lambda =", "0.3");
-    assert_eq!(h.state().session.lambda_s, 0.3);
+    assert_eq!(h.state().session().lambda_s, 0.3);
     assert!(h.state().error.is_none(), "{:?}", h.state().error);
     type_into(&mut h, "w =", "12.5");
-    assert_eq!(h.state().session.omega_rad_s, 12.5);
+    assert_eq!(h.state().session().omega_rad_s, 12.5);
 
     // Beyond the slider's range but within the family's: accepted, the slider widens.
     type_into(&mut h, "lambda =", "7");
-    assert_eq!(h.state().session.lambda_s, 7.0);
-    assert!(h.state().derived.lambda_slider_range_s().1 >= 7.0);
+    assert_eq!(h.state().session().lambda_s, 7.0);
+    assert!(h.state().derived().lambda_slider_range_s().1 >= 7.0);
 
     // Beyond the family's range: refused with the range, the value kept.
     type_into(&mut h, "lambda =", "1e9");
-    assert_eq!(h.state().session.lambda_s, 7.0);
+    assert_eq!(h.state().session().lambda_s, 7.0);
     let error = h.state().error.as_ref().map(|e| e.to_string());
     assert!(
         error
@@ -188,7 +188,7 @@ fn lambda_and_w_can_be_typed() {
         "{error:?}"
     );
     type_into(&mut h, "w =", "-3");
-    assert_eq!(h.state().session.omega_rad_s, 12.5);
+    assert_eq!(h.state().session().omega_rad_s, 12.5);
     assert!(
         h.state()
             .error
@@ -198,7 +198,7 @@ fn lambda_and_w_can_be_typed() {
 
     // Not a number: the field says so, nothing changes.
     type_into(&mut h, "lambda =", "fast");
-    assert_eq!(h.state().session.lambda_s, 7.0);
+    assert_eq!(h.state().session().lambda_s, 7.0);
     assert!(h.query_by_label("not a number").is_some());
 }
 
@@ -222,7 +222,7 @@ fn key_steps_land_on_round_values_and_home_returns_to_the_default() {
     // No widget focused: the app's keys.
     h.key_press(Key::ArrowRight);
     h.run();
-    let after_right = h.state().session.lambda_s;
+    let after_right = h.state().session().lambda_s;
     assert!(
         is_round(after_right) && after_right > PAPER_LAMBDA_S,
         "{after_right}"
@@ -235,16 +235,16 @@ fn key_steps_land_on_round_values_and_home_returns_to_the_default() {
         h.key_press(Key::ArrowLeft);
         h.run();
     }
-    let l = h.state().session.lambda_s;
+    let l = h.state().session().lambda_s;
     assert!(is_round(l) && l < PAPER_LAMBDA_S, "{l}");
     h.key_press(Key::ArrowUp);
     h.run();
-    let w = h.state().session.omega_rad_s;
+    let w = h.state().session().omega_rad_s;
     assert!(is_round(w) && w > 5.0, "{w}");
     h.key_press(Key::Home);
     h.run();
-    assert_eq!(h.state().session.lambda_s, PAPER_LAMBDA_S);
-    assert_eq!(h.state().session.omega_rad_s, 5.0);
+    assert_eq!(h.state().session().lambda_s, PAPER_LAMBDA_S);
+    assert_eq!(h.state().session().omega_rad_s, 5.0);
 
     // The focused slider: its arrows step to round values too, Home to the default.
     let rect = slider_rect(&h, "lambda");
@@ -252,17 +252,17 @@ fn key_steps_land_on_round_values_and_home_returns_to_the_default() {
     h.step();
     h.drop_at(rect.center());
     h.run();
-    let clicked = h.state().session.lambda_s;
+    let clicked = h.state().session().lambda_s;
     h.key_press(Key::ArrowRight);
     h.run();
-    let stepped = h.state().session.lambda_s;
+    let stepped = h.state().session().lambda_s;
     assert!(
         is_round(stepped) && stepped > clicked,
         "{clicked} -> {stepped}"
     );
     h.key_press(Key::Home);
     h.run();
-    assert_eq!(h.state().session.lambda_s, PAPER_LAMBDA_S);
+    assert_eq!(h.state().session().lambda_s, PAPER_LAMBDA_S);
 }
 
 #[test]
@@ -307,8 +307,8 @@ fn every_snap_lands_on_the_robust_side_at_the_limit() {
         h.get_by_label_contains(button).click();
         h.run();
         let app = h.state();
-        let lambda_min = app.derived.lambda_min(test).lambda_s().unwrap();
-        let lambda = app.session.lambda_s;
+        let lambda_min = app.derived().lambda_min(test).lambda_s().unwrap();
+        let lambda = app.session().lambda_s;
         assert!(
             lambda > lambda_min && lambda / lambda_min - 1.0 < 1e-5,
             "{lambda} just above {lambda_min}"
@@ -317,7 +317,7 @@ fn every_snap_lands_on_the_robust_side_at_the_limit() {
             (lambda - reference).abs() < 2e-4,
             "{lambda} vs the paper's {reference}"
         );
-        let verdicts = app.derived.verdicts();
+        let verdicts = app.derived().verdicts();
         let verdict = match test {
             RobustnessTest::Disk => verdicts.disk,
             RobustnessTest::Cdt => verdicts.cdt,
@@ -325,8 +325,8 @@ fn every_snap_lands_on_the_robust_side_at_the_limit() {
         assert_eq!(verdict, Verdict::Robust);
         // The peak this test bounds reads 1 to four decimals, and is below 1.
         let peak = match test {
-            RobustnessTest::Disk => app.derived.peaks.disk.value,
-            RobustnessTest::Cdt => app.derived.peaks.cdt.value,
+            RobustnessTest::Disk => app.derived().peaks.disk.value,
+            RobustnessTest::Cdt => app.derived().peaks.cdt.value,
         };
         assert!(peak < 1.0 && peak > 1.0 - 1e-4, "peak {peak}");
         assert!(

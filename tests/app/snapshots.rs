@@ -205,7 +205,7 @@ fn app_paper_defaults() {
 #[test]
 fn app_below_lambda_min_cdt() {
     let mut h = harness(session(0.18, 13.0, View::Overview));
-    let d = &h.state().derived;
+    let d = &h.state().derived();
     assert!(
         d.peaks.cdt.value > 1.0,
         "lambda 0.18 is below lambda_min (CDT)"
@@ -391,9 +391,9 @@ fn steps_normalised_below_lambda_min_cdt() {
     let mut s = session(0.15, 13.0, View::Steps);
     s.options.normalised_steps = true;
     let mut h = harness(s);
-    let worst = h.state().derived.worst.expect("a worst member");
+    let worst = h.state().derived().worst.expect("a worst member");
     assert!(worst.destabilising);
-    let robust_servo_app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
+    let robust_servo_app::derived::StepsState::Ready(steps) = &h.state().derived().steps else {
         panic!("no steps");
     };
     let y = &steps
@@ -422,7 +422,7 @@ fn steps_raw_below_lambda_min_cdt() {
     // scaled to 1 rev grows out of the plot ("diverges" where it leaves), the band around each
     // amplitude, the y range the stable curves'.
     let mut h = harness(session(0.19, 13.0, View::Steps));
-    let robust_servo_app::derived::StepsState::Ready(steps) = &h.state().derived.steps else {
+    let robust_servo_app::derived::StepsState::Ready(steps) = &h.state().derived().steps else {
         panic!("no steps");
     };
     assert!(steps.raw_view.worst_diverges_at.is_some());
@@ -452,7 +452,7 @@ fn plane_region_paper_defaults() {
         .expect("the plane was drawn")
         .1;
     let app = h.state();
-    let f = PlaneFrame::new(&app.session, &app.derived, rect);
+    let f = PlaneFrame::new(app.session(), app.derived(), rect);
     let plant = Family::table2().uncertain_plant();
     let reg = region(&plant, &Plane::pd(0.0), REGION_RAYS, &CancelToken::new()).unwrap();
     let texts = painted_texts(&h);
@@ -474,8 +474,8 @@ fn plane_region_paper_defaults() {
             .map(|p| f.to_screen(*p)),
     );
     marks.push(f.to_screen(robust_servo_app::panels::plane::design_point(
-        &app.session,
-        &app.derived,
+        app.session(),
+        app.derived(),
     )));
     let o = f.to_screen([0.0, 0.0]);
     let far = f.to_screen(imc.direction);

@@ -39,7 +39,7 @@ fn harness_at(session: Session, size: (f32, f32)) -> (Harness<'static, RobustSer
 }
 
 fn steps(h: &Harness<'static, RobustServoApp>) -> StepsData {
-    match &h.state().derived.steps {
+    match &h.state().derived().steps {
         StepsState::Ready(d) => (**d).clone(),
         StepsState::NotAvailable(why) => panic!("no steps: {why}"),
     }
@@ -122,7 +122,7 @@ fn stable_extent(d: &StepsData, normalised: bool) -> (f64, f64) {
 /// the stable curves' height beyond them, else up to the edge it leaves by; the range never
 /// grows past that; the marker sits on the last point drawn. Returns whether it left.
 fn assert_diverging_worst(h: &Harness<'static, RobustServoApp>, normalised: bool) -> bool {
-    let worst = h.state().derived.worst.expect("a worst member");
+    let worst = h.state().derived().worst.expect("a worst member");
     assert!(worst.destabilising, "{worst:?}");
     let d = steps(h);
     let unit = d.worst.as_ref().expect("its step").as_ref().unwrap();
@@ -214,7 +214,7 @@ fn the_raw_view_draws_the_worst_member_below_lambda_min_cdt() {
 #[test]
 fn above_lambda_min_cdt_the_worst_step_is_drawn_whole() {
     let (h, _) = harness_at(session(0.265, View::Steps, false), SIZES[0]);
-    assert!(!h.state().derived.worst.unwrap().destabilising);
+    assert!(!h.state().derived().worst.unwrap().destabilising);
     let d = steps(&h);
     let unit = d.worst.as_ref().unwrap().as_ref().unwrap();
     assert!(d.raw_view.worst_diverges_at.is_none());
@@ -235,8 +235,8 @@ fn the_band_toggle_changes_the_raw_plot() {
         });
     h.run();
     let band_key = "family band (linear)";
-    let amplitudes = h.state().session.options.step_amplitudes_rev.len();
-    assert!(h.state().session.options.show_linear_band);
+    let amplitudes = h.state().session().options.step_amplitudes_rev.len();
+    assert!(h.state().session().options.show_linear_band);
     assert_eq!(steps(&h).raw_view.bands.len(), amplitudes);
     assert!(h.query_by_label(band_key).is_some());
     let frame = plot_transform(&h, STEP_PLOT_ID).frame().shrink(2.0);
@@ -244,7 +244,7 @@ fn the_band_toggle_changes_the_raw_plot() {
     h.get_by_label("linear family band").click();
     h.run();
     h.run();
-    assert!(!h.state().session.options.show_linear_band);
+    assert!(!h.state().session().options.show_linear_band);
     assert!(steps(&h).raw_view.bands.is_empty());
     assert!(h.query_by_label(band_key).is_none());
     let without = h.render().expect("rendered");
@@ -353,7 +353,7 @@ fn the_curve_legend_stays_off_the_curves_last_third() {
             }
         }
         assert!(legend.is_positive(), "{size:?}: no legend entries found");
-        let d = &h.state().derived;
+        let d = &h.state().derived();
         let (w_lo, w_hi) = d.omega_range_rad_s();
         let curves: Vec<Vec<[f64; 2]>> = [
             |p: &robust_servo_core::analysis::CurvePoint| p.t0_l,
@@ -402,12 +402,12 @@ fn the_normalised_box_redraws_without_recomputing() {
     let before = steps(&h);
     h.get_by_label("normalised").click();
     h.run();
-    assert!(h.state().session.options.normalised_steps);
+    assert!(h.state().session().options.normalised_steps);
     let after = steps(&h);
     assert_eq!(after.normalised_view, before.normalised_view);
     assert_eq!(after.raw_view, before.raw_view);
-    let mut derived = robust_servo_app::derived::Derived::new(&h.state().session).unwrap();
-    let mut s = h.state().session.clone();
+    let mut derived = robust_servo_app::derived::Derived::new(h.state().session()).unwrap();
+    let mut s = h.state().session().clone();
     s.options.normalised_steps = false;
     assert!(!derived.update(&s).unwrap(), "nothing to recompute");
     // The normalised view draws the worst member's unit step.
@@ -437,20 +437,8 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
     // A gentle PI, and a PD at three times the gains of lambda_min (CDT) with Kd/Kp below tau0,
     // which is not robust (its worst member diverges).
     for free in [
-        FreeController {
-            controller: ControllerKind::Pi,
-            kp: 0.5,
-            ki_per_s: 0.2,
-            kd_s: 0.0,
-            tf_s: 0.0,
-        },
-        FreeController {
-            controller: ControllerKind::Pd,
-            kp: 6.0,
-            ki_per_s: 0.0,
-            kd_s: 1.1,
-            tf_s: 0.0,
-        },
+        FreeController::new(ControllerKind::Pi, 0.5, 0.2, 0.0, 0.0).unwrap(),
+        FreeController::new(ControllerKind::Pd, 6.0, 0.0, 1.1, 0.0).unwrap(),
     ] {
         // Opened with the design in the session, and set by the edit a plane drag emits from
         // the IMC-PD.
@@ -470,7 +458,7 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
         let app = h.state();
         assert!(app.error.is_none(), "{:?}", app.error);
         let d = steps(&h);
-        let c = free.controller().unwrap();
+        let c = free.controller();
         let servo = ServoParams::default();
         for s in &d.nonlinear {
             let want = simulate_step_nonlinear_controller(
@@ -535,11 +523,11 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
         // no notice says the steps are not simulated.
         let title = format!(
             "Step responses under {} Kp = {:.4}, Ki = {:.4} 1/s, Kd = {:.4} s, Tf = {:.4} s",
-            free.controller.name().to_uppercase(),
-            free.kp,
-            free.ki_per_s,
-            free.kd_s,
-            free.tf_s
+            free.kind().name().to_uppercase(),
+            free.controller().kp(),
+            free.controller().ki(),
+            free.controller().kd(),
+            free.controller().tf_s()
         );
         assert!(h.query_by_label(&title).is_some(), "no title {title}");
         let first = d.nonlinear[0].response.as_ref().unwrap();

@@ -30,7 +30,7 @@ use num_complex::Complex64;
 use robust_servo_core::analysis::controller_analysis::ControllerMargins;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::region::RegionRunner;
-use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
+use robust_servo_core::analysis::{BoundaryPolyline, ImcLine, Plane, Region};
 use robust_servo_core::analysis::{
     Conservatism, Controller, ControllerAnalysis, Curves, DesignSearch, FamilyMargins,
     LoopAnalysis, NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts, WorstMember,
@@ -170,51 +170,6 @@ pub struct FreeAnalysis {
     pub analysis: ControllerAnalysis,
 }
 
-/// The IMC-PD line of the PD plane (Kp, Kd): its points at round lambdas of the slider's range
-/// and at both lambda_min.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct ImcLine {
-    /// (lambda s, [Kp, Kd]).
-    pub ticks: Vec<(f64, [f64; 2])>,
-    pub lambda_min_cdt: Option<[f64; 2]>,
-    pub lambda_min_disk: Option<[f64; 2]>,
-}
-
-/// The round lambdas of the plane's ticks: 1, 2 and 5 times powers of ten.
-const TICK_MANTISSAS: [f64; 3] = [1.0, 2.0, 5.0];
-
-impl ImcLine {
-    /// The line's points for a family: ticks at 1-2-5 lambdas within `range_s`.
-    fn new(plant: &UncertainPlant, range_s: (f64, f64), lambda_min: [LambdaMin; 2]) -> Self {
-        let point = |lambda_s: f64| {
-            ImcPd::design(&plant.nominal, lambda_s).ok().map(|c| {
-                let c = Controller::imc_pd(&c);
-                [c.kp(), c.kd()]
-            })
-        };
-        let (lo, hi) = range_s;
-        let mut ticks = Vec::new();
-        let mut decade = 10f64.powi(lo.log10().floor() as i32);
-        while decade <= hi {
-            for m in TICK_MANTISSAS {
-                let lambda_s = m * decade;
-                if (lo..=hi).contains(&lambda_s)
-                    && let Some(p) = point(lambda_s)
-                {
-                    ticks.push((lambda_s, p));
-                }
-            }
-            decade *= 10.0;
-        }
-        let at = |m: LambdaMin| m.lambda_s().filter(|l| *l > 0.0).and_then(point);
-        Self {
-            ticks,
-            lambda_min_disk: at(lambda_min[0]),
-            lambda_min_cdt: at(lambda_min[1]),
-        }
-    }
-}
-
 /// Everything computed from the session.
 pub struct Derived {
     // The inputs these results belong to (lambda: the controller's, w: at_omega's).
@@ -352,11 +307,7 @@ pub struct PlaneRegion {
 pub fn design_plane(design: &Design) -> Plane {
     match design {
         Design::ImcPd => Plane::pd(0.0),
-        Design::Free(f) => match f.controller {
-            ControllerKind::Pd => Plane::pd(f.tf_s),
-            ControllerKind::Pi => Plane::pi(),
-            ControllerKind::Pid => Plane::pid(f.ki_per_s, f.tf_s),
-        },
+        Design::Free(f) => f.plane(),
     }
 }
 
@@ -428,10 +379,12 @@ impl Derived {
         )
         .map_err(AppError::from);
         let controller = ImcPd::design(&plant.nominal, session.lambda_s)?;
+        let (lo, hi) = display_lambda_range_s(&plant, &[]);
         let imc_line = ImcLine::new(
             &plant,
-            display_lambda_range_s(&plant, &[]),
-            [lambda_min_disk, lambda_min_cdt],
+            [lo, hi],
+            lambda_min_cdt.lambda_s(),
+            lambda_min_disk.lambda_s(),
         );
         let DesignResults {
             free,
@@ -915,7 +868,7 @@ fn design_results(
         }
         Design::Free(f) => {
             let plant = search.plant();
-            let controller = f.controller().map_err(crate::session::SessionError::from)?;
+            let controller = f.controller();
             controller
                 .check_loop(plant)
                 .map_err(crate::session::SessionError::from)?;

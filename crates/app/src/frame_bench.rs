@@ -75,13 +75,14 @@ pub fn drag_plane_point(
     let kp = 1.0 / (drag_lambda_s(i, frames) * n.k);
     let f = i as f64 / (frames.max(2) - 1) as f64;
     let td_s = n.tau * (1.0 + 0.3 * (std::f64::consts::TAU * f).sin());
-    crate::session::FreeController {
-        controller: robust_servo_core::analysis::ControllerKind::Pd,
+    crate::session::FreeController::new(
+        robust_servo_core::analysis::ControllerKind::Pd,
         kp,
-        ki_per_s: 0.0,
-        kd_s: td_s * kp,
-        tf_s: 0.0,
-    }
+        0.0,
+        td_s * kp,
+        0.0,
+    )
+    .expect("a PD with Kp > 0")
 }
 
 /// Runs `frames` frames of a drag of the design point in the controller plane (the plane view

@@ -38,6 +38,8 @@ pub mod edits;
 pub mod effects;
 pub mod error;
 pub mod frame_bench;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod headless;
 pub mod io;
 pub mod jobs;
 #[cfg(not(target_arch = "wasm32"))]
@@ -151,8 +153,11 @@ impl Sweep {
 
 /// The app: the session, what derives from it, and the UI-only state.
 pub struct RobustServoApp {
-    pub session: Session,
-    pub derived: Derived,
+    /// What the user chose; [`RobustServoApp::edit`] is its one writer.
+    session: Session,
+    /// What the library computed from it, brought up to date by each edit and by the jobs'
+    /// results.
+    derived: Derived,
     /// What the shell handed in.
     pub platform: Platform,
     family_editor: FamilyEditor,
@@ -427,6 +432,26 @@ impl RobustServoApp {
         if let Some(sweep) = self.sweep.take() {
             actions.push(Edit::SetOmega(sweep.omega_before_rad_s));
         }
+    }
+
+    /// The session (written only through [`RobustServoApp::edit`]).
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The results computed from the session.
+    pub fn derived(&self) -> &Derived {
+        &self.derived
+    }
+
+    /// Offers the servo's lambda limit computed for `family`, as its job delivers it: taken
+    /// where `family` is still the session's ([`Derived::apply_servo_limit`]).
+    pub fn offer_servo_limit(
+        &mut self,
+        family: &robust_servo_core::model::Family,
+        result: Result<derived::ServoLimit, AppError>,
+    ) -> bool {
+        self.derived.apply_servo_limit(family, result)
     }
 
     /// Whether a sweep of w is playing.

@@ -5,7 +5,7 @@
 //! [`Session::validate`] checks it whole before it replaces anything: a session that does not
 //! validate never reaches [`crate::derived::Derived`].
 
-use robust_servo_core::analysis::{Controller, ControllerError, ControllerKind};
+use robust_servo_core::analysis::{Controller, ControllerError, ControllerKind, Plane};
 use robust_servo_core::lesson::{Highlight, Lesson, LessonError, Step};
 use robust_servo_core::model::Param;
 use robust_servo_core::model::{Family, ModelError, UncertainPlant};
@@ -72,6 +72,26 @@ impl SessionError {
             SessionError::Lesson(_) => &["lesson", "custom"],
             _ => return None,
         })
+    }
+}
+
+/// A session file's error `e` at the line and field of `text` it is about, or in the file.
+fn in_file(text: &str, source: &str, e: SessionError) -> SessionError {
+    let file = source.to_string();
+    match e
+        .field()
+        .and_then(|path| line_of_field(text, path).map(|line| (path.join("."), line)))
+    {
+        Some((field, line)) => SessionError::InField {
+            file,
+            line,
+            field,
+            error: Box::new(e),
+        },
+        None => SessionError::InFile {
+            file,
+            error: Box::new(e),
+        },
     }
 }
 
@@ -364,61 +384,131 @@ pub enum Design {
     Free(FreeController),
 }
 
-/// A free PD, PI or PID design point: C(s) = Kp + Ki/s + Kd s/(Tf s + 1). Plain numbers,
-/// checked by [`FreeController::controller`] (and so by [`Session::validate`]).
+/// A free PD, PI or PID design point: the core's checked controller C(s) = Kp + Ki/s +
+/// Kd s/(Tf s + 1) and the kind of plane it is a point of (a PID at Ki = 0 is a point of the
+/// PID plane). Built only by its checking constructors, serde's included: a session file or a
+/// link never holds a controller the core refuses.
+///
+/// Its JSON: `{"controller": "pd", "kp": 1.45, "kd_s": 0.36}` (`ki_per_s`, `kd_s`, `tf_s`
+/// left out are 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "FreeControllerFields", into = "FreeControllerFields")]
 pub struct FreeController {
-    /// Which plane it lives in: `pd` (Kp, Kd), `pi` (Kp, Ki) or `pid` ((Kp, Kd) at its Ki).
-    pub controller: ControllerKind,
-    /// Proportional gain Kp, V/rev.
-    pub kp: f64,
-    /// Integral gain Ki, V/(rev s).
-    #[serde(default)]
-    pub ki_per_s: f64,
-    /// Derivative gain Kd, V s/rev.
-    #[serde(default)]
-    pub kd_s: f64,
-    /// Derivative filter time constant Tf, s.
-    #[serde(default)]
-    pub tf_s: f64,
+    kind: ControllerKind,
+    controller: Controller,
 }
 
-impl FreeController {
-    /// The checked controller (a term the kind lacks must be 0).
-    pub fn controller(&self) -> Result<Controller, ControllerError> {
-        Controller::of_kind(
-            self.controller,
-            self.kp,
-            self.ki_per_s,
-            self.kd_s,
-            self.tf_s,
-        )
-    }
+/// A free design point's JSON before it is checked (the session file's field names).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FreeControllerFields {
+    /// Which plane it lives in: `pd` (Kp, Kd), `pi` (Kp, Ki) or `pid` ((Kp, Kd) at its Ki).
+    controller: ControllerKind,
+    /// Proportional gain Kp, V/rev.
+    kp: f64,
+    /// Integral gain Ki, V/(rev s).
+    #[serde(default)]
+    ki_per_s: f64,
+    /// Derivative gain Kd, V s/rev.
+    #[serde(default)]
+    kd_s: f64,
+    /// Derivative filter time constant Tf, s.
+    #[serde(default)]
+    tf_s: f64,
+}
 
-    /// Its kind and gains as the views' titles name it: `PD Kp = 1.4496, Ki = 0.0000 1/s,
-    /// Kd = 0.3728 s, Tf = 0.0000 s`.
-    pub fn describe(&self) -> String {
-        format!(
-            "{} Kp = {:.4}, Ki = {:.4} 1/s, Kd = {:.4} s, Tf = {:.4} s",
-            self.controller.name().to_uppercase(),
-            self.kp,
-            self.ki_per_s,
-            self.kd_s,
-            self.tf_s
-        )
+impl TryFrom<FreeControllerFields> for FreeController {
+    type Error = ControllerError;
+    fn try_from(f: FreeControllerFields) -> Result<Self, ControllerError> {
+        Self::new(f.controller, f.kp, f.ki_per_s, f.kd_s, f.tf_s)
     }
+}
 
-    /// The design point of a controller (its own kind's plane).
-    pub fn of(kind: ControllerKind, c: &Controller) -> Self {
+impl From<FreeController> for FreeControllerFields {
+    fn from(f: FreeController) -> Self {
+        let c = f.controller;
         Self {
-            controller: kind,
+            controller: f.kind,
             kp: c.kp(),
             ki_per_s: c.ki(),
             kd_s: c.kd(),
             tf_s: c.tf_s(),
         }
     }
+}
+
+impl FreeController {
+    /// The design point of kind `kind` with these gains, checked
+    /// ([`Controller::of_kind`]: a term the kind lacks must be 0).
+    pub fn new(
+        kind: ControllerKind,
+        kp: f64,
+        ki_per_s: f64,
+        kd_s: f64,
+        tf_s: f64,
+    ) -> Result<Self, ControllerError> {
+        Ok(Self {
+            kind,
+            controller: Controller::of_kind(kind, kp, ki_per_s, kd_s, tf_s)?,
+        })
+    }
+
+    /// The design point at `point` of `plane` ([`Plane::controller_at`]).
+    pub fn at(plane: &Plane, point: [f64; 2]) -> Result<Self, ControllerError> {
+        Ok(Self {
+            kind: plane.controller_kind(),
+            controller: plane.controller_at(point)?,
+        })
+    }
+
+    /// A controller as the design point of its own kind's plane.
+    pub fn of(c: &Controller) -> Self {
+        Self {
+            kind: c.kind(),
+            controller: *c,
+        }
+    }
+
+    /// The design point of `c` in the plane of kind `kind` through it ([`Plane::of`]): the
+    /// gains that plane lacks dropped.
+    pub fn onto(kind: ControllerKind, c: &Controller) -> Result<Self, ControllerError> {
+        let plane = Plane::of(kind, c);
+        Self::at(&plane, plane.point_of(c))
+    }
+
+    /// Which plane it lives in.
+    pub fn kind(&self) -> ControllerKind {
+        self.kind
+    }
+
+    /// The checked controller.
+    pub fn controller(&self) -> Controller {
+        self.controller
+    }
+
+    /// The plane it is a point of.
+    pub fn plane(&self) -> Plane {
+        Plane::of(self.kind, &self.controller)
+    }
+
+    /// Its coordinates in its plane.
+    pub fn point(&self) -> [f64; 2] {
+        self.plane().point_of(&self.controller)
+    }
+}
+
+/// Why the design of a session file is refused, where it is its controller (serde reads the
+/// design through [`FreeController`]'s checking constructor, so the whole file fails to
+/// parse; the design read alone says why).
+fn design_refusal(text: &str) -> Option<ControllerError> {
+    let value: serde_json::Value = serde_json::from_str(text).ok()?;
+    let mut design = value.get("design")?.as_object()?.clone();
+    if design.remove("mode")?.as_str()? != "free" {
+        return None;
+    }
+    let fields: FreeControllerFields =
+        serde_json::from_value(serde_json::Value::Object(design)).ok()?;
+    FreeController::try_from(fields).err()
 }
 
 impl Design {
@@ -473,28 +563,14 @@ impl Session {
     /// Reads a session JSON file; checks it fully before it replaces anything.
     pub fn from_json(text: &str, source: &str) -> Result<Self, SessionError> {
         let session: Session =
-            serde_json::from_str(text).map_err(|e| SessionError::NotASession {
-                file: source.to_string(),
-                message: e.to_string(),
+            serde_json::from_str(text).map_err(|e| match design_refusal(text) {
+                Some(refused) => in_file(text, source, SessionError::Controller(refused)),
+                None => SessionError::NotASession {
+                    file: source.to_string(),
+                    message: e.to_string(),
+                },
             })?;
-        session.validate().map_err(|e| {
-            let file = source.to_string();
-            match e
-                .field()
-                .and_then(|path| line_of_field(text, path).map(|line| (path.join("."), line)))
-            {
-                Some((field, line)) => SessionError::InField {
-                    file,
-                    line,
-                    field,
-                    error: Box::new(e),
-                },
-                None => SessionError::InFile {
-                    file,
-                    error: Box::new(e),
-                },
-            }
-        })?;
+        session.validate().map_err(|e| in_file(text, source, e))?;
         Ok(session)
     }
 
@@ -521,7 +597,7 @@ impl Session {
             });
         }
         if let Design::Free(f) = &self.design {
-            f.controller()?.check_loop(&plant)?;
+            f.controller().check_loop(&plant)?;
         }
         if let Some(b) = self.nyquist_box
             && !(b.center_re.is_finite() && b.center_im.is_finite() && b.units_per_point > 0.0)
@@ -539,13 +615,9 @@ mod tests {
     #[test]
     fn a_free_design_round_trips_and_old_files_load_as_the_imc_pd() {
         let session = Session {
-            design: Design::Free(FreeController {
-                controller: ControllerKind::Pid,
-                kp: 1.2,
-                ki_per_s: 0.3,
-                kd_s: 0.25,
-                tf_s: 0.01,
-            }),
+            design: Design::Free(
+                FreeController::new(ControllerKind::Pid, 1.2, 0.3, 0.25, 0.01).unwrap(),
+            ),
             view: View::Plane,
             ..Session::default()
         };
@@ -604,13 +676,9 @@ mod tests {
     #[test]
     fn a_bad_design_is_refused_at_its_line_and_field() {
         let good = Session {
-            design: Design::Free(FreeController {
-                controller: ControllerKind::Pd,
-                kp: 1.0,
-                ki_per_s: 0.0,
-                kd_s: 0.3,
-                tf_s: 0.0,
-            }),
+            design: Design::Free(
+                FreeController::new(ControllerKind::Pd, 1.0, 0.0, 0.3, 0.0).unwrap(),
+            ),
             ..Session::default()
         }
         .to_json();

@@ -110,8 +110,9 @@ pub fn encode(state: &ShareState) -> String {
         view_name(state.view)
     );
     if let Design::Free(f) = &state.design {
-        out.push_str(&format!("&controller={}&kp={}", f.controller.name(), f.kp));
-        for (key, value) in [("ki", f.ki_per_s), ("kd", f.kd_s), ("tf", f.tf_s)] {
+        let c = f.controller();
+        out.push_str(&format!("&controller={}&kp={}", f.kind().name(), c.kp()));
+        for (key, value) in [("ki", c.ki()), ("kd", c.kd()), ("tf", c.tf_s())] {
             if value != 0.0 {
                 out.push_str(&format!("&{key}={value}"));
             }
@@ -239,13 +240,16 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
         (None, [None, None, None, None]) => Design::ImcPd,
         (None, _) => return Err("'kp', 'ki', 'kd' and 'tf' need a 'controller'".into()),
         (Some(_), [None, ..]) => return Err("'controller' needs a 'kp'".into()),
-        (Some(kind), [Some(kp), ki, kd, tf]) => Design::Free(FreeController {
-            controller: kind,
-            kp,
-            ki_per_s: ki.unwrap_or(0.0),
-            kd_s: kd.unwrap_or(0.0),
-            tf_s: tf.unwrap_or(0.0),
-        }),
+        (Some(kind), [Some(kp), ki, kd, tf]) => Design::Free(
+            FreeController::new(
+                kind,
+                kp,
+                ki.unwrap_or(0.0),
+                kd.unwrap_or(0.0),
+                tf.unwrap_or(0.0),
+            )
+            .map_err(|e| crate::session::SessionError::Controller(e).to_string())?,
+        ),
     };
     let state = ShareState {
         family: family.unwrap_or(defaults.family),
@@ -468,20 +472,9 @@ mod tests {
     #[test]
     fn a_free_design_point_round_trips_and_bad_ones_are_refused() {
         use robust_servo_core::analysis::ControllerKind;
-        let pid = FreeController {
-            controller: ControllerKind::Pid,
-            kp: 1.0 / 3.0,
-            ki_per_s: 0.25,
-            kd_s: 0.1 + 0.2,
-            tf_s: 0.01,
-        };
-        let pd = FreeController {
-            controller: ControllerKind::Pd,
-            kp: 1.2,
-            ki_per_s: 0.0,
-            kd_s: 0.4,
-            tf_s: 0.0,
-        };
+        let pid =
+            FreeController::new(ControllerKind::Pid, 1.0 / 3.0, 0.25, 0.1 + 0.2, 0.01).unwrap();
+        let pd = FreeController::new(ControllerKind::Pd, 1.2, 0.0, 0.4, 0.0).unwrap();
         for free in [pid, pd] {
             let state = ShareState {
                 design: Design::Free(free),

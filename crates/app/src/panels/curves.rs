@@ -66,7 +66,7 @@ fn show_fit(
         }
         let title = match session.design.free() {
             None => format!("Robustness over w at lambda = {:.4} s", session.lambda_s),
-            Some(f) => format!("Robustness over w under {}", f.describe()),
+            Some(f) => format!("Robustness over w under {:.4}", f.controller()),
         };
         ui.strong(title).on_hover_text(hover);
         if presentation {

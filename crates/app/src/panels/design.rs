@@ -18,10 +18,7 @@ const SLIDER_NAME_ROOM: f32 = 56.0;
 pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &mut Actions) {
     match session.design.free() {
         None => ui.heading("IMC-PD design"),
-        Some(f) => ui.heading(format!(
-            "Free {} design",
-            f.controller.name().to_uppercase()
-        )),
+        Some(f) => ui.heading(format!("Free {} design", f.kind().name().to_uppercase())),
     };
     ui.spacing_mut().slider_width = if session.options.presentation {
         SLIDER_WIDTH.min(ui.available_width() - SLIDER_NAME_ROOM)

@@ -21,11 +21,13 @@
 //! that it holds still under a drag; a drag is held inside it.
 
 use super::{Actions, Edit, label_tip, palette};
-use crate::derived::{Derived, RegionState};
+use crate::derived::{Derived, RegionState, design_plane};
 use crate::render::region_fill::{GpuVertex, PlaneWindow, RegionCallback, region_mesh};
 use crate::session::{Design, FreeController, Session};
 use eframe::egui::{self, Color32, RichText, Stroke};
-use robust_servo_core::analysis::{ControllerKind, RegionSet, RobustGainMargin, Verdict};
+use robust_servo_core::analysis::{
+    ControllerError, ControllerKind, Plane, PlaneKind, RegionSet, RobustGainMargin, Verdict,
+};
 use std::sync::Arc;
 
 /// The id of the plane's buffers in the region renderer.
@@ -53,55 +55,30 @@ pub fn plane_kind(session: &Session) -> ControllerKind {
     session
         .design
         .free()
-        .map_or(ControllerKind::Pd, |f| f.controller)
+        .map_or(ControllerKind::Pd, |f| f.kind())
 }
 
-/// The plane's axis names with units.
-pub fn axis_names(kind: ControllerKind) -> (&'static str, &'static str) {
-    match kind {
-        ControllerKind::Pi => ("Kp", "Ki (1/s)"),
-        ControllerKind::Pd | ControllerKind::Pid => ("Kp", "Kd (s)"),
-    }
+/// The plane's axis names ([`Plane::axes`]) with units.
+pub fn axis_names(plane: &Plane) -> (&'static str, &'static str) {
+    let with_unit = |name: &'static str| match name {
+        "Ki" => "Ki (1/s)",
+        "Kd" => "Kd (s)",
+        other => other,
+    };
+    let [x, y] = plane.axes();
+    (with_unit(x), with_unit(y))
 }
 
-/// The plane's coordinates of the design in effect: (Kp, Kd), or (Kp, Ki) in the PI plane.
+/// The plane's coordinates of the design in effect ([`Plane::point_of`]): (Kp, Kd), or
+/// (Kp, Ki) in the PI plane.
 pub fn design_point(session: &Session, derived: &Derived) -> [f64; 2] {
-    let c = derived.design_controller();
-    match plane_kind(session) {
-        ControllerKind::Pi => [c.kp(), c.ki()],
-        _ => [c.kp(), c.kd()],
-    }
+    design_plane(&session.design).point_of(&derived.design_controller())
 }
 
-/// The free design point at plane coordinates `p`, the other terms kept (Tf, and the PID
-/// plane's Ki).
-pub fn free_at(session: &Session, derived: &Derived, p: [f64; 2]) -> FreeController {
-    let c = derived.design_controller();
-    let kind = plane_kind(session);
-    let tf_s = c.tf_s();
-    match kind {
-        ControllerKind::Pd => FreeController {
-            controller: kind,
-            kp: p[0],
-            ki_per_s: 0.0,
-            kd_s: p[1],
-            tf_s,
-        },
-        ControllerKind::Pi => FreeController {
-            controller: kind,
-            kp: p[0],
-            ki_per_s: p[1],
-            kd_s: 0.0,
-            tf_s: 0.0,
-        },
-        ControllerKind::Pid => FreeController {
-            controller: kind,
-            kp: p[0],
-            ki_per_s: c.ki(),
-            kd_s: p[1],
-            tf_s,
-        },
-    }
+/// The free design point at plane coordinates `p` of the design's plane, the plane's other
+/// terms kept (Tf, and the PID plane's Ki): [`Plane::controller_at`], or why it is refused.
+pub fn free_at(session: &Session, p: [f64; 2]) -> Result<FreeController, ControllerError> {
+    FreeController::at(&design_plane(&session.design), p)
 }
 
 /// The map between the plane's gains and the screen.
@@ -120,9 +97,8 @@ impl PlaneFrame {
     /// extent to spare. A point inside the box never widens it, so a drag held to the box's
     /// edge stays at the edge.
     pub fn new(session: &Session, derived: &Derived, rect: egui::Rect) -> Self {
-        let kind = plane_kind(session);
         let point = design_point(session, derived);
-        let (x_max, y_max) = box_extent(derived, kind);
+        let (x_max, y_max) = box_extent(derived, &design_plane(&session.design));
         let range = |max: f64| [-BOX_BELOW_ZERO * max, max];
         Self {
             plot: plot_rect(rect),
@@ -188,7 +164,7 @@ fn fit_extent(max: f64, p: f64) -> f64 {
 
 /// The view's extent on each axis: a multiple of the IMC-PD's gains at lambda_min (CDT), or
 /// at the home lambda where there is none.
-fn box_extent(derived: &Derived, kind: ControllerKind) -> (f64, f64) {
+fn box_extent(derived: &Derived, plane: &Plane) -> (f64, f64) {
     let line = &derived.imc_line;
     let limit = line
         .lambda_min_cdt
@@ -198,12 +174,9 @@ fn box_extent(derived: &Derived, kind: ControllerKind) -> (f64, f64) {
             [c.kc, c.kc * c.td_s]
         });
     let x_max = BOX_OVER_LIMIT * limit[0];
-    let y_max = match kind {
-        ControllerKind::Pi => {
-            // Ki's scale: Kp over the family's slowest nominal time scale.
-            let n = &derived.plant.nominal;
-            x_max / (n.tau + n.theta).max(f64::MIN_POSITIVE)
-        }
+    let y_max = match plane.kind {
+        // Ki's scale: the plane's own ([`Plane::axis_scale`]).
+        PlaneKind::Pi => x_max * plane.axis_scale(&derived.plant)[1],
         _ => BOX_OVER_LIMIT * limit[1],
     };
     let ok = |v: f64| if v.is_finite() && v > 0.0 { v } else { 1.0 };
@@ -238,7 +211,8 @@ pub fn show(
     actions: &mut Actions,
 ) {
     let kind = plane_kind(session);
-    controls(ui, session, derived, kind, actions);
+    let plane = design_plane(&session.design);
+    controls(ui, session, derived, &plane, actions);
     let available = ui.available_rect_before_wrap();
     let rect = egui::Rect::from_min_max(
         available.min,
@@ -278,8 +252,9 @@ pub fn show(
         && let Some(pos) = response.interact_pointer_pos()
     {
         let p = frame.clamp(frame.from_screen(pos));
-        let free = free_at(session, derived, p);
-        if session.design.free() != Some(&free) {
+        if let Ok(free) = free_at(session, p)
+            && session.design.free() != Some(&free)
+        {
             actions.push(Edit::SetDesign(Design::Free(free)));
         }
     }
@@ -292,7 +267,7 @@ pub fn show(
     if gpu {
         fill_region(ui, &painter, &frame, derived, dark);
     }
-    draw_axes(&painter, &frame, kind, ui.visuals());
+    draw_axes(&painter, &frame, &plane, ui.visuals());
     outline_region(&painter, &frame, derived, dark);
     if kind == ControllerKind::Pd {
         draw_imc_line(&painter, &frame, derived, dark);
@@ -322,8 +297,8 @@ pub fn show(
         match kept {
             Some(r) if r.at == at => r,
             _ => {
-                let margin = free_at(session, derived, at)
-                    .controller()
+                let margin = free_at(session, at)
+                    .map(|f| f.controller())
                     .map_err(|e| e.to_string())
                     .and_then(|c| derived.ray_margin(&c).map_err(|e| e.to_string()));
                 let r = HoverReadout { at, margin };
@@ -332,7 +307,7 @@ pub fn show(
             }
         }
     });
-    let (x_name, y_name) = axis_names(kind);
+    let (x_name, y_name) = axis_names(&plane);
     let text = match &readout {
         Some(r) => format!(
             "{x_name} {:.4}, {y_name} {:.4}: {}",
@@ -513,9 +488,10 @@ fn controls(
     ui: &mut egui::Ui,
     session: &Session,
     derived: &Derived,
-    kind: ControllerKind,
+    plane: &Plane,
     actions: &mut Actions,
 ) {
+    let kind = plane.controller_kind();
     let c = derived.design_controller();
     ui.horizontal_wrapped(|ui| {
         ui.strong("Controller plane").on_hover_text(
@@ -528,18 +504,10 @@ fn controls(
             (ControllerKind::Pid, "PID (Kp, Kd) at Ki"),
         ] {
             let on = k == kind && (session.design.free().is_some() || k == ControllerKind::Pd);
-            if ui.selectable_label(on, label).clicked() && k != kind {
-                let free = FreeController {
-                    controller: k,
-                    kp: c.kp(),
-                    ki_per_s: if k == ControllerKind::Pd { 0.0 } else { c.ki() },
-                    kd_s: if k == ControllerKind::Pi { 0.0 } else { c.kd() },
-                    tf_s: if k == ControllerKind::Pi {
-                        0.0
-                    } else {
-                        c.tf_s()
-                    },
-                };
+            if ui.selectable_label(on, label).clicked()
+                && k != kind
+                && let Ok(free) = FreeController::onto(k, &c)
+            {
                 actions.push(Edit::SetDesign(Design::Free(free)));
             }
         }
@@ -553,7 +521,7 @@ fn controls(
         }
     });
     ui.horizontal_wrapped(|ui| {
-        let (x_name, y_name) = axis_names(kind);
+        let (x_name, y_name) = axis_names(plane);
         let p = design_point(session, derived);
         label_tip(
             ui,
@@ -572,12 +540,10 @@ fn controls(
                 .add(egui::DragValue::new(&mut ki).speed(0.01))
                 .labelled_by(label.id)
                 .changed()
-                && let Some(f) = session.design.free()
+                && session.design.free().is_some()
+                && let Ok(free) = FreeController::at(&Plane::pid(ki, plane.tf_s), p)
             {
-                actions.push(Edit::SetDesign(Design::Free(FreeController {
-                    ki_per_s: ki,
-                    ..*f
-                })));
+                actions.push(Edit::SetDesign(Design::Free(free)));
             }
         }
         if kind != ControllerKind::Pi {
@@ -591,12 +557,8 @@ fn controls(
                 )
                 .labelled_by(label.id)
                 .changed()
+                && let Ok(free) = FreeController::at(&Plane { tf_s, ..*plane }, p)
             {
-                let p = design_point(session, derived);
-                let free = FreeController {
-                    tf_s,
-                    ..free_at(session, derived, p)
-                };
                 actions.push(Edit::SetDesign(Design::Free(free)));
             }
         }
@@ -624,12 +586,7 @@ fn ticks(range: [f64; 2]) -> Vec<f64> {
     (first..=last).map(|i| i as f64 * step).collect()
 }
 
-fn draw_axes(
-    painter: &egui::Painter,
-    frame: &PlaneFrame,
-    kind: ControllerKind,
-    visuals: &egui::Visuals,
-) {
+fn draw_axes(painter: &egui::Painter, frame: &PlaneFrame, plane: &Plane, visuals: &egui::Visuals) {
     let text = visuals.text_color();
     let grid = visuals.weak_text_color().gamma_multiply(0.3);
     let axis = Stroke::new(1.0, visuals.weak_text_color());
@@ -680,7 +637,7 @@ fn draw_axes(
         ],
         axis,
     );
-    let (x_name, y_name) = axis_names(kind);
+    let (x_name, y_name) = axis_names(plane);
     painter.text(
         frame.plot.right_bottom() + egui::vec2(0.0, 16.0),
         egui::Align2::RIGHT_TOP,

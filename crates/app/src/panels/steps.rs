@@ -79,7 +79,7 @@ pub fn show(
                  under the digital IMC-PD, and the linear loops (Section 4, Fig. 7).",
             ),
             Some(f) => (
-                format!("Step responses under {}", f.describe()),
+                format!("Step responses under {:.4}", f.controller()),
                 "The simulated nonlinear servo (dead zone, friction, backlash; Section 2.1.1) \
                  under the design point as the rig runs it (backward Euler, its derivative \
                  filter, anti-windup at the drive's saturation), and the linear loops under \

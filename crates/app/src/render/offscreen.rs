@@ -13,6 +13,23 @@ pub struct Offscreen {
     pub render_state: egui_wgpu::RenderState,
 }
 
+/// Why a headless frame could not be drawn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OffscreenError {
+    /// No wgpu adapter, not even a software one.
+    #[error("no GPU adapter found (wgpu: {0})")]
+    NoAdapter(String),
+    /// The app ran no pass.
+    #[error("no frame")]
+    NoFrame,
+    /// The GPU did not finish the frame.
+    #[error("GPU wait failed: {0}")]
+    GpuWait(String),
+    /// The frame could not be copied back from the GPU.
+    #[error("readback: {0}")]
+    Readback(String),
+}
+
 /// An RGBA8 image, rows top to bottom.
 pub struct RgbaFrame {
     pub width: u32,
@@ -22,7 +39,7 @@ pub struct RgbaFrame {
 
 impl Offscreen {
     /// Creates a headless device (no window, no surface). Errors when no adapter is found.
-    pub fn new() -> Result<Self, String> {
+    pub fn new() -> Result<Self, OffscreenError> {
         let setup = egui_wgpu::WgpuSetup::without_display_handle();
         let instance = pollster::block_on(setup.new_instance());
         let config = egui_wgpu::WgpuConfiguration {
@@ -35,7 +52,7 @@ impl Offscreen {
             None,
             egui_wgpu::RendererOptions::PREDICTABLE,
         ))
-        .map_err(|e| format!("no GPU adapter found (wgpu: {e})"))?;
+        .map_err(|e| OffscreenError::NoAdapter(e.to_string()))?;
         {
             let mut renderer = render_state.renderer.write();
             super::install(
@@ -81,7 +98,7 @@ impl Offscreen {
         view: Option<crate::session::View>,
         width_px: u32,
         height_px: u32,
-    ) -> Result<RgbaFrame, String> {
+    ) -> Result<RgbaFrame, OffscreenError> {
         let ctx = egui::Context::default();
         // The frame is width x height pixels whatever the app's zoom (presentation mode):
         // the screen in points is the pixels divided by the zoom the app set.
@@ -107,7 +124,7 @@ impl Offscreen {
             });
             last = Some(out);
         }
-        let mut out = last.ok_or("no frame")?;
+        let mut out = last.ok_or(OffscreenError::NoFrame)?;
         let bg = ctx
             .global_style()
             .visuals
@@ -128,7 +145,7 @@ impl Offscreen {
         ctx: &egui::Context,
         output: &mut egui::FullOutput,
         clear: wgpu::Color,
-    ) -> Result<RgbaFrame, String> {
+    ) -> Result<RgbaFrame, OffscreenError> {
         let rs = &self.render_state;
         self.upload_textures(output);
         let mut renderer = rs.renderer.write();
@@ -198,7 +215,7 @@ fn read_back(
     queue: &wgpu::Queue,
     texture: &wgpu::Texture,
     format: wgpu::TextureFormat,
-) -> Result<RgbaFrame, String> {
+) -> Result<RgbaFrame, OffscreenError> {
     let (width, height) = (texture.width(), texture.height());
     let unpadded = width as usize * 4;
     let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
@@ -237,14 +254,14 @@ fn read_back(
             submission_index: Some(index),
             timeout: Some(WAIT_TIMEOUT),
         })
-        .map_err(|e| format!("GPU wait failed: {e}"))?;
+        .map_err(|e| OffscreenError::GpuWait(e.to_string()))?;
     receiver
         .recv()
-        .map_err(|e| format!("readback: {e}"))?
-        .map_err(|e| format!("readback: {e}"))?;
+        .map_err(|e| OffscreenError::Readback(e.to_string()))?
+        .map_err(|e| OffscreenError::Readback(e.to_string()))?;
     let data = slice
         .get_mapped_range()
-        .map_err(|e| format!("readback: {e}"))?;
+        .map_err(|e| OffscreenError::Readback(e.to_string()))?;
     let bgra = matches!(
         format,
         wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
