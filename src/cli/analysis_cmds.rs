@@ -5,6 +5,7 @@ use super::{
     parse_omega_range, parse_points, write_out,
 };
 use crate::cli::report::{AnalyzeReport, ValueSetReport, first_null, to_json_text};
+use crate::cli::text::lambda_min_text;
 use robust_servo_core::analysis::{Design, OmegaGrid, analyse};
 use robust_servo_core::model::{Family, UncertainPlant, load_family, nominal_stability_limit};
 use std::io::Write;
@@ -26,7 +27,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
     if args.json {
         return write_out(out, &to_json_text(&AnalyzeReport::new(&up, &a)));
     }
-    let g = robust_servo_core::analysis::design::format_4;
+    let g = super::text::format_4;
     let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
     // The design's lines: the IMC-PD with its nominal limit and lambda_min per test, or the
     // controller with its robust gain margin and intervals.
@@ -45,8 +46,8 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
                     "UNSTABLE"
                 },
             ),
-            format!("; lambda_min = {}", m.disk.describe()),
-            format!("; lambda_min = {}", m.cdt.describe()),
+            format!("; lambda_min = {}", lambda_min_text(&m.disk)),
+            format!("; lambda_min = {}", lambda_min_text(&m.cdt)),
             String::new(),
         ),
         _ => {
@@ -69,13 +70,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
                 .collect();
             (
                 format!(
-                    "Controller {}: Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s\n\
-                     Nominal loop: {}\n",
-                    c.kind().name().to_uppercase(),
-                    g(c.kp()),
-                    g(c.ki()),
-                    g(c.kd()),
-                    g(c.tf_s()),
+                    "Controller {c}\nNominal loop: {}\n",
                     if v.nominal_stable {
                         "stable"
                     } else {
@@ -269,14 +264,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
          L0 = {:.4} {:+.4}j, |T0| = {:.4}, l(w) = {:.4} (disk radius {:.4}{})\n\
          Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
         match &design {
-            Design::Free(c) => format!(
-                "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-                c.kind().name().to_uppercase(),
-                c.kp(),
-                c.ki(),
-                c.kd(),
-                c.tf_s()
-            ),
+            Design::Free(c) => c.to_string(),
             Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
         },
         if report.wrapped {

@@ -48,14 +48,7 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let at = match &design {
         Design::ImcPd(c) => format!("at lambda = {} s", c.lambda_s),
-        Design::Free(c) => format!(
-            "under {} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-            c.kind().name().to_uppercase(),
-            c.kp(),
-            c.ki(),
-            c.kd(),
-            c.tf_s()
-        ),
+        Design::Free(c) => format!("under {c}"),
     };
     write_out(out, &worst_text(&at, &report, &search.plant().nominal))
 }
@@ -110,14 +103,7 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
     let report = MarginsReport::new(&design, &m);
     let design = match &design {
         Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
-        Design::Free(c) => format!(
-            "{} Kp = {}, Ki = {} 1/s, Kd = {} s, Tf = {} s",
-            c.kind().name().to_uppercase(),
-            c.kp(),
-            c.ki(),
-            c.kd(),
-            c.tf_s()
-        ),
+        Design::Free(c) => c.to_string(),
     };
     if args.json {
         return write_out(out, &to_json_text(&report));
@@ -196,8 +182,8 @@ pub fn conservatism_cmd(args: &ConservatismArgs, out: &mut dyn Write) -> Result<
     // A number in seconds, or why there is none.
     let l = |m: robust_servo_core::analysis::LambdaMin| {
         m.lambda_s().map_or_else(
-            || m.describe(),
-            |l| format!("{} s", robust_servo_core::analysis::design::format_4(l)),
+            || super::text::lambda_min_text(&m),
+            |l| format!("{} s", super::text::format_4(l)),
         )
     };
     let text = format!(

@@ -35,7 +35,7 @@ use robust_servo_core::analysis::{
     Analysis, Conservatism, Controller, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis,
     RobustGainMargin, ValueSet, Verdicts, WorstMember, analyse_with_curves, conservatism, gain_ray,
 };
-use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
+use robust_servo_core::analysis::{BoundaryPolyline, ImcLine, Plane, Region};
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
 use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant};
@@ -160,51 +160,6 @@ impl Stopwatch {
     }
     fn elapsed_ms(&self) -> Option<f64> {
         Some(self.start.elapsed().as_secs_f64() * 1e3)
-    }
-}
-
-/// The IMC-PD line of the PD plane (Kp, Kd): its points at round lambdas of the slider's range
-/// and at both lambda_min.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct ImcLine {
-    /// (lambda s, [Kp, Kd]).
-    pub ticks: Vec<(f64, [f64; 2])>,
-    pub lambda_min_cdt: Option<[f64; 2]>,
-    pub lambda_min_disk: Option<[f64; 2]>,
-}
-
-/// The round lambdas of the plane's ticks: 1, 2 and 5 times powers of ten.
-const TICK_MANTISSAS: [f64; 3] = [1.0, 2.0, 5.0];
-
-impl ImcLine {
-    /// The line's points for a family: ticks at 1-2-5 lambdas within `range_s`.
-    fn new(plant: &UncertainPlant, range_s: (f64, f64), lambda_min: [LambdaMin; 2]) -> Self {
-        let point = |lambda_s: f64| {
-            ImcPd::design(&plant.nominal, lambda_s).ok().map(|c| {
-                let c = Controller::imc_pd(&c);
-                [c.kp(), c.kd()]
-            })
-        };
-        let (lo, hi) = range_s;
-        let mut ticks = Vec::new();
-        let mut decade = 10f64.powi(lo.log10().floor() as i32);
-        while decade <= hi {
-            for m in TICK_MANTISSAS {
-                let lambda_s = m * decade;
-                if (lo..=hi).contains(&lambda_s)
-                    && let Some(p) = point(lambda_s)
-                {
-                    ticks.push((lambda_s, p));
-                }
-            }
-            decade *= 10.0;
-        }
-        let at = |m: LambdaMin| m.lambda_s().filter(|l| *l > 0.0).and_then(point);
-        Self {
-            ticks,
-            lambda_min_disk: at(lambda_min[0]),
-            lambda_min_cdt: at(lambda_min[1]),
-        }
     }
 }
 
@@ -342,11 +297,7 @@ pub struct PlaneRegion {
 pub fn design_plane(design: &Design) -> Plane {
     match design {
         Design::ImcPd => Plane::pd(0.0),
-        Design::Free(f) => match f.controller {
-            ControllerKind::Pd => Plane::pd(f.tf_s),
-            ControllerKind::Pi => Plane::pi(),
-            ControllerKind::Pid => Plane::pid(f.ki_per_s, f.tf_s),
-        },
+        Design::Free(f) => f.plane(),
     }
 }
 
@@ -397,10 +348,12 @@ impl Derived {
         )
         .map_err(AppError::from);
         let controller = ImcPd::design(&plant.nominal, session.lambda_s)?;
+        let (lo, hi) = display_lambda_range_s(&plant, &[]);
         let imc_line = ImcLine::new(
             &plant,
-            display_lambda_range_s(&plant, &[]),
-            [lambda_min_disk, lambda_min_cdt],
+            [lo, hi],
+            lambda_min_cdt.lambda_s(),
+            lambda_min_disk.lambda_s(),
         );
         let design = core_design(&search, session.lambda_s, &session.design)?;
         let (analysis, curves) = analyse_with_curves(&search, &design)?;
@@ -816,7 +769,7 @@ pub fn core_design(
     match design {
         Design::ImcPd => Ok(CoreDesign::imc_pd(search, lambda_s)?),
         Design::Free(f) => {
-            let controller = f.controller().map_err(crate::session::SessionError::from)?;
+            let controller = f.controller();
             controller
                 .check_loop(search.plant())
                 .map_err(crate::session::SessionError::from)?;
