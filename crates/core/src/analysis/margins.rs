@@ -126,15 +126,21 @@ impl Serialize for MarginReason {
     }
 }
 
+/// A margin's maximum this close to its limit 1, relative, is the limit
+/// ([`FamilyMargin::at_least_its_limit`]).
+const LIMIT_REL: f64 = 1e-12;
+
 impl FamilyMargin {
-    /// `self` where its value is >= 1 (or infinite), else 1 as the limit `reason`
+    /// `self` where its value is above 1 by more than [`LIMIT_REL`] (or infinite), else 1 as the limit `reason`
     /// ([`MarginReason::MsAtInfinity`], [`MarginReason::MtAtZero`]): a maximum over the frequencies of |S| or |T| of
     /// a loop whose members are all stable is never below its limit at w -> infinity (|S| -> 1,
     /// the loop strictly proper) or w -> 0 (|T(0)| = 1, the loop integrating), which no grid
     /// reaches.
     pub(super) fn at_least_its_limit(self, reason: MarginReason) -> Self {
         match self.value {
-            Some(v) if v < 1.0 => Self {
+            // A maximum within rounding of the limit (|T| -> 1 from below computes as 1 + 1 ulp
+            // at low frequency) is the limit.
+            Some(v) if v < 1.0 + LIMIT_REL => Self {
                 value: Some(1.0),
                 omega_rad_s: None,
                 plant: None,
