@@ -125,8 +125,18 @@ fn check_drag(up: &UncertainPlant, c: &Controller) -> Result<(), TestCaseError> 
         disk_max = disk_max.max(at.t0_abs * at.l_mult);
         cdt_max = cdt_max.max(at.cpr.k_n);
     }
-    let at_disk = FrequencyAnalysis::with_controller(up, c, a.peaks.disk.omega_rad_s);
-    let at_cdt = FrequencyAnalysis::with_controller(up, c, a.peaks.cdt.omega_rad_s);
+    // A peak at w = 0 is the curve's w -> 0 limit, which its search followed until flat to
+    // 1e-12: the value at the lowest frequency examined.
+    let at_peak = |p: &robust_servo_core::analysis::Peak| {
+        let w = if p.omega_rad_s > 0.0 {
+            p.omega_rad_s
+        } else {
+            p.range_rad_s[0]
+        };
+        FrequencyAnalysis::with_controller(up, c, w)
+    };
+    let at_disk = at_peak(&a.peaks.disk);
+    let at_cdt = at_peak(&a.peaks.cdt);
     if a.event.is_none() {
         prop_assert!(
             close(a.peaks.disk.value, at_disk.t0_abs * at_disk.l_mult, 1e-9),

@@ -6,7 +6,9 @@
 //!   (other families: tiny and huge parameters, zero delays, one member), [`analysis_edges`],
 //!   [`analysis_worst`], [`analysis_conservatism`]; any controller: [`controller_oracle`]
 //!   (PD, PI, PID over random boxes against Newton poles of sampled members, the gain ray's
-//!   interval ends), [`controller_drag`] (one dragged controller's analysis and margins
+//!   interval ends), [`engines_agree`] (the IMC-PD through both engines: the same ranges, peaks,
+//!   w -> 0 limits, verdicts and margins; the closed-form limits against the value set),
+//!   [`controller_drag`] (one dragged controller's analysis and margins
 //!   against slow paths without its shortcuts), [`region_oracle`] (the region of robust controllers against gain rays,
 //!   the design search and the members' poles);
 //! * simulation: [`sim_linear`], [`sim_controller`] (any PD, PI or PID on the rig and the
@@ -29,6 +31,7 @@ mod analysis_worst;
 mod cancel_jobs;
 mod controller_drag;
 mod controller_oracle;
+mod engines_agree;
 mod ident_campaign;
 mod ident_record;
 mod ident_recovery;

@@ -11,16 +11,23 @@
 //!   sets) iff g = 1 lies in one of the ray's robustly stable intervals. The robust gain margin
 //!   is that interval's upper end. For the IMC-PD of lambda, the ray through it is the IMC line
 //!   (g = lambda / lambda'), so lambda_min (CDT) = lambda / margin.
-//! * The peaks max_w |T0| l and max_w k_N are taken on a log grid over the family's and the
-//!   controller's frequencies (the lowest 1e-2 / T, T the slowest time scale; the highest where
-//!   the loop-magnitude bound of every member falls to 0.01, above which both quantities are
-//!   below 0.0203, as in [`super::frequency`]), refined by Brent's search (golden sections with
-//!   parabolic steps, to the bracket 40 golden sections leave), with the frequencies
-//!   of the nominal's crossings and of the ray's boundary members added; where the CDT fails
-//!   with a stable nominal, a member whose loop passes through -1 is found on the trace and its
-//!   frequency added too (-1 lies in V and in the disk there, so both peaks are >= 1). The disk
-//!   test's verdict is its peak < 1 (and, since the disk holds V, never robust where the CDT is
-//!   not).
+//! * The peaks max_w |T0| l and max_w k_N are searched by the IMC engine's rule
+//!   ([`super::design`], [`super::frequency`]), so that on an IMC-PD both engines examine the
+//!   same frequencies and give the same numbers: the family's grid, continued above to where
+//!   every member's |L| is below 0.01 ([`tail_rad_s`], above which both quantities are below
+//!   0.0203; w_hi(lambda) for the IMC-PD) and below to 1e-2 / T_c where the controller's
+//!   slowest time scale T_c is slower than the family's, and with an integral term to below
+//!   every member's gain crossover ([`peak_range_rad_s`]); then below a decade at a time while
+//!   the maximum sits on the lowest point, and where the curve still rises when it is flat to
+//!   1e-12 (or after [`MAX_LOW_DECADES`]) the peak is its w -> 0 limit in closed form
+//!   ([`low_frequency_limit`]), reported at w = 0. The best local maxima are refined by Brent's
+//!   search (golden sections with parabolic steps, to the bracket 40 golden sections leave),
+//!   with the frequencies of the nominal's crossings and of the ray's boundary members added,
+//!   and k_N is evaluated at the vertices' crossings of the negative real axis too
+//!   ([`vertex_crossovers`]); where the CDT fails with a stable nominal, a member whose loop
+//!   passes through -1 is found on the trace and its frequency added too (-1 lies in V and in
+//!   the disk there, so both peaks are >= 1). The disk test's verdict is its peak < 1 (and,
+//!   since the disk holds V, never robust where the CDT is not).
 //! * The worst member: at the k_N peak (or a given w), the box point at the critical
 //!   perturbation point (Eq. 33); where the box is not robust, among that one, the member through
 //!   -1 and the members at the ends of the trace's component holding 1, the one whose rightmost
@@ -52,8 +59,9 @@
 //!   so far, or that V1 misses the unit circle, it is not evaluated exactly, as for the lambda
 //!   path ([`super::margins`]); the frequencies where the maximum is likely (the nominal's
 //!   largest |S| or |T|, the k_N peak) are evaluated first, and at each frequency only the edges
-//!   whose own bound reaches the best so far. The refinements (Brent's search, as for the peaks)
-//!   are evaluated in the loop's own frame.
+//!   whose own bound reaches the best so far. The margins' refinements (Brent's search, as for
+//!   the peaks) are evaluated in the loop's own frame; the peaks' searches off the lattice in the
+//!   unit frame, as on it (the frame the IMC engine reads there, its l(w) bit for bit).
 //!
 //! Assumptions: the loop is strictly proper ([`Controller::check_loop`]) and the box connected.
 
@@ -64,8 +72,10 @@ use super::curves::{
     CurveCache, CurvePoint, UnitFrame, controller_curves, critical_reach, unit_controller,
 };
 use super::design::{
-    DesignSearch, GOLDEN_ITERATIONS, Peak, Peaks, REFINED_CANDIDATES, refine_maxima_brent,
+    DesignSearch, GOLDEN_ITERATIONS, MAX_LOW_DECADES, Peak, Peaks, REFINED_CANDIDATES, argmax,
+    prepend_decade, refine_maxima_brent,
 };
+use super::frequency::{LOW_FACTOR, TAIL_FACTOR};
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
 use super::geometry::Modulus;
 use super::margins::{
@@ -86,9 +96,8 @@ use std::borrow::Cow;
 
 /// Points per decade of the lattice where no family grid defines it.
 const POINTS_PER_DECADE: f64 = 200.0;
-/// Where every member's |L| is below this, neither test can reach 1 (see the module docs).
-const TAIL_MAGNITUDE: f64 = 0.01;
-/// The weakest member's |L| at the lower end of the range, at least ([`peak_range_rad_s`]).
+/// The weakest member's |L| at the lower end of the margins' range, at least
+/// ([`below_crossovers_rad_s`]).
 const LOW_END_MAGNITUDE: f64 = 4.0;
 /// Points per decade of the scan for a vertex's gain crossovers, 12 % apart in w (a PID's
 /// lead can lift |L| back over 1; two crossings closer than a step are not seen here, the
@@ -118,34 +127,189 @@ pub struct ControllerAnalysis {
     /// A member whose loop passes through -1 (frequency, member), where the CDT fails with a
     /// stable nominal.
     pub event: Option<(f64, PlantParams)>,
-    /// The frequencies the peaks were searched over, rad/s.
+    /// The frequencies the peaks were searched over, rad/s (both searches together, as
+    /// [`Peaks::omega_range_rad_s`]).
     pub omega_range_rad_s: [f64; 2],
+    /// The frequencies the margins and the vertices' gain crossovers are read over, rad/s
+    /// ([`margin_range_rad_s`]).
+    #[serde(skip)]
+    pub margin_range_rad_s: [f64; 2],
 }
 
-/// The frequency range of the peaks and the margins for `c` on `plant`: from two decades
-/// below the slowest time scale of the plants and the controller, or lower, to where every
-/// member's |L| is below [`TAIL_MAGNITUDE`]. Below the time scales every member's |L| falls as
-/// a power of w (1/w, 1/w^2 with Ki), and at every w |L| grows with K and falls with tau, so
-/// where the weakest member (K-, tau+) has |L| >= [`LOW_END_MAGNITUDE`] no member has a gain
-/// crossover lower: the lower end goes down until it does, so that a slow loop's crossovers
-/// (a small gain) lie in the range.
-pub fn peak_range_rad_s(plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
+/// The sup over w of K+ |C_d(jw)| / |1 + j w tau-|, C_d = Kp + Kd jw / (1 + jw Tf) the
+/// controller without its integral term, so that every member's loop has
+/// |L(jw, q)| <= K+ |Ki| / w^2 + G / w. With x = w^2, |C_d|^2 = (P + Q x) / (1 + a x)
+/// (P = Kp^2, Q = (Kp Tf + Kd)^2, a = Tf^2) and |1 + jw tau-|^2 = 1 + b x (b = tau-^2), so
+/// G^2 / K+^2 = sup f, f(x) = (P + Q x) / ((1 + a x)(1 + b x)). Without a filter (a = 0) f is
+/// monotone, sup f = max(P, Q / b); with one, f(0) = P, f(oo) = 0, and f' = 0 where
+/// a b Q x^2 + 2 a b P x + P (a + b) - Q = 0, whose one positive root exists where
+/// Q > P (a + b). For the IMC-PD (Kp = 1/(lambda K0), Kd = Kp tau0, Tf = 0) G is
+/// M / lambda, M = (K+ / K0) max(1, tau0 / tau-) the loop-gain bound of [`super::frequency`].
+pub fn loop_gain_bound(plant: &UncertainPlant, c: &Controller) -> f64 {
+    let (kp, kd, tf) = (c.kp(), c.kd(), c.tf_s());
+    let tau = plant.param_box.tau.lo;
+    let k_hi = plant.param_box.k.hi;
+    if tf == 0.0 {
+        return k_hi * kp.abs().max(kd.abs() / tau);
+    }
+    let (p, q) = (kp * kp, (kp * tf + kd) * (kp * tf + kd));
+    let (a, b) = (tf * tf, tau * tau);
+    let f = |x: f64| (p + q * x) / ((1.0 + a * x) * (1.0 + b * x));
+    let mut sup = p;
+    let excess = q - p * (a + b);
+    if excess > 0.0 {
+        // The positive root, without cancellation: x = excess / (a b P + sqrt((a b P)^2 +
+        // a b Q excess)).
+        let abp = a * b * p;
+        let x = excess / (abp + (abp * abp + a * b * q * excess).sqrt());
+        if x.is_finite() {
+            sup = sup.max(f(x));
+        }
+    }
+    k_hi * sup.sqrt()
+}
+
+/// The upper end of the controller's frequencies: where the bound
+/// K+ |Ki| / w^2 + G / w of every member's |L| ([`loop_gain_bound`]) falls to
+/// 1 / [`TAIL_FACTOR`], w = TAIL (G + sqrt(G^2 + 4 K+ |Ki| / TAIL)) / 2; TAIL G without an
+/// integral term, the IMC's w_hi = TAIL M / lambda for the IMC-PD. Above it both test
+/// quantities are below 0.0203 ([`super::frequency`]).
+pub fn tail_rad_s(plant: &UncertainPlant, c: &Controller) -> f64 {
+    let g = loop_gain_bound(plant, c);
+    let w = if c.ki() == 0.0 {
+        TAIL_FACTOR * g
+    } else {
+        let integral = 4.0 * plant.param_box.k.hi * c.ki().abs() / TAIL_FACTOR;
+        0.5 * TAIL_FACTOR * (g + g.hypot(integral.sqrt()))
+    };
+    w.min(f64::MAX / 4.0)
+}
+
+/// The slowest time scale of `c` ([`Controller::time_scales_s`]), 0 where it has none.
+fn controller_time_scale_s(c: &Controller) -> f64 {
+    c.time_scales_s().into_iter().fold(0.0, f64::max)
+}
+
+/// Below the time scales every member's |L| falls as a power of w (1/w, 1/w^2 with Ki), and
+/// at every w |L| grows with K and falls with tau, so where the weakest member (K-, tau+) has
+/// |L| >= [`LOW_END_MAGNITUDE`] no member has a gain crossover lower: from `lo` down, halving,
+/// until it does (a slow loop's crossovers, a small gain's, lie above).
+fn below_crossovers_rad_s(plant: &UncertainPlant, c: &Controller, lo: f64) -> f64 {
     let (n, b) = (&plant.nominal, &plant.param_box);
-    let slow = [b.tau.hi, n.tau, b.theta.hi]
-        .into_iter()
-        .chain(c.time_scales_s())
-        .fold(0.0, f64::max);
-    let mut lo = 1e-2 / slow;
     let weakest = PlantParams::new(b.k.lo, b.tau.hi, n.theta);
+    let mut lo = lo;
     while loop_magnitude(c, &weakest, lo) < LOW_END_MAGNITUDE && lo > 1e-290 {
         lo /= 2.0;
     }
-    let bound = |w: f64| b.k.hi * c.magnitude_bound(w) / (w * (w * b.tau.lo).hypot(1.0));
-    let mut hi = lo * 10.0;
-    while bound(hi) >= TAIL_MAGNITUDE && hi < f64::MAX / 4.0 {
-        hi *= 2.0;
+    lo
+}
+
+/// The frequency range of the peaks for `c` on `plant` before a search extends it below (as
+/// [`DesignSearch::peaks`] does), with `grid` the family's grid ends
+/// ([`DesignSearch::family_grid`]):
+/// * from the grid's lower end, or [`LOW_FACTOR`] / T_c where the controller's slowest time
+///   scale T_c is slower than the family's; with an integral term (whose loops fall as 1/w^2
+///   and may turn again below the family's time scales), down to below every member's gain
+///   crossover ([`below_crossovers_rad_s`]);
+/// * to the grid's upper end, or [`tail_rad_s`] where that is higher.
+///
+/// For the IMC-PD of lambda (T_c = tau0, no integral term, [`tail_rad_s`] = TAIL M / lambda)
+/// this is the IMC engine's range at lambda: the grid, continued above to w_hi(lambda)
+/// ([`super::frequency::omega_range_rad_s`]). Without a grid (a family whose scales are too
+/// far apart for one), [`LOW_FACTOR`] / T (T the slowest time scale of the family and the
+/// controller) to [`tail_rad_s`].
+fn peak_range_on(grid: Option<[f64; 2]>, plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
+    let (n, b) = (&plant.nominal, &plant.param_box);
+    let controller_lo = LOW_FACTOR / controller_time_scale_s(c);
+    let tail = tail_rad_s(plant, c);
+    let [mut lo, hi] = match grid {
+        Some([g_lo, g_hi]) => [g_lo.min(controller_lo), g_hi.max(tail)],
+        None => {
+            let family = b.tau.hi.max(n.tau).max(b.theta.hi);
+            [(LOW_FACTOR / family).min(controller_lo), tail]
+        }
+    };
+    if c.ki() != 0.0 || grid.is_none() {
+        lo = below_crossovers_rad_s(plant, c, lo);
     }
-    [lo, hi]
+    [lo, hi.max(lo * 10.0)]
+}
+
+/// The frequency range of the peaks for `c` on `plant` before their search extends it below
+/// (see [`peak_range_on`]).
+pub fn peak_range_rad_s(plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
+    let grid = DesignSearch::family_grid(plant)
+        .ok()
+        .and_then(|g| Some([*g.omega_rad_s.first()?, *g.omega_rad_s.last()?]));
+    peak_range_on(grid, plant, c)
+}
+
+/// The frequency range of the margins and of the vertices' gain crossovers: the peaks' range
+/// before their search extends it ([`peak_range_on`]), continued down to below every
+/// member's gain crossover ([`below_crossovers_rad_s`]) so that a slow loop's crossovers lie
+/// in it. (The margins' searches extend it themselves where a maximum sits at an end.)
+fn margin_range_rad_s(plant: &UncertainPlant, c: &Controller, peaks: [f64; 2]) -> [f64; 2] {
+    let (n, b) = (&plant.nominal, &plant.param_box);
+    let slow = [b.tau.hi, n.tau, b.theta.hi, controller_time_scale_s(c)]
+        .into_iter()
+        .fold(0.0, f64::max);
+    let lo = below_crossovers_rad_s(plant, c, LOW_FACTOR / slow);
+    [lo.min(peaks[0]), peaks[1]]
+}
+
+/// The w -> 0 limit of the test's quantity under `c`, where it is known in closed form.
+///
+/// * Disk: |T0| -> 1 (the loop integrates: the plant does, and C(0) != 0 since Kp and Ki are
+///   not both 0) and l(w) -> l(0) = max |K/K0 - 1| (L / L0 -> K / K0), as
+///   [`DesignSearch::l_zero`].
+/// * CDT, a PD (Ki = 0), C = Kp (1 + Td s) / (1 + Tf s) with Td - Tf = Kd / Kp =: D: the loop
+///   expands as L(jw, q) = K Kp [1 / (jw) - (theta + tau - D)] + O(w), so with
+///   lambda_e = 1 / (Kp K0), k = K / K0, a = theta + tau - D, the frame lambda_e w L is
+///   -j k - w k a + O(w^2), the IMC-PD's of [`DesignSearch::low_frequency_limit`] with tau0
+///   replaced by D and lambda by lambda_e: a vertical strip, the members of gain k at height
+///   -k with real parts -w k [a-, a+]. The critical line from -j - w a0 to the critical point
+///   -lambda_e w passes at fraction t through -j (1 - t) - w (a0 + t (lambda_e - a0)), in the
+///   strip iff 1 - t >= K- / K0 and (1 - t) a- <= a0 + t (lambda_e - a0) <= (1 - t) a+. k_N is
+///   the largest such t: the smallest of 1 - K-/K0, (a+ - a0) / (lambda_e + a+ - a0) where
+///   lambda_e + a+ - a0 > 0 (the line leaves on the left) and (a0 - a-) / (a0 - a- - lambda_e)
+///   where lambda_e < a0 - a- (on the right; below 1, so binding, only for Kp < 0). D cancels in every difference
+///   a+- - a0, so the limit depends on Kp and the box alone; for the IMC-PD it is the IMC
+///   engine's.
+/// * CDT with an integral term: s^2 L / (K Ki) = 1 + s (Ti - theta - tau) + O(s^2),
+///   Ti = Kp / Ki, so the frame (w^2 / (Ki K0)) L is -k (1 + j w (Ti - a) + O(w^2)), a = theta +
+///   tau: a horizontal strip of angular width w (a+ - a-) about the negative real axis, the
+///   critical point at -w^2 / (Ki K0), O(w^2). The critical line from the nominal toward it
+///   keeps the nominal's angle w (Ti - a0) to O(w^3), strictly inside the strip's angles where
+///   a- < a0 < a+, and meets the members of that angle at radius (1 - t)(1 + O(w^2)): k_N ->
+///   1 - K-/K0. Where a- = a+ (theta and tau fixed) the value set is a radial segment that the
+///   line meets only at the nominal: 0. With the nominal on the strip's edge (a0 = a- < a+ or
+///   a0 = a+ > a-) the third-order terms decide: no closed form (None; the search follows the
+///   curve to where it is flat instead).
+pub fn low_frequency_limit(plant: &UncertainPlant, c: &Controller, cdt: bool) -> Option<f64> {
+    let (n, b) = (&plant.nominal, &plant.param_box);
+    let gain_spread = 1.0 - b.k.lo / n.k;
+    if !cdt {
+        return Some((b.k.hi / n.k - 1.0).abs().max(gain_spread.abs()));
+    }
+    // a+ - a0 and a0 - a-, from the box's own differences (exact for a thin box).
+    let above = (b.theta.hi - n.theta) + (b.tau.hi - n.tau);
+    let below = (n.theta - b.theta.lo) + (n.tau - b.tau.lo);
+    if c.ki() == 0.0 {
+        let lambda = 1.0 / (c.kp() * n.k);
+        let mut t = gain_spread;
+        if lambda + above > 0.0 {
+            t = t.min(above / (lambda + above));
+        }
+        if lambda < below {
+            t = t.min(below / (below - lambda));
+        }
+        return Some(t.max(0.0));
+    }
+    match (above > 0.0, below > 0.0) {
+        (true, true) => Some(gain_spread.max(0.0)),
+        (false, false) => Some(0.0),
+        _ => None,
+    }
 }
 
 /// The frequencies the peaks and the margins are read at: the geometric lattice
@@ -162,6 +326,9 @@ struct Lattice<'a> {
     /// The family grid's own frequencies where no cache is given (so that a frame built here is
     /// the one the cache holds, bit for bit).
     grid: Vec<f64>,
+    /// The family grid's ends (its indices are 0..len), None where no grid defines the lattice.
+    ends: Option<[f64; 2]>,
+    len: i64,
 }
 
 /// (ln w_0, d) of a grid that is one geometric lattice, ascending.
@@ -202,10 +369,14 @@ impl Sample<'_> {
     /// so far apart in magnitude that products of their squares overflow, while the loop's own
     /// frame keeps |L| near 1 there.
     fn readable(&self) -> bool {
-        self.critical.is_finite()
-            && self.scale > 1.0 / MAX_FRAME_SCALE
-            && self.scale < MAX_FRAME_SCALE
+        readable(self.critical, self.scale)
     }
+}
+
+/// A frame whose critical point is `critical` and whose scale is `scale` can be read
+/// ([`Sample::readable`]).
+fn readable(critical: Complex64, scale: f64) -> bool {
+    critical.is_finite() && scale > 1.0 / MAX_FRAME_SCALE && scale < MAX_FRAME_SCALE
 }
 
 impl<'a> Lattice<'a> {
@@ -230,13 +401,20 @@ impl<'a> Lattice<'a> {
                 ),
             },
         };
+        let own = cache.map_or(&grid[..], |c| &c.grid.omega_rad_s[..]);
+        let ends = match (own.first(), own.last()) {
+            (Some(&a), Some(&b)) => Some([a, b]),
+            _ => None,
+        };
         Ok(Self {
             plant,
             unit,
             ln_lo,
             step,
             cache,
+            len: own.len() as i64,
             grid,
+            ends,
         })
     }
 
@@ -251,6 +429,30 @@ impl<'a> Lattice<'a> {
         let a = index(lo).floor().clamp(-1e15, 1e15) as i64;
         let b = (index(hi).ceil().clamp(-1e15, 1e15) as i64).clamp(a + 1, a + MAX_POINTS);
         a..=b
+    }
+
+    /// The indices of the peaks' samples over [lo, hi] ([`peak_range_on`]), and `hi` itself
+    /// where it lies above the family's grid: the grid's own points (0..len) and the lattice
+    /// below them down to `lo` and above them to the last point below `hi`, as the IMC engine
+    /// samples its grid continued to w_hi(lambda). A bound within 1e-6 of a step of a lattice
+    /// point is taken as that point (the rounding of lo and hi). At most [`MAX_POINTS`].
+    fn peak_indices(&self, [lo, hi]: [f64; 2]) -> (std::ops::RangeInclusive<i64>, Option<f64>) {
+        let index = |w: f64| ((w.ln() - self.ln_lo) / self.step).clamp(-1e15, 1e15);
+        let mut a = (index(lo) + 1e-6).floor() as i64;
+        let (mut b, mut top) = match self.ends {
+            Some([_, g_hi]) if hi <= g_hi * (1.0 + 1e-12) => (self.len - 1, None),
+            Some(_) => ((index(hi) - 1e-6).ceil() as i64 - 1, Some(hi)),
+            None => ((index(hi) - 1e-6).ceil() as i64, None),
+        };
+        if self.ends.is_some() {
+            a = a.min(0);
+            b = b.max(self.len - 1);
+        }
+        if b > a + MAX_POINTS {
+            b = a + MAX_POINTS;
+            top = None;
+        }
+        (a..=b.max(a + 1), top)
     }
 
     fn with_frame(&self, c: &Controller, frame: Cow<'a, UnitFrame>) -> Sample<'a> {
@@ -279,6 +481,19 @@ impl<'a> Lattice<'a> {
 
     fn fresh(&self, c: &Controller, w: f64) -> Sample<'a> {
         self.with_frame(c, Cow::Owned(UnitFrame::new(self.plant, &self.unit, w)))
+    }
+
+    /// k_N at `w` off the lattice: the unit frame's value set toward the controller's
+    /// critical point (the value set the IMC engine reads there; no l(w) needed), or the loop
+    /// frame's where the unit frame cannot be read.
+    fn k_n_at(&self, c: &Controller, w: f64) -> f64 {
+        let r = c.freq_response(w) / self.unit.freq_response(w);
+        let critical = -1.0 / r;
+        if readable(critical, r.modulus()) {
+            critical_reach(&ValueSet::new(self.plant, &self.unit, w), critical).1
+        } else {
+            critical_reach(&ValueSet::with_controller(self.plant, c, w), CRITICAL_POINT).1
+        }
     }
 
     /// The curves' point of a sample.
@@ -379,8 +594,8 @@ fn analyse_on(
     let plant = lattice.plant;
     // The lattice over the peaks' range, and over the cache's grid for the curves: read while
     // the gain ray is computed (it needs neither).
-    let range = peak_range_rad_s(plant, c);
-    let in_range = lattice.indices(range);
+    let range = peak_range_on(lattice.ends, plant, c);
+    let (in_range, top) = lattice.peak_indices(range);
     let n_cached = match (curves, lattice.cache) {
         (true, Some(cache)) => cache.grid.len() as i64,
         _ => 0,
@@ -388,9 +603,14 @@ fn analyse_on(
     let mut ks: Vec<i64> = (0..n_cached).chain(in_range.clone()).collect();
     ks.sort_unstable();
     ks.dedup();
-    let (ray, points) = join(
+    let (ray, (points, crossovers)) = join(
         || gain_ray(plant, c),
-        || par_map(&ks, |&k| lattice.point(c, &lattice.sample(c, k))),
+        || {
+            join(
+                || par_map(&ks, |&k| lattice.point(c, &lattice.sample(c, k))),
+                || vertex_crossovers(plant, c, range),
+            )
+        },
     );
     let ray = ray?;
     let margin = ray.margin();
@@ -412,7 +632,7 @@ fn analyse_on(
     extra.extend(event.map(|e| e.0));
     extra.retain(|w| w.is_finite() && *w > 0.0);
     let mut curve_points = Vec::with_capacity(n_cached as usize);
-    let mut values: Vec<(f64, f64, f64)> = Vec::with_capacity(ks.len() + extra.len());
+    let mut values: Vec<(f64, f64, f64)> = Vec::with_capacity(ks.len() + 1);
     for (&k, p) in ks.iter().zip(points) {
         if k < n_cached {
             curve_points.push(p);
@@ -421,38 +641,73 @@ fn analyse_on(
             values.push((p.omega_rad_s, p.t0_l, p.k_n));
         }
     }
-    for &w in &extra {
+    let fresh = |w: f64| {
         let p = lattice.point(c, &lattice.fresh(c, w));
-        values.push((p.omega_rad_s, p.t0_l, p.k_n));
-    }
-    values.sort_by(|a, b| a.0.total_cmp(&b.0));
-    values.dedup_by(|a, b| a.0 == b.0);
-    let disk_at = |w: f64| {
-        let vs = ValueSet::with_controller(plant, c, w);
-        let l0 = vs.l0;
-        vs.uncertainty_bound().l_mult * l0.modulus() / (1.0 + l0).modulus().max(1e-300)
+        (p.omega_rad_s, p.t0_l, p.k_n)
     };
-    let cdt_at = |w: f64| critical_reach(&ValueSet::with_controller(plant, c, w), CRITICAL_POINT).1;
-    let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &(dyn Fn(f64) -> f64 + Sync)| {
+    values.extend(top.map(fresh));
+    let extra: Vec<(f64, f64, f64)> = extra.into_iter().map(fresh).collect();
+    // Off the lattice as on it: the unit frame the IMC engine reads there (its l(w) bit for
+    // bit), toward the controller's critical point.
+    let disk_at = |w: f64| fresh(w).1;
+    let cdt_at = |w: f64| lattice.k_n_at(c, w);
+    let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &(dyn Fn(f64) -> f64 + Sync), cdt: bool| {
         let mut samples: Vec<(f64, f64)> = values.iter().map(|v| (v.0, pick(v))).collect();
-        // A curve still rising at an end (toward its w -> 0 limit: |T0| -> 1, l -> l(0)).
-        extend_while_at_ends(&mut samples, &f);
+        // Below while the maximum sits on the first point, a decade at a time, until the curve
+        // is flat to rounding (its w -> 0 limit) or MAX_LOW_DECADES are added: the IMC
+        // engine's search ([`DesignSearch::peaks`]), so that both examine the same range.
+        let mut low_limit = false;
+        let mut decades = 0;
+        while argmax(&samples) == 0 {
+            if decades == MAX_LOW_DECADES {
+                low_limit = true;
+                break;
+            }
+            let first_value = prepend_decade(&mut samples, &f);
+            decades += 1;
+            if samples[argmax(&samples)].1 <= first_value * (1.0 + 1e-12) {
+                low_limit = argmax(&samples) == 0;
+                break;
+            }
+        }
+        let range_rad_s = [samples[0].0, samples[samples.len() - 1].0];
+        // The ray's frequencies and the event's, isolated points of the search.
+        samples.extend(extra.iter().map(|v| (v.0, pick(v))));
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        samples.dedup_by(|a, b| a.0 == b.0);
         let mut best = refine_maxima_brent(&samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS);
+        if cdt {
+            for &w in &crossovers {
+                let v = f(w);
+                if v > best.1 {
+                    best = (w, v);
+                }
+            }
+        }
+        // Still rising at the lowest frequency: the w -> 0 limit in closed form, reported at
+        // w = 0, where it is the supremum (else the search's lowest point stands).
+        if low_limit
+            && let Some(limit) = low_frequency_limit(plant, c, cdt)
+            && limit >= best.1
+        {
+            best = (0.0, limit);
+        }
         if let Some((w, _)) = event {
             let v = f(w).max(1.0);
             if v > best.1 {
                 best = (w, v);
             }
         }
-        let first = samples.first().map_or(range[0], |s| s.0.min(range[0]));
-        let last = samples.last().map_or(range[1], |s| s.0.max(range[1]));
         Peak {
             value: best.1,
             omega_rad_s: best.0,
-            range_rad_s: [first, last],
+            range_rad_s,
         }
     };
-    let (disk_peak, cdt_peak) = join(|| peak(|v| v.1, &disk_at), || peak(|v| v.2, &cdt_at));
+    let (disk_peak, cdt_peak) = join(
+        || peak(|v| v.1, &disk_at, false),
+        || peak(|v| v.2, &cdt_at, true),
+    );
     let peaks = Peaks {
         disk: disk_peak,
         cdt: cdt_peak,
@@ -469,6 +724,7 @@ fn analyse_on(
         Verdict::Robust if peaks.disk.value < 1.0 => Verdict::Robust,
         _ => Verdict::NotRobust,
     };
+    let omega_range_rad_s = peaks.omega_range_rad_s();
     let analysis = ControllerAnalysis {
         controller: *c,
         verdicts: Verdicts {
@@ -480,9 +736,44 @@ fn analyse_on(
         robust_gain_margin: margin,
         ray,
         event,
-        omega_range_rad_s: range,
+        omega_range_rad_s,
+        margin_range_rad_s: margin_range_rad_s(plant, c, range),
     };
     Ok((analysis, curve_points))
+}
+
+/// Crossovers taken per member by [`vertex_crossovers`], as
+/// [`super::frequency::box_crossovers`] takes 3 turns of the phase.
+const CROSSOVERS_PER_VERTEX: usize = 3;
+
+/// The first [`CROSSOVERS_PER_VERTEX`] crossings of the negative real axis in `range` by the
+/// loops of the box's vertices and of the nominal under `c` ([`member_crossings`]): where a
+/// thin value set (one parameter uncertain) lines up with the critical point, k_N is a spike
+/// narrower than any lattice, at such a crossing; the CDT is evaluated there too, as the IMC
+/// engine does at [`super::frequency::box_crossovers`].
+fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) -> Vec<f64> {
+    let (n, b) = (&plant.nominal, &plant.param_box);
+    let mut members = vec![*n];
+    for k in b.k.bounds() {
+        for tau in b.tau.bounds() {
+            for theta in b.theta.bounds() {
+                members.push(PlantParams::new(k, tau, theta));
+            }
+        }
+    }
+    let phase = LoopPhase::new(c);
+    let mut out: Vec<f64> = members
+        .iter()
+        .flat_map(|q| {
+            member_crossings(c, &phase, q, range[0], range[1])
+                .into_iter()
+                .take(CROSSOVERS_PER_VERTEX)
+                .map(|x| x.omega_rad_s)
+        })
+        .collect();
+    out.sort_by(f64::total_cmp);
+    out.dedup();
+    out
 }
 
 /// The rightmost pole of member `q` under `c`, with its own crossings as Newton's starts.
@@ -507,7 +798,9 @@ impl ControllerAnalysis {
         let w = match omega_rad_s {
             Some(w) if w.is_finite() && w > 0.0 => w,
             Some(w) => return Err(AnalysisError::BadOmega(w)),
-            None => self.peaks.cdt.omega_rad_s.max(self.omega_range_rad_s[0]),
+            // At the w -> 0 limit: the lowest frequency examined (as the IMC engine).
+            None if self.peaks.cdt.omega_rad_s > 0.0 => self.peaks.cdt.omega_rad_s,
+            None => self.peaks.cdt.range_rad_s[0],
         };
         let at = FrequencyAnalysis::with_controller(plant, c, w);
         let (edge, q) = cpr_member(&at.value_set, &at.cpr);
@@ -646,7 +939,7 @@ impl ControllerAnalysis {
         // whose bound cannot beat the best value so far, or whose disk (which holds V) misses
         // the unit circle, is not evaluated exactly (as for the lambda path's margins).
         let samples: Vec<Sample> = lattice
-            .indices(self.omega_range_rad_s)
+            .indices(self.margin_range_rad_s)
             .map(|k| lattice.sample(c, k))
             .collect();
         let grid: Vec<f64> = samples.iter().map(Sample::omega_rad_s).collect();
@@ -823,7 +1116,7 @@ impl ControllerAnalysis {
         // The vertices' own gain crossovers, exact: a thin box (one member, or a segment)
         // meets the unit circle only at isolated frequencies, which no lattice lands on (as
         // the lambda path does). |L| does not depend on theta: one scan per (K, tau).
-        let (b, range) = (&plant.param_box, self.omega_range_rad_s);
+        let (b, range) = (&plant.param_box, self.margin_range_rad_s);
         for k in b.k.bounds() {
             for tau in b.tau.bounds() {
                 let magnitude_of = PlantParams::new(k, tau, b.theta.lo);

@@ -720,7 +720,7 @@ pub(crate) fn argmax(samples: &[(f64, f64)]) -> usize {
 
 /// Prepends a decade of samples of `f` below the lowest one (at the grid density); returns
 /// the value of the former lowest sample.
-fn prepend_decade(samples: &mut Vec<(f64, f64)>, f: &impl Fn(f64) -> f64) -> f64 {
+pub(crate) fn prepend_decade(samples: &mut Vec<(f64, f64)>, f: &impl Fn(f64) -> f64) -> f64 {
     let (first, first_value) = samples[0];
     let below: Vec<(f64, f64)> = log_points_below(first, first * 0.1)
         .map(|w| (w, f(w)))
