@@ -197,7 +197,8 @@ fn around(x: f64, w: f64) -> Interval {
 
 /// A random family at the time scale `scale_s`: `shape` 0..3 pins that parameter's interval
 /// (K, tau, theta), 3 makes every interval thin (1e-6 relative), 4 makes the family
-/// delay-free (theta = 0), 5 leaves every interval wide.
+/// delay-free (theta = 0), 5 leaves every interval wide, 6 and 7 leave only theta or only K
+/// uncertain (a value set without interior).
 fn family(v: &[f64; 6], scale_s: f64, shape: u8) -> UncertainPlant {
     let k0 = 0.3 + 5.0 * v[0];
     let tau0 = scale_s * (0.1 + 2.0 * v[1]);
@@ -208,6 +209,9 @@ fn family(v: &[f64; 6], scale_s: f64, shape: u8) -> UncertainPlant {
     };
     let width = |x: f64, i: usize| match shape {
         _ if shape as usize == i => 0.0,
+        // One parameter uncertain: theta alone, then K alone.
+        6 if i != 2 => 0.0,
+        7 if i != 0 => 0.0,
         3 => 1e-6,
         _ => 0.45 * x,
     };
@@ -239,7 +243,7 @@ fn random_families_give_the_same_numbers_on_both_engines() {
     let strategy = (
         prop::array::uniform6(0.0..1.0f64),
         -4.0..4.0f64,
-        0u8..6,
+        0u8..8,
         // lambda from 0.1 to 100 times the family's slowest time scale.
         -1.0..2.0f64,
     );
@@ -368,4 +372,25 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
     // see them as one line and give 1 - K-/K0.)
     let c = Controller::pi(0.5, 0.1).unwrap();
     assert_eq!(low_frequency_limit(&up, &c, true), Some(0.0));
+}
+
+/// Open: a box with theta alone uncertain (0.46 % wide), where k_N has a bump every
+/// 2 pi / theta0 and the two engines' peaks differ by 0.2 %: 0.0022804 at 76.23 rad/s by the
+/// general engine, 0.0022754 at 132.6 rad/s by the IMC engine (found by 400 random cases,
+/// seed 0xe9e5_a9ee_2004). Which is the maximum is not settled yet (a dense oracle over the
+/// bumps is the next step); the grid values of the two frames' k_N (critical_reach and
+/// critical_perturbation) may differ on such an arc.
+#[test]
+#[ignore = "open: the engines' k_N peaks differ by 0.2 % on a theta-only box"]
+fn a_theta_only_box_gives_the_same_k_n_peak_on_both_engines() {
+    let up = UncertainPlant {
+        nominal: PlantParams::new(0.3, 0.1, 0.16568722079680764),
+        param_box: ParamBox {
+            k: Interval::new(0.3, 0.3),
+            tau: Interval::new(0.1, 0.1),
+            theta: Interval::new(0.16530927136710627, 0.16606517022650902),
+        },
+    };
+    let search = DesignSearch::new(&up).unwrap();
+    engines_agree(&up, &search, 0.16606517022650902).unwrap();
 }

@@ -93,6 +93,7 @@ use crate::model::{ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::borrow::Cow;
+use std::f64::consts::{PI, TAU};
 
 /// Points per decade of the lattice where no family grid defines it.
 const POINTS_PER_DECADE: f64 = 200.0;
@@ -496,6 +497,21 @@ impl<'a> Lattice<'a> {
         }
     }
 
+    /// |T0| l at `w` off the lattice: the unit frame's (l(w) and |L1| / |L1 - critical|, as
+    /// [`UnitFrame::toward`] reads them), or the loop frame's where it cannot be read.
+    fn disk_at(&self, c: &Controller, w: f64) -> f64 {
+        let r = c.freq_response(w) / self.unit.freq_response(w);
+        let critical = -1.0 / r;
+        let (l0, l, critical) = if readable(critical, r.modulus()) {
+            let f = UnitFrame::new(self.plant, &self.unit, w);
+            (f.value_set.l0, f.l_mult, critical)
+        } else {
+            let vs = ValueSet::with_controller(self.plant, c, w);
+            (vs.l0, vs.uncertainty_bound().l_mult, CRITICAL_POINT)
+        };
+        l0.modulus() / (l0 - critical).modulus().max(1e-300) * l
+    }
+
     /// The curves' point of a sample.
     fn point(&self, c: &Controller, s: &Sample) -> CurvePoint {
         if s.readable() {
@@ -649,7 +665,7 @@ fn analyse_on(
     let extra: Vec<(f64, f64, f64)> = extra.into_iter().map(fresh).collect();
     // Off the lattice as on it: the unit frame the IMC engine reads there (its l(w) bit for
     // bit), toward the controller's critical point.
-    let disk_at = |w: f64| fresh(w).1;
+    let disk_at = |w: f64| lattice.disk_at(c, w);
     let cdt_at = |w: f64| lattice.k_n_at(c, w);
     let peak = |pick: fn(&(f64, f64, f64)) -> f64, f: &(dyn Fn(f64) -> f64 + Sync), cdt: bool| {
         let mut samples: Vec<(f64, f64)> = values.iter().map(|v| (v.0, pick(v))).collect();
@@ -671,17 +687,15 @@ fn analyse_on(
             }
         }
         let range_rad_s = [samples[0].0, samples[samples.len() - 1].0];
-        // The ray's frequencies and the event's, isolated points of the search.
-        samples.extend(extra.iter().map(|v| (v.0, pick(v))));
-        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
-        samples.dedup_by(|a, b| a.0 == b.0);
         let mut best = refine_maxima_brent(&samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS);
-        if cdt {
-            for &w in &crossovers {
-                let v = f(w);
-                if v > best.1 {
-                    best = (w, v);
-                }
+        // Isolated frequencies, after the refinement (as the IMC engine takes its crossovers:
+        // the same local maxima are refined): the ray's and the event's, and for the CDT the
+        // vertices' crossings.
+        let isolated = extra.iter().map(|v| (v.0, pick(v)));
+        let crossings = crossovers.iter().filter(|_| cdt).map(|&w| (w, f(w)));
+        for (w, v) in isolated.chain(crossings) {
+            if v > best.1 {
+                best = (w, v);
             }
         }
         // Still rising at the lowest frequency: the w -> 0 limit in closed form, reported at
@@ -746,13 +760,20 @@ fn analyse_on(
 /// [`super::frequency::box_crossovers`] takes 3 turns of the phase.
 const CROSSOVERS_PER_VERTEX: usize = 3;
 
-/// The first [`CROSSOVERS_PER_VERTEX`] crossings of the negative real axis in `range` by the
-/// loops of the box's vertices and of the nominal under `c` ([`member_crossings`]): where a
-/// thin value set (one parameter uncertain) lines up with the critical point, k_N is a spike
-/// narrower than any lattice, at such a crossing; the CDT is evaluated there too, as the IMC
-/// engine does at [`super::frequency::box_crossovers`].
+/// For a box with one parameter uncertain at most, the first [`CROSSOVERS_PER_VERTEX`]
+/// crossings of the negative real axis in `range` by the loops of its vertices and of the
+/// nominal under `c` ([`member_crossings`]): where such a thin value set (a curve) lines up
+/// with the critical point, k_N is a spike narrower than any lattice, at such a crossing; the
+/// CDT is evaluated there too, as the IMC engine does at [`super::frequency::box_crossovers`].
+/// (A box with two or more parameters uncertain gives none: its value set has an interior and
+/// k_N no such spike, and the scans would cost a drag about 1 ms.)
 fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) -> Vec<f64> {
     let (n, b) = (&plant.nominal, &plant.param_box);
+    let uncertain = [b.k, b.tau, b.theta].iter().filter(|i| i.lo < i.hi).count();
+    if uncertain > 1 {
+        // A value set with an interior: the lattice sees k_N's peak.
+        return Vec::new();
+    }
     let mut members = vec![*n];
     for k in b.k.bounds() {
         for tau in b.tau.bounds() {
@@ -762,10 +783,18 @@ fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) ->
         }
     }
     let phase = LoopPhase::new(c);
+    // The phase falls by w theta beside the controller's and the lags' bounded phases: the
+    // first turns lie below 2 (pi + 2 pi turns) / theta, as for the IMC-PD's
+    // [`super::frequency::phase_crossovers`] (a delay-free member's, if any, anywhere).
+    let turns = CROSSOVERS_PER_VERTEX as f64;
     let mut out: Vec<f64> = members
         .iter()
         .flat_map(|q| {
-            member_crossings(c, &phase, q, range[0], range[1])
+            let top = match q.theta > 0.0 {
+                true => range[1].min(2.0 * (PI + TAU * turns) / q.theta),
+                false => range[1],
+            };
+            member_crossings(c, &phase, q, range[0], top.max(range[0]))
                 .into_iter()
                 .take(CROSSOVERS_PER_VERTEX)
                 .map(|x| x.omega_rad_s)
