@@ -315,7 +315,9 @@ fn pieces_and_steps_stay_bounded_for_any_delay() {
     assert!(plant_loop_plan(&stiff, 3600.0, 0.0084).is_err());
     let c = imc(&stiff, 0.265);
     let e = simulate_step_linear_plant(&stiff, &c, 1.0, 3600.0).unwrap_err();
-    assert!(e.to_string().contains("--duration"), "{e}");
+    // The core says what is too large in its own terms; the CLI names the flag.
+    let e = e.to_string();
+    assert!(e.contains("duration") && !e.contains("--"), "{e}");
 }
 
 /// The delay-free member loop: T(s) = g (1 + Td s)/(tau s^2 + (1 + g Td) s + g), g = K Kc;
