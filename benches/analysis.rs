@@ -9,11 +9,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use robust_servo::cli::{Cli, run};
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::{
-    Controller, CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, Plane, analyse_controller,
+    CurveCache, FrequencyAnalysis, NegativeReach, OmegaGrid, Plane, analyse_controller,
     analyse_controller_in, conservatism, family_margins, region, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
-use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::model::{Controller, Family, ImcPd};
 use std::hint::black_box;
 
 /// A family CSV of `n` members spread over Table 2's box (K 2.27 .. 2.94, tau 0.088 .. 0.37 s,

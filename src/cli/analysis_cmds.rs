@@ -90,7 +90,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
 /// `analyze --controller`: any PD, PI or PID over the box.
 fn analyze_controller(
     args: &AnalyzeArgs,
-    c: &robust_servo_core::analysis::Controller,
+    c: &robust_servo_core::model::Controller,
     out: &mut dyn Write,
 ) -> Result<(), CliError> {
     let (f, search) = super::load_search(&args.family)?;

@@ -140,8 +140,8 @@ pub struct ControllerArgs {
 
 impl ControllerArgs {
     /// The controller named, None for the IMC-PD default; errors name the flag.
-    pub fn resolve(&self) -> Result<Option<robust_servo_core::analysis::Controller>, CliError> {
-        use robust_servo_core::analysis::{Controller, ControllerKind};
+    pub fn resolve(&self) -> Result<Option<robust_servo_core::model::Controller>, CliError> {
+        use robust_servo_core::model::{Controller, ControllerKind};
         let Some(choice) = self.controller else {
             for (flag, v) in [
                 ("--kp", self.kp),
@@ -179,11 +179,11 @@ impl ControllerArgs {
 
 impl ControllerArgs {
     /// [`ControllerArgs::resolve`], and the loop it makes with `plant` checked
-    /// ([`robust_servo_core::analysis::Controller::check_loop`]): errors name `--controller`.
+    /// ([`robust_servo_core::model::Controller::check_loop`]): errors name `--controller`.
     pub fn resolve_for(
         &self,
         plant: &robust_servo_core::model::UncertainPlant,
-    ) -> Result<Option<robust_servo_core::analysis::Controller>, CliError> {
+    ) -> Result<Option<robust_servo_core::model::Controller>, CliError> {
         let Some(c) = self.resolve()? else {
             return Ok(None);
         };
@@ -197,7 +197,7 @@ impl ControllerArgs {
 /// `--lambda 0.265 s` or `--controller pd (Kp = 1.45, Kd = 0.37 s)`.
 pub(crate) fn design_flag(
     lambda_s: Option<f64>,
-    c: Option<&robust_servo_core::analysis::Controller>,
+    c: Option<&robust_servo_core::model::Controller>,
 ) -> String {
     match (c, lambda_s) {
         (Some(c), _) => format!(

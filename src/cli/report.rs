@@ -10,16 +10,16 @@ use num_complex::Complex64;
 use robust_servo_core::analysis::design::{LambdaMin, Peaks};
 use robust_servo_core::analysis::valueset::Bound;
 use robust_servo_core::analysis::{
-    Controller, ControllerAnalysis, ControllerKind, FrequencyAnalysis, NegativeReach,
-    PrimitiveKind, RobustGainMargin, Shape, Verdict, Verdicts,
+    ControllerAnalysis, FrequencyAnalysis, NegativeReach, PrimitiveKind, RobustGainMargin, Shape,
+    Verdict, Verdicts,
 };
 use robust_servo_core::ident::fit::AtBound;
 use robust_servo_core::ident::{
     CampaignResult, ExperimentFit, Identification, InitialOutput, ParamStdError,
 };
-use robust_servo_core::model::Param;
 use robust_servo_core::model::{
-    ImcPd, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
+    Controller, ControllerKind, ImcPd, Param, ParamBox, PlantParams, UncertainPlant,
+    nominal_stability_limit,
 };
 use robust_servo_core::sim::{StepMetrics, StepResponse};
 use serde::Serialize;

@@ -62,7 +62,7 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
 /// ([`robust_servo_core::analysis::ControllerAnalysis::worst_member`]).
 fn worst_controller(
     args: &WorstArgs,
-    c: &robust_servo_core::analysis::Controller,
+    c: &robust_servo_core::model::Controller,
     out: &mut dyn Write,
 ) -> Result<(), CliError> {
     let (_, search) = load(&args.family)?;

@@ -16,11 +16,9 @@ use robust_servo_app::panels::plane::LEGEND;
 use robust_servo_app::panels::plane::{PlaneFrame, design_point, margin_text};
 use robust_servo_app::platform::RectSink;
 use robust_servo_app::session::{Design, Session, View};
-use robust_servo_core::analysis::{
-    Controller, Plane, Verdict, analyse_controller, gain_ray, region,
-};
+use robust_servo_core::analysis::{Plane, Verdict, analyse_controller, gain_ray, region};
 use robust_servo_core::cancel::CancelToken;
-use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::model::{Controller, Family, ImcPd};
 
 /// The two window sizes the view is driven at, points.
 const SIZES: [(f32, f32); 2] = [(1280.0, 800.0), (1024.0, 768.0)];
@@ -153,7 +151,7 @@ fn dragging_the_point_moves_the_gains_and_the_verdicts_to_the_library_s() {
 #[test]
 fn a_point_placed_outside_the_box_is_in_view_and_drags_in_its_frame() {
     use robust_servo_app::session::FreeController;
-    use robust_servo_core::analysis::ControllerKind;
+    use robust_servo_core::model::ControllerKind;
     for size in SIZES {
         let (h0, sink0) = harness_at(plane_session(), size, false);
         let home = frame(&h0, &sink0);

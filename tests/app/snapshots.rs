@@ -437,8 +437,9 @@ fn plane_region_paper_defaults() {
     use robust_servo_app::panels::palette;
     use robust_servo_app::panels::plane::{LEGEND, PlaneFrame};
     use robust_servo_app::platform::RectSink;
-    use robust_servo_core::analysis::{Controller, Plane, analyse_controller, region};
+    use robust_servo_core::analysis::{Plane, analyse_controller, region};
     use robust_servo_core::cancel::CancelToken;
+    use robust_servo_core::model::Controller;
     use robust_servo_core::model::Family;
     let mut h = crate::harness::app_wgpu(session(0.265, 5.0, View::Plane));
     let sink = RectSink::install(&h.ctx);

@@ -428,7 +428,8 @@ fn free_session(free: robust_servo_app::session::FreeController) -> Session {
 fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
     use robust_servo_app::derived::{STEP_DURATION_S, STEP_SEED};
     use robust_servo_app::session::FreeController;
-    use robust_servo_core::analysis::{ControllerKind, analyse_controller};
+    use robust_servo_core::analysis::analyse_controller;
+    use robust_servo_core::model::ControllerKind;
     use robust_servo_core::sim::{
         Integration, ResponseBand, ServoParams, simulate_step_linear_controller,
         simulate_step_nonlinear_controller,

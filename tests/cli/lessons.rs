@@ -10,8 +10,7 @@ use robust_servo_core::analysis::{DesignSearch, FrequencyAnalysis};
 use robust_servo_core::lesson::{
     Lesson, LessonError, Task, TaskFacts, TaskKind, builtin, builtin_lessons, cpr_edge_kind,
 };
-use robust_servo_core::model::Param;
-use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::model::{Family, ImcPd, Param};
 
 fn paper() -> &'static Lesson {
     builtin("paper").expect("the built-in lesson")
@@ -515,7 +514,7 @@ fn a_lambda_task_on_a_family_where_no_lambda_passes_says_so() {
 fn facts_of(
     search: &DesignSearch,
     family: &Family,
-    c: &robust_servo_core::analysis::Controller,
+    c: &robust_servo_core::model::Controller,
 ) -> TaskFacts {
     let a = robust_servo_core::analysis::analyse_controller(search.plant(), c).unwrap();
     let v = robust_servo_core::analysis::Verdicts {
@@ -540,7 +539,7 @@ fn facts_of(
 #[test]
 fn the_robust_kp_task_needs_a_robust_pd_off_the_imc_line_beyond_its_limit() {
     use crate::common::closed_loop_unstable;
-    use robust_servo_core::analysis::Controller;
+    use robust_servo_core::model::Controller;
     let family = Family::table2();
     let plant = family.uncertain_plant();
     let search = DesignSearch::new(&plant).unwrap();

@@ -180,19 +180,11 @@ pub fn in_value_set_by_tau_interval(
 }
 
 /// L(jw) = C(jw) p(jw, q) for C = Kp + Ki/s + Kd s/(Tf s + 1), straight from the definitions.
-pub fn member_loop(
-    c: &robust_servo_core::analysis::Controller,
-    q: &PlantParams,
-    w: f64,
-) -> Complex64 {
+pub fn member_loop(c: &robust_servo_core::model::Controller, q: &PlantParams, w: f64) -> Complex64 {
     loop_at(c, q, Complex64::new(0.0, w))
 }
 
-fn loop_at(
-    c: &robust_servo_core::analysis::Controller,
-    q: &PlantParams,
-    s: Complex64,
-) -> Complex64 {
+fn loop_at(c: &robust_servo_core::model::Controller, q: &PlantParams, s: Complex64) -> Complex64 {
     let cs = c.kp() + c.ki() / s + c.kd() * s / (c.tf_s() * s + 1.0);
     cs * q.k * (-q.theta * s).exp() / (s * (q.tau * s + 1.0))
 }
@@ -202,7 +194,7 @@ fn loop_at(
 /// roots can lie (|C p| >= 1 needs |s| <= R, from |e^{-theta s}| <= 1 there), from the frequencies
 /// where the member's Nyquist curve crosses the negative real axis (a dense scan), and from the
 /// real axis. Roots at the loop's poles (s = 0, -1/tau, -1/Tf) are discarded.
-pub fn rightmost_root(c: &robust_servo_core::analysis::Controller, q: &PlantParams) -> Complex64 {
+pub fn rightmost_root(c: &robust_servo_core::model::Controller, q: &PlantParams) -> Complex64 {
     let f = |s: Complex64| 1.0 + loop_at(c, q, s);
     let bound = |r: f64| {
         q.k * (c.kp().abs() + c.ki().abs() / r + c.kd().abs() * r / (c.tf_s() * r).max(1.0))
@@ -270,7 +262,7 @@ pub fn rightmost_root(c: &robust_servo_core::analysis::Controller, q: &PlantPara
 }
 
 /// Whether the member's closed loop under C has a root with Re s >= 0.
-pub fn closed_loop_unstable(c: &robust_servo_core::analysis::Controller, q: &PlantParams) -> bool {
+pub fn closed_loop_unstable(c: &robust_servo_core::model::Controller, q: &PlantParams) -> bool {
     rightmost_root(c, q).re >= 0.0
 }
 
@@ -280,8 +272,8 @@ pub fn random_controller(
     kind: u8,
     v: &[f64; 4],
     up: &robust_servo_core::model::UncertainPlant,
-) -> robust_servo_core::analysis::Controller {
-    use robust_servo_core::analysis::Controller;
+) -> robust_servo_core::model::Controller {
+    use robust_servo_core::model::Controller;
     let n = &up.nominal;
     let kc = 1.0 / ((0.5 + 8.0 * v[0]) * n.theta.max(1e-3 * n.tau) * n.k);
     let td = n.tau * (0.1 + 2.0 * v[1]);

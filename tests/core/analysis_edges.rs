@@ -5,12 +5,13 @@
 
 use proptest::prelude::*;
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
-use robust_servo_core::analysis::poles::rightmost_pole;
+use robust_servo_core::analysis::poles::{imc_pd_hints, rightmost_pole};
 use robust_servo_core::analysis::{
-    Controller, FamilyMargins, LoopAnalysis, NegativeReach, Verdict, family_margins, worst_member,
+    FamilyMargins, LoopAnalysis, NegativeReach, Verdict, family_margins, worst_member,
 };
 use robust_servo_core::model::{
-    Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant, nominal_stability_limit,
+    Controller, Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant,
+    nominal_stability_limit,
 };
 
 /// A family from `K,tau,theta` rows.
@@ -28,7 +29,7 @@ fn family(rows: &[(f64, f64, f64)]) -> UncertainPlant {
 /// that no pole lies further right.
 fn pole_re(up: &UncertainPlant, q: &PlantParams, lambda_s: f64, hint: Option<f64>) -> f64 {
     let c = ImcPd::design(&up.nominal, lambda_s).unwrap();
-    let p = rightmost_pole(q, &c, hint);
+    let p = rightmost_pole(&Controller::imc_pd(&c), q, &imc_pd_hints(q, &c, hint));
     assert!(
         p.verified,
         "pole of {q:?} at lambda {lambda_s} not verified"

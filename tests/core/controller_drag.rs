@@ -20,10 +20,12 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
-    Controller, ControllerAnalysis, DesignSearch, LoopAnalysis, NegativeReach, analyse_controller,
+    ControllerAnalysis, DesignSearch, LoopAnalysis, NegativeReach, analyse_controller,
     analyse_controller_in, family_margins,
 };
-use robust_servo_core::model::{ImcPd, Interval, ParamBox, PlantParams, UncertainPlant};
+use robust_servo_core::model::{
+    Controller, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant,
+};
 
 /// A random family about K0, tau0, theta0 at the time scale `scale_s`; `fixed` (0..3) pins
 /// one parameter's interval to a point (lo == hi), 3 pins none.

@@ -8,9 +8,11 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
-    Controller, DesignSearch, NegativeReach, Verdict, analyse_controller, family_margins, gain_ray,
+    DesignSearch, NegativeReach, Verdict, analyse_controller, family_margins, gain_ray,
 };
-use robust_servo_core::model::{Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant};
+use robust_servo_core::model::{
+    Controller, Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant,
+};
 
 fn table2() -> UncertainPlant {
     Family::table2().uncertain_plant()

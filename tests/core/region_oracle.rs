@@ -10,11 +10,13 @@ use rand_chacha::ChaCha12Rng as TestRng;
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::region::Line;
 use robust_servo_core::analysis::{
-    Controller, DesignSearch, GainInterval, Plane, PlaneKind, Region, RegionSet,
-    analyse_controller, gain_ray, region,
+    DesignSearch, GainInterval, Plane, PlaneKind, Region, RegionSet, analyse_controller, gain_ray,
+    region,
 };
 use robust_servo_core::cancel::CancelToken;
-use robust_servo_core::model::{Family, Interval, ParamBox, PlantParams, UncertainPlant};
+use robust_servo_core::model::{
+    Controller, Family, Interval, ParamBox, PlantParams, UncertainPlant,
+};
 
 fn table2() -> UncertainPlant {
     Family::table2().uncertain_plant()

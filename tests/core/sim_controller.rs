@@ -3,8 +3,7 @@
 //! written here, integral action against the final-value theorem under a constant load, and
 //! the anti-windup's clamping property under saturation.
 
-use robust_servo_core::analysis::Controller;
-use robust_servo_core::model::{Family, ImcPd, PlantParams};
+use robust_servo_core::model::{Controller, Family, ImcPd, PlantParams};
 use robust_servo_core::sim::{
     Integration, SampledController, ServoParams, run_sampled_loop, simulate_step_linear,
     simulate_step_linear_controller, simulate_step_nonlinear, simulate_step_nonlinear_controller,

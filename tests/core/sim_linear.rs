@@ -429,7 +429,7 @@ fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
 /// oscillates with a growing amplitude below lambda_min).
 #[test]
 fn the_member_loop_converges_at_high_order_through_the_delayed_jumps() {
-    use robust_servo_core::analysis::controller::Controller;
+    use robust_servo_core::model::Controller;
     use robust_servo_core::sim::loops::controller_loop_step;
     let fam = Family::table2();
     let mut controllers: Vec<(String, Controller)> = [0.265, 0.17]

@@ -30,15 +30,17 @@ use num_complex::Complex64;
 use robust_servo_core::analysis::controller_analysis::ControllerMargins;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::region::RegionRunner;
-use robust_servo_core::analysis::{BoundaryPolyline, ControllerKind, Plane, Region};
+use robust_servo_core::analysis::{BoundaryPolyline, Plane, Region};
 use robust_servo_core::analysis::{
-    Conservatism, Controller, ControllerAnalysis, Curves, DesignSearch, FamilyMargins,
-    LoopAnalysis, NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts, WorstMember,
-    analyse_controller_in, conservatism, family_margins, gain_ray, worst_at_peak,
+    Conservatism, ControllerAnalysis, Curves, DesignSearch, FamilyMargins, LoopAnalysis,
+    NegativeReach, Peaks, RobustGainMargin, ValueSet, Verdicts, WorstMember, analyse_controller_in,
+    conservatism, family_margins, gain_ray, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
-use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant, loop_response};
+use robust_servo_core::model::{
+    Controller, ControllerKind, Family, ImcPd, PlantParams, UncertainPlant, loop_response,
+};
 use robust_servo_core::sim::limit::ServoLimitRow;
 use robust_servo_core::sim::{
     Integration, ServoParams, SimError, StepResponse, simulate_step_linear,

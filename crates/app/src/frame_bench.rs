@@ -76,7 +76,7 @@ pub fn drag_plane_point(
     let f = i as f64 / (frames.max(2) - 1) as f64;
     let td_s = n.tau * (1.0 + 0.3 * (std::f64::consts::TAU * f).sin());
     crate::session::FreeController {
-        controller: robust_servo_core::analysis::ControllerKind::Pd,
+        controller: robust_servo_core::model::ControllerKind::Pd,
         kp,
         ki_per_s: 0.0,
         kd_s: td_s * kp,

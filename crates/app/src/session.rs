@@ -5,10 +5,10 @@
 //! [`Session::validate`] checks it whole before it replaces anything: a session that does not
 //! validate never reaches [`crate::derived::Derived`].
 
-use robust_servo_core::analysis::{Controller, ControllerError, ControllerKind};
 use robust_servo_core::lesson::{Highlight, Lesson, LessonError, Step};
-use robust_servo_core::model::Param;
-use robust_servo_core::model::{Family, ModelError, UncertainPlant};
+use robust_servo_core::model::{
+    Controller, ControllerError, ControllerKind, Family, ModelError, Param, UncertainPlant,
+};
 use robust_servo_core::sim::{StepAmplitudes, StepAmplitudesError};
 use serde::{Deserialize, Serialize};
 

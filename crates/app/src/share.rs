@@ -25,8 +25,7 @@
 use crate::session::{ActiveLesson, Design, FreeController, Session, View};
 use base64::Engine as _;
 use base64::engine::general_purpose::URL_SAFE_NO_PAD;
-use robust_servo_core::analysis::ControllerKind;
-use robust_servo_core::model::{Family, Member};
+use robust_servo_core::model::{ControllerKind, Family, Member};
 
 /// The longest fragment accepted, bytes (a family of a few hundred members fits).
 pub const MAX_FRAGMENT_LEN: usize = 64 * 1024;
@@ -467,7 +466,7 @@ mod tests {
 
     #[test]
     fn a_free_design_point_round_trips_and_bad_ones_are_refused() {
-        use robust_servo_core::analysis::ControllerKind;
+        use robust_servo_core::model::ControllerKind;
         let pid = FreeController {
             controller: ControllerKind::Pid,
             kp: 1.0 / 3.0,

@@ -17,17 +17,18 @@
 //!   Eqs. 2-5) and the paper's identification campaign (Tables 1 and 2).
 //! * [`lesson`]: lessons as data (the built-in path through the paper, teachers' files) and
 //!   their tasks' checks.
-//! * [`bisection`]: the one bisection every boundary search uses.
+//! * [`numerics`]: general numerics apart from the domain (bisection, golden sections and
+//!   Brent's search, log grids, complex Newton, winding numbers), one copy of each.
 //! * [`seeded`]: the generator of every seeded random stream (stable across releases).
 //! * [`cancel`]: the token that stops a long computation (identification, campaign, the
 //!   servo's lambda limit) between its units of work.
 
 pub mod analysis;
-pub mod bisection;
 pub mod cancel;
 mod csv_out;
 pub mod ident;
 pub mod lesson;
 pub mod model;
+pub mod numerics;
 pub mod seeded;
 pub mod sim;

@@ -25,7 +25,8 @@ use crate::derived::{Derived, RegionState};
 use crate::render::region_fill::{GpuVertex, PlaneWindow, RegionCallback, region_mesh};
 use crate::session::{Design, FreeController, Session};
 use eframe::egui::{self, Color32, RichText, Stroke};
-use robust_servo_core::analysis::{ControllerKind, RegionSet, RobustGainMargin, Verdict};
+use robust_servo_core::analysis::{RegionSet, RobustGainMargin, Verdict};
+use robust_servo_core::model::ControllerKind;
 use std::sync::Arc;
 
 /// The id of the plane's buffers in the region renderer.

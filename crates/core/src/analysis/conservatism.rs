@@ -20,10 +20,11 @@
 //! centre, which the paper's family does not have (Section 2.2.2.1); its formulas are not in
 //! this project's references, so it is not part of the ladder.
 
-use super::design::{DesignSearch, LambdaMin, NoLambdaReason, RobustnessTest, refine_maxima};
+use super::design::{DesignSearch, LambdaMin, NoLambdaReason, RobustnessTest};
 use super::frequency::phase_crossovers;
 use super::{AnalysisError, OmegaGrid, ValueSet};
 use crate::model::{Family, ImcPd, PlantParams, nominal_stability_limit};
+use crate::numerics::maxima::refine_maxima;
 use crate::seeded::SeededRng;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
@@ -192,10 +193,10 @@ fn fit_weight(search: &DesignSearch) -> Result<RationalWeight, AnalysisError> {
     let hi = if covers(&weight(lo), &grid) {
         lo
     } else {
-        crate::bisection::boundary_of(
+        crate::numerics::bisection::boundary_of(
             hi,
             lo,
-            crate::bisection::Midpoint::Geometric,
+            crate::numerics::bisection::Midpoint::Geometric,
             |covering, short| covering / short < 1.0 + 1e-9,
             |t| covers(&weight(t), &grid),
         )

@@ -57,27 +57,24 @@
 //!
 //! Assumptions: the loop is strictly proper ([`Controller::check_loop`]) and the box connected.
 
-use super::controller::{
-    Controller, LoopPhase, gain_crossovers_rad_s, loop_magnitude, phase_residual, rightmost_pole,
-};
+use super::controller::{LoopPhase, gain_crossovers_rad_s, loop_magnitude, phase_residual};
 use super::curves::{
     CurveCache, CurvePoint, UnitFrame, controller_curves, critical_reach, unit_controller,
 };
-use super::design::{
-    DesignSearch, GOLDEN_ITERATIONS, Peak, Peaks, REFINED_CANDIDATES, refine_maxima_brent,
-};
+use super::design::{DesignSearch, Peak, Peaks};
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
 use super::geometry::Modulus;
 use super::margins::{
     DiskBounds, FamilyMargin, MS_AT_INFINITY, MT_AT_ZERO, disk_bounds_toward, extend_while_at_ends,
     ms_toward, ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
 };
-use super::poles::RightmostPole;
+use super::poles::{RightmostPole, rightmost_pole};
 use super::worst::cpr_member;
 use super::{
     AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
 };
-use crate::model::{ImcPd, PlantParams, UncertainPlant};
+use crate::model::{Controller, ImcPd, PlantParams, UncertainPlant};
+use crate::numerics::maxima::{GOLDEN_ITERATIONS, REFINED_CANDIDATES, refine_maxima_brent};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::borrow::Cow;

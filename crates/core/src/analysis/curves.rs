@@ -8,11 +8,10 @@
 //! k_N = rho_c,1 / |lambda + L0,1|, |T0| = |L0,1| / |lambda + L0,1|. l(w) does not depend on
 //! lambda at all. A [`CurveCache`] holds that lambda-free part for one grid.
 
-use super::controller::Controller;
 use super::geometry::Modulus;
 use super::valueset::ValueSet;
 use super::{AnalysisError, LoopAnalysis, critical_perturbation};
-use crate::model::{ImcPd, UncertainPlant};
+use crate::model::{Controller, ImcPd, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::io;

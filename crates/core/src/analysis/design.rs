@@ -53,11 +53,13 @@ use super::AnalysisError;
 use super::critical_perturbation;
 use super::curves::{CurveCache, Curves, OmegaGrid, UnitFrame, unit_controller};
 use super::frequency::{
-    box_crossovers, lambda_range_s, loop_gain_bound, omega_range_rad_s, points_for,
+    box_crossovers, lambda_range_s, log_points_above, log_points_below, loop_gain_bound,
+    omega_range_rad_s, points_for,
 };
 use super::stability_limit::{self, Crossover};
 use super::valueset::ValueSet;
 use crate::model::{ImcPd, UncertainPlant, nominal_stability_limit};
+use crate::numerics::maxima::{REFINED_CANDIDATES, argmax, refine_maxima, refine_maxima_with};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, TAU};
@@ -226,11 +228,6 @@ struct DiskLimit {
     bands: Vec<(f64, f64, f64)>,
 }
 
-/// Candidates refined per peak search.
-pub(crate) const REFINED_CANDIDATES: usize = 3;
-/// Golden-section iterations: the bracket (two grid steps) shrinks by 0.618 each, so 40 reach
-/// 1e-10 of w, far below what moves the peak value by 1e-12.
-pub(crate) const GOLDEN_ITERATIONS: usize = 40;
 /// Golden-section iterations of the lambda_min searches: l(w) is a maximum over the edges, so
 /// lambda_2(w) can peak at a kink, where the value converges only as fast as the bracket
 /// (0.618^60 of two grid steps: 1e-14 of w). Computed once per family.
@@ -707,17 +704,6 @@ fn lambda_min_of(fail_max: f64, omega_rad_s: f64, limit: f64) -> LambdaMin {
     }
 }
 
-/// The index of the largest value (the first of equals).
-pub(crate) fn argmax(samples: &[(f64, f64)]) -> usize {
-    let mut best = 0;
-    for (i, s) in samples.iter().enumerate() {
-        if s.1 > samples[best].1 {
-            best = i;
-        }
-    }
-    best
-}
-
 /// Prepends a decade of samples of `f` below the lowest one (at the grid density); returns
 /// the value of the former lowest sample.
 fn prepend_decade(samples: &mut Vec<(f64, f64)>, f: &impl Fn(f64) -> f64) -> f64 {
@@ -727,209 +713,4 @@ fn prepend_decade(samples: &mut Vec<(f64, f64)>, f: &impl Fn(f64) -> f64) -> f64
         .collect();
     samples.splice(0..0, below);
     first_value
-}
-
-/// Log-spaced points above `from` (excluded) up to `to` (included), at the grid density.
-fn log_points_above(from: f64, to: f64) -> impl Iterator<Item = f64> {
-    let n = points_for(from, to) - 1;
-    (1..=n).map(move |i| from * (to / from).powf(i as f64 / n as f64))
-}
-
-/// Log-spaced points from `to` (included) up to `from` (excluded), ascending.
-fn log_points_below(from: f64, to: f64) -> impl Iterator<Item = f64> {
-    let n = points_for(to, from) - 1;
-    (0..n).map(move |i| to * (from / to).powf(i as f64 / n as f64))
-}
-
-/// The maximum of `f` from its samples (ascending in w): the best local maxima refined by a
-/// golden-section search between their neighbours. Returns (w, value).
-pub(crate) fn refine_maxima(samples: &[(f64, f64)], f: impl Fn(f64) -> f64) -> (f64, f64) {
-    refine_maxima_with(samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS)
-}
-
-/// [`refine_maxima`] with `candidates` local maxima refined by `iterations` golden sections.
-pub(crate) fn refine_maxima_with(
-    samples: &[(f64, f64)],
-    f: impl Fn(f64) -> f64,
-    candidates_refined: usize,
-    iterations: usize,
-) -> (f64, f64) {
-    refine_candidates(samples, candidates_refined, |lo, hi| {
-        golden_max(&f, lo, hi, iterations)
-    })
-}
-
-/// The best `candidates_refined` local maxima of `samples` (ascending in w), each refined by
-/// `search` over the bracket between its neighbours; the best point found, (w, value).
-fn refine_candidates(
-    samples: &[(f64, f64)],
-    candidates_refined: usize,
-    search: impl Fn(f64, f64) -> (f64, f64),
-) -> (f64, f64) {
-    let n = samples.len();
-    let v = |i: usize| samples[i].1;
-    let mut candidates: Vec<usize> = (0..n)
-        .filter(|&i| (i == 0 || v(i) >= v(i - 1)) && (i + 1 == n || v(i) >= v(i + 1)))
-        .collect();
-    candidates.sort_by(|&a, &b| v(b).total_cmp(&v(a)));
-    let mut best = (samples[0].0, f64::NEG_INFINITY);
-    for &i in candidates.iter().take(candidates_refined) {
-        if v(i) > best.1 {
-            best = samples[i];
-        }
-        let lo = samples[i.saturating_sub(1)].0;
-        let hi = samples[(i + 1).min(n - 1)].0;
-        if lo < hi {
-            let refined = search(lo, hi);
-            if refined.1 > best.1 {
-                best = refined;
-            }
-        }
-    }
-    best
-}
-
-/// [`refine_maxima_with`] with Brent's search ([`brent_max`]) in place of the golden sections:
-/// the same candidates and brackets, each refined until its bracket is as narrow as
-/// `iterations` golden sections would leave it, in far fewer evaluations where `f` is smooth.
-pub(crate) fn refine_maxima_brent(
-    samples: &[(f64, f64)],
-    f: impl Fn(f64) -> f64,
-    candidates_refined: usize,
-    iterations: usize,
-) -> (f64, f64) {
-    refine_candidates(samples, candidates_refined, |lo, hi| {
-        brent_max(&f, lo, hi, iterations)
-    })
-}
-
-/// Brent's search for the maximum of `f` over [lo, hi] in log w: golden sections, with a
-/// parabola through the three best points taken instead wherever it falls well inside the
-/// bracket and shrinks it fast enough (R. P. Brent, Algorithms for Minimization without
-/// Derivatives, 1973, ch. 5). It stops once the bracket is as narrow as `iterations` golden
-/// sections leave it (0.618^iterations of its width), which a smooth maximum reaches in a
-/// handful of parabolic steps; a kink or a value that is not finite falls back to golden
-/// sections, at most twice as many as [`golden_max`] takes. Returns the best point evaluated,
-/// (w, value).
-pub(crate) fn brent_max(
-    f: &impl Fn(f64) -> f64,
-    lo: f64,
-    hi: f64,
-    iterations: usize,
-) -> (f64, f64) {
-    const GOLD: f64 = 0.381_966_011_250_105_1; // (3 - sqrt 5) / 2
-    // Minimises g = -f(e^x) over [a, b].
-    let g = |x: f64| {
-        let v = -f(x.exp());
-        if v.is_nan() { f64::INFINITY } else { v }
-    };
-    let (mut a, mut b) = (lo.ln(), hi.ln());
-    let tol = 0.25 * (b - a) * (1.0 - GOLD).powi(iterations.min(1000) as i32);
-    // From the bracket's middle: the grid's sample there is the candidate.
-    let mut x = 0.5 * (a + b);
-    let (mut w, mut v) = (x, x);
-    let mut fx = g(x);
-    let (mut fw, mut fv) = (fx, fx);
-    let (mut d, mut e) = (0.0f64, 0.0f64);
-    for _ in 0..2 * iterations + 2 {
-        let m = 0.5 * (a + b);
-        let tol1 = tol + 1e-15 * x.abs();
-        let tol2 = 2.0 * tol1;
-        if (x - m).abs() <= tol2 - 0.5 * (b - a) {
-            break;
-        }
-        let mut golden = true;
-        if e.abs() > tol1 && fx.is_finite() && fw.is_finite() && fv.is_finite() {
-            // The parabola through (x, fx), (w, fw), (v, fv).
-            let r = (x - w) * (fx - fv);
-            let mut q = (x - v) * (fx - fw);
-            let mut p = (x - v) * q - (x - w) * r;
-            q = 2.0 * (q - r);
-            if q > 0.0 {
-                p = -p;
-            }
-            q = q.abs();
-            let e_prev = e;
-            if p.abs() < (0.5 * q * e_prev).abs() && p > q * (a - x) && p < q * (b - x) {
-                e = d;
-                d = p / q;
-                let u = x + d;
-                if u - a < tol2 || b - u < tol2 {
-                    d = if m >= x { tol1 } else { -tol1 };
-                }
-                golden = false;
-            }
-        }
-        if golden {
-            e = if x >= m { a - x } else { b - x };
-            d = GOLD * e;
-        }
-        let u = if d.abs() >= tol1 {
-            x + d
-        } else if d > 0.0 {
-            x + tol1
-        } else {
-            x - tol1
-        };
-        let fu = g(u);
-        if fu <= fx {
-            if u >= x {
-                a = x;
-            } else {
-                b = x;
-            }
-            (v, fv) = (w, fw);
-            (w, fw) = (x, fx);
-            (x, fx) = (u, fu);
-        } else {
-            if u < x {
-                a = u;
-            } else {
-                b = u;
-            }
-            if fu <= fw || w == x {
-                (v, fv) = (w, fw);
-                (w, fw) = (u, fu);
-            } else if fu <= fv || v == x || v == w {
-                (v, fv) = (u, fu);
-            }
-        }
-    }
-    (x.exp(), -fx)
-}
-
-/// Golden-section search for the maximum of `f` over [lo, hi] in log w: (w, value). The one
-/// golden section of the analysis (the peaks, the gain ray's and the region's extremes).
-pub(crate) fn golden_max(
-    f: &impl Fn(f64) -> f64,
-    lo: f64,
-    hi: f64,
-    iterations: usize,
-) -> (f64, f64) {
-    let ratio = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut a, mut b) = (lo.ln(), hi.ln());
-    let g = |x: f64| f(x.exp());
-    let mut c = b - ratio * (b - a);
-    let mut d = a + ratio * (b - a);
-    let (mut fc, mut fd) = (g(c), g(d));
-    for _ in 0..iterations {
-        if fc >= fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - ratio * (b - a);
-            fc = g(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + ratio * (b - a);
-            fd = g(d);
-        }
-    }
-    if fc >= fd {
-        (c.exp(), fc)
-    } else {
-        (d.exp(), fd)
-    }
 }

@@ -33,8 +33,9 @@
 //! machine precision, by bisection between the sign changes of a log scan), and the CDT is
 //! evaluated there too. For theta = 0 the phase stays in (-pi, 0): no crossover.
 
-use crate::bisection::{Midpoint, root};
 use crate::model::{PlantParams, UncertainPlant};
+use crate::numerics::bisection::{Midpoint, root};
+use crate::numerics::grid::{self, log_point};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// w_hi = TAIL_FACTOR * M / lambda (see the module docs).
@@ -148,6 +149,17 @@ pub fn points_for(lo: f64, hi: f64) -> usize {
         + 1
 }
 
+/// Log-spaced points above `from` (excluded) up to `to` (included), at the grid density.
+pub fn log_points_above(from: f64, to: f64) -> impl Iterator<Item = f64> {
+    grid::log_points_above(from, to, points_for(from, to) - 1)
+}
+
+/// Log-spaced points from `to` (included) up to `from` (excluded), ascending, at the grid
+/// density.
+pub fn log_points_below(from: f64, to: f64) -> impl Iterator<Item = f64> {
+    grid::log_points_below(from, to, points_for(to, from) - 1)
+}
+
 /// The phase of L(jw, q) under the IMC-PD plus pi/2, negated and shifted by k turns:
 /// h_k(w) = w theta + atan(w tau) - atan(w tau0) - pi/2 - 2 pi k (zero at a crossover).
 fn crossover_residual(q: &PlantParams, tau0: f64, k: usize, w: f64) -> f64 {
@@ -175,7 +187,7 @@ pub fn phase_crossovers(q: &PlantParams, tau0: f64) -> Vec<f64> {
         let mut prev_w = lo;
         let mut prev_f = f(lo);
         for i in 1..=n {
-            let w = lo * (hi / lo).powf(i as f64 / n as f64);
+            let w = log_point(lo, hi, i, n);
             let fw = f(w);
             if prev_f < 0.0 && fw >= 0.0 || prev_f > 0.0 && fw <= 0.0 {
                 out.push(root(f, prev_w, w, prev_f, Midpoint::Arithmetic));

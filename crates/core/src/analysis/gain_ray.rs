@@ -70,9 +70,11 @@
 //! interval reaching it is unbounded.
 
 use super::AnalysisError;
-use super::controller::{Controller, LoopPhase, plant_free_magnitude};
-use crate::bisection::{Midpoint, root};
-use crate::model::{PlantParams, UncertainPlant};
+use super::controller::{LoopPhase, plant_free_magnitude};
+use crate::model::{Controller, PlantParams, UncertainPlant};
+use crate::numerics::bisection::{Midpoint, root};
+use crate::numerics::grid::{log_between, log_grid};
+use crate::numerics::maxima::golden_max;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
@@ -195,7 +197,7 @@ fn bound_inverse(f: impl Fn(f64) -> f64, y: f64, from: f64) -> f64 {
     if f(lo) < y {
         return lo;
     }
-    crate::bisection::boundary_of(
+    crate::numerics::bisection::boundary_of(
         lo,
         hi,
         Midpoint::Geometric,
@@ -203,20 +205,6 @@ fn bound_inverse(f: impl Fn(f64) -> f64, y: f64, from: f64) -> f64 {
         |w| f(w) >= y,
     )
     .1
-}
-
-/// Log-spaced points from `lo` to `hi` inclusive, `per_decade` a decade.
-pub(super) fn log_grid(lo: f64, hi: f64, per_decade: f64) -> Vec<f64> {
-    let n = (((hi / lo).log10() * per_decade).ceil() as usize).clamp(2, 2_000_000);
-    (0..=n)
-        .map(|i| {
-            if i == n {
-                hi
-            } else {
-                lo * (hi / lo).powf(i as f64 / n as f64)
-            }
-        })
-        .collect()
 }
 
 /// The points of `grid` subdivided (geometrically) until no residual of `residuals` moves by
@@ -248,9 +236,7 @@ fn refine_points<P: Copy, const N: usize>(
             .fold(0.0, f64::max);
         if change > MAX_PHASE_STEP {
             let n = ((change / MAX_PHASE_STEP).ceil() as usize).min(100_000);
-            for i in 1..n {
-                out.push(at(a * (b / a).powf(i as f64 / n as f64)));
-            }
+            out.extend(log_between(a, b, n).map(at));
         }
         prev = next;
     }
@@ -702,7 +688,7 @@ fn run_reach(trace: &BoxTrace, k: i64, run: &Run, to_end: bool) -> ReachInterval
         if s.len() >= 2 {
             let a = s[idx.saturating_sub(1)].0;
             let b = s[(idx + 1).min(s.len() - 1)].0;
-            let g = golden_max(f, a, b);
+            let g = golden_max(&f, a, b, GOLDEN_STEPS);
             if g.1 > best.1 {
                 best = g;
             }
@@ -743,14 +729,6 @@ fn merge_reach(sorted: Vec<ReachInterval>) -> Vec<ReachInterval> {
         }
     }
     out
-}
-
-/// Golden-section search for the maximum of `f` over [lo, hi] in log w: (w, value).
-fn golden_max(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
-    if lo.is_nan() || hi.is_nan() || lo >= hi {
-        return (lo, f(lo));
-    }
-    super::design::golden_max(&f, lo, hi, GOLDEN_STEPS)
 }
 
 impl GainRay {

@@ -37,11 +37,12 @@
 //! Assumptions: those of the module [`crate::analysis`]; the margins are those of the
 //! loop broken at the plant input (L = p c), the usual ones.
 
-use super::design::{DesignSearch, refine_maxima_with};
+use super::design::DesignSearch;
 use super::geometry::Modulus;
 use super::poles::gain_crossover_rad_s;
 use super::{AnalysisError, Shape, ValueSet};
 use crate::model::{ImcPd, PlantParams};
+use crate::numerics::maxima::refine_maxima_with;
 use num_complex::Complex64;
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -699,7 +700,7 @@ pub(super) fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl F
     if samples.is_empty() {
         return;
     }
-    let best = super::design::argmax;
+    let best = crate::numerics::maxima::argmax;
     for _ in 0..MAX_END_DECADES {
         if best(samples) != 0 {
             break;

@@ -36,7 +36,6 @@ pub mod verdict;
 pub mod worst;
 
 pub use conservatism::{Conservatism, RationalWeight, conservatism, member_lambda_limit};
-pub use controller::{Controller, ControllerError, ControllerKind};
 pub use controller_analysis::{ControllerAnalysis, analyse_controller, analyse_controller_in};
 pub use curves::{CurveCache, CurvePoint, Curves, OmegaGrid};
 pub use design::{DesignSearch, LambdaMin, NoLambdaReason, Peak, Peaks};
@@ -51,7 +50,7 @@ pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, ValueSet};
 pub use verdict::{Verdict, Verdicts, nominal_stable};
 pub use worst::{WorstKind, WorstMember, worst_at_peak, worst_member};
 
-use crate::model::{ImcPd, UncertainPlant, complementary_sensitivity};
+use crate::model::{Controller, ControllerError, ImcPd, UncertainPlant, complementary_sensitivity};
 use geometry::Modulus;
 use num_complex::Complex64;
 use serde::Serialize;

@@ -1,66 +1,180 @@
-//! Closed-loop poles of one member q = (K, tau, theta) under the IMC-PD c(s) = Kc (1 + Td s):
-//! the roots of 1 + L(s, q) = 0, L = Kc K (1 + Td s) e^{-theta s} / (s (tau s + 1)) (Eqs. 1,
-//! 18-20), that is of the quasi-polynomial
+//! Closed-loop poles of one member q = (K, tau, theta) under any controller C ([`Controller`]):
+//! the roots of 1 + L(s, q) = 0, that is of the characteristic quasi-polynomial
 //!
-//! f(s) = tau s^2 + s + Kc K (1 + Td s) e^{-theta s}
+//! Delta(s) = D(s) + K e^{-theta s} M(s),
 //!
-//! (lambda K0 s (tau s + 1) + K (1 + tau0 s) e^{-theta s} divided by lambda K0). It is of
-//! retarded type (the delay multiplies a lower degree than s^2), so only finitely many roots
-//! lie to the right of any vertical line, and they are bounded in modulus there.
+//! D(s) = s^2 (tau s + 1)(Tf s + 1), M = N (C's numerator) where C has an integral term, and
+//! D(s) = s (tau s + 1)(Tf s + 1), M(s) = Kp (Tf s + 1) + Kd s (one s cancelled) where it has
+//! none ([`crate::model::controller`]'s module docs). The IMC-PD (Eqs. 18-20) is the instance Kp = Kc,
+//! Kd = Kc Td, Ki = Tf = 0 ([`Controller::imc_pd`]): Delta(s) = tau s^2 + s + Kc K (1 + Td s)
+//! e^{-theta s}. Delta is of retarded type for tau > 0 (the delay multiplies a lower degree than
+//! D's), so only finitely many roots lie to the right of any vertical line, and they are
+//! bounded in modulus there ([`Characteristic::zero_free_radius`]).
 //!
-//! * theta = 0: a quadratic, solved in closed form.
-//! * theta > 0: Newton's method from starting points on the imaginary axis (the member's phase
-//!   crossovers and gain crossover, and a frequency the caller knows, e.g. where its Nyquist
-//!   curve crosses the critical point) and on the real axis. The rightmost root found is then
-//!   checked by the argument principle ([`zeros_right_of`]): no zero may lie to its right.
+//! * theta = 0 and Delta of degree 1 or 2: solved in closed form.
+//! * Otherwise Newton's method ([`crate::numerics::newton`]) from the caller's frequencies on
+//!   the imaginary axis (where the loop crosses the negative real axis, its gain crossover, a
+//!   frequency where its Nyquist curve meets the critical point: [`imc_pd_hints`] for the
+//!   IMC-PD) and from the real axis. The rightmost root found is checked by the argument
+//!   principle ([`zeros_right_of`]): no zero may lie to its right. Where one does (or no start
+//!   converged), Newton again from a grid near the imaginary axis over the zero-free radius,
+//!   then from grids right of the best root so far, at most [`RIGHT_GRID_ROUNDS`] times; the
+//!   pole is reported unverified if the count never confirms it.
 //!
-//! Assumptions: K, tau > 0, theta >= 0, Kc > 0, Td >= 0 (what the model accepts).
+//! Assumptions: K, tau > 0, theta >= 0 (what the model accepts); C checked by
+//! [`Controller::new`].
 
-use crate::model::{ImcPd, PlantParams};
+use super::frequency::phase_crossovers;
+use crate::model::{Controller, ImcPd, PlantParams};
+use crate::numerics::bisection::{Midpoint, boundary_of};
+use crate::numerics::newton::complex_root;
+use crate::numerics::winding::winding_number;
 use num_complex::Complex64;
+use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Newton iterations per start.
-const NEWTON_ITERATIONS: usize = 100;
-/// Subdivisions of one step of the argument's path at most (2^depth).
-const MAX_ARG_DEPTH: u32 = 40;
+/// Rounds of Newton from a grid right of the best root so far, at most.
+pub const RIGHT_GRID_ROUNDS: usize = 3;
+/// Rows (frequencies) of the grid near the imaginary axis.
+const AXIS_ROWS: usize = 48;
+/// Rows of a grid right of a root.
+const RIGHT_ROWS: usize = 96;
 
-/// The characteristic quasi-polynomial of one member's loop.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The characteristic quasi-polynomial Delta(s) = D(s) + K e^{-theta s} M(s) of one member's
+/// loop (module docs), D and M as coefficients in ascending powers.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Characteristic {
-    pub tau_s: f64,
-    /// Kc K.
-    pub gain: f64,
-    pub td_s: f64,
-    pub theta_s: f64,
+    d: Vec<f64>,
+    m: Vec<f64>,
+    k: f64,
+    theta_s: f64,
+}
+
+/// p(s) and p'(s) of the polynomial with coefficients `c` (ascending powers).
+fn poly(c: &[f64], s: Complex64) -> (Complex64, Complex64) {
+    let mut p = Complex64::new(0.0, 0.0);
+    let mut dp = Complex64::new(0.0, 0.0);
+    for &a in c.iter().rev() {
+        dp = dp * s + p;
+        p = p * s + a;
+    }
+    (p, dp)
+}
+
+fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
 }
 
 impl Characteristic {
-    pub fn new(q: &PlantParams, c: &ImcPd) -> Self {
+    pub fn new(c: &Controller, q: &PlantParams) -> Self {
+        let lag = poly_mul(&[1.0, q.tau], &[1.0, c.tf_s()]);
+        let (d, m) = if c.ki() != 0.0 {
+            let [n0, n1, n2] = c.numerator();
+            (poly_mul(&[0.0, 0.0, 1.0], &lag), vec![n0, n1, n2])
+        } else {
+            (
+                poly_mul(&[0.0, 1.0], &lag),
+                vec![c.kp(), c.kp() * c.tf_s() + c.kd()],
+            )
+        };
+        // Tf = 0 leaves a zero leading coefficient: dropped, so that the zero-free radius
+        // (which bounds by the leading term) is finite.
+        let mut d = d;
+        while d.len() > 1 && d.last() == Some(&0.0) {
+            d.pop();
+        }
         Self {
-            tau_s: q.tau,
-            gain: c.kc * q.k,
-            td_s: c.td_s,
+            d,
+            m,
+            k: q.k,
             theta_s: q.theta,
         }
     }
 
-    /// f(s) and f'(s).
+    /// Delta(s) and Delta'(s).
     pub fn eval(&self, s: Complex64) -> (Complex64, Complex64) {
-        let e = (-self.theta_s * s).exp();
-        let lead = (1.0 + self.td_s * s) * e;
-        let f = self.tau_s * s * s + s + self.gain * lead;
-        let df = 2.0 * self.tau_s * s
-            + 1.0
-            + self.gain * e * (self.td_s - self.theta_s * (1.0 + self.td_s * s));
-        (f, df)
+        let (d, dd) = poly(&self.d, s);
+        let (m, dm) = poly(&self.m, s);
+        let e = self.k * (-self.theta_s * s).exp();
+        (d + e * m, dd + e * (dm - self.theta_s * m))
     }
 
-    /// A radius beyond which f has no zero with Re s >= sigma: there tau |s|^2 exceeds
-    /// |s| + Kc K e^{-theta sigma} (1 + Td |s|).
-    fn zero_free_radius(&self, sigma: f64) -> f64 {
-        let e = self.gain * (-self.theta_s * sigma).exp();
-        let b = 1.0 + e * self.td_s;
-        (b + (b * b + 4.0 * self.tau_s * e).sqrt()) / (2.0 * self.tau_s)
+    /// A size of the terms of Delta at s, for a relative residual.
+    fn scale(&self, s: Complex64) -> f64 {
+        let r = s.norm();
+        let sum = |c: &[f64]| c.iter().rev().fold(0.0, |acc, a| acc * r + a.abs());
+        sum(&self.d) + self.k * (-self.theta_s * s.re).exp() * sum(&self.m)
+    }
+
+    /// A radius beyond which Delta has no zero with Re s >= sigma: there the leading term of D
+    /// exceeds the rest of D and the delay term (the radius grown by 1.5 from 1 until it does,
+    /// at most 4000 times).
+    pub fn zero_free_radius(&self, sigma: f64) -> f64 {
+        let n = self.d.len() - 1;
+        let lead = self.d[n].abs();
+        let e = self.k * (-self.theta_s * sigma.min(0.0)).exp().max(1.0);
+        let rest = |r: f64| {
+            let mut t = 0.0;
+            for (i, a) in self.d.iter().enumerate().take(n) {
+                t += a.abs() * r.powi(i as i32);
+            }
+            for (i, a) in self.m.iter().enumerate() {
+                t += e * a.abs() * r.powi(i as i32);
+            }
+            t
+        };
+        let mut r: f64 = 1.0;
+        for _ in 0..4000 {
+            if lead * r.powi(n as i32) > rest(r) {
+                return r;
+            }
+            r *= 1.5;
+        }
+        r
+    }
+
+    /// The roots of a delay-free Delta of degree 1 or 2 (a polynomial then), in closed form;
+    /// None where Delta has a delay or a higher degree.
+    fn delay_free_roots(&self) -> Option<Vec<Complex64>> {
+        if self.theta_s != 0.0 {
+            return None;
+        }
+        let mut p = vec![0.0; self.d.len().max(self.m.len())];
+        for (i, a) in self.d.iter().enumerate() {
+            p[i] += a;
+        }
+        for (i, a) in self.m.iter().enumerate() {
+            p[i] += self.k * a;
+        }
+        while p.len() > 1 && p.last() == Some(&0.0) {
+            p.pop();
+        }
+        match p[..] {
+            [c, b] => Some(vec![Complex64::new(-c / b, 0.0)]),
+            [c, b, a] => {
+                let disc = Complex64::new(b * b - 4.0 * a * c, 0.0).sqrt();
+                Some(vec![(-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)])
+            }
+            _ => None,
+        }
+    }
+
+    /// Newton from `s0`; the root if it converged (residual tiny relative to the terms).
+    fn newton(&self, s0: Complex64) -> Option<Complex64> {
+        complex_root(|s| self.eval(s), |s| self.scale(s), s0)
+    }
+
+    /// The rightmost of the roots Newton's method converges to from `starts`.
+    fn best_root(&self, starts: &[Complex64]) -> Option<Complex64> {
+        starts
+            .iter()
+            .filter_map(|&s0| self.newton(s0))
+            .max_by(|a, b| a.re.total_cmp(&b.re))
     }
 }
 
@@ -73,126 +187,17 @@ pub struct RightmostPole {
     pub verified: bool,
 }
 
-/// The rightmost root of the member's characteristic function; `omega_hint_rad_s`: a
-/// frequency where a root is expected near the imaginary axis.
-pub fn rightmost_pole(q: &PlantParams, c: &ImcPd, omega_hint_rad_s: Option<f64>) -> RightmostPole {
-    let ch = Characteristic::new(q, c);
-    if ch.theta_s == 0.0 {
-        // tau s^2 + (1 + Kc K Td) s + Kc K = 0.
-        let (a, b, k) = (ch.tau_s, 1.0 + ch.gain * ch.td_s, ch.gain);
-        let disc = Complex64::new(b * b - 4.0 * a * k, 0.0).sqrt();
-        let r1 = (-b + disc) / (2.0 * a);
-        let r2 = (-b - disc) / (2.0 * a);
-        let pole = if r1.re >= r2.re { r1 } else { r2 };
-        return RightmostPole {
+impl RightmostPole {
+    fn of(pole: Complex64, verified: bool) -> Self {
+        Self {
             pole: Complex64::new(pole.re, pole.im.abs()),
-            verified: true,
-        };
-    }
-    let mut starts: Vec<Complex64> = crate::analysis::frequency::phase_crossovers(q, c.td_s)
-        .into_iter()
-        .map(|w| Complex64::new(0.0, w))
-        .collect();
-    if let Some(w) = omega_hint_rad_s.filter(|w| w.is_finite() && *w > 0.0) {
-        starts.push(Complex64::new(0.0, w));
-    }
-    if let Some(w) = gain_crossover(&ch) {
-        starts.push(Complex64::new(0.0, w));
-    }
-    starts.extend([0.0, -1.0 / ch.tau_s].map(|x| Complex64::new(x, 0.0)));
-    let mut best = best_root(&ch, &starts);
-    for _ in 0..2 {
-        let Some(p) = best else { break };
-        let delta = 1e-7 * (1.0 + p.norm());
-        match zeros_right_of(&ch, p.re + delta) {
-            Some(0) => {
-                return RightmostPole {
-                    pole: Complex64::new(p.re, p.im.abs()),
-                    verified: true,
-                };
-            }
-            _ => {
-                // Something lies further right: start from a grid over the zero-free radius.
-                let sigma = p.re + delta;
-                let r = ch.zero_free_radius(sigma) + sigma.abs();
-                let more: Vec<Complex64> = (0..=64)
-                    .flat_map(|i| {
-                        let w = r * i as f64 / 64.0;
-                        [0.25, 0.5, 1.0]
-                            .map(|f| Complex64::new(sigma + f * r.min(1.0 / ch.theta_s), w))
-                    })
-                    .collect();
-                if let Some(q) = best_root(&ch, &more)
-                    && q.re > p.re
-                {
-                    best = Some(q);
-                }
-            }
+            verified,
         }
     }
-    let pole = best.unwrap_or(Complex64::new(f64::NAN, f64::NAN));
-    RightmostPole {
-        pole: Complex64::new(pole.re, pole.im.abs()),
-        verified: false,
-    }
 }
 
-/// The rightmost of the roots Newton's method converges to from `starts`.
-fn best_root(ch: &Characteristic, starts: &[Complex64]) -> Option<Complex64> {
-    starts
-        .iter()
-        .filter_map(|&s0| newton(ch, s0))
-        .max_by(|a, b| a.re.total_cmp(&b.re))
-}
-
-/// Newton's method from `s0`; the root if it converged (|f| tiny relative to its terms).
-fn newton(ch: &Characteristic, mut s: Complex64) -> Option<Complex64> {
-    for _ in 0..NEWTON_ITERATIONS {
-        let (f, df) = ch.eval(s);
-        if df.norm() == 0.0 || !f.is_finite() {
-            return None;
-        }
-        let step = f / df;
-        s -= step;
-        if step.norm() <= 1e-14 * (1.0 + s.norm()) {
-            break;
-        }
-    }
-    let (f, _) = ch.eval(s);
-    let scale = ch.tau_s * s.norm_sqr()
-        + s.norm()
-        + ch.gain * (1.0 + ch.td_s * s.norm()) * (-ch.theta_s * s.re).exp();
-    (s.is_finite() && f.norm() <= 1e-9 * scale.max(1e-300)).then_some(s)
-}
-
-/// The member's gain crossover under the controller: the frequency where |L(jw, q)| = 1.
-pub fn gain_crossover_rad_s(q: &PlantParams, c: &ImcPd) -> Option<f64> {
-    gain_crossover(&Characteristic::new(q, c))
-}
-
-/// The frequency where |L(jw)| = 1 (|L| decreases in w for this loop), if it lies in a range
-/// bisection can reach.
-fn gain_crossover(ch: &Characteristic) -> Option<f64> {
-    let mag = |w: f64| {
-        let s = Complex64::new(0.0, w);
-        (ch.gain * (1.0 + ch.td_s * s) / (s * (ch.tau_s * s + 1.0))).norm()
-    };
-    let (lo, hi) = (1e-12, 1e12);
-    if !(mag(lo) > 1.0 && mag(hi) < 1.0) {
-        return None;
-    }
-    let (lo, hi) = crate::bisection::boundary_of(
-        lo,
-        hi,
-        crate::bisection::Midpoint::Geometric,
-        |lo, hi| hi / lo < 1.0 + 1e-14,
-        |w| mag(w) > 1.0,
-    );
-    Some((lo * hi).sqrt())
-}
-
-/// The number of zeros of f with Re s > `sigma`, by the argument principle on the boundary of
-/// {Re s > sigma, |s - sigma| < R} with R beyond [`Characteristic::zero_free_radius`]; None
+/// The number of zeros of Delta with Re s > `sigma`, by the argument principle on the boundary
+/// of {Re s > sigma, |s - sigma| < R} with R beyond [`Characteristic::zero_free_radius`]; None
 /// when the winding number does not come out an integer (a zero on the line itself).
 pub fn zeros_right_of(ch: &Characteristic, sigma: f64) -> Option<usize> {
     let r = 2.0 * (ch.zero_free_radius(sigma) + sigma.abs()) + 1.0;
@@ -202,50 +207,113 @@ pub fn zeros_right_of(ch: &Characteristic, sigma: f64) -> Option<usize> {
         if t <= 1.0 {
             Complex64::new(sigma, r * (1.0 - 2.0 * t))
         } else {
-            let phi = -std::f64::consts::FRAC_PI_2 + (t - 1.0) * std::f64::consts::PI;
+            let phi = -FRAC_PI_2 + (t - 1.0) * PI;
             Complex64::new(sigma, 0.0) + Complex64::from_polar(r, phi)
         }
     };
-    let f = |t: f64| ch.eval(point(t)).0;
-    // Steps fine enough for the delay's rotation e^{-j theta w} (2 pi per 2 pi/theta of w).
-    let n = ((2.0 * r * ch.theta_s).ceil() as usize * 8).clamp(256, 2_000_000);
-    let mut total = 0.0;
-    let mut t0 = 0.0;
-    let mut f0 = f(0.0);
-    for i in 1..=2 * n {
-        let t1 = i as f64 / n as f64;
-        let f1 = f(t1);
-        total += arg_change(&f, t0, f0, t1, f1, 0)?;
-        t0 = t1;
-        f0 = f1;
-    }
-    let turns = total / std::f64::consts::TAU;
-    let rounded = turns.round();
-    ((turns - rounded).abs() < 0.2 && rounded >= 0.0).then_some(rounded as usize)
+    // Steps fine enough for the delay's rotation e^{-j theta w} (2 pi per 2 pi/theta of w), in
+    // floating point before the cast: a huge or infinite radius must not overflow.
+    let n = ((2.0 * r * ch.theta_s).ceil() * 8.0).clamp(256.0, 2_000_000.0) as usize;
+    winding_number(|t| ch.eval(point(t)).0, 2.0, 2 * n)
 }
 
-/// The change of arg f from t0 to t1, subdividing until each piece turns by less than pi/4.
-pub(crate) fn arg_change(
-    f: &impl Fn(f64) -> Complex64,
-    t0: f64,
-    f0: Complex64,
-    t1: f64,
-    f1: Complex64,
-    depth: u32,
-) -> Option<f64> {
-    if f0.norm() == 0.0 || f1.norm() == 0.0 || !f0.is_finite() || !f1.is_finite() {
+/// The rightmost closed-loop pole of member `q` under `c` (module docs); `omega_hints_rad_s`:
+/// frequencies where a root is expected near the imaginary axis.
+pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]) -> RightmostPole {
+    let ch = Characteristic::new(c, q);
+    if let Some(roots) = ch.delay_free_roots() {
+        let pole = roots
+            .into_iter()
+            .max_by(|a, b| a.re.total_cmp(&b.re))
+            .unwrap_or(Complex64::new(f64::NAN, f64::NAN));
+        return RightmostPole::of(pole, true);
+    }
+    let mut starts: Vec<Complex64> = omega_hints_rad_s
+        .iter()
+        .filter(|w| w.is_finite() && **w > 0.0)
+        .map(|&w| Complex64::new(0.0, w))
+        .collect();
+    starts.extend([0.0, -1.0 / q.tau, 1e-3].map(|x| Complex64::new(x, 0.0)));
+    let mut found = ch.best_root(&starts);
+    let right_of = |p: Complex64| p.re + 1e-7 * (1.0 + p.norm());
+    if let Some(p) = found
+        && zeros_right_of(&ch, right_of(p)) == Some(0)
+    {
+        return RightmostPole::of(p, true);
+    }
+    // A zero lies further right, or no start converged: a grid near the imaginary axis over
+    // the zero-free radius.
+    let r = ch.zero_free_radius(0.0);
+    let axis: Vec<Complex64> = (1..=AXIS_ROWS)
+        .flat_map(|i| {
+            let w = r * i as f64 / AXIS_ROWS as f64;
+            [Complex64::new(0.0, w), Complex64::new(0.1 * r, w)]
+        })
+        .collect();
+    let mut checked = found;
+    match (found, ch.best_root(&axis)) {
+        (Some(p), Some(g)) if g.re > p.re => found = Some(g),
+        (None, g) => found = g,
+        _ => {}
+    }
+    for _ in 0..RIGHT_GRID_ROUNDS {
+        let Some(p) = found else { break };
+        let sigma = right_of(p);
+        if checked != found && zeros_right_of(&ch, sigma) == Some(0) {
+            return RightmostPole::of(p, true);
+        }
+        checked = found;
+        let r = ch.zero_free_radius(sigma) + sigma.abs();
+        let more: Vec<Complex64> = (0..=RIGHT_ROWS)
+            .flat_map(|i| {
+                let w = r * i as f64 / RIGHT_ROWS as f64;
+                [0.1, 0.3, 0.6, 1.0].map(|f| Complex64::new(sigma + f * r, w))
+            })
+            .collect();
+        match ch.best_root(&more) {
+            Some(g) if g.re > p.re => found = Some(g),
+            _ => break,
+        }
+    }
+    if let Some(p) = found
+        && checked != found
+        && zeros_right_of(&ch, right_of(p)) == Some(0)
+    {
+        return RightmostPole::of(p, true);
+    }
+    RightmostPole::of(found.unwrap_or(Complex64::new(f64::NAN, f64::NAN)), false)
+}
+
+/// Where the IMC-PD loop of member `q` has roots near the imaginary axis: its phase crossovers
+/// ([`phase_crossovers`]), `omega_hint_rad_s` (e.g. where its Nyquist curve meets the critical
+/// point) and its gain crossover ([`gain_crossover_rad_s`]), in that order.
+pub fn imc_pd_hints(q: &PlantParams, c: &ImcPd, omega_hint_rad_s: Option<f64>) -> Vec<f64> {
+    let mut hints = phase_crossovers(q, c.td_s);
+    hints.extend(omega_hint_rad_s);
+    hints.extend(gain_crossover_rad_s(q, c));
+    hints
+}
+
+/// The member's gain crossover under the IMC-PD: the frequency where |L(jw, q)| = 1 (|L|
+/// decreases in w for this loop), if it lies in [1e-12, 1e12] rad/s.
+pub fn gain_crossover_rad_s(q: &PlantParams, c: &ImcPd) -> Option<f64> {
+    let gain = c.kc * q.k;
+    let mag = |w: f64| {
+        let s = Complex64::new(0.0, w);
+        (gain * (1.0 + c.td_s * s) / (s * (q.tau * s + 1.0))).norm()
+    };
+    let (lo, hi) = (1e-12, 1e12);
+    if !(mag(lo) > 1.0 && mag(hi) < 1.0) {
         return None;
     }
-    let d = (f1 / f0).arg();
-    if d.abs() < std::f64::consts::FRAC_PI_4 {
-        return Some(d);
-    }
-    if depth >= MAX_ARG_DEPTH {
-        return None;
-    }
-    let tm = 0.5 * (t0 + t1);
-    let fm = f(tm);
-    Some(arg_change(f, t0, f0, tm, fm, depth + 1)? + arg_change(f, tm, fm, t1, f1, depth + 1)?)
+    let (lo, hi) = boundary_of(
+        lo,
+        hi,
+        Midpoint::Geometric,
+        |lo, hi| hi / lo < 1.0 + 1e-14,
+        |w| mag(w) > 1.0,
+    );
+    Some((lo * hi).sqrt())
 }
 
 #[cfg(test)]
@@ -257,7 +325,7 @@ mod tests {
         let q = PlantParams::new(2.6, 0.25, 0.0);
         let c = ImcPd::design(&q, 0.2).unwrap();
         // tau0 = tau: L = Kc K / s, one pole at -Kc K (the other cancels at -1/tau).
-        let p = rightmost_pole(&q, &c, None);
+        let p = rightmost_pole(&Controller::imc_pd(&c), &q, &imc_pd_hints(&q, &c, None));
         assert!(p.verified);
         assert!(
             (p.pole.re + 1.0 / 0.25).abs() < 1e-9 || (p.pole.re + c.kc * q.k).abs() < 1e-9,
@@ -268,12 +336,8 @@ mod tests {
     #[test]
     fn the_argument_principle_counts_a_known_pair() {
         // A delay-free case with complex poles: tau s^2 + s + k = 0, roots -1/(2 tau) +- j...
-        let ch = Characteristic {
-            tau_s: 1.0,
-            gain: 4.0,
-            td_s: 0.0,
-            theta_s: 0.0,
-        };
+        let c = Controller::pd(4.0, 0.0, 0.0).unwrap();
+        let ch = Characteristic::new(&c, &PlantParams::new(1.0, 1.0, 0.0));
         assert_eq!(zeros_right_of(&ch, -0.6), Some(2));
         assert_eq!(zeros_right_of(&ch, -0.4), Some(0));
     }

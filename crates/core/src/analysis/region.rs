@@ -99,12 +99,13 @@
 //! Assumptions: the box is connected and its nominal lies in it; the loop is strictly proper
 //! ([`Controller::check_loop`]); on the PID plane, the stop rule above.
 
-use super::controller::{Controller, ControllerError};
 use super::gain_ray::{GainBoundary, GainInterval, gain_ray};
 use super::{AnalysisError, ValueSet};
-use crate::bisection::{Midpoint, root};
 use crate::cancel::CancelToken;
-use crate::model::{PlantParams, UncertainPlant};
+use crate::model::{Controller, ControllerError, PlantParams, UncertainPlant};
+use crate::numerics::bisection::{Midpoint, root};
+use crate::numerics::grid::{intervals, log_between, log_point};
+use crate::numerics::maxima::golden_max;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -983,10 +984,8 @@ fn phase_grid(
     smooth: &dyn Fn(f64) -> f64,
     args: &dyn Fn(f64) -> [f64; 2],
 ) -> Vec<f64> {
-    let n = (((hi / lo).log10() * LATTICE_PER_DECADE).ceil() as usize).clamp(2, 200_000);
-    let base: Vec<f64> = (0..=n)
-        .map(|i| lo * (hi / lo).powf(i as f64 / n as f64))
-        .collect();
+    let n = intervals(lo, hi, LATTICE_PER_DECADE, 200_000);
+    let base: Vec<f64> = (0..=n).map(|i| log_point(lo, hi, i, n)).collect();
     let mut out = Vec::with_capacity(base.len());
     for pair in base.windows(2) {
         let (a, b) = (pair[0], pair[1]);
@@ -999,9 +998,7 @@ fn phase_grid(
             .max(wrapped(xb[1] - xa[1]).abs());
         if change > MAX_PHASE_STEP && change.is_finite() {
             let m = ((change / MAX_PHASE_STEP).ceil() as usize).min(100_000);
-            for i in 1..m {
-                out.push(a * (b / a).powf(i as f64 / m as f64));
-            }
+            out.extend(log_between(a, b, m));
         }
     }
     out.push(hi);
@@ -1285,7 +1282,7 @@ fn golden(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, start: f64, maximise: bool) 
     let start = start.ln().exp();
     let mut best = (start, s * f(start));
     if lo < hi {
-        let (w, v) = super::design::golden_max(&|w: f64| s * f(w), lo, hi, GOLDEN_STEPS);
+        let (w, v) = golden_max(&|w: f64| s * f(w), lo, hi, GOLDEN_STEPS);
         if v > best.1 {
             best = (w, v);
         }

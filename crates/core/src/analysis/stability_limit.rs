@@ -39,8 +39,9 @@
 //!
 //! For theta+ = 0 no member has a crossover: every lambda > 0 is robust.
 
-use super::design::refine_maxima;
 use crate::model::{PlantParams, UncertainPlant};
+use crate::numerics::grid::log_grid_n;
+use crate::numerics::maxima::refine_maxima;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// A member of the box with its first phase crossover (frame of lambda = 1).
@@ -77,12 +78,12 @@ pub fn first_crossover_rad_s(q: &PlantParams, tau0: f64) -> Option<f64> {
     if h_lo >= 0.0 {
         return Some(lo);
     }
-    Some(crate::bisection::root(
+    Some(crate::numerics::bisection::root(
         h,
         lo,
         hi,
         h_lo,
-        crate::bisection::Midpoint::Geometric,
+        crate::numerics::bisection::Midpoint::Geometric,
     ))
 }
 
@@ -117,15 +118,9 @@ pub fn critical_member(plant: &UncertainPlant) -> Option<Crossover> {
         let decades = (hi / lo).log10();
         let count = ((decades * TAU_SAMPLES_PER_DECADE).ceil() as usize)
             .clamp(MIN_TAU_SAMPLES, MAX_TAU_SAMPLES);
-        let samples: Vec<(f64, f64)> = (0..count)
-            .map(|i| {
-                let tau = if i + 1 == count {
-                    hi
-                } else {
-                    lo * (hi / lo).powf(i as f64 / (count - 1) as f64)
-                };
-                (tau, reach(tau))
-            })
+        let samples: Vec<(f64, f64)> = log_grid_n(lo, hi, count - 1)
+            .into_iter()
+            .map(|tau| (tau, reach(tau)))
             .collect();
         refine_maxima(&samples, reach).0
     } else {
@@ -154,11 +149,11 @@ pub fn event_at(plant: &UncertainPlant, critical: &Crossover, lambda_s: f64) -> 
     if !(lambda_s >= r_lo && lambda_s <= r_hi) {
         return None;
     }
-    let (_, hi) = crate::bisection::boundary_of(
+    let (_, hi) = crate::numerics::bisection::boundary_of(
         0.0,
         1.0,
-        crate::bisection::Midpoint::Arithmetic,
-        crate::bisection::to_machine_precision,
+        crate::numerics::bisection::Midpoint::Arithmetic,
+        crate::numerics::bisection::to_machine_precision,
         |t| reach(t) < lambda_s,
     );
     crossover_of(&along(hi), n.k, n.tau)

@@ -187,7 +187,7 @@ impl ValueSet {
     /// edge images are those of the plant's set scaled and rotated by C(jw).
     pub fn with_controller(
         plant: &UncertainPlant,
-        controller: &crate::analysis::controller::Controller,
+        controller: &crate::model::Controller,
         omega_rad_s: f64,
     ) -> Self {
         let g = controller.freq_response(omega_rad_s) / Complex64::new(0.0, omega_rad_s);

@@ -17,9 +17,9 @@
 //!   the argument principle; `destabilising` says whether it lies in the right half-plane.
 
 use super::design::{DesignSearch, Peak, RobustnessTest};
-use super::poles::{RightmostPole, rightmost_pole};
+use super::poles::{RightmostPole, imc_pd_hints, rightmost_pole};
 use super::{AnalysisError, Cpr, EdgeId, FrequencyAnalysis, ValueSet};
-use crate::model::{ImcPd, PlantParams};
+use crate::model::{Controller, ImcPd, PlantParams};
 use num_complex::Complex64;
 use serde::Serialize;
 
@@ -122,7 +122,8 @@ fn worst_at(
     let plant = search.plant();
     let at = FrequencyAnalysis::new(plant, controller, w);
     let (edge, plant_q) = cpr_member(&at.value_set, &at.cpr);
-    let pole = rightmost_pole(&plant_q, controller, Some(w));
+    let hints = imc_pd_hints(&plant_q, controller, Some(w));
+    let pole = rightmost_pole(&Controller::imc_pd(controller), &plant_q, &hints);
     let mut worst = member(
         w,
         plant_q,
@@ -193,7 +194,8 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
     // K+ and theta+: on a tau-edge, or at a vertex.
     let (edge, q) = EdgeId::of_member(&plant.param_box, &c.plant);
     let at = FrequencyAnalysis::new(plant, controller, c.omega_rad_s);
-    let pole = rightmost_pole(&q, controller, Some(c.omega_rad_s));
+    let hints = imc_pd_hints(&q, controller, Some(c.omega_rad_s));
+    let pole = rightmost_pole(&Controller::imc_pd(controller), &q, &hints);
     Some(member(
         c.omega_rad_s,
         q,

@@ -369,7 +369,7 @@ impl LambdaLimitSearch {
             // One halving per step (the search is resumable between simulations, so it keeps
             // its own ends rather than running bisection::boundary's loop).
             SearchStage::Bisect { good, bad, failure } => {
-                let mid = crate::bisection::Midpoint::Arithmetic.of(good, bad);
+                let mid = crate::numerics::bisection::Midpoint::Arithmetic.of(good, bad);
                 match self.check(mid.exp()) {
                     Err(e) => self.finish(Err(e)),
                     Ok(r) if r.settles() => self.bisect_or_finish(mid, bad, failure),

@@ -82,7 +82,7 @@
 use super::SimError;
 use super::servo::{ServoModel, ServoParams, ServoState};
 use super::signals::Signals;
-use crate::analysis::Controller;
+use crate::model::Controller;
 use crate::model::{ImcPd, PlantParams};
 use crate::seeded::SeededRng;
 use rand::SeedableRng;

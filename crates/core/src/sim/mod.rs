@@ -38,7 +38,7 @@ pub use metrics::{StepMetrics, normalise, step_metrics};
 pub use servo::{Contact, ServoModel, ServoParams, ServoState};
 pub use signals::Signals;
 
-use crate::analysis::Controller;
+use crate::model::Controller;
 use crate::model::{ImcPd, PlantParams};
 use serde::{Deserialize, Serialize};
 

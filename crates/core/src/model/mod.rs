@@ -1,4 +1,5 @@
-//! The plant family, its nominal and uncertainty box, and the IMC-PD controller.
+//! The plant family, its nominal and uncertainty box, the IMC-PD controller and any PD, PI or
+//! PID controller ([`controller`]).
 //!
 //! * Plant (Eqs. 1, 7): p(s, q) = K e^{-theta s} / (s (tau s + 1)), q = (K, tau, theta)
 //!   (Eq. 9). Its frequency response is evaluated exactly, delay included (no Pade).
@@ -16,12 +17,16 @@
 //!   overflow or lose its digits (subnormal), and the results stop being true. Within the range
 //!   both keep 200 decades of room for the frequency factors, far beyond any gain in any units.
 
+pub mod controller;
+
+pub use controller::{Controller, ControllerError, ControllerKind};
+
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The Table 2 family of the paper, shipped with the program.
-pub const TABLE2_CSV: &str = include_str!("../../../assets/table2_family.csv");
+pub const TABLE2_CSV: &str = include_str!("../../../../assets/table2_family.csv");
 
 /// Smallest gain K accepted (see the module docs).
 pub const MIN_GAIN: f64 = 1e-100;
