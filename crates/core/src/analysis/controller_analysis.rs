@@ -65,8 +65,8 @@ use super::design::{DesignSearch, Peak, Peaks};
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
 use super::geometry::Modulus;
 use super::margins::{
-    DiskBounds, FamilyMargin, MS_AT_INFINITY, MT_AT_ZERO, disk_bounds_toward, extend_while_at_ends,
-    ms_toward, ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
+    DiskBounds, FamilyMargin, MS_AT_INFINITY, MT_AT_ZERO, disk_bounds_toward, ms_toward,
+    ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
 };
 use super::poles::{RightmostPole, rightmost_pole};
 use super::worst::cpr_member;
@@ -74,7 +74,9 @@ use super::{
     AnalysisError, CRITICAL_POINT, EdgeId, LoopAnalysis, ValueSet, Verdict, WorstKind, WorstMember,
 };
 use crate::model::{Controller, ImcPd, PlantParams, UncertainPlant};
-use crate::numerics::maxima::{GOLDEN_ITERATIONS, REFINED_CANDIDATES, refine_maxima_brent};
+use crate::numerics::maxima::{
+    GOLDEN_ITERATIONS, REFINED_CANDIDATES, extend_while_at_ends, refine_maxima_brent,
+};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::borrow::Cow;

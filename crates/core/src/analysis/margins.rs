@@ -42,7 +42,7 @@ use super::geometry::Modulus;
 use super::poles::gain_crossover_rad_s;
 use super::{AnalysisError, Shape, ValueSet};
 use crate::model::{ImcPd, PlantParams};
-use crate::numerics::maxima::refine_maxima_with;
+use crate::numerics::maxima::{extend_while_at_ends, refine_maxima_with};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -692,49 +692,3 @@ pub fn family_margins(
         mt,
     })
 }
-
-/// Extends `samples` (ascending in w) by decades below while the maximum sits on the first
-/// point and above while it sits on the last, up to [`MAX_END_DECADES`] each way or until the
-/// values are flat to rounding (the curve has reached its limit).
-pub(super) fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
-    if samples.is_empty() {
-        return;
-    }
-    let best = crate::numerics::maxima::argmax;
-    for _ in 0..MAX_END_DECADES {
-        if best(samples) != 0 {
-            break;
-        }
-        let (w0, v0) = samples[0];
-        let below: Vec<(f64, f64)> = (1..=DECADE_POINTS)
-            .rev()
-            .map(|i| {
-                let w = w0 * 10f64.powf(-(i as f64) / DECADE_POINTS as f64);
-                (w, value(w))
-            })
-            .collect();
-        samples.splice(0..0, below);
-        if samples[best(samples)].1 <= v0 * (1.0 + 1e-12) {
-            break;
-        }
-    }
-    for _ in 0..MAX_END_DECADES {
-        let last = samples.len() - 1;
-        if best(samples) != last {
-            break;
-        }
-        let (w1, v1) = samples[last];
-        samples.extend((1..=DECADE_POINTS).map(|i| {
-            let w = w1 * 10f64.powf(i as f64 / DECADE_POINTS as f64);
-            (w, value(w))
-        }));
-        if samples[best(samples)].1 <= v1 * (1.0 + 1e-12) {
-            break;
-        }
-    }
-}
-
-/// Decades an extremum search extends beyond the grid at most, each way.
-const MAX_END_DECADES: usize = 12;
-/// Points per decade of such an extension.
-const DECADE_POINTS: usize = 50;

@@ -19,6 +19,52 @@ pub fn argmax(samples: &[(f64, f64)]) -> usize {
     best
 }
 
+/// Extends `samples` (ascending in w) by decades below while the maximum sits on the first
+/// point and above while it sits on the last, up to [`MAX_END_DECADES`] each way or until the
+/// values are flat to rounding (the curve has reached its limit).
+pub fn extend_while_at_ends(samples: &mut Vec<(f64, f64)>, value: &impl Fn(f64) -> f64) {
+    if samples.is_empty() {
+        return;
+    }
+    let best = argmax;
+    for _ in 0..MAX_END_DECADES {
+        if best(samples) != 0 {
+            break;
+        }
+        let (w0, v0) = samples[0];
+        let below: Vec<(f64, f64)> = (1..=DECADE_POINTS)
+            .rev()
+            .map(|i| {
+                let w = w0 * 10f64.powf(-(i as f64) / DECADE_POINTS as f64);
+                (w, value(w))
+            })
+            .collect();
+        samples.splice(0..0, below);
+        if samples[best(samples)].1 <= v0 * (1.0 + 1e-12) {
+            break;
+        }
+    }
+    for _ in 0..MAX_END_DECADES {
+        let last = samples.len() - 1;
+        if best(samples) != last {
+            break;
+        }
+        let (w1, v1) = samples[last];
+        samples.extend((1..=DECADE_POINTS).map(|i| {
+            let w = w1 * 10f64.powf(i as f64 / DECADE_POINTS as f64);
+            (w, value(w))
+        }));
+        if samples[best(samples)].1 <= v1 * (1.0 + 1e-12) {
+            break;
+        }
+    }
+}
+
+/// Decades [`extend_while_at_ends`] adds at most, each way.
+pub const MAX_END_DECADES: usize = 12;
+/// Points per decade of such an extension.
+pub const DECADE_POINTS: usize = 50;
+
 /// The maximum of `f` from its samples (ascending in w): the best local maxima refined by a
 /// golden-section search between their neighbours. Returns (w, value).
 pub fn refine_maxima(samples: &[(f64, f64)], f: impl Fn(f64) -> f64) -> (f64, f64) {

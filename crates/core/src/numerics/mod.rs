@@ -15,7 +15,9 @@
 //!   fast enough, converging superlinearly at a smooth maximum, and golden sections elsewhere;
 //!   it stops at the bracket width the same number of golden sections leaves, after at most
 //!   twice as many steps. The refinement of maxima ([`maxima::refine_maxima_with`] and its
-//!   kin) takes a sampled curve's best local maxima and refines each between its neighbours.
+//!   kin) takes a sampled curve's best local maxima and refines each between its neighbours;
+//!   [`maxima::extend_while_at_ends`] first extends the samples a decade at a time (at most 12
+//!   each way) while the maximum sits on an end.
 //! * [`grid`]: logarithmically spaced points, x_i = lo (hi/lo)^(i/n), by density per decade or
 //!   by count (at most 2,000,000 intervals).
 //! * [`newton`]: Newton's iteration z <- z - f(z)/f'(z) for a root of an analytic function of
