@@ -1,0 +1,564 @@
+//! Rays where the loop does not scale (PID at a fixed Ki): the D-partition along a line.
+//!
+//! At fixed Ki != 0 the gains do not scale. At w > 0 a member p(., q) has a closed-loop root at
+//! jw iff C(jw) = -1/p(jw, q); with C = Ki/(jw) + Kp + Kd jw/(1 + jw Tf) the left side is a
+//! real-linear, invertible map of (Kp, Kd) (Im fixes Kd, Re then Kp), so the controllers with
+//! such a root form the image of the inverted value set {-1/p(jw, q)} - Ki/(jw): the
+//! D-partition of the box. Along the ray C = C_B + t D (C_B = Ki/s, D = d1 + d2 s/(Tf s + 1))
+//! that reads u(t) = -C_B(jw) - t D(jw) in U(jw) = {1/p(jw, q) : q in the box}, with
+//! 1/p(jw, q) = jw (1 + jw tau) e^{jw theta} / K. U(jw)'s boundary lies on the images of the
+//! box's 12 edges (the inversion maps V's boundary onto U's), and each is elementary: a K edge
+//! is a segment on a ray from 0 (u ~ 1/K), a tau edge a segment (u is affine in tau), a theta
+//! edge an arc about 0 of radius w sqrt(1 + w^2 tau^2)/K. So the line's intersections with
+//! them are closed forms (a 2 x 2 system, a quadratic), and membership is exact: u lies in U
+//! iff some alpha = atan(w tau) in [atan(w tau-), atan(w tau+)] has cos alpha in
+//! [w/(K+ |u|), w/(K- |u|)] and alpha - 2 pi k in [arg u - pi/2 - w theta+,
+//! arg u - pi/2 - w theta-] for an integer k. The set of t with a root at jw is then a union of intervals
+//! between consecutive intersections, exact at each w. Over w those intervals move
+//! continuously; the union is taken on a grid subdivided until consecutive intervals overlap
+//! (so that no false gap opens between samples), and each end of the union is refined by a
+//! golden-section search over w between its grid neighbours. Zero exclusion then applies as on
+//! a gain ray: between the gains where some member has a root on the imaginary axis, every
+//! member has as many right half-plane roots as the nominal (none comes from infinity: the
+//! loop is strictly proper). A real root passes through s = 0 only where Delta(0) = K Ki(t)
+//! vanishes (K Kp(t) on a line without Ki), for every member at the same t: there the
+//! nominal's count changes by one and its stable gains end.
+//!
+//! The nominal's stable gains along the line: the nominal has a root at jw where
+//! Im((1/p0 + C_B) conj D) = 0 with t = -Re((1/p0 + C_B) conj D)/|D|^2 > 0 (roots found by
+//! bisection on a grid fine in every phase). The count Z(t) of right half-plane roots starts at
+//! the base C_B's count (from the gain ray of Ki/s) and changes by 2 at each crossing, up where
+//! Re ds/dt > 0 with ds/dt = -D p0 / (dL/ds), dL/ds = -j dL(jw)/dw. Frequencies are scanned,
+//! a decade at a time both ways from 1e-3 / T to 1e3 / T' (T, T' the slowest and fastest time
+//! scales of the family and the controllers), until a lower bound of t at every crossing
+//! beyond, (| |1/p| - |C_B| |) / |D| over the box, exceeds the top of the nominal's stable gains
+//! found so far, or, where none is found, four times the largest t of a crossing that moves a
+//! pair left (only there can a stable gap open; the right-moving crossings at high w, whose t
+//! grows with w, would otherwise keep the scan going to its phase limit) (assumption: no
+//! stable interval of the nominal starts above that bound; as t -> infinity with theta0 > 0
+//! each new crossing lies at high w, where ds/dt ~ 1/(t theta0) moves a pair to the right).
+//!
+
+use super::LATTICE_PER_DECADE;
+use super::intervals::{overlapping_samples, subtract};
+use super::plane::Gains;
+use crate::analysis::AnalysisError;
+use crate::analysis::gain_ray::{GainBoundary, GainInterval, gain_ray};
+use crate::model::{Controller, PlantParams, UncertainPlant};
+use crate::numerics::bisection::{Midpoint, root};
+use crate::numerics::grid::{intervals, log_between, log_point};
+use num_complex::Complex64;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+/// The lowest frequency: LOW_FACTOR / (slowest time scale).
+const LOW_FACTOR: f64 = 1e-3;
+/// The initial highest frequency of a line's scan: HIGH_FACTOR / (fastest time scale).
+const HIGH_FACTOR: f64 = 1e3;
+/// Decades a line's scan may extend each way.
+const MAX_DECADES: usize = 30;
+/// Largest phase change across one grid step of a line's scan, rad.
+const MAX_PHASE_STEP: f64 = 0.5;
+/// The most delay phase w theta+ a line's scan covers, rad.
+const MAX_PHASE_RAD: f64 = 2e5;
+/// The nominal's right half-plane roots under the base controller `base` of a line (from its
+/// gain ray at g = 1).
+pub(super) fn base_unstable_roots(
+    plant: &UncertainPlant,
+    base: &Controller,
+) -> Result<i64, AnalysisError> {
+    base.check_loop(plant)?;
+    Ok(gain_ray(plant, base)?.unstable_roots_at(1.0))
+}
+
+/// A line of controllers C(t) = C_B + t D with a base controller C_B (module docs: the
+/// D-partition along a line). Public so that the D-partition can be checked against the gain
+/// rays on the PD plane ([`Line::pd_through`]).
+pub struct Line<'a> {
+    plant: &'a UncertainPlant,
+    pub(super) base: Gains,
+    dir: Gains,
+    tf_s: f64,
+    /// Z at t = 0: the base's right half-plane roots.
+    base_unstable_roots: i64,
+    slow_s: f64,
+    fast_s: f64,
+}
+
+/// A nominal crossing of a line: (w, t, the change of Z: +2 or -2 for a pair at +-jw, +1 or -1
+/// for a real root through s = 0).
+type LineCrossing = (f64, f64, i64);
+
+/// (box intervals, nominal intervals, nominal crossing frequencies, frequency range).
+type LineResult = (Vec<GainInterval>, Vec<GainInterval>, Vec<f64>, [f64; 2]);
+
+impl<'a> Line<'a> {
+    fn new(
+        plant: &'a UncertainPlant,
+        base: Controller,
+        dir: Gains,
+        tf_s: f64,
+    ) -> Result<Self, AnalysisError> {
+        let roots = base_unstable_roots(plant, &base)?;
+        Self::with_base_roots(plant, base, dir, tf_s, roots)
+    }
+
+    /// [`Line::new`] with the base's right half-plane root count Z(0) given
+    /// ([`base_unstable_roots`]: the same for every line of a plane through one base).
+    pub(super) fn with_base_roots(
+        plant: &'a UncertainPlant,
+        base: Controller,
+        dir: Gains,
+        tf_s: f64,
+        base_unstable_roots: i64,
+    ) -> Result<Self, AnalysisError> {
+        base.check_loop(plant)?;
+        if dir.kd != 0.0 && tf_s == 0.0 {
+            // The line's controllers have the direction's derivative term.
+            Controller::pd(1.0, dir.kd, 0.0)?.check_loop(plant)?;
+        }
+        let (n, b) = (&plant.nominal, &plant.param_box);
+        let mut scales = vec![b.tau.hi, b.tau.lo, n.tau, tf_s];
+        if b.theta.hi > 0.0 {
+            scales.push(b.theta.hi);
+        }
+        scales.extend(base.time_scales_s());
+        for (x, y) in [
+            (dir.kd, dir.kp),
+            (dir.kp, base.ki()),
+            (base.kd(), dir.kp),
+            (dir.kd, base.kp()),
+        ] {
+            if x != 0.0 && y != 0.0 {
+                scales.push((x / y).abs());
+            }
+        }
+        scales.retain(|t| t.is_finite() && *t > 0.0);
+        let slow_s = scales.iter().copied().fold(0.0, f64::max);
+        let fast_s = scales.iter().copied().fold(f64::INFINITY, f64::min);
+        Ok(Self {
+            plant,
+            base: Gains {
+                kp: base.kp(),
+                ki: base.ki(),
+                kd: base.kd(),
+            },
+            dir,
+            tf_s,
+            base_unstable_roots,
+            slow_s,
+            fast_s,
+        })
+    }
+
+    /// The line through the PD controller `base` in the direction (dkp, dkd): used by the tests
+    /// to check the D-partition against the gain rays on the PD plane.
+    pub fn pd_through(
+        plant: &'a UncertainPlant,
+        base: &Controller,
+        direction: [f64; 2],
+    ) -> Result<Self, AnalysisError> {
+        Self::new(
+            plant,
+            *base,
+            Gains {
+                kp: direction[0],
+                ki: 0.0,
+                kd: direction[1],
+            },
+            base.tf_s(),
+        )
+    }
+
+    /// The box's robustly stable gains t along the line and the nominal's.
+    pub fn intervals(&self) -> Result<(Vec<GainInterval>, Vec<GainInterval>), AnalysisError> {
+        let (r, n, _, _) = self.analyse()?;
+        Ok((r, n))
+    }
+
+    fn args(&self, w: f64) -> [f64; 2] {
+        [self.cb(w).arg(), self.cd(w).arg()]
+    }
+
+    fn cb(&self, w: f64) -> Complex64 {
+        self.base.at(self.tf_s, w)
+    }
+    fn cd(&self, w: f64) -> Complex64 {
+        self.dir.at(self.tf_s, w)
+    }
+
+    /// Im and Re of (1/p0 + C_B) conj D: the nominal crosses where Im = 0, at t = -Re/|D|^2.
+    fn nominal_residual(&self, w: f64) -> (f64, f64) {
+        let n = &self.plant.nominal;
+        let z = (inverse_plant(n, w) + self.cb(w)) * self.cd(w).conj();
+        (z.im, -z.re / self.cd(w).norm_sqr())
+    }
+
+    /// A lower bound of t at any crossing of a member at w.
+    fn box_gain_bound(&self, w: f64) -> f64 {
+        let b = &self.plant.param_box;
+        let u_min = w * (w * b.tau.lo).hypot(1.0) / b.k.hi;
+        let u_max = w * (w * b.tau.hi).hypot(1.0) / b.k.lo;
+        let cb = self.cb(w).norm();
+        (cb - u_max).max(u_min - cb).max(0.0) / self.dir.bound(self.tf_s, w)
+    }
+
+    /// Whether a scan up to `w` stays within [`MAX_PHASE_RAD`] of delay phase (beyond, the
+    /// family's and the controller's time scales are too far apart for one scan).
+    fn phase_allows(&self, w: f64) -> bool {
+        w * self.plant.param_box.theta.hi <= MAX_PHASE_RAD
+    }
+
+    /// The nominal's crossings with w in [lo, hi].
+    fn nominal_crossings(&self, lo: f64, hi: f64) -> Vec<LineCrossing> {
+        let n = &self.plant.nominal;
+        let smooth = |w: f64| w * n.theta + (w * n.tau).atan();
+        let grid = phase_grid(lo, hi, &smooth, &|w| self.args(w));
+        let f = |w: f64| self.nominal_residual(w).0;
+        let mut out = Vec::new();
+        let mut prev = (grid[0], f(grid[0]));
+        for &w in &grid[1..] {
+            let v = f(w);
+            if (prev.1 > 0.0 && v <= 0.0) || (prev.1 < 0.0 && v >= 0.0) {
+                let wc = root(f, prev.0, w, prev.1, Midpoint::Geometric);
+                let t = self.nominal_residual(wc).1;
+                if t > 0.0 && t.is_finite() {
+                    out.push((wc, t, 2 * self.direction_of(wc, t)));
+                }
+            }
+            prev = (w, v);
+        }
+        out
+    }
+
+    /// Where a real root passes through s = 0: Delta(0) = K Ki(t), or K Kp(t) where Ki is 0 all
+    /// along the line; Z grows by 1 where that coefficient turns negative, falls where positive.
+    fn zero_crossing(&self) -> Option<LineCrossing> {
+        let (c0, dc) = if self.base.ki != 0.0 || self.dir.ki != 0.0 {
+            (self.base.ki, self.dir.ki)
+        } else {
+            (self.base.kp, self.dir.kp)
+        };
+        let t = -c0 / dc;
+        (dc != 0.0 && t > 0.0 && t.is_finite()).then_some((0.0, t, if dc < 0.0 { 1 } else { -1 }))
+    }
+
+    /// +1 where the nominal's root pair at j wc moves right as t grows, -1 where left.
+    fn direction_of(&self, wc: f64, t: f64) -> i64 {
+        let n = &self.plant.nominal;
+        let l = |w: f64| (self.cb(w) + t * self.cd(w)) * n.freq_response(w);
+        let h = 1e-6 * wc;
+        let dl_dw = (l(wc + h) - l(wc - h)) / (2.0 * h);
+        let dl_ds = Complex64::new(0.0, -1.0) * dl_dw;
+        let ds_dt = -self.cd(wc) * n.freq_response(wc) / dl_ds;
+        if ds_dt.re > 0.0 { 1 } else { -1 }
+    }
+
+    pub(super) fn analyse(&self) -> Result<LineResult, AnalysisError> {
+        let mut lo = LOW_FACTOR / self.slow_s;
+        let mut hi = HIGH_FACTOR / self.fast_s;
+        if !(lo > 0.0 && hi.is_finite() && lo < hi) {
+            return Err(AnalysisError::BadScales {
+                decades: (self.slow_s / self.fast_s).log10(),
+            });
+        }
+        let nominal_gain_bound = |w: f64| {
+            let n = &self.plant.nominal;
+            let u = inverse_plant(n, w).norm();
+            (self.cb(w).norm() - u).abs() / self.dir.bound(self.tf_s, w)
+        };
+        let mut crossings = self.nominal_crossings(lo, hi);
+        crossings.extend(self.zero_crossing());
+        let mut nominal;
+        let mut decades = 0;
+        loop {
+            crossings.sort_by(|a, b| a.1.total_cmp(&b.1));
+            nominal = self.nominal_gaps(&crossings);
+            let beyond = nominal_gain_bound(lo).min(nominal_gain_bound(hi));
+            let top = nominal.last().map(|i| i.hi);
+            let settled = match top {
+                // No stable gap: one can open only where a crossing moves a pair left, and
+                // every crossing below `beyond` has been found (the right-moving ones at high
+                // w, t growing with w, need no longer scan).
+                None => {
+                    let left_top = crossings
+                        .iter()
+                        .filter(|c| c.2 < 0)
+                        .map(|c| c.1)
+                        .fold(0.0, f64::max);
+                    !crossings.is_empty() && beyond > 4.0 * left_top
+                }
+                Some(None) => false,
+                Some(Some(t)) => beyond > t,
+            };
+            if settled || decades >= MAX_DECADES {
+                break;
+            }
+            decades += 1;
+            crossings.extend(self.nominal_crossings(lo / 10.0, lo));
+            lo /= 10.0;
+            if self.phase_allows(hi * 10.0) {
+                crossings.extend(self.nominal_crossings(hi, hi * 10.0));
+                hi *= 10.0;
+            }
+        }
+        let t_top = match nominal.last() {
+            None => 0.0,
+            Some(i) => i.hi.unwrap_or(f64::INFINITY),
+        };
+        let extra: Vec<f64> = crossings.iter().map(|c| c.0).collect();
+        if nominal.is_empty() {
+            return Ok((Vec::new(), nominal, extra, [lo, hi]));
+        }
+        // The box: only frequencies where a member can cross below t_top.
+        let mut w_lo = lo;
+        let mut w_hi = hi;
+        if t_top.is_finite() {
+            for _ in 0..MAX_DECADES {
+                if self.box_gain_bound(w_lo) > t_top {
+                    break;
+                }
+                w_lo /= 10.0;
+            }
+            for _ in 0..MAX_DECADES {
+                if self.box_gain_bound(w_hi) > t_top || !self.phase_allows(w_hi * 10.0) {
+                    break;
+                }
+                w_hi *= 10.0;
+            }
+        }
+        let b = &self.plant.param_box;
+        let a = |w: f64| -self.cb(w);
+        let bb = |w: f64| -self.cd(w);
+        let sets = |w: f64| line_hits(self.plant, w, a(w), bb(w));
+        let smooth = |w: f64| w * b.theta.hi + (w * b.tau.hi).atan();
+        let mut grid = phase_grid(w_lo, w_hi, &smooth, &|w| self.args(w));
+        grid.extend(extra.iter().copied());
+        grid.sort_by(f64::total_cmp);
+        grid.dedup();
+        let samples = overlapping_samples(&grid, &sets);
+        let box_intervals = subtract(&nominal, &samples, &sets, &|t, w| GainBoundary {
+            gain: t,
+            omega_rad_s: w,
+            plant: self.plant.nominal,
+        });
+        Ok((box_intervals, nominal, extra, [w_lo, w_hi]))
+    }
+
+    /// The nominal's stable gaps between its crossings (sorted by t).
+    fn nominal_gaps(&self, crossings: &[LineCrossing]) -> Vec<GainInterval> {
+        let n = self.plant.nominal;
+        let mut z = self.base_unstable_roots;
+        let mut out = Vec::new();
+        let mut lo = (0.0, None);
+        for c in crossings {
+            let at = Some(GainBoundary {
+                gain: c.1,
+                omega_rad_s: c.0,
+                plant: n,
+            });
+            if z == 0 && c.1 > lo.0 {
+                out.push(GainInterval {
+                    lo: lo.0,
+                    hi: Some(c.1),
+                    lo_at: lo.1,
+                    hi_at: at,
+                });
+            }
+            z += c.2;
+            lo = (c.1, at);
+        }
+        if z == 0 {
+            out.push(GainInterval {
+                lo: lo.0,
+                hi: None,
+                lo_at: lo.1,
+                hi_at: None,
+            });
+        }
+        out
+    }
+}
+
+/// 1/p0(jw) = jw (1 + jw tau) e^{jw theta} / K.
+fn inverse_plant(q: &PlantParams, w: f64) -> Complex64 {
+    let jw = Complex64::new(0.0, w);
+    jw * (1.0 + jw * q.tau) * Complex64::from_polar(1.0, w * q.theta) / q.k
+}
+
+/// A log grid from `lo` to `hi`, subdivided where the continuous phase `smooth` or one of the
+/// principal arguments `args` (compared modulo 2 pi) moves by more than MAX_PHASE_STEP.
+fn phase_grid(
+    lo: f64,
+    hi: f64,
+    smooth: &dyn Fn(f64) -> f64,
+    args: &dyn Fn(f64) -> [f64; 2],
+) -> Vec<f64> {
+    let n = intervals(lo, hi, LATTICE_PER_DECADE, 200_000);
+    let base: Vec<f64> = (0..=n).map(|i| log_point(lo, hi, i, n)).collect();
+    let mut out = Vec::with_capacity(base.len());
+    for pair in base.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        out.push(a);
+        let wrapped = |d: f64| (d + PI).rem_euclid(TAU) - PI;
+        let (xa, xb) = (args(a), args(b));
+        let change = (smooth(b) - smooth(a))
+            .abs()
+            .max(wrapped(xb[0] - xa[0]).abs())
+            .max(wrapped(xb[1] - xa[1]).abs());
+        if change > MAX_PHASE_STEP && change.is_finite() {
+            let m = ((change / MAX_PHASE_STEP).ceil() as usize).min(100_000);
+            out.extend(log_between(a, b, m));
+        }
+    }
+    out.push(hi);
+    out
+}
+
+/// An edge of U(jw) = {1/p(jw, q)}: a segment or an arc about 0 (counterclockwise).
+enum UEdge {
+    Segment(Complex64, Complex64),
+    Arc { radius: f64, start: f64, sweep: f64 },
+}
+
+fn u_edges(plant: &UncertainPlant, w: f64) -> Vec<UEdge> {
+    let b = &plant.param_box;
+    let mut out = Vec::with_capacity(12);
+    let jw = Complex64::new(0.0, w);
+    let v = |tau: f64, theta: f64| jw * (1.0 + jw * tau) * Complex64::from_polar(1.0, w * theta);
+    for tau in b.tau.bounds() {
+        for theta in b.theta.bounds() {
+            let x = v(tau, theta);
+            out.push(UEdge::Segment(x / b.k.hi, x / b.k.lo));
+        }
+    }
+    for k in b.k.bounds() {
+        for theta in b.theta.bounds() {
+            out.push(UEdge::Segment(
+                v(b.tau.lo, theta) / k,
+                v(b.tau.hi, theta) / k,
+            ));
+        }
+        for tau in b.tau.bounds() {
+            let x = v(tau, b.theta.lo) / k;
+            out.push(UEdge::Arc {
+                radius: x.norm(),
+                start: x.arg(),
+                sweep: w * b.theta.width(),
+            });
+        }
+    }
+    out
+}
+
+fn cross(x: Complex64, y: Complex64) -> f64 {
+    x.re * y.im - x.im * y.re
+}
+
+/// Whether u lies in U(jw) (module docs: the closed-form membership).
+fn in_u_set(plant: &UncertainPlant, w: f64, u: Complex64) -> bool {
+    let b = &plant.param_box;
+    let r = u.norm();
+    if !(r > 0.0 && r.is_finite()) {
+        return false;
+    }
+    let phi = u.arg() - FRAC_PI_2;
+    let c_lo = w / (b.k.hi * r);
+    if c_lo > 1.0 {
+        return false;
+    }
+    let c_hi = (w / (b.k.lo * r)).min(1.0);
+    let lo = (w * b.tau.lo).atan().max(c_hi.acos());
+    let hi = (w * b.tau.hi).atan().min(c_lo.acos());
+    if lo > hi {
+        return false;
+    }
+    let k_lo = ((lo - phi + w * b.theta.lo) / TAU).ceil();
+    let k_hi = ((hi - phi + w * b.theta.hi) / TAU).floor();
+    k_lo <= k_hi
+}
+
+/// The gains t > 0 with A + t B in U(jw): intervals between the line's intersections with the
+/// edges, kept where their midpoint lies in U.
+fn line_hits(plant: &UncertainPlant, w: f64, a: Complex64, b: Complex64) -> Vec<(f64, f64)> {
+    let mut ts: Vec<f64> = vec![0.0];
+    for e in u_edges(plant, w) {
+        match e {
+            UEdge::Segment(p, q) => {
+                let e = q - p;
+                let den = cross(b, e);
+                if den != 0.0 {
+                    let t = cross(p - a, e) / den;
+                    let s = cross(p - a, b) / den;
+                    if (0.0..=1.0).contains(&s) && t > 0.0 {
+                        ts.push(t);
+                    }
+                }
+            }
+            UEdge::Arc {
+                radius,
+                start,
+                sweep,
+            } => {
+                let qa = b.norm_sqr();
+                let qb = 2.0 * (a * b.conj()).re;
+                let qc = a.norm_sqr() - radius * radius;
+                let disc = qb * qb - 4.0 * qa * qc;
+                if qa > 0.0 && disc >= 0.0 {
+                    let s = -0.5 * (qb + qb.signum() * disc.sqrt());
+                    for t in [s / qa, if s != 0.0 { qc / s } else { 0.0 }] {
+                        if t > 0.0 {
+                            let rel = ((a + t * b).arg() - start).rem_euclid(TAU);
+                            if sweep >= TAU || rel <= sweep || TAU - rel < 1e-12 {
+                                ts.push(t);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    ts.sort_by(f64::total_cmp);
+    ts.dedup();
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for pair in ts.windows(2) {
+        let (lo, hi) = (pair[0], pair[1]);
+        if hi > lo && in_u_set(plant, w, a + 0.5 * (lo + hi) * b) {
+            match out.last_mut() {
+                Some(last) if last.1 == lo => last.1 = hi,
+                _ => out.push((lo, hi)),
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn membership_agrees_with_the_members() {
+        let plant = crate::model::Family::table2().uncertain_plant();
+        let b = plant.param_box;
+        for w in [0.3, 3.0, 30.0] {
+            for (fk, ft, fh) in [(0.2, 0.5, 0.7), (0.9, 0.1, 0.3), (0.5, 0.5, 0.5)] {
+                let q = PlantParams::new(
+                    b.k.lo + fk * b.k.width(),
+                    b.tau.lo + ft * b.tau.width(),
+                    b.theta.lo + fh * b.theta.width(),
+                );
+                let u = inverse_plant(&q, w);
+                assert!(in_u_set(&plant, w, u), "{q:?} at {w}");
+                // Past the largest |1/p| of the box, w sqrt(1 + (w tau+)^2) / K-: outside
+                // whatever the phase (a fixed factor such as 3 can still land on a member at
+                // high w, where tau spreads |1/p| by a factor of about 4).
+                let largest = w * (1.0 + (w * b.tau.hi).powi(2)).sqrt() / b.k.lo;
+                let past = u * (1.01 * largest / u.norm());
+                assert!(
+                    !in_u_set(&plant, w, past),
+                    "{past} beyond the box's 1/p at {w}"
+                );
+            }
+        }
+    }
+}

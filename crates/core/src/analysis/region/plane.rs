@@ -1,0 +1,159 @@
+//! The planes of gains and the directions of their rays.
+//!
+//! * PD: points (Kp, Kd) of C = Kp + Kd s/(Tf s + 1);
+//! * PI: points (Kp, Ki) of C = Kp + Ki/s;
+//! * PID: points (Kp, Kd) of C = Kp + Ki/s + Kd s/(Tf s + 1) at a fixed Ki.
+//!
+//! Every ray starts at the plane's origin: the point g d (g > 0) of ray d is the controller
+//! [`Plane::controller_at`]. The N directions are spread evenly in angle in the plane scaled by
+//! [`Plane::axis_scale`] (Kd in units of tau0, Ki in units of 1/(tau0 + theta0)), at angles
+//! -pi/2 + 2 pi (i + 1/2)/N: no ray lies on an axis, so every ray's controller exists (the
+//! controller refuses Kp = Ki = 0: on the PD plane's Kd axis the closed loop keeps a pole at
+//! s = 0, which makes that axis a boundary of every region). [`RegionRay::direction`] is the
+//! ray's unit vector in the plane's own axes.
+//!
+
+use super::RegionError;
+use crate::model::{Controller, ControllerError, UncertainPlant};
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// Which plane of gains.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum PlaneKind {
+    /// (Kp, Kd).
+    Pd,
+    /// (Kp, Ki).
+    Pi,
+    /// (Kp, Kd) at a fixed Ki (1/s).
+    Pid { ki: f64 },
+}
+
+/// A plane of controllers: its kind and the derivative filter Tf (s) of its points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Plane {
+    pub kind: PlaneKind,
+    pub tf_s: f64,
+}
+
+impl Plane {
+    pub fn pd(tf_s: f64) -> Self {
+        Self {
+            kind: PlaneKind::Pd,
+            tf_s,
+        }
+    }
+    pub fn pi() -> Self {
+        Self {
+            kind: PlaneKind::Pi,
+            tf_s: 0.0,
+        }
+    }
+    pub fn pid(ki: f64, tf_s: f64) -> Self {
+        Self {
+            kind: PlaneKind::Pid { ki },
+            tf_s,
+        }
+    }
+
+    /// The names of the axes: ["Kp", "Kd"] or ["Kp", "Ki"].
+    pub fn axes(&self) -> [&'static str; 2] {
+        match self.kind {
+            PlaneKind::Pi => ["Kp", "Ki"],
+            _ => ["Kp", "Kd"],
+        }
+    }
+
+    /// Checks Ki and Tf.
+    pub fn check(&self) -> Result<(), RegionError> {
+        if !(self.tf_s.is_finite() && (0.0..=1e100).contains(&self.tf_s)) {
+            return Err(RegionError::BadFilter(self.tf_s));
+        }
+        match self.kind {
+            PlaneKind::Pi if self.tf_s != 0.0 => {
+                Err(RegionError::FilterWithoutDerivative(self.tf_s))
+            }
+            PlaneKind::Pid { ki }
+                if !(ki.is_finite() && (ki == 0.0 || (1e-100..=1e100).contains(&ki.abs()))) =>
+            {
+                Err(RegionError::BadKi(ki))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The controller at `point` of the plane.
+    pub fn controller_at(&self, point: [f64; 2]) -> Result<Controller, ControllerError> {
+        let [a, b] = point;
+        match self.kind {
+            PlaneKind::Pd => Controller::pd(a, b, self.tf_s),
+            PlaneKind::Pi => Controller::pi(a, b),
+            PlaneKind::Pid { ki } => Controller::pid(a, ki, b, self.tf_s),
+        }
+    }
+
+    /// Whether the controller at g d is g times the controller at d (PD, PI, PID with Ki = 0).
+    pub fn scales_from_origin(&self) -> bool {
+        !matches!(self.kind, PlaneKind::Pid { ki } if ki != 0.0)
+    }
+
+    /// The scales of the axes the rays' angles are spread in: [1, tau0] on a (Kp, Kd) plane,
+    /// [1, 1/(tau0 + theta0)] on the PI plane.
+    pub fn axis_scale(&self, plant: &UncertainPlant) -> [f64; 2] {
+        let n = &plant.nominal;
+        match self.kind {
+            PlaneKind::Pi => [1.0, 1.0 / (n.tau + n.theta)],
+            _ => [1.0, n.tau],
+        }
+    }
+
+    /// The unit direction (in the plane's axes) of ray `i` of `rays` (module docs).
+    pub fn direction(&self, plant: &UncertainPlant, i: usize, rays: usize) -> [f64; 2] {
+        let phi = -FRAC_PI_2 + TAU * (i as f64 + 0.5) / rays as f64;
+        let [sx, sy] = self.axis_scale(plant);
+        unit([sx * phi.cos(), sy * phi.sin()])
+    }
+
+    /// The coefficients (Kp, Ki, Kd) of the point `p` of the plane, without the fixed Ki.
+    pub(super) fn gains_of(&self, p: [f64; 2]) -> Gains {
+        match self.kind {
+            PlaneKind::Pi => Gains {
+                kp: p[0],
+                ki: p[1],
+                kd: 0.0,
+            },
+            _ => Gains {
+                kp: p[0],
+                ki: 0.0,
+                kd: p[1],
+            },
+        }
+    }
+}
+
+pub(super) fn unit(v: [f64; 2]) -> [f64; 2] {
+    let n = v[0].hypot(v[1]);
+    [v[0] / n, v[1] / n]
+}
+
+/// Kp, Ki, Kd of a controller or a direction (Tf is the plane's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Gains {
+    pub(super) kp: f64,
+    pub(super) ki: f64,
+    pub(super) kd: f64,
+}
+
+impl Gains {
+    pub(super) fn at(&self, tf_s: f64, w: f64) -> Complex64 {
+        let jw = Complex64::new(0.0, w);
+        self.kp + self.ki / jw + self.kd * jw / (1.0 + jw * tf_s)
+    }
+
+    /// An upper bound of |C(jw)|.
+    pub(super) fn bound(&self, tf_s: f64, w: f64) -> f64 {
+        self.kp.abs() + self.ki.abs() / w + self.kd.abs() * w / (w * tf_s).hypot(1.0)
+    }
+}
