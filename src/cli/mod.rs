@@ -141,8 +141,8 @@ pub struct ControllerArgs {
 
 impl ControllerArgs {
     /// The controller named, None for the IMC-PD default; errors name the flag.
-    pub fn resolve(&self) -> Result<Option<robust_servo_core::analysis::Controller>, CliError> {
-        use robust_servo_core::analysis::{Controller, ControllerKind};
+    pub fn resolve(&self) -> Result<Option<robust_servo_core::model::Controller>, CliError> {
+        use robust_servo_core::model::{Controller, ControllerKind};
         let Some(choice) = self.controller else {
             for (flag, v) in [
                 ("--kp", self.kp),
@@ -180,11 +180,11 @@ impl ControllerArgs {
 
 impl ControllerArgs {
     /// [`ControllerArgs::resolve`], and the loop it makes with `plant` checked
-    /// ([`robust_servo_core::analysis::Controller::check_loop`]): errors name `--controller`.
+    /// ([`robust_servo_core::model::Controller::check_loop`]): errors name `--controller`.
     pub fn resolve_for(
         &self,
         plant: &robust_servo_core::model::UncertainPlant,
-    ) -> Result<Option<robust_servo_core::analysis::Controller>, CliError> {
+    ) -> Result<Option<robust_servo_core::model::Controller>, CliError> {
         let Some(c) = self.resolve()? else {
             return Ok(None);
         };
@@ -197,11 +197,11 @@ impl ControllerArgs {
 /// A refused controller as the CLI reports it: `--controller KIND: why`, and where a term
 /// the kind lacks was given, the flag's value that has all three.
 pub(crate) fn controller_error(
-    kind: robust_servo_core::analysis::ControllerKind,
-    e: robust_servo_core::analysis::ControllerError,
+    kind: robust_servo_core::model::ControllerKind,
+    e: robust_servo_core::model::ControllerError,
 ) -> CliError {
     let hint = match e {
-        robust_servo_core::analysis::ControllerError::WrongKind { .. } => {
+        robust_servo_core::model::ControllerError::WrongKind { .. } => {
             " (use --controller pid for all three terms)"
         }
         _ => "",
@@ -220,11 +220,11 @@ pub(crate) fn design_flag(design: &robust_servo_core::analysis::Design) -> Strin
 }
 
 /// `--kp`, `--ki`, `--kd`: a gain as a controller accepts it
-/// ([`robust_servo_core::analysis::controller::check_gain`]).
+/// ([`robust_servo_core::model::controller::check_gain`]).
 pub fn parse_controller_gain(text: &str) -> Result<f64, String> {
     use robust_servo_core::model::{MAX_GAIN, MIN_GAIN};
     let v = number(text)?;
-    robust_servo_core::analysis::controller::check_gain("gain", v).map_err(|_| {
+    robust_servo_core::model::controller::check_gain("gain", v).map_err(|_| {
         format!(
             "{v} must be a finite number, 0 or within {MIN_GAIN:e} ..= {MAX_GAIN:e} in magnitude"
         )
@@ -232,10 +232,10 @@ pub fn parse_controller_gain(text: &str) -> Result<f64, String> {
 }
 
 /// `--tf`: a derivative filter as a controller accepts it
-/// ([`robust_servo_core::analysis::controller::check_filter`]).
+/// ([`robust_servo_core::model::controller::check_filter`]).
 pub fn parse_filter(text: &str) -> Result<f64, String> {
     let v = number(text)?;
-    robust_servo_core::analysis::controller::check_filter(v)
+    robust_servo_core::model::controller::check_filter(v)
         .map_err(|_| format!("{v} must be a finite number of seconds >= 0"))
 }
 

@@ -171,7 +171,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
 #[test]
 fn a_session_with_a_refused_controller_is_refused_at_its_field() {
     use robust_servo_app::session::{Design, FreeController};
-    use robust_servo_core::analysis::ControllerKind;
+    use robust_servo_core::model::ControllerKind;
     let mut app = RobustServoApp::with_session(Session::default(), false);
     let before = app.session().clone();
     let good = Session {

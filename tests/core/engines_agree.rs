@@ -20,10 +20,12 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::controller_analysis::low_frequency_limit;
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
-    Controller, DesignSearch, FamilyMargins, FrequencyAnalysis, NegativeReach, Peak, Peaks,
-    analyse_controller, analyse_controller_in, family_margins,
+    DesignSearch, FamilyMargins, FrequencyAnalysis, NegativeReach, Peak, Peaks, analyse_controller,
+    analyse_controller_in, family_margins,
 };
-use robust_servo_core::model::{Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant};
+use robust_servo_core::model::{
+    Controller, Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant,
+};
 
 /// How far the peaks of the two engines may differ, relative: both take the same grid's
 /// values (to rounding: the general engine reads the unit frame with the critical point

@@ -4,12 +4,12 @@
 //! through its checking constructor, and its one text form (`Display`).
 
 use proptest::prelude::*;
-use robust_servo_core::analysis::controller::{check_filter, check_gain};
 use robust_servo_core::analysis::design::RobustnessTest;
-use robust_servo_core::analysis::{
-    Controller, ControllerError, ControllerKind, DesignSearch, ImcLine, Plane, PlaneKind,
+use robust_servo_core::analysis::{DesignSearch, ImcLine, Plane, PlaneKind};
+use robust_servo_core::model::controller::{check_filter, check_gain};
+use robust_servo_core::model::{
+    Controller, ControllerError, ControllerKind, Family, MAX_GAIN, MIN_GAIN,
 };
-use robust_servo_core::model::{Family, MAX_GAIN, MIN_GAIN};
 
 /// A gain the controller accepts, over its whole range of magnitudes, either sign.
 fn gain() -> impl Strategy<Value = f64> {

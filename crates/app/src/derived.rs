@@ -32,13 +32,13 @@ use robust_servo_core::analysis::Design as CoreDesign;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
 use robust_servo_core::analysis::region::RegionRunner;
 use robust_servo_core::analysis::{
-    Analysis, Conservatism, Controller, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis,
+    Analysis, Conservatism, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis,
     RobustGainMargin, ValueSet, Verdicts, WorstMember, analyse_with_curves, conservatism, gain_ray,
 };
 use robust_servo_core::analysis::{BoundaryPolyline, ImcLine, Plane, Region};
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
-use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant};
+use robust_servo_core::model::{Controller, Family, ImcPd, PlantParams, UncertainPlant};
 use robust_servo_core::sim::limit::ServoLimitRow;
 use robust_servo_core::sim::{
     Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
