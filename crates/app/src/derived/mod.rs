@@ -3,8 +3,8 @@
 //!
 //! | input changed | recomputed |
 //! | --- | --- |
-//! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the negative-axis reach, the conservatism ladder, then everything below |
-//! | lambda | controller, curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
+//! | family | plant, [`DesignSearch`] (its lambda-free [`robust_servo_core::analysis::CurveCache`]), lambda_min by both tests, the IMC-PD line, the conservatism ladder, then everything below |
+//! | lambda | the design's analysis ([`robust_servo_core::analysis::analyse_with_curves`]), curves (from the cached CurveCache), peaks, the worst member and its L(jw), the family's margins, nominal Nyquist curve, ribbon (while shown), step responses (the family band while shown, the worst member's, both views' y ranges), then w |
 //! | design (a free point of the controller plane) | the design's analysis ([`robust_servo_core::analysis::analyse_with_curves`]: verdicts, peaks, the robust gain margin, read on the family's cached value sets and l(w)), its curves on the family's grid, the worst member and its L(jw), the margins, nominal Nyquist curve, ribbon (while shown), the step responses under that controller (the servo as the rig runs it, the nominal, the family band while shown and the worst member under the continuous controller, both views' y ranges), then w; the family's cache is read, never rebuilt |
 //! | step amplitudes, band option | step responses |
 //! | normalised view | nothing (both views are computed with the step responses) |
@@ -23,28 +23,35 @@
 //! ([`Analysis`]), which decides how to compute it. Derived never asks which design it is,
 //! except for the step responses (the IMC-PD's digital form on the servo, or the rig's form of a
 //! free controller: [`StepDesign::of`]).
+//!
+//! By concern: this file holds [`Derived`] and its recompute; `region.rs` the region of the
+//! design's plane and its job's results; `steps.rs` the step responses and both views of the
+//! step plot; `valueset.rs` a value set with its box of the Nyquist plane.
+
+mod region;
+mod steps;
+mod valueset;
+
+pub use region::{
+    PlaneRegion, REGION_RAYS, REGION_RAYS_PID, RegionKey, RegionState, design_plane, region_rays,
+};
+pub use steps::{NonlinearStep, STEP_DURATION_S, STEP_SEED, StepsData, StepsState};
+use steps::{StepDesign, steps_for};
+pub use valueset::{BoxedValueSet, value_set_bbox};
 
 use crate::error::AppError;
 use crate::session::{Design, Session, display_lambda_range_s, display_omega_range_rad_s};
-use crate::step_view::{StepView, ViewInputs};
 use num_complex::Complex64;
 use robust_servo_core::analysis::Design as CoreDesign;
+use robust_servo_core::analysis::ImcLine;
 use robust_servo_core::analysis::design::{LambdaMin, RobustnessTest};
-use robust_servo_core::analysis::region::RegionRunner;
 use robust_servo_core::analysis::{
     Analysis, Conservatism, Curves, DesignSearch, FamilyMargins, FrequencyAnalysis,
-    RobustGainMargin, ValueSet, Verdicts, WorstMember, analyse_with_curves, conservatism, gain_ray,
+    RobustGainMargin, Verdicts, WorstMember, analyse_with_curves, conservatism, gain_ray,
 };
-use robust_servo_core::analysis::{BoundaryPolyline, ImcLine, Plane, Region};
-use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
 use robust_servo_core::model::{Controller, Family, ImcPd, PlantParams, UncertainPlant};
 use robust_servo_core::sim::limit::ServoLimitRow;
-use robust_servo_core::sim::{
-    Integration, ServoParams, SimError, StepResponse, simulate_step_linear,
-    simulate_step_linear_controller, simulate_step_linear_plant_with, simulate_step_nonlinear,
-    simulate_step_nonlinear_controller,
-};
 
 /// Frequencies of the ribbon of value sets along the nominal Nyquist curve, for the paper's
 /// family (rad/s; times [`robust_servo_core::analysis::frequency::display_scale`] for others).
@@ -53,39 +60,6 @@ pub const RIBBON_OMEGA_RAD_S: (f64, f64, usize) = (1.0, 40.0, 28);
 pub const CONSERVATISM_SEED: u64 = 1;
 /// Points per edge polyline drawn by egui's painter.
 const EDGE_POLYLINE_POINTS: usize = 96;
-/// Points per edge image sampled for a value set's bounding box, and the box's padding
-/// relative to its diagonal (a chord of 48 points cuts inside an arc by at most 0.3 %).
-const BBOX_POINTS: usize = 48;
-const BBOX_PAD_REL: f64 = 0.01;
-
-/// A box of the Nyquist plane that contains a value set: (lower left, upper right)
-/// ([`ValueSet::bounding_box`] at [`BBOX_POINTS`] points per edge, padded by
-/// [`BBOX_PAD_REL`]).
-pub fn value_set_bbox(value_set: &ValueSet) -> (Complex64, Complex64) {
-    value_set.bounding_box(BBOX_POINTS, BBOX_PAD_REL)
-}
-
-/// A value set and a box of the Nyquist plane that contains it ([`value_set_bbox`]),
-/// computed once per lambda: one value set of the ribbon.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BoxedValueSet {
-    pub value_set: ValueSet,
-    /// (lower left, upper right).
-    pub bbox: (Complex64, Complex64),
-}
-
-impl BoxedValueSet {
-    pub fn new(value_set: ValueSet) -> Self {
-        let bbox = value_set_bbox(&value_set);
-        Self { value_set, bbox }
-    }
-}
-
-/// Simulated duration of the step responses, s.
-pub const STEP_DURATION_S: f64 = 2.5;
-/// Seed of the nonlinear servo's sensor noise (fixed: the views are reproducible).
-pub const STEP_SEED: u64 = 1;
-
 /// A lambda within this fraction above a test's lambda_min reads "at the limit".
 pub const AT_THE_LIMIT_REL: f64 = 1e-3;
 
@@ -99,42 +73,6 @@ fn lambda_range_for(
     let mut extra: Vec<f64> = lambda_min.iter().filter_map(|m| m.lambda_s()).collect();
     extra.push(lambda_s);
     display_lambda_range_s(plant, &extra)
-}
-
-/// One nonlinear step response or why it failed.
-#[derive(Debug, Clone)]
-pub struct NonlinearStep {
-    pub amplitude_rev: f64,
-    pub response: Result<StepResponse, SimError>,
-}
-
-/// The step responses at the current design.
-#[derive(Debug, Clone)]
-pub struct StepsData {
-    pub nonlinear: Vec<NonlinearStep>,
-    /// The linear nominal loop's response to a unit step (rev), or its error.
-    pub linear_nominal: Result<StepResponse, SimError>,
-    /// The family members' linear responses to a unit step: t and the pointwise min / max.
-    pub band_t_s: Vec<f64>,
-    pub band_lo: Vec<f64>,
-    pub band_hi: Vec<f64>,
-    /// The worst member's exact linear response to a unit step (it diverges below
-    /// lambda_min CDT), if there is a worst member.
-    pub worst: Option<Result<StepResponse, SimError>>,
-    /// The amplitude the raw view scales the worst member's unit step to (the largest), rev.
-    pub worst_amplitude_rev: f64,
-    /// What each view draws: its y range, the worst member's response cut where it leaves
-    /// it, the band clamped to it.
-    pub raw_view: StepView,
-    pub normalised_view: StepView,
-}
-
-/// The step-response panel's data: what the simulator gave, or why there is none.
-#[derive(Debug, Clone)]
-pub enum StepsState {
-    /// Nothing to show (with the reason).
-    NotAvailable(String),
-    Ready(Box<StepsData>),
 }
 
 /// How long the last recompute took and what it covered.
@@ -233,81 +171,6 @@ pub struct Derived {
     /// What the outcome belongs to (lesson, step, answer, lambda, w).
     lesson_key: Option<LessonKey>,
     pub timing: RecomputeTiming,
-}
-
-/// Rays of the region in the PD and PI planes, and in the PID plane at Ki = 0 (a scaling
-/// plane: each ray is one gain ray).
-pub const REGION_RAYS: usize = 512;
-/// Rays of the region in the PID plane at Ki != 0, where each ray is a line of the
-/// D-partition (scanned over w, many times a gain ray's cost).
-pub const REGION_RAYS_PID: usize = 128;
-
-/// What a region is computed for: the family's box and the plane (with its rays).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RegionKey {
-    pub plant: UncertainPlant,
-    pub plane: Plane,
-    pub rays: usize,
-}
-
-impl RegionKey {
-    /// A runner of this region's work ([`RegionRunner`]), or why it is refused.
-    pub fn runner(&self) -> Result<RegionRunner, AppError> {
-        Ok(RegionRunner::new(&self.plant, &self.plane, self.rays)?)
-    }
-
-    /// The region computed at once (blocking: the `render` command and tests).
-    pub fn compute(&self) -> Result<Region, AppError> {
-        Ok(robust_servo_core::analysis::region(
-            &self.plant,
-            &self.plane,
-            self.rays,
-            &CancelToken::new(),
-        )?)
-    }
-}
-
-/// The region of a plane: computing (its progress), computed, or failed.
-#[derive(Debug, Clone)]
-pub enum RegionState {
-    /// Its job runs; progress in [0, 1].
-    Computing {
-        progress: f64,
-    },
-    /// The region and the boundary polylines of its three sets (the library's).
-    Ready {
-        region: std::sync::Arc<Region>,
-        outlines: Vec<BoundaryPolyline>,
-    },
-    Failed(AppError),
-}
-
-/// The region of robust controllers in one plane and what it belongs to.
-#[derive(Debug, Clone)]
-pub struct PlaneRegion {
-    pub key: RegionKey,
-    pub state: RegionState,
-    /// Which region this is, counted from 1 ([`Derived`]'s count when it entered; 0 while
-    /// computing).
-    pub generation: u64,
-}
-
-/// The plane a design lives in: the IMC-PD's and a free PD's is the PD plane (Kp, Kd) at its
-/// Tf, a PI's the (Kp, Ki) plane, a PID's (Kp, Kd) at its Ki and Tf.
-pub fn design_plane(design: &Design) -> Plane {
-    match design {
-        Design::ImcPd => Plane::pd(0.0),
-        Design::Free(f) => f.plane(),
-    }
-}
-
-/// How many rays a plane's region has ([`REGION_RAYS`], [`REGION_RAYS_PID`]).
-pub fn region_rays(plane: &Plane) -> usize {
-    if plane.scales_from_origin() {
-        REGION_RAYS
-    } else {
-        REGION_RAYS_PID
-    }
 }
 
 /// The servo's own limit (the nonlinear servo under the IMC-PD designed on the family's
@@ -600,89 +463,6 @@ impl Derived {
         true
     }
 
-    /// The region the current family and design's plane ask for.
-    pub fn region_key(&self) -> RegionKey {
-        let plane = design_plane(&self.design);
-        RegionKey {
-            plant: self.plant,
-            plane,
-            rays: region_rays(&plane),
-        }
-    }
-
-    /// The region of the current plane, once computed.
-    pub fn current_region(&self) -> Option<(&Region, &[BoundaryPolyline], u64)> {
-        let r = self.region.as_ref()?;
-        match &r.state {
-            RegionState::Ready { region, outlines } if r.key == self.region_key() => {
-                Some((region, outlines, r.generation))
-            }
-            _ => None,
-        }
-    }
-
-    /// The region's state for the current plane (None: not started for it).
-    pub fn region_state(&self) -> Option<&RegionState> {
-        self.region
-            .as_ref()
-            .filter(|r| r.key == self.region_key())
-            .map(|r| &r.state)
-    }
-
-    /// The key of a region to compute: the current one where none was started for it.
-    pub fn region_needed(&self) -> Option<RegionKey> {
-        let key = self.region_key();
-        match &self.region {
-            Some(r) if r.key == key => None,
-            _ => Some(key),
-        }
-    }
-
-    /// Marks the region of `key` as computing (its job started), at `progress`.
-    pub fn region_progress(&mut self, key: RegionKey, progress: f64) {
-        if key != self.region_key() {
-            return;
-        }
-        self.region = Some(PlaneRegion {
-            key,
-            state: RegionState::Computing { progress },
-            generation: 0,
-        });
-    }
-
-    /// Takes the region computed for `key` (a job's result) when `key` is still the current
-    /// family's and plane's; returns whether it was taken.
-    pub fn apply_region(&mut self, key: RegionKey, result: Result<Region, AppError>) -> bool {
-        if key != self.region_key() {
-            return false;
-        }
-        let state = match result {
-            Ok(region) => {
-                let outlines = region.boundary_polylines();
-                RegionState::Ready {
-                    region: std::sync::Arc::new(region),
-                    outlines,
-                }
-            }
-            Err(e) => RegionState::Failed(e),
-        };
-        self.region_generation += 1;
-        self.region = Some(PlaneRegion {
-            key,
-            state,
-            generation: self.region_generation,
-        });
-        true
-    }
-
-    /// Computes the current plane's region at once, blocking (the `render` command and the
-    /// tests that draw it; the app uses a job).
-    pub fn compute_region_now(&mut self) {
-        let key = self.region_key();
-        let result = key.compute();
-        self.apply_region(key, result);
-    }
-
     /// The family these results belong to.
     pub fn family(&self) -> &Family {
         &self.family
@@ -781,188 +561,6 @@ pub fn core_design(
 /// The band of the members' linear responses is drawn (in either view).
 fn band_shown(session: &Session) -> bool {
     session.options.show_linear_band
-}
-
-/// The controller the step responses simulate.
-#[derive(Debug, Clone, Copy)]
-enum StepDesign<'a> {
-    /// The IMC-PD of lambda: the servo under its filtered digital form, the exact nominal loop
-    /// and the members under the ideal IMC-PD.
-    ImcPd(&'a ImcPd),
-    /// A free design point: the servo under it as the rig runs it
-    /// ([`robust_servo_core::sim::SampledController::rig`]), the nominal and the members under
-    /// the continuous controller.
-    Free(&'a Controller),
-}
-
-impl<'a> StepDesign<'a> {
-    /// How the step responses simulate a design.
-    fn of(design: &'a CoreDesign) -> Self {
-        match design {
-            CoreDesign::ImcPd(c) => Self::ImcPd(c),
-            CoreDesign::Free(c) => Self::Free(c),
-        }
-    }
-
-    /// The nonlinear servo's step.
-    fn servo(&self, servo: &ServoParams, a: f64) -> Result<StepResponse, SimError> {
-        match self {
-            Self::ImcPd(c) => simulate_step_nonlinear(servo, c, a, STEP_DURATION_S, STEP_SEED),
-            Self::Free(c) => {
-                simulate_step_nonlinear_controller(servo, c, a, STEP_DURATION_S, STEP_SEED)
-            }
-        }
-    }
-
-    /// The nominal loop's unit step: the IMC-PD's exact (method of steps), a free point's by
-    /// RK4 at the display's fineness (within 5e-6 of the step, 4 times faster than the accurate
-    /// integration).
-    fn nominal(&self, plant: &UncertainPlant) -> Result<StepResponse, SimError> {
-        match self {
-            Self::ImcPd(c) => simulate_step_linear(&plant.nominal, c, 1.0, STEP_DURATION_S),
-            Self::Free(c) => simulate_step_linear_controller(
-                &plant.nominal,
-                c,
-                1.0,
-                STEP_DURATION_S,
-                Integration::Display,
-            ),
-        }
-    }
-
-    /// A member's unit step.
-    fn member(&self, q: &PlantParams, integration: Integration) -> Result<StepResponse, SimError> {
-        match self {
-            Self::ImcPd(c) => {
-                simulate_step_linear_plant_with(q, c, 1.0, STEP_DURATION_S, integration)
-            }
-            Self::Free(c) => {
-                simulate_step_linear_controller(q, c, 1.0, STEP_DURATION_S, integration)
-            }
-        }
-    }
-}
-
-/// The step responses at the current design: the nonlinear servo for each amplitude, the
-/// linear nominal loop and the band of the members' linear loops (crates/core/src/sim).
-fn steps_for(
-    session: &Session,
-    plant: &UncertainPlant,
-    design: StepDesign,
-    worst: Option<&WorstMember>,
-) -> StepsState {
-    let servo = ServoParams::default();
-    let nonlinear: Vec<NonlinearStep> = session
-        .options
-        .step_amplitudes_rev
-        .iter()
-        .map(|&a| NonlinearStep {
-            amplitude_rev: a,
-            response: design.servo(&servo, a),
-        })
-        .collect();
-    let linear_nominal = design.nominal(plant);
-    // The members' linear responses cost most of a lambda change: only while the band shows.
-    let members = if band_shown(session) {
-        session.family.members()
-    } else {
-        &[]
-    };
-    let responses: Vec<_> = members
-        .iter()
-        .filter_map(|m| design.member(&m.params, Integration::Display).ok())
-        .collect();
-    let band = robust_servo_core::sim::ResponseBand::of(&responses);
-    let worst_step = worst.map(|w| {
-        (
-            design.member(&w.plant, Integration::Accurate),
-            w.destabilising,
-        )
-    });
-    let worst_amplitude_rev = session.options.step_amplitudes_rev.largest();
-    let (raw_view, normalised_view) = step_views(
-        &nonlinear,
-        &linear_nominal,
-        &band,
-        worst_step.as_ref(),
-        worst_amplitude_rev,
-    );
-    StepsState::Ready(Box::new(StepsData {
-        nonlinear,
-        linear_nominal,
-        band_t_s: band.t_s,
-        band_lo: band.lo_rev,
-        band_hi: band.hi_rev,
-        worst: worst_step.map(|(r, _)| r),
-        worst_amplitude_rev,
-        raw_view,
-        normalised_view,
-    }))
-}
-
-/// Both views of the step plot: raw (rev; the linear loops scaled to each amplitude, the
-/// worst member's to the largest) and normalised (the servo's y / y_final, the linear loops'
-/// unit steps).
-fn step_views(
-    nonlinear: &[NonlinearStep],
-    linear_nominal: &Result<StepResponse, SimError>,
-    band: &robust_servo_core::sim::ResponseBand,
-    worst: Option<&(Result<StepResponse, SimError>, bool)>,
-    worst_amplitude_rev: f64,
-) -> (StepView, StepView) {
-    let servo: Vec<(f64, &StepResponse)> = nonlinear
-        .iter()
-        .filter_map(|s| s.response.as_ref().ok().map(|r| (s.amplitude_rev, r)))
-        .collect();
-    let unit_nominal = linear_nominal.as_ref().ok().map(|r| &r.signals.y_rev);
-    let scaled = |y: &[f64], a: f64| -> Vec<f64> { y.iter().map(|v| v * a).collect() };
-    let worst_pts = |a: f64| {
-        worst.and_then(|(r, unstable)| {
-            r.as_ref().ok().map(|r| {
-                let pts = r
-                    .signals
-                    .t_s
-                    .iter()
-                    .zip(&r.signals.y_rev)
-                    .map(|(t, y)| [*t, y * a])
-                    .collect();
-                (pts, *unstable)
-            })
-        })
-    };
-    let has_band = !band.t_s.is_empty();
-    // Raw: each servo response, the nominal scaled to each amplitude.
-    let nominal_raw: Vec<Vec<f64>> = unit_nominal
-        .map(|y| servo.iter().map(|(a, _)| scaled(y, *a)).collect())
-        .unwrap_or_default();
-    let mut stable: Vec<&[f64]> = servo.iter().map(|(_, r)| &r.signals.y_rev[..]).collect();
-    stable.extend(nominal_raw.iter().map(|y| &y[..]));
-    let raw = StepView::new(ViewInputs {
-        stable,
-        worst: worst_pts(worst_amplitude_rev),
-        bands: if has_band {
-            servo
-                .iter()
-                .map(|(a, _)| (scaled(&band.lo_rev, *a), scaled(&band.hi_rev, *a)))
-                .collect()
-        } else {
-            Vec::new()
-        },
-    });
-    // Normalised: the servo's y / y_final, the unit steps as they are.
-    let servo_norm: Vec<Vec<f64>> = servo.iter().map(|(_, r)| r.normalised()).collect();
-    let mut stable: Vec<&[f64]> = servo_norm.iter().map(|y| &y[..]).collect();
-    stable.extend(unit_nominal.map(|y| &y[..]));
-    let normalised = StepView::new(ViewInputs {
-        stable,
-        worst: worst_pts(1.0),
-        bands: if has_band {
-            vec![(band.lo_rev.clone(), band.hi_rev.clone())]
-        } else {
-            Vec::new()
-        },
-    });
-    (raw, normalised)
 }
 
 /// What the Nyquist view's hover readout says about a point.
