@@ -24,7 +24,8 @@
 //!   search (golden sections with parabolic steps, to the bracket 40 golden sections leave),
 //!   with the frequencies of the nominal's crossings and of the ray's boundary members added,
 //!   and k_N is evaluated at the vertices' crossings of the negative real axis too
-//!   ([`vertex_crossovers`]); where the CDT fails with a stable nominal, a member whose loop
+//!   ([`vertex_crossovers`]) and, for a box with one parameter uncertain, where a vertex's loop
+//!   lies on the critical line ([`critical_line_events`], the ends of k_N's windows); where the CDT fails with a stable nominal, a member whose loop
 //!   passes through -1 is found on the trace and its frequency added too (-1 lies in V and in
 //!   the disk there, so both peaks are >= 1). The disk test's verdict is its peak < 1 (and,
 //!   since the disk holds V, never robust where the CDT is not).
@@ -76,7 +77,9 @@ use super::design::{
     prepend_decade, refine_maxima_brent,
 };
 use super::frequency::{LOW_FACTOR, TAIL_FACTOR};
-use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
+use super::gain_ray::{
+    GainRay, RobustGainMargin, gain_ray, log_grid, member_crossings, member_reaching,
+};
 use super::geometry::Modulus;
 use super::margins::{
     DiskBounds, FamilyMargin, FamilyMargins, MarginReason, disk_bounds_toward,
@@ -89,11 +92,12 @@ use super::{
     AnalysisError, CRITICAL_POINT, EdgeId, FrequencyAnalysis, ValueSet, Verdict, Verdicts,
     WorstKind, WorstMember,
 };
+use crate::bisection::{Midpoint, root};
 use crate::model::{ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
 use std::borrow::Cow;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Points per decade of the lattice where no family grid defines it.
 const POINTS_PER_DECADE: f64 = 200.0;
@@ -619,12 +623,17 @@ fn analyse_on(
     let mut ks: Vec<i64> = (0..n_cached).chain(in_range.clone()).collect();
     ks.sort_unstable();
     ks.dedup();
-    let (ray, (points, crossovers)) = join(
+    let (ray, (points, (crossovers, events))) = join(
         || gain_ray(plant, c),
         || {
             join(
                 || par_map(&ks, |&k| lattice.point(c, &lattice.sample(c, k))),
-                || vertex_crossovers(plant, c, range),
+                || {
+                    (
+                        vertex_crossovers(plant, c, range),
+                        critical_line_events(plant, c, range),
+                    )
+                },
             )
         },
     );
@@ -690,10 +699,15 @@ fn analyse_on(
         let mut best = refine_maxima_brent(&samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS);
         // Isolated frequencies, after the refinement (as the IMC engine takes its crossovers:
         // the same local maxima are refined): the ray's and the event's, and for the CDT the
-        // vertices' crossings.
+        // vertices' crossings and the frequencies where a vertex lies on the critical line
+        // (k_N there is at least the vertex's ratio, the vertex being in V).
         let isolated = extra.iter().map(|v| (v.0, pick(v)));
         let crossings = crossovers.iter().filter(|_| cdt).map(|&w| (w, f(w)));
-        for (w, v) in isolated.chain(crossings) {
+        let on_line = events
+            .iter()
+            .filter(|_| cdt)
+            .map(|&(w, v)| (w, f(w).max(v)));
+        for (w, v) in isolated.chain(crossings).chain(on_line) {
             if v > best.1 {
                 best = (w, v);
             }
@@ -802,6 +816,117 @@ fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) ->
         .collect();
     out.sort_by(f64::total_cmp);
     out.dedup();
+    out
+}
+
+/// The most phase a scan step of [`critical_line_events`] may turn, rad.
+const EVENT_PHASE_STEP: f64 = 0.5;
+/// The most points [`critical_line_events`] evaluates per vertex (the scan runs upwards, so a
+/// cap only cuts off its top).
+const MAX_EVENT_SCAN: usize = 50_000;
+/// A scan bracket of [`critical_line_events`] is solved where its ends' ratio reaches this
+/// fraction of the largest ratio at any bracket's end: across one bracket (a step of the
+/// family's grid at most, turning the phase by [`EVENT_PHASE_STEP`] at most) the ratio is
+/// smooth and changes by a few percent, far less than this factor.
+const EVENT_SOLVE_FRACTION: f64 = 0.5;
+
+/// For a box with one parameter uncertain at most, the frequencies in `range` where the loop
+/// of one of the box's vertices, L(jw, q) = C(jw) p(jw, q), lies on the critical half-line
+/// from L0 toward -1, each with the ratio z = (L(jw, q) - L0) / (-1 - L0) there (real and
+/// > 0): (w, |L(jw, q) - L0| / |1 + L0|).
+///
+/// Such a value set is a curve (an arc of a circle for theta or tau alone, a radial segment
+/// for K alone) from one vertex's image to the other's, and k_N(w) > 0 only in windows where
+/// the half-line meets it. As w moves, the meeting point slides along the curve until it leaves
+/// it over an end, where k_N jumps back down: where the nominal is a member (L0 on the curve)
+/// each window runs from the line's tangency at L0 (k_N = 0) to a vertex on the half-line,
+/// where k_N is largest, L(jw, q) in V at distance |L(jw, q) - L0| from L0 along d_c. Those
+/// windows are about (theta+ - theta0) / (2 theta0) wide, relative (for theta alone; for tau
+/// alone, its relative spread likewise), and the widest maximum lies in the narrowest of
+/// them, at the gain crossover: far narrower than any grid for a thin box. The ratio is frame
+/// free (collinearity survives the scaling of the unit frame), so both engines take these
+/// frequencies and values from here.
+///
+/// The roots of arg z are bracketed on the family's log grid density ([`log_grid`]), each step
+/// subdivided until arg z turns by [`EVENT_PHASE_STEP`] at most and the delay's phase
+/// w theta+ by as little, so that a root (arg z through 0) is told from a wrap (through pi);
+/// then bisected. At most [`MAX_EVENT_SCAN`] points per vertex; only brackets whose ratio can
+/// matter ([`EVENT_SOLVE_FRACTION`]) are solved. A window that ends at a tangency away from L0
+/// (a nominal outside the curve) is left to the grid.
+pub(crate) fn critical_line_events(
+    plant: &UncertainPlant,
+    c: &Controller,
+    range: [f64; 2],
+) -> Vec<(f64, f64)> {
+    let (n, b) = (&plant.nominal, &plant.param_box);
+    let uncertain = [b.k, b.tau, b.theta].iter().filter(|i| i.lo < i.hi).count();
+    let [lo, hi] = range;
+    if uncertain > 1 || !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let mut vertices: Vec<PlantParams> = Vec::new();
+    for k in b.k.bounds() {
+        for tau in b.tau.bounds() {
+            for theta in b.theta.bounds() {
+                let q = PlantParams::new(k, tau, theta);
+                if q != *n && !vertices.contains(&q) {
+                    vertices.push(q);
+                }
+            }
+        }
+    }
+    let theta_max = b.theta.hi.max(n.theta);
+    let base = log_grid(lo, hi, super::frequency::POINTS_PER_DECADE);
+    let wrap = |x: f64| (x + PI).rem_euclid(TAU) - PI;
+    let mut out = Vec::new();
+    for q in &vertices {
+        let z = |w: f64| {
+            let l0 = c.freq_response(w) * n.freq_response(w);
+            (c.freq_response(w) * q.freq_response(w) - l0) / (-1.0 - l0)
+        };
+        let h = |w: f64| z(w).arg();
+        // Sign changes of arg z through 0 (not through pi): (a, b, arg z at a, best |z| at
+        // the ends).
+        let mut brackets: Vec<(f64, f64, f64, f64)> = Vec::new();
+        let mut evaluated = 1;
+        let (mut wa, mut za) = (base[0], z(base[0]));
+        'scan: for &wb in &base[1..] {
+            let zb = z(wb);
+            let turn = wrap(zb.arg() - za.arg()).abs().max(theta_max * (wb - wa));
+            let steps = ((turn / EVENT_PHASE_STEP).ceil() as usize).clamp(1, MAX_EVENT_SCAN);
+            let from = wa;
+            for i in 1..=steps {
+                if evaluated >= MAX_EVENT_SCAN {
+                    break 'scan;
+                }
+                let (w, zw) = if i == steps {
+                    (wb, zb)
+                } else {
+                    let w = from * (wb / from).powf(i as f64 / steps as f64);
+                    (w, z(w))
+                };
+                evaluated += 1;
+                let (ha, hw) = (za.arg(), zw.arg());
+                let through_zero = (ha < 0.0) != (hw < 0.0) && ha.abs().max(hw.abs()) < FRAC_PI_2;
+                if through_zero && za.is_finite() && zw.is_finite() {
+                    brackets.push((wa, w, ha, za.norm().max(zw.norm())));
+                }
+                (wa, za) = (w, zw);
+            }
+        }
+        let top = brackets.iter().map(|x| x.3).fold(0.0, f64::max);
+        for &(a, b, ha, size) in &brackets {
+            if size < EVENT_SOLVE_FRACTION * top {
+                continue;
+            }
+            let w = root(h, a, b, ha, Midpoint::Geometric);
+            let zw = z(w);
+            if zw.re > 0.0 && zw.is_finite() {
+                out.push((w, zw.norm()));
+            }
+        }
+    }
+    out.sort_by(|x, y| x.0.total_cmp(&y.0));
     out
 }
 

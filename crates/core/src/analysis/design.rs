@@ -17,7 +17,13 @@
 //! best local maxima are refined by a golden-section search between their grid neighbours
 //! (the curves are continuous but, for k_N, not smooth). The CDT is also evaluated exactly at
 //! the phase crossovers of the box's vertices, where a thin value set gives k_N a spike that no
-//! grid catches, and both tests are evaluated at the **event** of lambda where there is one
+//! grid catches, and, for a box with one parameter uncertain, at the frequencies where a
+//! vertex's loop lies on the critical line
+//! ([`crate::analysis::controller_analysis::critical_line_events`]): such a value set is a
+//! curve, k_N is positive only in windows narrower than the grid (about
+//! (theta+ - theta0) / (2 theta0) wide, relative, for theta alone) and largest at their ends,
+//! where a vertex leaves the critical half-line. Both tests are evaluated at the **event** of
+//! lambda where there is one
 //! ([`crate::analysis::stability_limit`]): a member whose loop passes through -1 at a known
 //! frequency. -1 then lies in V and in the disk there, so both quantities are >= 1 at it, and
 //! a peak is >= 1 exactly where the verdict ([`crate::analysis::verdict`]) fails.
@@ -50,6 +56,8 @@
 //! limit, lambda_min is the nominal limit: the test holds as soon as the nominal loop is stable.
 
 use super::AnalysisError;
+use super::controller::Controller;
+use super::controller_analysis::critical_line_events;
 use super::critical_perturbation;
 use super::curves::{CurveCache, Curves, OmegaGrid, UnitFrame, unit_controller};
 use super::frequency::{
@@ -402,6 +410,16 @@ impl DesignSearch {
                 let v = f.at(lambda_s).k_n;
                 if v > best.1 {
                     best = (f.value_set.omega_rad_s, v);
+                }
+            }
+            // A thin box's k_N windows end where a vertex lies on the critical line, narrower
+            // than any grid ([`critical_line_events`]): k_N there is at least the vertex's ratio.
+            let c = ImcPd::design(&self.plant.nominal, lambda_s).map(|d| Controller::imc_pd(&d));
+            let range = [lo, samples[samples.len() - 1].0.max(hi)];
+            for (w, v) in c.map_or(Vec::new(), |c| critical_line_events(&self.plant, &c, range)) {
+                let v = value(w).max(v);
+                if v > best.1 {
+                    best = (w, v);
                 }
             }
         }
