@@ -15,6 +15,7 @@
 //! whose nominal lies inside the box's theta + tau range), against k_N from the value set's
 //! edges at a frequency seven decades below every time scale of the loop.
 
+use num_complex::Complex64;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::controller_analysis::low_frequency_limit;
@@ -374,14 +375,14 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
     assert_eq!(low_frequency_limit(&up, &c, true), Some(0.0));
 }
 
-/// Open: a box with theta alone uncertain (0.46 % wide), where k_N has a bump every
-/// 2 pi / theta0 and the two engines' peaks differ by 0.2 %: 0.0022804 at 76.23 rad/s by the
-/// general engine, 0.0022754 at 132.6 rad/s by the IMC engine (found by 400 random cases,
-/// seed 0xe9e5_a9ee_2004). Which is the maximum is not settled yet (a dense oracle over the
-/// bumps is the next step); the grid values of the two frames' k_N (critical_reach and
-/// critical_perturbation) may differ on such an arc.
+/// The thin theta-only box at lambda = theta+, where k_N is a train of windows about
+/// (theta+ - theta0) / (2 theta0) wide (relative), each ending in a jump where a vertex lies on
+/// the critical line. The oracle finds the supremum at the left end of the window at
+/// 6.7118565 rad/s, the narrowest (4e-4 relative, a third of the grid's step), at
+/// 0.00513972: both engines now report it (before, neither grid nor refinement saw that window,
+/// and they kept 0.0022804 at 76.23 and 0.0022754 at 132.6 rad/s, windows their brackets
+/// happened to hold).
 #[test]
-#[ignore = "open: the engines' k_N peaks differ by 0.2 % on a theta-only box"]
 fn a_theta_only_box_gives_the_same_k_n_peak_on_both_engines() {
     let up = UncertainPlant {
         nominal: PlantParams::new(0.3, 0.1, 0.16568722079680764),
@@ -391,6 +392,177 @@ fn a_theta_only_box_gives_the_same_k_n_peak_on_both_engines() {
             theta: Interval::new(0.16530927136710627, 0.16606517022650902),
         },
     };
+    let lambda = 0.16606517022650902;
     let search = DesignSearch::new(&up).unwrap();
-    engines_agree(&up, &search, 0.16606517022650902).unwrap();
+    engines_agree(&up, &search, lambda).unwrap();
+    let imc = search.peaks(lambda).cdt;
+    let (w, sup) = oracle_sup(&up, lambda, imc.range_rad_s, Thin::Theta);
+    assert!((w - 6.7118565).abs() < 1e-6, "{w}");
+    assert!((sup - 0.00513972).abs() < 1e-8, "{sup}");
+    let general = analyse_controller(
+        &up,
+        &Controller::imc_pd(&ImcPd::design(&up.nominal, lambda).unwrap()),
+    )
+    .unwrap()
+    .peaks
+    .cdt;
+    for p in [imc, general] {
+        assert!(
+            rel(p.value, sup) < ORACLE_REL,
+            "{p:?} against the oracle's {sup} at {w}"
+        );
+        assert!((p.omega_rad_s / w - 1.0).abs() < 1e-9, "{p:?} against {w}");
+    }
+}
+
+/// Which parameter alone is uncertain in [`oracle_k_n`].
+#[derive(Debug, Clone, Copy)]
+enum Thin {
+    Theta,
+    Tau,
+}
+
+/// k_N of the IMC-PD of `lambda` at `w` on a box with theta alone or tau alone uncertain, by
+/// elementary geometry (no code of the value sets). Every member's loop lies on one circle
+/// through L0 = C p0: theta alone, L = L0 e^{-jw (theta - theta0)} on |L| = |L0| (centre 0);
+/// tau alone, L = A / (1 + j w tau) with A = K0 e^{-jw theta0} C / (jw), on the circle of
+/// centre A/2 and radius |A|/2 (the image of the line 1 + jx). The half-line L0 + t d_c,
+/// d_c = (-1 - L0)/|1 + L0|, meets that circle at t = 0 and at t* = -2 Re(conj(L0 - centre) d_c)
+/// only, so rho_c = t* where t* > 0 and the member there lies in the box, else 0.
+fn oracle_k_n(up: &UncertainPlant, lambda: f64, w: f64, thin: Thin) -> f64 {
+    let n = &up.nominal;
+    let jw = Complex64::new(0.0, w);
+    let c = Complex64::new(1.0, w * n.tau) / (lambda * n.k);
+    let a = n.k * Complex64::from_polar(1.0, -w * n.theta) * c / jw;
+    let l0 = a / (1.0 + jw * n.tau);
+    let centre = match thin {
+        Thin::Theta => Complex64::new(0.0, 0.0),
+        Thin::Tau => a / 2.0,
+    };
+    let distance = (1.0 + l0).norm();
+    let d = (-1.0 - l0) / distance;
+    let t = -2.0 * ((l0 - centre).conj() * d).re;
+    if t.is_nan() || t <= 0.0 {
+        return 0.0;
+    }
+    let p = l0 + d * t;
+    let inside = match thin {
+        Thin::Theta => {
+            // p = L0 e^{j delta}, delta = -w (theta - theta0) mod 2 pi: the smallest theta of
+            // that class at or above theta-.
+            let (lo, hi) = (up.param_box.theta.lo, up.param_box.theta.hi);
+            let theta = n.theta - (p / l0).arg() / w;
+            let period = std::f64::consts::TAU / w;
+            let theta = theta - ((theta - lo) / period).floor() * period;
+            theta >= lo && theta <= hi
+        }
+        Thin::Tau => {
+            // A / p = 1 + j w tau.
+            let tau = (a / p).im / w;
+            tau >= up.param_box.tau.lo && tau <= up.param_box.tau.hi
+        }
+    };
+    if inside { t / distance } else { 0.0 }
+}
+
+/// The oracle's relative step in w: its windows are at least ten steps wide in the cases here.
+const ORACLE_STEP: f64 = 1e-5;
+/// How far the engines' k_N peaks may lie from the oracle's supremum, relative. The engines
+/// take the window's end where a vertex lies on the critical line, the oracle bisects its
+/// membership test there; k_N rises steeply at that end (by its whole value across the
+/// window), so the rounding of either geometry near the jump (about 1e-13 of w) moves the value
+/// by up to a few 1e-8: 2.4e-8 at most in 200 random cases, the engines always at or above the
+/// oracle.
+const ORACLE_REL: f64 = 1e-7;
+
+/// The supremum of [`oracle_k_n`] over `range`, (w, value): k_N on a log grid of relative step
+/// [`ORACLE_STEP`], and at each end of every window where it is positive, bisected to adjacent
+/// floats (the supremum is attained at a window's end, where k_N jumps from its largest value
+/// to 0).
+fn oracle_sup(up: &UncertainPlant, lambda: f64, range: [f64; 2], thin: Thin) -> (f64, f64) {
+    let k = |w: f64| oracle_k_n(up, lambda, w, thin);
+    let [lo, hi] = range;
+    let steps = ((hi / lo).ln() / ORACLE_STEP).ceil() as usize;
+    let at = |i: usize| lo * (hi / lo).powf(i as f64 / steps as f64);
+    // The end of a window between `inside` (k > 0) and `outside` (k = 0), at the inside.
+    let edge = |mut inside: f64, mut outside: f64| {
+        loop {
+            let m = 0.5 * (inside + outside);
+            if m == inside || m == outside {
+                return (inside, k(inside));
+            }
+            if k(m) > 0.0 {
+                inside = m;
+            } else {
+                outside = m;
+            }
+        }
+    };
+    let mut best = (lo, k(lo));
+    let (mut w_prev, mut k_prev) = best;
+    for i in 1..=steps {
+        let w = at(i);
+        let kw = k(w);
+        let mut candidates = vec![(w, kw)];
+        if kw > 0.0 && k_prev == 0.0 {
+            candidates.push(edge(w, w_prev));
+        } else if kw == 0.0 && k_prev > 0.0 {
+            candidates.push(edge(w_prev, w));
+        }
+        for c in candidates {
+            if c.1 > best.1 {
+                best = c;
+            }
+        }
+        (w_prev, k_prev) = (w, kw);
+    }
+    best
+}
+
+#[test]
+fn thin_theta_only_and_tau_only_boxes_give_the_oracles_k_n_peak_on_both_engines() {
+    // One parameter uncertain, from 1e-3 to 1e-2 of its nominal either side (the oracle's
+    // windows at least ten of its steps wide), at time scales 1e-4 to 1e4 s, lambda from the
+    // nominal limit's 1.05 to 20 times the slowest time scale.
+    let strategy = (
+        prop::array::uniform4(0.0..1.0f64),
+        -4.0..4.0f64,
+        prop::bool::ANY,
+        (-3.0..-2.0f64, -3.0..-2.0f64),
+        0.0..1.0f64,
+    );
+    runner(32, 0x7419_0a1c_2002)
+        .run(
+            &strategy,
+            |(v, log_scale, theta_only, (log_below, log_above), lambda_at)| {
+                let s = 10f64.powf(log_scale);
+                let nominal = PlantParams::new(0.3 + 5.0 * v[0], s * (0.1 + 2.0 * v[1]), s * (0.02 + 0.6 * v[2]));
+                let spread = |x: f64| Interval::new(x * (1.0 - 10f64.powf(log_below)), x * (1.0 + 10f64.powf(log_above)));
+                let fixed = |x: f64| Interval::new(x, x);
+                let (thin, tau, theta) = if theta_only {
+                    (Thin::Theta, fixed(nominal.tau), spread(nominal.theta))
+                } else {
+                    (Thin::Tau, spread(nominal.tau), fixed(nominal.theta))
+                };
+                let up = UncertainPlant {
+                    nominal,
+                    param_box: ParamBox { k: fixed(nominal.k), tau, theta },
+                };
+                let floor = 2.0 * nominal.theta / std::f64::consts::PI * 1.05;
+                let lambda = floor * (20.0 * scale_of(&up) / floor).powf(lambda_at);
+                let search = DesignSearch::new(&up).unwrap();
+                let imc = search.peaks(lambda).cdt;
+                let c = Controller::imc_pd(&ImcPd::design(&nominal, lambda).unwrap());
+                let general = analyse_controller(&up, &c).unwrap().peaks.cdt;
+                let (w, sup) = oracle_sup(&up, lambda, imc.range_rad_s, thin);
+                for (name, p) in [("IMC", imc), ("general", general)] {
+                    prop_assert!(
+                        rel(p.value, sup) < ORACLE_REL,
+                        "{name} engine: {p:?} against the oracle's {sup} at {w} (lambda {lambda}, {up:?})"
+                    );
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
 }
