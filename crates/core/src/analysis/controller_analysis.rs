@@ -821,8 +821,8 @@ fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) ->
 
 /// The most phase a scan step of [`critical_line_events`] may turn, rad.
 const EVENT_PHASE_STEP: f64 = 0.5;
-/// The most points [`critical_line_events`] evaluates per vertex (the scan runs upwards, so a
-/// cap only cuts off its top).
+/// The most points [`critical_line_events`] evaluates, every vertex at each (the scan runs
+/// upwards, so a cap only cuts off its top).
 const MAX_EVENT_SCAN: usize = 50_000;
 /// A scan bracket of [`critical_line_events`] is solved where its ends' ratio reaches this
 /// fraction of the largest ratio at any bracket's end: across one bracket (a step of the
@@ -850,7 +850,7 @@ const EVENT_SOLVE_FRACTION: f64 = 0.5;
 /// The roots of arg z are bracketed on the family's log grid density ([`log_grid`]), each step
 /// subdivided until arg z turns by [`EVENT_PHASE_STEP`] at most and the delay's phase
 /// w theta+ by as little, so that a root (arg z through 0) is told from a wrap (through pi);
-/// then bisected. At most [`MAX_EVENT_SCAN`] points per vertex; only brackets whose ratio can
+/// then bisected. At most [`MAX_EVENT_SCAN`] points; only brackets whose ratio can
 /// matter ([`EVENT_SOLVE_FRACTION`]) are solved. A window that ends at a tangency away from L0
 /// (a nominal outside the curve) is left to the grid.
 pub(crate) fn critical_line_events(
@@ -878,52 +878,63 @@ pub(crate) fn critical_line_events(
     let theta_max = b.theta.hi.max(n.theta);
     let base = log_grid(lo, hi, super::frequency::POINTS_PER_DECADE);
     let wrap = |x: f64| (x + PI).rem_euclid(TAU) - PI;
-    let mut out = Vec::new();
-    for q in &vertices {
-        let z = |w: f64| {
-            let l0 = c.freq_response(w) * n.freq_response(w);
-            (c.freq_response(w) * q.freq_response(w) - l0) / (-1.0 - l0)
-        };
-        let h = |w: f64| z(w).arg();
-        // Sign changes of arg z through 0 (not through pi): (a, b, arg z at a, best |z| at
-        // the ends).
-        let mut brackets: Vec<(f64, f64, f64, f64)> = Vec::new();
-        let mut evaluated = 1;
-        let (mut wa, mut za) = (base[0], z(base[0]));
-        'scan: for &wb in &base[1..] {
-            let zb = z(wb);
-            let turn = wrap(zb.arg() - za.arg()).abs().max(theta_max * (wb - wa));
-            let steps = ((turn / EVENT_PHASE_STEP).ceil() as usize).clamp(1, MAX_EVENT_SCAN);
-            let from = wa;
-            for i in 1..=steps {
-                if evaluated >= MAX_EVENT_SCAN {
-                    break 'scan;
-                }
-                let (w, zw) = if i == steps {
-                    (wb, zb)
-                } else {
-                    let w = from * (wb / from).powf(i as f64 / steps as f64);
-                    (w, z(w))
-                };
-                evaluated += 1;
-                let (ha, hw) = (za.arg(), zw.arg());
-                let through_zero = (ha < 0.0) != (hw < 0.0) && ha.abs().max(hw.abs()) < FRAC_PI_2;
-                if through_zero && za.is_finite() && zw.is_finite() {
-                    brackets.push((wa, w, ha, za.norm().max(zw.norm())));
-                }
-                (wa, za) = (w, zw);
-            }
+    // z and arg z of every vertex at w, the controller and the nominal evaluated once (a box
+    // with one parameter uncertain has two distinct vertices at most).
+    type Ratios = [(Complex64, f64); 2];
+    let ratios = |w: f64| -> Ratios {
+        let cw = c.freq_response(w);
+        let l0 = cw * n.freq_response(w);
+        let mut out = [(Complex64::new(0.0, 0.0), 0.0); 2];
+        for (o, q) in out.iter_mut().zip(&vertices) {
+            let z = (cw * q.freq_response(w) - l0) / (-1.0 - l0);
+            *o = (z, z.arg());
         }
-        let top = brackets.iter().map(|x| x.3).fold(0.0, f64::max);
-        for &(a, b, ha, size) in &brackets {
-            if size < EVENT_SOLVE_FRACTION * top {
-                continue;
+        out
+    };
+    let m = vertices.len().min(2);
+    // Sign changes of arg z through 0 (not through pi): (vertex, a, b, arg z at a, the larger
+    // |z| at the ends).
+    let mut brackets: Vec<(usize, f64, f64, f64, f64)> = Vec::new();
+    let mut evaluated = 1;
+    let (mut wa, mut za) = (base[0], ratios(base[0]));
+    'scan: for &wb in &base[1..] {
+        let zb = ratios(wb);
+        let turn = (0..m)
+            .map(|i| wrap(zb[i].1 - za[i].1).abs())
+            .fold(theta_max * (wb - wa), f64::max);
+        let steps = ((turn / EVENT_PHASE_STEP).ceil() as usize).clamp(1, MAX_EVENT_SCAN);
+        let from = wa;
+        for j in 1..=steps {
+            if evaluated >= MAX_EVENT_SCAN {
+                break 'scan;
             }
-            let w = root(h, a, b, ha, Midpoint::Geometric);
-            let zw = z(w);
-            if zw.re > 0.0 && zw.is_finite() {
-                out.push((w, zw.norm()));
+            let (w, zw) = if j == steps {
+                (wb, zb)
+            } else {
+                let w = from * (wb / from).powf(j as f64 / steps as f64);
+                (w, ratios(w))
+            };
+            evaluated += 1;
+            for i in 0..m {
+                let ((z1, h1), (z2, h2)) = (za[i], zw[i]);
+                let through_zero = (h1 < 0.0) != (h2 < 0.0) && h1.abs().max(h2.abs()) < FRAC_PI_2;
+                if through_zero && z1.is_finite() && z2.is_finite() {
+                    brackets.push((i, wa, w, h1, z1.norm().max(z2.norm())));
+                }
             }
+            (wa, za) = (w, zw);
+        }
+    }
+    let top = brackets.iter().map(|x| x.4).fold(0.0, f64::max);
+    let mut out = Vec::new();
+    for &(i, a, b, ha, size) in &brackets {
+        if size < EVENT_SOLVE_FRACTION * top {
+            continue;
+        }
+        let w = root(|w| ratios(w)[i].1, a, b, ha, Midpoint::Geometric);
+        let zw = ratios(w)[i].0;
+        if zw.re > 0.0 && zw.is_finite() {
+            out.push((w, zw.norm()));
         }
     }
     out.sort_by(|x, y| x.0.total_cmp(&y.0));
