@@ -104,6 +104,16 @@ impl Characteristic {
         (d + e * m, dd + e * (dm - self.theta_s * m))
     }
 
+    /// Delta(s) alone (the same value as [`Characteristic::eval`]'s, without the derivative).
+    pub fn value(&self, s: Complex64) -> Complex64 {
+        let p = |c: &[f64]| {
+            c.iter()
+                .rev()
+                .fold(Complex64::new(0.0, 0.0), |p, &a| p * s + a)
+        };
+        p(&self.d) + self.k * (-self.theta_s * s).exp() * p(&self.m)
+    }
+
     /// A size of the terms of Delta at s, for a relative residual.
     fn scale(&self, s: Complex64) -> f64 {
         let r = s.norm();
@@ -111,13 +121,15 @@ impl Characteristic {
         sum(&self.d) + self.k * (-self.theta_s * s.re).exp() * sum(&self.m)
     }
 
-    /// A radius beyond which Delta has no zero with Re s >= sigma: there the leading term of D
-    /// exceeds the rest of D and the delay term (the radius grown by 1.5 from 1 until it does,
-    /// at most 4000 times).
+    /// A radius beyond which Delta has no zero with Re s >= sigma: there |e^{-theta s}| <=
+    /// e^{-theta sigma}, and the leading term of D exceeds the rest of D and the delay term.
+    /// lead r^n minus the other terms' bound has one positive root (one change of sign), beyond
+    /// which the bound holds: the radius is grown by 1.5 from 1 until it does (at most 4000
+    /// times), then brought down by bisection to within 1e-3 of that root.
     pub fn zero_free_radius(&self, sigma: f64) -> f64 {
         let n = self.d.len() - 1;
         let lead = self.d[n].abs();
-        let e = self.k * (-self.theta_s * sigma.min(0.0)).exp().max(1.0);
+        let e = self.k * (-self.theta_s * sigma).exp();
         let rest = |r: f64| {
             let mut t = 0.0;
             for (i, a) in self.d.iter().enumerate().take(n) {
@@ -128,14 +140,24 @@ impl Characteristic {
             }
             t
         };
+        let holds = |r: f64| lead * r.powi(n as i32) > rest(r);
         let mut r: f64 = 1.0;
-        for _ in 0..4000 {
-            if lead * r.powi(n as i32) > rest(r) {
-                return r;
-            }
+        let mut grown = 0;
+        while !holds(r) && grown < 4000 {
             r *= 1.5;
+            grown += 1;
         }
-        r
+        if grown == 0 || !holds(r) {
+            return r;
+        }
+        boundary_of(
+            r,
+            r / 1.5,
+            Midpoint::Geometric,
+            |a, b| a / b < 1.0 + 1e-3,
+            holds,
+        )
+        .0
     }
 
     /// The roots of a delay-free Delta of degree 1 or 2 (a polynomial then), in closed form;
@@ -214,7 +236,7 @@ pub fn zeros_right_of(ch: &Characteristic, sigma: f64) -> Option<usize> {
     // Steps fine enough for the delay's rotation e^{-j theta w} (2 pi per 2 pi/theta of w), in
     // floating point before the cast: a huge or infinite radius must not overflow.
     let n = ((2.0 * r * ch.theta_s).ceil() * 8.0).clamp(256.0, 2_000_000.0) as usize;
-    winding_number(|t| ch.eval(point(t)).0, 2.0, 2 * n)
+    winding_number(|t| ch.value(point(t)), 2.0, 2 * n)
 }
 
 /// The rightmost closed-loop pole of member `q` under `c` (module docs); `omega_hints_rad_s`:
