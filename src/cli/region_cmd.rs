@@ -7,8 +7,9 @@ use super::{
 };
 use crate::cli::report::to_json_text;
 use robust_servo_core::analysis::region::{MAX_RAYS, MIN_RAYS};
-use robust_servo_core::analysis::{GainInterval, Plane, PlaneKind, Region, region};
+use robust_servo_core::analysis::{GainInterval, Plane, Region, region};
 use robust_servo_core::cancel::CancelToken;
+use robust_servo_core::model::ControllerKind;
 use serde::Serialize;
 use std::io::Write;
 
@@ -121,11 +122,8 @@ struct RegionReport {
 
 fn report(r: &Region) -> RegionReport {
     let plane = &r.plane;
-    let (kind, ki) = match plane.kind {
-        PlaneKind::Pd => ("pd", None),
-        PlaneKind::Pi => ("pi", None),
-        PlaneKind::Pid { ki } => ("pid", Some(ki)),
-    };
+    let kind = plane.kind.name();
+    let ki = (plane.kind == ControllerKind::Pid).then_some(plane.ki);
     let tick = |l: Option<f64>, p: Option<[f64; 2]>| match (l, p) {
         (Some(lambda_s), Some(point)) => Some(TickReport { lambda_s, point }),
         _ => None,
@@ -209,7 +207,7 @@ pub fn region_cmd(args: &RegionArgs, out: &mut dyn Write) -> Result<(), CliError
         "Plane ({x}, {y}){}, Tf = {} s: {} rays; the box is robustly stable along {robust} of \
          them, the disk test along {disk}\n",
         match plane.kind {
-            PlaneKind::Pid { ki } => format!(" at Ki = {}", g(ki)),
+            ControllerKind::Pid => format!(" at Ki = {}", g(plane.ki)),
             _ => String::new(),
         },
         g(plane.tf_s),

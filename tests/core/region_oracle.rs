@@ -10,12 +10,11 @@ use rand_chacha::ChaCha12Rng as TestRng;
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::region::Line;
 use robust_servo_core::analysis::{
-    DesignSearch, GainInterval, Plane, PlaneKind, Region, RegionSet, analyse_controller, gain_ray,
-    region,
+    DesignSearch, GainInterval, Plane, Region, RegionSet, analyse_controller, gain_ray, region,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::model::{
-    Controller, Family, Interval, ParamBox, PlantParams, UncertainPlant,
+    Controller, ControllerKind, Family, Interval, ParamBox, PlantParams, UncertainPlant,
 };
 
 fn table2() -> UncertainPlant {
@@ -477,7 +476,8 @@ fn bad_planes_are_refused_and_a_cancel_stops_it() {
         (Plane::pid(f64::NAN, 0.0), 16),
         (
             Plane {
-                kind: PlaneKind::Pi,
+                kind: ControllerKind::Pi,
+                ki: 0.0,
                 tf_s: 0.1,
             },
             16,

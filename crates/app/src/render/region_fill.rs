@@ -379,7 +379,8 @@ impl egui_wgpu::CallbackTrait for RegionCallback {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use robust_servo_core::analysis::{Plane, PlaneKind};
+    use robust_servo_core::analysis::Plane;
+    use robust_servo_core::model::ControllerKind;
 
     /// The WGSL's `Uniforms` against [`GpuUniforms`] (parsed by naga, wgpu's front end).
     #[test]
@@ -426,7 +427,8 @@ mod tests {
             .collect();
         Region {
             plane: Plane {
-                kind: PlaneKind::Pd,
+                kind: ControllerKind::Pd,
+                ki: 0.0,
                 tf_s: 0.0,
             },
             rays,

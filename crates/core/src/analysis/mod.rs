@@ -43,7 +43,7 @@ pub use gain_ray::{GainInterval, GainRay, RobustGainMargin, gain_ray};
 pub use geometry::Shape;
 pub use margins::{FamilyMargin, FamilyMargins, NegativeReach, family_margins};
 pub use region::{
-    BoundaryPolyline, ImcLine, Plane, PlaneKind, Region, RegionError, RegionRay, RegionSet, region,
+    BoundaryPolyline, ImcLine, Plane, Region, RegionError, RegionRay, RegionSet, region,
 };
 pub use stability_limit::Crossover;
 pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, ValueSet};

@@ -22,7 +22,7 @@ mod runner;
 
 pub use imc::ImcLine;
 pub use line::Line;
-pub use plane::{Plane, PlaneKind};
+pub use plane::Plane;
 pub use runner::RegionRunner;
 
 use super::AnalysisError;

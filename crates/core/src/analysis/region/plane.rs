@@ -14,46 +14,40 @@
 //!
 
 use super::RegionError;
-use crate::model::{Controller, ControllerError, UncertainPlant};
+use crate::model::{Controller, ControllerError, ControllerKind, UncertainPlant};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, TAU};
 
-/// Which plane of gains.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
-pub enum PlaneKind {
-    /// (Kp, Kd).
-    Pd,
-    /// (Kp, Ki).
-    Pi,
-    /// (Kp, Kd) at a fixed Ki (1/s).
-    Pid { ki: f64 },
-}
-
-/// A plane of controllers: its kind and the derivative filter Tf (s) of its points.
+/// A plane of controllers: the kind of its points (PD: (Kp, Kd); PI: (Kp, Ki); PID: (Kp, Kd)
+/// at the fixed `ki`), and the derivative filter Tf (s) of its points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Plane {
-    pub kind: PlaneKind,
+    pub kind: ControllerKind,
+    /// The PID plane's fixed Ki (1/s); 0 on the PD and PI planes.
+    pub ki: f64,
     pub tf_s: f64,
 }
 
 impl Plane {
     pub fn pd(tf_s: f64) -> Self {
         Self {
-            kind: PlaneKind::Pd,
+            kind: ControllerKind::Pd,
+            ki: 0.0,
             tf_s,
         }
     }
     pub fn pi() -> Self {
         Self {
-            kind: PlaneKind::Pi,
+            kind: ControllerKind::Pi,
+            ki: 0.0,
             tf_s: 0.0,
         }
     }
     pub fn pid(ki: f64, tf_s: f64) -> Self {
         Self {
-            kind: PlaneKind::Pid { ki },
+            kind: ControllerKind::Pid,
+            ki,
             tf_s,
         }
     }
@@ -61,7 +55,7 @@ impl Plane {
     /// The names of the axes: ["Kp", "Kd"] or ["Kp", "Ki"].
     pub fn axes(&self) -> [&'static str; 2] {
         match self.kind {
-            PlaneKind::Pi => ["Kp", "Ki"],
+            ControllerKind::Pi => ["Kp", "Ki"],
             _ => ["Kp", "Kd"],
         }
     }
@@ -72,13 +66,14 @@ impl Plane {
             return Err(RegionError::BadFilter(self.tf_s));
         }
         match self.kind {
-            PlaneKind::Pi if self.tf_s != 0.0 => {
+            ControllerKind::Pi if self.tf_s != 0.0 => {
                 Err(RegionError::FilterWithoutDerivative(self.tf_s))
             }
-            PlaneKind::Pid { ki }
-                if !(ki.is_finite() && (ki == 0.0 || (1e-100..=1e100).contains(&ki.abs()))) =>
+            ControllerKind::Pid
+                if !(self.ki.is_finite()
+                    && (self.ki == 0.0 || (1e-100..=1e100).contains(&self.ki.abs()))) =>
             {
-                Err(RegionError::BadKi(ki))
+                Err(RegionError::BadKi(self.ki))
             }
             _ => Ok(()),
         }
@@ -88,15 +83,15 @@ impl Plane {
     pub fn controller_at(&self, point: [f64; 2]) -> Result<Controller, ControllerError> {
         let [a, b] = point;
         match self.kind {
-            PlaneKind::Pd => Controller::pd(a, b, self.tf_s),
-            PlaneKind::Pi => Controller::pi(a, b),
-            PlaneKind::Pid { ki } => Controller::pid(a, ki, b, self.tf_s),
+            ControllerKind::Pd => Controller::pd(a, b, self.tf_s),
+            ControllerKind::Pi => Controller::pi(a, b),
+            ControllerKind::Pid => Controller::pid(a, self.ki, b, self.tf_s),
         }
     }
 
     /// Whether the controller at g d is g times the controller at d (PD, PI, PID with Ki = 0).
     pub fn scales_from_origin(&self) -> bool {
-        !matches!(self.kind, PlaneKind::Pid { ki } if ki != 0.0)
+        !(self.kind == ControllerKind::Pid && self.ki != 0.0)
     }
 
     /// The scales of the axes the rays' angles are spread in: [1, tau0] on a (Kp, Kd) plane,
@@ -104,7 +99,7 @@ impl Plane {
     pub fn axis_scale(&self, plant: &UncertainPlant) -> [f64; 2] {
         let n = &plant.nominal;
         match self.kind {
-            PlaneKind::Pi => [1.0, 1.0 / (n.tau + n.theta)],
+            ControllerKind::Pi => [1.0, 1.0 / (n.tau + n.theta)],
             _ => [1.0, n.tau],
         }
     }
@@ -119,7 +114,7 @@ impl Plane {
     /// The coefficients (Kp, Ki, Kd) of the point `p` of the plane, without the fixed Ki.
     pub(super) fn gains_of(&self, p: [f64; 2]) -> Gains {
         match self.kind {
-            PlaneKind::Pi => Gains {
+            ControllerKind::Pi => Gains {
                 kp: p[0],
                 ki: p[1],
                 kd: 0.0,

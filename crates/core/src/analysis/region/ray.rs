@@ -13,11 +13,11 @@
 //! ([`super::line`]).
 
 use super::line::{Line, base_unstable_roots};
-use super::plane::{Gains, Plane, PlaneKind, unit};
+use super::plane::{Gains, Plane, unit};
 use super::{MAX_RAYS, MIN_RAYS, RegionError};
 use crate::analysis::AnalysisError;
 use crate::analysis::gain_ray::{GainInterval, gain_ray};
-use crate::model::{Controller, UncertainPlant};
+use crate::model::{Controller, ControllerKind, UncertainPlant};
 
 /// A ray's controllers C(t) = C_B + t D, and what its disk test needs.
 #[derive(Debug, Clone)]
@@ -48,7 +48,7 @@ pub(super) fn checked_directions(
     plant.nominal.validate()?;
     let mut directions: Vec<[f64; 2]> =
         (0..rays).map(|i| plane.direction(plant, i, rays)).collect();
-    let imc = plane.scales_from_origin() && plane.kind != PlaneKind::Pi && plane.tf_s == 0.0;
+    let imc = plane.scales_from_origin() && plane.kind != ControllerKind::Pi && plane.tf_s == 0.0;
     if imc {
         directions.push(unit([1.0, plant.nominal.tau]));
     }
@@ -61,12 +61,13 @@ pub(super) fn base_roots_of(
     plant: &UncertainPlant,
     plane: &Plane,
 ) -> Result<Option<i64>, AnalysisError> {
-    Ok(match plane.kind {
-        PlaneKind::Pid { ki } if !plane.scales_from_origin() => Some(base_unstable_roots(
+    Ok(if plane.scales_from_origin() {
+        None
+    } else {
+        Some(base_unstable_roots(
             plant,
-            &Controller::pid(0.0, ki, 0.0, 0.0)?,
-        )?),
-        _ => None,
+            &Controller::pid(0.0, plane.ki, 0.0, 0.0)?,
+        )?)
     })
 }
 
@@ -99,10 +100,8 @@ pub(super) fn ray_intervals(
             omega_range_rad_s: ray.omega_range_rad_s,
         })
     } else {
-        let PlaneKind::Pid { ki } = plane.kind else {
-            unreachable!("only the PID plane at Ki != 0 does not scale")
-        };
-        let base = Controller::pid(0.0, ki, 0.0, 0.0)?;
+        // Only the PID plane at Ki != 0 does not scale.
+        let base = Controller::pid(0.0, plane.ki, 0.0, 0.0)?;
         let roots = match base_roots {
             Some(z) => z,
             None => base_unstable_roots(plant, &base)?,
