@@ -8,7 +8,8 @@
 //! the binary (`robust-servo`, the CLI) read what it returns and compute nothing themselves.
 //!
 //! * [`model`]: the plant family p(s, q) = K e^{-theta s} / (s (tau s + 1)) (Eq. 1, 7-11),
-//!   its nominal and uncertainty box, and the IMC-PD controller (Eqs. 18-20).
+//!   its nominal and uncertainty box, the IMC-PD controller (Eqs. 18-20) and any PD, PI or
+//!   PID controller.
 //! * [`analysis`]: exact Nyquist value sets of the box, the multiplicative uncertainty
 //!   disk (Section 2.2.2.1, Eq. 21), the critical direction theory (Section 2.2.2.2,
 //!   Eq. 22 and the Appendix, Eqs. 23-33) and the design search for lambda_min.
