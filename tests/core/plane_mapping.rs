@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use robust_servo_core::analysis::design::RobustnessTest;
-use robust_servo_core::analysis::{DesignSearch, ImcLine, Plane, PlaneKind};
+use robust_servo_core::analysis::{DesignSearch, ImcLine, Plane};
 use robust_servo_core::model::controller::{check_filter, check_gain};
 use robust_servo_core::model::{
     Controller, ControllerError, ControllerKind, Family, MAX_GAIN, MIN_GAIN,
@@ -48,7 +48,7 @@ proptest! {
         prop_assert_eq!(back.kind, plane.kind);
         prop_assert_eq!(back.controller_at(back.point_of(&c)).unwrap(), c);
         // Tf is the plane's where the point has a derivative term.
-        if plane.kind != PlaneKind::Pi {
+        if plane.kind != ControllerKind::Pi {
             prop_assert_eq!(back.tf_s, plane.tf_s);
         }
     }
@@ -81,14 +81,14 @@ fn the_plane_names_its_axes_and_kind() {
     assert_eq!(Plane::pi().point_of(&c), [1.0, 0.5]);
     assert_eq!(Plane::pd(0.01).point_of(&c), [1.0, 0.2]);
     for plane in [Plane::pd(0.0), Plane::pi(), Plane::pid(1.0, 0.0)] {
-        assert_eq!(
-            Plane::of(plane.controller_kind(), &Controller::pi(1.0, 1.0).unwrap()).kind,
-            match plane.controller_kind() {
-                ControllerKind::Pd => PlaneKind::Pd,
-                ControllerKind::Pi => PlaneKind::Pi,
-                ControllerKind::Pid => PlaneKind::Pid { ki: 1.0 },
-            }
-        );
+        let of = Plane::of(plane.controller_kind(), &Controller::pi(1.0, 1.0).unwrap());
+        assert_eq!(of.kind, plane.kind);
+        let ki = if plane.kind == ControllerKind::Pid {
+            1.0
+        } else {
+            0.0
+        };
+        assert_eq!(of.ki, ki);
     }
     // The origin of a plane without Ki is refused as the controller refuses it.
     assert_eq!(

@@ -25,7 +25,7 @@ use crate::derived::{Derived, RegionState, design_plane};
 use crate::render::region_fill::{GpuVertex, PlaneWindow, RegionCallback, region_mesh};
 use crate::session::{Design, FreeController, Session};
 use eframe::egui::{self, Color32, RichText, Stroke};
-use robust_servo_core::analysis::{Plane, PlaneKind, RegionSet, RobustGainMargin, Verdict};
+use robust_servo_core::analysis::{Plane, RegionSet, RobustGainMargin, Verdict};
 use robust_servo_core::model::{ControllerError, ControllerKind};
 use std::sync::Arc;
 
@@ -175,7 +175,7 @@ fn box_extent(derived: &Derived, plane: &Plane) -> (f64, f64) {
     let x_max = BOX_OVER_LIMIT * limit[0];
     let y_max = match plane.kind {
         // Ki's scale: the plane's own ([`Plane::axis_scale`]).
-        PlaneKind::Pi => x_max * plane.axis_scale(&derived.plant)[1],
+        ControllerKind::Pi => x_max * plane.axis_scale(&derived.plant)[1],
         _ => BOX_OVER_LIMIT * limit[1],
     };
     let ok = |v: f64| if v.is_finite() && v > 0.0 { v } else { 1.0 };

@@ -47,7 +47,7 @@ pub use margins::{
     FamilyMargin, FamilyMargins, MarginKind, MarginReason, NegativeReach, family_margins,
 };
 pub use region::{
-    BoundaryPolyline, ImcLine, Plane, PlaneKind, Region, RegionError, RegionRay, RegionSet, region,
+    BoundaryPolyline, ImcLine, Plane, Region, RegionError, RegionRay, RegionSet, region,
 };
 pub use stability_limit::Crossover;
 pub use valueset::{EdgeId, EdgeImage, PrimitiveKind, ValueSet};
