@@ -2,12 +2,14 @@
 //! written differently (zero crossings of the error with hysteresis, not the band of the
 //! library), and against the physics that explains it (the small-signal loop's limit).
 
-use robust_servo_core::model::{Family, ImcPd};
+use robust_servo_core::model::{Family, ImcPd, ModelError, PlantParams};
 use robust_servo_core::sim::limit::{
     LambdaLimitOptions, ServoLambdaLimit, Settling, linear_lambda_limit, servo_lambda_limit,
     servo_limit_table, step_settling,
 };
-use robust_servo_core::sim::{ServoParams, simulate_step_nonlinear};
+use robust_servo_core::sim::{
+    PlantReason, ServoParams, SimError, simulate_step_linear, simulate_step_nonlinear,
+};
 
 /// The error r - y over the last `window_s` of a step of `duration_s`: its crossings of zero
 /// with a hysteresis of `h` (a crossing counts when the error goes from below -h to above +h
@@ -167,4 +169,42 @@ fn bad_options_are_errors() {
     // Settling of a clearly stable step.
     let s = step_settling(&servo, &nominal, 0.265, 0.5, &LambdaLimitOptions::default()).unwrap();
     assert!(matches!(s, Settling::Settles { .. }), "{s:?}");
+}
+
+/// A plant outside the family's domain is refused with the reason's kind: the model's own
+/// check for the linear limit's plants, the simulator's range for a linear step; each
+/// message names the parameter or the values.
+#[test]
+fn refused_plants_say_why() {
+    let nominal = Family::table2().nominal();
+    let bad = PlantParams::new(-1.0, nominal.tau, nominal.theta);
+    for (q, n) in [(&bad, &nominal), (&nominal, &bad)] {
+        let e = linear_lambda_limit(q, n).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SimError::BadPlant(PlantReason::Model(ModelError::BadParameter {
+                    name: "K",
+                    ..
+                }))
+            ),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string().starts_with("plant: parameter `K` = -1"),
+            "{e}"
+        );
+    }
+    let flat = PlantParams::new(nominal.k, 0.0, nominal.theta);
+    let c = ImcPd::design(&nominal, 0.5).unwrap();
+    let e = simulate_step_linear(&flat, &c, 1.0, 1.0).unwrap_err();
+    assert!(
+        matches!(e, SimError::BadPlant(PlantReason::OutOfRange { tau, .. }) if tau == 0.0),
+        "{e:?}"
+    );
+    let text = e.to_string();
+    assert!(
+        text.contains("tau = 0,") && text.contains("K and tau must be finite and > 0"),
+        "{e}"
+    );
 }

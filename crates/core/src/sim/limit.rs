@@ -30,7 +30,7 @@
 //! without threads (the browser) spreads the search over frames.
 
 use super::servo::ServoParams;
-use super::{SimError, simulate_step_nonlinear};
+use super::{PlantReason, SimError, simulate_step_nonlinear};
 use crate::cancel::{CancelToken, Cancelled};
 use crate::model::{ImcPd, PlantParams};
 use serde::{Deserialize, Serialize};
@@ -550,20 +550,16 @@ impl ServoLimitRunner {
 pub fn linear_lambda_limit(q: &PlantParams, nominal: &PlantParams) -> Result<f64, SimError> {
     nominal
         .validate()
-        .map_err(|e| SimError::BadPlant(e.to_string()))?;
-    q.validate()
-        .map_err(|e| SimError::BadPlant(e.to_string()))?;
+        .map_err(|e| SimError::BadPlant(e.into()))?;
+    q.validate().map_err(|e| SimError::BadPlant(e.into()))?;
     let limit = crate::analysis::member_lambda_limit(q, nominal);
     if limit.is_finite() {
         Ok(limit)
     } else {
-        Err(SimError::BadPlant(format!(
-            "the stability limit of K = {} under the IMC-PD designed on K0 = {} is beyond the \
-             largest number (K/K0 = {:e})",
-            q.k,
-            nominal.k,
-            q.k / nominal.k
-        )))
+        Err(SimError::BadPlant(PlantReason::LimitOverflow {
+            k: q.k,
+            k0: nominal.k,
+        }))
     }
 }
 

@@ -39,7 +39,7 @@ pub use servo::{Contact, ServoModel, ServoParams, ServoState};
 pub use signals::Signals;
 
 use crate::analysis::Controller;
-use crate::model::{ImcPd, PlantParams};
+use crate::model::{ImcPd, ModelError, PlantParams};
 use serde::{Deserialize, Serialize};
 
 /// Longest simulated duration accepted, s.
@@ -57,7 +57,7 @@ pub enum SimError {
     #[error("controller: {0}")]
     BadController(String),
     #[error("plant: {0}")]
-    BadPlant(String),
+    BadPlant(PlantReason),
     #[error("the simulation diverged (non-finite values)")]
     NonFinite,
     #[error(
@@ -68,6 +68,28 @@ pub enum SimError {
         needed: f64,
         max: usize,
     },
+}
+
+/// Why the simulator refuses a plant.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum PlantReason {
+    /// A parameter outside the family's domain: K and tau finite and > 0, theta finite and
+    /// >= 0 (theta = 0 is the delay-free plant).
+    #[error(
+        "K = {k}, tau = {tau}, theta = {theta}: K and tau must be finite and > 0, theta finite and >= 0"
+    )]
+    OutOfRange { k: f64, tau: f64, theta: f64 },
+    /// The model layer's own check of a plant's parameters refused it.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The stability limit of member `k` under the IMC-PD designed on `k0` is not a finite
+    /// number (K/K0 too large).
+    #[error(
+        "the stability limit of K = {k} under the IMC-PD designed on K0 = {k0} is beyond the \
+         largest number (K/K0 = {ratio:e})",
+        ratio = .k / .k0
+    )]
+    LimitOverflow { k: f64, k0: f64 },
 }
 
 /// A sampled step response: set point, controller output and measured output, and its
@@ -123,10 +145,11 @@ fn check_plant(p: &PlantParams) -> Result<(), SimError> {
     if pos(p.k) && pos(p.tau) && p.theta.is_finite() && p.theta >= 0.0 {
         Ok(())
     } else {
-        Err(SimError::BadPlant(format!(
-            "K = {}, tau = {}, theta = {}: K and tau must be finite and > 0, theta finite and >= 0",
-            p.k, p.tau, p.theta
-        )))
+        Err(SimError::BadPlant(PlantReason::OutOfRange {
+            k: p.k,
+            tau: p.tau,
+            theta: p.theta,
+        }))
     }
 }
 
