@@ -13,7 +13,7 @@ use robust_servo_app::panels::{Edit, palette};
 use robust_servo_app::platform::RectSink;
 use robust_servo_app::session::{Session, ThemeChoice, View};
 use robust_servo_app::{PRESENTATION_MIN_TEXT_PX, PRESENTATION_ZOOM, RobustServoApp};
-use robust_servo_core::lesson::builtin;
+use robust_servo_core::lesson::{LessonId, builtin};
 
 /// The projectors' sizes, physical pixels.
 const SIZES_PX: [(f32, f32); 2] = [(1280.0, 800.0), (1024.0, 768.0)];
@@ -39,7 +39,7 @@ fn projector(size_px: (f32, f32), wgpu: bool) -> (Harness<'static, RobustServoAp
     let mut h = builder.build_eframe(move |cc| RobustServoApp::with_creation_context(cc, session));
     let sink = RectSink::install(&h.ctx);
     h.state_mut().apply(Edit::GoToLessonStep {
-        lesson_id: "paper".into(),
+        lesson_id: LessonId::paper(),
         step: 0,
     });
     h.run();
@@ -309,7 +309,7 @@ fn the_p_key_scales_the_ui_in_the_same_frame() {
     let mut h = crate::harness::app(Session::default());
     let sink = RectSink::install(&h.ctx);
     h.state_mut().apply(Edit::GoToLessonStep {
-        lesson_id: "paper".into(),
+        lesson_id: LessonId::paper(),
         step: 3,
     });
     h.run();
@@ -353,7 +353,7 @@ fn snapshot_presentation_on_both_projectors() {
         for id in ["rig", "disk"] {
             let i = lesson.find_step(id).unwrap();
             h.state_mut().apply(Edit::GoToLessonStep {
-                lesson_id: "paper".into(),
+                lesson_id: LessonId::paper(),
                 step: i,
             });
             h.run();

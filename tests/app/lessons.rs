@@ -8,7 +8,7 @@ use egui_kittest::kittest::Queryable;
 use robust_servo_app::RobustServoApp;
 use robust_servo_app::panels::Edit;
 use robust_servo_app::session::{Session, ThemeChoice, View};
-use robust_servo_core::lesson::{Lesson, builtin};
+use robust_servo_core::lesson::{Lesson, LessonId, builtin};
 use robust_servo_core::model::Param;
 
 use crate::harness::app as harness;
@@ -19,7 +19,7 @@ fn paper() -> &'static Lesson {
 
 fn go(h: &mut Harness<'static, RobustServoApp>, step: usize) {
     h.state_mut().apply(Edit::GoToLessonStep {
-        lesson_id: "paper".into(),
+        lesson_id: LessonId::paper(),
         step,
     });
     h.run();

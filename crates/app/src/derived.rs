@@ -37,7 +37,7 @@ use robust_servo_core::analysis::{
 };
 use robust_servo_core::analysis::{BoundaryPolyline, ImcLine, Plane, Region};
 use robust_servo_core::cancel::CancelToken;
-use robust_servo_core::lesson::{TaskFacts, TaskOutcome, task_omega_rad_s};
+use robust_servo_core::lesson::{LessonId, TaskFacts, TaskOutcome, task_omega_rad_s};
 use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant};
 use robust_servo_core::sim::limit::ServoLimitRow;
 use robust_servo_core::sim::{
@@ -322,7 +322,7 @@ pub struct ServoLimit {
 /// The inputs of a task's check.
 #[derive(Debug, Clone, PartialEq)]
 struct LessonKey {
-    lesson_id: String,
+    lesson_id: LessonId,
     step: usize,
     answer: Option<robust_servo_core::model::Param>,
     lambda_s: f64,
@@ -546,7 +546,7 @@ impl Derived {
         let current = session.lesson.current();
         let key = current.and_then(|(lesson, step, s)| {
             s.task.as_ref().map(|_| LessonKey {
-                lesson_id: lesson.id.to_string(),
+                lesson_id: lesson.id.clone(),
                 step,
                 answer: session.lesson.active.as_ref().and_then(|a| a.answer),
                 lambda_s: self.controller.lambda_s,

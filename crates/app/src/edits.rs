@@ -8,7 +8,7 @@ use super::session::{
     display_omega_range_rad_s, solved_key,
 };
 use super::{AppError, RobustServoApp, io};
-use robust_servo_core::lesson::StepState;
+use robust_servo_core::lesson::{LessonId, StepState};
 use robust_servo_core::model::Family;
 
 /// A snap to lambda_min lands this fraction above it (far inside
@@ -130,7 +130,7 @@ impl RobustServoApp {
             Edit::OpenLessonJson { text, source } => {
                 let lesson = robust_servo_core::lesson::Lesson::from_json(&text, &source)
                     .map_err(SessionError::from)?;
-                let id = lesson.id.to_string();
+                let id = lesson.id.clone();
                 if robust_servo_core::lesson::builtin(&id).is_some() {
                     return Err(SessionError::LessonIdTaken {
                         source_name: source,
@@ -255,14 +255,14 @@ impl RobustServoApp {
 
 /// Sets a lesson step's state (its family, lambda, w, view, layers over the default layers,
 /// step amplitudes; the Nyquist view fitted again) and makes it the open step.
-fn go_to_step(next: &mut Session, lesson_id: &str, step: usize) -> Result<(), SessionError> {
+fn go_to_step(next: &mut Session, lesson_id: &LessonId, step: usize) -> Result<(), SessionError> {
     let lesson = next
         .lesson
         .lesson(lesson_id)
-        .ok_or_else(|| SessionError::UnknownLesson(lesson_id.to_string()))?;
+        .ok_or_else(|| SessionError::UnknownLesson(lesson_id.clone()))?;
     let Some(s) = lesson.steps.get(step) else {
         return Err(SessionError::NoSuchStep {
-            lesson: lesson_id.to_string(),
+            lesson: lesson_id.clone(),
             step: step + 1,
             steps: lesson.steps.len(),
         });

@@ -127,7 +127,7 @@ pub fn lesson_step_frames(app: &mut RobustServoApp, frames: usize) -> DragTiming
     let steps = robust_servo_core::lesson::builtin(robust_servo_core::lesson::PAPER_LESSON_ID)
         .map_or(1, |l| l.steps.len());
     timed_frames(app, frames, |i| Edit::GoToLessonStep {
-        lesson_id: robust_servo_core::lesson::PAPER_LESSON_ID.into(),
+        lesson_id: robust_servo_core::lesson::LessonId::paper(),
         step: i % steps,
     })
 }

@@ -8,6 +8,7 @@ use crate::error::AppError;
 use crate::panels::Edit;
 use crate::render::offscreen::{Offscreen, OffscreenError};
 use crate::session::{Session, SessionError, View};
+use robust_servo_core::lesson::LessonId;
 
 /// What to draw.
 #[derive(Debug, Clone)]
@@ -64,10 +65,10 @@ pub enum HeadlessError {
     #[error("{file}: the lesson was not opened")]
     LessonNotOpened { file: String },
     #[error("the lesson '{0}' is missing")]
-    NoLesson(String),
+    NoLesson(LessonId),
     #[error("lesson '{lesson}' has no step '{step}' (ids: {ids}; or 1 to {steps})")]
     NoStep {
-        lesson: String,
+        lesson: LessonId,
         step: String,
         /// The lesson's step ids, comma separated.
         ids: String,
@@ -102,14 +103,14 @@ pub fn render(req: &RenderRequest) -> Result<Rendered, HeadlessError> {
 /// kept in the session).
 fn open_step(app: &mut RobustServoApp, step: &LessonStep) -> Result<(), HeadlessError> {
     let lesson_id = match &step.file {
-        None => robust_servo_core::lesson::PAPER_LESSON_ID.to_string(),
+        None => LessonId::paper(),
         Some(file) => {
             app.open_lesson_json(&file.text, &file.name)?;
             app.session
                 .lesson
                 .custom
                 .as_ref()
-                .map(|l| l.id.to_string())
+                .map(|l| l.id.clone())
                 .ok_or_else(|| HeadlessError::LessonNotOpened {
                     file: file.name.clone(),
                 })?
@@ -123,7 +124,7 @@ fn open_step(app: &mut RobustServoApp, step: &LessonStep) -> Result<(), Headless
     let index = lesson
         .find_step(&step.step)
         .ok_or_else(|| HeadlessError::NoStep {
-            lesson: lesson.id.to_string(),
+            lesson: lesson.id.clone(),
             step: step.step.clone(),
             ids: lesson
                 .steps

@@ -124,7 +124,7 @@ struct Sweep {
     started_s: f64,
     omega_before_rad_s: f64,
     family: robust_servo_core::model::Family,
-    step: Option<(String, usize)>,
+    step: Option<(robust_servo_core::lesson::LessonId, usize)>,
 }
 
 impl Sweep {
@@ -137,7 +137,7 @@ impl Sweep {
         }
     }
 
-    fn step_of(session: &Session) -> Option<(String, usize)> {
+    fn step_of(session: &Session) -> Option<(robust_servo_core::lesson::LessonId, usize)> {
         session
             .lesson
             .active
@@ -376,7 +376,7 @@ impl RobustServoApp {
         }
         if let Some((lesson, index, _)) = s.lesson.current() {
             let go = |step: usize| Edit::GoToLessonStep {
-                lesson_id: lesson.id.to_string(),
+                lesson_id: lesson.id.clone(),
                 step,
             };
             if pressed(egui::Key::PageDown) && index + 1 < lesson.steps.len() {

@@ -121,7 +121,7 @@ fn lesson_menu(ui: &mut egui::Ui, app: &RobustServoApp, actions: &mut Actions) {
         }
         if start.clicked() {
             actions.push(Edit::GoToLessonStep {
-                lesson_id: lesson.id.to_string(),
+                lesson_id: lesson.id.clone(),
                 step: 0,
             });
         }
@@ -133,7 +133,7 @@ fn lesson_menu(ui: &mut egui::Ui, app: &RobustServoApp, actions: &mut Actions) {
                     .clicked()
                 {
                     actions.push(Edit::GoToLessonStep {
-                        lesson_id: lesson.id.to_string(),
+                        lesson_id: lesson.id.clone(),
                         step: k,
                     });
                 }

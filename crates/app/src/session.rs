@@ -6,7 +6,7 @@
 //! validate never reaches [`crate::derived::Derived`].
 
 use robust_servo_core::analysis::{Controller, ControllerError, ControllerKind, Plane};
-use robust_servo_core::lesson::{Highlight, Lesson, LessonError, Step};
+use robust_servo_core::lesson::{Highlight, Lesson, LessonError, LessonId, Step};
 use robust_servo_core::model::Param;
 use robust_servo_core::model::{Family, ModelError, UncertainPlant};
 use robust_servo_core::sim::{StepAmplitudes, StepAmplitudesError};
@@ -30,17 +30,17 @@ pub enum SessionError {
     #[error("{file}: not a session file: {message}")]
     NotASession { file: String, message: String },
     #[error("the lesson '{0}' is not available (only built-in lessons and the last opened file)")]
-    UnknownLesson(String),
+    UnknownLesson(LessonId),
     #[error("lesson '{lesson}' has {steps} steps, not a step {step}")]
     NoSuchStep {
-        lesson: String,
+        lesson: LessonId,
         step: usize,
         steps: usize,
     },
     #[error(transparent)]
     Lesson(#[from] LessonError),
     #[error("{source_name}: the lesson id '{id}' is a built-in lesson's; give the file another id")]
-    LessonIdTaken { source_name: String, id: String },
+    LessonIdTaken { source_name: String, id: LessonId },
     #[error("{file}: {error}")]
     InFile {
         file: String,
@@ -232,7 +232,7 @@ pub enum ThemeChoice {
 /// The lesson open in the app.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ActiveLesson {
-    pub lesson_id: String,
+    pub lesson_id: LessonId,
     /// 0-based (links and the panel show it 1-based).
     pub step: usize,
     /// The student's choice in a choice task (K, tau or theta).
@@ -246,13 +246,13 @@ pub struct ActiveLesson {
 
 impl ActiveLesson {
     /// Step `step` of a lesson, opened now, with what `progress` says was solved.
-    pub fn open(progress: &LessonProgress, lesson_id: &str, step: usize) -> Self {
+    pub fn open(progress: &LessonProgress, lesson_id: &LessonId, step: usize) -> Self {
         let solved_before = progress
             .lesson(lesson_id)
             .and_then(|l| l.steps.get(step))
             .is_some_and(|s| progress.is_solved(lesson_id, &s.id));
         Self {
-            lesson_id: lesson_id.to_string(),
+            lesson_id: lesson_id.clone(),
             step,
             answer: None,
             solved_before,
@@ -653,7 +653,7 @@ mod tests {
     fn a_nested_field_is_named_by_its_path() {
         let mut session = Session::default();
         session.lesson.active = Some(ActiveLesson {
-            lesson_id: "no-such-lesson".into(),
+            lesson_id: LessonId::new("no-such-lesson").unwrap(),
             step: 0,
             answer: None,
             solved_before: false,

@@ -26,6 +26,7 @@ use crate::session::{ActiveLesson, Design, FreeController, Session, View};
 use base64::Engine as _;
 use base64::engine::general_purpose::URL_SAFE_NO_PAD;
 use robust_servo_core::analysis::ControllerKind;
+use robust_servo_core::lesson::LessonId;
 use robust_servo_core::model::{Family, Member};
 
 /// The longest fragment accepted, bytes (a family of a few hundred members fits).
@@ -41,7 +42,7 @@ pub struct ShareState {
     pub omega_rad_s: f64,
     pub view: View,
     /// A built-in lesson's id and the step (0-based).
-    pub lesson: Option<(String, usize)>,
+    pub lesson: Option<(LessonId, usize)>,
 }
 
 impl Default for ShareState {
@@ -233,7 +234,7 @@ pub fn decode(fragment: &str) -> Result<ShareState, String> {
             defaults.lambda_s = st.lambda_s;
             defaults.omega_rad_s = st.omega_rad_s;
             defaults.view = st.view;
-            Some((id, number - 1))
+            Some((lesson.id.clone(), number - 1))
         }
     };
     let design = match (controller, gains) {
@@ -515,7 +516,7 @@ mod tests {
         let lesson = robust_servo_core::lesson::builtin("paper").unwrap();
         let state = decode("lesson=paper&step=7").unwrap();
         let step = &lesson.steps[6];
-        assert_eq!(state.lesson, Some(("paper".to_string(), 6)));
+        assert_eq!(state.lesson, Some((LessonId::paper(), 6)));
         assert_eq!(state.lambda_s, step.state.lambda_s);
         assert_eq!(state.omega_rad_s, step.state.omega_rad_s);
         assert_eq!(state.view, step.state.view);

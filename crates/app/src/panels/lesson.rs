@@ -109,7 +109,7 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
     ui.separator();
     ui.horizontal_wrapped(|ui| {
         let go = |step: usize| Edit::GoToLessonStep {
-            lesson_id: lesson.id.to_string(),
+            lesson_id: lesson.id.clone(),
             step,
         };
         let prev = ui.add_enabled(index > 0, egui::Button::new("< Previous"));

@@ -16,6 +16,7 @@ use crate::session::{Design, NyquistBox, Session, ThemeChoice, View, ViewOptions
 use crate::share::ShareState;
 use eframe::egui;
 use robust_servo_core::analysis::design::RobustnessTest;
+use robust_servo_core::lesson::LessonId;
 use robust_servo_core::model::Family;
 
 /// What the user asked for, emitted by the panels and applied by the app between frames:
@@ -64,7 +65,7 @@ pub enum Edit {
     ResetSession,
     /// Go to a step of a lesson (0-based), setting its state: start, next, previous, reset.
     GoToLessonStep {
-        lesson_id: String,
+        lesson_id: LessonId,
         step: usize,
     },
     /// A lesson file's text, as opened: checked, then its first step is set.

@@ -425,20 +425,27 @@ impl<'de> de::DeserializeSeed<'de> for NextStep<'_> {
 }
 
 /// A lesson: an id (the share link's `lesson=`), a title and its steps. Read through serde
-/// (a teacher's file, a saved session), its id may not be a built-in lesson's.
+/// (a teacher's file, a saved session), its id may not be a built-in lesson's
+/// ([`rules::TeacherLessonId`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lesson {
+    #[serde(deserialize_with = "teacher_lesson_id")]
     pub id: LessonId,
     pub title: LessonTitle,
     pub steps: Steps,
+}
+
+/// A teacher's lesson id, refused at its closing quote when it is reserved.
+fn teacher_lesson_id<'de, D: Deserializer<'de>>(d: D) -> Result<LessonId, D::Error> {
+    Text::<rules::TeacherLessonId>::deserialize(d).map(Text::into_lesson_id)
 }
 
 /// A built-in lesson as written: a [`Lesson`] whose id may be reserved.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct BuiltinLesson {
-    id: Text<rules::BuiltinLessonId>,
+    id: LessonId,
     title: LessonTitle,
     steps: Steps,
 }
@@ -446,7 +453,7 @@ pub(super) struct BuiltinLesson {
 impl From<BuiltinLesson> for Lesson {
     fn from(raw: BuiltinLesson) -> Self {
         Lesson {
-            id: raw.id.into_lesson_id(),
+            id: raw.id,
             title: raw.title,
             steps: raw.steps,
         }

@@ -32,11 +32,11 @@ pub struct Text<R> {
 pub mod rules {
     use super::*;
 
-    /// A teacher's lesson id: an id (1 to 40 of a-z, 0-9, '_' or '-') that is not reserved
-    /// ([`RESERVED_LESSON_IDS`]).
+    /// A lesson's id: 1 to 40 of a-z, 0-9, '_' or '-' (a built-in lesson's included).
     pub enum LessonId {}
-    /// A built-in lesson's id: an id, reserved ones allowed.
-    pub(in crate::lesson) enum BuiltinLessonId {}
+    /// A teacher's lesson id as a file gives it: a lesson id that is not reserved
+    /// ([`RESERVED_LESSON_IDS`]).
+    pub enum TeacherLessonId {}
     pub enum StepId {}
     /// At most [`MAX_TITLE_CHARS`].
     pub enum LessonTitle {}
@@ -51,10 +51,10 @@ pub mod rules {
     /// At most [`MAX_PROMPT_CHARS`].
     pub enum Prompt {}
 
-    impl TextRule for LessonId {
+    impl TextRule for TeacherLessonId {
         const FIELD: &'static str = "lesson id";
         fn refuse(value: &str) -> Option<String> {
-            BuiltinLessonId::refuse(value).or_else(|| {
+            LessonId::refuse(value).or_else(|| {
                 RESERVED_LESSON_IDS.contains(&value).then(|| {
                     format!(
                         "'{value}' is the id of a built-in lesson (reserved: {}); choose another",
@@ -64,7 +64,7 @@ pub mod rules {
             })
         }
     }
-    impl TextRule for BuiltinLessonId {
+    impl TextRule for LessonId {
         const FIELD: &'static str = "lesson id";
         fn refuse(value: &str) -> Option<String> {
             id_refused(value)
@@ -123,7 +123,9 @@ pub mod rules {
     }
 }
 
-/// A teacher's lesson id (the share link's `lesson=`).
+/// A lesson's id (the share link's `lesson=`, a session's open lesson), built-in or a
+/// teacher's. A teacher's file is read through [`rules::TeacherLessonId`], which also refuses
+/// the reserved ids.
 pub type LessonId = Text<rules::LessonId>;
 pub type StepId = Text<rules::StepId>;
 pub type LessonTitle = Text<rules::LessonTitle>;
@@ -164,11 +166,21 @@ impl<R> Text<R> {
     }
 }
 
-impl Text<rules::BuiltinLessonId> {
-    /// A built-in lesson's id as a [`LessonId`] (only the shipped lessons take a reserved one).
+impl Text<rules::TeacherLessonId> {
+    /// The teacher's id as a [`LessonId`] (every id that rule allows, this one does).
     pub(super) fn into_lesson_id(self) -> LessonId {
         Text {
             text: self.text,
+            rule: PhantomData,
+        }
+    }
+}
+
+impl LessonId {
+    /// The built-in lesson of the paper's id ([`super::PAPER_LESSON_ID`]).
+    pub fn paper() -> Self {
+        Text {
+            text: super::PAPER_LESSON_ID.to_string(),
             rule: PhantomData,
         }
     }
@@ -283,5 +295,38 @@ mod tests {
         assert!(!valid_id(""));
         assert!(!valid_id("Paper"));
         assert!(!valid_id("a b"));
+    }
+
+    #[test]
+    fn a_lesson_id_is_an_id_and_a_teachers_is_not_reserved() {
+        assert_eq!(LessonId::new("paper").unwrap(), LessonId::paper());
+        assert_eq!(LessonId::paper(), super::super::PAPER_LESSON_ID);
+        assert_eq!(LessonId::new("k_n-2").unwrap().as_str(), "k_n-2");
+        for bad in ["", "Paper", "a b", &"x".repeat(41)] {
+            let e = LessonId::new(bad).unwrap_err();
+            assert_eq!(e.field, "lesson id");
+            assert_eq!(
+                e.to_string(),
+                format!("lesson id: '{bad}' must be 1 to 40 of a-z, 0-9, '_' or '-'")
+            );
+        }
+        let e = Text::<rules::TeacherLessonId>::new("paper").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "lesson id: 'paper' is the id of a built-in lesson (reserved: paper); choose another"
+        );
+        assert!(Text::<rules::TeacherLessonId>::new("mine").is_ok());
+    }
+
+    #[test]
+    fn a_lesson_id_is_a_plain_json_string_checked_as_it_is_read() {
+        let id: LessonId = serde_json::from_str(r#""paper""#).unwrap();
+        assert_eq!(serde_json::to_string(&id).unwrap(), r#""paper""#);
+        let e = serde_json::from_str::<LessonId>(r#""No!""#).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("lesson id: 'No!' must be 1 to 40"),
+            "{e}"
+        );
     }
 }
