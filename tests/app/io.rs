@@ -82,7 +82,10 @@ fn png_export_crops_to_the_view_and_keeps_the_pixels() {
     );
     // Nothing left to export.
     let outside = egui::Rect::from_min_max(egui::pos2(20.0, 20.0), egui::pos2(30.0, 30.0));
-    assert!(io::color_image_png(&img, Some(outside)).is_err());
+    assert_eq!(
+        io::color_image_png(&img, Some(outside)),
+        Err(io::PngError::NothingToExport)
+    );
 }
 
 #[test]
@@ -156,7 +159,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
     app.receive(Arrival::Exported(Ok("Downloaded view.png".into())));
     assert_eq!(app.status.as_deref(), Some("Downloaded view.png"));
     app.receive(Arrival::Exported(Err(AppError::Png(
-        "nothing to export".into(),
+        io::PngError::NothingToExport,
     ))));
     assert_eq!(
         app.error.as_ref().map(ToString::to_string).as_deref(),

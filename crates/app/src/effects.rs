@@ -331,6 +331,7 @@ impl RobustServoApp {
                     .map(|()| format!("Saved {}", path.display()));
                 #[cfg(target_arch = "wasm32")]
                 let result = io::color_image_png(&image, crop)
+                    .map_err(AppError::from)
                     .and_then(|png| io::web::download("view.png", "image/png", &png))
                     .map(|()| "Downloaded view.png".to_string());
                 let _ = tx.send(io::Arrival::Exported(
@@ -348,7 +349,10 @@ impl RobustServoApp {
 /// A PNG export's error, naming its file where the error itself does not.
 fn png_error_for(path: &std::path::Path, e: AppError) -> AppError {
     match e {
-        AppError::Png(why) => AppError::Png(format!("{}: {why}", path.display())),
+        AppError::Png(error) => AppError::PngFile {
+            file: path.display().to_string(),
+            error,
+        },
         other => other,
     }
 }

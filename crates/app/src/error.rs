@@ -5,6 +5,7 @@
 //! errors are wrapped as they are ([`ModelError`], [`IdentError`], ...), so the message names
 //! the file, line and field where the library found the problem.
 
+use crate::io::PngError;
 use crate::session::SessionError;
 use robust_servo_core::analysis::AnalysisError;
 use robust_servo_core::ident::IdentError;
@@ -37,7 +38,10 @@ pub enum AppError {
     File(String),
     /// A PNG export that produced nothing.
     #[error("PNG export: {0}")]
-    Png(String),
+    Png(#[from] PngError),
+    /// A PNG export to a file that produced nothing.
+    #[error("PNG export: {file}: {error}")]
+    PngFile { file: String, error: PngError },
     /// No file dialog could open (no desktop portal, no zenity): the app shows a path field
     /// for the action instead.
     #[error("{action}: no file dialog could open ({reason}); type the path in the window")]

@@ -5,6 +5,7 @@
 
 use crate::RobustServoApp;
 use crate::error::AppError;
+use crate::io::PngError;
 use crate::panels::Edit;
 use crate::render::offscreen::{Offscreen, OffscreenError};
 use crate::session::{Session, SessionError, View};
@@ -55,10 +56,12 @@ pub enum HeadlessError {
     /// The session is refused.
     #[error(transparent)]
     Session(#[from] SessionError),
-    /// The app refused an edit (opening the lesson file or its step), or the PNG encoder
-    /// failed.
+    /// The app refused an edit (opening the lesson file or its step).
     #[error(transparent)]
     App(#[from] AppError),
+    /// The PNG encoder refused the frame.
+    #[error("PNG export: {0}")]
+    Png(#[from] PngError),
     /// The offscreen device or its frame.
     #[error(transparent)]
     Render(#[from] OffscreenError),

@@ -58,13 +58,28 @@ pub fn parse_family_csv(text: &str, source: &str) -> Result<Family, AppError> {
     Ok(Family::from_csv_str(text, source)?)
 }
 
+/// Why no PNG was made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PngError {
+    /// The encoder refused the image; the image crate's message (its error is neither `Clone`
+    /// nor `PartialEq`, which the app's errors are).
+    #[error("encoding failed: {0}")]
+    Encode(String),
+    /// The crop holds no pixel of the screenshot.
+    #[error("nothing to export")]
+    NothingToExport,
+    /// The screenshot requested for an export did not arrive.
+    #[error("the renderer gave no screenshot")]
+    NoScreenshot,
+}
+
 /// Encodes an RGBA8 image as PNG bytes.
-pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, AppError> {
+pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, PngError> {
     use image::ImageEncoder as _;
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)
         .write_image(rgba, width, height, image::ExtendedColorType::Rgba8)
-        .map_err(|e| AppError::Png(format!("encoding failed: {e}")))?;
+        .map_err(|e| PngError::Encode(e.to_string()))?;
     Ok(out)
 }
 
@@ -73,7 +88,7 @@ pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, AppEr
 pub fn color_image_png(
     image: &egui::ColorImage,
     crop: Option<egui::Rect>,
-) -> Result<Vec<u8>, AppError> {
+) -> Result<Vec<u8>, PngError> {
     let [w, h] = image.size;
     let (x0, y0, x1, y1) = match crop {
         Some(r) => (
@@ -85,7 +100,7 @@ pub fn color_image_png(
         None => (0, 0, w, h),
     };
     if x1 <= x0 || y1 <= y0 {
-        return Err(AppError::Png("nothing to export".into()));
+        return Err(PngError::NothingToExport);
     }
     let mut rgba = Vec::with_capacity((x1 - x0) * (y1 - y0) * 4);
     for y in y0..y1 {

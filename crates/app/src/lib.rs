@@ -507,9 +507,10 @@ impl RobustServoApp {
                 let target = std::mem::take(target);
                 self.png_export_pending = None;
                 self.status = None;
-                self.error = Some(AppError::Png(format!(
-                    "{target}: the renderer gave no screenshot"
-                )));
+                self.error = Some(AppError::PngFile {
+                    file: target,
+                    error: io::PngError::NoScreenshot,
+                });
             } else {
                 ui.ctx().request_repaint();
             }
