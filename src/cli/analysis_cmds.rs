@@ -156,16 +156,16 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let grid = match (&args.omega, &args.omega_range) {
         (Some(list), _) => {
             if list.len() > MAX_CURVE_POINTS {
-                return Err(CliError::new(format!(
-                    "--omega: {} frequencies, at most {MAX_CURVE_POINTS}",
-                    list.len()
-                )));
+                return Err(CliError::flag_message(
+                    "--omega",
+                    format!("{} frequencies, at most {MAX_CURVE_POINTS}", list.len()),
+                ));
             }
-            OmegaGrid::list(list.clone()).map_err(|e| CliError::new(format!("--omega: {e}")))?
+            OmegaGrid::list(list.clone()).map_err(|e| CliError::flag("--omega", e))?
         }
         (None, Some(grid)) => grid.clone(),
         (None, None) => {
-            return Err(CliError::new(
+            return Err(CliError::usage(
                 "give --omega W1,W2,... or --omega-range MIN,MAX,N",
             ));
         }
@@ -174,7 +174,7 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let design = super::design_of(&args.design, &search)?;
     let curves = design
         .curves(&search, &grid)
-        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+        .map_err(|e| CliError::flag("--omega", e))?;
     // Every number finite, or an error naming the frequency (e.g. 1/(lambda w) overflows
     // for a subnormal w): never a NaN or inf at exit 0.
     for p in &curves.points {
@@ -186,7 +186,7 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
             ("kN", p.k_n),
         ];
         if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(CliError::new(format!(
+            return Err(CliError::usage(format!(
                 "--omega {:?} rad/s with {}: `{name}` = {v} is not finite at this frequency; \
                  choose frequencies where the loop's numbers are representable",
                 p.omega_rad_s,
@@ -226,7 +226,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
     let design = super::design_of(&args.design, &search)?;
     let omega = design
         .check_omega(&search, omega)
-        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+        .map_err(|e| CliError::flag("--omega", e))?;
     let fa = design.at(search.plant(), omega);
     let report = ValueSetReport::new(&design, &fa, args.points);
     let design_text = design_flag(&design);
@@ -291,7 +291,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
 }
 
 fn not_finite_valueset(omega: f64, design: &str, field: &str, v: f64) -> CliError {
-    CliError::new(format!(
+    CliError::usage(format!(
         "--omega {omega:?} rad/s with {design}: `{field}` = {v} is not finite at this \
          frequency; choose a frequency where the loop's numbers are representable"
     ))

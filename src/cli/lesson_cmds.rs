@@ -27,8 +27,8 @@ pub fn load_lesson(path: Option<&Path>) -> Result<Lesson, CliError> {
     match path {
         None => builtin(BUILTIN_LESSON_ID)
             .cloned()
-            .ok_or_else(|| CliError::new("the built-in lesson is missing")),
-        Some(p) => Lesson::from_path(p).map_err(|e| CliError::new(e.to_string())),
+            .ok_or_else(|| CliError::usage("the built-in lesson is missing")),
+        Some(p) => Ok(Lesson::from_path(p)?),
     }
 }
 

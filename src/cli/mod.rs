@@ -104,7 +104,7 @@ impl<const DEFAULTED: bool> DesignArgs<DEFAULTED> {
     /// The IMC-PD's lambda, s (for a command run without `--controller`).
     pub fn lambda(&self) -> Result<f64, CliError> {
         self.lambda
-            .ok_or_else(|| CliError::new("give --lambda or --controller pd|pi|pid"))
+            .ok_or_else(|| CliError::usage("give --lambda or --controller pd|pi|pid"))
     }
 }
 
@@ -151,9 +151,7 @@ impl ControllerArgs {
                 ("--tf", self.tf),
             ] {
                 if v.is_some() {
-                    return Err(CliError::new(format!(
-                        "{flag} needs --controller pd|pi|pid (without it the IMC-PD of --lambda is analysed)"
-                    )));
+                    return Err(CliError::NeedsController { flag });
                 }
             }
             return Ok(None);
@@ -163,9 +161,8 @@ impl ControllerArgs {
             ControllerChoice::Pi => ControllerKind::Pi,
             ControllerChoice::Pid => ControllerKind::Pid,
         };
-        let need = |flag: &str, v: Option<f64>| {
-            v.ok_or_else(|| CliError::new(format!("--controller {} needs {flag}", kind.name())))
-        };
+        let need =
+            |flag: &'static str, v: Option<f64>| v.ok_or(CliError::MissingTerm { kind, flag });
         let kp = need("--kp", self.kp)?;
         let (ki, kd) = match kind {
             ControllerKind::Pd => (self.ki.unwrap_or(0.0), need("--kd", self.kd)?),
@@ -174,7 +171,7 @@ impl ControllerArgs {
         };
         Controller::of_kind(kind, kp, ki, kd, self.tf.unwrap_or(0.0))
             .map(Some)
-            .map_err(|e| controller_error(kind, e))
+            .map_err(|error| CliError::Controller { kind, error })
     }
 }
 
@@ -188,25 +185,12 @@ impl ControllerArgs {
         let Some(c) = self.resolve()? else {
             return Ok(None);
         };
-        c.check_loop(plant)
-            .map_err(|e| controller_error(c.kind(), e))?;
+        c.check_loop(plant).map_err(|error| CliError::Controller {
+            kind: c.kind(),
+            error,
+        })?;
         Ok(Some(c))
     }
-}
-
-/// A refused controller as the CLI reports it: `--controller KIND: why`, and where a term
-/// the kind lacks was given, the flag's value that has all three.
-pub(crate) fn controller_error(
-    kind: robust_servo_core::analysis::ControllerKind,
-    e: robust_servo_core::analysis::ControllerError,
-) -> CliError {
-    let hint = match e {
-        robust_servo_core::analysis::ControllerError::WrongKind { .. } => {
-            " (use --controller pid for all three terms)"
-        }
-        _ => "",
-    };
-    CliError::new(format!("--controller {}: {e}{hint}", kind.name()))
 }
 
 /// What a command that takes `--lambda` or `--controller` ran, for its messages:
@@ -313,26 +297,114 @@ pub(crate) fn design_of<const DEFAULTED: bool>(
     }
 }
 
-/// A user error: printed as one line, exit code 2.
+/// A user error: printed as one line (`error: ...`), exit code 2. The core's errors are
+/// wrapped as they are; where a flag's value caused one, [`CliError::Flag`] names the flag.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct CliError(pub String);
+pub enum CliError {
+    /// What a flag's value made fail, after its parser accepted it: `--omega: why`.
+    #[error("{flag}: {reason}")]
+    Flag {
+        flag: &'static str,
+        reason: Box<CliError>,
+    },
+    /// A gain or filter flag given without the `--controller` it belongs to.
+    #[error("{flag} needs --controller pd|pi|pid (without it the IMC-PD of --lambda is analysed)")]
+    NeedsController { flag: &'static str },
+    /// A term `--controller KIND` needs, not given.
+    #[error("--controller {} needs {flag}", kind.name())]
+    MissingTerm {
+        kind: robust_servo_core::analysis::ControllerKind,
+        flag: &'static str,
+    },
+    /// The core refused the `--controller` (its gains, or its loops with the family); where
+    /// a term its kind lacks was given, the message adds the kind that has all three.
+    #[error("--controller {}: {error}{}", kind.name(), wrong_kind_hint(error))]
+    Controller {
+        kind: robust_servo_core::analysis::ControllerKind,
+        error: robust_servo_core::analysis::ControllerError,
+    },
+    /// What the design a command ran (its flags as [`design_flag`] writes them) made fail.
+    #[error("{design}: {reason}")]
+    Design {
+        design: String,
+        reason: Box<CliError>,
+    },
+    #[error(transparent)]
+    Model(#[from] robust_servo_core::model::ModelError),
+    #[error(transparent)]
+    Analysis(#[from] robust_servo_core::analysis::AnalysisError),
+    /// The simulator's error; one a flag caused is wrapped in [`CliError::Flag`] (see its
+    /// `From`).
+    #[error(transparent)]
+    Sim(robust_servo_core::sim::SimError),
+    #[error(transparent)]
+    Ident(#[from] robust_servo_core::ident::IdentError),
+    #[error(transparent)]
+    LambdaLimit(#[from] robust_servo_core::sim::LambdaLimitError),
+    /// A record without a usable experiment: the error, then the summary of its refusals.
+    #[error("{error}{summary}")]
+    Refused {
+        error: robust_servo_core::ident::IdentError,
+        summary: String,
+    },
+    #[error(transparent)]
+    Calibration(#[from] robust_servo_core::ident::CalibrationError),
+    #[error(transparent)]
+    Lesson(#[from] robust_servo_core::lesson::LessonError),
+    /// The app's headless renderer (`render`).
+    #[cfg(all(feature = "gui", not(target_arch = "wasm32")))]
+    #[error(transparent)]
+    Render(#[from] robust_servo_app::headless::HeadlessError),
+    /// Writing a file.
+    #[error("{}: cannot write: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// Writing the output (e.g. a closed pipe).
+    #[error("cannot write the output: {0}")]
+    Output(#[source] std::io::Error),
+    /// A usage error the command line's parser cannot see (flags that do not go together, a
+    /// value out of a range that depends on the family), said in a sentence.
+    #[error("{0}")]
+    Usage(String),
+}
 
 impl CliError {
-    pub fn new(msg: impl Into<String>) -> Self {
-        Self(msg.into())
+    /// A usage error, said in a sentence.
+    pub fn usage(msg: impl Into<String>) -> Self {
+        Self::Usage(msg.into())
+    }
+
+    /// `reason`, caused by the value of `flag`.
+    pub fn flag(flag: &'static str, reason: impl Into<CliError>) -> Self {
+        Self::Flag {
+            flag,
+            reason: Box::new(reason.into()),
+        }
+    }
+
+    /// A flag's value refused, said in a sentence: `flag: message`.
+    pub fn flag_message(flag: &'static str, message: impl Into<String>) -> Self {
+        Self::flag(flag, Self::usage(message))
+    }
+
+    /// `reason`, caused by the design a command ran (`design` as [`design_flag`] writes it).
+    pub fn design(design: String, reason: impl Into<CliError>) -> Self {
+        Self::Design {
+            design,
+            reason: Box::new(reason.into()),
+        }
     }
 }
 
-impl From<robust_servo_core::model::ModelError> for CliError {
-    fn from(e: robust_servo_core::model::ModelError) -> Self {
-        Self(e.to_string())
-    }
-}
-
-impl From<robust_servo_core::analysis::AnalysisError> for CliError {
-    fn from(e: robust_servo_core::analysis::AnalysisError) -> Self {
-        Self(e.to_string())
+/// What [`CliError::Controller`] adds for a term the controller's kind lacks.
+fn wrong_kind_hint(e: &robust_servo_core::analysis::ControllerError) -> &'static str {
+    match e {
+        robust_servo_core::analysis::ControllerError::WrongKind { .. } => {
+            " (use --controller pid for all three terms)"
+        }
+        _ => "",
     }
 }
 
@@ -453,13 +525,12 @@ pub fn parse_duration(text: &str) -> Result<f64, String> {
 
 /// The error of a CSV writer on the output (e.g. a closed pipe).
 pub(crate) fn csv_write_error(e: csv::Error) -> CliError {
-    CliError::new(format!("cannot write the output: {e}"))
+    CliError::Output(e.into())
 }
 
 /// Writes to the output, mapping a closed pipe to an error instead of a panic.
 pub(crate) fn write_out(out: &mut dyn std::io::Write, text: &str) -> Result<(), CliError> {
-    out.write_all(text.as_bytes())
-        .map_err(|e| CliError::new(format!("cannot write the output: {e}")))
+    out.write_all(text.as_bytes()).map_err(CliError::Output)
 }
 
 #[cfg(test)]
@@ -554,6 +625,78 @@ mod tests {
         refused(&sim("--duration", "0"), "--duration", "(0, 3600]");
         refused(&sim("--duration", "3600.5"), "--duration", "(0, 3600]");
         assert!(parse(&sim("--duration", "3600")).is_ok());
+    }
+
+    /// The error of a run refused after its flags parsed.
+    fn run_error(args: &[&str]) -> CliError {
+        run(parse(args).unwrap(), &mut Vec::new()).expect_err("refused")
+    }
+
+    #[test]
+    fn errors_after_parsing_name_the_flag_that_caused_them() {
+        use robust_servo_core::analysis::{AnalysisError, ControllerKind};
+        // The core's refusal of a frequency, named at --omega.
+        let e = run_error(&["valueset", "--lambda", "0.265", "--omega", "1e15"]);
+        let CliError::Flag { flag, reason } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(*flag, "--omega");
+        assert!(
+            matches!(
+                **reason,
+                CliError::Analysis(AnalysisError::OmegaOutOfRange { .. })
+            ),
+            "{reason:?}"
+        );
+        assert_eq!(e.to_string(), format!("--omega: {reason}"));
+        // A gain without its --controller, and a term the kind needs.
+        let e = run_error(&["analyze", "--kp", "1"]);
+        assert!(
+            matches!(e, CliError::NeedsController { flag: "--kp" }),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with("--kp needs --controller pd|pi|pid")
+        );
+        let e = run_error(&["analyze", "--controller", "pd", "--kp", "1"]);
+        assert!(
+            matches!(
+                e,
+                CliError::MissingTerm {
+                    kind: ControllerKind::Pd,
+                    flag: "--kd"
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "--controller pd needs --kd");
+        // A term the kind lacks: the core's refusal, with the kind that has all three.
+        let e = run_error(&[
+            "analyze",
+            "--controller",
+            "pd",
+            "--kp",
+            "1",
+            "--kd",
+            "0.3",
+            "--ki",
+            "1",
+        ]);
+        assert!(matches!(e, CliError::Controller { .. }), "{e:?}");
+        let text = e.to_string();
+        assert!(
+            text.starts_with("--controller pd: ")
+                && text.ends_with(" (use --controller pid for all three terms)"),
+            "{text}"
+        );
+        // A region flag the plane has no use for.
+        let e = run_error(&["region", "--controller", "pi", "--tf", "0.1"]);
+        assert!(matches!(e, CliError::Flag { flag: "--tf", .. }), "{e:?}");
+        assert!(
+            e.to_string()
+                .starts_with("--tf: the pi plane has no derivative term")
+        );
     }
 
     #[test]

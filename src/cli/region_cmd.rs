@@ -54,17 +54,20 @@ impl RegionArgs {
     pub fn plane(&self) -> Result<Plane, CliError> {
         let tf = self.tf.unwrap_or(0.0);
         match self.controller {
-            ControllerChoice::Pd | ControllerChoice::Pi if self.ki.is_some() => Err(CliError::new(
-                "--ki fixes Ki on the pid plane only (the pi plane's second axis is Ki)",
-            )),
-            ControllerChoice::Pi if tf != 0.0 => Err(CliError::new(
-                "--tf: the pi plane has no derivative term (use --controller pd or pid)",
+            ControllerChoice::Pd | ControllerChoice::Pi if self.ki.is_some() => {
+                Err(CliError::usage(
+                    "--ki fixes Ki on the pid plane only (the pi plane's second axis is Ki)",
+                ))
+            }
+            ControllerChoice::Pi if tf != 0.0 => Err(CliError::flag_message(
+                "--tf",
+                "the pi plane has no derivative term (use --controller pd or pid)",
             )),
             ControllerChoice::Pd => Ok(Plane::pd(tf)),
             ControllerChoice::Pi => Ok(Plane::pi()),
             ControllerChoice::Pid => match self.ki {
                 Some(ki) => Ok(Plane::pid(ki, tf)),
-                None => Err(CliError::new(
+                None => Err(CliError::usage(
                     "--controller pid needs --ki (the plane is (Kp, Kd) at that fixed Ki)",
                 )),
             },
@@ -178,8 +181,7 @@ fn write_csv(r: &Region, out: &mut dyn Write) -> Result<(), CliError> {
             .map_err(csv_write_error)?;
         }
     }
-    w.flush()
-        .map_err(|e| CliError::new(format!("cannot write the output: {e}")))?;
+    w.flush().map_err(CliError::Output)?;
     Ok(())
 }
 

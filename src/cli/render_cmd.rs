@@ -142,8 +142,7 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
             file: match &req.lessons {
                 None => None,
                 Some(path) => {
-                    let (text, name) = robust_servo_core::lesson::read_lesson_file(path)
-                        .map_err(|e| CliError::new(e.to_string()))?;
+                    let (text, name) = robust_servo_core::lesson::read_lesson_file(path)?;
                     Some(LessonFile { text, name })
                 }
             },
@@ -162,10 +161,11 @@ pub fn render(req: &RenderArgs, out: &mut dyn std::io::Write) -> Result<(), CliE
         view,
         width_px: req.width,
         height_px: req.height,
-    })
-    .map_err(|e| CliError::new(e.to_string()))?;
-    std::fs::write(&req.out, &frame.png)
-        .map_err(|e| CliError::new(format!("{}: cannot write: {e}", req.out.display())))?;
+    })?;
+    std::fs::write(&req.out, &frame.png).map_err(|source| CliError::Io {
+        path: req.out.clone(),
+        source,
+    })?;
     write_out(
         out,
         &format!(

@@ -32,15 +32,9 @@ pub enum SimModel {
 impl From<sim::SimError> for CliError {
     fn from(e: sim::SimError) -> Self {
         match e {
-            sim::SimError::TooManySteps { .. } => Self(format!("--duration: {e}")),
-            _ => Self(e.to_string()),
+            sim::SimError::TooManySteps { .. } => Self::flag("--duration", Self::Sim(e)),
+            _ => Self::Sim(e),
         }
-    }
-}
-
-impl From<ident::IdentError> for CliError {
-    fn from(e: ident::IdentError) -> Self {
-        Self(e.to_string())
     }
 }
 
@@ -107,17 +101,16 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
                 ),
             }
             .map_err(|e| {
-                let e = CliError::from(e).0;
-                CliError::new(format!(
-                    "{}: {e}",
-                    design_flag(&robust_servo_core::analysis::Design::Free(c))
-                ))
+                CliError::design(
+                    design_flag(&robust_servo_core::analysis::Design::Free(c)),
+                    e,
+                )
             })?;
             if !response_finite(&resp) {
-                return Err(CliError::new(format!(
-                    "{}: the step response is not finite (the loop diverges)",
-                    design_flag(&robust_servo_core::analysis::Design::Free(c))
-                )));
+                return Err(CliError::design(
+                    design_flag(&robust_servo_core::analysis::Design::Free(c)),
+                    CliError::usage("the step response is not finite (the loop diverges)"),
+                ));
             }
             let tf_s = match model {
                 SimModel::Nonlinear => {
@@ -208,9 +201,10 @@ fn check_response_finite(
     } else {
         String::new()
     };
-    Err(CliError::new(format!(
-        "--lambda {lambda} s: the step response is not finite{why}"
-    )))
+    Err(CliError::design(
+        format!("--lambda {lambda} s"),
+        CliError::usage(format!("the step response is not finite{why}")),
+    ))
 }
 
 /// The options of `identify`.
@@ -321,20 +315,20 @@ pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError
 /// report of every experiment is written to `out` first.
 fn refused(record: &Record, e: &ident::IdentError, json: bool, out: &mut dyn Write) -> CliError {
     let ident::IdentError::NoUsableExperiments { experiments, .. } = e else {
-        return CliError::new(e.to_string());
+        return CliError::Ident(e.clone());
     };
-    let mut text = e.to_string();
+    let mut summary = String::new();
     if experiments
         .iter()
         .any(|x| x.reasons.iter().any(ident::Unusable::is_poor_fit))
     {
-        text.push_str(
+        summary.push_str(
             "\n  (--accept-poor-fits uses the fits at a bound or far above the noise, marked as such)",
         );
     }
     if json {
         let report = RefusedReport::new(
-            text.clone(),
+            format!("{e}{summary}"),
             experiments,
             &ident::estimate_noise(record),
             record.sample_period_s(),
@@ -343,9 +337,12 @@ fn refused(record: &Record, e: &ident::IdentError, json: bool, out: &mut dyn Wri
             return w;
         }
     } else if experiments.len() > ident::REFUSAL_LISTED {
-        text.push_str("\n  (--json lists every experiment)");
+        summary.push_str("\n  (--json lists every experiment)");
     }
-    CliError::new(text)
+    CliError::Refused {
+        error: e.clone(),
+        summary,
+    }
 }
 
 /// The options of `campaign`.
@@ -372,8 +369,7 @@ pub fn campaign(args: &CampaignArgs, out: &mut dyn Write) -> Result<(), CliError
         return res.family.write_csv(&mut *out).map_err(csv_write_error);
     }
     if args.compare {
-        let report = ident::CalibrationReport::against_table2(&res)
-            .map_err(|e| CliError::new(e.to_string()))?;
+        let report = ident::CalibrationReport::against_table2(&res)?;
         if args.json {
             return write_out(out, &to_json_text(&report));
         }
@@ -421,12 +417,6 @@ pub struct ServoLimitArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-impl From<sim::LambdaLimitError> for CliError {
-    fn from(e: sim::LambdaLimitError) -> Self {
-        Self(e.to_string())
-    }
 }
 
 /// `servo-limit`: the smallest lambda at which the servo's step still settles, per amplitude

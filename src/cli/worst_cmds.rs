@@ -36,12 +36,12 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if let Some(w) = args.omega {
         design
             .check_omega(&search, w)
-            .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+            .map_err(|e| CliError::flag("--omega", e))?;
     }
     let a = analyse(&search, &design)?;
     let w = a
         .worst_member(&search, args.omega)
-        .map_err(|e| CliError::new(format!("--omega: {e}")))?;
+        .map_err(|e| CliError::flag("--omega", e))?;
     let report = WorstReport::new(&design, &w);
     if args.json {
         return write_out(out, &to_json_text(&report));
