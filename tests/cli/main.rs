@@ -2,7 +2,8 @@
 //! user does (tests/common/cli.rs) and checks what it prints against the core crate.
 //!
 //! * [`cli_analysis`], [`cli_worst`] (the analysis subcommands' JSON and CSV), [`cli_app`]
-//!   (the app's files on the command line), [`cli_controller`] (`analyze --controller`),
+//!   (the app's files on the command line), [`cli_controller`] (`analyze --controller`), [`docs`]
+//!   (the paths ARCHITECTURE.md names exist),
 //!   [`cli_region`] (`region`), [`one_design`] (the IMC-PD given either way prints the same
 //!   numbers), [`sim_cli`], [`ident_cli`];
 //! * identification by the CLI: [`ident_rig`] (records of the rig), [`ident_poor_fits`];
@@ -22,6 +23,7 @@ mod cli_app;
 mod cli_controller;
 mod cli_region;
 mod cli_worst;
+mod docs;
 mod fuzz_inputs;
 mod ident_cli;
 mod ident_poor_fits;
