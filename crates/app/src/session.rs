@@ -674,6 +674,23 @@ mod tests {
     }
 
     #[test]
+    fn an_open_lesson_id_is_checked_as_the_file_is_read() {
+        let mut session = Session::default();
+        session.lesson.active = Some(ActiveLesson {
+            lesson_id: LessonId::paper(),
+            step: 0,
+            answer: None,
+            solved_before: false,
+        });
+        let text = session.to_json().replace("\"paper\"", "\"No!\"");
+        let e = Session::from_json(&text, "s.json").unwrap_err().to_string();
+        assert!(
+            e.starts_with("s.json: ") && e.contains("lesson id: 'No!' must be 1 to 40"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn a_bad_design_is_refused_at_its_line_and_field() {
         let good = Session {
             design: Design::Free(
