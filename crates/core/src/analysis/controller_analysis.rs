@@ -19,7 +19,7 @@
 //!   slowest time scale T_c is slower than the family's, and with an integral term to below
 //!   every member's gain crossover ([`peak_range_rad_s`]); then below a decade at a time while
 //!   the maximum sits on the lowest point, and where the curve still rises when it is flat to
-//!   1e-12 (or after [`MAX_LOW_DECADES`]) the peak is its w -> 0 limit in closed form
+//!   1e-12 (or after [`super::design::MAX_LOW_DECADES`]) the peak is its w -> 0 limit in closed form
 //!   ([`low_frequency_limit`]), reported at w = 0. The best local maxima are refined by Brent's
 //!   search (golden sections with parabolic steps, to the bracket 40 golden sections leave),
 //!   with the frequencies of the nominal's crossings and of the ray's boundary members added,
@@ -70,7 +70,7 @@ use super::controller::{LoopPhase, gain_crossovers_rad_s, loop_magnitude, phase_
 use super::curves::{
     CurveCache, CurvePoint, UnitFrame, controller_curves, critical_reach, unit_controller,
 };
-use super::design::{DesignSearch, MAX_LOW_DECADES, Peak, Peaks, prepend_decade};
+use super::design::{DesignSearch, Peak, Peaks, extend_below_until_flat};
 use super::frequency::{LOW_FACTOR, TAIL_FACTOR};
 use super::gain_ray::{GainRay, RobustGainMargin, gain_ray, member_crossings, member_reaching};
 use super::geometry::Modulus;
@@ -88,7 +88,7 @@ use crate::model::{Controller, ImcPd, PlantParams, UncertainPlant};
 use crate::numerics::bisection::{Midpoint, root};
 use crate::numerics::grid::log_grid;
 use crate::numerics::maxima::{
-    GOLDEN_ITERATIONS, REFINED_CANDIDATES, argmax, extend_while_at_ends, refine_maxima_brent,
+    GOLDEN_ITERATIONS, REFINED_CANDIDATES, extend_while_at_ends, refine_maxima_brent,
 };
 use num_complex::Complex64;
 use serde::Serialize;
@@ -677,20 +677,7 @@ fn analyse_on(
         // Below while the maximum sits on the first point, a decade at a time, until the curve
         // is flat to rounding (its w -> 0 limit) or MAX_LOW_DECADES are added: the IMC
         // engine's search ([`DesignSearch::peaks`]), so that both examine the same range.
-        let mut low_limit = false;
-        let mut decades = 0;
-        while argmax(&samples) == 0 {
-            if decades == MAX_LOW_DECADES {
-                low_limit = true;
-                break;
-            }
-            let first_value = prepend_decade(&mut samples, &f);
-            decades += 1;
-            if samples[argmax(&samples)].1 <= first_value * (1.0 + 1e-12) {
-                low_limit = argmax(&samples) == 0;
-                break;
-            }
-        }
+        let low_limit = extend_below_until_flat(&mut samples, &f);
         let range_rad_s = [samples[0].0, samples[samples.len() - 1].0];
         let mut best = refine_maxima_brent(&samples, f, REFINED_CANDIDATES, GOLDEN_ITERATIONS);
         // Isolated frequencies, after the refinement (as the IMC engine takes its crossovers:

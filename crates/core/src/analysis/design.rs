@@ -378,21 +378,7 @@ impl DesignSearch {
             samples.extend(log_points_above(hi, w_hi).map(|w| (w, value(w))));
         }
         // Below the grid while the maximum sits on the first point.
-        let mut low_limit = false;
-        let mut decades = 0;
-        while argmax(&samples) == 0 {
-            if decades == MAX_LOW_DECADES {
-                low_limit = true;
-                break;
-            }
-            let first_value = prepend_decade(&mut samples, &value);
-            decades += 1;
-            // Flat to rounding: the curve has reached its w -> 0 limit.
-            if samples[argmax(&samples)].1 <= first_value * (1.0 + 1e-12) {
-                low_limit = argmax(&samples) == 0;
-                break;
-            }
-        }
+        let low_limit = extend_below_until_flat(&mut samples, &value);
         let range_rad_s = [samples[0].0.min(lo), samples[samples.len() - 1].0.max(hi)];
         let mut best = refine_maxima(&samples, value);
         if low_limit {
@@ -690,6 +676,29 @@ fn lambda_min_of(fail_max: f64, omega_rad_s: f64, limit: f64) -> LambdaMin {
     } else {
         LambdaMin::NominalLimit { lambda_s: limit }
     }
+}
+
+/// Extends `samples` (ascending in w) below, a decade at a time ([`prepend_decade`]), while
+/// their maximum sits on the first point, until the curve is flat to rounding there (it has
+/// reached its w -> 0 limit) or [`MAX_LOW_DECADES`] were added; returns whether the maximum is
+/// still the first point then (the peak is the curve's w -> 0 limit). Both engines' peak
+/// searches extend this way, so that they examine the same range.
+pub(crate) fn extend_below_until_flat(
+    samples: &mut Vec<(f64, f64)>,
+    f: &impl Fn(f64) -> f64,
+) -> bool {
+    let mut decades = 0;
+    while argmax(samples) == 0 {
+        if decades == MAX_LOW_DECADES {
+            return true;
+        }
+        let first_value = prepend_decade(samples, f);
+        decades += 1;
+        if samples[argmax(samples)].1 <= first_value * (1.0 + 1e-12) {
+            return argmax(samples) == 0;
+        }
+    }
+    false
 }
 
 /// Prepends a decade of samples of `f` below the lowest one (at the grid density); returns
