@@ -19,7 +19,7 @@
 //! the phase crossovers of the box's vertices, where a thin value set gives k_N a spike that no
 //! grid catches, and, for a box with one parameter uncertain, at the frequencies where a
 //! vertex's loop lies on the critical line
-//! ([`crate::analysis::controller_analysis::critical_line_events`]): such a value set is a
+//! ([`crate::analysis::critical_line::critical_line_events`]): such a value set is a
 //! curve, k_N is positive only in windows narrower than the grid (about
 //! (theta+ - theta0) / (2 theta0) wide, relative, for theta alone) and largest at their ends,
 //! where a vertex leaves the critical half-line. Both tests are evaluated at the **event** of
@@ -56,7 +56,7 @@
 //! limit, lambda_min is the nominal limit: the test holds as soon as the nominal loop is stable.
 
 use super::AnalysisError;
-use super::controller_analysis::critical_line_events;
+use super::critical_line::critical_line_events;
 use super::critical_perturbation;
 use super::curves::{CurveCache, Curves, OmegaGrid, UnitFrame, unit_controller};
 use super::frequency::{

@@ -22,6 +22,7 @@
 pub mod conservatism;
 pub mod controller;
 pub mod controller_analysis;
+pub mod critical_line;
 pub mod curves;
 pub mod design;
 pub mod design_analysis;
