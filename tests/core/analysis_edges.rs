@@ -302,6 +302,11 @@ proptest! {
         let lambda = nominal_stability_limit(n).max(1e-3 * n.tau) * 1.01 * 10f64.powf(f);
         let slow = [b.tau.hi, b.theta.hi, n.tau, lambda].into_iter().fold(0.0, f64::max);
         let w = 1e-6 / slow;
+        // The oracle reads the strip's width, w (theta+ + tau+ - tau0 - theta0) relative to
+        // |L0|, on value sets computed in f64: below 1e-9 that width is rounding (a box thin in
+        // both delay and lag at 1e5 s gave k_N 2e-4 against the limit 5e-14), not the limit.
+        let spread = b.theta.hi + b.tau.hi - n.tau - n.theta;
+        prop_assume!(spread == 0.0 || w * spread >= 1e-9);
         let c = Controller::imc_pd(&ImcPd::design(n, lambda).unwrap());
         let k_n = FrequencyAnalysis::with_controller(&up, &c, w).cpr.k_n;
         let limit = search.low_frequency_limit(RobustnessTest::Cdt, lambda);
