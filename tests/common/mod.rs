@@ -6,6 +6,22 @@ use num_complex::Complex64;
 use robust_servo_core::model::{ParamBox, PlantParams};
 use std::f64::consts::PI;
 
+/// A proptest runner of `cases` cases drawn from the ChaCha stream of `seed` (the same cases
+/// on every run and machine) that writes no regression file.
+pub fn seeded_runner(cases: u32, seed: u64) -> proptest::test_runner::TestRunner {
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    TestRunner::new_with_rng(
+        Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        },
+        TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
+    )
+}
+
 /// L(jw, q) = K e^{-jw theta} (1 + jw tau0) / (lambda K0 jw (1 + jw tau)), straight from Eqs. 1, 18-20.
 pub fn loop_value(q: &PlantParams, nominal: &PlantParams, lambda: f64, w: f64) -> Complex64 {
     let jw = Complex64::new(0.0, w);

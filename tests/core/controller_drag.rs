@@ -16,8 +16,8 @@
 //!   limits (Mt = 1, Ms = 1) included.
 
 use crate::common::member_loop;
+use crate::common::seeded_runner;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
     ControllerAnalysis, DesignSearch, FrequencyAnalysis, NegativeReach, analyse_controller,
@@ -252,19 +252,6 @@ fn check_margins(
     Ok(())
 }
 
-fn runner(cases: u32, seed: u64) -> TestRunner {
-    let mut bytes = [0u8; 32];
-    bytes[..8].copy_from_slice(&seed.to_le_bytes());
-    TestRunner::new_with_rng(
-        Config {
-            cases,
-            failure_persistence: None,
-            ..Config::default()
-        },
-        TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
-    )
-}
-
 #[test]
 fn a_dragged_controller_matches_the_slow_paths() {
     let unit = || 0.0..1.0f64;
@@ -275,7 +262,7 @@ fn a_dragged_controller_matches_the_slow_paths() {
         prop::sample::select(vec![1e-6, 1e-3, 1.0, 1e3, 1e6]),
         0u8..4,
     );
-    runner(24, 0x0d7a_66ed_2002)
+    seeded_runner(24, 0x0d7a_66ed_2002)
         .run(&strategy, |(fv, cv, kind, scale, fixed)| {
             let up = family(&fv, scale, fixed);
             let c = crate::common::random_controller(kind, &cv, &up);
@@ -293,7 +280,7 @@ fn the_imc_pd_as_a_dragged_pd_has_the_lambda_paths_margins() {
         prop::sample::select(vec![1e-6, 1.0, 1e6]),
         0u8..4,
     );
-    runner(12, 0x1a3b_da00_2002)
+    seeded_runner(12, 0x1a3b_da00_2002)
         .run(&strategy, |(fv, over, scale, fixed)| {
             let up = family(&fv, scale, fixed);
             let search = DesignSearch::new(&up).unwrap();

@@ -15,9 +15,9 @@
 //! whose nominal lies inside the box's theta + tau range), against k_N from the value set's
 //! edges at a frequency seven decades below every time scale of the loop.
 
+use crate::common::seeded_runner;
 use num_complex::Complex64;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use robust_servo_core::analysis::controller_analysis::low_frequency_limit;
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::{
@@ -228,19 +228,6 @@ fn family(v: &[f64; 6], scale_s: f64, shape: u8) -> UncertainPlant {
     }
 }
 
-fn runner(cases: u32, seed: u64) -> TestRunner {
-    let mut bytes = [0u8; 32];
-    bytes[..8].copy_from_slice(&seed.to_le_bytes());
-    TestRunner::new_with_rng(
-        Config {
-            cases,
-            failure_persistence: None,
-            ..Config::default()
-        },
-        TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
-    )
-}
-
 #[test]
 fn random_families_give_the_same_numbers_on_both_engines() {
     let strategy = (
@@ -250,7 +237,7 @@ fn random_families_give_the_same_numbers_on_both_engines() {
         // lambda from 0.1 to 100 times the family's slowest time scale.
         -1.0..2.0f64,
     );
-    runner(48, 0xe9e5_a9ee_2003)
+    seeded_runner(48, 0xe9e5_a9ee_2003)
         .run(&strategy, |(v, log_scale, shape, log_lambda)| {
             let up = family(&v, 10f64.powf(log_scale), shape);
             let search = DesignSearch::new(&up).unwrap();
@@ -290,7 +277,7 @@ fn the_pd_low_frequency_limit_is_k_n_far_below_the_time_scales() {
             prop::bool::weighted(0.2),
         ),
     );
-    runner(64, 0x0bad_11a1_2002)
+    seeded_runner(64, 0x0bad_11a1_2002)
         .run(
             &strategy,
             |(v, log_scale, shape, (log_gain, log_td, tf, negative))| {
@@ -329,7 +316,7 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
         prop::sample::select(vec![0u8, 1, 2, 5]),
         (-1.0..1.0f64, -1.0..1.0f64, prop::bool::ANY),
     );
-    runner(48, 0x1a7e_9a1e_2002)
+    seeded_runner(48, 0x1a7e_9a1e_2002)
         .run(
             &strategy,
             |(v, log_scale, shape, (log_gain, log_ti, pid))| {
@@ -533,7 +520,7 @@ fn thin_theta_only_and_tau_only_boxes_give_the_oracles_k_n_peak_on_both_engines(
         (-3.0..-2.0f64, -3.0..-2.0f64),
         0.0..1.0f64,
     );
-    runner(32, 0x7419_0a1c_2002)
+    seeded_runner(32, 0x7419_0a1c_2002)
         .run(
             &strategy,
             |(v, log_scale, theta_only, (log_below, log_above), lambda_at)| {
