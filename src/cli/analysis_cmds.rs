@@ -29,67 +29,58 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
     }
     let g = super::text::format_4;
     let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
+    // The robust gain margin and intervals, for every design (the IMC-PD's: lambda /
+    // lambda_min (CDT) along its line).
+    let margin = match a.robust_gain_margin.value {
+        None => "infinite".to_string(),
+        Some(m) => format!(
+            "{}{}",
+            g(m),
+            a.robust_gain_margin
+                .omega_rad_s
+                .map(|w| format!(" (member through -1/g at w = {w:.3} rad/s)"))
+                .unwrap_or_default()
+        ),
+    };
+    let intervals: Vec<String> = a
+        .robust_gain_intervals
+        .iter()
+        .map(|(lo, hi)| format!("({}, {})", g(*lo), hi.map_or("inf".into(), g)))
+        .collect();
+    let gain_lines = format!(
+        "Robust gain margin (gains times g): {margin}\n\
+         Robustly stable gain factors g: {}\n",
+        if intervals.is_empty() {
+            "none".to_string()
+        } else {
+            intervals.join(" ")
+        }
+    );
+    let nominal = if v.nominal_stable {
+        "stable"
+    } else {
+        "UNSTABLE"
+    };
     // The design's lines: the IMC-PD with its nominal limit and lambda_min per test, or the
-    // controller with its robust gain margin and intervals.
-    let (design_lines, disk_min, cdt_min, gain_lines) = match (&design, a.lambda_min) {
+    // controller.
+    let (design_lines, disk_min, cdt_min) = match (&design, a.lambda_min) {
         (Design::ImcPd(c), Some(m)) => (
             format!(
                 "IMC-PD at lambda = {} s (Eqs. 18-20): Kc = {}, Ti -> inf, Td = {} s\n\
-                 Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {}\n",
+                 Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {nominal}\n",
                 g(c.lambda_s),
                 g(c.kc),
                 g(c.td_s),
                 g(nominal_stability_limit(n)),
-                if v.nominal_stable {
-                    "stable"
-                } else {
-                    "UNSTABLE"
-                },
             ),
             format!("; lambda_min = {}", lambda_min_text(&m.disk)),
             format!("; lambda_min = {}", lambda_min_text(&m.cdt)),
+        ),
+        _ => (
+            format!("Controller {}\nNominal loop: {nominal}\n", a.controller),
+            String::new(),
             String::new(),
         ),
-        _ => {
-            let c = &a.controller;
-            let margin = match a.robust_gain_margin.value {
-                None => "infinite".to_string(),
-                Some(m) => format!(
-                    "{}{}",
-                    g(m),
-                    a.robust_gain_margin
-                        .omega_rad_s
-                        .map(|w| format!(" (member through -1/g at w = {w:.3} rad/s)"))
-                        .unwrap_or_default()
-                ),
-            };
-            let intervals: Vec<String> = a
-                .robust_gain_intervals
-                .iter()
-                .map(|(lo, hi)| format!("({}, {})", g(*lo), hi.map_or("inf".into(), g)))
-                .collect();
-            (
-                format!(
-                    "Controller {c}\nNominal loop: {}\n",
-                    if v.nominal_stable {
-                        "stable"
-                    } else {
-                        "UNSTABLE"
-                    },
-                ),
-                String::new(),
-                String::new(),
-                format!(
-                    "Robust gain margin (gains times g): {margin}\n\
-                     Robustly stable gain factors g: {}\n",
-                    if intervals.is_empty() {
-                        "none".to_string()
-                    } else {
-                        intervals.join(" ")
-                    }
-                ),
-            )
-        }
     };
     let text = format!(
         "Nominal plant (mean of {members} members, Eq. 6): K0 = {}, tau0 = {} s, theta0 = {} s\n\
