@@ -288,22 +288,31 @@ fn the_pd_low_frequency_limit_is_k_n_far_below_the_time_scales() {
                 let td = n.tau * 10f64.powf(log_td);
                 let tf = td * 0.5 * tf;
                 let c = Controller::pd(kp, kp * (td - tf), tf).unwrap();
-                let w = 1e-7 / loop_scale(&up, &c);
-                let k_n = FrequencyAnalysis::with_controller(&up, &c, w).cpr.k_n;
                 let limit = low_frequency_limit(&up, &c, true).unwrap();
-                prop_assert!(
-                    (limit - k_n).abs() <= 1e-5,
-                    "{:?}: limit {} against k_N {} at {} rad/s ({:?})",
-                    c,
-                    limit,
-                    k_n,
-                    w,
-                    up
-                );
-                Ok(())
+                limit_is_k_n_far_below(&up, &c, limit)
             },
         )
         .unwrap();
+}
+
+/// `limit` is k_N of the value set seven decades below the loop's slowest time scale (1e-5).
+fn limit_is_k_n_far_below(
+    up: &UncertainPlant,
+    c: &Controller,
+    limit: f64,
+) -> Result<(), TestCaseError> {
+    let w = 1e-7 / loop_scale(up, c);
+    let k_n = FrequencyAnalysis::with_controller(up, c, w).cpr.k_n;
+    prop_assert!(
+        (limit - k_n).abs() <= 1e-5,
+        "{:?}: limit {} against k_N {} at {} rad/s ({:?})",
+        c,
+        limit,
+        k_n,
+        w,
+        up
+    );
+    Ok(())
 }
 
 #[test]
@@ -330,21 +339,10 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
                 } else {
                     Controller::pi(kp, ki).unwrap()
                 };
-                let w = 1e-7 / loop_scale(&up, &c);
-                let k_n = FrequencyAnalysis::with_controller(&up, &c, w).cpr.k_n;
-                let Some(limit) = low_frequency_limit(&up, &c, true) else {
-                    return Ok(());
-                };
-                prop_assert!(
-                    (limit - k_n).abs() <= 1e-5,
-                    "{:?}: limit {} against k_N {} at {} rad/s ({:?})",
-                    c,
-                    limit,
-                    k_n,
-                    w,
-                    up
-                );
-                Ok(())
+                match low_frequency_limit(&up, &c, true) {
+                    Some(limit) => limit_is_k_n_far_below(&up, &c, limit),
+                    None => Ok(()),
+                }
             },
         )
         .unwrap();
