@@ -9,15 +9,16 @@ use robust_servo::cli::{self, Cli, USER_ERROR_EXIT};
 fn main() -> std::io::Result<()> {
     let parsed = match Cli::try_parse() {
         Ok(parsed) => parsed,
-        // A flag's value refused by its parser: one line naming the flag and why, as every
-        // other user error ("error: invalid value '3' for '--step <STEP>': 3 must be ...").
-        Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
-            let text = e.to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: invalid value"));
-            std::process::exit(USER_ERROR_EXIT);
-        }
-        // Help, version and the other usage errors as clap prints them (exit code 2).
-        Err(e) => e.exit(),
+        Err(e) => match cli::usage_error_line(&e) {
+            // A bad flag or value: one line naming it and why, as every other user error
+            // ("error: invalid value '3' for '--step <STEP>': 3 must be ...").
+            Some(line) => {
+                eprintln!("{line}");
+                std::process::exit(USER_ERROR_EXIT);
+            }
+            // Help and version as clap prints them.
+            None => e.exit(),
+        },
     };
     match parsed.command {
         Some(command) => {

@@ -129,7 +129,7 @@ pub struct CurvesArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         value_parser = parse_omega,
         conflicts_with = "omega_range",
         required_unless_present = "omega_range"
@@ -137,7 +137,7 @@ pub struct CurvesArgs {
     pub omega: Option<Vec<f64>>,
     /// MIN,MAX,N: N log-spaced frequencies from MIN to MAX rad/s (N in 1 ..= 100000). A
     /// frequency where a number of the curves is not finite is an error.
-    #[arg(long, value_name = "MIN,MAX,N", value_parser = parse_omega_range)]
+    #[arg(long, allow_hyphen_values = true, value_name = "MIN,MAX,N", value_parser = parse_omega_range)]
     pub omega_range: Option<OmegaGrid>,
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
@@ -200,10 +200,10 @@ pub struct ValuesetArgs {
     #[command(flatten)]
     pub design: DesignArgs<false>,
     /// Frequency w, rad/s.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_omega)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_omega)]
     pub omega: f64,
     /// Points of each edge's display polyline (2 ..= 10000).
-    #[arg(long, default_value_t = 64, value_parser = parse_points)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 64, value_parser = parse_points)]
     pub points: usize,
     /// Print JSON (the edge images with their exact primitives and polylines, and every
     /// number of the summary); without it a three-line readable summary.

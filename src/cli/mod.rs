@@ -84,7 +84,7 @@ pub struct LambdaArgs {
 pub struct DesignArgs<const DEFAULTED: bool> {
     #[arg(
         long,
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         value_parser = parse_lambda,
         conflicts_with = "controller",
         default_value = DEFAULTED.then_some("0.265"),
@@ -125,17 +125,17 @@ pub struct ControllerArgs {
     #[arg(long, value_enum)]
     pub controller: Option<ControllerChoice>,
     /// Proportional gain Kp.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_controller_gain)]
     pub kp: Option<f64>,
     /// Integral gain Ki, 1/s.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_controller_gain)]
     pub ki: Option<f64>,
     /// Derivative gain Kd, s.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_controller_gain)]
     pub kd: Option<f64>,
     /// Derivative filter time constant Tf, s (default 0; `simulate` on the servo model takes
     /// the rig's 0.1 |Kd/Kp| where it is not given).
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_filter)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_filter)]
     pub tf: Option<f64>,
 }
 
@@ -206,12 +206,16 @@ pub(crate) fn design_flag(design: &robust_servo_core::analysis::Design) -> Strin
 /// `--kp`, `--ki`, `--kd`: a gain as a controller accepts it
 /// ([`robust_servo_core::model::controller::check_gain`]).
 pub fn parse_controller_gain(text: &str) -> Result<f64, String> {
-    use robust_servo_core::model::{MAX_GAIN, MIN_GAIN};
+    use robust_servo_core::model::ControllerError;
     let v = number(text)?;
-    robust_servo_core::model::controller::check_gain("gain", v).map_err(|_| {
-        format!(
-            "{v} must be a finite number, 0 or within {MIN_GAIN:e} ..= {MAX_GAIN:e} in magnitude"
-        )
+    robust_servo_core::model::controller::check_gain("gain", v).map_err(|e| match e {
+        // The core's reason, without the name it was given here: clap names the flag.
+        ControllerError::NegativeGain { .. } | ControllerError::BadGain { .. } => e
+            .to_string()
+            .strip_prefix("gain = ")
+            .map(str::to_string)
+            .unwrap_or_else(|| e.to_string()),
+        other => other.to_string(),
     })
 }
 
@@ -429,6 +433,51 @@ pub fn run(command: Command, out: &mut dyn std::io::Write) -> Result<(), CliErro
     }
 }
 
+/// A usage error of clap as the one line the binary prints: clap's first paragraph (the error
+/// and its details, such as the missing arguments or the possible values) on one line, its
+/// tips in parentheses and, where clap gives the usage, the help of the command in use
+/// ("error: unexpected argument '--bogus' found; see 'robust-servo analyze --help'"). `None`
+/// for help and version, which are printed as clap writes them.
+pub fn usage_error_line(e: &clap::Error) -> Option<String> {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        return None;
+    }
+    let text = e.to_string();
+    let mut lines = text.lines().map(str::trim);
+    let mut line: Vec<&str> = lines.by_ref().take_while(|l| !l.is_empty()).collect();
+    if line.is_empty() {
+        line.push("error: bad usage");
+    }
+    let mut line = line.join(" ");
+    let rest: Vec<&str> = lines.collect();
+    for tip in rest.iter().filter_map(|l| l.strip_prefix("tip: ")) {
+        line.push_str(&format!(" ({tip})"));
+    }
+    // A refused value says why in its first line; other errors point to the command's help.
+    let command = rest
+        .iter()
+        .find_map(|l| l.strip_prefix("Usage: "))
+        .map(|usage| {
+            usage
+                .split_whitespace()
+                .take_while(|w| !w.starts_with(['[', '<', '-']))
+                .collect::<Vec<_>>()
+                .join(" ")
+        });
+    if let Some(command) = command.filter(|c| !c.is_empty())
+        && e.kind() != ErrorKind::ValueValidation
+    {
+        line.push_str(&format!("; see '{command} --help'"));
+    }
+    Some(line)
+}
+
 // Value parsers: each checks one flag's value; clap names the flag in its error
 // ("invalid value 'X' for '--flag <FLAG>': why"), which the binary prints as one line.
 
@@ -625,6 +674,95 @@ mod tests {
         refused(&sim("--duration", "0"), "--duration", "(0, 3600]");
         refused(&sim("--duration", "3600.5"), "--duration", "(0, 3600]");
         assert!(parse(&sim("--duration", "3600")).is_ok());
+        // The PID's flags with one of them given `v`.
+        let gain = |flag: &'static str, v: &'static str| {
+            let mut args = vec!["analyze", "--controller", "pid"];
+            for (f, default) in [("--kp", "1"), ("--ki", "1"), ("--kd", "1"), ("--tf", "0")] {
+                args.extend([f, if f == flag { v } else { default }]);
+            }
+            args
+        };
+        // A negative value is a value, in any spelling, refused with its reason.
+        refused(&gain("--kp", "-1"), "--kp", "-1 must be >= 0");
+        refused(
+            &gain("--ki", "-inf"),
+            "--ki",
+            "-inf must be a finite number",
+        );
+        refused(&gain("--kd", "-1e-3"), "--kd", "-0.001 must be >= 0");
+        refused(
+            &gain("--kd", "1e300"),
+            "--kd",
+            "1e300 must be a finite number",
+        );
+        refused(
+            &gain("--tf", "-inf"),
+            "--tf",
+            "must be a finite number of seconds >= 0",
+        );
+        refused(&["analyze", "--lambda", "-5"], "--lambda", "-5 must be");
+        refused(
+            &["region", "--rays", "-3"],
+            "--rays",
+            "`-3` is not a whole number",
+        );
+        assert!(parse(&gain("--kp", "0")).is_ok());
+    }
+
+    /// The one line the binary prints for a usage error.
+    fn usage_line(args: &[&str]) -> String {
+        usage_error_line(&parse(args).expect_err("refused")).expect("a usage error")
+    }
+
+    #[test]
+    fn usage_errors_are_one_line() {
+        let line = usage_line(&["analyze", "--bogus"]);
+        assert_eq!(
+            line,
+            "error: unexpected argument '--bogus' found; see 'robust-servo analyze --help'"
+        );
+        let line = usage_line(&["anlyze"]);
+        assert!(
+            line.starts_with("error: unrecognized subcommand 'anlyze'"),
+            "{line}"
+        );
+        assert!(
+            line.contains("(a similar subcommand exists: 'analyze')"),
+            "{line}"
+        );
+        let line = usage_line(&["analyze", "--lambda", "abc"]);
+        assert_eq!(
+            line,
+            "error: invalid value 'abc' for '--lambda <LAMBDA>': `abc` is not a number"
+        );
+        let line = usage_line(&["analyze", "--lambda", "1", "--controller", "pd"]);
+        assert!(line.contains("cannot be used with"), "{line}");
+        // The details clap gives below its first line stay on it.
+        let line = usage_line(&["simulate", "--step", "0.5"]);
+        assert!(
+            line.starts_with("error: the following required arguments were not provided: --lambda")
+                && line.ends_with("; see 'robust-servo simulate --help'"),
+            "{line}"
+        );
+        let line = usage_line(&["region", "--controller", "p"]);
+        assert!(
+            line.contains("[possible values: pd, pi, pid]") && line.contains("similar value"),
+            "{line}"
+        );
+        for args in [
+            &["analyze", "--bogus"][..],
+            &["anlyze"],
+            &["valueset", "--lambda", "1"],
+            &["region", "--controller"],
+        ] {
+            let line = usage_line(args);
+            assert!(
+                !line.contains('\n') && line.starts_with("error: "),
+                "{args:?}: {line}"
+            );
+        }
+        assert!(usage_error_line(&parse(&["--help"]).unwrap_err()).is_none());
+        assert!(usage_error_line(&parse(&["analyze", "--help"]).unwrap_err()).is_none());
     }
 
     /// The error of a run refused after its flags parsed.

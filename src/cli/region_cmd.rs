@@ -22,13 +22,13 @@ pub struct RegionArgs {
     #[arg(long, value_enum)]
     pub controller: ControllerChoice,
     /// The fixed integral gain Ki (1/s) of the pid plane.
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_controller_gain)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_controller_gain)]
     pub ki: Option<f64>,
     /// Derivative filter time constant Tf, s, of the pd and pid planes (default 0).
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_filter)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_filter)]
     pub tf: Option<f64>,
     /// Number of rays from the plane's origin, spread evenly in angle.
-    #[arg(long, default_value_t = 128, value_parser = parse_rays)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 128, value_parser = parse_rays)]
     pub rays: usize,
     /// Print JSON: every ray's direction, intervals and boundary points, and the IMC-PD line.
     #[arg(long, conflicts_with = "csv")]

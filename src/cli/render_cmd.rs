@@ -74,15 +74,15 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub design: DesignArgs<true>,
     /// Frequency w of the Nyquist view, rad/s (0.1 .. 300).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub omega: f64,
     #[arg(long, value_enum, default_value_t = RenderView::App)]
     pub view: RenderView,
     /// Frame width, pixels (16 ..= 8192).
-    #[arg(long, default_value_t = 1280, value_parser = parse_side)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1280, value_parser = parse_side)]
     pub width: u32,
     /// Frame height, pixels (16 ..= 8192).
-    #[arg(long, default_value_t = 800, value_parser = parse_side)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 800, value_parser = parse_side)]
     pub height: u32,
     #[arg(long, value_enum, default_value_t = RenderTheme::Light)]
     pub theme: RenderTheme,

@@ -55,7 +55,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub design: DesignArgs<false>,
     /// Set-point step amplitude, rev (nonzero, within [-1, 1]).
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_step)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_step)]
     pub step: f64,
     /// nonlinear: the servo model under the digital controller (the filtered IMC-PD, or the
     /// --controller as the rig runs it); linear: the exact nominal loop
@@ -64,7 +64,7 @@ pub struct SimulateArgs {
     pub model: SimModel,
     /// Simulated time, seconds, in (0, 3600]: at most 428572 samples at T = 0.0084 s. The
     /// linear loop's work is bounded whatever theta0 is (theta0 = 0 included).
-    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true, value_parser = parse_duration)]
+    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true, value_parser = parse_duration)]
     pub duration: f64,
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
@@ -412,7 +412,7 @@ pub struct ServoLimitArgs {
     pub family: FamilyArg,
     /// Step amplitudes, rev (each nonzero, within [-1, 1]); default 1/4, 1/2 and 1 rev
     /// (Fig. 7).
-    #[arg(long = "step", allow_negative_numbers = true, value_parser = parse_step)]
+    #[arg(long = "step", allow_hyphen_values = true, value_parser = parse_step)]
     pub steps: Vec<f64>,
     /// Print JSON.
     #[arg(long)]

@@ -23,7 +23,7 @@ pub struct WorstArgs {
     #[command(flatten)]
     pub design: DesignArgs<true>,
     /// The frequency to take the worst member at, rad/s (default: where k_N peaks).
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_omega)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_omega)]
     pub omega: Option<f64>,
     /// Print JSON instead of a readable report.
     #[arg(long)]
@@ -109,6 +109,22 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
         return write_out(out, &to_json_text(&report));
     }
     let row = |name: &str, m: &FamilyMargin| {
+        let at = match (m.omega_rad_s, m.plant) {
+            (Some(w), Some(q)) => format!(
+                " at w = {w:.4} rad/s, plant K = {}, tau = {} s, theta = {} s",
+                q.k, q.tau, q.theta
+            ),
+            (Some(w), None) => format!(" at w = {w:.4} rad/s"),
+            _ => String::new(),
+        };
+        // A phase "margin" of a member already unstable is no margin: said so, with the
+        // phase at its crossover for those who want it.
+        if let (Some(MarginReason::NegativePhaseMargin), Some(v)) = (m.reason, m.value) {
+            return format!(
+                "{name:<18} unstable: a member of the box is unstable or on the stability \
+                 boundary (180 + arg L at its gain crossover: {v:.4} deg{at})\n"
+            );
+        }
         let value = match (m.value, m.omega_rad_s, m.plant) {
             (Some(v), Some(w), Some(q)) => format!(
                 "{v:.4} at w = {w:.4} rad/s, plant K = {}, tau = {} s, theta = {} s",
@@ -163,7 +179,7 @@ pub struct ConservatismArgs {
     #[command(flatten)]
     pub family: FamilyArg,
     /// Random members of the sampled description (drawn uniformly from the box).
-    #[arg(long, default_value_t = DEFAULT_SAMPLES, value_parser = parse_samples)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = DEFAULT_SAMPLES, value_parser = parse_samples)]
     pub samples: usize,
     /// Seed of the sampled members.
     #[arg(long, default_value_t = 1)]

@@ -115,9 +115,18 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
     )
     .unwrap();
     let mut want = vec![(c.kc, 5.1e-5), (c.td_s, 5.1e-5)];
+    // Below lambda_min (CDT) a member is unstable: the phase margin reads "unstable".
+    let pm_unstable = m.phase_margin_deg.reason
+        == Some(robust_servo_core::analysis::MarginReason::NegativePhaseMargin);
+    assert_eq!(
+        pm_unstable,
+        labels.iter().any(|l| l.as_str() == "unstable"),
+        "{labels:?}: the phase margin {:?}",
+        m.phase_margin_deg
+    );
     for (v, tol) in [
         (m.gain_margin.value, 5.1e-4),
-        (m.phase_margin_deg.value, 5.1e-3),
+        (m.phase_margin_deg.value.filter(|_| !pm_unstable), 5.1e-3),
         (m.delay_margin_s.value, 5.1e-5),
         (m.ms.value, 5.1e-4),
         (m.mt.value, 5.1e-4),
@@ -437,7 +446,7 @@ fn plane_region_paper_defaults() {
     use robust_servo_app::panels::palette;
     use robust_servo_app::panels::plane::{LEGEND, PlaneFrame};
     use robust_servo_app::platform::RectSink;
-    use robust_servo_core::analysis::{Plane, analyse_controller, region};
+    use robust_servo_core::analysis::{Plane, region};
     use robust_servo_core::cancel::CancelToken;
     use robust_servo_core::model::Controller;
     use robust_servo_core::model::Family;
@@ -483,7 +492,10 @@ fn plane_region_paper_defaults() {
     let clear = |at: egui::Pos2| {
         let d = (far - o).normalized();
         let off_line = ((at - o).x * d.y - (at - o).y * d.x).abs();
+        // The axes are the fill's edges (gains are >= 0): a point by them is half covered.
         f.plot.shrink(4.0).contains(at)
+            && (at.x - o.x).abs() > 6.0
+            && (o.y - at.y).abs() > 6.0
             && !legend_zone.contains(at)
             && off_line > 14.0
             && marks.iter().all(|m| (at - *m).length() > 90.0)
@@ -512,6 +524,17 @@ fn plane_region_paper_defaults() {
             if clear(f.to_screen(ray.point(g))) {
                 out.push(ray.point(g));
             }
+        }
+        // The disk's middle lies by the IMC-PD line's ticks on most rays: a point farther
+        // out on the ray's disk interval where it does not.
+        if let Some(g) = [0.35, 0.7, 0.85]
+            .map(|share| share * k_hi)
+            .into_iter()
+            .find(|g| {
+                !clear(f.to_screen(ray.point(0.5 * k_hi))) && clear(f.to_screen(ray.point(*g)))
+            })
+        {
+            disk_points.push(ray.point(g));
         }
     }
     // The disk test's region is the smallest and sits by the IMC-PD line's ticks near the
@@ -564,13 +587,14 @@ fn plane_region_paper_defaults() {
         }
     }
     assert!(checked[1] >= 3 && checked[2] >= 2, "checked {checked:?}");
-    // Left of the Kd axis (Kp < 0) the nominal loop is unstable (the one-controller analysis
-    // says so): the plane's background there.
+    // Left of the Kd axis (Kp < 0) no controller lies (a gain is >= 0): the plane's
+    // background there.
     for share in [0.3, 0.6] {
         let p = [0.5 * f.x_range[0], share * f.y_range[1]];
-        let c = Controller::pd(p[0], p[1], 0.0).unwrap();
-        let a = analyse_controller(&plant, &c).unwrap();
-        assert!(!a.verdicts.nominal_stable, "{p:?}");
+        assert!(
+            p[0] < 0.0 && Controller::pd(p[0], p[1], 0.0).is_err(),
+            "{p:?}"
+        );
         let got = block_colour(f.to_screen(p));
         assert!(near(got, bg), "outside at {p:?}: {got:?}, want {bg:?}");
     }

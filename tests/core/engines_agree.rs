@@ -263,28 +263,22 @@ fn loop_scale(up: &UncertainPlant, c: &Controller) -> f64 {
 
 #[test]
 fn the_pd_low_frequency_limit_is_k_n_far_below_the_time_scales() {
-    // Any PD (Td off tau0, a filter, a negative gain, a large or a tiny gain) on random
+    // Any PD (Td off tau0, a filter, a large or a tiny gain) on random
     // families: the closed form against k_N from the value set's edges (no formula shared)
     // seven decades below the loop's slowest time scale, where the O(w) terms are 1e-7.
     let strategy = (
         prop::array::uniform6(0.0..1.0f64),
         -3.0..3.0f64,
         0u8..6,
-        (
-            -2.0..2.0f64,
-            -1.0..1.0f64,
-            0.0..1.0f64,
-            prop::bool::weighted(0.2),
-        ),
+        (-2.0..2.0f64, -1.0..1.0f64, 0.0..1.0f64),
     );
     seeded_runner(64, 0x0bad_11a1_2002)
         .run(
             &strategy,
-            |(v, log_scale, shape, (log_gain, log_td, tf, negative))| {
+            |(v, log_scale, shape, (log_gain, log_td, tf))| {
                 let up = family(&v, 10f64.powf(log_scale), shape);
                 let n = &up.nominal;
-                let kp = 10f64.powf(log_gain) / (scale_of(&up) * n.k)
-                    * if negative { -1.0 } else { 1.0 };
+                let kp = 10f64.powf(log_gain) / (scale_of(&up) * n.k);
                 let td = n.tau * 10f64.powf(log_td);
                 let tf = td * 0.5 * tf;
                 let c = Controller::pd(kp, kp * (td - tf), tf).unwrap();

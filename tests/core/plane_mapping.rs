@@ -11,12 +11,9 @@ use robust_servo_core::model::{
     Controller, ControllerError, ControllerKind, Family, MAX_GAIN, MIN_GAIN,
 };
 
-/// A gain the controller accepts, over its whole range of magnitudes, either sign.
+/// A gain the controller accepts, over its whole range of magnitudes (gains are >= 0).
 fn gain() -> impl Strategy<Value = f64> {
-    (-100.0f64..=100.0, any::<bool>()).prop_map(|(e, neg)| {
-        let v = 10f64.powf(e).clamp(MIN_GAIN, MAX_GAIN);
-        if neg { -v } else { v }
-    })
+    (-100.0f64..=100.0).prop_map(|e| 10f64.powf(e).clamp(MIN_GAIN, MAX_GAIN))
 }
 
 fn filter() -> impl Strategy<Value = f64> {
@@ -66,6 +63,18 @@ proptest! {
         prop_assert_eq!(back, c);
         prop_assert_eq!(check_gain("Kp", kp), Ok(kp));
         prop_assert_eq!(check_filter(tf), Ok(tf));
+    }
+
+    /// A negative gain of any magnitude is refused with its own reason, in every term.
+    #[test]
+    fn a_negative_gain_is_refused_in_every_term(g in gain(), term in 0usize..3) {
+        let mut gains = [1.0, 1.0, 1.0];
+        gains[term] = -g;
+        let e = Controller::new(gains[0], gains[1], gains[2], 0.0).unwrap_err();
+        let name = ["Kp", "Ki", "Kd"][term];
+        prop_assert_eq!(e, ControllerError::NegativeGain { name, value: -g });
+        let refused = matches!(check_gain(name, -g), Err(ControllerError::NegativeGain { .. }));
+        prop_assert!(refused, "check_gain({}, {})", name, -g);
     }
 }
 

@@ -10,7 +10,8 @@ use rand_chacha::ChaCha12Rng as TestRng;
 use robust_servo_core::analysis::design::RobustnessTest;
 use robust_servo_core::analysis::region::Line;
 use robust_servo_core::analysis::{
-    DesignSearch, GainInterval, Plane, Region, RegionSet, analyse_controller, gain_ray, region,
+    AnalysisError, DesignSearch, GainInterval, Plane, Region, RegionError, RegionSet,
+    analyse_controller, gain_ray, region,
 };
 use robust_servo_core::cancel::CancelToken;
 use robust_servo_core::model::{
@@ -63,7 +64,7 @@ fn corners(b: &ParamBox) -> Vec<PlantParams> {
 }
 
 fn rel(a: f64, b: f64) -> f64 {
-    (a / b - 1.0).abs()
+    if a == b { 0.0 } else { (a / b - 1.0).abs() }
 }
 
 /// Whether some interval has an end within `tol` relative of `g`.
@@ -224,7 +225,8 @@ fn a_pi_rays_disk_region_keeps_away_from_the_origin() {
     let plane = Plane::pi();
     let r = region(&up, &plane, 128, &CancelToken::new()).unwrap();
     let mut checked = 0;
-    for ray in &r.rays {
+    // The Kp axis (Ki = 0) is the P controller's, without the integral's phase lag.
+    for ray in r.rays.iter().filter(|r| r.direction[1] > 0.0) {
         let (Some(first_box), Some(first_disk)) =
             (ray.box_intervals.first(), ray.disk_intervals.first())
         else {
@@ -296,8 +298,10 @@ fn the_d_partition_along_lines_of_the_pd_plane_matches_the_gain_rays() {
             let d = [phi.cos(), n.tau * phi.sin()];
             let line = Line::pd_through(&up, base, d).unwrap();
             let (robust, nominal) = line.intervals().unwrap();
+            // The controller at t; None past an axis, where a gain would be negative (the
+            // line's algebra runs on, but no controller lies there).
             let at = |t: f64| {
-                Controller::pd(base.kp() + t * d[0], base.kd() + t * d[1], base.tf_s()).unwrap()
+                Controller::pd(base.kp() + t * d[0], base.kd() + t * d[1], base.tf_s()).ok()
             };
             for (set, intervals) in [("box", &robust), ("nominal", &nominal)] {
                 for (t, at_w) in intervals
@@ -315,7 +319,8 @@ fn the_d_partition_along_lines_of_the_pd_plane_matches_the_gain_rays() {
                         assert!((base.kp() + t * d[0]).abs() < 1e-12 * base.kp().abs());
                         continue;
                     }
-                    let ray = gain_ray(&up, &at(t)).unwrap();
+                    let Some(c) = at(t) else { continue };
+                    let ray = gain_ray(&up, &c).unwrap();
                     let found = match set {
                         "box" => &ray.robust_intervals,
                         _ => &ray.nominal_intervals,
@@ -328,7 +333,8 @@ fn the_d_partition_along_lines_of_the_pd_plane_matches_the_gain_rays() {
                 }
                 // Inner points agree too.
                 for t in inner_gains(intervals) {
-                    let ray = gain_ray(&up, &at(t)).unwrap();
+                    let Some(c) = at(t) else { continue };
+                    let ray = gain_ray(&up, &c).unwrap();
                     let ok = match set {
                         "box" => ray.margin().robust,
                         _ => ray.nominal_stable_at(1.0),
@@ -349,7 +355,12 @@ fn the_d_partition_along_lines_of_the_pd_plane_matches_the_gain_rays() {
 fn the_pid_plane_agrees_with_the_one_controller_analysis() {
     let up = table2();
     let n = up.nominal;
-    for ki in [0.5 / (n.k * n.tau * n.tau), -0.2] {
+    // A negative Ki is no controller: refused with its reason.
+    assert!(matches!(
+        region(&up, &Plane::pid(-0.2, 0.0), 16, &CancelToken::new()),
+        Err(AnalysisError::Region(RegionError::NegativeKi(_)))
+    ));
+    for ki in [0.5 / (n.k * n.tau * n.tau), 0.2] {
         let plane = Plane::pid(ki, 0.0);
         let r = region(&up, &plane, 16, &CancelToken::new()).unwrap();
         assert!(r.imc_line.is_none());

@@ -232,6 +232,7 @@ pub enum ThemeChoice {
 
 /// The lesson open in the app.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ActiveLesson {
     pub lesson_id: LessonId,
     /// 0-based (links and the panel show it 1-based).
@@ -263,7 +264,7 @@ impl ActiveLesson {
 
 /// Where the user is in the lessons and what they solved: persisted with the session.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct LessonProgress {
     pub active: Option<ActiveLesson>,
     /// A teacher's lesson opened from a file, kept so that a restored session finds it again.
@@ -325,6 +326,7 @@ pub fn solved_key(lesson_id: &str, step_id: &str) -> String {
 
 /// A rectangle of the Nyquist plane chosen by pan / zoom (None in the session: fit automatically).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NyquistBox {
     pub center_re: f64,
     pub center_im: f64,
@@ -334,7 +336,7 @@ pub struct NyquistBox {
 
 /// What the views show.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ViewOptions {
     pub show_ribbon: bool,
     pub show_members: bool,
@@ -376,13 +378,32 @@ impl Default for ViewOptions {
 /// In a session file: `"design": {"mode": "imc_pd"}` or `"design": {"mode": "free",
 /// "controller": "pd", "kp": 1.45, "kd_s": 0.36}` (a term left out is 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "mode", rename_all = "snake_case")]
+#[serde(tag = "mode", rename_all = "snake_case", from = "DesignFields")]
 pub enum Design {
     /// Kc = 1/(lambda K0), Td = tau0 (Eqs. 18-20), at the session's lambda.
     #[default]
     ImcPd,
     /// C = Kp + Ki/s + Kd s/(Tf s + 1), the gains as chosen.
     Free(FreeController),
+}
+
+/// [`Design`] as a file holds it: the IMC-PD as a struct variant, so that a key beside its
+/// `mode` is refused as every other unknown key is (serde ignores extra keys of a unit
+/// variant).
+#[derive(Deserialize)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+enum DesignFields {
+    ImcPd {},
+    Free(FreeController),
+}
+
+impl From<DesignFields> for Design {
+    fn from(d: DesignFields) -> Self {
+        match d {
+            DesignFields::ImcPd {} => Design::ImcPd,
+            DesignFields::Free(f) => Design::Free(f),
+        }
+    }
 }
 
 /// A free PD, PI or PID design point: the core's checked controller C(s) = Kp + Ki/s +
@@ -522,9 +543,11 @@ impl Design {
     }
 }
 
-/// Everything the user chose: the only persistent state.
+/// Everything the user chose: the only persistent state. Read only whole and checked
+/// ([`Session::from_json`]): a key it does not know (a typo, `lambda` for `lambda_s`) is
+/// refused with its line, as lessons refuse theirs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Session {
     pub family: Family,
     pub lambda_s: f64,
@@ -728,5 +751,38 @@ mod tests {
         );
         let bad = good.replace("\"kp\": 1.0", "\"kp\": 1.0, \"gain\": 2");
         assert!(Session::from_json(&bad, "bad.json").is_err());
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_at_every_level() {
+        let refused = |text: &str, key: &str| {
+            let e = Session::from_json(text, "s.json").unwrap_err().to_string();
+            assert!(
+                e.starts_with("s.json: not a session file")
+                    && e.contains(&format!("unknown field `{key}`"))
+                    && e.contains("line"),
+                "{text}: {e}"
+            );
+        };
+        refused("{\"lambda\": -5}", "lambda");
+        refused("{\"unknown_key\": 1}", "unknown_key");
+        let good = Session::default().to_json();
+        assert!(Session::from_json(&good, "s.json").is_ok());
+        for (from, to, key) in [
+            (
+                "\"presentation\": false",
+                "\"presentation\": false, \"zoom\": 2",
+                "zoom",
+            ),
+            (
+                "\"mode\": \"imc_pd\"",
+                "\"mode\": \"imc_pd\", \"lambda\": 1",
+                "lambda",
+            ),
+            ("\"solved\": []", "\"solved\": [], \"score\": 3", "score"),
+        ] {
+            assert!(good.contains(from), "{from} in {good}");
+            refused(&good.replace(from, to), key);
+        }
     }
 }

@@ -299,10 +299,13 @@ fn verdict_rows(
         "Disk test",
         "Verdict of the multiplicative uncertainty disk (Eq. 21).",
     );
+    // Why a nominal loop is unstable is the design's: lambda for the IMC-PD, else the gains.
+    let imc_pd = derived.analysis.design.lambda_s().is_some();
     verdict(
         ui,
         verdicts.disk,
         derived.at_the_limit(RobustnessTest::Disk),
+        imc_pd,
     );
     ui.end_row();
     label_tip(
@@ -310,13 +313,19 @@ fn verdict_rows(
         "CDT",
         "Verdict of the critical direction theory (Eq. 22).",
     );
-    verdict(ui, verdicts.cdt, derived.at_the_limit(RobustnessTest::Cdt));
+    verdict(
+        ui,
+        verdicts.cdt,
+        derived.at_the_limit(RobustnessTest::Cdt),
+        imc_pd,
+    );
     ui.end_row();
 }
 
 /// A verdict row: the library's verdict, "at the limit" just above lambda_min, with the reason
-/// where the nominal loop is unstable.
-fn verdict(ui: &mut egui::Ui, verdict: Verdict, at_the_limit: bool) {
+/// where the nominal loop is unstable (the IMC-PD's lambda below 2 theta0/pi, or the free
+/// controller's gains).
+fn verdict(ui: &mut egui::Ui, verdict: Verdict, at_the_limit: bool, imc_pd: bool) {
     let (text, color) = match verdict {
         Verdict::Robust if at_the_limit => {
             ("robust (at the limit)", Color32::from_rgb(0x2c, 0xa0, 0x2c))
@@ -331,10 +340,15 @@ fn verdict(ui: &mut egui::Ui, verdict: Verdict, at_the_limit: bool) {
             "lambda is just above this test's lambda_min: the peak reads 1.0000 to four \
              decimals, and the strict test (peak < 1) holds.",
         );
-    } else if verdict == Verdict::NominalUnstable {
+    } else if verdict == Verdict::NominalUnstable && imc_pd {
         response.on_hover_text(
             "lambda <= 2 theta0/pi: the nominal loop L0 = e^(-theta0 s)/(lambda s) is unstable, \
              and both robustness tests assume a stable nominal loop.",
+        );
+    } else if verdict == Verdict::NominalUnstable {
+        response.on_hover_text(
+            "Under these gains the nominal plant's closed loop has a pole on or right of the \
+             imaginary axis, and both robustness tests assume a stable nominal loop.",
         );
     }
 }

@@ -250,7 +250,8 @@ pub fn show(
         && (response.dragged() || response.drag_stopped())
         && let Some(pos) = response.interact_pointer_pos()
     {
-        let p = frame.clamp(frame.from_screen(pos));
+        // A controller's gains are >= 0: a drag past an axis holds the point on it.
+        let p = frame.clamp(frame.from_screen(pos)).map(|v| v.max(0.0));
         if let Ok(free) = free_at(session, p)
             && session.design.free() != Some(&free)
         {

@@ -9,9 +9,15 @@ use crate::session::Session;
 use eframe::egui::{self, Color32, RichText};
 use robust_servo_core::analysis::{FamilyMargin, LambdaMin, MarginKind, MarginReason};
 
-/// Readout colours: a rule of thumb met, or not.
+/// Readout colours: a rule of thumb met, or not, or a value on the stability boundary.
 const GOOD: Color32 = Color32::from_rgb(0x2c, 0xa0, 0x2c);
 const POOR: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
+const AT_LIMIT: Color32 = Color32::from_rgb(0xd6, 0x8a, 0x00);
+
+/// Whether `v` printed with `digits` decimals reads as 0 ("0.000" or "-0.000").
+fn reads_as_zero(v: f64, digits: usize) -> bool {
+    v.abs() < 0.5 * 10f64.powi(-(digits as i32))
+}
 
 /// The worst member and the family's margins.
 pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
@@ -44,8 +50,12 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                 );
                 let p = w.rightmost_pole;
                 let text = format!("{:.3} +- j{:.3}", p.re, p.im);
+                // A pole whose real part reads 0 at the shown precision is on the boundary
+                // as far as the reader can tell: said so, in neither colour of a verdict.
                 let (state, color) = if w.destabilising {
                     ("unstable", POOR)
+                } else if reads_as_zero(p.re, 3) {
+                    ("at the limit", AT_LIMIT)
                 } else {
                     ("stable", GOOD)
                 };
@@ -58,6 +68,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "GM",
                     &m.gain_margin,
                     3,
+                    Some(1.0),
                     |v| v >= GM_MIN,
                     "Gain margin of the worst plant: 1 / |L| at its phase crossover, the factor \
                      by which the gain may grow. Rule of thumb: GM > 2.",
@@ -67,6 +78,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "PM (deg)",
                     &m.phase_margin_deg,
                     2,
+                    Some(0.0),
                     |v| v >= PM_MIN_DEG,
                     "Phase margin of the worst plant: 180 deg + arg L at its gain crossover. \
                      Rule of thumb: PM > 45 deg.",
@@ -76,6 +88,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "DM (s)",
                     &m.delay_margin_s,
                     4,
+                    Some(0.0),
                     |v| v > 0.0,
                     "Delay margin: the extra delay every plant of the box tolerates, min over \
                      gain crossovers of PM / w_gc.",
@@ -85,6 +98,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "Ms",
                     &m.ms,
                     3,
+                    None,
                     |v| v <= MS_MAX,
                     "Peak sensitivity max |S| = max over w of 1 / dist(-1, V(jw)): the worst \
                      amplification of disturbances. Rule of thumb: Ms < 2.",
@@ -94,6 +108,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                     "Mt",
                     &m.mt,
                     3,
+                    None,
                     |v| v <= MT_MAX,
                     "Peak complementary sensitivity max |T| = max over w and V(jw) of \
                      |L / (1 + L)|. Rule of thumb: Mt < 1.5.",
@@ -130,11 +145,14 @@ pub fn margin_rules() -> String {
 }
 
 /// One margin: its value coloured by the rule of thumb, the frequency and plant on hover.
+/// `boundary` is the value at which a member is on the stability boundary (GM 1, PM and DM
+/// 0): a value that reads as it at the shown precision is "at the limit", never green.
 fn margin_row(
     ui: &mut egui::Ui,
     name: &str,
     m: &FamilyMargin,
     digits: usize,
+    boundary: Option<f64>,
     good: impl Fn(f64) -> bool,
     tip: &str,
 ) {
@@ -143,6 +161,14 @@ fn margin_row(
     let infinite_good = good(f64::INFINITY);
     label_tip(ui, name, tip);
     let text = match m.value {
+        // A phase "margin" of a member already unstable is no margin: said so (the phase at
+        // its crossover is on hover).
+        Some(_) if m.reason == Some(MarginReason::NegativePhaseMargin) => {
+            RichText::new("unstable").color(POOR)
+        }
+        Some(v) if boundary.is_some_and(|b| reads_as_zero(v - b, digits)) => {
+            RichText::new(format!("{v:.digits$} (at the limit)")).color(AT_LIMIT)
+        }
         Some(v) => RichText::new(format!("{v:.digits$}")).color(if good(v) { GOOD } else { POOR }),
         None => {
             let word = match m.reason.map(MarginReason::null_kind) {
@@ -162,10 +188,17 @@ fn margin_row(
         )),
         _ => None,
     };
+    let crossover_phase = match (m.reason, m.value) {
+        (Some(MarginReason::NegativePhaseMargin), Some(v)) => Some(format!(
+            "180 deg + arg L at the member's gain crossover: {v:.2} deg"
+        )),
+        _ => None,
+    };
     let hover: Vec<String> = m
         .reason
         .map(|r| r.to_string())
         .into_iter()
+        .chain(crossover_phase)
         .chain(at)
         .collect();
     if !hover.is_empty() {

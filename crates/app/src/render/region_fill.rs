@@ -5,8 +5,9 @@
 //! The library gives each set as intervals of the gain g along N rays from the plane's origin
 //! ([`robust_servo_core::analysis::RegionRay`]: the point g d, d the ray's unit direction); a
 //! set is star-shaped along each ray but may hold several intervals there (stability
-//! windows). Between two consecutive rays (in angle, the last one next to the first) the
-//! triangles of a set are:
+//! windows). The rays span the plane's first quadrant (a controller's gains are >= 0), from
+//! the Kp axis to the other. Between two consecutive rays (in angle) the triangles of a set
+//! are:
 //!
 //! * an interval of one ray that overlaps exactly one interval of the other, which overlaps
 //!   it alone: the quad between their ends (two triangles; a triangle where both start at 0);
@@ -157,8 +158,8 @@ pub fn region_mesh(region: &Region, window: &PlaneWindow) -> Vec<GpuVertex> {
                 set: index,
             })
         };
-        for i in 0..n {
-            let j = (i + 1) % n;
+        for i in 0..n.saturating_sub(1) {
+            let j = i + 1;
             let (Some(ri), Some(rj)) = (&rays[i], &rays[j]) else {
                 continue;
             };
@@ -410,12 +411,13 @@ mod tests {
         }
     }
 
-    /// A region of `n` rays whose box set is the disk of radius 1 (every ray (0, 1)), the
-    /// nominal set a window [2, 3] on each ray and the disk set empty.
+    /// A region of `n` rays over the first quadrant (both axes included) whose box set is the
+    /// quarter disk of radius 1 (every ray (0, 1)), the nominal set a window [2, 3] on each ray
+    /// and the disk set empty.
     fn rings(n: usize) -> Region {
         let rays = (0..n)
             .map(|i| {
-                let phi = std::f64::consts::TAU * (i as f64 + 0.5) / n as f64;
+                let phi = std::f64::consts::FRAC_PI_2 * i as f64 / (n - 1) as f64;
                 RegionRay {
                     direction: [phi.cos(), phi.sin()],
                     box_intervals: vec![interval(0.0, Some(1.0))],
@@ -460,11 +462,12 @@ mod tests {
             x_range: [-4.0, 4.0],
             y_range: [-4.0, 4.0],
         };
-        let mesh = region_mesh(&rings(64), &window);
+        let mesh = region_mesh(&rings(17), &window);
         for k in 0..16 {
-            let phi = 0.37 + std::f64::consts::TAU * k as f64 / 16.0;
+            let phi = 0.05 + 1.47 * k as f64 / 15.0;
             let at = |r: f64| [r * phi.cos() / 4.0, r * phi.sin() / 4.0];
-            // Inside the box's disk (a chord of 64 rays cuts the circle by 0.12 %).
+            // Inside the box's disk (a chord of rays 5.6 degrees apart cuts the circle by
+            // 0.12 %).
             assert!(covered(&mesh, 1, at(0.5)), "box at 0.5, phi {phi}");
             assert!(covered(&mesh, 1, at(0.99)), "box at 0.99, phi {phi}");
             assert!(!covered(&mesh, 1, at(1.01)), "box at 1.01, phi {phi}");
@@ -477,6 +480,13 @@ mod tests {
             assert!(!covered(&mesh, 0, at(3.1)), "nominal past 3, phi {phi}");
         }
         assert!(mesh.iter().all(|v| v.set != 2.0), "the disk set is empty");
+        // Nothing past the quadrant's axes: no ray there, no controller there (points off the
+        // rays' lines, on which the triangles from the origin are degenerate).
+        for q in [[-0.1, 0.07], [0.07, -0.1], [-0.1, -0.13], [-0.6, 0.01]] {
+            for set in 0..3 {
+                assert!(!covered(&mesh, set, q), "{q:?} in set {set}");
+            }
+        }
     }
 
     #[test]
@@ -490,11 +500,15 @@ mod tests {
             y_range: [-4.0, 4.0],
         };
         let mesh = region_mesh(&region, &window);
-        // Every corner of the viewport is covered; the inner disk of radius 0.5 is not.
-        for q in [[-0.99, -0.99], [0.99, -0.99], [0.99, 0.99], [-0.99, 0.99]] {
+        // The viewport's corners in the quadrant are covered, the others not; the inner
+        // quarter disk of radius 0.5 is not.
+        for q in [[0.99, 0.99], [0.99, 0.05], [0.05, 0.99]] {
             assert!(covered(&mesh, 1, q), "{q:?}");
         }
-        assert!(!covered(&mesh, 1, [0.1 / 4.0, 0.0]));
+        for q in [[-0.99, -0.99], [0.99, -0.99], [-0.99, 0.99]] {
+            assert!(!covered(&mesh, 1, q), "{q:?}");
+        }
+        assert!(!covered(&mesh, 1, [0.1 / 4.0, 0.01]));
     }
 
     #[test]

@@ -160,7 +160,7 @@ mod tests {
             Controller::pd(1.4, 0.37, 0.0).unwrap(),
             Controller::pi(2.0, 3.0).unwrap(),
             Controller::pid(1.0, 0.4, 0.3, 0.01).unwrap(),
-            Controller::pid(-1.0, 0.4, -0.3, 0.02).unwrap(),
+            Controller::pid(0.05, 4.0, 1.0, 0.02).unwrap(),
             Controller::pid(0.01, 4.0, 1.0, 0.0).unwrap(),
         ] {
             let phase = LoopPhase::new(&c);

@@ -49,12 +49,14 @@ impl Verdict {
         self == Verdict::Robust
     }
 
-    /// The verdict in words, as the CLI and the app print it.
+    /// The verdict in words, as the CLI and the app print it. Why the nominal loop is
+    /// unstable depends on the design (the IMC-PD's lambda <= 2 theta0/pi, a free
+    /// controller's gains): the design's lines say it.
     pub fn text(self) -> &'static str {
         match self {
             Verdict::Robust => "robust",
             Verdict::NotRobust => "NOT robust",
-            Verdict::NominalUnstable => "nominal loop unstable (lambda <= 2 theta0/pi)",
+            Verdict::NominalUnstable => "nominal loop unstable",
         }
     }
 }

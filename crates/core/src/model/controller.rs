@@ -7,12 +7,16 @@
 //! Tf = 0 ([`Controller::imc_pd`]). A [`Controller`] is built only through [`Controller::new`]
 //! (or the named forms), which checks:
 //!
-//! * every gain finite, 0 or within 1e-100 ..= 1e100 in magnitude, and Tf finite and >= 0 (a
+//! * every gain finite and >= 0: 0 or within 1e-100 ..= 1e100, and Tf finite and >= 0 (a
 //!   negative Tf puts the controller's own pole in the right half-plane);
 //! * Kp and Ki not both 0: C would then be Kd s/(Tf s + 1), whose zero at s = 0 cancels the
 //!   plant's integrator, and the closed loop keeps a pole at s = 0 for every gain.
 //!
-//! Signs are free (a negative gain is a controller too; the analysis finds it unstable).
+//! A gain of 0 removes its term (Kd = 0: a PD is a P; Kp = 0 with Ki > 0: an integral
+//! controller, which the plant's own integrator makes unstable for every Ki). A negative gain
+//! is refused: the family's gains K are positive, so a negative Kp, Ki or Kd does not tune the
+//! loop but reverses its action, which is the loop's own setting (direct or reverse acting),
+//! not the sign of a gain.
 //!
 //! # The loop, proper and retarded
 //! With a member p = K e^{-theta s}/(s (tau s + 1)) the loop is L = K N(s) e^{-theta s} /
@@ -64,10 +68,16 @@ impl ControllerKind {
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum ControllerError {
     #[error(
-        "{name} = {v} must be a finite number, 0 or within 1e-100 ..= 1e100 in magnitude",
+        "{name} = {v} must be a finite number, 0 or within 1e-100 ..= 1e100",
         v = Shown(*.value)
     )]
     BadGain { name: &'static str, value: f64 },
+    #[error(
+        "{name} = {v} must be >= 0: a negative gain reverses the loop's action (direct or \
+         reverse acting is a setting of the loop, not the sign of a gain)",
+        v = Shown(*.value)
+    )]
+    NegativeGain { name: &'static str, value: f64 },
     #[error(
         "Tf = {v} s must be finite, >= 0 and at most 1e100 (a negative derivative filter time \
          constant puts the controller's pole in the right half-plane)",
@@ -131,12 +141,14 @@ pub struct Controller {
     tf_s: f64,
 }
 
-/// A gain `name` = `value` as a controller accepts it: finite, 0 or within
-/// [`MIN_GAIN`] ..= [`MAX_GAIN`] in magnitude.
+/// A gain `name` = `value` as a controller accepts it: 0 or within [`MIN_GAIN`] ..=
+/// [`MAX_GAIN`]; a negative gain is refused with its own reason (the module docs).
 pub fn check_gain(name: &'static str, value: f64) -> Result<f64, ControllerError> {
-    let a = value.abs();
-    if value.is_finite() && (a == 0.0 || (MIN_GAIN..=MAX_GAIN).contains(&a)) {
-        Ok(value)
+    if value == 0.0 || (MIN_GAIN..=MAX_GAIN).contains(&value) {
+        // -0.0 is 0: stored as +0.0 so that its sign never shows.
+        Ok(value + 0.0)
+    } else if value < 0.0 && value.is_finite() {
+        Err(ControllerError::NegativeGain { name, value })
     } else {
         Err(ControllerError::BadGain { name, value })
     }
@@ -401,11 +413,42 @@ mod tests {
     }
 
     #[test]
+    fn gains_are_zero_or_positive() {
+        for (kp, ki, kd, name) in [
+            (-1.0, 0.0, 0.33, "Kp"),
+            (1.0, -0.2, 0.0, "Ki"),
+            (1.0, 0.2, -0.1, "Kd"),
+            (1.0, 0.0, -1e-120, "Kd"),
+        ] {
+            let e = Controller::new(kp, ki, kd, 0.0).unwrap_err();
+            assert_eq!(
+                e,
+                ControllerError::NegativeGain {
+                    name,
+                    value: [kp, ki, kd]
+                        [["Kp", "Ki", "Kd"].iter().position(|n| *n == name).unwrap()]
+                }
+            );
+            assert!(e.to_string().contains("must be >= 0"), "{e}");
+        }
+        // A zero gain removes its term; the controller keeps the others.
+        let p = Controller::pd(2.0, 0.0, 0.0).unwrap();
+        assert_eq!((p.kp(), p.kd(), p.kind()), (2.0, 0.0, ControllerKind::Pd));
+        let i = Controller::pi(0.0, 0.2).unwrap();
+        assert_eq!((i.kp(), i.ki(), i.kind()), (0.0, 0.2, ControllerKind::Pi));
+        // -0 is 0, stored without its sign.
+        let z = Controller::pd(1.0, -0.0, 0.0).unwrap();
+        assert!(z.kd().is_sign_positive());
+    }
+
+    #[test]
     fn a_refused_number_reads_short_at_any_magnitude() {
         let e = Controller::pd(1.0, 1e300, 0.0).unwrap_err().to_string();
         assert!(e.starts_with("Kd = 1e300 must be"), "{e}");
+        let e = Controller::pd(1.0, 3e-120, 0.0).unwrap_err().to_string();
+        assert!(e.starts_with("Kd = 3e-120 must be"), "{e}");
         let e = Controller::pd(1.0, -3e-120, 0.0).unwrap_err().to_string();
-        assert!(e.starts_with("Kd = -3e-120 must be"), "{e}");
+        assert!(e.starts_with("Kd = -3e-120 must be >= 0"), "{e}");
         let e = Controller::pd(1.0, f64::NAN, 0.0).unwrap_err().to_string();
         assert!(e.starts_with("Kd = NaN must be"), "{e}");
         let e = Controller::pd(1.0, 0.5, -0.25).unwrap_err().to_string();

@@ -113,8 +113,9 @@ impl<'a> Line<'a> {
     ) -> Result<Self, AnalysisError> {
         base.check_loop(plant)?;
         if dir.kd != 0.0 && tf_s == 0.0 {
-            // The line's controllers have the direction's derivative term.
-            Controller::pd(1.0, dir.kd, 0.0)?.check_loop(plant)?;
+            // The line's controllers have the direction's derivative term (of either sign
+            // along the line: the check reads only whether there is one).
+            Controller::pd(1.0, dir.kd.abs(), 0.0)?.check_loop(plant)?;
         }
         let (n, b) = (&plant.nominal, &plant.param_box);
         let mut scales = vec![b.tau.hi, b.tau.lo, n.tau, tf_s];

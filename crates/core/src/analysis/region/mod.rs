@@ -45,8 +45,13 @@ const LATTICE_PER_DECADE: f64 = 200.0;
 pub enum RegionError {
     #[error("rays = {0} must be within {MIN_RAYS} ..= {MAX_RAYS}")]
     BadRays(usize),
-    #[error("Ki = {0} must be a finite number, 0 or within 1e-100 ..= 1e100 in magnitude")]
+    #[error("Ki = {0} must be a finite number, 0 or within 1e-100 ..= 1e100")]
     BadKi(f64),
+    #[error(
+        "Ki = {0} must be >= 0: a negative gain reverses the loop's action (direct or reverse \
+         acting is a setting of the loop, not the sign of a gain)"
+    )]
+    NegativeKi(f64),
     #[error("Tf = {0} s must be finite, >= 0 and at most 1e100")]
     BadFilter(f64),
     #[error("the PI plane has no derivative term: Tf = {0} s must be 0")]
@@ -131,22 +136,13 @@ impl Region {
     }
 
     /// The boundaries of the three sets as polylines: the k-th end of a ray joined to the k-th
-    /// end of the next ray (in angle) while both rays have as many ends; a polyline ends where
-    /// the number changes, and closes where it never does.
+    /// end of the next ray (in angle, from the Kp axis to the other) while both rays have as
+    /// many ends; a polyline ends where the number changes.
     pub fn boundary_polylines(&self) -> Vec<BoundaryPolyline> {
         let mut out = Vec::new();
         for set in RegionSet::ALL {
-            let ends = self.ends(set);
-            let n = ends.len();
-            if n == 0 {
-                continue;
-            }
-            let start = (0..n).find(|&i| ends[i].len() != ends[(i + n - 1) % n].len());
-            let closed = start.is_none();
-            let start = start.unwrap_or(0);
             let mut open: Vec<Vec<[f64; 2]>> = Vec::new();
-            for step in 0..n {
-                let e = &ends[(start + step) % n];
+            for e in &self.ends(set) {
                 if e.len() != open.len() {
                     out.extend(
                         open.drain(..)
@@ -159,12 +155,10 @@ impl Region {
                     }
                 }
             }
-            for mut points in open {
-                if closed && let Some(&first) = points.first() {
-                    points.push(first);
-                }
-                out.push(BoundaryPolyline { set, points });
-            }
+            out.extend(
+                open.into_iter()
+                    .map(|points| BoundaryPolyline { set, points }),
+            );
         }
         out
     }

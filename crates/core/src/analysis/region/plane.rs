@@ -5,19 +5,21 @@
 //! * PID: points (Kp, Kd) of C = Kp + Ki/s + Kd s/(Tf s + 1) at a fixed Ki.
 //!
 //! Every ray starts at the plane's origin: the point g d (g > 0) of ray d is the controller
-//! [`Plane::controller_at`]. The N directions are spread evenly in angle in the plane scaled by
-//! [`Plane::axis_scale`] (Kd in units of tau0, Ki in units of 1/(tau0 + theta0)), at angles
-//! -pi/2 + 2 pi (i + 1/2)/N: no ray lies on an axis, so every ray's controller exists (the
-//! controller refuses Kp = Ki = 0: on the PD plane's Kd axis the closed loop keeps a pole at
-//! s = 0, which makes that axis a boundary of every region). [`RegionRay::direction`] is the
-//! ray's unit vector in the plane's own axes.
+//! [`Plane::controller_at`]. A controller's gains are >= 0, so the plane is its first quadrant.
+//! The N directions are spread evenly in angle over it, in the plane scaled by
+//! [`Plane::axis_scale`] (Kd in units of tau0, Ki in units of 1/(tau0 + theta0)), from the Kp
+//! axis (angle 0: a P controller, or the PID plane's PI) to the other axis (pi/2) where its
+//! points are controllers: angles (pi/2) i/(N - 1). On the PD plane (and the PID plane at
+//! Ki = 0) the Kd axis is not: the controller refuses Kp = Ki = 0 (the closed loop keeps a pole
+//! at s = 0, which makes that axis a boundary of every region), and the angles are
+//! (pi/2) i/N. [`RegionRay::direction`] is the ray's unit vector in the plane's own axes.
 //!
 
 use super::RegionError;
 use crate::model::{Controller, ControllerError, ControllerKind, UncertainPlant};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::FRAC_PI_2;
 
 /// A plane of controllers: the kind of its points (PD: (Kp, Kd); PI: (Kp, Ki); PID: (Kp, Kd)
 /// at the fixed `ki`), and the derivative filter Tf (s) of its points.
@@ -69,12 +71,13 @@ impl Plane {
             ControllerKind::Pi if self.tf_s != 0.0 => {
                 Err(RegionError::FilterWithoutDerivative(self.tf_s))
             }
-            ControllerKind::Pid
-                if !(self.ki.is_finite()
-                    && (self.ki == 0.0 || (1e-100..=1e100).contains(&self.ki.abs()))) =>
-            {
-                Err(RegionError::BadKi(self.ki))
-            }
+            ControllerKind::Pid => match crate::model::controller::check_gain("Ki", self.ki) {
+                Ok(_) => Ok(()),
+                Err(ControllerError::NegativeGain { value, .. }) => {
+                    Err(RegionError::NegativeKi(value))
+                }
+                Err(_) => Err(RegionError::BadKi(self.ki)),
+            },
             _ => Ok(()),
         }
     }
@@ -104,9 +107,26 @@ impl Plane {
         }
     }
 
+    /// Whether the plane's second axis (Kp = 0) holds controllers: the PI plane's Ki axis and
+    /// the PID plane's Kd axis at Ki != 0; not the PD plane's Kd axis (Kp = Ki = 0).
+    pub fn second_axis_is_controllers(&self) -> bool {
+        self.kind == ControllerKind::Pi || (self.kind == ControllerKind::Pid && self.ki != 0.0)
+    }
+
     /// The unit direction (in the plane's axes) of ray `i` of `rays` (module docs).
     pub fn direction(&self, plant: &UncertainPlant, i: usize, rays: usize) -> [f64; 2] {
-        let phi = -FRAC_PI_2 + TAU * (i as f64 + 0.5) / rays as f64;
+        let steps = if self.second_axis_is_controllers() {
+            rays.saturating_sub(1)
+        } else {
+            rays
+        };
+        if i == 0 {
+            return [1.0, 0.0];
+        }
+        if i == steps {
+            return [0.0, 1.0];
+        }
+        let phi = FRAC_PI_2 * i as f64 / steps.max(1) as f64;
         let [sx, sy] = self.axis_scale(plant);
         unit([sx * phi.cos(), sy * phi.sin()])
     }
