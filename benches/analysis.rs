@@ -169,10 +169,14 @@ fn controller_plane(c: &mut Criterion) {
             b.iter(|| region(black_box(&up), &plane, 512, &cancel).unwrap())
         });
     }
-    // The PID plane's D-partition rays are far slower (about 0.1 s a ray): 16 rays.
+    // The PID plane's D-partition rays are slower: 16 rays, and the 512 of the target (any
+    // plane's 512 rays within 1 s on 2 cores).
     let pid_plane = Plane::pid(0.5 / (n.k * n.tau * n.tau), 0.0);
     c.bench_function("region_16_rays_pid", |b| {
         b.iter(|| region(black_box(&up), &pid_plane, 16, &cancel).unwrap())
+    });
+    c.bench_function("region_512_rays_pid", |b| {
+        b.iter(|| region(black_box(&up), &pid_plane, 512, &cancel).unwrap())
     });
 }
 
