@@ -78,7 +78,11 @@ fn worst_text(
         w.k_n,
         p.re,
         p.im,
-        if w.destabilising {
+        // A pole whose real part prints as 0 is on the stability boundary as far as the
+        // reader can tell: said so, whichever side of it the last digits fall.
+        if p.re.abs() < 5e-7 {
+            "at the limit (on the imaginary axis to the digits shown)"
+        } else if w.destabilising {
             "UNSTABLE"
         } else {
             "stable"

@@ -127,3 +127,25 @@ fn bad_values_name_their_flag() {
         );
     }
 }
+
+#[test]
+fn at_lambda_min_the_worst_pole_is_at_the_limit() {
+    // At lambda_min (CDT) the box's critical member has a pole on the imaginary axis (the
+    // design search's lambda_min, computed here on its own): the text says so rather than
+    // "stable" beside k_N = 1.0000. A little off it, the sides are named.
+    let search = DesignSearch::new(&Family::table2().uncertain_plant()).unwrap();
+    let m = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
+    let line = |lambda: f64| {
+        let (code, text, err) = cli_support::run_cli(&["worst", "--lambda", &lambda.to_string()]);
+        assert_eq!(code, 0, "{err}");
+        text.lines().last().unwrap().to_string()
+    };
+    let at = line(m);
+    assert!(at.contains("-> at the limit"), "{at}");
+    assert!(line(m * 1.01).ends_with("-> stable"), "{}", line(m * 1.01));
+    assert!(
+        line(m * 0.99).ends_with("-> UNSTABLE"),
+        "{}",
+        line(m * 0.99)
+    );
+}
