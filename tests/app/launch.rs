@@ -131,6 +131,18 @@ fn bad_files_are_refused_with_file_line_and_field() {
         e.contains(&format!("{}: line 3: field `lambda_s`", range.display())),
         "{e}"
     );
+    // A key the session does not have is refused as the lessons' are, with its line.
+    let unknown = temp(
+        "unknown.json",
+        "{\n  \"view\": \"Curves\",\n  \"lambda\": -5\n}\n",
+    );
+    let e = err(Some(&unknown), None, None);
+    assert!(
+        e.contains(&unknown.display().to_string())
+            && e.contains("unknown field `lambda`")
+            && e.contains("line 3"),
+        "{e}"
+    );
     let lesson = temp("bad-lesson.json", &LESSON.replace("\"view\"", "\"veiw\""));
     let e = err(None, None, Some(&lesson));
     assert!(
