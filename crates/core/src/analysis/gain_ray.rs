@@ -259,15 +259,49 @@ fn check_span(lo: f64, hi: f64, fs: &[&dyn Fn(f64) -> f64]) -> Result<(), Analys
     }
 }
 
+/// A gap of gains narrower than this, relative, is a boundary point, not an interval.
+const SLIVER_REL: f64 = 1e-12;
+
 /// Z(g) from Z(0+) and the crossings.
 fn unstable_roots(z0: usize, crossings: &[NominalCrossing], g: f64) -> i64 {
-    let mut z = z0 as i64;
-    for c in crossings {
-        if c.reach * g > 1.0 {
-            z += if c.destabilising { 2 } else { -2 };
+    RootCount::new(z0, crossings).at(g)
+}
+
+/// Z(g) for many gains: the crossings by reach, descending, with the running sum of their
+/// changes of Z, so that each gain costs a binary search (a family with a long delay has tens
+/// of thousands of crossings, and every gap of the gains asks once).
+struct RootCount {
+    z0: i64,
+    /// Reaches, descending.
+    reach: Vec<f64>,
+    /// change[i]: the change of Z from the crossings 0..=i.
+    change: Vec<i64>,
+}
+
+impl RootCount {
+    fn new(z0: usize, crossings: &[NominalCrossing]) -> Self {
+        let mut by_reach: Vec<&NominalCrossing> = crossings.iter().collect();
+        by_reach.sort_by(|a, b| b.reach.total_cmp(&a.reach));
+        let mut sum = 0;
+        let change = by_reach
+            .iter()
+            .map(|c| {
+                sum += if c.destabilising { 2 } else { -2 };
+                sum
+            })
+            .collect();
+        Self {
+            z0: z0 as i64,
+            reach: by_reach.iter().map(|c| c.reach).collect(),
+            change,
         }
     }
-    z
+
+    /// Z(g): Z(0+) plus the changes of the crossings with reach g > 1.
+    fn at(&self, g: f64) -> i64 {
+        let n = self.reach.partition_point(|&r| r * g > 1.0);
+        self.z0 + n.checked_sub(1).map_or(0, |i| self.change[i])
+    }
 }
 
 /// The gaps of (0, top) left by `blocked` (closed intervals of g, sorted, disjoint), kept where
@@ -275,6 +309,7 @@ fn unstable_roots(z0: usize, crossings: &[NominalCrossing], g: f64) -> i64 {
 fn stable_gaps(
     blocked: &[(f64, f64, Option<GainBoundary>, Option<GainBoundary>)],
     top: Option<f64>,
+    top_at: Option<GainBoundary>,
     stable: impl Fn(f64) -> bool,
 ) -> Vec<GainInterval> {
     let mut out = Vec::new();
@@ -286,7 +321,9 @@ fn stable_gaps(
             Some(h) => h * 0.5,
             None => lo * 2.0 + 1.0,
         };
-        if hi.is_none_or(|h| h > lo) && stable(inner) {
+        // A gap narrower than rounding is the boundary point of two blocked sets (a point
+        // box's one member reaching -1/g where the nominal's own top is): no gain there.
+        if hi.is_none_or(|h| h > lo * (1.0 + SLIVER_REL)) && stable(inner) {
             out.push(GainInterval {
                 lo,
                 hi,
@@ -308,7 +345,7 @@ fn stable_gaps(
         }
     }
     if top.is_none_or(|t| lo < t) {
-        push(lo, top, lo_at, None);
+        push(lo, top, lo_at, top_at);
     }
     out
 }
@@ -394,6 +431,55 @@ impl BoxTrace<'_> {
         self.interval_at(k, &self.at(w))
     }
 
+    /// The turns k that are **full** at a point: the box's whole lag window
+    /// [atan(w tau-), atan(w tau+)] crosses on them (alpha_a = atan(w tau-), alpha_b =
+    /// atan(w tau+)), k in [-A'/2 pi, -B'/2 pi] with A' and B' the residuals of the vertices
+    /// (tau+, theta-) and (tau-, theta+). Every full turn reaches the same interval
+    /// ([`BoxTrace::full_interval_at`]), and every other turn's interval lies inside it (its
+    /// angles inside the window), so a frequency with a full turn contributes that interval
+    /// alone. A box whose delay spread w (theta+ - theta-) exceeds 2 pi has about
+    /// w (theta+ - theta-) / 2 pi of them at once, all the same.
+    fn full_turns_at(&self, p: &TracePoint) -> (f64, f64) {
+        let b = &self.plant.param_box;
+        let a_full = p.psi - p.t_hi - p.w * b.theta.lo;
+        let b_full = p.psi - p.t_lo - p.w * b.theta.hi;
+        ((-a_full / TAU).ceil(), (-b_full / TAU).floor())
+    }
+
+    /// The interval every full turn reaches at a point:
+    /// [K- |C1|/w cos(atan(w tau+)), K+ |C1|/w cos(atan(w tau-))].
+    fn full_interval_at(&self, p: &TracePoint) -> (f64, f64) {
+        let g = plant_free_magnitude(self.c, p.w);
+        let b = &self.plant.param_box;
+        (b.k.lo * g * p.t_hi.cos(), b.k.hi * g * p.t_lo.cos())
+    }
+
+    /// The full turns' interval at w, None where no turn is full there.
+    fn full_interval(&self, w: f64) -> Option<(f64, f64)> {
+        let p = self.at(w);
+        let (lo, hi) = self.full_turns_at(&p);
+        (lo <= hi).then(|| self.full_interval_at(&p))
+    }
+
+    /// The member of a full turn reaching the full interval's upper or lower end at w.
+    fn full_member(&self, w: f64, upper: bool) -> Option<PlantParams> {
+        let (lo, hi) = self.full_turns_at(&self.at(w));
+        (lo <= hi)
+            .then(|| self.member(lo as i64, w, upper))
+            .flatten()
+    }
+
+    /// The turns whose intervals make up the trace at a point: one full turn where there is
+    /// one (it holds every other's interval), else every turn there (at most three: without
+    /// a full turn the residuals A and B are less than 2 pi + pi/2 apart).
+    fn turns_at(&self, p: &TracePoint, upper: f64, lower: f64) -> std::ops::RangeInclusive<i64> {
+        let (lo, hi) = self.full_turns_at(p);
+        if lo <= hi {
+            return lo as i64..=lo as i64;
+        }
+        turns(&[upper], &[lower])
+    }
+
     /// The member reaching the interval's upper (`upper`) or lower end of turn k at w.
     fn member(&self, k: i64, w: f64, upper: bool) -> Option<PlantParams> {
         let (a, bb) = self.angles(k, w)?;
@@ -456,8 +542,7 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     let mut crossings: Vec<NominalCrossing> = Vec::new();
     let mut scanned = w_lo;
     let mut w_end = (w_d * 2.0).max(w_lo * 10.0).min(w_df.max(w_d * 2.0));
-    let nominal_stable =
-        |crossings: &[NominalCrossing], g: f64| unstable_roots(z0, crossings, g) == 0;
+    let nominal_stable = |count: &RootCount, g: f64| count.at(g) == 0;
     let mut nominal_intervals;
     let mut decades = 0;
     loop {
@@ -477,7 +562,8 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
                 (1.0 / c.reach, 1.0 / c.reach, Some(at), Some(at))
             })
             .collect();
-        nominal_intervals = stable_gaps(&blocked, None, |g| nominal_stable(&crossings, g));
+        let count = RootCount::new(z0, &crossings);
+        nominal_intervals = stable_gaps(&blocked, None, None, |g| nominal_stable(&count, g));
         let top = nominal_intervals.last().map(|i| i.hi);
         let done = match top {
             None => true,
@@ -495,6 +581,8 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
         None => Some(0.0),
         Some(i) => i.hi,
     };
+    // The nominal's own crossing at g_top bounds the box's last interval there.
+    let g_top_at = nominal_intervals.last().and_then(|i| i.hi_at);
     // The box's trace on the negative real axis, for x >= 1/g_top.
     let trace = BoxTrace {
         plant,
@@ -518,11 +606,38 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     );
     let mut open: BTreeMap<i64, Run> = BTreeMap::new();
     let mut closed: Vec<(i64, Run, bool)> = Vec::new();
+    // The turns full over a whole step, traced together as one run of the full interval
+    // ([`BoxTrace::full_turns_at`]): a turn one away from the full range at either end of
+    // the step is traced on its own (the residuals move by less than 2 pi across a step).
+    let mut full_open: Option<Run> = None;
+    let mut full_closed: Vec<(Run, bool)> = Vec::new();
     let last = grid.len() - 1;
     for i in 0..last {
         let ((wa, pa, [aa, ba]), (wb, pb, [ab, bb])) = (grid[i], grid[i + 1]);
         let mut continued: Vec<i64> = Vec::new();
-        for k in turns(&[aa, ab], &[ba, bb]) {
+        let ((a_lo, a_hi), (b_lo, b_hi)) = (trace.full_turns_at(&pa), trace.full_turns_at(&pb));
+        let deep = (a_lo.max(b_lo) + 1.0, a_hi.min(b_hi) - 1.0);
+        let all = turns(&[aa, ab], &[ba, bb]);
+        let traced: Vec<i64> = if deep.0 <= deep.1 {
+            let (d_lo, d_hi) = (deep.0 as i64, deep.1 as i64);
+            let run = full_open.get_or_insert_with(|| Run {
+                samples: Vec::new(),
+                from_start: i == 0,
+            });
+            for p in [pa, pb] {
+                if run.samples.last().is_none_or(|s| s.0 < p.w) {
+                    let (lo, hi) = trace.full_interval_at(&p);
+                    run.samples.push((p.w, lo, hi));
+                }
+            }
+            (*all.start()..d_lo).chain(d_hi + 1..=*all.end()).collect()
+        } else {
+            if let Some(r) = full_open.take() {
+                full_closed.push((r, false));
+            }
+            all.collect()
+        };
+        for k in traced {
             let shift = TAU * k as f64;
             let mut points: Vec<TracePoint> = vec![pa, pb];
             for (fa, fb, f) in [
@@ -595,11 +710,32 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     for (k, r) in std::mem::take(&mut open) {
         closed.push((k, r, true));
     }
+    full_closed.extend(full_open.map(|r| (r, true)));
     let mut reach: Vec<ReachInterval> = closed
         .into_iter()
         .filter(|(_, r, _)| !r.samples.is_empty())
-        .map(|(k, r, to_end)| run_reach(&trace, k, &r, to_end))
+        .map(|(k, r, to_end)| {
+            run_reach(
+                &|w| trace.interval(k, w),
+                &|w, upper| trace.member(k, w, upper),
+                &r,
+                to_end,
+            )
+        })
         .collect();
+    reach.extend(
+        full_closed
+            .into_iter()
+            .filter(|(r, _)| !r.samples.is_empty())
+            .map(|(r, to_end)| {
+                run_reach(
+                    &|w| trace.full_interval(w),
+                    &|w, upper| trace.full_member(w, upper),
+                    &r,
+                    to_end,
+                )
+            }),
+    );
     reach.sort_by(|a, b| a.lo.total_cmp(&b.lo));
     let reach = merge_reach(reach);
     // Blocked gains: [1/hi, 1/lo] for each component, ascending in g.
@@ -630,7 +766,10 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
     blocked.sort_by(|a, b| a.0.total_cmp(&b.0));
     let robust_intervals = match g_top {
         Some(g) if g <= 0.0 => Vec::new(),
-        _ => stable_gaps(&blocked, g_top, |g| nominal_stable(&crossings, g)),
+        _ => {
+            let count = RootCount::new(z0, &crossings);
+            stable_gaps(&blocked, g_top, g_top_at, |g| nominal_stable(&count, g))
+        }
     };
     Ok(GainRay {
         controller: *c1,
@@ -679,10 +818,17 @@ pub fn member_crossings(
 }
 
 /// The component [min lo, max hi] a run covers, its extremes refined by golden sections.
-fn run_reach(trace: &BoxTrace, k: i64, run: &Run, to_end: bool) -> ReachInterval {
+/// `interval` is the run's interval at w (None off the run), `member` the member reaching its
+/// upper (true) or lower end at w.
+fn run_reach(
+    interval: &dyn Fn(f64) -> Option<(f64, f64)>,
+    member: &dyn Fn(f64, bool) -> Option<PlantParams>,
+    run: &Run,
+    to_end: bool,
+) -> ReachInterval {
     let s = &run.samples;
-    let hi_f = |w: f64| trace.interval(k, w).map_or(f64::NEG_INFINITY, |v| v.1);
-    let lo_f = |w: f64| trace.interval(k, w).map_or(f64::NEG_INFINITY, |v| -v.0);
+    let hi_f = |w: f64| interval(w).map_or(f64::NEG_INFINITY, |v| v.1);
+    let lo_f = |w: f64| interval(w).map_or(f64::NEG_INFINITY, |v| -v.0);
     let refine = |f: &dyn Fn(f64) -> f64, idx: usize| -> (f64, f64) {
         let mut best = (s[idx].0, f(s[idx].0));
         if s.len() >= 2 {
@@ -706,10 +852,10 @@ fn run_reach(trace: &BoxTrace, k: i64, run: &Run, to_end: bool) -> ReachInterval
         lo: if to_end { 0.0 } else { -neg_lo },
         hi: (!run.from_start).then_some(hi),
         lo_at: (!to_end)
-            .then(|| trace.member(k, w_lo, false).map(|q| (w_lo, q)))
+            .then(|| member(w_lo, false).map(|q| (w_lo, q)))
             .flatten(),
         hi_at: (!run.from_start)
-            .then(|| trace.member(k, w_hi, true).map(|q| (w_hi, q)))
+            .then(|| member(w_hi, true).map(|q| (w_hi, q)))
             .flatten(),
     }
 }
@@ -817,7 +963,7 @@ pub fn member_reaching(
     let b = &plant.param_box;
     let mut best: Option<(f64, f64, i64)> = None;
     for &(w, p, [upper, lower]) in &grid {
-        for k in turns(&[upper], &[lower]) {
+        for k in trace.turns_at(&p, upper, lower) {
             if let Some((lo, hi)) = trace.interval_at(k, &p)
                 && lo <= x
                 && x <= hi
