@@ -33,9 +33,14 @@
 //!   perturbation point (Eq. 33); where the box is not robust, among that one, the member through
 //!   -1 and the members at the ends of the trace's component holding 1, the one whose rightmost
 //!   closed-loop pole lies farthest right (Newton on the characteristic quasi-polynomial,
-//!   checked by the argument principle); on a tie (poles within 1e-9 of their size, often one
-//!   member reached both ways) a member of the trace, as the lambda path names the box's
-//!   critical member below lambda_min. Members on an edge are named by it
+//!   checked by the argument principle); on a tie (poles within 1e-9 of their size) a member
+//!   of the trace, as the lambda path names the box's critical member below lambda_min, unless
+//!   it is the critical perturbation's member itself (one member reached both ways), which is
+//!   then reported at the k_N peak. A member of the trace is reported at its own crossing of
+//!   the negative real axis on the wrong side of -1 nearest its pole
+//!   ([`super::worst::crossing_near_pole`]), the nominal as [`WorstKind::Nominal`]; where none
+//!   of these is unstable to rounding the box's vertices and members beside -1 are searched
+//!   ([`super::worst::unstable_member`]). Members on an edge are named by it
 //!   ([`EdgeId::of_member`]), as the lambda path names them, vertices alike.
 //! * The margins of the box: the gain margin is the robust gain margin; Ms = max 1/dist(-1, V),
 //!   Mt = max |z/(1 + z)| over V, the phase margin min over the members' gain crossovers of
@@ -80,7 +85,7 @@ use super::margins::{
     ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
 };
 use super::poles::{RightmostPole, rightmost_pole};
-use super::worst::cpr_member;
+use super::worst::{cpr_member, crossing_near_pole, unstable_member};
 use super::{
     AnalysisError, CRITICAL_POINT, EdgeId, FrequencyAnalysis, ValueSet, Verdict, Verdicts,
     WorstKind, WorstMember,
@@ -685,13 +690,17 @@ fn analyse_on(
         // (k_N there is at least the vertex's ratio, the vertex being in V).
         let isolated = extra.iter().map(|v| (v.0, pick(v)));
         let crossings = crossovers.iter().filter(|_| cdt).map(|&w| (w, f(w)));
-        let on_line = events
-            .iter()
-            .filter(|_| cdt)
-            .map(|&(w, v)| (w, f(w).max(v)));
-        for (w, v) in isolated.chain(crossings).chain(on_line) {
+        let mut member = None;
+        for (w, v) in isolated.chain(crossings) {
             if v > best.1 {
                 best = (w, v);
+            }
+        }
+        for &(w, v, q) in events.iter().filter(|_| cdt) {
+            let read = f(w);
+            if v.max(read) > best.1 {
+                best = (w, v.max(read));
+                member = (v > read).then_some(q);
             }
         }
         // Still rising at the lowest frequency: the w -> 0 limit in closed form, reported at
@@ -701,17 +710,20 @@ fn analyse_on(
             && limit >= best.1
         {
             best = (0.0, limit);
+            member = None;
         }
-        if let Some((w, _)) = event {
-            let v = f(w).max(1.0);
-            if v > best.1 {
-                best = (w, v);
+        if let Some((w, q)) = event {
+            let read = f(w);
+            if read.max(1.0) > best.1 {
+                best = (w, read.max(1.0));
+                member = (1.0 > read).then_some(q);
             }
         }
         Peak {
             value: best.1,
             omega_rad_s: best.0,
             range_rad_s,
+            member,
         }
     };
     let (disk_peak, cdt_peak) = join(
@@ -828,7 +840,16 @@ impl ControllerAnalysis {
             None => self.peaks.cdt.range_rad_s[0],
         };
         let at = FrequencyAnalysis::with_controller(plant, c, w);
-        let (edge, q) = cpr_member(&at.value_set, &at.cpr);
+        let (edge, q) = match self.peaks.cdt.member.filter(|_| omega_rad_s.is_none()) {
+            // The member an isolated frequency gave the peak (the value set, read at that
+            // frequency again, misses it to rounding).
+            Some(q) => EdgeId::of_member(&plant.param_box, &q),
+            None => cpr_member(&at.value_set, &at.cpr),
+        };
+        let peak_k_n = match self.peaks.cdt.member.filter(|_| omega_rad_s.is_none()) {
+            Some(_) => self.peaks.cdt.value,
+            None => at.cpr.k_n,
+        };
         let range = self.ray.omega_range_rad_s;
         // The critical perturbation's member first, then (where the box is not robust) the
         // other candidates; their poles on the threads there are, compared in this order.
@@ -875,12 +896,32 @@ impl ControllerAnalysis {
         let cpr_re = best.4.pole.re - POLE_TIE_REL * best.4.pole.norm();
         if let Some((wc, qc, edge, pole)) = farthest
             && pole.pole.re >= cpr_re
+            && (qc != q || !best.4.pole.re.is_finite())
         {
             best = (wc, qc, edge, WorstKind::NegativeAxisReach, pole);
         }
-        let (w_worst, q, edge, kind, pole) = best;
+        let (mut w_worst, q, edge, mut kind, pole) = best;
+        let not_robust = omega_rad_s.is_none() && !self.verdicts.cdt.is_robust();
+        if kind == WorstKind::NegativeAxisReach {
+            if q == plant.nominal {
+                kind = WorstKind::Nominal;
+            }
+            // Reported where its own loop passes the critical point on the wrong side, not at
+            // the frequency the trace's end was reached at (a gain other than 1).
+            if let Some(wc) = crossing_near_pole(c, &q, range, &pole) {
+                w_worst = wc;
+            }
+        }
+        let destabilising = WorstMember::new(w, q, edge, kind, 0.0, pole.pole, true).destabilising;
+        if not_robust
+            && !destabilising
+            && let Some(m) = unstable_member(plant, c, range)
+            && m.rightmost_pole.re > pole.pole.re
+        {
+            return Ok(m);
+        }
         let k_n = if w_worst == w {
-            at.cpr.k_n
+            peak_k_n
         } else {
             FrequencyAnalysis::with_controller(plant, c, w_worst)
                 .cpr

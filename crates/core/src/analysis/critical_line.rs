@@ -22,7 +22,7 @@ const EVENT_SOLVE_FRACTION: f64 = 0.5;
 /// For a box with one parameter uncertain at most, the frequencies in `range` where the loop
 /// of one of the box's vertices, L(jw, q) = C(jw) p(jw, q), lies on the critical half-line
 /// from L0 toward -1, each with the ratio z = (L(jw, q) - L0) / (-1 - L0) there (real and
-/// > 0): (w, |L(jw, q) - L0| / |1 + L0|).
+/// > 0): (w, |L(jw, q) - L0| / |1 + L0|, q).
 ///
 /// Such a value set is a curve (an arc of a circle for theta or tau alone, a radial segment
 /// for K alone) from one vertex's image to the other's, and k_N(w) > 0 only in windows where
@@ -46,7 +46,7 @@ pub(crate) fn critical_line_events(
     plant: &UncertainPlant,
     c: &Controller,
     range: [f64; 2],
-) -> Vec<(f64, f64)> {
+) -> Vec<(f64, f64, PlantParams)> {
     let (n, b) = (&plant.nominal, &plant.param_box);
     let uncertain = [b.k, b.tau, b.theta].iter().filter(|i| i.lo < i.hi).count();
     let [lo, hi] = range;
@@ -123,7 +123,7 @@ pub(crate) fn critical_line_events(
         let w = root(|w| ratios(w)[i].1, a, b, ha, Midpoint::Geometric);
         let zw = ratios(w)[i].0;
         if zw.re > 0.0 && zw.is_finite() {
-            out.push((w, zw.norm()));
+            out.push((w, zw.norm(), vertices[i]));
         }
     }
     out.sort_by(|x, y| x.0.total_cmp(&y.0));

@@ -82,6 +82,11 @@ pub struct Peak {
     /// The frequency range the search covered, rad/s.
     #[serde(skip)]
     pub range_rad_s: [f64; 2],
+    /// The member attaining the peak where an isolated frequency set it above the value set's
+    /// own reading there (a thin box's vertex on the critical line, a member through -1); None
+    /// where the critical perturbation's member does.
+    #[serde(skip)]
+    pub member: Option<crate::model::PlantParams>,
 }
 
 /// max_w |T0| l and max_w k_N at one lambda.
@@ -381,6 +386,7 @@ impl DesignSearch {
         let low_limit = extend_below_until_flat(&mut samples, &value);
         let range_rad_s = [samples[0].0.min(lo), samples[samples.len() - 1].0.max(hi)];
         let mut best = refine_maxima(&samples, value);
+        let mut member = None;
         if low_limit {
             let limit = self.low_frequency_limit(test, lambda_s);
             if limit >= best.1 {
@@ -398,10 +404,12 @@ impl DesignSearch {
             // than any grid ([`critical_line_events`]): k_N there is at least the vertex's ratio.
             let c = ImcPd::design(&self.plant.nominal, lambda_s).map(|d| Controller::imc_pd(&d));
             let range = [lo, samples[samples.len() - 1].0.max(hi)];
-            for (w, v) in c.map_or(Vec::new(), |c| critical_line_events(&self.plant, &c, range)) {
-                let v = value(w).max(v);
-                if v > best.1 {
-                    best = (w, v);
+            for (w, v, q) in c.map_or(Vec::new(), |c| critical_line_events(&self.plant, &c, range))
+            {
+                let read = value(w);
+                if v.max(read) > best.1 {
+                    best = (w, v.max(read));
+                    member = (v > read).then_some(q);
                 }
             }
         }
@@ -418,12 +426,14 @@ impl DesignSearch {
             let v = value(w).max(1.0);
             if v > best.1 {
                 best = (w, v);
+                member = None;
             }
         }
         Peak {
             value: best.1,
             omega_rad_s: best.0,
             range_rad_s,
+            member,
         }
     }
 

@@ -13,13 +13,21 @@
 //!   is unstable for lambda < x_0 = lambda_min (CDT) and has a pole on the imaginary axis at
 //!   lambda = lambda_min. The CPR member need not be unstable itself (its point lies beyond -1
 //!   on the critical line, not on the real axis).
+//! * Below the nominal limit (lambda <= 2 theta0/pi) the nominal itself is unstable: of the CPR
+//!   member, the critical member and the nominal, the one whose rightmost pole lies farthest
+//!   right. Where every member so found is stable to rounding (a pole on the axis to the last
+//!   digit), the box's vertices and members passing just beside -1 are searched
+//!   ([`unstable_member`]). So where the box is not robust the worst member is unstable.
 //! * The member's rightmost closed-loop pole comes from [`crate::analysis::poles`], checked by
 //!   the argument principle; `destabilising` says whether it lies in the right half-plane.
 
+use super::controller::LoopPhase;
+use super::controller_analysis::member_pole;
 use super::design::{DesignSearch, Peak, RobustnessTest};
+use super::gain_ray::{member_crossings, member_reaching};
 use super::poles::{RightmostPole, imc_pd_hints, rightmost_pole};
 use super::{AnalysisError, Cpr, EdgeId, FrequencyAnalysis, ValueSet};
-use crate::model::{Controller, ImcPd, PlantParams};
+use crate::model::{Controller, ImcPd, PlantParams, UncertainPlant};
 use num_complex::Complex64;
 use serde::Serialize;
 
@@ -31,6 +39,13 @@ pub enum WorstKind {
     CriticalPerturbation,
     /// The box point reaching farthest out on the negative real axis (below lambda_min CDT).
     NegativeAxisReach,
+    /// The nominal plant: its own closed loop is unstable, and no member's pole lies further
+    /// right.
+    Nominal,
+    /// The member with the rightmost closed-loop pole among the box's vertices and the members
+    /// whose loops pass near -1 ([`unstable_member`]), where the members chosen above are
+    /// stable to rounding.
+    RightmostPole,
 }
 
 /// The worst member of the box under one controller: the IMC-PD of a lambda ([`worst_member`],
@@ -74,7 +89,7 @@ pub fn worst_member(
             );
         }
     };
-    worst_at(search, &controller, w, false)
+    worst_at(search, &controller, w, None)
 }
 
 /// The box point at the critical perturbation point `cpr` of `vs` and its edge (the nominal and
@@ -110,35 +125,124 @@ pub fn worst_at_peak(
     } else {
         peak.range_rad_s[0]
     };
-    worst_at(search, &controller, w, true)
+    worst_at(search, &controller, w, Some(peak))
 }
 
 fn worst_at(
     search: &DesignSearch,
     controller: &ImcPd,
     w: f64,
-    at_peak: bool,
+    peak: Option<&Peak>,
 ) -> Result<WorstMember, AnalysisError> {
     let plant = search.plant();
     let at = FrequencyAnalysis::new(plant, controller, w);
-    let (edge, plant_q) = cpr_member(&at.value_set, &at.cpr);
+    // The member an isolated frequency gave the peak, where the value set read there again
+    // misses it to rounding (a thin box's vertex on the critical line).
+    let (edge, plant_q, k_n) = match peak.and_then(|p| p.member.map(|q| (p.value, q))) {
+        Some((value, q)) => {
+            let (edge, q) = EdgeId::of_member(&plant.param_box, &q);
+            (edge, q, value)
+        }
+        None => {
+            let (edge, q) = cpr_member(&at.value_set, &at.cpr);
+            (edge, q, at.cpr.k_n)
+        }
+    };
     let hints = imc_pd_hints(&plant_q, controller, Some(w));
     let pole = rightmost_pole(&Controller::imc_pd(controller), &plant_q, &hints);
-    let mut worst = member(
-        w,
-        plant_q,
-        edge,
-        WorstKind::CriticalPerturbation,
-        at.cpr.k_n,
-        pole,
-    );
-    if at_peak
-        && search.verdicts(controller.lambda_s).cdt == super::Verdict::NotRobust
-        && let Some(critical) = critical_member(search, controller)
+    let mut worst = member(w, plant_q, edge, WorstKind::CriticalPerturbation, k_n, pole);
+    let verdict = search.verdicts(controller.lambda_s).cdt;
+    let Some(range) = peak
+        .map(|p| p.range_rad_s)
+        .filter(|_| verdict != super::Verdict::Robust)
+    else {
+        return Ok(worst);
+    };
+    // Not robust: a member that is unstable. The box's critical member is, below lambda_min
+    // (CDT) and above the nominal limit; below the nominal limit the nominal is, and the
+    // member whose pole lies farthest right of the three is taken.
+    let c = Controller::imc_pd(controller);
+    let critical = critical_member(search, controller);
+    if verdict == super::Verdict::NominalUnstable {
+        let n = plant.nominal;
+        let pole = member_pole(&c, &n, range, w);
+        let nominal = member(w, n, None, WorstKind::Nominal, at.cpr.k_n, pole);
+        for m in critical.into_iter().chain([nominal]) {
+            if m.rightmost_pole.re > worst.rightmost_pole.re {
+                worst = m;
+            }
+        }
+    } else if let Some(m) = critical {
+        worst = m;
+    }
+    if !worst.destabilising
+        && let Some(m) = unstable_member(plant, &c, range)
+        && m.rightmost_pole.re > worst.rightmost_pole.re
     {
-        worst = critical;
+        worst = m;
     }
     Ok(worst)
+}
+
+/// Where the box is not robust and the members found by construction are stable to rounding
+/// (a pole on the axis itself, a crossing at -1 to the last digit): the member with the
+/// rightmost closed-loop pole among the box's vertices and the members whose loops under `c`
+/// pass through -x of the negative real axis for x = 1 +- 1e-2 and 1 +- 1e-4 (the trace's
+/// deepest frequency, [`member_reaching`]): past a crossing of -1 one of each pair has a pole
+/// to the right of the axis. Reported at its crossing of the axis beyond -1 nearest that pole
+/// ([`crossing_near_pole`]). None where no candidate's pole is right of the axis.
+pub(crate) fn unstable_member(
+    plant: &UncertainPlant,
+    c: &Controller,
+    range: [f64; 2],
+) -> Option<WorstMember> {
+    let b = &plant.param_box;
+    let mut candidates: Vec<(f64, PlantParams)> = Vec::new();
+    for x in [1.0 + 1e-2, 1.0 - 1e-2, 1.0 + 1e-4, 1.0 - 1e-4] {
+        candidates.extend(member_reaching(plant, c, x, range));
+    }
+    for k in b.k.bounds() {
+        for tau in b.tau.bounds() {
+            for theta in b.theta.bounds() {
+                let q = PlantParams::new(k, tau, theta);
+                candidates.push((f64::NAN, q));
+            }
+        }
+    }
+    let (w, q, pole) = candidates
+        .into_iter()
+        .map(|(w, q)| {
+            let hint = if w.is_finite() { w } else { range[0] };
+            (w, q, member_pole(c, &q, range, hint))
+        })
+        .filter(|(_, _, p)| p.pole.re.is_finite())
+        .max_by(|a, b| a.2.pole.re.total_cmp(&b.2.pole.re))?;
+    let w =
+        crossing_near_pole(c, &q, range, &pole).unwrap_or(if w.is_finite() { w } else { range[0] });
+    let (edge, q) = EdgeId::of_member(b, &q);
+    let k_n = FrequencyAnalysis::with_controller(plant, c, w).cpr.k_n;
+    let m = member(w, q, edge, WorstKind::RightmostPole, k_n, pole);
+    m.destabilising.then_some(m)
+}
+
+/// The frequency nearest (in ratio) to the imaginary part of member `q`'s rightmost pole `pole`
+/// where its loop under `c` crosses the negative real axis on the side of -1 that leaves a root
+/// pair right of the axis at gain 1 ([`super::gain_ray`]: a falling phase beyond -1, a rising
+/// one inside it): where its Nyquist curve passes the critical point on the wrong side. None
+/// where it has no such crossing in `range`.
+pub(crate) fn crossing_near_pole(
+    c: &Controller,
+    q: &PlantParams,
+    range: [f64; 2],
+    pole: &RightmostPole,
+) -> Option<f64> {
+    let phase = LoopPhase::new(c);
+    let target = pole.pole.im.abs().max(range[0]);
+    member_crossings(c, &phase, q, range[0], range[1])
+        .into_iter()
+        .filter(|x| x.destabilising == (x.reach >= 1.0))
+        .map(|x| x.omega_rad_s)
+        .min_by(|a, b| (a / target).ln().abs().total_cmp(&(b / target).ln().abs()))
 }
 
 fn member(
