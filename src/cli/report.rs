@@ -136,12 +136,15 @@ pub struct AnalyzeReport {
 }
 
 /// A robust gain margin: its value (null: infinite) and the member and frequency that set it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GainMarginReport {
     /// The factor (null: infinite).
     pub value: Option<f64>,
     pub omega_rad_s: Option<f64>,
     pub plant: Option<PlantParams>,
+    /// Why it is not an ordinary factor > 1 set by its member (absent where it is one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 impl From<&RobustGainMargin> for GainMarginReport {
@@ -150,6 +153,7 @@ impl From<&RobustGainMargin> for GainMarginReport {
             value: m.value,
             omega_rad_s: m.omega_rad_s,
             plant: m.plant,
+            reason: m.reason().map(|r| r.to_string()),
         }
     }
 }

@@ -428,6 +428,23 @@ impl<'a> Lattice<'a> {
         usize::try_from(k).ok().and_then(|k| c.frames().get(k))
     }
 
+    /// Refuses a range whose lattice (with the family's grid) has more than [`MAX_POINTS`]
+    /// points: the peaks and margins would read only part of it.
+    fn check_points(&self, [lo, hi]: [f64; 2]) -> Result<(), AnalysisError> {
+        let index = |w: f64| (w.ln() - self.ln_lo) / self.step;
+        let (a, b) = (index(lo).min(0.0), index(hi).max(self.len as f64));
+        let needed = b - a + 1.0;
+        if needed.is_finite() && needed <= MAX_POINTS as f64 {
+            Ok(())
+        } else {
+            Err(AnalysisError::TooLarge {
+                what: super::Work::LatticePoints,
+                needed,
+                limit: MAX_POINTS as f64,
+            })
+        }
+    }
+
     /// The indices covering [lo, hi] (one step beyond each end at most).
     fn indices(&self, [lo, hi]: [f64; 2]) -> std::ops::RangeInclusive<i64> {
         let index = |w: f64| (w.ln() - self.ln_lo) / self.step;
@@ -615,6 +632,8 @@ fn analyse_on(
     // The lattice over the peaks' range, and over the cache's grid for the curves: read while
     // the gain ray is computed (it needs neither).
     let range = peak_range_on(lattice.ends, plant, c);
+    let margin_range = margin_range_rad_s(plant, c, range);
+    lattice.check_points([margin_range[0].min(range[0]), range[1]])?;
     let (in_range, top) = lattice.peak_indices(range);
     let n_cached = match (curves, lattice.cache) {
         (true, Some(cache)) => cache.grid.len() as i64,
@@ -759,7 +778,7 @@ fn analyse_on(
         ray,
         event,
         omega_range_rad_s,
-        margin_range_rad_s: margin_range_rad_s(plant, c, range),
+        margin_range_rad_s: margin_range,
     };
     Ok((analysis, curve_points))
 }
@@ -995,11 +1014,7 @@ impl ControllerAnalysis {
             value: m.value,
             omega_rad_s: m.omega_rad_s,
             plant: m.plant,
-            reason: match (m.robust, m.value) {
-                (true, None) => Some(MarginReason::NoDestabilisingGain),
-                (true, _) => None,
-                (false, _) => Some(MarginReason::GainBelowOne),
-            },
+            reason: m.reason(),
         };
         // The lattice over the range, each frame with the disk's cheap bounds: a frequency
         // whose bound cannot beat the best value so far, or whose disk (which holds V) misses

@@ -251,11 +251,18 @@ const MAX_PHASE_RAD: f64 = 2e5;
 
 fn check_span(lo: f64, hi: f64, fs: &[&dyn Fn(f64) -> f64]) -> Result<(), AnalysisError> {
     let decades = (hi / lo).log10();
+    if !(decades.is_finite() && decades <= MAX_SPAN_DECADES) {
+        return Err(AnalysisError::BadScales { decades });
+    }
     let turned = fs.iter().map(|f| (f(hi) - f(lo)).abs()).fold(0.0, f64::max);
-    if decades.is_finite() && decades <= MAX_SPAN_DECADES && turned <= MAX_PHASE_RAD {
+    if turned <= MAX_PHASE_RAD {
         Ok(())
     } else {
-        Err(AnalysisError::BadScales { decades })
+        Err(AnalysisError::TooLarge {
+            what: super::Work::PhaseRad,
+            needed: turned,
+            limit: MAX_PHASE_RAD,
+        })
     }
 }
 
@@ -875,6 +882,20 @@ fn merge_reach(sorted: Vec<ReachInterval>) -> Vec<ReachInterval> {
         }
     }
     out
+}
+
+impl RobustGainMargin {
+    /// Why the margin is not an ordinary factor > 1 with its member: infinite (no larger gain
+    /// makes a member unstable), or not robust (the value, <= 1, is the factor the gains must
+    /// shrink by, 0 where no smaller gain is robust either); None where it is one.
+    pub fn reason(&self) -> Option<super::margins::MarginReason> {
+        use super::margins::MarginReason;
+        match (self.robust, self.value) {
+            (true, None) => Some(MarginReason::NoDestabilisingGain),
+            (true, Some(_)) => None,
+            (false, _) => Some(MarginReason::GainBelowOne),
+        }
+    }
 }
 
 impl GainRay {

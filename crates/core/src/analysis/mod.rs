@@ -222,7 +222,8 @@ pub enum AnalysisError {
     BadScales { decades: f64 },
     #[error(
         "lambda = {lambda_s} s is outside the range this family supports, [{lo:.3e}, {hi:.3e}] s \
-         (1e-6 to 1e6 times its slowest time constant max(tau+, theta+, tau0))"
+         (from the smaller of 1e-6 times its slowest time constant max(tau+, theta+, tau0) and \
+         the nominal stability limit 2 theta0/pi, to 1e6 times that time constant)"
     )]
     LambdaOutOfRange { lambda_s: f64, lo: f64, hi: f64 },
     #[error(
@@ -230,6 +231,11 @@ pub enum AnalysisError {
          the family's gains and time constants are too far apart (K+/K0 = {ratio:e})"
     )]
     GainRatioOverflow { ratio: f64 },
+    #[error(
+        "{what} would need {needed:.3e} (at most {limit:.3e}): the family's time scales and the \
+         design's are too far apart for one analysis"
+    )]
+    TooLarge { what: Work, needed: f64, limit: f64 },
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
     #[error(transparent)]
@@ -238,6 +244,26 @@ pub enum AnalysisError {
     Region(#[from] RegionError),
     #[error("cancelled")]
     Cancelled,
+}
+
+/// A search's budget that an input can exceed ([`AnalysisError::TooLarge`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Work {
+    /// The loop phase a scan of the negative real axis turns through, rad (its grid has a
+    /// point per 0.5 rad).
+    PhaseRad,
+    /// The points of the frequency lattice the peaks and the margins are read on.
+    LatticePoints,
+}
+
+impl std::fmt::Display for Work {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Work::PhaseRad => "the scan of the loop's phase over its frequencies (rad)",
+            Work::LatticePoints => "the frequency lattice of the peaks and margins (points)",
+        })
+    }
 }
 
 impl From<crate::cancel::Cancelled> for AnalysisError {
