@@ -127,3 +127,126 @@ fn bad_values_name_their_flag() {
         );
     }
 }
+
+/// A family CSV of `rows` (K, tau, theta) in this test's temporary folder.
+fn family_file(name: &str, rows: &[(f64, f64, f64)]) -> String {
+    let mut text = String::from("label,K,tau,theta\n");
+    for (i, (k, tau, theta)) in rows.iter().enumerate() {
+        text.push_str(&format!("m{i},{k},{tau},{theta}\n"));
+    }
+    cli_support::temp_file("cli_worst", name, &text)
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+#[test]
+fn lambda_min_is_a_lambda_the_cli_accepts() {
+    // A 1e-4 s delay beside a 2967 s lag: lambda_min (6.9e-5 s) lies far below 1e-6 times
+    // the lag.
+    let rows: Vec<_> = [
+        0.0026883325963811397,
+        0.0025852633256898357,
+        0.002774617558464142,
+    ]
+    .iter()
+    .map(|&k| (k, 2967.021376364459, 0.00010357941464817505))
+    .collect();
+    let f = family_file("lambda_min.csv", &rows);
+    let v = json(&["analyze", "--family", &f, "--json"]);
+    for test in ["disk", "cdt"] {
+        let l = v["lambda_min"][test].as_f64().unwrap();
+        let at = json(&[
+            "analyze",
+            "--family",
+            &f,
+            "--lambda",
+            &l.to_string(),
+            "--json",
+        ]);
+        assert_eq!(at["controller"]["lambda"].as_f64(), Some(l), "{test}");
+    }
+}
+
+#[test]
+fn every_finite_gain_margin_names_its_member_or_a_reason() {
+    // A one-member box under a slow PI: the margin's end is the nominal's own crossing.
+    let f = family_file(
+        "one.csv",
+        &[(28.745423479271885, 7.015679356903424, 8.985765566032507)],
+    );
+    let m = json(&[
+        "margins",
+        "--family",
+        &f,
+        "--controller",
+        "pi",
+        "--kp",
+        "0.00012436739954923634",
+        "--ki",
+        "2.6682730187660474e-07",
+        "--json",
+    ]);
+    let g = &m["gain_margin"];
+    assert!(g["value"].as_f64().is_some_and(f64::is_finite), "{g}");
+    assert!(
+        g["omega_rad_s"].as_f64().is_some() && g["plant"].is_object(),
+        "{g}"
+    );
+    // Not robust with no robust gain below 1: the value 0 comes with its reason.
+    let taus = [
+        0.0003886824868075592,
+        0.0039770731349316685,
+        0.0024044305728849803,
+    ];
+    let rows: Vec<_> = taus
+        .iter()
+        .map(|&t| (0.014084833385668237, t, 0.0002519037404288065))
+        .collect();
+    let f = family_file("tau_only.csv", &rows);
+    let a = json(&[
+        "analyze",
+        "--family",
+        &f,
+        "--controller",
+        "pid",
+        "--kp",
+        "509.99976",
+        "--kd",
+        "0.49452",
+        "--ki",
+        "131765.761165546",
+        "--tf",
+        "1.7523518869941077e-05",
+        "--json",
+    ]);
+    let g = &a["robust_gain_margin"];
+    if g["omega_rad_s"].is_null() {
+        assert!(g["reason"].is_string(), "{g}");
+    }
+    // A point box: one interval, no zero-width one beside it.
+    let f = family_file("point.csv", &[(1.0, 0.1, 0.1)]);
+    let a = json(&[
+        "analyze",
+        "--family",
+        &f,
+        "--controller",
+        "pd",
+        "--kp",
+        "1",
+        "--kd",
+        "0.1",
+        "--json",
+    ]);
+    for i in a["robust_gain_intervals"].as_array().unwrap() {
+        let (lo, hi) = (i[0].as_f64().unwrap(), i[1].as_f64());
+        assert!(hi.is_none_or(|h| h > lo * (1.0 + 1e-12)), "{a}");
+    }
+}
+
+#[test]
+fn worst_below_the_nominal_limit_is_unstable() {
+    let v = json(&["worst", "--lambda", "0.05", "--json"]);
+    assert_eq!(v["destabilising"], true, "{v}");
+    assert!(v["rightmost_pole"]["re"].as_f64().unwrap() > 0.0, "{v}");
+}

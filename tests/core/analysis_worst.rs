@@ -416,3 +416,297 @@ fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
     let q = PlantParams::new(2.0, 0.1, 0.1);
     assert_eq!(EdgeId::of_member(&point, &q), (None, q));
 }
+
+/// The right half-plane roots of member `q`'s closed loop under `c`, by the argument principle
+/// (a winding count, independent of the Newton search the worst member's pole comes from).
+fn unstable_roots(c: &robust_servo_core::model::Controller, q: &PlantParams) -> Option<usize> {
+    use robust_servo_core::analysis::poles::{Characteristic, zeros_right_of};
+    zeros_right_of(&Characteristic::new(c, q), 0.0)
+}
+
+/// One design on one box, checked whole: where the analysis says not robust, the worst member
+/// is unstable by the winding count and the CDT peak reaches 1 (or the nominal is unstable);
+/// where robust, both peaks are below 1; no robust gain interval is a point; every finite
+/// margin has its frequency and member or a reason.
+fn check_design(
+    search: &DesignSearch,
+    design: &robust_servo_core::analysis::Design,
+    at: &str,
+) -> Result<(), String> {
+    use robust_servo_core::analysis::{Verdict, analyse};
+    let a = analyse(search, design).map_err(|e| format!("{at}: {e}"))?;
+    let c = design.controller();
+    let w = a
+        .worst_member(search, None)
+        .map_err(|e| format!("{at}: {e}"))?;
+    match a.verdicts.cdt {
+        Verdict::Robust => {
+            if a.peaks.cdt.value >= 1.0 {
+                return Err(format!("{at}: robust, k_N peak {:?}", a.peaks.cdt));
+            }
+        }
+        verdict => {
+            let roots = unstable_roots(&c, &w.plant);
+            if !(w.destabilising && roots.is_some_and(|n| n > 0)) {
+                return Err(format!("{at}: {verdict:?}, worst {w:?}, count {roots:?}"));
+            }
+            if verdict == Verdict::NotRobust && a.peaks.cdt.value < 1.0 {
+                return Err(format!("{at}: not robust, k_N peak {:?}", a.peaks.cdt));
+            }
+        }
+    }
+    for &(lo, hi) in &a.robust_gain_intervals {
+        if hi.is_some_and(|h| h <= lo * (1.0 + 1e-12)) {
+            return Err(format!("{at}: sliver {:?}", a.robust_gain_intervals));
+        }
+    }
+    let g = &a.robust_gain_margin;
+    if g.value.is_some_and(f64::is_finite)
+        && (g.omega_rad_s.is_none() || g.plant.is_none())
+        && g.reason().is_none()
+    {
+        return Err(format!("{at}: gain margin {g:?}"));
+    }
+    let m = a.margins(search).map_err(|e| format!("{at}: {e}"))?;
+    for (name, f) in [
+        ("gm", m.gain_margin),
+        ("pm", m.phase_margin_deg),
+        ("dm", m.delay_margin_s),
+        ("ms", m.ms),
+        ("mt", m.mt),
+    ] {
+        if f.value.is_some_and(f64::is_finite)
+            && (f.omega_rad_s.is_none() || f.plant.is_none())
+            && f.reason.is_none()
+        {
+            return Err(format!("{at}: {name} {f:?}"));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn not_robust_means_an_unstable_worst_member_and_a_peak_past_one_on_random_boxes() {
+    use proptest::prelude::*;
+    use robust_servo_core::analysis::Design;
+    use robust_servo_core::model::{Controller, Interval, ParamBox};
+    // Boxes: thin (one parameter spread), a point, theta alone, or all three, at scales 1e-4
+    // to 1e4 s; designs: the IMC-PD at a lambda about the family's limits, or a PD, PI or PID
+    // scaled to the nominal's gain crossover.
+    let strategy = (
+        -4.0f64..4.0,
+        -1.5f64..1.5,
+        0usize..4,
+        0.0f64..0.8,
+        0usize..4,
+        -1.0f64..1.0,
+        0.0f64..1.0,
+    );
+    seeded_runner_cases(24, 30)
+        .run(&strategy, |(scale, lag, shape, spread, kind, gain, ti)| {
+            let theta0 = 10f64.powf(scale);
+            let tau0 = theta0 * 10f64.powf(lag);
+            let k0 = 2.0;
+            let around = |x: f64, s: f64| Interval::new(x * (1.0 - s), x * (1.0 + s));
+            let fixed = |x: f64| Interval::new(x, x);
+            let param_box = match shape {
+                0 => ParamBox {
+                    k: fixed(k0),
+                    tau: fixed(tau0),
+                    theta: fixed(theta0),
+                },
+                1 => ParamBox {
+                    k: fixed(k0),
+                    tau: fixed(tau0),
+                    theta: around(theta0, spread),
+                },
+                2 => ParamBox {
+                    k: fixed(k0),
+                    tau: around(tau0, spread),
+                    theta: fixed(theta0),
+                },
+                _ => ParamBox {
+                    k: around(k0, spread * 0.5),
+                    tau: around(tau0, spread),
+                    theta: around(theta0, spread),
+                },
+            };
+            let up = UncertainPlant {
+                nominal: PlantParams::new(k0, tau0, theta0),
+                param_box,
+            };
+            let search = DesignSearch::new(&up).unwrap();
+            // About the gain crossover of the delay: Kp K0 / w = 1 at w ~ 1 / theta0.
+            let kp = 10f64.powf(gain) / (k0 * theta0 * 2.0);
+            let ti_s = theta0 * 10f64.powf(ti * 2.0);
+            let design = match kind {
+                0 => Design::imc_pd(&search, theta0 * 10f64.powf(gain)),
+                1 => Design::free(&search, Controller::pd(kp, kp * tau0, 0.0).unwrap()),
+                2 => Design::free(&search, Controller::pi(kp, kp / ti_s).unwrap()),
+                _ => Design::free(
+                    &search,
+                    Controller::pid(kp, kp / ti_s, kp * tau0, 0.1 * tau0).unwrap(),
+                ),
+            };
+            let Ok(design) = design else {
+                return Ok(());
+            };
+            let at = format!("{up:?} {design:?}");
+            check_design(&search, &design, &at).map_err(TestCaseError::fail)
+        })
+        .unwrap();
+}
+
+fn seeded_runner_cases(cases: u32, seed: u64) -> proptest::test_runner::TestRunner {
+    crate::common::seeded_runner(cases, seed)
+}
+
+/// The families of the reproducers below, as their CSV files hold them.
+fn family_of(rows: &[(f64, f64, f64)]) -> UncertainPlant {
+    use robust_servo_core::model::Member;
+    let members = rows
+        .iter()
+        .enumerate()
+        .map(|(i, &(k, tau, theta))| Member {
+            label: format!("m{i}"),
+            amplitude_rev: None,
+            params: PlantParams::new(k, tau, theta),
+        })
+        .collect();
+    Family::new(members).unwrap().uncertain_plant()
+}
+
+#[test]
+fn below_the_nominal_limit_and_on_thin_boxes_the_worst_member_is_unstable() {
+    use robust_servo_core::analysis::{Design, WorstKind, analyse};
+    use robust_servo_core::model::Controller;
+    // Table 2 at lambda = 0.05 s < 2 theta0/pi: the nominal loop itself is unstable.
+    let up = Family::table2().uncertain_plant();
+    let search = DesignSearch::new(&up).unwrap();
+    let design = Design::imc_pd(&search, 0.05).unwrap();
+    check_design(&search, &design, "table 2 at 0.05").unwrap();
+    // A tau-only box under a PID whose k_N peak (1.2555 at 42.95 rad/s) is a vertex on the
+    // critical line: the worst member is that vertex there, and it is unstable.
+    let taus = [
+        0.0003886824868075592,
+        0.0004224665197318691,
+        0.0034119782420470295,
+        0.0017362303496514285,
+        0.0039770731349316685,
+        0.0024044305728849803,
+        0.0030917676334829293,
+        0.0032949011338273275,
+    ];
+    let rows: Vec<_> = taus
+        .iter()
+        .map(|&t| (0.014084833385668237, t, 0.0002519037404288065))
+        .collect();
+    let up = family_of(&rows);
+    let search = DesignSearch::new(&up).unwrap();
+    let c = Controller::pid(509.99976, 131765.761165546, 0.49452, 1.7523518869941077e-05).unwrap();
+    let design = Design::free(&search, c).unwrap();
+    check_design(&search, &design, "tau-only PID").unwrap();
+    let a = analyse(&search, &design).unwrap();
+    let w = a.worst_member(&search, None).unwrap();
+    assert!(
+        (w.omega_rad_s / a.peaks.cdt.omega_rad_s - 1.0).abs() < 1e-9,
+        "{w:?}"
+    );
+    assert!(
+        (w.k_n - a.peaks.cdt.value).abs() < 1e-9 && w.k_n > 1.0,
+        "{w:?}"
+    );
+    assert_eq!(w.kind, WorstKind::CriticalPerturbation);
+    assert_eq!(w.plant.tau, 0.0039770731349316685);
+    // A theta-only box under a PID (50 of 125 grid members unstable).
+    let thetas = [
+        0.21966785947176853,
+        0.09602724805270521,
+        0.24990337742967314,
+        0.0645933173168031,
+        0.1644151980071672,
+        0.2570118577383443,
+        0.3121806771958893,
+        0.05729402395580832,
+    ];
+    let rows: Vec<_> = thetas
+        .iter()
+        .map(|&t| (0.004441065732870514, 0.0028141819381879785, t))
+        .collect();
+    let up = family_of(&rows);
+    let search = DesignSearch::new(&up).unwrap();
+    let c = Controller::pid(
+        101.74762403895318,
+        521.7937085052575,
+        0.368918894399993,
+        0.0006752673973247459,
+    )
+    .unwrap();
+    check_design(
+        &search,
+        &Design::free(&search, c).unwrap(),
+        "theta-only PID",
+    )
+    .unwrap();
+    // Below its nominal limit, the same family's IMC-PD: unstable, the nominal or a member
+    // further right.
+    let design = Design::imc_pd(&search, 0.05).unwrap();
+    check_design(&search, &design, "theta-only at 0.05").unwrap();
+}
+
+#[test]
+fn a_long_delay_beside_a_fast_lag_is_analysed_whole() {
+    use robust_servo_core::analysis::{Design, analyse};
+    use robust_servo_core::model::Controller;
+    // theta ~ 35 .. 52 s, tau ~ 4e-4 s: the trace turns through ~1e4 full turns at once.
+    let up = family_of(&[
+        (
+            0.0027223588973681865,
+            0.0004339860641827759,
+            34.924125699290286,
+        ),
+        (
+            0.0019807234999885404,
+            0.0006202575914330404,
+            35.41766634709236,
+        ),
+        (
+            0.0025457586084153545,
+            0.0024840292563733037,
+            46.37376302909152,
+        ),
+        (
+            0.0024822097353387022,
+            0.0016839776488343596,
+            51.80291824133293,
+        ),
+        (
+            0.002611371599933155,
+            0.0022206440177421076,
+            39.71440446250457,
+        ),
+        (
+            0.0023982528833036746,
+            0.0004898916769133112,
+            45.899395443322426,
+        ),
+        (
+            0.0014750429301004604,
+            0.002088217233820189,
+            40.61097308389107,
+        ),
+        (
+            0.0025042563459586713,
+            0.00040227485360861407,
+            42.54075910169139,
+        ),
+    ]);
+    let search = DesignSearch::new(&up).unwrap();
+    let c = Controller::pd(366.16788248364156, 344012.74732184724, 0.0).unwrap();
+    let design = Design::free(&search, c).unwrap();
+    let a = analyse(&search, &design).unwrap();
+    // The nominal is unstable under it: its own closed loop by the winding count.
+    assert!(!a.verdicts.nominal_stable);
+    assert!(unstable_roots(&c, &up.nominal).is_some_and(|n| n > 0));
+    check_design(&search, &design, "margins_slow PD").unwrap();
+}
