@@ -63,22 +63,28 @@ pub fn slowest_time_scale_s(plant: &UncertainPlant, lambda_s: f64) -> f64 {
 /// lambda may lie within this factor of the family's slowest time scale, either way.
 pub const LAMBDA_SPAN: f64 = 1e6;
 
-/// The lambda range (s) the analysis accepts for a family: [min(T / LAMBDA_SPAN, 2 theta0/pi),
-/// T LAMBDA_SPAN] with T = max(tau+, theta+, tau0). Beyond it the frequency range would run to
-/// absurd decades (and at lambda = 5e-324 to infinity). The lower end reaches the nominal
-/// stability limit 2 theta0/pi, the smallest lambda the family's grid is built for
-/// ([`crate::analysis::DesignSearch::family_grid`]), so that lambda_min of either test (never
-/// below that limit) is a lambda the analysis accepts, however far the delay lies below the
-/// lag (a 1e-4 s delay beside a 3000 s lag).
+/// The lambda range (s) the analysis accepts for a family: [lo, T LAMBDA_SPAN] with
+/// T = max(tau+, theta+, tau0) and lo = T / LAMBDA_SPAN, or down to the nominal stability limit
+/// 2 theta0/pi where that lies lower, but not below T / [`LAMBDA_FLOOR_SPAN`]. Beyond it the
+/// frequency range would run to absurd decades (and at lambda = 5e-324 to infinity). The
+/// nominal limit is the smallest lambda the family's grid is built for
+/// ([`crate::analysis::DesignSearch::family_grid`]), and lambda_min of either test is never
+/// below it, so lambda_min is a lambda the analysis accepts for a delay as far as 1e9 below the
+/// lag (a 1e-4 s delay beside a 3000 s lag); beyond that ratio the margins' lattice no longer
+/// resolves the loop near the nominal limit, and such a lambda is refused.
 pub fn lambda_range_s(plant: &UncertainPlant) -> [f64; 2] {
     let t = slowest_time_scale_s(plant, 0.0);
     let n = &plant.nominal;
     let mut lo = t / LAMBDA_SPAN;
     if n.theta > 0.0 {
-        lo = lo.min(crate::model::nominal_stability_limit(n));
+        lo = lo.min(crate::model::nominal_stability_limit(n).max(t / LAMBDA_FLOOR_SPAN));
     }
     [lo, t * LAMBDA_SPAN]
 }
+
+/// How far below the family's slowest time scale the lambda range may reach to take in the
+/// nominal stability limit ([`lambda_range_s`]).
+pub const LAMBDA_FLOOR_SPAN: f64 = 1e9;
 
 /// theta0 and tau0 of the paper's Table 2, s: the app's default ranges are drawn for them.
 pub const PAPER_THETA0_S: f64 = 0.1011;

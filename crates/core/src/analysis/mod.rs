@@ -222,8 +222,9 @@ pub enum AnalysisError {
     BadScales { decades: f64 },
     #[error(
         "lambda = {lambda_s} s is outside the range this family supports, [{lo:.3e}, {hi:.3e}] s \
-         (from the smaller of 1e-6 times its slowest time constant max(tau+, theta+, tau0) and \
-         the nominal stability limit 2 theta0/pi, to 1e6 times that time constant)"
+         (from 1e-6 times its slowest time constant max(tau+, theta+, tau0), or the nominal \
+         stability limit 2 theta0/pi where that is lower but above 1e-9 times it, to 1e6 times \
+         that time constant)"
     )]
     LambdaOutOfRange { lambda_s: f64, lo: f64, hi: f64 },
     #[error(
