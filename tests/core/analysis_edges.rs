@@ -37,17 +37,7 @@ fn pole_re(up: &UncertainPlant, q: &PlantParams, lambda_s: f64, hint: Option<f64
     p.pole.re
 }
 
-fn vertices(b: &ParamBox) -> Vec<PlantParams> {
-    let mut out = Vec::new();
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
-            }
-        }
-    }
-    out
-}
+use crate::common::vertices;
 
 fn inside(b: &ParamBox, q: &PlantParams) -> bool {
     b.k.contains(q.k) && b.tau.contains(q.tau) && b.theta.contains(q.theta)

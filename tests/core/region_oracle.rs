@@ -47,14 +47,7 @@ fn random_family(rng: &mut TestRng, scale_s: f64) -> UncertainPlant {
 
 /// The box's vertices and centre.
 fn corners(b: &ParamBox) -> Vec<PlantParams> {
-    let mut out = Vec::new();
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
-            }
-        }
-    }
+    let mut out = crate::common::vertices(b);
     out.push(PlantParams::new(
         0.5 * (b.k.lo + b.k.hi),
         0.5 * (b.tau.lo + b.tau.hi),
