@@ -148,6 +148,7 @@ fn at_lambda_min_the_worst_pole_is_at_the_limit() {
         "{}",
         line(m * 0.99)
     );
+}
 
 /// A family CSV of `rows` (K, tau, theta) in this test's temporary folder.
 fn family_file(name: &str, rows: &[(f64, f64, f64)]) -> String {
