@@ -167,3 +167,190 @@ fn bad_planes_name_their_flag() {
     assert_eq!(code, 2);
     assert!(err.contains("--controller") && err.contains("pid"), "{err}");
 }
+
+/// A family of the fuzz reproducers, written where the binary can read it.
+fn fuzz_family(name: &str, text: &str) -> String {
+    crate::cli_support::temp_file("cli_region", name, text)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Whether `analyze` says the PID (Kp, Kd) at `point`, Ki and Tf over `family` is robust (CDT).
+fn pid_robust(family: &str, point: [f64; 2], ki: &str, tf: &str) -> bool {
+    let (kp, kd) = (format!("{:e}", point[0]), format!("{:e}", point[1]));
+    let a = json(&[
+        "analyze",
+        "--family",
+        family,
+        "--controller",
+        "pid",
+        "--kp",
+        &kp,
+        "--kd",
+        &kd,
+        "--ki",
+        ki,
+        "--tf",
+        tf,
+        "--json",
+    ]);
+    a["verdict"]["cdt"] == "robust"
+}
+
+/// Eight members with K and theta equal, tau from 3.89e-4 to 3.98e-3 s: the box is a segment
+/// in tau, its value sets curves, and along the rays of the PID plane the line of controllers
+/// meets them at points moving with w. Every ray's box interval is narrower than the
+/// nominal's, and `analyze` agrees at each end: robust just inside, not just outside (at
+/// g = 510 on the ray (0.99999953, 0.00096965) the tau = 3.98e-3 member has a pole at
+/// +0.297 + j42.9).
+#[test]
+fn a_box_thin_in_two_parameters_bounds_the_pid_planes_rays() {
+    let family = fuzz_family("region_pid_contra.csv", CONTRA);
+    let (ki, tf) = ("131765.761165546", "1.7523518869941077e-05");
+    let r = json(&[
+        "region",
+        "--family",
+        &family,
+        "--controller",
+        "pid",
+        "--ki",
+        ki,
+        "--tf",
+        tf,
+        "--rays",
+        "8",
+        "--json",
+    ]);
+    let mut ends = 0;
+    for ray in r["rays"].as_array().unwrap() {
+        let d = [
+            ray["direction"][0].as_f64().unwrap(),
+            ray["direction"][1].as_f64().unwrap(),
+        ];
+        let boxed = ray["box_intervals"].as_array().unwrap();
+        let nominal = ray["nominal_intervals"].as_array().unwrap();
+        assert_eq!(boxed.is_empty(), nominal.is_empty(), "{d:?}");
+        for (b, n) in boxed.iter().zip(nominal) {
+            let (lo, hi) = (b[0].as_f64().unwrap(), b[1].as_f64().unwrap());
+            assert!(
+                lo > n[0].as_f64().unwrap() * 1.2,
+                "{d:?}: {b:?} vs the nominal's {n:?}"
+            );
+            for (g, want) in [
+                (lo * 0.999, false),
+                (lo * 1.001, true),
+                (hi * 0.999, true),
+                (hi * 1.001, false),
+            ] {
+                assert_eq!(
+                    pid_robust(&family, [g * d[0], g * d[1]], ki, tf),
+                    want,
+                    "{d:?} at {g}"
+                );
+            }
+            ends += 2;
+        }
+    }
+    assert_eq!(ends, 8, "four rays with a robust interval");
+    // The reproducer's point, g = 510 on the ray (0.99999953, 0.00096965): not robust.
+    assert!(!pid_robust(&family, [509.99976, 0.49452], ki, tf));
+}
+
+/// The paper's family on the PID plane at Ki = 2 with ray counts that put a ray on an axis
+/// (odd: Kp = 0; 2 mod 4: Kd = 0) finishes, and each axis ray's intervals hold at their
+/// points by `analyze`.
+#[test]
+fn the_pid_planes_axis_rays_finish_with_analyzes_answer() {
+    for rays in ["5", "6", "7", "9", "11"] {
+        let r = json(&[
+            "region",
+            "--controller",
+            "pid",
+            "--ki",
+            "2",
+            "--rays",
+            rays,
+            "--json",
+        ]);
+        let mut axis = 0;
+        for ray in r["rays"].as_array().unwrap() {
+            let d = [
+                ray["direction"][0].as_f64().unwrap(),
+                ray["direction"][1].as_f64().unwrap(),
+            ];
+            if d[0] != 0.0 && d[1] != 0.0 {
+                continue;
+            }
+            axis += 1;
+            for b in ray["box_intervals"].as_array().unwrap() {
+                let lo = b[0].as_f64().unwrap();
+                let g = match b[1].as_f64() {
+                    Some(hi) if lo > 0.0 => (lo * hi).sqrt(),
+                    Some(hi) => 0.5 * hi,
+                    None => 2.0 * lo + 1.0,
+                };
+                let a = json(&[
+                    "analyze",
+                    "--controller",
+                    "pid",
+                    "--kp",
+                    &format!("{:e}", g * d[0]),
+                    "--kd",
+                    &format!("{:e}", g * d[1]),
+                    "--ki",
+                    "2",
+                    "--json",
+                ]);
+                assert_eq!(a["verdict"]["cdt"], "robust", "{rays} rays, {d:?} at {g}");
+            }
+        }
+        assert!(axis >= 1, "{rays} rays");
+    }
+}
+
+/// A delay-free point family on the PID plane: handled (as `analyze --controller pid` handles
+/// it), the box's intervals the nominal's; and a PD plane whose rays the analysis cannot scan
+/// is refused with a message that names what is too large, the phase, and does not contradict
+/// itself.
+#[test]
+fn fuzz_families_get_an_answer_or_a_clear_refusal() {
+    let theta0 = fuzz_family("region_pid_theta0.csv", THETA0);
+    let r = json(&[
+        "region",
+        "--family",
+        &theta0,
+        "--controller",
+        "pid",
+        "--ki",
+        "1.3305974819154467e-05",
+        "--rays",
+        "4",
+        "--json",
+    ]);
+    let mut robust = 0;
+    for ray in r["rays"].as_array().unwrap() {
+        assert_eq!(ray["box_intervals"], ray["nominal_intervals"]);
+        robust += ray["box_intervals"].as_array().unwrap().len();
+    }
+    assert!(robust > 0);
+    let wide = fuzz_family("region_8decades.csv", DECADES8);
+    let (code, _, err) = run_cli(&[
+        "region",
+        "--family",
+        &wide,
+        "--controller",
+        "pd",
+        "--rays",
+        "64",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("phase would turn by") && err.contains("at most 2e5"),
+        "{err}"
+    );
+    assert!(!err.contains("decades"), "{err}");
+}
+
+const CONTRA: &str = "label,K,tau,theta\nm0,0.014084833385668237,0.0003886824868075592,0.0002519037404288065\nm1,0.014084833385668237,0.0004224665197318691,0.0002519037404288065\nm2,0.014084833385668237,0.0034119782420470295,0.0002519037404288065\nm3,0.014084833385668237,0.0017362303496514285,0.0002519037404288065\nm4,0.014084833385668237,0.0039770731349316685,0.0002519037404288065\nm5,0.014084833385668237,0.0024044305728849803,0.0002519037404288065\nm6,0.014084833385668237,0.0030917676334829293,0.0002519037404288065\nm7,0.014084833385668237,0.0032949011338273275,0.0002519037404288065\n";
+const THETA0: &str = "label,K,tau,theta\nm0,0.010990513822511119,2626.897156631383,0.0\n";
+const DECADES8: &str = "label,K,tau,theta\nm0,23.104697126117493,0.0026942523284914054,12.139847281646128\nm1,21.592701737773453,0.002599605622387644,13.97338462789946\nm2,21.77013137848421,0.0028597350143579774,13.870004310560716\nm3,20.797759212921342,0.0029371975346960885,12.32795112369857\nm4,22.36038951045798,0.0028275222917238333,18.175051626317956\nm5,22.64003497825576,0.0025160602578471257,20.117295224836262\nm6,22.405386663925377,0.002571954164117715,16.86916006736562\nm7,23.464219732211664,0.0025210179232417404,18.242231229848123\n";

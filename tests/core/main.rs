@@ -37,6 +37,7 @@ mod ident_campaign;
 mod ident_record;
 mod ident_recovery;
 mod plane_mapping;
+mod region_exact;
 mod region_oracle;
 mod seeds;
 mod sim_calibration;

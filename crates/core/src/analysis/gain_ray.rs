@@ -252,10 +252,15 @@ const MAX_PHASE_RAD: f64 = 2e5;
 fn check_span(lo: f64, hi: f64, fs: &[&dyn Fn(f64) -> f64]) -> Result<(), AnalysisError> {
     let decades = (hi / lo).log10();
     let turned = fs.iter().map(|f| (f(hi) - f(lo)).abs()).fold(0.0, f64::max);
-    if decades.is_finite() && decades <= MAX_SPAN_DECADES && turned <= MAX_PHASE_RAD {
-        Ok(())
-    } else {
+    if !(decades.is_finite() && decades <= MAX_SPAN_DECADES) {
         Err(AnalysisError::BadScales { decades })
+    } else if turned > MAX_PHASE_RAD {
+        Err(AnalysisError::TooManyTurns {
+            phase_rad: turned,
+            max_phase_rad: MAX_PHASE_RAD,
+        })
+    } else {
+        Ok(())
     }
 }
 

@@ -221,6 +221,12 @@ pub enum AnalysisError {
     )]
     BadScales { decades: f64 },
     #[error(
+        "the loop's phase would turn by {phase_rad:.1e} rad over the frequencies to examine (at \
+         most {max_phase_rad:.0e}): the family's delay and the controller's fastest time scale \
+         are too far apart"
+    )]
+    TooManyTurns { phase_rad: f64, max_phase_rad: f64 },
+    #[error(
         "lambda = {lambda_s} s is outside the range this family supports, [{lo:.3e}, {hi:.3e}] s \
          (1e-6 to 1e6 times its slowest time constant max(tau+, theta+, tau0))"
     )]

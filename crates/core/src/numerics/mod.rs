@@ -18,6 +18,8 @@
 //!   kin) takes a sampled curve's best local maxima and refines each between its neighbours;
 //!   [`maxima::extend_while_at_ends`] first extends the samples a decade at a time (at most 12
 //!   each way) while the maximum sits on an end.
+//! * [`budget`]: a cap on the units of work of one computation, shared by its parts (threads
+//!   too): each charges before it works, and the first charge past the cap is refused.
 //! * [`grid`]: logarithmically spaced points, x_i = lo (hi/lo)^(i/n), by density per decade or
 //!   by count (at most 2,000,000 intervals).
 //! * [`newton`]: Newton's iteration z <- z - f(z)/f'(z) for a root of an analytic function of
@@ -32,6 +34,7 @@
 //!   subdivision runs out.
 
 pub mod bisection;
+pub mod budget;
 pub mod grid;
 pub mod maxima;
 pub mod newton;

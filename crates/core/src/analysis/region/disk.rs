@@ -31,7 +31,10 @@
 use super::intervals::{Sample, subtract};
 use super::plane::Plane;
 use super::ray::RayCore;
-use super::{LATTICE_PER_DECADE, map_all};
+use super::{LATTICE_PER_DECADE, RegionError, map_all};
+
+/// The most decades the lattice spans over all the rays.
+const LATTICE_MAX_DECADES: f64 = 60.0;
 use crate::analysis::gain_ray::{GainBoundary, GainInterval};
 use crate::analysis::{AnalysisError, ValueSet};
 use crate::cancel::CancelToken;
@@ -60,10 +63,12 @@ impl Lattice {
             k_lo = 0;
             k_hi = -1;
         }
-        if k_hi - k_lo > (60.0 * LATTICE_PER_DECADE) as i64 {
-            return Err(AnalysisError::BadScales {
+        if k_hi - k_lo > (LATTICE_MAX_DECADES * LATTICE_PER_DECADE) as i64 {
+            return Err(RegionError::LatticeSpan {
                 decades: (k_hi - k_lo) as f64 / LATTICE_PER_DECADE,
-            });
+                max_decades: LATTICE_MAX_DECADES,
+            }
+            .into());
         }
         Ok(Self {
             unit_rad_s,
@@ -154,6 +159,9 @@ fn positive_set(a: f64, b: f64, c: f64) -> Vec<(f64, f64)> {
 /// The frequencies that can matter to the disk test along a ray: from the ray's lowest up to
 /// where (|alpha| + t_max |beta|) (1 + l_cap) < 1 (module docs).
 pub(super) fn disk_range(plant: &UncertainPlant, tf: f64, core: &RayCore) -> [f64; 2] {
+    if core.box_intervals.is_empty() {
+        return core.omega_range_rad_s;
+    }
     let (n, b) = (&plant.nominal, &plant.param_box);
     let t_max = core
         .box_intervals

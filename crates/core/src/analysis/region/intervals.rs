@@ -1,9 +1,13 @@
 //! Sets of gains as unions of intervals: the ends of a list of intervals, sets sampled over w
-//! merged on a grid subdivided until consecutive samples overlap (so that no false gap opens
-//! between samples), and a list of intervals minus the union of sampled sets, each end that a
+//! merged on a grid whose steps are bridged where their ends' intervals pair up and subdivided
+//! where they do not (so that no false gap opens between samples, points moving with w
+//! included), and a list of intervals minus the union of sampled sets, each end that a
 //! set sets refined by a golden-section search over w between its sample's neighbours.
 
+use super::line::charge;
+use crate::analysis::AnalysisError;
 use crate::analysis::gain_ray::{GainBoundary, GainInterval};
+use crate::numerics::budget::WorkBudget;
 use crate::numerics::grid::log_point;
 use crate::numerics::maxima::golden_max;
 
@@ -13,8 +17,10 @@ const GOLDEN_STEPS: usize = 40;
 /// narrower than SLIVER relative is rounding and dropped.
 const NARROW: f64 = 1e-3;
 const SLIVER: f64 = 1e-9;
-/// Halvings of a grid step while consecutive sampled intervals do not overlap.
+/// Halvings of a grid step while its ends' intervals do not pair up.
 const MAX_SPLITS: usize = 12;
+/// Intervals at the two ends of a step this close, relative, are one interval moving.
+const NEAR: f64 = 0.01;
 /// The finite ends (g > 0) of a list of intervals, ascending.
 pub(super) fn interval_ends(intervals: &[GainInterval]) -> Vec<f64> {
     let mut out = Vec::new();
@@ -32,32 +38,44 @@ pub(super) fn interval_ends(intervals: &[GainInterval]) -> Vec<f64> {
 /// A sample of a set of gains at one frequency.
 pub(super) type Sample = (f64, Vec<(f64, f64)>);
 
-/// The sets at the grid's frequencies, with steps halved while an interval of one sample meets
-/// none of the next's (a moving interval would otherwise leave a false gap in the union).
+/// The sets at the grid's frequencies, each step between two samples bridged: the sets are
+/// finite unions of closed intervals (points included) moving continuously with w, so where
+/// the two ends of a step hold as many intervals and each (in order) meets or nears its
+/// partner (within [`NEAR`] relative), each pair's hull is covered over the step and is added
+/// as a sample at the step's middle; elsewhere (an interval born or ending inside, or moving
+/// fast) the step is halved, at most [`MAX_SPLITS`] deep, and at the last depth only pairs that
+/// meet or near are bridged. Every evaluation is charged to `budget`.
 pub(super) fn overlapping_samples(
     grid: &[f64],
     sets: &dyn Fn(f64) -> Vec<(f64, f64)>,
-) -> Vec<Sample> {
-    let overlap = |x: &[(f64, f64)], y: &[(f64, f64)]| {
-        x.iter().all(|a| y.iter().any(|b| a.0 <= b.1 && b.0 <= a.1))
-            && y.iter().all(|b| x.iter().any(|a| a.0 <= b.1 && b.0 <= a.1))
-    };
-    let mut out: Vec<Sample> = Vec::with_capacity(grid.len());
+    budget: &WorkBudget,
+) -> Result<Vec<Sample>, AnalysisError> {
+    charge(budget, grid.len())?;
+    let mut out: Vec<Sample> = Vec::with_capacity(2 * grid.len());
     let mut prev: Option<Sample> = None;
     for &w in grid {
         let s = (w, sets(w));
         if let Some(p) = prev.take() {
-            // Halve [p, s] while the ends' sets do not overlap.
             let mut stack = vec![(p.clone(), s.clone(), 0usize)];
             out.push(p);
             let mut between: Vec<Sample> = Vec::new();
             while let Some((x, y, depth)) = stack.pop() {
-                if depth >= MAX_SPLITS || overlap(&x.1, &y.1) {
+                let m = (x.0 * y.0).sqrt();
+                if let Some(hulls) = bridge(&x.1, &y.1, depth >= MAX_SPLITS) {
+                    if !hulls.is_empty() {
+                        between.push((m, hulls));
+                    }
                     continue;
                 }
-                let m = (x.0 * y.0).sqrt();
+                charge(budget, 1)?;
                 let sm = (m, sets(m));
                 between.push(sm.clone());
+                if let Some(hulls) = monotone(&x.1, &sm.1, &y.1) {
+                    // Each interval moves monotonically across the step (far, but in one
+                    // sweep): the pairs' hulls are covered.
+                    between.push((m, hulls));
+                    continue;
+                }
                 stack.push((x, sm.clone(), depth + 1));
                 stack.push((sm, y, depth + 1));
             }
@@ -67,7 +85,48 @@ pub(super) fn overlapping_samples(
         prev = Some(s);
     }
     out.extend(prev);
-    out
+    Ok(out)
+}
+
+/// Whether intervals x and y meet or lie within [`NEAR`] of each other, relative.
+fn near(x: (f64, f64), y: (f64, f64)) -> bool {
+    let gap = (x.0.max(y.0) - x.1.min(y.1)).max(0.0);
+    gap <= NEAR * x.1.abs().max(y.1.abs())
+}
+
+/// Where the two ends and the middle of a step hold as many intervals and each middle one lies
+/// within the hull of its partners at the ends (to [`NEAR`]), the hulls: each interval sweeps
+/// its hull monotonically (a point moving fast along the line as the line turns nearly
+/// parallel to an edge of U).
+fn monotone(x: &[(f64, f64)], m: &[(f64, f64)], y: &[(f64, f64)]) -> Option<Vec<(f64, f64)>> {
+    if x.len() != y.len() || x.len() != m.len() {
+        return None;
+    }
+    let mut out = Vec::with_capacity(x.len());
+    for ((a, c), b) in x.iter().zip(m).zip(y) {
+        let (lo, hi) = (a.0.min(b.0), a.1.max(b.1));
+        let slack = NEAR * hi.abs();
+        if !(c.0 >= lo - slack && c.1 <= hi + slack) {
+            return None;
+        }
+        out.push((lo, hi));
+    }
+    Some(out)
+}
+
+/// The hulls of the partners of a step (module docs), or None where the step must be halved;
+/// `last`: at the last depth, the hulls of the pairs that meet or near (each interval of x with
+/// the first of y it nears).
+fn bridge(x: &[(f64, f64)], y: &[(f64, f64)], last: bool) -> Option<Vec<(f64, f64)>> {
+    let hull = |a: (f64, f64), b: (f64, f64)| (a.0.min(b.0), a.1.max(b.1));
+    if x.len() == y.len() && x.iter().zip(y).all(|(a, b)| near(*a, *b)) {
+        return Some(x.iter().zip(y).map(|(a, b)| hull(*a, *b)).collect());
+    }
+    last.then(|| {
+        x.iter()
+            .filter_map(|a| y.iter().find(|b| near(*a, **b)).map(|b| hull(*a, *b)))
+            .collect()
+    })
 }
 
 /// `keep` minus the union of the sampled sets, each end that a set sets refined by a

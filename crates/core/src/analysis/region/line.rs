@@ -39,13 +39,14 @@
 //! each new crossing lies at high w, where ds/dt ~ 1/(t theta0) moves a pair to the right).
 //!
 
-use super::LATTICE_PER_DECADE;
-use super::intervals::{overlapping_samples, subtract};
+use super::intervals::{Sample, overlapping_samples, subtract};
 use super::plane::Gains;
+use super::{LATTICE_PER_DECADE, RegionError};
 use crate::analysis::AnalysisError;
 use crate::analysis::gain_ray::{GainBoundary, GainInterval, gain_ray};
 use crate::model::{Controller, PlantParams, UncertainPlant};
 use crate::numerics::bisection::{Midpoint, root};
+use crate::numerics::budget::WorkBudget;
 use crate::numerics::grid::{intervals, log_between, log_point};
 use num_complex::Complex64;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -171,7 +172,7 @@ impl<'a> Line<'a> {
 
     /// The box's robustly stable gains t along the line and the nominal's.
     pub fn intervals(&self) -> Result<(Vec<GainInterval>, Vec<GainInterval>), AnalysisError> {
-        let (r, n, _, _) = self.analyse()?;
+        let (r, n, _, _) = self.analyse(&WorkBudget::new(super::MAX_REGION_POINTS))?;
         Ok((r, n))
     }
 
@@ -186,10 +187,10 @@ impl<'a> Line<'a> {
         self.dir.at(self.tf_s, w)
     }
 
-    /// Im and Re of (1/p0 + C_B) conj D: the nominal crosses where Im = 0, at t = -Re/|D|^2.
-    fn nominal_residual(&self, w: f64) -> (f64, f64) {
-        let n = &self.plant.nominal;
-        let z = (inverse_plant(n, w) + self.cb(w)) * self.cd(w).conj();
+    /// Im and Re of (1/p + C_B) conj D for member `q`: it crosses where Im = 0, at
+    /// t = -Re/|D|^2.
+    fn residual(&self, q: &PlantParams, w: f64) -> (f64, f64) {
+        let z = (inverse_plant(q, w) + self.cb(w)) * self.cd(w).conj();
         (z.im, -z.re / self.cd(w).norm_sqr())
     }
 
@@ -208,19 +209,31 @@ impl<'a> Line<'a> {
         w * self.plant.param_box.theta.hi <= MAX_PHASE_RAD
     }
 
-    /// The nominal's crossings with w in [lo, hi].
-    fn nominal_crossings(&self, lo: f64, hi: f64) -> Vec<LineCrossing> {
-        let n = &self.plant.nominal;
-        let smooth = |w: f64| w * n.theta + (w * n.tau).atan();
-        let grid = phase_grid(lo, hi, &smooth, &|w| self.args(w));
-        let f = |w: f64| self.nominal_residual(w).0;
+    /// The crossings of member `q` with w in [lo, hi] (the nominal's count for Z), each grid
+    /// point charged to `budget`.
+    fn member_crossings(
+        &self,
+        q: &PlantParams,
+        lo: f64,
+        hi: f64,
+        budget: &WorkBudget,
+    ) -> Result<Vec<LineCrossing>, AnalysisError> {
+        let smooth = |w: f64| w * q.theta + (w * q.tau).atan();
+        let grid = phase_grid(lo, hi, &smooth, &|w| self.args(w), budget)?;
+        Ok(self.crossings_on(q, &grid))
+    }
+
+    /// The crossings of member `q` between the points of `grid` (fine in its phase), by
+    /// bisection where the residual changes sign.
+    fn crossings_on(&self, q: &PlantParams, grid: &[f64]) -> Vec<LineCrossing> {
+        let f = |w: f64| self.residual(q, w).0;
         let mut out = Vec::new();
         let mut prev = (grid[0], f(grid[0]));
         for &w in &grid[1..] {
             let v = f(w);
             if (prev.1 > 0.0 && v <= 0.0) || (prev.1 < 0.0 && v >= 0.0) {
                 let wc = root(f, prev.0, w, prev.1, Midpoint::Geometric);
-                let t = self.nominal_residual(wc).1;
+                let t = self.residual(q, wc).1;
                 if t > 0.0 && t.is_finite() {
                     out.push((wc, t, 2 * self.direction_of(wc, t)));
                 }
@@ -228,6 +241,16 @@ impl<'a> Line<'a> {
             prev = (w, v);
         }
         out
+    }
+
+    /// The nominal's crossings with w in [lo, hi].
+    fn nominal_crossings(
+        &self,
+        lo: f64,
+        hi: f64,
+        budget: &WorkBudget,
+    ) -> Result<Vec<LineCrossing>, AnalysisError> {
+        self.member_crossings(&self.plant.nominal, lo, hi, budget)
     }
 
     /// Where a real root passes through s = 0: Delta(0) = K Ki(t), or K Kp(t) where Ki is 0 all
@@ -253,26 +276,43 @@ impl<'a> Line<'a> {
         if ds_dt.re > 0.0 { 1 } else { -1 }
     }
 
-    pub(super) fn analyse(&self) -> Result<LineResult, AnalysisError> {
+    /// The box's and the nominal's intervals along the line (module docs), every frequency
+    /// point examined charged to `budget`.
+    pub(super) fn analyse(&self, budget: &WorkBudget) -> Result<LineResult, AnalysisError> {
+        let (n, b) = (&self.plant.nominal, &self.plant.param_box);
+        let delay_free = b.theta.hi.is_nan() || b.theta.hi <= 0.0;
+        // Past w theta+ = MAX_PHASE_RAD no scan goes (phase_allows).
+        let phase_top = if delay_free {
+            f64::INFINITY
+        } else {
+            MAX_PHASE_RAD / b.theta.hi
+        };
         let mut lo = LOW_FACTOR / self.slow_s;
-        let mut hi = HIGH_FACTOR / self.fast_s;
+        let mut hi = (HIGH_FACTOR / self.fast_s).min(phase_top);
         if !(lo > 0.0 && hi.is_finite() && lo < hi) {
-            return Err(AnalysisError::BadScales {
-                decades: (self.slow_s / self.fast_s).log10(),
-            });
+            return Err(RegionError::LineScales {
+                slow_s: self.slow_s,
+                fast_s: self.fast_s,
+                max_phase_rad: MAX_PHASE_RAD,
+            }
+            .into());
         }
         let nominal_gain_bound = |w: f64| {
-            let n = &self.plant.nominal;
             let u = inverse_plant(n, w).norm();
             (self.cb(w).norm() - u).abs() / self.dir.bound(self.tf_s, w)
         };
-        let mut crossings = self.nominal_crossings(lo, hi);
+        let mut crossings = self.nominal_crossings(lo, hi, budget)?;
         crossings.extend(self.zero_crossing());
         let mut nominal;
         let mut decades = 0;
         loop {
             crossings.sort_by(|a, b| a.1.total_cmp(&b.1));
             nominal = self.nominal_gaps(&crossings);
+            // A delay-free loop is rational: below 1e-3 / T and above 1e3 / T' every phase has
+            // its limiting form and no crossing lies there (as on a gain ray).
+            if delay_free {
+                break;
+            }
             let beyond = nominal_gain_bound(lo).min(nominal_gain_bound(hi));
             let top = nominal.last().map(|i| i.hi);
             let settled = match top {
@@ -290,14 +330,19 @@ impl<'a> Line<'a> {
                 Some(None) => false,
                 Some(Some(t)) => beyond > t,
             };
-            if settled || decades >= MAX_DECADES {
+            if settled {
+                break;
+            }
+            if decades >= MAX_DECADES {
+                // The scan's cap (on a line without Ki the lower bound of `beyond` at low w is
+                // a constant, |Kp(0)| / |dKp|, and may stay below t): the crossings found.
                 break;
             }
             decades += 1;
-            crossings.extend(self.nominal_crossings(lo / 10.0, lo));
+            crossings.extend(self.nominal_crossings(lo / 10.0, lo, budget)?);
             lo /= 10.0;
             if self.phase_allows(hi * 10.0) {
-                crossings.extend(self.nominal_crossings(hi, hi * 10.0));
+                crossings.extend(self.nominal_crossings(hi, hi * 10.0, budget)?);
                 hi *= 10.0;
             }
         }
@@ -305,7 +350,7 @@ impl<'a> Line<'a> {
             None => 0.0,
             Some(i) => i.hi.unwrap_or(f64::INFINITY),
         };
-        let extra: Vec<f64> = crossings.iter().map(|c| c.0).collect();
+        let extra: Vec<f64> = crossings.iter().map(|c| c.0).filter(|w| *w > 0.0).collect();
         if nominal.is_empty() {
             return Ok((Vec::new(), nominal, extra, [lo, hi]));
         }
@@ -313,29 +358,63 @@ impl<'a> Line<'a> {
         let mut w_lo = lo;
         let mut w_hi = hi;
         if t_top.is_finite() {
+            // Below, the bound tends to a constant on a line without Ki (|Kp(0)| / |dKp|, a
+            // lower bound only): the scan goes MAX_DECADES down at most, 200 points a decade.
             for _ in 0..MAX_DECADES {
                 if self.box_gain_bound(w_lo) > t_top {
                     break;
                 }
                 w_lo /= 10.0;
             }
+            let mut above = false;
             for _ in 0..MAX_DECADES {
-                if self.box_gain_bound(w_hi) > t_top || !self.phase_allows(w_hi * 10.0) {
+                if self.box_gain_bound(w_hi) > t_top {
+                    above = true;
+                    break;
+                }
+                if !self.phase_allows(w_hi * 10.0) {
                     break;
                 }
                 w_hi *= 10.0;
             }
+            if !above {
+                return Err(RegionError::LineUnsettled {
+                    max_decades: MAX_DECADES,
+                    max_phase_rad: MAX_PHASE_RAD,
+                }
+                .into());
+            }
         }
-        let b = &self.plant.param_box;
         let a = |w: f64| -self.cb(w);
         let bb = |w: f64| -self.cd(w);
         let sets = |w: f64| line_hits(self.plant, w, a(w), bb(w));
         let smooth = |w: f64| w * b.theta.hi + (w * b.tau.hi).atan();
-        let mut grid = phase_grid(w_lo, w_hi, &smooth, &|w| self.args(w));
-        grid.extend(extra.iter().copied());
+        let mut grid = phase_grid(w_lo, w_hi, &smooth, &|w| self.args(w), budget)?;
+        // The vertices' crossings: where a component of the set of gains with a root on the
+        // axis is born or dies on a thin box (a point moving with w), its end is a vertex's.
+        // The grid is fine in every member's phase (the delay's turns the fastest at theta+,
+        // atan(w tau) moving by at most half a grid step's log w).
+        charge(budget, grid.len())?;
+        let at_vertices: Vec<f64> = vertices(self.plant)
+            .iter()
+            .flat_map(|q| self.crossings_on(q, &grid))
+            .map(|c| c.0)
+            .collect();
+        grid.extend(
+            extra
+                .iter()
+                .chain(&at_vertices)
+                .copied()
+                .filter(|w| *w >= w_lo && *w <= w_hi),
+        );
         grid.sort_by(f64::total_cmp);
         grid.dedup();
-        let samples = overlapping_samples(&grid, &sets);
+        let mut samples = overlapping_samples(&grid, &sets, budget)?;
+        if delay_free && !t_top.is_finite() {
+            // A rational loop's sets keep moving as a power of w beyond both ends of the
+            // scan, where every phase has its limiting form (as on a gain ray).
+            extend_to_limits(&mut samples);
+        }
         let box_intervals = subtract(&nominal, &samples, &sets, &|t, w| GainBoundary {
             gain: t,
             omega_rad_s: w,
@@ -379,6 +458,26 @@ impl<'a> Line<'a> {
     }
 }
 
+/// The box's vertices (repeated where an interval is a point).
+fn vertices(plant: &UncertainPlant) -> Vec<PlantParams> {
+    let b = &plant.param_box;
+    let mut out = Vec::with_capacity(8);
+    for k in b.k.bounds() {
+        for tau in b.tau.bounds() {
+            for theta in b.theta.bounds() {
+                out.push(PlantParams::new(k, tau, theta));
+            }
+        }
+    }
+    out.sort_by(|a, b| {
+        (a.k, a.tau, a.theta)
+            .partial_cmp(&(b.k, b.tau, b.theta))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    out.dedup();
+    out
+}
+
 /// 1/p0(jw) = jw (1 + jw tau) e^{jw theta} / K.
 fn inverse_plant(q: &PlantParams, w: f64) -> Complex64 {
     let jw = Complex64::new(0.0, w);
@@ -386,14 +485,17 @@ fn inverse_plant(q: &PlantParams, w: f64) -> Complex64 {
 }
 
 /// A log grid from `lo` to `hi`, subdivided where the continuous phase `smooth` or one of the
-/// principal arguments `args` (compared modulo 2 pi) moves by more than MAX_PHASE_STEP.
+/// principal arguments `args` (compared modulo 2 pi) moves by more than MAX_PHASE_STEP; its
+/// points are charged to `budget` before they are made.
 fn phase_grid(
     lo: f64,
     hi: f64,
     smooth: &dyn Fn(f64) -> f64,
     args: &dyn Fn(f64) -> [f64; 2],
-) -> Vec<f64> {
+    budget: &WorkBudget,
+) -> Result<Vec<f64>, AnalysisError> {
     let n = intervals(lo, hi, LATTICE_PER_DECADE, 200_000);
+    charge(budget, n + 1)?;
     let base: Vec<f64> = (0..=n).map(|i| log_point(lo, hi, i, n)).collect();
     let mut out = Vec::with_capacity(base.len());
     for pair in base.windows(2) {
@@ -407,11 +509,50 @@ fn phase_grid(
             .max(wrapped(xb[1] - xa[1]).abs());
         if change > MAX_PHASE_STEP && change.is_finite() {
             let m = ((change / MAX_PHASE_STEP).ceil() as usize).min(100_000);
+            charge(budget, m)?;
             out.extend(log_between(a, b, m));
         }
     }
     out.push(hi);
-    out
+    Ok(out)
+}
+
+/// `units` frequency points charged to the region's budget, refused past it.
+pub(super) fn charge(budget: &WorkBudget, units: usize) -> Result<(), AnalysisError> {
+    budget.charge(units).map_err(|e| {
+        RegionError::TooManyPoints {
+            points: e.used,
+            max: e.max,
+        }
+        .into()
+    })
+}
+
+/// On a rational loop, past the ends of the scan: where the last two samples at an end hold as
+/// many intervals, an end moving as at least w^(1/2) towards infinity (or as w^(-1/2) towards
+/// 0) is taken on to its limit (the sets follow powers of w there).
+fn extend_to_limits(samples: &mut [Sample]) {
+    let len = samples.len();
+    if len < 2 {
+        return;
+    }
+    for (outer, inner) in [(len - 1, len - 2), (0, 1)] {
+        let (wo, wi) = (samples[outer].0, samples[inner].0);
+        let (so, si) = (samples[outer].1.clone(), samples[inner].1.clone());
+        if so.len() != si.len() || !(wo > 0.0 && wi > 0.0 && wo != wi) {
+            continue;
+        }
+        let steps = (wo / wi).ln().abs();
+        let fast = |x: f64, y: f64| (x / y).ln() / steps;
+        for (o, i) in samples[outer].1.iter_mut().zip(&si) {
+            if o.1 > 0.0 && i.1 > 0.0 && fast(o.1, i.1) >= 0.5 {
+                o.1 = f64::INFINITY;
+            }
+            if o.0 > 0.0 && i.0 > 0.0 && fast(o.0, i.0) <= -0.5 {
+                o.0 = 0.0;
+            }
+        }
+    }
 }
 
 /// An edge of U(jw) = {1/p(jw, q)}: a segment or an arc about 0 (counterclockwise).
@@ -519,15 +660,26 @@ fn line_hits(plant: &UncertainPlant, w: f64, a: Complex64, b: Complex64) -> Vec<
     }
     ts.sort_by(f64::total_cmp);
     ts.dedup();
+    // Each hit of an edge lies in U (the edges are members): a point of the set even where U
+    // has no interior there (a box thin in two parameters is a curve, and the line meets it
+    // at points).
     let mut out: Vec<(f64, f64)> = Vec::new();
-    for pair in ts.windows(2) {
+    let mut add = |lo: f64, hi: f64| match out.last_mut() {
+        Some(last) if last.1 >= lo => last.1 = last.1.max(hi),
+        _ => out.push((lo, hi)),
+    };
+    for (i, pair) in ts.windows(2).enumerate() {
         let (lo, hi) = (pair[0], pair[1]);
-        if hi > lo && in_u_set(plant, w, a + 0.5 * (lo + hi) * b) {
-            match out.last_mut() {
-                Some(last) if last.1 == lo => last.1 = hi,
-                _ => out.push((lo, hi)),
-            }
+        if i > 0 {
+            add(lo, lo);
         }
+        if hi > lo && in_u_set(plant, w, a + 0.5 * (lo + hi) * b) {
+            add(lo, hi);
+        }
+    }
+    if ts.len() > 1 {
+        let last = ts[ts.len() - 1];
+        add(last, last);
     }
     out
 }

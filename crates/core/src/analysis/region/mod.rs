@@ -29,6 +29,7 @@ use super::AnalysisError;
 use super::gain_ray::GainInterval;
 use crate::cancel::CancelToken;
 use crate::model::UncertainPlant;
+use crate::numerics::budget::WorkBudget;
 use disk::{Lattice, disk_intervals, disk_range, plant_l};
 use imc::imc_line;
 use intervals::interval_ends;
@@ -40,6 +41,9 @@ pub const MIN_RAYS: usize = 4;
 pub const MAX_RAYS: usize = 16_384;
 /// Points per decade of the frequency lattice.
 const LATTICE_PER_DECADE: f64 = 200.0;
+/// The most frequency points the lines of one region examine together (grid points, their
+/// subdivisions, the crossings' scans): about 4 s of work on one core.
+pub const MAX_REGION_POINTS: usize = 4_000_000;
 /// Why a region is refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RegionError {
@@ -51,6 +55,34 @@ pub enum RegionError {
     BadFilter(f64),
     #[error("the PI plane has no derivative term: Tf = {0} s must be 0")]
     FilterWithoutDerivative(f64),
+    #[error(
+        "the region needs more than {max} frequency points over its rays ({points} so far): the \
+         family's time scales and the plane's are too far apart for this many rays (use fewer)"
+    )]
+    TooManyPoints { points: usize, max: usize },
+    #[error(
+        "along a ray of the PID plane the crossings that bound its stable gains are not all \
+         found within {max_decades} decades each way and a delay phase w theta+ of \
+         {max_phase_rad:e} rad: the family's time scales and the plane's are too far apart"
+    )]
+    LineUnsettled {
+        max_decades: usize,
+        max_phase_rad: f64,
+    },
+    #[error(
+        "a ray of the PID plane has time scales from {fast_s:e} s to {slow_s:e} s: too far apart \
+         for one scan of its frequencies (a delay phase w theta+ of at most {max_phase_rad:e} rad)"
+    )]
+    LineScales {
+        slow_s: f64,
+        fast_s: f64,
+        max_phase_rad: f64,
+    },
+    #[error(
+        "the disk test's frequency lattice would span {decades:.0} decades over the rays (at \
+         most {max_decades:.0})"
+    )]
+    LatticeSpan { decades: f64, max_decades: f64 },
 }
 
 /// One ray of the region: its direction and the gains g (the point g * direction) of each set.
@@ -178,8 +210,9 @@ fn ray_core(
     plane: &Plane,
     direction: [f64; 2],
     base_roots: Option<i64>,
+    budget: &WorkBudget,
 ) -> Result<RayCore, AnalysisError> {
-    let mut core = ray_intervals(plant, plane, direction, base_roots)?;
+    let mut core = ray_intervals(plant, plane, direction, base_roots, budget)?;
     core.omega_range_rad_s = disk_range(plant, plane.tf_s, &core);
     Ok(core)
 }
@@ -231,9 +264,10 @@ pub fn region(
 ) -> Result<Region, AnalysisError> {
     let (directions, imc) = checked_directions(plant, plane, rays)?;
     let base_roots = base_roots_of(plant, plane)?;
+    let budget = WorkBudget::new(MAX_REGION_POINTS);
     let cores = map_all(&directions, |d| {
         cancel.check()?;
-        ray_core(plant, plane, *d, base_roots)
+        ray_core(plant, plane, *d, base_roots, &budget)
     })?;
     cancel.check()?;
     let lattice = Lattice::new(plant, &cores)?;

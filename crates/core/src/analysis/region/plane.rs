@@ -7,10 +7,13 @@
 //! Every ray starts at the plane's origin: the point g d (g > 0) of ray d is the controller
 //! [`Plane::controller_at`]. The N directions are spread evenly in angle in the plane scaled by
 //! [`Plane::axis_scale`] (Kd in units of tau0, Ki in units of 1/(tau0 + theta0)), at angles
-//! -pi/2 + 2 pi (i + 1/2)/N: no ray lies on an axis, so every ray's controller exists (the
-//! controller refuses Kp = Ki = 0: on the PD plane's Kd axis the closed loop keeps a pole at
-//! s = 0, which makes that axis a boundary of every region). [`RegionRay::direction`] is the
-//! ray's unit vector in the plane's own axes.
+//! -pi/2 + 2 pi (i + 1/2)/N. Where N does not divide by 4 some rays lie on an axis (odd N: on
+//! the second axis, Kp = 0; N = 2 mod 4: on the first, Kd = 0 or Ki = 0); those directions are
+//! exact (a component exactly 0, not the rounding of cos(pi/2), which would stand for a
+//! spurious time scale |Kd/Kp| ~ 1e-17 s). On the PD plane's Kd axis there is no controller
+//! (the controller refuses Kp = Ki = 0: the closed loop keeps a pole at s = 0 for every gain),
+//! so that ray's sets are empty. [`RegionRay::direction`] is the ray's unit vector in the
+//! plane's own axes.
 //!
 
 use super::RegionError;
@@ -106,6 +109,17 @@ impl Plane {
 
     /// The unit direction (in the plane's axes) of ray `i` of `rays` (module docs).
     pub fn direction(&self, plant: &UncertainPlant, i: usize, rays: usize) -> [f64; 2] {
+        // phi + pi/2 = (pi/2) q with q = 2 (2 i + 1) / rays: a ray on an axis where q is whole,
+        // given exactly (cos and sin of such a phi leave ~1e-17 in place of 0).
+        let twice_odd = 2 * (2 * i + 1);
+        if rays > 0 && twice_odd.is_multiple_of(rays) {
+            return match (twice_odd / rays) % 4 {
+                0 => [0.0, -1.0],
+                1 => [1.0, 0.0],
+                2 => [0.0, 1.0],
+                _ => [-1.0, 0.0],
+            };
+        }
         let phi = -FRAC_PI_2 + TAU * (i as f64 + 0.5) / rays as f64;
         let [sx, sy] = self.axis_scale(plant);
         unit([sx * phi.cos(), sy * phi.sin()])

@@ -17,7 +17,8 @@ use super::plane::{Gains, Plane, unit};
 use super::{MAX_RAYS, MIN_RAYS, RegionError};
 use crate::analysis::AnalysisError;
 use crate::analysis::gain_ray::{GainInterval, gain_ray};
-use crate::model::{Controller, ControllerKind, UncertainPlant};
+use crate::model::{Controller, ControllerError, ControllerKind, UncertainPlant};
+use crate::numerics::budget::WorkBudget;
 
 /// A ray's controllers C(t) = C_B + t D, and what its disk test needs.
 #[derive(Debug, Clone)]
@@ -76,10 +77,31 @@ pub(super) fn ray_intervals(
     plane: &Plane,
     direction: [f64; 2],
     base_roots: Option<i64>,
+    budget: &WorkBudget,
 ) -> Result<RayCore, AnalysisError> {
     let dir = plane.gains_of(direction);
     if plane.scales_from_origin() {
-        let c1 = plane.controller_at(direction)?;
+        let c1 = match plane.controller_at(direction) {
+            Ok(c) => c,
+            // The PD plane's Kd axis (Kp = Ki = 0): s = 0 is a closed-loop pole at every gain,
+            // so no gain of the ray is stable, for the nominal or the box.
+            Err(ControllerError::CancelsIntegrator) => {
+                return Ok(RayCore {
+                    direction,
+                    base: Gains {
+                        kp: 0.0,
+                        ki: 0.0,
+                        kd: 0.0,
+                    },
+                    dir,
+                    box_intervals: Vec::new(),
+                    nominal_intervals: Vec::new(),
+                    extra_omega_rad_s: Vec::new(),
+                    omega_range_rad_s: [0.0, 0.0],
+                });
+            }
+            Err(e) => return Err(e.into()),
+        };
         let ray = gain_ray(plant, &c1)?;
         let extra = ray
             .nominal_crossings
@@ -107,7 +129,7 @@ pub(super) fn ray_intervals(
             None => base_unstable_roots(plant, &base)?,
         };
         let line = Line::with_base_roots(plant, base, dir, plane.tf_s, roots)?;
-        let core = line.analyse()?;
+        let core = line.analyse(budget)?;
         Ok(RayCore {
             direction,
             base: line.base,

@@ -11,11 +11,12 @@
 //! [`super::region`]'s exactly (tested).
 
 use super::{
-    AnalysisError, Lattice, Plane, RayCore, Region, RegionRay, base_roots_of, checked_directions,
-    finish_ray, imc_line, map_all, plant_l, ray_core,
+    AnalysisError, Lattice, MAX_REGION_POINTS, Plane, RayCore, Region, RegionRay, base_roots_of,
+    checked_directions, finish_ray, imc_line, map_all, plant_l, ray_core,
 };
 use crate::cancel::CancelToken;
 use crate::model::UncertainPlant;
+use crate::numerics::budget::WorkBudget;
 
 /// Lattice points per unit of work.
 const LATTICE_CHUNK: usize = 256;
@@ -29,6 +30,8 @@ pub struct RegionRunner {
     imc: bool,
     /// The PID plane's base root count, shared by its rays.
     base_roots: Option<i64>,
+    /// The frequency points the rays' lines may examine together ([`super::MAX_REGION_POINTS`]).
+    budget: WorkBudget,
     cores: Vec<RayCore>,
     /// Created once every core is done; filled LATTICE_CHUNK points per unit.
     lattice: Option<Lattice>,
@@ -47,6 +50,7 @@ impl RegionRunner {
             directions,
             imc,
             base_roots: base_roots_of(plant, plane)?,
+            budget: WorkBudget::new(MAX_REGION_POINTS),
             cores: Vec::new(),
             lattice: None,
             done: Vec::new(),
@@ -109,13 +113,14 @@ impl RegionRunner {
     fn try_step(&mut self, units: usize, cancel: &CancelToken) -> Result<(), AnalysisError> {
         cancel.check()?;
         let (plant, plane, base_roots) = (&self.plant, &self.plane, self.base_roots);
+        let budget = &self.budget;
         let n = self.directions.len();
         if self.cores.len() < n {
             let end = (self.cores.len() + units).min(n);
             let batch = &self.directions[self.cores.len()..end];
             let cores = map_all(batch, |d| {
                 cancel.check()?;
-                ray_core(plant, plane, *d, base_roots)
+                ray_core(plant, plane, *d, base_roots, budget)
             })?;
             self.cores.extend(cores);
             return Ok(());
