@@ -177,16 +177,17 @@ fn fuzz_family(name: &str, text: &str) -> String {
 
 /// Whether `analyze` says the PID (Kp, Kd) at `point`, Ki and Tf over `family` is robust (CDT).
 fn pid_robust(family: &str, point: [f64; 2], ki: &str, tf: &str) -> bool {
-    let (kp, kd) = (format!("{:e}", point[0]), format!("{:e}", point[1]));
+    let (kp, kd) = (
+        format!("--kp={:e}", point[0]),
+        format!("--kd={:e}", point[1]),
+    );
     let a = json(&[
         "analyze",
         "--family",
         family,
         "--controller",
         "pid",
-        "--kp",
         &kp,
-        "--kd",
         &kd,
         "--ki",
         ki,
