@@ -145,7 +145,10 @@ pub(super) fn subtract(
             let mut next = Vec::with_capacity(pieces.len() + 1);
             for p in pieces.drain(..) {
                 let hi = p.1.unwrap_or(f64::INFINITY);
-                if b <= p.0 || a >= hi {
+                // A set reaching no more than a sliver into the piece touches its end: the
+                // end stays (a root through s = 0 where Kp or Ki vanishes is also the limit of
+                // the sets at w -> 0, to rounding).
+                if b <= p.0 * (1.0 + SLIVER) || p.1.is_some_and(|h| a >= h * (1.0 - SLIVER)) {
                     next.push(p);
                     continue;
                 }
