@@ -10,7 +10,9 @@
 //! box's 12 edges (the inversion maps V's boundary onto U's), and each is elementary: a K edge
 //! is a segment on a ray from 0 (u ~ 1/K), a tau edge a segment (u is affine in tau), a theta
 //! edge an arc about 0 of radius w sqrt(1 + w^2 tau^2)/K. So the line's intersections with
-//! them are closed forms (a 2 x 2 system, a quadratic), and membership is exact: u lies in U
+//! them are closed forms (a 2 x 2 system; half a chord either side of the foot of the
+//! perpendicular from 0), each taken to within rounding of an edge's end (the line passes
+//! through a vertex at that vertex's crossing frequency), and membership is exact: u lies in U
 //! iff some alpha = atan(w tau) in [atan(w tau-), atan(w tau+)] has cos alpha in
 //! [w/(K+ |u|), w/(K- |u|)] and alpha - 2 pi k in [arg u - pi/2 - w theta+,
 //! arg u - pi/2 - w theta-] for an integer k. The set of t with a root at jw is then a union of intervals
@@ -556,6 +558,13 @@ fn extend_to_limits(samples: &mut [Sample]) {
     }
 }
 
+/// How far past an edge's end its hit is still taken, relative to the size of the points
+/// (|u| or |A|, whichever is larger): where the line passes through a vertex of U (at a
+/// vertex's crossing frequency, a grid point), each edge meeting there is hit at its end, and
+/// rounding can put the hit just outside every one of them (by a few ulps of the points' size,
+/// a large multiple of the edge's length on a thin box).
+const HIT_SLACK: f64 = 1e-12;
+
 /// An edge of U(jw) = {1/p(jw, q)}: a segment or an arc about 0 (counterclockwise).
 enum UEdge {
     Segment(Complex64, Complex64),
@@ -631,7 +640,8 @@ fn line_hits(plant: &UncertainPlant, w: f64, a: Complex64, b: Complex64) -> Vec<
                 if den != 0.0 {
                     let t = cross(p - a, e) / den;
                     let s = cross(p - a, b) / den;
-                    if (0.0..=1.0).contains(&s) && t > 0.0 {
+                    let past = (-s).max(s - 1.0).max(0.0) * e.norm();
+                    if past <= HIT_SLACK * p.norm().max(a.norm()) && t > 0.0 {
                         ts.push(t);
                     }
                 }
@@ -641,17 +651,27 @@ fn line_hits(plant: &UncertainPlant, w: f64, a: Complex64, b: Complex64) -> Vec<
                 start,
                 sweep,
             } => {
+                // From the foot of the perpendicular from 0, t_m, half a chord each way (no
+                // cancellation where the line passes close to 0 on a small circle, as at
+                // w -> 0 where Kp or Ki vanishes).
                 let qa = b.norm_sqr();
-                let qb = 2.0 * (a * b.conj()).re;
-                let qc = a.norm_sqr() - radius * radius;
-                let disc = qb * qb - 4.0 * qa * qc;
-                if qa > 0.0 && disc >= 0.0 {
-                    let s = -0.5 * (qb + qb.signum() * disc.sqrt());
-                    for t in [s / qa, if s != 0.0 { qc / s } else { 0.0 }] {
-                        if t > 0.0 {
-                            let rel = ((a + t * b).arg() - start).rem_euclid(TAU);
-                            if sweep >= TAU || rel <= sweep || TAU - rel < 1e-12 {
-                                ts.push(t);
+                if qa > 0.0 {
+                    let t_m = -(a * b.conj()).re / qa;
+                    let d = (a + t_m * b).norm();
+                    if d <= radius {
+                        let half = ((radius - d) * (radius + d)).sqrt() / qa.sqrt();
+                        for t in [t_m - half, t_m + half] {
+                            if t > 0.0 {
+                                let rel = ((a + t * b).arg() - start).rem_euclid(TAU);
+                                // The angle past the arc's nearer end (0 on the arc).
+                                let past = if sweep >= TAU || rel <= sweep {
+                                    0.0
+                                } else {
+                                    (rel - sweep).min(TAU - rel)
+                                };
+                                if past * radius <= HIT_SLACK * radius.max(a.norm()) {
+                                    ts.push(t);
+                                }
                             }
                         }
                     }
