@@ -175,35 +175,40 @@ fn fuzz_family(name: &str, text: &str) -> String {
         .into_owned()
 }
 
-/// Whether `analyze` says the PID (Kp, Kd) at `point`, Ki and Tf over `family` is robust (CDT).
-fn pid_robust(family: &str, point: [f64; 2], ki: &str, tf: &str) -> bool {
-    let (kp, kd) = (
-        format!("--kp={:e}", point[0]),
-        format!("--kd={:e}", point[1]),
-    );
-    let a = json(&[
+/// `analyze`'s JSON for the PID (Kp, Kd) at `point` (gains >= 0), Ki and Tf over `family`.
+fn pid_analysis(family: &str, point: [f64; 2], ki: &str, tf: &str) -> Value {
+    assert!(point[0] >= 0.0 && point[1] >= 0.0, "{point:?}");
+    json(&[
         "analyze",
         "--family",
         family,
         "--controller",
         "pid",
-        &kp,
-        &kd,
+        "--kp",
+        &format!("{:e}", point[0]),
+        "--kd",
+        &format!("{:e}", point[1]),
         "--ki",
         ki,
         "--tf",
         tf,
         "--json",
-    ]);
-    a["verdict"]["cdt"] == "robust"
+    ])
+}
+
+/// Whether `analyze` says the PID (Kp, Kd) at `point`, Ki and Tf over `family` is robust (CDT).
+fn pid_robust(family: &str, point: [f64; 2], ki: &str, tf: &str) -> bool {
+    pid_analysis(family, point, ki, tf)["verdict"]["cdt"] == "robust"
 }
 
 /// Eight members with K and theta equal, tau from 3.89e-4 to 3.98e-3 s: the box is a segment
 /// in tau, its value sets curves, and along the rays of the PID plane the line of controllers
 /// meets them at points moving with w. Every ray's box interval is narrower than the
-/// nominal's, and `analyze` agrees at each end: robust just inside, not just outside (at
-/// g = 510 on the ray (0.99999953, 0.00096965) the tau = 3.98e-3 member has a pole at
-/// +0.297 + j42.9).
+/// nominal's, `analyze` agrees at each end (robust just inside, not just outside) and finds the
+/// gains between the nominal's start and the box's nominally stable but not robust. On the ray
+/// (0.99999953, 0.00096965) `analyze` puts the box's interval at [554.05, 198170]: at g = 510
+/// (the reproducer's point) the nominal is stable and the tau = 3.98e-3 member has a pole at
+/// +0.297 + j42.9.
 #[test]
 fn a_box_thin_in_two_parameters_bounds_the_pid_planes_rays() {
     let family = fuzz_family("region_pid_contra.csv", CONTRA);
@@ -228,15 +233,14 @@ fn a_box_thin_in_two_parameters_bounds_the_pid_planes_rays() {
             ray["direction"][0].as_f64().unwrap(),
             ray["direction"][1].as_f64().unwrap(),
         ];
+        assert!(d[0] >= 0.0 && d[1] >= 0.0, "{d:?}");
         let boxed = ray["box_intervals"].as_array().unwrap();
         let nominal = ray["nominal_intervals"].as_array().unwrap();
         assert_eq!(boxed.is_empty(), nominal.is_empty(), "{d:?}");
         for (b, n) in boxed.iter().zip(nominal) {
             let (lo, hi) = (b[0].as_f64().unwrap(), b[1].as_f64().unwrap());
-            assert!(
-                lo > n[0].as_f64().unwrap() * 1.2,
-                "{d:?}: {b:?} vs the nominal's {n:?}"
-            );
+            let n_lo = n[0].as_f64().unwrap();
+            assert!(lo > n_lo * 1.2, "{d:?}: {b:?} vs the nominal's {n:?}");
             for (g, want) in [
                 (lo * 0.999, false),
                 (lo * 1.001, true),
@@ -249,17 +253,37 @@ fn a_box_thin_in_two_parameters_bounds_the_pid_planes_rays() {
                     "{d:?} at {g}"
                 );
             }
+            let g = (n_lo * lo).sqrt();
+            let a = pid_analysis(&family, [g * d[0], g * d[1]], ki, tf);
+            assert_eq!(a["nominal_stable"], true, "{d:?} at {g}");
+            assert_eq!(a["verdict"]["cdt"], "not_robust", "{d:?} at {g}");
             ends += 2;
         }
     }
-    assert_eq!(ends, 8, "four rays with a robust interval");
-    // The reproducer's point, g = 510 on the ray (0.99999953, 0.00096965): not robust.
-    assert!(!pid_robust(&family, [509.99976, 0.49452], ki, tf));
+    // Seven rays with a robust interval; the Kd axis (Kp = 0 at Ki > 0) has none.
+    assert_eq!(ends, 14, "seven rays with a robust interval");
+    let d = [0.99999953, 0.00096965];
+    for (g, want) in [
+        (510.0, false),
+        (554.05 * 0.999, false),
+        (554.05 * 1.001, true),
+        (198170.0 * 0.999, true),
+        (198170.0 * 1.001, false),
+    ] {
+        assert_eq!(
+            pid_robust(&family, [g * d[0], g * d[1]], ki, tf),
+            want,
+            "{d:?} at {g}"
+        );
+    }
+    assert_eq!(
+        pid_analysis(&family, [509.99976, 0.49452], ki, tf)["nominal_stable"],
+        true
+    );
 }
 
-/// The paper's family on the PID plane at Ki = 2 with ray counts that put a ray on an axis
-/// (odd: Kp = 0; 2 mod 4: Kd = 0) finishes, and each axis ray's intervals hold at their
-/// points by `analyze`.
+/// The paper's family on the PID plane at Ki = 2 finishes with 5, 6, 7, 9 and 11 rays, and
+/// each axis ray's intervals (Kd = 0, Kp = 0) hold at their points by `analyze`.
 #[test]
 fn the_pid_planes_axis_rays_finish_with_analyzes_answer() {
     for rays in ["5", "6", "7", "9", "11"] {

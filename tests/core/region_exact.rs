@@ -3,8 +3,10 @@
 //! exact value sets through the gain ray of C) says robust at points inside each of the ray's
 //! box intervals and not robust just past each finite end. Over random families of every
 //! scale (time constants 1e-4 to 1e4 s, gains 1e-2 to 1e2), thin boxes (one or two parameters
-//! fixed), point boxes and delay-free ones, on the PD, PI and PID planes, with ray counts that
-//! put rays on the axes (odd counts: Kp = 0; 2 mod 4: Kd = 0 or Ki = 0).
+//! fixed), point boxes and delay-free ones, on the PD, PI and PID planes, rays on the axes
+//! among them (the first axis on every plane; the second where it holds controllers: the PI
+//! plane's Ki axis, the PID plane's Kd axis). Every point checked is a controller (gains >= 0:
+//! the rays span the first quadrant).
 
 use crate::common::seeded_runner;
 use proptest::prelude::*;
@@ -22,10 +24,12 @@ const INSIDE_REL: f64 = 1e-4;
 const PAST_REL: f64 = 1e-4;
 
 /// Whether the one analysis says the controller at `point` of `plane` is robust (CDT), None
-/// where the point is no controller or the analysis refuses it (too far from the family's
-/// scales).
+/// where the analysis refuses it (too far from the family's scales). Every point of a ray at
+/// g > 0 is a controller (its gains >= 0).
 fn robust_at(search: &DesignSearch, plane: &Plane, point: [f64; 2]) -> Option<bool> {
-    let c = plane.controller_at(point).ok()?;
+    let c = plane
+        .controller_at(point)
+        .unwrap_or_else(|e| panic!("{point:?} of {plane:?} is no controller: {e}"));
     let design = Design::free(search, c).ok()?;
     match analyse(search, &design) {
         Ok(a) => Some(a.verdicts.cdt.is_robust()),
@@ -58,11 +62,16 @@ fn checks(ray: &RegionRay) -> Vec<(f64, bool)> {
                     out.push((hi * (1.0 + PAST_REL), false));
                 }
             }
+            None if iv.lo > 0.0 => {
+                out.push((iv.lo * (1.0 + INSIDE_REL), true));
+                out.push((iv.lo * 10.0, true));
+                out.push((iv.lo * 1e3, true));
+            }
             None => {
-                let lo = iv.lo.max(f64::MIN_POSITIVE);
-                out.push((lo * (1.0 + INSIDE_REL), true));
-                out.push((lo * 10.0, true));
-                out.push((lo * 1e3, true));
+                // The whole ray: gains spread over its scale (a gain near 0 is no controller).
+                for g in [1e-3, 1.0, 1e3] {
+                    out.push((g, true));
+                }
             }
         }
         if iv.lo > 0.0 {
@@ -211,8 +220,8 @@ fn every_rays_box_intervals_agree_with_the_analysis_at_their_points() {
     assert!(on_axes > 5, "{on_axes} rays on an axis");
 }
 
-/// On the paper's family the PID plane's rays on the axes (7 rays: one on Kp = 0; 6 rays: two
-/// on Kd = 0) have the truth of the analysis too, and the rays of every count finish.
+/// On the paper's family the PID plane's rays on the axes (Kd = 0 and Kp = 0) have the truth
+/// of the analysis too, and the rays of every count finish.
 #[test]
 fn the_paper_pid_planes_axis_rays_are_exact() {
     let plant = robust_servo_core::model::Family::table2().uncertain_plant();
