@@ -26,6 +26,9 @@ mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 export CARGO_TERM_COLOR=never
 # Clippy's lints, as errors, on the workspace's crates of every build below.
 export RUSTC_WORKSPACE_WRAPPER="$PWD/scripts/clippy-rustc"
+# The property tests draw the same cases on every run (proptest reads its seed here); another
+# draw: PROPTEST_RNG_SEED=N scripts/check.sh. The fuzz target has its own fixed seed.
+export PROPTEST_RNG_SEED="${PROPTEST_RNG_SEED:-2002}"
 
 logs=target/check-logs
 mkdir -p "$logs"

@@ -366,11 +366,13 @@ proptest! {
         };
         let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
         // The tau-arcs' geometry (centre and radius w tau times the points' distance from the
-        // origin) rounds at about 1e-16 w tau: at the peaks' frequencies of a slow lag the
-        // outputs carry that much, beyond the 1e-9 of the law itself.
+        // origin) rounds at a few ulps of w tau, a few roundings deep (1e-15 w tau): at the
+        // peaks' frequencies of a slow lag the outputs carry that much, beyond the 1e-9 of the
+        // law itself. With lambda down to 1e-9 of the lag (the accepted range's floor) that is
+        // 1e-7 relative, what Ms and Mt measured there (3e-7 of Mt at tau 1.3e5 s, theta 1.3e-4 s).
         let conditioning = |lambda: f64| {
             let [_, w_hi] = robust_servo_core::analysis::frequency::omega_range_rad_s(&up, lambda);
-            1e-9 + 1e-16 * w_hi * up.param_box.tau.hi / robust_servo_core::analysis::frequency::TAIL_FACTOR
+            1e-9 + 1e-15 * w_hi * up.param_box.tau.hi / robust_servo_core::analysis::frequency::TAIL_FACTOR
         };
         for test in [RobustnessTest::Cdt, RobustnessTest::Disk] {
             let (m1, m2) = (s1.lambda_min(test).lambda_s(), s2.lambda_min(test).lambda_s());
