@@ -13,7 +13,7 @@ use robust_servo_core::analysis::{
     analyse_with_curves, conservatism, family_margins, region, worst_at_peak,
 };
 use robust_servo_core::cancel::CancelToken;
-use robust_servo_core::model::{Controller, Family, ImcPd};
+use robust_servo_core::model::{Controller, Family, ImcPd, Param};
 use std::hint::black_box;
 
 /// A family CSV of `n` members spread over Table 2's box (K 2.27 .. 2.94, tau 0.088 .. 0.37 s,
@@ -36,7 +36,7 @@ fn big_family_csv(n: usize) -> String {
 
 fn benches(c: &mut Criterion) {
     let up = Family::table2().uncertain_plant();
-    let ctrl = ImcPd::design(&up.nominal, 0.265).unwrap();
+    let ctrl = ImcPd::design(&up.nominal(), 0.265).unwrap();
     c.bench_function("frequency_analysis_w5", |b| {
         b.iter(|| FrequencyAnalysis::new(black_box(&up), &ctrl, black_box(5.0)))
     });
@@ -63,7 +63,12 @@ fn benches(c: &mut Criterion) {
     // Beyond the paper: a 1 ms delay (the grid reaches 5e5 rad/s) and a delay-free family.
     for (name, theta_factor) in [("theta_over_100", 0.01), ("theta_zero", 0.0)] {
         let f = Family::table2()
-            .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta *= theta_factor))
+            .edited(|ms| {
+                for m in ms {
+                    let theta = m.params.theta() * theta_factor;
+                    m.params = m.params.with(Param::Theta, theta).unwrap();
+                }
+            })
             .unwrap();
         let other = f.uncertain_plant();
         c.bench_function(&format!("lambda_min_both_searches_{name}"), |b| {
@@ -128,19 +133,20 @@ fn benches(c: &mut Criterion) {
 /// at a fixed Ki with 16 rays.
 fn controller_plane(c: &mut Criterion) {
     let up = Family::table2().uncertain_plant();
-    let n = up.nominal;
+    let n = up.nominal();
     let search = DesignSearch::new(&up).unwrap();
     // A PD near the IMC-PD at lambda = 0.3 s, Td off tau0; a PID; a PD off the IMC line that
     // no member of the box survives (the worst member's search over the trace's ends).
-    let dragged = Controller::pd(1.0 / (0.3 * n.k), 0.8 * n.tau / (0.3 * n.k), 0.0).unwrap();
+    let dragged = Controller::pd(1.0 / (0.3 * n.k()), 0.8 * n.tau() / (0.3 * n.k()), 0.0).unwrap();
     let pid = Controller::pid(
-        1.0 / (0.3 * n.k),
-        0.5 / (n.k * n.tau * n.tau),
-        0.25 / n.k,
+        1.0 / (0.3 * n.k()),
+        0.5 / (n.k() * n.tau() * n.tau()),
+        0.25 / n.k(),
         0.0,
     )
     .unwrap();
-    let unstable = Controller::pd(1.0 / (0.15 * n.k), 0.6 * n.tau / (0.15 * n.k), 0.0).unwrap();
+    let unstable =
+        Controller::pd(1.0 / (0.15 * n.k()), 0.6 * n.tau() / (0.15 * n.k()), 0.0).unwrap();
     for (name, ctrl) in [("pd", dragged), ("pid", pid), ("pd_not_robust", unstable)] {
         c.bench_function(&format!("drag_{name}"), |b| {
             b.iter(|| {
@@ -170,7 +176,7 @@ fn controller_plane(c: &mut Criterion) {
         });
     }
     // The PID plane's D-partition rays are far slower (about 0.1 s a ray): 16 rays.
-    let pid_plane = Plane::pid(0.5 / (n.k * n.tau * n.tau), 0.0);
+    let pid_plane = Plane::pid(0.5 / (n.k() * n.tau() * n.tau()), 0.0);
     c.bench_function("region_16_rays_pid", |b| {
         b.iter(|| region(black_box(&up), &pid_plane, 16, &cancel).unwrap())
     });

@@ -124,7 +124,7 @@ fn main() {
     // Where the recompute goes (one lambda change, averaged over 20).
     let plant = robust_servo_core::model::Family::table2().uncertain_plant();
     let search = robust_servo_core::analysis::DesignSearch::new(&plant).expect("Table 2");
-    let c = robust_servo_core::model::ImcPd::design(&plant.nominal, 0.265).expect("lambda");
+    let c = robust_servo_core::model::ImcPd::design(&plant.nominal(), 0.265).expect("lambda");
     let servo = robust_servo_core::sim::ServoParams::default();
     let time = |f: &mut dyn FnMut()| {
         let t = Instant::now();
@@ -149,7 +149,7 @@ fn main() {
     let members = robust_servo_core::model::Family::table2();
     let linear_ms = time(&mut || {
         use robust_servo_core::sim::{Integration, simulate_step_linear_plant_with};
-        let r = robust_servo_core::sim::simulate_step_linear(&plant.nominal, &c, 1.0, 2.5);
+        let r = robust_servo_core::sim::simulate_step_linear(&plant.nominal(), &c, 1.0, 2.5);
         drop(std::hint::black_box(r));
         for m in members.members() {
             let r = simulate_step_linear_plant_with(&m.params, &c, 1.0, 2.5, Integration::Display);

@@ -76,15 +76,15 @@ fn benches(c: &mut Criterion) {
 /// delayed input is held over whole samples): with a = e^{-T/tau},
 /// `y += tau (1 - a) v + K w (T - tau (1 - a))`, `v = a v + (1 - a) K w`.
 fn p_loop_csv(rows: usize) -> String {
-    let q = PlantParams::new(2.6, 0.25, 0.1);
+    let q = PlantParams::new(2.6, 0.25, 0.1).unwrap();
     let t = 0.001;
-    let delay = (q.theta / t).round() as usize;
+    let delay = (q.theta() / t).round() as usize;
     let hold = 4000;
     let levels = [0.25, 0.5, 0.25, 0.0, -0.25, -0.5, -0.25, 0.0];
     let mut rng = SeededRng::seed_from_u64(18);
     let noise = Normal::new(0.0, 1e-4).unwrap();
-    let a = (-t / q.tau).exp();
-    let b = q.tau * (1.0 - a);
+    let a = (-t / q.tau()).exp();
+    let b = q.tau() * (1.0 - a);
     let (mut y, mut v) = (0.0_f64, 0.0_f64);
     let mut u = Vec::with_capacity(rows);
     let mut csv = String::from("t,r,u,y\n");
@@ -94,8 +94,8 @@ fn p_loop_csv(rows: usize) -> String {
         u.push(r - meas);
         csv.push_str(&format!("{:.3},{r},{:e},{:e}\n", k as f64 * t, u[k], meas));
         let w = if k >= delay { u[k - delay] } else { 0.0 };
-        y += b * v + q.k * w * (t - b);
-        v = a * v + (1.0 - a) * q.k * w;
+        y += b * v + q.k() * w * (t - b);
+        v = a * v + (1.0 - a) * q.k() * w;
     }
     csv
 }

@@ -399,7 +399,13 @@ fn print_evaluation(servo: &ServoParams, e: &Evaluation) {
 /// the servo's own lambda limit (`sim::limit`).
 fn print_lambda_study(servo: &ServoParams) {
     let nominal = Family::table2().nominal();
-    let ss = servo.small_signal_plant();
+    let ss = match servo.small_signal_plant() {
+        Ok(ss) => ss,
+        Err(e) => {
+            println!("small-signal plant: {e}");
+            return;
+        }
+    };
     println!("1/4 rev step, IMC-PD on Table 2's nominal: overshoot % / 10-90 % rise s");
     println!("  lambda_s   servo           small-signal    nominal T0");
     for lambda in [0.265, 0.196, 0.135, 0.1, 0.07, 0.04, 0.025] {

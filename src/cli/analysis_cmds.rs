@@ -28,7 +28,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         return write_out(out, &to_json_text(&AnalyzeReport::new(&up, &a)));
     }
     let g = super::text::format_4;
-    let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
+    let (n, b, v) = (&up.nominal(), &up.param_box(), &a.verdicts);
     // The robust gain margin and intervals, for every design (the IMC-PD's: lambda /
     // lambda_min (CDT) along its line).
     let margin = match a.robust_gain_margin.value {
@@ -68,9 +68,9 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
             format!(
                 "IMC-PD at lambda = {} s (Eqs. 18-20): Kc = {}, Ti -> inf, Td = {} s\n\
                  Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {nominal}\n",
-                g(c.lambda_s),
-                g(c.kc),
-                g(c.td_s),
+                g(c.lambda_s()),
+                g(c.kc()),
+                g(c.td_s()),
                 g(nominal_stability_limit(n)),
             ),
             format!("; lambda_min = {}", lambda_min_text(&m.disk)),
@@ -90,15 +90,15 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
          CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}{cdt_min}\n\
          {gain_lines}\
          Frequencies examined: {:.3e} .. {:.3e} rad/s\n",
-        g(n.k),
-        g(n.tau),
-        g(n.theta),
-        g(b.k.lo),
-        g(b.k.hi),
-        g(b.tau.lo),
-        g(b.tau.hi),
-        g(b.theta.lo),
-        g(b.theta.hi),
+        g(n.k()),
+        g(n.tau()),
+        g(n.theta()),
+        g(b.k().lo()),
+        g(b.k().hi()),
+        g(b.tau().lo()),
+        g(b.tau().hi()),
+        g(b.theta().lo()),
+        g(b.theta().hi()),
         a.peaks.disk.value,
         a.peaks.disk.omega_rad_s,
         v.disk.text(),
@@ -256,7 +256,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
          Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
         match &design {
             Design::Free(c) => c.to_string(),
-            Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
+            Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s()),
         },
         if report.wrapped {
             ", wrapped around the origin"

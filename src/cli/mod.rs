@@ -199,7 +199,7 @@ pub(crate) fn design_flag(design: &robust_servo_core::analysis::Design) -> Strin
     use robust_servo_core::analysis::Design;
     match design {
         Design::Free(c) => format!("--controller {} ({c})", c.kind().name()),
-        Design::ImcPd(c) => format!("--lambda {:?} s", c.lambda_s),
+        Design::ImcPd(c) => format!("--lambda {:?} s", c.lambda_s()),
     }
 }
 

@@ -52,9 +52,9 @@ pub struct BoxReport {
 impl From<&ParamBox> for BoxReport {
     fn from(b: &ParamBox) -> Self {
         Self {
-            k: b.k.bounds(),
-            tau: b.tau.bounds(),
-            theta: b.theta.bounds(),
+            k: b.k().bounds(),
+            tau: b.tau().bounds(),
+            theta: b.theta().bounds(),
         }
     }
 }
@@ -72,9 +72,9 @@ pub struct ControllerReport {
 impl From<&ImcPd> for ControllerReport {
     fn from(c: &ImcPd) -> Self {
         Self {
-            lambda: c.lambda_s,
-            kc: c.kc,
-            td: c.td_s,
+            lambda: c.lambda_s(),
+            kc: c.kc(),
+            td: c.td_s(),
         }
     }
 }
@@ -90,7 +90,7 @@ pub enum DesignReport {
 /// A report's design keys: `lambda` of the IMC-PD, or the controller's kind and gains.
 fn design_keys(design: &Design) -> (Option<f64>, Option<ControllerGainsReport>) {
     match design {
-        Design::ImcPd(c) => (Some(c.lambda_s), None),
+        Design::ImcPd(c) => (Some(c.lambda_s()), None),
         Design::Free(c) => (None, Some(ControllerGainsReport::from(c))),
     }
 }
@@ -190,10 +190,10 @@ impl AnalyzeReport {
             cdt: m.cdt,
         });
         Self {
-            nominal: plant.nominal,
-            param_box: BoxReport::from(&plant.param_box),
+            nominal: plant.nominal(),
+            param_box: BoxReport::from(&plant.param_box()),
             controller: DesignReport::from(&a.design),
-            nominal_stability_limit: imc.then(|| nominal_stability_limit(&plant.nominal)),
+            nominal_stability_limit: imc.then(|| nominal_stability_limit(&plant.nominal())),
             nominal_stable: v.nominal_stable,
             robust: PerTest {
                 disk: v.disk.is_robust(),
@@ -480,9 +480,9 @@ impl<'a> From<&'a ExperimentFit> for ExperimentReport<'a> {
             to: e.to_rev,
             from_s: e.from_s,
             to_s: e.to_s,
-            k: e.params.k,
-            tau: e.params.tau,
-            theta: e.params.theta,
+            k: e.params.k(),
+            tau: e.params.tau(),
+            theta: e.params.theta(),
             offset_rev: e.offset_rev,
             initial_output: e.initial_output,
             rest_samples: e.rest_samples,
@@ -528,9 +528,9 @@ impl<'a> From<&'a Identification> for IdentifyReport<'a> {
         Self {
             experiments: id.experiments.iter().map(ExperimentReport::from).collect(),
             mean: MeanReport {
-                k: id.mean.k,
-                tau: id.mean.tau,
-                theta: id.mean.theta,
+                k: id.mean.k(),
+                tau: id.mean.tau(),
+                theta: id.mean.theta(),
                 std_error: StdErrorReport::from(&id.mean_std_error),
                 std_dev: StdErrorReport::from(&id.spread),
                 experiments_used: id.used,
@@ -619,9 +619,9 @@ impl<'a> From<&'a CampaignResult> for CampaignReport<'a> {
                 .map(|m| CampaignMemberReport {
                     label: &m.label,
                     amplitude_rev: m.amplitude_rev,
-                    k: m.params.k,
-                    tau: m.params.tau,
-                    theta: m.params.theta,
+                    k: m.params.k(),
+                    tau: m.params.tau(),
+                    theta: m.params.theta(),
                     experiments: m.identification.experiments.len(),
                 })
                 .collect(),
@@ -715,7 +715,7 @@ mod tests {
     #[test]
     fn a_number_that_is_not_finite_is_found_by_its_path() {
         let up = Family::table2().uncertain_plant();
-        let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+        let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
         let mut fa = FrequencyAnalysis::new(&up, &c, 5.0);
         let design = Design::ImcPd(c);
         let ok = serde_json::to_value(ValueSetReport::new(&design, &fa, 4)).unwrap();

@@ -277,9 +277,9 @@ pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError
             e.from_rev,
             e.to_rev,
             e.from_s,
-            pm(e.params.k, se.map(|x| x.k)),
-            pm(e.params.tau, se.map(|x| x.tau_s)),
-            pm(e.params.theta, se.map(|x| x.theta_s)),
+            pm(e.params.k(), se.map(|x| x.k)),
+            pm(e.params.tau(), se.map(|x| x.tau_s)),
+            pm(e.params.theta(), se.map(|x| x.theta_s)),
             e.rms_rev,
             e.rms_to_noise,
             if e.used && !e.accepted.is_empty() {
@@ -302,9 +302,9 @@ pub fn identify(args: &IdentifyArgs, out: &mut dyn Write) -> Result<(), CliError
         "mean",
         "",
         "",
-        pm(id.mean.k, Some(se.k)),
-        pm(id.mean.tau, Some(se.tau_s)),
-        pm(id.mean.theta, Some(se.theta_s)),
+        pm(id.mean.k(), Some(se.k)),
+        pm(id.mean.tau(), Some(se.tau_s)),
+        pm(id.mean.theta(), Some(se.theta_s)),
         id.used
     ));
     write_out(out, &s)
@@ -389,9 +389,9 @@ pub fn campaign(args: &CampaignArgs, out: &mut dyn Write) -> Result<(), CliError
         s.push_str(&format!(
             "{:>10} {:>8.4} {:>8.4} {:>8.4} {:>12}\n",
             m.label,
-            m.params.k,
-            m.params.tau,
-            m.params.theta,
+            m.params.k(),
+            m.params.tau(),
+            m.params.theta(),
             m.identification.experiments.len()
         ));
     }
@@ -400,7 +400,15 @@ pub fn campaign(args: &CampaignArgs, out: &mut dyn Write) -> Result<(), CliError
     s.push_str(&format!(
         "Nominal (mean, Eq. 6): K0 = {:.4}, tau0 = {:.4} s, theta0 = {:.4} s\n\
          Box (Eq. 11): K in [{:.4}, {:.4}], tau in [{:.4}, {:.4}] s, theta in [{:.4}, {:.4}] s\n",
-        n.k, n.tau, n.theta, b.k.lo, b.k.hi, b.tau.lo, b.tau.hi, b.theta.lo, b.theta.hi
+        n.k(),
+        n.tau(),
+        n.theta(),
+        b.k().lo(),
+        b.k().hi(),
+        b.tau().lo(),
+        b.tau().hi(),
+        b.theta().lo(),
+        b.theta().hi()
     ));
     write_out(out, &s)
 }
@@ -423,7 +431,7 @@ pub struct ServoLimitArgs {
 /// (`sim::limit`), beside the family's lambda_min.
 pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let (_, search) = super::load_search(&args.family)?;
-    let nominal = search.plant().nominal;
+    let nominal = search.plant().nominal();
     let servo = ServoParams::default();
     let options = sim::LambdaLimitOptions::default();
     let steps: Vec<f64> = if args.steps.is_empty() {
@@ -436,7 +444,7 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
         disk: search.lambda_min(RobustnessTest::Disk),
         cdt: search.lambda_min(RobustnessTest::Cdt),
     };
-    let small_signal = servo.small_signal_plant();
+    let small_signal = servo.small_signal_plant()?;
     let report = ServoLimitReport {
         nominal,
         lambda_min_s: lambda_min.map(LambdaMin::lambda_s),
@@ -480,9 +488,9 @@ pub fn servo_limit(args: &ServoLimitArgs, out: &mut dyn Write) -> Result<(), Cli
         super::text::lambda_min_text(&lambda_min.disk),
         super::text::lambda_min_text(&lambda_min.cdt),
         report.nominal_limit_s,
-        small_signal.k,
-        small_signal.tau,
-        small_signal.theta,
+        small_signal.k(),
+        small_signal.tau(),
+        small_signal.theta(),
         super::text::format_4(report.small_signal_limit_s)
     ));
     write_out(out, &s)

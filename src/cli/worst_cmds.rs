@@ -47,10 +47,10 @@ pub fn worst(args: &WorstArgs, out: &mut dyn Write) -> Result<(), CliError> {
         return write_out(out, &to_json_text(&report));
     }
     let at = match &design {
-        Design::ImcPd(c) => format!("at lambda = {} s", c.lambda_s),
+        Design::ImcPd(c) => format!("at lambda = {} s", c.lambda_s()),
         Design::Free(c) => format!("under {c}"),
     };
-    write_out(out, &worst_text(&at, &report, &search.plant().nominal))
+    write_out(out, &worst_text(&at, &report, &search.plant().nominal()))
 }
 
 /// The readable report of `worst`: the member (its edge, or whether it is the nominal), k_N
@@ -72,9 +72,9 @@ fn worst_text(
          k_N = {:.4}; rightmost closed-loop pole {:.6} +- j{:.6} -> {}{}\n",
         w.omega_rad_s,
         on,
-        q.k,
-        q.tau,
-        q.theta,
+        q.k(),
+        q.tau(),
+        q.theta(),
         w.k_n,
         p.re,
         p.im,
@@ -102,7 +102,7 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
     let m = analyse(&search, &design)?.margins(&search)?;
     let report = MarginsReport::new(&design, &m);
     let design = match &design {
-        Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
+        Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s()),
         Design::Free(c) => c.to_string(),
     };
     if args.json {
@@ -112,7 +112,9 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
         let value = match (m.value, m.omega_rad_s, m.plant) {
             (Some(v), Some(w), Some(q)) => format!(
                 "{v:.4} at w = {w:.4} rad/s, plant K = {}, tau = {} s, theta = {} s",
-                q.k, q.tau, q.theta
+                q.k(),
+                q.tau(),
+                q.theta()
             ),
             (Some(v), Some(w), None) => format!("{v:.4} at w = {w:.4} rad/s"),
             (Some(v), _, _) => format!("{v:.4}"),

@@ -24,7 +24,7 @@ const SIZE_PX: u32 = 480;
 /// Renders one value set filling most of a square frame; returns (gpu mask, oracle mask).
 fn render(offscreen: &Offscreen, w: f64) -> (Vec<bool>, Vec<bool>, (i64, i64)) {
     let plant = Family::table2().uncertain_plant();
-    let c = ImcPd::design(&plant.nominal, 0.265).unwrap();
+    let c = ImcPd::design(&plant.nominal(), 0.265).unwrap();
     let vs = ValueSet::new(&plant, &c, w);
     let params = FillParams::new(&vs, robust_servo_app::derived::value_set_bbox(&vs));
     let span = params.bbox_max - params.bbox_min;
@@ -82,7 +82,7 @@ fn fill_matches_the_exact_membership_oracle() {
     let offscreen = Offscreen::new().expect("a wgpu adapter (lavapipe is enough)");
     let theta_width = {
         let q = Family::table2().param_box();
-        q.theta.width()
+        q.theta().width()
     };
     for w in [0.5, 2.0, 5.0, 13.0, 40.0, 100.0, 120.0, 250.0] {
         let (gpu, exact, (ox, oy)) = render(&offscreen, w);

@@ -50,7 +50,7 @@ fn dragging_the_lambda_slider_changes_readouts_and_k_n_curve() {
         app.session().lambda_s
     );
     assert!(
-        (app.derived().controller.lambda_s - app.session().lambda_s).abs() < 1e-15,
+        (app.derived().controller.lambda_s() - app.session().lambda_s).abs() < 1e-15,
         "derived follows"
     );
     let peak_after = app.derived().analysis.peaks.cdt.value;
@@ -115,7 +115,7 @@ fn malformed_family_csv_shows_an_error_and_keeps_the_state() {
     let app = h.state();
     assert!(app.error.is_none());
     assert_eq!(app.session().family.members().len(), 2);
-    assert_eq!(app.derived().plant.param_box.k.lo, 2.3);
+    assert_eq!(app.derived().plant.param_box().k().lo(), 2.3);
 }
 
 #[test]
@@ -458,7 +458,7 @@ fn a_share_link_is_applied_as_one_edit() {
     // One recompute and one session change, not one per field.
     assert_eq!(app.recompute_count(), recomputes + 1);
     assert_eq!(app.session_generation(), generation + 1);
-    assert_eq!(app.derived().controller.lambda_s, 0.4);
+    assert_eq!(app.derived().controller.lambda_s(), 0.4);
     assert_eq!(app.derived().at_omega.omega_rad_s, 7.0);
     // Without a page address there is no share link and no menu item for it.
     assert_eq!(app.share_link(), None);
@@ -502,7 +502,15 @@ fn below_the_nominal_limit_the_verdict_rows_say_so() {
 fn a_family_with_a_small_delay_moves_the_views_to_its_frequencies() {
     // theta / 100: the k_N peak moves to about 1000 rad/s, beyond the paper's 0.1 .. 300.
     let family = robust_servo_core::model::Family::table2()
-        .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta /= 100.0))
+        .edited(|ms| {
+            for m in ms {
+                let theta = m.params.theta() / 100.0;
+                m.params = m
+                    .params
+                    .with(robust_servo_core::model::Param::Theta, theta)
+                    .unwrap();
+            }
+        })
         .unwrap();
     let mut h = harness(Session::default());
     h.state_mut().apply(Edit::SetFamily(family));
@@ -583,9 +591,9 @@ fn an_identified_record_lists_its_experiments_with_their_quality() {
         .expect("Table 2 has a 1/4 rev member")
         .params;
     for (name, got, want) in [
-        ("K", id.mean.k, paper.k),
-        ("tau", id.mean.tau, paper.tau),
-        ("theta", id.mean.theta, paper.theta),
+        ("K", id.mean.k(), paper.k()),
+        ("tau", id.mean.tau(), paper.tau()),
+        ("theta", id.mean.theta(), paper.theta()),
     ] {
         assert!(
             (got / want - 1.0).abs() < 0.15,
@@ -742,8 +750,8 @@ fn the_campaign_shows_beside_table_2_and_is_designed_on_in_one_click() {
         .iter()
         .zip(campaign.family.members().iter().zip(table2.members()))
     {
-        assert!((row.rel_diff.k - (sim.params.k / paper.params.k - 1.0)).abs() < 1e-12);
-        assert!((row.rel_diff.tau - (sim.params.tau / paper.params.tau - 1.0)).abs() < 1e-12);
+        assert!((row.rel_diff.k - (sim.params.k() / paper.params.k() - 1.0)).abs() < 1e-12);
+        assert!((row.rel_diff.tau - (sim.params.tau() / paper.params.tau() - 1.0)).abs() < 1e-12);
         let shown = format!("{:+.1} %", 100.0 * row.rel_diff.theta);
         assert!(
             h.query_all_by_label(&shown).next().is_some(),
@@ -838,7 +846,7 @@ fn the_servos_own_limit_is_found_on_request_far_below_lambda_min() {
     // written here (zero crossings of the error, with 1 % hysteresis, over the last 2 s).
     let servo = robust_servo_core::sim::ServoParams::default();
     let crossings = |lambda: f64| {
-        let c = robust_servo_core::model::ImcPd::design(&d.plant.nominal, lambda).unwrap();
+        let c = robust_servo_core::model::ImcPd::design(&d.plant.nominal(), lambda).unwrap();
         let r = robust_servo_core::sim::simulate_step_nonlinear(&servo, &c, 0.25, 8.0, 0).unwrap();
         let mut sign = 0.0;
         let mut n = 0;

@@ -121,7 +121,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
     });
     assert!(app.error.is_none(), "{:?}", app.error);
     assert_eq!(app.session().family.members().len(), 2);
-    assert_eq!(app.derived().plant.param_box.k.hi, 2.9);
+    assert_eq!(app.derived().plant.param_box().k().hi(), 2.9);
     assert_eq!(app.status.as_deref(), Some("Opened good.csv"));
 
     let saved = Session {
@@ -135,7 +135,7 @@ fn arrivals_are_applied_like_the_native_dialogs() {
     });
     assert!(app.error.is_none(), "{:?}", app.error);
     assert_eq!(*app.session(), saved);
-    assert_eq!(app.derived().controller.lambda_s, 0.4);
+    assert_eq!(app.derived().controller.lambda_s(), 0.4);
 
     // A record for the identification (12 samples of a step).
     let mut record = String::from("t,r,u,y\n");
@@ -477,7 +477,7 @@ fn open_family_without_a_dialog_asks_for_the_path_and_reports_each_failure() {
         let app = h.state();
         assert!(app.error.is_none(), "{:?}", app.error);
         assert_eq!(app.session().family.members().len(), 2);
-        assert_eq!(app.derived().plant.param_box.k.hi, 2.9);
+        assert_eq!(app.derived().plant.param_box().k().hi(), 2.9);
         assert_eq!(
             app.status.as_deref(),
             Some(format!("Opened {}", good.display()).as_str())

@@ -52,7 +52,7 @@ fn a_family_file_opens_on_the_stored_session() {
         .map(|m| m.label.as_str())
         .collect();
     assert_eq!(labels, ["a", "b", "c"]);
-    assert_eq!(app.derived().plant.param_box.k.hi, 2.9);
+    assert_eq!(app.derived().plant.param_box().k().hi(), 2.9);
     // The stored session's other choices stay.
     assert_eq!(
         (app.session().lambda_s, app.session().view),

@@ -156,7 +156,7 @@ fn the_choice_task_checks_the_edge_the_analysis_finds() {
     let right = {
         let s = h.state().session();
         let plant = s.family.uncertain_plant();
-        let c = robust_servo_core::model::ImcPd::design(&plant.nominal, s.lambda_s).unwrap();
+        let c = robust_servo_core::model::ImcPd::design(&plant.nominal(), s.lambda_s).unwrap();
         let at = robust_servo_core::analysis::FrequencyAnalysis::new(&plant, &c, s.omega_rad_s);
         robust_servo_core::lesson::cpr_edge_kind(&at).unwrap()
     };
@@ -526,8 +526,8 @@ fn the_why_td_tau0_task_is_solved_by_dragging_the_point_off_the_imc_line() {
     let app = h.state();
     // The line's largest robust Kc, 1/(lambda_min K0) (Eq. 18), and a PD with half as much
     // again at Kd / Kp = 0.07 s, inside the box's robust region (it reaches Kp = 3.6 there).
-    let limit =
-        1.0 / (app.derived().lambda_min_cdt.lambda_s().unwrap() * app.derived().plant.nominal.k);
+    let limit = 1.0
+        / (app.derived().lambda_min_cdt.lambda_s().unwrap() * app.derived().plant.nominal().k());
     let from = f.to_screen(design_point(app.session(), app.derived()));
     let to = f.to_screen([1.5 * limit, 0.07 * 1.5 * limit]);
     crate::plane::drag(&mut h, from, to);

@@ -236,13 +236,13 @@ fn the_lambda_slider_moves_the_point_onto_the_imc_line() {
         let app = h.state();
         assert_eq!(app.session().design, Design::ImcPd, "{size:?}");
         let imc = ImcPd::design(
-            &app.session().family.uncertain_plant().nominal,
+            &app.session().family.uncertain_plant().nominal(),
             app.session().lambda_s,
         )
         .unwrap();
         let p = design_point(app.session(), app.derived());
-        assert_eq!(p, [imc.kc, imc.kc * imc.td_s], "{size:?}");
-        assert!(h.query_by_label(&format!("Kp = {:.4}", imc.kc)).is_some());
+        assert_eq!(p, [imc.kc(), imc.kc() * imc.td_s()], "{size:?}");
+        assert!(h.query_by_label(&format!("Kp = {:.4}", imc.kc())).is_some());
         // The lambda path's own numbers: the curves of the family's cache.
         assert_eq!(
             app.derived().curves,

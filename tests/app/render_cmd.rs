@@ -411,7 +411,7 @@ fn render_draws_a_free_controller_as_the_design_point() {
     let dir = std::env::temp_dir().join(format!("robust_servo_free_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let nominal = robust_servo_core::model::Family::table2().nominal();
-    let pd = crate::cli_support::imc_as_pd_args(nominal.k, nominal.tau, 0.2);
+    let pd = crate::cli_support::imc_as_pd_args(nominal.k(), nominal.tau(), 0.2);
     let pd: Vec<&str> = pd.iter().map(String::as_str).collect();
     // Rows of the frame compared: the curves view's below its title row.
     let below_title = |view: &str| if view == "curves" { 32 } else { 0 };

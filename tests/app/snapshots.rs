@@ -32,7 +32,7 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
     use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
     use robust_servo_core::model::{Family, ImcPd};
     let up = Family::table2().uncertain_plant();
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     let search = DesignSearch::new(&up).unwrap();
     let peaks = search.peaks(lambda);
     let fa = FrequencyAnalysis::new(&up, &c, omega);
@@ -114,7 +114,7 @@ fn assert_readouts(h: &Harness<'static, RobustServoApp>, lambda: f64, omega: f64
         lambda,
     )
     .unwrap();
-    let mut want = vec![(c.kc, 5.1e-5), (c.td_s, 5.1e-5)];
+    let mut want = vec![(c.kc(), 5.1e-5), (c.td_s(), 5.1e-5)];
     for (v, tol) in [
         (m.gain_margin.value, 5.1e-4),
         (m.phase_margin_deg.value, 5.1e-3),
@@ -171,7 +171,7 @@ fn nyquist_readouts(lambda: f64, omega: f64) -> Vec<String> {
     use robust_servo_core::analysis::FrequencyAnalysis;
     use robust_servo_core::model::{Family, ImcPd};
     let up = Family::table2().uncertain_plant();
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     let fa = FrequencyAnalysis::new(&up, &c, omega);
     vec![
         format!("k_N = {:.3}\nl(w) = {:.3}", fa.cpr.k_n, fa.l_mult),
@@ -295,7 +295,7 @@ fn steps_paper_defaults() {
     // at each amplitude (the view's seed), the worst member of the box at the k_N peak and
     // the nominal plant, both linear unit steps.
     let up = Family::table2().uncertain_plant();
-    let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+    let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
     let mut wanted = Vec::new();
     let mut measured = |m: &robust_servo_core::sim::StepMetrics, last: String| {
         wanted.push(format!("{:.2} %", m.overshoot_pct));
@@ -318,7 +318,7 @@ fn steps_paper_defaults() {
     let search = DesignSearch::new(&up).unwrap();
     let worst = worst_at_peak(&search, 0.265, &search.peaks(0.265).cdt).unwrap();
     let worst_step = simulate_step_linear_plant(&worst.plant, &c, 1.0, STEP_DURATION_S);
-    let nominal_step = simulate_step_linear(&up.nominal, &c, 1.0, STEP_DURATION_S);
+    let nominal_step = simulate_step_linear(&up.nominal(), &c, 1.0, STEP_DURATION_S);
     for m in [worst_step.unwrap().metrics, nominal_step.unwrap().metrics] {
         measured(&m, format!("{:.1} % (unit step)", 100.0 * m.final_fraction));
     }

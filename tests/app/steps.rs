@@ -473,7 +473,7 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
         }
         // The nominal at the display's fineness, within 5e-6 of the accurate integration.
         let nominal = simulate_step_linear_controller(
-            &plant.nominal,
+            &plant.nominal(),
             &c,
             1.0,
             STEP_DURATION_S,
@@ -481,7 +481,7 @@ fn a_free_design_point_s_steps_are_the_core_s_simulation_of_it() {
         );
         assert_eq!(d.linear_nominal, nominal);
         let accurate = simulate_step_linear_controller(
-            &plant.nominal,
+            &plant.nominal(),
             &c,
             1.0,
             STEP_DURATION_S,

@@ -658,16 +658,24 @@ fn family_is_finite(f: &robust_servo_core::model::Family) -> bool {
     let n = f.nominal();
     let b = f.param_box();
     let finite = [
-        n.k, n.tau, n.theta, b.k.lo, b.k.hi, b.tau.lo, b.tau.hi, b.theta.lo, b.theta.hi,
+        n.k(),
+        n.tau(),
+        n.theta(),
+        b.k().lo(),
+        b.k().hi(),
+        b.tau().lo(),
+        b.tau().hi(),
+        b.theta().lo(),
+        b.theta().hi(),
     ]
     .iter()
     .all(|v| v.is_finite());
     finite
         && !f.members().is_empty()
         && f.members().iter().all(|m| {
-            m.params.k >= robust_servo_core::model::MIN_GAIN
-                && m.params.k <= robust_servo_core::model::MAX_GAIN
-                && m.params.tau > 0.0
-                && m.params.theta >= 0.0
+            m.params.k() >= robust_servo_core::model::MIN_GAIN
+                && m.params.k() <= robust_servo_core::model::MAX_GAIN
+                && m.params.tau() > 0.0
+                && m.params.theta() >= 0.0
         })
 }

@@ -31,7 +31,7 @@ fn rk4(q: &PlantParams, lag_s: f64, s: &mut State, w: f64, len: f64, n: usize) {
         let a = if lag_s > 0.0 { x.a } else { w };
         State {
             y: x.v,
-            v: (q.k * a - x.v) / q.tau,
+            v: (q.k() * a - x.v) / q.tau(),
             a: if lag_s > 0.0 { (w - x.a) / lag_s } else { 0.0 },
         }
     };
@@ -63,8 +63,8 @@ fn p_loop_record_lag(
     lag_s: f64,
 ) -> Record {
     let hold = (hold_s / t).round() as usize;
-    let d = (q.theta / t).floor() as isize;
-    let phi = q.theta - d as f64 * t;
+    let d = (q.theta() / t).floor() as isize;
+    let phi = q.theta() - d as f64 * t;
     let mut x = State {
         y: 0.0,
         v: 0.0,
@@ -104,7 +104,7 @@ fn tmp(name: &str, text: &str) -> std::path::PathBuf {
 /// The plant of the noise-free record that was fitted with theta -> 0 and tau +12 %: its
 /// grid start sits at theta -> 0, from which the fit cannot leave.
 fn slow_plant() -> PlantParams {
-    PlantParams::new(14.47, 1.504, 0.1797)
+    PlantParams::new(14.47, 1.504, 0.1797).unwrap()
 }
 
 /// Its record: P gain 0.1 (unity P would be unstable with this delay), four set points
@@ -121,18 +121,23 @@ fn noise_free_k14_47_tau1_504_theta0_1797_is_recovered() {
     assert_eq!(id.used, 4);
     for e in &id.experiments {
         assert!(e.used, "{}", e.reason_text());
-        assert!(rel(e.params.k, q.k) < 1e-4, "K {} vs {}", e.params.k, q.k);
         assert!(
-            rel(e.params.tau, q.tau) < 1e-4,
-            "tau {} vs {}",
-            e.params.tau,
-            q.tau
+            rel(e.params.k(), q.k()) < 1e-4,
+            "K {} vs {}",
+            e.params.k(),
+            q.k()
         );
         assert!(
-            rel(e.params.theta, q.theta) < 1e-4,
+            rel(e.params.tau(), q.tau()) < 1e-4,
+            "tau {} vs {}",
+            e.params.tau(),
+            q.tau()
+        );
+        assert!(
+            rel(e.params.theta(), q.theta()) < 1e-4,
             "theta {} vs {}",
-            e.params.theta,
-            q.theta
+            e.params.theta(),
+            q.theta()
         );
         assert!(e.at_bound.is_empty() && e.accepted.is_empty());
     }
@@ -140,7 +145,7 @@ fn noise_free_k14_47_tau1_504_theta0_1797_is_recovered() {
 
 /// A delay-free plant: its best fit sits at theta's lower bound.
 fn delay_free_record() -> Record {
-    let q = PlantParams::new(2.6, 0.26, 0.0);
+    let q = PlantParams::new(2.6, 0.26, 0.0).unwrap();
     p_loop_record(&q, 1.0, 0.0084, &[0.25, 0.5, 0.25, 0.0], 4.0)
 }
 
@@ -160,7 +165,7 @@ fn a_fit_at_thetas_lower_bound_is_refused_and_accepted_by_the_option() {
             "{}",
             e.reason_text()
         );
-        assert!(e.params.theta < 1e-5, "theta {}", e.params.theta);
+        assert!(e.params.theta() < 1e-5, "theta {}", e.params.theta());
     }
     let text = err.to_string();
     assert!(text.contains("theta at its lower bound"), "{text}");
@@ -179,7 +184,7 @@ fn a_fit_at_thetas_lower_bound_is_refused_and_accepted_by_the_option() {
         );
         // The plant: K and tau to 0.1 %, no delay; theta's standard error is not theta's
         // vanishing `theta se(ln theta)` but a one-sided one in seconds.
-        assert!(rel(e.params.k, 2.6) < 1e-3 && rel(e.params.tau, 0.26) < 1e-3);
+        assert!(rel(e.params.k(), 2.6) < 1e-3 && rel(e.params.tau(), 0.26) < 1e-3);
         let se = e.std_error.unwrap();
         assert!(
             se.theta_s > 1e-9 && se.theta_s < 1e-3,
@@ -219,7 +224,7 @@ fn cli_marks_fits_accepted_by_the_flag() {
 /// A record the model cannot explain to its noise: noise-free, the plant's input through
 /// an actuator lag of 20 ms that the model lacks.
 fn lagged_record() -> Record {
-    let q = PlantParams::new(2.6, 0.26, 0.1);
+    let q = PlantParams::new(2.6, 0.26, 0.1).unwrap();
     p_loop_record_lag(&q, 1.0, 0.0084, &[0.25, 0.5, 0.25, 0.0], 4.0, 0.02)
 }
 
@@ -261,7 +266,13 @@ fn the_refused_summary_counts_every_experiment_and_lists_five() {
     let levels: Vec<f64> = (0..40)
         .map(|i| if i % 2 == 0 { 0.25 } else { 0.0 })
         .collect();
-    let rec = p_loop_record(&PlantParams::new(2.6, 0.26, 0.1), 1.0, 0.0084, &levels, 0.5);
+    let rec = p_loop_record(
+        &PlantParams::new(2.6, 0.26, 0.1).unwrap(),
+        1.0,
+        0.0084,
+        &levels,
+        0.5,
+    );
     let err = identify(&rec).unwrap_err();
     let text = err.to_string();
     let IdentError::NoUsableExperiments { experiments, .. } = &err else {

@@ -54,7 +54,7 @@ impl Rig {
 /// A plant whose theta lies on the fine grid (an integer number of T / FINE).
 fn on_grid(k: f64, tau: f64, theta: f64) -> PlantParams {
     let h = T / FINE as f64;
-    PlantParams::new(k, tau, (theta / h).round() * h)
+    PlantParams::new(k, tau, (theta / h).round() * h).unwrap()
 }
 
 /// The closed-loop record: a rest of `first_rest_s` at the offset, then the set points
@@ -69,7 +69,7 @@ fn rig_record_steps(q: &PlantParams, steps: &[(f64, f64)], rig: &Rig, seed: u64)
     let mut rng = SeededRng::seed_from_u64(seed);
     let normal = Normal::new(0.0, rig.noise_rev.max(1e-300)).unwrap();
     let h = T / FINE as f64;
-    let delay_fine = (q.theta / h).round() as usize;
+    let delay_fine = (q.theta() / h).round() as usize;
     let rest = (rig.first_rest_s / T).round() as usize;
     let mut r_seq = vec![rig.offset_rev; rest];
     for &(l, hold_s) in steps {
@@ -80,7 +80,7 @@ fn rig_record_steps(q: &PlantParams, steps: &[(f64, f64)], rig: &Rig, seed: u64)
     let (mut y, mut v) = (rig.offset_rev, 0.0_f64);
     let mut u_fine: Vec<f64> = Vec::with_capacity(r_seq.len() * FINE);
     let (mut t, mut r, mut u, mut ym) = (vec![], vec![], vec![], vec![]);
-    let f = |v: f64, w: f64| (q.k * w - v) / q.tau;
+    let f = |v: f64, w: f64| (q.k() * w - v) / q.tau();
     for (k, &rk) in r_seq.iter().enumerate() {
         let tk = k as f64 * T;
         let mut meas = y + rig.drift_rev_s * tk;
@@ -149,13 +149,18 @@ fn rig_records_identify_within_three_percent() {
             assert!((first.to_rev - first.from_rev - 0.25).abs() < 0.01);
             assert_eq!(id.used, 8, "{:?}", id.experiments[0].reasons);
             let m = id.mean;
-            assert!(rel(m.k, q.k) < 0.03, "K {} vs {}", m.k, q.k);
-            assert!(rel(m.tau, q.tau) < 0.03, "tau {} vs {}", m.tau, q.tau);
+            assert!(rel(m.k(), q.k()) < 0.03, "K {} vs {}", m.k(), q.k());
             assert!(
-                rel(m.theta, q.theta) < 0.03,
+                rel(m.tau(), q.tau()) < 0.03,
+                "tau {} vs {}",
+                m.tau(),
+                q.tau()
+            );
+            assert!(
+                rel(m.theta(), q.theta()) < 0.03,
                 "theta {} vs {}",
-                m.theta,
-                q.theta
+                m.theta(),
+                q.theta()
             );
             // The noise estimate finds the rig's noise (plus the encoder's quantisation).
             let expect = (0.002f64.powi(2) + (1.0 / 4096.0f64).powi(2) / 12.0).sqrt();
@@ -185,9 +190,9 @@ fn a_long_noisy_rest_at_the_start_is_no_experiment() {
     assert!(spans[0].start > 0 && (spans[0].to_rev - 0.25).abs() < 1e-12);
     let id = identify(&rec).unwrap();
     assert_eq!(id.used, 8);
-    assert!(rel(id.mean.k, q.k) < 0.02, "{:?}", id.mean);
-    assert!(rel(id.mean.tau, q.tau) < 0.02, "{:?}", id.mean);
-    assert!(rel(id.mean.theta, q.theta) < 0.02, "{:?}", id.mean);
+    assert!(rel(id.mean.k(), q.k()) < 0.02, "{:?}", id.mean);
+    assert!(rel(id.mean.tau(), q.tau()) < 0.02, "{:?}", id.mean);
+    assert!(rel(id.mean.theta(), q.theta()) < 0.02, "{:?}", id.mean);
 }
 
 #[test]
@@ -217,11 +222,15 @@ fn the_free_initial_output_removes_the_pinning_bias() {
     let mut k = 0.0;
     for seed in seeds {
         let id = identify(&rig_record(&q, &quarter_levels(), &rig, 100 + seed)).unwrap();
-        theta += id.mean.theta / n;
-        k += id.mean.k / n;
+        theta += id.mean.theta() / n;
+        k += id.mean.k() / n;
     }
-    assert!(rel(theta, q.theta) < 0.01, "theta {theta} vs {}", q.theta);
-    assert!(rel(k, q.k) < 0.01, "K {k} vs {}", q.k);
+    assert!(
+        rel(theta, q.theta()) < 0.01,
+        "theta {theta} vs {}",
+        q.theta()
+    );
+    assert!(rel(k, q.k()) < 0.01, "K {k} vs {}", q.k());
 }
 
 #[test]
@@ -243,9 +252,9 @@ fn std_errors_cover_the_truth_and_shrink_with_the_noise() {
         for e in id.experiments.iter().filter(|e| e.used) {
             let se = e.std_error.unwrap();
             for z in [
-                (e.params.k - q.k) / se.k,
-                (e.params.tau - q.tau) / se.tau_s,
-                (e.params.theta - q.theta) / se.theta_s,
+                (e.params.k() - q.k()) / se.k,
+                (e.params.tau() - q.tau()) / se.tau_s,
+                (e.params.theta() - q.theta()) / se.theta_s,
             ] {
                 z2 += z * z;
                 count += 1;
@@ -256,9 +265,12 @@ fn std_errors_cover_the_truth_and_shrink_with_the_noise() {
         // The mean's standard error covers the truth too.
         let m = id.mean;
         let s = id.mean_std_error;
-        assert!((m.k - q.k).abs() < 4.0 * s.k, "{m:?} {s:?}");
-        assert!((m.tau - q.tau).abs() < 4.0 * s.tau_s, "{m:?} {s:?}");
-        assert!((m.theta - q.theta).abs() < 4.0 * s.theta_s, "{m:?} {s:?}");
+        assert!((m.k() - q.k()).abs() < 4.0 * s.k, "{m:?} {s:?}");
+        assert!((m.tau() - q.tau()).abs() < 4.0 * s.tau_s, "{m:?} {s:?}");
+        assert!(
+            (m.theta() - q.theta()).abs() < 4.0 * s.theta_s,
+            "{m:?} {s:?}"
+        );
     }
     assert!(count >= 100);
     // Truth within about 4 sigma, and the errors of the size the std errors say: the rms
@@ -353,7 +365,7 @@ fn one_good_experiment_among_bad_ones_is_the_mean() {
     assert!(e[2].used, "{:?}", e[2].reasons);
     assert_eq!(id.used, 1);
     assert_eq!(id.mean, e[2].params);
-    assert!(rel(id.mean.k, q.k) < 0.03 && rel(id.mean.theta, q.theta) < 0.03);
+    assert!(rel(id.mean.k(), q.k()) < 0.03 && rel(id.mean.theta(), q.theta()) < 0.03);
     // Only the used one goes to the family.
     assert_eq!(id.family().unwrap().members().len(), 1);
 }
@@ -383,7 +395,7 @@ fn cli_reports_used_reason_std_errors_and_the_family() {
         }
     }
     let mean = &v["mean"];
-    assert!(rel(mean["K"].as_f64().unwrap(), q.k) < 0.03);
+    assert!(rel(mean["K"].as_f64().unwrap(), q.k()) < 0.03);
     assert!(mean["std_error"]["theta"].as_f64().unwrap() > 0.0);
     assert_eq!(mean["experiments_used"], serde_json::json!(8));
 
@@ -393,7 +405,7 @@ fn cli_reports_used_reason_std_errors_and_the_family() {
     let f = Family::from_csv_str(&out, "identified").unwrap();
     assert_eq!(f.members().len(), 8);
     for m in f.members() {
-        assert!(rel(m.params.k, q.k) < 0.05, "{m:?}");
+        assert!(rel(m.params.k(), q.k()) < 0.05, "{m:?}");
         assert!((m.amplitude_rev.unwrap() - 0.25).abs() < 0.01, "{m:?}");
     }
     let fam = tmp("family.csv", &out);
@@ -482,7 +494,7 @@ fn plants_far_from_the_papers_scale_identify() {
         // A plant without delay: its fits end at theta's lower bound (7 of the 8 here; one
         // finds a delay of 0.05 T in the encoder's counts), refused unless the option
         // accepts them.
-        let options = if q.theta == 0.0 {
+        let options = if q.theta() == 0.0 {
             let at_zero = match identify(&rec) {
                 Ok(id) => id.experiments,
                 Err(IdentError::NoUsableExperiments { experiments, .. }) => experiments,
@@ -503,12 +515,12 @@ fn plants_far_from_the_papers_scale_identify() {
         let id = identify_with(&rec, &options).unwrap_or_else(|e| panic!("{q:?}: {e}"));
         assert_eq!(id.used, 8, "{q:?}: {:?}", id.experiments[0].reasons);
         let m = id.mean;
-        assert!(rel(m.k, q.k) < 0.03, "{q:?}: K {}", m.k);
-        assert!(rel(m.tau, q.tau) < 0.03, "{q:?}: tau {}", m.tau);
+        assert!(rel(m.k(), q.k()) < 0.03, "{q:?}: K {}", m.k());
+        assert!(rel(m.tau(), q.tau()) < 0.03, "{q:?}: tau {}", m.tau());
         assert!(
-            (m.theta - q.theta).abs() < 0.03 * q.theta.max(T),
+            (m.theta() - q.theta()).abs() < 0.03 * q.theta().max(T),
             "{q:?}: theta {}",
-            m.theta
+            m.theta()
         );
     }
 }

@@ -371,7 +371,7 @@ fn the_cdt_limit_task_passes_at_the_papers_lambda_min() {
 /// refinement).
 fn k_n_peak_by_scan(family: &Family, lambda: f64) -> f64 {
     let plant = family.uncertain_plant();
-    let c = ImcPd::design(&plant.nominal, lambda).unwrap();
+    let c = ImcPd::design(&plant.nominal(), lambda).unwrap();
     let (mut best, mut at) = (0.0, 0.0);
     for i in 0..=3000 {
         let w = 10f64.powf(-1.0 + 3.5 * i as f64 / 3000.0);
@@ -412,25 +412,28 @@ fn the_cpr_edge_task_agrees_with_the_member_at_the_cpr_point() {
     let TaskKind::CprEdge { omega_rad_s } = t.kind else {
         panic!("a cpr_edge task")
     };
-    let c = ImcPd::design(&plant.nominal, 0.265).unwrap();
+    let c = ImcPd::design(&plant.nominal(), 0.265).unwrap();
     let fa = FrequencyAnalysis::new(&plant, &c, omega_rad_s);
     let edge = cpr_edge_kind(&fa).expect("an edge attains rho_c at w = 5");
     // The plant of the box at the CPR point: its L(jw) (by the tests' own formula) is the
     // point, its varying parameter is inside the box and the two others at bounds.
     let i = fa.cpr.edge.unwrap();
     let q = fa.value_set.edge_member(i, fa.cpr.param_value.unwrap());
-    let z = loop_value(&q, &plant.nominal, 0.265, omega_rad_s);
+    let z = loop_value(&q, &plant.nominal(), 0.265, omega_rad_s);
     assert!(
         (z - fa.cpr.point).norm() < 1e-6 * (1.0 + z.norm()),
         "{z} vs {}",
         fa.cpr.point
     );
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let at_bound = |v: f64, lo: f64, hi: f64| (v - lo).abs() < 1e-12 || (v - hi).abs() < 1e-12;
     let bounds = [
-        (Param::K, at_bound(q.k, b.k.lo, b.k.hi)),
-        (Param::Tau, at_bound(q.tau, b.tau.lo, b.tau.hi)),
-        (Param::Theta, at_bound(q.theta, b.theta.lo, b.theta.hi)),
+        (Param::K, at_bound(q.k(), b.k().lo(), b.k().hi())),
+        (Param::Tau, at_bound(q.tau(), b.tau().lo(), b.tau().hi())),
+        (
+            Param::Theta,
+            at_bound(q.theta(), b.theta().lo(), b.theta().hi()),
+        ),
     ];
     for (p, on_bound) in bounds {
         if p != edge {
@@ -548,10 +551,10 @@ fn the_robust_kp_task_needs_a_robust_pd_off_the_imc_line_beyond_its_limit() {
         panic!("{t:?}");
     };
     let lambda_min = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
-    let limit = 1.0 / (lambda_min * plant.nominal.k);
+    let limit = 1.0 / (lambda_min * plant.nominal().k());
     // The paper: lambda_min (CDT) = 0.196 s, so the line's largest robust Kc is about 1.96.
     assert!(
-        (limit - 1.0 / (0.196 * plant.nominal.k)).abs() < 0.01 * limit,
+        (limit - 1.0 / (0.196 * plant.nominal().k())).abs() < 0.01 * limit,
         "{limit}"
     );
     // On the IMC-PD line no lambda solves it: robust ones have Kc <= limit, the others fail.
@@ -562,7 +565,7 @@ fn the_robust_kp_task_needs_a_robust_pd_off_the_imc_line_beyond_its_limit() {
     }
     // Off the line: members of the box sampled on a grid, their closed-loop poles by the
     // independent oracle, decide which PDs are robust.
-    let grid = crate::common::box_grid(&plant.param_box, 3);
+    let grid = crate::common::box_grid(&plant.param_box(), 3);
     let robust_by_poles = |c: &Controller| grid.iter().all(|q| !closed_loop_unstable(c, q));
     // Kd / Kp = 0.07 s, a third of tau0: robust well past the line's Kc (the region reaches
     // about Kp = 3.6 there, against 1.3 x 1.2 x 1.96 = 3.06 here).
@@ -571,7 +574,7 @@ fn the_robust_kp_task_needs_a_robust_pd_off_the_imc_line_beyond_its_limit() {
     let o = t.check(&facts_of(&search, &family, &good));
     assert!(o.solved && o.feedback.contains("Td = tau0"), "{o:?}");
     // The same Kp on the line's direction (Kd = tau0 Kp) is not robust: a member goes unstable.
-    let on_line = Controller::pd(good.kp(), plant.nominal.tau * good.kp(), 0.0).unwrap();
+    let on_line = Controller::pd(good.kp(), plant.nominal().tau() * good.kp(), 0.0).unwrap();
     assert!(!robust_by_poles(&on_line), "{on_line:?}");
     let o = t.check(&facts_of(&search, &family, &on_line));
     assert!(!o.solved && o.feedback.contains("not robust"), "{o:?}");

@@ -5,7 +5,7 @@
 
 use crate::cli_support::{run_cli, temp_file};
 use robust_servo_core::lesson::{Lesson, LessonError, builtin};
-use robust_servo_core::model::Family;
+use robust_servo_core::model::{Family, Param};
 
 /// A lesson with its id and title, and steps with their title, section and text (each step on
 /// two lines, the first of them line 5).
@@ -178,7 +178,11 @@ fn reading_a_family_is_linear_in_its_members() {
 /// lambda_min is Table 2's).
 fn table2_gain_scaled(scale: f64) -> String {
     Family::table2()
-        .edited(|ms| ms.iter_mut().for_each(|m| m.params.k *= scale))
+        .edited(|ms| {
+            for m in ms {
+                m.params = m.params.with(Param::K, m.params.k() * scale).unwrap();
+            }
+        })
         .unwrap()
         .to_csv_string()
 }

@@ -25,8 +25,8 @@ pub fn seeded_runner(cases: u32, seed: u64) -> proptest::test_runner::TestRunner
 /// L(jw, q) = K e^{-jw theta} (1 + jw tau0) / (lambda K0 jw (1 + jw tau)), straight from Eqs. 1, 18-20.
 pub fn loop_value(q: &PlantParams, nominal: &PlantParams, lambda: f64, w: f64) -> Complex64 {
     let jw = Complex64::new(0.0, w);
-    let c = (1.0 + jw * nominal.tau) / (lambda * nominal.k);
-    q.k * (-jw * q.theta).exp() / (jw * (1.0 + jw * q.tau)) * c
+    let c = (1.0 + jw * nominal.tau()) / (lambda * nominal.k());
+    q.k() * (-jw * q.theta()).exp() / (jw * (1.0 + jw * q.tau())) * c
 }
 
 /// Exact membership of z in the value set, in the form of the reference notes, solved with
@@ -41,13 +41,13 @@ pub fn in_value_set(
     w: f64,
 ) -> bool {
     let jw = Complex64::new(0.0, w);
-    let c = (1.0 + jw * nominal.tau) / (lambda * nominal.k);
+    let c = (1.0 + jw * nominal.tau()) / (lambda * nominal.k());
     let r_of = |tau: f64| z * jw * (1.0 + jw * tau) / c;
     let mag = |tau: f64| r_of(tau).norm();
     // |r| grows with tau: find the tau sub-interval where K- <= |r| <= K+ by bisection.
     let solve = |target: f64| -> f64 {
         // smallest tau in [lo, hi] with mag(tau) >= target (returns hi if none).
-        let (mut lo, mut hi) = (b.tau.lo, b.tau.hi);
+        let (mut lo, mut hi) = (b.tau().lo(), b.tau().hi());
         if mag(lo) >= target {
             return lo;
         }
@@ -65,18 +65,18 @@ pub fn in_value_set(
         hi
     };
     let rel = 1e-12;
-    let tau_a = solve(b.k.lo * (1.0 - rel));
+    let tau_a = solve(b.k().lo() * (1.0 - rel));
     if !tau_a.is_finite() {
         return false;
     }
     let tau_b = {
-        let target = b.k.hi * (1.0 + rel);
-        if mag(b.tau.hi) <= target {
-            b.tau.hi
-        } else if mag(b.tau.lo) > target {
+        let target = b.k().hi() * (1.0 + rel);
+        if mag(b.tau().hi()) <= target {
+            b.tau().hi()
+        } else if mag(b.tau().lo()) > target {
             return false;
         } else {
-            let (mut lo, mut hi) = (b.tau.lo, b.tau.hi);
+            let (mut lo, mut hi) = (b.tau().lo(), b.tau().hi());
             for _ in 0..110 {
                 let mid = 0.5 * (lo + hi);
                 if mag(mid) <= target {
@@ -95,8 +95,8 @@ pub fn in_value_set(
     let phi_a = r_of(tau_a).arg();
     let phi_b = phi_a + (w * tau_b).atan() - (w * tau_a).atan();
     // Need 2 pi n in [w theta- + phi_a, w theta+ + phi_b] for an integer n.
-    let lo = w * b.theta.lo + phi_a - 1e-12;
-    let hi = w * b.theta.hi + phi_b + 1e-12;
+    let lo = w * b.theta().lo() + phi_a - 1e-12;
+    let hi = w * b.theta().hi() + phi_b + 1e-12;
     let n = (lo / (2.0 * PI)).ceil();
     2.0 * PI * n <= hi
 }
@@ -114,11 +114,14 @@ pub fn box_grid(b: &ParamBox, n: usize) -> Vec<PlantParams> {
     for i in 0..n {
         for j in 0..n {
             for k in 0..n {
-                out.push(PlantParams::new(
-                    lin(b.k.lo, b.k.hi, i),
-                    lin(b.tau.lo, b.tau.hi, j),
-                    lin(b.theta.lo, b.theta.hi, k),
-                ));
+                out.push(
+                    PlantParams::new(
+                        lin(b.k().lo(), b.k().hi(), i),
+                        lin(b.tau().lo(), b.tau().hi(), j),
+                        lin(b.theta().lo(), b.theta().hi(), k),
+                    )
+                    .unwrap(),
+                );
             }
         }
     }
@@ -135,24 +138,24 @@ pub fn edge_samples(
 ) -> Vec<Complex64> {
     let mut out = Vec::new();
     let lin = |lo: f64, hi: f64, i: usize| lo + (hi - lo) * i as f64 / (per_edge - 1) as f64;
-    for &x in &[b.k.lo, b.k.hi] {
-        for &y in &[b.tau.lo, b.tau.hi] {
+    for &x in &[b.k().lo(), b.k().hi()] {
+        for &y in &[b.tau().lo(), b.tau().hi()] {
             for i in 0..per_edge {
-                let q = PlantParams::new(x, y, lin(b.theta.lo, b.theta.hi, i));
+                let q = PlantParams::new(x, y, lin(b.theta().lo(), b.theta().hi(), i)).unwrap();
                 out.push(loop_value(&q, nominal, lambda, w));
             }
         }
-        for &y in &[b.theta.lo, b.theta.hi] {
+        for &y in &[b.theta().lo(), b.theta().hi()] {
             for i in 0..per_edge {
-                let q = PlantParams::new(x, lin(b.tau.lo, b.tau.hi, i), y);
+                let q = PlantParams::new(x, lin(b.tau().lo(), b.tau().hi(), i), y).unwrap();
                 out.push(loop_value(&q, nominal, lambda, w));
             }
         }
     }
-    for &x in &[b.tau.lo, b.tau.hi] {
-        for &y in &[b.theta.lo, b.theta.hi] {
+    for &x in &[b.tau().lo(), b.tau().hi()] {
+        for &y in &[b.theta().lo(), b.theta().hi()] {
             for i in 0..per_edge {
-                let q = PlantParams::new(lin(b.k.lo, b.k.hi, i), x, y);
+                let q = PlantParams::new(lin(b.k().lo(), b.k().hi(), i), x, y).unwrap();
                 out.push(loop_value(&q, nominal, lambda, w));
             }
         }
@@ -170,7 +173,7 @@ pub fn in_value_set_by_tau_interval(
     w: f64,
     z: Complex64,
 ) -> bool {
-    let q = &plant.param_box;
+    let q = &plant.param_box();
     let a = z * Complex64::new(0.0, w) / c.freq_response(w);
     let m = a.norm();
     if m == 0.0 {
@@ -178,17 +181,17 @@ pub fn in_value_set_by_tau_interval(
     }
     // |a| sqrt(1 + (w tau)^2) in [K-, K+]  <=>  w tau in [x_min, x_max].
     let x_for = |k: f64| ((k / m).powi(2) - 1.0).max(0.0).sqrt();
-    if q.k.hi < m {
+    if q.k().hi() < m {
         return false;
     }
-    let x_min = x_for(q.k.lo).max(w * q.tau.lo);
-    let x_max = x_for(q.k.hi).min(w * q.tau.hi);
+    let x_min = x_for(q.k().lo()).max(w * q.tau().lo());
+    let x_max = x_for(q.k().hi()).min(w * q.tau().hi());
     if x_max < x_min {
         return false;
     }
     let phi0 = a.arg() + x_min.atan();
     let phi1 = a.arg() + x_max.atan();
-    let (b0, b1) = (-w * q.theta.hi, -w * q.theta.lo);
+    let (b0, b1) = (-w * q.theta().hi(), -w * q.theta().lo());
     // Some k with [b0 + 2 pi k, b1 + 2 pi k] meeting [phi0, phi1].
     let k_lo = ((phi0 - b1) / (2.0 * PI)).ceil();
     let k_hi = ((phi1 - b0) / (2.0 * PI)).floor();
@@ -202,7 +205,7 @@ pub fn member_loop(c: &robust_servo_core::model::Controller, q: &PlantParams, w:
 
 fn loop_at(c: &robust_servo_core::model::Controller, q: &PlantParams, s: Complex64) -> Complex64 {
     let cs = c.kp() + c.ki() / s + c.kd() * s / (c.tf_s() * s + 1.0);
-    cs * q.k * (-q.theta * s).exp() / (s * (q.tau * s + 1.0))
+    cs * q.k() * (-q.theta() * s).exp() / (s * (q.tau() * s + 1.0))
 }
 
 /// The rightmost root of 1 + C(s) p(s, q) = 0 that Newton's method (central-difference
@@ -213,8 +216,8 @@ fn loop_at(c: &robust_servo_core::model::Controller, q: &PlantParams, s: Complex
 pub fn rightmost_root(c: &robust_servo_core::model::Controller, q: &PlantParams) -> Complex64 {
     let f = |s: Complex64| 1.0 + loop_at(c, q, s);
     let bound = |r: f64| {
-        q.k * (c.kp().abs() + c.ki().abs() / r + c.kd().abs() * r / (c.tf_s() * r).max(1.0))
-            / (r * (q.tau * r).max(1.0))
+        q.k() * (c.kp().abs() + c.ki().abs() / r + c.kd().abs() * r / (c.tf_s() * r).max(1.0))
+            / (r * (q.tau() * r).max(1.0))
     };
     let mut r = 1e-12;
     while bound(r) >= 1.0 && r < 1e300 {
@@ -246,7 +249,7 @@ pub fn rightmost_root(c: &robust_servo_core::model::Controller, q: &PlantParams)
     }
     let poles = [
         0.0,
-        -1.0 / q.tau,
+        -1.0 / q.tau(),
         if c.tf_s() > 0.0 { -1.0 / c.tf_s() } else { 0.0 },
     ];
     let mut best = Complex64::new(f64::NEG_INFINITY, 0.0);
@@ -290,10 +293,10 @@ pub fn random_controller(
     up: &robust_servo_core::model::UncertainPlant,
 ) -> robust_servo_core::model::Controller {
     use robust_servo_core::model::Controller;
-    let n = &up.nominal;
-    let kc = 1.0 / ((0.5 + 8.0 * v[0]) * n.theta.max(1e-3 * n.tau) * n.k);
-    let td = n.tau * (0.1 + 2.0 * v[1]);
-    let ti = (n.tau + n.theta) * (0.3 + 8.0 * v[2]);
+    let n = &up.nominal();
+    let kc = 1.0 / ((0.5 + 8.0 * v[0]) * n.theta().max(1e-3 * n.tau()) * n.k());
+    let td = n.tau() * (0.1 + 2.0 * v[1]);
+    let ti = (n.tau() + n.theta()) * (0.3 + 8.0 * v[2]);
     let tf = td * 0.1 * v[3];
     match kind {
         0 => Controller::pd(kc, kc * td, tf).unwrap(),

@@ -8,11 +8,11 @@ use robust_servo_core::model::{Family, ImcPd, complementary_sensitivity};
 /// max over a fine log grid of |T0(jw)| b(w) at lambda (the disk test with the bound b).
 fn disk_peak(family: &Family, lambda: f64, b: impl Fn(f64) -> f64) -> f64 {
     let up = family.uncertain_plant();
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     (0..20_000)
         .map(|i| 0.01 * (1e6f64).powf(i as f64 / 19_999.0))
         .map(|w| {
-            let l0 = up.nominal.freq_response(w) * c.freq_response(w);
+            let l0 = up.nominal().freq_response(w) * c.freq_response(w);
             complementary_sensitivity(l0).norm() * b(w)
         })
         .fold(0.0, f64::max)
@@ -55,7 +55,7 @@ fn table_2s_ladder_runs_from_sampled_to_weight_and_each_rung_checks_out() {
     let w = &ladder.weight;
     assert!(w.verified);
     assert_eq!((w.num.len(), w.den.len()), (2, 2));
-    let unit = ImcPd::design(&up.nominal, 1.0).unwrap();
+    let unit = ImcPd::design(&up.nominal(), 1.0).unwrap();
     for i in 0..10_000 {
         let om = 0.03 * (1e5f64).powf(i as f64 / 9_999.0);
         let l = ValueSet::new(&up, &unit, om).uncertainty_bound().l_mult;

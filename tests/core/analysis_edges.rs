@@ -28,7 +28,7 @@ fn family(rows: &[(f64, f64, f64)]) -> UncertainPlant {
 /// The real part of the rightmost closed-loop pole of member `q` at `lambda_s`, with the check
 /// that no pole lies further right.
 fn pole_re(up: &UncertainPlant, q: &PlantParams, lambda_s: f64, hint: Option<f64>) -> f64 {
-    let c = ImcPd::design(&up.nominal, lambda_s).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda_s).unwrap();
     let p = rightmost_pole(&Controller::imc_pd(&c), q, &imc_pd_hints(q, &c, hint));
     assert!(
         p.verified,
@@ -39,10 +39,10 @@ fn pole_re(up: &UncertainPlant, q: &PlantParams, lambda_s: f64, hint: Option<f64
 
 fn vertices(b: &ParamBox) -> Vec<PlantParams> {
     let mut out = Vec::new();
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
+    for k in b.k().bounds() {
+        for tau in b.tau().bounds() {
+            for theta in b.theta().bounds() {
+                out.push(PlantParams::new(k, tau, theta).unwrap());
             }
         }
     }
@@ -50,7 +50,7 @@ fn vertices(b: &ParamBox) -> Vec<PlantParams> {
 }
 
 fn inside(b: &ParamBox, q: &PlantParams) -> bool {
-    b.k.contains(q.k) && b.tau.contains(q.tau) && b.theta.contains(q.theta)
+    b.k().contains(q.k()) && b.tau().contains(q.tau()) && b.theta().contains(q.theta())
 }
 
 fn margins(search: &DesignSearch, lambda_s: f64) -> FamilyMargins {
@@ -85,7 +85,7 @@ fn assert_consistent(up: &UncertainPlant, search: &DesignSearch, lambda_s: f64) 
         assert_eq!(gm > 1.0, robust, "GM {gm}");
     }
     let worst = worst_member(search, lambda_s, None).unwrap();
-    assert!(inside(&up.param_box, &worst.plant), "{:?}", worst.plant);
+    assert!(inside(&up.param_box(), &worst.plant), "{:?}", worst.plant);
     if lambda_s < lmin_cdt * (1.0 - 1e-6) {
         assert!(
             worst.destabilising,
@@ -110,8 +110,8 @@ fn a_box_with_k_fixed_is_not_robust_below_its_lambda_min() {
     let lmin = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
     // The corners with theta = 1.136 are unstable at 0.588 (poles at +0.127 +- 1.47j by
     // Newton on the quasi-polynomial): lambda_min must lie above 0.588.
-    for q in vertices(&up.param_box) {
-        if q.theta == 1.136 {
+    for q in vertices(&up.param_box()) {
+        if q.theta() == 1.136 {
             assert!(pole_re(&up, &q, 0.588, None) > 0.1, "{q:?}");
         }
     }
@@ -142,7 +142,7 @@ fn a_box_with_only_theta_uncertain_agrees_everywhere() {
     let search = DesignSearch::new(&up).unwrap();
     let lmin = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
     // The vertex theta = 1 is stable just above lambda_min and unstable just below.
-    let q = PlantParams::new(1.0, 1.0, 1.0);
+    let q = PlantParams::new(1.0, 1.0, 1.0).unwrap();
     assert!(pole_re(&up, &q, lmin * (1.0 + 1e-6), None) < 0.0);
     assert!(pole_re(&up, &q, lmin * (1.0 - 1e-6), None) > 0.0);
     assert_eq!(search.verdicts(0.62).cdt, Verdict::NotRobust);
@@ -156,11 +156,11 @@ fn a_narrow_box_keeps_the_disk_test_above_the_exact_one() {
     let search = DesignSearch::new(&up).unwrap();
     let disk = search.lambda_min(RobustnessTest::Disk).lambda_s().unwrap();
     let cdt = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
-    let limit = nominal_stability_limit(&up.nominal);
+    let limit = nominal_stability_limit(&up.nominal());
     assert!(cdt > limit * (1.0 + 1e-6), "{cdt} vs {limit}");
     assert!(disk >= cdt, "disk {disk} < cdt {cdt}");
     // K only: the member K+ has its crossover at pi / (2 theta) with |L| = K+ / K0 * 2 theta / pi.
-    let exact = 1.01 / up.nominal.k * 2.0 / std::f64::consts::PI;
+    let exact = 1.01 / up.nominal().k() * 2.0 / std::f64::consts::PI;
     assert!((cdt / exact - 1.0).abs() < 1e-9, "{cdt} vs {exact}");
     // The disk test at 0.64: between the two limits it fails by the disk, holds by the CDT.
     let v = search.verdicts(0.64);
@@ -179,7 +179,7 @@ fn lambda_min_is_exact_for_a_very_slow_lag() {
     assert!((cdt / 1.619e-4 - 1.0).abs() < 1e-3, "{cdt}");
     assert!(disk >= cdt, "{disk} {cdt}");
     // The vertex (K+, tau-, theta+) sits on the boundary at lambda_min, by its poles.
-    let q = PlantParams::new(1.3, 1e8, 1.5e-4);
+    let q = PlantParams::new(1.3, 1e8, 1.5e-4).unwrap();
     assert!(pole_re(&up, &q, cdt * (1.0 + 1e-5), None) < 0.0);
     assert!(pole_re(&up, &q, cdt * (1.0 - 1e-5), None) > 0.0);
 }
@@ -193,11 +193,11 @@ fn margins_obey_their_bounds_on_a_nearly_point_box() {
     assert!(ms >= 1.0 && mt >= 1.0, "{ms} {mt}");
     assert!((ms - mt).abs() <= 1.0 + 1e-12, "Ms {ms} Mt {mt}");
     // The nominal's own |T| peak, dense on w: the box is almost a point.
-    let c = ImcPd::design(&up.nominal, 0.2).unwrap();
+    let c = ImcPd::design(&up.nominal(), 0.2).unwrap();
     let mut t_max: f64 = 1.0;
     for i in 0..200_000 {
         let w = 1e-2 * 10f64.powf(i as f64 * 5.0 / 200_000.0);
-        let l = up.nominal.freq_response(w) * c.freq_response(w);
+        let l = up.nominal().freq_response(w) * c.freq_response(w);
         t_max = t_max.max((l / (1.0 + l)).norm());
     }
     assert!(
@@ -231,7 +231,7 @@ fn the_phase_margin_of_an_unstable_member_is_negative_not_wrapped() {
     let up = Family::table2().uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
     let lmin = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
-    let limit = nominal_stability_limit(&up.nominal);
+    let limit = nominal_stability_limit(&up.nominal());
     let lambda = 0.5 * (lmin + limit);
     let m = margins(&search, lambda);
     assert!(!m.robust);
@@ -251,7 +251,7 @@ fn worst_refuses_frequencies_far_outside_the_family_range() {
         assert!(worst_member(&search, 0.265, Some(w)).is_err(), "{w}");
     }
     let w = worst_member(&search, 0.265, Some(1e5)).unwrap();
-    assert!(inside(&up.param_box, &w.plant));
+    assert!(inside(&up.param_box(), &w.plant));
 }
 
 /// An interval of `lo` with a width that is zero, 1e-9 relative, or up to `max_rel` of it.
@@ -263,7 +263,7 @@ fn thin_interval(log_lo: std::ops::Range<f64>, max_rel: f64) -> impl Strategy<Va
             1 => 1e-9 * lo,
             _ => t * max_rel * lo,
         };
-        Interval::new(lo, lo + width)
+        Interval::new(lo, lo + width).unwrap()
     })
 }
 
@@ -275,13 +275,16 @@ fn any_box() -> impl Strategy<Value = UncertainPlant> {
         thin_interval(-6.0..8.0, 1.0),
         (0.0..=1.0f64, 0.0..=1.0f64, 0.0..=1.0f64),
     )
-        .prop_map(|(k, tau, theta, (a, b, c))| UncertainPlant {
-            nominal: PlantParams::new(
-                k.lo + a * k.width(),
-                tau.lo + b * tau.width(),
-                theta.lo + c * theta.width(),
-            ),
-            param_box: ParamBox { k, tau, theta },
+        .prop_map(|(k, tau, theta, (a, b, c))| {
+            UncertainPlant::new(
+                PlantParams::new(
+                    k.lo() + a * k.width(),
+                    tau.lo() + b * tau.width(),
+                    theta.lo() + c * theta.width(),
+                )
+                .unwrap(),
+                ParamBox::new(k, tau, theta).unwrap(),
+            )
         })
 }
 
@@ -298,14 +301,14 @@ proptest! {
         f in 0.0..3.0f64,
     ) {
         let Ok(search) = DesignSearch::new(&up) else { return Ok(()); };
-        let (n, b) = (&up.nominal, &up.param_box);
-        let lambda = nominal_stability_limit(n).max(1e-3 * n.tau) * 1.01 * 10f64.powf(f);
-        let slow = [b.tau.hi, b.theta.hi, n.tau, lambda].into_iter().fold(0.0, f64::max);
+        let (n, b) = (&up.nominal(), &up.param_box());
+        let lambda = nominal_stability_limit(n).max(1e-3 * n.tau()) * 1.01 * 10f64.powf(f);
+        let slow = [b.tau().hi(), b.theta().hi(), n.tau(), lambda].into_iter().fold(0.0, f64::max);
         let w = 1e-6 / slow;
         // The oracle reads the strip's width, w (theta+ + tau+ - tau0 - theta0) relative to
         // |L0|, on value sets computed in f64: below 1e-9 that width is rounding (a box thin in
         // both delay and lag at 1e5 s gave k_N 2e-4 against the limit 5e-14), not the limit.
-        let spread = b.theta.hi + b.tau.hi - n.tau - n.theta;
+        let spread = b.theta().hi() + b.tau().hi() - n.tau() - n.theta();
         prop_assume!(spread == 0.0 || w * spread >= 1e-9);
         let c = Controller::imc_pd(&ImcPd::design(n, lambda).unwrap());
         let k_n = FrequencyAnalysis::with_controller(&up, &c, w).cpr.k_n;
@@ -339,19 +342,19 @@ proptest! {
             prop_assert!((ms - mt).abs() <= 1.0 + 1e-9 * ms.max(mt), "Ms {} Mt {}", ms, mt);
             prop_assert!(m.phase_margin_deg.value.is_none_or(|pm| pm > 0.0));
             // Every vertex is stable by its poles.
-            for q in vertices(&up.param_box) {
+            for q in vertices(&up.param_box()) {
                 let re = pole_re(&up, &q, lambda, None);
                 prop_assert!(re < 1e-9, "vertex {:?} pole {} at lambda {} (lambda_min {})", q, re, lambda, cdt);
             }
         }
         for x in [m.gain_margin, m.phase_margin_deg, m.delay_margin_s, m.ms, m.mt] {
             if let Some(q) = x.plant {
-                prop_assert!(inside(&up.param_box, &q), "{:?} outside {:?}", q, up.param_box);
+                prop_assert!(inside(&up.param_box(), &q), "{:?} outside {:?}", q, up.param_box());
             }
             prop_assert!(x.value.is_some() || x.reason.is_some(), "{:?}", x);
         }
         if let Some(c) = search.critical_member()
-            && cdt > nominal_stability_limit(&up.nominal) * (1.0 + 1e-6)
+            && cdt > nominal_stability_limit(&up.nominal()) * (1.0 + 1e-6)
         {
             prop_assert!(pole_re(&up, &c.plant, cdt * (1.0 + 1e-5), Some(c.omega_rad_s)) < 0.0);
             prop_assert!(pole_re(&up, &c.plant, cdt * (1.0 - 1e-5), Some(c.omega_rad_s)) > 0.0);
@@ -364,12 +367,9 @@ proptest! {
     fn every_output_obeys_the_scaling_law(up in any_box(), f in 0.5..3.0f64, log_c in -3.0..3.0f64, log_a in -3.0..3.0f64) {
         let (c, a) = (10f64.powf(log_c), 10f64.powf(log_a));
         let scaled = {
-            let s = |i: Interval, x: f64| Interval::new(i.lo * x, i.hi * x);
-            let b = &up.param_box;
-            UncertainPlant {
-                nominal: PlantParams::new(up.nominal.k * a, up.nominal.tau * c, up.nominal.theta * c),
-                param_box: ParamBox { k: s(b.k, a), tau: s(b.tau, c), theta: s(b.theta, c) },
-            }
+            let s = |i: Interval, x: f64| Interval::new(i.lo() * x, i.hi() * x).unwrap();
+            let b = &up.param_box();
+            UncertainPlant::new(PlantParams::new(up.nominal().k() * a, up.nominal().tau() * c, up.nominal().theta() * c).unwrap(), ParamBox::new(s(b.k(), a), s(b.tau(), c), s(b.theta(), c)).unwrap())
         };
         let (Ok(s1), Ok(s2)) = (DesignSearch::new(&up), DesignSearch::new(&scaled)) else {
             return Ok(());
@@ -380,7 +380,7 @@ proptest! {
         // outputs carry that much, beyond the 1e-9 of the law itself.
         let conditioning = |lambda: f64| {
             let [_, w_hi] = robust_servo_core::analysis::frequency::omega_range_rad_s(&up, lambda);
-            1e-9 + 1e-16 * w_hi * up.param_box.tau.hi / robust_servo_core::analysis::frequency::TAIL_FACTOR
+            1e-9 + 1e-16 * w_hi * up.param_box().tau().hi() / robust_servo_core::analysis::frequency::TAIL_FACTOR
         };
         for test in [RobustnessTest::Cdt, RobustnessTest::Disk] {
             let (m1, m2) = (s1.lambda_min(test).lambda_s(), s2.lambda_min(test).lambda_s());
@@ -419,14 +419,14 @@ proptest! {
     /// the farthest of dense edge samples evaluated directly from L(jw, q).
     #[test]
     fn l_never_exceeds_its_bound(up in any_box(), t in 0.0..=1.0f64, f in 0.5..3.0f64) {
-        let limit = nominal_stability_limit(&up.nominal).max(1e-9);
+        let limit = nominal_stability_limit(&up.nominal()).max(1e-9);
         let lambda = limit * f;
         let [lo, hi] = robust_servo_core::analysis::frequency::omega_limits_rad_s(&up, lambda);
         let w = lo * (hi / lo).powf(t);
-        let c = ImcPd::design(&up.nominal, lambda).unwrap();
+        let c = ImcPd::design(&up.nominal(), lambda).unwrap();
         let fa = robust_servo_core::analysis::FrequencyAnalysis::new(&up, &c, w);
-        let (n, b) = (&up.nominal, &up.param_box);
-        let bound = b.k.hi / n.k * (n.tau / b.tau.lo).max(1.0) + 1.0;
+        let (n, b) = (&up.nominal(), &up.param_box());
+        let bound = b.k().hi() / n.k() * (n.tau() / b.tau().lo()).max(1.0) + 1.0;
         prop_assert!(fa.l_mult <= bound * (1.0 + 1e-12), "l {} > {} at w {}", fa.l_mult, bound, w);
         let l0 = crate::common::loop_value(n, n, lambda, w);
         let sampled = crate::common::edge_samples(b, n, lambda, w, 65)
@@ -435,7 +435,7 @@ proptest! {
             .fold(0.0, f64::max);
         // Direct evaluation is well conditioned; the exact maximum can only be larger (up to
         // the rounding of 1e-16 w T in the tau-arcs' geometry).
-        let slack = (1e-12 + 1e-15 * w * b.tau.hi.max(b.theta.hi).max(n.tau)) * (1.0 + sampled);
+        let slack = (1e-12 + 1e-15 * w * b.tau().hi().max(b.theta().hi()).max(n.tau())) * (1.0 + sampled);
         prop_assert!(fa.l_mult >= sampled - slack, "l {} < sampled {} at w {}", fa.l_mult, sampled, w);
     }
 }
@@ -443,9 +443,9 @@ proptest! {
 #[test]
 fn l_stays_within_its_bound_far_above_the_paper_range() {
     let up = Family::table2().uncertain_plant();
-    let c = ImcPd::design(&up.nominal, 0.265).unwrap();
-    let (n, b) = (&up.nominal, &up.param_box);
-    let bound = b.k.hi / n.k * (n.tau / b.tau.lo).max(1.0) + 1.0;
+    let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
+    let (n, b) = (&up.nominal(), &up.param_box());
+    let bound = b.k().hi() / n.k() * (n.tau() / b.tau().lo()).max(1.0) + 1.0;
     let [_, hi] = robust_servo_core::analysis::frequency::omega_limits_rad_s(&up, 0.265);
     for w in [1e3, 1e5, 1e7, hi] {
         let fa = robust_servo_core::analysis::FrequencyAnalysis::new(&up, &c, w);

@@ -16,7 +16,7 @@ use num_complex::Complex64;
 use robust_servo_core::analysis::Verdict;
 use robust_servo_core::analysis::design::{DesignSearch, LambdaMin, RobustnessTest};
 use robust_servo_core::model::{
-    Family, Member, PlantParams, UncertainPlant, nominal_stability_limit,
+    Family, Member, Param, PlantParams, UncertainPlant, nominal_stability_limit,
 };
 use std::f64::consts::PI;
 
@@ -27,7 +27,7 @@ fn family(rows: &[(f64, f64, f64)]) -> Family {
             .map(|(i, &(k, tau, theta))| Member {
                 label: format!("m{i}"),
                 amplitude_rev: None,
-                params: PlantParams::new(k, tau, theta),
+                params: PlantParams::new(k, tau, theta).unwrap(),
             })
             .collect(),
     )
@@ -38,8 +38,9 @@ fn table2_scaled(theta_factor: f64, tau_factor: f64) -> Family {
     Family::table2()
         .edited(|ms| {
             for m in ms {
-                m.params.theta *= theta_factor;
-                m.params.tau *= tau_factor;
+                let p = m.params;
+                m.params = PlantParams::new(p.k(), p.tau() * tau_factor, p.theta() * theta_factor)
+                    .unwrap();
             }
         })
         .unwrap()
@@ -48,20 +49,20 @@ fn table2_scaled(theta_factor: f64, tau_factor: f64) -> Family {
 /// L(jw, q; lambda = 1) under the IMC-PD of the nominal.
 fn loop1(q: &PlantParams, n: &PlantParams, w: f64) -> Complex64 {
     let jw = Complex64::new(0.0, w);
-    q.k / n.k * (1.0 + jw * n.tau) * Complex64::from_polar(1.0, -w * q.theta)
-        / (jw * (1.0 + jw * q.tau))
+    q.k() / n.k() * (1.0 + jw * n.tau()) * Complex64::from_polar(1.0, -w * q.theta())
+        / (jw * (1.0 + jw * q.tau()))
 }
 
 /// The stability limit of one member: max |L1| over its phase crossovers (0 if none).
 fn member_limit(q: &PlantParams, n: &PlantParams) -> f64 {
-    if q.theta == 0.0 {
+    if q.theta() == 0.0 {
         return 0.0;
     }
     // Unwrapped phase: -pi/2 - w theta - atan(w tau) + atan(w tau0); scan until it is far
     // below -5 pi (|L1| falls like 1/w, so the first crossovers dominate).
-    let phase = |w: f64| -PI / 2.0 - w * q.theta - (w * q.tau).atan() + (w * n.tau).atan();
-    let w_end = 12.0 * PI / q.theta;
-    let w_start = 1e-3 / (q.theta + q.tau + n.tau);
+    let phase = |w: f64| -PI / 2.0 - w * q.theta() - (w * q.tau()).atan() + (w * n.tau()).atan();
+    let w_end = 12.0 * PI / q.theta();
+    let w_start = 1e-3 / (q.theta() + q.tau() + n.tau());
     let steps = 4000;
     let mut best: f64 = 0.0;
     let mut prev = w_start;
@@ -108,18 +109,24 @@ fn golden(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
 
 /// The CDT reference: max over the box's 12 edges, densely sampled and refined.
 fn cdt_reference(up: &UncertainPlant) -> f64 {
-    let (n, b) = (&up.nominal, &up.param_box);
+    let (n, b) = (&up.nominal(), &up.param_box());
     let mut best: f64 = 0.0;
     let samples = 40;
     let lerp = |lo: f64, hi: f64, s: f64| lo + (hi - lo) * s;
-    for a in b.k.bounds() {
-        for c in b.tau.bounds() {
-            for d in b.theta.bounds() {
+    for a in b.k().bounds() {
+        for c in b.tau().bounds() {
+            for d in b.theta().bounds() {
                 // The three edges through this vertex, varying one parameter each.
                 let edges: [Box<dyn Fn(f64) -> PlantParams>; 3] = [
-                    Box::new(move |s| PlantParams::new(lerp(b.k.lo, b.k.hi, s), c, d)),
-                    Box::new(move |s| PlantParams::new(a, lerp(b.tau.lo, b.tau.hi, s), d)),
-                    Box::new(move |s| PlantParams::new(a, c, lerp(b.theta.lo, b.theta.hi, s))),
+                    Box::new(move |s| {
+                        PlantParams::new(lerp(b.k().lo(), b.k().hi(), s), c, d).unwrap()
+                    }),
+                    Box::new(move |s| {
+                        PlantParams::new(a, lerp(b.tau().lo(), b.tau().hi(), s), d).unwrap()
+                    }),
+                    Box::new(move |s| {
+                        PlantParams::new(a, c, lerp(b.theta().lo(), b.theta().hi(), s)).unwrap()
+                    }),
                 ];
                 for edge in &edges {
                     let f = |s: f64| member_limit(&edge(s), n);
@@ -144,15 +151,18 @@ fn cdt_reference(up: &UncertainPlant) -> f64 {
 
 /// l(w) by brute force over the box.
 fn l_reference(up: &UncertainPlant, w: f64) -> f64 {
-    let (n, b) = (&up.nominal, &up.param_box);
+    let (n, b) = (&up.nominal(), &up.param_box());
     let jw = Complex64::new(0.0, w);
     let at_tau = |tau: f64| -> f64 {
         let mut best: f64 = 0.0;
-        for k in b.k.bounds() {
+        for k in b.k().bounds() {
             // z e^{-j w (theta - theta0)}, theta in the box: the rotation angle phi ranges over
             // [w (theta- - theta0), w (theta+ - theta0)].
-            let z = k / n.k * (1.0 + jw * n.tau) / (1.0 + jw * tau);
-            let (p0, p1) = (w * (b.theta.lo - n.theta), w * (b.theta.hi - n.theta));
+            let z = k / n.k() * (1.0 + jw * n.tau()) / (1.0 + jw * tau);
+            let (p0, p1) = (
+                w * (b.theta().lo() - n.theta()),
+                w * (b.theta().hi() - n.theta()),
+            );
             let end = |phi: f64| (z * Complex64::from_polar(1.0, -phi) - 1.0).norm();
             best = best.max(end(p0)).max(end(p1));
             // The farthest point from 1 is where z e^{-j phi} = -|z|: phi = arg z - pi (mod 2 pi).
@@ -165,21 +175,21 @@ fn l_reference(up: &UncertainPlant, w: f64) -> f64 {
         best
     };
     let samples = 60;
-    let mut best_t = b.tau.lo;
+    let mut best_t = b.tau().lo();
     let mut best_v = f64::NEG_INFINITY;
     for i in 0..=samples {
-        let t = b.tau.lo + b.tau.width() * i as f64 / samples as f64;
+        let t = b.tau().lo() + b.tau().width() * i as f64 / samples as f64;
         let v = at_tau(t);
         if v > best_v {
             (best_t, best_v) = (t, v);
         }
     }
-    if b.tau.width() > 0.0 {
-        let h = b.tau.width() / samples as f64;
+    if b.tau().width() > 0.0 {
+        let h = b.tau().width() / samples as f64;
         let (_, v) = golden(
             &at_tau,
-            (best_t - h).max(b.tau.lo),
-            (best_t + h).min(b.tau.hi),
+            (best_t - h).max(b.tau().lo()),
+            (best_t + h).min(b.tau().hi()),
         );
         best_v = best_v.max(v);
     }
@@ -188,7 +198,7 @@ fn l_reference(up: &UncertainPlant, w: f64) -> f64 {
 
 /// |T0(jw; lambda)| by complex arithmetic.
 fn t0_abs(n: &PlantParams, lambda: f64, w: f64) -> f64 {
-    let l0 = Complex64::from_polar(1.0, -w * n.theta) / (Complex64::new(0.0, w) * lambda);
+    let l0 = Complex64::from_polar(1.0, -w * n.theta()) / (Complex64::new(0.0, w) * lambda);
     (l0 / (1.0 + l0)).norm()
 }
 
@@ -224,9 +234,17 @@ fn disk_fail_reference(n: &PlantParams, l: f64, w: f64) -> f64 {
 
 /// The disk reference: max over a dense log grid of w (its own wide range), refined.
 fn disk_reference(up: &UncertainPlant) -> f64 {
-    let n = &up.nominal;
-    let t = up.param_box.tau.hi.max(up.param_box.theta.hi).max(n.tau);
-    let (lo, hi) = (1e-3 / t, 1e4 / n.theta.max(up.param_box.tau.lo * 1e-3));
+    let n = &up.nominal();
+    let t = up
+        .param_box()
+        .tau()
+        .hi()
+        .max(up.param_box().theta().hi())
+        .max(n.tau());
+    let (lo, hi) = (
+        1e-3 / t,
+        1e4 / n.theta().max(up.param_box().tau().lo() * 1e-3),
+    );
     let f = |w: f64| disk_fail_reference(n, l_reference(up, w), w);
     let steps = 600;
     let ws: Vec<f64> = (0..=steps)
@@ -256,7 +274,7 @@ fn rel(a: f64, b: f64) -> f64 {
 fn check_family(f: &Family, name: &str) -> (LambdaMin, LambdaMin) {
     let up = f.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
-    let limit = nominal_stability_limit(&up.nominal);
+    let limit = nominal_stability_limit(&up.nominal());
     let disk = search.lambda_min(RobustnessTest::Disk);
     let cdt = search.lambda_min(RobustnessTest::Cdt);
     let cdt_ref = cdt_reference(&up).max(limit);
@@ -337,7 +355,7 @@ fn delay_free_family_is_cdt_robust_for_every_lambda() {
 #[test]
 fn mixed_family_with_one_delay_free_member() {
     let f = Family::table2()
-        .edited(|ms| ms[0].params.theta = 0.0)
+        .edited(|ms| ms[0].params = ms[0].params.with(Param::Theta, 0.0).unwrap())
         .unwrap();
     check_family(&f, "theta- = 0");
 }

@@ -16,7 +16,7 @@ use robust_servo_core::model::{
 fn interval(lo: f64, hi: f64, max_width: f64) -> impl Strategy<Value = Interval> {
     (lo..hi, 0.0..1.0f64, 0..5u8).prop_map(move |(a, t, z)| {
         let w = if z == 0 { 0.0 } else { t * max_width };
-        Interval::new(a, a + w)
+        Interval::new(a, a + w).unwrap()
     })
 }
 
@@ -28,26 +28,29 @@ fn plant() -> impl Strategy<Value = UncertainPlant> {
         interval(0.005, 0.3, 0.25),
         (0.0..=1.0f64, 0.0..=1.0f64, 0.0..=1.0f64),
     )
-        .prop_map(|(k, tau, theta, (a, b, c))| UncertainPlant {
-            nominal: PlantParams::new(
-                k.lo + a * k.width(),
-                tau.lo + b * tau.width(),
-                theta.lo + c * theta.width(),
-            ),
-            param_box: ParamBox { k, tau, theta },
+        .prop_map(|(k, tau, theta, (a, b, c))| {
+            UncertainPlant::new(
+                PlantParams::new(
+                    k.lo() + a * k.width(),
+                    tau.lo() + b * tau.width(),
+                    theta.lo() + c * theta.width(),
+                )
+                .unwrap(),
+                ParamBox::new(k, tau, theta).unwrap(),
+            )
         })
 }
 
 fn case() -> impl Strategy<Value = (UncertainPlant, f64, f64)> {
     (plant(), -2.0..3.0f64, 1.02..20.0f64).prop_map(|(p, log_w, lambda_factor)| {
-        let lambda = nominal_stability_limit(&p.nominal) * lambda_factor;
+        let lambda = nominal_stability_limit(&p.nominal()) * lambda_factor;
         (p, 10f64.powf(log_w), lambda)
     })
 }
 
 /// The library's analysis at w of the plant under the IMC-PD of its nominal at lambda.
 fn analysed(p: &UncertainPlant, w: f64, lambda: f64) -> FrequencyAnalysis {
-    let c = ImcPd::design(&p.nominal, lambda).unwrap();
+    let c = ImcPd::design(&p.nominal(), lambda).unwrap();
     FrequencyAnalysis::new(p, &c, w)
 }
 
@@ -64,7 +67,7 @@ fn rho_c_is_where_the_critical_line_leaves_the_value_set_at(
 ) -> Result<(), TestCaseError> {
     let fa = analysed(p, w, lambda);
     let (l0, d, rho) = (fa.value_set.l0, fa.critical_line.d_c, fa.cpr.rho_c);
-    let inside = |z: Complex64| in_value_set(z, &p.param_box, &p.nominal, lambda, w);
+    let inside = |z: Complex64| in_value_set(z, &p.param_box(), &p.nominal(), lambda, w);
     prop_assert!(rho.is_finite() && fa.cpr.k_n.is_finite() && fa.l_mult.is_finite());
     prop_assert!(inside(l0), "the nominal is in V");
     let before = l0 + d * (rho * (1.0 - 1e-6));
@@ -112,15 +115,15 @@ fn disk_contains_the_box_and_l_is_attained_at(
     lambda: f64,
 ) -> Result<(), TestCaseError> {
     let fa = analysed(p, w, lambda);
-    let l0 = loop_value(&p.nominal, &p.nominal, lambda, w);
+    let l0 = loop_value(&p.nominal(), &p.nominal(), lambda, w);
     let radius = fa.disk.radius;
     let tol = 1e-9 * (l0.norm() + radius);
-    for q in box_grid(&p.param_box, 9) {
-        let z = loop_value(&q, &p.nominal, lambda, w);
+    for q in box_grid(&p.param_box(), 9) {
+        let z = loop_value(&q, &p.nominal(), lambda, w);
         prop_assert!((z - l0).norm() <= radius + tol, "{q:?} outside the disk");
     }
     // Sampled edges never exceed l and come within the sampling error of it.
-    let samples = edge_samples(&p.param_box, &p.nominal, lambda, w, 4001);
+    let samples = edge_samples(&p.param_box(), &p.nominal(), lambda, w, 4001);
     let far = samples.iter().map(|z| (z - l0).norm()).fold(0.0, f64::max);
     prop_assert!(far <= radius + tol);
     prop_assert!(
@@ -128,7 +131,9 @@ fn disk_contains_the_box_and_l_is_attained_at(
         "sampled max {far} vs radius {radius}"
     );
     prop_assert!(((fa.l_point - l0).norm() - radius).abs() <= tol);
-    prop_assert!(in_value_set(fa.l_point, &p.param_box, &p.nominal, lambda, w) || radius <= tol);
+    prop_assert!(
+        in_value_set(fa.l_point, &p.param_box(), &p.nominal(), lambda, w) || radius <= tol
+    );
     // rho_c cannot exceed the disk radius, so k_N <= l |T0|.
     let k_n_bound = fa.l_mult * fa.t0_abs;
     prop_assert!(fa.cpr.rho_c <= radius + tol);
@@ -160,12 +165,12 @@ proptest! {
         for (x, y) in pts {
             let z = fa.value_set.l0 + Complex64::new(x, y) * r;
             let a = fa.value_set.contains(z);
-            let b = in_value_set(z, &p.param_box, &p.nominal, lambda, w);
+            let b = in_value_set(z, &p.param_box(), &p.nominal(), lambda, w);
             if a != b {
                 // Only a point within rounding of the boundary may disagree: nudging it
                 // by 1e-9 of the scale in some direction must flip the oracle.
                 let eps = 1e-9 * scale(&fa);
-                let flips = (0..16).any(|i| in_value_set(z + Complex64::from_polar(eps, i as f64 * 0.39), &p.param_box, &p.nominal, lambda, w) != b);
+                let flips = (0..16).any(|i| in_value_set(z + Complex64::from_polar(eps, i as f64 * 0.39), &p.param_box(), &p.nominal(), lambda, w) != b);
                 prop_assert!(flips, "contains {a} vs oracle {b} at {z}");
             }
         }
@@ -174,7 +179,7 @@ proptest! {
     /// The cached curves at random lambda respect k_N <= l |T0| and stay finite.
     #[test]
     fn curves_are_finite_and_ordered(p in plant(), lambda_factor in 1.02..20.0f64) {
-        let lambda = nominal_stability_limit(&p.nominal) * lambda_factor;
+        let lambda = nominal_stability_limit(&p.nominal()) * lambda_factor;
         let cache = CurveCache::new(&p, OmegaGrid::log_space(1e-2, 1e3, 200).unwrap()).unwrap();
         for pt in cache.curves(lambda).points {
             prop_assert!(pt.l_mult.is_finite() && pt.t0_abs.is_finite() && pt.rho_c.is_finite() && pt.k_n.is_finite());
@@ -196,14 +201,14 @@ proptest! {
         let step = reach / n as f64;
         let last = (0..=n)
             .map(|i| i as f64 * step)
-            .filter(|&a| in_value_set(l0 + d * a, &p.param_box, &p.nominal, lambda, w))
+            .filter(|&a| in_value_set(l0 + d * a, &p.param_box(), &p.nominal(), lambda, w))
             .fold(0.0, f64::max);
         prop_assert!(last <= fa.cpr.rho_c * (1.0 + 1e-6) + 1e-9, "march {last} > rho_c {}", fa.cpr.rho_c);
         // Beyond the march's last inside point the line may only touch V (a tangent point).
         if fa.cpr.rho_c - last > 2.0 * step {
             let hit = fa.cpr.point;
-            prop_assert!(in_value_set(hit, &p.param_box, &p.nominal, lambda, w)
-                || (0..64).any(|i| in_value_set(hit + Complex64::from_polar(1e-6 * scale(&fa), i as f64 * 0.098), &p.param_box, &p.nominal, lambda, w)));
+            prop_assert!(in_value_set(hit, &p.param_box(), &p.nominal(), lambda, w)
+                || (0..64).any(|i| in_value_set(hit + Complex64::from_polar(1e-6 * scale(&fa), i as f64 * 0.098), &p.param_box(), &p.nominal(), lambda, w)));
         }
     }
 }
@@ -215,31 +220,22 @@ fn table2() -> UncertainPlant {
 #[test]
 fn degenerate_boxes_give_finite_results() {
     let base = table2();
-    let point = |i: Interval| Interval::new(i.lo, i.lo);
+    let point = |i: Interval| Interval::new(i.lo(), i.lo()).unwrap();
     let mut cases = Vec::new();
-    let b = base.param_box;
-    cases.push(ParamBox {
-        k: point(b.k),
-        tau: point(b.tau),
-        theta: point(b.theta),
-    });
-    cases.push(ParamBox { k: point(b.k), ..b });
-    cases.push(ParamBox {
-        tau: point(b.tau),
-        ..b
-    });
-    cases.push(ParamBox {
-        theta: point(b.theta),
-        ..b
-    });
-    cases.push(ParamBox {
-        k: point(b.k),
-        tau: point(b.tau),
-        ..b
-    });
+    let b = base.param_box();
+    cases.push(ParamBox::new(point(b.k()), point(b.tau()), point(b.theta())).unwrap());
+    cases.push(ParamBox::new(point(b.k()), b.tau(), b.theta()).unwrap());
+    cases.push(ParamBox::new(b.k(), point(b.tau()), b.theta()).unwrap());
+    cases.push(ParamBox::new(b.k(), b.tau(), point(b.theta())).unwrap());
+    cases.push(ParamBox::new(point(b.k()), point(b.tau()), b.theta()).unwrap());
     for param_box in cases {
-        let nominal = PlantParams::new(param_box.k.lo, param_box.tau.lo, param_box.theta.lo);
-        let up = UncertainPlant { nominal, param_box };
+        let nominal = PlantParams::new(
+            param_box.k().lo(),
+            param_box.tau().lo(),
+            param_box.theta().lo(),
+        )
+        .unwrap();
+        let up = UncertainPlant::new(nominal, param_box);
         for w in [0.01, 1.0, 15.5, 200.0, 1000.0] {
             let c = ImcPd::design(&nominal, 0.2).unwrap();
             let fa = FrequencyAnalysis::new(&up, &c, w);
@@ -254,7 +250,7 @@ fn degenerate_boxes_give_finite_results() {
     )
     .unwrap();
     let up = single.uncertain_plant();
-    let c = ImcPd::design(&up.nominal, 0.3).unwrap();
+    let c = ImcPd::design(&up.nominal(), 0.3).unwrap();
     let fa = FrequencyAnalysis::new(&up, &c, 5.0);
     // (Zero up to rounding: L0 and the edge ends are computed by different products.)
     assert!(
@@ -269,29 +265,29 @@ fn degenerate_boxes_give_finite_results() {
 #[test]
 fn nominal_on_the_real_axis_and_at_the_critical_point() {
     let up = table2();
-    let theta0 = up.nominal.theta;
+    let theta0 = up.nominal().theta();
     // arg L0 = -pi/2 - w theta0: on the negative real axis at w = pi/(2 theta0), positive at 3 pi/(2 theta0).
     for w in [
         std::f64::consts::PI / (2.0 * theta0),
         3.0 * std::f64::consts::PI / (2.0 * theta0),
     ] {
         for lambda in [0.1, 0.3] {
-            let c = ImcPd::design(&up.nominal, lambda).unwrap();
+            let c = ImcPd::design(&up.nominal(), lambda).unwrap();
             let fa = FrequencyAnalysis::new(&up, &c, w);
             assert!(fa.value_set.l0.im.abs() < 1e-12 * fa.value_set.l0.norm() + 1e-15);
             assert!(fa.cpr.rho_c.is_finite() && fa.cpr.k_n.is_finite());
             assert!(in_value_set(
                 fa.cpr.point * (1.0 - 1e-7) + fa.value_set.l0 * 1e-7,
-                &up.param_box,
-                &up.nominal,
+                &up.param_box(),
+                &up.nominal(),
                 lambda,
                 w
             ));
         }
     }
     // At the nominal stability limit L0 = -1 at w = pi/(2 theta0): |1 + L0| ~ 0.
-    let lambda = nominal_stability_limit(&up.nominal);
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let lambda = nominal_stability_limit(&up.nominal());
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     let fa = FrequencyAnalysis::new(&up, &c, std::f64::consts::PI / (2.0 * theta0));
     assert!(fa.critical_line.distance_to_critical < 1e-12);
     assert!(
@@ -307,22 +303,22 @@ fn wrapped_value_set_at_high_frequency() {
     // w (theta+ - theta-) > 2 pi: the theta-arcs wrap and V surrounds the origin.
     let up = table2();
     // The frequency where L0 points along the positive real axis (arg L0 = -pi/2 - w theta0 = -8 pi).
-    let w = (8.0 * std::f64::consts::PI - std::f64::consts::FRAC_PI_2) / up.nominal.theta;
-    assert!(w * up.param_box.theta.width() > std::f64::consts::TAU);
-    let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+    let w = (8.0 * std::f64::consts::PI - std::f64::consts::FRAC_PI_2) / up.nominal().theta();
+    assert!(w * up.param_box().theta().width() > std::f64::consts::TAU);
+    let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
     let fa = FrequencyAnalysis::new(&up, &c, w);
     let l0 = fa.value_set.l0;
     assert!(l0.re > 0.0 && l0.im.abs() < 1e-9 * l0.norm());
     // Points on every side of the origin at |L0| are in V; the origin is not.
     for i in 0..12 {
         let z = Complex64::from_polar(l0.norm(), i as f64 * std::f64::consts::FRAC_PI_6);
-        assert!(in_value_set(z, &up.param_box, &up.nominal, 0.265, w));
+        assert!(in_value_set(z, &up.param_box(), &up.nominal(), 0.265, w));
         assert!(fa.value_set.contains(z));
     }
     assert!(!in_value_set(
         Complex64::new(0.0, 0.0),
-        &up.param_box,
-        &up.nominal,
+        &up.param_box(),
+        &up.nominal(),
         0.265,
         w
     ));
@@ -336,14 +332,14 @@ fn table2_rho_c_agrees_with_a_march_over_the_frequency_range() {
     // exact rho_c is where a fine march along the critical line (with the oracle) leaves V.
     let up = table2();
     let lambda = 0.265;
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     for i in 0..150 {
         let w = 10f64.powf(-1.0 + 3.5 * i as f64 / 149.0);
         let fa = FrequencyAnalysis::new(&up, &c, w);
         let (l0, d) = (fa.value_set.l0, fa.critical_line.d_c);
         let n = 3000;
         let step = 1.2 * fa.disk.radius / n as f64;
-        let inside = |a: f64| in_value_set(l0 + d * a, &up.param_box, &up.nominal, lambda, w);
+        let inside = |a: f64| in_value_set(l0 + d * a, &up.param_box(), &up.nominal(), lambda, w);
         let last = (0..=n)
             .map(|k| k as f64 * step)
             .filter(|&a| inside(a))
@@ -361,14 +357,15 @@ fn table2_rho_c_agrees_with_a_march_over_the_frequency_range() {
 /// proptest once shrank to, kept by value so that it runs whatever the strategies become.
 #[test]
 fn a_k_only_box_seen_edge_on_at_low_w() {
-    let p = UncertainPlant {
-        nominal: PlantParams::new(0.5, 0.01, 0.005),
-        param_box: ParamBox {
-            k: Interval::new(0.5, 1.2153549992935286),
-            tau: Interval::new(0.01, 0.01),
-            theta: Interval::new(0.005, 0.005),
-        },
-    };
+    let p = UncertainPlant::new(
+        PlantParams::new(0.5, 0.01, 0.005).unwrap(),
+        ParamBox::new(
+            Interval::new(0.5, 1.2153549992935286).unwrap(),
+            Interval::new(0.01, 0.01).unwrap(),
+            Interval::new(0.005, 0.005).unwrap(),
+        )
+        .unwrap(),
+    );
     let (w, lambda) = (0.012864535906130684, 0.0032467608390746652);
     rho_c_is_where_the_critical_line_leaves_the_value_set_at(&p, w, lambda).unwrap();
     disk_contains_the_box_and_l_is_attained_at(&p, w, lambda).unwrap();

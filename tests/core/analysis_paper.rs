@@ -15,24 +15,24 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 fn nominal_box_and_controller_match_the_paper() {
     let f = Family::table2();
     let up = f.uncertain_plant();
-    let n = up.nominal;
-    assert!(close(n.k, 2.6033, 5e-5), "K0 = {}", n.k);
-    assert!(close(n.tau, 0.2572, 5e-5), "tau0 = {}", n.tau);
-    assert!(close(n.theta, 0.1011, 5e-5), "theta0 = {}", n.theta);
-    let b = up.param_box;
+    let n = up.nominal();
+    assert!(close(n.k(), 2.6033, 5e-5), "K0 = {}", n.k());
+    assert!(close(n.tau(), 0.2572, 5e-5), "tau0 = {}", n.tau());
+    assert!(close(n.theta(), 0.1011, 5e-5), "theta0 = {}", n.theta());
+    let b = up.param_box();
     for (got, want) in [
-        (b.k.lo, 2.2669),
-        (b.k.hi, 2.9354),
-        (b.tau.lo, 0.0883),
-        (b.tau.hi, 0.3658),
-        (b.theta.lo, 0.0687),
-        (b.theta.hi, 0.1499),
+        (b.k().lo(), 2.2669),
+        (b.k().hi(), 2.9354),
+        (b.tau().lo(), 0.0883),
+        (b.tau().hi(), 0.3658),
+        (b.theta().lo(), 0.0687),
+        (b.theta().hi(), 0.1499),
     ] {
         assert!(close(got, want, 1e-12), "{got} vs {want}");
     }
     let c = ImcPd::design(&n, 0.265).unwrap();
-    assert!(close(c.kc, 1.4495, 1e-4), "Kc = {}", c.kc);
-    assert!(close(c.td_s, 0.2572, 5e-5), "Td = {}", c.td_s);
+    assert!(close(c.kc(), 1.4495, 1e-4), "Kc = {}", c.kc());
+    assert!(close(c.td_s(), 0.2572, 5e-5), "Td = {}", c.td_s());
 }
 
 #[test]
@@ -79,7 +79,7 @@ fn lambda_min_by_both_tests_match_the_paper() {
             .value
             > 1.0
     );
-    assert!(disk.lambda_s > nominal_stability_limit(&up.nominal));
+    assert!(disk.lambda_s > nominal_stability_limit(&up.nominal()));
 }
 
 /// lambda_min and its frequency, where a peak sets it.
@@ -160,7 +160,7 @@ fn cached_curves_equal_the_direct_analysis() {
     let grid = OmegaGrid::list(vec![0.05, 1.0, 5.0, 7.8, 13.0, 30.0, 120.0, 900.0]).unwrap();
     let cache = CurveCache::new(&up, grid.clone()).unwrap();
     for lambda in [0.1, 0.196, 0.265, 1.7] {
-        let c = ImcPd::design(&up.nominal, lambda).unwrap();
+        let c = ImcPd::design(&up.nominal(), lambda).unwrap();
         let curves = cache.curves(lambda);
         for (p, &w) in curves.points.iter().zip(&grid.omega_rad_s) {
             let fa = FrequencyAnalysis::new(&up, &c, w);
@@ -175,7 +175,7 @@ fn cached_curves_equal_the_direct_analysis() {
             );
             assert!(rel(p.k_n, fa.cpr.k_n), "kN at {w}");
             // L(lambda) = L(1) / lambda, point by point.
-            let unit = ImcPd::design(&up.nominal, 1.0).unwrap();
+            let unit = ImcPd::design(&up.nominal(), 1.0).unwrap();
             let fa1 = FrequencyAnalysis::new(&up, &unit, w);
             assert!(
                 (fa1.value_set.l0 / lambda - fa.value_set.l0).norm()
@@ -193,20 +193,20 @@ fn cached_curves_equal_the_direct_analysis() {
 fn independent_loop_values_agree_with_the_model() {
     let f = Family::table2();
     let up = f.uncertain_plant();
-    let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+    let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
     for m in f.members() {
         for w in [0.1, 3.0, 40.0] {
             let a = robust_servo_core::model::loop_response(&m.params, &c, w);
-            let b = common::loop_value(&m.params, &up.nominal, 0.265, w);
+            let b = common::loop_value(&m.params, &up.nominal(), 0.265, w);
             assert!((a - b).norm() <= 1e-12 * b.norm());
         }
     }
     // The nominal loop is e^{-theta0 s}/(lambda s) (IMC, reference notes).
     let w = 2.0;
-    let l0 = robust_servo_core::model::loop_response(&up.nominal, &c, w);
+    let l0 = robust_servo_core::model::loop_response(&up.nominal(), &c, w);
     let expect = num_complex::Complex64::from_polar(
         1.0 / (0.265 * w),
-        -w * up.nominal.theta - std::f64::consts::FRAC_PI_2,
+        -w * up.nominal().theta() - std::f64::consts::FRAC_PI_2,
     );
     assert!((l0 - expect).norm() < 1e-12);
 }

@@ -5,7 +5,7 @@
 use num_complex::Complex64;
 use robust_servo_core::analysis::design::{DesignSearch, RobustnessTest};
 use robust_servo_core::analysis::{NegativeReach, WorstKind, family_margins, worst_member};
-use robust_servo_core::model::{Family, ImcPd, PlantParams, UncertainPlant};
+use robust_servo_core::model::{Family, ImcPd, Param, PlantParams, UncertainPlant};
 
 /// The margins of one member from its loop on a log grid of `n` points over [lo, hi]:
 /// (GM, PM deg, DM s, Ms, Mt); GM/PM/DM are +inf without a crossover.
@@ -62,16 +62,16 @@ fn member_margins(q: &PlantParams, c: &ImcPd, lo: f64, hi: f64, n: usize) -> [f6
 
 /// The worst of each margin over an n^3 grid of the box (vertices and edges included).
 fn sampled_family_margins(up: &UncertainPlant, lambda: f64, n: usize) -> [f64; 5] {
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
-    let b = &up.param_box;
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
+    let b = &up.param_box();
     let at = |iv: robust_servo_core::model::Interval, i: usize| {
-        iv.lo + (iv.hi - iv.lo) * i as f64 / (n - 1) as f64
+        iv.lo() + (iv.hi() - iv.lo()) * i as f64 / (n - 1) as f64
     };
     let mut worst = [f64::INFINITY, f64::INFINITY, f64::INFINITY, 0.0, 0.0];
     for i in 0..n {
         for j in 0..n {
             for k in 0..n {
-                let q = PlantParams::new(at(b.k, i), at(b.tau, j), at(b.theta, k));
+                let q = PlantParams::new(at(b.k(), i), at(b.tau(), j), at(b.theta(), k)).unwrap();
                 let m = member_margins(&q, &c, 0.01, 2000.0, 6000);
                 for x in 0..3 {
                     worst[x] = worst[x].min(m[x]);
@@ -132,12 +132,12 @@ fn table_2s_family_margins_are_never_more_optimistic_than_dense_sampling() {
         ("DM", ours.delay_margin_s, 2),
     ] {
         let q = m.plant.expect("a plant");
-        let b = &up.param_box;
+        let b = &up.param_box();
         assert!(
-            b.k.contains(q.k) && b.tau.contains(q.tau) && b.theta.contains(q.theta),
+            b.k().contains(q.k()) && b.tau().contains(q.tau()) && b.theta().contains(q.theta()),
             "{name}: {q:?}"
         );
-        let c = ImcPd::design(&up.nominal, lambda).unwrap();
+        let c = ImcPd::design(&up.nominal(), lambda).unwrap();
         let own = member_margins(&q, &c, 0.01, 2000.0, 20000)[which];
         let value = m.value.unwrap();
         assert!(
@@ -159,12 +159,12 @@ fn at_lambda_min_cdt_the_worst_vertex_has_a_pole_on_the_imaginary_axis() {
     );
     // Just below lambda_min: a destabilising member, the vertex (K+, tau-, theta+).
     let worst = worst_member(&search, lambda * (1.0 - 1e-9), None).unwrap();
-    let b = &up.param_box;
+    let b = &up.param_box();
     eprintln!("{worst:?}");
     assert_eq!(worst.kind, WorstKind::NegativeAxisReach);
     assert_eq!(
-        (worst.plant.k, worst.plant.tau, worst.plant.theta),
-        (b.k.hi, b.tau.lo, b.theta.hi)
+        (worst.plant.k(), worst.plant.tau(), worst.plant.theta()),
+        (b.k().hi(), b.tau().lo(), b.theta().hi())
     );
     assert!((worst.omega_rad_s - w).abs() < 1e-9);
     assert!(worst.pole_verified);
@@ -184,9 +184,10 @@ fn at_lambda_min_cdt_the_worst_vertex_has_a_pole_on_the_imaginary_axis() {
 /// The rightmost root of lambda K0 s (tau s + 1) + K (1 + tau0 s) e^{-theta s} by a search of
 /// our own: |f| on a grid of the rectangle, local minima polished by a secant iteration.
 fn rightmost_root_by_scan(q: &PlantParams, up: &UncertainPlant, lambda: f64) -> Complex64 {
-    let n = &up.nominal;
+    let n = &up.nominal();
     let f = |s: Complex64| {
-        lambda * n.k * s * (q.tau * s + 1.0) + q.k * (1.0 + n.tau * s) * (-q.theta * s).exp()
+        lambda * n.k() * s * (q.tau() * s + 1.0)
+            + q.k() * (1.0 + n.tau() * s) * (-q.theta() * s).exp()
     };
     let (re_lo, re_hi, im_hi, steps) = (-30.0, 30.0, 60.0, 240);
     let grid = |i: usize, j: usize| {
@@ -255,7 +256,7 @@ fn below_lambda_min_the_worst_member_is_unstable_and_its_pole_is_the_rightmost()
         "scan {scan} vs {}",
         worst.rightmost_pole
     );
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     let at = robust_servo_core::analysis::FrequencyAnalysis::new(&up, &c, worst.omega_rad_s);
     let l = worst.plant.freq_response(worst.omega_rad_s) * c.freq_response(worst.omega_rad_s);
     assert!(
@@ -273,8 +274,8 @@ fn a_one_member_family_has_that_members_margins_and_a_delay_free_one_no_gain_mar
     let search = DesignSearch::new(&up).unwrap();
     let lambda = 0.2;
     let m = family_margins(&search, NegativeReach::of(&search).as_ref(), lambda).unwrap();
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
-    let own = member_margins(&up.nominal, &c, 0.01, 5000.0, 40000);
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
+    let own = member_margins(&up.nominal(), &c, 0.01, 5000.0, 40000);
     let got = [
         m.gain_margin,
         m.phase_margin_deg,
@@ -321,7 +322,14 @@ fn a_one_member_family_has_that_members_margins_and_a_delay_free_one_no_gain_mar
     // A small delay (theta / 100, lambda_min CDT 0.00312 s): the margins move with the
     // family's frequencies, and below lambda_min Ms is infinite (-1 in a value set).
     let small = Family::table2()
-        .edited(|ms| ms.iter_mut().for_each(|m| m.params.theta /= 100.0))
+        .edited(|ms| {
+            ms.iter_mut().for_each(|m| {
+                m.params = m
+                    .params
+                    .with(Param::Theta, m.params.theta() / 100.0)
+                    .unwrap()
+            })
+        })
         .unwrap();
     let up = small.uncertain_plant();
     let search = DesignSearch::new(&up).unwrap();
@@ -330,7 +338,7 @@ fn a_one_member_family_has_that_members_margins_and_a_delay_free_one_no_gain_mar
     assert!(below.gain_margin.value.unwrap() < 1.0);
     let lambda = 0.005;
     let m = family_margins(&search, NegativeReach::of(&search).as_ref(), lambda).unwrap();
-    let c = ImcPd::design(&up.nominal, lambda).unwrap();
+    let c = ImcPd::design(&up.nominal(), lambda).unwrap();
     let q = m.ms.plant.unwrap();
     let own = member_margins(&q, &c, 1.0, 200_000.0, 40000)[3];
     assert!(
@@ -345,14 +353,15 @@ fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
     use robust_servo_core::analysis::EdgeId;
     use robust_servo_core::analysis::valueset::Bound;
     use robust_servo_core::model::{Interval, Param, ParamBox};
-    let b = ParamBox {
-        k: Interval::new(2.0, 3.0),
-        tau: Interval::new(0.1, 0.4),
-        theta: Interval::new(0.07, 0.15),
-    };
+    let b = ParamBox::new(
+        Interval::new(2.0, 3.0).unwrap(),
+        Interval::new(0.1, 0.4).unwrap(),
+        Interval::new(0.07, 0.15).unwrap(),
+    )
+    .unwrap();
     let edge = |varying, fixed| Some(EdgeId { varying, fixed });
     // Interior of a tau-edge: named by it, unchanged.
-    let q = PlantParams::new(3.0, 0.25, 0.15);
+    let q = PlantParams::new(3.0, 0.25, 0.15).unwrap();
     assert_eq!(
         EdgeId::of_member(&b, &q),
         (
@@ -365,7 +374,7 @@ fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
     );
     // A vertex reached to rounding (theta 2.7e-16 inside, as a search lands there): its
     // K-edge, the member put on the vertex exactly.
-    let near = PlantParams::new(3.0, 0.1, 0.15 - 2.7e-16);
+    let near = PlantParams::new(3.0, 0.1, 0.15 - 2.7e-16).unwrap();
     let (id, on) = EdgeId::of_member(&b, &near);
     assert_eq!(
         id,
@@ -374,9 +383,9 @@ fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
             [(Param::Tau, Bound::Lo), (Param::Theta, Bound::Hi)]
         )
     );
-    assert_eq!(on, PlantParams::new(3.0, 0.1, 0.15));
+    assert_eq!(on, PlantParams::new(3.0, 0.1, 0.15).unwrap());
     // 1e-6 of the width inside is not rounding: a theta-edge member.
-    let inside = PlantParams::new(3.0, 0.1, 0.15 - 0.08e-6);
+    let inside = PlantParams::new(3.0, 0.1, 0.15 - 0.08e-6).unwrap();
     assert_eq!(
         EdgeId::of_member(&b, &inside),
         (
@@ -389,17 +398,14 @@ fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
     );
     // On a face, or inside: no edge.
     for q in [
-        PlantParams::new(3.0, 0.2, 0.1),
-        PlantParams::new(2.5, 0.2, 0.1),
+        PlantParams::new(3.0, 0.2, 0.1).unwrap(),
+        PlantParams::new(2.5, 0.2, 0.1).unwrap(),
     ] {
         assert_eq!(EdgeId::of_member(&b, &q), (None, q));
     }
     // Zero theta width: theta sits at both bounds, named by theta-.
-    let thin = ParamBox {
-        theta: Interval::new(0.1, 0.1),
-        ..b
-    };
-    let q = PlantParams::new(2.5, 0.4, 0.1);
+    let thin = ParamBox::new(b.k(), b.tau(), Interval::new(0.1, 0.1).unwrap()).unwrap();
+    let q = PlantParams::new(2.5, 0.4, 0.1).unwrap();
     assert_eq!(
         EdgeId::of_member(&thin, &q).0,
         edge(
@@ -408,11 +414,12 @@ fn a_member_is_named_by_the_edge_it_lies_on_and_a_vertex_by_its_k_edge() {
         )
     );
     // A point box has no edges.
-    let point = ParamBox {
-        k: Interval::new(2.0, 2.0),
-        tau: Interval::new(0.1, 0.1),
-        theta: Interval::new(0.1, 0.1),
-    };
-    let q = PlantParams::new(2.0, 0.1, 0.1);
+    let point = ParamBox::new(
+        Interval::new(2.0, 2.0).unwrap(),
+        Interval::new(0.1, 0.1).unwrap(),
+        Interval::new(0.1, 0.1).unwrap(),
+    )
+    .unwrap();
+    let q = PlantParams::new(2.0, 0.1, 0.1).unwrap();
     assert_eq!(EdgeId::of_member(&point, &q), (None, q));
 }

@@ -35,19 +35,20 @@ fn family(v: &[f64; 7], scale_s: f64, fixed: u8) -> UncertainPlant {
     let theta0 = scale_s * (0.02 + 0.5 * v[2]);
     let around = |w: f64, x: f64, pinned: bool| {
         if pinned {
-            Interval::new(x, x)
+            Interval::new(x, x).unwrap()
         } else {
-            Interval::new(x * (1.0 - 0.4 * w), x * (1.0 + 0.4 * w))
+            Interval::new(x * (1.0 - 0.4 * w), x * (1.0 + 0.4 * w)).unwrap()
         }
     };
-    UncertainPlant {
-        nominal: PlantParams::new(k0, tau0, theta0),
-        param_box: ParamBox {
-            k: around(v[3], k0, fixed == 0),
-            tau: around(v[4], tau0, fixed == 1),
-            theta: around(v[5], theta0, fixed == 2),
-        },
-    }
+    UncertainPlant::new(
+        PlantParams::new(k0, tau0, theta0).unwrap(),
+        ParamBox::new(
+            around(v[3], k0, fixed == 0),
+            around(v[4], tau0, fixed == 1),
+            around(v[5], theta0, fixed == 2),
+        )
+        .unwrap(),
+    )
 }
 
 fn log_grid([lo, hi]: [f64; 2], n: usize) -> Vec<f64> {
@@ -58,26 +59,14 @@ fn log_grid([lo, hi]: [f64; 2], n: usize) -> Vec<f64> {
 
 /// Members along the 12 edges of the box, `per_edge` points each (the vertices included).
 fn edge_members(b: &ParamBox, per_edge: usize) -> Vec<PlantParams> {
-    let at = |iv: &Interval, t: f64| iv.lo + (iv.hi - iv.lo) * t;
+    let at = |iv: &Interval, t: f64| iv.lo() + (iv.hi() - iv.lo()) * t;
     let mut out = Vec::new();
     for i in 0..per_edge {
         let t = i as f64 / (per_edge - 1) as f64;
         for (x, y) in [(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)] {
-            out.push(PlantParams::new(
-                at(&b.k, t),
-                at(&b.tau, x),
-                at(&b.theta, y),
-            ));
-            out.push(PlantParams::new(
-                at(&b.k, x),
-                at(&b.tau, t),
-                at(&b.theta, y),
-            ));
-            out.push(PlantParams::new(
-                at(&b.k, x),
-                at(&b.tau, y),
-                at(&b.theta, t),
-            ));
+            out.push(PlantParams::new(at(&b.k(), t), at(&b.tau(), x), at(&b.theta(), y)).unwrap());
+            out.push(PlantParams::new(at(&b.k(), x), at(&b.tau(), t), at(&b.theta(), y)).unwrap());
+            out.push(PlantParams::new(at(&b.k(), x), at(&b.tau(), y), at(&b.theta(), t)).unwrap());
         }
     }
     out
@@ -201,7 +190,7 @@ fn check_margins(
     if !m.robust {
         return Ok(());
     }
-    let members = edge_members(&up.param_box, 9);
+    let members = edge_members(&up.param_box(), 9);
     let (mut s_max, mut t_max) = (0.0f64, 0.0f64);
     for &w in dense.iter().step_by(2) {
         for q in &members {
@@ -287,11 +276,12 @@ fn the_imc_pd_as_a_dragged_pd_has_the_lambda_paths_margins() {
             // lambda about lambda_min CDT, on both sides of it.
             let lambda = match search.lambda_min(RobustnessTest::Cdt).lambda_s() {
                 Some(l) if l > 0.0 => l * over,
-                _ => up.nominal.theta.max(1e-3 * up.nominal.tau) * over,
+                _ => up.nominal().theta().max(1e-3 * up.nominal().tau()) * over,
             };
-            let imc = ImcPd::design(&up.nominal, lambda).unwrap();
-            let n = &up.nominal;
-            let pd = Controller::pd(1.0 / (lambda * n.k), n.tau / (lambda * n.k), 0.0).unwrap();
+            let imc = ImcPd::design(&up.nominal(), lambda).unwrap();
+            let n = &up.nominal();
+            let pd =
+                Controller::pd(1.0 / (lambda * n.k()), n.tau() / (lambda * n.k()), 0.0).unwrap();
             let (a, _) = analyse_controller_in(&search, &pd).unwrap();
             let ours = a.margins_in(&search);
             let theirs =

@@ -12,7 +12,7 @@ use robust_servo_core::analysis::{
     gain_ray,
 };
 use robust_servo_core::model::{
-    Controller, Family, ImcPd, Interval, ParamBox, PlantParams, UncertainPlant,
+    Controller, Family, ImcPd, Interval, Param, ParamBox, PlantParams, UncertainPlant,
 };
 
 fn table2() -> UncertainPlant {
@@ -22,20 +22,16 @@ fn table2() -> UncertainPlant {
 /// The box's vertices, its centre and `n` points drawn from `rng`.
 fn members(b: &ParamBox, picks: &[(f64, f64, f64)]) -> Vec<PlantParams> {
     let mut out = Vec::new();
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
+    for k in b.k().bounds() {
+        for tau in b.tau().bounds() {
+            for theta in b.theta().bounds() {
+                out.push(PlantParams::new(k, tau, theta).unwrap());
             }
         }
     }
-    let at = |iv: &Interval, t: f64| iv.lo + (iv.hi - iv.lo) * t;
+    let at = |iv: &Interval, t: f64| iv.lo() + (iv.hi() - iv.lo()) * t;
     for &(a, c, d) in picks {
-        out.push(PlantParams::new(
-            at(&b.k, a),
-            at(&b.tau, c),
-            at(&b.theta, d),
-        ));
+        out.push(PlantParams::new(at(&b.k(), a), at(&b.tau(), c), at(&b.theta(), d)).unwrap());
     }
     out
 }
@@ -47,7 +43,7 @@ fn the_imc_pd_ray_gives_lambda_min_cdt_over_its_margin() {
     let lambda_min = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
     assert!((lambda_min - 0.19599).abs() < 1e-4, "{lambda_min}");
     for lambda in [0.1, 0.15, 0.19, 0.265, 0.4, 1.0] {
-        let imc = ImcPd::design(&up.nominal, lambda).unwrap();
+        let imc = ImcPd::design(&up.nominal(), lambda).unwrap();
         let c = Controller::imc_pd(&imc);
         let ray = gain_ray(&up, &c).unwrap();
         let m = ray.margin();
@@ -63,7 +59,7 @@ fn the_imc_pd_ray_gives_lambda_min_cdt_over_its_margin() {
         let l = member_loop(&c, &q, w) * value;
         assert!((l + 1.0).norm() < 1e-6, "lambda {lambda}: {l} at {w}");
     }
-    let c = Controller::imc_pd(&ImcPd::design(&up.nominal, 0.265).unwrap());
+    let c = Controller::imc_pd(&ImcPd::design(&up.nominal(), 0.265).unwrap());
     let v = gain_ray(&up, &c).unwrap().margin().value.unwrap();
     assert!((v - 1.35209).abs() < 2e-4, "{v}");
 }
@@ -73,9 +69,10 @@ fn the_imc_pd_as_a_pd_gives_the_lambda_numbers() {
     let up = table2();
     let search = DesignSearch::new(&up).unwrap();
     for lambda in [0.15, 0.265, 0.5] {
-        let imc = ImcPd::design(&up.nominal, lambda).unwrap();
-        let k0 = up.nominal.k;
-        let pd = Controller::pd(1.0 / (lambda * k0), up.nominal.tau / (lambda * k0), 0.0).unwrap();
+        let imc = ImcPd::design(&up.nominal(), lambda).unwrap();
+        let k0 = up.nominal().k();
+        let pd =
+            Controller::pd(1.0 / (lambda * k0), up.nominal().tau() / (lambda * k0), 0.0).unwrap();
         let a = analyse_controller(&up, &pd).unwrap();
         let b = analyse_controller(&up, &Controller::imc_pd(&imc)).unwrap();
         let rel = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
@@ -109,9 +106,9 @@ fn a_slow_imc_pd_as_a_pd_gives_the_lambda_paths_peaks_and_margins() {
     let up = table2();
     let search = DesignSearch::new(&up).unwrap();
     let reach = NegativeReach::of(&search);
-    let n = &up.nominal;
+    let n = &up.nominal();
     for lambda in [5.0, 100.0, 1e4, 3e5] {
-        let pd = Controller::pd(1.0 / (lambda * n.k), n.tau / (lambda * n.k), 0.0).unwrap();
+        let pd = Controller::pd(1.0 / (lambda * n.k()), n.tau() / (lambda * n.k()), 0.0).unwrap();
         let a = analyse_controller(&up, &pd).unwrap();
         let peaks = search.peaks(lambda);
         for (name, ours, theirs) in [
@@ -148,18 +145,19 @@ fn a_tiny_gain_has_its_crossovers_phase_and_delay_margins() {
     // frequency only. Oracle: each vertex's crossover by bisection of |L| = 1 on the test's
     // own loop, its phase margin 180 + arg L in degrees.
     let c = Controller::pd(1e-4, 0.0, 0.0).unwrap();
-    let one = PlantParams::new(2.6, 0.25, 0.1);
-    let point = UncertainPlant {
-        nominal: one,
-        param_box: ParamBox {
-            k: Interval::new(2.6, 2.6),
-            tau: Interval::new(0.25, 0.25),
-            theta: Interval::new(0.1, 0.1),
-        },
-    };
+    let one = PlantParams::new(2.6, 0.25, 0.1).unwrap();
+    let point = UncertainPlant::new(
+        one,
+        ParamBox::new(
+            Interval::new(2.6, 2.6).unwrap(),
+            Interval::new(0.25, 0.25).unwrap(),
+            Interval::new(0.1, 0.1).unwrap(),
+        )
+        .unwrap(),
+    );
     for up in [table2(), point] {
         let (mut pm_min, mut dm_min) = (f64::INFINITY, f64::INFINITY);
-        for q in members(&up.param_box, &[]) {
+        for q in members(&up.param_box(), &[]) {
             let (mut lo, mut hi) = (1e-9f64, 1e3f64);
             for _ in 0..200 {
                 let mid = (lo * hi).sqrt();
@@ -211,13 +209,10 @@ fn degenerate_controllers_are_refused_with_reasons() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("Tf = -1"), "{e}");
-    // A lag-free member with an unfiltered derivative: neutral, refused.
-    let mut up = table2();
-    up.param_box.tau.lo = 0.0;
-    let e = gain_ray(&up, &Controller::pd(1.0, 0.5, 0.0).unwrap())
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("not strictly proper"), "{e}");
+    // A lag-free member (tau = 0) is no plant: its box cannot be built.
+    let b = table2().param_box();
+    let lag_free = Interval::new(0.0, b.tau().hi()).unwrap();
+    assert!(b.with(Param::Tau, lag_free).is_err());
 }
 
 /// A random family: a box around a random nominal (spreads up to about 40 %).
@@ -225,15 +220,16 @@ fn family(rng_vals: &[f64; 7], scale_s: f64) -> UncertainPlant {
     let k0 = 0.5 + 4.0 * rng_vals[0];
     let tau0 = scale_s * (0.2 + 2.0 * rng_vals[1]);
     let theta0 = scale_s * (0.02 + 0.5 * rng_vals[2]);
-    let s = |v: f64, x: f64| Interval::new(x * (1.0 - 0.4 * v), x * (1.0 + 0.4 * v));
-    UncertainPlant {
-        nominal: PlantParams::new(k0, tau0, theta0),
-        param_box: ParamBox {
-            k: s(rng_vals[3], k0),
-            tau: s(rng_vals[4], tau0),
-            theta: s(rng_vals[5], theta0),
-        },
-    }
+    let s = |v: f64, x: f64| Interval::new(x * (1.0 - 0.4 * v), x * (1.0 + 0.4 * v)).unwrap();
+    UncertainPlant::new(
+        PlantParams::new(k0, tau0, theta0).unwrap(),
+        ParamBox::new(
+            s(rng_vals[3], k0),
+            s(rng_vals[4], tau0),
+            s(rng_vals[5], theta0),
+        )
+        .unwrap(),
+    )
 }
 
 #[test]
@@ -263,7 +259,7 @@ fn robust_exactly_when_every_sampled_member_is_stable() {
             let up = family(&fv, scale);
             let c = crate::common::random_controller(kind, &cv, &up);
             let a = analyse_controller(&up, &c).map_err(|e| TestCaseError::fail(e.to_string()))?;
-            let nominal_unstable = closed_loop_unstable(&c, &up.nominal);
+            let nominal_unstable = closed_loop_unstable(&c, &up.nominal());
             prop_assert_eq!(
                 a.verdicts.nominal_stable,
                 !nominal_unstable,
@@ -271,7 +267,7 @@ fn robust_exactly_when_every_sampled_member_is_stable() {
                 c,
                 up
             );
-            let sample = members(&up.param_box, &picks);
+            let sample = members(&up.param_box(), &picks);
             if a.verdicts.cdt == Verdict::Robust {
                 robust_seen.set(robust_seen.get() + 1);
                 for q in &sample {
@@ -290,7 +286,7 @@ fn robust_exactly_when_every_sampled_member_is_stable() {
                     c,
                     up
                 );
-                prop_assert!(up.param_box.k.contains(w.plant.k));
+                prop_assert!(up.param_box().k().contains(w.plant.k()));
             }
             Ok(())
         })
@@ -350,7 +346,7 @@ fn the_interval_ends_are_members_through_minus_one_over_g() {
                     None => 2.0 * i.lo + 1.0,
                 };
                 let inside = c.scaled(g_in).unwrap();
-                for q in members(&up.param_box, &[(0.5, 0.5, 0.5)]) {
+                for q in members(&up.param_box(), &[(0.5, 0.5, 0.5)]) {
                     let r = rightmost_root(&inside, &q);
                     prop_assert!(r.re < 0.0, "gain {} {:?}: {}", g_in, q, r);
                 }
@@ -377,16 +373,14 @@ fn tiny_and_huge_scales_give_the_same_relative_numbers() {
     let base = gain_ray(&up, &c).unwrap();
     for s in [1e-6, 1e6] {
         // Time scaled by s: tau, theta, Tf by s, Ki by 1/s, Kd by s.
-        let mut scaled = up;
-        for iv in [&mut scaled.param_box.tau, &mut scaled.param_box.theta] {
-            *iv = Interval::new(iv.lo * s, iv.hi * s);
-        }
-        scaled.nominal.tau *= s;
-        scaled.nominal.theta *= s;
+        let (n, b) = (up.nominal(), up.param_box());
+        let times = |iv: Interval| Interval::new(iv.lo() * s, iv.hi() * s).unwrap();
         // K in rev/(unit s): p(s') with s' = s / scale keeps K / scale.
-        let k = scaled.param_box.k;
-        scaled.param_box.k = Interval::new(k.lo / s, k.hi / s);
-        scaled.nominal.k /= s;
+        let over = |iv: Interval| Interval::new(iv.lo() / s, iv.hi() / s).unwrap();
+        let scaled = UncertainPlant::new(
+            PlantParams::new(n.k() / s, n.tau() * s, n.theta() * s).unwrap(),
+            ParamBox::new(over(b.k()), times(b.tau()), times(b.theta())).unwrap(),
+        );
         let cs = Controller::pid(1.2, 0.8 / s, 0.3 * s, 0.02 * s).unwrap();
         let other = gain_ray(&scaled, &cs).unwrap();
         assert_eq!(base.robust_intervals.len(), other.robust_intervals.len());
@@ -405,9 +399,13 @@ fn tiny_and_huge_scales_give_the_same_relative_numbers() {
 
 #[test]
 fn a_delay_free_pd_box_is_robust_for_every_gain() {
-    let mut up = table2();
-    up.nominal.theta = 0.0;
-    up.param_box.theta = Interval::new(0.0, 0.0);
+    let up = table2();
+    let up = UncertainPlant::new(
+        up.nominal().with(Param::Theta, 0.0).unwrap(),
+        up.param_box()
+            .with(Param::Theta, Interval::new(0.0, 0.0).unwrap())
+            .unwrap(),
+    );
     let ray = gain_ray(&up, &Controller::pd(1.0, 0.3, 0.0).unwrap()).unwrap();
     assert_eq!(ray.robust_intervals.len(), 1, "{:?}", ray.robust_intervals);
     assert_eq!(ray.robust_intervals[0].lo, 0.0);

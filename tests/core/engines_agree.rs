@@ -54,8 +54,8 @@ const ZERO: f64 = 1e-12;
 
 /// The slowest time scale of a family: max(tau+, theta+, tau0).
 fn scale_of(up: &UncertainPlant) -> f64 {
-    let b = &up.param_box;
-    b.tau.hi.max(b.theta.hi).max(up.nominal.tau)
+    let b = &up.param_box();
+    b.tau().hi().max(b.theta().hi()).max(up.nominal().tau())
 }
 
 fn check_peak(name: &str, ours: &Peak, theirs: &Peak) -> Result<(), String> {
@@ -124,7 +124,7 @@ fn hi_of(p: &Peaks) -> f64 {
 
 /// Both engines on the IMC-PD of `lambda_s` for `up` (with its search), everything compared.
 fn engines_agree(up: &UncertainPlant, search: &DesignSearch, lambda_s: f64) -> Result<(), String> {
-    let imc = ImcPd::design(&up.nominal, lambda_s).map_err(|e| e.to_string())?;
+    let imc = ImcPd::design(&up.nominal(), lambda_s).map_err(|e| e.to_string())?;
     let c = Controller::imc_pd(&imc);
     let peaks = search.peaks(lambda_s);
     let verdicts = search.verdicts(lambda_s);
@@ -168,7 +168,7 @@ fn table2_gives_the_same_numbers_on_both_engines() {
     }
     // The slow loop's k_N peak is the w -> 0 limit, reported at w = 0 by both engines; the
     // examined range is the family grid's, to 5102 rad/s, at lambda_min's neighbourhood.
-    let c = Controller::imc_pd(&ImcPd::design(&up.nominal, 5.0).unwrap());
+    let c = Controller::imc_pd(&ImcPd::design(&up.nominal(), 5.0).unwrap());
     let a = analyse_controller(&up, &c).unwrap();
     let limit = search.low_frequency_limit(RobustnessTest::Cdt, 5.0);
     assert_eq!(a.peaks.cdt.omega_rad_s, 0.0);
@@ -182,7 +182,7 @@ fn table2_gives_the_same_numbers_on_both_engines() {
         "{}",
         a.peaks.cdt.value
     );
-    let c = Controller::imc_pd(&ImcPd::design(&up.nominal, 0.265).unwrap());
+    let c = Controller::imc_pd(&ImcPd::design(&up.nominal(), 0.265).unwrap());
     let a = analyse_controller(&up, &c).unwrap();
     let [_, hi] = search.peaks(0.265).omega_range_rad_s();
     assert!((hi - 5102.0).abs() < 1.0, "{hi}");
@@ -195,7 +195,7 @@ fn table2_gives_the_same_numbers_on_both_engines() {
 
 /// An interval about `x` of relative half width `w` (0: fixed at lo == hi).
 fn around(x: f64, w: f64) -> Interval {
-    Interval::new(x * (1.0 - w), x * (1.0 + w))
+    Interval::new(x * (1.0 - w), x * (1.0 + w)).unwrap()
 }
 
 /// A random family at the time scale `scale_s`: `shape` 0..3 pins that parameter's interval
@@ -218,14 +218,15 @@ fn family(v: &[f64; 6], scale_s: f64, shape: u8) -> UncertainPlant {
         3 => 1e-6,
         _ => 0.45 * x,
     };
-    UncertainPlant {
-        nominal: PlantParams::new(k0, tau0, theta0),
-        param_box: ParamBox {
-            k: around(k0, width(v[3], 0)),
-            tau: around(tau0, width(v[4], 1)),
-            theta: around(theta0, width(v[5], 2)),
-        },
-    }
+    UncertainPlant::new(
+        PlantParams::new(k0, tau0, theta0).unwrap(),
+        ParamBox::new(
+            around(k0, width(v[3], 0)),
+            around(tau0, width(v[4], 1)),
+            around(theta0, width(v[5], 2)),
+        )
+        .unwrap(),
+    )
 }
 
 #[test]
@@ -251,12 +252,12 @@ fn random_families_give_the_same_numbers_on_both_engines() {
 /// The slowest time scale of a loop: the family's, the controller's and 1/(|Kp| K0), where
 /// a PD's loop crosses over below the plants' time scales.
 fn loop_scale(up: &UncertainPlant, c: &Controller) -> f64 {
-    let mut t = scale_of(up).max(1.0 / (c.kp().abs() * up.nominal.k));
+    let mut t = scale_of(up).max(1.0 / (c.kp().abs() * up.nominal().k()));
     for s in c.time_scales_s() {
         t = t.max(s);
     }
     if c.ki() != 0.0 {
-        t = t.max(1.0 / (c.ki().abs() * up.nominal.k).sqrt());
+        t = t.max(1.0 / (c.ki().abs() * up.nominal().k()).sqrt());
     }
     t
 }
@@ -282,10 +283,10 @@ fn the_pd_low_frequency_limit_is_k_n_far_below_the_time_scales() {
             &strategy,
             |(v, log_scale, shape, (log_gain, log_td, tf, negative))| {
                 let up = family(&v, 10f64.powf(log_scale), shape);
-                let n = &up.nominal;
-                let kp = 10f64.powf(log_gain) / (scale_of(&up) * n.k)
+                let n = &up.nominal();
+                let kp = 10f64.powf(log_gain) / (scale_of(&up) * n.k())
                     * if negative { -1.0 } else { 1.0 };
-                let td = n.tau * 10f64.powf(log_td);
+                let td = n.tau() * 10f64.powf(log_td);
                 let tf = td * 0.5 * tf;
                 let c = Controller::pd(kp, kp * (td - tf), tf).unwrap();
                 let limit = low_frequency_limit(&up, &c, true).unwrap();
@@ -330,12 +331,12 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
             &strategy,
             |(v, log_scale, shape, (log_gain, log_ti, pid))| {
                 let up = family(&v, 10f64.powf(log_scale), shape);
-                let n = &up.nominal;
+                let n = &up.nominal();
                 let t = scale_of(&up);
-                let kp = 10f64.powf(log_gain) / (t * n.k);
+                let kp = 10f64.powf(log_gain) / (t * n.k());
                 let ki = kp / (t * 10f64.powf(log_ti + 1.0));
                 let c = if pid {
-                    Controller::pid(kp, ki, kp * 0.3 * n.tau, 0.03 * n.tau).unwrap()
+                    Controller::pid(kp, ki, kp * 0.3 * n.tau(), 0.03 * n.tau()).unwrap()
                 } else {
                     Controller::pi(kp, ki).unwrap()
                 };
@@ -347,14 +348,15 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
         )
         .unwrap();
     // theta and tau fixed: the value set is a radial segment.
-    let up = UncertainPlant {
-        nominal: PlantParams::new(2.0, 0.3, 0.1),
-        param_box: ParamBox {
-            k: Interval::new(1.5, 2.5),
-            tau: Interval::new(0.3, 0.3),
-            theta: Interval::new(0.1, 0.1),
-        },
-    };
+    let up = UncertainPlant::new(
+        PlantParams::new(2.0, 0.3, 0.1).unwrap(),
+        ParamBox::new(
+            Interval::new(1.5, 2.5).unwrap(),
+            Interval::new(0.3, 0.3).unwrap(),
+            Interval::new(0.1, 0.1).unwrap(),
+        )
+        .unwrap(),
+    );
     // (The line from L0 toward -1 and the segment's own line through L0 and the origin part
     // at an angle O(w^3) / |L0|: far below rounding at low w, where the value set's numerics
     // see them as one line and give 1 - K-/K0.)
@@ -371,14 +373,15 @@ fn the_integrating_low_frequency_limit_is_k_n_far_below_the_time_scales() {
 /// happened to hold).
 #[test]
 fn a_theta_only_box_gives_the_same_k_n_peak_on_both_engines() {
-    let up = UncertainPlant {
-        nominal: PlantParams::new(0.3, 0.1, 0.16568722079680764),
-        param_box: ParamBox {
-            k: Interval::new(0.3, 0.3),
-            tau: Interval::new(0.1, 0.1),
-            theta: Interval::new(0.16530927136710627, 0.16606517022650902),
-        },
-    };
+    let up = UncertainPlant::new(
+        PlantParams::new(0.3, 0.1, 0.16568722079680764).unwrap(),
+        ParamBox::new(
+            Interval::new(0.3, 0.3).unwrap(),
+            Interval::new(0.1, 0.1).unwrap(),
+            Interval::new(0.16530927136710627, 0.16606517022650902).unwrap(),
+        )
+        .unwrap(),
+    );
     let lambda = 0.16606517022650902;
     let search = DesignSearch::new(&up).unwrap();
     engines_agree(&up, &search, lambda).unwrap();
@@ -388,7 +391,7 @@ fn a_theta_only_box_gives_the_same_k_n_peak_on_both_engines() {
     assert!((sup - 0.00513972).abs() < 1e-8, "{sup}");
     let general = analyse_controller(
         &up,
-        &Controller::imc_pd(&ImcPd::design(&up.nominal, lambda).unwrap()),
+        &Controller::imc_pd(&ImcPd::design(&up.nominal(), lambda).unwrap()),
     )
     .unwrap()
     .peaks
@@ -417,11 +420,11 @@ enum Thin {
 /// d_c = (-1 - L0)/|1 + L0|, meets that circle at t = 0 and at t* = -2 Re(conj(L0 - centre) d_c)
 /// only, so rho_c = t* where t* > 0 and the member there lies in the box, else 0.
 fn oracle_k_n(up: &UncertainPlant, lambda: f64, w: f64, thin: Thin) -> f64 {
-    let n = &up.nominal;
+    let n = &up.nominal();
     let jw = Complex64::new(0.0, w);
-    let c = Complex64::new(1.0, w * n.tau) / (lambda * n.k);
-    let a = n.k * Complex64::from_polar(1.0, -w * n.theta) * c / jw;
-    let l0 = a / (1.0 + jw * n.tau);
+    let c = Complex64::new(1.0, w * n.tau()) / (lambda * n.k());
+    let a = n.k() * Complex64::from_polar(1.0, -w * n.theta()) * c / jw;
+    let l0 = a / (1.0 + jw * n.tau());
     let centre = match thin {
         Thin::Theta => Complex64::new(0.0, 0.0),
         Thin::Tau => a / 2.0,
@@ -437,8 +440,8 @@ fn oracle_k_n(up: &UncertainPlant, lambda: f64, w: f64, thin: Thin) -> f64 {
         Thin::Theta => {
             // p = L0 e^{j delta}, delta = -w (theta - theta0) mod 2 pi: the smallest theta of
             // that class at or above theta-.
-            let (lo, hi) = (up.param_box.theta.lo, up.param_box.theta.hi);
-            let theta = n.theta - (p / l0).arg() / w;
+            let (lo, hi) = (up.param_box().theta().lo(), up.param_box().theta().hi());
+            let theta = n.theta() - (p / l0).arg() / w;
             let period = std::f64::consts::TAU / w;
             let theta = theta - ((theta - lo) / period).floor() * period;
             theta >= lo && theta <= hi
@@ -446,7 +449,7 @@ fn oracle_k_n(up: &UncertainPlant, lambda: f64, w: f64, thin: Thin) -> f64 {
         Thin::Tau => {
             // A / p = 1 + j w tau.
             let tau = (a / p).im / w;
-            tau >= up.param_box.tau.lo && tau <= up.param_box.tau.hi
+            tau >= up.param_box().tau().lo() && tau <= up.param_box().tau().hi()
         }
     };
     if inside { t / distance } else { 0.0 }
@@ -523,19 +526,16 @@ fn thin_theta_only_and_tau_only_boxes_give_the_oracles_k_n_peak_on_both_engines(
             &strategy,
             |(v, log_scale, theta_only, (log_below, log_above), lambda_at)| {
                 let s = 10f64.powf(log_scale);
-                let nominal = PlantParams::new(0.3 + 5.0 * v[0], s * (0.1 + 2.0 * v[1]), s * (0.02 + 0.6 * v[2]));
-                let spread = |x: f64| Interval::new(x * (1.0 - 10f64.powf(log_below)), x * (1.0 + 10f64.powf(log_above)));
-                let fixed = |x: f64| Interval::new(x, x);
+                let nominal = PlantParams::new(0.3 + 5.0 * v[0], s * (0.1 + 2.0 * v[1]), s * (0.02 + 0.6 * v[2])).unwrap();
+                let spread = |x: f64| Interval::new(x * (1.0 - 10f64.powf(log_below)), x * (1.0 + 10f64.powf(log_above))).unwrap();
+                let fixed = |x: f64| Interval::new(x, x).unwrap();
                 let (thin, tau, theta) = if theta_only {
-                    (Thin::Theta, fixed(nominal.tau), spread(nominal.theta))
+                    (Thin::Theta, fixed(nominal.tau()), spread(nominal.theta()))
                 } else {
-                    (Thin::Tau, spread(nominal.tau), fixed(nominal.theta))
+                    (Thin::Tau, spread(nominal.tau()), fixed(nominal.theta()))
                 };
-                let up = UncertainPlant {
-                    nominal,
-                    param_box: ParamBox { k: fixed(nominal.k), tau, theta },
-                };
-                let floor = 2.0 * nominal.theta / std::f64::consts::PI * 1.05;
+                let up = UncertainPlant::new(nominal, ParamBox::new(fixed(nominal.k()), tau, theta).unwrap());
+                let floor = 2.0 * nominal.theta() / std::f64::consts::PI * 1.05;
                 let lambda = floor * (20.0 * scale_of(&up) / floor).powf(lambda_at);
                 let search = DesignSearch::new(&up).unwrap();
                 let imc = search.peaks(lambda).cdt;

@@ -24,9 +24,9 @@ fn increasing_fraction(x: &[f64]) -> f64 {
 fn campaign_reproduces_table2_trends() {
     let res = run_campaign(&ServoParams::default(), 0).unwrap();
     assert_eq!(res.members.len(), 8);
-    let k: Vec<f64> = res.members.iter().map(|m| m.params.k).collect();
-    let tau: Vec<f64> = res.members.iter().map(|m| m.params.tau).collect();
-    let theta: Vec<f64> = res.members.iter().map(|m| m.params.theta).collect();
+    let k: Vec<f64> = res.members.iter().map(|m| m.params.k()).collect();
+    let tau: Vec<f64> = res.members.iter().map(|m| m.params.tau()).collect();
+    let theta: Vec<f64> = res.members.iter().map(|m| m.params.theta()).collect();
     // K and tau grow, theta shrinks with the amplitude (Table 2): most ordered pairs of
     // members follow the trend, and the largest amplitude differs from the smallest two in
     // the paper's direction.
@@ -59,19 +59,25 @@ fn campaign_reproduces_table2_trends() {
     // Values of Table 2's size (within a factor of 2 of its range).
     let t2 = Family::table2().param_box();
     let b = res.param_box;
-    assert!(b.k.lo > 0.5 * t2.k.lo && b.k.hi < 2.0 * t2.k.hi, "{b:?}");
     assert!(
-        b.tau.lo > 0.5 * t2.tau.lo && b.tau.hi < 2.0 * t2.tau.hi,
+        b.k().lo() > 0.5 * t2.k().lo() && b.k().hi() < 2.0 * t2.k().hi(),
         "{b:?}"
     );
     assert!(
-        b.theta.lo > 0.5 * t2.theta.lo && b.theta.hi < 2.0 * t2.theta.hi,
+        b.tau().lo() > 0.5 * t2.tau().lo() && b.tau().hi() < 2.0 * t2.tau().hi(),
+        "{b:?}"
+    );
+    assert!(
+        b.theta().lo() > 0.5 * t2.theta().lo() && b.theta().hi() < 2.0 * t2.theta().hi(),
         "{b:?}"
     );
     // and a spread of Table 2's size (at least half of its range).
-    assert!(b.tau.hi - b.tau.lo > 0.5 * (t2.tau.hi - t2.tau.lo), "{b:?}");
     assert!(
-        b.theta.hi - b.theta.lo > 0.5 * (t2.theta.hi - t2.theta.lo),
+        b.tau().hi() - b.tau().lo() > 0.5 * (t2.tau().hi() - t2.tau().lo()),
+        "{b:?}"
+    );
+    assert!(
+        b.theta().hi() - b.theta().lo() > 0.5 * (t2.theta().hi() - t2.theta().lo()),
         "{b:?}"
     );
     // Every experiment was fitted and the nominal is the members' mean.
@@ -85,7 +91,7 @@ fn campaign_reproduces_table2_trends() {
         );
     }
     let mean_k = k.iter().sum::<f64>() / 8.0;
-    assert!((res.nominal.k - mean_k).abs() < 1e-12);
+    assert!((res.nominal.k() - mean_k).abs() < 1e-12);
     // The family round-trips through the CSV that --family reads.
     let f = Family::from_csv_str(&res.family.to_csv_string(), "campaign").unwrap();
     assert_eq!(f.members().len(), 8);
@@ -178,9 +184,9 @@ fn table1_mean_is_table2_quarter_row() {
     }
     assert_eq!(rows, 8);
     let q = Family::table2().members()[1].params;
-    assert!((s[0] / 8.0 - q.k).abs() < 6e-4, "{}", s[0] / 8.0);
-    assert!((s[1] / 8.0 - q.tau).abs() < 6e-4, "{}", s[1] / 8.0);
-    assert!((s[2] / 8.0 - q.theta).abs() < 6e-4, "{}", s[2] / 8.0);
+    assert!((s[0] / 8.0 - q.k()).abs() < 6e-4, "{}", s[0] / 8.0);
+    assert!((s[1] / 8.0 - q.tau()).abs() < 6e-4, "{}", s[1] / 8.0);
+    assert!((s[2] / 8.0 - q.theta()).abs() < 6e-4, "{}", s[2] / 8.0);
 }
 
 #[test]

@@ -20,7 +20,7 @@ fn rk4(q: &PlantParams, y: &mut f64, v: &mut f64, w: f64, len: f64, n: usize) {
         return;
     }
     let h = len / n as f64;
-    let f = |v: f64| (q.k * w - v) / q.tau;
+    let f = |v: f64| (q.k() * w - v) / q.tau();
     for _ in 0..n {
         let (k1y, k1v) = (*v, f(*v));
         let (k2y, k2v) = (*v + 0.5 * h * k1v, f(*v + 0.5 * h * k1v));
@@ -46,8 +46,8 @@ fn synthetic_record(
     let (mut y, mut v) = (levels[0], 0.0);
     let (mut t, mut r, mut u, mut ym) = (vec![], vec![], vec![], vec![]);
     // The delayed input on [kT, (k+1)T): u_{k-d-1} for phi seconds, then u_{k-d}.
-    let d = (q.theta / T).floor() as isize;
-    let phi = q.theta - d as f64 * T;
+    let d = (q.theta() / T).floor() as isize;
+    let phi = q.theta() - d as f64 * T;
     let mut k = 0usize;
     for &level in &levels[1..] {
         for _ in 0..hold {
@@ -89,64 +89,104 @@ fn check_recovery(q: PlantParams, noise: f64, tol: f64, check_each: bool) {
     );
     if check_each {
         for e in &id.experiments {
-            assert!(rel(e.params.k, q.k) < tol, "K {} vs {}", e.params.k, q.k);
             assert!(
-                rel(e.params.tau, q.tau) < tol,
-                "tau {} vs {}",
-                e.params.tau,
-                q.tau
+                rel(e.params.k(), q.k()) < tol,
+                "K {} vs {}",
+                e.params.k(),
+                q.k()
             );
             assert!(
-                rel(e.params.theta, q.theta) < tol,
+                rel(e.params.tau(), q.tau()) < tol,
+                "tau {} vs {}",
+                e.params.tau(),
+                q.tau()
+            );
+            assert!(
+                rel(e.params.theta(), q.theta()) < tol,
                 "theta {} vs {}",
-                e.params.theta,
-                q.theta
+                e.params.theta(),
+                q.theta()
             );
         }
     }
     let m = id.mean;
-    assert!(rel(m.k, q.k) < tol, "mean K {} vs {}", m.k, q.k);
-    assert!(rel(m.tau, q.tau) < tol, "mean tau {} vs {}", m.tau, q.tau);
+    assert!(rel(m.k(), q.k()) < tol, "mean K {} vs {}", m.k(), q.k());
     assert!(
-        rel(m.theta, q.theta) < tol,
+        rel(m.tau(), q.tau()) < tol,
+        "mean tau {} vs {}",
+        m.tau(),
+        q.tau()
+    );
+    assert!(
+        rel(m.theta(), q.theta()) < tol,
         "mean theta {} vs {}",
-        m.theta,
-        q.theta
+        m.theta(),
+        q.theta()
     );
 }
 
 #[test]
 fn recovers_nominal_plant_noise_free_within_half_percent() {
-    check_recovery(PlantParams::new(2.6033, 0.2572, 0.1011), 0.0, 0.005, true);
+    check_recovery(
+        PlantParams::new(2.6033, 0.2572, 0.1011).unwrap(),
+        0.0,
+        0.005,
+        true,
+    );
 }
 
 #[test]
 fn recovers_small_amplitude_member_noise_free() {
     // Table 2's 1/8 rev member: sub-sample delay 0.1499 = 17.845 T.
-    check_recovery(PlantParams::new(2.2858, 0.0883, 0.1499), 0.0, 0.005, true);
+    check_recovery(
+        PlantParams::new(2.2858, 0.0883, 0.1499).unwrap(),
+        0.0,
+        0.005,
+        true,
+    );
 }
 
 #[test]
 fn recovers_large_amplitude_member_noise_free() {
-    check_recovery(PlantParams::new(2.9354, 0.3658, 0.0687), 0.0, 0.005, true);
+    check_recovery(
+        PlantParams::new(2.9354, 0.3658, 0.0687).unwrap(),
+        0.0,
+        0.005,
+        true,
+    );
 }
 
 #[test]
 fn recovers_sub_sample_delay() {
     // theta = 2.5 T: only a fractional-delay model gets this within 0.5 %.
-    check_recovery(PlantParams::new(2.4, 0.2, 2.5 * T), 0.0, 0.005, true);
+    check_recovery(
+        PlantParams::new(2.4, 0.2, 2.5 * T).unwrap(),
+        0.0,
+        0.005,
+        true,
+    );
 }
 
 #[test]
 fn recovers_with_measurement_noise_within_three_percent() {
     // 1 mrev of noise on a quarter-revolution step (0.4 %), fed back through the loop.
-    check_recovery(PlantParams::new(2.6033, 0.2572, 0.1011), 1e-3, 0.03, false);
-    check_recovery(PlantParams::new(2.2858, 0.0883, 0.1499), 1e-3, 0.03, false);
+    check_recovery(
+        PlantParams::new(2.6033, 0.2572, 0.1011).unwrap(),
+        1e-3,
+        0.03,
+        false,
+    );
+    check_recovery(
+        PlantParams::new(2.2858, 0.0883, 0.1499).unwrap(),
+        1e-3,
+        0.03,
+        false,
+    );
 }
 
 #[test]
 fn reports_residual_and_termination() {
-    let q = PlantParams::new(2.6, 0.25, 0.1);
+    let q = PlantParams::new(2.6, 0.25, 0.1).unwrap();
     let rec = synthetic_record(&q, &[0.0, 0.25], 3.0, 0.0, 1);
     let id = identify(&rec).unwrap();
     let e = &id.experiments[0];
@@ -162,7 +202,7 @@ fn reports_residual_and_termination() {
 #[test]
 fn the_stepped_runner_gives_what_identify_gives() {
     // The browser build identifies through IdentifyRunner, one experiment per step.
-    let q = PlantParams::new(2.6, 0.25, 0.1);
+    let q = PlantParams::new(2.6, 0.25, 0.1).unwrap();
     let rec = synthetic_record(&q, &quarter_levels(), 3.0, 0.002, 5);
     let whole = identify(&rec).unwrap();
     assert!(whole.experiments.len() >= 3);

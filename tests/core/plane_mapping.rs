@@ -155,7 +155,7 @@ fn the_imc_line_of_a_family_has_its_ticks_and_both_lambda_min() {
     let line = ImcLine::new(&up, [0.03, 3.0], cdt, disk);
     let lambdas: Vec<f64> = line.ticks.iter().map(|t| t.0).collect();
     assert_eq!(lambdas, [0.05, 0.1, 0.2, 0.5, 1.0, 2.0]);
-    let (k0, tau0) = (up.nominal.k, up.nominal.tau);
+    let (k0, tau0) = (up.nominal().k(), up.nominal().tau());
     for (lambda, p) in &line.ticks {
         let kc = 1.0 / (lambda * k0);
         assert_eq!(*p, [kc, kc * tau0], "{lambda}");
@@ -179,5 +179,5 @@ fn the_imc_line_of_a_family_has_its_ticks_and_both_lambda_min() {
         ),
         (None, None, None)
     );
-    assert_eq!(ImcLine::point_at(&up.nominal, -1.0), None);
+    assert_eq!(ImcLine::point_at(&up.nominal(), -1.0), None);
 }

@@ -32,33 +32,32 @@ fn random_family(rng: &mut TestRng, scale_s: f64) -> UncertainPlant {
     let theta0 = scale_s * (0.02 + 0.5 * rng.random::<f64>());
     let mut s = |x: f64| {
         let v: f64 = rng.random();
-        Interval::new(x * (1.0 - 0.4 * v), x * (1.0 + 0.4 * v))
+        Interval::new(x * (1.0 - 0.4 * v), x * (1.0 + 0.4 * v)).unwrap()
     };
-    UncertainPlant {
-        nominal: PlantParams::new(k0, tau0, theta0),
-        param_box: ParamBox {
-            k: s(k0),
-            tau: s(tau0),
-            theta: s(theta0),
-        },
-    }
+    UncertainPlant::new(
+        PlantParams::new(k0, tau0, theta0).unwrap(),
+        ParamBox::new(s(k0), s(tau0), s(theta0)).unwrap(),
+    )
 }
 
 /// The box's vertices and centre.
 fn corners(b: &ParamBox) -> Vec<PlantParams> {
     let mut out = Vec::new();
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
+    for k in b.k().bounds() {
+        for tau in b.tau().bounds() {
+            for theta in b.theta().bounds() {
+                out.push(PlantParams::new(k, tau, theta).unwrap());
             }
         }
     }
-    out.push(PlantParams::new(
-        0.5 * (b.k.lo + b.k.hi),
-        0.5 * (b.tau.lo + b.tau.hi),
-        0.5 * (b.theta.lo + b.theta.hi),
-    ));
+    out.push(
+        PlantParams::new(
+            0.5 * (b.k().lo() + b.k().hi()),
+            0.5 * (b.tau().lo() + b.tau().hi()),
+            0.5 * (b.theta().lo() + b.theta().hi()),
+        )
+        .unwrap(),
+    );
     out
 }
 
@@ -140,14 +139,14 @@ fn the_imc_line_leaves_the_regions_at_both_lambda_min() {
     let line = r
         .imc_line
         .expect("the PD plane with Tf = 0 has the IMC line");
-    let k0 = up.nominal.k;
+    let k0 = up.nominal().k();
     let p = line.lambda_min_cdt.unwrap();
     assert!(
         rel(p[0], 1.0 / (cdt * k0)) < 1e-6,
         "{p:?} vs Kc {}",
         1.0 / (cdt * k0)
     );
-    assert!(rel(p[1], up.nominal.tau / (cdt * k0)) < 1e-6);
+    assert!(rel(p[1], up.nominal().tau() / (cdt * k0)) < 1e-6);
     assert!(rel(line.lambda_min_cdt_s.unwrap(), cdt) < 1e-6);
     let p = line.lambda_min_disk.unwrap();
     assert!(
@@ -159,7 +158,7 @@ fn the_imc_line_leaves_the_regions_at_both_lambda_min() {
     assert!(!line.ticks.is_empty());
     for (lambda, p) in &line.ticks {
         assert!(rel(p[0], 1.0 / (lambda * k0)) < 1e-12);
-        assert!(rel(p[1] / p[0], up.nominal.tau) < 1e-12);
+        assert!(rel(p[1] / p[0], up.nominal().tau()) < 1e-12);
     }
     // No IMC line where the plane does not hold the IMC-PD.
     let pi = region(&up, &Plane::pi(), 8, &CancelToken::new()).unwrap();
@@ -218,9 +217,9 @@ fn a_pi_rays_disk_region_keeps_away_from_the_origin() {
     // at small gains (l(w) >= l(0) = max |K/K0 - 1|: the members K+-, tau0, theta0). Oracle:
     // the nominal's |T0| on a dense grid, from the test's own loop.
     let up = table2();
-    let n = up.nominal;
-    let b = &up.param_box;
-    let l_zero = (b.k.hi / n.k - 1.0).max(1.0 - b.k.lo / n.k);
+    let n = up.nominal();
+    let b = &up.param_box();
+    let l_zero = (b.k().hi() / n.k() - 1.0).max(1.0 - b.k().lo() / n.k());
     let plane = Plane::pi();
     let r = region(&up, &plane, 128, &CancelToken::new()).unwrap();
     let mut checked = 0;
@@ -269,7 +268,7 @@ fn sampled_members_are_stable_inside_and_the_boundary_member_unstable_beyond() {
         for i in &ray.box_intervals {
             let Some(h) = i.hi else { continue };
             let c_in = Plane::pd(0.0).controller_at(ray.point(h * 0.995)).unwrap();
-            for q in corners(&up.param_box) {
+            for q in corners(&up.param_box()) {
                 assert!(!closed_loop_unstable(&c_in, &q), "{q:?} under {c_in:?}");
             }
             let q = i.hi_at.unwrap().plant;
@@ -283,17 +282,17 @@ fn sampled_members_are_stable_inside_and_the_boundary_member_unstable_beyond() {
 fn the_d_partition_along_lines_of_the_pd_plane_matches_the_gain_rays() {
     let up = table2();
     // Lines through a robust IMC-PD and through an unstable PD, several directions.
-    let n = up.nominal;
+    let n = up.nominal();
     let bases = [
-        Controller::pd(1.0 / (0.4 * n.k), n.tau / (0.4 * n.k), 0.0).unwrap(),
-        Controller::pd(1.0 / (0.1 * n.k), 0.1 / n.k, 0.0).unwrap(),
+        Controller::pd(1.0 / (0.4 * n.k()), n.tau() / (0.4 * n.k()), 0.0).unwrap(),
+        Controller::pd(1.0 / (0.1 * n.k()), 0.1 / n.k(), 0.0).unwrap(),
         Controller::pd(2.0, 0.3, 0.02).unwrap(),
     ];
     let mut ends = 0;
     for base in &bases {
         for k in 0..8 {
             let phi = 0.3 + std::f64::consts::TAU * k as f64 / 8.0;
-            let d = [phi.cos(), n.tau * phi.sin()];
+            let d = [phi.cos(), n.tau() * phi.sin()];
             let line = Line::pd_through(&up, base, d).unwrap();
             let (robust, nominal) = line.intervals().unwrap();
             let at = |t: f64| {
@@ -348,8 +347,8 @@ fn the_d_partition_along_lines_of_the_pd_plane_matches_the_gain_rays() {
 #[test]
 fn the_pid_plane_agrees_with_the_one_controller_analysis() {
     let up = table2();
-    let n = up.nominal;
-    for ki in [0.5 / (n.k * n.tau * n.tau), -0.2] {
+    let n = up.nominal();
+    for ki in [0.5 / (n.k() * n.tau() * n.tau()), -0.2] {
         let plane = Plane::pid(ki, 0.0);
         let r = region(&up, &plane, 16, &CancelToken::new()).unwrap();
         assert!(r.imc_line.is_none());
@@ -413,7 +412,7 @@ fn random_families_at_tiny_and_huge_time_scales() {
                 search.lambda_min(RobustnessTest::Cdt).lambda_s(),
             ) {
                 let p = line.lambda_min_cdt.unwrap();
-                assert!(rel(p[0], 1.0 / (cdt * up.nominal.k)) < 1e-6, "{up:?}");
+                assert!(rel(p[0], 1.0 / (cdt * up.nominal().k())) < 1e-6, "{up:?}");
             }
             for ray in &r.rays {
                 for g in inner_gains(&ray.box_intervals) {
@@ -435,15 +434,13 @@ fn the_time_scale_maps_the_region_exactly() {
     let up = table2();
     let base = pd_region(&up, 16);
     for s in [1e-5, 1e4] {
-        let mut scaled = up;
-        for iv in [&mut scaled.param_box.tau, &mut scaled.param_box.theta] {
-            *iv = Interval::new(iv.lo * s, iv.hi * s);
-        }
-        scaled.nominal.tau *= s;
-        scaled.nominal.theta *= s;
-        let k = scaled.param_box.k;
-        scaled.param_box.k = Interval::new(k.lo / s, k.hi / s);
-        scaled.nominal.k /= s;
+        let (n, b) = (up.nominal(), up.param_box());
+        let times = |iv: Interval| Interval::new(iv.lo() * s, iv.hi() * s).unwrap();
+        let over = |iv: Interval| Interval::new(iv.lo() / s, iv.hi() / s).unwrap();
+        let scaled = UncertainPlant::new(
+            PlantParams::new(n.k() / s, n.tau() * s, n.theta() * s).unwrap(),
+            ParamBox::new(over(b.k()), times(b.tau()), times(b.theta())).unwrap(),
+        );
         // p'(s') = p(s s') under K -> K/s, tau, theta -> s tau, s theta, so C'(s') = C(s s'):
         // (Kp, Kd) -> (Kp, s Kd).
         let other = pd_region(&scaled, 16);

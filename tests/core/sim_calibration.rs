@@ -42,7 +42,7 @@ const LAMBDA_DISK_TOL: f64 = 0.05;
 const LAMBDA_CDT_TOL: f64 = 0.05;
 
 fn params(p: &PlantParams) -> [f64; 3] {
-    [p.k, p.tau, p.theta]
+    [p.k(), p.tau(), p.theta()]
 }
 
 #[test]
@@ -131,13 +131,13 @@ fn the_simulated_familys_lambda_min_is_near_the_papers() {
     );
     // The CDT's lambda_min by another road (reference/README.md): the largest of the box
     // vertices' own stability limits, no value set involved.
-    let b = plant.param_box;
+    let b = plant.param_box();
     let mut worst: f64 = 0.0;
-    for k in [b.k.lo, b.k.hi] {
-        for tau in [b.tau.lo, b.tau.hi] {
-            for theta in [b.theta.lo, b.theta.hi] {
-                let q = PlantParams::new(k, tau, theta);
-                worst = worst.max(linear_lambda_limit(&q, &plant.nominal).unwrap());
+    for k in [b.k().lo(), b.k().hi()] {
+        for tau in [b.tau().lo(), b.tau().hi()] {
+            for theta in [b.theta().lo(), b.theta().hi()] {
+                let q = PlantParams::new(k, tau, theta).unwrap();
+                worst = worst.max(linear_lambda_limit(&q, &plant.nominal()).unwrap());
             }
         }
     }

@@ -22,12 +22,12 @@ fn zoh_loop(
     load: f64,
     input_limit: f64,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let n_delay = (plant.theta / period_s).round() as usize;
+    let n_delay = (plant.theta() / period_s).round() as usize;
     assert!(
-        (n_delay as f64 * period_s - plant.theta).abs() < 1e-12,
+        (n_delay as f64 * period_s - plant.theta()).abs() < 1e-12,
         "theta must be a whole number of periods"
     );
-    let decay = (-period_s / plant.tau).exp();
+    let decay = (-period_s / plant.tau()).exp();
     let (mut y, mut v) = (0.0_f64, 0.0_f64);
     let (mut ys, mut us, mut is) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..samples {
@@ -36,9 +36,9 @@ fn zoh_loop(
         us.push(u);
         is.push(controller.integral().unwrap_or(0.0));
         let applied = if k >= n_delay { us[k - n_delay] } else { 0.0 };
-        let input = (applied.clamp(-input_limit, input_limit) + load) * plant.k;
+        let input = (applied.clamp(-input_limit, input_limit) + load) * plant.k();
         // v' = (input - v)/tau, y' = v, input constant over the period.
-        let y1 = y + input * period_s + (v - input) * plant.tau * (1.0 - decay);
+        let y1 = y + input * period_s + (v - input) * plant.tau() * (1.0 - decay);
         v = input + (v - input) * decay;
         y = y1;
     }
@@ -54,7 +54,7 @@ fn the_imc_pd_written_as_a_pd_runs_as_the_imc_pd_on_the_rig() {
     let mut worst: f64 = 0.0;
     for lambda in [0.12, 0.196, 0.265, 0.5, 1.3] {
         let imc = ImcPd::design(&nominal, lambda).unwrap();
-        let pd = Controller::pd(imc.kc, imc.kc * imc.td_s, 0.0).unwrap();
+        let pd = Controller::pd(imc.kc(), imc.kc() * imc.td_s(), 0.0).unwrap();
         for amplitude in [0.125, -0.5, 1.0] {
             let a = simulate_step_nonlinear(&servo, &imc, amplitude, 2.5, 3).unwrap();
             let b = simulate_step_nonlinear_controller(&servo, &pd, amplitude, 2.5, 3).unwrap();
@@ -78,7 +78,7 @@ fn the_imc_pd_written_as_a_pd_runs_as_the_imc_pd_on_the_rig() {
         ..servo
     };
     let imc = ImcPd::design(&nominal, 0.265).unwrap();
-    let pd = Controller::pd(imc.kc, imc.kc * imc.td_s, 0.0).unwrap();
+    let pd = Controller::pd(imc.kc(), imc.kc() * imc.td_s(), 0.0).unwrap();
     let r = vec![0.5; 300];
     let a = run_sampled_loop(
         &noisy,
@@ -105,7 +105,7 @@ fn the_continuous_pd_on_the_nominal_is_the_exact_nominal_loop() {
     let nominal = Family::table2().nominal();
     for lambda in [0.196, 0.265, 0.6] {
         let imc = ImcPd::design(&nominal, lambda).unwrap();
-        let pd = Controller::pd(imc.kc, imc.kc * imc.td_s, 0.0).unwrap();
+        let pd = Controller::pd(imc.kc(), imc.kc() * imc.td_s(), 0.0).unwrap();
         let exact = simulate_step_linear(&nominal, &imc, 1.0, 3.0).unwrap();
         let rk4 = simulate_step_linear_controller(&nominal, &pd, 1.0, 3.0, Integration::Accurate)
             .unwrap();
@@ -133,9 +133,9 @@ fn the_continuous_reference_agrees_with_a_finely_sampled_loop() {
         Controller::pid(1.0, 0.3, 0.3, 0.02).unwrap(),
     ];
     let plants = [
-        PlantParams::new(2.6, 0.37, 0.1),
-        PlantParams::new(2.3, 0.2, 0.05),
-        PlantParams::new(2.9, 0.6, 0.0),
+        PlantParams::new(2.6, 0.37, 0.1).unwrap(),
+        PlantParams::new(2.3, 0.2, 0.05).unwrap(),
+        PlantParams::new(2.9, 0.6, 0.0).unwrap(),
     ];
     let mut largest: f64 = 0.0;
     for q in &plants {
@@ -164,11 +164,11 @@ fn the_continuous_reference_agrees_with_a_finely_sampled_loop() {
 fn a_pi_removes_a_constant_load_where_the_pd_keeps_its_offset() {
     // At rest under a constant load d at the plant's input: y' = 0 needs u = -d. The PD's
     // u = Kp e leaves e = -d/Kp; the PI's integral takes -d, and e -> 0.
-    let q = PlantParams::new(2.6, 0.37, 0.1);
+    let q = PlantParams::new(2.6, 0.37, 0.1).unwrap();
     let (period_s, load, a) = (0.005, 0.2, 0.5);
     let samples = (60.0 / period_s) as usize;
     let kp = 0.5;
-    let pd = Controller::pd(kp, kp * q.tau, 0.0).unwrap();
+    let pd = Controller::pd(kp, kp * q.tau(), 0.0).unwrap();
     let (y_pd, _, _) = zoh_loop(
         &q,
         SampledController::pid(&pd, 0.0, f64::INFINITY),
@@ -208,7 +208,7 @@ fn the_anti_windup_holds_the_integral_while_saturated() {
     // Conditional integration: at a sample whose output is saturated the integral never moves
     // further in the output's direction. Without it the integral winds up and the overshoot
     // grows.
-    let q = PlantParams::new(2.6, 0.37, 0.1);
+    let q = PlantParams::new(2.6, 0.37, 0.1).unwrap();
     let (period_s, a, limit) = (0.005, 1.0, 0.3);
     let samples = (40.0 / period_s) as usize;
     let pi = Controller::pi(0.6, 0.3).unwrap();

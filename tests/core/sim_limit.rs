@@ -4,12 +4,10 @@
 
 use robust_servo_core::model::{Family, ImcPd, ModelError, PlantParams};
 use robust_servo_core::sim::limit::{
-    LambdaLimitOptions, ServoLambdaLimit, Settling, linear_lambda_limit, servo_lambda_limit,
-    servo_limit_table, step_settling,
+    LambdaLimitOptions, ServoLambdaLimit, Settling, fig7_steps, linear_lambda_limit,
+    servo_lambda_limit, servo_limit_table, step_settling,
 };
-use robust_servo_core::sim::{
-    PlantReason, ServoParams, SimError, simulate_step_linear, simulate_step_nonlinear,
-};
+use robust_servo_core::sim::{ServoParams, SimError, simulate_step_nonlinear};
 
 /// The error r - y over the last `window_s` of a step of `duration_s`: its crossings of zero
 /// with a hysteresis of `h` (a crossing counts when the error goes from below -h to above +h
@@ -90,7 +88,7 @@ fn at_the_limit_times_1_1_it_settles_at_0_9_it_oscillates() {
 fn the_servos_limit_is_its_small_signal_loops() {
     let servo = ServoParams::default();
     let nominal = Family::table2().nominal();
-    let linear = linear_lambda_limit(&servo.small_signal_plant(), &nominal).unwrap();
+    let linear = linear_lambda_limit(&servo.small_signal_plant().unwrap(), &nominal).unwrap();
     let rows = servo_limit_table(
         &servo,
         &nominal,
@@ -171,40 +169,31 @@ fn bad_options_are_errors() {
     assert!(matches!(s, Settling::Settles { .. }), "{s:?}");
 }
 
-/// A plant outside the family's domain is refused with the reason's kind: the model's own
-/// check for the linear limit's plants, the simulator's range for a linear step; each
-/// message names the parameter or the values.
+/// A plant outside the family's domain is no plant: the model's constructor refuses it, with
+/// the parameter's name, so the simulator never receives one; an IMC-PD that cannot be designed
+/// is the simulator's typed controller error.
 #[test]
 fn refused_plants_say_why() {
     let nominal = Family::table2().nominal();
-    let bad = PlantParams::new(-1.0, nominal.tau, nominal.theta);
-    for (q, n) in [(&bad, &nominal), (&nominal, &bad)] {
-        let e = linear_lambda_limit(q, n).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                SimError::BadPlant(PlantReason::Model(ModelError::BadParameter {
-                    name: "K",
-                    ..
-                }))
-            ),
-            "{e:?}"
-        );
-        assert!(
-            e.to_string().starts_with("plant: parameter `K` = -1"),
-            "{e}"
-        );
-    }
-    let flat = PlantParams::new(nominal.k, 0.0, nominal.theta);
-    let c = ImcPd::design(&nominal, 0.5).unwrap();
-    let e = simulate_step_linear(&flat, &c, 1.0, 1.0).unwrap_err();
+    let e = PlantParams::new(-1.0, nominal.tau(), nominal.theta()).unwrap_err();
     assert!(
-        matches!(e, SimError::BadPlant(PlantReason::OutOfRange { tau, .. }) if tau == 0.0),
+        matches!(e, ModelError::BadParameter { name: "K", .. }),
         "{e:?}"
     );
-    let text = e.to_string();
+    assert!(e.to_string().starts_with("parameter `K` = -1"), "{e}");
+    let e = PlantParams::new(nominal.k(), 0.0, nominal.theta()).unwrap_err();
     assert!(
-        text.contains("tau = 0,") && text.contains("K and tau must be finite and > 0"),
+        e.to_string().contains("`tau` = 0 must be finite and > 0"),
         "{e}"
+    );
+    let servo = ServoParams::default();
+    let e = fig7_steps(&servo, &nominal, -1.0, 1.0).unwrap_err();
+    assert!(
+        matches!(e, SimError::BadController(ModelError::BadLambda(l)) if l == -1.0),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "controller: lambda = -1 must be finite and > 0"
     );
 }

@@ -36,7 +36,7 @@ fn nominal_loop_matches_independent_delay_ode_solution() {
     for &(lambda, amp) in &[(0.265, 0.25), (0.196, 1.0), (0.5, -0.5), (0.1, 0.125)] {
         let c = ImcPd::design(&nominal, lambda).unwrap();
         let resp = simulate_step_linear(&nominal, &c, amp, 5.0).unwrap();
-        let (h, yref) = delay_ode_reference(lambda, nominal.theta, amp, 5.0, 4000);
+        let (h, yref) = delay_ode_reference(lambda, nominal.theta(), amp, 5.0, 4000);
         let mut worst: f64 = 0.0;
         for (t, y) in resp.signals.t_s.iter().zip(&resp.signals.y_rev) {
             worst = worst.max((y - interp(h, &yref, *t)).abs());
@@ -52,7 +52,7 @@ fn nominal_loop_matches_independent_delay_ode_solution() {
 fn nominal_loop_first_pieces_are_exact() {
     // y = 0 up to theta, then A (t - theta)/lambda up to 2 theta, then
     // A [(t - theta)/lambda - (t - 2 theta)^2 / (2 lambda^2)] up to 3 theta.
-    let nominal = PlantParams::new(2.6, 0.25, 0.1);
+    let nominal = PlantParams::new(2.6, 0.25, 0.1).unwrap();
     let lambda = 0.3;
     let c = ImcPd::design(&nominal, lambda).unwrap();
     let resp = simulate_step_linear(&nominal, &c, 0.5, 1.0).unwrap();
@@ -84,18 +84,18 @@ fn plant_loop_reference(
     t_end: f64,
     m: usize,
 ) -> (f64, Vec<f64>) {
-    let h = q.theta / m as f64;
+    let h = q.theta() / m as f64;
     let n = (t_end / h).ceil() as usize + 2;
-    let g = q.k * c.kc;
+    let g = q.k() * c.kc();
     let (mut y, mut v) = (vec![0.0; n + 1], 0.0);
     let mut w = vec![0.0; n + 1];
     for i in 0..n {
         if i == m {
-            v += g * c.td_s * a / q.tau;
+            v += g * c.td_s() * a / q.tau();
         }
-        w[i] = a - y[i] - c.td_s * v;
+        w[i] = a - y[i] - c.td_s() * v;
         let wd = if i >= m { w[i - m] } else { 0.0 };
-        let dv = (g * wd - v) / q.tau;
+        let dv = (g * wd - v) / q.tau();
         y[i + 1] = y[i] + h * v + 0.5 * h * h * dv;
         v += h * dv;
     }
@@ -182,8 +182,8 @@ fn metrics_of_an_overshooting_response() {
     let expected = 100.0 * (peak / -0.5 - 1.0);
     assert!((m.overshoot_pct - expected).abs() < 1e-9 && m.overshoot_pct > 10.0);
     let r = simulate_step_linear(
-        &PlantParams::new(2.6, 0.25, 0.1),
-        &ImcPd::design(&PlantParams::new(2.6, 0.25, 0.1), 0.265).unwrap(),
+        &PlantParams::new(2.6, 0.25, 0.1).unwrap(),
+        &ImcPd::design(&PlantParams::new(2.6, 0.25, 0.1).unwrap(), 0.265).unwrap(),
         0.5,
         6.0,
     )
@@ -192,13 +192,12 @@ fn metrics_of_an_overshooting_response() {
     assert!((norm.last().unwrap() - 1.0).abs() < 1e-6);
 }
 
-/// The IMC-PD of Eqs. 18-20 written out (ImcPd::design may refuse theta = 0 on its own).
+/// The IMC-PD of Eqs. 18-20 (a delay-free nominal included).
 fn imc(nominal: &PlantParams, lambda: f64) -> ImcPd {
-    ImcPd {
-        lambda_s: lambda,
-        kc: 1.0 / (lambda * nominal.k),
-        td_s: nominal.tau,
-    }
+    let c = ImcPd::design(nominal, lambda).unwrap();
+    assert_eq!(c.kc(), 1.0 / (lambda * nominal.k()));
+    assert_eq!(c.td_s(), nominal.tau());
+    c
 }
 
 /// y = A (1 - e^{-t/lambda}): the delay-free nominal loop lambda y' = A - y.
@@ -210,7 +209,7 @@ fn delay_free_nominal(lambda: f64, a: f64, t: f64) -> f64 {
 fn nominal_loop_of_zero_and_tiny_delays_is_the_delay_free_exponential() {
     // theta = 0 exactly; 1e-300 and 1e-9 differ from it by O(theta/lambda) only.
     for (theta, tol) in [(0.0, 1e-13), (1e-300, 1e-13), (1e-9, 1e-7)] {
-        let nominal = PlantParams::new(2.6, 0.25, theta);
+        let nominal = PlantParams::new(2.6, 0.25, theta).unwrap();
         for &(lambda, amp) in &[(0.265, 1.0), (0.05, -0.25)] {
             let resp = simulate_step_linear(&nominal, &imc(&nominal, lambda), amp, 3.0).unwrap();
             assert_eq!(
@@ -252,7 +251,7 @@ fn nominal_loop_past_the_piece_limit_matches_the_delay_ode() {
         (1e-2, 1e-2 / 1.565, 30.0, 100),
     ] {
         assert_eq!(nominal_loop_pieces(theta, t_end), MAX_STEP_PIECES);
-        let nominal = PlantParams::new(2.6, 0.25, theta);
+        let nominal = PlantParams::new(2.6, 0.25, theta).unwrap();
         let resp = simulate_step_linear(&nominal, &imc(&nominal, lambda), 0.5, t_end).unwrap();
         // Heun at h and h/2, Richardson-extrapolated (its error is O(h^2)).
         let (h, coarse) = delay_ode_reference(lambda, theta, 0.5, t_end, m);
@@ -281,8 +280,11 @@ fn nominal_loop_of_the_paper_over_a_long_run() {
     use robust_servo_core::sim::loops::{MAX_STEP_PIECES, nominal_loop_pieces};
     let nominal = Family::table2().nominal();
     let c = ImcPd::design(&nominal, 0.265).unwrap();
-    assert_eq!(nominal_loop_pieces(nominal.theta, 3.0), 32);
-    assert_eq!(nominal_loop_pieces(nominal.theta, 3600.0), MAX_STEP_PIECES);
+    assert_eq!(nominal_loop_pieces(nominal.theta(), 3.0), 32);
+    assert_eq!(
+        nominal_loop_pieces(nominal.theta(), 3600.0),
+        MAX_STEP_PIECES
+    );
     let long = simulate_step_linear(&nominal, &c, 1.0, 600.0).unwrap();
     let short = simulate_step_linear(&nominal, &c, 1.0, 5.0).unwrap();
     // The first 5 s are the same pieces; the end is settled at A.
@@ -299,7 +301,8 @@ fn pieces_and_steps_stay_bounded_for_any_delay() {
     };
     for theta in [0.0, 1e-300, 5e-324, 1e-9, 1e-3, 0.1011, 10.0, 1e6] {
         assert!(nominal_loop_pieces(theta, 3600.0) <= MAX_STEP_PIECES);
-        let p = plant_loop_plan(&PlantParams::new(2.6, 0.25, theta), 3600.0, 0.0084).unwrap();
+        let p =
+            plant_loop_plan(&PlantParams::new(2.6, 0.25, theta).unwrap(), 3600.0, 0.0084).unwrap();
         assert!(p.history_segments <= MAX_HISTORY_SEGMENTS, "{theta}: {p:?}");
         assert!(p.steps <= MAX_RK_STEPS, "{theta}: {p:?}");
         assert!(
@@ -311,7 +314,7 @@ fn pieces_and_steps_stay_bounded_for_any_delay() {
     assert_eq!(nominal_loop_pieces(0.0, 3.0), 0);
     assert_eq!(nominal_loop_pieces(1e-9, 3.0), MAX_STEP_PIECES);
     // A stiff plant over a long run needs too many steps: a clear error, no allocation.
-    let stiff = PlantParams::new(2.6, 1e-9, 0.1);
+    let stiff = PlantParams::new(2.6, 1e-9, 0.1).unwrap();
     assert!(plant_loop_plan(&stiff, 3600.0, 0.0084).is_err());
     let c = imc(&stiff, 0.265);
     let e = simulate_step_linear_plant(&stiff, &c, 1.0, 3600.0).unwrap_err();
@@ -324,12 +327,12 @@ fn pieces_and_steps_stay_bounded_for_any_delay() {
 /// the step response from its partial fractions (distinct roots p1, p2).
 fn delay_free_member(q: &PlantParams, c: &ImcPd, a: f64, t: f64) -> f64 {
     use num_complex::Complex64 as C;
-    let g = q.k * c.kc;
-    let (aa, bb, cc) = (q.tau, 1.0 + g * c.td_s, g);
+    let g = q.k() * c.kc();
+    let (aa, bb, cc) = (q.tau(), 1.0 + g * c.td_s(), g);
     let disc = C::new(bb * bb - 4.0 * aa * cc, 0.0).sqrt();
     let p1 = (-bb + disc) / (2.0 * aa);
     let p2 = (-bb - disc) / (2.0 * aa);
-    let res = |p: C, other: C| a * g * (1.0 + c.td_s * p) / (p * aa * (p - other));
+    let res = |p: C, other: C| a * g * (1.0 + c.td_s() * p) / (p * aa * (p - other));
     let y = a + res(p1, p2) * (p1 * t).exp() + res(p2, p1) * (p2 * t).exp();
     y.re
 }
@@ -341,7 +344,7 @@ fn member_loop_of_zero_and_tiny_delays_is_the_delay_free_second_order_loop() {
     let c = ImcPd::design(&nominal, 0.265).unwrap();
     for member in [&fam.members()[0], &fam.members()[7]] {
         for (theta, tol) in [(0.0, 1e-8), (1e-300, 1e-8), (1e-9, 1e-7)] {
-            let q = PlantParams::new(member.params.k, member.params.tau, theta);
+            let q = PlantParams::new(member.params.k(), member.params.tau(), theta).unwrap();
             let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
             let worst = error_from_delay_free(&resp, &q, &c, 0.25);
             eprintln!("{} theta {theta:e}: max error {worst:.2e}", member.label);
@@ -361,7 +364,7 @@ fn member_loop_of_a_small_delay_matches_the_independent_solution() {
     let c = ImcPd::design(&fam.nominal(), 0.265).unwrap();
     let m = &fam.members()[3];
     for theta in [1e-3, 5e-5] {
-        let q = PlantParams::new(m.params.k, m.params.tau, theta);
+        let q = PlantParams::new(m.params.k(), m.params.tau(), theta).unwrap();
         let resp = simulate_step_linear_plant(&q, &c, 0.25, 4.0).unwrap();
         let steps = if theta > 1e-4 { 400 } else { 20 };
         let (h, yref) = plant_loop_reference(&q, &c, 0.25, 4.0, steps);
@@ -392,8 +395,8 @@ fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
     for lambda in [0.265, 0.17, 0.07] {
         let c = ImcPd::design(&nominal, lambda).unwrap();
         let mut plants: Vec<PlantParams> = fam.members().iter().map(|m| m.params).collect();
-        plants.push(PlantParams::new(2.6, 0.25, 0.0));
-        plants.push(PlantParams::new(2.6, 0.25, 1e-3));
+        plants.push(PlantParams::new(2.6, 0.25, 0.0).unwrap());
+        plants.push(PlantParams::new(2.6, 0.25, 1e-3).unwrap());
         for q in plants {
             let fine = simulate_step_linear_plant(&q, &c, 1.0, 2.5).unwrap();
             let coarse =
@@ -411,7 +414,7 @@ fn the_display_integration_is_within_half_a_pixel_of_the_accurate_one() {
                 worst <= tol * scale,
                 "lambda {lambda}, {q:?}: {worst:e} of {scale}"
             );
-            if q.theta == 0.0 {
+            if q.theta() == 0.0 {
                 let exact = error_from_delay_free(&coarse, &q, &c, 1.0);
                 assert!(
                     exact <= 5e-6,

@@ -33,12 +33,12 @@ fn without_friction_backlash_and_dead_zone_it_is_the_linear_plant() {
         ..ServoParams::default()
     }
     .linearised();
-    let q = servo.small_signal_plant();
+    let q = servo.small_signal_plant().unwrap();
     let r = vec![0.25; 400];
     let tr = run_sampled_loop(&servo, SampledController::unity_proportional(), &r, 0.0, 0).unwrap();
     let yref = linear_p_loop(
-        q.k,
-        q.tau,
+        q.k(),
+        q.tau(),
         servo.computation_delay_samples as usize,
         servo.sample_period_s,
         &r,

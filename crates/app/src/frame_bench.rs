@@ -71,10 +71,10 @@ pub fn drag_plane_point(
     i: usize,
     frames: usize,
 ) -> crate::session::FreeController {
-    let n = &plant.nominal;
-    let kp = 1.0 / (drag_lambda_s(i, frames) * n.k);
+    let n = &plant.nominal();
+    let kp = 1.0 / (drag_lambda_s(i, frames) * n.k());
     let f = i as f64 / (frames.max(2) - 1) as f64;
-    let td_s = n.tau * (1.0 + 0.3 * (std::f64::consts::TAU * f).sin());
+    let td_s = n.tau() * (1.0 + 0.3 * (std::f64::consts::TAU * f).sin());
     crate::session::FreeController::new(
         robust_servo_core::model::ControllerKind::Pd,
         kp,

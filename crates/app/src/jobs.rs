@@ -293,14 +293,14 @@ impl Work for ServoLimitWork {
         let result = match self.runner.take_result() {
             None | Some(Err(LambdaLimitError::Cancelled)) => return JobOutput::Cancelled,
             Some(Err(e)) => Err(limit_error(e)),
-            Some(Ok(rows)) => {
-                linear_lambda_limit(&ServoParams::default().small_signal_plant(), &self.nominal)
-                    .map_err(AppError::from)
-                    .map(|small_signal_limit_s| ServoLimit {
-                        rows,
-                        small_signal_limit_s,
-                    })
-            }
+            Some(Ok(rows)) => ServoParams::default()
+                .small_signal_plant()
+                .map_err(AppError::from)
+                .and_then(|q| linear_lambda_limit(&q, &self.nominal).map_err(AppError::from))
+                .map(|small_signal_limit_s| ServoLimit {
+                    rows,
+                    small_signal_limit_s,
+                }),
         };
         JobOutput::ServoLimit {
             family: self.family,

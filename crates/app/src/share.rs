@@ -340,12 +340,12 @@ mod tests {
             Member {
                 label: "a & b = c #1 é".into(),
                 amplitude_rev: Some(0.25),
-                params: PlantParams::new(2.1, 0.1234567890123, 0.1),
+                params: PlantParams::new(2.1, 0.1234567890123, 0.1).unwrap(),
             },
             Member {
                 label: "second".into(),
                 amplitude_rev: None,
-                params: PlantParams::new(3.0, 0.3, 0.07),
+                params: PlantParams::new(3.0, 0.3, 0.07).unwrap(),
             },
         ])
         .unwrap()
@@ -413,7 +413,7 @@ mod tests {
         let state = decode(&format!("lambda=0.3&w=2&view=nyquist&family={family_text}")).unwrap();
         assert_eq!(state.family.members().len(), 2);
         assert_eq!(state.family.members()[0].label, "a & b = c #1 é");
-        assert_eq!(state.family.members()[0].params.tau, 0.1234567890123);
+        assert_eq!(state.family.members()[0].params.tau(), 0.1234567890123);
     }
 
     #[test]

@@ -168,7 +168,8 @@ mod tests {
                         2.0 + AWKWARD[i].abs().min(1.0),
                         0.1 + i as f64 * 0.1,
                         0.1,
-                    ),
+                    )
+                    .unwrap(),
                 })
                 .collect(),
         )
@@ -178,7 +179,7 @@ mod tests {
         let back = Family::from_csv_str(&text, "x").unwrap();
         assert_eq!(back, family);
         for (a, b) in back.members().iter().zip(family.members()) {
-            assert_eq!(a.params.k.to_bits(), b.params.k.to_bits());
+            assert_eq!(a.params.k().to_bits(), b.params.k().to_bits());
         }
     }
 }

@@ -210,7 +210,7 @@ impl Derived {
             CONSERVATISM_SEED,
         )
         .map_err(AppError::from);
-        let controller = ImcPd::design(&plant.nominal, session.lambda_s)?;
+        let controller = ImcPd::design(&plant.nominal(), session.lambda_s)?;
         let (lo, hi) = display_lambda_range_s(&plant, &[]);
         let imc_line = ImcLine::new(
             &plant,
@@ -282,51 +282,51 @@ impl Derived {
         // Each input invalidates its own results: lambda everything below the family's cache,
         // the step amplitudes and the band option the step responses, the ribbon option the
         // ribbon, w the value set at w.
-        let what = if session.lambda_s != self.controller.lambda_s || session.design != self.design
-        {
-            let controller = ImcPd::design(&self.plant.nominal, session.lambda_s)?;
-            let design = core_design(&self.search, session.lambda_s, &session.design)?;
-            let (analysis, curves) = analyse_with_curves(&self.search, &design)?;
-            self.controller = controller;
-            self.design = session.design;
-            self.analysis = analysis;
-            self.curves = curves;
-            self.recompute_lambda(session);
-            self.refresh_lesson(session);
-            match session.design {
-                Design::ImcPd => {
-                    "lambda (curves, peaks, worst member, margins, L0 curve, ribbon, steps) + w"
-                }
-                Design::Free(_) => {
-                    "design point (controller analysis, curves, worst member, margins, L0 \
+        let what =
+            if session.lambda_s != self.controller.lambda_s() || session.design != self.design {
+                let controller = ImcPd::design(&self.plant.nominal(), session.lambda_s)?;
+                let design = core_design(&self.search, session.lambda_s, &session.design)?;
+                let (analysis, curves) = analyse_with_curves(&self.search, &design)?;
+                self.controller = controller;
+                self.design = session.design;
+                self.analysis = analysis;
+                self.curves = curves;
+                self.recompute_lambda(session);
+                self.refresh_lesson(session);
+                match session.design {
+                    Design::ImcPd => {
+                        "lambda (curves, peaks, worst member, margins, L0 curve, ribbon, steps) + w"
+                    }
+                    Design::Free(_) => {
+                        "design point (controller analysis, curves, worst member, margins, L0 \
                      curve, ribbon, steps) + w"
+                    }
                 }
-            }
-            .to_string()
-        } else {
-            let mut parts = Vec::new();
-            if session.options.step_amplitudes_rev != self.step_amplitudes_rev
-                || band_shown(session) != self.band_shown
-            {
-                self.recompute_steps(session);
-                parts.push("steps");
-            }
-            if session.options.show_ribbon != self.ribbon_shown {
-                self.recompute_ribbon(session);
-                parts.push("ribbon");
-            }
-            if session.omega_rad_s != self.at_omega.omega_rad_s {
-                self.recompute_omega(session.omega_rad_s);
-                parts.push("w (value set, disk, CPR)");
-            }
-            if self.refresh_lesson(session) {
-                parts.push("lesson task");
-            }
-            if parts.is_empty() {
-                return Ok(false);
-            }
-            parts.join(" + ")
-        };
+                .to_string()
+            } else {
+                let mut parts = Vec::new();
+                if session.options.step_amplitudes_rev != self.step_amplitudes_rev
+                    || band_shown(session) != self.band_shown
+                {
+                    self.recompute_steps(session);
+                    parts.push("steps");
+                }
+                if session.options.show_ribbon != self.ribbon_shown {
+                    self.recompute_ribbon(session);
+                    parts.push("ribbon");
+                }
+                if session.omega_rad_s != self.at_omega.omega_rad_s {
+                    self.recompute_omega(session.omega_rad_s);
+                    parts.push("w (value set, disk, CPR)");
+                }
+                if self.refresh_lesson(session) {
+                    parts.push("lesson task");
+                }
+                if parts.is_empty() {
+                    return Ok(false);
+                }
+                parts.join(" + ")
+            };
         self.timing = RecomputeTiming {
             what,
             ms: clock.elapsed_ms(),
@@ -345,7 +345,7 @@ impl Derived {
         };
         self.nominal_curve = grid
             .iter()
-            .map(|&w| self.loop_at(&self.plant.nominal, w))
+            .map(|&w| self.loop_at(&self.plant.nominal(), w))
             .collect();
         self.recompute_ribbon(session);
         self.recompute_steps(session);
@@ -412,7 +412,7 @@ impl Derived {
                 lesson_id: lesson.id.clone(),
                 step,
                 answer: session.lesson.active.as_ref().and_then(|a| a.answer),
-                lambda_s: self.controller.lambda_s,
+                lambda_s: self.controller.lambda_s(),
                 design: self.design,
                 omega_rad_s: self.at_omega.omega_rad_s,
             })
@@ -432,7 +432,7 @@ impl Derived {
             });
             let facts = TaskFacts::from_results(
                 &self.family,
-                self.controller.lambda_s,
+                self.controller.lambda_s(),
                 self.at_omega.omega_rad_s,
                 self.lambda_min_disk.lambda_s(),
                 self.lambda_min_cdt.lambda_s(),

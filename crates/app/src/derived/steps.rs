@@ -90,9 +90,9 @@ impl<'a> StepDesign<'a> {
     /// integration).
     fn nominal(&self, plant: &UncertainPlant) -> Result<StepResponse, SimError> {
         match self {
-            Self::ImcPd(c) => simulate_step_linear(&plant.nominal, c, 1.0, STEP_DURATION_S),
+            Self::ImcPd(c) => simulate_step_linear(&plant.nominal(), c, 1.0, STEP_DURATION_S),
             Self::Free(c) => simulate_step_linear_controller(
-                &plant.nominal,
+                &plant.nominal(),
                 c,
                 1.0,
                 STEP_DURATION_S,

@@ -143,14 +143,14 @@ pub fn show(ui: &mut egui::Ui, session: &Session, derived: &Derived, actions: &m
             } else {
                 let c = &derived.controller;
                 label_tip(ui, "Kc", "Proportional gain Kc = 1 / (lambda K0) (Eq. 18).");
-                ui.label(format!("{:.4}", c.kc));
+                ui.label(format!("{:.4}", c.kc()));
                 ui.end_row();
                 label_tip(
                     ui,
                     "Td (s)",
                     "Derivative time Td = tau0 (Eq. 20); Ti -> infinity (Eq. 19).",
                 );
-                ui.label(format!("{:.4}", c.td_s));
+                ui.label(format!("{:.4}", c.td_s()));
                 ui.end_row();
             }
             label_tip(

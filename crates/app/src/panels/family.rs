@@ -39,9 +39,9 @@ impl FamilyEditor {
                 .map(|m| RowText {
                     label: m.label.clone(),
                     amplitude_rev: m.amplitude_rev.map(|a| a.to_string()).unwrap_or_default(),
-                    k: m.params.k.to_string(),
-                    tau: m.params.tau.to_string(),
-                    theta: m.params.theta.to_string(),
+                    k: m.params.k().to_string(),
+                    tau: m.params.tau().to_string(),
+                    theta: m.params.theta().to_string(),
                 })
                 .collect();
             self.loaded_from = Some(family.clone());
@@ -77,7 +77,7 @@ impl FamilyEditor {
                 num(MemberField::K, &r.k)?,
                 num(MemberField::Tau, &r.tau)?,
                 num(MemberField::Theta, &r.theta)?,
-            );
+            )?;
             let amplitude_rev = if r.amplitude_rev.trim().is_empty() {
                 None
             } else {
@@ -222,19 +222,19 @@ fn family_derived(ui: &mut egui::Ui, p: &robust_servo_core::model::UncertainPlan
                 "nominal (mean)",
                 "The nominal plant p0: the mean of the members (Eq. 6).",
             );
-            ui.label(format!("{:.4}", p.nominal.k));
-            ui.label(format!("{:.4}", p.nominal.tau));
-            ui.label(format!("{:.4}", p.nominal.theta));
+            ui.label(format!("{:.4}", p.nominal().k()));
+            ui.label(format!("{:.4}", p.nominal().tau()));
+            ui.label(format!("{:.4}", p.nominal().theta()));
             ui.end_row();
             label_tip(
                 ui,
                 "box Q",
                 "The uncertainty box: [min, max] of each parameter (Eqs. 10-11).",
             );
-            let q = &p.param_box;
-            ui.label(format!("[{:.4}, {:.4}]", q.k.lo, q.k.hi));
-            ui.label(format!("[{:.4}, {:.4}]", q.tau.lo, q.tau.hi));
-            ui.label(format!("[{:.4}, {:.4}]", q.theta.lo, q.theta.hi));
+            let q = &p.param_box();
+            ui.label(format!("[{:.4}, {:.4}]", q.k().lo(), q.k().hi()));
+            ui.label(format!("[{:.4}, {:.4}]", q.tau().lo(), q.tau().hi()));
+            ui.label(format!("[{:.4}, {:.4}]", q.theta().lo(), q.theta().hi()));
             ui.end_row();
         });
 }

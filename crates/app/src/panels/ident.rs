@@ -86,11 +86,11 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Actions) {
                  tau = {:.4} \u{b1} {:.4} s, theta = {:.4} \u{b1} {:.4} s",
                 id.experiments.len(),
                 id.used,
-                m.k,
+                m.k(),
                 se.k,
-                m.tau,
+                m.tau(),
                 se.tau_s,
-                m.theta,
+                m.theta(),
                 se.theta_s
             ))
             .on_hover_text(format!(
@@ -112,9 +112,9 @@ pub fn show(ui: &mut egui::Ui, ident: &IdentState, actions: &mut Actions) {
             ui.label(format!(
                 "Campaign: {} members, nominal K = {:.4}, tau = {:.4} s, theta = {:.4} s",
                 c.members.len(),
-                c.nominal.k,
-                c.nominal.tau,
-                c.nominal.theta
+                c.nominal.k(),
+                c.nominal.tau(),
+                c.nominal.theta()
             ));
             let use_family = ui
                 .add_enabled(!ident.busy(), egui::Button::new("Use as family"))
@@ -248,9 +248,9 @@ fn experiments_table(ui: &mut egui::Ui, id: &robust_servo_core::ident::Identific
                     ui.label(format!("{:.4}", e.from_rev));
                     ui.label(format!("{:.4}", e.to_rev));
                     ui.label(format!("{:.2}", e.from_s));
-                    ui.label(pm(e.params.k, se.map(|s| s.k)));
-                    ui.label(pm(e.params.tau, se.map(|s| s.tau_s)));
-                    ui.label(pm(e.params.theta, se.map(|s| s.theta_s)));
+                    ui.label(pm(e.params.k(), se.map(|s| s.k)));
+                    ui.label(pm(e.params.tau(), se.map(|s| s.tau_s)));
+                    ui.label(pm(e.params.theta(), se.map(|s| s.theta_s)));
                     ui.label(format!("{:.1}", e.rms_to_noise));
                     ui.label(e.initial_output.as_str()).on_hover_text(
                         "Where the model's initial output comes from: rest_mean (the mean of \

@@ -170,7 +170,7 @@ fn box_extent(derived: &Derived, plane: &Plane) -> (f64, f64) {
         .or(line.lambda_min_disk)
         .unwrap_or_else(|| {
             let c = derived.controller;
-            [c.kc, c.kc * c.td_s]
+            [c.kc(), c.kc() * c.td_s()]
         });
     let x_max = BOX_OVER_LIMIT * limit[0];
     let y_max = match plane.kind {
@@ -728,7 +728,9 @@ pub fn margin_text(margin: &Result<RobustGainMargin, String>) -> String {
             let at = match (m.omega_rad_s, m.plant) {
                 (Some(w), Some(q)) => format!(
                     " at w {w:.3} rad/s, worst member K {:.3}, tau {:.3}, theta {:.3}",
-                    q.k, q.tau, q.theta
+                    q.k(),
+                    q.tau(),
+                    q.theta()
                 ),
                 _ => String::new(),
             };

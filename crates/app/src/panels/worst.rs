@@ -33,7 +33,7 @@ pub fn show_margins(ui: &mut egui::Ui, derived: &Derived) {
                      peak; below lambda_min (CDT), a member whose loop is unstable (where the \
                      box reaches farthest out on the negative real axis).",
                 );
-                ui.label(format!("K {:.3}, tau {:.3}, theta {:.3}", q.k, q.tau, q.theta))
+                ui.label(format!("K {:.3}, tau {:.3}, theta {:.3}", q.k(), q.tau(), q.theta()))
                     .on_hover_text(format!("at w = {:.3} rad/s, k_N = {:.4}", w.omega_rad_s, w.k_n));
                 ui.end_row();
                 label_tip(
@@ -158,7 +158,9 @@ fn margin_row(
     let at = match (m.omega_rad_s, m.plant) {
         (Some(w), Some(q)) => Some(format!(
             "at w = {w:.3} rad/s, plant K {:.4}, tau {:.4}, theta {:.4}",
-            q.k, q.tau, q.theta
+            q.k(),
+            q.tau(),
+            q.theta()
         )),
         _ => None,
     };

@@ -45,12 +45,12 @@ impl FillParams {
         Self {
             omega_rad_s: value_set.omega_rad_s,
             g: value_set.loop_factor(),
-            k_lo: q.k.lo,
-            k_hi: q.k.hi,
-            tau_lo: q.tau.lo,
-            tau_hi: q.tau.hi,
-            theta_lo: q.theta.lo,
-            theta_hi: q.theta.hi,
+            k_lo: q.k().lo(),
+            k_hi: q.k().hi(),
+            tau_lo: q.tau().lo(),
+            tau_hi: q.tau().hi(),
+            theta_lo: q.theta().lo(),
+            theta_hi: q.theta().hi(),
             bbox_min,
             bbox_max,
         }

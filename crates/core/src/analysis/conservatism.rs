@@ -84,7 +84,7 @@ pub fn conservatism(
     let weight = fit_weight(search)?;
     let lambda_min_weight = lambda_min_with_bound(search, |w| weight.magnitude(w));
     let samples = samples.min(MAX_SAMPLES);
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let mut rng = SeededRng::seed_from_u64(seed);
     let mut draw = |lo: f64, hi: f64| {
         if hi > lo {
@@ -95,18 +95,19 @@ pub fn conservatism(
     };
     let mut members: Vec<PlantParams> = (0..samples)
         .map(|_| {
-            PlantParams::new(
-                draw(b.k.lo, b.k.hi),
-                draw(b.tau.lo, b.tau.hi),
-                draw(b.theta.lo, b.theta.hi),
-            )
+            let (k, tau, theta) = (
+                draw(b.k().lo(), b.k().hi()),
+                draw(b.tau().lo(), b.tau().hi()),
+                draw(b.theta().lo(), b.theta().hi()),
+            );
+            b.member(k, tau, theta)
         })
         .collect();
     members.extend(family.members().iter().map(|m| m.params));
-    let limit = nominal_stability_limit(&plant.nominal);
+    let limit = nominal_stability_limit(&plant.nominal());
     let mut best = (0.0, 0.0);
     for q in &members {
-        if let Some((w, x)) = member_limit_at(q, &plant.nominal)
+        if let Some((w, x)) = member_limit_at(q, &plant.nominal())
             && x > best.1
         {
             best = (w, x);
@@ -114,7 +115,7 @@ pub fn conservatism(
     }
     if !best.1.is_finite() {
         return Err(AnalysisError::GainRatioOverflow {
-            ratio: plant.param_box.k.hi / plant.nominal.k,
+            ratio: plant.param_box().k().hi() / plant.nominal().k(),
         });
     }
     let lambda_min_sampled = if best.1 > limit * (1.0 + 1e-12) {
@@ -150,11 +151,11 @@ pub fn member_lambda_limit(q: &PlantParams, nominal: &PlantParams) -> f64 {
 
 /// [`member_lambda_limit`] and the crossover attaining it (None: no crossover).
 fn member_limit_at(q: &PlantParams, nominal: &PlantParams) -> Option<(f64, f64)> {
-    let ratio = q.k / nominal.k;
+    let ratio = q.k() / nominal.k();
     let hypot = |w: f64, t: f64| (w * t).hypot(1.0);
-    phase_crossovers(q, nominal.tau)
+    phase_crossovers(q, nominal.tau())
         .into_iter()
-        .map(|w| (w, ratio * (hypot(w, nominal.tau) / hypot(w, q.tau)) / w))
+        .map(|w| (w, ratio * (hypot(w, nominal.tau()) / hypot(w, q.tau())) / w))
         .max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
@@ -177,11 +178,11 @@ fn fit_weight(search: &DesignSearch) -> Result<RationalWeight, AnalysisError> {
         |w: &RationalWeight, pts: &[(f64, f64)]| pts.iter().all(|&(om, l)| w.magnitude(om) >= l);
     let p = search.plant();
     let scale = p
-        .param_box
-        .tau
-        .hi
-        .max(p.param_box.theta.hi)
-        .max(p.nominal.tau);
+        .param_box()
+        .tau()
+        .hi()
+        .max(p.param_box().theta().hi())
+        .max(p.nominal().tau());
     let (lo, hi) = (scale * 1e-9, scale * 1e9);
     if !covers(&weight(hi), &grid) {
         return Ok(RationalWeight {
@@ -208,7 +209,7 @@ fn fit_weight(search: &DesignSearch) -> Result<RationalWeight, AnalysisError> {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
     let fine = OmegaGrid::log_space(w_lo, w_hi, 4 * ws.len())?;
-    let unit = ImcPd::design(&p.nominal, 1.0)?;
+    let unit = ImcPd::design(&p.nominal(), 1.0)?;
     let fine_l: Vec<(f64, f64)> = fine
         .omega_rad_s
         .iter()
@@ -242,7 +243,7 @@ fn lambda_min_with_bound(search: &DesignSearch, l: impl Fn(f64) -> f64) -> Lambd
     let f = |w: f64| search.disk_fail_max(w, l(w));
     let samples: Vec<(f64, f64)> = ws.iter().map(|&w| (w, f(w))).collect();
     let (w, lambda) = refine_maxima(&samples, f);
-    let limit = nominal_stability_limit(&plant.nominal);
+    let limit = nominal_stability_limit(&plant.nominal());
     if lambda > limit * (1.0 + 1e-12) {
         LambdaMin::Frequency {
             lambda_s: lambda,

@@ -103,12 +103,12 @@ impl LoopPhase {
 /// crosses the negative real axis where h = -2 pi k, k an integer.
 pub fn phase_residual(phase: &LoopPhase, q: &PlantParams, omega_rad_s: f64) -> f64 {
     let w = omega_rad_s;
-    phase.psi(w) - (w * q.tau).atan() - w * q.theta
+    phase.psi(w) - (w * q.tau()).atan() - w * q.theta()
 }
 
 /// |L(jw, q)| = K |N(jw)| / (w^2 |1 + j w Tf| |1 + j w tau|).
 pub fn loop_magnitude(c: &Controller, q: &PlantParams, omega_rad_s: f64) -> f64 {
-    q.k * plant_free_magnitude(c, omega_rad_s) / (omega_rad_s * q.tau).hypot(1.0)
+    q.k() * plant_free_magnitude(c, omega_rad_s) / (omega_rad_s * q.tau()).hypot(1.0)
 }
 
 /// The frequencies in [`lo`, `hi`] where member `q`'s |L(jw, q)| crosses 1 (its gain

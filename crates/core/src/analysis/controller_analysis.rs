@@ -147,8 +147,8 @@ pub struct ControllerAnalysis {
 /// M / lambda, M = (K+ / K0) max(1, tau0 / tau-) the loop-gain bound of [`super::frequency`].
 pub fn loop_gain_bound(plant: &UncertainPlant, c: &Controller) -> f64 {
     let (kp, kd, tf) = (c.kp(), c.kd(), c.tf_s());
-    let tau = plant.param_box.tau.lo;
-    let k_hi = plant.param_box.k.hi;
+    let tau = plant.param_box().tau().lo();
+    let k_hi = plant.param_box().k().hi();
     if tf == 0.0 {
         return k_hi * kp.abs().max(kd.abs() / tau);
     }
@@ -179,7 +179,7 @@ pub fn tail_rad_s(plant: &UncertainPlant, c: &Controller) -> f64 {
     let w = if c.ki() == 0.0 {
         TAIL_FACTOR * g
     } else {
-        let integral = 4.0 * plant.param_box.k.hi * c.ki().abs() / TAIL_FACTOR;
+        let integral = 4.0 * plant.param_box().k().hi() * c.ki().abs() / TAIL_FACTOR;
         0.5 * TAIL_FACTOR * (g + g.hypot(integral.sqrt()))
     };
     w.min(f64::MAX / 4.0)
@@ -195,8 +195,8 @@ fn controller_time_scale_s(c: &Controller) -> f64 {
 /// |L| >= [`LOW_END_MAGNITUDE`] no member has a gain crossover lower: from `lo` down, halving,
 /// until it does (a slow loop's crossovers, a small gain's, lie above).
 fn below_crossovers_rad_s(plant: &UncertainPlant, c: &Controller, lo: f64) -> f64 {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let weakest = PlantParams::new(b.k.lo, b.tau.hi, n.theta);
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let weakest = b.member(b.k().lo(), b.tau().hi(), n.theta());
     let mut lo = lo;
     while loop_magnitude(c, &weakest, lo) < LOW_END_MAGNITUDE && lo > 1e-290 {
         lo /= 2.0;
@@ -219,13 +219,13 @@ fn below_crossovers_rad_s(plant: &UncertainPlant, c: &Controller, lo: f64) -> f6
 /// far apart for one), [`LOW_FACTOR`] / T (T the slowest time scale of the family and the
 /// controller) to [`tail_rad_s`].
 fn peak_range_on(grid: Option<[f64; 2]>, plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
-    let (n, b) = (&plant.nominal, &plant.param_box);
+    let (n, b) = (&plant.nominal(), &plant.param_box());
     let controller_lo = LOW_FACTOR / controller_time_scale_s(c);
     let tail = tail_rad_s(plant, c);
     let [mut lo, hi] = match grid {
         Some([g_lo, g_hi]) => [g_lo.min(controller_lo), g_hi.max(tail)],
         None => {
-            let family = b.tau.hi.max(n.tau).max(b.theta.hi);
+            let family = b.tau().hi().max(n.tau()).max(b.theta().hi());
             [(LOW_FACTOR / family).min(controller_lo), tail]
         }
     };
@@ -249,10 +249,15 @@ pub fn peak_range_rad_s(plant: &UncertainPlant, c: &Controller) -> [f64; 2] {
 /// member's gain crossover ([`below_crossovers_rad_s`]) so that a slow loop's crossovers lie
 /// in it. (The margins' searches extend it themselves where a maximum sits at an end.)
 fn margin_range_rad_s(plant: &UncertainPlant, c: &Controller, peaks: [f64; 2]) -> [f64; 2] {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let slow = [b.tau.hi, n.tau, b.theta.hi, controller_time_scale_s(c)]
-        .into_iter()
-        .fold(0.0, f64::max);
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let slow = [
+        b.tau().hi(),
+        n.tau(),
+        b.theta().hi(),
+        controller_time_scale_s(c),
+    ]
+    .into_iter()
+    .fold(0.0, f64::max);
     let lo = below_crossovers_rad_s(plant, c, LOW_FACTOR / slow);
     [lo.min(peaks[0]), peaks[1]]
 }
@@ -286,16 +291,16 @@ fn margin_range_rad_s(plant: &UncertainPlant, c: &Controller, peaks: [f64; 2]) -
 ///   a0 = a+ > a-) the third-order terms decide: no closed form (None; the search follows the
 ///   curve to where it is flat instead).
 pub fn low_frequency_limit(plant: &UncertainPlant, c: &Controller, cdt: bool) -> Option<f64> {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let gain_spread = 1.0 - b.k.lo / n.k;
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let gain_spread = 1.0 - b.k().lo() / n.k();
     if !cdt {
-        return Some((b.k.hi / n.k - 1.0).abs().max(gain_spread.abs()));
+        return Some((b.k().hi() / n.k() - 1.0).abs().max(gain_spread.abs()));
     }
     // a+ - a0 and a0 - a-, from the box's own differences (exact for a thin box).
-    let above = (b.theta.hi - n.theta) + (b.tau.hi - n.tau);
-    let below = (n.theta - b.theta.lo) + (n.tau - b.tau.lo);
+    let above = (b.theta().hi() - n.theta()) + (b.tau().hi() - n.tau());
+    let below = (n.theta() - b.theta().lo()) + (n.tau() - b.tau().lo());
     if c.ki() == 0.0 {
-        let lambda = 1.0 / (c.kp() * n.k);
+        let lambda = 1.0 / (c.kp() * n.k());
         let mut t = gain_spread;
         if lambda + above > 0.0 {
             t = t.min(above / (lambda + above));
@@ -764,20 +769,17 @@ const CROSSOVERS_PER_VERTEX: usize = 3;
 /// (A box with two or more parameters uncertain gives none: its value set has an interior and
 /// k_N no such spike, and the scans would cost a drag about 1 ms.)
 fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) -> Vec<f64> {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let uncertain = [b.k, b.tau, b.theta].iter().filter(|i| i.lo < i.hi).count();
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let uncertain = [b.k(), b.tau(), b.theta()]
+        .iter()
+        .filter(|i| i.lo() < i.hi())
+        .count();
     if uncertain > 1 {
         // A value set with an interior: the lattice sees k_N's peak.
         return Vec::new();
     }
     let mut members = vec![*n];
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                members.push(PlantParams::new(k, tau, theta));
-            }
-        }
-    }
+    members.extend(b.vertices());
     let phase = LoopPhase::new(c);
     // The phase falls by w theta beside the controller's and the lags' bounded phases: the
     // first turns lie below 2 (pi + 2 pi turns) / theta, as for the IMC-PD's
@@ -786,8 +788,8 @@ fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) ->
     let mut out: Vec<f64> = members
         .iter()
         .flat_map(|q| {
-            let top = match q.theta > 0.0 {
-                true => range[1].min(2.0 * (PI + TAU * turns) / q.theta),
+            let top = match q.theta() > 0.0 {
+                true => range[1].min(2.0 * (PI + TAU * turns) / q.theta()),
                 false => range[1],
             };
             member_crossings(c, &phase, q, range[0], top.max(range[0]))
@@ -845,14 +847,14 @@ impl ControllerAnalysis {
                 candidates.extend(r.hi_at);
             }
             if !self.verdicts.nominal_stable {
-                candidates.push((w, plant.nominal));
+                candidates.push((w, plant.nominal()));
             }
         }
         // The trace's members lie on a face of the box to rounding: on an edge, they are moved
         // onto it and named by it, as the lambda path names its members.
         let candidates: Vec<(f64, PlantParams, Option<EdgeId>)> = std::iter::once((w, q, edge))
             .chain(candidates[1..].iter().map(|&(wc, qc)| {
-                let (edge, qc) = EdgeId::of_member(&plant.param_box, &qc);
+                let (edge, qc) = EdgeId::of_member(&plant.param_box(), &qc);
                 (wc, qc, edge)
             }))
             .collect();
@@ -1141,13 +1143,13 @@ impl ControllerAnalysis {
         // The vertices' own gain crossovers, exact: a thin box (one member, or a segment)
         // meets the unit circle only at isolated frequencies, which no lattice lands on (as
         // the lambda path does). |L| does not depend on theta: one scan per (K, tau).
-        let (b, range) = (&plant.param_box, self.margin_range_rad_s);
-        for k in b.k.bounds() {
-            for tau in b.tau.bounds() {
-                let magnitude_of = PlantParams::new(k, tau, b.theta.lo);
+        let (b, range) = (&plant.param_box(), self.margin_range_rad_s);
+        for k in b.k().bounds() {
+            for tau in b.tau().bounds() {
+                let magnitude_of = b.member(k, tau, b.theta().lo());
                 for w in gain_crossovers_rad_s(c, &magnitude_of, range, CROSSOVER_SCAN_PER_DECADE) {
-                    for theta in b.theta.bounds() {
-                        let q = PlantParams::new(k, tau, theta);
+                    for theta in b.theta().bounds() {
+                        let q = b.member(k, tau, theta);
                         let pm_rad = phase_residual(&phase, &q, w);
                         if pm.value.is_none_or(|v| pm_rad.to_degrees() < v) {
                             pm = margin_of(w, pm_rad.to_degrees(), Some(q), true);

@@ -47,24 +47,22 @@ pub(crate) fn critical_line_events(
     c: &Controller,
     range: [f64; 2],
 ) -> Vec<(f64, f64)> {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let uncertain = [b.k, b.tau, b.theta].iter().filter(|i| i.lo < i.hi).count();
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let uncertain = [b.k(), b.tau(), b.theta()]
+        .iter()
+        .filter(|i| i.lo() < i.hi())
+        .count();
     let [lo, hi] = range;
     if uncertain > 1 || !(lo > 0.0 && hi > lo && hi.is_finite()) {
         return Vec::new();
     }
     let mut vertices: Vec<PlantParams> = Vec::new();
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                let q = PlantParams::new(k, tau, theta);
-                if q != *n && !vertices.contains(&q) {
-                    vertices.push(q);
-                }
-            }
+    for q in b.vertices() {
+        if q != *n && !vertices.contains(&q) {
+            vertices.push(q);
         }
     }
-    let theta_max = b.theta.hi.max(n.theta);
+    let theta_max = b.theta().hi().max(n.theta());
     let base = log_grid(lo, hi, super::frequency::POINTS_PER_DECADE);
     let wrap = |x: f64| (x + PI).rem_euclid(TAU) - PI;
     // z and arg z of every vertex at w, the controller and the nominal evaluated once (a box

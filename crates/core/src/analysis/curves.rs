@@ -277,13 +277,12 @@ const EDGES_ON_STACK: usize = 12;
 
 /// The unit-lambda controller of the cache's frame.
 pub(crate) fn unit_controller(plant: &UncertainPlant) -> Result<ImcPd, AnalysisError> {
-    Ok(ImcPd::design(&plant.nominal, 1.0)?)
+    Ok(ImcPd::design(&plant.nominal(), 1.0)?)
 }
 
 impl CurveCache {
     /// Builds the value sets and l(w) on the grid (independent of lambda).
     pub fn new(plant: &UncertainPlant, grid: OmegaGrid) -> Result<Self, AnalysisError> {
-        plant.nominal.validate()?;
         let unit = unit_controller(plant)?;
         let frames = grid
             .omega_rad_s

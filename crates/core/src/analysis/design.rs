@@ -230,12 +230,11 @@ impl DesignSearch {
 
     /// The grid [`DesignSearch::new`] uses.
     pub fn family_grid(plant: &UncertainPlant) -> Result<OmegaGrid, AnalysisError> {
-        plant.nominal.validate()?;
-        let n = &plant.nominal;
-        let floor = if n.theta > 0.0 {
+        let n = &plant.nominal();
+        let floor = if n.theta() > 0.0 {
             nominal_stability_limit(n)
         } else {
-            DELAY_FREE_LAMBDA_FLOOR * plant.param_box.tau.lo.min(n.tau)
+            DELAY_FREE_LAMBDA_FLOOR * plant.param_box().tau().lo().min(n.tau())
         };
         let [lo, hi] = omega_range_rad_s(plant, floor);
         let decades = (hi / lo).log10();
@@ -396,7 +395,7 @@ impl DesignSearch {
             }
             // A thin box's k_N windows end where a vertex lies on the critical line, narrower
             // than any grid ([`critical_line_events`]): k_N there is at least the vertex's ratio.
-            let c = ImcPd::design(&self.plant.nominal, lambda_s).map(|d| Controller::imc_pd(&d));
+            let c = ImcPd::design(&self.plant.nominal(), lambda_s).map(|d| Controller::imc_pd(&d));
             let range = [lo, samples[samples.len() - 1].0.max(hi)];
             for (w, v) in c.map_or(Vec::new(), |c| critical_line_events(&self.plant, &c, range)) {
                 let v = value(w).max(v);
@@ -430,8 +429,10 @@ impl DesignSearch {
     /// l(0) = max |K/K0 - 1|, the box's gain spread: the w -> 0 limit of l(w) (L / L0 -> K / K0)
     /// and of |T0| l (|T0| -> 1).
     pub fn l_zero(&self) -> f64 {
-        let (n, b) = (&self.plant.nominal, &self.plant.param_box);
-        (b.k.hi / n.k - 1.0).abs().max((1.0 - b.k.lo / n.k).abs())
+        let (n, b) = (&self.plant.nominal(), &self.plant.param_box());
+        (b.k().hi() / n.k() - 1.0)
+            .abs()
+            .max((1.0 - b.k().lo() / n.k()).abs())
     }
 
     /// The w -> 0 limit of the test's quantity at `lambda_s`: l(0) for the disk test
@@ -449,13 +450,13 @@ impl DesignSearch {
     /// theta and tau intervals) is it the gain spread 1 - K-/K0; a box with theta and tau at
     /// their nominal tops (A = theta0) gives 0.
     pub fn low_frequency_limit(&self, test: RobustnessTest, lambda_s: f64) -> f64 {
-        let (n, b) = (&self.plant.nominal, &self.plant.param_box);
+        let (n, b) = (&self.plant.nominal(), &self.plant.param_box());
         match test {
             RobustnessTest::Disk => self.l_zero(),
             RobustnessTest::Cdt => {
-                let a = b.theta.hi + b.tau.hi - n.tau;
-                let leaves = (a - n.theta) / (lambda_s - n.theta + a);
-                (1.0 - b.k.lo / n.k).min(leaves).max(0.0)
+                let a = b.theta().hi() + b.tau().hi() - n.tau();
+                let leaves = (a - n.theta()) / (lambda_s - n.theta() + a);
+                (1.0 - b.k().lo() / n.k()).min(leaves).max(0.0)
             }
         }
     }
@@ -463,7 +464,7 @@ impl DesignSearch {
     /// Both verdicts at `lambda_s` ([`crate::analysis::verdict`]: from lambda_min of each test).
     pub fn verdicts(&self, lambda_s: f64) -> super::Verdicts {
         super::Verdicts::of(
-            &self.plant.nominal,
+            &self.plant.nominal(),
             lambda_s,
             &self.lambda_min(RobustnessTest::Disk),
             &self.lambda_min(RobustnessTest::Cdt),
@@ -531,7 +532,7 @@ impl DesignSearch {
     /// The disk test's failing band [lambda_1(w), lambda_2(w)] at w from l(w), None where no
     /// lambda fails there.
     fn disk_band(&self, omega_rad_s: f64, l_mult: f64) -> Option<(f64, f64)> {
-        let (s, c) = (omega_rad_s * self.plant.nominal.theta).sin_cos();
+        let (s, c) = (omega_rad_s * self.plant.nominal().theta()).sin_cos();
         // s^2 + l^2 - 1 = l^2 - c^2, factored: near the nominal's crossovers c is tiny and
         // 1 - s^2 would be lost to rounding, where a thin box's l is 1e-9.
         let c = c.abs();
@@ -580,7 +581,7 @@ impl DesignSearch {
         // width asin(l) / theta0), narrower than the grid for a thin box; and it is open at
         // the critical member's crossover, where -lambda_min (CDT) lies in V and so in the
         // disk. Both are sampled.
-        let theta0 = self.plant.nominal.theta;
+        let theta0 = self.plant.nominal().theta();
         if theta0 > 0.0 {
             for k in 0..3 {
                 let wk = (FRAC_PI_2 + TAU * k as f64) / theta0;
@@ -597,7 +598,7 @@ impl DesignSearch {
             samples.push((c.omega_rad_s, f(c.omega_rad_s)));
         }
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let limit = nominal_stability_limit(&self.plant.nominal);
+        let limit = nominal_stability_limit(&self.plant.nominal());
         // Above: lambda_2 <= (2 + M) / w.
         self.extend_above(&mut samples, 2.0 + self.gain_bound, limit, &f);
         // Below: while the first point still fails.
@@ -636,7 +637,7 @@ impl DesignSearch {
 
     /// lambda_min (CDT): the critical member's reach ([`stability_limit`]), exact for any box.
     fn search_cdt(&self) -> LambdaMin {
-        let limit = nominal_stability_limit(&self.plant.nominal);
+        let limit = nominal_stability_limit(&self.plant.nominal());
         match self.critical_member() {
             Some(c) => lambda_min_of(c.reach_s, c.omega_rad_s, limit),
             // No member has a phase crossover: every member is stable for every lambda.

@@ -57,7 +57,7 @@ impl Design {
     pub fn imc_pd(search: &DesignSearch, lambda_s: f64) -> Result<Self, AnalysisError> {
         let lambda_s = search.check_lambda(lambda_s)?;
         Ok(Self::ImcPd(ImcPd::design(
-            &search.plant().nominal,
+            &search.plant().nominal(),
             lambda_s,
         )?))
     }
@@ -79,7 +79,7 @@ impl Design {
     /// The knob lambda, where the design was built as an IMC-PD.
     pub fn lambda_s(&self) -> Option<f64> {
         match self {
-            Self::ImcPd(c) => Some(c.lambda_s),
+            Self::ImcPd(c) => Some(c.lambda_s()),
             Self::Free(_) => None,
         }
     }
@@ -90,14 +90,14 @@ impl Design {
             Self::ImcPd(c) => return Some(*c),
             Self::Free(c) => c,
         };
-        let n = &search.plant().nominal;
+        let n = &search.plant().nominal();
         if c.ki() != 0.0 || c.tf_s() != 0.0 || c.kp() <= 0.0 {
             return None;
         }
-        if (c.kd() / c.kp() - n.tau).abs() > IMC_TD_REL * n.tau {
+        if (c.kd() / c.kp() - n.tau()).abs() > IMC_TD_REL * n.tau() {
             return None;
         }
-        let lambda_s = search.check_lambda(1.0 / (c.kp() * n.k)).ok()?;
+        let lambda_s = search.check_lambda(1.0 / (c.kp() * n.k())).ok()?;
         ImcPd::design(n, lambda_s).ok()
     }
 
@@ -133,7 +133,7 @@ impl Design {
             return Err(AnalysisError::BadOmega(omega_rad_s));
         }
         match self.as_imc_pd(search) {
-            Some(c) => search.check_omega(c.lambda_s, omega_rad_s),
+            Some(c) => search.check_omega(c.lambda_s(), omega_rad_s),
             None => Ok(omega_rad_s),
         }
     }
@@ -144,7 +144,7 @@ impl Design {
             self.check_omega(search, w)?;
         }
         match self.as_imc_pd(search) {
-            Some(c) => Ok(CurveCache::new(search.plant(), grid.clone())?.curves(c.lambda_s)),
+            Some(c) => Ok(CurveCache::new(search.plant(), grid.clone())?.curves(c.lambda_s())),
             None => Ok(Curves {
                 lambda_s: f64::NAN,
                 points: controller_curves(search.plant(), &self.controller(), grid),
@@ -230,7 +230,7 @@ fn analyse_on(
 ) -> Result<(Analysis, Option<Curves>), AnalysisError> {
     let controller = design.controller();
     if let Some(imc) = design.as_imc_pd(search) {
-        let lambda_s = imc.lambda_s;
+        let lambda_s = imc.lambda_s();
         let (peaks, curves) = if with_curves {
             let curves = search.cache().curves(lambda_s);
             (search.peaks_of(&curves), Some(curves))
@@ -296,7 +296,7 @@ impl Analysis {
     pub fn margins(&self, search: &DesignSearch) -> Result<FamilyMargins, AnalysisError> {
         match &self.engine {
             Engine::Imc(c) => {
-                family_margins(search, NegativeReach::of(search).as_ref(), c.lambda_s)
+                family_margins(search, NegativeReach::of(search).as_ref(), c.lambda_s())
             }
             Engine::Free(a) => Ok(a.margins_in(search)),
         }
@@ -311,8 +311,8 @@ impl Analysis {
     ) -> Result<WorstMember, AnalysisError> {
         match &self.engine {
             Engine::Imc(c) => match omega_rad_s {
-                None => worst_at_peak(search, c.lambda_s, &self.peaks.cdt),
-                Some(_) => worst_member(search, c.lambda_s, omega_rad_s),
+                None => worst_at_peak(search, c.lambda_s(), &self.peaks.cdt),
+                Some(_) => worst_member(search, c.lambda_s(), omega_rad_s),
             },
             Engine::Free(a) => a.worst_member(search.plant(), omega_rad_s),
         }

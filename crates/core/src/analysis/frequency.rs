@@ -50,14 +50,14 @@ const CROSSOVERS_PER_VERTEX: usize = 3;
 /// The loop-gain bound M = (K+ / K0) max(1, tau0 / tau-): |L(jw, q; lambda)| <= M / (lambda w)
 /// for every member q of the box.
 pub fn loop_gain_bound(plant: &UncertainPlant) -> f64 {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    (b.k.hi / n.k) * (n.tau / b.tau.lo).max(1.0)
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    (b.k().hi() / n.k()) * (n.tau() / b.tau().lo()).max(1.0)
 }
 
 /// The slowest time scale of the loop at `lambda_s`: max(tau+, theta+, tau0, lambda).
 pub fn slowest_time_scale_s(plant: &UncertainPlant, lambda_s: f64) -> f64 {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    b.tau.hi.max(b.theta.hi).max(n.tau).max(lambda_s)
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    b.tau().hi().max(b.theta().hi()).max(n.tau()).max(lambda_s)
 }
 
 /// lambda may lie within this factor of the family's slowest time scale, either way.
@@ -81,11 +81,11 @@ pub const PAPER_TAU0_S: f64 = 0.2572;
 /// decade of its delay, so the paper's views stay as they are, and the views of a family with
 /// a 1 ms delay move two decades up in frequency, where its peaks are.
 pub fn display_scale(plant: &UncertainPlant) -> f64 {
-    let n = &plant.nominal;
-    let ratio = if n.theta > 0.0 {
-        PAPER_THETA0_S / n.theta
+    let n = &plant.nominal();
+    let ratio = if n.theta() > 0.0 {
+        PAPER_THETA0_S / n.theta()
     } else {
-        PAPER_TAU0_S / n.tau
+        PAPER_TAU0_S / n.tau()
     };
     let decades = ratio.log10().round();
     if decades.is_finite() {
@@ -163,21 +163,21 @@ pub fn log_points_below(from: f64, to: f64) -> impl Iterator<Item = f64> {
 /// The phase of L(jw, q) under the IMC-PD plus pi/2, negated and shifted by k turns:
 /// h_k(w) = w theta + atan(w tau) - atan(w tau0) - pi/2 - 2 pi k (zero at a crossover).
 fn crossover_residual(q: &PlantParams, tau0: f64, k: usize, w: f64) -> f64 {
-    w * q.theta + (w * q.tau).atan() - (w * tau0).atan() - FRAC_PI_2 - TAU * k as f64
+    w * q.theta() + (w * q.tau()).atan() - (w * tau0).atan() - FRAC_PI_2 - TAU * k as f64
 }
 
 /// The phase crossovers of one member under the IMC-PD (Td = `tau0`): the frequencies where
 /// arg L(jw, q) = -pi - 2 pi k, k = 0, 1, 2, ascending. Empty for theta = 0.
 pub fn phase_crossovers(q: &PlantParams, tau0: f64) -> Vec<f64> {
     let mut out = Vec::new();
-    if q.theta.is_nan() || q.theta <= 0.0 {
+    if q.theta().is_nan() || q.theta() <= 0.0 {
         return out;
     }
     for k in 0..CROSSOVERS_PER_VERTEX {
         // h_k < 0 below w (theta + tau) = pi/2 (atan x <= x) and > 0 above w theta =
         // pi + 2 pi (k + 1) (the atan terms differ by less than pi/2).
-        let lo = FRAC_PI_2 / (q.theta + q.tau) * 0.5;
-        let hi = (PI + TAU * (k as f64 + 1.0)) / q.theta * 2.0;
+        let lo = FRAC_PI_2 / (q.theta() + q.tau()) * 0.5;
+        let hi = (PI + TAU * (k as f64 + 1.0)) / q.theta() * 2.0;
         if !hi.is_finite() {
             // A delay so small (5e-324 s) that its crossovers lie beyond any float frequency.
             break;
@@ -204,14 +204,10 @@ pub fn phase_crossovers(q: &PlantParams, tau0: f64) -> Vec<f64> {
 /// The phase crossovers of the box's 8 vertices and of the nominal (see the module docs),
 /// ascending, without duplicates.
 pub fn box_crossovers(plant: &UncertainPlant) -> Vec<f64> {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let mut out = phase_crossovers(n, n.tau);
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.extend(phase_crossovers(&PlantParams::new(k, tau, theta), n.tau));
-            }
-        }
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let mut out = phase_crossovers(n, n.tau());
+    for q in b.vertices() {
+        out.extend(phase_crossovers(&q, n.tau()));
     }
     out.sort_by(f64::total_cmp);
     out.dedup();
@@ -226,7 +222,7 @@ mod tests {
     #[test]
     fn the_nominal_crossover_is_pi_over_two_theta0() {
         // tau = tau0: the phase is -pi/2 - w theta0, so the crossovers are (4k + 1) pi / (2 theta0).
-        let q = PlantParams::new(2.6, 0.25, 0.1);
+        let q = PlantParams::new(2.6, 0.25, 0.1).unwrap();
         let w = phase_crossovers(&q, 0.25);
         assert_eq!(w.len(), 3);
         for (k, w) in w.iter().enumerate() {
@@ -237,26 +233,26 @@ mod tests {
 
     #[test]
     fn crossovers_are_roots_of_the_phase() {
-        let q = PlantParams::new(2.9354, 0.0883, 0.1499);
+        let q = PlantParams::new(2.9354, 0.0883, 0.1499).unwrap();
         for w in phase_crossovers(&q, 0.2572) {
             let l = q.freq_response(w) * num_complex::Complex64::new(1.0, w * 0.2572);
             let turns = (l.arg() + PI).rem_euclid(TAU);
             assert!(turns.min(TAU - turns) < 1e-12, "arg at {w}: {}", l.arg());
         }
-        assert!(phase_crossovers(&PlantParams::new(1.0, 0.3, 0.0), 0.2).is_empty());
+        assert!(phase_crossovers(&PlantParams::new(1.0, 0.3, 0.0).unwrap(), 0.2).is_empty());
     }
 
     #[test]
     fn display_scale_is_one_for_the_paper_and_moves_by_decades() {
         let up = Family::table2().uncertain_plant();
         assert_eq!(display_scale(&up), 1.0);
-        let mut small = up;
-        small.nominal.theta /= 100.0;
-        assert_eq!(display_scale(&small), 100.0);
-        small.nominal.theta = 0.0;
-        assert_eq!(display_scale(&small), 1.0);
-        small.nominal.tau *= 1000.0;
-        assert_eq!(display_scale(&small), 1e-3);
+        let n = up.nominal();
+        let with = |tau: f64, theta: f64| {
+            UncertainPlant::new(PlantParams::new(n.k(), tau, theta).unwrap(), up.param_box())
+        };
+        assert_eq!(display_scale(&with(n.tau(), n.theta() / 100.0)), 100.0);
+        assert_eq!(display_scale(&with(n.tau(), 0.0)), 1.0);
+        assert_eq!(display_scale(&with(n.tau() * 1000.0, 0.0)), 1e-3);
     }
 
     #[test]

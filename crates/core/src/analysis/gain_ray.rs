@@ -170,10 +170,10 @@ pub struct GainRay {
 
 /// The slowest time scale of the family and the controller, and the fastest.
 fn time_scales(plant: &UncertainPlant, c: &Controller) -> (f64, f64) {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    let mut all = vec![b.tau.hi, b.tau.lo, n.tau];
-    if b.theta.hi > 0.0 {
-        all.push(b.theta.hi);
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    let mut all = vec![b.tau().hi(), b.tau().lo(), n.tau()];
+    if b.theta().hi() > 0.0 {
+        all.push(b.theta().hi());
     }
     all.extend(c.time_scales_s());
     let slow = all.iter().copied().fold(0.0, f64::max);
@@ -338,23 +338,23 @@ struct TracePoint {
 
 impl BoxTrace<'_> {
     fn at(&self, w: f64) -> TracePoint {
-        let b = &self.plant.param_box;
+        let b = &self.plant.param_box();
         TracePoint {
             w,
             psi: self.phase.psi(w),
-            t_lo: (w * b.tau.lo).atan(),
-            t_hi: (w * b.tau.hi).atan(),
+            t_lo: (w * b.tau().lo()).atan(),
+            t_hi: (w * b.tau().hi()).atan(),
         }
     }
 
     /// A(w): the residual of the vertex (tau-, theta-), the largest over the box.
     fn upper_at(&self, p: &TracePoint) -> f64 {
-        p.psi - p.t_lo - p.w * self.plant.param_box.theta.lo
+        p.psi - p.t_lo - p.w * self.plant.param_box().theta().lo()
     }
 
     /// B(w): the residual of the vertex (tau+, theta+), the smallest.
     fn lower_at(&self, p: &TracePoint) -> f64 {
-        p.psi - p.t_hi - p.w * self.plant.param_box.theta.hi
+        p.psi - p.t_hi - p.w * self.plant.param_box().theta().hi()
     }
 
     fn upper(&self, w: f64) -> f64 {
@@ -367,11 +367,11 @@ impl BoxTrace<'_> {
 
     /// The angles [alpha_a, alpha_b] of turn k at a point, None where it does not exist.
     fn angles_at(&self, k: i64, p: &TracePoint) -> Option<(f64, f64)> {
-        let b = &self.plant.param_box;
+        let b = &self.plant.param_box();
         let (w, t_lo, t_hi) = (p.w, p.t_lo, p.t_hi);
         let base = p.psi + TAU * k as f64;
-        let a = (base - w * b.theta.hi).max(t_lo);
-        let bb = (base - w * b.theta.lo).min(t_hi);
+        let a = (base - w * b.theta().hi()).max(t_lo);
+        let bb = (base - w * b.theta().lo()).min(t_hi);
         let tol = 1e-12 * (1.0 + base.abs());
         (a <= bb + tol).then_some((a.min(bb), bb.max(a.min(bb))))
     }
@@ -385,8 +385,8 @@ impl BoxTrace<'_> {
     fn interval_at(&self, k: i64, p: &TracePoint) -> Option<(f64, f64)> {
         let (a, bb) = self.angles_at(k, p)?;
         let g = plant_free_magnitude(self.c, p.w);
-        let b = &self.plant.param_box;
-        Some((b.k.lo * g * bb.cos(), b.k.hi * g * a.cos()))
+        let b = &self.plant.param_box();
+        Some((b.k().lo() * g * bb.cos(), b.k().hi() * g * a.cos()))
     }
 
     /// The reach interval (lo, hi) of turn k at w.
@@ -397,13 +397,13 @@ impl BoxTrace<'_> {
     /// The member reaching the interval's upper (`upper`) or lower end of turn k at w.
     fn member(&self, k: i64, w: f64, upper: bool) -> Option<PlantParams> {
         let (a, bb) = self.angles(k, w)?;
-        let b = &self.plant.param_box;
+        let b = &self.plant.param_box();
         let alpha = if upper { a } else { bb };
         let base = self.phase.psi(w) + TAU * k as f64;
-        Some(PlantParams::new(
-            if upper { b.k.hi } else { b.k.lo },
-            (alpha.tan() / w).clamp(b.tau.lo, b.tau.hi),
-            ((base - alpha) / w).clamp(b.theta.lo, b.theta.hi),
+        Some(b.member(
+            if upper { b.k().hi() } else { b.k().lo() },
+            alpha.tan() / w,
+            (base - alpha) / w,
         ))
     }
 }
@@ -419,20 +419,19 @@ fn turns(a: &[f64], b: &[f64]) -> std::ops::RangeInclusive<i64> {
 
 /// The ray analysis of `c1` over the box of `plant` (module docs).
 pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, AnalysisError> {
-    plant.nominal.validate()?;
     c1.check_loop(plant)?;
-    let (n, b) = (&plant.nominal, &plant.param_box);
+    let (n, b) = (&plant.nominal(), &plant.param_box());
     let phase = LoopPhase::new(c1);
     let (slow, fast) = time_scales(plant, c1);
     let w_lo = LOW_FACTOR / slow;
-    let delay_free = b.theta.hi.is_nan() || b.theta.hi <= 0.0;
+    let delay_free = b.theta().hi().is_nan() || b.theta().hi() <= 0.0;
     let w_df = HIGH_FACTOR / fast;
     if !(w_lo > 0.0 && w_lo.is_finite() && w_df.is_finite()) {
         return Err(AnalysisError::BadScales {
             decades: (slow / fast).log10(),
         });
     }
-    let h0 = |w: f64| phase.psi(w) - (w * n.tau).atan() - w * n.theta;
+    let h0 = |w: f64| phase.psi(w) - (w * n.tau()).atan() - w * n.theta();
     // Z(0+).
     let z0 = match (c1.ki(), c1.kp()) {
         (ki, _) if ki > 0.0 => {
@@ -447,9 +446,9 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
         _ => 0,
     };
     // The nominal's crossings, scanned until nothing above can change the stable gains.
-    let nominal_bound = |w: f64| n.k * c1.magnitude_bound(w) / (w * (w * n.tau).hypot(1.0));
-    let w_d = if n.theta > 0.0 {
-        phase.slope_below_from(n.theta).max(w_lo)
+    let nominal_bound = |w: f64| n.k() * c1.magnitude_bound(w) / (w * (w * n.tau()).hypot(1.0));
+    let w_d = if n.theta() > 0.0 {
+        phase.slope_below_from(n.theta()).max(w_lo)
     } else {
         w_df
     };
@@ -501,7 +500,8 @@ pub fn gain_ray(plant: &UncertainPlant, c1: &Controller) -> Result<GainRay, Anal
         c: c1,
         phase: &phase,
     };
-    let box_bound = |w: f64| b.k.hi * c1.magnitude_bound(w) / (w * (w * b.tau.lo).hypot(1.0));
+    let box_bound =
+        |w: f64| b.k().hi() * c1.magnitude_bound(w) / (w * (w * b.tau().lo()).hypot(1.0));
     let w_top = match g_top {
         Some(g) if g <= 0.0 => w_lo * 10.0,
         Some(g) if !delay_free => bound_inverse(box_bound, 1.0 / g, w_lo).max(w_lo * 10.0),
@@ -653,7 +653,7 @@ pub fn member_crossings(
     from: f64,
     to: f64,
 ) -> Vec<NominalCrossing> {
-    let h = |w: f64| phase.psi(w) - (w * q.tau).atan() - w * q.theta;
+    let h = |w: f64| phase.psi(w) - (w * q.tau()).atan() - w * q.theta();
     let mut out = Vec::new();
     let grid = refine_points(&log_grid(from, to, POINTS_PER_DECADE), h, |&v| [v]);
     for pair in grid.windows(2) {
@@ -665,7 +665,7 @@ pub fn member_crossings(
                 continue;
             }
             let w = root(|w| h(w) + shift, wa, wb, fa, Midpoint::Geometric);
-            let reach = q.k * plant_free_magnitude(c1, w) / (w * q.tau).hypot(1.0);
+            let reach = q.k() * plant_free_magnitude(c1, w) / (w * q.tau()).hypot(1.0);
             if reach > 0.0 && reach.is_finite() {
                 out.push(NominalCrossing {
                     omega_rad_s: w,
@@ -814,7 +814,7 @@ pub fn member_reaching(
         |w| trace.at(w),
         |p| [trace.upper_at(p), trace.lower_at(p)],
     );
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let mut best: Option<(f64, f64, i64)> = None;
     for &(w, p, [upper, lower]) in &grid {
         for k in turns(&[upper], &[lower]) {
@@ -834,17 +834,10 @@ pub fn member_reaching(
     let (a, bb) = trace.angles(k, w)?;
     let g = plant_free_magnitude(c1, w);
     // x = K g cos(alpha): K in [K-, K+], alpha in [a, bb].
-    let mid_k = (b.k.lo * b.k.hi).sqrt();
+    let mid_k = (b.k().lo() * b.k().hi()).sqrt();
     let cos_alpha = (x / (mid_k * g)).clamp(bb.cos(), a.cos());
     let alpha = cos_alpha.acos().clamp(a, bb);
-    let k_gain = (x / (g * alpha.cos())).clamp(b.k.lo, b.k.hi);
+    let k_gain = (x / (g * alpha.cos())).clamp(b.k().lo(), b.k().hi());
     let base = phase.psi(w) + TAU * k as f64;
-    Some((
-        w,
-        PlantParams::new(
-            k_gain,
-            (alpha.tan() / w).clamp(b.tau.lo, b.tau.hi),
-            ((base - alpha) / w).clamp(b.theta.lo, b.theta.hi),
-        ),
-    ))
+    Some((w, b.member(k_gain, alpha.tan() / w, (base - alpha) / w)))
 }

@@ -203,20 +203,11 @@ impl NegativeReach {
 
 /// The 8 vertices of the box.
 fn vertices(plant: &crate::model::UncertainPlant) -> Vec<PlantParams> {
-    let b = &plant.param_box;
-    let mut out = Vec::with_capacity(8);
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
-            }
-        }
-    }
-    out
+    plant.param_box().vertices().to_vec()
 }
 
 fn unit(search: &DesignSearch) -> Result<ImcPd, AnalysisError> {
-    Ok(ImcPd::design(&search.plant().nominal, 1.0)?)
+    Ok(ImcPd::design(&search.plant().nominal(), 1.0)?)
 }
 
 /// One quantity at one frequency (frame of lambda = 1) and the edge and fraction attaining it.
@@ -420,7 +411,7 @@ fn pm_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
         return (0.0, None);
     }
     let w = vs.omega_rad_s;
-    let tau0 = vs.nominal().tau;
+    let tau0 = vs.nominal().tau();
     let mut best = (f64::INFINITY, None);
     for (i, e) in vs.edges.iter().enumerate() {
         for s in unit_circle_fractions(&e.shape, lambda_s) {
@@ -437,7 +428,7 @@ fn pm_at(vs: &ValueSet, lambda_s: f64, maybe_inside: bool) -> Attained {
 /// The continuous phase of L(jw, q) under the IMC-PD with Td = `tau0`, rad.
 pub(crate) fn unwrapped_phase(q: &PlantParams, tau0: f64, omega_rad_s: f64) -> f64 {
     let w = omega_rad_s;
-    -FRAC_PI_2 - (w * q.tau).atan() + (w * tau0).atan() - w * q.theta
+    -FRAC_PI_2 - (w * q.tau()).atan() + (w * tau0).atan() - w * q.theta()
 }
 
 /// What the frame's disk (centre L0, radius |L0| l, which holds V) says cheaply: whether -lambda
@@ -528,7 +519,7 @@ pub fn family_margins(
 ) -> Result<FamilyMargins, AnalysisError> {
     let lambda_s = search.check_lambda(lambda_s)?;
     let plant = search.plant();
-    let nominal_stable = super::nominal_stable(&plant.nominal, lambda_s);
+    let nominal_stable = super::nominal_stable(&plant.nominal(), lambda_s);
     if !nominal_stable {
         let null = FamilyMargin::null(MarginReason::NominalUnstable);
         return Ok(FamilyMargins {
@@ -664,12 +655,12 @@ pub fn family_margins(
     };
     // The vertices' own gain crossovers, exact (a thin box, one member, meets the unit circle
     // only there).
-    let controller = ImcPd::design(&plant.nominal, lambda_s)?;
+    let controller = ImcPd::design(&plant.nominal(), lambda_s)?;
     let vertices: Vec<(f64, f64, PlantParams)> = vertices(plant)
         .into_iter()
         .filter_map(|q| {
             let w = gain_crossover_rad_s(&q, &controller)?;
-            Some((w, PI + unwrapped_phase(&q, plant.nominal.tau, w), q))
+            Some((w, PI + unwrapped_phase(&q, plant.nominal().tau(), w), q))
         })
         .collect();
     let none = FamilyMargin::null(MarginReason::NoGainCrossover);

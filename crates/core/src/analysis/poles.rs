@@ -72,7 +72,7 @@ fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
 
 impl Characteristic {
     pub fn new(c: &Controller, q: &PlantParams) -> Self {
-        let lag = poly_mul(&[1.0, q.tau], &[1.0, c.tf_s()]);
+        let lag = poly_mul(&[1.0, q.tau()], &[1.0, c.tf_s()]);
         let (d, m) = if c.ki() != 0.0 {
             let [n0, n1, n2] = c.numerator();
             (poly_mul(&[0.0, 0.0, 1.0], &lag), vec![n0, n1, n2])
@@ -91,8 +91,8 @@ impl Characteristic {
         Self {
             d,
             m,
-            k: q.k,
-            theta_s: q.theta,
+            k: q.k(),
+            theta_s: q.theta(),
         }
     }
 
@@ -255,7 +255,7 @@ pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]
         .filter(|w| w.is_finite() && **w > 0.0)
         .map(|&w| Complex64::new(0.0, w))
         .collect();
-    starts.extend([0.0, -1.0 / q.tau, 1e-3].map(|x| Complex64::new(x, 0.0)));
+    starts.extend([0.0, -1.0 / q.tau(), 1e-3].map(|x| Complex64::new(x, 0.0)));
     let mut found = ch.best_root(&starts);
     let right_of = |p: Complex64| p.re + 1e-7 * (1.0 + p.norm());
     if let Some(p) = found
@@ -310,7 +310,7 @@ pub fn rightmost_pole(c: &Controller, q: &PlantParams, omega_hints_rad_s: &[f64]
 /// ([`phase_crossovers`]), `omega_hint_rad_s` (e.g. where its Nyquist curve meets the critical
 /// point) and its gain crossover ([`gain_crossover_rad_s`]), in that order.
 pub fn imc_pd_hints(q: &PlantParams, c: &ImcPd, omega_hint_rad_s: Option<f64>) -> Vec<f64> {
-    let mut hints = phase_crossovers(q, c.td_s);
+    let mut hints = phase_crossovers(q, c.td_s());
     hints.extend(omega_hint_rad_s);
     hints.extend(gain_crossover_rad_s(q, c));
     hints
@@ -319,10 +319,10 @@ pub fn imc_pd_hints(q: &PlantParams, c: &ImcPd, omega_hint_rad_s: Option<f64>) -
 /// The member's gain crossover under the IMC-PD: the frequency where |L(jw, q)| = 1 (|L|
 /// decreases in w for this loop), if it lies in [1e-12, 1e12] rad/s.
 pub fn gain_crossover_rad_s(q: &PlantParams, c: &ImcPd) -> Option<f64> {
-    let gain = c.kc * q.k;
+    let gain = c.kc() * q.k();
     let mag = |w: f64| {
         let s = Complex64::new(0.0, w);
-        (gain * (1.0 + c.td_s * s) / (s * (q.tau * s + 1.0))).norm()
+        (gain * (1.0 + c.td_s() * s) / (s * (q.tau() * s + 1.0))).norm()
     };
     let (lo, hi) = (1e-12, 1e12);
     if !(mag(lo) > 1.0 && mag(hi) < 1.0) {
@@ -344,13 +344,13 @@ mod tests {
 
     #[test]
     fn a_delay_free_member_has_the_quadratics_roots() {
-        let q = PlantParams::new(2.6, 0.25, 0.0);
+        let q = PlantParams::new(2.6, 0.25, 0.0).unwrap();
         let c = ImcPd::design(&q, 0.2).unwrap();
         // tau0 = tau: L = Kc K / s, one pole at -Kc K (the other cancels at -1/tau).
         let p = rightmost_pole(&Controller::imc_pd(&c), &q, &imc_pd_hints(&q, &c, None));
         assert!(p.verified);
         assert!(
-            (p.pole.re + 1.0 / 0.25).abs() < 1e-9 || (p.pole.re + c.kc * q.k).abs() < 1e-9,
+            (p.pole.re + 1.0 / 0.25).abs() < 1e-9 || (p.pole.re + c.kc() * q.k()).abs() < 1e-9,
             "{p:?}"
         );
     }
@@ -359,7 +359,7 @@ mod tests {
     fn the_argument_principle_counts_a_known_pair() {
         // A delay-free case with complex poles: tau s^2 + s + k = 0, roots -1/(2 tau) +- j...
         let c = Controller::pd(4.0, 0.0, 0.0).unwrap();
-        let ch = Characteristic::new(&c, &PlantParams::new(1.0, 1.0, 0.0));
+        let ch = Characteristic::new(&c, &PlantParams::new(1.0, 1.0, 0.0).unwrap());
         assert_eq!(zeros_right_of(&ch, -0.6), Some(2));
         assert_eq!(zeros_right_of(&ch, -0.4), Some(0));
     }

@@ -62,15 +62,15 @@ const MAX_TAU_SAMPLES: usize = 400;
 /// The first phase crossover of `q` under the IMC-PD with Td = `tau0` (the unique root of
 /// h(w) = w theta + atan(w tau) - atan(w tau0) - pi/2), None for theta = 0.
 pub fn first_crossover_rad_s(q: &PlantParams, tau0: f64) -> Option<f64> {
-    if q.theta.is_nan() || q.theta <= 0.0 || !q.theta.is_finite() {
+    if q.theta().is_nan() || q.theta() <= 0.0 || !q.theta().is_finite() {
         return None;
     }
-    let h = |w: f64| w * q.theta + (w * q.tau).atan() - (w * tau0).atan() - FRAC_PI_2;
+    let h = |w: f64| w * q.theta() + (w * q.tau()).atan() - (w * tau0).atan() - FRAC_PI_2;
     // h < 0 where w (theta + tau) <= pi/2 (atan x <= x), h > 0 where w theta >= pi (the atan
     // terms differ by less than pi/2); the root is unique (module docs), so plain bisection in
     // log w converges to it.
-    let lo = FRAC_PI_2 / (q.theta + q.tau);
-    let hi = PI / q.theta;
+    let lo = FRAC_PI_2 / (q.theta() + q.tau());
+    let hi = PI / q.theta();
     if !(lo > 0.0 && hi.is_finite()) {
         return None;
     }
@@ -91,7 +91,7 @@ pub fn first_crossover_rad_s(q: &PlantParams, tau0: f64) -> Option<f64> {
 /// without overflow for large w tau.
 pub fn unit_loop_magnitude(q: &PlantParams, k0: f64, tau0: f64, omega_rad_s: f64) -> f64 {
     let w = omega_rad_s;
-    (q.k / k0) * (w * tau0).hypot(1.0) / (w * (w * q.tau).hypot(1.0))
+    (q.k() / k0) * (w * tau0).hypot(1.0) / (w * (w * q.tau()).hypot(1.0))
 }
 
 /// The member's first crossover and its reach, None without a crossover.
@@ -107,13 +107,13 @@ pub fn crossover_of(q: &PlantParams, k0: f64, tau0: f64) -> Option<Crossover> {
 /// The member of the box with the largest first-crossover reach: lambda_min of the exact
 /// (critical direction) test is its reach. None for a delay-free box.
 pub fn critical_member(plant: &UncertainPlant) -> Option<Crossover> {
-    let (n, b) = (&plant.nominal, &plant.param_box);
-    if b.theta.hi.is_nan() || b.theta.hi <= 0.0 {
+    let (n, b) = (&plant.nominal(), &plant.param_box());
+    if b.theta().hi().is_nan() || b.theta().hi() <= 0.0 {
         return None;
     }
-    let member = |tau: f64| PlantParams::new(b.k.hi, tau.clamp(b.tau.lo, b.tau.hi), b.theta.hi);
-    let reach = |tau: f64| crossover_of(&member(tau), n.k, n.tau).map_or(0.0, |c| c.reach_s);
-    let (lo, hi) = (b.tau.lo, b.tau.hi);
+    let member = |tau: f64| b.member(b.k().hi(), tau, b.theta().hi());
+    let reach = |tau: f64| crossover_of(&member(tau), n.k(), n.tau()).map_or(0.0, |c| c.reach_s);
+    let (lo, hi) = (b.tau().lo(), b.tau().hi());
     let best_tau = if hi > lo {
         let decades = (hi / lo).log10();
         let count = ((decades * TAU_SAMPLES_PER_DECADE).ceil() as usize)
@@ -126,25 +126,25 @@ pub fn critical_member(plant: &UncertainPlant) -> Option<Crossover> {
     } else {
         lo
     };
-    crossover_of(&member(best_tau), n.k, n.tau)
+    crossover_of(&member(best_tau), n.k(), n.tau())
 }
 
 /// The event at `lambda_s`: a member on the segment from the nominal to `critical` whose first
 /// crossover reach is `lambda_s` (so L(j w_0, q; lambda) = -1). None unless `lambda_s` lies
 /// between the nominal's reach 2 theta0 / pi and the critical member's.
 pub fn event_at(plant: &UncertainPlant, critical: &Crossover, lambda_s: f64) -> Option<Crossover> {
-    let n = &plant.nominal;
+    let n = &plant.nominal();
     let q0 = n;
     let q1 = critical.plant;
     let along = |t: f64| {
-        let b = &plant.param_box;
-        PlantParams::new(
-            (q0.k + t * (q1.k - q0.k)).clamp(b.k.lo, b.k.hi),
-            (q0.tau + t * (q1.tau - q0.tau)).clamp(b.tau.lo, b.tau.hi),
-            (q0.theta + t * (q1.theta - q0.theta)).clamp(b.theta.lo, b.theta.hi),
+        let b = &plant.param_box();
+        b.member(
+            q0.k() + t * (q1.k() - q0.k()),
+            q0.tau() + t * (q1.tau() - q0.tau()),
+            q0.theta() + t * (q1.theta() - q0.theta()),
         )
     };
-    let reach = |t: f64| crossover_of(&along(t), n.k, n.tau).map_or(0.0, |c| c.reach_s);
+    let reach = |t: f64| crossover_of(&along(t), n.k(), n.tau()).map_or(0.0, |c| c.reach_s);
     let (r_lo, r_hi) = (reach(0.0), critical.reach_s);
     if !(lambda_s >= r_lo && lambda_s <= r_hi) {
         return None;
@@ -156,5 +156,5 @@ pub fn event_at(plant: &UncertainPlant, critical: &Crossover, lambda_s: f64) -> 
         crate::numerics::bisection::to_machine_precision,
         |t| reach(t) < lambda_s,
     );
-    crossover_of(&along(hi), n.k, n.tau)
+    crossover_of(&along(hi), n.k(), n.tau())
 }

@@ -61,21 +61,28 @@ impl EdgeId {
     /// sits at both bounds and is named by its lower one (the value set's first of the two).
     pub fn of_member(b: &crate::model::ParamBox, q: &PlantParams) -> (Option<EdgeId>, PlantParams) {
         let at = |v: f64, iv: crate::model::Interval| {
-            let tol =
-                (AT_BOUND_REL * iv.width()).max(8.0 * f64::EPSILON * iv.lo.abs().max(iv.hi.abs()));
-            if (v - iv.lo).abs() <= tol {
+            let tol = (AT_BOUND_REL * iv.width())
+                .max(8.0 * f64::EPSILON * iv.lo().abs().max(iv.hi().abs()));
+            if (v - iv.lo()).abs() <= tol {
                 Some(Bound::Lo)
-            } else if (v - iv.hi).abs() <= tol {
+            } else if (v - iv.hi()).abs() <= tol {
                 Some(Bound::Hi)
             } else {
                 None
             }
         };
-        if [b.k, b.tau, b.theta].iter().all(|iv| iv.width() == 0.0) {
+        if [b.k(), b.tau(), b.theta()]
+            .iter()
+            .all(|iv| iv.width() == 0.0)
+        {
             // A point box has no edge.
             return (None, *q);
         }
-        let (k, tau, theta) = (at(q.k, b.k), at(q.tau, b.tau), at(q.theta, b.theta));
+        let (k, tau, theta) = (
+            at(q.k(), b.k()),
+            at(q.tau(), b.tau()),
+            at(q.theta(), b.theta()),
+        );
         let id = match (k, tau, theta) {
             (_, Some(bt), Some(bth)) => EdgeId {
                 varying: Param::K,
@@ -93,13 +100,15 @@ impl EdgeId {
         };
         // Every parameter at a bound is put there (a vertex's three).
         let snap = |v: f64, at: Option<Bound>, iv: crate::model::Interval| {
-            at.map_or(v, |bound| bound.pick(iv.lo, iv.hi))
+            at.map_or(v, |bound| bound.pick(iv.lo(), iv.hi()))
         };
+        // Each value is the member's own or an end of the box: a valid parameter.
         let on = PlantParams::new(
-            snap(q.k, k, b.k),
-            snap(q.tau, tau, b.tau),
-            snap(q.theta, theta, b.theta),
-        );
+            snap(q.k(), k, b.k()),
+            snap(q.tau(), tau, b.tau()),
+            snap(q.theta(), theta, b.theta()),
+        )
+        .expect("a member's values and the box's ends are valid parameters");
         (Some(id), on)
     }
 
@@ -195,16 +204,16 @@ impl ValueSet {
     }
 
     fn from_g(plant: &UncertainPlant, g: Complex64, w: f64) -> Self {
-        let q = &plant.param_box;
-        let n = &plant.nominal;
+        let q = &plant.param_box();
+        let n = &plant.nominal();
         let jw = Complex64::new(0.0, w);
-        let l0 = n.k * Complex64::from_polar(1.0, -w * n.theta) * g / (1.0 + jw * n.tau);
+        let l0 = n.k() * Complex64::from_polar(1.0, -w * n.theta()) * g / (1.0 + jw * n.tau());
         let mut edges = Vec::with_capacity(12);
         // K-edges: segments on rays.
         for bt in Bound::BOTH {
             for bth in Bound::BOTH {
-                let tau = bt.pick(q.tau.lo, q.tau.hi);
-                let theta = bth.pick(q.theta.lo, q.theta.hi);
+                let tau = bt.pick(q.tau().lo(), q.tau().hi());
+                let theta = bth.pick(q.theta().lo(), q.theta().hi());
                 let unit = Complex64::from_polar(1.0, -w * theta) * g / (1.0 + jw * tau);
                 edges.push(EdgeImage {
                     id: EdgeId {
@@ -213,18 +222,18 @@ impl ValueSet {
                     },
                     kind: PrimitiveKind::SegmentOnRay,
                     shape: Shape::Segment {
-                        a: unit * q.k.lo,
-                        b: unit * q.k.hi,
+                        a: unit * q.k().lo(),
+                        b: unit * q.k().hi(),
                     },
-                    param_range: q.k.bounds(),
+                    param_range: q.k().bounds(),
                 });
             }
         }
         // theta-edges: arcs about the origin, clockwise as theta grows.
         for bk in Bound::BOTH {
             for bt in Bound::BOTH {
-                let k = bk.pick(q.k.lo, q.k.hi);
-                let tau = bt.pick(q.tau.lo, q.tau.hi);
+                let k = bk.pick(q.k().lo(), q.k().hi());
+                let tau = bt.pick(q.tau().lo(), q.tau().hi());
                 let base = k * g / (1.0 + jw * tau);
                 edges.push(EdgeImage {
                     id: EdgeId {
@@ -235,20 +244,20 @@ impl ValueSet {
                     shape: Shape::Arc {
                         center: Complex64::new(0.0, 0.0),
                         radius: base.modulus(),
-                        start_rad: base.arg() - w * q.theta.lo,
-                        sweep_rad: -w * q.theta.width(),
+                        start_rad: base.arg() - w * q.theta().lo(),
+                        sweep_rad: -w * q.theta().width(),
                     },
-                    param_range: q.theta.bounds(),
+                    param_range: q.theta().bounds(),
                 });
             }
         }
         // tau-edges: arcs of the circle through the origin with centre h/2.
         for bk in Bound::BOTH {
             for bth in Bound::BOTH {
-                let k = bk.pick(q.k.lo, q.k.hi);
-                let theta = bth.pick(q.theta.lo, q.theta.hi);
+                let k = bk.pick(q.k().lo(), q.k().hi());
+                let theta = bth.pick(q.theta().lo(), q.theta().hi());
                 let h = k * Complex64::from_polar(1.0, -w * theta) * g;
-                let (a_lo, a_hi) = ((w * q.tau.lo).atan(), (w * q.tau.hi).atan());
+                let (a_lo, a_hi) = ((w * q.tau().lo()).atan(), (w * q.tau().hi()).atan());
                 edges.push(EdgeImage {
                     id: EdgeId {
                         varying: Param::Tau,
@@ -261,7 +270,7 @@ impl ValueSet {
                         start_rad: h.arg() - 2.0 * a_lo,
                         sweep_rad: -2.0 * (a_hi - a_lo),
                     },
-                    param_range: q.tau.bounds(),
+                    param_range: q.tau().bounds(),
                 });
             }
         }
@@ -281,13 +290,13 @@ impl ValueSet {
     }
 
     /// The nominal plant of the family this value set belongs to.
-    pub fn nominal(&self) -> &PlantParams {
-        &self.plant.nominal
+    pub fn nominal(&self) -> PlantParams {
+        self.plant.nominal()
     }
 
     /// The uncertainty box this value set is the image of.
-    pub fn param_box(&self) -> &crate::model::ParamBox {
-        &self.plant.param_box
+    pub fn param_box(&self) -> crate::model::ParamBox {
+        self.plant.param_box()
     }
 
     /// A box of the Nyquist plane that contains the value set: the extent of L0 and of every
@@ -318,28 +327,22 @@ impl ValueSet {
     /// The box point that edge `i` maps to where its varying parameter is `value`: the two
     /// other parameters sit at the edge's bounds.
     pub fn edge_member(&self, i: usize, value: f64) -> PlantParams {
-        let q = &self.plant.param_box;
+        let q = &self.plant.param_box();
         let id = self.edges[i].id;
-        let mut p = PlantParams::new(q.k.lo, q.tau.lo, q.theta.lo);
-        let mut set = |param: Param, v: f64| match param {
-            Param::K => p.k = v,
-            Param::Tau => p.tau = v,
-            Param::Theta => p.theta = v,
-        };
-        let interval = |param: Param| match param {
-            Param::K => q.k,
-            Param::Tau => q.tau,
-            Param::Theta => q.theta,
+        let mut p = [q.k().lo(), q.tau().lo(), q.theta().lo()];
+        let index = |param: Param| match param {
+            Param::K => 0,
+            Param::Tau => 1,
+            Param::Theta => 2,
         };
         for (param, bound) in id.fixed {
-            let iv = interval(param);
-            set(param, bound.pick(iv.lo, iv.hi));
+            let iv = q.get(param);
+            p[index(param)] = bound.pick(iv.lo(), iv.hi());
         }
         // The varying value comes from a point of the image (a root, an angle): kept inside
-        // the box, where rounding could put it an ulp or two outside.
-        let iv = interval(id.varying);
-        set(id.varying, value.clamp(iv.lo, iv.hi));
-        p
+        // the box ([`ParamBox::member`]), where rounding could put it an ulp or two outside.
+        p[index(id.varying)] = value;
+        q.member(p[0], p[1], p[2])
     }
 
     /// The box point at fraction `s` of edge image `i`.
@@ -350,7 +353,8 @@ impl ValueSet {
     /// The loop value L(jw, q) of one parameter vector.
     pub fn point(&self, q: &PlantParams) -> Complex64 {
         let w = self.omega_rad_s;
-        q.k * Complex64::from_polar(1.0, -w * q.theta) * self.g / Complex64::new(1.0, w * q.tau)
+        q.k() * Complex64::from_polar(1.0, -w * q.theta()) * self.g
+            / Complex64::new(1.0, w * q.tau())
     }
 
     /// The smallest multiplicative bound l(w) = max over V of |L - L0| / |L0| (Section
@@ -410,8 +414,12 @@ impl ValueSet {
 
     /// The identity bound of l(w): (K+ / K0) |1 + jw tau0| / |1 + jw tau-| + 1.
     fn l_cap(&self) -> f64 {
-        let (n, b, w) = (&self.plant.nominal, &self.plant.param_box, self.omega_rad_s);
-        b.k.hi / n.k * (w * n.tau).hypot(1.0) / (w * b.tau.lo).hypot(1.0) + 1.0
+        let (n, b, w) = (
+            &self.plant.nominal(),
+            &self.plant.param_box(),
+            self.omega_rad_s,
+        );
+        b.k().hi() / n.k() * (w * n.tau()).hypot(1.0) / (w * b.tau().lo()).hypot(1.0) + 1.0
     }
 
     /// The largest alpha >= 0 with `from + alpha dir` in V, where the half-line starts in V:
@@ -444,7 +452,7 @@ impl ValueSet {
     /// monotone in tau, so the tau interval allowed by K is found in closed form and the angle
     /// it sweeps is compared with the theta interval on the circle.
     pub fn contains(&self, z: Complex64) -> bool {
-        let q = &self.plant.param_box;
+        let q = &self.plant.param_box();
         let w = self.omega_rad_s;
         let zr = z / self.g; // = r / (1 + j w tau)
         let m = zr.modulus();
@@ -460,8 +468,8 @@ impl ValueSet {
                 (ratio * ratio - 1.0).sqrt()
             }
         };
-        let xa = (w * q.tau.lo).max(x_of(q.k.lo).max(0.0));
-        let xb = (w * q.tau.hi).min(x_of(q.k.hi));
+        let xa = (w * q.tau().lo()).max(x_of(q.k().lo()).max(0.0));
+        let xb = (w * q.tau().hi()).min(x_of(q.k().hi()));
         let tol = 1e-12 * (1.0 + xb.abs());
         if xb < xa - tol {
             return false;
@@ -469,7 +477,7 @@ impl ValueSet {
         // arg r = arg zr + atan(w tau), increasing in tau: -arg r sweeps [-A(xb), -A(xa)].
         let lo_angle = -(zr.arg() + xb.atan());
         let width = (xb.atan() - xa.atan()).max(0.0);
-        arcs_overlap(lo_angle, width, w * q.theta.lo, w * q.theta.width())
+        arcs_overlap(lo_angle, width, w * q.theta().lo(), w * q.theta().width())
     }
 }
 
@@ -504,24 +512,25 @@ mod tests {
     #[test]
     fn the_bounding_box_holds_every_member_and_the_loop_factor_rebuilds_them() {
         let up = Family::table2().uncertain_plant();
-        let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+        let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
         for w in [0.5, 5.0, 13.0, 120.0] {
             let vs = ValueSet::new(&up, &c, w);
             let (lo, hi) = vs.bounding_box(48, 0.01);
-            let b = &up.param_box;
+            let b = &up.param_box();
             let g = vs.loop_factor();
             for i in 0..=6 {
                 for j in 0..=6 {
                     for k in 0..=6 {
                         let s = |iv: &crate::model::Interval, n: usize| {
-                            iv.lo + iv.width() * n as f64 / 6.0
+                            iv.lo() + iv.width() * n as f64 / 6.0
                         };
-                        let q = PlantParams::new(s(&b.k, i), s(&b.tau, j), s(&b.theta, k));
+                        let q = PlantParams::new(s(&b.k(), i), s(&b.tau(), j), s(&b.theta(), k))
+                            .unwrap();
                         let z = crate::model::loop_response(&q, &c, w);
                         assert!(z.re >= lo.re && z.re <= hi.re && z.im >= lo.im && z.im <= hi.im);
                         // L = K e^{-j w theta} G / (1 + j w tau).
-                        let again = q.k * Complex64::from_polar(1.0, -w * q.theta) * g
-                            / Complex64::new(1.0, w * q.tau);
+                        let again = q.k() * Complex64::from_polar(1.0, -w * q.theta()) * g
+                            / Complex64::new(1.0, w * q.tau());
                         assert!((again - z).modulus() <= 1e-12 * z.modulus());
                     }
                 }
@@ -532,7 +541,7 @@ mod tests {
     #[test]
     fn the_exact_distance_to_an_edge_matches_a_dense_polyline() {
         let up = Family::table2().uncertain_plant();
-        let c = ImcPd::design(&up.nominal, 0.265).unwrap();
+        let c = ImcPd::design(&up.nominal(), 0.265).unwrap();
         for w in [5.0, 120.0] {
             let vs = ValueSet::new(&up, &c, w);
             let (lo, hi) = vs.bounding_box(48, 0.5);

@@ -89,7 +89,7 @@ mod tests {
 
     #[test]
     fn below_the_nominal_limit_no_test_passes() {
-        let n = PlantParams::new(2.6, 0.25, 0.1);
+        let n = PlantParams::new(2.6, 0.25, 0.1).unwrap();
         // 2 theta0 / pi = 0.0637
         let at = |m: f64| LambdaMin::Frequency {
             lambda_s: m,
@@ -103,7 +103,7 @@ mod tests {
             reason: super::super::design::NoLambdaReason::GainSpread { l_zero: 1.2 },
         };
         assert_eq!(Verdict::of(&n, 100.0, &none), Verdict::NotRobust);
-        let free = PlantParams::new(2.6, 0.25, 0.0);
+        let free = PlantParams::new(2.6, 0.25, 0.0).unwrap();
         let limit = LambdaMin::NominalLimit { lambda_s: 0.0 };
         assert_eq!(Verdict::of(&free, 1e-9, &limit), Verdict::Robust);
     }

@@ -62,7 +62,7 @@ pub fn worst_member(
 ) -> Result<WorstMember, AnalysisError> {
     let lambda_s = search.check_lambda(lambda_s)?;
     let plant = search.plant();
-    let controller = ImcPd::design(&plant.nominal, lambda_s)?;
+    let controller = ImcPd::design(&plant.nominal(), lambda_s)?;
     let w = match omega_rad_s {
         Some(w) if w.is_finite() && w > 0.0 => search.check_omega(lambda_s, w)?,
         Some(w) => return Err(AnalysisError::BadOmega(w)),
@@ -85,13 +85,13 @@ pub(crate) fn cpr_member(vs: &ValueSet, cpr: &Cpr) -> (Option<EdgeId>, PlantPara
     match (cpr.edge, cpr.param_value) {
         (Some(i), Some(v)) => {
             let on_edge = vs.edge_member(i, v);
-            match EdgeId::of_member(vs.param_box(), &on_edge) {
+            match EdgeId::of_member(&vs.param_box(), &on_edge) {
                 (Some(e), q) => (Some(e), q),
                 // A point box: the value set's own edge.
                 (None, q) => (Some(vs.edges[i].id), q),
             }
         }
-        _ => (None, *vs.nominal()),
+        _ => (None, vs.nominal()),
     }
 }
 
@@ -103,7 +103,7 @@ pub fn worst_at_peak(
     peak: &Peak,
 ) -> Result<WorstMember, AnalysisError> {
     let lambda_s = search.check_lambda(lambda_s)?;
-    let controller = ImcPd::design(&search.plant().nominal, lambda_s)?;
+    let controller = ImcPd::design(&search.plant().nominal(), lambda_s)?;
     // At the w -> 0 limit: the lowest frequency examined.
     let w = if peak.omega_rad_s > 0.0 {
         peak.omega_rad_s
@@ -133,7 +133,7 @@ fn worst_at(
         pole,
     );
     if at_peak
-        && search.verdicts(controller.lambda_s).cdt == super::Verdict::NotRobust
+        && search.verdicts(controller.lambda_s()).cdt == super::Verdict::NotRobust
         && let Some(critical) = critical_member(search, controller)
     {
         worst = critical;
@@ -192,7 +192,7 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
     let c = search.critical_member()?;
     let plant = search.plant();
     // K+ and theta+: on a tau-edge, or at a vertex.
-    let (edge, q) = EdgeId::of_member(&plant.param_box, &c.plant);
+    let (edge, q) = EdgeId::of_member(&plant.param_box(), &c.plant);
     let at = FrequencyAnalysis::new(plant, controller, c.omega_rad_s);
     let hints = imc_pd_hints(&q, controller, Some(c.omega_rad_s));
     let pole = rightmost_pole(&Controller::imc_pd(controller), &q, &hints);

@@ -40,9 +40,9 @@ pub struct PerParameter {
 impl PerParameter {
     fn of(p: &PlantParams) -> Self {
         Self {
-            k: p.k,
-            tau: p.tau,
-            theta: p.theta,
+            k: p.k(),
+            tau: p.tau(),
+            theta: p.theta(),
         }
     }
 

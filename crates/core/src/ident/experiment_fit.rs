@@ -259,7 +259,7 @@ pub fn fit_span_cancellable(
                 let rms =
                     (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
                 (
-                    PlantParams::new(k, tau, theta),
+                    PlantParams::new(k, tau, theta).expect("the first start is a plant"),
                     anchor.map_or(y[0], |a| a.value),
                     None,
                     if rms.is_finite() { rms } else { 0.0 },
@@ -295,18 +295,18 @@ pub fn fit_span_cancellable(
         }
         Some(se) => {
             for (name, value, err, limit) in [
-                (Param::K, params.k, se.k, MAX_REL_STD_ERROR * params.k),
+                (Param::K, params.k(), se.k, MAX_REL_STD_ERROR * params.k()),
                 (
                     Param::Tau,
-                    params.tau,
+                    params.tau(),
                     se.tau_s,
-                    MAX_REL_STD_ERROR * params.tau,
+                    MAX_REL_STD_ERROR * params.tau(),
                 ),
                 (
                     Param::Theta,
-                    params.theta,
+                    params.theta(),
                     se.theta_s,
-                    (0.5 * params.theta).max(sample_period_s),
+                    (0.5 * params.theta()).max(sample_period_s),
                 ),
             ] {
                 if err > limit {
@@ -340,9 +340,9 @@ pub fn fit_span_cancellable(
             noise_rev: sigma,
         });
     }
-    let finite = params.k.is_finite()
-        && params.tau.is_finite()
-        && params.theta.is_finite()
+    let finite = params.k().is_finite()
+        && params.tau().is_finite()
+        && params.theta().is_finite()
         && offset_rev.is_finite()
         && rms_rev.is_finite()
         && y_model.iter().all(|v| v.is_finite());

@@ -79,8 +79,8 @@ pub fn refusal_summary(file: &str, experiments: &[ExperimentFit]) -> String {
 }
 
 /// The arithmetic mean of the parameters of the used experiments (all of them when none
-/// is marked used).
-pub fn mean_params(fits: &[ExperimentFit]) -> PlantParams {
+/// is marked used), checked as a plant (none at all, or a mean rounded past a bound, is not).
+pub fn mean_params(fits: &[ExperimentFit]) -> Result<PlantParams, ModelError> {
     let used: Vec<&ExperimentFit> = fits.iter().filter(|f| f.used).collect();
     let chosen: Vec<&ExperimentFit> = if used.is_empty() {
         fits.iter().collect()
@@ -89,7 +89,11 @@ pub fn mean_params(fits: &[ExperimentFit]) -> PlantParams {
     };
     let n = chosen.len().max(1) as f64;
     let s = chosen.iter().fold((0.0, 0.0, 0.0), |a, f| {
-        (a.0 + f.params.k, a.1 + f.params.tau, a.2 + f.params.theta)
+        (
+            a.0 + f.params.k(),
+            a.1 + f.params.tau(),
+            a.2 + f.params.theta(),
+        )
     });
     PlantParams::new(s.0 / n, s.1 / n, s.2 / n)
 }
@@ -153,7 +157,7 @@ pub fn identification_of(
         });
     }
     let nf = n as f64;
-    let mean = mean_params(&experiments);
+    let mean = mean_params(&experiments).map_err(IdentError::Mean)?;
     let se_sum = used.iter().fold((0.0, 0.0, 0.0), |a, e| {
         let se = e.std_error.unwrap_or(ParamStdError {
             k: 0.0,
@@ -180,9 +184,9 @@ pub fn identification_of(
     } else {
         let var = used.iter().fold((0.0, 0.0, 0.0), |a, e| {
             (
-                a.0 + (e.params.k - mean.k).powi(2),
-                a.1 + (e.params.tau - mean.tau).powi(2),
-                a.2 + (e.params.theta - mean.theta).powi(2),
+                a.0 + (e.params.k() - mean.k()).powi(2),
+                a.1 + (e.params.tau() - mean.tau()).powi(2),
+                a.2 + (e.params.theta() - mean.theta()).powi(2),
             )
         });
         ParamStdError {
@@ -191,9 +195,9 @@ pub fn identification_of(
             theta_s: (var.2 / (nf - 1.0)).sqrt(),
         }
     };
-    let finite = mean.k.is_finite()
-        && mean.tau.is_finite()
-        && mean.theta.is_finite()
+    let finite = mean.k().is_finite()
+        && mean.tau().is_finite()
+        && mean.theta().is_finite()
         && mean_std_error.is_finite()
         && spread.is_finite();
     if !finite {

@@ -103,6 +103,10 @@ pub enum IdentError {
     /// The identified parameters do not make a valid family (a parameter out of its bound).
     #[error("the identified members do not make a family: {0}")]
     Family(#[from] crate::model::ModelError),
+    /// The mean of the used experiments' parameters is not a plant (a mean rounded past a
+    /// bound).
+    #[error("the mean of the used experiments is not a plant: {0}")]
+    Mean(crate::model::ModelError),
     /// Stopped by its [`CancelToken`](crate::cancel::CancelToken) before it ended.
     #[error("cancelled")]
     Cancelled,

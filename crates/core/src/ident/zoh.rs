@@ -44,7 +44,13 @@ pub fn model_output_with_history(
     out: &mut Vec<f64>,
 ) {
     let nb = u_before.len();
-    model_trajectory(params, u_before, u, sample_period_s, out);
+    model_trajectory(
+        [params.k(), params.tau(), params.theta()],
+        u_before,
+        u,
+        sample_period_s,
+        out,
+    );
     let c = y0 - out[nb];
     out.drain(..nb);
     for v in out.iter_mut() {
@@ -55,14 +61,14 @@ pub fn model_output_with_history(
 /// The model output over `u_before` and `u` from rest at y = 0 at the start of `u_before`:
 /// `out[n]` for n = 0..u_before.len() + u.len().
 pub(super) fn model_trajectory(
-    params: &PlantParams,
+    [k, tau, theta]: [f64; 3],
     u_before: &[f64],
     u: &[f64],
     sample_period_s: f64,
     out: &mut Vec<f64>,
 ) {
     out.clear();
-    let (k, tau, theta) = (params.k, params.tau, params.theta.max(0.0));
+    let theta = theta.max(0.0);
     let nb = u_before.len();
     let total = nb + u.len();
     let d = (theta / sample_period_s).floor();

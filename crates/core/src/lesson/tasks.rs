@@ -101,7 +101,7 @@ impl TaskFacts {
         kp: f64,
     ) -> Self {
         let (largest_spread, largest_spread_percent) = largest_spread(family);
-        let k0 = family.uncertain_plant().nominal.k;
+        let k0 = family.uncertain_plant().nominal().k();
         Self {
             lambda_s,
             omega_rad_s,
@@ -196,7 +196,7 @@ impl TaskOutcome {
 /// The parameter of the family with the largest (max - min) / nominal, and that ratio in %.
 pub fn largest_spread(family: &Family) -> (Param, f64) {
     let plant = family.uncertain_plant();
-    let (b, n) = (&plant.param_box, &plant.nominal);
+    let (b, n) = (&plant.param_box(), &plant.nominal());
     let spread = |lo: f64, hi: f64, nominal: f64| {
         if nominal > 0.0 {
             (hi - lo) / nominal
@@ -205,9 +205,12 @@ pub fn largest_spread(family: &Family) -> (Param, f64) {
         }
     };
     let candidates = [
-        (Param::K, spread(b.k.lo, b.k.hi, n.k)),
-        (Param::Tau, spread(b.tau.lo, b.tau.hi, n.tau)),
-        (Param::Theta, spread(b.theta.lo, b.theta.hi, n.theta)),
+        (Param::K, spread(b.k().lo(), b.k().hi(), n.k())),
+        (Param::Tau, spread(b.tau().lo(), b.tau().hi(), n.tau())),
+        (
+            Param::Theta,
+            spread(b.theta().lo(), b.theta().hi(), n.theta()),
+        ),
     ];
     let (p, s) = candidates
         .into_iter()

@@ -183,39 +183,87 @@ pub enum ModelError {
     },
     #[error("{file}: the mean of `{name}` over the members is not finite (values too large)")]
     MeanOverflow { file: String, name: &'static str },
+    #[error("interval [{lo}, {hi}] must have finite ends with lo <= hi")]
+    BadInterval { lo: f64, hi: f64 },
     #[error("lambda = {0} must be finite and > 0")]
     BadLambda(f64),
     #[error(
         "the IMC-PD gain Kc = 1/(lambda K0) is not a finite positive number for lambda = {lambda_s} s and K0 = {k0}"
     )]
     BadGain { lambda_s: f64, k0: f64 },
+    #[error(
+        "the IMC-PD's Kc = {kc}, Td = {td_s} s and lambda = {lambda_s} s must be finite and > 0"
+    )]
+    BadImcPd { lambda_s: f64, kc: f64, td_s: f64 },
 }
 
-/// The three uncertain parameters q = (K, tau, theta) of Eq. (9).
+/// The three uncertain parameters q = (K, tau, theta) of Eq. (9). Built only valid
+/// ([`PlantParams::new`], serde through the same check): K within [`MIN_GAIN`] ..=
+/// [`MAX_GAIN`], tau finite and > 0, theta finite and >= 0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "PlantParamsFields")]
 pub struct PlantParams {
     /// Gain K in rev/(unit s): output in rev, input in the controller's output units (as
     /// identified under unity P control; `sim` maps a unit to volts by the drive gain).
     #[serde(rename = "K")]
-    pub k: f64,
+    k: f64,
     /// Time constant tau in seconds.
-    pub tau: f64,
+    tau: f64,
     /// Dead time theta in seconds (>= 0: a delay-free plant is valid).
-    pub theta: f64,
+    theta: f64,
+}
+
+/// The serialised form of [`PlantParams`], checked by [`PlantParams::new`] as it is read.
+#[derive(Deserialize)]
+struct PlantParamsFields {
+    #[serde(rename = "K")]
+    k: f64,
+    tau: f64,
+    theta: f64,
+}
+
+impl TryFrom<PlantParamsFields> for PlantParams {
+    type Error = ModelError;
+
+    fn try_from(f: PlantParamsFields) -> Result<Self, ModelError> {
+        PlantParams::new(f.k, f.tau, f.theta)
+    }
 }
 
 impl PlantParams {
-    pub fn new(k: f64, tau: f64, theta: f64) -> Self {
-        Self { k, tau, theta }
+    /// The plant (K, tau, theta), checked: K within [`MIN_GAIN`] ..= [`MAX_GAIN`], tau finite
+    /// and > 0, theta finite and >= 0 (a delay-free plant is valid).
+    pub fn new(k: f64, tau: f64, theta: f64) -> Result<Self, ModelError> {
+        MemberField::K.check(k)?;
+        MemberField::Tau.check(tau)?;
+        MemberField::Theta.check(theta)?;
+        Ok(Self { k, tau, theta })
     }
 
-    /// K within [`MIN_GAIN`] ..= [`MAX_GAIN`], tau finite and > 0, theta finite and >= 0 (a
-    /// delay-free plant is valid).
-    pub fn validate(&self) -> Result<(), ModelError> {
-        for param in Param::ALL {
-            MemberField::from(param).check(self.get(param))?;
+    /// This plant with one parameter set to `value`, checked as [`PlantParams::new`] does.
+    pub fn with(self, param: Param, value: f64) -> Result<Self, ModelError> {
+        let (mut k, mut tau, mut theta) = (self.k, self.tau, self.theta);
+        match param {
+            Param::K => k = value,
+            Param::Tau => tau = value,
+            Param::Theta => theta = value,
         }
-        Ok(())
+        Self::new(k, tau, theta)
+    }
+
+    /// The gain K, rev/(unit s).
+    pub fn k(&self) -> f64 {
+        self.k
+    }
+
+    /// The time constant tau, s.
+    pub fn tau(&self) -> f64 {
+        self.tau
+    }
+
+    /// The dead time theta, s.
+    pub fn theta(&self) -> f64 {
+        self.theta
     }
 
     /// The value of one parameter (K in rev/(unit s), tau and theta in s).
@@ -336,36 +384,185 @@ impl From<Param> for MemberField {
     }
 }
 
-/// A closed interval [lo, hi] of one parameter.
+/// A closed interval [lo, hi] of one parameter. Built only valid ([`Interval::new`], serde
+/// through the same check): both ends finite, lo <= hi (lo == hi is a point).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "IntervalFields")]
 pub struct Interval {
-    pub lo: f64,
-    pub hi: f64,
+    lo: f64,
+    hi: f64,
+}
+
+/// The serialised form of [`Interval`], checked by [`Interval::new`] as it is read.
+#[derive(Deserialize)]
+struct IntervalFields {
+    lo: f64,
+    hi: f64,
+}
+
+impl TryFrom<IntervalFields> for Interval {
+    type Error = ModelError;
+
+    fn try_from(f: IntervalFields) -> Result<Self, ModelError> {
+        Interval::new(f.lo, f.hi)
+    }
 }
 
 impl Interval {
-    pub fn new(lo: f64, hi: f64) -> Self {
-        Self { lo, hi }
+    /// [lo, hi], checked: both finite, lo <= hi.
+    pub fn new(lo: f64, hi: f64) -> Result<Self, ModelError> {
+        if lo.is_finite() && hi.is_finite() && lo <= hi {
+            Ok(Self { lo, hi })
+        } else {
+            Err(ModelError::BadInterval { lo, hi })
+        }
     }
+
+    /// The lower end.
+    pub fn lo(&self) -> f64 {
+        self.lo
+    }
+
+    /// The upper end.
+    pub fn hi(&self) -> f64 {
+        self.hi
+    }
+
     pub fn width(&self) -> f64 {
         self.hi - self.lo
     }
+
     pub fn contains(&self, v: f64) -> bool {
         v >= self.lo && v <= self.hi
     }
+
     /// The two bounds, lower first.
     pub fn bounds(&self) -> [f64; 2] {
         [self.lo, self.hi]
     }
+
+    /// `v` put into [lo, hi]: the nearest end for a value outside, lo for a NaN.
+    pub fn clamp(&self, v: f64) -> f64 {
+        v.max(self.lo).min(self.hi)
+    }
 }
 
-/// The uncertainty box Q of Eq. (10).
+/// The uncertainty box Q of Eq. (10). Built only valid ([`ParamBox::new`], serde through the
+/// same check): the ends of each interval within its parameter's bound, so that every point
+/// of the box is a valid [`PlantParams`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ParamBoxFields")]
 pub struct ParamBox {
     #[serde(rename = "K")]
-    pub k: Interval,
-    pub tau: Interval,
-    pub theta: Interval,
+    k: Interval,
+    tau: Interval,
+    theta: Interval,
+}
+
+/// The serialised form of [`ParamBox`], checked by [`ParamBox::new`] as it is read.
+#[derive(Deserialize)]
+struct ParamBoxFields {
+    #[serde(rename = "K")]
+    k: Interval,
+    tau: Interval,
+    theta: Interval,
+}
+
+impl TryFrom<ParamBoxFields> for ParamBox {
+    type Error = ModelError;
+
+    fn try_from(f: ParamBoxFields) -> Result<Self, ModelError> {
+        ParamBox::new(f.k, f.tau, f.theta)
+    }
+}
+
+impl ParamBox {
+    /// The box K x tau x theta, checked: each interval's ends within its parameter's bound
+    /// (as [`PlantParams::new`] checks them).
+    pub fn new(k: Interval, tau: Interval, theta: Interval) -> Result<Self, ModelError> {
+        for (field, iv) in [
+            (MemberField::K, k),
+            (MemberField::Tau, tau),
+            (MemberField::Theta, theta),
+        ] {
+            field.check(iv.lo)?;
+            field.check(iv.hi)?;
+        }
+        Ok(Self { k, tau, theta })
+    }
+
+    /// The box of the one plant `q` (each interval a point).
+    pub fn point(q: &PlantParams) -> Self {
+        let at = |v: f64| Interval { lo: v, hi: v };
+        Self {
+            k: at(q.k),
+            tau: at(q.tau),
+            theta: at(q.theta),
+        }
+    }
+
+    /// The gain's interval.
+    pub fn k(&self) -> Interval {
+        self.k
+    }
+
+    /// The time constant's interval.
+    pub fn tau(&self) -> Interval {
+        self.tau
+    }
+
+    /// The delay's interval.
+    pub fn theta(&self) -> Interval {
+        self.theta
+    }
+
+    /// The interval of one parameter.
+    pub fn get(&self, param: Param) -> Interval {
+        match param {
+            Param::K => self.k,
+            Param::Tau => self.tau,
+            Param::Theta => self.theta,
+        }
+    }
+
+    /// This box with the interval of `param` replaced, checked as [`ParamBox::new`] does.
+    pub fn with(self, param: Param, iv: Interval) -> Result<Self, ModelError> {
+        let (mut k, mut tau, mut theta) = (self.k, self.tau, self.theta);
+        match param {
+            Param::K => k = iv,
+            Param::Tau => tau = iv,
+            Param::Theta => theta = iv,
+        }
+        Self::new(k, tau, theta)
+    }
+
+    /// The member of the box at (K, tau, theta), each value put into its interval
+    /// ([`Interval::clamp`]): valid, because the box's ends are.
+    pub fn member(&self, k: f64, tau: f64, theta: f64) -> PlantParams {
+        PlantParams {
+            k: self.k.clamp(k),
+            tau: self.tau.clamp(tau),
+            theta: self.theta.clamp(theta),
+        }
+    }
+
+    /// The 8 vertices, K's bound outermost, then tau's, theta's innermost (lower first).
+    pub fn vertices(&self) -> [PlantParams; 8] {
+        let at = |i: usize| {
+            let pick = |iv: Interval, hi: bool| if hi { iv.hi } else { iv.lo };
+            PlantParams {
+                k: pick(self.k, i & 4 != 0),
+                tau: pick(self.tau, i & 2 != 0),
+                theta: pick(self.theta, i & 1 != 0),
+            }
+        };
+        std::array::from_fn(at)
+    }
+
+    /// Whether `q` lies in the box.
+    pub fn contains(&self, q: &PlantParams) -> bool {
+        self.k.contains(q.k) && self.tau.contains(q.tau) && self.theta.contains(q.theta)
+    }
 }
 
 /// One identified member of the family (a row of Table 2).
@@ -458,11 +655,11 @@ impl Family {
                 }
                 Ok(v)
             };
-            let params = PlantParams {
-                k: number(i_k, MemberField::K)?,
-                tau: number(i_tau, MemberField::Tau)?,
-                theta: number(i_theta, MemberField::Theta)?,
-            };
+            let params = PlantParams::new(
+                number(i_k, MemberField::K)?,
+                number(i_tau, MemberField::Tau)?,
+                number(i_theta, MemberField::Theta)?,
+            )?;
             let amplitude_rev = match i_amp {
                 Some(i) if !record.get(i).unwrap_or("").is_empty() => {
                     Some(number(i, MemberField::AmplitudeRev)?)
@@ -478,9 +675,8 @@ impl Family {
         Self::checked(members, &file)
     }
 
-    /// A family of `members`, checked: at least one, each parameter within its bound (K within
-    /// [`MIN_GAIN`] ..= [`MAX_GAIN`], tau > 0, theta >= 0, an amplitude finite and > 0), a
-    /// finite nominal.
+    /// A family of `members`, checked: at least one, an amplitude finite and > 0 (each
+    /// member's [`PlantParams`] is valid as built), a finite nominal.
     pub fn new(members: Vec<Member>) -> Result<Self, ModelError> {
         Self::checked(members, "family")
     }
@@ -493,7 +689,6 @@ impl Family {
             });
         }
         for m in &members {
-            m.params.validate()?;
             if let Some(a) = m.amplitude_rev {
                 MemberField::AmplitudeRev.check(a)?;
             }
@@ -522,8 +717,8 @@ impl Family {
 
     /// The nominal must be finite: members near f64::MAX can overflow a sum.
     fn check_mean(&self, file: &str) -> Result<(), ModelError> {
-        let n = self.nominal();
-        for (name, v) in [("K", n.k), ("tau", n.tau), ("theta", n.theta)] {
+        let [k, tau, theta] = self.mean();
+        for (name, v) in [("K", k), ("tau", tau), ("theta", theta)] {
             if !v.is_finite() {
                 return Err(ModelError::MeanOverflow {
                     file: file.to_string(),
@@ -532,6 +727,15 @@ impl Family {
             }
         }
         Ok(())
+    }
+
+    /// The arithmetic mean of each parameter over the members, summed as x_i / n so that
+    /// members near f64::MAX do not overflow the sum.
+    fn mean(&self) -> [f64; 3] {
+        let n = self.members.len().max(1) as f64;
+        let mean =
+            |f: fn(&PlantParams) -> f64| self.members.iter().map(|m| f(&m.params) / n).sum::<f64>();
+        [mean(|p| p.k), mean(|p| p.tau), mean(|p| p.theta)]
     }
 
     /// Reads a family CSV file.
@@ -566,28 +770,26 @@ impl Family {
     }
 
     /// The nominal plant: the arithmetic mean of the members (Eq. 6), summed as x_i / n so
-    /// that members near f64::MAX do not overflow the sum.
+    /// that members near f64::MAX do not overflow the sum. The mean of valid values is finite
+    /// (the family's check) and within their bound but for the rounding of the sum at a bound
+    /// (members all at K = 1e-100, or at a subnormal tau): such a mean is put into the box.
     pub fn nominal(&self) -> PlantParams {
-        let n = self.members.len().max(1) as f64;
-        let mean =
-            |f: fn(&PlantParams) -> f64| self.members.iter().map(|m| f(&m.params) / n).sum::<f64>();
-        PlantParams::new(mean(|p| p.k), mean(|p| p.tau), mean(|p| p.theta))
+        let [k, tau, theta] = self.mean();
+        PlantParams::new(k, tau, theta).unwrap_or_else(|_| self.param_box().member(k, tau, theta))
     }
 
-    /// The uncertainty box: [min, max] of each parameter over the members (Eq. 11).
+    /// The uncertainty box: [min, max] of each parameter over the members (Eq. 11). Valid:
+    /// each end is a member's value.
     pub fn param_box(&self) -> ParamBox {
         let range = |f: fn(&PlantParams) -> f64| {
-            let lo = self
+            let (lo, hi) = self
                 .members
                 .iter()
                 .map(|m| f(&m.params))
-                .fold(f64::INFINITY, f64::min);
-            let hi = self
-                .members
-                .iter()
-                .map(|m| f(&m.params))
-                .fold(f64::NEG_INFINITY, f64::max);
-            Interval::new(lo, hi)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                });
+            Interval { lo, hi }
         };
         ParamBox {
             k: range(|p| p.k),
@@ -624,22 +826,73 @@ fn describe_csv_error(e: &csv::Error) -> (u64, String) {
     (line, message)
 }
 
-/// The nominal plant and the uncertainty box: what the robust analysis needs.
+/// The nominal plant and the uncertainty box: what the robust analysis needs. Valid as built
+/// ([`UncertainPlant::new`]): both parts are checked by their own constructors (the nominal
+/// need not lie in the box: a family's mean may round an ulp outside it).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UncertainPlant {
-    pub nominal: PlantParams,
-    pub param_box: ParamBox,
+    nominal: PlantParams,
+    param_box: ParamBox,
 }
 
-/// The IMC-PD controller c(s) = Kc (1 + Td s) of Eqs. (18-20).
+impl UncertainPlant {
+    /// The nominal plant `nominal` with the uncertainty box `param_box`.
+    pub fn new(nominal: PlantParams, param_box: ParamBox) -> Self {
+        Self { nominal, param_box }
+    }
+
+    /// The nominal plant p0.
+    pub fn nominal(&self) -> PlantParams {
+        self.nominal
+    }
+
+    /// The uncertainty box Q.
+    pub fn param_box(&self) -> ParamBox {
+        self.param_box
+    }
+}
+
+/// The IMC-PD controller c(s) = Kc (1 + Td s) of Eqs. (18-20). Built only valid
+/// ([`ImcPd::design`], serde through a check of the same bounds): lambda, Kc and Td finite and
+/// > 0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ImcPdFields")]
 pub struct ImcPd {
     /// IMC filter time constant lambda, seconds.
-    pub lambda_s: f64,
+    lambda_s: f64,
     /// Proportional gain Kc = 1 / (lambda K0) (Eq. 18).
-    pub kc: f64,
+    kc: f64,
     /// Derivative time Td = tau0, seconds (Eq. 20). Ti -> infinity (Eq. 19).
-    pub td_s: f64,
+    td_s: f64,
+}
+
+/// The serialised form of [`ImcPd`], checked as it is read.
+#[derive(Deserialize)]
+struct ImcPdFields {
+    lambda_s: f64,
+    kc: f64,
+    td_s: f64,
+}
+
+impl TryFrom<ImcPdFields> for ImcPd {
+    type Error = ModelError;
+
+    fn try_from(f: ImcPdFields) -> Result<Self, ModelError> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        if ok(f.lambda_s) && ok(f.kc) && ok(f.td_s) {
+            Ok(Self {
+                lambda_s: f.lambda_s,
+                kc: f.kc,
+                td_s: f.td_s,
+            })
+        } else {
+            Err(ModelError::BadImcPd {
+                lambda_s: f.lambda_s,
+                kc: f.kc,
+                td_s: f.td_s,
+            })
+        }
+    }
 }
 
 impl ImcPd {
@@ -648,7 +901,6 @@ impl ImcPd {
         if !(lambda_s.is_finite() && lambda_s > 0.0) {
             return Err(ModelError::BadLambda(lambda_s));
         }
-        nominal.validate()?;
         let kc = 1.0 / (lambda_s * nominal.k);
         if !(kc.is_finite() && kc > 0.0) {
             return Err(ModelError::BadGain {
@@ -661,6 +913,21 @@ impl ImcPd {
             kc,
             td_s: nominal.tau,
         })
+    }
+
+    /// The IMC filter time constant lambda, s.
+    pub fn lambda_s(&self) -> f64 {
+        self.lambda_s
+    }
+
+    /// The proportional gain Kc = 1 / (lambda K0).
+    pub fn kc(&self) -> f64 {
+        self.kc
+    }
+
+    /// The derivative time Td = tau0, s.
+    pub fn td_s(&self) -> f64 {
+        self.td_s
     }
 
     /// c(jw) = Kc (1 + j w Td).
@@ -712,7 +979,7 @@ mod tests {
     #[test]
     fn theta_zero_is_a_plant_and_negative_theta_is_not() {
         let f = Family::from_csv_str("label,K,tau,theta\na,2.6,0.25,0\n", "f.csv").unwrap();
-        assert_eq!(f.nominal().theta, 0.0);
+        assert_eq!(f.nominal().theta(), 0.0);
         assert_eq!(nominal_stability_limit(&f.nominal()), 0.0);
         let err = Family::from_csv_str("label,K,tau,theta\na,2.6,0.25,-0.1\n", "f.csv")
             .unwrap_err()
@@ -725,15 +992,15 @@ mod tests {
             err.contains("`tau`") && err.contains("must be finite and > 0"),
             "{err}"
         );
-        assert!(PlantParams::new(1.0, 1.0, 0.0).validate().is_ok());
-        assert!(PlantParams::new(0.0, 1.0, 0.0).validate().is_err());
+        assert!(PlantParams::new(1.0, 1.0, 0.0).is_ok());
+        assert!(PlantParams::new(0.0, 1.0, 0.0).is_err());
     }
 
     #[test]
     fn the_mean_of_huge_members_stays_finite() {
         let f = Family::from_csv_str("label,K,tau,theta\na,1,1e308,0.1\nb,1,1e308,0.1\n", "f.csv")
             .unwrap();
-        assert_eq!(f.nominal().tau, 1e308);
+        assert_eq!(f.nominal().tau(), 1e308);
     }
 
     #[test]
@@ -759,21 +1026,27 @@ mod tests {
         let member = |k: f64, tau: f64, theta: f64, amplitude_rev: Option<f64>| Member {
             label: "m".into(),
             amplitude_rev,
-            params: PlantParams::new(k, tau, theta),
+            params: PlantParams::new(k, tau, theta).unwrap(),
         };
         assert!(matches!(
             Family::new(Vec::new()),
             Err(ModelError::Empty { .. })
         ));
-        let refused = |m: Member| match Family::new(vec![member(2.6, 0.25, 0.1, None), m]) {
+        let refused = |k: f64, tau: f64, theta: f64| match PlantParams::new(k, tau, theta) {
             Err(ModelError::BadParameter { name, .. }) => name,
             other => panic!("{other:?}"),
         };
-        assert_eq!(refused(member(0.0, 0.25, 0.1, None)), "K");
-        assert_eq!(refused(member(2.6, 0.0, 0.1, None)), "tau");
-        assert_eq!(refused(member(2.6, 0.25, -1e-9, None)), "theta");
-        assert_eq!(refused(member(2.6, 0.25, f64::NAN, None)), "theta");
-        assert_eq!(refused(member(2.6, 0.25, 0.1, Some(0.0))), "amplitude_rev");
+        assert_eq!(refused(0.0, 0.25, 0.1), "K");
+        assert_eq!(refused(2.6, 0.0, 0.1), "tau");
+        assert_eq!(refused(2.6, 0.25, -1e-9), "theta");
+        assert_eq!(refused(2.6, 0.25, f64::NAN), "theta");
+        match Family::new(vec![
+            member(2.6, 0.25, 0.1, None),
+            member(2.6, 0.25, 0.1, Some(0.0)),
+        ]) {
+            Err(ModelError::BadParameter { name, .. }) => assert_eq!(name, "amplitude_rev"),
+            other => panic!("{other:?}"),
+        }
         // Members near f64::MAX: the mean, summed as x_i / n, stays finite.
         assert!(
             Family::new(vec![
@@ -792,5 +1065,42 @@ mod tests {
         // An edit is checked again.
         assert!(Family::table2().edited(|ms| ms.clear()).is_err());
         assert!(Family::table2().edited(|ms| ms.truncate(2)).is_ok());
+    }
+
+    #[test]
+    fn intervals_boxes_and_imc_pds_are_built_only_valid() {
+        assert!(Interval::new(1.0, 1.0).is_ok());
+        for (lo, hi) in [(2.0, 1.0), (f64::NAN, 1.0), (0.0, f64::INFINITY)] {
+            assert!(matches!(
+                Interval::new(lo, hi),
+                Err(ModelError::BadInterval { .. })
+            ));
+        }
+        let iv = |lo: f64, hi: f64| Interval::new(lo, hi).unwrap();
+        assert!(ParamBox::new(iv(1.0, 2.0), iv(0.1, 0.2), iv(0.0, 0.1)).is_ok());
+        assert!(ParamBox::new(iv(1.0, 2.0), iv(0.0, 0.2), iv(0.0, 0.1)).is_err());
+        assert!(ParamBox::new(iv(1.0, 2.0), iv(0.1, 0.2), iv(-0.1, 0.1)).is_err());
+        let b = Family::table2().param_box();
+        let q = b.member(f64::NAN, 1e9, -1.0);
+        assert_eq!(
+            [q.k(), q.tau(), q.theta()],
+            [b.k().lo(), b.tau().hi(), b.theta().lo()]
+        );
+        // Serde goes through the same checks, in the same forms.
+        let text = serde_json::to_string(&Family::table2().uncertain_plant()).unwrap();
+        let back: UncertainPlant = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, Family::table2().uncertain_plant());
+        assert_eq!(
+            serde_json::to_string(&PlantParams::new(2.6, 0.25, 0.1).unwrap()).unwrap(),
+            r#"{"K":2.6,"tau":0.25,"theta":0.1}"#
+        );
+        assert!(serde_json::from_str::<Interval>(r#"{"lo": 2, "hi": 1}"#).is_err());
+        assert!(serde_json::from_str::<PlantParams>(r#"{"K": 0, "tau": 1, "theta": 0}"#).is_err());
+        let c = ImcPd::design(&Family::table2().nominal(), 0.265).unwrap();
+        let back: ImcPd = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+        assert!(
+            serde_json::from_str::<ImcPd>(r#"{"lambda_s": 0.2, "kc": -1, "td_s": 0.2}"#).is_err()
+        );
     }
 }

@@ -167,7 +167,7 @@ pub fn step_settling(
 ) -> Result<Settling, LambdaLimitError> {
     options.validate()?;
     let c = ImcPd::design(nominal, lambda_s)
-        .map_err(|e| LambdaLimitError::Sim(SimError::BadController(e.to_string())))?;
+        .map_err(|e| LambdaLimitError::Sim(SimError::BadController(e)))?;
     let resp = match simulate_step_nonlinear(servo, &c, amplitude_rev, options.duration_s, 0) {
         Ok(r) => r,
         Err(SimError::NonFinite) => return Ok(Settling::Diverges),
@@ -548,17 +548,13 @@ impl ServoLimitRunner {
 /// [`ServoParams::small_signal_plant`], it is the limit the servo would have if it were its
 /// own small-signal linearisation.
 pub fn linear_lambda_limit(q: &PlantParams, nominal: &PlantParams) -> Result<f64, SimError> {
-    nominal
-        .validate()
-        .map_err(|e| SimError::BadPlant(e.into()))?;
-    q.validate().map_err(|e| SimError::BadPlant(e.into()))?;
     let limit = crate::analysis::member_lambda_limit(q, nominal);
     if limit.is_finite() {
         Ok(limit)
     } else {
         Err(SimError::BadPlant(PlantReason::LimitOverflow {
-            k: q.k,
-            k0: nominal.k,
+            k: q.k(),
+            k0: nominal.k(),
         }))
     }
 }
@@ -571,7 +567,7 @@ pub fn fig7_steps(
     lambda_s: f64,
     duration_s: f64,
 ) -> Result<Vec<super::StepResponse>, SimError> {
-    let c = ImcPd::design(nominal, lambda_s).map_err(|e| SimError::BadController(e.to_string()))?;
+    let c = ImcPd::design(nominal, lambda_s).map_err(SimError::BadController)?;
     FIG7_AMPLITUDES_REV
         .iter()
         .map(|&a| simulate_step_nonlinear(servo, &c, a, duration_s, 0))

@@ -124,9 +124,9 @@ impl SampledController {
     /// The IMC-PD with the derivative filter Tf = ratio Td.
     pub fn imc_pd(c: &ImcPd, filter_ratio: f64) -> Self {
         Self::ImcPd {
-            kc: c.kc,
-            td_s: c.td_s,
-            tf_s: filter_ratio * c.td_s,
+            kc: c.kc(),
+            td_s: c.td_s(),
+            tf_s: filter_ratio * c.td_s(),
             prev_error: 0.0,
             derivative: 0.0,
         }
@@ -471,8 +471,8 @@ pub fn plant_loop_plan(
 ) -> Result<PlantLoopPlan, SimError> {
     loop_plan(
         plant,
-        0.5 * plant.tau,
-        plant.tau,
+        0.5 * plant.tau(),
+        plant.tau(),
         duration_s,
         sample_period_s,
         ACCURATE_STEPS_PER_SAMPLE,
@@ -504,12 +504,12 @@ pub fn controller_loop_plan(
     sample_period_s: f64,
     steps_per_sample: f64,
 ) -> Result<PlantLoopPlan, SimError> {
-    let mut h_stable = 0.5 * plant.tau;
+    let mut h_stable = 0.5 * plant.tau();
     let tf = c.tf_s();
     if tf > 0.0 {
         h_stable = h_stable.min(0.5 * tf);
         if c.kd() != 0.0 {
-            h_stable = h_stable.min(0.5 * (tf * plant.tau / (plant.k * c.kd().abs())).sqrt());
+            h_stable = h_stable.min(0.5 * (tf * plant.tau() / (plant.k() * c.kd().abs())).sqrt());
         }
     }
     loop_plan(
@@ -529,7 +529,7 @@ pub fn controller_loop_plan(
 /// term's oscillation and (tau/(K |Ki|))^(1/3) for the integral's. A pure delay adds none: the
 /// grid is cut at its multiples.
 pub fn loop_time_scale_s(plant: &PlantParams, c: &Controller) -> f64 {
-    let (k, tau) = (plant.k.abs(), plant.tau);
+    let (k, tau) = (plant.k().abs(), plant.tau());
     let (kp, ki, kd, tf) = (c.kp().abs(), c.ki().abs(), c.kd().abs(), c.tf_s());
     let mut s = tau;
     let mut fold = |x: f64| {
@@ -564,7 +564,7 @@ fn loop_plan(
 ) -> Result<PlantLoopPlan, SimError> {
     let mut h =
         (sample_period_s.min(time_scale_s / STEPS_PER_TIME_SCALE) / steps_per_sample).min(h_stable);
-    let span = plant.theta.min(duration_s);
+    let span = plant.theta().min(duration_s);
     if span / h > (MAX_HISTORY_SEGMENTS - 8) as f64 {
         h = span / (MAX_HISTORY_SEGMENTS - 8) as f64;
         if h > h_stable {
@@ -711,7 +711,7 @@ pub fn controller_loop_step(
 ) -> Result<SampledSignals, SimError> {
     use std::collections::VecDeque;
     let plan = controller_loop_plan(plant, c, duration_s, sample_period_s, steps_per_sample)?;
-    let (k, tau, theta) = (plant.k, plant.tau, plant.theta);
+    let (k, tau, theta) = (plant.k(), plant.tau(), plant.theta());
     let (kp, ki, kd, tf) = (c.kp(), c.ki(), c.kd(), c.tf_s());
     let a = amplitude_rev;
     let h = plan.step_s;

@@ -54,8 +54,9 @@ pub enum SimError {
     BadAmplitude(f64, f64),
     #[error("duration {0} s must be finite, > 0 and at most {max} s", max = MAX_DURATION_S)]
     BadDuration(f64),
+    /// The IMC-PD the simulation was asked for cannot be designed (lambda, or the gain).
     #[error("controller: {0}")]
-    BadController(String),
+    BadController(ModelError),
     #[error("plant: {0}")]
     BadPlant(PlantReason),
     #[error("the simulation diverged (non-finite values)")]
@@ -73,15 +74,6 @@ pub enum SimError {
 /// Why the simulator refuses a plant.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum PlantReason {
-    /// A parameter outside the family's domain: K and tau finite and > 0, theta finite and
-    /// >= 0 (theta = 0 is the delay-free plant).
-    #[error(
-        "K = {k}, tau = {tau}, theta = {theta}: K and tau must be finite and > 0, theta finite and >= 0"
-    )]
-    OutOfRange { k: f64, tau: f64, theta: f64 },
-    /// The model layer's own check of a plant's parameters refused it.
-    #[error(transparent)]
-    Model(#[from] ModelError),
     /// The stability limit of member `k` under the IMC-PD designed on `k0` is not a finite
     /// number (K/K0 too large).
     #[error(
@@ -139,32 +131,6 @@ fn check_amplitude(amplitude_rev: f64, range_rev: f64) -> Result<(), SimError> {
     }
 }
 
-/// K > 0 and tau > 0 finite, theta >= 0 finite (theta = 0 is the delay-free plant).
-fn check_plant(p: &PlantParams) -> Result<(), SimError> {
-    let pos = |v: f64| v.is_finite() && v > 0.0;
-    if pos(p.k) && pos(p.tau) && p.theta.is_finite() && p.theta >= 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::BadPlant(PlantReason::OutOfRange {
-            k: p.k,
-            tau: p.tau,
-            theta: p.theta,
-        }))
-    }
-}
-
-fn check_controller(c: &ImcPd) -> Result<(), SimError> {
-    let ok = |v: f64| v.is_finite() && v > 0.0;
-    if ok(c.kc) && ok(c.lambda_s) && c.td_s.is_finite() && c.td_s >= 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::BadController(format!(
-            "Kc = {}, Td = {}, lambda = {} must be finite and > 0",
-            c.kc, c.td_s, c.lambda_s
-        )))
-    }
-}
-
 /// The step response of the nonlinear servo under the digital filtered IMC-PD, from rest
 /// at 0, set point `amplitude_rev` from t = 0, sampled at T. Deterministic for `seed`.
 pub fn simulate_step_nonlinear(
@@ -175,7 +141,6 @@ pub fn simulate_step_nonlinear(
     seed: u64,
 ) -> Result<StepResponse, SimError> {
     nonlinear_step(servo, amplitude_rev, duration_s, seed, || {
-        check_controller(controller)?;
         Ok(SampledController::imc_pd(
             controller,
             servo.derivative_filter_ratio,
@@ -229,7 +194,6 @@ pub fn simulate_step_linear_controller(
     duration_s: f64,
     integration: Integration,
 ) -> Result<StepResponse, SimError> {
-    check_plant(plant)?;
     check_duration(duration_s)?;
     check_amplitude(amplitude_rev, f64::INFINITY)?;
     let (t, y, u) = loops::controller_loop_step(
@@ -252,14 +216,12 @@ pub fn simulate_step_linear(
     amplitude_rev: f64,
     duration_s: f64,
 ) -> Result<StepResponse, SimError> {
-    check_plant(nominal)?;
     check_duration(duration_s)?;
     check_amplitude(amplitude_rev, f64::INFINITY)?;
-    check_controller(controller)?;
     let t_sample = crate::model::SAMPLING_PERIOD_S;
     let (t, y, dy) = loops::nominal_loop_step(
-        controller.lambda_s,
-        nominal.theta,
+        controller.lambda_s(),
+        nominal.theta(),
         amplitude_rev,
         duration_s,
         t_sample,
@@ -267,7 +229,7 @@ pub fn simulate_step_linear(
     let u = y
         .iter()
         .zip(&dy)
-        .map(|(yk, dyk)| controller.kc * ((amplitude_rev - yk) - controller.td_s * dyk))
+        .map(|(yk, dyk)| controller.kc() * ((amplitude_rev - yk) - controller.td_s() * dyk))
         .collect();
     linear_step_response(t, y, u, amplitude_rev)
 }
@@ -317,10 +279,8 @@ pub fn simulate_step_linear_plant_with(
     duration_s: f64,
     integration: Integration,
 ) -> Result<StepResponse, SimError> {
-    check_plant(plant)?;
     check_duration(duration_s)?;
     check_amplitude(amplitude_rev, f64::INFINITY)?;
-    check_controller(controller)?;
     let (t, y, u) = loops::plant_loop_step_with(
         plant,
         controller,

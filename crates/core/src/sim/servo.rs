@@ -254,21 +254,24 @@ impl ServoParams {
     /// The small-signal plant of this servo, Coulomb friction and backlash ignored and the
     /// drag taken as its secant at 1 rad/s, `bv` (see the module docs): K in rev/(unit s), tau
     /// in s, and the delay of the computation delay, the drive lag and half a sample of the
-    /// ZOH.
-    pub fn small_signal_plant(&self) -> crate::model::PlantParams {
+    /// ZOH. An error where these are not a plant (a servo whose parameters make K or tau
+    /// leave their bounds).
+    pub fn small_signal_plant(
+        &self,
+    ) -> Result<crate::model::PlantParams, crate::model::ModelError> {
         let r = self.armature_resistance_ohm;
         let kt = self.torque_constant_n_m_per_a;
         let ke = self.back_emf_constant_v_s_per_rad;
         let b = self.motor_viscous_n_m_s_per_rad + self.viscous_friction_n_m_s_per_rad;
         let damping = kt * ke + r * b;
         let j = self.motor_inertia_kg_m2 + self.disk_inertia_kg_m2;
-        crate::model::PlantParams {
-            k: self.drive_gain_v_per_unit * kt / (2.0 * PI * damping),
-            tau: j * r / damping,
-            theta: self.computation_delay_samples as f64 * self.sample_period_s
+        crate::model::PlantParams::new(
+            self.drive_gain_v_per_unit * kt / (2.0 * PI * damping),
+            j * r / damping,
+            self.computation_delay_samples as f64 * self.sample_period_s
                 + 0.5 * self.sample_period_s
                 + self.drive_lag_s,
-        }
+        )
     }
 
     /// The voltage the motor needs to start the disk from a stop, V, at the friction's mean

@@ -48,7 +48,7 @@ pub(super) struct Lattice {
 
 impl Lattice {
     pub(super) fn new(plant: &UncertainPlant, cores: &[RayCore]) -> Result<Self, AnalysisError> {
-        let unit_rad_s = 1.0 / plant.nominal.tau;
+        let unit_rad_s = 1.0 / plant.nominal().tau();
         let index = |w: f64| (w / unit_rad_s).log10() * LATTICE_PER_DECADE;
         let mut k_lo = i64::MAX;
         let mut k_hi = i64::MIN;
@@ -154,13 +154,15 @@ fn positive_set(a: f64, b: f64, c: f64) -> Vec<(f64, f64)> {
 /// The frequencies that can matter to the disk test along a ray: from the ray's lowest up to
 /// where (|alpha| + t_max |beta|) (1 + l_cap) < 1 (module docs).
 pub(super) fn disk_range(plant: &UncertainPlant, tf: f64, core: &RayCore) -> [f64; 2] {
-    let (n, b) = (&plant.nominal, &plant.param_box);
+    let (n, b) = (&plant.nominal(), &plant.param_box());
     let t_max = core
         .box_intervals
         .iter()
         .map(|i| i.hi.unwrap_or(i.lo))
         .fold(0.0, f64::max);
-    let l_cap = |w: f64| b.k.hi / n.k * (w * n.tau).hypot(1.0) / (w * b.tau.lo).hypot(1.0) + 1.0;
+    let l_cap = |w: f64| {
+        b.k().hi() / n.k() * (w * n.tau()).hypot(1.0) / (w * b.tau().lo()).hypot(1.0) + 1.0
+    };
     let reach = |w: f64| {
         let p0 = n.freq_response(w).norm();
         (core.base.bound(tf, w) + t_max * core.dir.bound(tf, w)) * p0 * (1.0 + l_cap(w))
@@ -184,7 +186,7 @@ fn disk_failing(
     w: f64,
     l: f64,
 ) -> Vec<(f64, f64)> {
-    let p0 = plant.nominal.freq_response(w);
+    let p0 = plant.nominal().freq_response(w);
     let alpha = core.base.at(tf_s, w) * p0;
     let beta = core.dir.at(tf_s, w) * p0;
     let l2 = l * l;
@@ -205,7 +207,7 @@ pub(super) fn disk_intervals(
     if core.box_intervals.is_empty() {
         return Vec::new();
     }
-    let n = &plant.nominal;
+    let n = &plant.nominal();
     let tf = plane.tf_s;
     let [lo, hi] = core.omega_range_rad_s;
     let mut grid: Vec<(f64, f64)> = lattice.within(lo, hi).collect();

@@ -39,7 +39,7 @@ impl ImcLine {
         lambda_min_cdt_s: Option<f64>,
         lambda_min_disk_s: Option<f64>,
     ) -> Self {
-        let point = |lambda_s: f64| Self::point_at(&plant.nominal, lambda_s);
+        let point = |lambda_s: f64| Self::point_at(&plant.nominal(), lambda_s);
         let [lo, hi] = range_s;
         let mut ticks = Vec::new();
         if lo.is_finite() && hi.is_finite() && lo > 0.0 {
@@ -59,7 +59,7 @@ impl ImcLine {
         let cdt = lambda_min_cdt_s.filter(|l| point(*l).is_some());
         let disk = lambda_min_disk_s.filter(|l| point(*l).is_some());
         Self {
-            direction: unit([1.0, plant.nominal.tau]),
+            direction: unit([1.0, plant.nominal().tau()]),
             ticks,
             lambda_min_cdt: cdt.and_then(point),
             lambda_min_disk: disk.and_then(point),
@@ -72,20 +72,20 @@ impl ImcLine {
     /// 1/(lambda K0) (None where lambda is not finite and > 0 or Kc overflows).
     pub fn point_at(nominal: &PlantParams, lambda_s: f64) -> Option<[f64; 2]> {
         let c = crate::model::ImcPd::design(nominal, lambda_s).ok()?;
-        Some([c.kc, c.kc * c.td_s])
+        Some([c.kc(), c.kc() * c.td_s()])
     }
 }
 
 /// The IMC-PD line from its ray: g = 1/(lambda K0 u1), ticks from a quarter of lambda_min
 /// (CDT; tau0 + theta0 where there is none) to twenty times it.
 pub(super) fn imc_line(plant: &UncertainPlant, ray: &RegionRay) -> ImcLine {
-    let n = &plant.nominal;
+    let n = &plant.nominal();
     let u = ray.direction;
-    let lambda_of = |g: f64| 1.0 / (g * n.k * u[0]);
+    let lambda_of = |g: f64| 1.0 / (g * n.k() * u[0]);
     let first_top =
         |intervals: &[GainInterval]| intervals.first().filter(|i| i.lo == 0.0).and_then(|i| i.hi);
     let cdt = first_top(&ray.box_intervals).map(lambda_of);
     let disk = first_top(&ray.disk_intervals).map(lambda_of);
-    let reference = cdt.unwrap_or(n.tau + n.theta);
+    let reference = cdt.unwrap_or(n.tau() + n.theta());
     ImcLine::new(plant, [reference / 4.0, reference * 20.0], cdt, disk)
 }

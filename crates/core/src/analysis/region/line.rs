@@ -116,10 +116,10 @@ impl<'a> Line<'a> {
             // The line's controllers have the direction's derivative term.
             Controller::pd(1.0, dir.kd, 0.0)?.check_loop(plant)?;
         }
-        let (n, b) = (&plant.nominal, &plant.param_box);
-        let mut scales = vec![b.tau.hi, b.tau.lo, n.tau, tf_s];
-        if b.theta.hi > 0.0 {
-            scales.push(b.theta.hi);
+        let (n, b) = (&plant.nominal(), &plant.param_box());
+        let mut scales = vec![b.tau().hi(), b.tau().lo(), n.tau(), tf_s];
+        if b.theta().hi() > 0.0 {
+            scales.push(b.theta().hi());
         }
         scales.extend(base.time_scales_s());
         for (x, y) in [
@@ -188,16 +188,16 @@ impl<'a> Line<'a> {
 
     /// Im and Re of (1/p0 + C_B) conj D: the nominal crosses where Im = 0, at t = -Re/|D|^2.
     fn nominal_residual(&self, w: f64) -> (f64, f64) {
-        let n = &self.plant.nominal;
+        let n = &self.plant.nominal();
         let z = (inverse_plant(n, w) + self.cb(w)) * self.cd(w).conj();
         (z.im, -z.re / self.cd(w).norm_sqr())
     }
 
     /// A lower bound of t at any crossing of a member at w.
     fn box_gain_bound(&self, w: f64) -> f64 {
-        let b = &self.plant.param_box;
-        let u_min = w * (w * b.tau.lo).hypot(1.0) / b.k.hi;
-        let u_max = w * (w * b.tau.hi).hypot(1.0) / b.k.lo;
+        let b = &self.plant.param_box();
+        let u_min = w * (w * b.tau().lo()).hypot(1.0) / b.k().hi();
+        let u_max = w * (w * b.tau().hi()).hypot(1.0) / b.k().lo();
         let cb = self.cb(w).norm();
         (cb - u_max).max(u_min - cb).max(0.0) / self.dir.bound(self.tf_s, w)
     }
@@ -205,13 +205,13 @@ impl<'a> Line<'a> {
     /// Whether a scan up to `w` stays within [`MAX_PHASE_RAD`] of delay phase (beyond, the
     /// family's and the controller's time scales are too far apart for one scan).
     fn phase_allows(&self, w: f64) -> bool {
-        w * self.plant.param_box.theta.hi <= MAX_PHASE_RAD
+        w * self.plant.param_box().theta().hi() <= MAX_PHASE_RAD
     }
 
     /// The nominal's crossings with w in [lo, hi].
     fn nominal_crossings(&self, lo: f64, hi: f64) -> Vec<LineCrossing> {
-        let n = &self.plant.nominal;
-        let smooth = |w: f64| w * n.theta + (w * n.tau).atan();
+        let n = &self.plant.nominal();
+        let smooth = |w: f64| w * n.theta() + (w * n.tau()).atan();
         let grid = phase_grid(lo, hi, &smooth, &|w| self.args(w));
         let f = |w: f64| self.nominal_residual(w).0;
         let mut out = Vec::new();
@@ -244,7 +244,7 @@ impl<'a> Line<'a> {
 
     /// +1 where the nominal's root pair at j wc moves right as t grows, -1 where left.
     fn direction_of(&self, wc: f64, t: f64) -> i64 {
-        let n = &self.plant.nominal;
+        let n = &self.plant.nominal();
         let l = |w: f64| (self.cb(w) + t * self.cd(w)) * n.freq_response(w);
         let h = 1e-6 * wc;
         let dl_dw = (l(wc + h) - l(wc - h)) / (2.0 * h);
@@ -262,7 +262,7 @@ impl<'a> Line<'a> {
             });
         }
         let nominal_gain_bound = |w: f64| {
-            let n = &self.plant.nominal;
+            let n = &self.plant.nominal();
             let u = inverse_plant(n, w).norm();
             (self.cb(w).norm() - u).abs() / self.dir.bound(self.tf_s, w)
         };
@@ -326,11 +326,11 @@ impl<'a> Line<'a> {
                 w_hi *= 10.0;
             }
         }
-        let b = &self.plant.param_box;
+        let b = &self.plant.param_box();
         let a = |w: f64| -self.cb(w);
         let bb = |w: f64| -self.cd(w);
         let sets = |w: f64| line_hits(self.plant, w, a(w), bb(w));
-        let smooth = |w: f64| w * b.theta.hi + (w * b.tau.hi).atan();
+        let smooth = |w: f64| w * b.theta().hi() + (w * b.tau().hi()).atan();
         let mut grid = phase_grid(w_lo, w_hi, &smooth, &|w| self.args(w));
         grid.extend(extra.iter().copied());
         grid.sort_by(f64::total_cmp);
@@ -339,14 +339,14 @@ impl<'a> Line<'a> {
         let box_intervals = subtract(&nominal, &samples, &sets, &|t, w| GainBoundary {
             gain: t,
             omega_rad_s: w,
-            plant: self.plant.nominal,
+            plant: self.plant.nominal(),
         });
         Ok((box_intervals, nominal, extra, [w_lo, w_hi]))
     }
 
     /// The nominal's stable gaps between its crossings (sorted by t).
     fn nominal_gaps(&self, crossings: &[LineCrossing]) -> Vec<GainInterval> {
-        let n = self.plant.nominal;
+        let n = self.plant.nominal();
         let mut z = self.base_unstable_roots;
         let mut out = Vec::new();
         let mut lo = (0.0, None);
@@ -382,7 +382,7 @@ impl<'a> Line<'a> {
 /// 1/p0(jw) = jw (1 + jw tau) e^{jw theta} / K.
 fn inverse_plant(q: &PlantParams, w: f64) -> Complex64 {
     let jw = Complex64::new(0.0, w);
-    jw * (1.0 + jw * q.tau) * Complex64::from_polar(1.0, w * q.theta) / q.k
+    jw * (1.0 + jw * q.tau()) * Complex64::from_polar(1.0, w * q.theta()) / q.k()
 }
 
 /// A log grid from `lo` to `hi`, subdivided where the continuous phase `smooth` or one of the
@@ -421,29 +421,29 @@ enum UEdge {
 }
 
 fn u_edges(plant: &UncertainPlant, w: f64) -> Vec<UEdge> {
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let mut out = Vec::with_capacity(12);
     let jw = Complex64::new(0.0, w);
     let v = |tau: f64, theta: f64| jw * (1.0 + jw * tau) * Complex64::from_polar(1.0, w * theta);
-    for tau in b.tau.bounds() {
-        for theta in b.theta.bounds() {
+    for tau in b.tau().bounds() {
+        for theta in b.theta().bounds() {
             let x = v(tau, theta);
-            out.push(UEdge::Segment(x / b.k.hi, x / b.k.lo));
+            out.push(UEdge::Segment(x / b.k().hi(), x / b.k().lo()));
         }
     }
-    for k in b.k.bounds() {
-        for theta in b.theta.bounds() {
+    for k in b.k().bounds() {
+        for theta in b.theta().bounds() {
             out.push(UEdge::Segment(
-                v(b.tau.lo, theta) / k,
-                v(b.tau.hi, theta) / k,
+                v(b.tau().lo(), theta) / k,
+                v(b.tau().hi(), theta) / k,
             ));
         }
-        for tau in b.tau.bounds() {
-            let x = v(tau, b.theta.lo) / k;
+        for tau in b.tau().bounds() {
+            let x = v(tau, b.theta().lo()) / k;
             out.push(UEdge::Arc {
                 radius: x.norm(),
                 start: x.arg(),
-                sweep: w * b.theta.width(),
+                sweep: w * b.theta().width(),
             });
         }
     }
@@ -456,24 +456,24 @@ fn cross(x: Complex64, y: Complex64) -> f64 {
 
 /// Whether u lies in U(jw) (module docs: the closed-form membership).
 fn in_u_set(plant: &UncertainPlant, w: f64, u: Complex64) -> bool {
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let r = u.norm();
     if !(r > 0.0 && r.is_finite()) {
         return false;
     }
     let phi = u.arg() - FRAC_PI_2;
-    let c_lo = w / (b.k.hi * r);
+    let c_lo = w / (b.k().hi() * r);
     if c_lo > 1.0 {
         return false;
     }
-    let c_hi = (w / (b.k.lo * r)).min(1.0);
-    let lo = (w * b.tau.lo).atan().max(c_hi.acos());
-    let hi = (w * b.tau.hi).atan().min(c_lo.acos());
+    let c_hi = (w / (b.k().lo() * r)).min(1.0);
+    let lo = (w * b.tau().lo()).atan().max(c_hi.acos());
+    let hi = (w * b.tau().hi()).atan().min(c_lo.acos());
     if lo > hi {
         return false;
     }
-    let k_lo = ((lo - phi + w * b.theta.lo) / TAU).ceil();
-    let k_hi = ((hi - phi + w * b.theta.hi) / TAU).floor();
+    let k_lo = ((lo - phi + w * b.theta().lo()) / TAU).ceil();
+    let k_hi = ((hi - phi + w * b.theta().hi()) / TAU).floor();
     k_lo <= k_hi
 }
 
@@ -539,20 +539,21 @@ mod tests {
     #[test]
     fn membership_agrees_with_the_members() {
         let plant = crate::model::Family::table2().uncertain_plant();
-        let b = plant.param_box;
+        let b = plant.param_box();
         for w in [0.3, 3.0, 30.0] {
             for (fk, ft, fh) in [(0.2, 0.5, 0.7), (0.9, 0.1, 0.3), (0.5, 0.5, 0.5)] {
                 let q = PlantParams::new(
-                    b.k.lo + fk * b.k.width(),
-                    b.tau.lo + ft * b.tau.width(),
-                    b.theta.lo + fh * b.theta.width(),
-                );
+                    b.k().lo() + fk * b.k().width(),
+                    b.tau().lo() + ft * b.tau().width(),
+                    b.theta().lo() + fh * b.theta().width(),
+                )
+                .unwrap();
                 let u = inverse_plant(&q, w);
                 assert!(in_u_set(&plant, w, u), "{q:?} at {w}");
                 // Past the largest |1/p| of the box, w sqrt(1 + (w tau+)^2) / K-: outside
                 // whatever the phase (a fixed factor such as 3 can still land on a member at
                 // high w, where tau spreads |1/p| by a factor of about 4).
-                let largest = w * (1.0 + (w * b.tau.hi).powi(2)).sqrt() / b.k.lo;
+                let largest = w * (1.0 + (w * b.tau().hi()).powi(2)).sqrt() / b.k().lo();
                 let past = u * (1.01 * largest / u.norm());
                 assert!(
                     !in_u_set(&plant, w, past),

@@ -97,10 +97,10 @@ impl Plane {
     /// The scales of the axes the rays' angles are spread in: [1, tau0] on a (Kp, Kd) plane,
     /// [1, 1/(tau0 + theta0)] on the PI plane.
     pub fn axis_scale(&self, plant: &UncertainPlant) -> [f64; 2] {
-        let n = &plant.nominal;
+        let n = &plant.nominal();
         match self.kind {
-            ControllerKind::Pi => [1.0, 1.0 / (n.tau + n.theta)],
-            _ => [1.0, n.tau],
+            ControllerKind::Pi => [1.0, 1.0 / (n.tau() + n.theta())],
+            _ => [1.0, n.tau()],
         }
     }
 

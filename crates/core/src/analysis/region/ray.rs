@@ -45,12 +45,11 @@ pub(super) fn checked_directions(
     if !(MIN_RAYS..=MAX_RAYS).contains(&rays) {
         return Err(RegionError::BadRays(rays).into());
     }
-    plant.nominal.validate()?;
     let mut directions: Vec<[f64; 2]> =
         (0..rays).map(|i| plane.direction(plant, i, rays)).collect();
     let imc = plane.scales_from_origin() && plane.kind != ControllerKind::Pi && plane.tf_s == 0.0;
     if imc {
-        directions.push(unit([1.0, plant.nominal.tau]));
+        directions.push(unit([1.0, plant.nominal().tau()]));
     }
     Ok((directions, imc))
 }

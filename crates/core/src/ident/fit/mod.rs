@@ -167,8 +167,10 @@ struct Problem<'a> {
     cancel: &'a CancelToken,
 }
 
-fn params_of(p: &Vector4<f64>) -> PlantParams {
-    PlantParams::new(p[0].exp(), p[1].exp(), p[2].exp())
+/// (K, tau, theta) of the fit's point `p` (their logarithms and the offset): within the
+/// fit's box, not yet checked as a plant.
+fn params_of(p: &Vector4<f64>) -> [f64; 3] {
+    [p[0].exp(), p[1].exp(), p[2].exp()]
 }
 
 impl Problem<'_> {
@@ -177,7 +179,7 @@ impl Problem<'_> {
     fn output(&self, p: &Vector4<f64>, out: &mut Vec<f64>) {
         let nb = self.u_before.len();
         model_trajectory(
-            &params_of(p),
+            params_of(p),
             self.u_before,
             self.u,
             self.sample_period_s,
@@ -448,7 +450,7 @@ pub fn fit_samples_cancellable(
     if cancel.is_cancelled() {
         return None;
     }
-    best.map(|b| b.into_fit(&bounds))
+    best.and_then(|b| b.into_fit(&bounds))
 }
 
 /// One Levenberg-Marquardt run of [`fit_samples_with_history`], before it is made a fit.
@@ -465,12 +467,15 @@ impl Candidate<'_> {
         self.termination.was_successful()
     }
 
-    fn into_fit(self, bounds: &FitBounds) -> RawFit {
+    /// The fit; None where its point is not a plant (a box of an experiment whose sample
+    /// period puts tau's lower face at 0).
+    fn into_fit(self, bounds: &FitBounds) -> Option<RawFit> {
         let problem = &self.problem;
         let mut y_model = Vec::with_capacity(problem.u.len());
         problem.output(&problem.p, &mut y_model);
-        RawFit {
-            params: params_of(&problem.p),
+        let [k, tau, theta] = params_of(&problem.p);
+        Some(RawFit {
+            params: PlantParams::new(k, tau, theta).ok()?,
             offset_rev: y_model[0],
             std_error: std_errors(problem, self.ssr),
             rms_rev: self.rms_rev,
@@ -479,7 +484,7 @@ impl Candidate<'_> {
             at_bound: bounds.faces(&problem.p),
             evaluations: self.evaluations,
             y_model,
-        }
+        })
     }
 }
 
@@ -528,7 +533,7 @@ mod tests {
             sample_period_s,
             bounds: FitBounds::for_experiment(u.len(), sample_period_s),
             fixed_y0: None,
-            p: Vector4::new(q.k.ln(), q.tau.ln(), q.theta.ln(), 0.0),
+            p: Vector4::new(q.k().ln(), q.tau().ln(), q.theta().ln(), 0.0),
             buf: std::cell::RefCell::new(Vec::new()),
             cancel: &CancelToken::new(),
         };
@@ -551,11 +556,16 @@ mod tests {
         // A record of the exact model (a held input step, then rest), and a point away from
         // the optimum, where the Jacobian matters.
         let sample_period_s = 0.0084;
-        let truth = PlantParams::new(2.6, 0.25, 0.1);
+        let truth = PlantParams::new(2.6, 0.25, 0.1).unwrap();
         let u: Vec<f64> = (0..360).map(|i| if i < 240 { 0.25 } else { 0.0 }).collect();
         let mut y = Vec::new();
         model_output(&truth, &u, 0.0, sample_period_s, &mut y);
-        let err = jacobian_check(&u, &y, sample_period_s, &PlantParams::new(2.2, 0.3, 0.0873));
+        let err = jacobian_check(
+            &u,
+            &y,
+            sample_period_s,
+            &PlantParams::new(2.2, 0.3, 0.0873).unwrap(),
+        );
         assert!(err < 1e-5, "relative Jacobian difference {err}");
     }
 }

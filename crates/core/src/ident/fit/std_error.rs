@@ -85,11 +85,11 @@ pub(super) fn std_errors(problem: &Problem<'_>, ssr: f64) -> Option<ParamStdErro
         }
     }
     let se = |i: usize| (s2 * inv[(i, i)] / (diag[i] * diag[i]) + extra[i]).sqrt();
-    let q = params_of(&problem.p);
+    let [k, tau, theta] = params_of(&problem.p);
     let out = ParamStdError {
-        k: q.k * se(0),
-        tau_s: q.tau * se(1),
-        theta_s: if theta_floor { se(2) } else { q.theta * se(2) },
+        k: k * se(0),
+        tau_s: tau * se(1),
+        theta_s: if theta_floor { se(2) } else { theta * se(2) },
     };
     out.is_finite().then_some(out)
 }
