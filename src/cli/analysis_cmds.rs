@@ -147,18 +147,19 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let grid = match (&args.omega, &args.omega_range) {
         (Some(list), _) => {
             if list.len() > MAX_CURVE_POINTS {
-                return Err(CliError::flag_message(
+                return Err(CliError::flag(
                     "--omega",
-                    format!("{} frequencies, at most {MAX_CURVE_POINTS}", list.len()),
+                    CliError::TooManyFrequencies {
+                        count: list.len(),
+                        max: MAX_CURVE_POINTS,
+                    },
                 ));
             }
             OmegaGrid::list(list.clone()).map_err(|e| CliError::flag("--omega", e))?
         }
         (None, Some(grid)) => grid.clone(),
         (None, None) => {
-            return Err(CliError::usage(
-                "give --omega W1,W2,... or --omega-range MIN,MAX,N",
-            ));
+            return Err(CliError::NoFrequencies);
         }
     };
     let (_, search) = super::load_search(&args.family)?;
@@ -177,12 +178,13 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
             ("kN", p.k_n),
         ];
         if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(CliError::usage(format!(
-                "--omega {:?} rad/s with {}: `{name}` = {v} is not finite at this frequency; \
-                 choose frequencies where the loop's numbers are representable",
-                p.omega_rad_s,
-                design_flag(&design)
-            )));
+            return Err(CliError::NotFiniteAt {
+                flag: "--omega",
+                value: p.omega_rad_s,
+                design: design_flag(&design),
+                field: name.to_string(),
+                number: *v,
+            });
         }
     }
     let text = match args.format {
@@ -282,8 +284,11 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
 }
 
 fn not_finite_valueset(omega: f64, design: &str, field: &str, v: f64) -> CliError {
-    CliError::usage(format!(
-        "--omega {omega:?} rad/s with {design}: `{field}` = {v} is not finite at this \
-         frequency; choose a frequency where the loop's numbers are representable"
-    ))
+    CliError::NotFiniteAt {
+        flag: "--omega",
+        value: omega,
+        design: design.to_string(),
+        field: field.to_string(),
+        number: v,
+    }
 }

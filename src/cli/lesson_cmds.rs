@@ -27,7 +27,7 @@ pub fn load_lesson(path: Option<&Path>) -> Result<Lesson, CliError> {
     match path {
         None => builtin(BUILTIN_LESSON_ID)
             .cloned()
-            .ok_or_else(|| CliError::usage("the built-in lesson is missing")),
+            .ok_or(CliError::NoBuiltInLesson),
         Some(p) => Ok(Lesson::from_path(p)?),
     }
 }

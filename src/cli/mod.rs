@@ -103,8 +103,7 @@ pub struct DesignArgs<const DEFAULTED: bool> {
 impl<const DEFAULTED: bool> DesignArgs<DEFAULTED> {
     /// The IMC-PD's lambda, s (for a command run without `--controller`).
     pub fn lambda(&self) -> Result<f64, CliError> {
-        self.lambda
-            .ok_or_else(|| CliError::usage("give --lambda or --controller pd|pi|pid"))
+        self.lambda.ok_or(CliError::NoDesign)
     }
 }
 
@@ -364,29 +363,64 @@ pub enum CliError {
     /// Writing the output (e.g. a closed pipe).
     #[error("cannot write the output: {0}")]
     Output(#[source] std::io::Error),
-    /// A usage error the command line's parser cannot see (flags that do not go together, a
-    /// value out of a range that depends on the family), said in a sentence.
-    #[error("{0}")]
-    Usage(String),
+    /// Neither `--lambda` nor `--controller` given to a command that needs a design.
+    #[error("give --lambda or --controller pd|pi|pid")]
+    NoDesign,
+    /// Neither `--omega` nor `--omega-range` given to `curves`.
+    #[error("give --omega W1,W2,... or --omega-range MIN,MAX,N")]
+    NoFrequencies,
+    /// More frequencies in a list than a command computes (the list's flag is added by
+    /// [`CliError::Flag`]).
+    #[error("{count} frequencies, at most {max}")]
+    TooManyFrequencies { count: usize, max: usize },
+    /// A number of the results at the frequency `value` of `flag` (rad/s) under `design` is
+    /// not finite (e.g. 1/(lambda w) overflows for a subnormal w): `field` names it.
+    #[error(
+        "{flag} {value:?} rad/s with {design}: `{field}` = {number} is not finite at this \
+         frequency; choose a frequency where the loop's numbers are representable"
+    )]
+    NotFiniteAt {
+        flag: &'static str,
+        value: f64,
+        design: String,
+        field: String,
+        number: f64,
+    },
+    /// `--ki` given for a plane other than pid's.
+    #[error("--ki fixes Ki on the pid plane only (the pi plane's second axis is Ki)")]
+    KiOffThePidPlane,
+    /// A derivative filter given for the pi plane (the flag is added by [`CliError::Flag`]).
+    #[error("the pi plane has no derivative term (use --controller pd or pid)")]
+    NoDerivativeTerm,
+    /// The pid plane without its fixed Ki.
+    #[error("--controller pid needs --ki (the plane is (Kp, Kd) at that fixed Ki)")]
+    PidPlaneNeedsKi,
+    /// A step response with a number that is not finite.
+    #[error("the step response is not finite{}", .why.map_or(String::new(), |w| format!(" ({w})")))]
+    StepNotFinite { why: Option<Divergence> },
+    /// The program's own lesson could not be loaded.
+    #[error("the built-in lesson is missing")]
+    NoBuiltInLesson,
+}
+
+/// Why a step response diverged, where the CLI can say.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum Divergence {
+    /// The loop of any controller diverges.
+    #[error("the loop diverges")]
+    Loop,
+    /// lambda at or below the nominal stability limit `limit_s` = 2 theta0 / pi.
+    #[error("below the nominal stability limit 2 theta0/pi = {limit_s:.4} s the loop diverges")]
+    BelowNominalLimit { limit_s: f64 },
 }
 
 impl CliError {
-    /// A usage error, said in a sentence.
-    pub fn usage(msg: impl Into<String>) -> Self {
-        Self::Usage(msg.into())
-    }
-
     /// `reason`, caused by the value of `flag`.
     pub fn flag(flag: &'static str, reason: impl Into<CliError>) -> Self {
         Self::Flag {
             flag,
             reason: Box::new(reason.into()),
         }
-    }
-
-    /// A flag's value refused, said in a sentence: `flag: message`.
-    pub fn flag_message(flag: &'static str, message: impl Into<String>) -> Self {
-        Self::flag(flag, Self::usage(message))
     }
 
     /// `reason`, caused by the design a command ran (`design` as [`design_flag`] writes it).

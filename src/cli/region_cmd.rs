@@ -56,21 +56,16 @@ impl RegionArgs {
         let tf = self.tf.unwrap_or(0.0);
         match self.controller {
             ControllerChoice::Pd | ControllerChoice::Pi if self.ki.is_some() => {
-                Err(CliError::usage(
-                    "--ki fixes Ki on the pid plane only (the pi plane's second axis is Ki)",
-                ))
+                Err(CliError::KiOffThePidPlane)
             }
-            ControllerChoice::Pi if tf != 0.0 => Err(CliError::flag_message(
-                "--tf",
-                "the pi plane has no derivative term (use --controller pd or pid)",
-            )),
+            ControllerChoice::Pi if tf != 0.0 => {
+                Err(CliError::flag("--tf", CliError::NoDerivativeTerm))
+            }
             ControllerChoice::Pd => Ok(Plane::pd(tf)),
             ControllerChoice::Pi => Ok(Plane::pi()),
             ControllerChoice::Pid => match self.ki {
                 Some(ki) => Ok(Plane::pid(ki, tf)),
-                None => Err(CliError::usage(
-                    "--controller pid needs --ki (the plane is (Kp, Kd) at that fixed Ki)",
-                )),
+                None => Err(CliError::PidPlaneNeedsKi),
             },
         }
     }

@@ -109,7 +109,9 @@ pub fn simulate(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError
             if !response_finite(&resp) {
                 return Err(CliError::design(
                     design_flag(&robust_servo_core::analysis::Design::Free(c)),
-                    CliError::usage("the step response is not finite (the loop diverges)"),
+                    CliError::StepNotFinite {
+                        why: Some(super::Divergence::Loop),
+                    },
                 ));
             }
             let tf_s = match model {
@@ -196,14 +198,10 @@ fn check_response_finite(
         return Ok(());
     }
     let limit = robust_servo_core::model::nominal_stability_limit(nominal);
-    let why = if lambda <= limit {
-        format!(" (below the nominal stability limit 2 theta0/pi = {limit:.4} s the loop diverges)")
-    } else {
-        String::new()
-    };
+    let why = (lambda <= limit).then_some(super::Divergence::BelowNominalLimit { limit_s: limit });
     Err(CliError::design(
         format!("--lambda {lambda} s"),
-        CliError::usage(format!("the step response is not finite{why}")),
+        CliError::StepNotFinite { why },
     ))
 }
 

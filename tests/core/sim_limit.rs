@@ -2,7 +2,7 @@
 //! written differently (zero crossings of the error with hysteresis, not the band of the
 //! library), and against the physics that explains it (the small-signal loop's limit).
 
-use robust_servo_core::model::{Family, ImcPd, ModelError, PlantParams};
+use robust_servo_core::model::{Family, ImcPd, MemberField, ModelError, PlantParams};
 use robust_servo_core::sim::limit::{
     LambdaLimitOptions, ServoLambdaLimit, Settling, fig7_steps, linear_lambda_limit,
     servo_lambda_limit, servo_limit_table, step_settling,
@@ -177,7 +177,13 @@ fn refused_plants_say_why() {
     let nominal = Family::table2().nominal();
     let e = PlantParams::new(-1.0, nominal.tau(), nominal.theta()).unwrap_err();
     assert!(
-        matches!(e, ModelError::BadParameter { name: "K", .. }),
+        matches!(
+            e,
+            ModelError::BadParameter {
+                field: MemberField::K,
+                ..
+            }
+        ),
         "{e:?}"
     );
     assert!(e.to_string().starts_with("parameter `K` = -1"), "{e}");

@@ -170,7 +170,7 @@ impl Telemetry {
         }
         set(&hooks, "rects", rects);
         self.publish_plane(&hooks, app, plane_rect, zoom);
-        set(&hooks, "kc", app.derived.controller.kc);
+        set(&hooks, "kc", app.derived.controller.kc());
         let text = |t: Option<String>| t.map_or(JsValue::NULL, |t| JsValue::from_str(&t));
         set(
             &hooks,
@@ -199,9 +199,9 @@ impl Telemetry {
             "worst",
             d.worst.as_ref().map_or(JsValue::NULL, |w| {
                 let o = js_sys::Object::new();
-                set(&o, "K", w.plant.k);
-                set(&o, "tau", w.plant.tau);
-                set(&o, "theta", w.plant.theta);
+                set(&o, "K", w.plant.k());
+                set(&o, "tau", w.plant.tau());
+                set(&o, "theta", w.plant.theta());
                 set(&o, "omega", w.omega_rad_s);
                 set(&o, "destabilising", w.destabilising);
                 set(&o, "poleRe", w.rightmost_pole.re);
@@ -265,9 +265,9 @@ impl Telemetry {
             ident.identification.as_ref().map_or(JsValue::NULL, |id| {
                 let o = js_sys::Object::new();
                 set(&o, "experiments", id.experiments.len() as f64);
-                set(&o, "K", id.mean.k);
-                set(&o, "tau", id.mean.tau);
-                set(&o, "theta", id.mean.theta);
+                set(&o, "K", id.mean.k());
+                set(&o, "tau", id.mean.tau());
+                set(&o, "theta", id.mean.theta());
                 o.into()
             }),
         );

@@ -175,12 +175,9 @@ pub enum ModelError {
     MissingColumn { file: String, column: String },
     #[error("{file}: the family has no members")]
     Empty { file: String },
-    #[error("parameter `{name}` = {value} must be finite and {bound}")]
-    BadParameter {
-        name: &'static str,
-        value: f64,
-        bound: &'static str,
-    },
+    /// A parameter outside its field's bound ([`MemberField::bound`]).
+    #[error("parameter `{}` = {value} must be {}", .field.name(), .field.bound())]
+    BadParameter { field: MemberField, value: f64 },
     #[error("{file}: the mean of `{name}` over the members is not finite (values too large)")]
     MeanOverflow { file: String, name: &'static str },
     #[error("interval [{lo}, {hi}] must have finite ends with lo <= hi")]
@@ -364,11 +361,7 @@ impl MemberField {
         if self.admits(value) {
             Ok(())
         } else {
-            Err(ModelError::BadParameter {
-                name: self.name(),
-                value,
-                bound: self.bound(),
-            })
+            Err(ModelError::BadParameter { field: self, value })
         }
     }
 }
@@ -1033,7 +1026,7 @@ mod tests {
             Err(ModelError::Empty { .. })
         ));
         let refused = |k: f64, tau: f64, theta: f64| match PlantParams::new(k, tau, theta) {
-            Err(ModelError::BadParameter { name, .. }) => name,
+            Err(ModelError::BadParameter { field, .. }) => field.name(),
             other => panic!("{other:?}"),
         };
         assert_eq!(refused(0.0, 0.25, 0.1), "K");
@@ -1044,7 +1037,9 @@ mod tests {
             member(2.6, 0.25, 0.1, None),
             member(2.6, 0.25, 0.1, Some(0.0)),
         ]) {
-            Err(ModelError::BadParameter { name, .. }) => assert_eq!(name, "amplitude_rev"),
+            Err(ModelError::BadParameter { field, .. }) => {
+                assert_eq!(field, MemberField::AmplitudeRev)
+            }
             other => panic!("{other:?}"),
         }
         // Members near f64::MAX: the mean, summed as x_i / n, stays finite.

@@ -71,7 +71,7 @@ pub enum SimError {
     },
 }
 
-/// Why the simulator refuses a plant.
+/// Why the simulator has no answer for a plant (every plant it receives is valid as built).
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum PlantReason {
     /// The stability limit of member `k` under the IMC-PD designed on `k0` is not a finite
