@@ -10,7 +10,7 @@ use super::text::{
     Equation, LessonId, LessonTitle, Prompt, Section, StepId, StepText, StepTitle, Text, rules,
 };
 use super::{MAX_FAMILY_MEMBERS, MAX_LABEL_CHARS, MAX_STEPS};
-use crate::model::{Family, Member, ModelError};
+use crate::model::{Family, Member, ModelError, PlantParams};
 use crate::sim::StepAmplitudes;
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize};
@@ -93,18 +93,46 @@ struct RawStepState {
     #[serde(default)]
     step_amplitudes_rev: Option<StepAmplitudes>,
     #[serde(default)]
-    family: Option<Vec<Member>>,
+    family: Option<Vec<RawMember>>,
+}
+
+/// A family member as written (the session file's member format), before its parameters are
+/// checked: a refused one is the state's error, named `state.family`.
+#[derive(Deserialize)]
+struct RawMember {
+    label: String,
+    #[serde(default)]
+    amplitude_rev: Option<f64>,
+    #[serde(rename = "K")]
+    k: f64,
+    tau: f64,
+    theta: f64,
+}
+
+impl RawMember {
+    fn checked(self) -> Result<Member, ModelError> {
+        Ok(Member {
+            label: self.label,
+            amplitude_rev: self.amplitude_rev,
+            params: PlantParams::new(self.k, self.tau, self.theta)?,
+        })
+    }
 }
 
 impl StepState {
     fn from_raw(raw: RawStepState) -> Result<Self, String> {
+        let family = raw
+            .family
+            .map(|members| members.into_iter().map(RawMember::checked).collect())
+            .transpose()
+            .map_err(|e: ModelError| format!("state.family: {e}"))?;
         let state = StepState {
             lambda_s: raw.lambda_s,
             omega_rad_s: raw.omega_rad_s,
             view: raw.view,
             layers: raw.layers,
             step_amplitudes_rev: raw.step_amplitudes_rev,
-            family: raw.family,
+            family,
         };
         match state.check_values() {
             Ok(()) => Ok(state),

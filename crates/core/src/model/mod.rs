@@ -484,16 +484,6 @@ impl ParamBox {
         Ok(Self { k, tau, theta })
     }
 
-    /// The box of the one plant `q` (each interval a point).
-    pub fn point(q: &PlantParams) -> Self {
-        let at = |v: f64| Interval { lo: v, hi: v };
-        Self {
-            k: at(q.k),
-            tau: at(q.tau),
-            theta: at(q.theta),
-        }
-    }
-
     /// The gain's interval.
     pub fn k(&self) -> Interval {
         self.k
@@ -550,11 +540,6 @@ impl ParamBox {
             }
         };
         std::array::from_fn(at)
-    }
-
-    /// Whether `q` lies in the box.
-    pub fn contains(&self, q: &PlantParams) -> bool {
-        self.k.contains(q.k) && self.tau.contains(q.tau) && self.theta.contains(q.theta)
     }
 }
 
