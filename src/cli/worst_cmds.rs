@@ -116,7 +116,9 @@ pub fn margins(args: &MarginsArgs, out: &mut dyn Write) -> Result<(), CliError> 
         let at = match (m.omega_rad_s, m.plant) {
             (Some(w), Some(q)) => format!(
                 " at w = {w:.4} rad/s, plant K = {}, tau = {} s, theta = {} s",
-                q.k(), q.tau(), q.theta()
+                q.k(),
+                q.tau(),
+                q.theta()
             ),
             (Some(w), None) => format!(" at w = {w:.4} rad/s"),
             _ => String::new(),
