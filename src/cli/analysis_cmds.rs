@@ -28,7 +28,7 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
         return write_out(out, &to_json_text(&AnalyzeReport::new(&up, &a)));
     }
     let g = super::text::format_4;
-    let (n, b, v) = (&up.nominal, &up.param_box, &a.verdicts);
+    let (n, b, v) = (&up.nominal(), &up.param_box(), &a.verdicts);
     // The robust gain margin and intervals, for every design (the IMC-PD's: lambda /
     // lambda_min (CDT) along its line).
     let margin = match a.robust_gain_margin.value {
@@ -68,9 +68,9 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
             format!(
                 "IMC-PD at lambda = {} s (Eqs. 18-20): Kc = {}, Ti -> inf, Td = {} s\n\
                  Nominal stability limit: lambda > 2 theta0/pi = {} s -> nominal loop {nominal}\n",
-                g(c.lambda_s),
-                g(c.kc),
-                g(c.td_s),
+                g(c.lambda_s()),
+                g(c.kc()),
+                g(c.td_s()),
                 g(nominal_stability_limit(n)),
             ),
             format!("; lambda_min = {}", lambda_min_text(&m.disk)),
@@ -90,15 +90,15 @@ pub fn analyze(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<(), CliError> 
          CDT (Eq. 22):        max k_N    = {:.4} at w = {:.3} rad/s -> {}{cdt_min}\n\
          {gain_lines}\
          Frequencies examined: {:.3e} .. {:.3e} rad/s\n",
-        g(n.k),
-        g(n.tau),
-        g(n.theta),
-        g(b.k.lo),
-        g(b.k.hi),
-        g(b.tau.lo),
-        g(b.tau.hi),
-        g(b.theta.lo),
-        g(b.theta.hi),
+        g(n.k()),
+        g(n.tau()),
+        g(n.theta()),
+        g(b.k().lo()),
+        g(b.k().hi()),
+        g(b.tau().lo()),
+        g(b.tau().hi()),
+        g(b.theta().lo()),
+        g(b.theta().hi()),
         a.peaks.disk.value,
         a.peaks.disk.omega_rad_s,
         v.disk.text(),
@@ -147,18 +147,19 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let grid = match (&args.omega, &args.omega_range) {
         (Some(list), _) => {
             if list.len() > MAX_CURVE_POINTS {
-                return Err(CliError::flag_message(
+                return Err(CliError::flag(
                     "--omega",
-                    format!("{} frequencies, at most {MAX_CURVE_POINTS}", list.len()),
+                    CliError::TooManyFrequencies {
+                        count: list.len(),
+                        max: MAX_CURVE_POINTS,
+                    },
                 ));
             }
             OmegaGrid::list(list.clone()).map_err(|e| CliError::flag("--omega", e))?
         }
         (None, Some(grid)) => grid.clone(),
         (None, None) => {
-            return Err(CliError::usage(
-                "give --omega W1,W2,... or --omega-range MIN,MAX,N",
-            ));
+            return Err(CliError::NoFrequencies);
         }
     };
     let (_, search) = super::load_search(&args.family)?;
@@ -177,12 +178,13 @@ pub fn curves(args: &CurvesArgs, out: &mut dyn Write) -> Result<(), CliError> {
             ("kN", p.k_n),
         ];
         if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(CliError::usage(format!(
-                "--omega {:?} rad/s with {}: `{name}` = {v} is not finite at this frequency; \
-                 choose frequencies where the loop's numbers are representable",
-                p.omega_rad_s,
-                design_flag(&design)
-            )));
+            return Err(CliError::NotFiniteAt {
+                flag: "--omega",
+                value: p.omega_rad_s,
+                design: design_flag(&design),
+                field: name.to_string(),
+                number: *v,
+            });
         }
     }
     let text = match args.format {
@@ -256,7 +258,7 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
          Critical line to -1: length |1 + L0| = {:.4}; rho_c = {:.4}{cpr_at}; k_N = {:.4}\n",
         match &design {
             Design::Free(c) => c.to_string(),
-            Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s),
+            Design::ImcPd(c) => format!("lambda = {} s", c.lambda_s()),
         },
         if report.wrapped {
             ", wrapped around the origin"
@@ -282,8 +284,11 @@ pub fn valueset(args: &ValuesetArgs, out: &mut dyn Write) -> Result<(), CliError
 }
 
 fn not_finite_valueset(omega: f64, design: &str, field: &str, v: f64) -> CliError {
-    CliError::usage(format!(
-        "--omega {omega:?} rad/s with {design}: `{field}` = {v} is not finite at this \
-         frequency; choose a frequency where the loop's numbers are representable"
-    ))
+    CliError::NotFiniteAt {
+        flag: "--omega",
+        value: omega,
+        design: design.to_string(),
+        field: field.to_string(),
+        number: v,
+    }
 }

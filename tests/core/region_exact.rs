@@ -111,8 +111,8 @@ fn family(scale_s: f64, k0: f64, spread: f64, shape: BoxShape, f: [f64; 3]) -> U
         BoxShape::DelayFree => 0.0,
         _ => scale_s * (0.02 + 0.5 * f[1]),
     };
-    let around = |x: f64, s: f64| Interval::new(x * (1.0 - s), x * (1.0 + s));
-    let point = |x: f64| Interval::new(x, x);
+    let around = |x: f64, s: f64| Interval::new(x * (1.0 - s), x * (1.0 + s)).unwrap();
+    let point = |x: f64| Interval::new(x, x).unwrap();
     let (k, tau, theta) = match shape {
         BoxShape::Full => (
             around(k0, spread),
@@ -124,10 +124,10 @@ fn family(scale_s: f64, k0: f64, spread: f64, shape: BoxShape, f: [f64; 3]) -> U
         BoxShape::Point => (point(k0), point(tau0), point(theta0)),
         BoxShape::DelayFree => (around(k0, spread), around(tau0, spread), point(0.0)),
     };
-    UncertainPlant {
-        nominal: PlantParams::new(k0, tau0, theta0),
-        param_box: ParamBox { k, tau, theta },
-    }
+    UncertainPlant::new(
+        PlantParams::new(k0, tau0, theta0).unwrap(),
+        ParamBox::new(k, tau, theta).unwrap(),
+    )
 }
 
 fn shape_of(i: u8) -> BoxShape {
@@ -142,14 +142,14 @@ fn shape_of(i: u8) -> BoxShape {
 
 /// The plane: PD (Tf 0 or a tenth of tau0), PI, or PID at a Ki of the family's scale.
 fn plane_of(i: u8, plant: &UncertainPlant, ki_factor: f64) -> Plane {
-    let n = &plant.nominal;
+    let n = &plant.nominal();
     match i % 4 {
         0 => Plane::pd(0.0),
-        1 => Plane::pd(0.1 * n.tau),
+        1 => Plane::pd(0.1 * n.tau()),
         2 => Plane::pi(),
         _ => Plane::pid(
-            ki_factor / (n.k * (n.tau + n.theta).powi(2)),
-            if ki_factor > 0.3 { 0.05 * n.tau } else { 0.0 },
+            ki_factor / (n.k() * (n.tau() + n.theta()).powi(2)),
+            if ki_factor > 0.3 { 0.05 * n.tau() } else { 0.0 },
         ),
     }
 }

@@ -77,7 +77,7 @@ pub fn worst_member(
 ) -> Result<WorstMember, AnalysisError> {
     let lambda_s = search.check_lambda(lambda_s)?;
     let plant = search.plant();
-    let controller = ImcPd::design(&plant.nominal, lambda_s)?;
+    let controller = ImcPd::design(&plant.nominal(), lambda_s)?;
     let w = match omega_rad_s {
         Some(w) if w.is_finite() && w > 0.0 => search.check_omega(lambda_s, w)?,
         Some(w) => return Err(AnalysisError::BadOmega(w)),
@@ -100,13 +100,13 @@ pub(crate) fn cpr_member(vs: &ValueSet, cpr: &Cpr) -> (Option<EdgeId>, PlantPara
     match (cpr.edge, cpr.param_value) {
         (Some(i), Some(v)) => {
             let on_edge = vs.edge_member(i, v);
-            match EdgeId::of_member(vs.param_box(), &on_edge) {
+            match EdgeId::of_member(&vs.param_box(), &on_edge) {
                 (Some(e), q) => (Some(e), q),
                 // A point box: the value set's own edge.
                 (None, q) => (Some(vs.edges[i].id), q),
             }
         }
-        _ => (None, *vs.nominal()),
+        _ => (None, vs.nominal()),
     }
 }
 
@@ -118,7 +118,7 @@ pub fn worst_at_peak(
     peak: &Peak,
 ) -> Result<WorstMember, AnalysisError> {
     let lambda_s = search.check_lambda(lambda_s)?;
-    let controller = ImcPd::design(&search.plant().nominal, lambda_s)?;
+    let controller = ImcPd::design(&search.plant().nominal(), lambda_s)?;
     // At the w -> 0 limit: the lowest frequency examined.
     let w = if peak.omega_rad_s > 0.0 {
         peak.omega_rad_s
@@ -140,7 +140,7 @@ fn worst_at(
     // misses it to rounding (a thin box's vertex on the critical line).
     let (edge, plant_q, k_n) = match peak.and_then(|p| p.member.map(|q| (p.value, q))) {
         Some((value, q)) => {
-            let (edge, q) = EdgeId::of_member(&plant.param_box, &q);
+            let (edge, q) = EdgeId::of_member(&plant.param_box(), &q);
             (edge, q, value)
         }
         None => {
@@ -151,7 +151,7 @@ fn worst_at(
     let hints = imc_pd_hints(&plant_q, controller, Some(w));
     let pole = rightmost_pole(&Controller::imc_pd(controller), &plant_q, &hints);
     let mut worst = member(w, plant_q, edge, WorstKind::CriticalPerturbation, k_n, pole);
-    let verdict = search.verdicts(controller.lambda_s).cdt;
+    let verdict = search.verdicts(controller.lambda_s()).cdt;
     let Some(range) = peak
         .map(|p| p.range_rad_s)
         .filter(|_| verdict != super::Verdict::Robust)
@@ -164,7 +164,7 @@ fn worst_at(
     let c = Controller::imc_pd(controller);
     let critical = critical_member(search, controller);
     if verdict == super::Verdict::NominalUnstable {
-        let n = plant.nominal;
+        let n = plant.nominal();
         let pole = member_pole(&c, &n, range, w);
         let nominal = member(w, n, None, WorstKind::Nominal, at.cpr.k_n, pole);
         for m in critical.into_iter().chain([nominal]) {
@@ -196,19 +196,12 @@ pub(crate) fn unstable_member(
     c: &Controller,
     range: [f64; 2],
 ) -> Option<WorstMember> {
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let mut candidates: Vec<(f64, PlantParams)> = Vec::new();
     for x in [1.0 + 1e-2, 1.0 - 1e-2, 1.0 + 1e-4, 1.0 - 1e-4] {
         candidates.extend(member_reaching(plant, c, x, range));
     }
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                let q = PlantParams::new(k, tau, theta);
-                candidates.push((f64::NAN, q));
-            }
-        }
-    }
+    candidates.extend(b.vertices().map(|q| (f64::NAN, q)));
     let (w, q, pole) = candidates
         .into_iter()
         .map(|(w, q)| {
@@ -296,7 +289,7 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
     let c = search.critical_member()?;
     let plant = search.plant();
     // K+ and theta+: on a tau-edge, or at a vertex.
-    let (edge, q) = EdgeId::of_member(&plant.param_box, &c.plant);
+    let (edge, q) = EdgeId::of_member(&plant.param_box(), &c.plant);
     let at = FrequencyAnalysis::new(plant, controller, c.omega_rad_s);
     let hints = imc_pd_hints(&q, controller, Some(c.omega_rad_s));
     let pole = rightmost_pole(&Controller::imc_pd(controller), &q, &hints);

@@ -120,10 +120,10 @@ impl<'a> Line<'a> {
             // along the line: the check reads only whether there is one).
             Controller::pd(1.0, dir.kd.abs(), 0.0)?.check_loop(plant)?;
         }
-        let (n, b) = (&plant.nominal, &plant.param_box);
-        let mut scales = vec![b.tau.hi, b.tau.lo, n.tau, tf_s];
-        if b.theta.hi > 0.0 {
-            scales.push(b.theta.hi);
+        let (n, b) = (&plant.nominal(), &plant.param_box());
+        let mut scales = vec![b.tau().hi(), b.tau().lo(), n.tau(), tf_s];
+        if b.theta().hi() > 0.0 {
+            scales.push(b.theta().hi());
         }
         scales.extend(base.time_scales_s());
         for (x, y) in [
@@ -199,9 +199,9 @@ impl<'a> Line<'a> {
 
     /// A lower bound of t at any crossing of a member at w.
     fn box_gain_bound(&self, w: f64) -> f64 {
-        let b = &self.plant.param_box;
-        let u_min = w * (w * b.tau.lo).hypot(1.0) / b.k.hi;
-        let u_max = w * (w * b.tau.hi).hypot(1.0) / b.k.lo;
+        let b = &self.plant.param_box();
+        let u_min = w * (w * b.tau().lo()).hypot(1.0) / b.k().hi();
+        let u_max = w * (w * b.tau().hi()).hypot(1.0) / b.k().lo();
         let cb = self.cb(w).norm();
         (cb - u_max).max(u_min - cb).max(0.0) / self.dir.bound(self.tf_s, w)
     }
@@ -209,7 +209,7 @@ impl<'a> Line<'a> {
     /// Whether a scan up to `w` stays within [`MAX_PHASE_RAD`] of delay phase (beyond, the
     /// family's and the controller's time scales are too far apart for one scan).
     fn phase_allows(&self, w: f64) -> bool {
-        w * self.plant.param_box.theta.hi <= MAX_PHASE_RAD
+        w * self.plant.param_box().theta().hi() <= MAX_PHASE_RAD
     }
 
     /// The crossings of member `q` with w in [lo, hi] (the nominal's count for Z), each grid
@@ -221,7 +221,7 @@ impl<'a> Line<'a> {
         hi: f64,
         budget: &WorkBudget,
     ) -> Result<Vec<LineCrossing>, AnalysisError> {
-        let smooth = |w: f64| w * q.theta + (w * q.tau).atan();
+        let smooth = |w: f64| w * q.theta() + (w * q.tau()).atan();
         let grid = phase_grid(lo, hi, &smooth, &|w| self.args(w), budget)?;
         Ok(self.crossings_on(q, &grid))
     }
@@ -253,7 +253,7 @@ impl<'a> Line<'a> {
         hi: f64,
         budget: &WorkBudget,
     ) -> Result<Vec<LineCrossing>, AnalysisError> {
-        self.member_crossings(&self.plant.nominal, lo, hi, budget)
+        self.member_crossings(&self.plant.nominal(), lo, hi, budget)
     }
 
     /// Where a real root passes through s = 0: Delta(0) = K Ki(t), or K Kp(t) where Ki is 0 all
@@ -270,7 +270,7 @@ impl<'a> Line<'a> {
 
     /// +1 where the nominal's root pair at j wc moves right as t grows, -1 where left.
     fn direction_of(&self, wc: f64, t: f64) -> i64 {
-        let n = &self.plant.nominal;
+        let n = &self.plant.nominal();
         let l = |w: f64| (self.cb(w) + t * self.cd(w)) * n.freq_response(w);
         let h = 1e-6 * wc;
         let dl_dw = (l(wc + h) - l(wc - h)) / (2.0 * h);
@@ -282,13 +282,13 @@ impl<'a> Line<'a> {
     /// The box's and the nominal's intervals along the line (module docs), every frequency
     /// point examined charged to `budget`.
     pub(super) fn analyse(&self, budget: &WorkBudget) -> Result<LineResult, AnalysisError> {
-        let (n, b) = (&self.plant.nominal, &self.plant.param_box);
-        let delay_free = b.theta.hi.is_nan() || b.theta.hi <= 0.0;
+        let (n, b) = (&self.plant.nominal(), &self.plant.param_box());
+        let delay_free = b.theta().hi().is_nan() || b.theta().hi() <= 0.0;
         // Past w theta+ = MAX_PHASE_RAD no scan goes (phase_allows).
         let phase_top = if delay_free {
             f64::INFINITY
         } else {
-            MAX_PHASE_RAD / b.theta.hi
+            MAX_PHASE_RAD / b.theta().hi()
         };
         let mut lo = LOW_FACTOR / self.slow_s;
         let mut hi = (HIGH_FACTOR / self.fast_s).min(phase_top);
@@ -391,7 +391,7 @@ impl<'a> Line<'a> {
         let a = |w: f64| -self.cb(w);
         let bb = |w: f64| -self.cd(w);
         let sets = |w: f64| line_hits(self.plant, w, a(w), bb(w));
-        let smooth = |w: f64| w * b.theta.hi + (w * b.tau.hi).atan();
+        let smooth = |w: f64| w * b.theta().hi() + (w * b.tau().hi()).atan();
         let mut grid = phase_grid(w_lo, w_hi, &smooth, &|w| self.args(w), budget)?;
         // The vertices' crossings: where a component of the set of gains with a root on the
         // axis is born or dies on a thin box (a point moving with w), its end is a vertex's.
@@ -421,14 +421,14 @@ impl<'a> Line<'a> {
         let box_intervals = subtract(&nominal, &samples, &sets, &|t, w| GainBoundary {
             gain: t,
             omega_rad_s: w,
-            plant: self.plant.nominal,
+            plant: self.plant.nominal(),
         });
         Ok((box_intervals, nominal, extra, [w_lo, w_hi]))
     }
 
     /// The nominal's stable gaps between its crossings (sorted by t).
     fn nominal_gaps(&self, crossings: &[LineCrossing]) -> Vec<GainInterval> {
-        let n = self.plant.nominal;
+        let n = self.plant.nominal();
         let mut z = self.base_unstable_roots;
         let mut out = Vec::new();
         let mut lo = (0.0, None);
@@ -461,20 +461,12 @@ impl<'a> Line<'a> {
     }
 }
 
-/// The box's vertices (repeated where an interval is a point).
+/// The box's vertices, once each (a point interval gives one).
 fn vertices(plant: &UncertainPlant) -> Vec<PlantParams> {
-    let b = &plant.param_box;
-    let mut out = Vec::with_capacity(8);
-    for k in b.k.bounds() {
-        for tau in b.tau.bounds() {
-            for theta in b.theta.bounds() {
-                out.push(PlantParams::new(k, tau, theta));
-            }
-        }
-    }
+    let mut out = plant.param_box().vertices().to_vec();
     out.sort_by(|a, b| {
-        (a.k, a.tau, a.theta)
-            .partial_cmp(&(b.k, b.tau, b.theta))
+        (a.k(), a.tau(), a.theta())
+            .partial_cmp(&(b.k(), b.tau(), b.theta()))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     out.dedup();
@@ -484,7 +476,7 @@ fn vertices(plant: &UncertainPlant) -> Vec<PlantParams> {
 /// 1/p0(jw) = jw (1 + jw tau) e^{jw theta} / K.
 fn inverse_plant(q: &PlantParams, w: f64) -> Complex64 {
     let jw = Complex64::new(0.0, w);
-    jw * (1.0 + jw * q.tau) * Complex64::from_polar(1.0, w * q.theta) / q.k
+    jw * (1.0 + jw * q.tau()) * Complex64::from_polar(1.0, w * q.theta()) / q.k()
 }
 
 /// A log grid from `lo` to `hi`, subdivided where the continuous phase `smooth` or one of the
@@ -572,29 +564,29 @@ enum UEdge {
 }
 
 fn u_edges(plant: &UncertainPlant, w: f64) -> Vec<UEdge> {
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let mut out = Vec::with_capacity(12);
     let jw = Complex64::new(0.0, w);
     let v = |tau: f64, theta: f64| jw * (1.0 + jw * tau) * Complex64::from_polar(1.0, w * theta);
-    for tau in b.tau.bounds() {
-        for theta in b.theta.bounds() {
+    for tau in b.tau().bounds() {
+        for theta in b.theta().bounds() {
             let x = v(tau, theta);
-            out.push(UEdge::Segment(x / b.k.hi, x / b.k.lo));
+            out.push(UEdge::Segment(x / b.k().hi(), x / b.k().lo()));
         }
     }
-    for k in b.k.bounds() {
-        for theta in b.theta.bounds() {
+    for k in b.k().bounds() {
+        for theta in b.theta().bounds() {
             out.push(UEdge::Segment(
-                v(b.tau.lo, theta) / k,
-                v(b.tau.hi, theta) / k,
+                v(b.tau().lo(), theta) / k,
+                v(b.tau().hi(), theta) / k,
             ));
         }
-        for tau in b.tau.bounds() {
-            let x = v(tau, b.theta.lo) / k;
+        for tau in b.tau().bounds() {
+            let x = v(tau, b.theta().lo()) / k;
             out.push(UEdge::Arc {
                 radius: x.norm(),
                 start: x.arg(),
-                sweep: w * b.theta.width(),
+                sweep: w * b.theta().width(),
             });
         }
     }
@@ -607,24 +599,24 @@ fn cross(x: Complex64, y: Complex64) -> f64 {
 
 /// Whether u lies in U(jw) (module docs: the closed-form membership).
 fn in_u_set(plant: &UncertainPlant, w: f64, u: Complex64) -> bool {
-    let b = &plant.param_box;
+    let b = &plant.param_box();
     let r = u.norm();
     if !(r > 0.0 && r.is_finite()) {
         return false;
     }
     let phi = u.arg() - FRAC_PI_2;
-    let c_lo = w / (b.k.hi * r);
+    let c_lo = w / (b.k().hi() * r);
     if c_lo > 1.0 {
         return false;
     }
-    let c_hi = (w / (b.k.lo * r)).min(1.0);
-    let lo = (w * b.tau.lo).atan().max(c_hi.acos());
-    let hi = (w * b.tau.hi).atan().min(c_lo.acos());
+    let c_hi = (w / (b.k().lo() * r)).min(1.0);
+    let lo = (w * b.tau().lo()).atan().max(c_hi.acos());
+    let hi = (w * b.tau().hi()).atan().min(c_lo.acos());
     if lo > hi {
         return false;
     }
-    let k_lo = ((lo - phi + w * b.theta.lo) / TAU).ceil();
-    let k_hi = ((hi - phi + w * b.theta.hi) / TAU).floor();
+    let k_lo = ((lo - phi + w * b.theta().lo()) / TAU).ceil();
+    let k_hi = ((hi - phi + w * b.theta().hi()) / TAU).floor();
     k_lo <= k_hi
 }
 
@@ -712,20 +704,21 @@ mod tests {
     #[test]
     fn membership_agrees_with_the_members() {
         let plant = crate::model::Family::table2().uncertain_plant();
-        let b = plant.param_box;
+        let b = plant.param_box();
         for w in [0.3, 3.0, 30.0] {
             for (fk, ft, fh) in [(0.2, 0.5, 0.7), (0.9, 0.1, 0.3), (0.5, 0.5, 0.5)] {
                 let q = PlantParams::new(
-                    b.k.lo + fk * b.k.width(),
-                    b.tau.lo + ft * b.tau.width(),
-                    b.theta.lo + fh * b.theta.width(),
-                );
+                    b.k().lo() + fk * b.k().width(),
+                    b.tau().lo() + ft * b.tau().width(),
+                    b.theta().lo() + fh * b.theta().width(),
+                )
+                .unwrap();
                 let u = inverse_plant(&q, w);
                 assert!(in_u_set(&plant, w, u), "{q:?} at {w}");
                 // Past the largest |1/p| of the box, w sqrt(1 + (w tau+)^2) / K-: outside
                 // whatever the phase (a fixed factor such as 3 can still land on a member at
                 // high w, where tau spreads |1/p| by a factor of about 4).
-                let largest = w * (1.0 + (w * b.tau.hi).powi(2)).sqrt() / b.k.lo;
+                let largest = w * (1.0 + (w * b.tau().hi()).powi(2)).sqrt() / b.k().lo();
                 let past = u * (1.01 * largest / u.norm());
                 assert!(
                     !in_u_set(&plant, w, past),
