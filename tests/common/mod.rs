@@ -22,12 +22,27 @@ pub fn vertices(b: &ParamBox) -> Vec<PlantParams> {
 /// A proptest runner of `cases` cases drawn from the ChaCha stream of `seed` (the same cases
 /// on every run and machine) that writes no regression file.
 pub fn seeded_runner(cases: u32, seed: u64) -> proptest::test_runner::TestRunner {
+    seeded_runner_shrinking(
+        cases,
+        seed,
+        proptest::test_runner::Config::default().max_shrink_iters,
+    )
+}
+
+/// [`seeded_runner`] that shrinks a failing case at most `max_shrink_iters` times (a case
+/// that costs seconds would otherwise shrink for an hour).
+pub fn seeded_runner_shrinking(
+    cases: u32,
+    seed: u64,
+    max_shrink_iters: u32,
+) -> proptest::test_runner::TestRunner {
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
     let mut bytes = [0u8; 32];
     bytes[..8].copy_from_slice(&seed.to_le_bytes());
     TestRunner::new_with_rng(
         Config {
             cases,
+            max_shrink_iters,
             failure_persistence: None,
             ..Config::default()
         },

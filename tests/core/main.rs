@@ -33,6 +33,7 @@ mod cancel_jobs;
 mod controller_drag;
 mod controller_oracle;
 mod engines_agree;
+mod fuzz;
 mod ident_campaign;
 mod ident_record;
 mod ident_recovery;
