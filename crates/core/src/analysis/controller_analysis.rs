@@ -84,8 +84,8 @@ use super::margins::{
     DiskBounds, FamilyMargin, FamilyMargins, MarginReason, disk_bounds_toward, ms_toward,
     ms_toward_above, mt_toward, mt_toward_above, unit_circle_fractions_toward,
 };
-use super::poles::{RightmostPole, rightmost_pole};
-use super::worst::{cpr_member, crossing_near_pole, unstable_member};
+use super::poles::RightmostPole;
+use super::worst::{cpr_member, crossing_near_pole, member_pole, unstable_member};
 use super::{
     AnalysisError, CRITICAL_POINT, EdgeId, FrequencyAnalysis, ValueSet, Verdict, Verdicts,
     WorstKind, WorstMember,
@@ -832,17 +832,6 @@ fn vertex_crossovers(plant: &UncertainPlant, c: &Controller, range: [f64; 2]) ->
     out.sort_by(f64::total_cmp);
     out.dedup();
     out
-}
-
-/// The rightmost pole of member `q` under `c`, with its own crossings as Newton's starts.
-pub fn member_pole(c: &Controller, q: &PlantParams, range: [f64; 2], hint: f64) -> RightmostPole {
-    let phase = LoopPhase::new(c);
-    let mut hints: Vec<f64> = member_crossings(c, &phase, q, range[0], range[1])
-        .into_iter()
-        .map(|x| x.omega_rad_s)
-        .collect();
-    hints.push(hint);
-    rightmost_pole(c, q, &hints)
 }
 
 impl ControllerAnalysis {

@@ -22,7 +22,6 @@
 //!   the argument principle; `destabilising` says whether it lies in the right half-plane.
 
 use super::controller::LoopPhase;
-use super::controller_analysis::member_pole;
 use super::design::{DesignSearch, Peak, RobustnessTest};
 use super::gain_ray::{member_crossings, member_reaching};
 use super::poles::{RightmostPole, imc_pd_hints, rightmost_pole};
@@ -301,4 +300,15 @@ fn critical_member(search: &DesignSearch, controller: &ImcPd) -> Option<WorstMem
         at.cpr.k_n,
         pole,
     ))
+}
+
+/// The rightmost pole of member `q` under `c`, with its own crossings as Newton's starts.
+pub fn member_pole(c: &Controller, q: &PlantParams, range: [f64; 2], hint: f64) -> RightmostPole {
+    let phase = LoopPhase::new(c);
+    let mut hints: Vec<f64> = member_crossings(c, &phase, q, range[0], range[1])
+        .into_iter()
+        .map(|x| x.omega_rad_s)
+        .collect();
+    hints.push(hint);
+    rightmost_pole(c, q, &hints)
 }

@@ -4,7 +4,7 @@
 //! included), and a list of intervals minus the union of sampled sets, each end that a
 //! set sets refined by a golden-section search over w between its sample's neighbours.
 
-use super::line::charge;
+use super::RegionError;
 use crate::analysis::AnalysisError;
 use crate::analysis::gain_ray::{GainBoundary, GainInterval};
 use crate::numerics::budget::WorkBudget;
@@ -259,4 +259,15 @@ fn golden(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, start: f64, maximise: bool) 
         }
     }
     (best.0, s * best.1)
+}
+
+/// `units` frequency points charged to the region's budget, refused past it.
+pub(super) fn charge(budget: &WorkBudget, units: usize) -> Result<(), AnalysisError> {
+    budget.charge(units).map_err(|e| {
+        RegionError::TooManyPoints {
+            points: e.used,
+            max: e.max,
+        }
+        .into()
+    })
 }

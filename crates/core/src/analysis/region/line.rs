@@ -41,7 +41,7 @@
 //! each new crossing lies at high w, where ds/dt ~ 1/(t theta0) moves a pair to the right).
 //!
 
-use super::intervals::{Sample, overlapping_samples, subtract};
+use super::intervals::{Sample, charge, overlapping_samples, subtract};
 use super::plane::Gains;
 use super::{LATTICE_PER_DECADE, RegionError};
 use crate::analysis::AnalysisError;
@@ -510,17 +510,6 @@ fn phase_grid(
     }
     out.push(hi);
     Ok(out)
-}
-
-/// `units` frequency points charged to the region's budget, refused past it.
-pub(super) fn charge(budget: &WorkBudget, units: usize) -> Result<(), AnalysisError> {
-    budget.charge(units).map_err(|e| {
-        RegionError::TooManyPoints {
-            points: e.used,
-            max: e.max,
-        }
-        .into()
-    })
 }
 
 /// On a rational loop, past the ends of the scan: where the last two samples at an end hold as
