@@ -249,3 +249,49 @@ fn the_paper_pid_planes_axis_rays_are_exact() {
     }
     assert_eq!(plane.controller_kind(), ControllerKind::Pid);
 }
+
+/// An ordinary 1 s-scale family (K = 1, tau 0.477 .. 1.523 s, theta = 0.804 s) whose PID plane
+/// at Ki = 0.307 with a filter Tf = 0.023 s was refused by the work budget at 12 rays: its
+/// planes with filters from 1e-3 to 1 times tau0 and without, at 12 and 64 rays, are computed,
+/// and every ray's box intervals have the analysis's truth inside and just past each end.
+#[test]
+fn an_ordinary_familys_pid_planes_are_computed_and_exact() {
+    let theta = 0.8040398799402115;
+    let plant = UncertainPlant {
+        nominal: PlantParams::new(1.0, 1.0, theta),
+        param_box: ParamBox {
+            k: Interval::new(1.0, 1.0),
+            tau: Interval::new(0.4767650951376865, 1.5232349048623135),
+            theta: Interval::new(theta, theta),
+        },
+    };
+    let search = DesignSearch::new(&plant).expect("a valid family");
+    let tau0 = plant.nominal.tau;
+    let ki = 0.3072612071327111;
+    let mut robust_rays = 0;
+    for tf in [0.0, 1e-3 * tau0, 0.023094707893250323, 0.1 * tau0, tau0] {
+        let plane = Plane::pid(ki, tf);
+        for rays in [12, 64] {
+            let r = region(&plant, &plane, rays, &CancelToken::new())
+                .unwrap_or_else(|e| panic!("{plane:?} with {rays} rays: {e}"));
+            assert_eq!(r.rays.len(), rays);
+            for ray in &r.rays {
+                robust_rays += usize::from(!ray.box_intervals.is_empty());
+                for (g, want) in checks(ray) {
+                    assert_eq!(
+                        robust_at(&search, &plane, ray.point(g)),
+                        Some(want),
+                        "{plane:?}, {rays} rays, ray {:?} at g = {g}: box intervals {:?}",
+                        ray.direction,
+                        ray.box_intervals
+                            .iter()
+                            .map(|i| (i.lo, i.hi))
+                            .collect::<Vec<_>>()
+                    );
+                }
+            }
+        }
+    }
+    // The planes hold robust controllers: the checks ran on intervals, not only on empty rays.
+    assert!(robust_rays > 100, "{robust_rays} rays with robust gains");
+}

@@ -30,15 +30,32 @@
 //! Im((1/p0 + C_B) conj D) = 0 with t = -Re((1/p0 + C_B) conj D)/|D|^2 > 0 (roots found by
 //! bisection on a grid fine in every phase). The count Z(t) of right half-plane roots starts at
 //! the base C_B's count (from the gain ray of Ki/s) and changes by 2 at each crossing, up where
-//! Re ds/dt > 0 with ds/dt = -D p0 / (dL/ds), dL/ds = -j dL(jw)/dw. Frequencies are scanned,
-//! a decade at a time both ways from 1e-3 / T to 1e3 / T' (T, T' the slowest and fastest time
-//! scales of the family and the controllers), until a lower bound of t at every crossing
-//! beyond, (| |1/p| - |C_B| |) / |D| over the box, exceeds the top of the nominal's stable gains
-//! found so far, or, where none is found, four times the largest t of a crossing that moves a
-//! pair left (only there can a stable gap open; the right-moving crossings at high w, whose t
-//! grows with w, would otherwise keep the scan going to its phase limit) (assumption: no
-//! stable interval of the nominal starts above that bound; as t -> infinity with theta0 > 0
-//! each new crossing lies at high w, where ds/dt ~ 1/(t theta0) moves a pair to the right).
+//! Re ds/dt > 0 with ds/dt = -D p0 / (dL/ds), dL/ds = -j dL(jw)/dw.
+//!
+//! The scan's ends. A member crossing at w has u = -C_B - t D with |u| = |1/p(jw)| between
+//! u_min(w) = w sqrt(1 + (w tau-)^2) / K+ and u_max(w) = w sqrt(1 + (w tau+)^2) / K- (the
+//! nominal's own for the nominal), so t >= (u_min - |C_B|+) / |D|+ (the floor from above) and
+//! t >= (|C_B|- - u_max) / |D|+ (the floor from below), with the triangle bounds |C_B|+,
+//! |D|+ = |Kp| + |Ki| / w + |Kd| w / |1 + jw Tf| and |C_B|- = |Ki| / w - |Kp| - |Kd| w /
+//! |1 + jw Tf|. Divided by w, the first's numerator grows with w and its denominator falls;
+//! times w, the second's numerator falls and its denominator grows. So where the floor from
+//! above exceeds a gain T at a frequency it does at every higher one, and the floor from below
+//! at every lower one: a scan of [w1, w2] with the first past T at w2 and the second at w1 has
+//! found every crossing at gains <= T, the rest proven to lie above T. The nominal is scanned
+//! from 1e-3 / T_s (T_s the slowest time scale of the family and the controllers) up to
+//! 1e3 / T_f (T_f the fastest) or a delay phase w theta+ of 100 rad, whichever is lower, then
+//! a decade down and up to where the floor from above passes the target (or a decade), until
+//! both floors pass it: the target is the top of the nominal's stable gains found so far, or,
+//! where none is found, four times the largest t of a crossing that moves a pair left (only
+//! there can a stable gap open; the right-moving crossings at high w, whose t grows with w,
+//! would otherwise keep the scan going to its phase limit) (assumption: no stable interval of
+//! the nominal starts above that bound; as t -> infinity with theta0 > 0 each new crossing lies
+//! at high w, where ds/dt ~ 1/(t theta0) moves a pair to the right). The box is scanned over
+//! the frequencies where its floors allow a crossing at a gain <= the top of the nominal's
+//! stable gains (none above: they are the box's bound), its top the least frequency (to within
+//! 5 %) where the floor from above passes it. The floor from below needs Ki in the base; on a
+//! line without it (a PD base, [`Line::pd_through`]) the low end is where the pointwise bound
+//! | |C_B| - |1/p| | / |D| passes the target, or the scan's cap of decades.
 //!
 
 use super::intervals::{Sample, overlapping_samples, subtract};
@@ -55,7 +72,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// The lowest frequency: LOW_FACTOR / (slowest time scale).
 const LOW_FACTOR: f64 = 1e-3;
-/// The initial highest frequency of a line's scan: HIGH_FACTOR / (fastest time scale).
+/// The first scan's highest frequency: at most HIGH_FACTOR / (fastest time scale).
 const HIGH_FACTOR: f64 = 1e3;
 /// Decades a line's scan may extend each way.
 const MAX_DECADES: usize = 30;
@@ -63,6 +80,13 @@ const MAX_DECADES: usize = 30;
 const MAX_PHASE_STEP: f64 = 0.5;
 /// The most delay phase w theta+ a line's scan covers, rad.
 const MAX_PHASE_RAD: f64 = 2e5;
+/// The most delay phase w theta+ of a line's first scan of the nominal, rad: its top is
+/// HIGH_FACTOR / (fastest time scale) or this, whichever is lower, and the scan goes on up only
+/// as far as the stop rule asks.
+const FIRST_PHASE_RAD: f64 = 100.0;
+/// A stop frequency is searched to within this factor (it is the end of a scan: any frequency
+/// past the least where the bound exceeds the gain is as exact, and one this close is cheap).
+const STOP_FACTOR: f64 = 1.05;
 /// The nominal's right half-plane roots under the base controller `base` of a line (from its
 /// gain ray at g = 1).
 pub(super) fn base_unstable_roots(
@@ -197,19 +221,72 @@ impl<'a> Line<'a> {
         (z.im, -z.re / self.cd(w).norm_sqr())
     }
 
-    /// A lower bound of t at any crossing of a member at w.
-    fn box_gain_bound(&self, w: f64) -> f64 {
-        let b = &self.plant.param_box;
-        let u_min = w * (w * b.tau.lo).hypot(1.0) / b.k.hi;
-        let u_max = w * (w * b.tau.hi).hypot(1.0) / b.k.lo;
-        let cb = self.cb(w).norm();
-        (cb - u_max).max(u_min - cb).max(0.0) / self.dir.bound(self.tf_s, w)
+    /// A lower bound of t at any crossing at w of a member of `set`, from above: there
+    /// u = -C_B - t D has |u| >= u_min, so t >= (u_min - |C_B|+) / |D|+ (|C_B|+, |D|+: the
+    /// bounds of [`Gains::bound`]). Divided by w, its numerator grows with w (u_min / w =
+    /// sqrt(1 + (w tau-)^2) / K+; |C_B|+ / w falls) and its denominator falls, so where it
+    /// exceeds a t > 0 at w it exceeds t at every higher frequency.
+    fn floor_above(&self, set: &ReachSet, w: f64) -> f64 {
+        let u_min = w * (w * set.tau[0]).hypot(1.0) / set.k[1];
+        (u_min - self.base.bound(self.tf_s, w)) / self.dir.bound(self.tf_s, w)
     }
 
-    /// Whether a scan up to `w` stays within [`MAX_PHASE_RAD`] of delay phase (beyond, the
-    /// family's and the controller's time scales are too far apart for one scan).
-    fn phase_allows(&self, w: f64) -> bool {
-        w * self.plant.param_box.theta.hi <= MAX_PHASE_RAD
+    /// A lower bound of t at any crossing at w of a member of `set`, from below: |u| <= u_max,
+    /// so t >= (|C_B|- - u_max) / |D|+ with |C_B|- = |Ki| / w - |Kp| - |Kd| w / |1 + jw Tf|.
+    /// Times w, its numerator falls with w and its denominator grows, so where it exceeds a
+    /// t > 0 at w it exceeds t at every lower frequency. Only a base with Ki gives it (None
+    /// otherwise: its |C_B|- is negative at every w).
+    fn floor_below(&self, set: &ReachSet, w: f64) -> Option<f64> {
+        if self.base.ki == 0.0 {
+            return None;
+        }
+        let u_max = w * (w * set.tau[1]).hypot(1.0) / set.k[0];
+        let g = &self.base;
+        let cb_min = g.ki.abs() / w - g.kp.abs() - g.kd.abs() * w / (w * self.tf_s).hypot(1.0);
+        Some((cb_min - u_max) / self.dir.bound(self.tf_s, w))
+    }
+
+    /// Whether no member of `set` crosses at a frequency <= w with a gain <= t: `floor_below`
+    /// exceeds t at w; on a line without Ki (its base a PD, [`Line::pd_through`]) the pointwise
+    /// bound (| |C_B| - u | / |D| at w alone: no proof for lower frequencies, the scan's cap
+    /// MAX_DECADES then ends it).
+    fn settled_below(&self, set: &ReachSet, w: f64, t: f64) -> bool {
+        match self.floor_below(set, w) {
+            Some(f) => f > t,
+            None => {
+                let cb = self.cb(w).norm();
+                let u_min = w * (w * set.tau[0]).hypot(1.0) / set.k[1];
+                let u_max = w * (w * set.tau[1]).hypot(1.0) / set.k[0];
+                (cb - u_max).max(u_min - cb) / self.cd(w).norm() > t
+            }
+        }
+    }
+
+    /// The least frequency in [from, cap] (to within STOP_FACTOR) at and above which no member
+    /// of `set` crosses with a gain <= t (`floor_above` > t there, and so at every higher
+    /// frequency); None where not even at cap.
+    fn stop_above(&self, set: &ReachSet, from: f64, cap: f64, t: f64) -> Option<f64> {
+        let past = |w: f64| self.floor_above(set, w) > t;
+        if past(from) {
+            return Some(from);
+        }
+        let (mut a, mut b) = (from, from);
+        while !past(b) {
+            if b >= cap {
+                return None;
+            }
+            a = b;
+            b = (b * 2.0).min(cap);
+        }
+        while b > a * STOP_FACTOR {
+            let m = (a * b).sqrt();
+            if past(m) {
+                b = m;
+            } else {
+                a = m;
+            }
+        }
+        Some(b)
     }
 
     /// The crossings of member `q` with w in [lo, hi] (the nominal's count for Z), each grid
@@ -284,14 +361,20 @@ impl<'a> Line<'a> {
     pub(super) fn analyse(&self, budget: &WorkBudget) -> Result<LineResult, AnalysisError> {
         let (n, b) = (&self.plant.nominal, &self.plant.param_box);
         let delay_free = b.theta.hi.is_nan() || b.theta.hi <= 0.0;
-        // Past w theta+ = MAX_PHASE_RAD no scan goes (phase_allows).
+        // Past w theta+ = MAX_PHASE_RAD no scan goes (beyond, the family's and the
+        // controller's time scales are too far apart for one scan).
         let phase_top = if delay_free {
             f64::INFINITY
         } else {
             MAX_PHASE_RAD / b.theta.hi
         };
         let mut lo = LOW_FACTOR / self.slow_s;
-        let mut hi = (HIGH_FACTOR / self.fast_s).min(phase_top);
+        let first_top = if delay_free {
+            f64::INFINITY
+        } else {
+            FIRST_PHASE_RAD / b.theta.hi
+        };
+        let mut hi = (HIGH_FACTOR / self.fast_s).min(first_top);
         if !(lo > 0.0 && hi.is_finite() && lo < hi) {
             return Err(RegionError::LineScales {
                 slow_s: self.slow_s,
@@ -300,9 +383,13 @@ impl<'a> Line<'a> {
             }
             .into());
         }
-        let nominal_gain_bound = |w: f64| {
-            let u = inverse_plant(n, w).norm();
-            (self.cb(w).norm() - u).abs() / self.dir.bound(self.tf_s, w)
+        let nominal_set = ReachSet {
+            k: [n.k, n.k],
+            tau: [n.tau, n.tau],
+        };
+        let box_set = ReachSet {
+            k: [b.k.lo, b.k.hi],
+            tau: [b.tau.lo, b.tau.hi],
         };
         let mut crossings = self.nominal_crossings(lo, hi, budget)?;
         crossings.extend(self.zero_crossing());
@@ -316,24 +403,32 @@ impl<'a> Line<'a> {
             if delay_free {
                 break;
             }
-            let beyond = nominal_gain_bound(lo).min(nominal_gain_bound(hi));
+            // The gain below which every crossing must be found: the top of the stable gaps,
+            // or, where there is none, four times the largest gain of a left-moving crossing
+            // (none: no gain).
             let top = nominal.last().map(|i| i.hi);
-            let settled = match top {
-                // No stable gap: one can open only where a crossing moves a pair left, and
-                // every crossing below `beyond` has been found (the right-moving ones at high
-                // w, t growing with w, need no longer scan).
-                None => {
-                    let left_top = crossings
+            let target = match top {
+                None if crossings.is_empty() => None,
+                None => Some(
+                    4.0 * crossings
                         .iter()
                         .filter(|c| c.2 < 0)
                         .map(|c| c.1)
-                        .fold(0.0, f64::max);
-                    !crossings.is_empty() && beyond > 4.0 * left_top
-                }
-                Some(None) => false,
-                Some(Some(t)) => beyond > t,
+                        .fold(0.0, f64::max),
+                ),
+                Some(None) => None,
+                Some(Some(t)) => Some(t),
             };
-            if settled {
+            // Every crossing at a gain <= target lies within [lo, hi] (the floors' monotony:
+            // none below lo, none above hi).
+            let (low_done, high_done) = match target {
+                Some(t) => (
+                    self.settled_below(&nominal_set, lo, t),
+                    self.floor_above(&nominal_set, hi) > t,
+                ),
+                None => (false, false),
+            };
+            if low_done && high_done {
                 break;
             }
             if decades >= MAX_DECADES {
@@ -342,11 +437,21 @@ impl<'a> Line<'a> {
                 break;
             }
             decades += 1;
-            crossings.extend(self.nominal_crossings(lo / 10.0, lo, budget)?);
-            lo /= 10.0;
-            if self.phase_allows(hi * 10.0) {
-                crossings.extend(self.nominal_crossings(hi, hi * 10.0, budget)?);
-                hi *= 10.0;
+            if !low_done {
+                crossings.extend(self.nominal_crossings(lo / 10.0, lo, budget)?);
+                lo /= 10.0;
+            }
+            if !high_done {
+                // Up to where the floor passes the target (the crossings found there may
+                // raise it: the loop checks again), else a decade.
+                let next = target
+                    .and_then(|t| self.stop_above(&nominal_set, hi, phase_top, t))
+                    .unwrap_or(hi * 10.0)
+                    .min(phase_top);
+                if next > hi {
+                    crossings.extend(self.nominal_crossings(hi, next, budget)?);
+                    hi = next;
+                }
             }
         }
         let t_top = match nominal.last() {
@@ -361,32 +466,28 @@ impl<'a> Line<'a> {
         let mut w_lo = lo;
         let mut w_hi = hi;
         if t_top.is_finite() {
-            // Below, the bound tends to a constant on a line without Ki (|Kp(0)| / |dKp|, a
-            // lower bound only): the scan goes MAX_DECADES down at most, 200 points a decade.
+            // Below, on a line without Ki, the pointwise bound tends to a constant
+            // (|Kp(0)| / |dKp|): the scan goes MAX_DECADES down at most, 200 points a decade.
             for _ in 0..MAX_DECADES {
-                if self.box_gain_bound(w_lo) > t_top {
+                if self.settled_below(&box_set, w_lo, t_top) {
                     break;
                 }
                 w_lo /= 10.0;
             }
-            let mut above = false;
-            for _ in 0..MAX_DECADES {
-                if self.box_gain_bound(w_hi) > t_top {
-                    above = true;
-                    break;
+            // Above: from the least frequency where the floor passes t_top (every member's
+            // crossing beyond it is at a gain above t_top).
+            let cap = phase_top.min(hi * 10f64.powi(MAX_DECADES as i32));
+            w_hi = match self.stop_above(&box_set, w_lo, cap, t_top) {
+                // A decade at least, so that the grid has steps.
+                Some(w) => w.max(w_lo * 10.0),
+                None => {
+                    return Err(RegionError::LineUnsettled {
+                        max_decades: MAX_DECADES,
+                        max_phase_rad: MAX_PHASE_RAD,
+                    }
+                    .into());
                 }
-                if !self.phase_allows(w_hi * 10.0) {
-                    break;
-                }
-                w_hi *= 10.0;
-            }
-            if !above {
-                return Err(RegionError::LineUnsettled {
-                    max_decades: MAX_DECADES,
-                    max_phase_rad: MAX_PHASE_RAD,
-                }
-                .into());
-            }
+            };
         }
         let a = |w: f64| -self.cb(w);
         let bb = |w: f64| -self.cd(w);
@@ -459,6 +560,13 @@ impl<'a> Line<'a> {
         }
         out
     }
+}
+
+/// Ranges of K and tau ([lo, hi]) whose members' |1/p(jw)| = w sqrt(1 + (w tau)^2) / K the
+/// floors of a line bound: the box's, or the nominal's (a point).
+struct ReachSet {
+    k: [f64; 2],
+    tau: [f64; 2],
 }
 
 /// The box's vertices (repeated where an interval is a point).
