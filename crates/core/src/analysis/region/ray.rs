@@ -17,7 +17,7 @@ use super::plane::{Gains, Plane, unit};
 use super::{MAX_RAYS, MIN_RAYS, RegionError};
 use crate::analysis::AnalysisError;
 use crate::analysis::gain_ray::{GainInterval, gain_ray};
-use crate::model::{Controller, ControllerError, ControllerKind, UncertainPlant};
+use crate::model::{Controller, ControllerKind, UncertainPlant};
 use crate::numerics::budget::WorkBudget;
 
 /// A ray's controllers C(t) = C_B + t D, and what its disk test needs.
@@ -80,27 +80,9 @@ pub(super) fn ray_intervals(
 ) -> Result<RayCore, AnalysisError> {
     let dir = plane.gains_of(direction);
     if plane.scales_from_origin() {
-        let c1 = match plane.controller_at(direction) {
-            Ok(c) => c,
-            // The PD plane's Kd axis (Kp = Ki = 0): s = 0 is a closed-loop pole at every gain,
-            // so no gain of the ray is stable, for the nominal or the box.
-            Err(ControllerError::CancelsIntegrator) => {
-                return Ok(RayCore {
-                    direction,
-                    base: Gains {
-                        kp: 0.0,
-                        ki: 0.0,
-                        kd: 0.0,
-                    },
-                    dir,
-                    box_intervals: Vec::new(),
-                    nominal_intervals: Vec::new(),
-                    extra_omega_rad_s: Vec::new(),
-                    omega_range_rad_s: [0.0, 0.0],
-                });
-            }
-            Err(e) => return Err(e.into()),
-        };
+        // The rays' directions ([`Plane::direction`]) avoid the PD plane's Kd axis, where
+        // Kp = Ki = 0 is no controller: every direction here is one.
+        let c1 = plane.controller_at(direction)?;
         let ray = gain_ray(plant, &c1)?;
         let extra = ray
             .nominal_crossings
