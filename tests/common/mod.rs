@@ -6,19 +6,6 @@ use num_complex::Complex64;
 use robust_servo_core::model::{ParamBox, PlantParams};
 use std::f64::consts::PI;
 
-/// The eight vertices of a box, written out here (the core's margins keep their own).
-pub fn vertices(b: &ParamBox) -> Vec<PlantParams> {
-    let mut out = Vec::new();
-    for k in b.k().bounds() {
-        for tau in b.tau().bounds() {
-            for theta in b.theta().bounds() {
-                out.push(PlantParams::new(k, tau, theta).unwrap());
-            }
-        }
-    }
-    out
-}
-
 /// A proptest runner of `cases` cases drawn from the ChaCha stream of `seed` (the same cases
 /// on every run and machine) that writes no regression file.
 pub fn seeded_runner(cases: u32, seed: u64) -> proptest::test_runner::TestRunner {

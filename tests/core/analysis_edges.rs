@@ -37,8 +37,6 @@ fn pole_re(up: &UncertainPlant, q: &PlantParams, lambda_s: f64, hint: Option<f64
     p.pole.re
 }
 
-use crate::common::vertices;
-
 fn inside(b: &ParamBox, q: &PlantParams) -> bool {
     b.k().contains(q.k()) && b.tau().contains(q.tau()) && b.theta().contains(q.theta())
 }
@@ -100,7 +98,7 @@ fn a_box_with_k_fixed_is_not_robust_below_its_lambda_min() {
     let lmin = search.lambda_min(RobustnessTest::Cdt).lambda_s().unwrap();
     // The corners with theta = 1.136 are unstable at 0.588 (poles at +0.127 +- 1.47j by
     // Newton on the quasi-polynomial): lambda_min must lie above 0.588.
-    for q in vertices(&up.param_box()) {
+    for q in up.param_box().vertices() {
         if q.theta() == 1.136 {
             assert!(pole_re(&up, &q, 0.588, None) > 0.1, "{q:?}");
         }
@@ -332,7 +330,7 @@ proptest! {
             prop_assert!((ms - mt).abs() <= 1.0 + 1e-9 * ms.max(mt), "Ms {} Mt {}", ms, mt);
             prop_assert!(m.phase_margin_deg.value.is_none_or(|pm| pm > 0.0));
             // Every vertex is stable by its poles.
-            for q in vertices(&up.param_box()) {
+            for q in up.param_box().vertices() {
                 let re = pole_re(&up, &q, lambda, None);
                 prop_assert!(re < 1e-9, "vertex {:?} pole {} at lambda {} (lambda_min {})", q, re, lambda, cdt);
             }

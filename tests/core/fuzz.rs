@@ -272,7 +272,7 @@ fn check(search: &DesignSearch, a: &Analysis) -> Result<(), TestCaseError> {
         );
     }
     // The vertices: one unstable makes the box not robust.
-    for q in crate::common::vertices(&search.plant().param_box()) {
+    for q in search.plant().param_box().vertices() {
         let p = rightmost_pole(&c, &q, &[]);
         if p.verified && p.pole.re > re_tolerance(search, p.pole.im) {
             prop_assert!(

@@ -43,7 +43,7 @@ fn random_family(rng: &mut TestRng, scale_s: f64) -> UncertainPlant {
 
 /// The box's vertices and centre.
 fn corners(b: &ParamBox) -> Vec<PlantParams> {
-    let mut out = crate::common::vertices(b);
+    let mut out = b.vertices().to_vec();
     out.push(
         PlantParams::new(
             0.5 * (b.k().lo() + b.k().hi()),
